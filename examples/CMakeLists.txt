@@ -1,0 +1,15 @@
+# Numbered example programs a user copies; each is built here and run by the tests (label "examples").
+function(tumblegrasp_add_example name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;ARGS" ${ARGN})
+  add_executable(example_${name} ${ARG_SOURCES})
+  target_link_libraries(example_${name} PRIVATE ${ARG_LIBS})
+  if(BUILD_TESTING)
+    add_test(NAME example_${name} COMMAND example_${name} ${ARG_ARGS})
+    set_tests_properties(example_${name} PROPERTIES LABELS examples TIMEOUT 120)
+  endif()
+endfunction()
+
+file(GLOB example_files RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
+foreach(f ${example_files})
+  include(${CMAKE_CURRENT_SOURCE_DIR}/${f})
+endforeach()

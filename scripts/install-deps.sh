@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Installs every Debian package tumblegrasp needs to build, test, benchmark and plot.
+# Idempotent: when everything is present it only queries dpkg and exits.
+set -euo pipefail
+
+packages=(
+  # toolchain (a fresh Debian machine has none of these)
+  build-essential cmake ninja-build pkg-config git ca-certificates
+  clang-14 libclang-rt-14-dev clang-format
+  # numerics and models
+  libeigen3-dev liburdfdom-dev liburdfdom-headers-dev
+  # planner: NLP, integrators, sparse linear algebra, collision, sampling planner
+  coinor-libipopt-dev libsundials-dev libsuitesparse-dev
+  libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
+  libboost-program-options-dev libfcl-dev libccd-dev liboctomap-dev
+  # database
+  libsqlite3-dev sqlite3
+  # configuration, CLI, logging
+  libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev libyaml-cpp-dev libvalijson-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev
+  # plotting
+  python3 python3-numpy python3-matplotlib
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  status=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)
+  [[ "$status" == "install ok installed" ]] || missing+=("$p")
+done
+
+if ((${#missing[@]} == 0)); then
+  exit 0
+fi
+
+echo "install-deps: installing ${missing[*]}" >&2
+SUDO=""
+if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

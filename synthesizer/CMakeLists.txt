@@ -1,0 +1,1 @@
+# Filled by the synthesizer component (Eigen only).
