@@ -1,0 +1,128 @@
+#pragma once
+/// \file
+/// One database entry: the planned maneuver for one tumble state, with its quality record.
+/// Produced by the planner, stored by the database, served by the Table.
+///
+/// Phase times (paper Sec. II-A, Fig. 5), all in seconds:
+///  - maneuver time 0 is the planning epoch = start of the approach;
+///  - t_f1: end of the approach (approach duration), default 15 s;
+///  - t_f2: end of the tracking phase, measured from maneuver time 0 (tracking lasts t_f2 - t_f1),
+///    default 18.5 s;
+///  - t_f3: duration of the rigidization phase (t_rf - t_ri), default 5 s.
+
+#include "tumblegrasp/synthesizer/result.hpp"
+#include "tumblegrasp/synthesizer/sampled_reference.hpp"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace tumblegrasp::synthesizer {
+
+/// Outcome of planning one tumble state. The numeric values are stored in databases: never renumber.
+enum class EntryStatus : std::int32_t {
+  Optimal = 0,       ///< every NLP converged to tolerance and all constraints hold
+  Acceptable = 1,    ///< converged to the solver's acceptable level; constraints hold within tolerance
+  Infeasible = 2,    ///< a phase was found (locally) infeasible
+  SolverFailed = 3,  ///< a solver error, iteration or time limit, or an exception
+  NotSolved = 4,     ///< placeholder for a grid point not planned yet
+};
+
+/// Optimal and Acceptable entries are usable; the Table never returns any other as usable.
+constexpr bool is_usable(EntryStatus s) noexcept { return s == EntryStatus::Optimal || s == EntryStatus::Acceptable; }
+const char* to_string(EntryStatus s) noexcept;
+
+/// Names of the key dimensions. Keys are SI (DESIGN.md); the default is the Target body angular
+/// velocity w = ^T w^{IT} at the planning epoch, expressed in T (principal axes), rad/s.
+struct KeySpec {
+  std::vector<std::string> names{"omega_x", "omega_y", "omega_z"};
+  std::vector<std::string> units{"rad/s", "rad/s", "rad/s"};
+  std::size_t size() const noexcept { return names.size(); }
+};
+
+struct PhaseTimes {
+  double t_f1 = 15.0;  ///< end of approach (s from maneuver start)
+  double t_f2 = 18.5;  ///< end of tracking (s from maneuver start)
+  double t_f3 = 5.0;   ///< rigidization duration (s)
+};
+
+/// Statistics of one phase's solve. For the tracking phase (inverse differential kinematics, no NLP)
+/// solver_status is 0 and iterations counts the integration steps.
+struct SolveStats {
+  std::int32_t solver_status = 0;  ///< raw solver code (Ipopt ApplicationReturnStatus), never collapsed
+  std::int32_t iterations = 0;     ///< solver iterations
+  double cost = std::numeric_limits<double>::quiet_NaN();  ///< objective value (W^2 s for Eq. 7)
+  double max_constraint_violation = std::numeric_limits<double>::quiet_NaN();  ///< SI units of each constraint
+  double wall_time_s = std::numeric_limits<double>::quiet_NaN();               ///< s
+};
+
+/// Global (multi-start) search record for the entry.
+struct MultiStartStats {
+  std::int32_t starts = 0;           ///< starts attempted
+  std::int32_t feasible_starts = 0;  ///< starts that ended usable
+  std::int32_t best_start = -1;      ///< index of the start that produced the stored solution
+  std::int32_t distinct_minima = 0;  ///< usable starts whose costs differ by more than the solver tolerance
+};
+
+/// Inertial model of the Target the entry was planned for (mass kg, principal inertia kg m^2 about
+/// its CoM in T). Not used by the synthesizer; carried for export and consistency checks.
+struct TargetModel {
+  double mass = std::numeric_limits<double>::quiet_NaN();
+  Eigen::Vector3d principal_inertia = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+};
+
+/// Rigidization spline as planned (Eqs. 11-15) with the start state it was planned from.
+/// Control points (bspline.hpp, EndCondition::Rest): c_0 = q_start, c_1 = q_start + qd_start h / 3,
+/// c_{i+1} = parameters(:, i-1) for i = 1..N_B, c_{N_B+2} = parameters(:, N_B-1); h = duration / N_B.
+/// The planned final configuration is parameters(:, N_B-1), reached with zero velocity at `duration`.
+struct RigidizationPlan {
+  double duration = 0.0;       ///< t_f3 (s)
+  Eigen::VectorXd q_start;     ///< planned joint positions at the start of rigidization (rad), n_joints
+  Eigen::VectorXd qd_start;    ///< planned joint velocities there (rad/s), n_joints
+  Eigen::MatrixXd parameters;  ///< free B-spline parameters, n_joints x N_B (rad)
+
+  int num_joints() const noexcept { return static_cast<int>(parameters.rows()); }
+  int num_parameters() const noexcept { return static_cast<int>(parameters.cols()); }
+};
+
+struct Entry {
+  std::int64_t grid_index = -1;  ///< index in the planning grid (database primary key), -1 if none
+  Eigen::VectorXd key;           ///< tumble-state key, KeySpec dimensions (SI)
+  EntryStatus status = EntryStatus::NotSolved;
+  std::uint64_t seed = 0;        ///< seed of the random choices that produced the entry
+
+  // Totals over the phases (the per-phase records follow).
+  double cost = std::numeric_limits<double>::quiet_NaN();                      ///< approach + rigidization cost
+  double max_constraint_violation = std::numeric_limits<double>::quiet_NaN();  ///< max over phases
+  std::int32_t solver_iterations = 0;                                          ///< sum over phases
+  double wall_time_s = std::numeric_limits<double>::quiet_NaN();               ///< whole entry, all starts
+
+  SolveStats approach_stats, tracking_stats, rigidization_stats;
+  MultiStartStats multistart;
+  TargetModel target;
+
+  PhaseTimes phases;
+  SampledReference approach;   ///< references on [0, t_f1]
+  SampledReference tracking;   ///< references on [t_f1, t_f2]
+  RigidizationPlan rigidization;
+
+  int num_joints() const noexcept { return rigidization.num_joints(); }
+
+  /// Approach/tracking reference at maneuver time t (s): the approach samples for t < t_f1, the
+  /// tracking samples for t_f1 <= t <= t_f2 (the phase boundary may carry a velocity step, e.g. the
+  /// start of homing-in, so each phase is interpolated on its own). Result codes as
+  /// SampledReference::evaluate. Allocation-free.
+  Result reference(double t, ReferenceSample& out) const noexcept;
+};
+
+/// Every problem found in an entry, as messages naming the field and expected vs actual value.
+/// All entries need a finite key of `key_size` values; usable entries also need consistent phase
+/// times, valid references covering [0, t_f1] and [t_f1, t_f2] (within 1e-9 s), a rigidization
+/// plan with duration t_f3, N_B >= 1, and finite values with num_joints rows everywhere.
+/// Not real-time. The database's semantic validation uses it.
+std::vector<std::string> find_problems(const Entry& entry, std::size_t key_size);
+
+}  // namespace tumblegrasp::synthesizer

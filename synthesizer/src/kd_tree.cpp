@@ -1,0 +1,107 @@
+#include "kd_tree.hpp"
+
+#include <algorithm>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
+
+namespace tumblegrasp::synthesizer::detail {
+
+void KdTree::build(const double* points, std::size_t n, std::size_t dim) {
+  if (n >= std::numeric_limits<std::uint32_t>::max()) throw std::length_error("KdTree: too many points");
+  dim_ = dim;
+  index_.resize(n);
+  std::iota(index_.begin(), index_.end(), 0u);
+  points_.assign(points, points + n * dim);  // original order while building
+  nodes_.clear();
+  nodes_.reserve(2 * (n / leaf_size + 1));
+  if (n > 0) build_node(0, static_cast<std::uint32_t>(n));
+  // Reorder the coordinates into tree order for locality during search.
+  std::vector<double> ordered(n * dim);
+  for (std::size_t i = 0; i < n; ++i)
+    std::copy_n(points + static_cast<std::size_t>(index_[i]) * dim, dim, ordered.begin() + static_cast<std::ptrdiff_t>(i * dim));
+  points_ = std::move(ordered);
+}
+
+std::uint32_t KdTree::build_node(std::uint32_t begin, std::uint32_t end) {
+  const auto id = static_cast<std::uint32_t>(nodes_.size());
+  nodes_.push_back(Node{});
+  if (end - begin <= leaf_size || dim_ == 0) {
+    nodes_[id].begin = begin;
+    nodes_[id].end = end;
+    return id;
+  }
+  // Split the dimension of largest spread at the median.
+  std::size_t best_dim = 0;
+  double best_spread = -1.0;
+  for (std::size_t d = 0; d < dim_; ++d) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (std::uint32_t i = begin; i < end; ++i) {
+      const double v = points_[index_[i] * dim_ + d];
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+    if (hi - lo > best_spread) {
+      best_spread = hi - lo;
+      best_dim = d;
+    }
+  }
+  const std::uint32_t mid = begin + (end - begin) / 2;
+  auto coord = [&](std::uint32_t i) { return points_[i * dim_ + best_dim]; };
+  std::nth_element(index_.begin() + begin, index_.begin() + mid, index_.begin() + end,
+                   [&](std::uint32_t a, std::uint32_t b) { return coord(a) < coord(b) || (coord(a) == coord(b) && a < b); });
+  const double split = coord(index_[mid]);
+  const std::uint32_t left = build_node(begin, mid);
+  const std::uint32_t right = build_node(mid, end);
+  Node& node = nodes_[id];
+  node.leaf = false;
+  node.dim = static_cast<std::uint32_t>(best_dim);
+  node.split = split;
+  node.left = left;
+  node.right = right;
+  return id;
+}
+
+std::size_t KdTree::nearest(const double* q, double& dist2, std::size_t exclude) const noexcept {
+  struct Item {
+    std::uint32_t node;
+    double bound;  // lower bound of the squared distance to any point below `node`
+  };
+  Item stack[max_stack];
+  std::size_t top = 0;
+  double best = std::numeric_limits<double>::infinity();
+  std::size_t best_index = npos;
+  if (!nodes_.empty()) stack[top++] = {0u, 0.0};
+  while (top > 0) {
+    const Item it = stack[--top];
+    if (it.bound > best) continue;  // strict: an equal bound may still hold a tie with a smaller index
+    const Node& node = nodes_[it.node];
+    if (node.leaf) {
+      for (std::uint32_t i = node.begin; i < node.end; ++i) {
+        const std::size_t original = index_[i];
+        if (original == exclude) continue;
+        const double* p = &points_[static_cast<std::size_t>(i) * dim_];
+        double d2 = 0.0;
+        for (std::size_t d = 0; d < dim_; ++d) {
+          const double diff = q[d] - p[d];
+          d2 += diff * diff;
+        }
+        if (d2 < best || (d2 == best && original < best_index)) {
+          best = d2;
+          best_index = original;
+        }
+      }
+      continue;
+    }
+    const double diff = q[node.dim] - node.split;
+    const std::uint32_t near = diff < 0.0 ? node.left : node.right;
+    const std::uint32_t far = diff < 0.0 ? node.right : node.left;
+    if (top + 2 > max_stack) continue;  // unreachable for any realistic size (see max_stack)
+    stack[top++] = {far, std::max(it.bound, diff * diff)};
+    stack[top++] = {near, it.bound};
+  }
+  dist2 = best;
+  return best_index;
+}
+
+}  // namespace tumblegrasp::synthesizer::detail

@@ -1,0 +1,253 @@
+#include "tumblegrasp/synthesizer/rigidization.hpp"
+
+#include "tumblegrasp/synthesizer/bspline.hpp"
+
+#include <tumblegrasp/core/error.hpp>
+
+#include <cmath>
+#include <string>
+
+namespace tumblegrasp::synthesizer {
+namespace {
+
+void check_size(const Eigen::VectorXd& v, int n, const char* field, bool allow_empty = false) {
+  if (allow_empty && v.size() == 0) return;
+  if (v.size() != n)
+    throw Error(std::string("RigidizationConfig.limits.") + field + ": has " + std::to_string(v.size()) +
+                " values, expected num_joints = " + std::to_string(n));
+}
+
+bool all_finite(const double* v, int n) noexcept {
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite(v[i])) return false;
+  return true;
+}
+
+// Real roots of A u^2 + B u + C in (0, 1); returns their number (0..2).
+int roots_in_unit_interval(double A, double B, double C, double r[2]) noexcept {
+  int n = 0;
+  auto keep = [&](double u) {
+    if (u > 0.0 && u < 1.0) r[n++] = u;
+  };
+  if (A == 0.0) {
+    if (B != 0.0) keep(-C / B);
+    return n;
+  }
+  const double disc = B * B - 4.0 * A * C;
+  if (disc < 0.0) return 0;
+  const double q = -0.5 * (B + std::copysign(std::sqrt(disc), B));
+  keep(q / A);
+  if (q != 0.0) keep(C / q);
+  return n;
+}
+
+}  // namespace
+
+RigidizationSynthesizer::RigidizationSynthesizer(const RigidizationConfig& config)
+    : nj_(config.num_joints), max_nb_(config.max_parameters), limits_(config.limits) {
+  if (nj_ < 1) throw Error("RigidizationConfig.num_joints: must be >= 1, got " + std::to_string(nj_));
+  if (max_nb_ < 1) throw Error("RigidizationConfig.max_parameters: must be >= 1, got " + std::to_string(max_nb_));
+  check_size(limits_.q_min, nj_, "q_min");
+  check_size(limits_.q_max, nj_, "q_max");
+  check_size(limits_.qd_max, nj_, "qd_max");
+  check_size(limits_.qdd_max, nj_, "qdd_max", true);
+  for (int j = 0; j < nj_; ++j) {
+    if (!(limits_.q_min(j) <= limits_.q_max(j)))
+      throw Error("RigidizationConfig.limits: joint " + std::to_string(j) + " has q_min = " +
+                  std::to_string(limits_.q_min(j)) + " rad > q_max = " + std::to_string(limits_.q_max(j)) + " rad");
+    if (!(limits_.qd_max(j) > 0.0))
+      throw Error("RigidizationConfig.limits.qd_max: joint " + std::to_string(j) + " is " +
+                  std::to_string(limits_.qd_max(j)) + " rad/s, expected > 0");
+    if (limits_.qdd_max.size() && !(limits_.qdd_max(j) > 0.0))
+      throw Error("RigidizationConfig.limits.qdd_max: joint " + std::to_string(j) + " is " +
+                  std::to_string(limits_.qdd_max(j)) + " rad/s^2, expected > 0");
+  }
+  if (!(limits_.tolerance >= 0.0))
+    throw Error("RigidizationConfig.limits.tolerance: must be >= 0, got " + std::to_string(limits_.tolerance));
+  check_acceleration_ = limits_.qdd_max.size() != 0;
+  basis_offset_.assign(static_cast<std::size_t>(max_nb_) + 1, 0);
+  for (int m = 1; m <= max_nb_; ++m) {
+    basis_offset_[static_cast<std::size_t>(m)] = static_cast<int>(span_matrices_.size());
+    const CubicBSplineBasis basis(m);
+    for (int k = 0; k < m; ++k) span_matrices_.push_back(basis.span_matrix(k));
+  }
+  control_points_ = Eigen::MatrixXd::Zero(nj_, max_nb_ + 3);
+  coeffs_ = Eigen::MatrixXd::Zero(4, static_cast<Eigen::Index>(max_nb_) * nj_);
+  q_final_ = Eigen::VectorXd::Zero(nj_);
+  violated_.assign(static_cast<std::size_t>(nj_) * 3, 0);
+}
+
+RigidizationInput RigidizationSynthesizer::make_input() const {
+  RigidizationInput in;
+  in.q0m = Eigen::VectorXd::Zero(nj_);
+  in.qd0m = Eigen::VectorXd::Zero(nj_);
+  return in;
+}
+
+JointState RigidizationSynthesizer::make_output() const {
+  return JointState{Eigen::VectorXd::Zero(nj_), Eigen::VectorXd::Zero(nj_), Eigen::VectorXd::Zero(nj_)};
+}
+
+void RigidizationSynthesizer::validate(const RigidizationPlan& plan, const RigidizationInput& in) const {
+  const std::string nj = std::to_string(nj_);
+  if (plan.num_joints() != nj_)
+    throw Error("RigidizationPlan.parameters: has " + std::to_string(plan.num_joints()) + " rows, expected " + nj);
+  if (plan.q_start.size() != nj_ || plan.qd_start.size() != nj_)
+    throw Error("RigidizationPlan.q_start/qd_start: have " + std::to_string(plan.q_start.size()) + "/" +
+                std::to_string(plan.qd_start.size()) + " values, expected " + nj);
+  if (plan.num_parameters() < 1 || plan.num_parameters() > max_nb_)
+    throw Error("RigidizationPlan.parameters: has " + std::to_string(plan.num_parameters()) +
+                " columns (N_B), expected 1.." + std::to_string(max_nb_) + " (RigidizationConfig.max_parameters)");
+  if (!(std::isfinite(plan.duration) && plan.duration > 0.0))
+    throw Error("RigidizationPlan.duration: " + std::to_string(plan.duration) + " s, expected finite > 0");
+  if (!plan.parameters.allFinite() || !plan.q_start.allFinite() || !plan.qd_start.allFinite())
+    throw Error("RigidizationPlan: contains NaN or inf");
+  if (in.q0m.size() != nj_ || in.qd0m.size() != nj_)
+    throw Error("RigidizationInput.q0m/qd0m: have " + std::to_string(in.q0m.size()) + "/" +
+                std::to_string(in.qd0m.size()) + " values, expected " + nj);
+  if (!in.q0m.allFinite() || !in.qd0m.allFinite()) throw Error("RigidizationInput.q0m/qd0m: contain NaN or inf");
+  if (!std::isfinite(in.t_ri)) throw Error("RigidizationInput.t_ri: is not finite");
+}
+
+Result RigidizationSynthesizer::start(const RigidizationPlan& plan, const RigidizationInput& in) noexcept {
+  if (in.q0m.size() != nj_ || in.qd0m.size() != nj_) {
+    started_ = false;
+    state_ = Result::ErrorNotStarted;
+    return Result::ErrorInvalidInput;
+  }
+  return start(plan, in.q0m.data(), in.qd0m.data(), in.t_ri);
+}
+
+Result RigidizationSynthesizer::start(const RigidizationPlan& plan, const double* q0m, const double* qd0m,
+                                      double t_ri) noexcept {
+  started_ = false;
+  state_ = Result::ErrorNotStarted;
+  check_ = LimitCheck{};
+  const int nb = plan.num_parameters();
+  if (q0m == nullptr || qd0m == nullptr || plan.num_joints() != nj_ || plan.q_start.size() != nj_ ||
+      plan.qd_start.size() != nj_ || nb < 1)
+    return Result::ErrorInvalidInput;
+  if (nb > max_nb_) return Result::ErrorCapacity;
+  const double T = plan.duration;
+  if (!(std::isfinite(T) && T > 0.0) || !std::isfinite(t_ri) || !all_finite(q0m, nj_) || !all_finite(qd0m, nj_) ||
+      !all_finite(plan.parameters.data(), nj_ * nb) || !all_finite(plan.q_start.data(), nj_) ||
+      !all_finite(plan.qd_start.data(), nj_))
+    return Result::ErrorInvalidInput;
+
+  const double h = T / nb;
+  for (int j = 0; j < nj_; ++j) {
+    const double dq = q0m[j] - plan.q_start(j);
+    const double dqd = qd0m[j] - plan.qd_start(j);
+    const double delta = dq + dqd * h;
+    control_points_(j, 0) = q0m[j];
+    control_points_(j, 1) = q0m[j] + qd0m[j] * (h / 3.0);
+    for (int i = 1; i <= nb; ++i)
+      control_points_(j, i + 1) = plan.parameters(j, i - 1) + delta * static_cast<double>(nb - i) / nb;
+    control_points_(j, nb + 2) = plan.parameters(j, nb - 1);
+    q_final_(j) = plan.parameters(j, nb - 1);
+  }
+  const int offset = basis_offset_[static_cast<std::size_t>(nb)];
+  for (int k = 0; k < nb; ++k) {
+    const Eigen::Matrix4d& S = span_matrices_[static_cast<std::size_t>(offset + k)];
+    for (int j = 0; j < nj_; ++j) {
+      const Eigen::Index col = static_cast<Eigen::Index>(k) * nj_ + j;
+      for (int r = 0; r < 4; ++r) {
+        double a = 0.0;
+        for (int c = 0; c < 4; ++c) a += S(r, c) * control_points_(j, k + c);
+        coeffs_(r, col) = a;
+      }
+    }
+  }
+  spans_ = nb;
+  t_ri_ = t_ri;
+  duration_ = T;
+  h_ = h;
+  started_ = true;
+  run_limit_check();
+  state_ = check_.num_violations > 0 ? Result::ErrorLimitViolation : Result::Ok;
+  return state_;
+}
+
+void RigidizationSynthesizer::run_limit_check() noexcept {
+  for (auto& f : violated_) f = 0;
+  check_ = LimitCheck{};
+  const double tol = limits_.tolerance;
+  auto report = [&](LimitKind kind, int j, int k, double u, double value, double limit) {
+    unsigned char& flag = violated_[static_cast<std::size_t>(j) * 3 + static_cast<std::size_t>(kind)];
+    if (!flag) {
+      flag = 1;
+      ++check_.num_violations;
+    }
+    const double t = t_ri_ + (k + u) * h_;
+    if (!(check_.first.time <= t)) check_.first = LimitViolation{kind, j, t, value, limit};
+  };
+  const double ih = 1.0 / h_, ih2 = ih * ih;
+  for (int k = 0; k < spans_; ++k) {
+    for (int j = 0; j < nj_; ++j) {
+      const auto a = coeffs_.col(static_cast<Eigen::Index>(k) * nj_ + j);
+      const double a0 = a(0), a1 = a(1), a2 = a(2), a3 = a(3);
+      auto pos = [&](double u) { return a0 + u * (a1 + u * (a2 + u * a3)); };
+      auto vel = [&](double u) { return (a1 + u * (2.0 * a2 + 3.0 * a3 * u)) * ih; };
+      auto acc = [&](double u) { return (2.0 * a2 + 6.0 * a3 * u) * ih2; };
+      double cand[4] = {0.0, 1.0, 0.0, 0.0};
+      const int nr = roots_in_unit_interval(3.0 * a3, 2.0 * a2, a1, cand + 2);
+      for (int c = 0; c < 2 + nr; ++c) {
+        const double v = pos(cand[c]);
+        if (v > limits_.q_max(j) + tol) report(LimitKind::Position, j, k, cand[c], v, limits_.q_max(j));
+        if (v < limits_.q_min(j) - tol) report(LimitKind::Position, j, k, cand[c], v, limits_.q_min(j));
+      }
+      double vc[3] = {0.0, 1.0, 0.0};
+      int nv = 2;
+      if (a3 != 0.0) {
+        const double u = -a2 / (3.0 * a3);
+        if (u > 0.0 && u < 1.0) vc[nv++] = u;
+      }
+      for (int c = 0; c < nv; ++c) {
+        const double v = vel(vc[c]);
+        if (std::abs(v) > limits_.qd_max(j) + tol)
+          report(LimitKind::Velocity, j, k, vc[c], v, std::copysign(limits_.qd_max(j), v));
+      }
+      if (check_acceleration_) {
+        for (double u : {0.0, 1.0}) {
+          const double v = acc(u);
+          if (std::abs(v) > limits_.qdd_max(j) + tol)
+            report(LimitKind::Acceleration, j, k, u, v, std::copysign(limits_.qdd_max(j), v));
+        }
+      }
+    }
+  }
+}
+
+Result RigidizationSynthesizer::evaluate(double t, JointState& out) const noexcept {
+  if (out.q.size() != nj_ || out.qd.size() != nj_ || out.qdd.size() != nj_) return Result::ErrorInvalidInput;
+  return evaluate(t, out.q.data(), out.qd.data(), out.qdd.data());
+}
+
+Result RigidizationSynthesizer::evaluate(double t, double* q, double* qd, double* qdd) const noexcept {
+  if (!started_) return Result::ErrorNotStarted;
+  if (!std::isfinite(t)) return Result::ErrorInvalidInput;
+  const double tau = t - t_ri_;
+  if (tau < 0.0) return Result::ErrorOutOfRange;
+  if (tau > duration_) {
+    for (int j = 0; j < nj_; ++j) {
+      if (q) q[j] = q_final_(j);
+      if (qd) qd[j] = 0.0;
+      if (qdd) qdd[j] = 0.0;
+    }
+    return state_ == Result::Ok ? Result::Finished : state_;
+  }
+  const double s = tau / h_;
+  int k = static_cast<int>(s);
+  if (k > spans_ - 1) k = spans_ - 1;
+  const double u = s - k;
+  const double ih = 1.0 / h_;
+  const double* c = coeffs_.data() + static_cast<Eigen::Index>(k) * nj_ * 4;
+  for (int j = 0; j < nj_; ++j, c += 4) {
+    if (q) q[j] = c[0] + u * (c[1] + u * (c[2] + u * c[3]));
+    if (qd) qd[j] = (c[1] + u * (2.0 * c[2] + 3.0 * c[3] * u)) * ih;
+    if (qdd) qdd[j] = (2.0 * c[2] + 6.0 * c[3] * u) * ih * ih;
+  }
+  return state_;
+}
+
+}  // namespace tumblegrasp::synthesizer
