@@ -1,0 +1,18 @@
+find_package(SUNDIALS REQUIRED)
+
+tumblegrasp_add_test(test_dynamics
+  SOURCES algorithms_test.cpp free_floating_test.cpp target_test.cpp payload_test.cpp urdf_test.cpp
+  LIBS tumblegrasp::dynamics SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared)
+
+# The no-allocation proof compiles the dynamics sources itself, without NDEBUG and with
+# EIGEN_RUNTIME_NO_MALLOC, so Eigen's allocation assertions are live in every translation unit.
+find_package(urdfdom REQUIRED)
+add_executable(test_dynamics_no_allocation no_allocation_test.cpp ${TUMBLEGRASP_DYNAMICS_SOURCES})
+target_include_directories(test_dynamics_no_allocation PRIVATE ${PROJECT_SOURCE_DIR}/dynamics/include)
+target_link_libraries(test_dynamics_no_allocation PRIVATE Eigen3::Eigen tumblegrasp::core
+  urdfdom::urdfdom_model SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared GTest::gtest GTest::gtest_main)
+target_compile_definitions(test_dynamics_no_allocation PRIVATE EIGEN_RUNTIME_NO_MALLOC
+  TUMBLEGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TUMBLEGRASP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+target_compile_options(test_dynamics_no_allocation PRIVATE -UNDEBUG)
+target_compile_features(test_dynamics_no_allocation PRIVATE cxx_std_20)
+gtest_discover_tests(test_dynamics_no_allocation DISCOVERY_TIMEOUT 60)

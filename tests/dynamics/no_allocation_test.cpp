@@ -1,0 +1,90 @@
+// Proves that the Data-based calls allocate nothing after Data is built: a replaced global
+// operator new counts heap allocations, and Eigen's EIGEN_RUNTIME_NO_MALLOC check (this executable
+// is built without NDEBUG, see CMakeLists.txt) aborts on any Eigen allocation.
+#ifndef EIGEN_RUNTIME_NO_MALLOC
+#error "this test must be built with EIGEN_RUNTIME_NO_MALLOC"
+#endif
+#ifdef NDEBUG
+#error "this test must be built without NDEBUG (Eigen's malloc check is an assertion)"
+#endif
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "test_support.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new(std::size_t n, std::align_val_t a) {
+  ++g_allocations;
+  if (void* p = std::aligned_alloc(static_cast<std::size_t>(a), (n + static_cast<std::size_t>(a) - 1) & ~(static_cast<std::size_t>(a) - 1))) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+namespace tumblegrasp::test {
+namespace {
+
+using namespace dynamics;
+
+TEST(NoAllocation, DataBasedCallsAllocateNothing) {
+  const Model& model = default_chaser();
+  Data data(model);
+  const int ee = model.frame_id("camera");
+  std::mt19937 rng(1);
+  const SE3 H = random_pose(rng);
+  const Eigen::VectorXd q = random_q(model, rng);
+  const Eigen::VectorXd nu = random_vector(model.nv(), 0.3, rng);
+  const Eigen::VectorXd a = random_vector(model.nv(), 0.3, rng);
+  const Eigen::VectorXd qd = nu.tail(model.n_joints);
+  const Eigen::Matrix<double, 6, 1> L = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::Matrix<double, 6, 1> twist;
+  double energy = 0.0;
+
+  // Sanity: the counter sees allocations.
+  const long before_probe = g_allocations.load();
+  ::operator delete(::operator new(16));  // a direct call cannot be elided
+  ASSERT_EQ(g_allocations.load(), before_probe + 1);
+
+  const long before = g_allocations.load();
+  Eigen::internal::set_is_malloc_allowed(false);
+  for (int k = 0; k < 3; ++k) {
+    forward_kinematics(model, data, H, q);
+    crba(model, data);
+    rnea(model, data, nu, a);
+    nonlinear_effects(model, data, nu);
+    forward_dynamics(model, data, nu, a);
+    momentum(model, data, nu);
+    center_of_mass(model, data);
+    energy += kinetic_energy(model, data, nu);
+    frame_jacobian(model, data, ee);
+    generalized_jacobian(model, data, ee);
+    dynamically_consistent_pinv(model, data);
+    base_twist_from_momentum(model, data, L, qd, twist);
+  }
+  Eigen::internal::set_is_malloc_allowed(true);
+  EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_GT(energy, 0.0);
+  EXPECT_TRUE(data.J_g_pinv.allFinite());
+}
+
+}  // namespace
+}  // namespace tumblegrasp::test
