@@ -4,8 +4,10 @@
 
 #include <tumblegrasp/core/error.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 
 namespace tumblegrasp::synthesizer {
 namespace {
@@ -74,7 +76,7 @@ RigidizationSynthesizer::RigidizationSynthesizer(const RigidizationConfig& confi
   control_points_ = Eigen::MatrixXd::Zero(nj_, max_nb_ + 3);
   coeffs_ = Eigen::MatrixXd::Zero(4, static_cast<Eigen::Index>(max_nb_) * nj_);
   q_final_ = Eigen::VectorXd::Zero(nj_);
-  violated_.assign(static_cast<std::size_t>(nj_) * 3, 0);
+  per_.assign(static_cast<std::size_t>(nj_) * 3, LimitViolation{});
 }
 
 RigidizationInput RigidizationSynthesizer::make_input() const {
@@ -169,53 +171,85 @@ Result RigidizationSynthesizer::start(const RigidizationPlan& plan, const double
 }
 
 void RigidizationSynthesizer::run_limit_check() noexcept {
-  for (auto& f : violated_) f = 0;
+  for (auto& v : per_) v = LimitViolation{};
   check_ = LimitCheck{};
   const double tol = limits_.tolerance;
-  auto report = [&](LimitKind kind, int j, int k, double u, double value, double limit) {
-    unsigned char& flag = violated_[static_cast<std::size_t>(j) * 3 + static_cast<std::size_t>(kind)];
-    if (!flag) {
-      flag = 1;
-      ++check_.num_violations;
-    }
-    const double t = t_ri_ + (k + u) * h_;
-    if (!(check_.first.time <= t)) check_.first = LimitViolation{kind, j, t, value, limit};
-  };
   const double ih = 1.0 / h_, ih2 = ih * ih;
+
+  // Scans the candidates u (ascending, including every extremum of `value` on the span, so `value` is
+  // monotone between neighbours). excess(u) > 0 means violated; bound(v) is the limit v exceeds.
+  auto scan = [&](LimitKind kind, int j, int k, const double* cand, int n, auto&& value, auto&& excess,
+                  auto&& bound) {
+    LimitViolation& rec = per_[static_cast<std::size_t>(j) * 3 + static_cast<std::size_t>(kind)];
+    for (int c = 0; c < n; ++c) {
+      const double ex = excess(cand[c]);
+      if (!(ex > 0.0)) continue;
+      if (rec.joint < 0) {
+        double start = cand[c];
+        if (c > 0 && !(excess(cand[c - 1]) > 0.0)) {
+          double lo = cand[c - 1], hi = cand[c];
+          for (int it = 0; it < 60; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            (excess(mid) > 0.0 ? hi : lo) = mid;
+          }
+          start = hi;
+        }
+        rec.kind = kind;
+        rec.joint = j;
+        rec.time = t_ri_ + (k + start) * h_;
+        ++check_.num_violations;
+      }
+      if (std::isnan(rec.value) || ex > std::abs(rec.value - rec.limit) - tol) {
+        const double v = value(cand[c]);
+        rec.value = v;
+        rec.limit = bound(v);
+        rec.peak_time = t_ri_ + (k + cand[c]) * h_;
+      }
+    }
+  };
+
   for (int k = 0; k < spans_; ++k) {
     for (int j = 0; j < nj_; ++j) {
       const auto a = coeffs_.col(static_cast<Eigen::Index>(k) * nj_ + j);
       const double a0 = a(0), a1 = a(1), a2 = a(2), a3 = a(3);
+      const double qmin = limits_.q_min(j), qmax = limits_.q_max(j), vmax = limits_.qd_max(j);
       auto pos = [&](double u) { return a0 + u * (a1 + u * (a2 + u * a3)); };
       auto vel = [&](double u) { return (a1 + u * (2.0 * a2 + 3.0 * a3 * u)) * ih; };
       auto acc = [&](double u) { return (2.0 * a2 + 6.0 * a3 * u) * ih2; };
-      double cand[4] = {0.0, 1.0, 0.0, 0.0};
-      const int nr = roots_in_unit_interval(3.0 * a3, 2.0 * a2, a1, cand + 2);
-      for (int c = 0; c < 2 + nr; ++c) {
-        const double v = pos(cand[c]);
-        if (v > limits_.q_max(j) + tol) report(LimitKind::Position, j, k, cand[c], v, limits_.q_max(j));
-        if (v < limits_.q_min(j) - tol) report(LimitKind::Position, j, k, cand[c], v, limits_.q_min(j));
-      }
-      double vc[3] = {0.0, 1.0, 0.0};
-      int nv = 2;
+
+      double cand[4];
+      double roots[2];
+      const int nr = roots_in_unit_interval(3.0 * a3, 2.0 * a2, a1, roots);
+      int n = 0;
+      cand[n++] = 0.0;
+      if (nr == 2 && roots[1] < roots[0]) std::swap(roots[0], roots[1]);
+      for (int r = 0; r < nr; ++r) cand[n++] = roots[r];
+      cand[n++] = 1.0;
+      scan(LimitKind::Position, j, k, cand, n, pos,
+           [&](double u) { const double v = pos(u); return std::max(v - qmax, qmin - v) - tol; },
+           [&](double v) { return v > qmax ? qmax : qmin; });
+
+      n = 0;
+      cand[n++] = 0.0;
       if (a3 != 0.0) {
         const double u = -a2 / (3.0 * a3);
-        if (u > 0.0 && u < 1.0) vc[nv++] = u;
+        if (u > 0.0 && u < 1.0) cand[n++] = u;
       }
-      for (int c = 0; c < nv; ++c) {
-        const double v = vel(vc[c]);
-        if (std::abs(v) > limits_.qd_max(j) + tol)
-          report(LimitKind::Velocity, j, k, vc[c], v, std::copysign(limits_.qd_max(j), v));
-      }
+      cand[n++] = 1.0;
+      scan(LimitKind::Velocity, j, k, cand, n, vel, [&](double u) { return std::abs(vel(u)) - vmax - tol; },
+           [&](double v) { return std::copysign(vmax, v); });
+
       if (check_acceleration_) {
-        for (double u : {0.0, 1.0}) {
-          const double v = acc(u);
-          if (std::abs(v) > limits_.qdd_max(j) + tol)
-            report(LimitKind::Acceleration, j, k, u, v, std::copysign(limits_.qdd_max(j), v));
-        }
+        const double amax = limits_.qdd_max(j);
+        cand[0] = 0.0;
+        cand[1] = 1.0;
+        scan(LimitKind::Acceleration, j, k, cand, 2, acc, [&](double u) { return std::abs(acc(u)) - amax - tol; },
+             [&](double v) { return std::copysign(amax, v); });
       }
     }
   }
+  for (const LimitViolation& v : per_)
+    if (v.joint >= 0 && !(check_.first.time <= v.time)) check_.first = v;
 }
 
 Result RigidizationSynthesizer::evaluate(double t, JointState& out) const noexcept {

@@ -14,7 +14,8 @@
 /// planned start velocity (so a measured state equal to the plan reproduces the plan exactly).
 /// It then checks every joint's position, velocity and (optionally) acceleration against the limits
 /// over the whole phase, exactly: each span is a cubic, so the extrema are at span ends and at
-/// the real roots of a quadratic (position) or a linear function (velocity).
+/// the real roots of a quadratic (position) or a linear function (velocity). No sampling grid is
+/// involved, so no excursion between samples can be missed.
 
 #include "tumblegrasp/synthesizer/entry.hpp"
 #include "tumblegrasp/synthesizer/result.hpp"
@@ -57,20 +58,23 @@ struct JointState {
 
 enum class LimitKind { Position = 0, Velocity = 1, Acceleration = 2 };
 
+/// One (joint, kind) pair that leaves its limit during the phase.
 struct LimitViolation {
   LimitKind kind = LimitKind::Position;
-  int joint = -1;    ///< 0-based joint index
-  double time = std::numeric_limits<double>::quiet_NaN();   ///< caller's clock (s), in [t_ri, t_ri + t_f3]
-  double value = std::numeric_limits<double>::quiet_NaN();  ///< the violating value (rad, rad/s, rad/s^2)
-  double limit = std::numeric_limits<double>::quiet_NaN();  ///< the limit it exceeds (signed bound)
+  int joint = -1;  ///< 0-based joint index; -1 = no violation
+  /// First time (s, caller's clock) at which the limit is exceeded: the start of the first
+  /// excursion, t_ri itself if the measured state already violates it (located to ~1e-15 of a span
+  /// by bisection on a piece where the value is monotone).
+  double time = std::numeric_limits<double>::quiet_NaN();
+  double peak_time = std::numeric_limits<double>::quiet_NaN();  ///< time of the largest excess (s)
+  double value = std::numeric_limits<double>::quiet_NaN();      ///< value there (rad, rad/s, rad/s^2)
+  double limit = std::numeric_limits<double>::quiet_NaN();      ///< the bound it exceeds (signed)
 };
 
 /// Outcome of the limit check of the last start().
 struct LimitCheck {
   int num_violations = 0;  ///< number of (joint, kind) pairs that leave their limits somewhere
-  /// The earliest violating extremum: the time of the peak of the first excursion beyond a limit
-  /// (t_ri itself if the measured state already violates one). Meaningful if num_violations > 0.
-  LimitViolation first;
+  LimitViolation first;    ///< the pair whose violation starts earliest (valid if num_violations > 0)
 };
 
 class RigidizationSynthesizer {
@@ -107,6 +111,9 @@ class RigidizationSynthesizer {
   Result evaluate(double t, double* q, double* qd, double* qdd) const noexcept;
 
   const LimitCheck& limit_check() const noexcept { return check_; }
+  /// Every (joint, kind) record of the last check, index 3 * joint + kind; joint == -1 where the
+  /// limit holds.
+  const std::vector<LimitViolation>& violations() const noexcept { return per_; }
   bool started() const noexcept { return started_; }
   double start_time() const noexcept { return t_ri_; }   ///< t_ri (s)
   double end_time() const noexcept { return t_ri_ + duration_; }  ///< t_ri + t_f3 (s)
@@ -131,7 +138,7 @@ class RigidizationSynthesizer {
   int spans_ = 0;
   double t_ri_ = 0.0, duration_ = 0.0, h_ = 0.0;
   LimitCheck check_;
-  std::vector<unsigned char> violated_;  // nj x 3 flags, counted into check_.num_violations
+  std::vector<LimitViolation> per_;  // nj x 3 records of the last check
 };
 
 }  // namespace tumblegrasp::synthesizer
