@@ -89,7 +89,9 @@ int tg_table_create(size_t key_dim, size_t num_joints, const tg_entry_desc* entr
       spec.names.clear();
       spec.units.clear();
       for (std::size_t d = 0; d < key_dim; ++d) {
-        spec.names.push_back("k" + std::to_string(d));
+        std::string name = "k";  // (not "k" + to_string: GCC 12 -O3 emits a false -Wrestrict there)
+        name += std::to_string(d);
+        spec.names.push_back(std::move(name));
         spec.units.push_back("SI");
       }
     }
@@ -237,6 +239,7 @@ int tg_synthesizer_start(tg_synthesizer* s, const tg_selection* sel, const doubl
     violation->kind = static_cast<int>(c.first.kind);
     violation->joint = c.first.joint;
     violation->time = c.first.time;
+    violation->peak_time = c.first.peak_time;
     violation->value = c.first.value;
     violation->limit = c.first.limit;
   }

@@ -87,10 +87,12 @@ typedef struct tg_limit_violation {
   int num_violations; /* (joint, kind) pairs beyond their limits; 0 = none */
   int kind;           /* 0 position, 1 velocity, 2 acceleration */
   int joint;          /* 0-based */
-  double time;        /* s, caller's clock */
-  double value;       /* rad, rad/s or rad/s^2 */
-  double limit;
+  double time;        /* s, caller's clock: first time the limit is exceeded (start of the excursion) */
+  double peak_time;   /* s, time of the largest excess */
+  double value;       /* at peak_time: rad, rad/s or rad/s^2 */
+  double limit;       /* the bound value exceeds (signed) */
 } tg_limit_violation;
+/* The earliest-starting violation of the last start (see LimitCheck in rigidization.hpp). */
 
 /* Name of a status code; never null. */
 const char* tg_status_string(int status);
