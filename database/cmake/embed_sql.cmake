@@ -1,0 +1,15 @@
+# cmake -DIN=<schema.sql> -DOUT=<file.cpp> -P embed_sql.cmake
+# Compiles the schema DDL into the library, so an installed library needs no source tree.
+file(READ ${IN} text)
+string(FIND "${text}" ")tgsql\"" clash)
+if(NOT clash EQUAL -1)
+  message(FATAL_ERROR "${IN} contains the raw-string delimiter )tgsql\"")
+endif()
+set(content "// Generated from schemas/database.sql by database/cmake/embed_sql.cmake; do not edit.\n")
+string(APPEND content "namespace tumblegrasp::database::detail {\n")
+string(APPEND content "extern const char* const kSchemaSql;\n")
+string(APPEND content "const char* const kSchemaSql = R\"tgsql(${text})tgsql\";\n")
+string(APPEND content "}  // namespace tumblegrasp::database::detail\n")
+file(WRITE ${OUT}.tmp "${content}")
+file(COPY_FILE ${OUT}.tmp ${OUT} ONLY_IF_DIFFERENT)
+file(REMOVE ${OUT}.tmp)

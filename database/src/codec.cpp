@@ -1,0 +1,471 @@
+#include "codec.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <limits>
+
+namespace tumblegrasp::database::detail {
+
+namespace sy = synthesizer;
+
+void Hasher::bytes(const void* data, std::size_t n) noexcept {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (std::size_t i = 0; i < n; ++i) {
+    h_ ^= p[i];
+    h_ *= 1099511628211ull;
+  }
+}
+
+void Hasher::i64(std::int64_t v) noexcept {
+  unsigned char b[8];
+  const auto u = static_cast<std::uint64_t>(v);
+  for (int i = 0; i < 8; ++i) b[i] = static_cast<unsigned char>(u >> (8 * i));
+  bytes(b, 8);
+}
+
+void Hasher::f64(double v) noexcept { i64(std::bit_cast<std::int64_t>(v)); }
+
+void Hasher::field(const void* data, std::size_t n) noexcept {
+  i64(static_cast<std::int64_t>(n));
+  bytes(data, n);
+}
+
+namespace {
+
+// --- little-endian float64 arrays
+
+void put_f64(Bytes& out, double v) {
+  const auto u = std::bit_cast<std::uint64_t>(v);
+  for (int i = 0; i < 8; ++i) out.push_back(static_cast<unsigned char>(u >> (8 * i)));
+}
+
+double get_f64(const unsigned char* p) noexcept {
+  std::uint64_t u = 0;
+  for (int i = 0; i < 8; ++i) u |= static_cast<std::uint64_t>(p[i]) << (8 * i);
+  return std::bit_cast<double>(u);
+}
+
+template <typename M>
+Bytes pack(const M& m) {
+  Bytes out;
+  out.reserve(static_cast<std::size_t>(m.size()) * 8);
+  for (Eigen::Index c = 0; c < m.cols(); ++c)
+    for (Eigen::Index r = 0; r < m.rows(); ++r) put_f64(out, m(r, c));
+  return out;
+}
+
+// Unpacks a column-major rows x cols matrix; a size mismatch is reported, not thrown.
+template <typename M>
+void unpack(const Bytes& b, Eigen::Index rows, Eigen::Index cols, M& out, const char* name,
+            std::vector<std::string>& problems) {
+  const auto expected = static_cast<std::size_t>(rows * cols) * 8;
+  if (rows < 0 || cols < 0 || b.size() != expected) {
+    problems.push_back(std::string(name) + ": BLOB has " + std::to_string(b.size()) + " bytes, expected " +
+                       std::to_string(rows) + " x " + std::to_string(cols) + " float64 = " +
+                       std::to_string(expected));
+    return;
+  }
+  out.resize(rows, cols);
+  const unsigned char* p = b.data();
+  for (Eigen::Index c = 0; c < cols; ++c)
+    for (Eigen::Index r = 0; r < rows; ++r, p += 8) out(r, c) = get_f64(p);
+}
+
+const char* const kArrayNames[kNumArrays] = {
+    "approach_t",         "approach_position", "approach_quaternion", "approach_twist", "approach_q",
+    "approach_qd",        "tracking_t",        "tracking_position",   "tracking_quaternion",
+    "tracking_twist",     "tracking_q",        "tracking_qd",         "rigid_q_start",
+    "rigid_qd_start",     "rigid_parameters"};
+
+const char* const kStatsNames[kNumStatsInts] = {
+    "solver_iterations",      "approach_solver_status", "approach_iterations", "tracking_solver_status",
+    "tracking_iterations",    "rigid_solver_status",    "rigid_iterations",    "ms_starts",
+    "ms_feasible_starts",     "ms_best_start",          "ms_distinct_minima"};
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+// Shared rule for the joint dimension: the rigidization plan's rows, else the references' rows.
+std::int64_t joints_of(const sy::Entry& e) {
+  Eigen::Index nj = e.rigidization.parameters.rows();
+  nj = std::max({nj, e.rigidization.q_start.size(), e.rigidization.qd_start.size(), e.approach.q.rows(),
+                 e.tracking.q.rows()});
+  return nj;
+}
+
+}  // namespace
+
+const std::string& entry_columns() {
+  static const std::string cols = [] {
+    std::string s =
+        "grid_index, status, seed, key_dim, key, cost, max_violation, wall_time_s, t_f1, t_f2, t_f3";
+    for (const char* n : kStatsNames) s += std::string(", ") + n;
+    s += ", n_joints, n_approach, n_tracking, n_parameters, scalar_type, byte_order, scalars";
+    for (const char* n : kArrayNames) s += std::string(", ") + n;
+    s += ", checksum";
+    return s;
+  }();
+  return cols;
+}
+
+namespace {
+constexpr int kNumColumns = 11 + kNumStatsInts + 7 + kNumArrays + 1;
+}
+
+const std::string& insert_entry_sql() {
+  static const std::string sql = [] {
+    std::string s = "INSERT OR REPLACE INTO entry (" + entry_columns() + ") VALUES (";
+    for (int i = 0; i < kNumColumns; ++i) s += (i ? ", ?" : "?");
+    return s + ")";
+  }();
+  return sql;
+}
+
+std::int64_t EncodedEntry::compute_checksum() const noexcept {
+  Hasher h;
+  h.i64(grid_index);
+  h.i64(status);
+  h.i64(seed);
+  h.i64(key_dim);
+  h.field(key.data(), key.size());
+  for (auto v : stats) h.i64(v);
+  h.i64(n_joints);
+  h.i64(n_approach);
+  h.i64(n_tracking);
+  h.i64(n_parameters);
+  h.text(scalar_type);
+  h.text(byte_order);
+  h.field(scalars.data(), scalars.size());
+  for (const auto& a : arrays) h.field(a.data(), a.size());
+  return static_cast<std::int64_t>(h.value());
+}
+
+EncodedEntry encode(const sy::Entry& e) {
+  EncodedEntry r;
+  r.grid_index = e.grid_index;
+  r.status = static_cast<std::int64_t>(e.status);
+  r.seed = static_cast<std::int64_t>(e.seed);
+  r.key_dim = e.key.size();
+  r.key = pack(e.key);
+  r.cost = e.cost;
+  r.max_violation = e.max_constraint_violation;
+  r.wall_time_s = e.wall_time_s;
+  r.t_f1 = e.phases.t_f1;
+  r.t_f2 = e.phases.t_f2;
+  r.t_f3 = e.phases.t_f3;
+  r.stats = {e.solver_iterations,
+             e.approach_stats.solver_status,
+             e.approach_stats.iterations,
+             e.tracking_stats.solver_status,
+             e.tracking_stats.iterations,
+             e.rigidization_stats.solver_status,
+             e.rigidization_stats.iterations,
+             e.multistart.starts,
+             e.multistart.feasible_starts,
+             e.multistart.best_start,
+             e.multistart.distinct_minima};
+  r.n_joints = joints_of(e);
+  r.n_approach = e.approach.num_samples();
+  r.n_tracking = e.tracking.num_samples();
+  r.n_parameters = e.rigidization.parameters.cols();
+  r.scalar_type = "float64";
+  r.byte_order = "little";
+  for (double v : {e.cost, e.max_constraint_violation, e.wall_time_s, e.approach_stats.cost,
+                   e.approach_stats.max_constraint_violation, e.approach_stats.wall_time_s, e.tracking_stats.cost,
+                   e.tracking_stats.max_constraint_violation, e.tracking_stats.wall_time_s,
+                   e.rigidization_stats.cost, e.rigidization_stats.max_constraint_violation,
+                   e.rigidization_stats.wall_time_s, e.target.mass, e.target.principal_inertia.x(),
+                   e.target.principal_inertia.y(), e.target.principal_inertia.z(), e.phases.t_f1, e.phases.t_f2,
+                   e.phases.t_f3, e.rigidization.duration})
+    put_f64(r.scalars, v);
+  const sy::SampledReference* refs[2] = {&e.approach, &e.tracking};
+  for (int p = 0; p < 2; ++p) {
+    const auto& ref = *refs[p];
+    r.arrays[6 * p + 0] = pack(ref.t);
+    r.arrays[6 * p + 1] = pack(ref.position_ge);
+    r.arrays[6 * p + 2] = pack(ref.quaternion_ge_wxyz);
+    r.arrays[6 * p + 3] = pack(ref.twist_ge);
+    r.arrays[6 * p + 4] = pack(ref.q);
+    r.arrays[6 * p + 5] = pack(ref.qd);
+  }
+  r.arrays[12] = pack(e.rigidization.q_start);
+  r.arrays[13] = pack(e.rigidization.qd_start);
+  r.arrays[14] = pack(e.rigidization.parameters);
+  r.checksum = r.compute_checksum();
+  return r;
+}
+
+void bind(Statement& s, const EncodedEntry& r) {
+  int i = 1;
+  s.bind(i++, r.grid_index);
+  s.bind(i++, r.status);
+  s.bind(i++, r.seed);
+  s.bind(i++, r.key_dim);
+  s.bind_blob(i++, r.key);
+  for (double v : {r.cost, r.max_violation, r.wall_time_s, r.t_f1, r.t_f2, r.t_f3}) s.bind(i++, v);
+  for (auto v : r.stats) s.bind(i++, v);
+  for (auto v : {r.n_joints, r.n_approach, r.n_tracking, r.n_parameters}) s.bind(i++, v);
+  s.bind(i++, std::string_view(r.scalar_type));
+  s.bind(i++, std::string_view(r.byte_order));
+  s.bind_blob(i++, r.scalars);
+  for (const auto& a : r.arrays) s.bind_blob(i++, a);
+  s.bind(i++, r.checksum);
+}
+
+EncodedEntry read_row(const Statement& s, const std::string& path) {
+  EncodedEntry r;
+  int i = 0;
+  std::string bad;
+  auto integer = [&](const char* name) {
+    if (s.column_type(i) != SQLITE_INTEGER && bad.empty()) bad = name;
+    return s.column_int(i++);
+  };
+  auto blob = [&](const char* name) {
+    if (s.column_type(i) != SQLITE_BLOB && bad.empty()) bad = name;
+    const auto b = s.column_blob(i++);
+    return Bytes(b.begin(), b.end());
+  };
+  auto text = [&](const char* name) {
+    if (s.column_type(i) != SQLITE_TEXT && bad.empty()) bad = name;
+    return s.column_text(i++);
+  };
+  auto real = [&](const char* name) {
+    const int t = s.column_type(i);
+    if (t != SQLITE_FLOAT && t != SQLITE_INTEGER && t != SQLITE_NULL && bad.empty()) bad = name;
+    return s.column_double(i++);
+  };
+  r.grid_index = integer("grid_index");
+  r.status = integer("status");
+  r.seed = integer("seed");
+  r.key_dim = integer("key_dim");
+  r.key = blob("key");
+  r.cost = real("cost");
+  r.max_violation = real("max_violation");
+  r.wall_time_s = real("wall_time_s");
+  r.t_f1 = real("t_f1");
+  r.t_f2 = real("t_f2");
+  r.t_f3 = real("t_f3");
+  for (int k = 0; k < kNumStatsInts; ++k) r.stats[static_cast<std::size_t>(k)] = integer(kStatsNames[k]);
+  r.n_joints = integer("n_joints");
+  r.n_approach = integer("n_approach");
+  r.n_tracking = integer("n_tracking");
+  r.n_parameters = integer("n_parameters");
+  r.scalar_type = text("scalar_type");
+  r.byte_order = text("byte_order");
+  r.scalars = blob("scalars");
+  for (int k = 0; k < kNumArrays; ++k) r.arrays[static_cast<std::size_t>(k)] = blob(kArrayNames[k]);
+  r.checksum = integer("checksum");
+  if (!bad.empty())
+    throw Error(path + ": entry grid_index " + std::to_string(r.grid_index) + ": column '" + bad +
+                    "' has the wrong SQL type (corrupt database)",
+                ErrorKind::Data);
+  return r;
+}
+
+sy::Entry decode(const EncodedEntry& r, std::vector<std::string>& problems) {
+  sy::Entry e;
+  const std::size_t before = problems.size();
+  if (r.compute_checksum() != r.checksum) {
+    char buf[80];
+    std::snprintf(buf, sizeof buf, "checksum: stored %016llx, content hashes to %016llx",
+                  static_cast<unsigned long long>(r.checksum),
+                  static_cast<unsigned long long>(r.compute_checksum()));
+    problems.push_back(std::string(buf) + " (the row was altered or corrupted)");
+  }
+  if (r.scalar_type != "float64") problems.push_back("scalar_type: '" + r.scalar_type + "', expected 'float64'");
+  if (r.byte_order != "little") problems.push_back("byte_order: '" + r.byte_order + "', expected 'little'");
+  if (problems.size() != before) return e;
+
+  constexpr std::int64_t kMaxDim = 1 << 24;  // far above any real entry; guards against absurd sizes
+  auto dim_ok = [&](std::int64_t v, const char* name) {
+    if (v < 0 || v > kMaxDim) {
+      problems.push_back(std::string(name) + ": " + std::to_string(v) + " is not a valid dimension");
+      return false;
+    }
+    return true;
+  };
+  if (!(dim_ok(r.key_dim, "key_dim") & dim_ok(r.n_joints, "n_joints") & dim_ok(r.n_approach, "n_approach") &
+        dim_ok(r.n_tracking, "n_tracking") & dim_ok(r.n_parameters, "n_parameters")))
+    return e;
+  auto int32 = [&](std::int64_t v, const char* name) {
+    if (v < std::numeric_limits<std::int32_t>::min() || v > std::numeric_limits<std::int32_t>::max())
+      problems.push_back(std::string(name) + ": " + std::to_string(v) + " does not fit in 32 bits");
+    return static_cast<std::int32_t>(v);
+  };
+
+  e.grid_index = r.grid_index;
+  if (r.status < 0 || r.status > 4)
+    problems.push_back("status: " + std::to_string(r.status) + " is not an EntryStatus (0..4)");
+  e.status = static_cast<sy::EntryStatus>(r.status);
+  e.seed = static_cast<std::uint64_t>(r.seed);
+  unpack(r.key, r.key_dim, 1, e.key, "key", problems);
+  e.solver_iterations = int32(r.stats[0], kStatsNames[0]);
+  e.approach_stats.solver_status = int32(r.stats[1], kStatsNames[1]);
+  e.approach_stats.iterations = int32(r.stats[2], kStatsNames[2]);
+  e.tracking_stats.solver_status = int32(r.stats[3], kStatsNames[3]);
+  e.tracking_stats.iterations = int32(r.stats[4], kStatsNames[4]);
+  e.rigidization_stats.solver_status = int32(r.stats[5], kStatsNames[5]);
+  e.rigidization_stats.iterations = int32(r.stats[6], kStatsNames[6]);
+  e.multistart.starts = int32(r.stats[7], kStatsNames[7]);
+  e.multistart.feasible_starts = int32(r.stats[8], kStatsNames[8]);
+  e.multistart.best_start = int32(r.stats[9], kStatsNames[9]);
+  e.multistart.distinct_minima = int32(r.stats[10], kStatsNames[10]);
+
+  if (r.scalars.size() != 8 * kNumScalars) {
+    problems.push_back("scalars: BLOB has " + std::to_string(r.scalars.size()) + " bytes, expected " +
+                       std::to_string(8 * kNumScalars));
+  } else {
+    double v[kNumScalars];
+    for (int k = 0; k < kNumScalars; ++k) v[k] = get_f64(r.scalars.data() + 8 * k);
+    e.cost = v[0];
+    e.max_constraint_violation = v[1];
+    e.wall_time_s = v[2];
+    sy::SolveStats* st[3] = {&e.approach_stats, &e.tracking_stats, &e.rigidization_stats};
+    for (int p = 0; p < 3; ++p) {
+      st[p]->cost = v[3 + 3 * p];
+      st[p]->max_constraint_violation = v[4 + 3 * p];
+      st[p]->wall_time_s = v[5 + 3 * p];
+    }
+    e.target.mass = v[12];
+    e.target.principal_inertia = Eigen::Vector3d(v[13], v[14], v[15]);
+    e.phases = {v[16], v[17], v[18]};
+    e.rigidization.duration = v[19];
+  }
+
+  const Eigen::Index nj = r.n_joints;
+  sy::SampledReference* refs[2] = {&e.approach, &e.tracking};
+  const Eigen::Index ns[2] = {r.n_approach, r.n_tracking};
+  for (int p = 0; p < 2; ++p) {
+    auto& ref = *refs[p];
+    const Eigen::Index n = ns[p];
+    const Eigen::Index qrows = n > 0 ? nj : 0;  // empty joint arrays decode as 0 x 0
+    const auto* a = &r.arrays[static_cast<std::size_t>(6 * p)];
+    unpack(a[0], n, 1, ref.t, kArrayNames[6 * p + 0], problems);
+    unpack(a[1], 3, n, ref.position_ge, kArrayNames[6 * p + 1], problems);
+    unpack(a[2], 4, n, ref.quaternion_ge_wxyz, kArrayNames[6 * p + 2], problems);
+    unpack(a[3], 6, n, ref.twist_ge, kArrayNames[6 * p + 3], problems);
+    if (n > 0 || (a[4].empty() && a[5].empty())) {
+      unpack(a[4], qrows, n, ref.q, kArrayNames[6 * p + 4], problems);
+      unpack(a[5], qrows, n, ref.qd, kArrayNames[6 * p + 5], problems);
+    } else {
+      problems.push_back(std::string(kArrayNames[6 * p + 4]) + ": non-empty BLOB for 0 samples");
+    }
+  }
+  unpack(r.arrays[12], nj, 1, e.rigidization.q_start, kArrayNames[12], problems);
+  unpack(r.arrays[13], nj, 1, e.rigidization.qd_start, kArrayNames[13], problems);
+  unpack(r.arrays[14], r.n_parameters > 0 ? nj : 0, r.n_parameters, e.rigidization.parameters, kArrayNames[14],
+         problems);
+  return e;
+}
+
+std::vector<std::string> entry_problems(const sy::Entry& e, const GridSpec& grid) {
+  std::vector<std::string> out = sy::find_problems(e, grid.dimensions());
+  if (e.grid_index < 0 || e.grid_index >= grid.size()) {
+    out.push_back("grid_index: " + std::to_string(e.grid_index) + " is outside the grid [0, " +
+                  std::to_string(grid.size()) + ")");
+  } else if (static_cast<std::size_t>(e.key.size()) == grid.dimensions() && e.key.allFinite()) {
+    const Eigen::VectorXd node = grid.key(e.grid_index);
+    for (std::size_t d = 0; d < grid.dimensions(); ++d) {
+      const double spacing = grid.counts[d] > 1 ? (grid.upper[d] - grid.lower[d]) / double(grid.counts[d] - 1) : 0.0;
+      const double tol = 1e-9 * std::max({spacing, std::abs(grid.lower[d]), std::abs(grid.upper[d])});
+      const auto i = static_cast<Eigen::Index>(d);
+      if (!(std::abs(e.key(i) - node(i)) <= tol))
+        out.push_back("key[" + std::to_string(d) + "] (" + grid.key_spec.names[d] + "): " + num(e.key(i)) +
+                      ", expected the grid node value " + num(node(i)) + " of grid_index " +
+                      std::to_string(e.grid_index));
+    }
+  }
+  // Shapes must agree with one joint count (rigidization rows), so the row encoding is exact.
+  const std::int64_t nj = joints_of(e);
+  auto rows_ok = [&](Eigen::Index rows, Eigen::Index size, const char* name) {
+    if (rows != nj && size != 0)
+      out.push_back(std::string(name) + ": has " + std::to_string(rows) + " rows, expected n_joints = " +
+                    std::to_string(nj));
+  };
+  rows_ok(e.approach.q.rows(), e.approach.q.size(), "approach.q");
+  rows_ok(e.approach.qd.rows(), e.approach.qd.size(), "approach.qd");
+  rows_ok(e.tracking.q.rows(), e.tracking.q.size(), "tracking.q");
+  rows_ok(e.tracking.qd.rows(), e.tracking.qd.size(), "tracking.qd");
+  rows_ok(e.rigidization.parameters.rows(), e.rigidization.parameters.size(), "rigidization.parameters");
+  if (e.rigidization.q_start.size() != nj || e.rigidization.qd_start.size() != nj)
+    out.push_back("rigidization.q_start/qd_start: have " + std::to_string(e.rigidization.q_start.size()) + "/" +
+                  std::to_string(e.rigidization.qd_start.size()) + " values, expected n_joints = " +
+                  std::to_string(nj));
+  const sy::SampledReference* refs[2] = {&e.approach, &e.tracking};
+  for (const auto* ref : refs) {
+    const Eigen::Index n = ref->t.size();
+    if (ref->position_ge.cols() != n || ref->quaternion_ge_wxyz.cols() != n || ref->twist_ge.cols() != n ||
+        ref->q.cols() != n || ref->qd.cols() != n) {
+      out.push_back(std::string(ref == &e.approach ? "approach" : "tracking") +
+                    ": arrays have different sample counts");
+    }
+  }
+
+  // Status consistency.
+  const auto& ms = e.multistart;
+  if (ms.starts < 0 || ms.feasible_starts < 0 || ms.feasible_starts > ms.starts)
+    out.push_back("multistart: expected 0 <= feasible_starts <= starts, got feasible_starts = " +
+                  std::to_string(ms.feasible_starts) + ", starts = " + std::to_string(ms.starts));
+  if (ms.best_start < -1 || (ms.best_start >= 0 && ms.best_start >= ms.starts))
+    out.push_back("multistart.best_start: " + std::to_string(ms.best_start) + ", expected -1 or in [0, starts = " +
+                  std::to_string(ms.starts) + ")");
+  if (ms.distinct_minima < 0 || ms.distinct_minima > ms.feasible_starts)
+    out.push_back("multistart.distinct_minima: " + std::to_string(ms.distinct_minima) +
+                  ", expected in [0, feasible_starts = " + std::to_string(ms.feasible_starts) + "]");
+  if (e.solver_iterations < 0 || e.approach_stats.iterations < 0 || e.tracking_stats.iterations < 0 ||
+      e.rigidization_stats.iterations < 0)
+    out.push_back("iterations: negative iteration count");
+  if (sy::is_usable(e.status)) {
+    if (!std::isfinite(e.cost))
+      out.push_back("cost: " + num(e.cost) + ", a usable entry needs a finite cost");
+    if (!(std::isfinite(e.max_constraint_violation) && e.max_constraint_violation >= 0.0))
+      out.push_back("max_constraint_violation: " + num(e.max_constraint_violation) +
+                    ", a usable entry needs a finite value >= 0");
+    if (ms.starts > 0 && (ms.feasible_starts < 1 || ms.best_start < 0))
+      out.push_back("multistart: a usable entry from " + std::to_string(ms.starts) +
+                    " starts needs feasible_starts >= 1 and best_start >= 0");
+  } else {
+    if (ms.feasible_starts != 0)
+      out.push_back("multistart.feasible_starts: " + std::to_string(ms.feasible_starts) + " for status " +
+                    sy::to_string(e.status) + ", expected 0 (an entry with a feasible start is usable)");
+    if (e.status == sy::EntryStatus::NotSolved && ms.starts != 0)
+      out.push_back("multistart.starts: " + std::to_string(ms.starts) + " for status NotSolved, expected 0");
+  }
+  return out;
+}
+
+void append_copy_problems(const EncodedEntry& r, const sy::Entry& e, std::vector<std::string>& problems) {
+  auto same = [](double copy, double exact) {
+    return (std::isnan(copy) && std::isnan(exact)) || copy == exact;  // == also equates -0 and +0
+  };
+  const std::pair<const char*, std::pair<double, double>> pairs[] = {
+      {"cost", {r.cost, e.cost}},
+      {"max_violation", {r.max_violation, e.max_constraint_violation}},
+      {"wall_time_s", {r.wall_time_s, e.wall_time_s}},
+      {"t_f1", {r.t_f1, e.phases.t_f1}},
+      {"t_f2", {r.t_f2, e.phases.t_f2}},
+      {"t_f3", {r.t_f3, e.phases.t_f3}}};
+  for (const auto& [name, v] : pairs)
+    if (!same(v.first, v.second))
+      problems.push_back(std::string(name) + ": REAL column " + num(v.first) + " differs from the exact value " +
+                         num(v.second) + " in 'scalars'");
+}
+
+std::string utc_now_iso8601() {
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+}  // namespace tumblegrasp::database::detail

@@ -1,0 +1,99 @@
+#include "codec.hpp"
+#include "sqlite.hpp"
+#include "tumblegrasp/database/database.hpp"
+
+#include <Eigen/Core>
+
+namespace tumblegrasp::database {
+
+namespace sy = synthesizer;
+
+namespace detail {
+Progress read_progress(Connection& db, const GridSpec& grid);
+}
+
+namespace {
+
+Metadata prepared(Metadata m, const std::string& path) {
+  const auto problems = m.grid.problems();
+  if (!problems.empty()) throw Error(path + ": cannot create the database: " + problems.front(), ErrorKind::Usage);
+  if (m.scenario.signature.empty())
+    throw Error(path + ": cannot create the database: the scenario signature is empty", ErrorKind::Usage);
+  for (auto& v : m.grid.lower) v += 0.0;  // -0.0 -> +0.0: SQLite REAL does not keep the sign of zero
+  for (auto& v : m.grid.upper) v += 0.0;
+  if (m.code_version.empty()) m.code_version = code_version();
+  m.dependencies.emplace("sqlite", sqlite3_libversion());
+  m.dependencies.emplace("eigen", std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) +
+                                      "." + std::to_string(EIGEN_MINOR_VERSION));
+#if defined(__clang__)
+  m.dependencies.emplace("compiler", "clang " __clang_version__);
+#elif defined(__GNUC__)
+  m.dependencies.emplace("compiler", "gcc " __VERSION__);
+#endif
+  m.schema_version = kSchemaVersion;
+  return m;
+}
+
+}  // namespace
+
+namespace detail {
+
+std::unique_ptr<Connection> open_for_writing(const std::string& path, Metadata& metadata, const WriterOptions& options) {
+  metadata = prepared(metadata, path);
+  auto db = std::make_unique<Connection>(path, Connection::Mode::ReadWriteCreate, options.busy_timeout_ms);
+  // Identity first, so that nothing is changed in a file that is not ours.
+  bool fresh = false;
+  check_identity(*db, fresh);
+  // Changing the journal mode needs a brief exclusive lock; the busy timeout covers racing writers.
+  {
+    Statement s(*db, "PRAGMA journal_mode=WAL", "switching to WAL");
+    if (!s.step() || s.column_text(0) != "wal")
+      throw Error(path + ": cannot switch the database to WAL mode (got '" + s.column_text(0) + "')", ErrorKind::IO);
+  }
+  db->exec("PRAGMA synchronous=FULL", "setting synchronous");
+  Transaction tx(*db, "creating the database");
+  // Re-check inside the write lock: another process may have created the file meanwhile.
+  check_identity(*db, fresh);
+  if (fresh) {
+    metadata.created_utc = utc_now_iso8601();
+    db->exec(schema_sql(), "creating the schema");
+    write_metadata(*db, metadata);
+  } else {
+    const Metadata stored = read_metadata(*db);
+    check_same_origin(stored, metadata, path, "cannot add entries");
+    metadata = stored;  // the file's own record (creation time, versions of its creator)
+  }
+  tx.commit();
+  return db;
+}
+
+}  // namespace detail
+
+Writer::Writer(const std::string& path, const Metadata& metadata, WriterOptions options)
+    : path_(path), metadata_(metadata) {
+  db_ = detail::open_for_writing(path, metadata_, options);
+}
+
+Writer::~Writer() = default;
+Writer::Writer(Writer&&) noexcept = default;
+Writer& Writer::operator=(Writer&&) noexcept = default;
+
+void Writer::write(const sy::Entry& entry) {
+  const auto problems = detail::entry_problems(entry, metadata_.grid);
+  if (!problems.empty()) {
+    std::string msg = path_ + ": entry grid_index " + std::to_string(entry.grid_index) + " not written:";
+    for (const auto& p : problems) msg += "\n  " + p;
+    throw Error(msg, ErrorKind::Usage);
+  }
+  const detail::EncodedEntry row = detail::encode(entry);
+  const std::string what = "writing entry grid_index " + std::to_string(entry.grid_index);
+  detail::Transaction tx(*db_, what);
+  detail::Statement s(*db_, detail::insert_entry_sql(), what);
+  detail::bind(s, row);
+  s.step();
+  tx.commit();
+}
+
+Progress Writer::progress() const { return detail::read_progress(*db_, metadata_.grid); }
+
+}  // namespace tumblegrasp::database
