@@ -9,6 +9,7 @@ namespace tumblegrasp::synthesizer::detail {
 
 void KdTree::build(const double* points, std::size_t n, std::size_t dim) {
   if (n >= std::numeric_limits<std::uint32_t>::max()) throw std::length_error("KdTree: too many points");
+  if (dim > max_dim) throw std::length_error("KdTree: dimension above max_dim");
   dim_ = dim;
   index_.resize(n);
   std::iota(index_.begin(), index_.end(), 0u);
@@ -62,46 +63,47 @@ std::uint32_t KdTree::build_node(std::uint32_t begin, std::uint32_t end) {
   return id;
 }
 
-std::size_t KdTree::nearest(const double* q, double& dist2, std::size_t exclude) const noexcept {
-  struct Item {
-    std::uint32_t node;
-    double bound;  // lower bound of the squared distance to any point below `node`
-  };
-  Item stack[max_stack];
-  std::size_t top = 0;
-  double best = std::numeric_limits<double>::infinity();
-  std::size_t best_index = npos;
-  if (!nodes_.empty()) stack[top++] = {0u, 0.0};
-  while (top > 0) {
-    const Item it = stack[--top];
-    if (it.bound > best) continue;  // strict: an equal bound may still hold a tie with a smaller index
-    const Node& node = nodes_[it.node];
-    if (node.leaf) {
-      for (std::uint32_t i = node.begin; i < node.end; ++i) {
-        const std::size_t original = index_[i];
-        if (original == exclude) continue;
-        const double* p = &points_[static_cast<std::size_t>(i) * dim_];
-        double d2 = 0.0;
-        for (std::size_t d = 0; d < dim_; ++d) {
-          const double diff = q[d] - p[d];
-          d2 += diff * diff;
-        }
-        if (d2 < best || (d2 == best && original < best_index)) {
-          best = d2;
-          best_index = original;
-        }
+// Depth-first search with the incremental cell distance of Arya and Mount: off[d] is the offset of
+// the query from the current cell along d, rd the squared distance to the cell. Recursion depth is
+// the tree depth (< 40 for any 32-bit point count), so the stack use is bounded.
+void KdTree::search(std::uint32_t id, double rd, double* off, const double* q, Best& best) const noexcept {
+  const Node& node = nodes_[id];
+  if (node.leaf) {
+    for (std::uint32_t i = node.begin; i < node.end; ++i) {
+      const std::size_t original = index_[i];
+      if (original == best.exclude) continue;
+      const double* p = &points_[static_cast<std::size_t>(i) * dim_];
+      double d2 = 0.0;
+      for (std::size_t d = 0; d < dim_; ++d) {
+        const double diff = q[d] - p[d];
+        d2 += diff * diff;
       }
-      continue;
+      if (d2 < best.d2 || (d2 == best.d2 && original < best.index)) {
+        best.d2 = d2;
+        best.index = original;
+      }
     }
-    const double diff = q[node.dim] - node.split;
-    const std::uint32_t near = diff < 0.0 ? node.left : node.right;
-    const std::uint32_t far = diff < 0.0 ? node.right : node.left;
-    if (top + 2 > max_stack) continue;  // unreachable for any realistic size (see max_stack)
-    stack[top++] = {far, std::max(it.bound, diff * diff)};
-    stack[top++] = {near, it.bound};
+    return;
   }
-  dist2 = best;
-  return best_index;
+  const double diff = q[node.dim] - node.split;
+  search(diff < 0.0 ? node.left : node.right, rd, off, q, best);
+  const double old = off[node.dim];
+  const double far_rd = rd - old * old + diff * diff;
+  // The slack keeps the search exact under rounding of the incremental sum: a far point that ties
+  // with the best (and may win on index) is never pruned.
+  if (far_rd * (1.0 - 1e-12) <= best.d2) {
+    off[node.dim] = diff;
+    search(diff < 0.0 ? node.right : node.left, far_rd, off, q, best);
+    off[node.dim] = old;
+  }
+}
+
+std::size_t KdTree::nearest(const double* q, double& dist2, std::size_t exclude) const noexcept {
+  Best best{std::numeric_limits<double>::infinity(), npos, exclude};
+  double off[max_dim] = {};
+  if (!nodes_.empty() && dim_ <= max_dim) search(0u, 0.0, off, q, best);
+  dist2 = best.d2;
+  return best.index;
 }
 
 }  // namespace tumblegrasp::synthesizer::detail

@@ -34,10 +34,20 @@ class KdTree {
     std::uint32_t begin = 0, end = 0;   // point range in tree order (leaves)
     bool leaf = true;
   };
+  struct Best {
+    double d2;
+    std::size_t index;
+    std::size_t exclude;
+  };
   std::uint32_t build_node(std::uint32_t begin, std::uint32_t end);
+  void search(std::uint32_t node, double rd, double* off, const double* q, Best& best) const noexcept;
 
   static constexpr std::uint32_t leaf_size = 8;
-  static constexpr std::size_t max_stack = 128;  // depth <= log2(n / leaf_size) + 1 < 64 for any n
+
+ public:
+  static constexpr std::size_t max_dim = 16;  // build() rejects more (the Table key has at most 16)
+
+ private:
 
   std::size_t dim_ = 0;
   std::vector<double> points_;       // tree order, row-major
