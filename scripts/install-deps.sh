@@ -1,7 +1,17 @@
 #!/usr/bin/env bash
 # Installs every Debian package tumblegrasp needs to build, test, benchmark and plot.
 # Idempotent: when everything is present it only queries dpkg and exits.
+# Options:
+#   --with-dart  also install the optional DART group (reference benchmark, scripts/bench-dart.sh)
 set -euo pipefail
+
+with_dart=0
+for arg in "$@"; do
+  case "$arg" in
+    --with-dart) with_dart=1 ;;
+    *) echo "install-deps: unknown option '$arg' (known: --with-dart)" >&2; exit 2 ;;
+  esac
+done
 
 packages=(
   # toolchain (a fresh Debian machine has none of these)
@@ -22,6 +32,12 @@ packages=(
   # plotting
   python3 python3-numpy python3-matplotlib
 )
+
+# Optional: DART 6.12 and its URDF loader, only for bench/dynamics/bench_dynamics_dart.cpp.
+dart_packages=(libdart-dev libdart-utils-urdf-dev)
+if ((with_dart)); then
+  packages+=("${dart_packages[@]}")
+fi
 
 missing=()
 for p in "${packages[@]}"; do
