@@ -1,0 +1,393 @@
+// `tumblegrasp db info|validate|merge|export|diff`: inspection and maintenance of planning
+// databases (docs/database.md). Exit codes: sysexits.h for errors (64 usage, 65 bad data,
+// 66 no input, 74 I/O, 78 config); `validate` and `merge` exit 65 when they found bad rows;
+// `diff` exits 0 when the databases hold the same entries and 1 when they differ.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <set>
+#include <sstream>
+
+#include "commands.hpp"
+#include "json_util.hpp"
+#include "maneuver.hpp"
+#include "tumblegrasp/database/database.hpp"
+#include "tumblegrasp/planner/scenario.hpp"
+
+namespace tumblegrasp::cli {
+
+namespace {
+
+namespace sy = synthesizer;
+namespace db = database;
+using nlohmann::json;
+
+std::string fmt(double v) {
+  if (std::isnan(v)) return "nan";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+std::string status_name(const std::optional<sy::EntryStatus>& s) { return s ? sy::to_string(*s) : "-"; }
+
+json grid_json(const db::GridSpec& g) {
+  json dims = json::array();
+  for (std::size_t d = 0; d < g.dimensions(); ++d)
+    dims.push_back({{"name", g.key_spec.names[d]},
+                    {"unit", g.key_spec.units[d]},
+                    {"lower", g.lower[d]},
+                    {"upper", g.upper[d]},
+                    {"count", g.counts[d]}});
+  return {{"dimensions", dims}, {"size", g.size()}};
+}
+
+/// The scenario stored in a database, rebuilt and loaded (for poses and joint limits).
+struct StoredScenario {
+  planner::Scenario scenario;
+  planner::ScenarioModels models;
+};
+
+StoredScenario stored_scenario(const db::Metadata& m, const std::string& path) {
+  StoredScenario s;
+  try {
+    s.scenario = planner::scenario_from_bundle(m.scenario.text, path + ":scenario", m.scenario.files);
+    s.models = planner::load_models(s.scenario);
+  } catch (const Error& e) {
+    throw Error(path + ": the stored scenario cannot be rebuilt: " + e.what(), ErrorKind::Data);
+  }
+  return s;
+}
+
+// ---------------------------------------------------------------- info
+struct InfoOptions {
+  std::string file;
+  bool json = false;
+  std::string list;
+};
+
+int run_info(const InfoOptions& o) {
+  const db::Reader r(o.file);
+  const db::Metadata& m = r.metadata();
+  const db::Progress p = r.progress();
+  if (!o.list.empty()) {
+    const auto& v = o.list == "done" ? p.done : (o.list == "failed" ? p.failed : p.missing);
+    std::cout << db::format_ranges(v) << "\n";
+    return 0;
+  }
+  const auto bytes = std::filesystem::file_size(o.file);
+  const std::int64_t n = r.count();
+  json out = {{"file", o.file},
+              {"schema_version", m.schema_version},
+              {"application_id", "0x54474442 (TGDB)"},
+              {"scenario", {{"source", m.scenario.source}, {"signature", m.scenario.signature},
+                            {"files", json::array()}}},
+              {"grid", grid_json(m.grid)},
+              {"code_version", m.code_version},
+              {"dependencies", m.dependencies},
+              {"global_seed", m.global_seed},
+              {"created_utc", m.created_utc},
+              {"entries", n},
+              {"done", p.done.size()},
+              {"failed", p.failed.size()},
+              {"missing", p.missing.size()},
+              {"file_bytes", bytes},
+              {"bytes_per_entry", n > 0 ? json(static_cast<double>(bytes) / static_cast<double>(n)) : json(nullptr)}};
+  for (const auto& [path, text] : m.scenario.files) out["scenario"]["files"].push_back(path);
+  if (o.json) {
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
+  std::cout << o.file << ": tumblegrasp database, schema version " << m.schema_version << "\n"
+            << "  scenario    " << m.scenario.source << " (" << m.scenario.signature << ")\n"
+            << "  grid        " << m.grid.size() << " nodes:";
+  for (std::size_t d = 0; d < m.grid.dimensions(); ++d)
+    std::cout << " " << m.grid.key_spec.names[d] << " [" << fmt(m.grid.lower[d]) << ", " << fmt(m.grid.upper[d])
+              << "] x" << m.grid.counts[d];
+  std::cout << "\n  code        " << m.code_version << "\n  created     " << m.created_utc << "\n  entries     "
+            << n << ": " << p.done.size() << " done, " << p.failed.size() << " failed, " << p.missing.size()
+            << " missing\n  size        " << bytes << " bytes";
+  if (n > 0) std::cout << " (" << fmt(static_cast<double>(bytes) / static_cast<double>(n)) << " per entry)";
+  std::cout << "\n";
+  return 0;
+}
+
+// ---------------------------------------------------------------- validate
+struct ValidateOptions {
+  std::string file, scenario;
+  bool json = false;
+};
+
+int run_validate(const ValidateOptions& o) {
+  std::optional<std::string> expected;
+  if (!o.scenario.empty()) expected = planner::scenario_signature(planner::load_scenario_file(o.scenario));
+  db::ValidationReport r = db::validate(o.file, expected);
+  // The stored bundle must rebuild to a scenario with the stored signature.
+  if (r.problems.empty() || r.problems.front().rfind("integrity_check", 0) != 0) {
+    try {
+      const db::Reader reader(o.file, {.quick_check = false});
+      const StoredScenario s = stored_scenario(reader.metadata(), o.file);
+      const std::string sig = planner::scenario_signature(s.scenario);
+      if (sig != reader.metadata().scenario.signature)
+        r.problems.push_back("meta: the stored scenario bundle has signature " + sig + ", the database records " +
+                             reader.metadata().scenario.signature);
+    } catch (const Error& e) {
+      r.problems.push_back(e.what());
+    }
+  }
+  if (o.json) {
+    std::cout << json{{"file", o.file}, {"ok", r.ok()}, {"entries", r.entries}, {"usable", r.usable},
+                      {"problems", r.problems}}
+                     .dump(2)
+              << "\n";
+  } else {
+    for (const auto& p : r.problems) std::cout << o.file << ": " << p << "\n";
+    std::cout << o.file << ": " << (r.ok() ? "valid" : "INVALID") << ", " << r.entries << " entries (" << r.usable
+              << " usable), " << r.problems.size() << " problems\n";
+  }
+  return r.ok() ? 0 : 65;
+}
+
+// ---------------------------------------------------------------- merge
+struct MergeOptions {
+  std::string output;
+  std::vector<std::string> shards;
+  bool json = false;
+};
+
+int run_merge(const MergeOptions& o) {
+  const db::MergeReport r = db::merge(o.output, o.shards);
+  if (o.json) {
+    json conflicts = json::array(), rejected = json::array();
+    for (const auto& c : r.conflicts)
+      conflicts.push_back({{"grid_index", c.grid_index}, {"shard", c.shard}, {"replaced", c.replaced},
+                           {"kept_status", sy::to_string(c.kept_status)}, {"kept_cost", json::number(c.kept_cost)},
+                           {"other_status", sy::to_string(c.other_status)},
+                           {"other_cost", json::number(c.other_cost)}});
+    for (const auto& x : r.rejected)
+      rejected.push_back({{"grid_index", x.grid_index}, {"shard", x.shard}, {"reason", x.reason}});
+    std::cout << json{{"output", o.output}, {"added", r.added}, {"identical", r.identical},
+                      {"conflicts", conflicts}, {"rejected", rejected}, {"warnings", r.warnings}}
+                     .dump(2)
+              << "\n";
+  } else {
+    for (const auto& w : r.warnings) std::cerr << "warning: " << w << "\n";
+    for (const auto& c : r.conflicts)
+      std::cout << "conflict grid_index " << c.grid_index << " from " << c.shard << ": kept "
+                << sy::to_string(c.kept_status) << " cost " << fmt(c.kept_cost) << " over "
+                << sy::to_string(c.other_status) << " cost " << fmt(c.other_cost)
+                << (c.replaced ? " (replaced the stored entry)" : " (stored entry kept)") << "\n";
+    for (const auto& x : r.rejected)
+      std::cout << "rejected grid_index " << x.grid_index << " from " << x.shard << ": " << x.reason << "\n";
+    std::cout << o.output << ": merged " << o.shards.size() << " shards: " << r.added << " added, " << r.identical
+              << " identical, " << r.conflicts.size() << " conflicts, " << r.rejected.size() << " rejected\n";
+  }
+  return r.rejected.empty() ? 0 : 65;
+}
+
+// ---------------------------------------------------------------- export
+struct ExportOptions {
+  std::string file, output, format = "sqlite", indices;
+  double rate = 20.0;
+};
+
+void write_csv_header(std::ostream& out, const db::Metadata& m, int nj) {
+  out << "grid_index,status";
+  for (const auto& n : m.grid.key_spec.names) out << ",key_" << n;
+  out << ",t,phase";
+  for (const char* v : {"q", "qd"})
+    for (int j = 1; j <= nj; ++j) out << "," << v << j;
+  for (const char* p : {"base", "ee", "target", "grasp"})
+    for (const char* c : {"px", "py", "pz", "qw", "qx", "qy", "qz"}) out << "," << p << "_" << c;
+  out << "\n";
+}
+
+int run_export(const ExportOptions& o) {
+  if (o.format == "sqlite") {
+    db::export_database(o.file, o.output);
+    std::cerr << o.output << ": exported (self-contained, rollback journal)\n";
+    return 0;
+  }
+  if (std::filesystem::exists(o.output))
+    throw Error(o.output + ": already exists (export never overwrites)", ErrorKind::Usage);
+  const db::Reader reader(o.file);
+  const db::Metadata& m = reader.metadata();
+  const StoredScenario s = stored_scenario(m, o.file);
+  std::vector<sy::Entry> entries;
+  if (o.indices.empty()) {
+    entries = reader.read_entries();
+  } else {
+    for (double v : parse_number_list(o.indices, "--grid-index", -1)) {
+      const auto i = static_cast<std::int64_t>(v);
+      if (static_cast<double>(i) != v) throw Error("--grid-index: " + fmt(v) + " is not an integer", ErrorKind::Usage);
+      auto e = reader.read_entry(i);
+      if (!e) throw Error(o.file + ": no entry with grid_index " + std::to_string(i), ErrorKind::Data);
+      entries.push_back(std::move(*e));
+    }
+  }
+  const std::string tmp = o.output + ".tmp";
+  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+  if (!out) throw Error(o.output + ": cannot open for writing", ErrorKind::IO);
+  out.precision(17);
+  const int nj = s.models.chaser.n_joints;
+  if (o.format == "csv") write_csv_header(out, m, nj);
+  if (o.format == "json") {
+    json head = {{"format", "tumblegrasp-export"},
+                 {"format_version", 1},
+                 {"database", o.file},
+                 {"scenario", {{"name", s.scenario.name}, {"signature", m.scenario.signature}}},
+                 {"code_version", m.code_version},
+                 {"key_names", m.grid.key_spec.names},
+                 {"key_units", m.grid.key_spec.units},
+                 {"joint_names", s.models.chaser.joint_names},
+                 {"rate_hz", o.rate}};
+    std::string text = head.dump();
+    text.pop_back();  // reopen the object to stream the entries
+    out << text << ",\"entries\":[\n";
+  }
+  bool first = true;
+  for (const auto& e : entries) {
+    std::vector<ManeuverSample> samples;
+    if (sy::is_usable(e.status)) samples = replay_maneuver(s.scenario, s.models, e, o.rate);
+    if (o.format == "json") {
+      json je = {{"grid_index", e.grid_index},
+                 {"key", json::list(e.key)},
+                 {"status", sy::to_string(e.status)},
+                 {"cost", json::number(e.cost)},
+                 {"max_constraint_violation", json::number(e.max_constraint_violation)},
+                 {"seed", e.seed},
+                 {"phases", {{"t_f1", e.phases.t_f1}, {"t_f2", e.phases.t_f2}, {"t_f3", e.phases.t_f3}}},
+                 {"target", {{"mass", json::number(e.target.mass)}, {"inertia", json::list(e.target.principal_inertia)}}},
+                 {"samples", json::array()}};
+      for (const auto& smp : samples)
+        je["samples"].push_back({{"t", smp.t},
+                                 {"phase", to_string(smp.phase)},
+                                 {"q", json::list(smp.q)},
+                                 {"qd", json::list(smp.qd)},
+                                 {"base_pose", json::pose(smp.base)},
+                                 {"ee_pose", json::pose(smp.ee)},
+                                 {"target_pose", json::pose(smp.target)},
+                                 {"grasp_pose", json::pose(smp.grasp)}});
+      out << (first ? "" : ",\n") << je.dump();
+    } else {
+      for (const auto& smp : samples) {
+        out << e.grid_index << "," << sy::to_string(e.status);
+        for (Eigen::Index d = 0; d < e.key.size(); ++d) out << "," << e.key(d);
+        out << "," << smp.t << "," << to_string(smp.phase);
+        for (Eigen::Index j = 0; j < smp.q.size(); ++j) out << "," << smp.q(j);
+        for (Eigen::Index j = 0; j < smp.qd.size(); ++j) out << "," << smp.qd(j);
+        for (const auto* H : {&smp.base, &smp.ee, &smp.target, &smp.grasp}) {
+          const Eigen::Vector4d qw = dynamics::quaternion_wxyz(H->R);
+          out << "," << H->p.x() << "," << H->p.y() << "," << H->p.z() << "," << qw[0] << "," << qw[1] << ","
+              << qw[2] << "," << qw[3];
+        }
+        out << "\n";
+      }
+    }
+    first = false;
+  }
+  if (o.format == "json") out << "\n]}\n";
+  out.close();
+  if (!out) throw Error(o.output + ": write failed", ErrorKind::IO);
+  std::filesystem::rename(tmp, o.output);
+  std::cerr << o.output << ": " << entries.size() << " entries exported as " << o.format << " at " << o.rate
+            << " Hz\n";
+  return 0;
+}
+
+// ---------------------------------------------------------------- diff
+struct DiffOptions {
+  std::string a, b;
+  bool json = false;
+};
+
+json diff_json(const db::EntryDiff& d) {
+  return {{"grid_index", d.grid_index},
+          {"status_a", d.status_a ? json(sy::to_string(*d.status_a)) : json(nullptr)},
+          {"status_b", d.status_b ? json(sy::to_string(*d.status_b)) : json(nullptr)},
+          {"cost_a", json::number(d.cost_a)},
+          {"cost_b", json::number(d.cost_b)},
+          {"cost_delta", json::number(d.cost_b - d.cost_a)},
+          {"violation_a", json::number(d.violation_a)},
+          {"violation_b", json::number(d.violation_b)},
+          {"violation_delta", json::number(d.violation_b - d.violation_a)}};
+}
+
+int run_diff(const DiffOptions& o) {
+  const db::DiffReport r = db::diff(o.a, o.b);
+  if (o.json) {
+    json out = {{"a", o.a}, {"b", o.b}, {"unchanged", r.unchanged}, {"metadata_changes", r.metadata_changes},
+                {"added", json::array()}, {"removed", json::array()}, {"changed", json::array()}};
+    for (const auto& d : r.added) out["added"].push_back(diff_json(d));
+    for (const auto& d : r.removed) out["removed"].push_back(diff_json(d));
+    for (const auto& d : r.changed) out["changed"].push_back(diff_json(d));
+    std::cout << out.dump(2) << "\n";
+  } else {
+    for (const auto& c : r.metadata_changes) std::cout << "meta    " << c << "\n";
+    auto line = [](const char* what, const db::EntryDiff& d) {
+      std::cout << what << " " << d.grid_index << ": " << status_name(d.status_a) << " -> " << status_name(d.status_b)
+                << ", cost " << fmt(d.cost_a) << " -> " << fmt(d.cost_b) << " (" << fmt(d.cost_b - d.cost_a)
+                << "), violation " << fmt(d.violation_a) << " -> " << fmt(d.violation_b) << " ("
+                << fmt(d.violation_b - d.violation_a) << ")\n";
+    };
+    for (const auto& d : r.added) line("added  ", d);
+    for (const auto& d : r.removed) line("removed", d);
+    for (const auto& d : r.changed) line("changed", d);
+    std::cout << r.added.size() << " added, " << r.removed.size() << " removed, " << r.changed.size()
+              << " changed, " << r.unchanged << " unchanged\n";
+  }
+  return r.empty() ? 0 : 1;
+}
+
+}  // namespace
+
+Command add_db_command(CLI::App& parent) {
+  CLI::App* app = parent.add_subcommand("db", "Inspect, validate, merge, export and compare planning databases");
+  app->require_subcommand(1);
+
+  auto info = std::make_shared<InfoOptions>();
+  CLI::App* c_info = app->add_subcommand("info", "Scenario, grid, versions, progress and size of a database");
+  c_info->add_option("file", info->file, "database file")->required();
+  c_info->add_flag("--json", info->json, "print one JSON object");
+  c_info->add_option("--list", info->list, "print the done, failed or missing grid indices as ranges (e.g. 0-3,7)")
+      ->check(CLI::IsMember({"done", "failed", "missing"}));
+
+  auto val = std::make_shared<ValidateOptions>();
+  CLI::App* c_val = app->add_subcommand("validate", "integrity_check plus semantic checks of every row (exit 65 if bad)");
+  c_val->add_option("file", val->file, "database file")->required();
+  c_val->add_option("--scenario", val->scenario, "require the database to be planned for this scenario file");
+  c_val->add_flag("--json", val->json, "print one JSON object");
+
+  auto mrg = std::make_shared<MergeOptions>();
+  CLI::App* c_mrg = app->add_subcommand("merge", "Merge shards into one database (idempotent; better entry wins)");
+  c_mrg->add_option("-o,--output", mrg->output, "output database (created if missing)")->required();
+  c_mrg->add_option("shards", mrg->shards, "shard databases")->required();
+  c_mrg->add_flag("--json", mrg->json, "print one JSON object");
+
+  auto exp = std::make_shared<ExportOptions>();
+  CLI::App* c_exp = app->add_subcommand("export", "Self-contained copy for the robot, or JSON/CSV samples for plotting");
+  c_exp->add_option("file", exp->file, "database file")->required();
+  c_exp->add_option("-o,--output", exp->output, "output file (never overwritten)")->required();
+  c_exp->add_option("--format", exp->format, "sqlite (VACUUM INTO), json or csv")
+      ->check(CLI::IsMember({"sqlite", "json", "csv"}));
+  c_exp->add_option("--rate", exp->rate, "sampling rate of json/csv samples in Hz (default 20)");
+  c_exp->add_option("--grid-index", exp->indices, "only these grid indices, comma-separated (json/csv)");
+
+  auto dif = std::make_shared<DiffOptions>();
+  CLI::App* c_dif = app->add_subcommand("diff", "Entries added, removed and changed from A to B (exit 1 if any)");
+  c_dif->add_option("a", dif->a, "old database")->required();
+  c_dif->add_option("b", dif->b, "new database")->required();
+  c_dif->add_flag("--json", dif->json, "print one JSON object");
+
+  return {app, [=] {
+            if (c_info->parsed()) return run_info(*info);
+            if (c_val->parsed()) return run_validate(*val);
+            if (c_mrg->parsed()) return run_merge(*mrg);
+            if (c_exp->parsed()) return run_export(*exp);
+            if (c_dif->parsed()) return run_diff(*dif);
+            return 64;
+          }};
+}
+
+}  // namespace tumblegrasp::cli

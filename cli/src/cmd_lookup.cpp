@@ -1,0 +1,203 @@
+// `tumblegrasp lookup`: what the controller would get for one tumble state: the selected entry,
+// its approach/tracking references, and the rigidization trajectory (Eq. 16) for a measured joint
+// state, or the planned one. Times are maneuver time: s from the start of the approach;
+// rigidization starts at t_ri = t_f2. Exit codes: 0 on Ok or OutsideCoverage (a warning on
+// stderr), 65 when no usable entry is near enough or the synthesized trajectory leaves the joint
+// limits (the JSON is still printed, with the violation), sysexits.h otherwise.
+#include <iostream>
+
+#include "commands.hpp"
+#include "json_util.hpp"
+#include "tumblegrasp/database/database.hpp"
+#include "tumblegrasp/planner/scenario.hpp"
+#include "tumblegrasp/synthesizer/synthesizer.hpp"
+
+namespace tumblegrasp::cli {
+
+namespace {
+
+namespace sy = synthesizer;
+using nlohmann::json;
+
+struct Options {
+  std::string db, key, q0, qd0, scenario;
+  double t = std::numeric_limits<double>::quiet_NaN();
+  double rate = 100.0;
+  bool json = false;
+};
+
+std::vector<double> sample_times(double t0, double t1, double rate) {
+  std::vector<double> out;
+  for (long k = 0;; ++k) {
+    const double t = t0 + static_cast<double>(k) / rate;
+    if (t > t1 - 1e-12) break;
+    out.push_back(t);
+  }
+  out.push_back(t1);
+  return out;
+}
+
+const char* kind_name(sy::LimitKind k) {
+  switch (k) {
+    case sy::LimitKind::Position: return "position";
+    case sy::LimitKind::Velocity: return "velocity";
+    case sy::LimitKind::Acceleration: return "acceleration";
+  }
+  return "?";
+}
+
+int run(const Options& o) {
+  std::optional<std::string> expected;
+  if (!o.scenario.empty()) expected = planner::scenario_signature(planner::load_scenario_file(o.scenario));
+  const database::Reader reader(o.db, {.expected_signature = expected});
+  const database::Metadata& meta = reader.metadata();
+  const sy::Table table = reader.load_table();
+  const int nk = static_cast<int>(table.key_size());
+  const std::vector<double> key = parse_number_list(o.key, "--key", nk);
+  if (o.q0.empty() != o.qd0.empty()) throw Error("--q0 and --qd0 go together", ErrorKind::Usage);
+  if (!std::isnan(o.t) && !std::isfinite(o.t)) throw Error("--t: expected a finite time in s", ErrorKind::Usage);
+  if (!(o.rate > 0.0)) throw Error("--rate: expected a positive rate in Hz", ErrorKind::Usage);
+
+  sy::Selection sel = table.make_selection();
+  const sy::Result res = table.select(key.data(), sel);
+  json out = {{"db", o.db},
+              {"scenario_signature", meta.scenario.signature},
+              {"query", {{"key", key}, {"key_names", meta.grid.key_spec.names}, {"key_units", meta.grid.key_spec.units}}},
+              {"result", sy::to_string(res)}};
+  if (!sy::is_ok(res)) {
+    std::cerr << "tumblegrasp lookup: no usable entry for the key: " << sy::to_string(res) << "\n";
+    if (o.json) std::cout << out.dump(2) << "\n";
+    return 65;
+  }
+  const sy::Entry& e = *sel.entry;
+  const int nj = e.num_joints();
+  if (res == sy::Result::OutsideCoverage)
+    std::cerr << "tumblegrasp lookup: warning: the key lies outside the covered region (distance "
+              << sel.distance << "); the nearest usable entry is returned\n";
+  out["coverage"] = sel.coverage == sy::Coverage::Inside ? "inside" : "outside";
+  out["distance"] = sel.distance;
+  out["entry"] = {{"grid_index", e.grid_index},
+                  {"key", json::list(e.key)},
+                  {"status", sy::to_string(e.status)},
+                  {"cost", json::number(e.cost)},
+                  {"max_constraint_violation", json::number(e.max_constraint_violation)},
+                  {"seed", e.seed},
+                  {"phases", {{"t_f1", e.phases.t_f1}, {"t_f2", e.phases.t_f2}, {"t_f3", e.phases.t_f3}}}};
+
+  // Approach and tracking references.
+  const bool at_t = !std::isnan(o.t);
+  std::vector<double> ref_times;
+  if (!at_t) ref_times = sample_times(0.0, e.phases.t_f2, o.rate);
+  else if (o.t >= 0.0 && o.t <= e.phases.t_f2) ref_times = {o.t};
+  sy::ReferenceSample rs = sy::make_reference_sample(nj);
+  json refs = {{"frames", "pose and twist of E relative to G, expressed in G; twist [v; w]"},
+               {"t", json::array()}, {"position_ge", json::array()}, {"quaternion_ge_wxyz", json::array()},
+               {"twist_ge", json::array()}, {"q", json::array()}, {"qd", json::array()}};
+  for (double t : ref_times) {
+    if (!sy::is_ok(e.reference(t, rs))) throw Error(o.db + ": reference evaluation failed at t = " + std::to_string(t), ErrorKind::Data);
+    refs["t"].push_back(t);
+    refs["position_ge"].push_back(json::list(rs.position_ge));
+    refs["quaternion_ge_wxyz"].push_back(json::list(rs.quaternion_ge_wxyz));
+    refs["twist_ge"].push_back(json::list(rs.twist_ge));
+    refs["q"].push_back(json::list(rs.q));
+    refs["qd"].push_back(json::list(rs.qd));
+  }
+  out["references"] = refs;
+
+  // Rigidization: the limits are the stored scenario's chaser limits.
+  planner::ScenarioModels models;
+  try {
+    models = planner::load_models(planner::scenario_from_bundle(meta.scenario.text, o.db + ":scenario", meta.scenario.files));
+  } catch (const Error& err) {
+    throw Error(o.db + ": the stored scenario cannot be rebuilt: " + err.what(), ErrorKind::Data);
+  }
+  if (models.chaser.n_joints != nj)
+    throw Error(o.db + ": entries have " + std::to_string(nj) + " joints, the stored chaser " +
+                    std::to_string(models.chaser.n_joints), ErrorKind::Data);
+  sy::RigidizationConfig cfg;
+  cfg.num_joints = nj;
+  cfg.max_parameters = std::max(16, sel.plan().num_parameters());
+  cfg.limits.q_min = models.chaser.q_min;
+  cfg.limits.q_max = models.chaser.q_max;
+  cfg.limits.qd_max = models.chaser.qd_max;
+  sy::RigidizationSynthesizer synth(cfg);
+  sy::RigidizationInput in = synth.make_input();
+  const bool measured = !o.q0.empty();
+  if (measured) {
+    in.q0m = Eigen::Map<const Eigen::VectorXd>(parse_number_list(o.q0, "--q0", nj).data(), nj);
+    in.qd0m = Eigen::Map<const Eigen::VectorXd>(parse_number_list(o.qd0, "--qd0", nj).data(), nj);
+  } else {
+    in.q0m = sel.plan().q_start;
+    in.qd0m = sel.plan().qd_start;
+  }
+  in.t_ri = e.phases.t_f2;
+  synth.validate(sel.plan(), in);
+  const sy::Result started = synth.start(sel.plan(), in);
+  std::vector<double> rig_times;
+  if (!at_t) rig_times = sample_times(synth.start_time(), synth.end_time(), o.rate);
+  else if (o.t >= synth.start_time() && o.t <= synth.end_time()) rig_times = {o.t};
+  sy::JointState js = synth.make_output();
+  json rig = {{"source", measured ? "synthesized" : "planned"},
+              {"blended", sel.blended},
+              {"t_ri", in.t_ri},
+              {"q0m", json::list(in.q0m)},
+              {"qd0m", json::list(in.qd0m)},
+              {"result", sy::to_string(started)},
+              {"t", json::array()}, {"q", json::array()}, {"qd", json::array()}, {"qdd", json::array()}};
+  const sy::LimitCheck& lc = synth.limit_check();
+  rig["limit_check"] = {{"violations", lc.num_violations}};
+  if (lc.num_violations > 0)
+    rig["limit_check"]["first"] = {{"kind", kind_name(lc.first.kind)}, {"joint", lc.first.joint},
+                                   {"time", lc.first.time}, {"value", lc.first.value}, {"limit", lc.first.limit}};
+  for (double t : rig_times) {
+    const sy::Result r = synth.evaluate(t, js);
+    if (r != sy::Result::Ok && r != sy::Result::Finished && r != sy::Result::ErrorLimitViolation)
+      throw Error(o.db + ": rigidization evaluation failed: " + sy::to_string(r), ErrorKind::Data);
+    rig["t"].push_back(t);
+    rig["q"].push_back(json::list(js.q));
+    rig["qd"].push_back(json::list(js.qd));
+    rig["qdd"].push_back(json::list(js.qdd));
+  }
+  out["rigidization"] = rig;
+
+  if (o.json) {
+    std::cout << out.dump(2) << "\n";
+  } else {
+    std::cout << "entry grid_index " << e.grid_index << " (" << sy::to_string(e.status) << ", cost " << e.cost
+              << "), distance " << sel.distance << ", " << out["coverage"].get<std::string>() << "\n"
+              << "phases: approach 0-" << e.phases.t_f1 << " s, tracking -" << e.phases.t_f2
+              << " s, rigidization " << e.phases.t_f3 << " s\n"
+              << "references: " << ref_times.size() << " samples; rigidization (" << rig["source"].get<std::string>()
+              << "): " << rig_times.size() << " samples, " << sy::to_string(started) << "\n"
+              << "(use --json for the samples)\n";
+  }
+  if (started == sy::Result::ErrorLimitViolation) {
+    std::cerr << "tumblegrasp lookup: the rigidization trajectory leaves the " << kind_name(lc.first.kind)
+              << " limit of joint " << lc.first.joint << " at t = " << lc.first.time << " s (value " << lc.first.value
+              << ", limit " << lc.first.limit << ")\n";
+    return 65;
+  }
+  if (!sy::is_ok(started)) throw Error(o.db + ": rigidization start failed: " + sy::to_string(started), ErrorKind::Data);
+  return 0;
+}
+
+}  // namespace
+
+Command add_lookup_command(CLI::App& parent) {
+  auto opt = std::make_shared<Options>();
+  CLI::App* app = parent.add_subcommand(
+      "lookup", "Select the entry for a tumble state and print its references and rigidization trajectory");
+  app->add_option("--db", opt->db, "database file")->required();
+  app->add_option("--key", opt->key, "tumble-state key, comma-separated, SI (default key: w_x,w_y,w_z in rad/s)")
+      ->required();
+  app->add_option("--q0", opt->q0, "measured joint positions at the grasp (rad), comma-separated");
+  app->add_option("--qd0", opt->qd0, "measured joint velocities at the grasp (rad/s), comma-separated");
+  auto* t = app->add_option("--t", opt->t, "evaluate at this maneuver time only (s)");
+  auto* rate = app->add_option("--rate", opt->rate, "sampling rate in Hz over the whole maneuver (default 100)");
+  t->excludes(rate);
+  app->add_option("--scenario", opt->scenario, "require the database to be planned for this scenario file");
+  app->add_flag("--json", opt->json, "print one JSON object");
+  return {app, [opt] { return run(*opt); }};
+}
+
+}  // namespace tumblegrasp::cli

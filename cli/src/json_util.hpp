@@ -1,0 +1,33 @@
+#pragma once
+// Small JSON helpers shared by the db and lookup commands.
+#include <Eigen/Core>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "tumblegrasp/dynamics/spatial.hpp"
+
+namespace tumblegrasp::cli::json {
+
+/// A number, or null for NaN/inf (JSON has no NaN).
+inline nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+template <typename V>
+nlohmann::json list(const V& v) {
+  nlohmann::json out = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(number(v[i]));
+  return out;
+}
+
+/// Columns of a matrix as rows of the JSON array (one row per sample).
+template <typename M>
+nlohmann::json columns(const M& m) {
+  nlohmann::json out = nlohmann::json::array();
+  for (Eigen::Index c = 0; c < m.cols(); ++c) out.push_back(list(m.col(c)));
+  return out;
+}
+
+inline nlohmann::json pose(const dynamics::SE3& H) {
+  return {{"position", list(H.p)}, {"quaternion_wxyz", list(dynamics::quaternion_wxyz(H.R))}};
+}
+
+}  // namespace tumblegrasp::cli::json
