@@ -14,8 +14,18 @@ namespace tumblegrasp::database::detail {
 namespace sy = synthesizer;
 
 void Hasher::bytes(const void* data, std::size_t n) noexcept {
+  // FNV-1a over 64-bit little-endian words (then the tail bytes): 8x faster than per byte, and
+  // still every step is a bijection of the state, so any change within one word is detected.
   const auto* p = static_cast<const unsigned char*>(data);
-  for (std::size_t i = 0; i < n; ++i) {
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, p + i, 8);
+    if constexpr (std::endian::native == std::endian::big) w = __builtin_bswap64(w);
+    h_ ^= w;
+    h_ *= 1099511628211ull;
+  }
+  for (; i < n; ++i) {
     h_ ^= p[i];
     h_ *= 1099511628211ull;
   }
@@ -71,9 +81,13 @@ void unpack(const Bytes& b, Eigen::Index rows, Eigen::Index cols, M& out, const 
     return;
   }
   out.resize(rows, cols);
-  const unsigned char* p = b.data();
-  for (Eigen::Index c = 0; c < cols; ++c)
-    for (Eigen::Index r = 0; r < rows; ++r, p += 8) out(r, c) = get_f64(p);
+  if constexpr (std::endian::native == std::endian::little) {
+    if (expected) std::memcpy(out.data(), b.data(), expected);  // Eigen's storage is column-major too
+  } else {
+    const unsigned char* p = b.data();
+    for (Eigen::Index c = 0; c < cols; ++c)
+      for (Eigen::Index r = 0; r < rows; ++r, p += 8) out(r, c) = get_f64(p);
+  }
 }
 
 const char* const kArrayNames[kNumArrays] = {

@@ -14,8 +14,9 @@ namespace tumblegrasp::database::detail {
 
 using Bytes = std::vector<unsigned char>;
 
-/// FNV-1a 64 over length-prefixed fields. Detects every change of a single byte (each step is a
-/// bijection of the state); an integrity check against bit rot, not a cryptographic hash.
+/// FNV-1a 64 (over 64-bit little-endian words, then the tail bytes) over length-prefixed fields.
+/// Detects every change confined to one word (each step is a bijection of the state); an
+/// integrity check against bit rot, not a cryptographic hash.
 class Hasher {
  public:
   void bytes(const void* data, std::size_t n) noexcept;

@@ -140,11 +140,18 @@ std::string hex(std::uint64_t v) {
 
 void check_identity(Connection& db, bool& fresh) {
   const std::string& path = db.path();
-  const auto app = static_cast<std::int32_t>(db.query_int("PRAGMA application_id", "reading the application id"));
-  const auto version = db.query_int("PRAGMA user_version", "reading the schema version");
+  // One statement, so one snapshot: another process may be creating the file right now.
+  Statement s(db,
+              "SELECT (SELECT application_id FROM pragma_application_id()), (SELECT user_version FROM "
+              "pragma_user_version()), (SELECT count(*) FROM sqlite_schema)",
+              "reading the application id and schema version");
+  if (!s.step()) throw Error(path + ": cannot read the database header", ErrorKind::Data);
+  const auto app = static_cast<std::int32_t>(s.column_int(0));
+  const auto version = s.column_int(1);
+  const auto tables = s.column_int(2);
   fresh = false;
   if (app == 0 && version == 0) {
-    if (db.query_int("SELECT count(*) FROM sqlite_schema", "reading the schema") == 0) {
+    if (tables == 0) {
       fresh = true;
       return;
     }

@@ -4,6 +4,9 @@
 
 #include <Eigen/Core>
 
+#include <chrono>
+#include <thread>
+
 namespace tumblegrasp::database {
 
 namespace sy = synthesizer;
@@ -44,9 +47,19 @@ std::unique_ptr<Connection> open_for_writing(const std::string& path, Metadata& 
   // Identity first, so that nothing is changed in a file that is not ours.
   bool fresh = false;
   check_identity(*db, fresh);
-  // Changing the journal mode needs a brief exclusive lock; the busy timeout covers racing writers.
+  // Changing the journal mode needs an exclusive lock, and SQLite reports SQLITE_BUSY for it
+  // without calling the busy handler (a racing writer may hold a shared lock): retry here until
+  // the busy timeout.
   {
-    Statement s(*db, "PRAGMA journal_mode=WAL", "switching to WAL");
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(options.busy_timeout_ms);
+    while (true) {
+      const int rc = sqlite3_exec(db->get(), "PRAGMA journal_mode=WAL", nullptr, nullptr, nullptr);
+      if (rc == SQLITE_OK) break;
+      if ((rc & 0xff) != SQLITE_BUSY && (rc & 0xff) != SQLITE_LOCKED) db->fail(rc, "switching to WAL");
+      if (std::chrono::steady_clock::now() > deadline) db->fail(rc, "switching to WAL");
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    Statement s(*db, "PRAGMA journal_mode", "reading the journal mode");
     if (!s.step() || s.column_text(0) != "wal")
       throw Error(path + ": cannot switch the database to WAL mode (got '" + s.column_text(0) + "')", ErrorKind::IO);
   }
