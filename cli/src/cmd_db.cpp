@@ -162,9 +162,9 @@ int run_merge(const MergeOptions& o) {
     json conflicts = json::array(), rejected = json::array();
     for (const auto& c : r.conflicts)
       conflicts.push_back({{"grid_index", c.grid_index}, {"shard", c.shard}, {"replaced", c.replaced},
-                           {"kept_status", sy::to_string(c.kept_status)}, {"kept_cost", json::number(c.kept_cost)},
+                           {"kept_status", sy::to_string(c.kept_status)}, {"kept_cost", js::number(c.kept_cost)},
                            {"other_status", sy::to_string(c.other_status)},
-                           {"other_cost", json::number(c.other_cost)}});
+                           {"other_cost", js::number(c.other_cost)}});
     for (const auto& x : r.rejected)
       rejected.push_back({{"grid_index", x.grid_index}, {"shard", x.shard}, {"reason", x.reason}});
     std::cout << json{{"output", o.output}, {"added", r.added}, {"identical", r.identical},
@@ -252,23 +252,23 @@ int run_export(const ExportOptions& o) {
     if (sy::is_usable(e.status)) samples = replay_maneuver(s.scenario, s.models, e, o.rate);
     if (o.format == "json") {
       json je = {{"grid_index", e.grid_index},
-                 {"key", json::list(e.key)},
+                 {"key", js::list(e.key)},
                  {"status", sy::to_string(e.status)},
-                 {"cost", json::number(e.cost)},
-                 {"max_constraint_violation", json::number(e.max_constraint_violation)},
+                 {"cost", js::number(e.cost)},
+                 {"max_constraint_violation", js::number(e.max_constraint_violation)},
                  {"seed", e.seed},
                  {"phases", {{"t_f1", e.phases.t_f1}, {"t_f2", e.phases.t_f2}, {"t_f3", e.phases.t_f3}}},
-                 {"target", {{"mass", json::number(e.target.mass)}, {"inertia", json::list(e.target.principal_inertia)}}},
+                 {"target", {{"mass", js::number(e.target.mass)}, {"inertia", js::list(e.target.principal_inertia)}}},
                  {"samples", json::array()}};
       for (const auto& smp : samples)
         je["samples"].push_back({{"t", smp.t},
                                  {"phase", to_string(smp.phase)},
-                                 {"q", json::list(smp.q)},
-                                 {"qd", json::list(smp.qd)},
-                                 {"base_pose", json::pose(smp.base)},
-                                 {"ee_pose", json::pose(smp.ee)},
-                                 {"target_pose", json::pose(smp.target)},
-                                 {"grasp_pose", json::pose(smp.grasp)}});
+                                 {"q", js::list(smp.q)},
+                                 {"qd", js::list(smp.qd)},
+                                 {"base_pose", js::pose(smp.base)},
+                                 {"ee_pose", js::pose(smp.ee)},
+                                 {"target_pose", js::pose(smp.target)},
+                                 {"grasp_pose", js::pose(smp.grasp)}});
       out << (first ? "" : ",\n") << je.dump();
     } else {
       for (const auto& smp : samples) {
@@ -306,12 +306,12 @@ json diff_json(const db::EntryDiff& d) {
   return {{"grid_index", d.grid_index},
           {"status_a", d.status_a ? json(sy::to_string(*d.status_a)) : json(nullptr)},
           {"status_b", d.status_b ? json(sy::to_string(*d.status_b)) : json(nullptr)},
-          {"cost_a", json::number(d.cost_a)},
-          {"cost_b", json::number(d.cost_b)},
-          {"cost_delta", json::number(d.cost_b - d.cost_a)},
-          {"violation_a", json::number(d.violation_a)},
-          {"violation_b", json::number(d.violation_b)},
-          {"violation_delta", json::number(d.violation_b - d.violation_a)}};
+          {"cost_a", js::number(d.cost_a)},
+          {"cost_b", js::number(d.cost_b)},
+          {"cost_delta", js::number(d.cost_b - d.cost_a)},
+          {"violation_a", js::number(d.violation_a)},
+          {"violation_b", js::number(d.violation_b)},
+          {"violation_delta", js::number(d.violation_b - d.violation_a)}};
 }
 
 int run_diff(const DiffOptions& o) {

@@ -77,10 +77,10 @@ int run(const Options& o) {
   out["coverage"] = sel.coverage == sy::Coverage::Inside ? "inside" : "outside";
   out["distance"] = sel.distance;
   out["entry"] = {{"grid_index", e.grid_index},
-                  {"key", json::list(e.key)},
+                  {"key", js::list(e.key)},
                   {"status", sy::to_string(e.status)},
-                  {"cost", json::number(e.cost)},
-                  {"max_constraint_violation", json::number(e.max_constraint_violation)},
+                  {"cost", js::number(e.cost)},
+                  {"max_constraint_violation", js::number(e.max_constraint_violation)},
                   {"seed", e.seed},
                   {"phases", {{"t_f1", e.phases.t_f1}, {"t_f2", e.phases.t_f2}, {"t_f3", e.phases.t_f3}}}};
 
@@ -96,11 +96,11 @@ int run(const Options& o) {
   for (double t : ref_times) {
     if (!sy::is_ok(e.reference(t, rs))) throw Error(o.db + ": reference evaluation failed at t = " + std::to_string(t), ErrorKind::Data);
     refs["t"].push_back(t);
-    refs["position_ge"].push_back(json::list(rs.position_ge));
-    refs["quaternion_ge_wxyz"].push_back(json::list(rs.quaternion_ge_wxyz));
-    refs["twist_ge"].push_back(json::list(rs.twist_ge));
-    refs["q"].push_back(json::list(rs.q));
-    refs["qd"].push_back(json::list(rs.qd));
+    refs["position_ge"].push_back(js::list(rs.position_ge));
+    refs["quaternion_ge_wxyz"].push_back(js::list(rs.quaternion_ge_wxyz));
+    refs["twist_ge"].push_back(js::list(rs.twist_ge));
+    refs["q"].push_back(js::list(rs.q));
+    refs["qd"].push_back(js::list(rs.qd));
   }
   out["references"] = refs;
 
@@ -140,8 +140,8 @@ int run(const Options& o) {
   json rig = {{"source", measured ? "synthesized" : "planned"},
               {"blended", sel.blended},
               {"t_ri", in.t_ri},
-              {"q0m", json::list(in.q0m)},
-              {"qd0m", json::list(in.qd0m)},
+              {"q0m", js::list(in.q0m)},
+              {"qd0m", js::list(in.qd0m)},
               {"result", sy::to_string(started)},
               {"t", json::array()}, {"q", json::array()}, {"qd", json::array()}, {"qdd", json::array()}};
   const sy::LimitCheck& lc = synth.limit_check();
@@ -154,9 +154,9 @@ int run(const Options& o) {
     if (r != sy::Result::Ok && r != sy::Result::Finished && r != sy::Result::ErrorLimitViolation)
       throw Error(o.db + ": rigidization evaluation failed: " + sy::to_string(r), ErrorKind::Data);
     rig["t"].push_back(t);
-    rig["q"].push_back(json::list(js.q));
-    rig["qd"].push_back(json::list(js.qd));
-    rig["qdd"].push_back(json::list(js.qdd));
+    rig["q"].push_back(js::list(js.q));
+    rig["qd"].push_back(js::list(js.qd));
+    rig["qdd"].push_back(js::list(js.qdd));
   }
   out["rigidization"] = rig;
 

@@ -6,7 +6,7 @@
 
 #include "tumblegrasp/dynamics/spatial.hpp"
 
-namespace tumblegrasp::cli::json {
+namespace tumblegrasp::cli::js {
 
 /// A number, or null for NaN/inf (JSON has no NaN).
 inline nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
@@ -30,4 +30,4 @@ inline nlohmann::json pose(const dynamics::SE3& H) {
   return {{"position", list(H.p)}, {"quaternion_wxyz", list(dynamics::quaternion_wxyz(H.R))}};
 }
 
-}  // namespace tumblegrasp::cli::json
+}  // namespace tumblegrasp::cli::js

@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 #include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"

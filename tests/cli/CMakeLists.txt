@@ -1,0 +1,8 @@
+find_package(SQLite3 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+
+tumblegrasp_add_test(cli_db_test SOURCES test_cli_db.cpp
+  LIBS tumblegrasp::database tumblegrasp::planner tumblegrasp::dynamics SQLite::SQLite3 nlohmann_json::nlohmann_json
+  LABELS "cli;database")
+target_compile_definitions(cli_db_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
+add_dependencies(cli_db_test tumblegrasp)

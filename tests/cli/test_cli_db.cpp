@@ -1,0 +1,348 @@
+// The `tumblegrasp db ...` and `tumblegrasp lookup` commands, run as a user would: exit codes
+// (sysexits.h, always < 128 for bad files), JSON output, and the physics of the exported poses
+// checked independently (momentum from finite differences of the exported base motion).
+#include <sqlite3.h>
+#include <sys/wait.h>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include "../database/test_support.hpp"
+#include "tumblegrasp/dynamics/algorithms.hpp"
+#include "tumblegrasp/dynamics/payload.hpp"
+#include "tumblegrasp/dynamics/target.hpp"
+#include "tumblegrasp/planner/scenario.hpp"
+
+namespace tumblegrasp::database::testing {
+namespace {
+
+using nlohmann::json;
+
+struct CliRun {
+  int code = -1;
+  std::string out, err;
+};
+
+CliRun run(const std::string& args, const TempDir& dir) {
+  const std::string out = dir.file("stdout.txt"), err = dir.file("stderr.txt");
+  const std::string cmd = std::string(TUMBLEGRASP_CLI_PATH) + " " + args + " >" + out + " 2>" + err;
+  const int status = std::system(cmd.c_str());
+  CliRun r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  std::ifstream o(out), e(err);
+  r.out.assign(std::istreambuf_iterator<char>(o), {});
+  r.err.assign(std::istreambuf_iterator<char>(e), {});
+  return r;
+}
+
+void sql(const std::string& path, const std::string& statement) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  EXPECT_EQ(sqlite3_exec(db, statement.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+}
+
+Eigen::Vector3d vec3(const json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
+dynamics::SE3 pose(const json& j) {
+  const auto& q = j["quaternion_wxyz"];
+  return dynamics::se3_from_position_quaternion_wxyz(
+      vec3(j["position"]), Eigen::Vector4d(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>()));
+}
+Eigen::VectorXd vecx(const json& j) {
+  Eigen::VectorXd v(static_cast<Eigen::Index>(j.size()));
+  for (std::size_t i = 0; i < j.size(); ++i) v[static_cast<Eigen::Index>(i)] = j[i].get<double>();
+  return v;
+}
+// Angular velocity (in I) from two orientations dt apart (rotation vector of R1 R0^T over dt).
+Eigen::Vector3d angular_rate(const Eigen::Matrix3d& R0, const Eigen::Matrix3d& R1, double dt) {
+  const Eigen::AngleAxisd aa(R1 * R0.transpose());
+  return aa.axis() * aa.angle() / dt;
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    scenario_ = planner::default_scenario();
+    models_ = planner::load_models(scenario_);
+    meta_ = test_metadata(planner::scenario_signature(scenario_));
+    meta_.scenario.text = scenario_.text;
+    meta_.scenario.files = scenario_.files;
+    meta_.scenario.source = scenario_.source;
+    db_ = dir_.file("db.tgdb");
+    std::mt19937_64 rng(3);
+    Writer w(db_, meta_);
+    for (std::int64_t i = 0; i < meta_.grid.size(); ++i) {
+      sy::Entry e = i == 4 ? make_failed_entry(meta_.grid, i, sy::EntryStatus::Infeasible, rng())
+                           : make_entry(meta_.grid, i, rng, 31);
+      e.target = {models_.target.mass, models_.target.principal_inertia};
+      w.write(e);
+      entries_.push_back(e);
+    }
+  }
+  TempDir dir_;
+  planner::Scenario scenario_;
+  planner::ScenarioModels models_;
+  Metadata meta_;
+  std::string db_;
+  std::vector<sy::Entry> entries_;
+};
+
+TEST_F(Cli, InfoValidateAndProgress) {
+  const CliRun info = run("db info --json " + db_, dir_);
+  ASSERT_EQ(info.code, 0) << info.err;
+  const json j = json::parse(info.out);
+  EXPECT_EQ(j["entries"], 27);
+  EXPECT_EQ(j["done"], 26);
+  EXPECT_EQ(j["failed"], 1);
+  EXPECT_EQ(j["missing"], 0);
+  EXPECT_EQ(j["scenario"]["signature"], meta_.scenario.signature);
+  EXPECT_EQ(j["grid"]["size"], 27);
+  EXPECT_EQ(run("db info --list failed " + db_, dir_).out, "4\n");
+  const CliRun v = run("db validate " + db_ + " --scenario " + TUMBLEGRASP_SOURCE_DIR + "/models/default_scenario.yaml", dir_);
+  EXPECT_EQ(v.code, 0) << v.out << v.err;
+  sql(db_, "UPDATE entry SET checksum = checksum + 1 WHERE grid_index = 7");
+  const CliRun bad = run("db validate --json " + db_, dir_);
+  EXPECT_EQ(bad.code, 65);
+  const json jb = json::parse(bad.out);
+  EXPECT_FALSE(jb["ok"].get<bool>());
+  EXPECT_NE(jb["problems"][0].get<std::string>().find("entry grid_index 7: checksum"), std::string::npos);
+}
+
+TEST_F(Cli, BadFilesGiveSpecificErrorsAndSysexitsCodes) {
+  const auto bytes = read_bytes(db_);
+  struct Case {
+    std::string name, command, needle;
+    int code;
+  };
+  std::vector<Case> cases;
+  auto file = [&](const std::string& name, const std::vector<char>& b) {
+    const std::string p = dir_.file(name);
+    write_bytes(p, b);
+    return p;
+  };
+  const std::string truncated = file("truncated.tgdb", std::vector<char>(bytes.begin(), bytes.begin() + bytes.size() / 2));
+  std::vector<char> flipped = bytes;
+  const double mass = models_.target.mass;
+  char pattern[8];
+  std::memcpy(pattern, &mass, 8);
+  flipped[static_cast<std::size_t>(std::search(flipped.begin(), flipped.end(), pattern, pattern + 8) - flipped.begin()) + 2] ^= 4;
+  const std::string flip = file("flipped.tgdb", flipped);
+  const std::string foreign = file("foreign.tgdb", bytes);
+  sql(foreign, "PRAGMA application_id = 1");
+  const std::string future = file("future.tgdb", bytes);
+  sql(future, "PRAGMA user_version = 7");
+  const std::string other = dir_.file("other.tgdb");
+  { Writer w(other, test_metadata("fnv1a64:00000000deadbeef")); }
+  const std::string scenario_file = std::string(TUMBLEGRASP_SOURCE_DIR) + "/models/default_scenario.yaml";
+  cases = {{"truncated", "db info " + truncated, "malformed", 65},
+           {"bit-flipped", "lookup --db " + flip + " --key 0,0,0 --json", "checksum", 65},
+           {"wrong application", "db validate " + foreign, "not a tumblegrasp database (application_id 0x00000001", 65},
+           {"future version", "db info " + future, "schema version 7 is newer", 65},
+           {"other scenario", "lookup --db " + other + " --key 0,0,0 --scenario " + scenario_file, "made for another scenario", 65},
+           {"missing", "db info " + dir_.file("missing.tgdb"), "no such file", 66},
+           {"usage", "lookup --db " + db_ + " --key 0,0", "expected 3 comma-separated values", 64},
+           {"usage (q0 without qd0)", "lookup --db " + db_ + " --key 0,0,0 --q0 0,0,0,0,0,0,0", "go together", 64},
+           {"export overwrite", "db export " + db_ + " -o " + db_, "already exists", 64}};
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const CliRun r = run(c.command, dir_);
+    EXPECT_EQ(r.code, c.code) << r.err;
+    EXPECT_LT(r.code, 128);
+    EXPECT_NE(r.err.find(c.needle), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+  }
+}
+
+TEST_F(Cli, MergeAndDiff) {
+  std::vector<std::string> shards;
+  for (int s = 0; s < 2; ++s) {
+    shards.push_back(dir_.file("shard" + std::to_string(s) + ".tgdb"));
+    Writer w(shards.back(), meta_);
+    for (std::size_t i = static_cast<std::size_t>(s); i < entries_.size(); i += 2) w.write(entries_[i]);
+  }
+  const std::string merged = dir_.file("merged.tgdb");
+  const CliRun m = run("db merge --json -o " + merged + " " + shards[0] + " " + shards[1], dir_);
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_EQ(json::parse(m.out)["added"], 27);
+  EXPECT_EQ(run("db diff " + db_ + " " + merged, dir_).code, 0);  // same entries as the single writer
+  // Nightly regeneration: one entry changed, one removed.
+  const std::string nightly = dir_.file("nightly.tgdb");
+  {
+    Writer w(nightly, meta_);
+    for (std::size_t i = 0; i + 1 < entries_.size(); ++i) {
+      sy::Entry e = entries_[i];
+      if (i == 2) e.cost += 1.5;
+      w.write(e);
+    }
+  }
+  const CliRun d = run("db diff --json " + db_ + " " + nightly, dir_);
+  EXPECT_EQ(d.code, 1) << d.err;
+  const json jd = json::parse(d.out);
+  ASSERT_EQ(jd["changed"].size(), 1u);
+  EXPECT_EQ(jd["changed"][0]["grid_index"], 2);
+  EXPECT_NEAR(jd["changed"][0]["cost_delta"].get<double>(), 1.5, 1e-12);
+  ASSERT_EQ(jd["removed"].size(), 1u);
+  EXPECT_EQ(jd["removed"][0]["grid_index"], 26);
+  EXPECT_EQ(jd["unchanged"], 25);
+  const CliRun text = run("db diff " + db_ + " " + nightly, dir_);
+  EXPECT_NE(text.out.find("changed 2: Optimal -> Optimal, cost"), std::string::npos) << text.out;
+}
+
+TEST_F(Cli, ExportSqliteIsLoadable) {
+  const std::string out = dir_.file("robot.tgdb");
+  const CliRun r = run("db export " + db_ + " -o " + out, dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(load_table(out, {.expected_signature = meta_.scenario.signature}).size(), entries_.size());
+}
+
+TEST_F(Cli, ExportJsonPosesObeyTheDynamics) {
+  // A skew tumble at 2 deg/s per axis (node 26 = (+w, +w, +w)).
+  const std::string out = dir_.file("export.json");
+  const double rate = 200.0;
+  const CliRun r = run("db export " + db_ + " -o " + out + " --format json --rate 200 --grid-index 26,4", dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(out);
+  const json j = json::parse(in);
+  ASSERT_EQ(j["entries"].size(), 2u);
+  EXPECT_EQ(j["entries"][1]["status"], "Infeasible");
+  EXPECT_TRUE(j["entries"][1]["samples"].empty());
+  const json& je = j["entries"][0];
+  const sy::Entry& e = entries_[26];
+  EXPECT_EQ(je["grid_index"], 26);
+  EXPECT_EQ(je["phases"]["t_f2"], 18.5);
+  EXPECT_EQ(je["target"]["mass"], models_.target.mass);
+  const json& s = je["samples"];
+  const double t_end = e.phases.t_f2 + e.phases.t_f3;
+  ASSERT_EQ(s.size(), static_cast<std::size_t>(std::lround(t_end * rate)) + 1);
+  EXPECT_DOUBLE_EQ(s.back()["t"].get<double>(), t_end);
+
+  const dynamics::Model& chaser = models_.chaser;
+  dynamics::Data data(chaser);
+  const int ee = models_.end_effector_frame;
+  const dynamics::SE3 H_TG = models_.target.frames[static_cast<std::size_t>(models_.grasp_frame)].placement;
+  EXPECT_LT((pose(s[0]["base_pose"]).p - scenario_.H_IB0.p).norm(), 1e-12);
+  EXPECT_LT((pose(s[0]["target_pose"]).p - scenario_.H_IT0.p).norm(), 1e-12);
+
+  // Target before the grasp: torque-free motion from the key.
+  const dynamics::TargetState t0{scenario_.H_IT0, e.key, scenario_.target_velocity};
+  for (std::size_t k : {std::size_t{1000}, std::size_t{3000}}) {
+    const dynamics::TargetState tk = dynamics::propagate_target(models_.target, t0, s[k]["t"].get<double>());
+    EXPECT_LT((pose(s[k]["target_pose"]).R - tk.H_IT.R).norm(), 1e-6) << "sample " << k;
+  }
+
+  sy::ReferenceSample ref = sy::make_reference_sample(7);
+  double worst_momentum = 0.0, scale = 0.0;
+  const std::size_t grasp_index = static_cast<std::size_t>(std::lround(e.phases.t_f2 * rate));
+  for (std::size_t k = 1; k + 1 < s.size(); ++k) {
+    const double t = s[k]["t"].get<double>();
+    const dynamics::SE3 B = pose(s[k]["base_pose"]);
+    const Eigen::VectorXd q = vecx(s[k]["q"]), qd = vecx(s[k]["qd"]);
+    // Exported joints are the stored references; E follows from the base pose and q.
+    if (t <= e.phases.t_f2) {
+      ASSERT_EQ(e.reference(t, ref), sy::Result::Ok);
+      EXPECT_LT((ref.q - q).norm(), 1e-12);
+    }
+    dynamics::forward_kinematics(chaser, data, B, q);
+    EXPECT_LT((data.frame_pose[ee].p - pose(s[k]["ee_pose"]).p).norm(), 1e-9);
+    const dynamics::SE3 T = pose(s[k]["target_pose"]);
+    EXPECT_LT(((T * H_TG).p - pose(s[k]["grasp_pose"]).p).norm(), 1e-9);
+    // Momentum with the base twist from central differences of the exported base poses: zero
+    // before the grasp (phases never straddled: skip samples next to a boundary).
+    if (std::abs(t - e.phases.t_f1) < 2 / rate || std::abs(t - e.phases.t_f2) < 2 / rate || t >= e.phases.t_f2) continue;
+    const dynamics::SE3 Bm = pose(s[k - 1]["base_pose"]), Bp = pose(s[k + 1]["base_pose"]);
+    Eigen::VectorXd nu(13);
+    nu << (Bp.p - Bm.p) * rate / 2, angular_rate(Bm.R, Bp.R, 2 / rate), qd;
+    dynamics::momentum(chaser, data, nu);
+    Eigen::VectorXd arm_only(13);
+    arm_only << Eigen::VectorXd::Zero(6), qd;
+    dynamics::momentum(chaser, data, nu);
+    worst_momentum = std::max(worst_momentum, data.momentum.norm());
+    dynamics::momentum(chaser, data, arm_only);
+    scale = std::max(scale, data.momentum.norm());
+  }
+  EXPECT_GT(scale, 0.1);  // the arm moves: the check is not vacuous
+  std::printf("pre-grasp momentum residual %.3g of arm-only momentum %.3g\n", worst_momentum, scale);
+  EXPECT_LT(worst_momentum, 1e-4 * scale) << "worst " << worst_momentum << " of " << scale;
+
+  // After the grasp the Target is rigid in E, and the compound keeps the Target's momentum.
+  const dynamics::SE3 H_ET = pose(s[grasp_index + 1]["ee_pose"]).inverse() * pose(s[grasp_index + 1]["target_pose"]);
+  const dynamics::Model compound = dynamics::attach_payload(chaser, ee, models_.target.body(), H_ET);
+  dynamics::Data cdata(compound);
+  const dynamics::TargetState tg = dynamics::propagate_target(models_.target, t0, e.phases.t_f2);
+  const Eigen::Vector3d L_target = dynamics::target_angular_momentum(models_.target, tg);  // v_com = 0
+  double worst_compound = 0.0;
+  for (std::size_t k = grasp_index + 3; k + 1 < s.size(); k += 37) {
+    const dynamics::SE3 H = pose(s[k]["ee_pose"]).inverse() * pose(s[k]["target_pose"]);
+    EXPECT_LT((H.p - H_ET.p).norm(), 1e-9);
+    EXPECT_LT((H.R - H_ET.R).norm(), 1e-9);
+    const dynamics::SE3 B = pose(s[k]["base_pose"]);
+    const Eigen::VectorXd q = vecx(s[k]["q"]), qd = vecx(s[k]["qd"]);
+    dynamics::forward_kinematics(compound, cdata, B, q);
+    const dynamics::SE3 Bm = pose(s[k - 1]["base_pose"]), Bp = pose(s[k + 1]["base_pose"]);
+    Eigen::VectorXd nu(13);
+    nu << (Bp.p - Bm.p) * rate / 2, angular_rate(Bm.R, Bp.R, 2 / rate), qd;
+    dynamics::momentum(compound, cdata, nu);
+    // [p; L about B's origin]: with zero linear momentum L is the same about every point.
+    worst_compound = std::max(worst_compound, (cdata.momentum.tail<3>() - L_target).norm() + cdata.momentum.head<3>().norm());
+  }
+  std::printf("post-grasp momentum residual %.3g of Target momentum %.3g\n", worst_compound, L_target.norm());
+  EXPECT_GT(L_target.norm(), 0.1);
+  EXPECT_LT(worst_compound, 1e-3 * L_target.norm()) << worst_compound << " of " << L_target.norm();
+}
+
+TEST_F(Cli, ExportCsvHasOneRowPerSample) {
+  const std::string out = dir_.file("export.csv");
+  const CliRun r = run("db export " + db_ + " -o " + out + " --format csv --rate 10 --grid-index 0,13", dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(out);
+  std::string header, line;
+  std::getline(in, header);
+  EXPECT_EQ(header.rfind("grid_index,status,key_omega_x,key_omega_y,key_omega_z,t,phase,q1,", 0), 0u) << header;
+  EXPECT_NE(header.find(",grasp_qz"), std::string::npos);
+  int rows = 0;
+  while (std::getline(in, line)) ++rows;
+  EXPECT_EQ(rows, 2 * (235 + 1));  // 23.5 s at 10 Hz, both ends
+}
+
+TEST_F(Cli, LookupGivesReferencesAndTheRigidizationTrajectory) {
+  const sy::Entry& e = entries_[13];  // the centre node: w = 0
+  const CliRun planned = run("lookup --db " + db_ + " --key 0.001,0,0 --rate 10 --json", dir_);
+  ASSERT_EQ(planned.code, 0) << planned.err;
+  const json j = json::parse(planned.out);
+  EXPECT_EQ(j["result"], "Ok");
+  EXPECT_EQ(j["entry"]["grid_index"], 13);
+  EXPECT_EQ(j["references"]["t"].size(), 186u);  // 0..18.5 s at 10 Hz
+  const json& rig = j["rigidization"];
+  EXPECT_EQ(rig["source"], "planned");
+  ASSERT_EQ(rig["t"].size(), 51u);
+  EXPECT_EQ(rig["t"][0], e.phases.t_f2);
+  EXPECT_LT((vecx(rig["q"][0]) - e.rigidization.q_start).norm(), 1e-12);
+  EXPECT_LT((vecx(rig["q"][50]) - e.rigidization.parameters.col(5)).norm(), 1e-12);
+  EXPECT_LT(vecx(rig["qd"][50]).norm(), 1e-12);
+  EXPECT_EQ(rig["q"][0].size(), 7u);
+
+  // A measured state off the plan: the synthesized trajectory starts there (Eq. 16).
+  Eigen::VectorXd q0 = e.rigidization.q_start + Eigen::VectorXd::Constant(7, 0.01);
+  Eigen::VectorXd qd0 = e.rigidization.qd_start + Eigen::VectorXd::Constant(7, -0.005);
+  auto csv = [](const Eigen::VectorXd& v) {
+    std::ostringstream o;
+    o.precision(17);
+    for (Eigen::Index i = 0; i < v.size(); ++i) o << (i ? "," : "") << v[i];
+    return o.str();
+  };
+  const CliRun synth = run("lookup --db " + db_ + " --key 0,0,0 --q0 " + csv(q0) + " --qd0 " + csv(qd0) + " --t 18.5 --json", dir_);
+  ASSERT_EQ(synth.code, 0) << synth.err;
+  const json js = json::parse(synth.out);
+  EXPECT_EQ(js["rigidization"]["source"], "synthesized");
+  ASSERT_EQ(js["rigidization"]["t"].size(), 1u);
+  EXPECT_LT((vecx(js["rigidization"]["q"][0]) - q0).norm(), 1e-12);
+  EXPECT_LT((vecx(js["rigidization"]["qd"][0]) - qd0).norm(), 1e-12);
+  ASSERT_EQ(js["references"]["t"].size(), 1u);  // 18.5 s is also the end of tracking
+  // Far outside the grid: nearest entry with a warning.
+  const CliRun outside = run("lookup --db " + db_ + " --key 0.5,0,0", dir_);
+  EXPECT_EQ(outside.code, 0);
+  EXPECT_NE(outside.err.find("outside the covered region"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace tumblegrasp::database::testing
