@@ -126,7 +126,7 @@ int run_validate(const ValidateOptions& o) {
   // The stored bundle must rebuild to a scenario with the stored signature.
   if (r.problems.empty() || r.problems.front().rfind("integrity_check", 0) != 0) {
     try {
-      const db::Reader reader(o.file, {.quick_check = false});
+      const db::Reader reader(o.file, {.expected_signature = std::nullopt, .quick_check = false});
       const StoredScenario s = stored_scenario(reader.metadata(), o.file);
       const std::string sig = planner::scenario_signature(s.scenario);
       if (sig != reader.metadata().scenario.signature)
@@ -227,6 +227,15 @@ int run_export(const ExportOptions& o) {
     }
   }
   const std::string tmp = o.output + ".tmp";
+  // Never leave a partial file behind: the output appears only when complete.
+  struct RemoveOnError {
+    const std::string& path;
+    bool done = false;
+    ~RemoveOnError() {
+      std::error_code ec;
+      if (!done) std::filesystem::remove(path, ec);
+    }
+  } guard{tmp};
   std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
   if (!out) throw Error(o.output + ": cannot open for writing", ErrorKind::IO);
   out.precision(17);
@@ -291,6 +300,7 @@ int run_export(const ExportOptions& o) {
   out.close();
   if (!out) throw Error(o.output + ": write failed", ErrorKind::IO);
   std::filesystem::rename(tmp, o.output);
+  guard.done = true;
   std::cerr << o.output << ": " << entries.size() << " entries exported as " << o.format << " at " << o.rate
             << " Hz\n";
   return 0;

@@ -79,6 +79,14 @@ class Cli : public ::testing::Test {
       entries_.push_back(e);
     }
   }
+  // The scenario the database was made for, as files (the bundle written out next to each other).
+  std::string scenario_file() const {
+    for (const auto& [path, text] : scenario_.files) {
+      std::ofstream(dir_.file(path)) << text;
+    }
+    std::ofstream(dir_.file("scenario.yaml")) << scenario_.text;
+    return dir_.file("scenario.yaml");
+  }
   TempDir dir_;
   planner::Scenario scenario_;
   planner::ScenarioModels models_;
@@ -98,7 +106,7 @@ TEST_F(Cli, InfoValidateAndProgress) {
   EXPECT_EQ(j["scenario"]["signature"], meta_.scenario.signature);
   EXPECT_EQ(j["grid"]["size"], 27);
   EXPECT_EQ(run("db info --list failed " + db_, dir_).out, "4\n");
-  const CliRun v = run("db validate " + db_ + " --scenario " + TUMBLEGRASP_SOURCE_DIR + "/models/default_scenario.yaml", dir_);
+  const CliRun v = run("db validate " + db_ + " --scenario " + scenario_file(), dir_);
   EXPECT_EQ(v.code, 0) << v.out << v.err;
   sql(db_, "UPDATE entry SET checksum = checksum + 1 WHERE grid_index = 7");
   const CliRun bad = run("db validate --json " + db_, dir_);
@@ -133,12 +141,11 @@ TEST_F(Cli, BadFilesGiveSpecificErrorsAndSysexitsCodes) {
   sql(future, "PRAGMA user_version = 7");
   const std::string other = dir_.file("other.tgdb");
   { Writer w(other, test_metadata("fnv1a64:00000000deadbeef")); }
-  const std::string scenario_file = std::string(TUMBLEGRASP_SOURCE_DIR) + "/models/default_scenario.yaml";
   cases = {{"truncated", "db info " + truncated, "malformed", 65},
            {"bit-flipped", "lookup --db " + flip + " --key 0,0,0 --json", "checksum", 65},
            {"wrong application", "db validate " + foreign, "not a tumblegrasp database (application_id 0x00000001", 65},
            {"future version", "db info " + future, "schema version 7 is newer", 65},
-           {"other scenario", "lookup --db " + other + " --key 0,0,0 --scenario " + scenario_file, "made for another scenario", 65},
+           {"other scenario", "lookup --db " + other + " --key 0,0,0 --scenario " + scenario_file(), "made for another scenario", 65},
            {"missing", "db info " + dir_.file("missing.tgdb"), "no such file", 66},
            {"usage", "lookup --db " + db_ + " --key 0,0", "expected 3 comma-separated values", 64},
            {"usage (q0 without qd0)", "lookup --db " + db_ + " --key 0,0,0 --q0 0,0,0,0,0,0,0", "go together", 64},
