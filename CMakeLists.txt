@@ -41,7 +41,6 @@ if(BUILD_EXAMPLES)
 endif()
 
 # Package export: find_package(tumblegrasp) from the install tree.
-install(EXPORT tumblegraspTargets NAMESPACE tumblegrasp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/tumblegrasp)
 configure_package_config_file(cmake/tumblegraspConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/tumblegraspConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/tumblegrasp)

@@ -30,9 +30,13 @@ function(tumblegrasp_add_component name)
     set_target_properties(${target} PROPERTIES EXPORT_NAME ${name})
   endif()
   add_library(tumblegrasp::${name} ALIAS ${target})
-  install(TARGETS ${target} EXPORT tumblegraspTargets
+  # One export set per component, so find_package(tumblegrasp COMPONENTS synthesizer) pulls in
+  # only that component's dependencies (a controller must not need Ipopt or SQLite to link it).
+  install(TARGETS ${target} EXPORT tumblegrasp_${name}Targets
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
           LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
           RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(EXPORT tumblegrasp_${name}Targets NAMESPACE tumblegrasp::
+          DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/tumblegrasp)
 endfunction()

@@ -17,6 +17,8 @@ packages=(
   # toolchain (a fresh Debian machine has none of these)
   build-essential cmake ninja-build pkg-config git ca-certificates
   clang-14 libclang-rt-14-dev clang-format
+  # real-time sanitizer (-fsanitize=realtime) for the synthesizer's hot-path proof
+  clang-22 libclang-rt-22-dev
   # numerics and models
   libeigen3-dev liburdfdom-dev liburdfdom-headers-dev
   # planner: NLP, integrators, sparse linear algebra, collision, sampling planner

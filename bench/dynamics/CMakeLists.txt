@@ -1,3 +1,5 @@
+tumblegrasp_add_benchmark(bench_dynamics SOURCES bench_dynamics.cpp LIBS tumblegrasp::dynamics)
+
 # Optional reference benchmark against DART on the same model (docs/dart-comparison.md,
 # scripts/bench-dart.sh). Needs Debian's libdart-dev + libdart-utils-urdf-dev
 # (scripts/install-deps.sh --with-dart).

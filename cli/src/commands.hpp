@@ -1,0 +1,25 @@
+#pragma once
+// Each subcommand lives in its own cmd_<name>.cpp and registers itself through one function here.
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "tumblegrasp/core/error.hpp"
+
+namespace tumblegrasp::cli {
+
+struct Command {
+  CLI::App* app = nullptr;
+  std::function<int()> run;  ///< returns the process exit code; may throw tumblegrasp::Error
+};
+
+Command add_model_command(CLI::App& parent);
+Command add_db_command(CLI::App& parent);      ///< db info|validate|merge|export|diff (cmd_db.cpp)
+Command add_lookup_command(CLI::App& parent);  ///< lookup (cmd_lookup.cpp)
+
+/// Parses "a,b,c" into numbers; throws Error(Usage) naming the option on bad input or wrong count
+/// (`expected` < 0 accepts any count).
+std::vector<double> parse_number_list(const std::string& text, const std::string& option, int expected);
+
+}  // namespace tumblegrasp::cli

@@ -1,0 +1,66 @@
+// tumblegrasp: the command-line front end. Exit codes follow sysexits.h (64 usage, 65 bad data,
+// 66 no input, 74 I/O error, 78 bad config); see each subcommand for its success codes.
+#include <cstdlib>
+#include <iostream>
+#include <sstream>
+
+#include "commands.hpp"
+
+namespace tumblegrasp::cli {
+
+std::vector<double> parse_number_list(const std::string& text, const std::string& option, int expected) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      size_t used = 0;
+      const double v = std::stod(item, &used);
+      if (used != item.size() || !std::isfinite(v)) throw std::invalid_argument(item);
+      out.push_back(v);
+    } catch (const std::exception&) {
+      throw Error(option + ": '" + item + "' is not a finite number (expected a comma-separated list)",
+                  ErrorKind::Usage);
+    }
+  }
+  if (expected >= 0 && static_cast<int>(out.size()) != expected) {
+    throw Error(option + ": expected " + std::to_string(expected) + " comma-separated values, got " +
+                    std::to_string(out.size()),
+                ErrorKind::Usage);
+  }
+  return out;
+}
+
+}  // namespace tumblegrasp::cli
+
+int main(int argc, char** argv) {
+  using namespace tumblegrasp;
+  CLI::App app{"tumblegrasp: plans and serves the motions a free-floating space robot needs to grasp "
+               "a tumbling satellite"};
+  app.require_subcommand(1);
+  std::vector<cli::Command> commands;
+  commands.push_back(cli::add_model_command(app));
+  commands.push_back(cli::add_db_command(app));
+  commands.push_back(cli::add_lookup_command(app));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 64;
+  }
+  for (auto& c : commands) {
+    if (!c.app->parsed()) continue;
+    try {
+      return c.run();
+    } catch (const Error& e) {
+      std::cerr << "tumblegrasp " << c.app->get_name() << ": error: " << e.what() << "\n";
+      return exit_code(e.kind());
+    } catch (const std::exception& e) {
+      std::cerr << "tumblegrasp " << c.app->get_name() << ": internal error: " << e.what() << "\n";
+      return 70;  // EX_SOFTWARE
+    }
+  }
+  return 64;
+}

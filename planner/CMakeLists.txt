@@ -1,0 +1,22 @@
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+
+# The bundled models, default scenario and schemas are compiled in (see src/embedded_files.hpp).
+set(embed_names chaser.urdf target.urdf default_scenario.yaml scenario.schema.json)
+set(embed_files ${PROJECT_SOURCE_DIR}/models/chaser.urdf ${PROJECT_SOURCE_DIR}/models/target.urdf
+                ${PROJECT_SOURCE_DIR}/models/default_scenario.yaml
+                ${PROJECT_SOURCE_DIR}/schemas/scenario.schema.json)
+set(embed_out ${CMAKE_CURRENT_BINARY_DIR}/embedded_files.cpp)
+add_custom_command(OUTPUT ${embed_out}
+  COMMAND ${CMAKE_COMMAND} "-DOUT=${embed_out}" "-DNAMES=${embed_names}" "-DFILES=${embed_files}"
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  DEPENDS ${embed_files} ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  COMMENT "Embedding default models and schemas" VERBATIM)
+
+tumblegrasp_add_component(planner
+  SOURCES src/scenario.cpp src/approach.cpp src/ipopt_solve.cpp ${embed_out}
+  PUBLIC_DEPS tumblegrasp::dynamics tumblegrasp::synthesizer
+  PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json PkgConfig::IPOPT)
+target_include_directories(tumblegrasp_planner PRIVATE src)

@@ -1,0 +1,97 @@
+#pragma once
+/// \file
+/// The approach problem (Eqs. 2-10) for one tumble state, as an NLP over the free B-spline
+/// parameters of the 7 joints on [0, t_f1], solved by single shooting.
+///
+/// Structure exploited (see the README's planner section):
+/// - Before the grasp the total momentum is zero, so the base twist expressed in B is an algebraic
+///   function of (q, qd) alone, and the system CoM stays fixed in I. Only the base attitude R_IB is
+///   integrated: R_{k+1} = R_k Exp(h w_B(t_{k+1/2})) (a geometric midpoint rule on SO(3)); the base
+///   position follows as p_b = c_0 - R_IB c_B(q).
+/// - Exact first derivatives of this discretization: the attitude sensitivity S_k (3 x n_var,
+///   right-trivialized) is propagated alongside, S_{k+1} = E^T S_k + h J_r(h w) dw/dp, and every
+///   output is differentiated by forward-mode AD in (dtheta, q, qd[, qdd]) only, then chained with
+///   the constant B-spline basis weights. Finite differences are a test oracle only.
+///
+/// Variables x: joint-major, x[j * N_B + l] is free control point l of joint j (rad).
+/// Constraints (in this order):
+///   terminal: EE position - pre-grasp position (3, m, in I), orientation error
+///             vee(R_P^T R_E - R_E^T R_P)/2 (3), EE twist - pre-grasp frame twist (6, [v; w] in I);
+///   per via point i = 1..k (t_i = i t_f1 / k): q (n, rad), qd (n, rad/s), tau (n, N m),
+///             (phi_e - phi_mid)^2 (Eq. 8), depth of T's CoM in E (m, > 0.05), pixel velocities
+///             v_x / z and v_y / z of T's CoM relative to E in E (Eqs. 9-10, 1/s).
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "tumblegrasp/dynamics/target.hpp"
+#include "tumblegrasp/planner/scenario.hpp"
+
+namespace tumblegrasp::planner {
+
+/// Sparse structure of a constraint Jacobian (row, column) pairs, constant over the solve.
+struct JacobianStructure {
+  std::vector<int> rows, cols;
+};
+
+/// Samples of a solved (or any) approach trajectory, for output and re-checking.
+struct ApproachSample {
+  double t = 0.0;
+  Eigen::VectorXd q, qd, qdd, tau;
+  dynamics::SE3 H_IB, H_IE, H_IG, H_IT;
+  Eigen::Matrix<double, 6, 1> ee_twist, grasp_twist;  ///< [v; w] in I
+  double pitch = 0.0;            ///< phi_e (rad)
+  double depth = 0.0;            ///< z of T's CoM in E (m)
+  double pixel_vx = 0.0, pixel_vy = 0.0;  ///< 1/s
+};
+
+class ApproachProblem {
+ public:
+  /// \param omega_T0 the Target's body angular velocity at t = 0 (rad/s, in T): the tumble key.
+  ApproachProblem(const Scenario& scenario, const ScenarioModels& models,
+                  const Eigen::Vector3d& omega_T0);
+  ~ApproachProblem();
+  ApproachProblem(const ApproachProblem&) = delete;
+  ApproachProblem& operator=(const ApproachProblem&) = delete;
+
+  int num_variables() const;
+  int num_constraints() const;
+  /// Lower/upper bounds of the constraints (inequalities as ranges, equalities as equal bounds).
+  void constraint_bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
+  /// Names of the constraints ("terminal.position.x", "via[3].tau[2]", ...) for reports.
+  const std::vector<std::string>& constraint_names() const;
+  /// Nonzeros of the constraint Jacobian: joint position/velocity rows only touch the basis
+  /// functions active at their via point; all other rows are dense.
+  const JacobianStructure& jacobian_structure() const;
+  /// Rows whose Jacobian is constant (linear constraints).
+  const std::vector<bool>& linear_rows() const;
+
+  /// Cost (Eq. 7, J^2 s, Gauss-Legendre quadrature) and constraints at x. With `derivatives`,
+  /// also the cost gradient and the Jacobian values in jacobian_structure() order.
+  void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values);
+
+  /// Deterministic initial guess: damped least-squares IK of the pre-grasp pose at t_f1 (base held
+  /// at its initial pose), then a smooth zero-start-velocity blend from q_in sampled at the
+  /// control points' Greville abscissae.
+  Eigen::VectorXd initial_guess() const;
+
+  /// Control points (n x N) of the approach spline for x (c_0 = c_1 = q_in).
+  Eigen::MatrixXd control_points(const Eigen::VectorXd& x) const;
+
+  /// Reconstructs the whole state at the given times in [0, t_f1] (base attitude by the same
+  /// integration as evaluate, so results are consistent with the constraints).
+  std::vector<ApproachSample> sample(const Eigen::VectorXd& x, const std::vector<double>& times);
+
+  double duration() const;
+  /// Pre-grasp frame P at time t: H_IG(t) offset by the standoff along -z_G.
+  dynamics::SE3 pregrasp_pose(double t) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tumblegrasp::planner

@@ -1,0 +1,112 @@
+#pragma once
+/// \file
+/// Scenario configuration: the chaser and target models, their initial placement and the phase
+/// durations. A YAML (or JSON) file validated against schemas/scenario.schema.json; every error
+/// names the file, the field and what was expected.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+
+#include "tumblegrasp/dynamics/model.hpp"
+#include "tumblegrasp/dynamics/target.hpp"
+
+namespace tumblegrasp::planner {
+
+/// Discretization of one NLP phase.
+struct PhaseSettings {
+  int free_parameters = 6;      ///< N_B per joint
+  int via_points = 15;          ///< k
+  int integration_steps = 150;  ///< base-attitude integration steps over the phase
+};
+
+/// Everything the planner needs beyond the models (schema section `planner`).
+struct PlannerSettings {
+  std::uint64_t seed = 1;
+  PhaseSettings approach, rigidization;
+  double pregrasp_standoff = 0.10;   ///< m, behind G along -z_G at t_f1
+  double homing_duration = 2.0;      ///< s, constant-velocity homing at the start of tracking
+  double tracking_step = 0.01;       ///< s, inverse differential kinematics step
+  double position_margin = 0.0;      ///< rad, kept from each joint position limit
+  double velocity_fraction = 1.0;    ///< of each URDF velocity limit
+  double torque_fraction = 1.0;      ///< of each URDF effort limit
+  double pitch_mid = 0.0;            ///< rad, phi_e_mid (Eq. 8)
+  double pitch_delta = 0.0;          ///< rad, phi_e_delta (Eq. 8)
+  double pixel_velocity_max_x = 0.0; ///< 1/s (Eq. 9)
+  double pixel_velocity_max_y = 0.0; ///< 1/s (Eq. 10)
+  double tol = 1e-8;
+  double constr_viol_tol = 1e-8;
+  int max_iter = 300;
+  double max_wall_time = 120.0;      ///< s, enforced through Ipopt's intermediate callback
+  int print_level = 0;
+};
+
+struct Scenario {
+  std::string source;  ///< where it came from (file path, or "<embedded default>")
+  std::string text;    ///< the full text, as read (stored with every database)
+  /// The model files it names, read when the scenario was loaded: path as written -> text. With
+  /// `text` this makes a scenario a self-contained bundle (a database stores all of it).
+  std::map<std::string, std::string> files;
+  /// Path as written -> where it was read from (for error messages).
+  std::map<std::string, std::string> file_sources;
+
+  std::string name;
+  std::string chaser_urdf;         ///< as written in the file
+  std::string end_effector_frame;  ///< frame E
+  std::string target_urdf;         ///< as written in the file
+  std::string grasp_frame;         ///< frame G
+
+  dynamics::SE3 H_IB0;                 ///< base pose at t = 0
+  Eigen::VectorXd q_init;              ///< q_1in (rad)
+  dynamics::SE3 H_IT0;                 ///< target pose at t = 0
+  Eigen::Vector3d target_velocity = Eigen::Vector3d::Zero();  ///< target CoM velocity in I (m/s)
+
+  double t_approach = 0.0;      ///< t_f1 (s)
+  double t_tracking = 0.0;      ///< t_f2 - t_f1 (s)
+  double t_rigidization = 0.0;  ///< t_f3 (s)
+  double max_tumble_rate = 0.0; ///< rad/s
+
+  PlannerSettings planner;
+};
+
+/// The models a scenario names, loaded and cross-checked against it.
+struct ScenarioModels {
+  dynamics::Model chaser;
+  int end_effector_frame = -1;  ///< index in chaser.frames
+  dynamics::TargetModel target;
+  int grasp_frame = -1;         ///< index in target.frames
+};
+
+/// Returns the text of a model file named in a scenario (path as written); throws `Error`.
+/// Second value: where it was read from, for error messages.
+using FileResolver = std::function<std::pair<std::string, std::string>(const std::string& path)>;
+
+/// Reads and validates a scenario file; model paths resolve relative to the file's directory.
+/// Throws `Error` naming the file and the field.
+Scenario load_scenario_file(const std::string& path);
+
+/// Validates scenario text; `source` names it in errors, `resolve` reads the model files it names.
+Scenario parse_scenario(const std::string& text, const std::string& source,
+                        const FileResolver& resolve);
+
+/// Rebuilds a scenario from a stored bundle (its text and model files, e.g. from a database).
+Scenario scenario_from_bundle(const std::string& text, const std::string& source,
+                              const std::map<std::string, std::string>& files);
+
+/// A stable signature of the scenario bundle (text and model files): "fnv1a64:<16 hex digits>".
+/// Databases record it; a reader compares it with what the caller expects.
+std::string scenario_signature(const Scenario& scenario);
+
+/// The bundled default scenario (models/default_scenario.yaml, compiled into the library).
+Scenario default_scenario();
+
+/// Loads the chaser and target models and checks the scenario against them (frames exist, q_init
+/// has one entry per joint and lies within the joint limits).
+ScenarioModels load_models(const Scenario& scenario);
+
+/// The scenario's JSON schema (schemas/scenario.schema.json, compiled in).
+const std::string& scenario_schema_text();
+
+}  // namespace tumblegrasp::planner

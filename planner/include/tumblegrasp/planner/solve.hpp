@@ -1,0 +1,43 @@
+#pragma once
+/// \file
+/// Solving a planner NLP with Ipopt: `solve(problem, initial_guess) -> (solution, stats)`, so that
+/// later work can run many starts, warm-start from a neighbour and farm problems out to processes.
+/// Ipopt 3.11 with MUMPS is not thread-safe: call this from one thread per process only.
+
+#include <Eigen/Core>
+#include <string>
+
+#include "tumblegrasp/planner/approach.hpp"
+
+namespace tumblegrasp::planner {
+
+/// Statistics of one solve. `ipopt_status` is Ipopt's ApplicationReturnStatus, kept in full.
+struct SolveStats {
+  int ipopt_status = -199;            ///< Ipopt::ApplicationReturnStatus (0 = Solve_Succeeded)
+  std::string ipopt_status_name;      ///< e.g. "Solve_Succeeded", "Infeasible_Problem_Detected"
+  int iterations = 0;
+  double cost = 0.0;                  ///< objective at the returned point
+  double max_violation = 0.0;         ///< max bound violation of the constraints at the returned point
+  std::string worst_constraint;       ///< name of the constraint with that violation
+  double wall_time_s = 0.0;
+  int function_evaluations = 0;       ///< eval_f / eval_g calls that recomputed
+  int derivative_evaluations = 0;     ///< eval_grad_f / eval_jac_g calls that recomputed
+  bool succeeded() const { return ipopt_status == 0 || ipopt_status == 1; }
+};
+
+struct SolveResult {
+  Eigen::VectorXd x;  ///< the returned point (the last iterate if the solve failed)
+  SolveStats stats;
+};
+
+/// Solves the approach NLP from `x0` with the scenario's solver settings (L-BFGS Hessian, MUMPS,
+/// exact first derivatives, the wall-time limit enforced between iterations). `log_file`, if not
+/// empty, receives Ipopt's iteration log.
+SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
+                  const std::string& log_file = "");
+
+/// Largest bound violation of g against [lower, upper], and the index where it occurs (-1 if none).
+double max_violation(const Eigen::VectorXd& g, const Eigen::VectorXd& lower,
+                     const Eigen::VectorXd& upper, int* where = nullptr);
+
+}  // namespace tumblegrasp::planner

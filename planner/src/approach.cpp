@@ -1,0 +1,461 @@
+#include "tumblegrasp/planner/approach.hpp"
+
+#include <unsupported/Eigen/AutoDiff>
+
+#include <cmath>
+
+#include "free_floating_eval.hpp"
+#include "tumblegrasp/synthesizer/bspline.hpp"
+
+namespace tumblegrasp::planner {
+
+using dynamics::SE3;
+using dynamics::TargetState;
+using detail::AD14;
+using detail::AD17;
+using detail::AD21;
+
+namespace {
+constexpr double kMinDepth = 0.05;  // m: T's CoM must stay in front of the camera
+}
+
+struct ApproachProblem::Impl {
+  Scenario scenario;
+  ScenarioModels models;
+  Eigen::Vector3d omega_T0;
+  int n = 0, nb = 0, nvar = 0, steps = 0, vias = 0, ncon = 0;
+  double T = 0.0, h = 0.0;
+  synthesizer::CubicBSplineBasis basis{1};
+  detail::Evaluators ev;
+  Eigen::Vector3d c0;               // system CoM in I (fixed before the grasp)
+  std::vector<TargetState> target_at_via;  // at t_i = i T / vias, i = 1..vias
+  std::vector<double> gauss_t, gauss_w;     // cost quadrature
+  Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
+  // Layout.
+  int row_terminal = 0, row_via = 12, rows_per_via = 0;
+  std::vector<std::string> names;
+  Eigen::VectorXd g_lo, g_hi;
+  JacobianStructure structure;
+  std::vector<bool> linear;
+  Eigen::MatrixXd jac_dense;  // ncon x nvar scratch
+
+  Impl(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& w0)
+      : scenario(sc), models(m), omega_T0(w0), ev(m.chaser, m.end_effector_frame) {
+    const PlannerSettings& ps = sc.planner;
+    n = m.chaser.n_joints;
+    nb = ps.approach.free_parameters;
+    nvar = n * nb;
+    steps = ps.approach.integration_steps;
+    vias = ps.approach.via_points;
+    T = sc.t_approach;
+    h = T / steps;
+    basis = synthesizer::CubicBSplineBasis(synthesizer::num_spans_for(nb, synthesizer::EndCondition::Free));
+    if (!omega_T0.allFinite()) throw Error("approach problem: tumble key must be finite", ErrorKind::Usage);
+
+    dynamics::Data d(m.chaser);
+    dynamics::forward_kinematics(m.chaser, d, sc.H_IB0, sc.q_init);
+    dynamics::center_of_mass(m.chaser, d);
+    c0 = d.com;
+
+    TargetState s0;
+    s0.H_IT = sc.H_IT0;
+    s0.omega_T = omega_T0;
+    s0.v_com = sc.target_velocity;
+    TargetState s = s0;
+    double t_prev = 0.0;
+    for (int i = 1; i <= vias; ++i) {
+      const double t = i * T / vias;
+      s = dynamics::propagate_target(m.target, s, t - t_prev);
+      t_prev = t;
+      target_at_via.push_back(s);
+    }
+
+    // 4-point Gauss-Legendre per knot span.
+    static const double gx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563,
+                                 0.8611363115940526};
+    static const double gw[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461,
+                                 0.3478548451374538};
+    const int spans = basis.num_spans();
+    const double hs = T / spans;
+    for (int k = 0; k < spans; ++k)
+      for (int i = 0; i < 4; ++i) {
+        gauss_t.push_back(hs * (k + 0.5 * (gx[i] + 1.0)));
+        gauss_w.push_back(0.5 * hs * gw[i]);
+      }
+
+    q_lo = m.chaser.q_min.array() + ps.position_margin;
+    q_hi = m.chaser.q_max.array() - ps.position_margin;
+    qd_max = m.chaser.qd_max * ps.velocity_fraction;
+    tau_max = m.chaser.tau_max * ps.torque_fraction;
+    build_layout();
+  }
+
+  void build_layout() {
+    const PlannerSettings& ps = scenario.planner;
+    rows_per_via = 3 * n + 4;
+    ncon = 12 + vias * rows_per_via;
+    g_lo.setZero(ncon);
+    g_hi.setZero(ncon);
+    names.clear();
+    const char* axes[3] = {"x", "y", "z"};
+    for (int i = 0; i < 3; ++i) names.push_back(std::string("terminal.position.") + axes[i]);
+    for (int i = 0; i < 3; ++i) names.push_back(std::string("terminal.orientation.") + axes[i]);
+    for (int i = 0; i < 3; ++i) names.push_back(std::string("terminal.velocity.") + axes[i]);
+    for (int i = 0; i < 3; ++i) names.push_back(std::string("terminal.angular_velocity.") + axes[i]);
+    linear.assign(static_cast<size_t>(ncon), false);
+    const double inf = 2e19;  // Ipopt's infinity
+    for (int v = 0; v < vias; ++v) {
+      const int r0 = row_via + v * rows_per_via;
+      const std::string p = "via[" + std::to_string(v + 1) + "].";
+      for (int j = 0; j < n; ++j) {
+        names.push_back(p + "q[" + std::to_string(j) + "]");
+        g_lo[r0 + j] = q_lo[j];
+        g_hi[r0 + j] = q_hi[j];
+        linear[static_cast<size_t>(r0 + j)] = true;
+      }
+      for (int j = 0; j < n; ++j) {
+        names.push_back(p + "qd[" + std::to_string(j) + "]");
+        g_lo[r0 + n + j] = -qd_max[j];
+        g_hi[r0 + n + j] = qd_max[j];
+        linear[static_cast<size_t>(r0 + n + j)] = true;
+      }
+      for (int j = 0; j < n; ++j) {
+        names.push_back(p + "tau[" + std::to_string(j) + "]");
+        g_lo[r0 + 2 * n + j] = -tau_max[j];
+        g_hi[r0 + 2 * n + j] = tau_max[j];
+      }
+      names.push_back(p + "fov_pitch");
+      g_lo[r0 + 3 * n] = -inf;
+      g_hi[r0 + 3 * n] = ps.pitch_delta * ps.pitch_delta;
+      names.push_back(p + "depth");
+      g_lo[r0 + 3 * n + 1] = kMinDepth;
+      g_hi[r0 + 3 * n + 1] = inf;
+      names.push_back(p + "pixel_velocity_x");
+      g_lo[r0 + 3 * n + 2] = -ps.pixel_velocity_max_x;
+      g_hi[r0 + 3 * n + 2] = ps.pixel_velocity_max_x;
+      names.push_back(p + "pixel_velocity_y");
+      g_lo[r0 + 3 * n + 3] = -ps.pixel_velocity_max_y;
+      g_hi[r0 + 3 * n + 3] = ps.pixel_velocity_max_y;
+    }
+    // Structure: linear rows touch the active basis functions of their own joint only.
+    structure = {};
+    for (int r = 0; r < ncon; ++r) {
+      if (!linear[static_cast<size_t>(r)]) {
+        for (int c = 0; c < nvar; ++c) {
+          structure.rows.push_back(r);
+          structure.cols.push_back(c);
+        }
+        continue;
+      }
+      const int v = (r - row_via) / rows_per_via;
+      const int within = (r - row_via) % rows_per_via;
+      const int j = within % n;
+      const int deriv = within / n;
+      double w[4];
+      const int first = basis.weights((v + 1) * T / vias, T, deriv, w);
+      for (int i = 0; i < 4; ++i) {
+        const int c = first + i;
+        if (c < 2) continue;  // c_0, c_1 are fixed by q(0), qd(0)
+        structure.rows.push_back(r);
+        structure.cols.push_back(j * nb + c - 2);
+      }
+    }
+    jac_dense.setZero(ncon, nvar);
+  }
+
+  Eigen::MatrixXd control_points(const Eigen::VectorXd& x) const {
+    Eigen::MatrixXd P(n, nb);
+    for (int j = 0; j < n; ++j) P.row(j) = x.segment(j * nb, nb).transpose();
+    Eigen::MatrixXd C;
+    synthesizer::control_points_from_parameters(P, scenario.q_init, Eigen::VectorXd::Zero(n), T,
+                                                synthesizer::EndCondition::Free, C);
+    return C;
+  }
+
+  // q^(deriv)(t) from the control points, and the basis weights of the free parameters.
+  struct Basis {
+    int first = 0;
+    double w[3][4];
+  };
+  Basis joint_state(const Eigen::MatrixXd& C, double t, Eigen::VectorXd& q, Eigen::VectorXd& qd,
+                    Eigen::VectorXd& qdd) const {
+    Basis b;
+    for (int d = 0; d < 3; ++d) b.first = basis.weights(t, T, d, b.w[d]);
+    q.setZero(n);
+    qd.setZero(n);
+    qdd.setZero(n);
+    for (int i = 0; i < 4; ++i) {
+      q += b.w[0][i] * C.col(b.first + i);
+      qd += b.w[1][i] * C.col(b.first + i);
+      qdd += b.w[2][i] * C.col(b.first + i);
+    }
+    return b;
+  }
+
+  // Adds coeff(j) * d(q^(deriv)_j)/dx into the row vector `out` for every joint j.
+  void chain(const Basis& b, int deriv, const Eigen::Ref<const Eigen::RowVectorXd>& coeff,
+             Eigen::Ref<Eigen::RowVectorXd, 0, Eigen::InnerStride<>> out) const {
+    for (int i = 0; i < 4; ++i) {
+      const int c = b.first + i;
+      if (c < 2) continue;
+      for (int j = 0; j < n; ++j) out[j * nb + c - 2] += coeff[j] * b.w[deriv][i];
+    }
+  }
+
+  // Integrates the base attitude over [0, T]; stores R and the sensitivity S at every via node.
+  void integrate_base(const Eigen::MatrixXd& C, bool derivatives, std::vector<Eigen::Matrix3d>& R_via,
+                      std::vector<Eigen::MatrixXd>& S_via) {
+    Eigen::Matrix3d R = scenario.H_IB0.R;
+    Eigen::MatrixXd S = Eigen::MatrixXd::Zero(3, nvar);
+    Eigen::MatrixXd dw = Eigen::MatrixXd::Zero(3, nvar);
+    Eigen::VectorXd q, qd, qdd;
+    R_via.clear();
+    S_via.clear();
+    const int per_via = steps / vias;
+    for (int s = 0; s < steps; ++s) {
+      const double t = (s + 0.5) * h;
+      const Basis b = joint_state(C, t, q, qd, qdd);
+      Eigen::Vector3d w;
+      if (derivatives) {
+        Eigen::Matrix<double, 3, Eigen::Dynamic> Aq(3, n), Aqd(3, n);
+        ev.base_rate_with_jacobian(q, qd, w, Aq, Aqd);
+        dw.setZero();
+        for (int a = 0; a < 3; ++a) {
+          chain(b, 0, Aq.row(a), dw.row(a));
+          chain(b, 1, Aqd.row(a), dw.row(a));
+        }
+        const Eigen::Matrix3d E = detail::so3_exp(h * w);
+        S = E.transpose() * S + h * detail::so3_right_jacobian(h * w) * dw;
+      } else {
+        w = ev.base_rate(q, qd);
+      }
+      R = R * detail::so3_exp(h * w);
+      if ((s + 1) % per_via == 0) {
+        R_via.push_back(R);
+        if (derivatives) S_via.push_back(S);
+      }
+    }
+  }
+
+  dynamics::SE3 pregrasp(const TargetState& st) const {
+    SE3 H_IG;
+    Eigen::Matrix<double, 6, 1> tw;
+    dynamics::target_frame_motion(models.target, st, models.grasp_frame, H_IG, tw);
+    return SE3(H_IG.R, H_IG.p - scenario.planner.pregrasp_standoff * H_IG.R.col(2));
+  }
+
+  void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values) {
+    const Eigen::MatrixXd C = control_points(x);
+    std::vector<Eigen::Matrix3d> R_via;
+    std::vector<Eigen::MatrixXd> S_via;
+    integrate_base(C, derivatives, R_via, S_via);
+    g.setZero(ncon);
+    if (derivatives) {
+      grad->setZero(nvar);
+      jac_dense.setZero();
+    }
+    Eigen::VectorXd q, qd, qdd;
+
+    // Cost: integral of (tau^T qd)^2.
+    cost = 0.0;
+    for (size_t k = 0; k < gauss_t.size(); ++k) {
+      const Basis b = joint_state(C, gauss_t[k], q, qd, qdd);
+      if (derivatives) {
+        double P;
+        Eigen::RowVectorXd dq(n), dqd(n), dqdd(n);
+        ev.power_with_gradient(q, qd, qdd, P, dq, dqd, dqdd);
+        cost += gauss_w[k] * P * P;
+        const double f = 2.0 * gauss_w[k] * P;
+        Eigen::Map<Eigen::RowVectorXd> grow(grad->data(), nvar);
+        chain(b, 0, f * dq, grow);
+        chain(b, 1, f * dqd, grow);
+        chain(b, 2, f * dqdd, grow);
+      } else {
+        const Eigen::VectorXd tau = ev.torque(q, qd, qdd);
+        const double P = tau.dot(qd);
+        cost += gauss_w[k] * P * P;
+      }
+    }
+
+    // Via points, the last of which is t_f1 and also carries the terminal constraints.
+    for (int v = 0; v < vias; ++v) {
+      const double t = (v + 1) * T / vias;
+      const Basis b = joint_state(C, t, q, qd, qdd);
+      const int r0 = row_via + v * rows_per_via;
+      g.segment(r0, n) = q;
+      g.segment(r0 + n, n) = qd;
+      const TargetState& tgt = target_at_via[static_cast<size_t>(v)];
+      detail::PointOutputs out;
+      detail::PointJacobian J;
+      ev.point_outputs(R_via[static_cast<size_t>(v)], c0, q, qd, qdd, tgt, scenario.planner.pitch_mid,
+                       pregrasp(tgt), derivatives ? &J : nullptr, out);
+      g.segment(r0 + 2 * n, n) = out.tau;
+      g[r0 + 3 * n] = out.fov;
+      g[r0 + 3 * n + 1] = out.depth;
+      g[r0 + 3 * n + 2] = out.pixel_vx;
+      g[r0 + 3 * n + 3] = out.pixel_vy;
+      const bool terminal = (v == vias - 1);
+      if (terminal) g.segment(row_terminal, 12) = out.terminal;
+      if (!derivatives) continue;
+      const Eigen::MatrixXd& S = S_via[static_cast<size_t>(v)];
+      for (int j = 0; j < n; ++j) {
+        Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
+        e[j] = 1.0;
+        chain(b, 0, e, jac_dense.row(r0 + j));
+        chain(b, 1, e, jac_dense.row(r0 + n + j));
+      }
+      auto add_rows = [&](int row, const Eigen::MatrixXd& d_theta, const Eigen::MatrixXd& d_q,
+                          const Eigen::MatrixXd& d_qd, const Eigen::MatrixXd* d_qdd) {
+        for (Eigen::Index a = 0; a < d_q.rows(); ++a) {
+          auto r = jac_dense.row(row + static_cast<int>(a));
+          r += d_theta.row(a) * S;
+          chain(b, 0, d_q.row(a), r);
+          chain(b, 1, d_qd.row(a), r);
+          if (d_qdd) chain(b, 2, d_qdd->row(a), r);
+        }
+      };
+      add_rows(r0 + 2 * n, Eigen::MatrixXd::Zero(n, 3), J.tau_q, J.tau_qd, &J.tau_qdd);
+      add_rows(r0 + 3 * n, J.via_theta, J.via_q, J.via_qd, nullptr);
+      if (terminal) add_rows(row_terminal, J.term_theta, J.term_q, J.term_qd, nullptr);
+    }
+    if (derivatives) {
+      for (size_t k = 0; k < structure.rows.size(); ++k)
+        (*jac_values)[static_cast<Eigen::Index>(k)] = jac_dense(structure.rows[k], structure.cols[k]);
+    }
+  }
+};
+
+ApproachProblem::ApproachProblem(const Scenario& scenario, const ScenarioModels& models,
+                                 const Eigen::Vector3d& omega_T0)
+    : impl_(std::make_unique<Impl>(scenario, models, omega_T0)) {}
+ApproachProblem::~ApproachProblem() = default;
+
+int ApproachProblem::num_variables() const { return impl_->nvar; }
+int ApproachProblem::num_constraints() const { return impl_->ncon; }
+void ApproachProblem::constraint_bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
+  lower = impl_->g_lo;
+  upper = impl_->g_hi;
+}
+const std::vector<std::string>& ApproachProblem::constraint_names() const { return impl_->names; }
+const JacobianStructure& ApproachProblem::jacobian_structure() const { return impl_->structure; }
+const std::vector<bool>& ApproachProblem::linear_rows() const { return impl_->linear; }
+double ApproachProblem::duration() const { return impl_->T; }
+
+void ApproachProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost,
+                               Eigen::VectorXd& g, Eigen::VectorXd* grad,
+                               Eigen::VectorXd* jac_values) {
+  if (x.size() != impl_->nvar) throw Error("approach problem: wrong number of variables");
+  if (derivatives && (!grad || !jac_values))
+    throw Error("approach problem: derivative outputs missing");
+  if (derivatives) {
+    grad->resize(impl_->nvar);
+    jac_values->resize(static_cast<Eigen::Index>(impl_->structure.rows.size()));
+  }
+  impl_->evaluate(x, derivatives, cost, g, grad, jac_values);
+}
+
+Eigen::MatrixXd ApproachProblem::control_points(const Eigen::VectorXd& x) const {
+  return impl_->control_points(x);
+}
+
+dynamics::SE3 ApproachProblem::pregrasp_pose(double t) const {
+  TargetState s0;
+  s0.H_IT = impl_->scenario.H_IT0;
+  s0.omega_T = impl_->omega_T0;
+  s0.v_com = impl_->scenario.target_velocity;
+  return impl_->pregrasp(dynamics::propagate_target(impl_->models.target, s0, t));
+}
+
+Eigen::VectorXd ApproachProblem::initial_guess() const {
+  const Impl& m = *impl_;
+  const dynamics::Model& model = m.models.chaser;
+  const SE3 P = pregrasp_pose(m.T);
+  dynamics::Data d(model);
+  Eigen::VectorXd q = m.scenario.q_init;
+  const int ee = m.models.end_effector_frame;
+  // Damped least squares on the fixed-base Jacobian, clamped to the limits.
+  for (int it = 0; it < 500; ++it) {
+    dynamics::forward_kinematics(model, d, m.scenario.H_IB0, q);
+    const SE3& E = d.frame_pose[ee];
+    Eigen::Matrix<double, 6, 1> e;
+    e.head<3>() = P.p - E.p;
+    const Eigen::AngleAxisd aa(P.R * E.R.transpose());
+    e.tail<3>() = aa.axis() * aa.angle();
+    if (e.norm() < 1e-10) break;
+    dynamics::frame_jacobian(model, d, ee);
+    const Eigen::MatrixXd J = d.J.rightCols(m.n);
+    const double lambda = 0.05;
+    const Eigen::Matrix<double, 6, 6> A = J * J.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
+    Eigen::VectorXd dq = J.transpose() * A.ldlt().solve(e);
+    const double step = dq.cwiseAbs().maxCoeff();
+    if (step > 0.2) dq *= 0.2 / step;
+    q = (q + dq).cwiseMax(m.q_lo).cwiseMin(m.q_hi);
+  }
+  // Smooth blend q_in -> q_f with zero start velocity, sampled at the Greville abscissae.
+  Eigen::VectorXd x(m.nvar);
+  for (int l = 0; l < m.nb; ++l) {
+    const double u = m.basis.greville_fraction(l + 2);
+    const double s = u * u * (3.0 - 2.0 * u);
+    const Eigen::VectorXd c = m.scenario.q_init + s * (q - m.scenario.q_init);
+    for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = c[j];
+  }
+  return x;
+}
+
+std::vector<ApproachSample> ApproachProblem::sample(const Eigen::VectorXd& x,
+                                                    const std::vector<double>& times) {
+  Impl& m = *impl_;
+  const Eigen::MatrixXd C = m.control_points(x);
+  std::vector<ApproachSample> out;
+  TargetState s0;
+  s0.H_IT = m.scenario.H_IT0;
+  s0.omega_T = m.omega_T0;
+  s0.v_com = m.scenario.target_velocity;
+  // Same midpoint attitude integration as evaluate(); samples between nodes integrate a partial
+  // step from the preceding node.
+  Eigen::Matrix3d R = m.scenario.H_IB0.R;
+  double t_node = 0.0;
+  Eigen::VectorXd q, qd, qdd;
+  auto advance = [&](double t_to) {
+    while (t_node + m.h <= t_to + 1e-12) {
+      m.joint_state(C, t_node + 0.5 * m.h, q, qd, qdd);
+      R = R * detail::so3_exp(m.h * m.ev.base_rate(q, qd));
+      t_node += m.h;
+    }
+  };
+  for (double t : times) {
+    if (t < t_node - 1e-12) {  // times must ascend; restart otherwise
+      R = m.scenario.H_IB0.R;
+      t_node = 0.0;
+    }
+    advance(t);
+    Eigen::Matrix3d Rt = R;
+    const double rest = t - t_node;
+    if (rest > 1e-12) {
+      m.joint_state(C, t_node + 0.5 * rest, q, qd, qdd);
+      Rt = R * detail::so3_exp(rest * m.ev.base_rate(q, qd));
+    }
+    ApproachSample smp;
+    smp.t = t;
+    m.joint_state(C, t, smp.q, smp.qd, smp.qdd);
+    const TargetState tgt = dynamics::propagate_target(m.models.target, s0, t);
+    detail::PointOutputs po;
+    m.ev.point_outputs(Rt, m.c0, smp.q, smp.qd, smp.qdd, tgt, m.scenario.planner.pitch_mid,
+                       m.pregrasp(tgt), nullptr, po);
+    smp.tau = po.tau;
+    smp.H_IB = po.H_IB;
+    smp.H_IE = po.H_IE;
+    smp.ee_twist = po.ee_twist;
+    smp.H_IT = tgt.H_IT;
+    dynamics::target_frame_motion(m.models.target, tgt, m.models.grasp_frame, smp.H_IG, smp.grasp_twist);
+    smp.pitch = po.pitch;
+    smp.depth = po.depth;
+    smp.pixel_vx = po.pixel_vx;
+    smp.pixel_vy = po.pixel_vy;
+    out.push_back(smp);
+  }
+  return out;
+}
+
+}  // namespace tumblegrasp::planner

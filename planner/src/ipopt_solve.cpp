@@ -1,0 +1,228 @@
+#include <IpIpoptApplication.hpp>
+#include <IpTNLP.hpp>
+
+#include <chrono>
+
+#include "tumblegrasp/planner/solve.hpp"
+
+namespace tumblegrasp::planner {
+
+double max_violation(const Eigen::VectorXd& g, const Eigen::VectorXd& lower,
+                     const Eigen::VectorXd& upper, int* where) {
+  double worst = 0.0;
+  if (where) *where = -1;
+  for (Eigen::Index i = 0; i < g.size(); ++i) {
+    const double v = !std::isfinite(g[i]) ? INFINITY : std::max({lower[i] - g[i], g[i] - upper[i], 0.0});
+    if (v > worst) {
+      worst = v;
+      if (where) *where = static_cast<int>(i);
+    }
+  }
+  return worst;
+}
+
+namespace {
+
+const char* status_name(Ipopt::ApplicationReturnStatus s) {
+  switch (s) {
+    case Ipopt::Solve_Succeeded: return "Solve_Succeeded";
+    case Ipopt::Solved_To_Acceptable_Level: return "Solved_To_Acceptable_Level";
+    case Ipopt::Infeasible_Problem_Detected: return "Infeasible_Problem_Detected";
+    case Ipopt::Search_Direction_Becomes_Too_Small: return "Search_Direction_Becomes_Too_Small";
+    case Ipopt::Diverging_Iterates: return "Diverging_Iterates";
+    case Ipopt::User_Requested_Stop: return "User_Requested_Stop";
+    case Ipopt::Feasible_Point_Found: return "Feasible_Point_Found";
+    case Ipopt::Maximum_Iterations_Exceeded: return "Maximum_Iterations_Exceeded";
+    case Ipopt::Restoration_Failed: return "Restoration_Failed";
+    case Ipopt::Error_In_Step_Computation: return "Error_In_Step_Computation";
+    case Ipopt::Maximum_CpuTime_Exceeded: return "Maximum_CpuTime_Exceeded";
+    case Ipopt::Not_Enough_Degrees_Of_Freedom: return "Not_Enough_Degrees_Of_Freedom";
+    case Ipopt::Invalid_Problem_Definition: return "Invalid_Problem_Definition";
+    case Ipopt::Invalid_Option: return "Invalid_Option";
+    case Ipopt::Invalid_Number_Detected: return "Invalid_Number_Detected";
+    case Ipopt::Unrecoverable_Exception: return "Unrecoverable_Exception";
+    case Ipopt::NonIpopt_Exception_Thrown: return "NonIpopt_Exception_Thrown";
+    case Ipopt::Insufficient_Memory: return "Insufficient_Memory";
+    case Ipopt::Internal_Error: return "Internal_Error";
+  }
+  return "Unknown_Status";
+}
+
+// One TNLP per problem type (instantiated per Problem), caching the last evaluation by x.
+template <typename Problem>
+class ProblemTNLP : public Ipopt::TNLP {
+ public:
+  ProblemTNLP(Problem& p, const Eigen::VectorXd& x0, double max_wall_time)
+      : p_(p), x0_(x0), max_wall_(max_wall_time), start_(std::chrono::steady_clock::now()) {
+    p_.constraint_bounds(g_lo_, g_hi_);
+  }
+
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
+                    IndexStyleEnum& style) override {
+    n = p_.num_variables();
+    m = p_.num_constraints();
+    nnz_jac = static_cast<Ipopt::Index>(p_.jacobian_structure().rows.size());
+    nnz_h = 0;
+    style = C_STYLE;
+    return true;
+  }
+
+  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
+                       Ipopt::Number* g_l, Ipopt::Number* g_u) override {
+    for (Ipopt::Index i = 0; i < n; ++i) {
+      x_l[i] = -2e19;
+      x_u[i] = 2e19;
+    }
+    for (Ipopt::Index i = 0; i < m; ++i) {
+      g_l[i] = g_lo_[i];
+      g_u[i] = g_hi_[i];
+    }
+    return true;
+  }
+
+  bool get_constraints_linearity(Ipopt::Index m, LinearityType* types) override {
+    const auto& lin = p_.linear_rows();
+    for (Ipopt::Index i = 0; i < m; ++i) types[i] = lin[static_cast<size_t>(i)] ? LINEAR : NON_LINEAR;
+    return true;
+  }
+
+  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z, Ipopt::Number*,
+                          Ipopt::Number*, Ipopt::Index, bool init_lambda, Ipopt::Number*) override {
+    if (!init_x || init_z || init_lambda) return false;
+    for (Ipopt::Index i = 0; i < n; ++i) x[i] = x0_[i];
+    return true;
+  }
+
+  bool eval_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number& f) override {
+    if (!update(n, x, false)) return false;
+    f = cost_;
+    return std::isfinite(f);
+  }
+  bool eval_grad_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number* grad) override {
+    if (!update(n, x, true)) return false;
+    for (Ipopt::Index i = 0; i < n; ++i) grad[i] = grad_[i];
+    return grad_.allFinite();
+  }
+  bool eval_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index m, Ipopt::Number* g) override {
+    if (!update(n, x, false)) return false;
+    for (Ipopt::Index i = 0; i < m; ++i) g[i] = g_[i];
+    return g_.allFinite();
+  }
+  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Index nele,
+                  Ipopt::Index* iRow, Ipopt::Index* jCol, Ipopt::Number* values) override {
+    if (!values) {
+      const auto& s = p_.jacobian_structure();
+      for (Ipopt::Index k = 0; k < nele; ++k) {
+        iRow[k] = s.rows[static_cast<size_t>(k)];
+        jCol[k] = s.cols[static_cast<size_t>(k)];
+      }
+      return true;
+    }
+    if (!update(n, x, true)) return false;
+    for (Ipopt::Index k = 0; k < nele; ++k) values[k] = jac_[k];
+    return jac_.allFinite();
+  }
+
+  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Number, Ipopt::Index, const Ipopt::IpoptData*,
+                             Ipopt::IpoptCalculatedQuantities*) override {
+    iterations_ = iter;
+    return elapsed() < max_wall_;
+  }
+
+  void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x, const Ipopt::Number*,
+                         const Ipopt::Number*, Ipopt::Index, const Ipopt::Number*, const Ipopt::Number*,
+                         Ipopt::Number, const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    x_final_ = Eigen::Map<const Eigen::VectorXd>(x, n);
+  }
+
+  double elapsed() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+  Eigen::VectorXd x_final_;
+  int iterations_ = 0, f_evals_ = 0, d_evals_ = 0;
+
+ private:
+  // Evaluates at x unless cached; derivative requests reuse a cached value-only evaluation's x.
+  bool update(Ipopt::Index n, const Ipopt::Number* x, bool derivatives) {
+    const Eigen::Map<const Eigen::VectorXd> xv(x, n);
+    const bool same = have_ && x_.size() == n && x_ == xv;
+    if (same && (!derivatives || have_derivatives_)) return true;
+    x_ = xv;
+    try {
+      p_.evaluate(x_, derivatives, cost_, g_, derivatives ? &grad_ : nullptr, derivatives ? &jac_ : nullptr);
+    } catch (const std::exception&) {
+      have_ = false;
+      return false;  // Ipopt treats this as an evaluation error and backtracks
+    }
+    have_ = true;
+    have_derivatives_ = derivatives;
+    (derivatives ? d_evals_ : f_evals_)++;
+    return true;
+  }
+
+  Problem& p_;
+  Eigen::VectorXd x0_, g_lo_, g_hi_;
+  double max_wall_;
+  std::chrono::steady_clock::time_point start_;
+  bool have_ = false, have_derivatives_ = false;
+  Eigen::VectorXd x_, g_, grad_, jac_;
+  double cost_ = 0.0;
+};
+
+template <typename Problem>
+SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const PlannerSettings& s,
+                       const std::string& log_file) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  auto& o = *app->Options();
+  o.SetIntegerValue("print_level", s.print_level);
+  o.SetStringValue("sb", "yes");
+  o.SetStringValue("hessian_approximation", "limited-memory");
+  o.SetStringValue("linear_solver", "mumps");
+  o.SetNumericValue("tol", s.tol);
+  o.SetNumericValue("constr_viol_tol", s.constr_viol_tol);
+  o.SetIntegerValue("max_iter", s.max_iter);
+  o.SetStringValue("mu_strategy", "adaptive");
+  o.SetStringValue("jac_c_constant", "no");
+  // The energy cost spans orders of magnitude across tumble states (1e-7 to 1 J^2 s); scale it
+  // to about 1 at the start so Ipopt's tolerances mean the same for every state.
+  {
+    double f0 = 0.0;
+    Eigen::VectorXd g0;
+    problem.evaluate(x0, false, f0, g0, nullptr, nullptr);
+    if (std::isfinite(f0) && f0 > 0.0) o.SetNumericValue("obj_scaling_factor", 1.0 / std::max(f0, 1e-9));
+  }
+  if (!log_file.empty()) app->OpenOutputFile(log_file, Ipopt::J_ITERSUMMARY);
+  SolveResult result;
+  // Initialize("") so that a stray ./ipopt.opt is never read.
+  Ipopt::ApplicationReturnStatus st = app->Initialize("");
+  auto* raw = new ProblemTNLP<Problem>(problem, x0, s.max_wall_time);
+  Ipopt::SmartPtr<Ipopt::TNLP> nlp = raw;
+  if (st == Ipopt::Solve_Succeeded) st = app->OptimizeTNLP(nlp);
+  result.stats.ipopt_status = static_cast<int>(st);
+  result.stats.ipopt_status_name = status_name(st);
+  result.stats.iterations = raw->iterations_;
+  result.stats.wall_time_s = raw->elapsed();
+  result.stats.function_evaluations = raw->f_evals_;
+  result.stats.derivative_evaluations = raw->d_evals_;
+  result.x = raw->x_final_.size() == x0.size() ? raw->x_final_ : x0;
+  // Re-evaluate at the returned point so the statistics describe exactly what is returned.
+  Eigen::VectorXd g, lo, hi;
+  problem.evaluate(result.x, false, result.stats.cost, g, nullptr, nullptr);
+  problem.constraint_bounds(lo, hi);
+  int worst = -1;
+  result.stats.max_violation = max_violation(g, lo, hi, &worst);
+  if (worst >= 0) result.stats.worst_constraint = problem.constraint_names()[static_cast<size_t>(worst)];
+  return result;
+}
+
+}  // namespace
+
+SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
+                  const std::string& log_file) {
+  return solve_impl(problem, x0, settings, log_file);
+}
+
+}  // namespace tumblegrasp::planner

@@ -1,0 +1,328 @@
+#include "tumblegrasp/planner/scenario.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <regex>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <valijson/adapters/nlohmann_json_adapter.hpp>
+#include <valijson/schema.hpp>
+#include <valijson/schema_parser.hpp>
+#include <valijson/validator.hpp>
+
+#include "embedded_files.hpp"
+#include "tumblegrasp/dynamics/urdf.hpp"
+
+namespace tumblegrasp::planner {
+
+namespace {
+
+constexpr const char* kEmbeddedSource = "<embedded default>";
+
+std::string embedded_text(std::string_view name) {
+  bool found = false;
+  const std::string_view text = embedded::find(name, found);
+  if (!found) throw Error("no embedded file named '" + std::string(name) + "'");
+  return std::string(text);
+}
+
+const valijson::Schema& scenario_schema() {
+  static const std::unique_ptr<valijson::Schema> schema = [] {
+    auto s = std::make_unique<valijson::Schema>();
+    const nlohmann::json doc = nlohmann::json::parse(scenario_schema_text());
+    valijson::SchemaParser parser;
+    valijson::adapters::NlohmannJsonAdapter adapter(doc);
+    parser.populateSchema(adapter, *s);
+    return s;
+  }();
+  return *schema;
+}
+
+// YAML -> JSON with YAML 1.2 core-schema scalar typing (valijson's yaml-cpp adapter cannot
+// check uniqueItems, and JSON keeps numbers and strings apart). Quoted scalars stay strings.
+nlohmann::json yaml_to_json(const YAML::Node& node) {
+  switch (node.Type()) {
+    case YAML::NodeType::Null:
+    case YAML::NodeType::Undefined:
+      return nullptr;
+    case YAML::NodeType::Sequence: {
+      nlohmann::json a = nlohmann::json::array();
+      for (const auto& item : node) a.push_back(yaml_to_json(item));
+      return a;
+    }
+    case YAML::NodeType::Map: {
+      nlohmann::json o = nlohmann::json::object();
+      for (const auto& kv : node) o[kv.first.as<std::string>()] = yaml_to_json(kv.second);
+      return o;
+    }
+    case YAML::NodeType::Scalar: {
+      const std::string& v = node.Scalar();
+      if (node.Tag() == "!") return v;  // quoted
+      if (v == "true" || v == "True" || v == "TRUE") return true;
+      if (v == "false" || v == "False" || v == "FALSE") return false;
+      if (v == "null" || v == "~" || v == "Null" || v == "NULL") return nullptr;
+      static const std::regex integer(R"([-+]?[0-9]+)");
+      static const std::regex real(R"([-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?)");
+      if (std::regex_match(v, integer)) {
+        try {
+          return std::stoll(v);
+        } catch (const std::out_of_range&) {
+          return std::stod(v);
+        }
+      }
+      if (std::regex_match(v, real)) return std::stod(v);
+      return v;
+    }
+  }
+  return nullptr;
+}
+
+std::string field_path(const std::vector<std::string>& context) {
+  // valijson contexts look like ["<root>", "[phases]", "[approach_s]"].
+  std::string path;
+  for (const auto& c : context) {
+    if (c == "<root>") continue;
+    std::string part = c;
+    if (part.size() >= 2 && part.front() == '[' && part.back() == ']')
+      part = part.substr(1, part.size() - 2);
+    const bool index = !part.empty() && std::all_of(part.begin(), part.end(), ::isdigit);
+    if (index)
+      path += "[" + part + "]";
+    else
+      path += (path.empty() ? "" : ".") + part;
+  }
+  return path.empty() ? "(top level)" : path;
+}
+
+Eigen::VectorXd read_vector(const YAML::Node& node) {
+  Eigen::VectorXd v(static_cast<Eigen::Index>(node.size()));
+  for (size_t i = 0; i < node.size(); ++i) v[static_cast<Eigen::Index>(i)] = node[i].as<double>();
+  return v;
+}
+
+dynamics::SE3 read_pose(const YAML::Node& node, const std::string& source, const std::string& field) {
+  const Eigen::Vector3d p = read_vector(node["position"]);
+  const Eigen::Vector4d q = read_vector(node["quaternion_wxyz"]);
+  if (!p.allFinite() || !q.allFinite())
+    throw Error(source + ": field '" + field + "': expected finite numbers");
+  if (std::abs(q.norm() - 1.0) > 1e-6) {
+    std::ostringstream s;
+    s << source << ": field '" << field << ".quaternion_wxyz': expected a unit quaternion [w, x, y, z], got norm "
+      << q.norm();
+    throw Error(s.str());
+  }
+  return dynamics::se3_from_position_quaternion_wxyz(p, q);
+}
+
+}  // namespace
+
+const std::string& scenario_schema_text() {
+  static const std::string text = embedded_text("scenario.schema.json");
+  return text;
+}
+
+Scenario parse_scenario(const std::string& text, const std::string& source,
+                        const FileResolver& resolve) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw Error(source + ":" + std::to_string(e.mark.line + 1) + ":" +
+                std::to_string(e.mark.column + 1) + ": not valid YAML: " + e.msg);
+  }
+  {
+    valijson::Validator validator;
+    valijson::ValidationResults results;
+    const nlohmann::json doc = yaml_to_json(root);
+    valijson::adapters::NlohmannJsonAdapter adapter(doc);
+    if (!validator.validate(scenario_schema(), adapter, &results)) {
+      std::string msg = source + ": does not match the scenario schema (schemas/scenario.schema.json):";
+      for (const auto& err : results) msg += "\n  field '" + field_path(err.context) + "': " + err.description;
+      throw Error(msg);
+    }
+  }
+  Scenario s;
+  s.source = source;
+  s.text = text;
+  s.name = root["name"].as<std::string>();
+  s.chaser_urdf = root["chaser"]["urdf"].as<std::string>();
+  s.end_effector_frame = root["chaser"]["end_effector_frame"].as<std::string>();
+  s.target_urdf = root["target"]["urdf"].as<std::string>();
+  s.grasp_frame = root["target"]["grasp_frame"].as<std::string>();
+  const YAML::Node init = root["initial_state"];
+  s.H_IB0 = read_pose(init["base_pose"], source, "initial_state.base_pose");
+  s.q_init = read_vector(init["q_deg"]) * (M_PI / 180.0);
+  s.H_IT0 = read_pose(init["target_pose"], source, "initial_state.target_pose");
+  s.target_velocity = read_vector(init["target_velocity"]);
+  s.t_approach = root["phases"]["approach_s"].as<double>();
+  s.t_tracking = root["phases"]["tracking_s"].as<double>();
+  s.t_rigidization = root["phases"]["rigidization_s"].as<double>();
+  s.max_tumble_rate = root["tumble"]["max_rate_deg_s"].as<double>() * (M_PI / 180.0);
+  {
+    const YAML::Node pl = root["planner"];
+    PlannerSettings& ps = s.planner;
+    constexpr double deg = M_PI / 180.0;
+    ps.seed = pl["seed"].as<std::uint64_t>();
+    auto phase = [](const YAML::Node& n) {
+      return PhaseSettings{n["free_parameters"].as<int>(), n["via_points"].as<int>(),
+                           n["integration_steps"].as<int>()};
+    };
+    ps.approach = phase(pl["approach"]);
+    ps.rigidization = phase(pl["rigidization"]);
+    ps.pregrasp_standoff = pl["pregrasp_standoff_m"].as<double>();
+    ps.homing_duration = pl["homing_duration_s"].as<double>();
+    if (pl["tracking_step_s"]) ps.tracking_step = pl["tracking_step_s"].as<double>();
+    ps.position_margin = pl["limits"]["position_margin_deg"].as<double>() * deg;
+    ps.velocity_fraction = pl["limits"]["velocity_fraction"].as<double>();
+    ps.torque_fraction = pl["limits"]["torque_fraction"].as<double>();
+    ps.pitch_mid = pl["camera"]["pitch_mid_deg"].as<double>() * deg;
+    ps.pitch_delta = pl["camera"]["pitch_delta_deg"].as<double>() * deg;
+    ps.pixel_velocity_max_x = pl["camera"]["pixel_velocity_max_x"].as<double>();
+    ps.pixel_velocity_max_y = pl["camera"]["pixel_velocity_max_y"].as<double>();
+    ps.tol = pl["solver"]["tol"].as<double>();
+    ps.constr_viol_tol = pl["solver"]["constr_viol_tol"].as<double>();
+    ps.max_iter = pl["solver"]["max_iter"].as<int>();
+    ps.max_wall_time = pl["solver"]["max_wall_time_s"].as<double>();
+    if (pl["solver"]["print_level"]) ps.print_level = pl["solver"]["print_level"].as<int>();
+    if (ps.homing_duration > s.t_tracking) {
+      std::ostringstream m;
+      m << source << ": field 'planner.homing_duration_s': " << ps.homing_duration
+        << " s exceeds the tracking phase (phases.tracking_s = " << s.t_tracking << " s)";
+      throw Error(m.str());
+    }
+    for (const auto& [name, st] : {std::pair<const char*, PhaseSettings>{"approach", ps.approach},
+                                   {"rigidization", ps.rigidization}}) {
+      if (st.integration_steps % st.via_points != 0) {
+        throw Error(source + ": field 'planner." + name + ".integration_steps': " +
+                    std::to_string(st.integration_steps) + " must be a multiple of via_points (" +
+                    std::to_string(st.via_points) + "), so every via point is an integration node");
+      }
+    }
+  }
+  if (!s.q_init.allFinite() || !s.target_velocity.allFinite())
+    throw Error(source + ": field 'initial_state': expected finite numbers");
+  for (const auto& [field, path] : {std::pair<std::string, std::string>{"chaser.urdf", s.chaser_urdf},
+                                    {"target.urdf", s.target_urdf}}) {
+    if (s.files.count(path)) continue;
+    try {
+      auto [file_text, where] = resolve(path);
+      s.files[path] = std::move(file_text);
+      s.file_sources[path] = std::move(where);
+    } catch (const Error& e) {
+      throw Error(source + ": field '" + field + "': " + e.what(), e.kind());
+    }
+  }
+  return s;
+}
+
+namespace {
+std::string read_text_file(const std::string& path, const char* what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot open " + what, ErrorKind::NoInput);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw Error(path + ": read failed", ErrorKind::IO);
+  return ss.str();
+}
+}  // namespace
+
+Scenario load_scenario_file(const std::string& path) {
+  const std::string text = read_text_file(path, "scenario file");
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  return parse_scenario(text, path, [dir](const std::string& rel) {
+    const std::string full = (dir / rel).string();
+    return std::make_pair(read_text_file(full, "model file"), full);
+  });
+}
+
+Scenario default_scenario() {
+  return parse_scenario(embedded_text("default_scenario.yaml"), kEmbeddedSource,
+                        [](const std::string& rel) {
+                          return std::make_pair(embedded_text(rel),
+                                                std::string(kEmbeddedSource) + "/" + rel);
+                        });
+}
+
+Scenario scenario_from_bundle(const std::string& text, const std::string& source,
+                              const std::map<std::string, std::string>& files) {
+  return parse_scenario(text, source, [&](const std::string& rel) {
+    const auto it = files.find(rel);
+    if (it == files.end())
+      throw Error(source + ": the stored scenario bundle has no model file '" + rel + "'",
+                  ErrorKind::Data);
+    return std::make_pair(it->second, source + "/" + rel);
+  });
+}
+
+std::string scenario_signature(const Scenario& s) {
+  // FNV-1a over length-prefixed fields: identity of the bundle, not a cryptographic hash.
+  std::uint64_t h = 1469598103934665603ull;
+  auto feed = [&](const std::string& x) {
+    const std::string len = std::to_string(x.size()) + ":";
+    for (const char c : len + x) {
+      h ^= static_cast<unsigned char>(c);
+      h *= 1099511628211ull;
+    }
+  };
+  feed(s.text);
+  for (const auto& [path, text] : s.files) {
+    feed(path);
+    feed(text);
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return std::string("fnv1a64:") + buf;
+}
+
+namespace {
+dynamics::Model load_model_file(const Scenario& s, const std::string& rel) {
+  const auto src = s.file_sources.count(rel) ? s.file_sources.at(rel) : rel;
+  const auto it = s.files.find(rel);
+  if (it == s.files.end()) throw Error(s.source + ": model file '" + rel + "' was not loaded");
+  return dynamics::load_urdf_string(it->second, src);
+}
+}  // namespace
+
+ScenarioModels load_models(const Scenario& s) {
+  ScenarioModels m;
+  m.chaser = load_model_file(s, s.chaser_urdf);
+  const std::string target_source =
+      s.file_sources.count(s.target_urdf) ? s.file_sources.at(s.target_urdf) : s.target_urdf;
+  m.target = dynamics::target_from_model(load_model_file(s, s.target_urdf), target_source);
+  auto frame_error = [&](const std::string& field, const std::exception& e) {
+    return Error(s.source + ": field '" + field + "': " + e.what());
+  };
+  try {
+    m.end_effector_frame = m.chaser.frame_id(s.end_effector_frame);
+  } catch (const Error& e) {
+    throw frame_error("chaser.end_effector_frame", e);
+  }
+  try {
+    m.grasp_frame = m.target.frame_id(s.grasp_frame);
+  } catch (const Error& e) {
+    throw frame_error("target.grasp_frame", e);
+  }
+  if (s.q_init.size() != m.chaser.n_joints) {
+    throw Error(s.source + ": field 'initial_state.q_deg': expected " +
+                std::to_string(m.chaser.n_joints) + " values (one per joint of '" + m.chaser.name +
+                "'), got " + std::to_string(s.q_init.size()));
+  }
+  for (int j = 0; j < m.chaser.n_joints; ++j) {
+    if (s.q_init[j] < m.chaser.q_min[j] || s.q_init[j] > m.chaser.q_max[j]) {
+      std::ostringstream msg;
+      msg << s.source << ": field 'initial_state.q_deg[" << j << "]': " << s.q_init[j] * 180.0 / M_PI
+          << " deg is outside joint '" << m.chaser.joint_names[j] << "' limits ["
+          << m.chaser.q_min[j] * 180.0 / M_PI << ", " << m.chaser.q_max[j] * 180.0 / M_PI << "] deg";
+      throw Error(msg.str());
+    }
+  }
+  return m;
+}
+
+}  // namespace tumblegrasp::planner

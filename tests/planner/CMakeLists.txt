@@ -1,0 +1,1 @@
+tumblegrasp_add_test(test_planner SOURCES scenario_test.cpp approach_test.cpp LIBS tumblegrasp::planner)
