@@ -7,22 +7,24 @@ chaser:
   end_effector_frame: camera   # frame E: gripper tip, z = approach / optical axis
 target:
   urdf: target.urdf            # relative to this file: 241 kg box satellite, frame T at its CoM, principal axes
-  grasp_frame: grasp           # frame G: on the launch adapter ring, pitched 40 deg about y_T (into the Target)
+  grasp_frame: grasp           # frame G: on the launch adapter ring, pitched 40 deg about y_T (z_G into the Target)
 initial_state:
   # H_IB at t = 0: the inertial frame I is chosen to coincide with the bus frame B at t = 0.
   base_pose: {position: [0.0, 0.0, 0.0], quaternion_wxyz: [1.0, 0.0, 0.0, 0.0]}
-  # q_1in, degrees: planar "ready" pose (joints 1, 3, 5, 7 at zero). Upper arm straight up (+z of I), elbow bent
-  # 50 deg, wrist bent 75 deg: the camera sits at about (1.67, 0, 0.50) m in I, 0.53 m from G, its z axis
-  # pitched 35 deg down, pointing at the Target's CoM; every joint is at least 30 deg inside its limit
-  # (joint 2: -90 of +-120; joint 4: -50 of +-120; joint 6: 75 of +-120); arm-to-Target clearance about 0.28 m.
-  q_deg: [0.0, -90.0, 0.0, -50.0, 0.0, 75.0, 0.0]
-  # H_IT at t = 0: a rotation of 80 deg about +y of I (w = cos 40 deg, y = sin 40 deg). G is pitched 40 deg
-  # about y_T (target.urdf), so R_IG = Ry(120 deg) and z_G = (0.866, 0, -0.5): the grasp point faces the chaser
-  # and the gripper approaches along +x of I, tilted 30 deg down. The CoM position puts G at about
-  # (1.793, 0, -0.017) m in I, 0.653 m from the arm's shoulder (iiwa_joint_2 origin, (1.1405, 0, 0) m in I).
-  # The 40 deg tilt of G makes the camera's pitch relative to T equal phi_e_mid (Eq. 8) at the grasp, and the
-  # initial camera (35 deg down, R_IE = Ry(125 deg)) sees T at a pitch of 45 deg, inside the 40 +- 7.5 deg band.
-  target_pose: {position: [2.317403, 0.0, 0.379775], quaternion_wxyz: [0.7660444431189782, 0.0, 0.6427876096865393, 0.0]}
+  # q_1in, degrees: "ready" pose. The camera sits at about (1.60, 0.41, -0.06) m in I, below and to the side
+  # of the grasp point (0.59 m from G), looking at the Target's CoM (2 deg off); its pitch relative to T
+  # (Eq. 8: ZYX pitch of R_TE) is 39.7 deg, inside the phi_e band 40 +- 7.5 deg from the start. Every joint
+  # is at least 32 deg inside its limit (joint 6: -88 of +-120 is the closest); the wrist centre is 0.68 m from
+  # the shoulder (elbow bent 63 deg); the arm's link axes stay 0.28 m from the Target's collision shapes.
+  q_deg: [30.0, 71.0, -58.0, 63.0, 30.0, -88.0, 105.0]
+  # H_IT at t = 0: Target CoM 2.0 m ahead of the bus centre (1.2 m ahead of its +x face) and 0.8 m above its
+  # axis; orientation a rotation of 70 deg about +y of I (w = cos 35 deg, y = sin 35 deg). With
+  # R_TG = Ry(40 deg) (target.urdf) this gives R_IG = Ry(110 deg): z_G = (0.940, 0, -0.342), i.e. the gripper
+  # approaches along +x of I tilted 20 deg down, from the chaser side; the adapter ring faces the chaser.
+  # G is then at (1.6503, 0, 0.3535) m in I, 0.620 m from the arm's shoulder (iiwa_joint_2 origin, at
+  # (1.1405, 0, 0) m in I). Placement chosen so that the shoulder-to-G and shoulder-to-pre-grasp distances
+  # stay in [0.45, 1.0] m for any tumble axis at 2 deg/s over 18.5 s (README.md, "Reachability").
+  target_pose: {position: [2.0, 0.0, 0.8], quaternion_wxyz: [0.8191520442889918, 0.0, 0.573576436351046, 0.0]}
   target_velocity: [0.0, 0.0, 0.0]   # CoM velocity of T in I, m/s: co-orbiting at rest relative to the chaser (paper I-B)
 # Phase durations (paper, Section IV and Fig. 5: phase transitions at t = 15 s and 18.5 s): approach 15 s,
 # tracking 3.5 s ("to allow for the gripper to close"), rigidization 5 s.

@@ -37,12 +37,15 @@
   </link>
 
   <!-- Grasp frame G: on the ring rail at its radius (x = +0.30 m), at the ring's free (-z) edge,
-       z = -(0.4 + 0.06) - 0.021349 = -0.481349 in T. Same orientation as T: z_G = +z_T points into the
-       Target, the direction the gripper approaches along (z_E aligned with z_G at the grasp). -->
+       z = -(0.4 + 0.06) - 0.021349 = -0.481349 in T. Orientation R_TG = Ry(40 deg): z_G = (sin 40, 0, cos 40)
+       points into the Target (positive z_T component), tilted 40 deg from +z_T towards +x_T; z_G is the
+       direction the gripper approaches along (z_E aligned with z_G at the grasp). The 40 deg equals
+       phi_e_mid of the paper's camera-pitch band (Eq. 8, pitch of E relative to T), so an end-effector
+       aligned with G satisfies that band at the end of the approach. -->
   <joint name="target_to_grasp" type="fixed">
     <parent link="target"/>
     <child link="grasp"/>
-    <origin xyz="0.3 0 -0.481349" rpy="0 0 0"/>
+    <origin xyz="0.3 0 -0.481349" rpy="0 0.6981317007977318 0"/>
   </joint>
 
   <link name="grasp"/>
