@@ -73,7 +73,8 @@ int run(const Options& opt) {
       {"units", "SI; angles in rad"},
       {"generalized_velocity",
        "[v_b (velocity of the base origin, in I); w_b (base angular velocity, in I); qd]"},
-      {"mass_matrix", "13x13 rows, base coordinates first in the order of generalized_velocity"},
+      {"mass_matrix", std::to_string(model.nv()) + "x" + std::to_string(model.nv()) +
+                          " rows, base coordinates first in the order of generalized_velocity"},
       {"twist", "[v; w], linear first, both in I; v is the velocity of the frame origin"},
       {"quaternion", "Hamilton [w, x, y, z]"}};
   out["joint_names"] = model.joint_names;

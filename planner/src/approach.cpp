@@ -51,6 +51,15 @@ struct ApproachProblem::Impl {
     h = T / steps;
     basis = synthesizer::CubicBSplineBasis(synthesizer::num_spans_for(nb, synthesizer::EndCondition::Free));
     if (!omega_T0.allFinite()) throw Error("approach problem: tumble key must be finite", ErrorKind::Usage);
+    if (n != detail::kJoints) {
+      throw Error("approach problem: model '" + m.chaser.name + "' has " + std::to_string(n) +
+                  " joints; the planner's derivative evaluators are sized for " +
+                  std::to_string(detail::kJoints));
+    }
+    if (steps <= 0 || vias <= 0 || steps % vias != 0) {
+      throw Error("approach problem: planner.approach.integration_steps (" + std::to_string(steps) +
+                  ") must be a positive multiple of via_points (" + std::to_string(vias) + ")");
+    }
 
     dynamics::Data d(m.chaser);
     dynamics::forward_kinematics(m.chaser, d, sc.H_IB0, sc.q_init);

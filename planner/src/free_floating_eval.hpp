@@ -11,9 +11,11 @@
 
 namespace tumblegrasp::planner::detail {
 
-using AD14 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 14, 1>>;  // q, qd
-using AD17 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 17, 1>>;  // dtheta, q, qd
-using AD21 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 21, 1>>;  // q, qd, qdd
+/// Joint count the fixed-size derivative vectors are laid out for (the 7-joint arm).
+constexpr int kJoints = 7;
+using AD14 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 2 * kJoints, 1>>;      // q, qd
+using AD17 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 3 + 2 * kJoints, 1>>;  // dtheta, q, qd
+using AD21 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 3 * kJoints, 1>>;      // q, qd, qdd
 
 inline Eigen::Matrix3d so3_exp(const Eigen::Vector3d& phi) {
   const double a = phi.norm();
@@ -153,13 +155,13 @@ class Evaluators {
     dynamics::VectorX<AD14> qa(n), qda(n);
     for (int j = 0; j < n; ++j) {
       qa[j] = AD14(q[j], 14, j);
-      qda[j] = AD14(qd[j], 14, 7 + j);
+      qda[j] = AD14(qd[j], 14, kJoints + j);
     }
     const dynamics::Vector6<AD14> tw = base_twist_body(w14_, qa, qda);
     for (int a = 0; a < 3; ++a) {
       w[a] = tw[3 + a].value();
       Aq.row(a) = tw[3 + a].derivatives().head(n).transpose();
-      Aqd.row(a) = tw[3 + a].derivatives().segment(7, n).transpose();
+      Aqd.row(a) = tw[3 + a].derivatives().segment(kJoints, n).transpose();
     }
   }
 
@@ -174,8 +176,8 @@ class Evaluators {
     dynamics::VectorX<AD21> qa(n), qda(n), qdda(n);
     for (int j = 0; j < n; ++j) {
       qa[j] = AD21(q[j], 21, j);
-      qda[j] = AD21(qd[j], 21, 7 + j);
-      qdda[j] = AD21(qdd[j], 21, 14 + j);
+      qda[j] = AD21(qd[j], 21, kJoints + j);
+      qdda[j] = AD21(qdd[j], 21, 2 * kJoints + j);
     }
     const dynamics::VectorX<AD21> t = joint_torque(w21_, qa, qda, qdda);
     tau.resize(n);
@@ -185,8 +187,8 @@ class Evaluators {
     for (int i = 0; i < n; ++i) {
       tau[i] = t[i].value();
       dq.row(i) = t[i].derivatives().head(n).transpose();
-      dqd.row(i) = t[i].derivatives().segment(7, n).transpose();
-      dqdd.row(i) = t[i].derivatives().segment(14, n).transpose();
+      dqd.row(i) = t[i].derivatives().segment(kJoints, n).transpose();
+      dqdd.row(i) = t[i].derivatives().segment(2 * kJoints, n).transpose();
     }
   }
 
@@ -224,7 +226,7 @@ class Evaluators {
       for (int a = 0; a < 3; ++a) th[a] = AD17(0.0, 17, a);
       for (int j = 0; j < n; ++j) {
         qa[j] = AD17(q[j], 17, 3 + j);
-        qda[j] = AD17(qd[j], 17, 10 + j);
+        qda[j] = AD17(qd[j], 17, 3 + kJoints + j);
       }
       dynamics::SE3Tpl<AD17> H_IB, H_IE;
       dynamics::Vector6<AD17> tw;
@@ -242,11 +244,11 @@ class Evaluators {
         if (r < 12) {
           J->term_theta.row(r) = d.head<3>().transpose();
           J->term_q.row(r) = d.segment(3, n).transpose();
-          J->term_qd.row(r) = d.segment(10, n).transpose();
+          J->term_qd.row(r) = d.segment(3 + kJoints, n).transpose();
         } else {
           J->via_theta.row(r - 12) = d.head<3>().transpose();
           J->via_q.row(r - 12) = d.segment(3, n).transpose();
-          J->via_qd.row(r - 12) = d.segment(10, n).transpose();
+          J->via_qd.row(r - 12) = d.segment(3 + kJoints, n).transpose();
         }
       }
       for (int a = 0; a < 3; ++a) {

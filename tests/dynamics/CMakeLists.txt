@@ -2,7 +2,8 @@ find_package(SUNDIALS REQUIRED)
 
 tumblegrasp_add_test(test_dynamics
   SOURCES algorithms_test.cpp free_floating_test.cpp target_test.cpp payload_test.cpp urdf_test.cpp
-  LIBS tumblegrasp::dynamics SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared)
+  LIBS tumblegrasp::dynamics SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared
+  LABELS dynamics)
 
 # The no-allocation proof compiles the dynamics sources itself, without NDEBUG and with
 # EIGEN_RUNTIME_NO_MALLOC, so Eigen's allocation assertions are live in every translation unit.
@@ -15,4 +16,4 @@ target_compile_definitions(test_dynamics_no_allocation PRIVATE EIGEN_RUNTIME_NO_
   TUMBLEGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TUMBLEGRASP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_compile_options(test_dynamics_no_allocation PRIVATE -UNDEBUG)
 target_compile_features(test_dynamics_no_allocation PRIVATE cxx_std_20)
-gtest_discover_tests(test_dynamics_no_allocation DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(test_dynamics_no_allocation DISCOVERY_TIMEOUT 60 PROPERTIES LABELS realtime)

@@ -42,24 +42,35 @@ TEST(Approach, DerivativesMatchFiniteDifferences) {
       double worst_f = 0.0, worst_g = 0.0;
       std::string where;
       for (int i = 0; i < p.num_variables(); ++i) {
-        const double h = 1e-6;
-        Eigen::VectorXd xp = x, xm = x, gp, gm;
-        xp[i] += h;
-        xm[i] -= h;
-        double fp, fm;
-        p.evaluate(xp, false, fp, gp, nullptr, nullptr);
-        p.evaluate(xm, false, fm, gm, nullptr, nullptr);
-        const double dfd = (fp - fm) / (2 * h);
-        worst_f = std::max(worst_f, std::abs(dfd - grad[i]) / (1.0 + std::abs(grad[i])));
-        const Eigen::VectorXd dg = (gp - gm) / (2 * h);
+        // Fourth-order central differences with h = 1e-3: truncation ~h^4, roundoff ~eps/h, so the
+        // oracle is good to ~1e-11 even for the tiny wrist torques (2nd order at h = 1e-6 is not).
+        const double h = 1e-3;
+        auto at = [&](double step, double& f_out, Eigen::VectorXd& g_out) {
+          Eigen::VectorXd xs = x;
+          xs[i] += step;
+          p.evaluate(xs, false, f_out, g_out, nullptr, nullptr);
+        };
+        double fp1, fm1, fp2, fm2;
+        Eigen::VectorXd gp1, gm1, gp2, gm2;
+        at(h, fp1, gp1);
+        at(-h, fm1, gm1);
+        at(2 * h, fp2, gp2);
+        at(-2 * h, fm2, gm2);
+        const double dfd = (8 * (fp1 - fm1) - (fp2 - fm2)) / (12 * h);
+        // Relative to the entry or to 1e-3 of the largest entry: a gradient of zero cannot pass.
+        worst_f = std::max(worst_f, std::abs(dfd - grad[i]) /
+                                        (std::abs(grad[i]) + 1e-3 * grad.cwiseAbs().maxCoeff() + 1e-300));
+        const Eigen::VectorXd dg = (8 * (gp1 - gm1) - (gp2 - gm2)) / (12 * h);
         for (int r = 0; r < p.num_constraints(); ++r) {
-          const double e = std::abs(dg[r] - J(r, i)) / (1.0 + std::abs(J(r, i)));
+          const double scale = std::abs(J(r, i)) + 1e-3 * J.row(r).cwiseAbs().maxCoeff() + 1e-12;
+          const double e = std::abs(dg[r] - J(r, i)) / scale;
           if (e > worst_g) {
             worst_g = e;
             where = p.constraint_names()[static_cast<size_t>(r)] + " / x[" + std::to_string(i) + "]";
           }
         }
       }
+      ASSERT_GT(grad.norm(), 1e-9) << "the cost gradient vanished: nothing would be checked";
       EXPECT_LT(worst_f, 1e-6) << "w = " << w.transpose();
       EXPECT_LT(worst_g, 1e-6) << "w = " << w.transpose() << " worst at " << where;
     }
