@@ -5,19 +5,13 @@
 
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/solve.hpp"
+#include "fixture.hpp"
 
 namespace tumblegrasp::planner {
 namespace {
 
-struct Fixture {
-  Scenario sc = default_scenario();
-  ScenarioModels models = load_models(sc);
-};
-
-Fixture& fixture() {
-  static Fixture s;
-  return s;
-}
+using test::Fixture;
+using test::fixture;
 
 }  // namespace
 }  // namespace tumblegrasp::planner

@@ -6,19 +6,13 @@
 
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/solve.hpp"
+#include "fixture.hpp"
 
 namespace tumblegrasp::planner {
 namespace {
 
-struct Fixture {
-  Scenario sc = default_scenario();
-  ScenarioModels models = load_models(sc);
-};
-
-Fixture& fixture() {
-  static Fixture s;
-  return s;
-}
+using test::Fixture;
+using test::fixture;
 
 TEST(Approach, DerivativesMatchFiniteDifferences) {
   Fixture& s = fixture();
