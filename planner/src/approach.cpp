@@ -13,7 +13,6 @@ using dynamics::SE3;
 using dynamics::TargetState;
 using detail::AD14;
 using detail::AD17;
-using detail::AD21;
 
 namespace {
 constexpr double kMinDepth = 0.05;  // m: T's CoM must stay in front of the camera

@@ -13,9 +13,11 @@ namespace tumblegrasp::planner::detail {
 
 /// Joint count the fixed-size derivative vectors are laid out for (the 7-joint arm).
 constexpr int kJoints = 7;
+// Derivative directions are only taken where a map is nonlinear: the base twist is linear in qd and
+// the joint torque linear in qdd, so those Jacobians come from the mass matrix in double.
+using AD7 = Eigen::AutoDiffScalar<Eigen::Matrix<double, kJoints, 1>>;           // q
 using AD14 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 2 * kJoints, 1>>;      // q, qd
 using AD17 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 3 + 2 * kJoints, 1>>;  // dtheta, q, qd
-using AD21 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 3 * kJoints, 1>>;      // q, qd, qdd
 
 inline Eigen::Matrix3d so3_exp(const Eigen::Vector3d& phi) {
   const double a = phi.norm();
@@ -142,7 +144,7 @@ Eigen::Matrix<S, 16, 1> pose_outputs(Workspace<S>& w, int ee, const Eigen::Matri
 /// All evaluators of one problem: a double workspace and one per AD type.
 class Evaluators {
  public:
-  Evaluators(const dynamics::Model& model, int ee) : ee_(ee), wd_(model), w14_(model), w17_(model), w21_(model) {}
+  Evaluators(const dynamics::Model& model, int ee) : ee_(ee), wd_(model), w7_(model), w14_(model), w17_(model) {}
 
   Eigen::Vector3d base_rate(const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
     return base_twist_body(wd_, q, qd).tail<3>();
@@ -152,16 +154,22 @@ class Evaluators {
                                Eigen::Matrix<double, 3, Eigen::Dynamic>& Aq,
                                Eigen::Matrix<double, 3, Eigen::Dynamic>& Aqd) {
     const int n = static_cast<int>(q.size());
-    dynamics::VectorX<AD14> qa(n), qda(n);
+    dynamics::VectorX<AD7> qa(n), qda(n);
     for (int j = 0; j < n; ++j) {
-      qa[j] = AD14(q[j], 14, j);
-      qda[j] = AD14(qd[j], 14, kJoints + j);
+      qa[j] = AD7(q[j], kJoints, j);
+      qda[j] = AD7(qd[j], Eigen::Matrix<double, kJoints, 1>::Zero());
     }
-    const dynamics::Vector6<AD14> tw = base_twist_body(w14_, qa, qda);
+    const dynamics::Vector6<AD7> tw = base_twist_body(w7_, qa, qda);
     for (int a = 0; a < 3; ++a) {
       w[a] = tw[3 + a].value();
       Aq.row(a) = tw[3 + a].derivatives().head(n).transpose();
-      Aqd.row(a) = tw[3 + a].derivatives().segment(kJoints, n).transpose();
+    }
+    // w_B = -[M_b^-1 M_bm]_angular qd (zero momentum).
+    (void)base_twist_body(wd_, q, qd);
+    for (int c = 0; c < n; ++c) {
+      const Eigen::Matrix<double, 6, 1> col =
+          wd_.data.Mb_llt.solve(Eigen::Matrix<double, 6, 1>(wd_.data.M.block<6, 1>(0, 6 + c)));
+      Aqd.col(c) = -col.tail<3>();
     }
   }
 
@@ -173,23 +181,26 @@ class Evaluators {
                             Eigen::VectorXd& tau, Eigen::MatrixXd& dq, Eigen::MatrixXd& dqd,
                             Eigen::MatrixXd& dqdd) {
     const int n = static_cast<int>(q.size());
-    dynamics::VectorX<AD21> qa(n), qda(n), qdda(n);
+    dynamics::VectorX<AD14> qa(n), qda(n), qdda(n);
     for (int j = 0; j < n; ++j) {
-      qa[j] = AD21(q[j], 21, j);
-      qda[j] = AD21(qd[j], 21, kJoints + j);
-      qdda[j] = AD21(qdd[j], 21, 2 * kJoints + j);
+      qa[j] = AD14(q[j], 2 * kJoints, j);
+      qda[j] = AD14(qd[j], 2 * kJoints, kJoints + j);
+      qdda[j] = AD14(qdd[j], Eigen::Matrix<double, 2 * kJoints, 1>::Zero());
     }
-    const dynamics::VectorX<AD21> t = joint_torque(w21_, qa, qda, qdda);
+    const dynamics::VectorX<AD14> t = joint_torque(w14_, qa, qda, qdda);
     tau.resize(n);
     dq.resize(n, n);
     dqd.resize(n, n);
-    dqdd.resize(n, n);
     for (int i = 0; i < n; ++i) {
       tau[i] = t[i].value();
       dq.row(i) = t[i].derivatives().head(n).transpose();
       dqd.row(i) = t[i].derivatives().segment(kJoints, n).transpose();
-      dqdd.row(i) = t[i].derivatives().segment(2 * kJoints, n).transpose();
     }
+    // d tau / d qdd = M_hat = M_m - M_bm^T M_b^-1 M_bm (the generalized inertia, Eq. 25).
+    dynamics::forward_kinematics(wd_.model, wd_.data, dynamics::SE3::Identity(), q);
+    dynamics::crba(wd_.model, wd_.data);
+    dynamics::generalized_jacobian(wd_.model, wd_.data, ee_);
+    dqdd = wd_.data.M_hat;
   }
 
   /// Mechanical power tau^T qd and its gradient (the cost integrand is its square).
@@ -275,9 +286,9 @@ class Evaluators {
  private:
   int ee_;
   Workspace<double> wd_;
+  Workspace<AD7> w7_;
   Workspace<AD14> w14_;
   Workspace<AD17> w17_;
-  Workspace<AD21> w21_;
 };
 
 }  // namespace tumblegrasp::planner::detail
