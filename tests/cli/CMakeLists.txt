@@ -6,3 +6,8 @@ tumblegrasp_add_test(cli_db_test SOURCES test_cli_db.cpp
   LABELS "cli;database")
 target_compile_definitions(cli_db_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_db_test tumblegrasp)
+
+tumblegrasp_add_test(cli_model_test SOURCES test_cli_model.cpp
+  LIBS tumblegrasp::planner tumblegrasp::dynamics nlohmann_json::nlohmann_json LABELS cli)
+target_compile_definitions(cli_model_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
+add_dependencies(cli_model_test tumblegrasp)
