@@ -345,6 +345,18 @@ TEST_F(Cli, LookupGivesReferencesAndTheRigidizationTrajectory) {
   EXPECT_LT((vecx(js["rigidization"]["q"][0]) - q0).norm(), 1e-12);
   EXPECT_LT((vecx(js["rigidization"]["qd"][0]) - qd0).norm(), 1e-12);
   ASSERT_EQ(js["references"]["t"].size(), 1u);  // 18.5 s is also the end of tracking
+  // A measured state beyond joint 0's position limit: the synthesized trajectory starts outside the
+  // limits, so lookup still prints the JSON with the violation but exits 65 and says which joint.
+  const planner::ScenarioModels limits_models = planner::load_models(planner::default_scenario());
+  Eigen::VectorXd q_bad = e.rigidization.q_start;
+  q_bad[0] = limits_models.chaser.q_max[0] + 0.05;
+  const CliRun violated = run("lookup --db " + db_ + " --key 0,0,0 --q0 " + csv(q_bad) + " --qd0 " +
+                                  csv(e.rigidization.qd_start) + " --rate 50 --json", dir_);
+  EXPECT_EQ(violated.code, 65) << violated.err;
+  EXPECT_NE(violated.err.find("limit of joint 0"), std::string::npos) << violated.err;
+  const json jv = json::parse(violated.out);
+  EXPECT_GE(jv["rigidization"]["limit_check"]["violations"].get<int>(), 1);
+  EXPECT_EQ(jv["rigidization"]["limit_check"]["first"]["joint"].get<int>(), 0);
   // Far outside the grid: nearest entry with a warning.
   const CliRun outside = run("lookup --db " + db_ + " --key 0.5,0,0", dir_);
   EXPECT_EQ(outside.code, 0);
