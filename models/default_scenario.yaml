@@ -37,7 +37,8 @@ planner:
   approach:
     free_parameters: 6         # N_B per joint (paper, Section IV)
     via_points: 15             # k: inequality constraints hold every t_f1 / 15 = 1 s
-    integration_steps: 150     # base-attitude integration, 0.1 s steps (a multiple of via_points)
+    integration_steps: 45      # base-attitude integration, 1/3 s steps (a multiple of via_points): the EE
+                               # position at t_f1 differs by 25 um from a 1500-step reference
   rigidization:
     free_parameters: 6         # N_B per joint (paper, Section IV)
     via_points: 10
