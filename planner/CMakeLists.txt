@@ -20,3 +20,7 @@ tumblegrasp_add_component(planner
   PUBLIC_DEPS tumblegrasp::dynamics tumblegrasp::synthesizer
   PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json PkgConfig::IPOPT)
 target_include_directories(tumblegrasp_planner PRIVATE src)
+# The AD-heavy approach evaluation is 30-40% slower at -O3 than at -O2 with GCC 12 (measured with
+# bench_approach: derivatives 6.6 ms at -O3, 4.6 ms at -O2 even with assertions on), so Release builds
+# compile it at -O2 (the later -O flag wins).
+set_source_files_properties(src/approach.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
