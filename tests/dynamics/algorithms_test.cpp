@@ -136,13 +136,7 @@ TEST_F(Algorithms, FrameJacobianMatchesFiniteDifferences) {
 SE3 ee_after(const Model& model, Data& data, int ee, const SE3& H0, const Eigen::VectorXd& q0,
              const Eigen::VectorXd& qd, double t) {
   Rhs f = [&](double s, const Eigen::VectorXd& y, Eigen::VectorXd& dy) {
-    forward_kinematics(model, data, base_pose_from_state(y), Eigen::VectorXd(q0 + qd * s));
-    crba(model, data);
-    Eigen::Matrix<double, 6, 1> tw;
-    base_twist_from_momentum(model, data, Eigen::Matrix<double, 6, 1>::Zero(), qd, tw);
-    dy.resize(7);
-    dy.head<3>() = tw.head<3>();
-    dy.tail<4>() = quaternion_rate_world(y, tw.tail<3>());
+    zero_momentum_base_rate(model, data, y, Eigen::VectorXd(q0 + qd * s), qd, dy);
   };
   Eigen::VectorXd y0(7);
   const Eigen::Quaterniond qb(H0.R);

@@ -88,13 +88,7 @@ TEST(FreeFloating, ClosedJointLoopRotatesTheBase) {
   Rhs f = [&](double t, const Eigen::VectorXd& y, Eigen::VectorXd& dy) {
     Eigen::VectorXd q, qd;
     loop.eval(t, q, qd);
-    forward_kinematics(model, data, base_pose_from_state(y), q);
-    crba(model, data);
-    Eigen::Matrix<double, 6, 1> tw;
-    base_twist_from_momentum(model, data, Eigen::Matrix<double, 6, 1>::Zero(), qd, tw);
-    dy.resize(7);
-    dy.head<3>() = tw.head<3>();
-    dy.tail<4>() = quaternion_rate_world(y, tw.tail<3>());
+    zero_momentum_base_rate(model, data, y, q, qd, dy);
   };
   Eigen::VectorXd y0(7);
   y0 << 0, 0, 0, 1, 0, 0, 0;

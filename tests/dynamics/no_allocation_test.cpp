@@ -9,36 +9,8 @@
 #endif
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "../common/allocation_counter.hpp"
 #include "test_support.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void* operator new(std::size_t n, std::align_val_t a) {
-  ++g_allocations;
-  if (void* p = std::aligned_alloc(static_cast<std::size_t>(a), (n + static_cast<std::size_t>(a) - 1) & ~(static_cast<std::size_t>(a) - 1))) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace tumblegrasp::test {
 namespace {
@@ -60,28 +32,25 @@ TEST(NoAllocation, DataBasedCallsAllocateNothing) {
   double energy = 0.0;
 
   // Sanity: the counter sees allocations.
-  const long before_probe = g_allocations.load();
-  ::operator delete(::operator new(16));  // a direct call cannot be elided
-  ASSERT_EQ(g_allocations.load(), before_probe + 1);
+  ASSERT_EQ(allocations_in([] { ::operator delete(::operator new(16)); }), 1);  // a direct call cannot be elided
 
-  const long before = g_allocations.load();
-  Eigen::internal::set_is_malloc_allowed(false);
-  for (int k = 0; k < 3; ++k) {
-    forward_kinematics(model, data, H, q);
-    crba(model, data);
-    rnea(model, data, nu, a);
-    nonlinear_effects(model, data, nu);
-    forward_dynamics(model, data, nu, a);
-    momentum(model, data, nu);
-    center_of_mass(model, data);
-    energy += kinetic_energy(model, data, nu);
-    frame_jacobian(model, data, ee);
-    generalized_jacobian(model, data, ee);
-    dynamically_consistent_pinv(model, data);
-    base_twist_from_momentum(model, data, L, qd, twist);
-  }
-  Eigen::internal::set_is_malloc_allowed(true);
-  EXPECT_EQ(g_allocations.load(), before);
+  const long allocations = allocations_in([&] {
+    for (int k = 0; k < 3; ++k) {
+      forward_kinematics(model, data, H, q);
+      crba(model, data);
+      rnea(model, data, nu, a);
+      nonlinear_effects(model, data, nu);
+      forward_dynamics(model, data, nu, a);
+      momentum(model, data, nu);
+      center_of_mass(model, data);
+      energy += kinetic_energy(model, data, nu);
+      frame_jacobian(model, data, ee);
+      generalized_jacobian(model, data, ee);
+      dynamically_consistent_pinv(model, data);
+      base_twist_from_momentum(model, data, L, qd, twist);
+    }
+  });
+  EXPECT_EQ(allocations, 0);
   EXPECT_GT(energy, 0.0);
   EXPECT_TRUE(data.J_g_pinv.allFinite());
 }

@@ -130,6 +130,20 @@ inline Eigen::Vector4d quaternion_rate_world(const Eigen::VectorXd& y, const Eig
   return 0.5 * Eigen::Vector4d(d.w(), d.x(), d.y(), d.z());
 }
 
+/// d/dt of the base state [p_b; quat_b wxyz] (7) when the joints are at (q, qd) and the total
+/// momentum is zero: the base twist of Eq. 32 with L = 0.
+inline void zero_momentum_base_rate(const Model& model, Data& data, const Eigen::VectorXd& y,
+                                    const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                    Eigen::VectorXd& dy) {
+  dynamics::forward_kinematics(model, data, base_pose_from_state(y), q);
+  dynamics::crba(model, data);
+  Eigen::Matrix<double, 6, 1> tw;
+  dynamics::base_twist_from_momentum(model, data, Eigen::Matrix<double, 6, 1>::Zero(), qd, tw);
+  dy.resize(7);
+  dy.head<3>() = tw.head<3>();
+  dy.tail<4>() = quaternion_rate_world(y, tw.tail<3>());
+}
+
 /// Spatial momentum about I's origin [p; L_O] (conserved in free floating), from data.momentum
 /// [p; L_b] which is taken about the moving base origin.
 inline Eigen::Matrix<double, 6, 1> momentum_about_origin(const Data& d) {

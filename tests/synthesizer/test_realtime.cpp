@@ -17,52 +17,14 @@
 #error "test_realtime must be built with assertions and EIGEN_RUNTIME_NO_MALLOC"
 #endif
 
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-
-void* counted_alloc(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* counted_alloc_aligned(std::size_t n, std::align_val_t a) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  const std::size_t al = static_cast<std::size_t>(a);
-  if (void* p = std::aligned_alloc(al, (n + al - 1) / al * al)) return p;
-  throw std::bad_alloc();
-}
-}  // namespace
-
-void* operator new(std::size_t n) { return counted_alloc(n); }
-void* operator new[](std::size_t n) { return counted_alloc(n); }
-void* operator new(std::size_t n, std::align_val_t a) { return counted_alloc_aligned(n, a); }
-void* operator new[](std::size_t n, std::align_val_t a) { return counted_alloc_aligned(n, a); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+#include "../common/allocation_counter.hpp"
 
 using namespace tumblegrasp::synthesizer;
 using namespace tumblegrasp::synthesizer::testing;
 
 namespace {
 
-// Counts heap allocations made by f, with Eigen's malloc assertion armed.
-template <class F>
-long allocations_in(F&& f) {
-  g_allocations = 0;
-  Eigen::internal::set_is_malloc_allowed(false);
-  g_counting = true;
-  f();
-  g_counting = false;
-  Eigen::internal::set_is_malloc_allowed(true);
-  return g_allocations.load();
-}
+using tumblegrasp::test::allocations_in;
 
 std::vector<Entry> grid_entries(int n, bool holes) {
   std::vector<Entry> v;

@@ -1,0 +1,51 @@
+#pragma once
+// Replaces the global operator new/delete to count heap allocations, for the real-time proofs.
+// Include in exactly ONE translation unit of a test executable (it defines the global operators).
+// Build that executable without NDEBUG and with EIGEN_RUNTIME_NO_MALLOC so Eigen's own check is live.
+#include <Eigen/Core>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+namespace tumblegrasp::test {
+inline std::atomic<long> g_allocations{0};
+inline std::atomic<bool> g_counting{false};
+
+inline void* counted_alloc(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+inline void* counted_alloc_aligned(std::size_t n, std::align_val_t a) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  const std::size_t al = static_cast<std::size_t>(a);
+  if (void* p = std::aligned_alloc(al, (n + al - 1) / al * al)) return p;
+  throw std::bad_alloc();
+}
+
+/// Heap allocations made by f, with Eigen's malloc assertion armed.
+template <class F>
+long allocations_in(F&& f) {
+  g_allocations = 0;
+  Eigen::internal::set_is_malloc_allowed(false);
+  g_counting = true;
+  f();
+  g_counting = false;
+  Eigen::internal::set_is_malloc_allowed(true);
+  return g_allocations.load();
+}
+}  // namespace tumblegrasp::test
+
+void* operator new(std::size_t n) { return tumblegrasp::test::counted_alloc(n); }
+void* operator new[](std::size_t n) { return tumblegrasp::test::counted_alloc(n); }
+void* operator new(std::size_t n, std::align_val_t a) { return tumblegrasp::test::counted_alloc_aligned(n, a); }
+void* operator new[](std::size_t n, std::align_val_t a) { return tumblegrasp::test::counted_alloc_aligned(n, a); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
