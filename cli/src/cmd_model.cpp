@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "json_util.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 
@@ -11,27 +12,9 @@ namespace tumblegrasp::cli {
 
 namespace {
 
-template <typename M>
-nlohmann::json rows(const M& m) {
-  nlohmann::json out = nlohmann::json::array();
-  for (Eigen::Index r = 0; r < m.rows(); ++r) {
-    nlohmann::json row = nlohmann::json::array();
-    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
-    out.push_back(row);
-  }
-  return out;
-}
-
-template <typename V>
-nlohmann::json list(const V& v) {
-  nlohmann::json out = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(v[i]);
-  return out;
-}
-
-nlohmann::json pose(const dynamics::SE3& H) {
-  return {{"position", list(H.p)}, {"quaternion_wxyz", list(dynamics::quaternion_wxyz(H.R))}};
-}
+using js::list;
+using js::pose;
+using js::rows;
 
 struct Options {
   std::string scenario;

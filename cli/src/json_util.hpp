@@ -1,5 +1,5 @@
 #pragma once
-// Small JSON helpers shared by the db and lookup commands.
+// Small JSON helpers shared by the model, db and lookup commands.
 #include <Eigen/Core>
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -23,6 +23,14 @@ template <typename M>
 nlohmann::json columns(const M& m) {
   nlohmann::json out = nlohmann::json::array();
   for (Eigen::Index c = 0; c < m.cols(); ++c) out.push_back(list(m.col(c)));
+  return out;
+}
+
+/// Rows of a matrix as rows of the JSON array (matrices as printed, e.g. the mass matrix).
+template <typename M>
+nlohmann::json rows(const M& m) {
+  nlohmann::json out = nlohmann::json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) out.push_back(list(m.row(r)));
   return out;
 }
 
