@@ -1,0 +1,506 @@
+// The tracking phase (inverse differential kinematics with J_g, homing-in): the EE follows the
+// relative reference and ends on G with G's twist, momentum stays zero, the stored reference is
+// valid in the synthesizer's conventions, limits are checked and reported, bad input throws, and
+// the output is deterministic. Key results are recomputed independently from the stored states.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+
+#include "tumblegrasp/dynamics/algorithms.hpp"
+#include "tumblegrasp/planner/approach.hpp"
+#include "tumblegrasp/planner/tracking.hpp"
+#include "fixture.hpp"
+
+namespace tumblegrasp::planner {
+namespace {
+
+using test::Fixture;
+using test::fixture;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+constexpr double kDeg = M_PI / 180.0;
+
+struct Case {
+  TrackingStart start;
+  Eigen::VectorXd q_pref;
+};
+
+// EE pose error [p_P - p_E; Log(R_P R_E^T)] (in I) for the base at H_IB.
+Vec6 pose_error(const ScenarioModels& m, dynamics::Data& d, const dynamics::SE3& H_IB, const Eigen::VectorXd& q,
+                const dynamics::SE3& P) {
+  dynamics::forward_kinematics(m.chaser, d, H_IB, q);
+  const dynamics::SE3& E = d.frame_pose[static_cast<size_t>(m.end_effector_frame)];
+  const Eigen::AngleAxisd aa(P.R * E.R.transpose());
+  Vec6 e;
+  e << P.p - E.p, aa.axis() * aa.angle();
+  return e;
+}
+
+// Smallest distance of q to a joint limit (rad).
+double limit_margin(const dynamics::Model& model, const Eigen::VectorXd& q) {
+  return (model.q_max - q).cwiseMin(q - model.q_min).minCoeff();
+}
+
+// A start that realizes the pre-grasp pose exactly, at rest (qd = 0, base at its initial pose, so the
+// momentum is zero): damped least-squares IK from q_1in with a null-space pull to the middle of the
+// joint ranges, angles wrapped into (-pi, pi], then Gauss-Newton to machine precision. Of this
+// solution and its wrist flip (q5 + pi, -q6, q7 + pi: the same flange pose) the one farther from the
+// joint limits is taken. (The approach's initial guess clamps its IK to the limits and does not
+// converge for every key, so it is not used here.)
+Case rest_start(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& key) {
+  const dynamics::Model& model = models.chaser;
+  const int n = model.n_joints;
+  ApproachProblem p(sc, models, key);
+  const dynamics::SE3 P = p.pregrasp_pose(sc.t_approach);
+  dynamics::Data d(model);
+  const Eigen::VectorXd mid = 0.5 * (model.q_min + model.q_max);
+  const Eigen::VectorXd range = model.q_max - model.q_min;
+  auto jacobian = [&]() {
+    dynamics::frame_jacobian(model, d, models.end_effector_frame);
+    return Eigen::MatrixXd(d.J.rightCols(n));
+  };
+  auto refine = [&](Eigen::VectorXd q) {
+    for (int it = 0; it < 100; ++it) {
+      const Vec6 e = pose_error(models, d, sc.H_IB0, q, P);
+      if (e.norm() < 1e-14) break;
+      const Eigen::MatrixXd J = jacobian();
+      q += J.transpose() * (J * J.transpose()).ldlt().solve(e);
+    }
+    return q;
+  };
+  Eigen::VectorXd q = sc.q_init;
+  for (int it = 0; it < 2000; ++it) {
+    const Vec6 e = pose_error(models, d, sc.H_IB0, q, P);
+    const Eigen::MatrixXd J = jacobian();
+    const Eigen::MatrixXd Jp =
+        J.transpose() * (J * J.transpose() + 1e-4 * Eigen::MatrixXd::Identity(6, 6)).inverse();
+    const Eigen::VectorXd z = -(q - mid).cwiseQuotient(range.cwiseProduct(range));
+    Eigen::VectorXd dq = Jp * e + 0.5 * (Eigen::MatrixXd::Identity(n, n) - Jp * J) * z;
+    const double step = dq.cwiseAbs().maxCoeff();
+    if (step > 0.1) dq *= 0.1 / step;
+    q += dq;
+    for (int j = 0; j < n; ++j) q[j] = std::remainder(q[j], 2 * M_PI);
+  }
+  q = refine(q);
+  Eigen::VectorXd flip = q;
+  flip[4] = std::remainder(q[4] + M_PI, 2 * M_PI);
+  flip[5] = -q[5];
+  flip[6] = std::remainder(q[6] + M_PI, 2 * M_PI);
+  flip = refine(flip);
+  if (limit_margin(model, flip) > limit_margin(model, q)) q = flip;
+  Case c;
+  c.start.H_IB = sc.H_IB0;
+  c.start.q = q;
+  c.start.qd = Eigen::VectorXd::Zero(n);
+  c.q_pref = q;
+  const Vec6 e = pose_error(models, d, sc.H_IB0, q, P);
+  EXPECT_LT(e.head<3>().norm(), 1e-12) << "IK start is not at the pre-grasp pose";
+  EXPECT_LT(e.tail<3>().norm(), 1e-12);
+  EXPECT_GT(limit_margin(model, q), 10 * kDeg) << "IK start too close to a joint limit: " << q.transpose();
+  return c;
+}
+
+std::vector<Eigen::Vector3d> keys() {
+  return {Eigen::Vector3d::Zero(), Eigen::Vector3d(1 * kDeg, 0, 0), Eigen::Vector3d(2 * kDeg, 0, 0)};
+}
+
+dynamics::TargetState target_at(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& key, double t) {
+  dynamics::TargetState s0;
+  s0.H_IT = sc.H_IT0;
+  s0.omega_T = key;
+  s0.v_com = sc.target_velocity;
+  return dynamics::propagate_target(m.target, s0, t);
+}
+
+// Commanded ^g r^{ge} at sample i, recomputed here from the scenario (the doubled node at the end of
+// homing is the sample whose time equals t_f1 + T_h; it still belongs to homing and is at G).
+Eigen::Vector3d commanded(const Scenario& sc, double t) {
+  const double tau = t - sc.t_approach;
+  const double Th = sc.planner.homing_duration;
+  Eigen::Vector3d r = Eigen::Vector3d::Zero();
+  if (tau < Th) r.z() = -sc.planner.pregrasp_standoff * (1.0 - tau / Th);
+  return r;
+}
+
+TEST(Tracking, FollowsRelativeReference) {
+  Fixture& f = fixture();
+  for (const Eigen::Vector3d& key : keys()) {
+    const Case c = rest_start(f.sc, f.models, key);
+    const auto t0 = std::chrono::steady_clock::now();
+    const TrackingResult r = track(f.sc, f.models, key, c.start, c.q_pref);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_EQ(r.status, TrackingStatus::Ok) << "key " << key.transpose() << ": " << r.first_violation.joint_name;
+    ASSERT_GT(r.times.size(), 300);
+    EXPECT_DOUBLE_EQ(r.times(0), f.sc.t_approach);
+    EXPECT_DOUBLE_EQ(r.times(r.times.size() - 1), f.sc.t_approach + f.sc.t_tracking);
+    double worst_p = 0.0, worst_o = 0.0;
+    for (Eigen::Index i = 0; i < r.times.size(); ++i) {
+      // Independent: H_ge from the stored inertial poses against the profile computed here.
+      const dynamics::SE3 H_ge = r.H_IG[static_cast<size_t>(i)].inverse() * r.H_IE[static_cast<size_t>(i)];
+      const double ep = (H_ge.p - commanded(f.sc, r.times(i))).norm();
+      const double eo = Eigen::AngleAxisd(H_ge.R).angle();
+      EXPECT_NEAR(ep, r.position_error(i), 1e-12);
+      EXPECT_NEAR(eo, r.orientation_error(i), 1e-9);
+      if (r.times(i) < f.sc.t_approach + 0.5) continue;
+      worst_p = std::max(worst_p, ep);
+      worst_o = std::max(worst_o, eo);
+    }
+    EXPECT_LE(worst_p, 1e-3) << "key " << key.transpose();
+    EXPECT_LE(worst_o, 0.1 * kDeg) << "key " << key.transpose();
+    std::printf("key (%.1f, %.1f, %.1f) deg/s: %d steps, max error after 0.5 s %.3g m / %.3g rad, overall %.3g m / "
+                "%.3g rad, min sigma(J_g) %.3f, start velocity step %.3f rad/s, max |tau|/tau_max %.3g, %.1f ms\n",
+                key.x() / kDeg, key.y() / kDeg, key.z() / kDeg, r.iterations, worst_p, worst_o,
+                r.max_position_error, r.max_orientation_error, r.min_singular_value, r.start_velocity_step,
+                r.max_torque_fraction, ms);
+    // The first sample is the pre-grasp pose.
+    EXPECT_LT((r.reference.position_ge.col(0) - Eigen::Vector3d(0, 0, -f.sc.planner.pregrasp_standoff)).norm(), 1e-8);
+    EXPECT_TRUE(r.tau.allFinite());
+  }
+}
+
+TEST(Tracking, FeedbackClosesAStartError) {
+  Fixture& f = fixture();
+  const Eigen::Vector3d key(2 * kDeg, 0, 0);
+  Case c = rest_start(f.sc, f.models, key);
+  c.start.q[1] += 0.01;
+  c.start.q[3] -= 0.01;
+  const TrackingResult r = track(f.sc, f.models, key, c.start, c.q_pref);
+  EXPECT_GT(r.position_error(0), 5e-3);  // a real error to close
+  for (Eigen::Index i = 0; i < r.times.size(); ++i) {
+    if (r.times(i) < f.sc.t_approach + 0.5) continue;
+    EXPECT_LE(r.position_error(i), 1e-3) << "t = " << r.times(i);
+    EXPECT_LE(r.orientation_error(i), 0.1 * kDeg) << "t = " << r.times(i);
+  }
+}
+
+// From the state an approach actually ends in (the approach's deterministic initial guess, sampled at
+// t_f1: base moved and turned, joints moving, zero momentum): the Target and grasp frame agree with
+// the approach's bit for bit, and the feedback closes the guess's terminal error.
+TEST(Tracking, StartsFromAnApproachState) {
+  Fixture& f = fixture();
+  const Eigen::Vector3d key(1 * kDeg, 0, 0);
+  ApproachProblem p(f.sc, f.models, key);
+  const Eigen::VectorXd x = p.initial_guess();
+  const ApproachSample a = p.sample(x, {f.sc.t_approach})[0];
+  TrackingStart st{a.H_IB, a.q, a.qd};
+  const Eigen::MatrixXd C = p.control_points(x);
+  const TrackingResult r = track(f.sc, f.models, key, st, C.col(C.cols() - 1));
+  ASSERT_NE(r.status, TrackingStatus::NumericalFailure);
+  EXPECT_TRUE(r.H_IG[0].R == a.H_IG.R && r.H_IG[0].p == a.H_IG.p) << "grasp frame differs from the approach's";
+  EXPECT_LE((r.grasp_twist.col(0) - a.grasp_twist).norm(), 0.0);
+  EXPECT_LE((r.H_IB[0].p - a.H_IB.p).norm(), 1e-12);
+  EXPECT_LE((r.H_IE[0].p - a.H_IE.p).norm(), 1e-12);
+  double worst = 0.0;
+  for (Eigen::Index i = 0; i < r.times.size(); ++i)
+    if (r.times(i) >= f.sc.t_approach + 0.5) worst = std::max(worst, r.position_error(i));
+  std::printf("from the approach guess: error at t_f1 %.3g m / %.3g rad, after 0.5 s <= %.3g m; status %s, "
+              "start velocity step %.3f rad/s\n",
+              r.position_error(0), r.orientation_error(0), worst, to_string(r.status), r.start_velocity_step);
+  EXPECT_LE(worst, 1e-3);
+}
+
+// Damping engages where asked (here everywhere, by a threshold above every singular value): the
+// result stays finite, tracks less exactly, and is still close.
+TEST(Tracking, DampedPseudoInverseStaysBounded) {
+  Fixture& f = fixture();
+  const Eigen::Vector3d key(2 * kDeg, 0, 0);
+  const Case c = rest_start(f.sc, f.models, key);
+  TrackingOptions o;
+  o.singular_threshold = 10.0;
+  const TrackingResult damped = track(f.sc, f.models, key, c.start, c.q_pref, o);
+  const TrackingResult exact = track(f.sc, f.models, key, c.start, c.q_pref);
+  ASSERT_NE(damped.status, TrackingStatus::NumericalFailure);
+  EXPECT_TRUE(damped.q.allFinite() && damped.qd.allFinite());
+  EXPECT_GT(damped.max_position_error, 10 * exact.max_position_error);
+  EXPECT_LT(damped.max_position_error, 5e-3);
+  std::printf("damped everywhere: max error %.3g m / %.3g rad (undamped %.3g m)\n", damped.max_position_error,
+              damped.max_orientation_error, exact.max_position_error);
+}
+
+TEST(Tracking, EndsOnGraspFrameWithItsTwist) {
+  Fixture& f = fixture();
+  const dynamics::Model& model = f.models.chaser;
+  for (const Eigen::Vector3d& key : keys()) {
+    const Case c = rest_start(f.sc, f.models, key);
+    const TrackingResult r = track(f.sc, f.models, key, c.start, c.q_pref);
+    const TrackingFinalState& fs = r.final_state;
+    const double t2 = f.sc.t_approach + f.sc.t_tracking;
+    EXPECT_DOUBLE_EQ(fs.t, t2);
+    // The Target state matches one propagation from t = 0 (the approach's way).
+    const dynamics::TargetState tgt = target_at(f.sc, f.models, key, t2);
+    EXPECT_LT((tgt.H_IT.R - fs.target.H_IT.R).norm(), 1e-9);
+    EXPECT_LT((tgt.H_IT.p - fs.target.H_IT.p).norm(), 1e-9);
+    EXPECT_LT((tgt.omega_T - fs.target.omega_T).norm(), 1e-9);
+    dynamics::SE3 H_IG;
+    Vec6 tw_G;
+    dynamics::target_frame_motion(f.models.target, tgt, f.models.grasp_frame, H_IG, tw_G);
+    // EE pose and twist recomputed from the final state with the base where track() put it.
+    dynamics::Data d(model);
+    dynamics::forward_kinematics(model, d, fs.H_IB, fs.q);
+    dynamics::crba(model, d);
+    dynamics::generalized_jacobian(model, d, f.models.end_effector_frame);
+    const dynamics::SE3& E = d.frame_pose[static_cast<size_t>(f.models.end_effector_frame)];
+    const Vec6 tw_E = d.J_g * fs.qd;
+    EXPECT_LE((E.p - H_IG.p).norm(), 1e-3) << "key " << key.transpose();
+    EXPECT_LE(Eigen::AngleAxisd(E.R.transpose() * H_IG.R).angle(), 0.1 * kDeg);
+    EXPECT_LE((tw_E - tw_G).norm(), 1e-4) << "key " << key.transpose() << ": " << (tw_E - tw_G).transpose();
+    EXPECT_LE((tw_E - r.ee_twist.col(r.ee_twist.cols() - 1)).norm(), 1e-12);
+    // The base twist handed on has zero momentum.
+    Eigen::VectorXd nu(model.nv());
+    nu << fs.base_twist, fs.qd;
+    dynamics::momentum(model, d, nu);
+    EXPECT_LE(d.momentum.norm(), 1e-9);
+  }
+}
+
+TEST(Tracking, MomentumStaysZero) {
+  Fixture& f = fixture();
+  const dynamics::Model& model = f.models.chaser;
+  const Eigen::Vector3d key(2 * kDeg, 0, 0);
+  const Case c = rest_start(f.sc, f.models, key);
+  const TrackingResult r = track(f.sc, f.models, key, c.start, c.q_pref);
+  dynamics::Data d(model);
+  dynamics::forward_kinematics(model, d, c.start.H_IB, c.start.q);
+  dynamics::center_of_mass(model, d);
+  const Eigen::Vector3d c0 = d.com;
+  Eigen::VectorXd nu(model.nv());
+  double worst_L = 0.0, worst_L_fd = 0.0, worst_fd = 0.0, worst_com = 0.0, scale = 0.0;
+  const Eigen::Index K = r.times.size();
+  for (Eigen::Index i = 0; i < K; ++i) {
+    const dynamics::SE3& B = r.H_IB[static_cast<size_t>(i)];
+    dynamics::forward_kinematics(model, d, B, r.q.col(i));
+    dynamics::crba(model, d);
+    dynamics::center_of_mass(model, d);
+    worst_com = std::max(worst_com, (d.com - c0).norm());
+    nu << r.base_twist.col(i), r.qd.col(i);
+    dynamics::momentum(model, d, nu);
+    worst_L = std::max(worst_L, d.momentum.norm());
+    // Scale: the momentum of the arm motion alone, base held.
+    Eigen::VectorXd nu_arm = nu;
+    nu_arm.head<6>().setZero();
+    scale = std::max(scale, (d.M.topRows(6) * nu_arm).norm());
+    // Independent: the base twist from central differences of the stored base poses, inside a
+    // smooth piece (equal spacing on both sides, away from the rate steps).
+    if (i == 0 || i + 1 >= K) continue;
+    const double ha = r.times(i) - r.times(i - 1), hb = r.times(i + 1) - r.times(i);
+    if (std::abs(ha - hb) > 1e-9 || ha < 1e-3) continue;
+    if (std::abs(r.times(i) - (f.sc.t_approach + f.sc.planner.homing_duration)) < 2 * ha) continue;
+    const dynamics::SE3& Bm = r.H_IB[static_cast<size_t>(i - 1)];
+    const dynamics::SE3& Bp = r.H_IB[static_cast<size_t>(i + 1)];
+    Vec6 fd;
+    fd.head<3>() = (Bp.p - Bm.p) / (2 * ha);
+    const Eigen::AngleAxisd aa(Bp.R * Bm.R.transpose());
+    fd.tail<3>() = aa.axis() * aa.angle() / (2 * ha);
+    worst_fd = std::max(worst_fd, (fd - r.base_twist.col(i)).norm());
+    nu << fd, r.qd.col(i);
+    dynamics::momentum(model, d, nu);
+    worst_L_fd = std::max(worst_L_fd, d.momentum.norm());
+  }
+  std::printf("momentum: |L| <= %.3g (arm-only scale %.3g), with the differenced base twist %.3g, |CoM drift| "
+              "<= %.3g m, base twist vs finite differences <= %.3g\n",
+              worst_L, scale, worst_L_fd, worst_com, worst_fd);
+  ASSERT_GT(scale, 0.1);  // kg m/s: there is arm motion whose momentum the base must cancel
+  EXPECT_LE(worst_L, 1e-9 * scale);
+  EXPECT_LE(worst_com, 1e-12);
+  EXPECT_LE(worst_fd, 1e-6);
+  EXPECT_LE(worst_L_fd, 1e-5 * scale);
+}
+
+TEST(Tracking, ReferenceIsValidAndInterpolatesConsistently) {
+  Fixture& f = fixture();
+  const int n = f.models.chaser.n_joints;
+  const Eigen::Vector3d key(2 * kDeg, 0, 0);
+  const Case c = rest_start(f.sc, f.models, key);
+  const TrackingResult r = track(f.sc, f.models, key, c.start, c.q_pref);
+  const synthesizer::SampledReference& ref = r.reference;
+  std::vector<std::string> problems;
+  synthesizer::append_problems(ref, n, "tracking", problems);
+  EXPECT_TRUE(problems.empty()) << problems.front();
+  EXPECT_NEAR(ref.t_begin(), f.sc.t_approach, 1e-9);
+  EXPECT_NEAR(ref.t_end(), f.sc.t_approach + f.sc.t_tracking, 1e-9);
+  synthesizer::ReferenceSample s = synthesizer::make_reference_sample(n);
+  for (Eigen::Index i = 0; i < ref.num_samples(); ++i) {
+    ASSERT_EQ(ref.evaluate(ref.t(i), s), synthesizer::Result::Ok);
+    EXPECT_LE((s.position_ge - ref.position_ge.col(i)).norm(), 1e-12) << i;
+    EXPECT_LE((s.quaternion_ge_wxyz - ref.quaternion_ge_wxyz.col(i)).norm(), 1e-12) << i;
+    EXPECT_LE((s.twist_ge - ref.twist_ge.col(i)).norm(), 1e-10) << i;
+    EXPECT_LE((s.q - ref.q.col(i)).norm(), 1e-12) << i;
+    EXPECT_LE((s.qd - ref.qd.col(i)).norm(), 1e-10) << i;
+  }
+  // The stored twist is the derivative of the stored pose in the documented conventions:
+  // ^g v^{ge} = d/dt ^g r^{ge}, dR_ge/dt = [^g w^{ge}]x R_ge (central differences inside pieces).
+  double worst_v = 0.0, worst_w = 0.0;
+  for (Eigen::Index i = 1; i + 1 < ref.num_samples(); ++i) {
+    const double ha = ref.t(i) - ref.t(i - 1), hb = ref.t(i + 1) - ref.t(i);
+    if (std::abs(ha - hb) > 1e-9 || ha < 1e-3) continue;
+    if (std::abs(ref.t(i) - (f.sc.t_approach + f.sc.planner.homing_duration)) < 2 * ha) continue;
+    const Eigen::Vector3d v = (ref.position_ge.col(i + 1) - ref.position_ge.col(i - 1)) / (2 * ha);
+    auto quat = [&](Eigen::Index k) {
+      return Eigen::Quaterniond(ref.quaternion_ge_wxyz(0, k), ref.quaternion_ge_wxyz(1, k),
+                                ref.quaternion_ge_wxyz(2, k), ref.quaternion_ge_wxyz(3, k));
+    };
+    const Eigen::AngleAxisd aa(quat(i + 1).toRotationMatrix() * quat(i - 1).toRotationMatrix().transpose());
+    const Eigen::Vector3d w = aa.axis() * aa.angle() / (2 * ha);
+    worst_v = std::max(worst_v, (v - ref.twist_ge.block<3, 1>(0, i)).norm());
+    worst_w = std::max(worst_w, (w - ref.twist_ge.block<3, 1>(3, i)).norm());
+  }
+  EXPECT_LE(worst_v, 1e-6);
+  EXPECT_LE(worst_w, 1e-6);
+  // During homing the relative velocity is the homing speed along z_G; at rest at G afterwards.
+  const double v_h = f.sc.planner.pregrasp_standoff / f.sc.planner.homing_duration;
+  EXPECT_NEAR(ref.twist_ge(2, 1), v_h, 1e-6);
+  EXPECT_NEAR(ref.twist_ge.col(ref.num_samples() - 1).norm(), 0.0, 1e-6);
+  // The doubled node at the end of homing carries the velocity step: the left sample still moves at
+  // v_h, the right one 1 us later is at rest, and their positions agree.
+  const double ts = f.sc.t_approach + f.sc.planner.homing_duration;
+  Eigen::Index k = -1;
+  for (Eigen::Index i = 0; i < ref.num_samples(); ++i)
+    if (std::abs(ref.t(i) - ts) < 1e-12) k = i;
+  ASSERT_GE(k, 0) << "no sample at the end of homing";
+  EXPECT_NEAR(ref.t(k + 1) - ref.t(k), 1e-6, 1e-12);
+  EXPECT_NEAR(ref.twist_ge(2, k), v_h, 1e-6);
+  EXPECT_NEAR(ref.twist_ge(2, k + 1), 0.0, 1e-6);
+  EXPECT_LE((ref.position_ge.col(k + 1) - ref.position_ge.col(k)).norm(), 1e-9);
+  // The entry-level record.
+  const synthesizer::SolveStats st = tracking_stats(r);
+  EXPECT_EQ(st.solver_status, 0);
+  EXPECT_EQ(st.iterations, r.iterations);
+  EXPECT_EQ(r.iterations, ref.num_samples() - 1);
+}
+
+TEST(Tracking, RespectsLimitsAndReportsViolations) {
+  Fixture& f = fixture();
+  const dynamics::Model& model = f.models.chaser;
+  const PlannerSettings& ps = f.sc.planner;
+  for (const Eigen::Vector3d& key : keys()) {
+    const Case c = rest_start(f.sc, f.models, key);
+    const TrackingResult r = track(f.sc, f.models, key, c.start, c.q_pref);
+    EXPECT_EQ(r.status, TrackingStatus::Ok);
+    EXPECT_EQ(r.max_violation, 0.0);
+    EXPECT_EQ(r.first_violation.kind, LimitKind::None);
+    double worst_q = -1e9, worst_qd = 0.0;
+    for (Eigen::Index i = 0; i < r.times.size(); ++i)
+      for (int j = 0; j < model.n_joints; ++j) {
+        worst_q = std::max({worst_q, r.q(j, i) - (model.q_max[j] - ps.position_margin),
+                            (model.q_min[j] + ps.position_margin) - r.q(j, i)});
+        worst_qd = std::max(worst_qd, std::abs(r.qd(j, i)) / (model.qd_max[j] * ps.velocity_fraction));
+      }
+    EXPECT_LT(worst_q, 0.0);
+    EXPECT_LT(worst_qd, 1.0);
+    std::printf("key (%.1f, %.1f, %.1f) deg/s: closest to a position bound %.3f rad, max |qd|/limit %.3f\n",
+                key.x() / kDeg, key.y() / kDeg, key.z() / kDeg, -worst_q, worst_qd);
+  }
+  // An absurdly small velocity fraction: the homing motion itself exceeds it at once.
+  Scenario sc = f.sc;
+  sc.planner.velocity_fraction = 1e-4;
+  const Eigen::Vector3d key(1 * kDeg, 0, 0);
+  const Case c = rest_start(f.sc, f.models, key);
+  const TrackingResult r = track(sc, f.models, key, c.start, c.q_pref);
+  EXPECT_EQ(r.status, TrackingStatus::LimitViolated);
+  EXPECT_EQ(r.first_violation.kind, LimitKind::Velocity);
+  ASSERT_GE(r.first_violation.joint, 0);
+  ASSERT_LT(r.first_violation.joint, model.n_joints);
+  EXPECT_EQ(r.first_violation.joint_name, model.joint_names[static_cast<size_t>(r.first_violation.joint)]);
+  EXPECT_FALSE(r.first_violation.joint_name.empty());
+  EXPECT_DOUBLE_EQ(r.first_violation.time, sc.t_approach);
+  const int j = r.first_violation.joint;
+  EXPECT_DOUBLE_EQ(r.first_violation.value, r.qd(j, 0));
+  EXPECT_DOUBLE_EQ(std::abs(r.first_violation.limit), model.qd_max[j] * 1e-4);
+  EXPECT_GT(std::abs(r.first_violation.value), std::abs(r.first_violation.limit));
+  EXPECT_GT(r.max_violation, 0.0);
+  EXPECT_EQ(tracking_stats(r).max_constraint_violation, r.max_violation);
+  std::printf("velocity_fraction 1e-4: first violation %s of %s at t = %.3f s (%.4g vs %.4g), max %.4g\n",
+              to_string(r.first_violation.kind), r.first_violation.joint_name.c_str(), r.first_violation.time,
+              r.first_violation.value, r.first_violation.limit, r.max_violation);
+  // A position margin that the start itself violates.
+  sc = f.sc;
+  sc.planner.position_margin = 1.5;  // rad: leaves almost nothing of the joint ranges
+  const TrackingResult rp = track(sc, f.models, key, c.start, c.q_pref);
+  EXPECT_EQ(rp.status, TrackingStatus::LimitViolated);
+  EXPECT_EQ(rp.first_violation.kind, LimitKind::Position);
+  EXPECT_DOUBLE_EQ(rp.first_violation.time, sc.t_approach);
+}
+
+TEST(Tracking, RejectsBadInput) {
+  Fixture& f = fixture();
+  const Eigen::Vector3d key(1 * kDeg, 0, 0);
+  const Case c = rest_start(f.sc, f.models, key);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto expect_error = [&](const Scenario& sc, const Eigen::Vector3d& w, const TrackingStart& st,
+                          const Eigen::VectorXd& qp, const std::string& names) {
+    try {
+      (void)track(sc, f.models, w, st, qp);
+      ADD_FAILURE() << "no Error for " << names;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(names), std::string::npos) << e.what();
+      EXPECT_EQ(e.kind(), ErrorKind::Usage);
+    }
+  };
+  TrackingStart s = c.start;
+  s.q[2] = nan;
+  expect_error(f.sc, key, s, c.q_pref, "start.q");
+  s = c.start;
+  s.q.conservativeResize(6);
+  expect_error(f.sc, key, s, c.q_pref, "start.q");
+  s = c.start;
+  s.qd.resize(8);
+  s.qd.setZero();
+  expect_error(f.sc, key, s, c.q_pref, "start.qd");
+  s = c.start;
+  s.H_IB.p.x() = nan;
+  expect_error(f.sc, key, s, c.q_pref, "start.H_IB");
+  s = c.start;
+  s.H_IB.R(0, 0) = 1.1;
+  expect_error(f.sc, key, s, c.q_pref, "start.H_IB.R");
+  expect_error(f.sc, Eigen::Vector3d(nan, 0, 0), c.start, c.q_pref, "omega_T0");
+  expect_error(f.sc, key, c.start, Eigen::VectorXd::Zero(3), "q_preferred");
+  Eigen::VectorXd qp = c.q_pref;
+  qp[0] = std::numeric_limits<double>::infinity();
+  expect_error(f.sc, key, c.start, qp, "q_preferred");
+  Scenario sc = f.sc;
+  sc.planner.tracking_step = 0.0;
+  expect_error(sc, key, c.start, c.q_pref, "planner.tracking_step");
+  sc = f.sc;
+  sc.planner.homing_duration = nan;
+  expect_error(sc, key, c.start, c.q_pref, "planner.homing_duration");
+  sc = f.sc;
+  sc.t_tracking = -1.0;
+  expect_error(sc, key, c.start, c.q_pref, "t_tracking");
+}
+
+TEST(Tracking, Deterministic) {
+  Fixture& f = fixture();
+  const Eigen::Vector3d key(0.8 * kDeg, -1.1 * kDeg, 1.2 * kDeg);
+  const Case c = rest_start(f.sc, f.models, key);
+  const TrackingResult a = track(f.sc, f.models, key, c.start, c.q_pref);
+  const TrackingResult b = track(f.sc, f.models, key, c.start, c.q_pref);
+  auto same = [](const auto& x, const auto& y) {
+    return x.rows() == y.rows() && x.cols() == y.cols() &&
+           std::memcmp(x.data(), y.data(), sizeof(double) * static_cast<size_t>(x.size())) == 0;
+  };
+  EXPECT_TRUE(same(a.times, b.times));
+  EXPECT_TRUE(same(a.q, b.q));
+  EXPECT_TRUE(same(a.qd, b.qd));
+  EXPECT_TRUE(same(a.base_twist, b.base_twist));
+  EXPECT_TRUE(same(a.ee_twist, b.ee_twist));
+  EXPECT_TRUE(same(a.tau, b.tau));
+  EXPECT_TRUE(same(a.reference.position_ge, b.reference.position_ge));
+  EXPECT_TRUE(same(a.reference.quaternion_ge_wxyz, b.reference.quaternion_ge_wxyz));
+  EXPECT_TRUE(same(a.reference.twist_ge, b.reference.twist_ge));
+  EXPECT_TRUE(same(a.position_error, b.position_error));
+  ASSERT_EQ(a.H_IB.size(), b.H_IB.size());
+  for (size_t i = 0; i < a.H_IB.size(); ++i) {
+    EXPECT_TRUE(same(a.H_IB[i].R, b.H_IB[i].R) && same(a.H_IB[i].p, b.H_IB[i].p));
+    EXPECT_TRUE(same(a.H_IE[i].R, b.H_IE[i].R) && same(a.H_IE[i].p, b.H_IE[i].p));
+  }
+  EXPECT_TRUE(same(a.final_state.target.H_IT.R, b.final_state.target.H_IT.R));
+  EXPECT_EQ(a.iterations, b.iterations);
+  EXPECT_EQ(a.status, b.status);
+}
+
+}  // namespace
+}  // namespace tumblegrasp::planner
