@@ -200,7 +200,27 @@ void write_csv_header(std::ostream& out, const db::Metadata& m, int nj) {
     for (int j = 1; j <= nj; ++j) out << "," << v << j;
   for (const char* p : {"base", "ee", "target", "grasp"})
     for (const char* c : {"px", "py", "pz", "qw", "qx", "qy", "qz"}) out << "," << p << "_" << c;
-  out << "\n";
+  out << ",ee_vx,ee_vy,ee_vz,ee_wx,ee_wy,ee_wz,camera_pitch,camera_depth,camera_pixel_vx,camera_pixel_vy\n";
+}
+
+// The limits the planner imposes (planner/src/approach.cpp, rigidization.cpp), for plots.
+json limits_json(const StoredScenario& s) {
+  const dynamics::Model& c = s.models.chaser;
+  const planner::PlannerSettings& ps = s.scenario.planner;
+  const Eigen::VectorXd q_lo = c.q_min.array() + ps.position_margin, q_hi = c.q_max.array() - ps.position_margin;
+  const Eigen::VectorXd qd_max = c.qd_max * ps.velocity_fraction;
+  return {{"q_min_urdf", js::list(c.q_min)},
+          {"q_max_urdf", js::list(c.q_max)},
+          {"position_margin", js::number(ps.position_margin)},
+          {"q_min", js::list(q_lo)},
+          {"q_max", js::list(q_hi)},
+          {"qd_max_urdf", js::list(c.qd_max)},
+          {"velocity_fraction", js::number(ps.velocity_fraction)},
+          {"qd_max", js::list(qd_max)},
+          {"pitch_mid", js::number(ps.pitch_mid)},
+          {"pitch_delta", js::number(ps.pitch_delta)},
+          {"pixel_velocity_max_x", js::number(ps.pixel_velocity_max_x)},
+          {"pixel_velocity_max_y", js::number(ps.pixel_velocity_max_y)}};
 }
 
 int run_export(const ExportOptions& o) {
@@ -250,7 +270,8 @@ int run_export(const ExportOptions& o) {
                  {"key_names", m.grid.key_spec.names},
                  {"key_units", m.grid.key_spec.units},
                  {"joint_names", s.models.chaser.joint_names},
-                 {"rate_hz", o.rate}};
+                 {"rate_hz", o.rate},
+                 {"limits", limits_json(s)}};
     std::string text = head.dump();
     text.pop_back();  // reopen the object to stream the entries
     out << text << ",\"entries\":[\n";
@@ -277,7 +298,13 @@ int run_export(const ExportOptions& o) {
                                  {"base_pose", js::pose(smp.base)},
                                  {"ee_pose", js::pose(smp.ee)},
                                  {"target_pose", js::pose(smp.target)},
-                                 {"grasp_pose", js::pose(smp.grasp)}});
+                                 {"grasp_pose", js::pose(smp.grasp)},
+                                 {"ee_twist", js::list(smp.ee_twist)},
+                                 {"camera",
+                                  {{"pitch", js::number(smp.camera.pitch)},
+                                   {"depth", js::number(smp.camera.depth)},
+                                   {"pixel_vx", js::number(smp.camera.pixel_vx)},
+                                   {"pixel_vy", js::number(smp.camera.pixel_vy)}}}});
       out << (first ? "" : ",\n") << je.dump();
     } else {
       for (const auto& smp : samples) {
@@ -291,7 +318,9 @@ int run_export(const ExportOptions& o) {
           out << "," << H->p.x() << "," << H->p.y() << "," << H->p.z() << "," << qw[0] << "," << qw[1] << ","
               << qw[2] << "," << qw[3];
         }
-        out << "\n";
+        for (Eigen::Index i = 0; i < 6; ++i) out << "," << smp.ee_twist(i);
+        out << "," << smp.camera.pitch << "," << smp.camera.depth << "," << smp.camera.pixel_vx << ","
+            << smp.camera.pixel_vy << "\n";
       }
     }
     first = false;

@@ -72,8 +72,8 @@ struct FloatingSystem {
     dynamics::center_of_mass(model, data);
     return c0 + P / mass * (t - t0) - data.com;
   }
-  // Configures data at (t, R, q) and returns the base angular velocity (in I).
-  Eigen::Vector3d base_rate(double t, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
+  // Configures data at (t, R, q) and returns the base twist [v_b; w_b] (in I).
+  Vector6d base_twist(double t, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
     const Eigen::Vector3d p = base_position(t, R, q);
     dynamics::forward_kinematics(model, data, dynamics::SE3(R, p), q);
     dynamics::crba(model, data);
@@ -81,7 +81,11 @@ struct FloatingSystem {
     L << P, L_O - p.cross(P);  // angular momentum about the base origin
     Vector6d twist;
     dynamics::base_twist_from_momentum(model, data, L, qd, twist);
-    return twist.tail<3>();
+    return twist;
+  }
+  // Configures data at (t, R, q) and returns the base angular velocity (in I).
+  Eigen::Vector3d base_rate(double t, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
+    return base_twist(t, R, q, qd).tail<3>();
   }
 };
 
@@ -220,16 +224,26 @@ std::vector<ManeuverSample> replay_maneuver(const planner::Scenario& sc, const p
     s.qd = qd;
     FloatingSystem& sys = system();
     const Eigen::Matrix3d R = att.toRotationMatrix();
-    const Eigen::Vector3d p = sys.base_position(ts_k, R, q);
-    dynamics::forward_kinematics(sys.model, sys.data, dynamics::SE3(R, p), q);
-    s.base = dynamics::SE3(R, p);
+    // base_twist leaves data configured at the sample (forward kinematics, crba).
+    s.base_twist = sys.base_twist(ts_k, R, q, qd);
+    s.base = sys.data.H_base;
     s.ee = sys.data.frame_pose[ee];
+    dynamics::frame_jacobian(sys.model, sys.data, ee);
+    Eigen::VectorXd nu(6 + nj);
+    nu << s.base_twist, qd;
+    s.ee_twist = sys.data.J * nu;
     if (phase == Phase::Rigidization) {
       s.target = s.ee * H_ET;
+      // T's CoM (T's origin) is rigid in E after the grasp.
+      s.target_com_velocity = s.ee_twist.head<3>() + s.ee_twist.tail<3>().cross(s.target.p - s.ee.p);
     } else {
       advance_target(ts_k);
       s.target = ts.H_IT;
+      s.target_com_velocity = ts.v_com;
     }
+    s.camera = planner::camera_view<double>(s.ee.R, s.ee.p, Eigen::Vector3d(s.ee_twist.head<3>()),
+                                            Eigen::Vector3d(s.ee_twist.tail<3>()), s.target.R, s.target.p,
+                                            s.target_com_velocity);
     s.grasp = s.target * target.frames[static_cast<std::size_t>(models.grasp_frame)].placement;
     out.push_back(std::move(s));
   }

@@ -12,12 +12,15 @@
 //   (dynamics::base_twist_from_momentum); the attitude is integrated with RK4 on the unit
 //   quaternion (step <= max_step); the position follows from the system CoM, which is fixed in I
 //   before the grasp and moves with constant velocity P / M after it.
+// - EE twist: J(q) [base twist; qd] (dynamics::frame_jacobian) with the base twist from the momentum.
+// - Camera: planner::camera_view of T's CoM from E (Eqs. 8-10); after the grasp T's CoM moves with E.
 
 #include <Eigen/Core>
 #include <string>
 #include <vector>
 
 #include "tumblegrasp/dynamics/spatial.hpp"
+#include "tumblegrasp/planner/camera.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 #include "tumblegrasp/synthesizer/entry.hpp"
 
@@ -31,6 +34,10 @@ struct ManeuverSample {
   Phase phase = Phase::Approach;
   Eigen::VectorXd q, qd;             ///< rad, rad/s
   dynamics::SE3 base, ee, target, grasp;  ///< H_IB, H_IE, H_IT, H_IG
+  Eigen::Matrix<double, 6, 1> base_twist = Eigen::Matrix<double, 6, 1>::Zero();  ///< [v_B; w_B] in I (m/s, rad/s)
+  Eigen::Matrix<double, 6, 1> ee_twist = Eigen::Matrix<double, 6, 1>::Zero();    ///< [v_E; w_E] in I (m/s, rad/s)
+  Eigen::Vector3d target_com_velocity = Eigen::Vector3d::Zero();                 ///< T's CoM velocity in I (m/s)
+  planner::CameraView<double> camera{};  ///< pitch of R_TE (rad), depth (m), pixel velocities (1/s)
 };
 
 /// Samples at t = k / rate_hz for k = 0, 1, ... up to t_f2 + t_f3, plus the end time itself.

@@ -11,3 +11,9 @@ tumblegrasp_add_test(cli_model_test SOURCES test_cli_model.cpp
   LIBS tumblegrasp::planner tumblegrasp::dynamics nlohmann_json::nlohmann_json LABELS cli)
 target_compile_definitions(cli_model_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_model_test tumblegrasp)
+
+# scripts/plot_entry.py through the binary (Debian's python3-matplotlib, scripts/install-deps.sh).
+tumblegrasp_add_test(cli_plot_test SOURCES test_cli_plot.cpp
+  LIBS tumblegrasp::database tumblegrasp::planner LABELS cli)
+target_compile_definitions(cli_plot_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
+add_dependencies(cli_plot_test tumblegrasp)

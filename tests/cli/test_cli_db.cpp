@@ -295,6 +295,64 @@ TEST_F(Cli, ExportJsonPosesObeyTheDynamics) {
   std::printf("post-grasp momentum residual %.3g of Target momentum %.3g\n", worst_compound, L_target.norm());
   EXPECT_GT(L_target.norm(), 0.1);
   EXPECT_LT(worst_compound, 1e-3 * L_target.norm()) << worst_compound << " of " << L_target.norm();
+
+  // Limits of the stored scenario (URDF, and as the planner imposes them).
+  const json& lim = j["limits"];
+  const planner::PlannerSettings& ps = scenario_.planner;
+  for (const char* f : {"q_min", "q_max", "q_min_urdf", "q_max_urdf", "qd_max", "qd_max_urdf"}) ASSERT_EQ(lim[f].size(), 7u) << f;
+  for (int i = 0; i < 7; ++i) {
+    EXPECT_EQ(lim["q_min_urdf"][i], chaser.q_min(i));
+    EXPECT_NEAR(lim["q_min"][i].get<double>(), chaser.q_min(i) + ps.position_margin, 1e-15);
+    EXPECT_NEAR(lim["q_max"][i].get<double>(), chaser.q_max(i) - ps.position_margin, 1e-15);
+    EXPECT_NEAR(lim["qd_max"][i].get<double>(), chaser.qd_max(i) * ps.velocity_fraction, 1e-15);
+  }
+  EXPECT_GT(ps.position_margin, 0.0);
+  EXPECT_EQ(lim["pitch_mid"], ps.pitch_mid);
+  EXPECT_EQ(lim["pitch_delta"], ps.pitch_delta);
+  EXPECT_EQ(lim["pixel_velocity_max_x"], ps.pixel_velocity_max_x);
+  EXPECT_EQ(lim["pixel_velocity_max_y"], ps.pixel_velocity_max_y);
+
+  // EE twist and camera view, checked against central differences of the exported poses: the EE
+  // twist against dp_E/dt and R_IE, the pixel velocities against d/dt of T's CoM in E's
+  // coordinates (which is the apparent velocity v_rel the camera sees), pitch and depth directly.
+  auto near_boundary = [&](double t) {
+    return std::abs(t - e.phases.t_f1) < 2 / rate || std::abs(t - e.phases.t_f2) < 2 / rate;
+  };
+  double worst_v = 0.0, worst_w = 0.0, worst_pix = 0.0, v_scale = 0.0, pix_scale = 0.0, after_grasp = 0.0;
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    const json& c = s[k]["camera"];
+    for (const char* f : {"pitch", "depth", "pixel_vx", "pixel_vy"}) ASSERT_TRUE(c[f].is_number()) << f << " at " << k;
+    ASSERT_EQ(s[k]["ee_twist"].size(), 6u);
+    for (int i = 0; i < 6; ++i) ASSERT_TRUE(s[k]["ee_twist"][i].is_number()) << k;
+    const dynamics::SE3 E = pose(s[k]["ee_pose"]), T = pose(s[k]["target_pose"]);
+    const Eigen::Matrix3d R_TE = T.R.transpose() * E.R;
+    EXPECT_NEAR(c["pitch"].get<double>(), std::asin(-R_TE(2, 0)), 1e-9) << k;
+    const Eigen::Vector3d r = E.R.transpose() * (T.p - E.p);
+    EXPECT_NEAR(c["depth"].get<double>(), r.z(), 1e-9) << k;
+    const double t = s[k]["t"].get<double>();
+    if (t > e.phases.t_f2) {
+      after_grasp = std::max({after_grasp, std::abs(c["pixel_vx"].get<double>()), std::abs(c["pixel_vy"].get<double>())});
+    }
+    if (k == 0 || k + 1 == s.size() || near_boundary(t)) continue;
+    const dynamics::SE3 Em = pose(s[k - 1]["ee_pose"]), Ep = pose(s[k + 1]["ee_pose"]);
+    const Eigen::VectorXd tw = vecx(s[k]["ee_twist"]);
+    worst_v = std::max(worst_v, ((Ep.p - Em.p) * rate / 2 - tw.head<3>()).norm());
+    worst_w = std::max(worst_w, (angular_rate(Em.R, Ep.R, 2 / rate) - tw.tail<3>()).norm());
+    v_scale = std::max(v_scale, tw.norm());
+    const dynamics::SE3 Tm = pose(s[k - 1]["target_pose"]), Tp = pose(s[k + 1]["target_pose"]);
+    const Eigen::Vector3d v_rel = (Ep.R.transpose() * (Tp.p - Ep.p) - Em.R.transpose() * (Tm.p - Em.p)) * rate / 2;
+    const Eigen::Vector2d pix(c["pixel_vx"].get<double>(), c["pixel_vy"].get<double>());
+    worst_pix = std::max(worst_pix, (pix - v_rel.head<2>() / r.z()).norm());
+    pix_scale = std::max(pix_scale, pix.norm());
+  }
+  std::printf("EE twist vs differences: v %.3g, w %.3g of %.3g; pixel velocity %.3g of %.3g\n", worst_v, worst_w,
+              v_scale, worst_pix, pix_scale);
+  EXPECT_GT(v_scale, 1e-3);
+  EXPECT_LT(worst_v, 1e-4 * v_scale);
+  EXPECT_LT(worst_w, 1e-4 * v_scale);
+  EXPECT_GT(pix_scale, 1e-3);
+  EXPECT_LT(worst_pix, 1e-4 * pix_scale);
+  EXPECT_LT(after_grasp, 1e-9) << "the Target is rigid in E after the grasp";
 }
 
 TEST_F(Cli, ExportCsvHasOneRowPerSample) {
@@ -305,7 +363,8 @@ TEST_F(Cli, ExportCsvHasOneRowPerSample) {
   std::string header, line;
   std::getline(in, header);
   EXPECT_EQ(header.rfind("grid_index,status,key_omega_x,key_omega_y,key_omega_z,t,phase,q1,", 0), 0u) << header;
-  EXPECT_NE(header.find(",grasp_qz"), std::string::npos);
+  EXPECT_NE(header.find(",grasp_qz,ee_vx,"), std::string::npos);
+  EXPECT_NE(header.find(",camera_pixel_vy"), std::string::npos);
   int rows = 0;
   while (std::getline(in, line)) ++rows;
   EXPECT_EQ(rows, 2 * (235 + 1));  // 23.5 s at 10 Hz, both ends
