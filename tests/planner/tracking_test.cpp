@@ -425,6 +425,25 @@ TEST(Tracking, RespectsLimitsAndReportsViolations) {
   EXPECT_DOUBLE_EQ(rp.first_violation.time, sc.t_approach);
 }
 
+// The RKMK4 integration converges at 4th order: halving the step divides the change of the final
+// state by about 16.
+TEST(Tracking, IntegratorIsFourthOrder) {
+  Fixture& f = fixture();
+  const Eigen::Vector3d key(2 * kDeg, 0, 0);
+  const Case c = rest_start(f.sc, f.models, key);
+  Scenario sc = f.sc;
+  std::vector<TrackingFinalState> finals;
+  for (double h : {0.02, 0.01, 0.005}) {
+    sc.planner.tracking_step = h;
+    finals.push_back(track(sc, f.models, key, c.start, c.q_pref).final_state);
+  }
+  const double d1 = (finals[1].q - finals[0].q).norm() + (finals[1].H_IB.R - finals[0].H_IB.R).norm();
+  const double d2 = (finals[2].q - finals[1].q).norm() + (finals[2].H_IB.R - finals[1].H_IB.R).norm();
+  std::printf("step halving: change of the final state %.3g then %.3g (ratio %.1f)\n", d1, d2, d1 / d2);
+  EXPECT_GT(d1 / d2, 12.0);
+  EXPECT_LT(d2, 1e-7);
+}
+
 TEST(Tracking, RejectsBadInput) {
   Fixture& f = fixture();
   const Eigen::Vector3d key(1 * kDeg, 0, 0);
