@@ -16,7 +16,7 @@ add_custom_command(OUTPUT ${embed_out}
   COMMENT "Embedding default models and schemas" VERBATIM)
 
 tumblegrasp_add_component(planner
-  SOURCES src/scenario.cpp src/approach.cpp src/ipopt_solve.cpp src/tracking.cpp ${embed_out}
+  SOURCES src/scenario.cpp src/approach.cpp src/rigidization.cpp src/ipopt_solve.cpp src/tracking.cpp ${embed_out}
   PUBLIC_DEPS tumblegrasp::dynamics tumblegrasp::synthesizer
   PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json PkgConfig::IPOPT)
 target_include_directories(tumblegrasp_planner PRIVATE src)
@@ -24,3 +24,4 @@ target_include_directories(tumblegrasp_planner PRIVATE src)
 # bench_approach: derivatives 6.6 ms at -O3, 4.6 ms at -O2 even with assertions on), so Release builds
 # compile it at -O2 (the later -O flag wins).
 set_source_files_properties(src/approach.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
+set_source_files_properties(src/rigidization.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")

@@ -225,4 +225,9 @@ SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const Pla
   return solve_impl(problem, x0, settings, log_file);
 }
 
+SolveResult solve(RigidizationProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
+                  const std::string& log_file) {
+  return solve_impl(problem, x0, settings, log_file);
+}
+
 }  // namespace tumblegrasp::planner

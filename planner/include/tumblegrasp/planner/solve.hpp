@@ -8,6 +8,7 @@
 #include <string>
 
 #include "tumblegrasp/planner/approach.hpp"
+#include "tumblegrasp/planner/rigidization.hpp"
 
 namespace tumblegrasp::planner {
 
@@ -34,6 +35,10 @@ struct SolveResult {
 /// exact first derivatives, the wall-time limit enforced between iterations). `log_file`, if not
 /// empty, receives Ipopt's iteration log.
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
+                  const std::string& log_file = "");
+
+/// Solves the rigidization NLP from `x0`, with the same settings and solver options as the approach.
+SolveResult solve(RigidizationProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
                   const std::string& log_file = "");
 
 /// Largest bound violation of g against [lower, upper], and the index where it occurs (-1 if none).

@@ -1,0 +1,509 @@
+#include "tumblegrasp/planner/rigidization.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <sstream>
+
+#include "free_floating_momentum_eval.hpp"
+#include "tumblegrasp/dynamics/payload.hpp"
+#include "tumblegrasp/synthesizer/bspline.hpp"
+
+namespace tumblegrasp::planner {
+
+using dynamics::SE3;
+using dynamics::TargetState;
+
+namespace {
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+void require_finite(const Eigen::Ref<const Eigen::MatrixXd>& v, const std::string& field) {
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v.data()[i]))
+      throw Error("rigidization problem: " + field + " has a non-finite value (" + num(v.data()[i]) +
+                      " at entry " + std::to_string(i) + ")",
+                  ErrorKind::Usage);
+}
+
+void require_rotation(const Eigen::Matrix3d& R, const std::string& field) {
+  require_finite(R, field);
+  const double err = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (err > 1e-6 || R.determinant() < 0.0)
+    throw Error("rigidization problem: " + field + " must be a rotation matrix (orthonormal, det +1); R^T R - 1 is " +
+                    num(err) + " off, det " + num(R.determinant()),
+                ErrorKind::Usage);
+}
+
+}  // namespace
+
+struct RigidizationProblem::Impl {
+  Scenario scenario;
+  ScenarioModels models;
+  RigidizationStart start;
+  dynamics::Model compound;
+  int ee = -1;
+  SE3 H_ET;
+  detail::Momentum momentum;
+  double mass = 0.0;
+  Eigen::Vector3d c0, L_O;  // compound CoM at the grasp; angular momentum about I's origin
+  int n = 0, nb = 0, nvar = 0, steps = 0, vias = 0, ncon = 0, rows_per_via = 0;
+  double T = 0.0, h = 0.0;
+  synthesizer::CubicBSplineBasis basis{1};
+  std::unique_ptr<detail::MomentumEvaluators> ev;
+  std::vector<double> gauss_t, gauss_w;
+  Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
+  std::vector<std::string> names;
+  Eigen::VectorXd g_lo, g_hi;
+  JacobianStructure structure;
+  std::vector<bool> linear;
+  Eigen::MatrixXd jac_dense;
+
+  // The integrated base attitude: R and S at the nodes t_k = k h, and each step's rate w_k (in B)
+  // with its derivative, which also interpolate the attitude inside the step.
+  struct Trajectory {
+    std::vector<Eigen::Matrix3d> R;
+    std::vector<Eigen::MatrixXd> S;
+    std::vector<Eigen::Vector3d> w;
+    std::vector<Eigen::MatrixXd> dw;
+  };
+
+  Impl(const Scenario& sc, const ScenarioModels& m, const RigidizationStart& st)
+      : scenario(sc), models(m), start(st) {
+    const PlannerSettings& ps = sc.planner;
+    const dynamics::Model& chaser = m.chaser;
+    n = chaser.n_joints;
+    if (n != detail::kJoints) {
+      throw Error("rigidization problem: model '" + chaser.name + "' has " + std::to_string(n) +
+                  " joints; the planner's derivative evaluators are sized for " + std::to_string(detail::kJoints));
+    }
+    nb = ps.rigidization.free_parameters;
+    steps = ps.rigidization.integration_steps;
+    vias = ps.rigidization.via_points;
+    T = sc.t_rigidization;
+    if (nb < 1)
+      throw Error("rigidization problem: planner.rigidization.free_parameters must be >= 1, got " + std::to_string(nb));
+    if (steps <= 0 || vias <= 0 || steps % vias != 0) {
+      throw Error("rigidization problem: planner.rigidization.integration_steps (" + std::to_string(steps) +
+                  ") must be a positive multiple of via_points (" + std::to_string(vias) + ")");
+    }
+    if (!(T > 0.0) || !std::isfinite(T))
+      throw Error("rigidization problem: phases.rigidization_s must be > 0, got " + num(T));
+    nvar = n * nb;
+    h = T / steps;
+    basis = synthesizer::CubicBSplineBasis(synthesizer::num_spans_for(nb, synthesizer::EndCondition::Rest));
+
+    validate_start();
+
+    // The mod model: the Target fixed to E where it is at the grasp.
+    ee = m.end_effector_frame;
+    dynamics::Data d(chaser);
+    dynamics::forward_kinematics(chaser, d, start.H_IB, start.q);
+    H_ET = d.frame_pose[static_cast<size_t>(ee)].inverse() * start.target.H_IT;
+    compound = dynamics::attach_payload(chaser, ee, m.target.body(), H_ET, m.target.frames, "target/");
+
+    // Momentum: the chaser's is zero before the grasp, so the compound carries the Target's.
+    momentum.P = m.target.mass * start.target.v_com;
+    L_O = dynamics::target_angular_momentum(m.target, start.target) + start.target.H_IT.p.cross(momentum.P);
+    dynamics::Data dc(compound);
+    dynamics::forward_kinematics(compound, dc, start.H_IB, start.q);
+    dynamics::center_of_mass(compound, dc);
+    c0 = dc.com;
+    mass = dc.mass;
+    momentum.L_c = L_O - c0.cross(momentum.P);
+    ev = std::make_unique<detail::MomentumEvaluators>(compound, ee);
+
+    static const double gx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563,
+                                 0.8611363115940526};
+    static const double gwt[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461,
+                                  0.3478548451374538};
+    const int spans = basis.num_spans();
+    const double hs = T / spans;
+    for (int k = 0; k < spans; ++k)
+      for (int i = 0; i < 4; ++i) {
+        gauss_t.push_back(hs * (k + 0.5 * (gx[i] + 1.0)));
+        gauss_w.push_back(0.5 * hs * gwt[i]);
+      }
+
+    q_lo = chaser.q_min.array() + ps.position_margin;
+    q_hi = chaser.q_max.array() - ps.position_margin;
+    qd_max = chaser.qd_max * ps.velocity_fraction;
+    tau_max = chaser.tau_max * ps.torque_fraction;
+    build_layout();
+  }
+
+  void validate_start() const {
+    const dynamics::Model& chaser = models.chaser;
+    if (!std::isfinite(start.t))
+      throw Error("rigidization problem: start.t must be finite, got " + num(start.t), ErrorKind::Usage);
+    require_rotation(start.H_IB.R, "start.H_IB.R");
+    require_finite(start.H_IB.p, "start.H_IB.p");
+    for (const auto* v : {&start.q, &start.qd}) {
+      const char* field = (v == &start.q) ? "start.q" : "start.qd";
+      if (v->size() != n)
+        throw Error("rigidization problem: " + std::string(field) + " has " + std::to_string(v->size()) +
+                        " entries, expected " + std::to_string(n) + " (one per joint of '" + chaser.name + "')",
+                    ErrorKind::Usage);
+      require_finite(*v, field);
+    }
+    require_rotation(start.target.H_IT.R, "start.target.H_IT.R");
+    require_finite(start.target.H_IT.p, "start.target.H_IT.p");
+    require_finite(start.target.omega_T, "start.target.omega_T");
+    require_finite(start.target.v_com, "start.target.v_com");
+    for (int j = 0; j < n; ++j) {
+      const std::string joint = "'" + chaser.joint_names[static_cast<size_t>(j)] + "'";
+      if (start.q[j] < chaser.q_min[j] || start.q[j] > chaser.q_max[j])
+        throw Error("rigidization problem: start.q[" + std::to_string(j) + "] = " + num(start.q[j]) +
+                        " rad is outside the position limits [" + num(chaser.q_min[j]) + ", " +
+                        num(chaser.q_max[j]) + "] of joint " + joint,
+                    ErrorKind::Usage);
+      if (std::abs(start.qd[j]) > chaser.qd_max[j])
+        throw Error("rigidization problem: start.qd[" + std::to_string(j) + "] = " + num(start.qd[j]) +
+                        " rad/s exceeds the velocity limit " + num(chaser.qd_max[j]) + " of joint " + joint,
+                    ErrorKind::Usage);
+    }
+  }
+
+  void build_layout() {
+    rows_per_via = 3 * n;
+    ncon = vias * rows_per_via;
+    g_lo.setZero(ncon);
+    g_hi.setZero(ncon);
+    names.clear();
+    linear.assign(static_cast<size_t>(ncon), false);
+    for (int v = 0; v < vias; ++v) {
+      const int r0 = v * rows_per_via;
+      const std::string p = "via[" + std::to_string(v + 1) + "].";
+      for (int j = 0; j < n; ++j) {
+        names.push_back(p + "q[" + std::to_string(j) + "]");
+        g_lo[r0 + j] = q_lo[j];
+        g_hi[r0 + j] = q_hi[j];
+        linear[static_cast<size_t>(r0 + j)] = true;
+      }
+      for (int j = 0; j < n; ++j) {
+        names.push_back(p + "qd[" + std::to_string(j) + "]");
+        g_lo[r0 + n + j] = -qd_max[j];
+        g_hi[r0 + n + j] = qd_max[j];
+        linear[static_cast<size_t>(r0 + n + j)] = true;
+      }
+      for (int j = 0; j < n; ++j) {
+        names.push_back(p + "tau[" + std::to_string(j) + "]");
+        g_lo[r0 + 2 * n + j] = -tau_max[j];
+        g_hi[r0 + 2 * n + j] = tau_max[j];
+      }
+    }
+    structure = {};
+    for (int r = 0; r < ncon; ++r) {
+      if (!linear[static_cast<size_t>(r)]) {
+        for (int c = 0; c < nvar; ++c) {
+          structure.rows.push_back(r);
+          structure.cols.push_back(c);
+        }
+        continue;
+      }
+      const int v = r / rows_per_via;
+      const int within = r % rows_per_via;
+      const int j = within % n;
+      const int deriv = within / n;
+      double w[4];
+      const int first = basis.weights(via_time(v), T, deriv, w);
+      // With EndCondition::Rest the last parameter is two control points: list each column once.
+      std::set<int> cols;
+      for (int i = 0; i < 4; ++i) {
+        const int p = param_of(first + i);
+        if (p >= 0) cols.insert(j * nb + p);
+      }
+      for (int c : cols) {
+        structure.rows.push_back(r);
+        structure.cols.push_back(c);
+      }
+    }
+    jac_dense.setZero(ncon, nvar);
+  }
+
+  double via_time(int v) const { return (v + 1) * T / vias; }
+
+  // Free parameter index of control point c (-1 for the fixed c_0, c_1).
+  int param_of(int c) const { return c < 2 ? -1 : std::min(c - 2, nb - 1); }
+
+  Eigen::MatrixXd control_points(const Eigen::VectorXd& x) const {
+    Eigen::MatrixXd P(n, nb);
+    for (int j = 0; j < n; ++j) P.row(j) = x.segment(j * nb, nb).transpose();
+    Eigen::MatrixXd C;
+    synthesizer::control_points_from_parameters(P, start.q, start.qd, T, synthesizer::EndCondition::Rest, C);
+    return C;
+  }
+
+  struct Basis {
+    int first = 0;
+    double w[3][4];
+  };
+  Basis joint_state(const Eigen::MatrixXd& C, double t, Eigen::VectorXd& q, Eigen::VectorXd& qd,
+                    Eigen::VectorXd& qdd) const {
+    Basis b;
+    for (int d = 0; d < 3; ++d) b.first = basis.weights(t, T, d, b.w[d]);
+    q.setZero(n);
+    qd.setZero(n);
+    qdd.setZero(n);
+    for (int i = 0; i < 4; ++i) {
+      q += b.w[0][i] * C.col(b.first + i);
+      qd += b.w[1][i] * C.col(b.first + i);
+      qdd += b.w[2][i] * C.col(b.first + i);
+    }
+    return b;
+  }
+
+  // Adds coeff(j) * d(q^(deriv)_j)/dx into the row vector `out` for every joint j.
+  template <typename Row>
+  void chain(const Basis& b, int deriv, const Eigen::Ref<const Eigen::RowVectorXd>& coeff, Row&& out) const {
+    for (int i = 0; i < 4; ++i) {
+      const int p = param_of(b.first + i);
+      if (p < 0) continue;
+      for (int j = 0; j < n; ++j) out[j * nb + p] += coeff[j] * b.w[deriv][i];
+    }
+  }
+
+  // d w / dx for the prepared joint state at attitude sensitivity S.
+  Eigen::MatrixXd rate_derivative(const detail::RateJacobian& J, const Basis& b, const Eigen::MatrixXd& S) const {
+    Eigen::MatrixXd dw = J.theta * S;
+    for (int a = 0; a < 3; ++a) {
+      chain(b, 0, J.q.row(a), dw.row(a));
+      chain(b, 1, J.qd.row(a), dw.row(a));
+    }
+    return dw;
+  }
+
+  void integrate(const Eigen::MatrixXd& C, bool derivatives, Trajectory& tr) const {
+    Eigen::Matrix3d R = start.H_IB.R;
+    Eigen::MatrixXd S = Eigen::MatrixXd::Zero(3, nvar);
+    tr.R.assign(1, R);
+    tr.S.clear();
+    tr.w.clear();
+    tr.dw.clear();
+    if (derivatives) tr.S.push_back(S);
+    Eigen::VectorXd q, qd, qdd;
+    for (int s = 0; s < steps; ++s) {
+      const Basis b = joint_state(C, (s + 0.5) * h, q, qd, qdd);
+      ev->prepare_rate(q, qd, derivatives);
+      // Stage 1: the attitude at the midpoint by a half Euler step.
+      detail::RateJacobian Ja, Jb;
+      const Eigen::Vector3d wa = ev->rate(R, momentum, derivatives ? &Ja : nullptr);
+      const Eigen::Matrix3d Ea = detail::so3_exp(0.5 * h * wa);
+      const Eigen::Matrix3d Ra = R * Ea;
+      // Stage 2: the rate there drives the whole step.
+      const Eigen::Vector3d w = ev->rate(Ra, momentum, derivatives ? &Jb : nullptr);
+      const Eigen::Matrix3d E = detail::so3_exp(h * w);
+      if (derivatives) {
+        const Eigen::MatrixXd dwa = rate_derivative(Ja, b, S);
+        const Eigen::MatrixXd Sa = Ea.transpose() * S + 0.5 * h * detail::so3_right_jacobian(0.5 * h * wa) * dwa;
+        Eigen::MatrixXd dw = rate_derivative(Jb, b, Sa);
+        S = E.transpose() * S + h * detail::so3_right_jacobian(h * w) * dw;
+        tr.dw.push_back(std::move(dw));
+        tr.S.push_back(S);
+      }
+      tr.w.push_back(w);
+      R = R * E;
+      tr.R.push_back(R);
+    }
+  }
+
+  // Attitude (and sensitivity) at phase time t: node k plus a partial step at the step's rate.
+  void attitude_at(const Trajectory& tr, double t, bool derivatives, Eigen::Matrix3d& R, Eigen::MatrixXd* S) const {
+    int k = static_cast<int>(std::floor(t / h));
+    k = std::clamp(k, 0, steps - 1);
+    const double tau = t - k * h;
+    const Eigen::Vector3d phi = tau * tr.w[static_cast<size_t>(k)];
+    const Eigen::Matrix3d E = detail::so3_exp(phi);
+    R = tr.R[static_cast<size_t>(k)] * E;
+    if (derivatives)
+      *S = E.transpose() * tr.S[static_cast<size_t>(k)] +
+           tau * detail::so3_right_jacobian(phi) * tr.dw[static_cast<size_t>(k)];
+  }
+
+  void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values) {
+    const Eigen::MatrixXd C = control_points(x);
+    Trajectory tr;
+    integrate(C, derivatives, tr);
+    g.setZero(ncon);
+    if (derivatives) {
+      grad->setZero(nvar);
+      jac_dense.setZero();
+    }
+    Eigen::VectorXd q, qd, qdd, tau;
+    Eigen::MatrixXd Tth, Tq, Tqd, Tqdd, S;
+    Eigen::Matrix3d R;
+
+    cost = 0.0;
+    for (size_t k = 0; k < gauss_t.size(); ++k) {
+      const Basis b = joint_state(C, gauss_t[k], q, qd, qdd);
+      attitude_at(tr, gauss_t[k], derivatives, R, &S);
+      if (derivatives) {
+        ev->torque_with_jacobian(R, q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
+        const double P = tau.dot(qd);
+        cost += gauss_w[k] * P * P;
+        const double f = 2.0 * gauss_w[k] * P;
+        Eigen::Map<Eigen::RowVectorXd> grow(grad->data(), nvar);
+        grow += (f * (qd.transpose() * Tth)) * S;
+        chain(b, 0, f * (qd.transpose() * Tq), grow);
+        chain(b, 1, f * (qd.transpose() * Tqd + tau.transpose()), grow);
+        chain(b, 2, f * (qd.transpose() * Tqdd), grow);
+      } else {
+        tau = ev->torque(R, q, qd, qdd, momentum);
+        const double P = tau.dot(qd);
+        cost += gauss_w[k] * P * P;
+      }
+    }
+
+    const int per_via = steps / vias;
+    for (int v = 0; v < vias; ++v) {
+      const Basis b = joint_state(C, via_time(v), q, qd, qdd);
+      const size_t node = static_cast<size_t>((v + 1) * per_via);
+      const int r0 = v * rows_per_via;
+      g.segment(r0, n) = q;
+      g.segment(r0 + n, n) = qd;
+      if (!derivatives) {
+        g.segment(r0 + 2 * n, n) = ev->torque(tr.R[node], q, qd, qdd, momentum);
+        continue;
+      }
+      ev->torque_with_jacobian(tr.R[node], q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
+      g.segment(r0 + 2 * n, n) = tau;
+      for (int j = 0; j < n; ++j) {
+        Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
+        e[j] = 1.0;
+        chain(b, 0, e, jac_dense.row(r0 + j));
+        chain(b, 1, e, jac_dense.row(r0 + n + j));
+      }
+      const Eigen::MatrixXd& Sn = tr.S[node];
+      for (int a = 0; a < n; ++a) {
+        auto r = jac_dense.row(r0 + 2 * n + a);
+        r += Tth.row(a) * Sn;
+        chain(b, 0, Tq.row(a), r);
+        chain(b, 1, Tqd.row(a), r);
+        chain(b, 2, Tqdd.row(a), r);
+      }
+    }
+    if (derivatives) {
+      for (size_t k = 0; k < structure.rows.size(); ++k)
+        (*jac_values)[static_cast<Eigen::Index>(k)] = jac_dense(structure.rows[k], structure.cols[k]);
+    }
+  }
+};
+
+RigidizationProblem::RigidizationProblem(const Scenario& scenario, const ScenarioModels& models,
+                                         const RigidizationStart& start)
+    : impl_(std::make_unique<Impl>(scenario, models, start)) {}
+RigidizationProblem::~RigidizationProblem() = default;
+
+int RigidizationProblem::num_variables() const { return impl_->nvar; }
+int RigidizationProblem::num_constraints() const { return impl_->ncon; }
+void RigidizationProblem::constraint_bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
+  lower = impl_->g_lo;
+  upper = impl_->g_hi;
+}
+const std::vector<std::string>& RigidizationProblem::constraint_names() const { return impl_->names; }
+const JacobianStructure& RigidizationProblem::jacobian_structure() const { return impl_->structure; }
+const std::vector<bool>& RigidizationProblem::linear_rows() const { return impl_->linear; }
+double RigidizationProblem::duration() const { return impl_->T; }
+const RigidizationStart& RigidizationProblem::start() const { return impl_->start; }
+const dynamics::Model& RigidizationProblem::compound_model() const { return impl_->compound; }
+int RigidizationProblem::end_effector_frame() const { return impl_->ee; }
+const dynamics::SE3& RigidizationProblem::target_in_end_effector() const { return impl_->H_ET; }
+
+Eigen::Matrix<double, 6, 1> RigidizationProblem::total_momentum() const {
+  Eigen::Matrix<double, 6, 1> m;
+  m << impl_->momentum.P, impl_->L_O;
+  return m;
+}
+
+void RigidizationProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                                   Eigen::VectorXd* grad, Eigen::VectorXd* jac_values) {
+  if (x.size() != impl_->nvar)
+    throw Error("rigidization problem: x has " + std::to_string(x.size()) + " entries, expected " +
+                    std::to_string(impl_->nvar),
+                ErrorKind::Usage);
+  if (derivatives && (!grad || !jac_values))
+    throw Error("rigidization problem: derivative outputs missing", ErrorKind::Usage);
+  if (derivatives) {
+    grad->resize(impl_->nvar);
+    jac_values->resize(static_cast<Eigen::Index>(impl_->structure.rows.size()));
+  }
+  impl_->evaluate(x, derivatives, cost, g, grad, jac_values);
+}
+
+Eigen::MatrixXd RigidizationProblem::control_points(const Eigen::VectorXd& x) const {
+  if (x.size() != impl_->nvar)
+    throw Error("rigidization problem: x has " + std::to_string(x.size()) + " entries, expected " +
+                    std::to_string(impl_->nvar),
+                ErrorKind::Usage);
+  return impl_->control_points(x);
+}
+
+synthesizer::RigidizationPlan RigidizationProblem::plan(const Eigen::VectorXd& x) const {
+  const Impl& m = *impl_;
+  if (x.size() != m.nvar)
+    throw Error("rigidization problem: x has " + std::to_string(x.size()) + " entries, expected " +
+                    std::to_string(m.nvar),
+                ErrorKind::Usage);
+  synthesizer::RigidizationPlan p;
+  p.duration = m.T;
+  p.q_start = m.start.q;
+  p.qd_start = m.start.qd;
+  p.parameters.resize(m.n, m.nb);
+  for (int j = 0; j < m.n; ++j) p.parameters.row(j) = x.segment(j * m.nb, m.nb).transpose();
+  return p;
+}
+
+Eigen::VectorXd RigidizationProblem::initial_guess() const {
+  const Impl& m = *impl_;
+  Eigen::VectorXd x(m.nvar);
+  for (int l = 0; l < m.nb; ++l) {
+    const double u = m.basis.greville_fraction(l + 2);
+    const double s = 1.0 - (1.0 - u) * (1.0 - u);
+    const Eigen::VectorXd c =
+        (m.start.q + (0.5 * m.T * s) * m.start.qd).cwiseMax(m.q_lo).cwiseMin(m.q_hi);
+    for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = c[j];
+  }
+  return x;
+}
+
+std::vector<RigidizationSample> RigidizationProblem::sample(const Eigen::VectorXd& x,
+                                                            const std::vector<double>& times) {
+  Impl& m = *impl_;
+  const Eigen::MatrixXd C = control_points(x);
+  Impl::Trajectory tr;
+  m.integrate(C, false, tr);
+  dynamics::Data d(m.compound);
+  std::vector<RigidizationSample> out;
+  out.reserve(times.size());
+  for (double t : times) {
+    if (!(t >= -1e-12 && t <= m.T + 1e-12))
+      throw Error("rigidization problem: sample time " + num(t) + " s is outside the phase [0, " + num(m.T) + "] s",
+                  ErrorKind::Usage);
+    t = std::clamp(t, 0.0, m.T);
+    RigidizationSample smp;
+    smp.t = t;
+    m.joint_state(C, t, smp.q, smp.qd, smp.qdd);
+    Eigen::Matrix3d R;
+    m.attitude_at(tr, t, false, R, nullptr);
+    Eigen::Matrix<double, 6, 1> tw_B;
+    smp.tau = m.ev->torque(R, smp.q, smp.qd, smp.qdd, m.momentum, &tw_B);
+    dynamics::forward_kinematics(m.compound, d, SE3::Identity(), smp.q);
+    dynamics::center_of_mass(m.compound, d);
+    const Eigen::Vector3d c = m.c0 + (t / m.mass) * m.momentum.P;
+    smp.H_IB = SE3(R, c - R * d.com);
+    dynamics::forward_kinematics(m.compound, d, smp.H_IB, smp.q);
+    smp.H_IE = d.frame_pose[static_cast<size_t>(m.ee)];
+    smp.H_IT = smp.H_IE * m.H_ET;
+    smp.base_twist << R * tw_B.head<3>(), R * tw_B.tail<3>();
+    out.push_back(std::move(smp));
+  }
+  return out;
+}
+
+}  // namespace tumblegrasp::planner

@@ -1,0 +1,57 @@
+// A solve of the rigidization NLP from its initial guess on a realistic grasp (label "slow").
+#include <gtest/gtest.h>
+
+#include <iostream>
+
+#include "tumblegrasp/planner/rigidization.hpp"
+#include "tumblegrasp/planner/solve.hpp"
+#include "fixture.hpp"
+#include "rigidization_fixture.hpp"
+
+namespace tumblegrasp::planner {
+namespace {
+
+using test::Fixture;
+using test::fixture;
+
+// The grasp at the end of a perfect tracking phase for a 1 deg/s tumble (the paper's rigidization
+// case): the solver lowers the energy and returns a point within every bound; the statistics
+// describe exactly the returned point.
+TEST(RigidizationSolve, OneDegreePerSecondGrasp) {
+  Fixture& s = fixture();
+  const RigidizationStart st = test::grasp_start(s, Eigen::Vector3d(0, 0, M_PI / 180.0));
+  RigidizationProblem p(s.sc, s.models, st);
+  const Eigen::VectorXd x0 = p.initial_guess();
+  double f0;
+  Eigen::VectorXd g0, lo, hi;
+  p.evaluate(x0, false, f0, g0, nullptr, nullptr);
+  p.constraint_bounds(lo, hi);
+  PlannerSettings settings = s.sc.planner;
+  settings.print_level = std::getenv("TG_IPOPT_PRINT") ? 5 : 0;
+  const SolveResult r = solve(p, x0, settings);
+  std::cout << "status " << r.stats.ipopt_status_name << " iters " << r.stats.iterations << " cost " << r.stats.cost
+            << " (start " << f0 << ", start violation " << max_violation(g0, lo, hi) << ") viol "
+            << r.stats.max_violation << " (" << r.stats.worst_constraint << ") wall " << r.stats.wall_time_s
+            << " s, f evals " << r.stats.function_evaluations << " d evals " << r.stats.derivative_evaluations << "\n";
+  EXPECT_LE(r.stats.max_violation, 1e-6) << r.stats.worst_constraint << " (" << r.stats.ipopt_status_name << ")";
+  EXPECT_LT(r.stats.cost, f0);
+  double f;
+  Eigen::VectorXd g;
+  p.evaluate(r.x, false, f, g, nullptr, nullptr);
+  EXPECT_EQ(f, r.stats.cost);
+  EXPECT_EQ(max_violation(g, lo, hi), r.stats.max_violation);
+  // The solution, re-sampled densely, stays within the joint limits between via points too and
+  // ends at rest.
+  std::vector<double> times;
+  for (int i = 0; i <= 200; ++i) times.push_back(i * p.duration() / 200);
+  const auto samples = p.sample(r.x, times);
+  for (const RigidizationSample& smp : samples) {
+    EXPECT_TRUE((smp.q.array() >= s.models.chaser.q_min.array()).all()) << "t = " << smp.t;
+    EXPECT_TRUE((smp.q.array() <= s.models.chaser.q_max.array()).all()) << "t = " << smp.t;
+    EXPECT_TRUE((smp.qd.cwiseAbs().array() <= s.models.chaser.qd_max.array()).all()) << "t = " << smp.t;
+  }
+  EXPECT_LT(samples.back().qd.norm(), 1e-12);
+}
+
+}  // namespace
+}  // namespace tumblegrasp::planner
