@@ -310,6 +310,34 @@ TEST(Tracking, MomentumStaysZero) {
   EXPECT_LE(worst_L_fd, 1e-5 * scale);
 }
 
+// The reported joint torques are consistent with the energy: within each smooth piece the work of
+// the joint torques equals the change of the system's kinetic energy (no other force does work).
+TEST(Tracking, TorquesDoTheWorkOfTheKineticEnergy) {
+  Fixture& f = fixture();
+  const dynamics::Model& model = f.models.chaser;
+  const Eigen::Vector3d key(2 * kDeg, 0, 0);
+  const Case c = rest_start(f.sc, f.models, key);
+  const TrackingResult r = track(f.sc, f.models, key, c.start, c.q_pref);
+  dynamics::Data d(model);
+  auto energy = [&](Eigen::Index i) {
+    dynamics::forward_kinematics(model, d, r.H_IB[static_cast<size_t>(i)], r.q.col(i));
+    Eigen::VectorXd nu(model.nv());
+    nu << r.base_twist.col(i), r.qd.col(i);
+    return dynamics::kinetic_energy(model, d, nu);
+  };
+  const double ts = f.sc.t_approach + f.sc.planner.homing_duration;
+  Eigen::Index split = 0;
+  while (split + 1 < r.times.size() && r.times(split) < ts - 1e-12) ++split;  // the homing piece ends here
+  for (auto [a, b] : {std::pair<Eigen::Index, Eigen::Index>{0, split}, {split + 1, r.times.size() - 1}}) {
+    double work = 0.0;
+    for (Eigen::Index i = a; i < b; ++i)
+      work += 0.5 * (r.times(i + 1) - r.times(i)) * (r.tau.col(i).dot(r.qd.col(i)) + r.tau.col(i + 1).dot(r.qd.col(i + 1)));
+    const double dE = energy(b) - energy(a);
+    std::printf("piece [%.2f, %.2f] s: work %.6g J, kinetic energy change %.6g J\n", r.times(a), r.times(b), work, dE);
+    EXPECT_NEAR(work, dE, 1e-3 * std::abs(dE) + 1e-9);
+  }
+}
+
 TEST(Tracking, ReferenceIsValidAndInterpolatesConsistently) {
   Fixture& f = fixture();
   const int n = f.models.chaser.n_joints;
