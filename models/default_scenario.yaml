@@ -60,3 +60,4 @@ planner:
     max_iter: 400
     max_wall_time_s: 300
     print_level: 0
+    hessian: difference        # L-BFGS ("limited-memory") stalls on the dual residual here; see README

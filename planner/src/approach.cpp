@@ -3,6 +3,7 @@
 #include <unsupported/Eigen/AutoDiff>
 
 #include <cmath>
+#include <cstdint>
 
 #include "free_floating_eval.hpp"
 #include "tumblegrasp/synthesizer/bspline.hpp"
@@ -375,31 +376,73 @@ dynamics::SE3 ApproachProblem::pregrasp_pose(double t) const {
   return impl_->pregrasp(dynamics::propagate_target(impl_->models.target, s0, t));
 }
 
+namespace {
+
+// Damped least squares on the fixed-base Jacobian towards the pose P, clamped to [lo, hi] after every
+// step; returns the final pose error norm (position m + rotation rad).
+double clamped_ik(const dynamics::Model& model, dynamics::Data& d, const SE3& H_IB, int ee, const SE3& P,
+                  const Eigen::VectorXd& lo, const Eigen::VectorXd& hi, Eigen::VectorXd& q) {
+  const int n = model.n_joints;
+  double err = INFINITY;
+  for (int it = 0; it < 500; ++it) {
+    dynamics::forward_kinematics(model, d, H_IB, q);
+    const SE3& E = d.frame_pose[static_cast<size_t>(ee)];
+    Eigen::Matrix<double, 6, 1> e;
+    e.head<3>() = P.p - E.p;
+    const Eigen::AngleAxisd aa(P.R * E.R.transpose());
+    e.tail<3>() = aa.axis() * aa.angle();
+    err = e.norm();
+    if (err < 1e-10) break;
+    dynamics::frame_jacobian(model, d, ee);
+    const Eigen::MatrixXd J = d.J.rightCols(n);
+    const double lambda = 0.05;
+    const Eigen::Matrix<double, 6, 6> A =
+        J * J.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
+    Eigen::VectorXd dq = J.transpose() * A.ldlt().solve(e);
+    const double step = dq.cwiseAbs().maxCoeff();
+    if (step > 0.2) dq *= 0.2 / step;
+    q = (q + dq).cwiseMax(lo).cwiseMin(hi);
+  }
+  return err;
+}
+
+}  // namespace
+
 Eigen::VectorXd ApproachProblem::initial_guess() const {
   const Impl& m = *impl_;
   const dynamics::Model& model = m.models.chaser;
   const SE3 P = pregrasp_pose(m.T);
   dynamics::Data d(model);
-  Eigen::VectorXd q = m.scenario.q_init;
   const int ee = m.models.end_effector_frame;
-  // Damped least squares on the fixed-base Jacobian, clamped to the limits.
-  for (int it = 0; it < 500; ++it) {
-    dynamics::forward_kinematics(model, d, m.scenario.H_IB0, q);
-    const SE3& E = d.frame_pose[ee];
-    Eigen::Matrix<double, 6, 1> e;
-    e.head<3>() = P.p - E.p;
-    const Eigen::AngleAxisd aa(P.R * E.R.transpose());
-    e.tail<3>() = aa.axis() * aa.angle();
-    if (e.norm() < 1e-10) break;
-    dynamics::frame_jacobian(model, d, ee);
-    const Eigen::MatrixXd J = d.J.rightCols(m.n);
-    const double lambda = 0.05;
-    const Eigen::Matrix<double, 6, 6> A = J * J.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
-    Eigen::VectorXd dq = J.transpose() * A.ldlt().solve(e);
-    const double step = dq.cwiseAbs().maxCoeff();
-    if (step > 0.2) dq *= 0.2 / step;
-    q = (q + dq).cwiseMax(m.q_lo).cwiseMin(m.q_hi);
+  // IK of the pre-grasp pose at t_f1 with the base held at its initial pose, from q_in and from
+  // deterministic pseudo-random starts within the limits (splitmix64 of the scenario seed, so the
+  // guess is the same on every platform): a start from q_in alone often ends on a joint limit when
+  // the branch it follows leaves the range. Of the converged solutions, the one nearest q_in wins.
+  std::uint64_t state = m.scenario.planner.seed;
+  auto uniform = [&state]() {
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+  };
+  constexpr int kStarts = 24;
+  constexpr double kConverged = 1e-8;
+  Eigen::VectorXd q_best = m.scenario.q_init;
+  double best_err = INFINITY, best_dist = INFINITY;
+  for (int start = 0; start <= kStarts; ++start) {
+    Eigen::VectorXd q = m.scenario.q_init;
+    if (start > 0)
+      for (int j = 0; j < m.n; ++j) q[j] = m.q_lo[j] + uniform() * (m.q_hi[j] - m.q_lo[j]);
+    const double err = clamped_ik(model, d, m.scenario.H_IB0, ee, P, m.q_lo, m.q_hi, q);
+    const double dist = (q - m.scenario.q_init).norm();
+    const bool converged = err < kConverged, best_converged = best_err < kConverged;
+    if ((converged && (!best_converged || dist < best_dist)) || (!converged && !best_converged && err < best_err)) {
+      q_best = q;
+      best_err = err;
+      best_dist = dist;
+    }
   }
+  const Eigen::VectorXd& q = q_best;
   // Smooth blend q_in -> q_f with zero start velocity, sampled at the Greville abscissae.
   Eigen::VectorXd x(m.nvar);
   for (int l = 0; l < m.nb; ++l) {

@@ -8,6 +8,7 @@
 
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/dynamics/target.hpp"
+#include "tumblegrasp/planner/camera.hpp"
 
 namespace tumblegrasp::planner::detail {
 
@@ -122,19 +123,12 @@ Eigen::Matrix<S, 16, 1> pose_outputs(Workspace<S>& w, int ee, const Eigen::Matri
   out[5] = S(0.5) * D(1, 0);
   out.template segment<3>(6) = v_E - v_P.cast<S>();
   out.template segment<3>(9) = w_E - w_T.cast<S>();
-  // Camera constraints. Pitch of E relative to T: the y-angle of the ZYX (yaw-pitch-roll)
-  // decomposition of R_TE.
-  const M3 R_TE = tgt.H_IT.R.transpose().cast<S>() * R_E;
-  using std::atan2;
-  using std::sqrt;
-  const S pitch = atan2(-R_TE(2, 0), sqrt(R_TE(0, 0) * R_TE(0, 0) + R_TE(1, 0) * R_TE(1, 0)));
-  out[12] = (pitch - S(pitch_mid)) * (pitch - S(pitch_mid));
-  // Position and velocity of T's CoM relative to E, in E (apparent motion in the camera).
-  const V3 r = R_E.transpose() * (tgt.H_IT.p.cast<S>() - p_E);
-  const V3 v_rel = R_E.transpose() * (tgt.v_com.cast<S>() - v_E) - (R_E.transpose() * w_E).cross(r);
-  out[13] = r.z();
-  out[14] = v_rel.x() / r.z();
-  out[15] = v_rel.y() / r.z();
+  // Camera constraints (Eqs. 8-10).
+  const CameraView<S> cam = camera_view<S>(R_E, p_E, v_E, w_E, tgt.H_IT.R, tgt.H_IT.p, tgt.v_com);
+  out[12] = (cam.pitch - S(pitch_mid)) * (cam.pitch - S(pitch_mid));
+  out[13] = cam.depth;
+  out[14] = cam.pixel_vx;
+  out[15] = cam.pixel_vy;
   if (H_IB_out) *H_IB_out = dynamics::SE3Tpl<S>(R_b, p_b);
   if (H_IE_out) *H_IE_out = dynamics::SE3Tpl<S>(R_E, p_E);
   if (twist_out) *twist_out << v_E, w_E;
@@ -278,9 +272,10 @@ class Evaluators {
     out.depth = o[13];
     out.pixel_vx = o[14];
     out.pixel_vy = o[15];
-    // Recover the signed pitch for reports (the constraint only needs its square distance).
-    const Eigen::Matrix3d R_TE = tgt.H_IT.R.transpose() * out.H_IE.R;
-    out.pitch = std::atan2(-R_TE(2, 0), std::hypot(R_TE(0, 0), R_TE(1, 0)));
+    // The signed pitch for reports (the constraint only needs its square distance).
+    out.pitch = camera_view<double>(out.H_IE.R, out.H_IE.p, out.ee_twist.head<3>(), out.ee_twist.tail<3>(),
+                                    tgt.H_IT.R, tgt.H_IT.p, tgt.v_com)
+                    .pitch;
   }
 
  private:

@@ -62,7 +62,7 @@ class ProblemTNLP : public Ipopt::TNLP {
     n = p_.num_variables();
     m = p_.num_constraints();
     nnz_jac = static_cast<Ipopt::Index>(p_.jacobian_structure().rows.size());
-    nnz_h = 0;
+    nnz_h = hessian_ ? n * (n + 1) / 2 : 0;
     style = C_STYLE;
     return true;
   }
@@ -123,6 +123,41 @@ class ProblemTNLP : public Ipopt::TNLP {
     return jac_.allFinite();
   }
 
+  // Hessian of the Lagrangian by forward differences of its exact gradient (dense lower triangle).
+  bool eval_h(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number obj_factor, Ipopt::Index m,
+              const Ipopt::Number* lambda, bool, Ipopt::Index nele, Ipopt::Index* iRow, Ipopt::Index* jCol,
+              Ipopt::Number* values) override {
+    if (!hessian_) return false;
+    if (!values) {
+      Ipopt::Index k = 0;
+      for (Ipopt::Index i = 0; i < n; ++i)
+        for (Ipopt::Index j = 0; j <= i; ++j) {
+          iRow[k] = i;
+          jCol[k] = j;
+          ++k;
+        }
+      return k == nele;
+    }
+    const Eigen::Map<const Eigen::VectorXd> xv(x, n);
+    const Eigen::Map<const Eigen::VectorXd> lam(lambda, m);
+    Eigen::VectorXd g0;
+    if (!lagrangian_gradient(xv, obj_factor, lam, g0)) return false;
+    Eigen::MatrixXd H(n, n);
+    Eigen::VectorXd xp = xv, gp;
+    for (Ipopt::Index i = 0; i < n; ++i) {
+      const double h = 1e-6 * std::max(1.0, std::abs(xv[i]));
+      xp[i] = xv[i] + h;
+      if (!lagrangian_gradient(xp, obj_factor, lam, gp)) return false;
+      H.col(i) = (gp - g0) / h;
+      xp[i] = xv[i];
+    }
+    Ipopt::Index k = 0;
+    for (Ipopt::Index i = 0; i < n; ++i)
+      for (Ipopt::Index j = 0; j <= i; ++j) values[k++] = 0.5 * (H(i, j) + H(j, i));
+    ++hessian_evals_;
+    return true;
+  }
+
   bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number, Ipopt::Number,
                              Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
                              Ipopt::Number, Ipopt::Index, const Ipopt::IpoptData*,
@@ -142,9 +177,25 @@ class ProblemTNLP : public Ipopt::TNLP {
   }
 
   Eigen::VectorXd x_final_;
-  int iterations_ = 0, f_evals_ = 0, d_evals_ = 0;
+  int iterations_ = 0, f_evals_ = 0, d_evals_ = 0, hessian_evals_ = 0;
+  bool hessian_ = false;
 
  private:
+  bool lagrangian_gradient(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                           Eigen::VectorXd& out) {
+    double f;
+    Eigen::VectorXd g, grad, jac;
+    try {
+      p_.evaluate(x, true, f, g, &grad, &jac);
+    } catch (const std::exception&) {
+      return false;
+    }
+    out = obj_factor * grad;
+    const auto& s = p_.jacobian_structure();
+    for (size_t k = 0; k < s.rows.size(); ++k) out[s.cols[k]] += lambda[s.rows[k]] * jac[static_cast<Eigen::Index>(k)];
+    return out.allFinite();
+  }
+
   // Evaluates at x unless cached; derivative requests reuse a cached value-only evaluation's x.
   bool update(Ipopt::Index n, const Ipopt::Number* x, bool derivatives) {
     const Eigen::Map<const Eigen::VectorXd> xv(x, n);
@@ -179,7 +230,8 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   auto& o = *app->Options();
   o.SetIntegerValue("print_level", s.print_level);
   o.SetStringValue("sb", "yes");
-  o.SetStringValue("hessian_approximation", "limited-memory");
+  const bool exact_hessian = s.hessian == HessianMode::Difference;
+  o.SetStringValue("hessian_approximation", exact_hessian ? "exact" : "limited-memory");
   o.SetStringValue("linear_solver", "mumps");
   o.SetNumericValue("tol", s.tol);
   o.SetNumericValue("constr_viol_tol", s.constr_viol_tol);
@@ -199,6 +251,7 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   // Initialize("") so that a stray ./ipopt.opt is never read.
   Ipopt::ApplicationReturnStatus st = app->Initialize("");
   auto* raw = new ProblemTNLP<Problem>(problem, x0, s.max_wall_time);
+  raw->hessian_ = exact_hessian;
   Ipopt::SmartPtr<Ipopt::TNLP> nlp = raw;
   if (st == Ipopt::Solve_Succeeded) st = app->OptimizeTNLP(nlp);
   result.stats.ipopt_status = static_cast<int>(st);
@@ -207,6 +260,7 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   result.stats.wall_time_s = raw->elapsed();
   result.stats.function_evaluations = raw->f_evals_;
   result.stats.derivative_evaluations = raw->d_evals_;
+  result.stats.hessian_evaluations = raw->hessian_evals_;
   result.x = raw->x_final_.size() == x0.size() ? raw->x_final_ : x0;
   // Re-evaluate at the returned point so the statistics describe exactly what is returned.
   Eigen::VectorXd g, lo, hi;

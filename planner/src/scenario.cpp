@@ -190,6 +190,9 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
     ps.max_iter = pl["solver"]["max_iter"].as<int>();
     ps.max_wall_time = pl["solver"]["max_wall_time_s"].as<double>();
     if (pl["solver"]["print_level"]) ps.print_level = pl["solver"]["print_level"].as<int>();
+    if (pl["solver"]["hessian"])
+      ps.hessian = pl["solver"]["hessian"].as<std::string>() == "limited-memory" ? HessianMode::LimitedMemory
+                                                                             : HessianMode::Difference;
     if (ps.homing_duration > s.t_tracking) {
       std::ostringstream m;
       m << source << ": field 'planner.homing_duration_s': " << ps.homing_duration

@@ -19,10 +19,9 @@ using test::fixture;
 namespace tumblegrasp::planner {
 namespace {
 
-// The solver reduces the energy from the deterministic initial guess and returns a point that meets
-// every constraint; the statistics describe exactly the returned point; a second solve from the same
-// input is bit-identical. (Convergence to Ipopt's optimality tolerance is not yet reached on the
-// default scenario within max_iter; see the README.)
+// From the deterministic initial guess the solver converges (Newton steps on the differenced
+// Hessian) to a point that meets every constraint with less energy; the statistics describe exactly
+// the returned point; a second solve from the same input is bit-identical.
 TEST(ApproachSolve, DefaultScenarioAtRest) {
   Fixture& s = fixture();
   ApproachProblem p(s.sc, s.models, Eigen::Vector3d::Zero());
@@ -38,7 +37,9 @@ TEST(ApproachSolve, DefaultScenarioAtRest) {
             << " (start " << f0 << ", start violation " << max_violation(g0, lo, hi) << ") viol "
             << r.stats.max_violation << " (" << r.stats.worst_constraint << ") wall " << r.stats.wall_time_s
             << " s, f evals " << r.stats.function_evaluations << " d evals " << r.stats.derivative_evaluations << "\n";
-  EXPECT_LE(r.stats.max_violation, 1e-5) << r.stats.worst_constraint << " (" << r.stats.ipopt_status_name << ")";
+  EXPECT_TRUE(r.stats.succeeded()) << r.stats.ipopt_status_name;
+  EXPECT_LE(r.stats.max_violation, 1e-6) << r.stats.worst_constraint << " (" << r.stats.ipopt_status_name << ")";
+  EXPECT_GT(r.stats.hessian_evaluations, 0);
   EXPECT_LT(r.stats.cost, f0);
   double f;
   Eigen::VectorXd g;

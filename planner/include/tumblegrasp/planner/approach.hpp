@@ -74,8 +74,9 @@ class ApproachProblem {
                 Eigen::VectorXd* grad, Eigen::VectorXd* jac_values);
 
   /// Deterministic initial guess: damped least-squares IK of the pre-grasp pose at t_f1 (base held
-  /// at its initial pose), then a smooth zero-start-velocity blend from q_in sampled at the
-  /// control points' Greville abscissae.
+  /// at its initial pose, joints clamped to their limits) from q_in and from 24 pseudo-random starts
+  /// drawn from planner.seed, keeping the converged solution nearest q_in; then a smooth
+  /// zero-start-velocity blend from q_in sampled at the control points' Greville abscissae.
   Eigen::VectorXd initial_guess() const;
 
   /// Control points (n x N) of the approach spline for x (c_0 = c_1 = q_in).

@@ -22,6 +22,15 @@ struct PhaseSettings {
   int integration_steps = 150;  ///< base-attitude integration steps over the phase
 };
 
+/// How Ipopt obtains the Hessian of the Lagrangian.
+enum class HessianMode {
+  /// Forward differences of the exact first derivatives (one gradient + Jacobian evaluation per
+  /// variable and iteration): Newton steps, converges where L-BFGS stalls.
+  Difference,
+  /// Ipopt's limited-memory BFGS approximation: cheap iterations, slow final convergence.
+  LimitedMemory,
+};
+
 /// Everything the planner needs beyond the models (schema section `planner`).
 struct PlannerSettings {
   std::uint64_t seed = 1;
@@ -41,6 +50,7 @@ struct PlannerSettings {
   int max_iter = 300;
   double max_wall_time = 120.0;      ///< s, enforced through Ipopt's intermediate callback
   int print_level = 0;
+  HessianMode hessian = HessianMode::Difference;
 };
 
 struct Scenario {

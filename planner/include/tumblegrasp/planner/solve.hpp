@@ -23,6 +23,7 @@ struct SolveStats {
   double wall_time_s = 0.0;
   int function_evaluations = 0;       ///< eval_f / eval_g calls that recomputed
   int derivative_evaluations = 0;     ///< eval_grad_f / eval_jac_g calls that recomputed
+  int hessian_evaluations = 0;        ///< eval_h calls (each costs num_variables + 1 derivative evaluations)
   bool succeeded() const { return ipopt_status == 0 || ipopt_status == 1; }
 };
 
@@ -31,8 +32,9 @@ struct SolveResult {
   SolveStats stats;
 };
 
-/// Solves the approach NLP from `x0` with the scenario's solver settings (L-BFGS Hessian, MUMPS,
-/// exact first derivatives, the wall-time limit enforced between iterations). `log_file`, if not
+/// Solves the approach NLP from `x0` with the scenario's solver settings (MUMPS, exact first
+/// derivatives, the Hessian of the Lagrangian by forward differences of them or by L-BFGS as
+/// `settings.hessian` says, the wall-time limit enforced between iterations). `log_file`, if not
 /// empty, receives Ipopt's iteration log.
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
                   const std::string& log_file = "");
