@@ -16,7 +16,8 @@ add_custom_command(OUTPUT ${embed_out}
   COMMENT "Embedding default models and schemas" VERBATIM)
 
 tumblegrasp_add_component(planner
-  SOURCES src/scenario.cpp src/approach.cpp src/rigidization.cpp src/ipopt_solve.cpp src/tracking.cpp ${embed_out}
+  SOURCES src/scenario.cpp src/approach.cpp src/rigidization.cpp src/ipopt_solve.cpp src/tracking.cpp src/plan.cpp
+          ${embed_out}
   PUBLIC_DEPS tumblegrasp::dynamics tumblegrasp::synthesizer
   PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json PkgConfig::IPOPT)
 target_include_directories(tumblegrasp_planner PRIVATE src)

@@ -17,6 +17,7 @@ struct Command {
 Command add_model_command(CLI::App& parent);
 Command add_db_command(CLI::App& parent);      ///< db info|validate|merge|export|diff (cmd_db.cpp)
 Command add_lookup_command(CLI::App& parent);  ///< lookup (cmd_lookup.cpp)
+Command add_plan_one_command(CLI::App& parent);  ///< plan-one (cmd_plan_one.cpp)
 
 /// Parses "a,b,c" into numbers; throws Error(Usage) naming the option on bad input or wrong count
 /// (`expected` < 0 accepts any count).

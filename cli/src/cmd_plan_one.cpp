@@ -1,0 +1,114 @@
+// `tumblegrasp plan-one`: plans one tumble state (approach NLP, tracking, rigidization NLP) from the
+// deterministic initial guess and writes the entry into a one-node database. Progress and a
+// solver summary go to stderr, a summary (JSON with --json) to stdout.
+// Exit codes: 0 usable entry (Optimal or Acceptable), 65 Infeasible, 70 SolverFailed (in both
+// cases the entry is written with its status), sysexits.h for errors (64 usage, 66 missing input,
+// 74 I/O, 78 bad configuration).
+#include <iostream>
+
+#include "commands.hpp"
+#include "json_util.hpp"
+#include "tumblegrasp/database/database.hpp"
+#include "tumblegrasp/planner/plan.hpp"
+#include "tumblegrasp/planner/scenario.hpp"
+
+namespace tumblegrasp::cli {
+
+namespace {
+
+namespace sy = synthesizer;
+using nlohmann::json;
+
+struct Options {
+  std::string scenario, key, db, ipopt_log;
+  bool json = false;
+};
+
+int run(const Options& o) {
+  const planner::Scenario sc = o.scenario.empty() ? planner::default_scenario() : planner::load_scenario_file(o.scenario);
+  const planner::ScenarioModels models = planner::load_models(sc);
+  const std::vector<double> k = parse_number_list(o.key, "--key", 3);
+  const Eigen::Vector3d key(k[0], k[1], k[2]);
+  if (key.norm() > sc.max_tumble_rate * (1.0 + 1e-12))
+    std::cerr << "plan-one: warning: |key| = " << key.norm() << " rad/s exceeds the scenario's max_tumble_rate "
+              << sc.max_tumble_rate << " rad/s\n";
+
+  database::Metadata meta;
+  meta.scenario.text = sc.text;
+  meta.scenario.source = sc.source;
+  meta.scenario.files = sc.files;
+  meta.scenario.signature = planner::scenario_signature(sc);
+  meta.grid.lower = k;
+  meta.grid.upper = k;
+  meta.grid.counts = {1, 1, 1};
+  meta.global_seed = sc.planner.seed;
+  // Open (or create) the database before planning, so a wrong file fails in milliseconds.
+  database::Writer writer(o.db, meta);
+
+  std::cerr << "plan-one: scenario '" << sc.name << "' (" << sc.source << "), key [" << k[0] << ", " << k[1] << ", "
+            << k[2] << "] rad/s\n";
+  planner::PlanOptions po;
+  po.progress = [](const std::string& line) { std::cerr << "plan-one: " << line << "\n"; };
+  po.log_prefix = o.ipopt_log;
+  const planner::PlanResult r = planner::plan_entry(sc, models, key, 0, po);
+  const sy::Entry& e = r.entry;
+  writer.write(e);
+  std::cerr << "plan-one: wrote entry 0 (" << sy::to_string(e.status) << ") to " << o.db << "\n";
+
+  if (o.json) {
+    auto phase = [](const planner::SolveResult& s) {
+      return json{{"status", s.stats.ipopt_status_name},
+                  {"ipopt_status", s.stats.ipopt_status},
+                  {"iterations", s.stats.iterations},
+                  {"cost", js::number(s.stats.cost)},
+                  {"max_violation", js::number(s.stats.max_violation)},
+                  {"worst_constraint", s.stats.worst_constraint},
+                  {"wall_time_s", s.stats.wall_time_s},
+                  {"hessian_evaluations", s.stats.hessian_evaluations}};
+    };
+    json out = {{"db", o.db},
+                {"key", k},
+                {"status", sy::to_string(e.status)},
+                {"failure", r.failure},
+                {"cost", js::number(e.cost)},
+                {"max_constraint_violation", js::number(e.max_constraint_violation)},
+                {"wall_time_s", e.wall_time_s},
+                {"approach", phase(r.approach)},
+                {"approach_recheck", {{"samples", r.approach_recheck.samples},
+                                      {"max_violation", r.approach_recheck.max_violation},
+                                      {"worst", r.approach_recheck.worst}}},
+                {"tracking", {{"status", planner::to_string(r.tracking.status)},
+                              {"steps", r.tracking.iterations},
+                              {"max_position_error_m", r.tracking.max_position_error},
+                              {"max_orientation_error_rad", r.tracking.max_orientation_error}}},
+                {"rigidization", phase(r.rigidization)},
+                {"rigidization_recheck", {{"samples", r.rigidization_recheck.samples},
+                                          {"max_violation", r.rigidization_recheck.max_violation},
+                                          {"worst", r.rigidization_recheck.worst}}}};
+    std::cout << out.dump(2) << "\n";
+  } else {
+    std::cout << sy::to_string(e.status) << " cost " << e.cost << " J^2 s, max violation " << e.max_constraint_violation
+              << ", " << e.solver_iterations << " iterations, " << e.wall_time_s << " s -> " << o.db << "\n";
+  }
+  if (sy::is_usable(e.status)) return 0;
+  return e.status == sy::EntryStatus::Infeasible ? 65 : 70;
+}
+
+}  // namespace
+
+Command add_plan_one_command(CLI::App& parent) {
+  auto opt = std::make_shared<Options>();
+  CLI::App* app = parent.add_subcommand(
+      "plan-one", "Plan one tumble state (approach, tracking, rigidization) and write its entry to a database");
+  app->add_option("--scenario", opt->scenario, "scenario file (YAML or JSON); default: the bundled default scenario");
+  app->add_option("--key", opt->key, "Target body angular velocity at t = 0, w_x,w_y,w_z in rad/s (in T)")->required();
+  app->add_option("--db", opt->db, "database file to create or update (a one-node grid at --key)")->required();
+  app->add_option("--ipopt-log", opt->ipopt_log,
+                  "write Ipopt's iteration logs to <PREFIX>approach.log and <PREFIX>rigidization.log");
+  app->add_flag("--json", opt->json, "print the summary as one JSON object");
+  app->footer("Exit codes: 0 usable entry, 65 infeasible, 70 solver failed (the entry is written in all three "
+              "cases), 64 usage, 66 missing input, 74 I/O error, 78 bad configuration.");
+  return {app, [opt] { return run(*opt); }};
+}
+
+}  // namespace tumblegrasp::cli

@@ -1,0 +1,73 @@
+#pragma once
+/// \file
+/// Planning one tumble state end to end: the approach NLP, the tracking phase and the rigidization
+/// NLP in sequence, assembled into a database entry with an honest status.
+///
+/// Status of the entry (synthesizer::EntryStatus):
+///  - Optimal: both NLPs returned Solve_Succeeded, tracking kept every limit, and the re-check below
+///    passed; Acceptable: the same with an NLP at Solved_To_Acceptable_Level;
+///  - Infeasible: an NLP reported Infeasible_Problem_Detected, tracking left a limit, or the re-check
+///    failed (the phase and constraint are named in `PlanResult::failure`);
+///  - SolverFailed: any other solver outcome (iteration or time limit, restoration failure, an
+///    evaluation error) or a converged point whose violation exceeds kMaxViolation.
+/// Later phases are not run after a failed one; an unusable entry carries no trajectory.
+///
+/// Re-check: the approach and rigidization trajectories are evaluated again at 10x the via-point
+/// density (plus the end points) and every limit the NLP imposes at its via points must hold there
+/// within kRecheckTolerance (joint limits with the planner's margin and fractions, the FOV band, the
+/// depth and the pixel-velocity bounds in the approach).
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "tumblegrasp/planner/scenario.hpp"
+#include "tumblegrasp/planner/solve.hpp"
+#include "tumblegrasp/planner/tracking.hpp"
+#include "tumblegrasp/synthesizer/entry.hpp"
+
+namespace tumblegrasp::planner {
+
+/// Largest constraint violation a usable phase may have (constraint units: m, rad, rad/s, N m, 1/s).
+inline constexpr double kMaxViolation = 1e-6;
+/// Largest violation of a via-point limit between the via points (re-check at 10x density).
+inline constexpr double kRecheckTolerance = 1e-6;
+
+struct PlanOptions {
+  /// Receives one line per step ("approach: Solve_Succeeded, 35 iterations, ..."); may be empty.
+  std::function<void(const std::string&)> progress;
+  /// If not empty, Ipopt's iteration logs are written to <log_prefix>approach.log and
+  /// <log_prefix>rigidization.log.
+  std::string log_prefix;
+  /// Spacing of the stored approach reference samples (s).
+  double approach_sample_step = 0.1;
+};
+
+/// Result of re-checking a phase at a finer density than its via points.
+struct Recheck {
+  int samples = 0;
+  double max_violation = 0.0;  ///< largest excess over a bound (constraint units), 0 if none
+  std::string worst;           ///< e.g. "approach t=7.35 s: qd[3]" (empty if none)
+};
+
+struct PlanResult {
+  synthesizer::Entry entry;
+  SolveResult approach, rigidization;  ///< full solver records (x empty if the phase was not run)
+  TrackingResult tracking;
+  Recheck approach_recheck, rigidization_recheck;
+  std::string failure;  ///< why the entry is not usable (empty when it is)
+};
+
+/// Plans tumble key `omega_T0` (Target body rate at t = 0 in T, rad/s) for `scenario`, storing it
+/// under `grid_index`. Deterministic: same scenario, key and seed give a bit-identical entry.
+/// Throws Error only for unusable input (non-finite key, models that do not fit the planner); every
+/// solver outcome is recorded in the entry instead.
+PlanResult plan_entry(const Scenario& scenario, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
+                      std::int64_t grid_index, const PlanOptions& options = {});
+
+/// Re-checks an approach solution x at `density` times the via points of the problem.
+Recheck recheck_approach(ApproachProblem& problem, const Eigen::VectorXd& x, const PlannerSettings& settings,
+                         int density = 10);
+
+}  // namespace tumblegrasp::planner

@@ -1,0 +1,268 @@
+#include "tumblegrasp/planner/plan.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "tumblegrasp/core/error.hpp"
+#include "tumblegrasp/planner/approach.hpp"
+#include "tumblegrasp/planner/rigidization.hpp"
+
+namespace tumblegrasp::planner {
+
+namespace sy = synthesizer;
+
+namespace {
+
+struct Limits {
+  Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
+  Limits() = default;
+  Limits(const dynamics::Model& m, const PlannerSettings& s)
+      : q_lo(m.q_min.array() + s.position_margin),
+        q_hi(m.q_max.array() - s.position_margin),
+        qd_max(m.qd_max * s.velocity_fraction),
+        tau_max(m.tau_max * s.torque_fraction) {}
+};
+
+// Records the largest excess of `value` over [lo, hi] in `r`.
+void check(Recheck& r, double value, double lo, double hi, const std::string& phase, double t,
+           const std::string& what) {
+  const double v = !std::isfinite(value) ? INFINITY : std::max({lo - value, value - hi, 0.0});
+  if (v > r.max_violation) {
+    r.max_violation = v;
+    std::ostringstream os;
+    os << phase << " t=" << t << " s: " << what;
+    r.worst = os.str();
+  }
+}
+
+void check_joints(Recheck& r, const Limits& L, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                  const Eigen::VectorXd& tau, const std::string& phase, double t) {
+  for (Eigen::Index j = 0; j < q.size(); ++j) {
+    const std::string idx = "[" + std::to_string(j) + "]";
+    check(r, q[j], L.q_lo[j], L.q_hi[j], phase, t, "q" + idx);
+    check(r, qd[j], -L.qd_max[j], L.qd_max[j], phase, t, "qd" + idx);
+    check(r, tau[j], -L.tau_max[j], L.tau_max[j], phase, t, "tau" + idx);
+  }
+}
+
+std::vector<double> dense_times(double T, int intervals) {
+  std::vector<double> t;
+  for (int i = 0; i <= intervals; ++i) t.push_back(T * i / intervals);
+  return t;
+}
+
+sy::EntryStatus status_of(const SolveStats& s) {
+  if (s.ipopt_status == 0) return sy::EntryStatus::Optimal;
+  if (s.ipopt_status == 1) return sy::EntryStatus::Acceptable;
+  if (s.ipopt_status == 2) return sy::EntryStatus::Infeasible;  // Infeasible_Problem_Detected
+  return sy::EntryStatus::SolverFailed;
+}
+
+sy::SolveStats entry_stats(const SolveStats& s) {
+  sy::SolveStats e;
+  e.solver_status = s.ipopt_status;
+  e.iterations = s.iterations;
+  e.cost = s.cost;
+  e.max_constraint_violation = s.max_violation;
+  e.wall_time_s = s.wall_time_s;
+  return e;
+}
+
+// The approach reference: E relative to G (sampled_reference.hpp conventions) and the joint state.
+sy::SampledReference approach_reference(ApproachProblem& p, const Eigen::VectorXd& x, double step) {
+  const double T = p.duration();
+  const int intervals = std::max(1, static_cast<int>(std::ceil(T / step - 1e-9)));
+  const std::vector<ApproachSample> smp = p.sample(x, dense_times(T, intervals));
+  const auto K = static_cast<Eigen::Index>(smp.size());
+  const int n = static_cast<int>(smp.front().q.size());
+  sy::SampledReference r;
+  r.t.resize(K);
+  r.position_ge.resize(3, K);
+  r.quaternion_ge_wxyz.resize(4, K);
+  r.twist_ge.resize(6, K);
+  r.q.resize(n, K);
+  r.qd.resize(n, K);
+  for (Eigen::Index k = 0; k < K; ++k) {
+    const ApproachSample& s = smp[static_cast<size_t>(k)];
+    const Eigen::Matrix3d& R_G = s.H_IG.R;
+    const Eigen::Vector3d d = s.H_IE.p - s.H_IG.p;
+    const Eigen::Vector3d w_G = s.grasp_twist.tail<3>();
+    r.t[k] = s.t;
+    r.position_ge.col(k) = R_G.transpose() * d;
+    Eigen::Vector4d qw = dynamics::quaternion_wxyz(R_G.transpose() * s.H_IE.R);
+    if (k > 0 && qw.dot(r.quaternion_ge_wxyz.col(k - 1)) < 0.0) qw = -qw;
+    r.quaternion_ge_wxyz.col(k) = qw;
+    // d/dt R_G^T d = R_G^T (v_E - v_G - w_G x d); dR_ge/dt = [R_G^T (w_E - w_G)]x R_ge.
+    r.twist_ge.col(k).head<3>() =
+        R_G.transpose() * (s.ee_twist.head<3>() - s.grasp_twist.head<3>() - w_G.cross(d));
+    r.twist_ge.col(k).tail<3>() = R_G.transpose() * (s.ee_twist.tail<3>() - w_G);
+    r.q.col(k) = s.q;
+    r.qd.col(k) = s.qd;
+  }
+  return r;
+}
+
+Recheck recheck_rigidization(RigidizationProblem& p, const Eigen::VectorXd& x, const Limits& L, int vias,
+                             int density) {
+  Recheck r;
+  const double t0 = p.start().t;
+  for (const RigidizationSample& s : p.sample(x, dense_times(p.duration(), vias * density))) {
+    check_joints(r, L, s.q, s.qd, s.tau, "rigidization", t0 + s.t);
+    ++r.samples;
+  }
+  return r;
+}
+
+}  // namespace
+
+Recheck recheck_approach(ApproachProblem& p, const Eigen::VectorXd& x, const PlannerSettings& s, int density) {
+  Recheck r;
+  Eigen::VectorXd lo, hi;
+  p.constraint_bounds(lo, hi);
+  // Bounds as the NLP states them (the first via point's rows: q, qd, tau, then fov, depth, pixels).
+  const int n = static_cast<int>(p.control_points(x).rows());
+  Limits L;
+  L.q_lo = lo.segment(12, n);
+  L.q_hi = hi.segment(12, n);
+  L.qd_max = hi.segment(12 + n, n);
+  L.tau_max = hi.segment(12 + 2 * n, n);
+  for (const ApproachSample& a : p.sample(x, dense_times(p.duration(), s.approach.via_points * density))) {
+    check_joints(r, L, a.q, a.qd, a.tau, "approach", a.t);
+    if (a.t > 0.0) {  // Eqs. 8-10 hold at the via points t_i = i t_f1 / k, i >= 1
+      check(r, a.pitch, s.pitch_mid - s.pitch_delta, s.pitch_mid + s.pitch_delta, "approach", a.t, "fov_pitch");
+      check(r, a.depth, lo[12 + 3 * n + 1], INFINITY, "approach", a.t, "depth");
+      check(r, a.pixel_vx, -s.pixel_velocity_max_x, s.pixel_velocity_max_x, "approach", a.t, "pixel_velocity_x");
+      check(r, a.pixel_vy, -s.pixel_velocity_max_y, s.pixel_velocity_max_y, "approach", a.t, "pixel_velocity_y");
+    }
+    ++r.samples;
+  }
+  return r;
+}
+
+PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
+                      std::int64_t grid_index, const PlanOptions& opt) {
+  if (!omega_T0.allFinite()) throw Error("plan: tumble key must be finite", ErrorKind::Usage);
+  const auto t_start = std::chrono::steady_clock::now();
+  const PlannerSettings& ps = sc.planner;
+  auto say = [&](const std::string& line) {
+    if (opt.progress) opt.progress(line);
+  };
+  auto describe = [](const char* phase, const SolveStats& s) {
+    std::ostringstream os;
+    os << phase << ": " << s.ipopt_status_name << " after " << s.iterations << " iterations, cost " << s.cost
+       << ", max violation " << s.max_violation;
+    if (!s.worst_constraint.empty()) os << " (" << s.worst_constraint << ")";
+    os << ", " << s.wall_time_s << " s";
+    return os.str();
+  };
+
+  PlanResult res;
+  sy::Entry& e = res.entry;
+  e.grid_index = grid_index;
+  e.key = omega_T0;
+  e.seed = ps.seed;
+  e.phases.t_f1 = sc.t_approach;
+  e.phases.t_f2 = sc.t_approach + sc.t_tracking;
+  e.phases.t_f3 = sc.t_rigidization;
+  e.target.mass = models.target.mass;
+  e.target.principal_inertia = models.target.principal_inertia;
+  e.multistart.starts = 1;
+  e.solver_iterations = 0;
+  const Limits limits(models.chaser, ps);
+
+  auto finish = [&](sy::EntryStatus status, const std::string& why) -> PlanResult& {
+    e.status = status;
+    res.failure = why;
+    const bool usable = sy::is_usable(status);
+    e.multistart.feasible_starts = usable ? 1 : 0;
+    e.multistart.best_start = usable ? 0 : -1;
+    e.multistart.distinct_minima = usable ? 1 : 0;
+    if (!usable) {  // an unusable entry carries no trajectory
+      e.approach = {};
+      e.tracking = {};
+      e.rigidization = {};
+    }
+    e.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    say(usable ? std::string("entry: ") + sy::to_string(status)
+               : std::string("entry: ") + sy::to_string(status) + ": " + why);
+    return res;
+  };
+
+  // Approach.
+  ApproachProblem approach(sc, models, omega_T0);
+  res.approach = solve(approach, approach.initial_guess(), ps, opt.log_prefix.empty() ? "" : opt.log_prefix + "approach.log");
+  const SolveStats& as = res.approach.stats;
+  say(describe("approach", as));
+  e.approach_stats = entry_stats(as);
+  e.solver_iterations += as.iterations;
+  e.cost = as.cost;
+  e.max_constraint_violation = as.max_violation;
+  sy::EntryStatus status = status_of(as);
+  if (!sy::is_usable(status)) return finish(status, "approach: " + as.ipopt_status_name + ", worst constraint " + as.worst_constraint);
+  if (!(as.max_violation <= kMaxViolation))
+    return finish(sy::EntryStatus::SolverFailed, "approach: violation " + std::to_string(as.max_violation) + " at " + as.worst_constraint);
+  res.approach_recheck = recheck_approach(approach, res.approach.x, ps);
+  if (res.approach_recheck.max_violation > kRecheckTolerance)
+    return finish(sy::EntryStatus::Infeasible, "approach re-check: " + res.approach_recheck.worst + " exceeds its bound by " +
+                                                  std::to_string(res.approach_recheck.max_violation));
+  e.approach = approach_reference(approach, res.approach.x, opt.approach_sample_step);
+
+  // Tracking, from the approach's final state.
+  const ApproachSample end = approach.sample(res.approach.x, {approach.duration()}).front();
+  TrackingStart ts;
+  ts.H_IB = end.H_IB;
+  ts.q = end.q;
+  ts.qd = end.qd;
+  res.tracking = track(sc, models, omega_T0, ts, end.q);
+  const TrackingResult& tr = res.tracking;
+  {
+    std::ostringstream os;
+    os << "tracking: " << to_string(tr.status) << ", " << tr.iterations << " steps, max tracking error "
+       << tr.max_position_error << " m / " << tr.max_orientation_error << " rad";
+    say(os.str());
+  }
+  e.tracking_stats = tracking_stats(tr);
+  e.solver_iterations += tr.iterations;
+  e.max_constraint_violation = std::max(e.max_constraint_violation, tr.max_violation);
+  if (tr.status != TrackingStatus::Ok) {
+    std::ostringstream os;
+    os << "tracking: " << to_string(tr.status) << ": " << to_string(tr.first_violation.kind) << " limit of "
+       << tr.first_violation.joint_name << " at t=" << tr.first_violation.time << " s (" << tr.first_violation.value
+       << " beyond " << tr.first_violation.limit << ")";
+    return finish(tr.status == TrackingStatus::LimitViolated ? sy::EntryStatus::Infeasible : sy::EntryStatus::SolverFailed,
+                  os.str());
+  }
+  e.tracking = tr.reference;
+
+  // Rigidization, from the state at the grasp.
+  RigidizationStart rs;
+  rs.t = tr.final_state.t;
+  rs.H_IB = tr.final_state.H_IB;
+  rs.q = tr.final_state.q;
+  rs.qd = tr.final_state.qd;
+  rs.target = tr.final_state.target;
+  RigidizationProblem rigid(sc, models, rs);
+  res.rigidization = solve(rigid, rigid.initial_guess(), ps, opt.log_prefix.empty() ? "" : opt.log_prefix + "rigidization.log");
+  const SolveStats& rsx = res.rigidization.stats;
+  say(describe("rigidization", rsx));
+  e.rigidization_stats = entry_stats(rsx);
+  e.solver_iterations += rsx.iterations;
+  e.cost += rsx.cost;
+  e.max_constraint_violation = std::max(e.max_constraint_violation, rsx.max_violation);
+  const sy::EntryStatus rstatus = status_of(rsx);
+  if (!sy::is_usable(rstatus))
+    return finish(rstatus, "rigidization: " + rsx.ipopt_status_name + ", worst constraint " + rsx.worst_constraint);
+  if (!(rsx.max_violation <= kMaxViolation))
+    return finish(sy::EntryStatus::SolverFailed, "rigidization: violation " + std::to_string(rsx.max_violation) + " at " + rsx.worst_constraint);
+  res.rigidization_recheck = recheck_rigidization(rigid, res.rigidization.x, limits, ps.rigidization.via_points, 10);
+  if (res.rigidization_recheck.max_violation > kRecheckTolerance)
+    return finish(sy::EntryStatus::Infeasible, "rigidization re-check: " + res.rigidization_recheck.worst + " exceeds its bound by " +
+                                                  std::to_string(res.rigidization_recheck.max_violation));
+  e.rigidization = rigid.plan(res.rigidization.x);
+  if (status == sy::EntryStatus::Optimal) status = rstatus;
+  return finish(status, "");
+}
+
+}  // namespace tumblegrasp::planner
