@@ -54,6 +54,7 @@ planner:
     pitch_delta_deg: 7.5       # phi_e_delta (paper, Section IV)
     pixel_velocity_max_x: 0.5  # |v_x / z| of the Target's CoM seen from E, 1/s (assumption)
     pixel_velocity_max_y: 0.5
+    via_margin_fraction: 0.05  # of the band and bounds, kept free at the via points (holds between them)
   solver:
     tol: 1.0e-8
     constr_viol_tol: 1.0e-8

@@ -15,9 +15,6 @@ using dynamics::TargetState;
 using detail::AD14;
 using detail::AD17;
 
-namespace {
-constexpr double kMinDepth = 0.05;  // m: T's CoM must stay in front of the camera
-}
 
 struct ApproachProblem::Impl {
   Scenario scenario;
@@ -135,16 +132,17 @@ struct ApproachProblem::Impl {
       }
       names.push_back(p + "fov_pitch");
       g_lo[r0 + 3 * n] = -inf;
-      g_hi[r0 + 3 * n] = ps.pitch_delta * ps.pitch_delta;
+      const double keep = 1.0 - ps.camera_margin;
+      g_hi[r0 + 3 * n] = keep * keep * ps.pitch_delta * ps.pitch_delta;
       names.push_back(p + "depth");
       g_lo[r0 + 3 * n + 1] = kMinDepth;
       g_hi[r0 + 3 * n + 1] = inf;
       names.push_back(p + "pixel_velocity_x");
-      g_lo[r0 + 3 * n + 2] = -ps.pixel_velocity_max_x;
-      g_hi[r0 + 3 * n + 2] = ps.pixel_velocity_max_x;
+      g_lo[r0 + 3 * n + 2] = -keep * ps.pixel_velocity_max_x;
+      g_hi[r0 + 3 * n + 2] = keep * ps.pixel_velocity_max_x;
       names.push_back(p + "pixel_velocity_y");
-      g_lo[r0 + 3 * n + 3] = -ps.pixel_velocity_max_y;
-      g_hi[r0 + 3 * n + 3] = ps.pixel_velocity_max_y;
+      g_lo[r0 + 3 * n + 3] = -keep * ps.pixel_velocity_max_y;
+      g_hi[r0 + 3 * n + 3] = keep * ps.pixel_velocity_max_y;
     }
     // Structure: linear rows touch the active basis functions of their own joint only.
     structure = {};

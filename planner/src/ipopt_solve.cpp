@@ -238,13 +238,16 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   o.SetIntegerValue("max_iter", s.max_iter);
   o.SetStringValue("mu_strategy", "adaptive");
   o.SetStringValue("jac_c_constant", "no");
-  // The energy cost spans orders of magnitude across tumble states (1e-7 to 1 J^2 s); scale it
-  // to about 1 at the start so Ipopt's tolerances mean the same for every state.
+  // The energy cost spans orders of magnitude across tumble states (1e-7 to 1 W^2 s); scale it to
+  // about 1 at the start so Ipopt's tolerances mean the same for every state. Costs below
+  // kCostFloor (1 mW held for 1 s) are not scaled up further: near rest the cost is quartic in the
+  // motion, and scaling a 1e-14 W^2 s start to 1 would ask Ipopt for a dual residual of 1e-22.
   {
+    constexpr double kCostFloor = 1e-6;  // W^2 s
     double f0 = 0.0;
     Eigen::VectorXd g0;
     problem.evaluate(x0, false, f0, g0, nullptr, nullptr);
-    if (std::isfinite(f0) && f0 > 0.0) o.SetNumericValue("obj_scaling_factor", 1.0 / std::max(f0, 1e-9));
+    if (std::isfinite(f0) && f0 > 0.0) o.SetNumericValue("obj_scaling_factor", 1.0 / std::max(f0, kCostFloor));
   }
   if (!log_file.empty()) app->OpenOutputFile(log_file, Ipopt::J_ITERSUMMARY);
   SolveResult result;

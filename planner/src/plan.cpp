@@ -7,6 +7,7 @@
 
 #include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/planner/approach.hpp"
+#include "tumblegrasp/planner/camera.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
 
 namespace tumblegrasp::planner {
@@ -15,14 +16,11 @@ namespace sy = synthesizer;
 
 namespace {
 
+// The nominal limits the re-check holds a trajectory to: the URDF's joint limits (the NLP keeps the
+// planner's position margin and velocity/torque fractions from them at its via points).
 struct Limits {
   Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
-  Limits() = default;
-  Limits(const dynamics::Model& m, const PlannerSettings& s)
-      : q_lo(m.q_min.array() + s.position_margin),
-        q_hi(m.q_max.array() - s.position_margin),
-        qd_max(m.qd_max * s.velocity_fraction),
-        tau_max(m.tau_max * s.torque_fraction) {}
+  explicit Limits(const dynamics::Model& m) : q_lo(m.q_min), q_hi(m.q_max), qd_max(m.qd_max), tau_max(m.tau_max) {}
 };
 
 // Records the largest excess of `value` over [lo, hi] in `r`.
@@ -117,22 +115,15 @@ Recheck recheck_rigidization(RigidizationProblem& p, const Eigen::VectorXd& x, c
 
 }  // namespace
 
-Recheck recheck_approach(ApproachProblem& p, const Eigen::VectorXd& x, const PlannerSettings& s, int density) {
+Recheck recheck_approach(ApproachProblem& p, const Eigen::VectorXd& x, const dynamics::Model& chaser,
+                         const PlannerSettings& s, int density) {
   Recheck r;
-  Eigen::VectorXd lo, hi;
-  p.constraint_bounds(lo, hi);
-  // Bounds as the NLP states them (the first via point's rows: q, qd, tau, then fov, depth, pixels).
-  const int n = static_cast<int>(p.control_points(x).rows());
-  Limits L;
-  L.q_lo = lo.segment(12, n);
-  L.q_hi = hi.segment(12, n);
-  L.qd_max = hi.segment(12 + n, n);
-  L.tau_max = hi.segment(12 + 2 * n, n);
+  const Limits L(chaser);
   for (const ApproachSample& a : p.sample(x, dense_times(p.duration(), s.approach.via_points * density))) {
     check_joints(r, L, a.q, a.qd, a.tau, "approach", a.t);
     if (a.t > 0.0) {  // Eqs. 8-10 hold at the via points t_i = i t_f1 / k, i >= 1
       check(r, a.pitch, s.pitch_mid - s.pitch_delta, s.pitch_mid + s.pitch_delta, "approach", a.t, "fov_pitch");
-      check(r, a.depth, lo[12 + 3 * n + 1], INFINITY, "approach", a.t, "depth");
+      check(r, a.depth, kMinDepth, INFINITY, "approach", a.t, "depth");
       check(r, a.pixel_vx, -s.pixel_velocity_max_x, s.pixel_velocity_max_x, "approach", a.t, "pixel_velocity_x");
       check(r, a.pixel_vy, -s.pixel_velocity_max_y, s.pixel_velocity_max_y, "approach", a.t, "pixel_velocity_y");
     }
@@ -170,7 +161,7 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
   e.target.principal_inertia = models.target.principal_inertia;
   e.multistart.starts = 1;
   e.solver_iterations = 0;
-  const Limits limits(models.chaser, ps);
+  const Limits limits(models.chaser);
 
   auto finish = [&](sy::EntryStatus status, const std::string& why) -> PlanResult& {
     e.status = status;
@@ -203,7 +194,7 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
   if (!sy::is_usable(status)) return finish(status, "approach: " + as.ipopt_status_name + ", worst constraint " + as.worst_constraint);
   if (!(as.max_violation <= kMaxViolation))
     return finish(sy::EntryStatus::SolverFailed, "approach: violation " + std::to_string(as.max_violation) + " at " + as.worst_constraint);
-  res.approach_recheck = recheck_approach(approach, res.approach.x, ps);
+  res.approach_recheck = recheck_approach(approach, res.approach.x, models.chaser, ps);
   if (res.approach_recheck.max_violation > kRecheckTolerance)
     return finish(sy::EntryStatus::Infeasible, "approach re-check: " + res.approach_recheck.worst + " exceeds its bound by " +
                                                   std::to_string(res.approach_recheck.max_violation));

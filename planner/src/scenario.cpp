@@ -185,6 +185,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
     ps.pitch_delta = pl["camera"]["pitch_delta_deg"].as<double>() * deg;
     ps.pixel_velocity_max_x = pl["camera"]["pixel_velocity_max_x"].as<double>();
     ps.pixel_velocity_max_y = pl["camera"]["pixel_velocity_max_y"].as<double>();
+    if (pl["camera"]["via_margin_fraction"]) ps.camera_margin = pl["camera"]["via_margin_fraction"].as<double>();
     ps.tol = pl["solver"]["tol"].as<double>();
     ps.constr_viol_tol = pl["solver"]["constr_viol_tol"].as<double>();
     ps.max_iter = pl["solver"]["max_iter"].as<int>();

@@ -14,6 +14,9 @@
 
 namespace tumblegrasp::planner {
 
+/// Minimum depth of T's CoM in front of the camera (m), imposed at the approach's via points.
+inline constexpr double kMinDepth = 0.05;
+
 template <typename S>
 struct CameraView {
   S pitch, depth, pixel_vx, pixel_vy;

@@ -13,9 +13,11 @@
 /// Later phases are not run after a failed one; an unusable entry carries no trajectory.
 ///
 /// Re-check: the approach and rigidization trajectories are evaluated again at 10x the via-point
-/// density (plus the end points) and every limit the NLP imposes at its via points must hold there
-/// within kRecheckTolerance (joint limits with the planner's margin and fractions, the FOV band, the
-/// depth and the pixel-velocity bounds in the approach).
+/// density (plus the end points) and every limit must hold there within kRecheckTolerance: the
+/// URDF's joint position, velocity and torque limits, and in the approach the FOV band, the depth
+/// and the pixel-velocity bounds as configured. The NLP imposes them at its via points with room to
+/// spare (planner.position_margin, velocity/torque fractions, camera.via_margin_fraction), which is
+/// what lets them hold in between.
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -67,7 +69,7 @@ PlanResult plan_entry(const Scenario& scenario, const ScenarioModels& models, co
                       std::int64_t grid_index, const PlanOptions& options = {});
 
 /// Re-checks an approach solution x at `density` times the via points of the problem.
-Recheck recheck_approach(ApproachProblem& problem, const Eigen::VectorXd& x, const PlannerSettings& settings,
-                         int density = 10);
+Recheck recheck_approach(ApproachProblem& problem, const Eigen::VectorXd& x, const dynamics::Model& chaser,
+                         const PlannerSettings& settings, int density = 10);
 
 }  // namespace tumblegrasp::planner

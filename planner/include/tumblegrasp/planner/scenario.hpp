@@ -45,6 +45,10 @@ struct PlannerSettings {
   double pitch_delta = 0.0;          ///< rad, phi_e_delta (Eq. 8)
   double pixel_velocity_max_x = 0.0; ///< 1/s (Eq. 9)
   double pixel_velocity_max_y = 0.0; ///< 1/s (Eq. 10)
+  /// Fraction of pitch_delta and of the pixel-velocity bounds the NLP keeps free at its via points,
+  /// so that the nominal bounds also hold between them (the joint limits have position_margin and
+  /// the velocity/torque fractions for the same purpose).
+  double camera_margin = 0.05;
   double tol = 1e-8;
   double constr_viol_tol = 1e-8;
   int max_iter = 300;
