@@ -3,6 +3,8 @@
 
 #include <iostream>
 
+#include "tumblegrasp/dynamics/algorithms.hpp"
+
 #include "tumblegrasp/planner/rigidization.hpp"
 #include "tumblegrasp/planner/solve.hpp"
 #include "fixture.hpp"
@@ -33,6 +35,25 @@ TEST(RigidizationSolve, OneDegreePerSecondGrasp) {
             << " (start " << f0 << ", start violation " << max_violation(g0, lo, hi) << ") viol "
             << r.stats.max_violation << " (" << r.stats.worst_constraint << ") wall " << r.stats.wall_time_s
             << " s, f evals " << r.stats.function_evaluations << " d evals " << r.stats.derivative_evaluations << "\n";
+  // The joints must absorb the kinetic energy of the relative motion, dE = E(t_f3) - E(0) = integral of
+  // tau^T qd, so by Cauchy-Schwarz the cost is at least dE^2 / t_f3 for the returned final
+  // configuration: how far from that the solver stopped.
+  {
+    const auto ends = p.sample(r.x, {0.0, p.duration()});
+    const dynamics::Model& m = p.compound_model();
+    dynamics::Data d(m);
+    double E[2];
+    for (int k = 0; k < 2; ++k) {
+      dynamics::forward_kinematics(m, d, ends[static_cast<size_t>(k)].H_IB, ends[static_cast<size_t>(k)].q);
+      Eigen::VectorXd nu(6 + m.n_joints);
+      nu << ends[static_cast<size_t>(k)].base_twist, ends[static_cast<size_t>(k)].qd;
+      E[k] = dynamics::kinetic_energy(m, d, nu);
+    }
+    const double bound = (E[1] - E[0]) * (E[1] - E[0]) / p.duration();
+    std::cout << "energy " << E[0] << " J -> " << E[1] << " J: cost bound dE^2 / t_f3 = " << bound << ", cost / bound "
+              << r.stats.cost / bound << "\n";
+    EXPECT_GE(r.stats.cost, bound * (1 - 1e-6));
+  }
   EXPECT_LE(r.stats.max_violation, 1e-6) << r.stats.worst_constraint << " (" << r.stats.ipopt_status_name << ")";
   EXPECT_LT(r.stats.cost, f0);
   double f;

@@ -178,6 +178,71 @@ TEST(Rigidization, BaseTwistContinuousThroughTheGrasp) {
   }
 }
 
+// Work-energy theorem, an independent check of the compound's torques with non-zero momentum: the
+// work of the joint torques, integral of tau^T qd, equals the change of the compound's kinetic
+// energy (summed over the bodies); at the grasp that energy is the chaser's plus the Target's.
+TEST(Rigidization, JointWorkEqualsEnergyChange) {
+  Fixture& s = fixture();
+  const RigidizationStart st =
+      grasp_start(s, Eigen::Vector3d(0.9 * kDeg, -1.0 * kDeg, 0.6 * kDeg), Eigen::Vector3d(0.01, 0.0, -0.02));
+  std::mt19937 rng(8);
+  std::normal_distribution<double> nd(0.0, 0.03);
+  Eigen::VectorXd x;
+  double error[2] = {0.0, 0.0};
+  for (int refine = 0; refine < 2; ++refine) {
+    Scenario sc = s.sc;
+    if (refine) sc.planner.rigidization.integration_steps *= 10;
+    RigidizationProblem p(sc, s.models, st);
+    if (!refine) {
+      x = p.initial_guess();
+      for (Eigen::Index i = 0; i < x.size(); ++i) x[i] += nd(rng);
+    }
+    const dynamics::Model& m = p.compound_model();
+    dynamics::Data d(m);
+    auto energy = [&](const RigidizationSample& smp) {
+      dynamics::forward_kinematics(m, d, smp.H_IB, smp.q);
+      Eigen::VectorXd nu(6 + m.n_joints);
+      nu << smp.base_twist, smp.qd;
+      return dynamics::kinetic_energy(m, d, nu);
+    };
+    // 3-point Gauss-Legendre on 100 subintervals per knot span: the power is only C1 at the knots
+    // (the jerk jumps), so the subintervals must not straddle them.
+    const double gx[3] = {-std::sqrt(0.6), 0.0, std::sqrt(0.6)}, gw[3] = {5.0 / 9, 8.0 / 9, 5.0 / 9};
+    const int parts = 100 * sc.planner.rigidization.free_parameters;  // N_B spans (EndCondition::Rest)
+    const double hp = p.duration() / parts;
+    std::vector<double> times, weights;
+    for (int k = 0; k < parts; ++k)
+      for (int i = 0; i < 3; ++i) {
+        times.push_back(hp * (k + 0.5 * (gx[i] + 1.0)));
+        weights.push_back(0.5 * hp * gw[i]);
+      }
+    double work = 0.0;
+    const auto samples = p.sample(x, times);
+    for (size_t k = 0; k < samples.size(); ++k) work += weights[k] * samples[k].tau.dot(samples[k].qd);
+    const auto ends = p.sample(x, {0.0, p.duration()});
+    const double E0 = energy(ends[0]), E1 = energy(ends[1]);
+    // At the grasp: the chaser (zero momentum) plus the Target moving with G.
+    dynamics::Data dch(s.models.chaser);
+    dynamics::forward_kinematics(s.models.chaser, dch, st.H_IB, st.q);
+    dynamics::crba(s.models.chaser, dch);
+    Eigen::Matrix<double, 6, 1> tw;
+    dynamics::base_twist_from_momentum(s.models.chaser, dch, Eigen::Matrix<double, 6, 1>::Zero(), st.qd, tw);
+    Eigen::VectorXd nu(13);
+    nu << tw, st.qd;
+    const double E_chaser = dynamics::kinetic_energy(s.models.chaser, dch, nu);
+    const double E_target = dynamics::target_rotational_energy(s.models.target, st.target) +
+                            0.5 * s.models.target.mass * st.target.v_com.squaredNorm();
+    EXPECT_NEAR(E0, E_chaser + E_target, 1e-12 * E0);
+    error[refine] = std::abs(work - (E1 - E0)) / E0;
+    std::cout << sc.planner.rigidization.integration_steps << " steps: kinetic energy " << E0 << " J -> " << E1
+              << " J, joint work " << work << " J, relative mismatch " << error[refine] << "\n";
+  }
+  // What is left is the attitude integration's error, second order in the step.
+  EXPECT_LT(error[0], 1e-5);
+  EXPECT_LT(error[1], 2e-7);
+  EXPECT_GT(error[0] / error[1], 30.0);
+}
+
 TEST(Rigidization, AttitudeIntegrationConverges) {
   Fixture& s = fixture();
   const RigidizationStart st = grasp_start(s, Eigen::Vector3d(1.4 * kDeg, 0.0, 1.4 * kDeg));
