@@ -43,6 +43,7 @@ planner:
     free_parameters: 6         # N_B per joint (paper, Section IV)
     via_points: 10
     integration_steps: 100
+    acceleration_weight: 3.0e-3  # tie-breaker: + 3e-3 * integral of |qdd|^2 (~3% of the cost at 1 deg/s)
   pregrasp_standoff_m: 0.10    # pre-grasp pose 0.10 m behind G along -z_G, closed by homing-in
   homing_duration_s: 2.0       # homing-in at constant speed 0.05 m/s, then 1.5 s for the gripper to close
   limits:
@@ -54,7 +55,7 @@ planner:
     pitch_delta_deg: 7.5       # phi_e_delta (paper, Section IV)
     pixel_velocity_max_x: 0.5  # |v_x / z| of the Target's CoM seen from E, 1/s (assumption)
     pixel_velocity_max_y: 0.5
-    via_margin_fraction: 0.05  # of the band and bounds, kept free at the via points (holds between them)
+    via_margin_fraction: 0.10  # of the band and bounds, kept free at the via points (5% left 0.11 deg overshoot at 2 deg/s)
   solver:
     tol: 1.0e-8
     constr_viol_tol: 1.0e-8

@@ -206,7 +206,13 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
   ts.H_IB = end.H_IB;
   ts.q = end.q;
   ts.qd = end.qd;
-  res.tracking = track(sc, models, omega_T0, ts, end.q);
+  // Tracking is held to the nominal joint limits, like the re-checks: the planner's position margin
+  // and velocity fraction are room the NLPs keep at their via points; the tracking law is not
+  // optimized and may use that room (the wrist roll follows G's rotation).
+  Scenario nominal = sc;
+  nominal.planner.position_margin = 0.0;
+  nominal.planner.velocity_fraction = 1.0;
+  res.tracking = track(nominal, models, omega_T0, ts, end.q);
   const TrackingResult& tr = res.tracking;
   {
     std::ostringstream os;

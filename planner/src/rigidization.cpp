@@ -54,6 +54,7 @@ struct RigidizationProblem::Impl {
   Eigen::Vector3d c0, L_O;  // compound CoM at the grasp; angular momentum about I's origin
   int n = 0, nb = 0, nvar = 0, steps = 0, vias = 0, ncon = 0, rows_per_via = 0;
   double T = 0.0, h = 0.0;
+  double accel_weight = 0.0;  // planner.rigidization.acceleration_weight
   synthesizer::CubicBSplineBasis basis{1};
   std::unique_ptr<detail::MomentumEvaluators> ev;
   std::vector<double> gauss_t, gauss_w;
@@ -85,6 +86,7 @@ struct RigidizationProblem::Impl {
     nb = ps.rigidization.free_parameters;
     steps = ps.rigidization.integration_steps;
     vias = ps.rigidization.via_points;
+    accel_weight = ps.rigidization.acceleration_weight;
     T = sc.t_rigidization;
     if (nb < 1)
       throw Error("rigidization problem: planner.rigidization.free_parameters must be >= 1, got " + std::to_string(nb));
@@ -353,11 +355,14 @@ struct RigidizationProblem::Impl {
         chain(b, 0, f * (qd.transpose() * Tq), grow);
         chain(b, 1, f * (qd.transpose() * Tqd + tau.transpose()), grow);
         chain(b, 2, f * (qd.transpose() * Tqdd), grow);
+        chain(b, 2, (2.0 * gauss_w[k] * accel_weight) * qdd.transpose(), grow);
       } else {
         tau = ev->torque(R, q, qd, qdd, momentum);
         const double P = tau.dot(qd);
         cost += gauss_w[k] * P * P;
       }
+      // Tie-breaker (exact: qdd is linear on each span, so 4-point Gauss integrates its square).
+      cost += gauss_w[k] * accel_weight * qdd.squaredNorm();
     }
 
     const int per_via = steps / vias;

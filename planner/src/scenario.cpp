@@ -170,8 +170,9 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
     constexpr double deg = M_PI / 180.0;
     ps.seed = pl["seed"].as<std::uint64_t>();
     auto phase = [](const YAML::Node& n) {
-      return PhaseSettings{n["free_parameters"].as<int>(), n["via_points"].as<int>(),
-                           n["integration_steps"].as<int>()};
+      PhaseSettings p{n["free_parameters"].as<int>(), n["via_points"].as<int>(), n["integration_steps"].as<int>()};
+      if (n["acceleration_weight"]) p.acceleration_weight = n["acceleration_weight"].as<double>();
+      return p;
     };
     ps.approach = phase(pl["approach"]);
     ps.rigidization = phase(pl["rigidization"]);

@@ -3,3 +3,4 @@ tumblegrasp_add_test(test_planner SOURCES scenario_test.cpp approach_test.cpp tr
 tumblegrasp_add_test(test_planner_solve SOURCES approach_solve_test.cpp rigidization_solve_test.cpp LIBS tumblegrasp::planner
   LABELS planner slow)
 tumblegrasp_add_test(test_plan SOURCES plan_test.cpp LIBS tumblegrasp::planner LABELS planner slow)
+tumblegrasp_add_test(test_plan_keys SOURCES plan_keys_test.cpp LIBS tumblegrasp::planner LABELS planner slow)

@@ -56,6 +56,7 @@ TEST(RigidizationSolve, OneDegreePerSecondGrasp) {
   }
   EXPECT_LE(r.stats.max_violation, 1e-6) << r.stats.worst_constraint << " (" << r.stats.ipopt_status_name << ")";
   EXPECT_LT(r.stats.cost, f0);
+  EXPECT_TRUE(r.stats.succeeded()) << r.stats.ipopt_status_name << " (the acceleration tie-breaker should make it converge)";
   double f;
   Eigen::VectorXd g;
   p.evaluate(r.x, false, f, g, nullptr, nullptr);

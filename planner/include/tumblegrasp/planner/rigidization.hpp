@@ -30,7 +30,9 @@
 /// synthesizer::EndCondition::Rest (c_0, c_1 from the start state; the last parameter is the final
 /// configuration, reached with zero velocity).
 /// Cost (Eq. 11 with Gamma_3 as Eq. 7): integral of (tau^T qd)^2 (W^2 s), 4-point Gauss-Legendre
-/// per knot span.
+/// per knot span, plus planner.rigidization.acceleration_weight times the integral of |qdd|^2 as a
+/// tie-breaker: the energy cost alone is minimal for every constant-power profile that absorbs the
+/// same kinetic energy (Cauchy-Schwarz), a flat valley in which Ipopt creeps until max_iter.
 /// Constraints (Eq. 15), per via point i = 1..k (t_i = i t_f3 / k, k = planner.rigidization.via_points):
 ///   q (n, rad, linear), qd (n, rad/s, linear), tau (n, N m), within the planner limits (position
 ///   margin, velocity and torque fractions of the URDF limits).

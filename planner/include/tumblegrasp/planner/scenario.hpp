@@ -20,6 +20,10 @@ struct PhaseSettings {
   int free_parameters = 6;      ///< N_B per joint
   int via_points = 15;          ///< k
   int integration_steps = 150;  ///< base-attitude integration steps over the phase
+  /// Weight (W^2 s^3 / rad^2) of the integral of |qdd|^2 added to the energy cost as a tie-breaker
+  /// (rigidization only; see the README): the energy cost alone is minimized by every
+  /// constant-power profile, a flat valley in which Ipopt does not converge.
+  double acceleration_weight = 0.0;
 };
 
 /// How Ipopt obtains the Hessian of the Lagrangian.

@@ -1,0 +1,89 @@
+// One whole entry per tumble state on the default scenario: wall time and iterations of each phase
+// (approach NLP, tracking, rigidization NLP) at 0, 1 and 2 deg/s about the Target's z axis, plus
+// the cost of one rigidization evaluation with and without derivatives. Each plan runs once per
+// repetition (a plan is seconds, not microseconds); the counters are the per-phase figures.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+
+#include "tumblegrasp/planner/plan.hpp"
+#include "tumblegrasp/planner/rigidization.hpp"
+
+namespace {
+
+using namespace tumblegrasp::planner;
+
+struct Fixture {
+  Scenario sc = default_scenario();
+  ScenarioModels models = load_models(sc);
+};
+
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+void BM_PlanEntry(benchmark::State& state) {
+  auto& f = fixture();
+  const Eigen::Vector3d key(0.0, 0.0, static_cast<double>(state.range(0)) * M_PI / 180.0);
+  PlanResult r;
+  for (auto _ : state) r = plan_entry(f.sc, f.models, key, 0);
+  state.counters["usable"] = tumblegrasp::synthesizer::is_usable(r.entry.status) ? 1 : 0;
+  state.counters["approach_s"] = r.approach.stats.wall_time_s;
+  state.counters["approach_iter"] = r.approach.stats.iterations;
+  state.counters["tracking_steps"] = r.tracking.iterations;
+  state.counters["rigid_s"] = r.rigidization.stats.wall_time_s;
+  state.counters["rigid_iter"] = r.rigidization.stats.iterations;
+  state.SetLabel(std::string(tumblegrasp::synthesizer::to_string(r.entry.status)) + (r.failure.empty() ? "" : ": " + r.failure));
+}
+BENCHMARK(BM_PlanEntry)->Arg(0)->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+
+// A realistic grasp state: the end of the approach + tracking at 1 deg/s about z.
+struct RigidFixture {
+  std::unique_ptr<RigidizationProblem> problem;
+  Eigen::VectorXd x;
+  RigidFixture() {
+    auto& f = fixture();
+    const Eigen::Vector3d key(0.0, 0.0, M_PI / 180.0);
+    const PlanResult r = plan_entry(f.sc, f.models, key, 0);
+    RigidizationStart s;
+    s.t = r.tracking.final_state.t;
+    s.H_IB = r.tracking.final_state.H_IB;
+    s.q = r.tracking.final_state.q;
+    s.qd = r.tracking.final_state.qd;
+    s.target = r.tracking.final_state.target;
+    problem = std::make_unique<RigidizationProblem>(f.sc, f.models, s);
+    x = problem->initial_guess();
+  }
+};
+
+RigidFixture& rigid() {
+  static RigidFixture f;
+  return f;
+}
+
+void BM_RigidizationFunction(benchmark::State& state) {
+  auto& f = rigid();
+  double cost;
+  Eigen::VectorXd g;
+  for (auto _ : state) {
+    f.problem->evaluate(f.x, false, cost, g, nullptr, nullptr);
+    benchmark::DoNotOptimize(cost);
+  }
+}
+BENCHMARK(BM_RigidizationFunction)->Unit(benchmark::kMicrosecond);
+
+void BM_RigidizationFunctionAndDerivatives(benchmark::State& state) {
+  auto& f = rigid();
+  double cost;
+  Eigen::VectorXd g, grad, jac;
+  for (auto _ : state) {
+    f.problem->evaluate(f.x, true, cost, g, &grad, &jac);
+    benchmark::DoNotOptimize(jac.data());
+  }
+}
+BENCHMARK(BM_RigidizationFunctionAndDerivatives)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

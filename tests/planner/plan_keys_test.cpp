@@ -1,0 +1,60 @@
+// The default scenario planned end to end for tumble states of the set that the planner
+// solves today (label "slow"): 1 deg/s about y, z and (1,-2,0.5), 2 deg/s about x (rest: plan_test.cpp).
+// Each entry must be usable with both NLPs at Solve_Succeeded, constraint violation <= 1e-6, the EE
+// at the pre-grasp pose at t_f1 within 1 mm / 0.1 deg, and every limit holding at 10x the
+// via-point density. The rest of the set is open (README, "Open"): 1 deg/s about x and (1,1,1) and
+// 2 deg/s about z and (1,-2,0.5) end with the wrist roll up to 4e-4 rad past its URDF limit during tracking, 2 deg/s
+// about (1,1,1) overshoots a pixel-velocity bound between via points, 2 deg/s about y is infeasible.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "fixture.hpp"
+#include "tumblegrasp/planner/approach.hpp"
+#include "tumblegrasp/planner/plan.hpp"
+
+namespace tumblegrasp::planner {
+namespace {
+
+struct Case {
+  const char* name;
+  double deg_per_s;
+  Eigen::Vector3d axis;
+};
+
+std::string case_name(const testing::TestParamInfo<Case>& i) { return i.param.name; }
+
+class PlanKeys : public testing::TestWithParam<Case> {};
+
+TEST_P(PlanKeys, EntryIsUsableMeetsThePreGraspPoseAndKeepsEveryLimit) {
+  const auto& f = test::fixture();
+  const Case& c = GetParam();
+  const Eigen::Vector3d key = c.axis.normalized() * (c.deg_per_s * M_PI / 180.0);
+  const PlanResult r = plan_entry(f.sc, f.models, key, 0);
+  std::cout << c.name << ": " << synthesizer::to_string(r.entry.status) << ", approach "
+            << r.approach.stats.iterations << " it " << r.approach.stats.wall_time_s << " s, rigidization "
+            << r.rigidization.stats.iterations << " it " << r.rigidization.stats.wall_time_s << " s"
+            << (r.failure.empty() ? "" : ", " + r.failure) << "\n";
+  ASSERT_TRUE(synthesizer::is_usable(r.entry.status)) << r.failure;
+  EXPECT_EQ(r.approach.stats.ipopt_status, 0) << r.approach.stats.ipopt_status_name;
+  EXPECT_TRUE(r.rigidization.stats.succeeded()) << r.rigidization.stats.ipopt_status_name;
+  EXPECT_LE(r.entry.max_constraint_violation, 1e-6);
+  ApproachProblem p(f.sc, f.models, key);
+  const ApproachSample end = p.sample(r.approach.x, {p.duration()}).front();
+  const dynamics::SE3 P = p.pregrasp_pose(p.duration());
+  EXPECT_LE((end.H_IE.p - P.p).norm(), 1e-3);
+  EXPECT_LE(Eigen::AngleAxisd(P.R.transpose() * end.H_IE.R).angle(), 0.1 * M_PI / 180.0);
+  EXPECT_LE(r.approach_recheck.max_violation, kRecheckTolerance) << r.approach_recheck.worst;
+  EXPECT_LE(r.rigidization_recheck.max_violation, kRecheckTolerance) << r.rigidization_recheck.worst;
+  EXPECT_EQ(r.tracking.status, TrackingStatus::Ok);
+}
+
+const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
+const Eigen::Vector3d S2(1, -2, 0.5);
+
+INSTANTIATE_TEST_SUITE_P(DefaultScenario, PlanKeys,
+                         testing::Values(Case{"y1", 1, Y}, Case{"z1", 1, Z}, Case{"skew2_1", 1, S2}, Case{"x2", 2, X}),
+                         case_name);
+
+}  // namespace
+}  // namespace tumblegrasp::planner
