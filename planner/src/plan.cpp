@@ -209,10 +209,16 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
   // Tracking is held to the nominal joint limits, like the re-checks: the planner's position margin
   // and velocity fraction are room the NLPs keep at their via points; the tracking law is not
   // optimized and may use that room (the wrist roll follows G's rotation).
+  // Redundancy is resolved towards the approach's final configuration, pulled inside the planner's
+  // position margin: the approach may end with a joint on its margin-tightened bound (often the
+  // wrist roll), and G's rotation during tracking would otherwise carry it past the URDF limit.
   Scenario nominal = sc;
   nominal.planner.position_margin = 0.0;
   nominal.planner.velocity_fraction = 1.0;
-  res.tracking = track(nominal, models, omega_T0, ts, end.q);
+  const Eigen::VectorXd q_preferred =
+      end.q.cwiseMax((models.chaser.q_min.array() + 2.0 * ps.position_margin).matrix())
+          .cwiseMin((models.chaser.q_max.array() - 2.0 * ps.position_margin).matrix());
+  res.tracking = track(nominal, models, omega_T0, ts, q_preferred);
   const TrackingResult& tr = res.tracking;
   {
     std::ostringstream os;

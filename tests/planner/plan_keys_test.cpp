@@ -3,8 +3,9 @@
 // Each entry must be usable with both NLPs at Solve_Succeeded, constraint violation <= 1e-6, the EE
 // at the pre-grasp pose at t_f1 within 1 mm / 0.1 deg, and every limit holding at 10x the
 // via-point density. The rest of the set is open (README, "Open"): 1 deg/s about x and (1,1,1) and
-// 2 deg/s about z and (1,-2,0.5) end with the wrist roll up to 4e-4 rad past its URDF limit during tracking, 2 deg/s
-// about (1,1,1) overshoots a pixel-velocity bound between via points, 2 deg/s about y is infeasible.
+// 2 deg/s about (1,-2,0.5) end with the wrist roll up to 4e-4 rad past its URDF limit during
+// tracking, 2 deg/s about (1,1,1) overshoots a pixel-velocity bound between via points, 2 deg/s
+// about z stops the rigidization at max_iter, 2 deg/s about y is infeasible.
 #include <gtest/gtest.h>
 
 #include <cmath>
