@@ -424,3 +424,38 @@ TEST_F(Cli, LookupGivesReferencesAndTheRigidizationTrajectory) {
 
 }  // namespace
 }  // namespace tumblegrasp::database::testing
+
+namespace tumblegrasp::database::testing {
+namespace {
+
+// `plan-one` refuses bad input with a sysexits code and a message naming the problem before any
+// planning, and leaves no database behind; an existing database of another grid is not touched.
+TEST_F(Cli, PlanOneBadInputGivesSysexitsCodesAndWritesNothing) {
+  const std::string out = dir_.file("plan.tgdb");
+  CliRun r = run("plan-one --key 1,2 --db " + out, dir_);
+  EXPECT_EQ(r.code, 64) << r.err;
+  EXPECT_NE(r.err.find("--key"), std::string::npos) << r.err;
+  r = run("plan-one --key 0,0,x --db " + out, dir_);
+  EXPECT_EQ(r.code, 64) << r.err;
+  r = run("plan-one --scenario " + dir_.file("missing.yaml") + " --key 0,0,0 --db " + out, dir_);
+  EXPECT_EQ(r.code, 66) << r.err;
+  // A malformed config: a planner field of the wrong type, named in the message.
+  std::string text = scenario_.text;
+  const std::string field = "via_points: 15";
+  ASSERT_NE(text.find(field), std::string::npos);
+  text.replace(text.find(field), field.size(), "via_points: fifteen");
+  scenario_file();  // writes the model files next to it
+  std::ofstream(dir_.file("bad.yaml")) << text;
+  r = run("plan-one --scenario " + dir_.file("bad.yaml") + " --key 0,0,0 --db " + out, dir_);
+  EXPECT_EQ(r.code, 78) << r.err;
+  EXPECT_NE(r.err.find("via_points"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::ifstream(out).good()) << "a database was created for bad input";
+  // The fixture's database has another grid: refused (65, bad data) before planning, unchanged.
+  const auto before = Reader(db_).read_entries().size();
+  r = run("plan-one --key 0,0,0 --db " + db_, dir_);
+  EXPECT_EQ(r.code, 65) << r.err;
+  EXPECT_EQ(Reader(db_).read_entries().size(), before);
+}
+
+}  // namespace
+}  // namespace tumblegrasp::database::testing
