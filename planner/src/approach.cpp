@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "free_floating_eval.hpp"
+#include "phase_spline.hpp"
 #include "tumblegrasp/synthesizer/bspline.hpp"
 
 namespace tumblegrasp::planner {
@@ -16,13 +17,12 @@ using detail::AD14;
 using detail::AD17;
 
 
-struct ApproachProblem::Impl {
+struct ApproachProblem::Impl : detail::PhaseSpline {
   Scenario scenario;
   ScenarioModels models;
   Eigen::Vector3d omega_T0;
-  int n = 0, nb = 0, nvar = 0, steps = 0, vias = 0, ncon = 0;
-  double T = 0.0, h = 0.0;
-  synthesizer::CubicBSplineBasis basis{1};
+  int nvar = 0, steps = 0, vias = 0, ncon = 0;
+  double h = 0.0;
   detail::Evaluators ev;
   Eigen::Vector3d c0;               // system CoM in I (fixed before the grasp)
   std::vector<TargetState> target_at_via;  // at t_i = i T / vias, i = 1..vias
@@ -46,7 +46,7 @@ struct ApproachProblem::Impl {
     vias = ps.approach.via_points;
     T = sc.t_approach;
     h = T / steps;
-    basis = synthesizer::CubicBSplineBasis(synthesizer::num_spans_for(nb, synthesizer::EndCondition::Free));
+    init_spline(synthesizer::EndCondition::Free);
     if (!omega_T0.allFinite()) throw Error("approach problem: tumble key must be finite", ErrorKind::Usage);
     if (n != detail::kJoints) {
       throw Error("approach problem: model '" + m.chaser.name + "' has " + std::to_string(n) +
@@ -76,18 +76,7 @@ struct ApproachProblem::Impl {
       target_at_via.push_back(s);
     }
 
-    // 4-point Gauss-Legendre per knot span.
-    static const double gx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563,
-                                 0.8611363115940526};
-    static const double gw[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461,
-                                 0.3478548451374538};
-    const int spans = basis.num_spans();
-    const double hs = T / spans;
-    for (int k = 0; k < spans; ++k)
-      for (int i = 0; i < 4; ++i) {
-        gauss_t.push_back(hs * (k + 0.5 * (gx[i] + 1.0)));
-        gauss_w.push_back(0.5 * hs * gw[i]);
-      }
+    gauss_legendre(gauss_t, gauss_w);  // cost quadrature
 
     q_lo = m.chaser.q_min.array() + ps.position_margin;
     q_hi = m.chaser.q_max.array() - ps.position_margin;
@@ -171,42 +160,7 @@ struct ApproachProblem::Impl {
   }
 
   Eigen::MatrixXd control_points(const Eigen::VectorXd& x) const {
-    Eigen::MatrixXd P(n, nb);
-    for (int j = 0; j < n; ++j) P.row(j) = x.segment(j * nb, nb).transpose();
-    Eigen::MatrixXd C;
-    synthesizer::control_points_from_parameters(P, scenario.q_init, Eigen::VectorXd::Zero(n), T,
-                                                synthesizer::EndCondition::Free, C);
-    return C;
-  }
-
-  // q^(deriv)(t) from the control points, and the basis weights of the free parameters.
-  struct Basis {
-    int first = 0;
-    double w[3][4];
-  };
-  Basis joint_state(const Eigen::MatrixXd& C, double t, Eigen::VectorXd& q, Eigen::VectorXd& qd,
-                    Eigen::VectorXd& qdd) const {
-    Basis b;
-    for (int d = 0; d < 3; ++d) b.first = basis.weights(t, T, d, b.w[d]);
-    q.setZero(n);
-    qd.setZero(n);
-    qdd.setZero(n);
-    for (int i = 0; i < 4; ++i) {
-      q += b.w[0][i] * C.col(b.first + i);
-      qd += b.w[1][i] * C.col(b.first + i);
-      qdd += b.w[2][i] * C.col(b.first + i);
-    }
-    return b;
-  }
-
-  // Adds coeff(j) * d(q^(deriv)_j)/dx into the row vector `out` for every joint j.
-  void chain(const Basis& b, int deriv, const Eigen::Ref<const Eigen::RowVectorXd>& coeff,
-             Eigen::Ref<Eigen::RowVectorXd, 0, Eigen::InnerStride<>> out) const {
-    for (int i = 0; i < 4; ++i) {
-      const int c = b.first + i;
-      if (c < 2) continue;
-      for (int j = 0; j < n; ++j) out[j * nb + c - 2] += coeff[j] * b.w[deriv][i];
-    }
+    return spline_points(x, scenario.q_init, Eigen::VectorXd::Zero(n));
   }
 
   // Integrates the base attitude over [0, T]; stores R and the sensitivity S at every via node.

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "free_floating_momentum_eval.hpp"
+#include "phase_spline.hpp"
 #include "tumblegrasp/dynamics/payload.hpp"
 #include "tumblegrasp/synthesizer/bspline.hpp"
 
@@ -42,7 +43,7 @@ void require_rotation(const Eigen::Matrix3d& R, const std::string& field) {
 
 }  // namespace
 
-struct RigidizationProblem::Impl {
+struct RigidizationProblem::Impl : detail::PhaseSpline {
   Scenario scenario;
   ScenarioModels models;
   RigidizationStart start;
@@ -52,10 +53,9 @@ struct RigidizationProblem::Impl {
   detail::Momentum momentum;
   double mass = 0.0;
   Eigen::Vector3d c0, L_O;  // compound CoM at the grasp; angular momentum about I's origin
-  int n = 0, nb = 0, nvar = 0, steps = 0, vias = 0, ncon = 0, rows_per_via = 0;
-  double T = 0.0, h = 0.0;
+  int nvar = 0, steps = 0, vias = 0, ncon = 0, rows_per_via = 0;
+  double h = 0.0;
   double accel_weight = 0.0;  // planner.rigidization.acceleration_weight
-  synthesizer::CubicBSplineBasis basis{1};
   std::unique_ptr<detail::MomentumEvaluators> ev;
   std::vector<double> gauss_t, gauss_w;
   Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
@@ -98,7 +98,7 @@ struct RigidizationProblem::Impl {
       throw Error("rigidization problem: phases.rigidization_s must be > 0, got " + num(T));
     nvar = n * nb;
     h = T / steps;
-    basis = synthesizer::CubicBSplineBasis(synthesizer::num_spans_for(nb, synthesizer::EndCondition::Rest));
+    init_spline(synthesizer::EndCondition::Rest);
 
     validate_start();
 
@@ -120,17 +120,7 @@ struct RigidizationProblem::Impl {
     momentum.L_c = L_O - c0.cross(momentum.P);
     ev = std::make_unique<detail::MomentumEvaluators>(compound, ee);
 
-    static const double gx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563,
-                                 0.8611363115940526};
-    static const double gwt[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461,
-                                  0.3478548451374538};
-    const int spans = basis.num_spans();
-    const double hs = T / spans;
-    for (int k = 0; k < spans; ++k)
-      for (int i = 0; i < 4; ++i) {
-        gauss_t.push_back(hs * (k + 0.5 * (gx[i] + 1.0)));
-        gauss_w.push_back(0.5 * hs * gwt[i]);
-      }
+    gauss_legendre(gauss_t, gauss_w);  // cost quadrature
 
     q_lo = chaser.q_min.array() + ps.position_margin;
     q_hi = chaser.q_max.array() - ps.position_margin;
@@ -230,45 +220,7 @@ struct RigidizationProblem::Impl {
 
   double via_time(int v) const { return (v + 1) * T / vias; }
 
-  // Free parameter index of control point c (-1 for the fixed c_0, c_1).
-  int param_of(int c) const { return c < 2 ? -1 : std::min(c - 2, nb - 1); }
-
-  Eigen::MatrixXd control_points(const Eigen::VectorXd& x) const {
-    Eigen::MatrixXd P(n, nb);
-    for (int j = 0; j < n; ++j) P.row(j) = x.segment(j * nb, nb).transpose();
-    Eigen::MatrixXd C;
-    synthesizer::control_points_from_parameters(P, start.q, start.qd, T, synthesizer::EndCondition::Rest, C);
-    return C;
-  }
-
-  struct Basis {
-    int first = 0;
-    double w[3][4];
-  };
-  Basis joint_state(const Eigen::MatrixXd& C, double t, Eigen::VectorXd& q, Eigen::VectorXd& qd,
-                    Eigen::VectorXd& qdd) const {
-    Basis b;
-    for (int d = 0; d < 3; ++d) b.first = basis.weights(t, T, d, b.w[d]);
-    q.setZero(n);
-    qd.setZero(n);
-    qdd.setZero(n);
-    for (int i = 0; i < 4; ++i) {
-      q += b.w[0][i] * C.col(b.first + i);
-      qd += b.w[1][i] * C.col(b.first + i);
-      qdd += b.w[2][i] * C.col(b.first + i);
-    }
-    return b;
-  }
-
-  // Adds coeff(j) * d(q^(deriv)_j)/dx into the row vector `out` for every joint j.
-  template <typename Row>
-  void chain(const Basis& b, int deriv, const Eigen::Ref<const Eigen::RowVectorXd>& coeff, Row&& out) const {
-    for (int i = 0; i < 4; ++i) {
-      const int p = param_of(b.first + i);
-      if (p < 0) continue;
-      for (int j = 0; j < n; ++j) out[j * nb + p] += coeff[j] * b.w[deriv][i];
-    }
-  }
+  Eigen::MatrixXd control_points(const Eigen::VectorXd& x) const { return spline_points(x, start.q, start.qd); }
 
   // d w / dx for the prepared joint state at attitude sensitivity S.
   Eigen::MatrixXd rate_derivative(const detail::RateJacobian& J, const Basis& b, const Eigen::MatrixXd& S) const {
