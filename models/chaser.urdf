@@ -189,11 +189,12 @@
   </link>
 
   <!-- Gripper (assumption): 1.2 kg solid cylinder, radius 0.05 m, length 0.12 m, on the flange
-       (z = 0.045 m in iiwa_link_7). Ixx = Iyy = m (3 r^2 + L^2) / 12 = 0.00219, Izz = m r^2 / 2 = 0.0015 kg m^2. -->
+       (z = 0.045 m in iiwa_link_7), mounted at 90 deg about the flange axis so that the default grasp
+       poses put joint 7 mid-range (models/README.md). Ixx = Iyy = m (3 r^2 + L^2) / 12 = 0.00219, Izz = m r^2 / 2 = 0.0015 kg m^2. -->
   <joint name="iiwa_link_7_to_gripper" type="fixed">
     <parent link="iiwa_link_7"/>
     <child link="gripper"/>
-    <origin xyz="0 0 0.045" rpy="0 0 0"/>
+    <origin xyz="0 0 0.045" rpy="0 0 1.570796326794897"/>
   </joint>
 
   <link name="gripper">
@@ -209,7 +210,7 @@
   </link>
 
   <!-- End-effector frame E ("camera"): massless, at the gripper tip (grasp point between the fingers),
-       0.12 m beyond the flange, same orientation as iiwa_link_7 (z = approach / optical axis). -->
+       0.12 m beyond the flange, same orientation as the gripper (z = approach / optical axis). -->
   <joint name="gripper_to_camera" type="fixed">
     <parent link="gripper"/>
     <child link="camera"/>

@@ -11,12 +11,12 @@ target:
 initial_state:
   # H_IB at t = 0: the inertial frame I is chosen to coincide with the bus frame B at t = 0.
   base_pose: {position: [0.0, 0.0, 0.0], quaternion_wxyz: [1.0, 0.0, 0.0, 0.0]}
-  # q_1in, degrees: "ready" pose. The camera sits at about (1.60, 0.41, -0.06) m in I, below and to the side
+  # q_1in, degrees: "ready" pose (joint 7 with the 90 deg gripper mount of chaser.urdf). The camera sits at about (1.60, 0.41, -0.06) m in I, below and to the side
   # of the grasp point (0.59 m from G), looking at the Target's CoM (2 deg off); its pitch relative to T
   # (Eq. 8: ZYX pitch of R_TE) is 39.7 deg, inside the phi_e band 40 +- 7.5 deg from the start. Every joint
   # is at least 32 deg inside its limit (joint 6: -88 of +-120 is the closest); the wrist centre is 0.68 m from
   # the shoulder (elbow bent 63 deg); the arm's link axes stay 0.28 m from the Target's collision shapes.
-  q_deg: [30.0, 71.0, -58.0, 63.0, 30.0, -88.0, 105.0]
+  q_deg: [30.0, 71.0, -58.0, 63.0, 30.0, -88.0, 15.0]
   # H_IT at t = 0: Target CoM 2.0 m ahead of the bus centre (1.2 m ahead of its +x face) and 0.8 m above its
   # axis; orientation a rotation of 70 deg about +y of I (w = cos 35 deg, y = sin 35 deg). With
   # R_TG = Ry(40 deg) (target.urdf) this gives R_IG = Ry(110 deg): z_G = (0.940, 0, -0.342), i.e. the gripper

@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# Plans the planner issue's acceptance set of tumble states with `tumblegrasp plan-one`, two at a
+# time, and prints one line per key (entry status, iterations and wall time per phase, failure):
+# the Target at rest and 1 and 2 deg/s about x, y, z of T and about the skew axes (1,1,1) and
+# (1,-2,0.5). This is the command behind the README's per-key table.
+# Usage: scripts/plan_keys.sh [OUT_DIR (default out/keys)] [extra plan-one options, e.g. --scenario F]
+# Environment: TG (default build/release/cli/tumblegrasp), JOBS (default 2), KEYS (a space-separated
+# subset of the names below).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT_DIR=${1:-out/keys}
+shift || true
+TG=${TG:-build/release/cli/tumblegrasp}
+JOBS=${JOBS:-2}
+[ -x "$TG" ] || { echo "plan_keys.sh: $TG not found; build it (scripts/demo.sh) or set TG" >&2; exit 2; }
+mkdir -p "$OUT_DIR"
+
+# name -> key in rad/s.
+declare -A KEY
+d=$(/usr/bin/python3 -c 'import math; print(math.radians(1.0))')
+axes="x:1,0,0 y:0,1,0 z:0,0,1 s111:1,1,1 s1m21:1,-2,0.5"
+KEY[rest]="0,0,0"
+for rate in 1 2; do
+  for a in $axes; do
+    name=${a%%:*}; dir=${a#*:}
+    KEY[${rate}deg_$name]=$(/usr/bin/python3 -c "
+import math
+v=[float(c) for c in '$dir'.split(',')]; n=math.sqrt(sum(c*c for c in v))
+print(','.join(repr($rate*$d*c/n) for c in v))")
+  done
+done
+names=${KEYS:-rest 1deg_x 1deg_y 1deg_z 1deg_s111 1deg_s1m21 2deg_x 2deg_y 2deg_z 2deg_s111 2deg_s1m21}
+
+for name in $names; do
+  [ -n "${KEY[$name]:-}" ] || { echo "plan_keys.sh: unknown key name '$name'" >&2; exit 2; }
+done
+
+run_one() {
+  local name=$1 key=$2
+  rm -f "$OUT_DIR/$name.db" "$OUT_DIR/$name.db-wal" "$OUT_DIR/$name.db-shm"
+  # shellcheck disable=SC2086
+  "$TG" plan-one --key "$key" --db "$OUT_DIR/$name.db" --json $EXTRA >"$OUT_DIR/$name.json" 2>"$OUT_DIR/$name.log" || true
+}
+export -f run_one
+EXTRA="$*"
+export TG OUT_DIR EXTRA
+for name in $names; do echo "$name ${KEY[$name]}"; done | xargs -P "$JOBS" -L 1 bash -c 'run_one "$@"' _
+
+/usr/bin/python3 - "$OUT_DIR" $names <<'EOF'
+import json, sys
+out, names = sys.argv[1], sys.argv[2:]
+print(f"{'key':12} {'entry':13} {'approach':34} {'rigidization':34} failure")
+for n in names:
+    try:
+        r = json.load(open(f"{out}/{n}.json"))
+    except Exception as e:
+        print(f"{n:12} no result ({out}/{n}.log)")
+        continue
+    def ph(p):
+        s = r.get(p)
+        if not s or not s.get("status"):
+            return "not run"
+        return f"{s['status']} {s['iterations']} it {s['wall_time_s']:.1f} s"
+    print(f"{n:12} {r['status']:13} {ph('approach'):34} {ph('rigidization'):34} {r.get('failure','')}")
+EOF
