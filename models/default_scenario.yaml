@@ -39,6 +39,8 @@ planner:
     via_points: 15             # k: inequality constraints hold every t_f1 / 15 = 1 s
     integration_steps: 45      # base-attitude integration, 1/3 s steps (a multiple of via_points): the EE
                                # position at t_f1 differs by 25 um from a 1500-step reference
+    camera_points: 45          # Eqs. 8-10 every 1/3 s: at the via points alone the FOV pitch left its band by
+                               # 0.7 deg between them (2 deg/s about (1,1,1))
   rigidization:
     free_parameters: 6         # N_B per joint (paper, Section IV)
     via_points: 10

@@ -21,15 +21,15 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
   Scenario scenario;
   ScenarioModels models;
   Eigen::Vector3d omega_T0;
-  int nvar = 0, steps = 0, vias = 0, ncon = 0;
+  int nvar = 0, steps = 0, vias = 0, cams = 0, ncon = 0;
   double h = 0.0;
   detail::Evaluators ev;
   Eigen::Vector3d c0;               // system CoM in I (fixed before the grasp)
-  std::vector<TargetState> target_at_via;  // at t_i = i T / vias, i = 1..vias
+  std::vector<TargetState> target_at_cam;  // at t_c = c T / cams, c = 1..cams (the vias are among them)
   std::vector<double> gauss_t, gauss_w;     // cost quadrature
   Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
   // Layout.
-  int row_terminal = 0, row_via = 12, rows_per_via = 0;
+  int row_terminal = 0, row_via = 12, rows_per_via = 0, row_camera = 0;
   std::vector<std::string> names;
   Eigen::VectorXd g_lo, g_hi;
   JacobianStructure structure;
@@ -44,6 +44,7 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     nvar = n * nb;
     steps = ps.approach.integration_steps;
     vias = ps.approach.via_points;
+    cams = ps.approach.camera_points > 0 ? ps.approach.camera_points : vias;
     T = sc.t_approach;
     h = T / steps;
     init_spline(synthesizer::EndCondition::Free);
@@ -57,6 +58,11 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
       throw Error("approach problem: planner.approach.integration_steps (" + std::to_string(steps) +
                   ") must be a positive multiple of via_points (" + std::to_string(vias) + ")");
     }
+    if (cams % vias != 0 || steps % cams != 0) {
+      throw Error("approach problem: planner.approach.camera_points (" + std::to_string(cams) +
+                  ") must be a multiple of via_points (" + std::to_string(vias) +
+                  ") and divide integration_steps (" + std::to_string(steps) + ")");
+    }
 
     dynamics::Data d(m.chaser);
     dynamics::forward_kinematics(m.chaser, d, sc.H_IB0, sc.q_init);
@@ -69,11 +75,11 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     s0.v_com = sc.target_velocity;
     TargetState s = s0;
     double t_prev = 0.0;
-    for (int i = 1; i <= vias; ++i) {
-      const double t = i * T / vias;
+    for (int i = 1; i <= cams; ++i) {
+      const double t = i * T / cams;
       s = dynamics::propagate_target(m.target, s, t - t_prev);
       t_prev = t;
-      target_at_via.push_back(s);
+      target_at_cam.push_back(s);
     }
 
     gauss_legendre(gauss_t, gauss_w);  // cost quadrature
@@ -87,8 +93,9 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
 
   void build_layout() {
     const PlannerSettings& ps = scenario.planner;
-    rows_per_via = 3 * n + 4;
-    ncon = 12 + vias * rows_per_via;
+    rows_per_via = 3 * n;
+    row_camera = row_via + vias * rows_per_via;
+    ncon = row_camera + 4 * cams;
     g_lo.setZero(ncon);
     g_hi.setZero(ncon);
     names.clear();
@@ -119,19 +126,23 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
         g_lo[r0 + 2 * n + j] = -tau_max[j];
         g_hi[r0 + 2 * n + j] = tau_max[j];
       }
+    }
+    for (int c = 0; c < cams; ++c) {
+      const int r0 = row_camera + 4 * c;
+      const std::string p = "camera[" + std::to_string(c + 1) + "].";
       names.push_back(p + "fov_pitch");
-      g_lo[r0 + 3 * n] = -inf;
+      g_lo[r0] = -inf;
       const double keep = 1.0 - ps.camera_margin;
-      g_hi[r0 + 3 * n] = keep * keep * ps.pitch_delta * ps.pitch_delta;
+      g_hi[r0] = keep * keep * ps.pitch_delta * ps.pitch_delta;
       names.push_back(p + "depth");
-      g_lo[r0 + 3 * n + 1] = kMinDepth;
-      g_hi[r0 + 3 * n + 1] = inf;
+      g_lo[r0 + 1] = kMinDepth;
+      g_hi[r0 + 1] = inf;
       names.push_back(p + "pixel_velocity_x");
-      g_lo[r0 + 3 * n + 2] = -keep * ps.pixel_velocity_max_x;
-      g_hi[r0 + 3 * n + 2] = keep * ps.pixel_velocity_max_x;
+      g_lo[r0 + 2] = -keep * ps.pixel_velocity_max_x;
+      g_hi[r0 + 2] = keep * ps.pixel_velocity_max_x;
       names.push_back(p + "pixel_velocity_y");
-      g_lo[r0 + 3 * n + 3] = -keep * ps.pixel_velocity_max_y;
-      g_hi[r0 + 3 * n + 3] = keep * ps.pixel_velocity_max_y;
+      g_lo[r0 + 3] = -keep * ps.pixel_velocity_max_y;
+      g_hi[r0 + 3] = keep * ps.pixel_velocity_max_y;
     }
     // Structure: linear rows touch the active basis functions of their own joint only.
     structure = {};
@@ -163,7 +174,7 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     return spline_points(x, scenario.q_init, Eigen::VectorXd::Zero(n));
   }
 
-  // Integrates the base attitude over [0, T]; stores R and the sensitivity S at every via node.
+  // Integrates the base attitude over [0, T]; stores R and the sensitivity S at every camera node.
   void integrate_base(const Eigen::MatrixXd& C, bool derivatives, std::vector<Eigen::Matrix3d>& R_via,
                       std::vector<Eigen::MatrixXd>& S_via) {
     Eigen::Matrix3d R = scenario.H_IB0.R;
@@ -172,7 +183,7 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     Eigen::VectorXd q, qd, qdd;
     R_via.clear();
     S_via.clear();
-    const int per_via = steps / vias;
+    const int per_via = steps / cams;
     for (int s = 0; s < steps; ++s) {
       const double t = (s + 0.5) * h;
       const Basis b = joint_state(C, t, q, qd, qdd);
@@ -239,33 +250,34 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
       }
     }
 
-    // Via points, the last of which is t_f1 and also carries the terminal constraints.
-    for (int v = 0; v < vias; ++v) {
-      const double t = (v + 1) * T / vias;
+    // Camera points (Eqs. 8-10); every (cams / vias)-th is a via point with the joint limits, and the
+    // last is t_f1, which also carries the terminal constraints.
+    const int cams_per_via = cams / vias;
+    for (int c = 0; c < cams; ++c) {
+      const double t = (c + 1) * T / cams;
       const Basis b = joint_state(C, t, q, qd, qdd);
+      const bool via = (c + 1) % cams_per_via == 0;
+      const int v = (c + 1) / cams_per_via - 1;
       const int r0 = row_via + v * rows_per_via;
-      g.segment(r0, n) = q;
-      g.segment(r0 + n, n) = qd;
-      const TargetState& tgt = target_at_via[static_cast<size_t>(v)];
+      const int rc = row_camera + 4 * c;
+      const TargetState& tgt = target_at_cam[static_cast<size_t>(c)];
       detail::PointOutputs out;
       detail::PointJacobian J;
-      ev.point_outputs(R_via[static_cast<size_t>(v)], c0, q, qd, qdd, tgt, scenario.planner.pitch_mid,
-                       pregrasp(tgt), derivatives ? &J : nullptr, out);
-      g.segment(r0 + 2 * n, n) = out.tau;
-      g[r0 + 3 * n] = out.fov;
-      g[r0 + 3 * n + 1] = out.depth;
-      g[r0 + 3 * n + 2] = out.pixel_vx;
-      g[r0 + 3 * n + 3] = out.pixel_vy;
-      const bool terminal = (v == vias - 1);
+      ev.point_outputs(R_via[static_cast<size_t>(c)], c0, q, qd, qdd, tgt, scenario.planner.pitch_mid,
+                       pregrasp(tgt), derivatives ? &J : nullptr, out, via);
+      if (via) {
+        g.segment(r0, n) = q;
+        g.segment(r0 + n, n) = qd;
+        g.segment(r0 + 2 * n, n) = out.tau;
+      }
+      g[rc] = out.fov;
+      g[rc + 1] = out.depth;
+      g[rc + 2] = out.pixel_vx;
+      g[rc + 3] = out.pixel_vy;
+      const bool terminal = (c == cams - 1);
       if (terminal) g.segment(row_terminal, 12) = out.terminal;
       if (!derivatives) continue;
-      const Eigen::MatrixXd& S = S_via[static_cast<size_t>(v)];
-      for (int j = 0; j < n; ++j) {
-        Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
-        e[j] = 1.0;
-        chain(b, 0, e, jac_dense.row(r0 + j));
-        chain(b, 1, e, jac_dense.row(r0 + n + j));
-      }
+      const Eigen::MatrixXd& S = S_via[static_cast<size_t>(c)];
       auto add_rows = [&](int row, const Eigen::MatrixXd& d_theta, const Eigen::MatrixXd& d_q,
                           const Eigen::MatrixXd& d_qd, const Eigen::MatrixXd* d_qdd) {
         for (Eigen::Index a = 0; a < d_q.rows(); ++a) {
@@ -276,8 +288,16 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
           if (d_qdd) chain(b, 2, d_qdd->row(a), r);
         }
       };
-      add_rows(r0 + 2 * n, Eigen::MatrixXd::Zero(n, 3), J.tau_q, J.tau_qd, &J.tau_qdd);
-      add_rows(r0 + 3 * n, J.via_theta, J.via_q, J.via_qd, nullptr);
+      if (via) {
+        for (int j = 0; j < n; ++j) {
+          Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
+          e[j] = 1.0;
+          chain(b, 0, e, jac_dense.row(r0 + j));
+          chain(b, 1, e, jac_dense.row(r0 + n + j));
+        }
+        add_rows(r0 + 2 * n, Eigen::MatrixXd::Zero(n, 3), J.tau_q, J.tau_qd, &J.tau_qdd);
+      }
+      add_rows(rc, J.via_theta, J.via_q, J.via_qd, nullptr);
       if (terminal) add_rows(row_terminal, J.term_theta, J.term_q, J.term_qd, nullptr);
     }
     if (derivatives) {

@@ -210,10 +210,12 @@ class Evaluators {
     dqdd = qd.transpose() * Tqdd;
   }
 
+  /// The outputs at one instant of the approach; with_torque = false skips the joint torques and
+  /// their Jacobian (camera points between the via points need only the camera rows).
   void point_outputs(const Eigen::Matrix3d& R_bar, const Eigen::Vector3d& c0, const Eigen::VectorXd& q,
                      const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
                      const dynamics::TargetState& tgt, double pitch_mid, const dynamics::SE3& pregrasp,
-                     PointJacobian* J, PointOutputs& out) {
+                     PointJacobian* J, PointOutputs& out, bool with_torque = true) {
     const int n = static_cast<int>(q.size());
     Eigen::Matrix<double, 16, 1> o;
     if (!J) {
@@ -224,7 +226,7 @@ class Evaluators {
       out.H_IB = H_IB;
       out.H_IE = H_IE;
       out.ee_twist = tw;
-      out.tau = torque(q, qd, qdd);
+      if (with_torque) out.tau = torque(q, qd, qdd);
     } else {
       dynamics::VectorX<AD17> qa(n), qda(n);
       dynamics::Vector3<AD17> th;
@@ -265,7 +267,7 @@ class Evaluators {
         }
       }
       for (int a = 0; a < 6; ++a) out.ee_twist[a] = tw[a].value();
-      torque_with_jacobian(q, qd, qdd, out.tau, J->tau_q, J->tau_qd, J->tau_qdd);
+      if (with_torque) torque_with_jacobian(q, qd, qdd, out.tau, J->tau_q, J->tau_qd, J->tau_qdd);
     }
     out.terminal = o.head<12>();
     out.fov = o[12];

@@ -172,6 +172,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
     auto phase = [](const YAML::Node& n) {
       PhaseSettings p{n["free_parameters"].as<int>(), n["via_points"].as<int>(), n["integration_steps"].as<int>()};
       if (n["acceleration_weight"]) p.acceleration_weight = n["acceleration_weight"].as<double>();
+      if (n["camera_points"]) p.camera_points = n["camera_points"].as<int>();
       return p;
     };
     ps.approach = phase(pl["approach"]);
@@ -208,6 +209,13 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
                     std::to_string(st.integration_steps) + " must be a multiple of via_points (" +
                     std::to_string(st.via_points) + "), so every via point is an integration node");
       }
+    }
+    if (const PhaseSettings& a = ps.approach; a.camera_points != 0 &&
+        (a.camera_points % a.via_points != 0 || a.integration_steps % a.camera_points != 0)) {
+      throw Error(source + ": field 'planner.approach.camera_points': " + std::to_string(a.camera_points) +
+                  " must be a multiple of via_points (" + std::to_string(a.via_points) +
+                  ") and divide integration_steps (" + std::to_string(a.integration_steps) +
+                  "), so every via point is a camera point and every camera point an integration node");
     }
   }
   if (!s.q_init.allFinite() || !s.target_velocity.allFinite())

@@ -100,6 +100,12 @@ TEST_F(ScenarioTest, SemanticErrorsNameTheField) {
   expect_error(replace(text, "end_effector_frame: camera", "end_effector_frame: nowhere"),
                {"chaser.end_effector_frame", "no frame named 'nowhere'"}, true);
   expect_error(replace(text, "urdf: chaser.urdf", "urdf: missing.urdf"), {"chaser.urdf", "cannot open model file"});
+  // Camera points must contain the via points and be integration nodes.
+  expect_error(replace(text, "camera_points: 45", "camera_points: 20"),
+               {"test_scenario.yaml", "planner.approach.camera_points", "multiple of via_points (15)"});
+  expect_error(replace(text, "camera_points: 45", "camera_points: 30"),
+               {"planner.approach.camera_points", "divide integration_steps (45)"});
+  expect_error(replace(text, "camera_points: 45", "camera_points: 0"), {"planner.approach.camera_points"});
 }
 
 TEST_F(ScenarioTest, JointCountAndLimitsAreChecked) {

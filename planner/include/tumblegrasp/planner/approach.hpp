@@ -17,9 +17,13 @@
 /// Constraints (in this order):
 ///   terminal: EE position - pre-grasp position (3, m, in I), orientation error
 ///             vee(R_P^T R_E - R_E^T R_P)/2 (3), EE twist - pre-grasp frame twist (6, [v; w] in I);
-///   per via point i = 1..k (t_i = i t_f1 / k): q (n, rad), qd (n, rad/s), tau (n, N m),
-///             (phi_e - phi_mid)^2 (Eq. 8), depth of T's CoM in E (m, > 0.05), pixel velocities
-///             v_x / z and v_y / z of T's CoM relative to E in E (Eqs. 9-10, 1/s).
+///   per via point i = 1..k (t_i = i t_f1 / k): q (n, rad), qd (n, rad/s), tau (n, N m);
+///   per camera point c = 1..m (t_c = c t_f1 / m, m = planner.approach.camera_points, a multiple of
+///             k, so the via points are among them): (phi_e - phi_mid)^2 (Eq. 8), depth of T's CoM
+///             in E (m, > 0.05), pixel velocities v_x / z and v_y / z of T's CoM relative to E in E
+///             (Eqs. 9-10, 1/s). The camera view changes faster than the joints (at 2 deg/s about
+///             (1,1,1) the pitch left its band by 0.7 deg between 1 s via points), so it is held
+///             more densely; points between via points skip the torque evaluation.
 
 #include <Eigen/Core>
 #include <memory>
@@ -60,7 +64,7 @@ class ApproachProblem {
   int num_constraints() const;
   /// Lower/upper bounds of the constraints (inequalities as ranges, equalities as equal bounds).
   void constraint_bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
-  /// Names of the constraints ("terminal.position.x", "via[3].tau[2]", ...) for reports.
+  /// Names of the constraints ("terminal.position.x", "via[3].tau[2]", "camera[7].fov_pitch", ...) for reports.
   const std::vector<std::string>& constraint_names() const;
   /// Nonzeros of the constraint Jacobian: joint position/velocity rows only touch the basis
   /// functions active at their via point; all other rows are dense.

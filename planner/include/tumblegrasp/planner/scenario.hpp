@@ -20,6 +20,10 @@ struct PhaseSettings {
   int free_parameters = 6;      ///< N_B per joint
   int via_points = 15;          ///< k
   int integration_steps = 150;  ///< base-attitude integration steps over the phase
+  /// Instants t_c = c t_f1 / camera_points (c = 1..camera_points) where the camera constraints of
+  /// Eqs. 8-10 hold (approach only; 0 = at the via points). A multiple of via_points dividing
+  /// integration_steps: the camera view changes faster between via points than the joints do.
+  int camera_points = 0;
   /// Weight (W^2 s^3 / rad^2) of the integral of |qdd|^2 added to the energy cost as a tie-breaker
   /// (rigidization only; see the README): the energy cost alone is minimized by every
   /// constant-power profile, a flat valley in which Ipopt does not converge.
