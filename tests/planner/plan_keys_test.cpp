@@ -1,11 +1,10 @@
-// The default scenario planned end to end for tumble states of the set that the planner
-// solves today (label "slow"): 1 deg/s about y, z and (1,-2,0.5), 2 deg/s about x (rest: plan_test.cpp).
-// Each entry must be usable with both NLPs at Solve_Succeeded, constraint violation <= 1e-6, the EE
-// at the pre-grasp pose at t_f1 within 1 mm / 0.1 deg, and every limit holding at 10x the
-// via-point density. The rest of the set is open (README, "Open"): 1 deg/s about x and (1,1,1) and
-// 2 deg/s about (1,-2,0.5) end with the wrist roll up to 4e-4 rad past its URDF limit during
-// tracking, 2 deg/s about (1,1,1) overshoots a pixel-velocity bound between via points, 2 deg/s
-// about z stops the rigidization at max_iter, 2 deg/s about y is infeasible.
+// The default scenario planned end to end for the tumble states of the set that the planner
+// solves today (label "slow"): 1 deg/s about x, y, z, (1,1,1) and (1,-2,0.5), 2 deg/s about x, z and
+// (1,-2,0.5) (rest: plan_test.cpp). Each entry must be usable with both NLPs at Solve_Succeeded,
+// constraint violation <= 1e-6, the EE at the pre-grasp pose at t_f1 within 1 mm / 0.1 deg, and
+// every limit holding at 10x the via-point density. The rest of the set is open (README, "Open"):
+// at 2 deg/s about y and about (1,1,1) the wrist centre leaves the arm's reach during tracking
+// (scripts/wrist_reach.py).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -51,10 +50,12 @@ TEST_P(PlanKeys, EntryIsUsableMeetsThePreGraspPoseAndKeepsEveryLimit) {
 }
 
 const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
-const Eigen::Vector3d S2(1, -2, 0.5);
+const Eigen::Vector3d S1(1, 1, 1), S2(1, -2, 0.5);
 
 INSTANTIATE_TEST_SUITE_P(DefaultScenario, PlanKeys,
-                         testing::Values(Case{"y1", 1, Y}, Case{"z1", 1, Z}, Case{"skew2_1", 1, S2}, Case{"x2", 2, X}),
+                         testing::Values(Case{"x1", 1, X}, Case{"y1", 1, Y}, Case{"z1", 1, Z}, Case{"skew1_1", 1, S1},
+                                         Case{"skew2_1", 1, S2}, Case{"x2", 2, X}, Case{"z2", 2, Z},
+                                         Case{"skew2_2", 2, S2}),
                          case_name);
 
 }  // namespace

@@ -132,5 +132,24 @@ TEST(Plan, ContradictoryLimitsGiveAnUnusableEntry) {
   EXPECT_THROW(plan_entry(f.sc, f.models, Eigen::Vector3d(NAN, 0, 0), 0), Error);
 }
 
+TEST(Plan, UnreachableTargetGivesAnInfeasibleEntry) {
+  const auto& f = fixture();
+  Scenario sc = f.sc;
+  sc.H_IT0.p.x() += 1.5;  // G 2.1 m from the shoulder: the arm (with the gripper) reaches 1.05 m
+  sc.planner.max_iter = 40;  // Ipopt does not prove infeasibility here; it stops with the pose error left
+  const PlanResult r = plan_entry(sc, f.models, Eigen::Vector3d::Zero(), 0);
+  std::cout << "unreachable: " << synthesizer::to_string(r.entry.status) << " after "
+            << r.approach.stats.iterations << " iterations, " << r.failure << "\n";
+  EXPECT_FALSE(synthesizer::is_usable(r.entry.status));
+  EXPECT_TRUE(r.entry.status == synthesizer::EntryStatus::Infeasible ||
+              r.entry.status == synthesizer::EntryStatus::SolverFailed)
+      << synthesizer::to_string(r.entry.status);
+  EXPECT_NE(r.failure.find("approach"), std::string::npos) << r.failure;
+  EXPECT_NE(r.approach.stats.ipopt_status, 0);
+  EXPECT_TRUE(r.entry.approach.empty());
+  EXPECT_EQ(r.entry.rigidization.num_parameters(), 0);
+  EXPECT_GT(r.approach.stats.max_violation, 0.1);  // the terminal pose stays far from the pre-grasp
+}
+
 }  // namespace
 }  // namespace tumblegrasp::planner
