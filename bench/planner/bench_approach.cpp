@@ -4,6 +4,7 @@
 // 1 + n_var = 43 function evaluations).
 #include <benchmark/benchmark.h>
 
+#include "evaluation.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 
 namespace {
@@ -24,23 +25,13 @@ Fixture& fixture() {
 
 void BM_ApproachFunction(benchmark::State& state) {
   auto& f = fixture();
-  double cost;
-  Eigen::VectorXd g;
-  for (auto _ : state) {
-    f.problem.evaluate(f.x, false, cost, g, nullptr, nullptr);
-    benchmark::DoNotOptimize(cost);
-  }
+  bench::evaluate_function(state, f.problem, f.x);
 }
 BENCHMARK(BM_ApproachFunction)->Unit(benchmark::kMicrosecond);
 
 void BM_ApproachFunctionAndDerivatives(benchmark::State& state) {
   auto& f = fixture();
-  double cost;
-  Eigen::VectorXd g, grad, jac;
-  for (auto _ : state) {
-    f.problem.evaluate(f.x, true, cost, g, &grad, &jac);
-    benchmark::DoNotOptimize(jac.data());
-  }
+  bench::evaluate_derivatives(state, f.problem, f.x);
 }
 BENCHMARK(BM_ApproachFunctionAndDerivatives)->Unit(benchmark::kMicrosecond);
 

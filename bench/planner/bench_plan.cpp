@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "evaluation.hpp"
 #include "tumblegrasp/planner/plan.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
 
@@ -46,13 +47,7 @@ struct RigidFixture {
     auto& f = fixture();
     const Eigen::Vector3d key(0.0, 0.0, M_PI / 180.0);
     const PlanResult r = plan_entry(f.sc, f.models, key, 0);
-    RigidizationStart s;
-    s.t = r.tracking.final_state.t;
-    s.H_IB = r.tracking.final_state.H_IB;
-    s.q = r.tracking.final_state.q;
-    s.qd = r.tracking.final_state.qd;
-    s.target = r.tracking.final_state.target;
-    problem = std::make_unique<RigidizationProblem>(f.sc, f.models, s);
+    problem = std::make_unique<RigidizationProblem>(f.sc, f.models, rigidization_start(r.tracking.final_state));
     x = problem->initial_guess();
   }
 };
@@ -64,23 +59,13 @@ RigidFixture& rigid() {
 
 void BM_RigidizationFunction(benchmark::State& state) {
   auto& f = rigid();
-  double cost;
-  Eigen::VectorXd g;
-  for (auto _ : state) {
-    f.problem->evaluate(f.x, false, cost, g, nullptr, nullptr);
-    benchmark::DoNotOptimize(cost);
-  }
+  bench::evaluate_function(state, *f.problem, f.x);
 }
 BENCHMARK(BM_RigidizationFunction)->Unit(benchmark::kMicrosecond);
 
 void BM_RigidizationFunctionAndDerivatives(benchmark::State& state) {
   auto& f = rigid();
-  double cost;
-  Eigen::VectorXd g, grad, jac;
-  for (auto _ : state) {
-    f.problem->evaluate(f.x, true, cost, g, &grad, &jac);
-    benchmark::DoNotOptimize(jac.data());
-  }
+  bench::evaluate_derivatives(state, *f.problem, f.x);
 }
 BENCHMARK(BM_RigidizationFunctionAndDerivatives)->Unit(benchmark::kMicrosecond);
 

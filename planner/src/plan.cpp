@@ -16,13 +16,6 @@ namespace sy = synthesizer;
 
 namespace {
 
-// The nominal limits the re-check holds a trajectory to: the URDF's joint limits (the NLP keeps the
-// planner's position margin and velocity/torque fractions from them at its via points).
-struct Limits {
-  Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
-  explicit Limits(const dynamics::Model& m) : q_lo(m.q_min), q_hi(m.q_max), qd_max(m.qd_max), tau_max(m.tau_max) {}
-};
-
 // Records the largest excess of `value` over [lo, hi] in `r`.
 void check(Recheck& r, double value, double lo, double hi, const std::string& phase, double t,
            const std::string& what) {
@@ -35,13 +28,15 @@ void check(Recheck& r, double value, double lo, double hi, const std::string& ph
   }
 }
 
-void check_joints(Recheck& r, const Limits& L, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+// The re-checks hold a trajectory to the URDF's nominal joint limits (the NLPs keep the planner's
+// position margin and velocity/torque fractions from them at their via points).
+void check_joints(Recheck& r, const dynamics::Model& m, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
                   const Eigen::VectorXd& tau, const std::string& phase, double t) {
   for (Eigen::Index j = 0; j < q.size(); ++j) {
     const std::string idx = "[" + std::to_string(j) + "]";
-    check(r, q[j], L.q_lo[j], L.q_hi[j], phase, t, "q" + idx);
-    check(r, qd[j], -L.qd_max[j], L.qd_max[j], phase, t, "qd" + idx);
-    check(r, tau[j], -L.tau_max[j], L.tau_max[j], phase, t, "tau" + idx);
+    check(r, q[j], m.q_min[j], m.q_max[j], phase, t, "q" + idx);
+    check(r, qd[j], -m.qd_max[j], m.qd_max[j], phase, t, "qd" + idx);
+    check(r, tau[j], -m.tau_max[j], m.tau_max[j], phase, t, "tau" + idx);
   }
 }
 
@@ -102,12 +97,12 @@ sy::SampledReference approach_reference(ApproachProblem& p, const Eigen::VectorX
   return r;
 }
 
-Recheck recheck_rigidization(RigidizationProblem& p, const Eigen::VectorXd& x, const Limits& L, int vias,
+Recheck recheck_rigidization(RigidizationProblem& p, const Eigen::VectorXd& x, const dynamics::Model& chaser, int vias,
                              int density) {
   Recheck r;
   const double t0 = p.start().t;
   for (const RigidizationSample& s : p.sample(x, dense_times(p.duration(), vias * density))) {
-    check_joints(r, L, s.q, s.qd, s.tau, "rigidization", t0 + s.t);
+    check_joints(r, chaser, s.q, s.qd, s.tau, "rigidization", t0 + s.t);
     ++r.samples;
   }
   return r;
@@ -115,13 +110,22 @@ Recheck recheck_rigidization(RigidizationProblem& p, const Eigen::VectorXd& x, c
 
 }  // namespace
 
+RigidizationStart rigidization_start(const TrackingFinalState& f) {
+  RigidizationStart s;
+  s.t = f.t;
+  s.H_IB = f.H_IB;
+  s.q = f.q;
+  s.qd = f.qd;
+  s.target = f.target;
+  return s;
+}
+
 Recheck recheck_approach(ApproachProblem& p, const Eigen::VectorXd& x, const dynamics::Model& chaser,
                          const PlannerSettings& s, int density) {
   Recheck r;
-  const Limits L(chaser);
   for (const ApproachSample& a : p.sample(x, dense_times(p.duration(), s.approach.via_points * density))) {
-    check_joints(r, L, a.q, a.qd, a.tau, "approach", a.t);
-    if (a.t > 0.0) {  // Eqs. 8-10 hold at the via points t_i = i t_f1 / k, i >= 1
+    check_joints(r, chaser, a.q, a.qd, a.tau, "approach", a.t);
+    if (a.t > 0.0) {  // Eqs. 8-10 hold at the camera points t_c = c t_f1 / m, c >= 1
       check(r, a.pitch, s.pitch_mid - s.pitch_delta, s.pitch_mid + s.pitch_delta, "approach", a.t, "fov_pitch");
       check(r, a.depth, kMinDepth, INFINITY, "approach", a.t, "depth");
       check(r, a.pixel_vx, -s.pixel_velocity_max_x, s.pixel_velocity_max_x, "approach", a.t, "pixel_velocity_x");
@@ -161,7 +165,6 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
   e.target.principal_inertia = models.target.principal_inertia;
   e.multistart.starts = 1;
   e.solver_iterations = 0;
-  const Limits limits(models.chaser);
 
   auto finish = [&](sy::EntryStatus status, const std::string& why) -> PlanResult& {
     e.status = status;
@@ -212,13 +215,12 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
   // Redundancy is resolved towards the approach's final configuration, pulled inside the planner's
   // position margin: the approach may end with a joint on its margin-tightened bound (often the
   // wrist roll), and G's rotation during tracking would otherwise carry it past the URDF limit.
-  Scenario nominal = sc;
-  nominal.planner.position_margin = 0.0;
-  nominal.planner.velocity_fraction = 1.0;
+  TrackingOptions topt;
+  topt.nominal_limits = true;
   const Eigen::VectorXd q_preferred =
       end.q.cwiseMax((models.chaser.q_min.array() + 2.0 * ps.position_margin).matrix())
           .cwiseMin((models.chaser.q_max.array() - 2.0 * ps.position_margin).matrix());
-  res.tracking = track(nominal, models, omega_T0, ts, q_preferred);
+  res.tracking = track(sc, models, omega_T0, ts, q_preferred, topt);
   const TrackingResult& tr = res.tracking;
   {
     std::ostringstream os;
@@ -240,13 +242,7 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
   e.tracking = tr.reference;
 
   // Rigidization, from the state at the grasp.
-  RigidizationStart rs;
-  rs.t = tr.final_state.t;
-  rs.H_IB = tr.final_state.H_IB;
-  rs.q = tr.final_state.q;
-  rs.qd = tr.final_state.qd;
-  rs.target = tr.final_state.target;
-  RigidizationProblem rigid(sc, models, rs);
+  RigidizationProblem rigid(sc, models, rigidization_start(tr.final_state));
   res.rigidization = solve(rigid, rigid.initial_guess(), ps, opt.log_prefix.empty() ? "" : opt.log_prefix + "rigidization.log");
   const SolveStats& rsx = res.rigidization.stats;
   say(describe("rigidization", rsx));
@@ -259,7 +255,7 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
     return finish(rstatus, "rigidization: " + rsx.ipopt_status_name + ", worst constraint " + rsx.worst_constraint);
   if (!(rsx.max_violation <= kMaxViolation))
     return finish(sy::EntryStatus::SolverFailed, "rigidization: violation " + std::to_string(rsx.max_violation) + " at " + rsx.worst_constraint);
-  res.rigidization_recheck = recheck_rigidization(rigid, res.rigidization.x, limits, ps.rigidization.via_points, 10);
+  res.rigidization_recheck = recheck_rigidization(rigid, res.rigidization.x, models.chaser, ps.rigidization.via_points, 10);
   if (res.rigidization_recheck.max_violation > kRecheckTolerance)
     return finish(sy::EntryStatus::Infeasible, "rigidization re-check: " + res.rigidization_recheck.worst + " exceeds its bound by " +
                                                   std::to_string(res.rigidization_recheck.max_violation));

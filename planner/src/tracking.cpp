@@ -307,9 +307,10 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
     dynamics::center_of_mass(model, d);
     c0 = d.com;
   }
-  const Eigen::VectorXd q_lo = model.q_min.array() + ps.position_margin;
-  const Eigen::VectorXd q_hi = model.q_max.array() - ps.position_margin;
-  const Eigen::VectorXd qd_max = model.qd_max * ps.velocity_fraction;
+  const double margin = options.nominal_limits ? 0.0 : ps.position_margin;
+  const Eigen::VectorXd q_lo = model.q_min.array() + margin;
+  const Eigen::VectorXd q_hi = model.q_max.array() - margin;
+  const Eigen::VectorXd qd_max = model.qd_max * (options.nominal_limits ? 1.0 : ps.velocity_fraction);
 
   // Step plan: the homing piece [t1, ts] in N1 equal steps; the dwell piece starts with the tiny
   // step to the doubled node, then N2 equal steps to t2.

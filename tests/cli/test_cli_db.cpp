@@ -422,12 +422,6 @@ TEST_F(Cli, LookupGivesReferencesAndTheRigidizationTrajectory) {
   EXPECT_NE(outside.err.find("outside the covered region"), std::string::npos);
 }
 
-}  // namespace
-}  // namespace tumblegrasp::database::testing
-
-namespace tumblegrasp::database::testing {
-namespace {
-
 // `plan-one` refuses bad input with a sysexits code and a message naming the problem before any
 // planning, and leaves no database behind; an existing database of another grid is not touched.
 TEST_F(Cli, PlanOneBadInputGivesSysexitsCodesAndWritesNothing) {

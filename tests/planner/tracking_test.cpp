@@ -451,6 +451,15 @@ TEST(Tracking, RespectsLimitsAndReportsViolations) {
   EXPECT_EQ(rp.status, TrackingStatus::LimitViolated);
   EXPECT_EQ(rp.first_violation.kind, LimitKind::Position);
   EXPECT_DOUBLE_EQ(rp.first_violation.time, sc.t_approach);
+  // With nominal_limits the same motions are held to the URDF limits only: both pass, and the
+  // joint trajectory is the one of the planner-limit run (the option changes the check, not the law).
+  TrackingOptions nominal;
+  nominal.nominal_limits = true;
+  sc.planner.velocity_fraction = 1e-4;
+  const TrackingResult rn = track(sc, f.models, key, c.start, c.q_pref, nominal);
+  EXPECT_EQ(rn.status, TrackingStatus::Ok) << to_string(rn.first_violation.kind) << " " << rn.first_violation.joint_name;
+  EXPECT_EQ(rn.max_violation, 0.0);
+  EXPECT_EQ(rn.q, rp.q);
 }
 
 // The RKMK4 integration converges at 4th order: halving the step divides the change of the final

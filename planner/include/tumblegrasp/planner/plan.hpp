@@ -24,6 +24,7 @@
 #include <functional>
 #include <string>
 
+#include "tumblegrasp/planner/rigidization.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 #include "tumblegrasp/planner/solve.hpp"
 #include "tumblegrasp/planner/tracking.hpp"
@@ -67,6 +68,9 @@ struct PlanResult {
 /// solver outcome is recorded in the entry instead.
 PlanResult plan_entry(const Scenario& scenario, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
                       std::int64_t grid_index, const PlanOptions& options = {});
+
+/// The rigidization's start: the chaser and Target state at the end of tracking (the grasp).
+RigidizationStart rigidization_start(const TrackingFinalState& end_of_tracking);
 
 /// Re-checks an approach solution x at `density` times the via points of the problem.
 Recheck recheck_approach(ApproachProblem& problem, const Eigen::VectorXd& x, const dynamics::Model& chaser,

@@ -70,6 +70,10 @@ struct TrackingOptions {
   double nullspace_gain = 1.0;       ///< k_n (1/s)
   double singular_threshold = 0.02;  ///< sigma_min of J_g below which damping starts
   double max_damping = 0.02;         ///< lambda at sigma_min = 0 (units of J_g's singular values)
+  /// Which joint limits the status checks: false = the planner's (URDF with planner.position_margin
+  /// and velocity_fraction applied), true = the URDF's nominal limits (what plan_entry holds the
+  /// unoptimized tracking law to, as its re-checks do).
+  bool nominal_limits = false;
 };
 
 enum class TrackingStatus : int {
