@@ -11,20 +11,20 @@ target:
 initial_state:
   # H_IB at t = 0: the inertial frame I is chosen to coincide with the bus frame B at t = 0.
   base_pose: {position: [0.0, 0.0, 0.0], quaternion_wxyz: [1.0, 0.0, 0.0, 0.0]}
-  # q_1in, degrees: "ready" pose (joint 7 with the 90 deg gripper mount of chaser.urdf). The camera sits at about (1.60, 0.41, -0.06) m in I, below and to the side
-  # of the grasp point (0.59 m from G), looking at the Target's CoM (2 deg off); its pitch relative to T
-  # (Eq. 8: ZYX pitch of R_TE) is 39.7 deg, inside the phi_e band 40 +- 7.5 deg from the start. Every joint
-  # is at least 32 deg inside its limit (joint 6: -88 of +-120 is the closest); the wrist centre is 0.68 m from
-  # the shoulder (elbow bent 63 deg); the arm's link axes stay 0.28 m from the Target's collision shapes.
-  q_deg: [30.0, 71.0, -58.0, 63.0, 30.0, -88.0, 15.0]
+  # q_1in, degrees: "ready" pose (joint 7 with the 90 deg gripper mount of chaser.urdf). The camera sits at about
+  # (1.60, 0.41, -0.06) m in I, below and to the side of the grasp point (0.56 m from G), looking 10.7 deg past
+  # the Target's CoM; its pitch relative to T (Eq. 8: ZYX pitch of R_TE) is 34.9 deg, inside the phi_e band
+  # 40 +- 7.5 deg from the start. Every joint is at least 23 deg inside its limit (joint 6: -96 of +-120 is the
+  # closest); the elbow is bent 55 deg.
+  q_deg: [31.11, 65.85, -60.28, 55.49, 26.56, -96.27, 20.76]
   # H_IT at t = 0: Target CoM 2.0 m ahead of the bus centre (1.2 m ahead of its +x face) and 0.8 m above its
-  # axis; orientation a rotation of 70 deg about +y of I (w = cos 35 deg, y = sin 35 deg). With
-  # R_TG = Ry(40 deg) (target.urdf) this gives R_IG = Ry(110 deg): z_G = (0.940, 0, -0.342), i.e. the gripper
-  # approaches along +x of I tilted 20 deg down, from the chaser side; the adapter ring faces the chaser.
-  # G is then at (1.6503, 0, 0.3535) m in I, 0.620 m from the arm's shoulder (iiwa_joint_2 origin, at
-  # (1.1405, 0, 0) m in I). Placement chosen so that the shoulder-to-G and shoulder-to-pre-grasp distances
-  # stay in [0.45, 1.0] m for any tumble axis at 2 deg/s over 18.5 s (README.md, "Reachability").
-  target_pose: {position: [2.0, 0.0, 0.8], quaternion_wxyz: [0.8191520442889918, 0.0, 0.573576436351046, 0.0]}
+  # axis; orientation a rotation of 55 deg about +y of I (w = cos 27.5 deg, y = sin 27.5 deg). With
+  # R_TG = Ry(40 deg) (target.urdf) this gives R_IG = Ry(95 deg): z_G = (0.996, 0, -0.087), i.e. the gripper
+  # approaches along +x of I tilted 5 deg down, from the chaser side; the adapter ring faces the chaser.
+  # G is then at (1.7778, 0, 0.2782) m in I, 0.695 m from the arm's shoulder (iiwa_joint_2 origin, at
+  # (1.1405, 0, 0) m in I). Placement chosen so that every tumble state of the planner's acceptance set
+  # (rest, 1 and 2 deg/s about x, y, z, (1,1,1), (1,-2,0.5)) plans (README.md, "Reachability").
+  target_pose: {position: [2.0, 0.0, 0.8], quaternion_wxyz: [0.8870108331782217, 0.0, 0.4617486132350339, 0.0]}
   target_velocity: [0.0, 0.0, 0.0]   # CoM velocity of T in I, m/s: co-orbiting at rest relative to the chaser (paper I-B)
 # Phase durations (paper, Section IV and Fig. 5: phase transitions at t = 15 s and 18.5 s): approach 15 s,
 # tracking 3.5 s ("to allow for the gripper to close"), rigidization 5 s.
@@ -34,6 +34,7 @@ tumble:
 # Planner settings (see the README's planner section).
 planner:
   seed: 1                      # global seed; every entry's seed derives from it and its grid index
+  starts: 4                    # initial guesses tried in order until one gives a usable entry (README: planner)
   approach:
     free_parameters: 6         # N_B per joint (paper, Section IV)
     via_points: 15             # k: inequality constraints hold every t_f1 / 15 = 1 s
@@ -45,7 +46,7 @@ planner:
     free_parameters: 6         # N_B per joint (paper, Section IV)
     via_points: 10
     integration_steps: 100
-    acceleration_weight: 3.0e-3  # tie-breaker: + 3e-3 * integral of |qdd|^2 (~3% of the cost at 1 deg/s)
+    acceleration_weight: 1.0e-2  # tie-breaker: + 1e-2 * integral of |qdd|^2 (README: planner)
   pregrasp_standoff_m: 0.10    # pre-grasp pose 0.10 m behind G along -z_G, closed by homing-in
   homing_duration_s: 2.0       # homing-in at constant speed 0.05 m/s, then 1.5 s for the gripper to close
   limits:

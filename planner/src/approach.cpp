@@ -2,6 +2,7 @@
 
 #include <unsupported/Eigen/AutoDiff>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 
@@ -380,7 +381,9 @@ double clamped_ik(const dynamics::Model& model, dynamics::Data& d, const SE3& H_
 
 }  // namespace
 
-Eigen::VectorXd ApproachProblem::initial_guess() const {
+Eigen::VectorXd ApproachProblem::initial_guess() const { return initial_guesses(1).front(); }
+
+std::vector<Eigen::VectorXd> ApproachProblem::initial_guesses(int count) const {
   const Impl& m = *impl_;
   const dynamics::Model& model = m.models.chaser;
   const SE3 P = pregrasp_pose(m.T);
@@ -388,8 +391,9 @@ Eigen::VectorXd ApproachProblem::initial_guess() const {
   const int ee = m.models.end_effector_frame;
   // IK of the pre-grasp pose at t_f1 with the base held at its initial pose, from q_in and from
   // deterministic pseudo-random starts within the limits (splitmix64 of the scenario seed, so the
-  // guess is the same on every platform): a start from q_in alone often ends on a joint limit when
-  // the branch it follows leaves the range. Of the converged solutions, the one nearest q_in wins.
+  // guesses are the same on every platform): a start from q_in alone often ends on a joint limit
+  // when the branch it follows leaves the range. The converged solutions, nearest q_in first, one
+  // per configuration (closer than kDistinct rad to an earlier one: the same), are the end points.
   std::uint64_t state = m.scenario.planner.seed;
   auto uniform = [&state]() {
     std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
@@ -399,31 +403,48 @@ Eigen::VectorXd ApproachProblem::initial_guess() const {
   };
   constexpr int kStarts = 24;
   constexpr double kConverged = 1e-8;
-  Eigen::VectorXd q_best = m.scenario.q_init;
-  double best_err = INFINITY, best_dist = INFINITY;
+  constexpr double kDistinct = 0.1;
+  struct Candidate {
+    Eigen::VectorXd q;
+    double err, dist;
+  };
+  std::vector<Candidate> all;
   for (int start = 0; start <= kStarts; ++start) {
     Eigen::VectorXd q = m.scenario.q_init;
     if (start > 0)
       for (int j = 0; j < m.n; ++j) q[j] = m.q_lo[j] + uniform() * (m.q_hi[j] - m.q_lo[j]);
     const double err = clamped_ik(model, d, m.scenario.H_IB0, ee, P, m.q_lo, m.q_hi, q);
-    const double dist = (q - m.scenario.q_init).norm();
-    const bool converged = err < kConverged, best_converged = best_err < kConverged;
-    if ((converged && (!best_converged || dist < best_dist)) || (!converged && !best_converged && err < best_err)) {
-      q_best = q;
-      best_err = err;
-      best_dist = dist;
-    }
+    all.push_back({q, err, (q - m.scenario.q_init).norm()});
   }
-  const Eigen::VectorXd& q = q_best;
+  // Converged ones first, nearest q_in first; without any, the least error (stable: start order
+  // breaks ties).
+  const bool any = std::any_of(all.begin(), all.end(), [&](const Candidate& c) { return c.err < kConverged; });
+  std::stable_sort(all.begin(), all.end(), [&](const Candidate& a, const Candidate& b) {
+    const bool ca = a.err < kConverged, cb = b.err < kConverged;
+    if (ca != cb) return ca;
+    return ca ? a.dist < b.dist : a.err < b.err;
+  });
+  std::vector<Eigen::VectorXd> ends;
+  for (const Candidate& c : all) {
+    if (static_cast<int>(ends.size()) >= std::max(1, count)) break;
+    if (any && !(c.err < kConverged)) break;
+    if (std::any_of(ends.begin(), ends.end(), [&](const Eigen::VectorXd& e) { return (e - c.q).norm() < kDistinct; }))
+      continue;
+    ends.push_back(c.q);
+  }
   // Smooth blend q_in -> q_f with zero start velocity, sampled at the Greville abscissae.
-  Eigen::VectorXd x(m.nvar);
-  for (int l = 0; l < m.nb; ++l) {
-    const double u = m.basis.greville_fraction(l + 2);
-    const double s = u * u * (3.0 - 2.0 * u);
-    const Eigen::VectorXd c = m.scenario.q_init + s * (q - m.scenario.q_init);
-    for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = c[j];
+  std::vector<Eigen::VectorXd> guesses;
+  for (const Eigen::VectorXd& q : ends) {
+    Eigen::VectorXd x(m.nvar);
+    for (int l = 0; l < m.nb; ++l) {
+      const double u = m.basis.greville_fraction(l + 2);
+      const double s = u * u * (3.0 - 2.0 * u);
+      const Eigen::VectorXd c = m.scenario.q_init + s * (q - m.scenario.q_init);
+      for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = c[j];
+    }
+    guesses.push_back(x);
   }
-  return x;
+  return guesses;
 }
 
 std::vector<ApproachSample> ApproachProblem::sample(const Eigen::VectorXd& x,

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <sstream>
+#include <vector>
 
 #include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/planner/approach.hpp"
@@ -136,10 +137,13 @@ Recheck recheck_approach(ApproachProblem& p, const Eigen::VectorXd& x, const dyn
   return r;
 }
 
-PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
-                      std::int64_t grid_index, const PlanOptions& opt) {
-  if (!omega_T0.allFinite()) throw Error("plan: tumble key must be finite", ErrorKind::Usage);
-  const auto t_start = std::chrono::steady_clock::now();
+namespace {
+
+// One start: the approach from x0, then tracking and rigidization. Fills everything of the entry
+// except its multi-start record and wall time; `why` is empty when the entry is usable.
+PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
+                     std::int64_t grid_index, const PlanOptions& opt, ApproachProblem& approach,
+                     const Eigen::VectorXd& x0, const std::string& log_prefix) {
   const PlannerSettings& ps = sc.planner;
   auto say = [&](const std::string& line) {
     if (opt.progress) opt.progress(line);
@@ -163,30 +167,21 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
   e.phases.t_f3 = sc.t_rigidization;
   e.target.mass = models.target.mass;
   e.target.principal_inertia = models.target.principal_inertia;
-  e.multistart.starts = 1;
   e.solver_iterations = 0;
 
   auto finish = [&](sy::EntryStatus status, const std::string& why) -> PlanResult& {
     e.status = status;
     res.failure = why;
-    const bool usable = sy::is_usable(status);
-    e.multistart.feasible_starts = usable ? 1 : 0;
-    e.multistart.best_start = usable ? 0 : -1;
-    e.multistart.distinct_minima = usable ? 1 : 0;
-    if (!usable) {  // an unusable entry carries no trajectory
+    if (!sy::is_usable(status)) {  // an unusable entry carries no trajectory
       e.approach = {};
       e.tracking = {};
       e.rigidization = {};
     }
-    e.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-    say(usable ? std::string("entry: ") + sy::to_string(status)
-               : std::string("entry: ") + sy::to_string(status) + ": " + why);
     return res;
   };
 
   // Approach.
-  ApproachProblem approach(sc, models, omega_T0);
-  res.approach = solve(approach, approach.initial_guess(), ps, opt.log_prefix.empty() ? "" : opt.log_prefix + "approach.log");
+  res.approach = solve(approach, x0, ps, log_prefix.empty() ? "" : log_prefix + "approach.log");
   const SolveStats& as = res.approach.stats;
   say(describe("approach", as));
   e.approach_stats = entry_stats(as);
@@ -243,7 +238,7 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
 
   // Rigidization, from the state at the grasp.
   RigidizationProblem rigid(sc, models, rigidization_start(tr.final_state));
-  res.rigidization = solve(rigid, rigid.initial_guess(), ps, opt.log_prefix.empty() ? "" : opt.log_prefix + "rigidization.log");
+  res.rigidization = solve(rigid, rigid.initial_guess(), ps, log_prefix.empty() ? "" : log_prefix + "rigidization.log");
   const SolveStats& rsx = res.rigidization.stats;
   say(describe("rigidization", rsx));
   e.rigidization_stats = entry_stats(rsx);
@@ -262,6 +257,57 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
   e.rigidization = rigid.plan(res.rigidization.x);
   if (status == sy::EntryStatus::Optimal) status = rstatus;
   return finish(status, "");
+}
+
+}  // namespace
+
+PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
+                      std::int64_t grid_index, const PlanOptions& opt) {
+  if (!omega_T0.allFinite()) throw Error("plan: tumble key must be finite", ErrorKind::Usage);
+  if (sc.planner.starts < 1)
+    throw Error("plan: planner.starts = " + std::to_string(sc.planner.starts) + ", expected >= 1", ErrorKind::Usage);
+  const auto t_start = std::chrono::steady_clock::now();
+  auto say = [&](const std::string& line) {
+    if (opt.progress) opt.progress(line);
+  };
+  ApproachProblem approach(sc, models, omega_T0);
+  const std::vector<Eigen::VectorXd> guesses = approach.initial_guesses(sc.planner.starts);
+  const int n_starts = static_cast<int>(guesses.size());
+  // Starts in order until one gives a usable entry; without one, the first start's record stands,
+  // its failure extended by the others'.
+  PlanResult res;
+  std::int32_t iterations = 0;
+  std::string failures;
+  int used = -1;
+  for (int k = 0; k < n_starts; ++k) {
+    if (n_starts > 1) say("start " + std::to_string(k + 1) + " of " + std::to_string(n_starts));
+    const std::string prefix =
+        opt.log_prefix.empty() || k == 0 ? opt.log_prefix : opt.log_prefix + "start" + std::to_string(k) + ".";
+    PlanResult r = plan_from(sc, models, omega_T0, grid_index, opt, approach, guesses[static_cast<size_t>(k)], prefix);
+    iterations += r.entry.solver_iterations;
+    const bool usable = sy::is_usable(r.entry.status);
+    if (!usable) {
+      if (n_starts > 1) failures += (failures.empty() ? "" : "; ") + ("start " + std::to_string(k + 1) + ": " + r.failure);
+      else failures = r.failure;
+      if (n_starts > 1) say("start " + std::to_string(k + 1) + ": " + r.failure);
+    }
+    if (k == 0 || usable) res = std::move(r);
+    if (usable) {
+      used = k;
+      break;
+    }
+  }
+  sy::Entry& e = res.entry;
+  e.solver_iterations = iterations;
+  e.multistart.starts = used >= 0 ? used + 1 : n_starts;
+  e.multistart.feasible_starts = used >= 0 ? 1 : 0;
+  e.multistart.best_start = used;
+  e.multistart.distinct_minima = used >= 0 ? 1 : 0;
+  if (used < 0) res.failure = failures;
+  e.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  say(used >= 0 ? std::string("entry: ") + sy::to_string(e.status) + (n_starts > 1 ? " (start " + std::to_string(used + 1) + " of " + std::to_string(n_starts) + ")" : "")
+                : std::string("entry: ") + sy::to_string(e.status) + ": " + res.failure);
+  return res;
 }
 
 }  // namespace tumblegrasp::planner

@@ -169,6 +169,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
     PlannerSettings& ps = s.planner;
     constexpr double deg = M_PI / 180.0;
     ps.seed = pl["seed"].as<std::uint64_t>();
+    if (pl["starts"]) ps.starts = pl["starts"].as<int>();
     auto phase = [](const YAML::Node& n) {
       PhaseSettings p{n["free_parameters"].as<int>(), n["via_points"].as<int>(), n["integration_steps"].as<int>()};
       if (n["acceleration_weight"]) p.acceleration_weight = n["acceleration_weight"].as<double>();

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <vector>
 
 #include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
@@ -107,6 +108,14 @@ class Tracker {
       : sc_(sc), m_(m), o_(o), d_(m.chaser), n_(m.chaser.n_joints), q_pref_(q_pref), c0_(c0) {
     Y_.resize(n_, 6);
     z_.resize(n_);
+    // The saturation keeps the planner's limits (the rigidization NLP starts from the grasp state
+    // and holds them from its first via point).
+    const PlannerSettings& ps = sc.planner;
+    q_lo_ = m.chaser.q_min.array() + ps.position_margin;
+    q_hi_ = m.chaser.q_max.array() - ps.position_margin;
+    qd_max_ = m.chaser.qd_max * ps.velocity_fraction;
+    lo_.resize(n_);
+    hi_.resize(n_);
   }
 
   // The law of the homing piece (homing = true) or of the dwell piece after it.
@@ -155,18 +164,12 @@ class Tracker {
     Y_ = J.transpose();
     d_.M_hat_llt.solveInPlace(Y_);
     Mat6 A = J * Y_;
-    const Mat6 JJt = J * J.transpose();
-    Eigen::SelfAdjointEigenSolver<Mat6> eig(JJt, Eigen::EigenvaluesOnly);
-    out.sigma_min = std::sqrt(std::max(0.0, eig.eigenvalues()(0)));
-    if (out.sigma_min < o_.singular_threshold) {
-      const double r = out.sigma_min / o_.singular_threshold;
-      const double m_bar = d_.M_hat.trace() / n_;
-      A.diagonal().array() += o_.max_damping * o_.max_damping * (1.0 - r * r) / m_bar;
-    }
+    out.sigma_min = damp(J, d_.M_hat, A);
     const Eigen::LDLT<Mat6> A_ldlt(A);
     z_ = o_.nullspace_gain * (q_pref_ - q);
     const Vec6 Jz = J * z_;
     out.qd = Y_ * A_ldlt.solve(u_B - Jz) + z_;  // J^# u + (1 - J^# J) z
+    if (o_.saturate_limits) saturate(q, u_B, out.qd);
 
     Vec6 tw;
     dynamics::base_twist_from_momentum(model, d_, Vec6::Zero(), out.qd, tw);
@@ -177,6 +180,62 @@ class Tracker {
     out.ee_twist.head<3>() = R * e_B.head<3>();
     out.ee_twist.tail<3>() = R * e_B.tail<3>();
     return out.qd.allFinite() && out.H_IB.p.allFinite() && out.w_B.allFinite();
+  }
+
+  // Damps A = J W^-1 J^T near a kinematic singularity of J (see eval); returns J's sigma_min.
+  template <typename JacobianT, typename WeightT>
+  double damp(const JacobianT& J, const WeightT& W, Mat6& A) const {
+    const Mat6 JJt = J * J.transpose();
+    Eigen::SelfAdjointEigenSolver<Mat6> eig(JJt, Eigen::EigenvaluesOnly);
+    const double sigma_min = std::sqrt(std::max(0.0, eig.eigenvalues()(0)));
+    if (sigma_min < o_.singular_threshold) {
+      const double r = sigma_min / o_.singular_threshold;
+      const double m_bar = W.trace() / static_cast<double>(W.rows());
+      A.diagonal().array() += o_.max_damping * o_.max_damping * (1.0 - r * r) / m_bar;
+    }
+    return sigma_min;
+  }
+
+  // Saturation in the null space (header): while some free joint's rate leaves its bounds and more
+  // free joints remain than the task has rows, the worst one is fixed on the bound it leaves and the
+  // least-energy problem min (qd - z)^T M^ (qd - z) s.t. J qd = u is solved again over the others.
+  void saturate(const Eigen::VectorXd& q, const Vec6& u_B, Eigen::VectorXd& qd) {
+    const auto& J = d_.J_g;
+    for (int j = 0; j < n_; ++j) {
+      lo_[j] = std::clamp(o_.limit_gain * (q_lo_[j] - q[j]), -qd_max_[j], qd_max_[j]);
+      hi_[j] = std::clamp(o_.limit_gain * (q_hi_[j] - q[j]), -qd_max_[j], qd_max_[j]);
+    }
+    std::vector<int> F(static_cast<size_t>(n_)), S;
+    for (int j = 0; j < n_; ++j) F[static_cast<size_t>(j)] = j;
+    while (static_cast<int>(F.size()) > 6) {
+      size_t worst = F.size();
+      double excess = 0.0;
+      for (size_t i = 0; i < F.size(); ++i) {
+        const int j = F[i];
+        const double e = std::max(qd[j] - hi_[j], lo_[j] - qd[j]);
+        if (e > excess) {
+          excess = e;
+          worst = i;
+        }
+      }
+      if (worst == F.size()) return;
+      const int js = F[worst];
+      qd[js] = std::clamp(qd[js], lo_[js], hi_[js]);
+      S.push_back(js);
+      F.erase(F.begin() + static_cast<std::ptrdiff_t>(worst));
+      // Optimality: M_FF e_F + M_FS e_S + J_F^T lambda = 0 with e = qd - z, and J_F qd_F = u - J_S qd_S.
+      const Eigen::MatrixXd M_FF = d_.M_hat(F, F);
+      const Eigen::LLT<Eigen::MatrixXd> llt(M_FF);
+      const Eigen::MatrixXd J_F = J(Eigen::all, F);
+      const Eigen::VectorXd e_S = qd(S) - z_(S);
+      const Eigen::VectorXd e0 = -llt.solve(d_.M_hat(F, S) * e_S);
+      const Eigen::MatrixXd Y_F = llt.solve(J_F.transpose());
+      Mat6 A_F = J_F * Y_F;
+      damp(J_F, M_FF, A_F);
+      const Eigen::VectorXd base = z_(F) + e0;
+      const Vec6 rhs = u_B - J(Eigen::all, S) * qd(S) - J_F * base;
+      qd(F) = base + Y_F * Eigen::LDLT<Mat6>(A_F).solve(rhs);
+    }
   }
 
   // Joint torques of the free-floating motion at zero momentum: the base acceleration is the one
@@ -207,6 +266,8 @@ class Tracker {
   Eigen::Vector3d c0_;
   Eigen::Matrix<double, Eigen::Dynamic, 6> Y_;
   Eigen::VectorXd z_;
+  Eigen::VectorXd q_lo_, q_hi_, qd_max_;  // saturation bounds (planner limits)
+  Eigen::VectorXd lo_, hi_;               // rate bounds at the current q
 };
 
 void validate(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& omega_T0,
@@ -259,6 +320,8 @@ void validate(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d
           "options.singular_threshold = " + num(o.singular_threshold) + ", expected finite and >= 0");
   require(std::isfinite(o.max_damping) && o.max_damping >= 0.0,
           "options.max_damping = " + num(o.max_damping) + ", expected finite and >= 0");
+  require(std::isfinite(o.limit_gain) && o.limit_gain > 0.0,
+          "options.limit_gain = " + num(o.limit_gain) + " 1/s, expected finite and > 0");
 }
 
 // d/dt of the rows of `f` at the (possibly non-uniform) times `t`, within one smooth piece

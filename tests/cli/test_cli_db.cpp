@@ -327,8 +327,8 @@ TEST_F(Cli, ExportJsonPosesObeyTheDynamics) {
     const dynamics::SE3 E = pose(s[k]["ee_pose"]), T = pose(s[k]["target_pose"]);
     const Eigen::Matrix3d R_TE = T.R.transpose() * E.R;
     EXPECT_NEAR(c["pitch"].get<double>(), std::asin(-R_TE(2, 0)), 1e-9) << k;
-    const Eigen::Vector3d r = E.R.transpose() * (T.p - E.p);
-    EXPECT_NEAR(c["depth"].get<double>(), r.z(), 1e-9) << k;
+    const Eigen::Vector3d r_E = E.R.transpose() * (T.p - E.p);
+    EXPECT_NEAR(c["depth"].get<double>(), r_E.z(), 1e-9) << k;
     const double t = s[k]["t"].get<double>();
     if (t > e.phases.t_f2) {
       after_grasp = std::max({after_grasp, std::abs(c["pixel_vx"].get<double>()), std::abs(c["pixel_vy"].get<double>())});
@@ -342,7 +342,7 @@ TEST_F(Cli, ExportJsonPosesObeyTheDynamics) {
     const dynamics::SE3 Tm = pose(s[k - 1]["target_pose"]), Tp = pose(s[k + 1]["target_pose"]);
     const Eigen::Vector3d v_rel = (Ep.R.transpose() * (Tp.p - Ep.p) - Em.R.transpose() * (Tm.p - Em.p)) * rate / 2;
     const Eigen::Vector2d pix(c["pixel_vx"].get<double>(), c["pixel_vy"].get<double>());
-    worst_pix = std::max(worst_pix, (pix - v_rel.head<2>() / r.z()).norm());
+    worst_pix = std::max(worst_pix, (pix - v_rel.head<2>() / r_E.z()).norm());
     pix_scale = std::max(pix_scale, pix.norm());
   }
   std::printf("EE twist vs differences: v %.3g, w %.3g of %.3g; pixel velocity %.3g of %.3g\n", worst_v, worst_w,

@@ -3,6 +3,8 @@
 // rates up to the scenario's maximum, propagated with the torque-free Target dynamics.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "tumblegrasp/dynamics/dynamics.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 
@@ -19,10 +21,16 @@ TEST(DefaultModels, GraspPointReachableForEveryTumbleAxis) {
   const int shoulder_body = m.chaser.joint_id("iiwa_joint_2") + 1;
   ASSERT_GT(shoulder_body, 0);
   const Eigen::Vector3d shoulder = data.body_pose[shoulder_body].p;
+  // The arm's reach: shoulder to E with the arm stretched (q = 0 puts every link on one line).
+  Data straight(m.chaser);
+  forward_kinematics(m.chaser, straight, sc.H_IB0, Eigen::VectorXd::Zero(m.chaser.n_joints));
+  const double reach = (straight.frame_pose[static_cast<size_t>(m.end_effector_frame)].p -
+                        straight.body_pose[shoulder_body].p).norm();
   const double t_end = sc.t_approach + sc.t_tracking;
   const int n_axes = 500;
   double d_min = 1e9, d_max = 0.0;
   for (double rate : {0.0, 0.5 * sc.max_tumble_rate, sc.max_tumble_rate}) {
+    double rate_min = 1e9, rate_max = 0.0;
     for (int k = 0; k < n_axes; ++k) {
       // Fibonacci sphere: evenly spread axes.
       const double z = 1.0 - 2.0 * (k + 0.5) / n_axes, r = std::sqrt(1.0 - z * z);
@@ -39,13 +47,20 @@ TEST(DefaultModels, GraspPointReachableForEveryTumbleAxis) {
         const Eigen::Vector3d pre = H_IG.p - 0.10 * H_IG.R.col(2);
         for (const Eigen::Vector3d& p : {H_IG.p, pre}) {
           const double d = (p - shoulder).norm();
-          d_min = std::min(d_min, d);
-          d_max = std::max(d_max, d);
+          rate_min = std::min(rate_min, d);
+          rate_max = std::max(rate_max, d);
           ASSERT_GE(d, 0.45) << "rate " << rate << " axis " << s.omega_T.transpose() << " t " << t;
-          ASSERT_LE(d, 1.0) << "rate " << rate << " axis " << s.omega_T.transpose() << " t " << t;
+          // Necessary, not sufficient: near -y of T at 2 deg/s G comes within 0.025 m of the
+          // stretched reach (models/README.md, "Reachability").
+          ASSERT_LE(d, reach) << "rate " << rate << " axis " << s.omega_T.transpose() << " t " << t
+                              << " (reach " << reach << " m)";
         }
       }
     }
+    std::printf("rate %.1f deg/s: shoulder distance of G and the pre-grasp point in [%.4f, %.4f] m (reach %.4f m)\n",
+                rate * 180.0 / M_PI, rate_min, rate_max, reach);
+    d_min = std::min(d_min, rate_min);
+    d_max = std::max(d_max, rate_max);
   }
   RecordProperty("shoulder_distance_min_m", std::to_string(d_min));
   RecordProperty("shoulder_distance_max_m", std::to_string(d_max));

@@ -3,8 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <string>
+#include <vector>
 
+#include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
+#include "tumblegrasp/planner/camera.hpp"
 #include "tumblegrasp/planner/solve.hpp"
 #include "fixture.hpp"
 
@@ -13,6 +17,33 @@ namespace {
 
 using test::Fixture;
 using test::fixture;
+
+// The starts: the first is the deterministic initial guess, the others end at distinct IK solutions
+// of the pre-grasp pose, all start at q_in.
+TEST(Approach, InitialGuessesAreDistinctIkSolutions) {
+  Fixture& s = fixture();
+  const Eigen::Vector3d key(0.0, 2.0 * M_PI / 180.0, 0.0);
+  ApproachProblem p(s.sc, s.models, key);
+  const std::vector<Eigen::VectorXd> g = p.initial_guesses(4);
+  ASSERT_EQ(g.size(), 4u);
+  EXPECT_TRUE(g.front() == p.initial_guess());
+  EXPECT_EQ(p.initial_guesses(1).size(), 1u);
+  const int n = s.models.chaser.n_joints;
+  dynamics::Data d(s.models.chaser);
+  const dynamics::SE3 P = p.pregrasp_pose(p.duration());
+  for (size_t i = 0; i < g.size(); ++i) {
+    const Eigen::MatrixXd C = p.control_points(g[i]);
+    EXPECT_LT((C.col(0) - s.sc.q_init).norm(), 1e-12);
+    const Eigen::VectorXd q_end = C.col(C.cols() - 1);
+    dynamics::forward_kinematics(s.models.chaser, d, s.sc.H_IB0, q_end);
+    EXPECT_LT((d.frame_pose[static_cast<size_t>(s.models.end_effector_frame)].p - P.p).norm(), 1e-6) << i;
+    for (size_t k = 0; k < i; ++k) {
+      const Eigen::MatrixXd Ck = p.control_points(g[k]);
+      EXPECT_GT((Ck.col(Ck.cols() - 1) - q_end).norm(), 0.1) << i << " vs " << k;
+    }
+    EXPECT_EQ(q_end.size(), n);
+  }
+}
 
 TEST(Approach, DerivativesMatchFiniteDifferences) {
   Fixture& s = fixture();
@@ -24,12 +55,25 @@ TEST(Approach, DerivativesMatchFiniteDifferences) {
     ApproachProblem p(s.sc, s.models, w);
     const Eigen::VectorXd x0 = p.initial_guess();
     std::normal_distribution<double> nd(0.0, 0.05);
+    // Points where every camera depth is at least kMinDepth: nearer the lens the differences of the
+    // pixel velocities v / z straddle their pole at z = 0 and stop being an oracle.
+    std::vector<int> depth_rows;
+    for (int r = 0; r < p.num_constraints(); ++r)
+      if (p.constraint_names()[static_cast<size_t>(r)].find(".depth") != std::string::npos) depth_rows.push_back(r);
+    ASSERT_FALSE(depth_rows.empty());
     for (int trial = 0; trial < 2; ++trial) {
-      Eigen::VectorXd x = x0;
-      for (Eigen::Index i = 0; i < x.size(); ++i) x[i] += nd(rng);
+      Eigen::VectorXd x;
       double f;
       Eigen::VectorXd g, grad, jac;
-      p.evaluate(x, true, f, g, &grad, &jac);
+      for (int draw = 0;; ++draw) {
+        ASSERT_LT(draw, 100) << "no random point with every camera depth >= kMinDepth";
+        x = x0;
+        for (Eigen::Index i = 0; i < x.size(); ++i) x[i] += nd(rng);
+        p.evaluate(x, true, f, g, &grad, &jac);
+        bool deep = true;
+        for (int r : depth_rows) deep = deep && g[r] >= kMinDepth;
+        if (deep) break;
+      }
       const auto& st = p.jacobian_structure();
       Eigen::MatrixXd J = Eigen::MatrixXd::Zero(p.num_constraints(), p.num_variables());
       for (size_t k = 0; k < st.rows.size(); ++k) J(st.rows[k], st.cols[k]) = jac[static_cast<Eigen::Index>(k)];

@@ -1,13 +1,14 @@
-// The default scenario planned end to end for the tumble states of the set that the planner
-// solves today (label "slow"): 1 deg/s about x, y, z, (1,1,1) and (1,-2,0.5), 2 deg/s about x, z and
-// (1,-2,0.5) (rest: plan_test.cpp). Each entry must be usable with both NLPs at Solve_Succeeded,
-// constraint violation <= 1e-6, the EE at the pre-grasp pose at t_f1 within 1 mm / 0.1 deg, and
-// every limit holding at 10x the via-point density. The rest of the set is open (README, "Open"):
-// at 2 deg/s about y and about (1,1,1) the wrist centre leaves the arm's reach during tracking
-// (scripts/wrist_reach.py).
+// The default scenario planned end to end for the set of tumble states (label "slow"):
+// 1 and 2 deg/s about x, y, z of T and about (1,1,1) and (1,-2,0.5) (rest: plan_test.cpp). Each
+// entry must be usable with both NLPs at Solve_Succeeded, constraint violation <= 1e-6, the EE at
+// the pre-grasp pose at t_f1 within 1 mm / 0.1 deg, every limit holding at 10x the via-point
+// density, and tracking within the URDF limits; the multi-start record must name the start stored
+// (2 deg/s about (1,-2,0.5) needs the second: the first approach ends where tracking drives joint 3
+// past its velocity limit).
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <ostream>
 
 #include "fixture.hpp"
 #include "tumblegrasp/planner/approach.hpp"
@@ -23,6 +24,8 @@ struct Case {
 };
 
 std::string case_name(const testing::TestParamInfo<Case>& i) { return i.param.name; }
+// Names the parameter in gtest's and ctest's listings instead of its bytes.
+void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
 
 class PlanKeys : public testing::TestWithParam<Case> {};
 
@@ -47,6 +50,12 @@ TEST_P(PlanKeys, EntryIsUsableMeetsThePreGraspPoseAndKeepsEveryLimit) {
   EXPECT_LE(r.approach_recheck.max_violation, kRecheckTolerance) << r.approach_recheck.worst;
   EXPECT_LE(r.rigidization_recheck.max_violation, kRecheckTolerance) << r.rigidization_recheck.worst;
   EXPECT_EQ(r.tracking.status, TrackingStatus::Ok);
+  const synthesizer::MultiStartStats& ms = r.entry.multistart;
+  EXPECT_EQ(ms.feasible_starts, 1);
+  EXPECT_GE(ms.best_start, 0);
+  EXPECT_EQ(ms.starts, ms.best_start + 1);
+  EXPECT_LE(ms.starts, f.sc.planner.starts);
+  std::cout << c.name << ": stored start " << ms.best_start + 1 << " of " << f.sc.planner.starts << "\n";
 }
 
 const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
@@ -54,8 +63,8 @@ const Eigen::Vector3d S1(1, 1, 1), S2(1, -2, 0.5);
 
 INSTANTIATE_TEST_SUITE_P(DefaultScenario, PlanKeys,
                          testing::Values(Case{"x1", 1, X}, Case{"y1", 1, Y}, Case{"z1", 1, Z}, Case{"skew1_1", 1, S1},
-                                         Case{"skew2_1", 1, S2}, Case{"x2", 2, X}, Case{"z2", 2, Z},
-                                         Case{"skew2_2", 2, S2}),
+                                         Case{"skew2_1", 1, S2}, Case{"x2", 2, X}, Case{"y2", 2, Y}, Case{"z2", 2, Z},
+                                         Case{"skew1_2", 2, S1}, Case{"skew2_2", 2, S2}),
                          case_name);
 
 }  // namespace

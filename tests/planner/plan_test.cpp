@@ -68,8 +68,7 @@ void resimulate(const ScenarioModels& m, const Scenario& sc, const synthesizer::
   ee = d.frame_pose[static_cast<size_t>(m.end_effector_frame)];
 }
 
-// At rest (the key whose rigidization converges within max_iter today; tumbling keys stall in the
-// rigidization's flat valley of constant-power minimizers, see the README).
+// At rest (the tumbling keys: plan_keys_test.cpp).
 TEST(Plan, AtRestIsUsableReproducibleAndReplays) {
   const auto& f = fixture();
   const Eigen::Vector3d key = Eigen::Vector3d::Zero();
@@ -124,6 +123,7 @@ TEST(Plan, ContradictoryLimitsGiveAnUnusableEntry) {
   Scenario sc = f.sc;
   sc.planner.velocity_fraction = 1e-4;  // 1.7e-4 rad/s: the arm cannot reach the pre-grasp pose in 15 s
   sc.planner.max_iter = 60;
+  sc.planner.starts = 1;
   const PlanResult r = plan_entry(sc, f.models, Eigen::Vector3d::Zero(), 0);
   EXPECT_FALSE(synthesizer::is_usable(r.entry.status));
   EXPECT_FALSE(r.failure.empty());
@@ -137,7 +137,13 @@ TEST(Plan, UnreachableTargetGivesAnInfeasibleEntry) {
   Scenario sc = f.sc;
   sc.H_IT0.p.x() += 1.5;  // G 2.1 m from the shoulder: the arm (with the gripper) reaches 1.05 m
   sc.planner.max_iter = 40;  // Ipopt does not prove infeasibility here; it stops with the pose error left
+  sc.planner.starts = 2;     // both fail: the entry keeps the first start's record and lists both reasons
   const PlanResult r = plan_entry(sc, f.models, Eigen::Vector3d::Zero(), 0);
+  EXPECT_EQ(r.entry.multistart.starts, 2);
+  EXPECT_EQ(r.entry.multistart.feasible_starts, 0);
+  EXPECT_EQ(r.entry.multistart.best_start, -1);
+  EXPECT_NE(r.failure.find("start 1: approach"), std::string::npos) << r.failure;
+  EXPECT_NE(r.failure.find("start 2: approach"), std::string::npos) << r.failure;
   std::cout << "unreachable: " << synthesizer::to_string(r.entry.status) << " after "
             << r.approach.stats.iterations << " iterations, " << r.failure << "\n";
   EXPECT_FALSE(synthesizer::is_usable(r.entry.status));

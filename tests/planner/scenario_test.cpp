@@ -69,6 +69,7 @@ TEST_F(ScenarioTest, DefaultFileAndEmbeddedDefaultAgree) {
   EXPECT_DOUBLE_EQ(file.t_tracking, 3.5);
   EXPECT_DOUBLE_EQ(file.t_rigidization, 5.0);
   EXPECT_NEAR(file.max_tumble_rate, 2.0 * M_PI / 180.0, 1e-15);
+  EXPECT_EQ(file.planner.starts, 4);
 }
 
 TEST_F(ScenarioTest, BundleRoundTripAndSignature) {
@@ -92,6 +93,8 @@ TEST_F(ScenarioTest, SchemaViolationsNameTheField) {
   expect_error(text + "\nunexpected_field: 1\n", {"test_scenario.yaml", "unexpected_field"});
   expect_error(replace(text, "schema_version: 1", "schema_version: 2"), {"schema_version"});
   expect_error(replace(text, "grasp_frame: grasp", "grasp_frame_typo: grasp"), {"target"});
+  expect_error(replace(text, "starts: 4", "starts: 0"), {"test_scenario.yaml", "planner.starts"});
+  expect_error(replace(text, "starts: 4", "starts: 26"), {"planner.starts"});
 }
 
 TEST_F(ScenarioTest, SemanticErrorsNameTheField) {

@@ -100,7 +100,8 @@ Case rest_start(const Scenario& sc, const ScenarioModels& models, const Eigen::V
   const Vec6 e = pose_error(models, d, sc.H_IB0, q, P);
   EXPECT_LT(e.head<3>().norm(), 1e-12) << "IK start is not at the pre-grasp pose";
   EXPECT_LT(e.tail<3>().norm(), 1e-12);
-  EXPECT_GT(limit_margin(model, q), 10 * kDeg) << "IK start too close to a joint limit: " << q.transpose();
+  // 3 deg: at the pre-grasp pose at rest the elbow (joint 4) bends about 116 deg of its 120.
+  EXPECT_GT(limit_margin(model, q), 3 * kDeg) << "IK start too close to a joint limit: " << q.transpose();
   return c;
 }
 
@@ -451,15 +452,66 @@ TEST(Tracking, RespectsLimitsAndReportsViolations) {
   EXPECT_EQ(rp.status, TrackingStatus::LimitViolated);
   EXPECT_EQ(rp.first_violation.kind, LimitKind::Position);
   EXPECT_DOUBLE_EQ(rp.first_violation.time, sc.t_approach);
-  // With nominal_limits the same motions are held to the URDF limits only: both pass, and the
-  // joint trajectory is the one of the planner-limit run (the option changes the check, not the law).
-  TrackingOptions nominal;
+  // With nominal_limits the same motion is held to the URDF limits only, which it keeps: the option
+  // changes the check, not the law.
+  // Without saturation, so that the absurd margin does not shape the motion.
+  TrackingOptions planner_check, nominal;
+  planner_check.saturate_limits = false;
+  nominal.saturate_limits = false;
   nominal.nominal_limits = true;
-  sc.planner.velocity_fraction = 1e-4;
+  const TrackingResult rf = track(sc, f.models, key, c.start, c.q_pref, planner_check);
+  EXPECT_EQ(rf.status, TrackingStatus::LimitViolated);
   const TrackingResult rn = track(sc, f.models, key, c.start, c.q_pref, nominal);
   EXPECT_EQ(rn.status, TrackingStatus::Ok) << to_string(rn.first_violation.kind) << " " << rn.first_violation.joint_name;
   EXPECT_EQ(rn.max_violation, 0.0);
-  EXPECT_EQ(rn.q, rp.q);
+  EXPECT_TRUE(rn.q == rf.q) << "nominal_limits changed the joint trajectory";
+}
+
+// Saturation in the null space: a position limit of joint 1 that the unsaturated law crosses during
+// tracking (but the start keeps) is kept by the saturated law, which still realizes the task, with
+// joint 1 riding its bound. (Joint 1, the shoulder yaw, can be replaced by the elbow's self-motion;
+// a joint the task needs, such as the wrist roll near a straight wrist, cannot.)
+TEST(Tracking, SaturationKeepsTheLimitsAndTheTask) {
+  Fixture& f = fixture();
+  const Eigen::Vector3d key(2 * kDeg, 0, 0);
+  const Case c = rest_start(f.sc, f.models, key);
+  TrackingOptions free_law;
+  free_law.saturate_limits = false;
+  const TrackingResult r0 = track(f.sc, f.models, key, c.start, c.q_pref, free_law);
+  ASSERT_EQ(r0.status, TrackingStatus::Ok);
+  const int j = 0;
+  const double q_start = r0.q(j, 0), q_hi = r0.q.row(j).maxCoeff(), q_lo = r0.q.row(j).minCoeff();
+  const bool up = q_hi - q_start > q_start - q_lo;
+  const double excursion = up ? q_hi - q_start : q_start - q_lo;
+  ASSERT_GT(excursion, 0.05) << "joint 1 hardly moves: nothing to saturate";
+  // The planner bound (URDF limit less the margin) halfway through joint 1's excursion.
+  ScenarioModels models = f.models;
+  const double margin = f.sc.planner.position_margin;
+  const double bound = q_start + (up ? 0.5 : -0.5) * excursion;
+  if (up) models.chaser.q_max[j] = bound + margin;
+  else models.chaser.q_min[j] = bound - margin;
+  const TrackingResult r1 = track(f.sc, models, key, c.start, c.q_pref, free_law);
+  EXPECT_EQ(r1.status, TrackingStatus::LimitViolated);
+  EXPECT_EQ(r1.first_violation.kind, LimitKind::Position);
+  EXPECT_EQ(r1.first_violation.joint, j);
+  const TrackingResult r2 = track(f.sc, models, key, c.start, c.q_pref);
+  EXPECT_EQ(r2.status, TrackingStatus::Ok) << to_string(r2.first_violation.kind) << " limit of "
+                                           << r2.first_violation.joint_name << " at t = " << r2.first_violation.time;
+  double closest = 1e9;
+  for (Eigen::Index i = 0; i < r2.times.size(); ++i) closest = std::min(closest, up ? bound - r2.q(j, i) : r2.q(j, i) - bound);
+  EXPECT_GE(closest, 0.0);
+  EXPECT_LT(closest, 1e-3) << "the saturated joint should ride its bound";
+  // The task holds as without saturation (the error left by the start decays within 0.5 s).
+  double worst = 0.0, worst_free = 0.0;
+  for (Eigen::Index i = 0; i < r2.times.size(); ++i)
+    if (r2.times[i] >= f.sc.t_approach + 0.5) {
+      worst = std::max(worst, r2.position_error[i]);
+      worst_free = std::max(worst_free, r0.position_error[i]);
+    }
+  EXPECT_LT(worst, 1e-6);
+  std::printf("joint 1 bound halfway through its unsaturated excursion of %.4f rad: saturated it stays %.2e rad "
+              "inside; task error %.2e m (unsaturated %.2e m)\n",
+              excursion, closest, worst, worst_free);
 }
 
 // The RKMK4 integration converges at 4th order: halving the step divides the change of the final
@@ -526,6 +578,16 @@ TEST(Tracking, RejectsBadInput) {
   sc = f.sc;
   sc.t_tracking = -1.0;
   expect_error(sc, key, c.start, c.q_pref, "t_tracking");
+  for (double gain : {0.0, nan}) {
+    TrackingOptions o;
+    o.limit_gain = gain;
+    try {
+      (void)track(f.sc, f.models, key, c.start, c.q_pref, o);
+      ADD_FAILURE() << "no Error for limit_gain " << gain;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("options.limit_gain"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Tracking, Deterministic) {

@@ -82,6 +82,10 @@ class ApproachProblem {
   /// drawn from planner.seed, keeping the converged solution nearest q_in; then a smooth
   /// zero-start-velocity blend from q_in sampled at the control points' Greville abscissae.
   Eigen::VectorXd initial_guess() const;
+  /// Up to `count` initial guesses, the first being initial_guess(): the same blend towards each
+  /// distinct converged IK solution (more than 0.1 rad apart), nearest q_in first. Fewer when the
+  /// IK finds fewer.
+  std::vector<Eigen::VectorXd> initial_guesses(int count) const;
 
   /// Control points (n x N) of the approach spline for x (c_0 = c_1 = q_in).
   Eigen::MatrixXd control_points(const Eigen::VectorXd& x) const;

@@ -12,6 +12,12 @@
 ///    evaluation error) or a converged point whose violation exceeds kMaxViolation.
 /// Later phases are not run after a failed one; an unusable entry carries no trajectory.
 ///
+/// Starts: with planner.starts = N > 1 the three phases run from ApproachProblem::initial_guesses(N)
+/// in order until one start gives a usable entry (a fallback, not a global search: the first usable
+/// start wins, not the cheapest). The entry's multistart record says how many were tried and which
+/// one was stored; its solver_iterations and wall time cover all of them. Without a usable start the
+/// first start's record is kept and `failure` lists every start's reason.
+///
 /// Re-check: the approach and rigidization trajectories are evaluated again at 10x the via-point
 /// density (plus the end points) and every limit must hold there within kRecheckTolerance: the
 /// URDF's joint position, velocity and torque limits, and in the approach the FOV band, the depth

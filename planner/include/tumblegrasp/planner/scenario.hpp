@@ -42,6 +42,10 @@ enum class HessianMode {
 /// Everything the planner needs beyond the models (schema section `planner`).
 struct PlannerSettings {
   std::uint64_t seed = 1;
+  /// Initial guesses tried per tumble state (ApproachProblem::initial_guesses order) until one gives
+  /// a usable entry: the lowest-cost approach can end where the tracking law meets a joint limit
+  /// that another branch of the IK avoids.
+  int starts = 1;
   PhaseSettings approach, rigidization;
   double pregrasp_standoff = 0.10;   ///< m, behind G along -z_G at t_f1
   double homing_duration = 2.0;      ///< s, constant-velocity homing at the start of tracking

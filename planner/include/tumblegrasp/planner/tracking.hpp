@@ -21,6 +21,17 @@
 /// Near a kinematic singularity (smallest singular value of J_g below
 /// TrackingOptions::singular_threshold) it is damped.
 ///
+/// Joint limits (saturation in the null space, after Flacco, De Luca and Khatib, "Motion control of
+/// redundant robots under joint constraints: saturation in the null space", ICRA 2012, without task
+/// scaling): each joint's rate is bounded by its velocity limit and, near a position limit, by
+/// limit_gain times its distance to it, both the planner's (planner.position_margin and
+/// velocity_fraction applied). While a joint's rate leaves its bounds and more joints are free than
+/// the task's 6 rows, the worst joint is fixed on its bound and the same least-energy problem,
+/// min (qd - z)^T M^ (qd - z) subject to J_g qd = u with z = k_n (q_pref - q), is solved over the rest.
+/// The law is continuous where a joint saturates (its optimal rate is then the bound itself) and
+/// realizes the task exactly as long as the remaining joints can; with the redundancy used up, the
+/// remaining excess is left to the limit check and reported.
+///
 /// Integration: before the grasp the momentum is zero, so the base twist is M_b^-1 (0 - M_bm qd)
 /// (base_twist_from_momentum) and the system CoM stays where it is at t_f1. The state is
 /// (R_IB, q) in SO(3) x R^n; the base position follows algebraically, p_B = c_0 - R_IB c_B(q) (exact
@@ -70,6 +81,12 @@ struct TrackingOptions {
   double nullspace_gain = 1.0;       ///< k_n (1/s)
   double singular_threshold = 0.02;  ///< sigma_min of J_g below which damping starts
   double max_damping = 0.02;         ///< lambda at sigma_min = 0 (units of J_g's singular values)
+  /// Saturation in the null space (header). limit_gain 10 1/s: a joint approaches a position bound
+  /// no faster than exponentially with a 0.1 s time constant, so within the 0.01 s steps (gain x step
+  /// = 0.1) no RK4 stage carries it past the bound; the bound binds only within qd_max / 10 of it
+  /// (0.12-0.21 rad with 0.9 of the iiwa's velocity limits).
+  bool saturate_limits = true;
+  double limit_gain = 10.0;          ///< 1/s
   /// Which joint limits the status checks: false = the planner's (URDF with planner.position_margin
   /// and velocity_fraction applied), true = the URDF's nominal limits (what plan_entry holds the
   /// unoptimized tracking law to, as its re-checks do).
