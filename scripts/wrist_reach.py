@@ -12,7 +12,7 @@ singularity, so a key whose wrist leaves about [0.42, 0.78] m is out of reach wi
 
 Usage: scripts/wrist_reach.py [--position x,y,z] [--pitch-deg P] [--search]
   --position: Target CoM in I at t = 0 (m), default the scenario's 2.0,0,0.8
-  --pitch-deg: R_IT = Ry(P), default the scenario's 70
+  --pitch-deg: R_IT = Ry(P), default the scenario's 55
   --search: instead, over Target positions x in [1.6, 2.3], z in [0.2, 1.0] (0.1 m steps, y = 0) and
             pitches 40..100 deg (10 deg steps), the placements whose wrist range over 60 evenly
             spread tumble axes at 2 deg/s keeps the largest margin inside [0.42, 0.78] m (about 2 min)
@@ -107,7 +107,7 @@ def search(I, p_tg, R_tg):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--position", default="2.0,0,0.8")
-    ap.add_argument("--pitch-deg", type=float, default=70.0)
+    ap.add_argument("--pitch-deg", type=float, default=55.0)
     ap.add_argument("--search", action="store_true")
     a = ap.parse_args()
     if a.search:
