@@ -104,7 +104,8 @@ Command add_plan_one_command(CLI::App& parent) {
   app->add_option("--key", opt->key, "Target body angular velocity at t = 0, w_x,w_y,w_z in rad/s (in T)")->required();
   app->add_option("--db", opt->db, "database file to create or update (a one-node grid at --key)")->required();
   app->add_option("--ipopt-log", opt->ipopt_log,
-                  "write Ipopt's iteration logs to <PREFIX>approach.log and <PREFIX>rigidization.log");
+                  "write Ipopt's iteration logs to <PREFIX>approach.log and <PREFIX>rigidization.log "
+                  "(later starts: <PREFIX>start2.approach.log, ...)");
   app->add_flag("--json", opt->json, "print the summary as one JSON object");
   app->footer("Exit codes: 0 usable entry, 65 infeasible, 70 solver failed (the entry is written in all three "
               "cases), 64 usage, 66 missing input, 74 I/O error, 78 bad configuration.");

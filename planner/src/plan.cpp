@@ -282,7 +282,7 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
   for (int k = 0; k < n_starts; ++k) {
     if (n_starts > 1) say("start " + std::to_string(k + 1) + " of " + std::to_string(n_starts));
     const std::string prefix =
-        opt.log_prefix.empty() || k == 0 ? opt.log_prefix : opt.log_prefix + "start" + std::to_string(k) + ".";
+        opt.log_prefix.empty() || k == 0 ? opt.log_prefix : opt.log_prefix + "start" + std::to_string(k + 1) + ".";
     PlanResult r = plan_from(sc, models, omega_T0, grid_index, opt, approach, guesses[static_cast<size_t>(k)], prefix);
     iterations += r.entry.solver_iterations;
     const bool usable = sy::is_usable(r.entry.status);

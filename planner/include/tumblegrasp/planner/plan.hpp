@@ -47,7 +47,7 @@ struct PlanOptions {
   /// Receives one line per step ("approach: Solve_Succeeded, 35 iterations, ..."); may be empty.
   std::function<void(const std::string&)> progress;
   /// If not empty, Ipopt's iteration logs are written to <log_prefix>approach.log and
-  /// <log_prefix>rigidization.log.
+  /// <log_prefix>rigidization.log (the first start), <log_prefix>start2.approach.log, ... (the others).
   std::string log_prefix;
   /// Spacing of the stored approach reference samples (s).
   double approach_sample_step = 0.1;
