@@ -140,7 +140,7 @@ Recheck recheck_approach(ApproachProblem& p, const Eigen::VectorXd& x, const dyn
 namespace {
 
 // One start: the approach from x0, then tracking and rigidization. Fills everything of the entry
-// except its multi-start record and wall time; `why` is empty when the entry is usable.
+// except its multi-start record and wall time; `failure` is empty when the entry is usable.
 PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
                      std::int64_t grid_index, const PlanOptions& opt, ApproachProblem& approach,
                      const Eigen::VectorXd& x0, const std::string& log_prefix) {
@@ -287,9 +287,9 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
     iterations += r.entry.solver_iterations;
     const bool usable = sy::is_usable(r.entry.status);
     if (!usable) {
-      if (n_starts > 1) failures += (failures.empty() ? "" : "; ") + ("start " + std::to_string(k + 1) + ": " + r.failure);
-      else failures = r.failure;
-      if (n_starts > 1) say("start " + std::to_string(k + 1) + ": " + r.failure);
+      const std::string why = n_starts > 1 ? "start " + std::to_string(k + 1) + ": " + r.failure : r.failure;
+      failures += (failures.empty() ? "" : "; ") + why;
+      if (n_starts > 1) say(why);
     }
     if (k == 0 || usable) res = std::move(r);
     if (usable) {

@@ -91,6 +91,15 @@ void require(bool ok, const std::string& message) {
   if (!ok) throw Error("track: " + message, ErrorKind::Usage);
 }
 
+// Joint position and rate bounds: the URDF's, or the planner's (position margin and velocity
+// fraction applied).
+struct JointBounds {
+  Eigen::VectorXd q_lo, q_hi, qd_max;
+  JointBounds(const dynamics::Model& model, double margin, double velocity_fraction)
+      : q_lo(model.q_min.array() + margin), q_hi(model.q_max.array() - margin),
+        qd_max(model.qd_max * velocity_fraction) {}
+};
+
 // Everything the law computes at one (t, R_IB, q).
 struct Point {
   Eigen::VectorXd qd;
@@ -103,17 +112,12 @@ struct Point {
 
 class Tracker {
  public:
+  // `saturation`: the bounds the law keeps (see saturate()).
   Tracker(const Scenario& sc, const ScenarioModels& m, const TrackingOptions& o,
-          const Eigen::VectorXd& q_pref, const Eigen::Vector3d& c0)
-      : sc_(sc), m_(m), o_(o), d_(m.chaser), n_(m.chaser.n_joints), q_pref_(q_pref), c0_(c0) {
+          const Eigen::VectorXd& q_pref, const Eigen::Vector3d& c0, const JointBounds& saturation)
+      : sc_(sc), m_(m), o_(o), d_(m.chaser), n_(m.chaser.n_joints), q_pref_(q_pref), c0_(c0), b_(saturation) {
     Y_.resize(n_, 6);
     z_.resize(n_);
-    // The saturation keeps the planner's limits (the rigidization NLP starts from the grasp state
-    // and holds them from its first via point).
-    const PlannerSettings& ps = sc.planner;
-    q_lo_ = m.chaser.q_min.array() + ps.position_margin;
-    q_hi_ = m.chaser.q_max.array() - ps.position_margin;
-    qd_max_ = m.chaser.qd_max * ps.velocity_fraction;
     lo_.resize(n_);
     hi_.resize(n_);
   }
@@ -201,10 +205,13 @@ class Tracker {
   // least-energy problem min (qd - z)^T M^ (qd - z) s.t. J qd = u is solved again over the others.
   void saturate(const Eigen::VectorXd& q, const Vec6& u_B, Eigen::VectorXd& qd) {
     const auto& J = d_.J_g;
+    bool inside = true;
     for (int j = 0; j < n_; ++j) {
-      lo_[j] = std::clamp(o_.limit_gain * (q_lo_[j] - q[j]), -qd_max_[j], qd_max_[j]);
-      hi_[j] = std::clamp(o_.limit_gain * (q_hi_[j] - q[j]), -qd_max_[j], qd_max_[j]);
+      lo_[j] = std::clamp(o_.limit_gain * (b_.q_lo[j] - q[j]), -b_.qd_max[j], b_.qd_max[j]);
+      hi_[j] = std::clamp(o_.limit_gain * (b_.q_hi[j] - q[j]), -b_.qd_max[j], b_.qd_max[j]);
+      inside = inside && qd[j] >= lo_[j] && qd[j] <= hi_[j];
     }
+    if (inside) return;  // the common case: nothing to saturate
     std::vector<int> F(static_cast<size_t>(n_)), S;
     for (int j = 0; j < n_; ++j) F[static_cast<size_t>(j)] = j;
     while (static_cast<int>(F.size()) > 6) {
@@ -266,8 +273,8 @@ class Tracker {
   Eigen::Vector3d c0_;
   Eigen::Matrix<double, Eigen::Dynamic, 6> Y_;
   Eigen::VectorXd z_;
-  Eigen::VectorXd q_lo_, q_hi_, qd_max_;  // saturation bounds (planner limits)
-  Eigen::VectorXd lo_, hi_;               // rate bounds at the current q
+  const JointBounds& b_;     // saturation bounds
+  Eigen::VectorXd lo_, hi_;  // rate bounds at the current q
 };
 
 void validate(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& omega_T0,
@@ -370,10 +377,13 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
     dynamics::center_of_mass(model, d);
     c0 = d.com;
   }
-  const double margin = options.nominal_limits ? 0.0 : ps.position_margin;
-  const Eigen::VectorXd q_lo = model.q_min.array() + margin;
-  const Eigen::VectorXd q_hi = model.q_max.array() - margin;
-  const Eigen::VectorXd qd_max = model.qd_max * (options.nominal_limits ? 1.0 : ps.velocity_fraction);
+  // The law keeps the planner's limits (the rigidization NLP starts from the grasp state and holds
+  // them from its first via point); the status checks those or the nominal ones.
+  const JointBounds planner_bounds(model, ps.position_margin, ps.velocity_fraction);
+  const JointBounds checked = options.nominal_limits ? JointBounds(model, 0.0, 1.0) : planner_bounds;
+  const Eigen::VectorXd& q_lo = checked.q_lo;
+  const Eigen::VectorXd& q_hi = checked.q_hi;
+  const Eigen::VectorXd& qd_max = checked.qd_max;
 
   // Step plan: the homing piece [t1, ts] in N1 equal steps; the dwell piece starts with the tiny
   // step to the doubled node, then N2 equal steps to t2.
@@ -398,7 +408,7 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
     tgt = dynamics::propagate_target(m.target, s0, t1);  // as ApproachProblem::pregrasp_pose(t_f1)
   }
 
-  Tracker tr(sc, m, options, q_preferred, c0);
+  Tracker tr(sc, m, options, q_preferred, c0, planner_bounds);
   TrackingResult res;
   std::vector<double> times;
   std::vector<Eigen::VectorXd> qs, qds;

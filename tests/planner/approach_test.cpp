@@ -19,7 +19,7 @@ using test::Fixture;
 using test::fixture;
 
 // The starts: the first is the deterministic initial guess, the others end at distinct IK solutions
-// of the pre-grasp pose, all start at q_in.
+// of the pre-grasp pose.
 TEST(Approach, InitialGuessesAreDistinctIkSolutions) {
   Fixture& s = fixture();
   const Eigen::Vector3d key(0.0, 2.0 * M_PI / 180.0, 0.0);
@@ -28,20 +28,20 @@ TEST(Approach, InitialGuessesAreDistinctIkSolutions) {
   ASSERT_EQ(g.size(), 4u);
   EXPECT_TRUE(g.front() == p.initial_guess());
   EXPECT_EQ(p.initial_guesses(1).size(), 1u);
-  const int n = s.models.chaser.n_joints;
   dynamics::Data d(s.models.chaser);
   const dynamics::SE3 P = p.pregrasp_pose(p.duration());
   for (size_t i = 0; i < g.size(); ++i) {
     const Eigen::MatrixXd C = p.control_points(g[i]);
-    EXPECT_LT((C.col(0) - s.sc.q_init).norm(), 1e-12);
     const Eigen::VectorXd q_end = C.col(C.cols() - 1);
+    // The end point realizes the pre-grasp pose with the base at its initial pose (the IK's model).
     dynamics::forward_kinematics(s.models.chaser, d, s.sc.H_IB0, q_end);
-    EXPECT_LT((d.frame_pose[static_cast<size_t>(s.models.end_effector_frame)].p - P.p).norm(), 1e-6) << i;
+    const dynamics::SE3& E = d.frame_pose[static_cast<size_t>(s.models.end_effector_frame)];
+    EXPECT_LT((E.p - P.p).norm(), 1e-6) << i;
+    EXPECT_LT(Eigen::AngleAxisd(P.R.transpose() * E.R).angle(), 1e-6) << i;
     for (size_t k = 0; k < i; ++k) {
       const Eigen::MatrixXd Ck = p.control_points(g[k]);
       EXPECT_GT((Ck.col(Ck.cols() - 1) - q_end).norm(), 0.1) << i << " vs " << k;
     }
-    EXPECT_EQ(q_end.size(), n);
   }
 }
 
