@@ -6,6 +6,7 @@ set(TUMBLEGRASP_DYNAMICS_SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/src/urdf.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/payload.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/target.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/free_floating.cpp
     CACHE INTERNAL "dynamics sources (also compiled into the no-allocation test)")
 
 tumblegrasp_add_component(dynamics

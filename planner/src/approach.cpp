@@ -2,6 +2,8 @@
 
 #include <unsupported/Eigen/AutoDiff>
 
+#include <Eigen/QR>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -14,8 +16,6 @@ namespace tumblegrasp::planner {
 
 using dynamics::SE3;
 using dynamics::TargetState;
-using detail::AD14;
-using detail::AD17;
 
 
 struct ApproachProblem::Impl : detail::PhaseSpline {
@@ -197,12 +197,12 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
           chain(b, 0, Aq.row(a), dw.row(a));
           chain(b, 1, Aqd.row(a), dw.row(a));
         }
-        const Eigen::Matrix3d E = detail::so3_exp(h * w);
-        S = E.transpose() * S + h * detail::so3_right_jacobian(h * w) * dw;
+        const Eigen::Matrix3d E = so3::exp(h * w);
+        S = E.transpose() * S + h * so3::right_jacobian(h * w) * dw;
       } else {
         w = ev.base_rate(q, qd);
       }
-      R = R * detail::so3_exp(h * w);
+      R = R * so3::exp(h * w);
       if ((s + 1) % per_via == 0) {
         R_via.push_back(R);
         if (derivatives) S_via.push_back(S);
@@ -218,7 +218,7 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
   }
 
   void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values) {
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) {
     const Eigen::MatrixXd C = control_points(x);
     std::vector<Eigen::Matrix3d> R_via;
     std::vector<Eigen::MatrixXd> S_via;
@@ -227,10 +227,11 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     if (derivatives) {
       grad->setZero(nvar);
       jac_dense.setZero();
+      if (residual_jacobian) residual_jacobian->setZero(static_cast<Eigen::Index>(gauss_t.size()), nvar);
     }
     Eigen::VectorXd q, qd, qdd;
 
-    // Cost: integral of (tau^T qd)^2.
+    // Cost: integral of (tau^T qd)^2 = |r|^2 with r_k = sqrt(w_k) P_k (Gauss-Newton form).
     cost = 0.0;
     for (size_t k = 0; k < gauss_t.size(); ++k) {
       const Basis b = joint_state(C, gauss_t[k], q, qd, qdd);
@@ -239,11 +240,12 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
         Eigen::RowVectorXd dq(n), dqd(n), dqdd(n);
         ev.power_with_gradient(q, qd, qdd, P, dq, dqd, dqdd);
         cost += gauss_w[k] * P * P;
-        const double f = 2.0 * gauss_w[k] * P;
-        Eigen::Map<Eigen::RowVectorXd> grow(grad->data(), nvar);
-        chain(b, 0, f * dq, grow);
-        chain(b, 1, f * dqd, grow);
-        chain(b, 2, f * dqdd, grow);
+        Eigen::RowVectorXd dP = Eigen::RowVectorXd::Zero(nvar);
+        chain(b, 0, dq, dP);
+        chain(b, 1, dqd, dP);
+        chain(b, 2, dqdd, dP);
+        *grad += (2.0 * gauss_w[k] * P) * dP.transpose();
+        if (residual_jacobian) residual_jacobian->row(static_cast<Eigen::Index>(k)) = std::sqrt(gauss_w[k]) * dP;
       } else {
         const Eigen::VectorXd tau = ev.torque(q, qd, qdd);
         const double P = tau.dot(qd);
@@ -324,9 +326,11 @@ const JacobianStructure& ApproachProblem::jacobian_structure() const { return im
 const std::vector<bool>& ApproachProblem::linear_rows() const { return impl_->linear; }
 double ApproachProblem::duration() const { return impl_->T; }
 
+int ApproachProblem::num_cost_residuals() const { return static_cast<int>(impl_->gauss_t.size()); }
+
 void ApproachProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost,
                                Eigen::VectorXd& g, Eigen::VectorXd* grad,
-                               Eigen::VectorXd* jac_values) {
+                               Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) {
   if (x.size() != impl_->nvar) throw Error("approach problem: wrong number of variables");
   if (derivatives && (!grad || !jac_values))
     throw Error("approach problem: derivative outputs missing");
@@ -334,7 +338,38 @@ void ApproachProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, doubl
     grad->resize(impl_->nvar);
     jac_values->resize(static_cast<Eigen::Index>(impl_->structure.rows.size()));
   }
-  impl_->evaluate(x, derivatives, cost, g, grad, jac_values);
+  impl_->evaluate(x, derivatives, cost, g, grad, jac_values, derivatives ? residual_jacobian : nullptr);
+}
+
+Eigen::VectorXd ApproachProblem::fit_parameters(const Eigen::VectorXd& t, const Eigen::MatrixXd& q) const {
+  const Impl& m = *impl_;
+  if (q.rows() != m.n || q.cols() != t.size() || t.size() < m.nb)
+    throw Error("approach problem: fit_parameters needs n x K samples with K >= " + std::to_string(m.nb) +
+                    " (got " + std::to_string(q.rows()) + " x " + std::to_string(q.cols()) + ", " +
+                    std::to_string(t.size()) + " times)",
+                ErrorKind::Usage);
+  // q(t) is affine in x and each joint depends on its own parameters only.
+  const auto K = t.size();
+  Eigen::VectorXd qq, qd, qdd;
+  const Eigen::MatrixXd C0 = m.control_points(Eigen::VectorXd::Zero(m.nvar));
+  Eigen::MatrixXd offset(m.n, K);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(K, m.nb);
+  for (Eigen::Index k = 0; k < K; ++k) {
+    const double tk = std::clamp(t[k], 0.0, m.T);
+    const auto b = m.joint_state(C0, tk, qq, qd, qdd);
+    offset.col(k) = qq;
+    for (int i = 0; i < 4; ++i) {
+      const int p = m.param_of(b.first + i);
+      if (p >= 0) A(k, p) += b.w[0][i];
+    }
+  }
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A);
+  Eigen::VectorXd x(m.nvar);
+  for (int j = 0; j < m.n; ++j) {
+    const Eigen::VectorXd rhs = (q.row(j) - offset.row(j)).transpose();
+    x.segment(j * m.nb, m.nb) = qr.solve(rhs);
+  }
+  return x;
 }
 
 Eigen::MatrixXd ApproachProblem::control_points(const Eigen::VectorXd& x) const {
@@ -464,7 +499,7 @@ std::vector<ApproachSample> ApproachProblem::sample(const Eigen::VectorXd& x,
   auto advance = [&](double t_to) {
     while (t_node + m.h <= t_to + 1e-12) {
       m.joint_state(C, t_node + 0.5 * m.h, q, qd, qdd);
-      R = R * detail::so3_exp(m.h * m.ev.base_rate(q, qd));
+      R = R * so3::exp(m.h * m.ev.base_rate(q, qd));
       t_node += m.h;
     }
   };
@@ -478,7 +513,7 @@ std::vector<ApproachSample> ApproachProblem::sample(const Eigen::VectorXd& x,
     const double rest = t - t_node;
     if (rest > 1e-12) {
       m.joint_state(C, t_node + 0.5 * rest, q, qd, qdd);
-      Rt = R * detail::so3_exp(rest * m.ev.base_rate(q, qd));
+      Rt = R * so3::exp(rest * m.ev.base_rate(q, qd));
     }
     ApproachSample smp;
     smp.t = t;

@@ -1,75 +1,23 @@
 #pragma once
-// Point evaluations of the free-floating chaser used by the planner's NLPs, in double and in
-// forward-mode AD (Eigen's AutoDiffScalar with fixed-size derivative vectors). Everything is
-// computed with the base at the identity pose (the physics is invariant under a rigid motion of the
-// whole system), then rotated by the integrated base attitude.
+// The planner's point evaluations: the dynamics evaluation core (dynamics/free_floating.hpp, with
+// its analytic derivatives) chained into the outputs the NLPs constrain. Everything is computed
+// with the base at the identity pose (in B) and then rotated by the integrated base attitude.
+//
+// The camera and terminal outputs are small algebraic maps of the end-effector pose and twist in B,
+// the CoM in B and the base attitude; they are differentiated by forward-mode AD over those 18
+// intermediate values only (a few hundred flops), then chained with the core's Jacobians.
 
 #include <unsupported/Eigen/AutoDiff>
 
-#include "tumblegrasp/dynamics/algorithms.hpp"
+#include "tumblegrasp/core/so3.hpp"
+#include "tumblegrasp/dynamics/free_floating.hpp"
 #include "tumblegrasp/dynamics/target.hpp"
 #include "tumblegrasp/planner/camera.hpp"
 
 namespace tumblegrasp::planner::detail {
 
-/// Joint count the fixed-size derivative vectors are laid out for (the 7-joint arm).
+/// Joint count the fixed-size output Jacobians are laid out for (the 7-joint arm).
 constexpr int kJoints = 7;
-// Derivative directions are only taken where a map is nonlinear: the base twist is linear in qd and
-// the joint torque linear in qdd, so those Jacobians come from the mass matrix in double.
-using AD7 = Eigen::AutoDiffScalar<Eigen::Matrix<double, kJoints, 1>>;           // q
-using AD14 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 2 * kJoints, 1>>;      // q, qd
-using AD17 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 3 + 2 * kJoints, 1>>;  // dtheta, q, qd
-
-inline Eigen::Matrix3d so3_exp(const Eigen::Vector3d& phi) {
-  const double a = phi.norm();
-  if (a < 1e-12) return Eigen::Matrix3d::Identity() + dynamics::skew<double>(phi);
-  return Eigen::AngleAxisd(a, phi / a).toRotationMatrix();
-}
-
-/// Right Jacobian of SO(3): Exp(phi + d) ~ Exp(phi) Exp(J_r(phi) d).
-inline Eigen::Matrix3d so3_right_jacobian(const Eigen::Vector3d& phi) {
-  const double a = phi.norm();
-  const Eigen::Matrix3d K = dynamics::skew<double>(phi);
-  if (a < 1e-6) return Eigen::Matrix3d::Identity() - 0.5 * K + K * K / 6.0;
-  return Eigen::Matrix3d::Identity() - (1.0 - std::cos(a)) / (a * a) * K +
-         (a - std::sin(a)) / (a * a * a) * K * K;
-}
-
-template <typename S>
-struct Workspace {
-  dynamics::ModelTpl<S> model;
-  dynamics::DataTpl<S> data;
-  explicit Workspace(const dynamics::Model& m) : model(m.template cast<S>()), data(model) {}
-};
-
-/// Base twist [v_B; w_B] in B for zero total momentum.
-template <typename S>
-dynamics::Vector6<S> base_twist_body(Workspace<S>& w, const dynamics::VectorX<S>& q,
-                                     const dynamics::VectorX<S>& qd) {
-  dynamics::forward_kinematics(w.model, w.data, dynamics::SE3Tpl<S>::Identity(), q);
-  dynamics::crba(w.model, w.data);
-  dynamics::Vector6<S> tw;
-  dynamics::base_twist_from_momentum(w.model, w.data, dynamics::Vector6<S>::Zero(), qd, tw);
-  return tw;
-}
-
-/// Joint torques of the free-floating motion with zero momentum: the base acceleration is the one
-/// for which no wrench acts on the base (Eq. 1, first block row = 0).
-template <typename S>
-dynamics::VectorX<S> joint_torque(Workspace<S>& w, const dynamics::VectorX<S>& q,
-                                  const dynamics::VectorX<S>& qd, const dynamics::VectorX<S>& qdd) {
-  const int n = w.model.n_joints;
-  const dynamics::Vector6<S> tw = base_twist_body(w, q, qd);  // also FK + CRBA
-  dynamics::VectorX<S> nu(6 + n);
-  nu << tw, qd;
-  dynamics::nonlinear_effects(w.model, w.data, nu);
-  const auto& M = w.data.M;
-  dynamics::Vector6<S> rhs = w.data.nle.template head<6>() + M.block(0, 6, 6, n) * qdd;
-  w.data.Mb_llt.compute(M.template topLeftCorner<6, 6>());
-  const dynamics::Vector6<S> a_b = -w.data.Mb_llt.solve(rhs);
-  return M.block(0, 6, 6, n).transpose() * a_b + M.bottomRightCorner(n, n) * qdd +
-         w.data.nle.tail(n);
-}
 
 /// Everything the constraints need at one instant.
 struct PointOutputs {
@@ -86,31 +34,23 @@ struct PointJacobian {
   Eigen::MatrixXd term_theta, term_q, term_qd;  // 12 x {3, n, n}
 };
 
-/// The pose-dependent outputs [terminal (12), fov, depth, pixel_vx, pixel_vy] as functions of the
-/// base attitude perturbation dtheta (R_IB = R_bar (1 + [dtheta]x), first order is exact for
-/// derivatives at 0), q and qd.
+/// The pose-dependent outputs [terminal (12), fov, depth, pixel_vx, pixel_vy] from the base attitude
+/// R_b, the CoM c_B, and E's pose and twist in B (p_BE, R_BE, v, w); the CoM of the system is fixed
+/// at c0 in I before the grasp, so p_b = c0 - R_b c_B.
 template <typename S>
-Eigen::Matrix<S, 16, 1> pose_outputs(Workspace<S>& w, int ee, const Eigen::Matrix3d& R_bar,
-                                     const dynamics::Vector3<S>& dtheta, const Eigen::Vector3d& c0,
-                                     const dynamics::VectorX<S>& q, const dynamics::VectorX<S>& qd,
-                                     const dynamics::TargetState& tgt, double pitch_mid,
+Eigen::Matrix<S, 16, 1> pose_outputs(const dynamics::Matrix3<S>& R_b, const dynamics::Vector3<S>& c_B,
+                                     const dynamics::Vector3<S>& p_BE, const dynamics::Matrix3<S>& R_BE,
+                                     const dynamics::Vector3<S>& v_B, const dynamics::Vector3<S>& w_B,
+                                     const Eigen::Vector3d& c0, const dynamics::TargetState& tgt, double pitch_mid,
                                      const dynamics::SE3& pregrasp, dynamics::SE3Tpl<S>* H_IB_out,
                                      dynamics::SE3Tpl<S>* H_IE_out, dynamics::Vector6<S>* twist_out) {
   using V3 = dynamics::Vector3<S>;
   using M3 = dynamics::Matrix3<S>;
-  dynamics::forward_kinematics(w.model, w.data, dynamics::SE3Tpl<S>::Identity(), q);
-  dynamics::crba(w.model, w.data);
-  dynamics::center_of_mass(w.model, w.data);
-  dynamics::generalized_jacobian(w.model, w.data, ee);
-  const dynamics::Vector6<S> twist_B = w.data.J_g * qd;
-  const M3 R_b = R_bar.cast<S>() * (M3::Identity() + dynamics::skew<S>(dtheta));
-  const V3 p_b = c0.cast<S>() - R_b * w.data.com;
-  const dynamics::SE3Tpl<S>& H_BE = w.data.frame_pose[static_cast<size_t>(ee)];
-  const M3 R_E = R_b * H_BE.R;
-  const V3 p_E = p_b + R_b * H_BE.p;
-  const V3 v_E = R_b * twist_B.template head<3>();
-  const V3 w_E = R_b * twist_B.template tail<3>();
-
+  const V3 p_b = c0.cast<S>() - R_b * c_B;
+  const M3 R_E = R_b * R_BE;
+  const V3 p_E = p_b + R_b * p_BE;
+  const V3 v_E = R_b * v_B;
+  const V3 w_E = R_b * w_B;
   Eigen::Matrix<S, 16, 1> out;
   // Terminal errors to the pre-grasp frame P (fixed in T).
   const Eigen::Vector3d w_T = tgt.H_IT.R * tgt.omega_T;
@@ -135,129 +75,115 @@ Eigen::Matrix<S, 16, 1> pose_outputs(Workspace<S>& w, int ee, const Eigen::Matri
   return out;
 }
 
-/// All evaluators of one problem: a double workspace and one per AD type.
+/// Evaluators of the approach (zero momentum) on the chaser model.
 class Evaluators {
  public:
-  Evaluators(const dynamics::Model& model, int ee) : ee_(ee), wd_(model), w7_(model), w14_(model), w17_(model) {}
+  Evaluators(const dynamics::Model& model, int ee)
+      : model_(model), ee_(ee), d_(model_), frame_(model.n_joints) {}
 
+  /// Base angular velocity in B at zero momentum.
   Eigen::Vector3d base_rate(const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
-    return base_twist_body(wd_, q, qd).tail<3>();
+    dynamics::free_floating_kinematics(model_, d_, q);
+    dynamics::free_floating_velocity(model_, d_, qd, kZero, false);
+    return d_.base_twist.tail<3>();
   }
 
   void base_rate_with_jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, Eigen::Vector3d& w,
                                Eigen::Matrix<double, 3, Eigen::Dynamic>& Aq,
                                Eigen::Matrix<double, 3, Eigen::Dynamic>& Aqd) {
-    const int n = static_cast<int>(q.size());
-    dynamics::VectorX<AD7> qa(n), qda(n);
-    for (int j = 0; j < n; ++j) {
-      qa[j] = AD7(q[j], kJoints, j);
-      qda[j] = AD7(qd[j], Eigen::Matrix<double, kJoints, 1>::Zero());
-    }
-    const dynamics::Vector6<AD7> tw = base_twist_body(w7_, qa, qda);
-    for (int a = 0; a < 3; ++a) {
-      w[a] = tw[3 + a].value();
-      Aq.row(a) = tw[3 + a].derivatives().head(n).transpose();
-    }
-    // w_B = -[M_b^-1 M_bm]_angular qd (zero momentum).
-    (void)base_twist_body(wd_, q, qd);
-    for (int c = 0; c < n; ++c) {
-      const Eigen::Matrix<double, 6, 1> col =
-          wd_.data.Mb_llt.solve(Eigen::Matrix<double, 6, 1>(wd_.data.M.block<6, 1>(0, 6 + c)));
-      Aqd.col(c) = -col.tail<3>();
-    }
+    dynamics::free_floating_kinematics(model_, d_, q);
+    dynamics::free_floating_velocity(model_, d_, qd, kZero, true);
+    w = d_.base_twist.tail<3>();
+    Aq = d_.V0_q.bottomRows<3>();
+    Aqd = d_.V0_qd.bottomRows<3>();
   }
 
   Eigen::VectorXd torque(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd) {
-    return joint_torque(wd_, q, qd, qdd);
-  }
-
-  void torque_with_jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
-                            Eigen::VectorXd& tau, Eigen::MatrixXd& dq, Eigen::MatrixXd& dqd,
-                            Eigen::MatrixXd& dqdd) {
-    const int n = static_cast<int>(q.size());
-    dynamics::VectorX<AD14> qa(n), qda(n), qdda(n);
-    for (int j = 0; j < n; ++j) {
-      qa[j] = AD14(q[j], 2 * kJoints, j);
-      qda[j] = AD14(qd[j], 2 * kJoints, kJoints + j);
-      qdda[j] = AD14(qdd[j], Eigen::Matrix<double, 2 * kJoints, 1>::Zero());
-    }
-    const dynamics::VectorX<AD14> t = joint_torque(w14_, qa, qda, qdda);
-    tau.resize(n);
-    dq.resize(n, n);
-    dqd.resize(n, n);
-    for (int i = 0; i < n; ++i) {
-      tau[i] = t[i].value();
-      dq.row(i) = t[i].derivatives().head(n).transpose();
-      dqd.row(i) = t[i].derivatives().segment(kJoints, n).transpose();
-    }
-    // d tau / d qdd = M_hat = M_m - M_bm^T M_b^-1 M_bm (the generalized inertia, Eq. 25).
-    dynamics::forward_kinematics(wd_.model, wd_.data, dynamics::SE3::Identity(), q);
-    dynamics::crba(wd_.model, wd_.data);
-    dynamics::generalized_jacobian(wd_.model, wd_.data, ee_);
-    dqdd = wd_.data.M_hat;
+    dynamics::free_floating_kinematics(model_, d_, q);
+    dynamics::free_floating_velocity(model_, d_, qd, kZero, false);
+    dynamics::free_floating_torque(model_, d_, qdd, false);
+    return d_.tau;
   }
 
   /// Mechanical power tau^T qd and its gradient (the cost integrand is its square).
   void power_with_gradient(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
                            double& P, Eigen::RowVectorXd& dq, Eigen::RowVectorXd& dqd,
                            Eigen::RowVectorXd& dqdd) {
-    Eigen::VectorXd tau;
-    Eigen::MatrixXd Tq, Tqd, Tqdd;
-    torque_with_jacobian(q, qd, qdd, tau, Tq, Tqd, Tqdd);
-    P = tau.dot(qd);
-    dq = qd.transpose() * Tq;
-    dqd = qd.transpose() * Tqd + tau.transpose();
-    dqdd = qd.transpose() * Tqdd;
+    dynamics::free_floating_kinematics(model_, d_, q);
+    dynamics::free_floating_velocity(model_, d_, qd, kZero, true);
+    dynamics::free_floating_torque(model_, d_, qdd, true);
+    P = d_.tau.dot(qd);
+    dq.noalias() = qd.transpose() * d_.tau_q;
+    dqd.noalias() = qd.transpose() * d_.tau_qd;
+    dqd += d_.tau.transpose();
+    dqdd.noalias() = qd.transpose() * d_.M_hat;
   }
 
   /// The outputs at one instant of the approach; with_torque = false skips the joint torques and
   /// their Jacobian (camera points between the via points need only the camera rows).
   void point_outputs(const Eigen::Matrix3d& R_bar, const Eigen::Vector3d& c0, const Eigen::VectorXd& q,
-                     const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
-                     const dynamics::TargetState& tgt, double pitch_mid, const dynamics::SE3& pregrasp,
-                     PointJacobian* J, PointOutputs& out, bool with_torque = true) {
-    const int n = static_cast<int>(q.size());
+                     const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, const dynamics::TargetState& tgt,
+                     double pitch_mid, const dynamics::SE3& pregrasp, PointJacobian* J, PointOutputs& out,
+                     bool with_torque = true) {
+    const int n = model_.n_joints;
+    const bool deriv = J != nullptr;
+    dynamics::free_floating_kinematics(model_, d_, q);
+    dynamics::free_floating_velocity(model_, d_, qd, kZero, deriv);
+    dynamics::free_floating_frame(model_, d_, ee_, deriv, frame_);
+    if (with_torque) {
+      dynamics::free_floating_torque(model_, d_, qdd, deriv);
+      out.tau = d_.tau;
+    }
+    const dynamics::SE3& H_BE = frame_.pose;
+    const Eigen::Vector3d v_B = frame_.twist.head<3>(), w_B = frame_.twist.tail<3>();
     Eigen::Matrix<double, 16, 1> o;
-    if (!J) {
+    if (!deriv) {
       dynamics::SE3 H_IB, H_IE;
       dynamics::Vector6<double> tw;
-      o = pose_outputs<double>(wd_, ee_, R_bar, Eigen::Vector3d::Zero(), c0, q, qd, tgt, pitch_mid,
-                               pregrasp, &H_IB, &H_IE, &tw);
+      o = pose_outputs<double>(R_bar, d_.com, H_BE.p, H_BE.R, v_B, w_B, c0, tgt, pitch_mid, pregrasp, &H_IB, &H_IE,
+                               &tw);
       out.H_IB = H_IB;
       out.H_IE = H_IE;
       out.ee_twist = tw;
-      if (with_torque) out.tau = torque(q, qd, qdd);
     } else {
-      dynamics::VectorX<AD17> qa(n), qda(n);
-      dynamics::Vector3<AD17> th;
-      for (int a = 0; a < 3; ++a) th[a] = AD17(0.0, 17, a);
-      for (int j = 0; j < n; ++j) {
-        qa[j] = AD17(q[j], 17, 3 + j);
-        qda[j] = AD17(qd[j], 17, 3 + kJoints + j);
+      // Intermediates: dtheta (base attitude, right perturbation), dc_B, dp_BE, dphi (R_BE -> Exp(dphi)
+      // R_BE), dv, dw; first order is exact for the derivatives at 0.
+      using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 18, 1>>;
+      using V3 = dynamics::Vector3<AD>;
+      using M3 = dynamics::Matrix3<AD>;
+      V3 th, dc, dp, dphi, dv, dw;
+      for (int a = 0; a < 3; ++a) {
+        th[a] = AD(0.0, 18, a);
+        dc[a] = AD(d_.com[a], 18, 3 + a);
+        dp[a] = AD(H_BE.p[a], 18, 6 + a);
+        dphi[a] = AD(0.0, 18, 9 + a);
+        dv[a] = AD(v_B[a], 18, 12 + a);
+        dw[a] = AD(w_B[a], 18, 15 + a);
       }
-      dynamics::SE3Tpl<AD17> H_IB, H_IE;
-      dynamics::Vector6<AD17> tw;
-      const Eigen::Matrix<AD17, 16, 1> oa =
-          pose_outputs<AD17>(w17_, ee_, R_bar, th, c0, qa, qda, tgt, pitch_mid, pregrasp, &H_IB, &H_IE, &tw);
-      J->term_theta.resize(12, 3);
-      J->term_q.resize(12, n);
-      J->term_qd.resize(12, n);
-      J->via_theta.resize(4, 3);
-      J->via_q.resize(4, n);
-      J->via_qd.resize(4, n);
+      const M3 R_b = R_bar.cast<AD>() * (M3::Identity() + dynamics::skew<AD>(th));
+      const M3 R_BE = (M3::Identity() + dynamics::skew<AD>(dphi)) * H_BE.R.cast<AD>();
+      dynamics::SE3Tpl<AD> H_IB, H_IE;
+      dynamics::Vector6<AD> tw;
+      const Eigen::Matrix<AD, 16, 1> oa =
+          pose_outputs<AD>(R_b, dc, dp, R_BE, dv, dw, c0, tgt, pitch_mid, pregrasp, &H_IB, &H_IE, &tw);
+      // d(intermediates)/dq and /dqd from the core.
+      Eigen::Matrix<double, 15, Eigen::Dynamic> Iq(15, n), Iqd(15, n);
+      Iq.topRows<3>() = d_.com_q;
+      Iq.middleRows<6>(3) = frame_.pose_q;
+      Iq.bottomRows<6>() = frame_.twist_q;
+      Iqd.topRows<9>().setZero();
+      Iqd.bottomRows<6>() = frame_.twist_qd;
+      Eigen::Matrix<double, 16, 18> D;
       for (int r = 0; r < 16; ++r) {
         o[r] = oa[r].value();
-        const auto& d = oa[r].derivatives();
-        if (r < 12) {
-          J->term_theta.row(r) = d.head<3>().transpose();
-          J->term_q.row(r) = d.segment(3, n).transpose();
-          J->term_qd.row(r) = d.segment(3 + kJoints, n).transpose();
-        } else {
-          J->via_theta.row(r - 12) = d.head<3>().transpose();
-          J->via_q.row(r - 12) = d.segment(3, n).transpose();
-          J->via_qd.row(r - 12) = d.segment(3 + kJoints, n).transpose();
-        }
+        D.row(r) = oa[r].derivatives().transpose();
       }
+      J->term_theta = D.topLeftCorner<12, 3>();
+      J->term_q.noalias() = D.topRightCorner<12, 15>() * Iq;
+      J->term_qd.noalias() = D.topRightCorner<12, 15>() * Iqd;
+      J->via_theta = D.bottomLeftCorner<4, 3>();
+      J->via_q.noalias() = D.bottomRightCorner<4, 15>() * Iq;
+      J->via_qd.noalias() = D.bottomRightCorner<4, 15>() * Iqd;
       for (int a = 0; a < 3; ++a) {
         out.H_IE.p[a] = H_IE.p[a].value();
         out.H_IB.p[a] = H_IB.p[a].value();
@@ -267,7 +193,11 @@ class Evaluators {
         }
       }
       for (int a = 0; a < 6; ++a) out.ee_twist[a] = tw[a].value();
-      if (with_torque) torque_with_jacobian(q, qd, qdd, out.tau, J->tau_q, J->tau_qd, J->tau_qdd);
+      if (with_torque) {
+        J->tau_q = d_.tau_q;
+        J->tau_qd = d_.tau_qd;
+        J->tau_qdd = d_.M_hat;
+      }
     }
     out.terminal = o.head<12>();
     out.fov = o[12];
@@ -281,11 +211,118 @@ class Evaluators {
   }
 
  private:
+  inline static const Eigen::Matrix<double, 6, 1> kZero = Eigen::Matrix<double, 6, 1>::Zero();
+  dynamics::Model model_;  // a copy: the workspace below is sized from it
   int ee_;
-  Workspace<double> wd_;
-  Workspace<AD7> w7_;
-  Workspace<AD14> w14_;
-  Workspace<AD17> w17_;
+  dynamics::FreeFloatingData d_;
+  dynamics::FrameMotion frame_;
+};
+
+/// Conserved momentum of the compound: linear momentum P (kg m/s) and angular momentum L_c about
+/// the system CoM (kg m^2/s), both in I.
+struct Momentum {
+  Eigen::Vector3d P = Eigen::Vector3d::Zero();
+  Eigen::Vector3d L_c = Eigen::Vector3d::Zero();
+};
+
+/// Derivatives of the base angular velocity w_B (in B) at one instant: with respect to the
+/// right-trivialized attitude perturbation (R -> R Exp(dtheta)), to q and to qd.
+struct RateJacobian {
+  Eigen::Matrix3d theta;
+  Eigen::Matrix<double, 3, kJoints> q, qd;
+};
+
+/// Evaluators of the rigidization on the compound model, whose momentum is not zero. In B the
+/// conserved momentum reads [P_B; L_B] = [R^T P; R^T L_c + c_B(q) x P_B] (about B's origin), so
+/// the base twist and the torques depend on the attitude R as well as on (q, qd, qdd).
+class MomentumEvaluators {
+ public:
+  MomentumEvaluators(const dynamics::Model& model, int ee) : model_(model), ee_(ee), d_(model_) {}
+
+  /// Base-rate terms at (q, qd); rate() then evaluates at any attitude.
+  void prepare_rate(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, bool derivatives) {
+    dynamics::free_floating_kinematics(model_, d_, q);
+    qd_ = qd;
+    derivatives_ = derivatives;
+  }
+
+  /// Base angular velocity in B at attitude R for the prepared (q, qd), with its derivatives if the
+  /// preparation asked for them.
+  Eigen::Vector3d rate(const Eigen::Matrix3d& R, const Momentum& h, RateJacobian* J) {
+    const bool deriv = J && derivatives_;
+    dynamics::free_floating_velocity(model_, d_, qd_, body_momentum(R, h), deriv);
+    if (deriv) {
+      const Eigen::Matrix<double, 6, 6>& Vh = d_.V0_h;
+      J->q = d_.V0_q.bottomRows<3>() + Vh.bottomRightCorner<3, 3>() * momentum_q(R, h);
+      J->qd = d_.V0_qd.bottomRows<3>();
+      J->theta = Vh.bottomRows<3>() * momentum_theta(R, h);
+    }
+    return d_.base_twist.tail<3>();
+  }
+
+  /// Base twist in B at attitude R for the prepared (q, qd).
+  Eigen::Matrix<double, 6, 1> twist(const Eigen::Matrix3d& R, const Momentum& h) {
+    dynamics::free_floating_velocity(model_, d_, qd_, body_momentum(R, h), false);
+    return d_.base_twist;
+  }
+
+  /// CoM of the compound in B for the prepared q.
+  const Eigen::Vector3d& com_body() const { return d_.com; }
+
+  Eigen::VectorXd torque(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                         const Eigen::VectorXd& qdd, const Momentum& h,
+                         Eigen::Matrix<double, 6, 1>* twist_B = nullptr) {
+    dynamics::free_floating_kinematics(model_, d_, q);
+    dynamics::free_floating_velocity(model_, d_, qd, body_momentum(R, h), false);
+    dynamics::free_floating_torque(model_, d_, qdd, false);
+    if (twist_B) *twist_B = d_.base_twist;
+    return d_.tau;
+  }
+
+  /// Torques and their derivatives: d/dtheta (n x 3, right-trivialized attitude perturbation),
+  /// d/dq, d/dqd, d/dqdd (n x n; the last is the generalized inertia M^ of Eq. 25).
+  void torque_with_jacobian(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                            const Eigen::VectorXd& qdd, const Momentum& h, Eigen::VectorXd& tau,
+                            Eigen::MatrixXd& dtheta, Eigen::MatrixXd& dq, Eigen::MatrixXd& dqd,
+                            Eigen::MatrixXd& dqdd) {
+    dynamics::free_floating_kinematics(model_, d_, q);
+    dynamics::free_floating_velocity(model_, d_, qd, body_momentum(R, h), true);
+    dynamics::free_floating_torque(model_, d_, qdd, true);
+    tau = d_.tau;
+    dtheta.noalias() = d_.tau_h * momentum_theta(R, h);
+    dq = d_.tau_q;
+    dq.noalias() += d_.tau_h.rightCols<3>() * momentum_q(R, h);
+    dqd = d_.tau_qd;
+    dqdd = d_.M_hat;
+  }
+
+ private:
+  // [P_B; L_B] for attitude R at the prepared CoM.
+  Eigen::Matrix<double, 6, 1> body_momentum(const Eigen::Matrix3d& R, const Momentum& h) const {
+    Eigen::Matrix<double, 6, 1> m;
+    m.head<3>() = R.transpose() * h.P;
+    m.tail<3>() = R.transpose() * h.L_c + d_.com.cross(Eigen::Vector3d(m.head<3>()));
+    return m;
+  }
+  // d[P_B; L_B]/dtheta = [[P_B]x; [R^T L_c]x + [c_B]x [P_B]x] (d(R^T a)/dtheta = [R^T a]x).
+  Eigen::Matrix<double, 6, 3> momentum_theta(const Eigen::Matrix3d& R, const Momentum& h) const {
+    const Eigen::Vector3d P_B = R.transpose() * h.P;
+    Eigen::Matrix<double, 6, 3> dm;
+    dm.topRows<3>() = so3::hat(P_B);
+    dm.bottomRows<3>() = so3::hat(Eigen::Vector3d(R.transpose() * h.L_c)) + so3::hat(d_.com) * so3::hat(P_B);
+    return dm;
+  }
+  // dL_B/dq = -[P_B]x dc_B/dq (the linear part does not depend on q).
+  Eigen::Matrix<double, 3, Eigen::Dynamic> momentum_q(const Eigen::Matrix3d& R, const Momentum& h) const {
+    const Eigen::Vector3d P_B = R.transpose() * h.P;
+    return -so3::hat(P_B) * d_.com_q;
+  }
+
+  dynamics::Model model_;
+  int ee_;
+  bool derivatives_ = false;
+  dynamics::FreeFloatingData d_;
+  Eigen::VectorXd qd_;
 };
 
 }  // namespace tumblegrasp::planner::detail

@@ -52,9 +52,12 @@ const char* status_name(Ipopt::ApplicationReturnStatus s) {
 template <typename Problem>
 class ProblemTNLP : public Ipopt::TNLP {
  public:
-  ProblemTNLP(Problem& p, const Eigen::VectorXd& x0, double max_wall_time)
-      : p_(p), x0_(x0), max_wall_(max_wall_time), start_(std::chrono::steady_clock::now()) {
+  ProblemTNLP(Problem& p, const Eigen::VectorXd& x0, const Eigen::VectorXd* lambda0, double max_wall_time,
+              HessianMode mode)
+      : p_(p), x0_(x0), max_wall_(max_wall_time), start_(std::chrono::steady_clock::now()), mode_(mode) {
     p_.constraint_bounds(g_lo_, g_hi_);
+    hessian_ = mode != HessianMode::LimitedMemory;
+    if (lambda0 && lambda0->size() == p_.num_constraints()) lambda0_ = *lambda0;
   }
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
@@ -86,10 +89,15 @@ class ProblemTNLP : public Ipopt::TNLP {
     return true;
   }
 
-  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z, Ipopt::Number*,
-                          Ipopt::Number*, Ipopt::Index, bool init_lambda, Ipopt::Number*) override {
-    if (!init_x || init_z || init_lambda) return false;
+  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z, Ipopt::Number* z_L,
+                          Ipopt::Number* z_U, Ipopt::Index m, bool init_lambda, Ipopt::Number* lambda) override {
+    if (!init_x) return false;
+    if (init_lambda && lambda0_.size() != m) return false;
     for (Ipopt::Index i = 0; i < n; ++i) x[i] = x0_[i];
+    if (init_z)  // no variable bounds: their multipliers are zero
+      for (Ipopt::Index i = 0; i < n; ++i) z_L[i] = z_U[i] = 0.0;
+    if (init_lambda)
+      for (Ipopt::Index i = 0; i < m; ++i) lambda[i] = lambda0_[i];
     return true;
   }
 
@@ -140,6 +148,7 @@ class ProblemTNLP : public Ipopt::TNLP {
     }
     const Eigen::Map<const Eigen::VectorXd> xv(x, n);
     const Eigen::Map<const Eigen::VectorXd> lam(lambda, m);
+    if (mode_ == HessianMode::GaussNewton) return gauss_newton_hessian(xv, obj_factor, lam, values);
     Eigen::VectorXd g0;
     if (!lagrangian_gradient(xv, obj_factor, lam, g0)) return false;
     Eigen::MatrixXd H(n, n);
@@ -167,20 +176,55 @@ class ProblemTNLP : public Ipopt::TNLP {
   }
 
   void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x, const Ipopt::Number*,
-                         const Ipopt::Number*, Ipopt::Index, const Ipopt::Number*, const Ipopt::Number*,
+                         const Ipopt::Number*, Ipopt::Index m, const Ipopt::Number*, const Ipopt::Number* lambda,
                          Ipopt::Number, const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
     x_final_ = Eigen::Map<const Eigen::VectorXd>(x, n);
+    lambda_final_ = Eigen::Map<const Eigen::VectorXd>(lambda, m);
   }
 
   double elapsed() const {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   }
 
-  Eigen::VectorXd x_final_;
+  Eigen::VectorXd x_final_, lambda_final_;
   int iterations_ = 0, f_evals_ = 0, d_evals_ = 0, hessian_evals_ = 0;
   bool hessian_ = false;
 
  private:
+  // Gauss-Newton for the cost (2 J_r^T J_r from the residual Jacobian the derivative evaluation
+  // already made) plus a symmetric-rank-one estimate of the constraints' curvature sum_i lambda_i
+  // grad^2 g_i, updated from the change of J^T lambda between the points Ipopt asks at (a structured
+  // quasi-Newton method: the cost's curvature is exact to first order, only the constraints' is
+  // learnt). No extra evaluations: eval_h reuses the derivatives Ipopt requested at x.
+  bool gauss_newton_hessian(const Eigen::Map<const Eigen::VectorXd>& x, double obj_factor,
+                            const Eigen::Map<const Eigen::VectorXd>& lambda, Ipopt::Number* values) {
+    const auto n = static_cast<Eigen::Index>(x.size());
+    if (!update(static_cast<Ipopt::Index>(n), x.data(), true)) return false;
+    const auto& st = p_.jacobian_structure();
+    Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
+    for (size_t k = 0; k < st.rows.size(); ++k) c[st.cols[k]] += lambda[st.rows[k]] * jac_[static_cast<Eigen::Index>(k)];
+    if (B_.rows() != n) B_.setZero(n, n);
+    if (prev_x_.size() == n) {
+      Eigen::VectorXd c_prev = Eigen::VectorXd::Zero(n);
+      for (size_t k = 0; k < st.rows.size(); ++k)
+        c_prev[st.cols[k]] += lambda[st.rows[k]] * prev_jac_[static_cast<Eigen::Index>(k)];
+      const Eigen::VectorXd s = x - prev_x_;
+      const Eigen::VectorXd r = (c - c_prev) - B_ * s;
+      const double rs = r.dot(s);
+      // The usual SR1 safeguard: skip the update when r is nearly orthogonal to s.
+      if (s.norm() > 0.0 && std::abs(rs) > 1e-8 * r.norm() * s.norm()) B_.noalias() += (r * r.transpose()) / rs;
+    }
+    prev_x_ = x;
+    prev_jac_ = jac_;
+    Eigen::MatrixXd H = B_;
+    H.noalias() += (2.0 * obj_factor) * (resjac_.transpose() * resjac_);
+    Ipopt::Index k = 0;
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (Eigen::Index j = 0; j <= i; ++j) values[k++] = 0.5 * (H(i, j) + H(j, i));
+    ++hessian_evals_;
+    return H.allFinite();
+  }
+
   bool lagrangian_gradient(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
                            Eigen::VectorXd& out) {
     double f;
@@ -203,7 +247,8 @@ class ProblemTNLP : public Ipopt::TNLP {
     if (same && (!derivatives || have_derivatives_)) return true;
     x_ = xv;
     try {
-      p_.evaluate(x_, derivatives, cost_, g_, derivatives ? &grad_ : nullptr, derivatives ? &jac_ : nullptr);
+      p_.evaluate(x_, derivatives, cost_, g_, derivatives ? &grad_ : nullptr, derivatives ? &jac_ : nullptr,
+                  derivatives && mode_ == HessianMode::GaussNewton ? &resjac_ : nullptr);
     } catch (const std::exception&) {
       have_ = false;
       return false;  // Ipopt treats this as an evaluation error and backtracks
@@ -215,22 +260,27 @@ class ProblemTNLP : public Ipopt::TNLP {
   }
 
   Problem& p_;
-  Eigen::VectorXd x0_, g_lo_, g_hi_;
+  Eigen::VectorXd x0_, lambda0_, g_lo_, g_hi_;
   double max_wall_;
   std::chrono::steady_clock::time_point start_;
+  HessianMode mode_;
   bool have_ = false, have_derivatives_ = false;
   Eigen::VectorXd x_, g_, grad_, jac_;
+  Eigen::MatrixXd resjac_;
   double cost_ = 0.0;
+  // Gauss-Newton + SR1 state.
+  Eigen::MatrixXd B_;
+  Eigen::VectorXd prev_x_, prev_jac_;
 };
 
 template <typename Problem>
 SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const PlannerSettings& s,
-                       const std::string& log_file) {
+                       const std::string& log_file, const Eigen::VectorXd* lambda0) {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   auto& o = *app->Options();
   o.SetIntegerValue("print_level", s.print_level);
   o.SetStringValue("sb", "yes");
-  const bool exact_hessian = s.hessian == HessianMode::Difference;
+  const bool exact_hessian = s.hessian != HessianMode::LimitedMemory;
   o.SetStringValue("hessian_approximation", exact_hessian ? "exact" : "limited-memory");
   o.SetStringValue("linear_solver", "mumps");
   o.SetNumericValue("tol", s.tol);
@@ -238,6 +288,22 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   o.SetIntegerValue("max_iter", s.max_iter);
   o.SetStringValue("mu_strategy", "adaptive");
   o.SetStringValue("jac_c_constant", "no");
+  if (s.acceptable_tol > 0.0) {
+    o.SetNumericValue("acceptable_tol", s.acceptable_tol);
+    o.SetIntegerValue("acceptable_iter", s.acceptable_iter);
+  }
+  // A warm start with the neighbour's multipliers: Ipopt's warm-start point with small pushes off
+  // the bounds and a small barrier parameter, so the iterate starts where the neighbour ended.
+  const bool warm = lambda0 && lambda0->size() == problem.num_constraints();
+  if (warm) {
+    o.SetStringValue("warm_start_init_point", "yes");
+    o.SetNumericValue("warm_start_bound_push", 1e-6);
+    o.SetNumericValue("warm_start_bound_frac", 1e-6);
+    o.SetNumericValue("warm_start_slack_bound_push", 1e-6);
+    o.SetNumericValue("warm_start_slack_bound_frac", 1e-6);
+    o.SetNumericValue("warm_start_mult_bound_push", 1e-6);
+    o.SetNumericValue("mu_init", s.warm_start_mu_init);
+  }
   // The energy cost spans orders of magnitude across tumble states (1e-7 to 1 W^2 s); scale it to
   // about 1 at the start so Ipopt's tolerances mean the same for every state. Costs below
   // kCostFloor (1 mW held for 1 s) are not scaled up further: near rest the cost is quartic in the
@@ -253,8 +319,7 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   SolveResult result;
   // Initialize("") so that a stray ./ipopt.opt is never read.
   Ipopt::ApplicationReturnStatus st = app->Initialize("");
-  auto* raw = new ProblemTNLP<Problem>(problem, x0, s.max_wall_time);
-  raw->hessian_ = exact_hessian;
+  auto* raw = new ProblemTNLP<Problem>(problem, x0, warm ? lambda0 : nullptr, s.max_wall_time, s.hessian);
   Ipopt::SmartPtr<Ipopt::TNLP> nlp = raw;
   if (st == Ipopt::Solve_Succeeded) st = app->OptimizeTNLP(nlp);
   result.stats.ipopt_status = static_cast<int>(st);
@@ -265,6 +330,7 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   result.stats.derivative_evaluations = raw->d_evals_;
   result.stats.hessian_evaluations = raw->hessian_evals_;
   result.x = raw->x_final_.size() == x0.size() ? raw->x_final_ : x0;
+  result.lambda = raw->lambda_final_;
   // Re-evaluate at the returned point so the statistics describe exactly what is returned.
   Eigen::VectorXd g, lo, hi;
   problem.evaluate(result.x, false, result.stats.cost, g, nullptr, nullptr);
@@ -278,13 +344,13 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
 }  // namespace
 
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
-                  const std::string& log_file) {
-  return solve_impl(problem, x0, settings, log_file);
+                  const std::string& log_file, const Eigen::VectorXd* lambda0) {
+  return solve_impl(problem, x0, settings, log_file, lambda0);
 }
 
 SolveResult solve(RigidizationProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
-                  const std::string& log_file) {
-  return solve_impl(problem, x0, settings, log_file);
+                  const std::string& log_file, const Eigen::VectorXd* lambda0) {
+  return solve_impl(problem, x0, settings, log_file, lambda0);
 }
 
 }  // namespace tumblegrasp::planner

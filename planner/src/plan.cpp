@@ -143,7 +143,7 @@ namespace {
 // except its multi-start record and wall time; `failure` is empty when the entry is usable.
 PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
                      std::int64_t grid_index, const PlanOptions& opt, ApproachProblem& approach,
-                     const Eigen::VectorXd& x0, const std::string& log_prefix) {
+                     const Eigen::VectorXd& x0, const std::string& log_prefix, const WarmStart* warm) {
   const PlannerSettings& ps = sc.planner;
   auto say = [&](const std::string& line) {
     if (opt.progress) opt.progress(line);
@@ -181,7 +181,9 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
   };
 
   // Approach.
-  res.approach = solve(approach, x0, ps, log_prefix.empty() ? "" : log_prefix + "approach.log");
+  const Eigen::VectorXd* lambda0 =
+      warm && warm->approach_lambda.size() == approach.num_constraints() ? &warm->approach_lambda : nullptr;
+  res.approach = solve(approach, x0, ps, log_prefix.empty() ? "" : log_prefix + "approach.log", lambda0);
   const SolveStats& as = res.approach.stats;
   say(describe("approach", as));
   e.approach_stats = entry_stats(as);
@@ -238,7 +240,11 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
 
   // Rigidization, from the state at the grasp.
   RigidizationProblem rigid(sc, models, rigidization_start(tr.final_state));
-  res.rigidization = solve(rigid, rigid.initial_guess(), ps, log_prefix.empty() ? "" : log_prefix + "rigidization.log");
+  const bool warm_rigid = warm && warm->rigidization_x.size() == rigid.num_variables();
+  const Eigen::VectorXd* rlambda0 =
+      warm_rigid && warm->rigidization_lambda.size() == rigid.num_constraints() ? &warm->rigidization_lambda : nullptr;
+  res.rigidization = solve(rigid, warm_rigid ? warm->rigidization_x : rigid.initial_guess(), ps,
+                           log_prefix.empty() ? "" : log_prefix + "rigidization.log", rlambda0);
   const SolveStats& rsx = res.rigidization.stats;
   say(describe("rigidization", rsx));
   e.rigidization_stats = entry_stats(rsx);
@@ -271,7 +277,10 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
     if (opt.progress) opt.progress(line);
   };
   ApproachProblem approach(sc, models, omega_T0);
-  const std::vector<Eigen::VectorXd> guesses = approach.initial_guesses(sc.planner.starts);
+  std::vector<Eigen::VectorXd> guesses = approach.initial_guesses(sc.planner.starts);
+  // A warm start goes first; the deterministic starts remain as fallbacks.
+  const bool warm = opt.warm_start && opt.warm_start->approach_x.size() == approach.num_variables();
+  if (warm) guesses.insert(guesses.begin(), opt.warm_start->approach_x);
   const int n_starts = static_cast<int>(guesses.size());
   // Starts in order until one gives a usable entry; without one, the first start's record stands,
   // its failure extended by the others'.
@@ -283,7 +292,8 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
     if (n_starts > 1) say("start " + std::to_string(k + 1) + " of " + std::to_string(n_starts));
     const std::string prefix =
         opt.log_prefix.empty() || k == 0 ? opt.log_prefix : opt.log_prefix + "start" + std::to_string(k + 1) + ".";
-    PlanResult r = plan_from(sc, models, omega_T0, grid_index, opt, approach, guesses[static_cast<size_t>(k)], prefix);
+    PlanResult r = plan_from(sc, models, omega_T0, grid_index, opt, approach, guesses[static_cast<size_t>(k)], prefix,
+                             warm && k == 0 ? opt.warm_start : nullptr);
     iterations += r.entry.solver_iterations;
     const bool usable = sy::is_usable(r.entry.status);
     if (!usable) {
@@ -308,6 +318,38 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
   say(used >= 0 ? std::string("entry: ") + sy::to_string(e.status) + (n_starts > 1 ? " (start " + std::to_string(used + 1) + " of " + std::to_string(n_starts) + ")" : "")
                 : std::string("entry: ") + sy::to_string(e.status) + ": " + res.failure);
   return res;
+}
+
+}  // namespace tumblegrasp::planner
+
+namespace tumblegrasp::planner {
+
+WarmStart warm_start_from_entry(const Scenario& sc, const ScenarioModels& models, const synthesizer::Entry& e) {
+  const int n = models.chaser.n_joints;
+  if (!synthesizer::is_usable(e.status) || e.approach.q.cols() == 0)
+    throw Error("warm start: entry " + std::to_string(e.grid_index) + " (" + synthesizer::to_string(e.status) +
+                    ") carries no trajectory",
+                ErrorKind::Data);
+  if (e.approach.q.rows() != n || e.rigidization.num_joints() != n)
+    throw Error("warm start: entry " + std::to_string(e.grid_index) + " has " + std::to_string(e.approach.q.rows()) +
+                    " joints, the scenario's chaser " + std::to_string(n),
+                ErrorKind::Data);
+  WarmStart w;
+  const ApproachProblem approach(sc, models, e.key);
+  w.approach_x = approach.fit_parameters(e.approach.t, e.approach.q);
+  const Eigen::MatrixXd& P = e.rigidization.parameters;
+  w.rigidization_x.resize(P.size());
+  for (Eigen::Index j = 0; j < P.rows(); ++j) w.rigidization_x.segment(j * P.cols(), P.cols()) = P.row(j).transpose();
+  return w;
+}
+
+WarmStart warm_start_from_result(const PlanResult& r) {
+  WarmStart w;
+  w.approach_x = r.approach.x;
+  w.approach_lambda = r.approach.lambda;
+  w.rigidization_x = r.rigidization.x;
+  w.rigidization_lambda = r.rigidization.lambda;
+  return w;
 }
 
 }  // namespace tumblegrasp::planner

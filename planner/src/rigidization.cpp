@@ -5,7 +5,7 @@
 #include <set>
 #include <sstream>
 
-#include "free_floating_momentum_eval.hpp"
+#include "free_floating_eval.hpp"
 #include "phase_spline.hpp"
 #include "tumblegrasp/dynamics/payload.hpp"
 #include "tumblegrasp/synthesizer/bspline.hpp"
@@ -247,16 +247,16 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
       // Stage 1: the attitude at the midpoint by a half Euler step.
       detail::RateJacobian Ja, Jb;
       const Eigen::Vector3d wa = ev->rate(R, momentum, derivatives ? &Ja : nullptr);
-      const Eigen::Matrix3d Ea = detail::so3_exp(0.5 * h * wa);
+      const Eigen::Matrix3d Ea = so3::exp(0.5 * h * wa);
       const Eigen::Matrix3d Ra = R * Ea;
       // Stage 2: the rate there drives the whole step.
       const Eigen::Vector3d w = ev->rate(Ra, momentum, derivatives ? &Jb : nullptr);
-      const Eigen::Matrix3d E = detail::so3_exp(h * w);
+      const Eigen::Matrix3d E = so3::exp(h * w);
       if (derivatives) {
         const Eigen::MatrixXd dwa = rate_derivative(Ja, b, S);
-        const Eigen::MatrixXd Sa = Ea.transpose() * S + 0.5 * h * detail::so3_right_jacobian(0.5 * h * wa) * dwa;
+        const Eigen::MatrixXd Sa = Ea.transpose() * S + 0.5 * h * so3::right_jacobian(0.5 * h * wa) * dwa;
         Eigen::MatrixXd dw = rate_derivative(Jb, b, Sa);
-        S = E.transpose() * S + h * detail::so3_right_jacobian(h * w) * dw;
+        S = E.transpose() * S + h * so3::right_jacobian(h * w) * dw;
         tr.dw.push_back(std::move(dw));
         tr.S.push_back(S);
       }
@@ -272,22 +272,24 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
     k = std::clamp(k, 0, steps - 1);
     const double tau = t - k * h;
     const Eigen::Vector3d phi = tau * tr.w[static_cast<size_t>(k)];
-    const Eigen::Matrix3d E = detail::so3_exp(phi);
+    const Eigen::Matrix3d E = so3::exp(phi);
     R = tr.R[static_cast<size_t>(k)] * E;
     if (derivatives)
       *S = E.transpose() * tr.S[static_cast<size_t>(k)] +
-           tau * detail::so3_right_jacobian(phi) * tr.dw[static_cast<size_t>(k)];
+           tau * so3::right_jacobian(phi) * tr.dw[static_cast<size_t>(k)];
   }
 
   void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values) {
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) {
     const Eigen::MatrixXd C = control_points(x);
     Trajectory tr;
     integrate(C, derivatives, tr);
     g.setZero(ncon);
+    const auto nq = static_cast<Eigen::Index>(gauss_t.size());
     if (derivatives) {
       grad->setZero(nvar);
       jac_dense.setZero();
+      if (residual_jacobian) residual_jacobian->setZero(nq * (1 + n), nvar);
     }
     Eigen::VectorXd q, qd, qdd, tau;
     Eigen::MatrixXd Tth, Tq, Tqd, Tqdd, S;
@@ -301,13 +303,24 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
         ev->torque_with_jacobian(R, q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
         const double P = tau.dot(qd);
         cost += gauss_w[k] * P * P;
-        const double f = 2.0 * gauss_w[k] * P;
+        Eigen::RowVectorXd dP = (qd.transpose() * Tth) * S;
+        chain(b, 0, qd.transpose() * Tq, dP);
+        chain(b, 1, qd.transpose() * Tqd + tau.transpose(), dP);
+        chain(b, 2, qd.transpose() * Tqdd, dP);
         Eigen::Map<Eigen::RowVectorXd> grow(grad->data(), nvar);
-        grow += (f * (qd.transpose() * Tth)) * S;
-        chain(b, 0, f * (qd.transpose() * Tq), grow);
-        chain(b, 1, f * (qd.transpose() * Tqd + tau.transpose()), grow);
-        chain(b, 2, f * (qd.transpose() * Tqdd), grow);
+        grow += (2.0 * gauss_w[k] * P) * dP;
         chain(b, 2, (2.0 * gauss_w[k] * accel_weight) * qdd.transpose(), grow);
+        if (residual_jacobian) {
+          // Residuals: sqrt(w_k) P_k, then sqrt(w_k a) qdd_j (the tie-breaker, linear in x).
+          const auto k_i = static_cast<Eigen::Index>(k);
+          residual_jacobian->row(k_i) = std::sqrt(gauss_w[k]) * dP;
+          const double sa = std::sqrt(gauss_w[k] * accel_weight);
+          for (int j = 0; j < n; ++j) {
+            Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
+            e[j] = sa;
+            chain(b, 2, e, residual_jacobian->row(nq + k_i * n + j));
+          }
+        }
       } else {
         tau = ev->torque(R, q, qd, qdd, momentum);
         const double P = tau.dot(qd);
@@ -378,8 +391,13 @@ Eigen::Matrix<double, 6, 1> RigidizationProblem::total_momentum() const {
   return m;
 }
 
+int RigidizationProblem::num_cost_residuals() const {
+  return static_cast<int>(impl_->gauss_t.size()) * (1 + impl_->n);
+}
+
 void RigidizationProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                                   Eigen::VectorXd* grad, Eigen::VectorXd* jac_values) {
+                                   Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
+                                   Eigen::MatrixXd* residual_jacobian) {
   if (x.size() != impl_->nvar)
     throw Error("rigidization problem: x has " + std::to_string(x.size()) + " entries, expected " +
                     std::to_string(impl_->nvar),
@@ -390,7 +408,7 @@ void RigidizationProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, d
     grad->resize(impl_->nvar);
     jac_values->resize(static_cast<Eigen::Index>(impl_->structure.rows.size()));
   }
-  impl_->evaluate(x, derivatives, cost, g, grad, jac_values);
+  impl_->evaluate(x, derivatives, cost, g, grad, jac_values, derivatives ? residual_jacobian : nullptr);
 }
 
 Eigen::MatrixXd RigidizationProblem::control_points(const Eigen::VectorXd& x) const {

@@ -194,9 +194,15 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
     ps.max_iter = pl["solver"]["max_iter"].as<int>();
     ps.max_wall_time = pl["solver"]["max_wall_time_s"].as<double>();
     if (pl["solver"]["print_level"]) ps.print_level = pl["solver"]["print_level"].as<int>();
-    if (pl["solver"]["hessian"])
-      ps.hessian = pl["solver"]["hessian"].as<std::string>() == "limited-memory" ? HessianMode::LimitedMemory
-                                                                             : HessianMode::Difference;
+    if (pl["solver"]["hessian"]) {
+      const std::string hm = pl["solver"]["hessian"].as<std::string>();
+      ps.hessian = hm == "limited-memory" ? HessianMode::LimitedMemory
+                   : hm == "gauss-newton" ? HessianMode::GaussNewton
+                                          : HessianMode::Difference;
+    }
+    if (pl["solver"]["acceptable_tol"]) ps.acceptable_tol = pl["solver"]["acceptable_tol"].as<double>();
+    if (pl["solver"]["acceptable_iter"]) ps.acceptable_iter = pl["solver"]["acceptable_iter"].as<int>();
+    if (pl["solver"]["warm_start_mu_init"]) ps.warm_start_mu_init = pl["solver"]["warm_start_mu_init"].as<double>();
     if (ps.homing_duration > s.t_tracking) {
       std::ostringstream m;
       m << source << ": field 'planner.homing_duration_s': " << ps.homing_duration

@@ -1,7 +1,7 @@
 find_package(SUNDIALS REQUIRED)
 
 tumblegrasp_add_test(test_dynamics
-  SOURCES algorithms_test.cpp free_floating_test.cpp target_test.cpp payload_test.cpp urdf_test.cpp
+  SOURCES algorithms_test.cpp free_floating_test.cpp free_floating_core_test.cpp target_test.cpp payload_test.cpp urdf_test.cpp
   LIBS tumblegrasp::dynamics SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared
   LABELS dynamics)
 

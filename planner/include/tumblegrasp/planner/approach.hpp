@@ -74,8 +74,12 @@ class ApproachProblem {
 
   /// Cost (Eq. 7, J^2 s, Gauss-Legendre quadrature) and constraints at x. With `derivatives`,
   /// also the cost gradient and the Jacobian values in jacobian_structure() order.
+  /// With `residual_jacobian` (and derivatives) also the Jacobian of the cost's least-squares
+  /// residuals r (num_cost_residuals() x num_variables(), cost = |r|^2), for a Gauss-Newton Hessian.
   void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values);
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian = nullptr);
+  /// Rows of the cost's least-squares form: r_k = sqrt(w_k) P(t_k) at the quadrature nodes.
+  int num_cost_residuals() const;
 
   /// Deterministic initial guess: damped least-squares IK of the pre-grasp pose at t_f1 (base held
   /// at its initial pose, joints clamped to their limits) from q_in and from 24 pseudo-random starts
@@ -86,6 +90,10 @@ class ApproachProblem {
   /// distinct converged IK solution (more than 0.1 rad apart), nearest q_in first. Fewer when the
   /// IK finds fewer.
   std::vector<Eigen::VectorXd> initial_guesses(int count) const;
+
+  /// The parameters x whose joint trajectory best fits samples q (n x K) at times t (K, in
+  /// [0, t_f1]), in least squares; exact for samples of this problem's own spline.
+  Eigen::VectorXd fit_parameters(const Eigen::VectorXd& t, const Eigen::MatrixXd& q) const;
 
   /// Control points (n x N) of the approach spline for x (c_0 = c_1 = q_in).
   Eigen::MatrixXd control_points(const Eigen::VectorXd& x) const;

@@ -43,6 +43,15 @@ inline constexpr double kMaxViolation = 1e-6;
 /// Largest violation of a via-point limit between the via points (re-check at 10x density).
 inline constexpr double kRecheckTolerance = 1e-6;
 
+/// A starting point from another solution (a neighbouring tumble state): the approach and
+/// rigidization parameters, optionally with the constraints' multipliers. With multipliers the
+/// solves use Ipopt's warm-start point (planner.solver.warm_start_mu_init); without, a plain primal
+/// start. Vectors of the wrong size are ignored (that phase starts from its own initial guess).
+struct WarmStart {
+  Eigen::VectorXd approach_x, approach_lambda;
+  Eigen::VectorXd rigidization_x, rigidization_lambda;
+};
+
 struct PlanOptions {
   /// Receives one line per step ("approach: Solve_Succeeded, 35 iterations, ..."); may be empty.
   std::function<void(const std::string&)> progress;
@@ -51,6 +60,8 @@ struct PlanOptions {
   std::string log_prefix;
   /// Spacing of the stored approach reference samples (s).
   double approach_sample_step = 0.1;
+  /// If set, the first start: the three phases run from it before the deterministic starts.
+  const WarmStart* warm_start = nullptr;
 };
 
 /// Result of re-checking a phase at a finer density than its via points.
@@ -74,6 +85,15 @@ struct PlanResult {
 /// solver outcome is recorded in the entry instead.
 PlanResult plan_entry(const Scenario& scenario, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
                       std::int64_t grid_index, const PlanOptions& options = {});
+
+/// The warm start a stored entry gives (for any tumble key of the same scenario): the approach
+/// parameters fitted (least squares, exact for an entry of the same settings) to its stored joint
+/// samples, the rigidization parameters as stored; no multipliers (entries do not store them).
+/// Throws Error if the entry has no trajectory or its joint count differs from the chaser's.
+WarmStart warm_start_from_entry(const Scenario& scenario, const ScenarioModels& models, const synthesizer::Entry& entry);
+
+/// The warm start a plan's own solves give (parameters and multipliers of both NLPs).
+WarmStart warm_start_from_result(const PlanResult& result);
 
 /// The rigidization's start: the chaser and Target state at the end of tracking (the grasp).
 RigidizationStart rigidization_start(const TrackingFinalState& end_of_tracking);

@@ -92,8 +92,13 @@ class RigidizationProblem {
 
   /// Cost (W^2 s) and constraints at x. With `derivatives`, also the cost gradient and the Jacobian
   /// values in jacobian_structure() order.
+  /// With `residual_jacobian` (and derivatives) also the Jacobian of the cost's least-squares
+  /// residuals (num_cost_residuals() x num_variables(), cost = |r|^2), for a Gauss-Newton Hessian.
   void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values);
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian = nullptr);
+  /// Rows of the cost's least-squares form: sqrt(w_k) P(t_k) at the quadrature nodes, then
+  /// sqrt(w_k a) qdd_j(t_k) for the tie-breaker (a = acceleration_weight).
+  int num_cost_residuals() const;
 
   /// Deterministic initial guess: each joint decelerates uniformly from its start rate to rest over
   /// the phase (q_start + qd_start t_f3 / 2 (1 - (1 - u)^2), u = t / t_f3), sampled at the control

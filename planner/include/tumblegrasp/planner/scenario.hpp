@@ -37,6 +37,9 @@ enum class HessianMode {
   Difference,
   /// Ipopt's limited-memory BFGS approximation: cheap iterations, slow final convergence.
   LimitedMemory,
+  /// Gauss-Newton for the least-squares cost (2 J_r^T J_r) plus a symmetric-rank-one estimate of
+  /// the constraints' curvature: no evaluation beyond the first derivatives Ipopt asks for.
+  GaussNewton,
 };
 
 /// Everything the planner needs beyond the models (schema section `planner`).
@@ -63,6 +66,9 @@ struct PlannerSettings {
   double camera_margin = 0.05;
   double tol = 1e-8;
   double constr_viol_tol = 1e-8;
+  double acceptable_tol = 0.0;       ///< Ipopt's acceptable_tol (0: Ipopt's default, 1e-6)
+  int acceptable_iter = 15;          ///< Ipopt's acceptable_iter
+  double warm_start_mu_init = 1e-4;  ///< barrier parameter of a warm start from a neighbour's multipliers
   int max_iter = 300;
   double max_wall_time = 120.0;      ///< s, enforced through Ipopt's intermediate callback
   int print_level = 0;

@@ -28,7 +28,8 @@ struct SolveStats {
 };
 
 struct SolveResult {
-  Eigen::VectorXd x;  ///< the returned point (the last iterate if the solve failed)
+  Eigen::VectorXd x;       ///< the returned point (the last iterate if the solve failed)
+  Eigen::VectorXd lambda;  ///< the constraints' multipliers there (for warm starts)
   SolveStats stats;
 };
 
@@ -36,12 +37,14 @@ struct SolveResult {
 /// derivatives, the Hessian of the Lagrangian by forward differences of them or by L-BFGS as
 /// `settings.hessian` says, the wall-time limit enforced between iterations). `log_file`, if not
 /// empty, receives Ipopt's iteration log.
+/// `lambda0`, if given (num_constraints() entries, e.g. a neighbouring solve's multipliers), starts
+/// Ipopt from that dual point too (warm_start_init_point, mu_init = settings.warm_start_mu_init).
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
-                  const std::string& log_file = "");
+                  const std::string& log_file = "", const Eigen::VectorXd* lambda0 = nullptr);
 
 /// Solves the rigidization NLP from `x0`, with the same settings and solver options as the approach.
 SolveResult solve(RigidizationProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
-                  const std::string& log_file = "");
+                  const std::string& log_file = "", const Eigen::VectorXd* lambda0 = nullptr);
 
 /// Largest bound violation of g against [lower, upper], and the index where it occurs (-1 if none).
 double max_violation(const Eigen::VectorXd& g, const Eigen::VectorXd& lower,
