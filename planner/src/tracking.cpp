@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "tumblegrasp/core/error.hpp"
+#include "tumblegrasp/core/so3.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 
 namespace tumblegrasp::planner {
@@ -48,37 +49,23 @@ synthesizer::SolveStats tracking_stats(const TrackingResult& r) {
 
 namespace {
 
+// The homing profile sigma(u) = 10 u^3 - 15 u^4 + 6 u^5 on u in [0, 1] and its derivative: rest to
+// rest with zero acceleration at both ends, so the relative motion is C2 across t_f1 and the end of
+// homing.
+double homing_profile(double u) { return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u); }
+double homing_profile_rate(double u) { return 30.0 * u * u * (1.0 - u) * (1.0 - u); }
+
+// Duration (s) over which the null-space reference passes from the approach's final joint rates to
+// the posture term: short against the 1 s posture time constant, so the self-motion that the posture
+// term removes before the grasp is hardly delayed (a handover over the whole homing left more of it
+// for the rigidization to absorb).
+constexpr double kHandover = 0.5;
+
 // Separates the two samples of the doubled node at the end of homing (s). Small against any step,
 // large against the rounding of maneuver times (~4e-15 s at 20 s).
 constexpr double kDoubledNodeGap = 1e-6;
 
 Eigen::Matrix3d skew(const Eigen::Vector3d& v) { return dynamics::skew<double>(v); }
-
-Eigen::Matrix3d so3_exp(const Eigen::Vector3d& phi) {
-  const double a = phi.norm();
-  if (a < 1e-12) return Eigen::Matrix3d::Identity() + skew(phi);
-  return Eigen::AngleAxisd(a, phi / a).toRotationMatrix();
-}
-
-// Rotation vector of R (angle in [0, pi]) through the quaternion, accurate for small angles.
-Eigen::Vector3d so3_log(const Eigen::Matrix3d& R) {
-  Eigen::Quaterniond q(R);
-  q.normalize();
-  if (q.w() < 0) q.coeffs() *= -1.0;
-  const double s = q.vec().norm();
-  if (s < 1e-12) return 2.0 * q.vec();
-  return (2.0 * std::atan2(s, q.w()) / s) * q.vec();
-}
-
-// Inverse right Jacobian of SO(3): d/dt Exp(theta) = Exp(theta) [J_r(theta) dtheta/dt]x.
-Eigen::Matrix3d right_jacobian_inverse(const Eigen::Vector3d& phi) {
-  const double a2 = phi.squaredNorm();
-  const double a = std::sqrt(a2);
-  const double c = (a < 1e-4) ? 1.0 / 12.0 + a2 / 720.0
-                              : 1.0 / a2 - (1.0 + std::cos(a)) / (2.0 * a * std::sin(a));
-  const Eigen::Matrix3d P = skew(phi);
-  return Eigen::Matrix3d::Identity() + 0.5 * P + c * P * P;
-}
 
 std::string num(double v) {
   std::ostringstream s;
@@ -114,8 +101,10 @@ class Tracker {
  public:
   // `saturation`: the bounds the law keeps (see saturate()).
   Tracker(const Scenario& sc, const ScenarioModels& m, const TrackingOptions& o,
-          const Eigen::VectorXd& q_pref, const Eigen::Vector3d& c0, const JointBounds& saturation)
-      : sc_(sc), m_(m), o_(o), d_(m.chaser), n_(m.chaser.n_joints), q_pref_(q_pref), c0_(c0), b_(saturation) {
+          const Eigen::VectorXd& q_pref, const Eigen::VectorXd& qd_start, const Eigen::Vector3d& c0,
+          const JointBounds& saturation)
+      : sc_(sc), m_(m), o_(o), d_(m.chaser), n_(m.chaser.n_joints), q_pref_(q_pref), qd_start_(qd_start), c0_(c0),
+        b_(saturation) {
     Y_.resize(n_, 6);
     z_.resize(n_);
     lo_.resize(n_);
@@ -137,13 +126,14 @@ class Tracker {
     out.H_IE = out.H_IB * d_.frame_pose[static_cast<size_t>(ee)];
     dynamics::target_frame_motion(m_.target, tgt, m_.grasp_frame, out.H_IG, out.grasp_twist);
 
-    // Commanded relative motion (header): constant velocity along z_G, then at rest at G.
+    // Commanded relative motion (header): a quintic rest-to-rest profile along z_G, then at rest at G.
     const double s = sc_.planner.pregrasp_standoff, Th = sc_.planner.homing_duration;
     const double tau = t - sc_.t_approach;
+    const double uh = std::clamp(tau / Th, 0.0, 1.0);
     Eigen::Vector3d r_d = Eigen::Vector3d::Zero(), v_d = Eigen::Vector3d::Zero();
     if (homing) {
-      r_d.z() = -s * (1.0 - tau / Th);
-      v_d.z() = s / Th;
+      r_d.z() = -s * (1.0 - homing_profile(uh));
+      v_d.z() = s * homing_profile_rate(uh) / Th;
     }
     out.r_cmd = r_d;
     const Eigen::Matrix3d& R_IG = out.H_IG.R;
@@ -154,7 +144,7 @@ class Tracker {
     u.head<3>() = v_G + w_G.cross(r_I) + R_IG * v_d;
     u.tail<3>() = w_G;
     u.head<3>() += o_.task_gain * (p_des - out.H_IE.p);
-    u.tail<3>() += o_.task_gain * so3_log(R_IG * out.H_IE.R.transpose());
+    u.tail<3>() += o_.task_gain * so3::log(R_IG * out.H_IE.R.transpose());
     Vec6 u_B;
     u_B.head<3>() = R.transpose() * u.head<3>();
     u_B.tail<3>() = R.transpose() * u.tail<3>();
@@ -170,7 +160,19 @@ class Tracker {
     Mat6 A = J * Y_;
     out.sigma_min = damp(J, d_.M_hat, A);
     const Eigen::LDLT<Mat6> A_ldlt(A);
+    // Null-space reference: the approach's final joint rates handed over to the posture term along
+    // the homing profile, so qd is continuous at t_f1 (J qd_start is the task twist there).
     z_ = o_.nullspace_gain * (q_pref_ - q);
+    if (!homing) {
+      // The posture term fades out over the dwell, so the arm reaches the grasp with the joint rates of
+      // least kinetic energy that realize G's twist: the energy the rigidization must absorb.
+      const double dwell = sc_.t_tracking - Th;
+      if (dwell > 0.0) z_ *= 1.0 - homing_profile(std::clamp((tau - Th) / dwell, 0.0, 1.0));
+    }
+    if (homing) {
+      const double beta = homing_profile(std::clamp(tau / kHandover, 0.0, 1.0));
+      z_ = beta * z_ + (1.0 - beta) * qd_start_;
+    }
     const Vec6 Jz = J * z_;
     out.qd = Y_ * A_ldlt.solve(u_B - Jz) + z_;  // J^# u + (1 - J^# J) z
     if (o_.saturate_limits) saturate(q, u_B, out.qd);
@@ -269,7 +271,7 @@ class Tracker {
   const TrackingOptions& o_;
   dynamics::Data d_;
   int n_;
-  Eigen::VectorXd q_pref_;
+  Eigen::VectorXd q_pref_, qd_start_;
   Eigen::Vector3d c0_;
   Eigen::Matrix<double, Eigen::Dynamic, 6> Y_;
   Eigen::VectorXd z_;
@@ -408,7 +410,7 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
     tgt = dynamics::propagate_target(m.target, s0, t1);  // as ApproachProblem::pregrasp_pose(t_f1)
   }
 
-  Tracker tr(sc, m, options, q_preferred, c0, planner_bounds);
+  Tracker tr(sc, m, options, q_preferred, start.qd, c0, planner_bounds);
   TrackingResult res;
   std::vector<double> times;
   std::vector<Eigen::VectorXd> qs, qds;
@@ -446,7 +448,7 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
     rel_p.push_back(r_ge);
     rel_tw.push_back(tw);
     perr.push_back((r_ge - p.r_cmd).norm());
-    oerr.push_back(so3_log(R_ge).norm());
+    oerr.push_back(so3::log(R_ge).norm());
     // Limits, joint order, position before velocity.
     for (int j = 0; j < n; ++j) {
       auto check = [&](LimitKind kind, double value, double excess, double limit) {
@@ -502,23 +504,23 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
       const Eigen::Vector3d k1 = p1.w_B;
       Eigen::Vector3d th = 0.5 * h * k1;
       q_stage = q + 0.5 * h * p1.qd;
-      bool ok = tr.eval(t + 0.5 * h, tgt_mid, pc.homing, R * so3_exp(th), q_stage, p2);
-      const Eigen::Vector3d k2 = right_jacobian_inverse(th) * p2.w_B;
+      bool ok = tr.eval(t + 0.5 * h, tgt_mid, pc.homing, R * so3::exp(th), q_stage, p2);
+      const Eigen::Vector3d k2 = so3::right_jacobian_inverse(th) * p2.w_B;
       th = 0.5 * h * k2;
       q_stage = q + 0.5 * h * p2.qd;
-      ok = ok && tr.eval(t + 0.5 * h, tgt_mid, pc.homing, R * so3_exp(th), q_stage, p3);
-      const Eigen::Vector3d k3 = right_jacobian_inverse(th) * p3.w_B;
+      ok = ok && tr.eval(t + 0.5 * h, tgt_mid, pc.homing, R * so3::exp(th), q_stage, p3);
+      const Eigen::Vector3d k3 = so3::right_jacobian_inverse(th) * p3.w_B;
       th = h * k3;
       q_stage = q + h * p3.qd;
-      ok = ok && tr.eval(t + h, tgt_next, pc.homing, R * so3_exp(th), q_stage, p4);
-      const Eigen::Vector3d k4 = right_jacobian_inverse(th) * p4.w_B;
+      ok = ok && tr.eval(t + h, tgt_next, pc.homing, R * so3::exp(th), q_stage, p4);
+      const Eigen::Vector3d k4 = so3::right_jacobian_inverse(th) * p4.w_B;
       if (!ok) {
         failed = true;
         break;
       }
       const Eigen::Vector3d th_end = h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
       q += h / 6.0 * (p1.qd + 2.0 * p2.qd + 2.0 * p3.qd + p4.qd);
-      R = R * so3_exp(th_end);
+      R = R * so3::exp(th_end);
       t = t_next;
       tgt = tgt_next;
       ++res.iterations;

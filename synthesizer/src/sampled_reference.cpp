@@ -1,6 +1,6 @@
 #include "tumblegrasp/synthesizer/sampled_reference.hpp"
 
-#include "so3.hpp"
+#include "tumblegrasp/core/so3.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -58,7 +58,7 @@ Result SampledReference::evaluate(double time, ReferenceSample& out) const noexc
   const Eigen::Vector3d phid1 = so3::left_jacobian_inverse(phi1) * w1;
   const Eigen::Vector3d phi = h10 * dt * w0 + h01 * phi1 + h11 * dt * phid1;
   const Eigen::Vector3d phid = (d10 * dt * w0 + d01 * phi1 + d11 * dt * phid1) / dt;
-  Eigen::Quaterniond r = so3::exp(phi) * q0;
+  Eigen::Quaterniond r = so3::exp_quaternion(phi) * q0;
   r.normalize();  // stored samples are sign-continuous (validated), so r runs continuously from q_k to q_k+1
   out.quaternion_ge_wxyz << r.w(), r.x(), r.y(), r.z();
   out.twist_ge.tail<3>() = so3::left_jacobian(phi) * phid;

@@ -123,7 +123,9 @@ Eigen::Vector3d commanded(const Scenario& sc, double t) {
   const double tau = t - sc.t_approach;
   const double Th = sc.planner.homing_duration;
   Eigen::Vector3d r = Eigen::Vector3d::Zero();
-  if (tau < Th) r.z() = -sc.planner.pregrasp_standoff * (1.0 - tau / Th);
+  // The quintic rest-to-rest homing profile of tracking.hpp.
+  const double u = tau / Th;
+  if (tau < Th) r.z() = -sc.planner.pregrasp_standoff * (1.0 - u * u * u * (6.0 * u * u - 15.0 * u + 10.0));
   return r;
 }
 
@@ -307,8 +309,10 @@ TEST(Tracking, MomentumStaysZero) {
   ASSERT_GT(scale, 0.1);  // kg m/s: there is arm motion whose momentum the base must cancel
   EXPECT_LE(worst_L, 1e-9 * scale);
   EXPECT_LE(worst_com, 1e-12);
-  EXPECT_LE(worst_fd, 1e-6);
-  EXPECT_LE(worst_L_fd, 1e-5 * scale);
+  // Central differences over 10 ms carry O(h^2) errors of the quintic homing's jerk (up to
+  // 60 s / T_h^3 = 0.75 m/s^3 at the default 0.10 m, 2 s): about 1e-5 in the twist.
+  EXPECT_LE(worst_fd, 1e-4);
+  EXPECT_LE(worst_L_fd, 5e-4 * scale);  // the differenced twist times the bus inertia
 }
 
 // The reported joint torques are consistent with the energy: within each smooth piece the work of
@@ -335,7 +339,8 @@ TEST(Tracking, TorquesDoTheWorkOfTheKineticEnergy) {
       work += 0.5 * (r.times(i + 1) - r.times(i)) * (r.tau.col(i).dot(r.qd.col(i)) + r.tau.col(i + 1).dot(r.qd.col(i + 1)));
     const double dE = energy(b) - energy(a);
     std::printf("piece [%.2f, %.2f] s: work %.6g J, kinetic energy change %.6g J\n", r.times(a), r.times(b), work, dE);
-    EXPECT_NEAR(work, dE, 1e-3 * std::abs(dE) + 1e-9);
+    // O(h^2) of the 3-point qdd and the trapezoid: 1.3e-3 relative on the quintic homing at h = 10 ms.
+    EXPECT_NEAR(work, dE, 3e-3 * std::abs(dE) + 1e-9);
   }
 }
 
@@ -377,21 +382,30 @@ TEST(Tracking, ReferenceIsValidAndInterpolatesConsistently) {
     worst_v = std::max(worst_v, (v - ref.twist_ge.block<3, 1>(0, i)).norm());
     worst_w = std::max(worst_w, (w - ref.twist_ge.block<3, 1>(3, i)).norm());
   }
-  EXPECT_LE(worst_v, 1e-6);
-  EXPECT_LE(worst_w, 1e-6);
-  // During homing the relative velocity is the homing speed along z_G; at rest at G afterwards.
-  const double v_h = f.sc.planner.pregrasp_standoff / f.sc.planner.homing_duration;
-  EXPECT_NEAR(ref.twist_ge(2, 1), v_h, 1e-6);
+  // O(h^2) errors of central differences on the quintic homing (see MomentumStaysZero).
+  EXPECT_LE(worst_v, 1e-4);
+  EXPECT_LE(worst_w, 1e-4);
+  // During homing the relative velocity follows the quintic profile s sigma'(u) / T_h along z_G
+  // (computed here), starting and ending at rest; at rest at G afterwards.
+  const double s_h = f.sc.planner.pregrasp_standoff, T_h = f.sc.planner.homing_duration;
+  const double ts = f.sc.t_approach + T_h;
+  double worst_profile = 0.0;
+  for (Eigen::Index i = 0; i < ref.num_samples(); ++i) {
+    if (ref.t(i) > ts + 1e-12) break;
+    const double u = (ref.t(i) - f.sc.t_approach) / T_h;
+    worst_profile = std::max(worst_profile, std::abs(ref.twist_ge(2, i) - s_h * 30.0 * u * u * (1 - u) * (1 - u) / T_h));
+  }
+  EXPECT_LE(worst_profile, 1e-6);
+  EXPECT_NEAR(ref.twist_ge.col(0).norm(), 0.0, 1e-6);
   EXPECT_NEAR(ref.twist_ge.col(ref.num_samples() - 1).norm(), 0.0, 1e-6);
-  // The doubled node at the end of homing carries the velocity step: the left sample still moves at
-  // v_h, the right one 1 us later is at rest, and their positions agree.
-  const double ts = f.sc.t_approach + f.sc.planner.homing_duration;
+  // The doubled node at the end of homing, where the law changes piece: both samples at rest, 1 us
+  // apart, their positions agree.
   Eigen::Index k = -1;
   for (Eigen::Index i = 0; i < ref.num_samples(); ++i)
     if (std::abs(ref.t(i) - ts) < 1e-12) k = i;
   ASSERT_GE(k, 0) << "no sample at the end of homing";
   EXPECT_NEAR(ref.t(k + 1) - ref.t(k), 1e-6, 1e-12);
-  EXPECT_NEAR(ref.twist_ge(2, k), v_h, 1e-6);
+  EXPECT_NEAR(ref.twist_ge(2, k), 0.0, 1e-6);
   EXPECT_NEAR(ref.twist_ge(2, k + 1), 0.0, 1e-6);
   EXPECT_LE((ref.position_ge.col(k + 1) - ref.position_ge.col(k)).norm(), 1e-9);
   // The entry-level record.

@@ -5,15 +5,19 @@
 /// in from the pre-grasp pose, with the chaser base free-floating at zero total momentum.
 ///
 /// Relative motion commanded (in G, tau = t - t_f1, T_h = planner.homing_duration,
-/// s = planner.pregrasp_standoff):
-///   tau <  T_h:  ^g r^{ge} = (0, 0, -s (1 - tau / T_h)), R_ge = 1, ^g v^{ge} = (0, 0, s / T_h), ^g w^{ge} = 0
+/// s = planner.pregrasp_standoff, u = tau / T_h, sigma(u) = 10 u^3 - 15 u^4 + 6 u^5):
+///   tau <  T_h:  ^g r^{ge} = (0, 0, -s (1 - sigma(u))), R_ge = 1, ^g v^{ge} = (0, 0, s sigma'(u) / T_h), ^g w^{ge} = 0
 ///   tau >= T_h:  H_ge = identity, zero relative twist.
-/// At tau = 0 this is the pre-grasp frame P of the approach (s behind G along -z_G); the homing
-/// velocity starts with a step there (the entry format allows a step at the phase boundary) and
-/// stops with a step at tau = T_h (see the reference's doubled sample below).
+/// At tau = 0 this is the pre-grasp frame P of the approach (s behind G along -z_G). The profile is
+/// rest to rest with zero acceleration at both ends, so the relative motion is C2 across t_f1 and
+/// across the end of homing (the paper: "the transition from the approach to the tracking phase is
+/// smooth"); the null-space reference hands the approach's final joint rates over to the posture
+/// term along the same profile, so the joint rates are continuous there too.
 ///
 /// Joint rates (all twists [v of E's origin; w] in I):
-///   qd = J_g^# (xdot_des + K e) + (1 - J_g^# J_g) k_n (q_pref - q)
+///   qd = J_g^# (xdot_des + K e) + (1 - J_g^# J_g) z,  z = sigma(u) k_n (q_pref - q) + (1 - sigma(u)) qd_start
+/// (z = k_n (q_pref - q) after homing; qd_start = start.qd, the approach's final rates, which realize
+/// the task twist at t_f1, so qd(t_f1) = qd_start up to the approach's terminal residual)
 /// with xdot_des the twist of the commanded E frame (G's twist composed with the relative motion),
 /// e = [p_des - p_E; Log(R_des R_E^T)] the pose error in I, and J_g^# the pseudo-inverse of J_g
 /// weighted by the generalized inertia M^ (Eq. 25), i.e. the joint rates of least kinetic energy
@@ -38,7 +42,7 @@
 /// linear momentum). The closed loop is integrated by the 4th-order Runge-Kutta-Munthe-Kaas method:
 /// classical RK4 on (theta, q) with R_IB = R_k Exp(theta), dtheta/dt = J_r(theta)^-1 w_B, where w_B is
 /// the base angular velocity in B. Steps are at most planner.tracking_step, with the end of homing
-/// t_f1 + T_h a node so no step straddles the velocity step. The Target is propagated with
+/// t_f1 + T_h a node where the law switches pieces (both agree there). The Target is propagated with
 /// dynamics::propagate_target as in ApproachProblem: from its t = 0 state to t_f1 in one call, then
 /// from node to node (and to each step's midpoint).
 
@@ -57,7 +61,7 @@ namespace tumblegrasp::planner {
 struct TrackingStart {
   dynamics::SE3 H_IB;  ///< base pose in I
   Eigen::VectorXd q;   ///< joint positions (rad), n
-  Eigen::VectorXd qd;  ///< joint velocities (rad/s), n; only used to report the velocity step at t_f1
+  Eigen::VectorXd qd;  ///< joint velocities (rad/s), n: the null-space reference at t_f1 (header)
 };
 
 /// Gains of the inverse differential kinematics. Defaults and why:
@@ -124,9 +128,9 @@ struct TrackingFinalState {
 
 /// Result of track(). Samples are the integration nodes t_f1 = t_0 < ... < t_{K-1} = t_f2 plus one
 /// doubled node at the end of homing: t_f1 + T_h carries the rates of the homing law (left limit)
-/// and t_f1 + T_h + 1e-6 s those of the dwell law, so the C1 Hermite interpolation of the reference
-/// reproduces the velocity step instead of smearing it over a whole step. Rates at t_f1 are the
-/// commanded ones (after the step from start.qd).
+/// and t_f1 + T_h + 1e-6 s those of the dwell law (the two agree: the homing profile ends at rest,
+/// the node only marks where the law changes). Rates at t_f1 are the law's, equal to start.qd up
+/// to the approach's terminal residual (start_velocity_step).
 struct TrackingResult {
   TrackingStatus status = TrackingStatus::Ok;
   LimitViolation first_violation;
@@ -153,8 +157,7 @@ struct TrackingResult {
   double start_velocity_step = 0.0;    ///< max_j |qd_j(t_f1) - start.qd_j| (rad/s)
   /// Joint torques of the executed motion (free-floating inverse dynamics, zero momentum, qdd by
   /// finite differences of qd within each smooth piece), n x K (N m); informational: the tracking
-  /// phase is kinematic and torque limits are not part of status. The velocity steps at t_f1 and
-  /// at the end of homing are impulses and not represented.
+  /// phase is kinematic and torque limits are not part of status.
   Eigen::MatrixXd tau;
   double max_torque_fraction = 0.0;    ///< max_j |tau_j| / tau_max_j (URDF effort limit)
 
