@@ -5,6 +5,7 @@
 // cases the entry is written with its status), sysexits.h for errors (64 usage, 66 missing input,
 // 74 I/O, 78 bad configuration).
 #include <iostream>
+#include <optional>
 
 #include "commands.hpp"
 #include "json_util.hpp"
@@ -20,9 +21,32 @@ namespace sy = synthesizer;
 using nlohmann::json;
 
 struct Options {
-  std::string scenario, key, db, ipopt_log;
+  std::string scenario, key, db, ipopt_log, warm_start;
   bool json = false;
 };
+
+// --warm-start DB[:INDEX]: the entry at INDEX, or the usable entry whose key is nearest --key.
+sy::Entry warm_start_entry(const std::string& spec, const Eigen::Vector3d& key) {
+  std::string path = spec;
+  std::optional<std::int64_t> index;
+  const auto colon = spec.rfind(':');
+  if (colon != std::string::npos && colon + 1 < spec.size() &&
+      spec.find_first_not_of("0123456789", colon + 1) == std::string::npos) {
+    path = spec.substr(0, colon);
+    index = std::stoll(spec.substr(colon + 1));
+  }
+  const database::Reader reader(path);
+  if (index) {
+    const auto e = reader.read_entry(*index);
+    if (!e) throw Error("--warm-start: " + path + " has no entry at grid index " + std::to_string(*index), ErrorKind::Data);
+    return *e;
+  }
+  std::optional<sy::Entry> best;
+  for (sy::Entry& e : reader.read_entries())
+    if (sy::is_usable(e.status) && (!best || (e.key - key).norm() < (best->key - key).norm())) best = std::move(e);
+  if (!best) throw Error("--warm-start: " + path + " holds no usable entry", ErrorKind::Data);
+  return *best;
+}
 
 int run(const Options& o) {
   const planner::Scenario sc = o.scenario.empty() ? planner::default_scenario() : planner::load_scenario_file(o.scenario);
@@ -50,6 +74,14 @@ int run(const Options& o) {
   planner::PlanOptions po;
   po.progress = [](const std::string& line) { std::cerr << "plan-one: " << line << "\n"; };
   po.log_prefix = o.ipopt_log;
+  planner::WarmStart warm;
+  if (!o.warm_start.empty()) {
+    const sy::Entry from = warm_start_entry(o.warm_start, key);
+    warm = planner::warm_start_from_entry(sc, models, from);
+    po.warm_start = &warm;
+    std::cerr << "plan-one: warm start from entry " << from.grid_index << " (key [" << from.key.transpose()
+              << "] rad/s) of " << o.warm_start << "\n";
+  }
   const planner::PlanResult r = planner::plan_entry(sc, models, key, 0, po);
   const sy::Entry& e = r.entry;
   writer.write(e);
@@ -106,6 +138,9 @@ Command add_plan_one_command(CLI::App& parent) {
   app->add_option("--ipopt-log", opt->ipopt_log,
                   "write Ipopt's iteration logs to <PREFIX>approach.log and <PREFIX>rigidization.log "
                   "(later starts: <PREFIX>start2.approach.log, ...)");
+  app->add_option("--warm-start", opt->warm_start,
+                  "DB[:INDEX]: start from the solution stored at grid index INDEX of DB (default: its usable entry "
+                  "nearest --key); the deterministic starts remain as fallbacks");
   app->add_flag("--json", opt->json, "print the summary as one JSON object");
   app->footer("Exit codes: 0 usable entry, 65 infeasible, 70 solver failed (the entry is written in all three "
               "cases), 64 usage, 66 missing input, 74 I/O error, 78 bad configuration.");

@@ -10,6 +10,7 @@
 
 #include "free_floating_eval.hpp"
 #include "phase_spline.hpp"
+#include "tumblegrasp/planner/tracking.hpp"
 #include "tumblegrasp/synthesizer/bspline.hpp"
 
 namespace tumblegrasp::planner {
@@ -30,7 +31,8 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
   std::vector<double> gauss_t, gauss_w;     // cost quadrature
   Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
   // Layout.
-  int row_terminal = 0, row_via = 12, rows_per_via = 0, row_camera = 0;
+  int row_terminal = 0, row_via = 12, rows_per_via = 0, row_camera = 0, row_lookahead = 0;
+  double lookahead = 0.0;  // s: 1 / the tracking law's limit gain
   std::vector<std::string> names;
   Eigen::VectorXd g_lo, g_hi;
   JacobianStructure structure;
@@ -96,7 +98,8 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     const PlannerSettings& ps = scenario.planner;
     rows_per_via = 3 * n;
     row_camera = row_via + vias * rows_per_via;
-    ncon = row_camera + 4 * cams;
+    row_lookahead = row_camera + 4 * cams;
+    ncon = row_lookahead + n;
     g_lo.setZero(ncon);
     g_hi.setZero(ncon);
     names.clear();
@@ -145,6 +148,16 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
       g_lo[r0 + 3] = -keep * ps.pixel_velocity_max_y;
       g_hi[r0 + 3] = keep * ps.pixel_velocity_max_y;
     }
+    // Hand-over to tracking: q(t_f1) + qd(t_f1) / k within the margin-tightened limits, k the tracking
+    // law's limit gain. It is the condition under which the law's rate bound near a position limit
+    // (k times the distance to it) does not bind at t_f1, so the joint rates stay continuous there.
+    lookahead = 1.0 / TrackingOptions{}.limit_gain;
+    for (int j = 0; j < n; ++j) {
+      names.push_back("terminal.lookahead[" + std::to_string(j) + "]");
+      g_lo[row_lookahead + j] = q_lo[j];
+      g_hi[row_lookahead + j] = q_hi[j];
+      linear[static_cast<size_t>(row_lookahead + j)] = true;
+    }
     // Structure: linear rows touch the active basis functions of their own joint only.
     structure = {};
     for (int r = 0; r < ncon; ++r) {
@@ -152,6 +165,14 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
         for (int c = 0; c < nvar; ++c) {
           structure.rows.push_back(r);
           structure.cols.push_back(c);
+        }
+        continue;
+      }
+      if (r >= row_lookahead) {
+        const int j = r - row_lookahead;
+        for (int c = 0; c < nb; ++c) {
+          structure.rows.push_back(r);
+          structure.cols.push_back(j * nb + c);
         }
         continue;
       }
@@ -278,7 +299,17 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
       g[rc + 2] = out.pixel_vx;
       g[rc + 3] = out.pixel_vy;
       const bool terminal = (c == cams - 1);
-      if (terminal) g.segment(row_terminal, 12) = out.terminal;
+      if (terminal) {
+        g.segment(row_terminal, 12) = out.terminal;
+        g.segment(row_lookahead, n) = q + lookahead * qd;
+        if (derivatives)
+          for (int j = 0; j < n; ++j) {
+            Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
+            e[j] = 1.0;
+            chain(b, 0, e, jac_dense.row(row_lookahead + j));
+            chain(b, 1, lookahead * e, jac_dense.row(row_lookahead + j));
+          }
+      }
       if (!derivatives) continue;
       const Eigen::MatrixXd& S = S_via[static_cast<size_t>(c)];
       auto add_rows = [&](int row, const Eigen::MatrixXd& d_theta, const Eigen::MatrixXd& d_q,

@@ -334,12 +334,12 @@ WarmStart warm_start_from_entry(const Scenario& sc, const ScenarioModels& models
     throw Error("warm start: entry " + std::to_string(e.grid_index) + " has " + std::to_string(e.approach.q.rows()) +
                     " joints, the scenario's chaser " + std::to_string(n),
                 ErrorKind::Data);
+  // Only the approach: the rigidization's own initial guess, built from this grasp's state, was
+  // measured better than a neighbour's parameters (0.25 deg/s about x from the rest entry: 9 against
+  // 42 iterations), since its start state differs from the neighbour's.
   WarmStart w;
   const ApproachProblem approach(sc, models, e.key);
   w.approach_x = approach.fit_parameters(e.approach.t, e.approach.q);
-  const Eigen::MatrixXd& P = e.rigidization.parameters;
-  w.rigidization_x.resize(P.size());
-  for (Eigen::Index j = 0; j < P.rows(); ++j) w.rigidization_x.segment(j * P.cols(), P.cols()) = P.row(j).transpose();
   return w;
 }
 

@@ -163,12 +163,6 @@ class Tracker {
     // Null-space reference: the approach's final joint rates handed over to the posture term along
     // the homing profile, so qd is continuous at t_f1 (J qd_start is the task twist there).
     z_ = o_.nullspace_gain * (q_pref_ - q);
-    if (!homing) {
-      // The posture term fades out over the dwell, so the arm reaches the grasp with the joint rates of
-      // least kinetic energy that realize G's twist: the energy the rigidization must absorb.
-      const double dwell = sc_.t_tracking - Th;
-      if (dwell > 0.0) z_ *= 1.0 - homing_profile(std::clamp((tau - Th) / dwell, 0.0, 1.0));
-    }
     if (homing) {
       const double beta = homing_profile(std::clamp(tau / kHandover, 0.0, 1.0));
       z_ = beta * z_ + (1.0 - beta) * qd_start_;

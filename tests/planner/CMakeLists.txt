@@ -4,3 +4,4 @@ tumblegrasp_add_test(test_planner_solve SOURCES approach_solve_test.cpp rigidiza
   LABELS planner slow)
 tumblegrasp_add_test(test_plan SOURCES plan_test.cpp LIBS tumblegrasp::planner LABELS planner slow)
 tumblegrasp_add_test(test_plan_keys SOURCES plan_keys_test.cpp LIBS tumblegrasp::planner LABELS planner slow)
+tumblegrasp_add_test(test_plan_acceptance SOURCES acceptance_test.cpp LIBS tumblegrasp::planner LABELS planner slow)

@@ -23,7 +23,11 @@
 ///             in E (m, > 0.05), pixel velocities v_x / z and v_y / z of T's CoM relative to E in E
 ///             (Eqs. 9-10, 1/s). The camera view changes faster than the joints (at 2 deg/s about
 ///             (1,1,1) the pitch left its band by 0.7 deg between 1 s via points), so it is held
-///             more densely; points between via points skip the torque evaluation.
+///             more densely; points between via points skip the torque evaluation;
+///   hand-over (n, linear): q(t_f1) + qd(t_f1) / k within the planner's position limits, k the
+///             tracking law's limit gain (TrackingOptions::limit_gain, 10 1/s): the tracking law
+///             bounds a joint's rate by k times its distance to a limit, so this keeps that bound
+///             from binding at t_f1 and the joint rates continuous there.
 
 #include <Eigen/Core>
 #include <memory>

@@ -88,7 +88,8 @@ PlanResult plan_entry(const Scenario& scenario, const ScenarioModels& models, co
 
 /// The warm start a stored entry gives (for any tumble key of the same scenario): the approach
 /// parameters fitted (least squares, exact for an entry of the same settings) to its stored joint
-/// samples, the rigidization parameters as stored; no multipliers (entries do not store them).
+/// samples; no multipliers (entries do not store them). The rigidization starts from its own initial
+/// guess (it depends on this plan's grasp state, not the neighbour's).
 /// Throws Error if the entry has no trajectory or its joint count differs from the chaser's.
 WarmStart warm_start_from_entry(const Scenario& scenario, const ScenarioModels& models, const synthesizer::Entry& entry);
 

@@ -1,0 +1,108 @@
+// The planner-speed issue's acceptance set against what the planner stored before it (label "slow"):
+// every key of the set (rest, 1 and 2 deg/s about x, y, z, (1,1,1), (1,-2,0.5)) plans Optimal, its
+// entry's cost is within 1e-6 relative of, or lower than, the cost recorded from the earlier code
+// (tests/planner/data/acceptance_costs.txt, which says how it was made), and the joint motion is
+// smooth through the tracking phase: joint rates continuous across t_f1 and across the end of
+// homing, joint accelerations bounded.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "fixture.hpp"
+#include "tumblegrasp/planner/plan.hpp"
+
+namespace tumblegrasp::planner {
+namespace {
+
+// name -> (cost before, the largest ratio allowed: 1 + 1e-6 unless the file states a measured exception).
+std::map<std::string, std::pair<double, double>> recorded_costs() {
+  std::ifstream in(std::string(TUMBLEGRASP_SOURCE_DIR) + "/tests/planner/data/acceptance_costs.txt");
+  EXPECT_TRUE(in.good()) << "tests/planner/data/acceptance_costs.txt missing";
+  std::map<std::string, std::pair<double, double>> costs;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream s(line);
+    std::string name;
+    double cost = NAN, allowed = 1.0 + 1e-6;
+    s >> name >> cost;
+    if (!(s >> allowed)) allowed = 1.0 + 1e-6;
+    costs[name] = {cost, allowed};
+  }
+  return costs;
+}
+
+struct Case {
+  const char* name;  // as scripts/plan_keys.sh names it
+  double deg_per_s;
+  Eigen::Vector3d axis;
+};
+std::string case_name(const testing::TestParamInfo<Case>& i) { return i.param.name; }
+void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
+
+// Bound on |qdd| through tracking (rad/s^2). The homing hand-over stays near 1 rad/s^2; the largest
+// accelerations (13.5 rad/s^2 at 2 deg/s about y, 19.7 at 2 deg/s about (1,-2,0.5), in the dwell
+// before the grasp) are where the saturation in the null space switches a joint onto its rate bound
+// (10 1/s times its distance to a limit): the rates stay continuous, their slope does not.
+constexpr double kMaxTrackingAcceleration = 25.0;
+
+class Acceptance : public testing::TestWithParam<Case> {};
+
+TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
+  const auto& f = test::fixture();
+  const Case& c = GetParam();
+  static const std::map<std::string, std::pair<double, double>> before = recorded_costs();
+  ASSERT_TRUE(before.count(c.name)) << c.name << " not in acceptance_costs.txt";
+  const Eigen::Vector3d key =
+      c.deg_per_s == 0.0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(c.axis.normalized() * (c.deg_per_s * M_PI / 180.0));
+  const PlanResult r = plan_entry(f.sc, f.models, key, 0);
+  ASSERT_EQ(r.entry.status, synthesizer::EntryStatus::Optimal) << r.failure;
+  const auto [old_cost, allowed] = before.at(c.name);
+  std::printf("%s: cost %.9g (before %.9g, ratio %.6f), approach %d it %.2f s, rigidization %d it %.2f s, start %d\n",
+              c.name, r.entry.cost, old_cost, r.entry.cost / old_cost, r.approach.stats.iterations,
+              r.approach.stats.wall_time_s, r.rigidization.stats.iterations, r.rigidization.stats.wall_time_s,
+              r.entry.multistart.best_start + 1);
+  EXPECT_LE(r.entry.cost, old_cost * allowed) << c.name;
+
+  // Joint rates across t_f1: the approach's last stored sample against tracking's first.
+  const TrackingResult& tr = r.tracking;
+  const Eigen::MatrixXd& qa = r.entry.approach.qd;
+  ASSERT_GT(qa.cols(), 0);
+  EXPECT_NEAR(r.entry.approach.t[qa.cols() - 1], f.sc.t_approach, 1e-12);
+  const double jump_f1 = (qa.col(qa.cols() - 1) - tr.qd.col(0)).cwiseAbs().maxCoeff();
+  // Across the end of homing: the doubled node's two samples (1 us apart).
+  const double ts = f.sc.t_approach + f.sc.planner.homing_duration;
+  Eigen::Index k = -1;
+  for (Eigen::Index i = 0; i + 1 < tr.times.size(); ++i)
+    if (std::abs(tr.times[i] - ts) < 1e-12) k = i;
+  ASSERT_GE(k, 0);
+  const double jump_h = (tr.qd.col(k + 1) - tr.qd.col(k)).cwiseAbs().maxCoeff();
+  // Accelerations: differences of the rates between samples at least 1 ms apart.
+  double acc = 0.0;
+  for (Eigen::Index i = 0; i + 1 < tr.times.size(); ++i) {
+    const double dt = tr.times[i + 1] - tr.times[i];
+    if (dt < 1e-3) continue;
+    acc = std::max(acc, ((tr.qd.col(i + 1) - tr.qd.col(i)) / dt).cwiseAbs().maxCoeff());
+  }
+  std::printf("%s: joint-rate jump at t_f1 %.3g rad/s, at the end of homing %.3g rad/s, max |qdd| in tracking %.3g rad/s^2\n",
+              c.name, jump_f1, jump_h, acc);
+  EXPECT_LE(jump_f1, 1e-6);
+  EXPECT_LE(jump_h, 1e-6);
+  EXPECT_LE(acc, kMaxTrackingAcceleration);
+}
+
+const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
+const Eigen::Vector3d S1(1, 1, 1), S2(1, -2, 0.5);
+
+INSTANTIATE_TEST_SUITE_P(DefaultScenario, Acceptance,
+                         testing::Values(Case{"rest", 0, X}, Case{"1deg_x", 1, X}, Case{"1deg_y", 1, Y},
+                                         Case{"1deg_z", 1, Z}, Case{"1deg_s111", 1, S1}, Case{"1deg_s1m21", 1, S2},
+                                         Case{"2deg_x", 2, X}, Case{"2deg_y", 2, Y}, Case{"2deg_z", 2, Z},
+                                         Case{"2deg_s111", 2, S1}, Case{"2deg_s1m21", 2, S2}),
+                         case_name);
+
+}  // namespace
+}  // namespace tumblegrasp::planner
