@@ -279,6 +279,7 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   auto& o = *app->Options();
   o.SetIntegerValue("print_level", s.print_level);
+  if (s.print_level >= 5) o.SetStringValue("print_timing_statistics", "yes");
   o.SetStringValue("sb", "yes");
   const bool exact_hessian = s.hessian != HessianMode::LimitedMemory;
   o.SetStringValue("hessian_approximation", exact_hessian ? "exact" : "limited-memory");
