@@ -132,7 +132,7 @@ std::vector<ManeuverSample> replay_maneuver(const planner::Scenario& sc, const p
 
   JointMotion joints(e);
   const dynamics::TargetModel& target = models.target;
-  dynamics::TargetState ts{sc.H_IT0, e.key, sc.target_velocity};
+  dynamics::TargetState ts = planner::target_initial_state(sc, e.key);
   double target_time = 0.0;
 
   FloatingSystem chaser(models.chaser);

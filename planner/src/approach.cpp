@@ -72,11 +72,7 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     dynamics::center_of_mass(m.chaser, d);
     c0 = d.com;
 
-    TargetState s0;
-    s0.H_IT = sc.H_IT0;
-    s0.omega_T = omega_T0;
-    s0.v_com = sc.target_velocity;
-    TargetState s = s0;
+    TargetState s = target_initial_state(sc, omega_T0);
     double t_prev = 0.0;
     for (int i = 1; i <= cams; ++i) {
       const double t = i * T / cams;
@@ -408,10 +404,7 @@ Eigen::MatrixXd ApproachProblem::control_points(const Eigen::VectorXd& x) const 
 }
 
 dynamics::SE3 ApproachProblem::pregrasp_pose(double t) const {
-  TargetState s0;
-  s0.H_IT = impl_->scenario.H_IT0;
-  s0.omega_T = impl_->omega_T0;
-  s0.v_com = impl_->scenario.target_velocity;
+  const TargetState s0 = target_initial_state(impl_->scenario, impl_->omega_T0);
   return impl_->pregrasp(dynamics::propagate_target(impl_->models.target, s0, t));
 }
 
@@ -518,10 +511,7 @@ std::vector<ApproachSample> ApproachProblem::sample(const Eigen::VectorXd& x,
   Impl& m = *impl_;
   const Eigen::MatrixXd C = m.control_points(x);
   std::vector<ApproachSample> out;
-  TargetState s0;
-  s0.H_IT = m.scenario.H_IT0;
-  s0.omega_T = m.omega_T0;
-  s0.v_com = m.scenario.target_velocity;
+  const TargetState s0 = target_initial_state(m.scenario, m.omega_T0);
   // Same midpoint attitude integration as evaluate(); samples between nodes integrate a partial
   // step from the preceding node.
   Eigen::Matrix3d R = m.scenario.H_IB0.R;

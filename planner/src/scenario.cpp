@@ -345,4 +345,12 @@ ScenarioModels load_models(const Scenario& s) {
   return m;
 }
 
+dynamics::TargetState target_initial_state(const Scenario& sc, const Eigen::Vector3d& omega_T0) {
+  dynamics::TargetState s;
+  s.H_IT = sc.H_IT0;
+  s.omega_T = omega_T0;
+  s.v_com = sc.target_velocity;
+  return s;
+}
+
 }  // namespace tumblegrasp::planner

@@ -396,13 +396,7 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
     pieces.push_back({false, ts, t2, std::max(1, static_cast<int>(std::ceil(dwell / ps.tracking_step - 1e-9))), true});
 
   TargetState tgt;
-  {
-    TargetState s0;
-    s0.H_IT = sc.H_IT0;
-    s0.omega_T = omega_T0;
-    s0.v_com = sc.target_velocity;
-    tgt = dynamics::propagate_target(m.target, s0, t1);  // as ApproachProblem::pregrasp_pose(t_f1)
-  }
+  tgt = dynamics::propagate_target(m.target, target_initial_state(sc, omega_T0), t1);  // as ApproachProblem::pregrasp_pose(t_f1)
 
   Tracker tr(sc, m, options, q_preferred, start.qd, c0, planner_bounds);
   TrackingResult res;

@@ -131,6 +131,10 @@ Scenario scenario_from_bundle(const std::string& text, const std::string& source
 /// Databases record it; a reader compares it with what the caller expects.
 std::string scenario_signature(const Scenario& scenario);
 
+/// The Target's state at t = 0 for tumble key `omega_T0` (its body rate in T, rad/s): the
+/// scenario's initial pose and CoM velocity. The one place every phase starts the Target from.
+dynamics::TargetState target_initial_state(const Scenario& scenario, const Eigen::Vector3d& omega_T0);
+
 /// The bundled default scenario (models/default_scenario.yaml, compiled into the library).
 Scenario default_scenario();
 
