@@ -23,7 +23,7 @@ function(tumblegrasp_add_test name)
   endif()
 endfunction()
 
-foreach(component dynamics models synthesizer database planner cli packaging fuzz)
+foreach(component dynamics models synthesizer database planner control simulation cli packaging fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()
