@@ -23,6 +23,7 @@ add_subdirectory(dynamics)
 add_subdirectory(synthesizer)
 add_subdirectory(database)
 add_subdirectory(planner)
+add_subdirectory(control)
 add_subdirectory(simulation)
 add_subdirectory(cli)
 

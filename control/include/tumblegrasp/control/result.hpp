@@ -1,0 +1,36 @@
+#pragma once
+/// \file
+/// Status codes of the controllers' real-time calls (ruckig-like): zero is success, positive values
+/// are warnings whose outputs are valid, negative values are errors (outputs not written unless the
+/// call's comment says so).
+namespace tumblegrasp::control {
+
+enum class Result : int {
+  Ok = 0,
+  /// TargetEkf::update: the measurement failed the chi-square gate; counted, not applied.
+  RejectedOutlier = 1,
+  /// TargetEkf::update: the capture time lies before the last applied measurement; not applied.
+  RejectedStale = 2,
+  /// A NaN/inf value, a wrong size, or a time that goes backwards.
+  ErrorInvalidInput = -1,
+  /// A call that needs initialize()/start() first.
+  ErrorNotInitialized = -2,
+  /// A matrix that must be positive definite is not (singular configuration, bad covariance).
+  ErrorNumerical = -3,
+};
+
+constexpr const char* to_string(Result r) noexcept {
+  switch (r) {
+    case Result::Ok: return "Ok";
+    case Result::RejectedOutlier: return "RejectedOutlier";
+    case Result::RejectedStale: return "RejectedStale";
+    case Result::ErrorInvalidInput: return "ErrorInvalidInput";
+    case Result::ErrorNotInitialized: return "ErrorNotInitialized";
+    case Result::ErrorNumerical: return "ErrorNumerical";
+  }
+  return "Unknown";
+}
+
+constexpr bool is_error(Result r) noexcept { return static_cast<int>(r) < 0; }
+
+}  // namespace tumblegrasp::control

@@ -1,0 +1,16 @@
+tumblegrasp_add_test(test_control
+  SOURCES test_free_floating.cpp test_joint_pd_plus.cpp
+  LIBS tumblegrasp::control tumblegrasp::simulation
+  LABELS control)
+
+# The no-allocation proof compiles the control sources itself, without NDEBUG and with
+# EIGEN_RUNTIME_NO_MALLOC (like tests/synthesizer/test_realtime).
+get_property(control_sources GLOBAL PROPERTY TUMBLEGRASP_CONTROL_SOURCES)
+add_executable(test_control_realtime test_realtime.cpp ${control_sources})
+target_include_directories(test_control_realtime PRIVATE ${PROJECT_SOURCE_DIR}/control/include)
+target_link_libraries(test_control_realtime PRIVATE tumblegrasp::dynamics tumblegrasp::synthesizer GTest::gtest GTest::gtest_main)
+target_compile_definitions(test_control_realtime PRIVATE EIGEN_RUNTIME_NO_MALLOC TUMBLEGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_options(test_control_realtime PRIVATE -UNDEBUG)
+target_compile_features(test_control_realtime PRIVATE cxx_std_20)
+tumblegrasp_set_warnings(test_control_realtime)
+gtest_discover_tests(test_control_realtime DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "control;realtime")
