@@ -13,6 +13,7 @@
 
 #include "test_support.hpp"
 #include "tumblegrasp/control/joint_pd_plus.hpp"
+#include "tumblegrasp/control/target_ekf.hpp"
 
 namespace tumblegrasp::control {
 namespace {
@@ -53,6 +54,43 @@ TEST(ControlRealtime, JointPdPlusUpdateAllocatesNothing) {
     EXPECT_EQ(r1, Result::Ok);
     EXPECT_EQ(r2, Result::Ok);
   }
+}
+
+TEST(ControlRealtime, TargetEkfCallsAllocateNothing) {
+  TargetEkfConfig c;
+  c.principal_inertia = target().principal_inertia;
+  TargetEkf ekf(c);
+  TargetEstimate e;
+  e.covariance = Matrix12d::Identity() * 1e-2;
+  e.omega_T << 0.02, -0.01, 0.03;
+  e.position << 2.0, 0.0, 0.8;
+  TargetPoseMeasurement m;
+  m.covariance = Matrix6d::Identity() * 1e-4;
+  m.position = e.position;
+  TargetPoseMeasurement outlier = m;
+  outlier.position.x() += 10.0;
+  const dynamics::SE3 H_TG = target().frames[target().frame_id("grasp")].placement;
+  dynamics::SE3 H_IG;
+  Vector6d tw;
+  Result r_init = Result::ErrorInvalidInput, r_ok = Result::ErrorInvalidInput, r_out = Result::Ok;
+  const long n = allocations_in([&] {
+    r_init = ekf.initialize(e);
+    for (int k = 1; k <= 500; ++k) {
+      (void)ekf.predict(k * 1e-3, e);
+      if (k % 50 == 0) {
+        m.t_capture = k * 1e-3 - 0.08;  // delayed: re-predicts 80 ms
+        r_ok = ekf.update(m);
+        outlier.t_capture = k * 1e-3;
+        r_out = ekf.update(outlier);
+      }
+      grasp_frame_from_estimate(e, H_TG, H_IG, tw);
+    }
+    (void)target_pose_from_camera(dynamics::SE3::Identity(), dynamics::SE3::Identity(), Matrix6d::Identity(), H_TG, 1.0, m);
+  });
+  EXPECT_EQ(n, 0);
+  EXPECT_EQ(r_init, Result::Ok);
+  EXPECT_EQ(r_ok, Result::Ok);
+  EXPECT_EQ(r_out, Result::RejectedOutlier);
 }
 
 }  // namespace
