@@ -4,7 +4,8 @@
 set(TUMBLEGRASP_CONTROL_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/free_floating.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/joint_pd_plus.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/target_ekf.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/target_ekf.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/impedance.cpp)
 # Exposed so the no-allocation test compiles the same sources with EIGEN_RUNTIME_NO_MALLOC and
 # assertions on.
 set_property(GLOBAL PROPERTY TUMBLEGRASP_CONTROL_SOURCES ${TUMBLEGRASP_CONTROL_SOURCES})

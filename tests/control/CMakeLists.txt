@@ -1,5 +1,5 @@
 tumblegrasp_add_test(test_control
-  SOURCES test_free_floating.cpp test_joint_pd_plus.cpp test_target_ekf.cpp
+  SOURCES test_free_floating.cpp test_joint_pd_plus.cpp test_target_ekf.cpp test_impedance.cpp
   LIBS tumblegrasp::control tumblegrasp::simulation
   LABELS control)
 

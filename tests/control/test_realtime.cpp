@@ -14,6 +14,7 @@
 #include "test_support.hpp"
 #include "tumblegrasp/control/joint_pd_plus.hpp"
 #include "tumblegrasp/control/target_ekf.hpp"
+#include "tumblegrasp/control/impedance.hpp"
 
 namespace tumblegrasp::control {
 namespace {
@@ -91,6 +92,33 @@ TEST(ControlRealtime, TargetEkfCallsAllocateNothing) {
   EXPECT_EQ(r_init, Result::Ok);
   EXPECT_EQ(r_ok, Result::Ok);
   EXPECT_EQ(r_out, Result::RejectedOutlier);
+}
+
+TEST(ControlRealtime, ServoAndImpedanceAllocateNothing) {
+  VisualServo servo(VisualServoConfig{});
+  CartesianImpedance imp(chaser(), ee_frame(), CartesianImpedanceConfig{});
+  VisualServoInput sin;
+  sin.reference = synthesizer::make_reference_sample(7);
+  sin.reference.position_ge << 0, 0, -0.1;
+  VisualServoOutput sout;
+  CartesianImpedanceInput in = make_impedance_input(7);
+  in.state.q = grasp_configuration();
+  in.state.qd.setConstant(0.01);
+  CartesianImpedanceOutput out = imp.make_output();
+  Result rs = Result::ErrorInvalidInput, ri = Result::ErrorInvalidInput;
+  const long n = allocations_in([&] {
+    for (int k = 0; k < 200; ++k) {
+      sin.new_sample = (k % 50 == 0);
+      sin.H_IG.p.x() += 1e-4;
+      rs = servo.update(sin, sout);
+      in.H_desired = sout.H_virtual;
+      in.twist_desired = sout.twist_virtual;
+      ri = imp.update(in, out);
+    }
+  });
+  EXPECT_EQ(n, 0);
+  EXPECT_EQ(rs, Result::Ok);
+  EXPECT_EQ(ri, Result::Ok);
 }
 
 }  // namespace
