@@ -1,0 +1,132 @@
+#pragma once
+/// \file
+/// The closed-loop software-in-the-loop run of one maneuver (paper Fig. 3): the plant (plant.hpp),
+/// a camera model, the Target EKF, the lookup of the entry for the EKF's tumble estimate, the
+/// visual servo + impedance for approach and tracking, the grasp check, and the Eq. 16 + PD+
+/// rigidization. Offline code (allocates, throws Error at configuration time); the controllers it
+/// calls are the real-time ones of control/.
+///
+/// Timeline (maneuver time, s): [-observation_s, 0) the chaser waits at rest and the EKF observes
+/// the Target; at 0 the EKF's body-rate estimate keys the lookup; [0, t_f2) approach and tracking;
+/// at t_f2 the grasp check, then the plant attaches the Target where it is and the PD+ tracks the
+/// Eq. 16 reference started from the measured joint state; the run ends settle_s after t_f2 + t_f3.
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "tumblegrasp/control/impedance.hpp"
+#include "tumblegrasp/control/joint_pd_plus.hpp"
+#include "tumblegrasp/control/target_ekf.hpp"
+#include "tumblegrasp/dynamics/dynamics.hpp"
+#include "tumblegrasp/synthesizer/table.hpp"
+
+namespace tumblegrasp::simulation {
+
+/// The physical situation at maneuver time 0 (what a scenario describes).
+struct Scene {
+  dynamics::Model chaser;          ///< the plant's chaser
+  std::string ee_frame = "camera";
+  dynamics::TargetModel target;    ///< the plant's Target
+  std::string grasp_frame = "grasp";
+  dynamics::SE3 H_IB0;             ///< base pose at t = 0
+  Eigen::VectorXd q0;              ///< joint positions at t = 0 (rad), at rest
+  dynamics::TargetState target0;   ///< the Target at t = 0 (omega_T = the true tumble state)
+};
+
+/// The camera on E measuring H_EG (paper Sec. II-D, Fig. 8).
+struct CameraConfig {
+  double rate_hz = 20.0;            ///< frames per second (10-25 Hz)
+  double latency_s = 0.07;          ///< capture to delivery (50-100 ms)
+  bool noise = true;                ///< false: exact poses (the stated covariance still applies)
+  /// Noise standard deviations at long range; they grow as sigma (1 + (near_range_m / range)^2).
+  double position_sigma_m = 2e-3;
+  double angle_sigma_deg = 0.3;
+  double near_range_m = 0.1;
+  double dropout_range_m = 0.03;    ///< no measurement when |r_EG| is below this (occlusion, Fig. 8)
+  double outlier_probability = 0.0;  ///< per frame
+  double outlier_position_m = 0.10;  ///< outlier size (position or angle, alternating)
+  double outlier_angle_deg = 10.0;
+  double min_sigma_position_m = 1e-4;  ///< floor of the covariance stated to the EKF
+  double min_sigma_angle_deg = 0.01;
+  std::uint64_t seed = 1;
+};
+
+/// Capture envelope checked at gripper closing (t_f2).
+struct GraspCriteria {
+  double position_m = 0.02;           ///< |r_EG|
+  double angle_deg = 5.0;             ///< rotation angle of R_EG
+  double relative_speed_m_s = 0.02;   ///< |v_G - v_E|
+  double relative_rate_deg_s = 2.0;   ///< |w_G - w_E|
+};
+
+struct ClosedLoopConfig {
+  double control_rate_hz = 1000.0;
+  double observation_s = 10.0;        ///< EKF observation before the approach
+  double settle_s = 1.0;              ///< simulated time after the end of rigidization
+  double record_rate_hz = 100.0;      ///< rows of the time-series record
+  double rest_joint_rate = 1e-3;      ///< "at rest": max |qd| (rad/s) at the end
+  CameraConfig camera;
+  GraspCriteria grasp;
+  control::TargetEkfConfig ekf;       ///< principal_inertia: the controller's Target model
+  control::VisualServoConfig servo;
+  control::CartesianImpedanceConfig impedance;
+  control::JointPdPlusConfig pd;
+  /// The controllers' models (what the chaser believes); empty name = the plant's (exact models).
+  dynamics::Model controller_chaser;
+  dynamics::TargetModel controller_target;
+};
+
+/// One row of the record (every 1 / record_rate_hz).
+struct RecordRow {
+  double t = 0.0;
+  int phase = 0;  ///< 0 observation, 1 approach, 2 tracking, 3 rigidization
+  Eigen::VectorXd q, q_ref, qd, tau;
+  dynamics::SE3 H_IE, H_IG_true, H_IG_est;
+  Eigen::Vector3d omega_true = Eigen::Vector3d::Zero(), omega_est = Eigen::Vector3d::Zero();
+  double vision_position_error = std::nan("");  ///< |p_meas - p_true| of the latest delivered frame (m)
+  double ekf_position_error = 0.0;              ///< |p_est - p_true| of G (m)
+  double chi2 = std::nan("");                   ///< d^2 of the latest delivered frame
+  double ee_error_position = 0.0;               ///< |H_IE - H_e,des| position (m)
+  double ee_error_angle = 0.0;                  ///< rad
+};
+
+struct Event {
+  double t = 0.0;
+  std::string kind, detail;
+};
+
+struct RunOutcome {
+  bool success = false;
+  std::string failure;  ///< empty on success: "lookup", "grasp_position", "grasp_angle", ..., "not_at_rest"
+  Eigen::Vector3d key_estimate = Eigen::Vector3d::Zero();  ///< EKF's omega_T at t = 0 (rad/s)
+  Eigen::Vector3d key_true = Eigen::Vector3d::Zero();
+  Eigen::VectorXd key_selected;
+  double key_distance = 0.0;
+  double grasp_position_error = 0.0, grasp_angle_error = 0.0;  ///< m, rad at t_f2
+  double grasp_relative_speed = 0.0, grasp_relative_rate = 0.0;  ///< m/s, rad/s
+  double max_tracking_position_error = 0.0, max_tracking_angle_error = 0.0;  ///< last 1 s of tracking
+  double final_joint_rate = 0.0;  ///< max |qd| at the end (rad/s)
+  double max_torque_ratio = 0.0;  ///< max |tau_i| / tau_max_i over the run
+  long frames = 0, applied = 0, rejected_outliers = 0, dropped = 0;
+};
+
+struct RunRecord {
+  std::vector<RecordRow> rows;
+  std::vector<Event> events;
+  RunOutcome outcome;
+};
+
+/// Runs one maneuver. Throws Error if the scene's frames do not exist or sizes disagree.
+RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, const ClosedLoopConfig& config);
+
+/// Writes the record: `dir/record.csv` (one row per RecordRow) and `dir/summary.json` (outcome,
+/// events, configuration figures). Throws Error(IO) on failure.
+void write_record(const RunRecord& record, const ClosedLoopConfig& config, const std::string& dir);
+
+/// The Target state `t` seconds before `s` (torque-free motion backwards: propagate (R, -w) and
+/// negate the rate back; the CoM moves linearly).
+dynamics::TargetState propagate_target_backwards(const dynamics::TargetModel& target, const dynamics::TargetState& s,
+                                                 double t);
+
+}  // namespace tumblegrasp::simulation

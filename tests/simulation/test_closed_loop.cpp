@@ -1,0 +1,94 @@
+// The closed loop end to end on a synthetic, dynamically consistent entry (synthetic_entry.hpp):
+// exact models and an exact camera follow the entry to the grasp and end at rest; a noisy camera
+// with outliers still grasps; bad situations fail with a reason.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "synthetic_entry.hpp"
+#include "tumblegrasp/simulation/closed_loop.hpp"
+
+namespace tumblegrasp::simulation {
+namespace {
+
+using namespace testing;
+constexpr double kDeg = M_PI / 180.0;
+
+const SyntheticCase& synthetic() {
+  static const SyntheticCase c = make_synthetic_case(Eigen::Vector3d(0.6, -0.4, 0.5) * kDeg);
+  return c;
+}
+
+synthesizer::Table table_of(const synthesizer::Entry& e) {
+  return synthesizer::Table(synthesizer::KeySpec{}, std::vector<synthesizer::Entry>{e});
+}
+
+void print(const char* what, const RunOutcome& o) {
+  std::printf("%s: %s%s; key error %.2e rad/s; grasp %.3e m, %.4f deg, %.2e m/s, %.3f deg/s; tracking max %.3e m, %.4f deg; "
+              "final |qd| %.2e rad/s; frames %ld, applied %ld, outliers %ld, dropped %ld; max |tau|/tau_max %.3f\n",
+              what, o.success ? "success" : "FAILED ", o.failure.c_str(), (o.key_estimate - o.key_true).norm(),
+              o.grasp_position_error, o.grasp_angle_error / kDeg, o.grasp_relative_speed, o.grasp_relative_rate / kDeg,
+              o.max_tracking_position_error, o.max_tracking_angle_error / kDeg, o.final_joint_rate, o.frames, o.applied,
+              o.rejected_outliers, o.dropped, o.max_torque_ratio);
+}
+
+TEST(ClosedLoop, ExactModelsNoNoiseFollowTheEntryToTheGraspAndEndAtRest) {
+  const SyntheticCase& c = synthetic();
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  print("exact", rec.outcome);
+  for (const Event& e : rec.events) std::printf("  %8.3f %s %s\n", e.t, e.kind.c_str(), e.detail.c_str());
+  const RunOutcome& o = rec.outcome;
+  EXPECT_TRUE(o.success) << o.failure;
+  EXPECT_LT(o.max_tracking_position_error, 1e-3);
+  EXPECT_LT(o.max_tracking_angle_error, 0.1 * kDeg);
+  EXPECT_LT(o.grasp_position_error, 1e-3);
+  EXPECT_LT(o.grasp_angle_error, 0.1 * kDeg);
+  EXPECT_LT(o.final_joint_rate, 1e-3);
+  EXPECT_GT(o.dropped, 0) << "the camera loses G near contact";
+  const std::string dir = ::testing::TempDir() + "/closed_loop_exact";
+  write_record(rec, cfg, dir);
+  std::ifstream csv(dir + "/record.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_NE(header.find("chi2"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/summary.json"));
+}
+
+TEST(ClosedLoop, NoisyCameraWithOutliersStillGrasps) {
+  const SyntheticCase& c = synthetic();
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = true;
+  cfg.camera.outlier_probability = 0.05;
+  cfg.camera.seed = 3;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  print("noisy", rec.outcome);
+  EXPECT_TRUE(rec.outcome.success) << rec.outcome.failure;
+  EXPECT_GT(rec.outcome.rejected_outliers, 0);
+}
+
+TEST(ClosedLoop, AWrongTargetPoseFailsTheGraspWithAReason) {
+  SyntheticCase c = synthetic();
+  // The Target is 5 cm away from where the entry's plan had it, and the camera sees that: the
+  // servo follows G, so the grasp still meets G (the point of tracking relative to G) ...
+  c.scene.target0.H_IT.p += Eigen::Vector3d(0.0, 0.05, 0.0);
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  print("shifted target", rec.outcome);
+  EXPECT_LT(rec.outcome.grasp_position_error, 0.02);
+  // ... while a capture envelope tighter than what is achieved is reported as the failure.
+  cfg.grasp.position_m = 1e-9;
+  const RunRecord tight = run_closed_loop(c.scene, table, cfg);
+  EXPECT_FALSE(tight.outcome.success);
+  EXPECT_EQ(tight.outcome.failure, "grasp_position");
+}
+
+}  // namespace
+}  // namespace tumblegrasp::simulation
