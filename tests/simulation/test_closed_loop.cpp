@@ -92,3 +92,48 @@ TEST(ClosedLoop, AWrongTargetPoseFailsTheGraspWithAReason) {
 
 }  // namespace
 }  // namespace tumblegrasp::simulation
+
+#include "tumblegrasp/simulation/monte_carlo.hpp"
+
+namespace tumblegrasp::simulation {
+namespace {
+
+TEST(MonteCarlo, WilsonInterval) {
+  double lo, hi;
+  wilson_interval(95, 100, lo, hi);
+  EXPECT_NEAR(lo, 0.8882, 1e-3);  // standard tables
+  EXPECT_NEAR(hi, 0.9785, 1e-3);
+  wilson_interval(0, 10, lo, hi);
+  EXPECT_EQ(lo, 0.0);
+  EXPECT_NEAR(hi, 0.2775, 1e-3);
+}
+
+// Model errors of 10% and keys 0.05 deg/s around the one entry; reproducible from the seed; every
+// run that fails names its reason.
+TEST(MonteCarlo, SeededRunsWithModelErrorsAreReproducibleAndExplained) {
+  const SyntheticCase& c = synthetic();
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.outlier_probability = 0.02;
+  ModelErrorBounds b;
+  b.key_spread_rad_s = 0.05 * kDeg;
+  const MonteCarloSummary a = run_monte_carlo(c.scene, table, cfg, 2, 42, b);
+  const MonteCarloSummary a2 = run_monte_carlo(c.scene, table, cfg, 2, 42, b);
+  ASSERT_EQ(a.details.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    const RunOutcome& o = a.details[i].outcome;
+    print("monte carlo", o);
+    EXPECT_EQ(o.success, o.failure.empty());
+    EXPECT_EQ(a.details[i].key, a2.details[i].key);
+    EXPECT_EQ(o.grasp_position_error, a2.details[i].outcome.grasp_position_error);
+    EXPECT_NE(a.details[i].factors, Eigen::Vector4d::Ones());
+    EXPECT_LE((a.details[i].factors.array() - 1.0).abs().maxCoeff(), 0.1);
+  }
+  EXPECT_EQ(a.successes, 2) << "10% inertia errors at this small key offset still grasp";
+  EXPECT_THROW(run_monte_carlo(c.scene, table, cfg, 0, 1, b), Error);
+  b.target_inertia = -0.1;
+  EXPECT_THROW(run_monte_carlo(c.scene, table, cfg, 1, 1, b), Error);
+}
+
+}  // namespace
+}  // namespace tumblegrasp::simulation

@@ -1,0 +1,53 @@
+#pragma once
+/// \file
+/// Seeded Monte Carlo over closed-loop runs (issue 14): each run draws the true tumble state in the
+/// database's key box and the plant's model errors within stated bounds, while the controllers
+/// keep the nominal models; the camera's noise and outliers are drawn from the run's seed.
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "tumblegrasp/simulation/closed_loop.hpp"
+
+namespace tumblegrasp::simulation {
+
+/// Relative bounds (uniform in [-b, +b]) of the plant's errors against the controllers' models.
+struct ModelErrorBounds {
+  double target_mass = 0.10;     ///< Target mass
+  double target_inertia = 0.10;  ///< each principal moment of the Target, independently
+  double bus_mass = 0.10;        ///< chaser bus (base body) mass
+  double bus_inertia = 0.10;     ///< chaser bus rotational inertia (scaled as a whole)
+  /// Keys: uniform in the grid's box per dimension; a dimension with a single node (or a scattered
+  /// table's box of zero width) is drawn within +- this around it (rad/s).
+  double key_spread_rad_s = 0.5 * 3.14159265358979323846 / 180.0;
+};
+
+struct MonteCarloRun {
+  int index = 0;
+  std::uint64_t seed = 0;
+  Eigen::Vector3d key = Eigen::Vector3d::Zero();  ///< true tumble state (rad/s)
+  Eigen::Vector4d factors = Eigen::Vector4d::Ones();  ///< target mass, target inertia (mean), bus mass, bus inertia
+  RunOutcome outcome;
+};
+
+struct MonteCarloSummary {
+  int runs = 0, successes = 0;
+  double success_rate = 0.0;
+  double ci_low = 0.0, ci_high = 0.0;  ///< Wilson score interval at 95%
+  std::map<std::string, int> failures;  ///< failure reason -> count
+  std::vector<MonteCarloRun> details;
+};
+
+/// Wilson score interval for k successes in n trials at z = 1.96.
+void wilson_interval(int k, int n, double& low, double& high);
+
+/// Runs `runs` closed loops from `nominal` (the controllers' models and the scenario), seeds
+/// (seed, run index). Throws Error for runs < 1 or negative bounds.
+MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
+                                  int runs, std::uint64_t seed, const ModelErrorBounds& bounds);
+
+/// Writes `path` (JSON): rate, interval, failure counts, and one object per run.
+void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& bounds, std::uint64_t seed, const std::string& path);
+
+}  // namespace tumblegrasp::simulation

@@ -1,0 +1,129 @@
+#include "tumblegrasp/simulation/monte_carlo.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <random>
+
+#include "tumblegrasp/core/error.hpp"
+
+namespace tumblegrasp::simulation {
+
+void wilson_interval(int k, int n, double& low, double& high) {
+  if (n <= 0) {
+    low = 0.0;
+    high = 1.0;
+    return;
+  }
+  const double z = 1.96, p = double(k) / n, z2 = z * z;
+  const double c = (p + z2 / (2 * n)) / (1 + z2 / n);
+  const double w = z * std::sqrt(p * (1 - p) / n + z2 / (4.0 * n * n)) / (1 + z2 / n);
+  low = std::max(0.0, c - w);
+  high = std::min(1.0, c + w);
+}
+
+MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
+                                  int runs, std::uint64_t seed, const ModelErrorBounds& b) {
+  if (runs < 1) throw Error("--random: expected at least 1 run, got " + std::to_string(runs), ErrorKind::Usage);
+  for (double v : {b.target_mass, b.target_inertia, b.bus_mass, b.bus_inertia})
+    if (!(v >= 0.0 && v < 1.0))
+      throw Error("ModelErrorBounds: relative bounds must be in [0, 1), got " + std::to_string(v), ErrorKind::Config);
+  if (!(b.key_spread_rad_s >= 0.0) || !std::isfinite(b.key_spread_rad_s))
+    throw Error("ModelErrorBounds.key_spread_rad_s: expected a finite value >= 0, got " + std::to_string(b.key_spread_rad_s),
+                ErrorKind::Config);
+  if (table.key_size() != 3) throw Error("Monte Carlo: the table's key must be the 3-D body rate", ErrorKind::Data);
+  // The key box.
+  Eigen::Vector3d lo, hi;
+  if (table.is_regular_grid()) {
+    for (int d = 0; d < 3; ++d) {
+      lo[d] = table.grid().lower[d];
+      hi[d] = table.grid().lower[d] + table.grid().spacing[d] * double(table.grid().counts[d] - 1);
+    }
+  } else {
+    lo.setConstant(1e300);
+    hi.setConstant(-1e300);
+    for (const auto& e : table.entries())
+      if (synthesizer::is_usable(e.status)) {
+        lo = lo.cwiseMin(Eigen::Vector3d(e.key.head<3>()));
+        hi = hi.cwiseMax(Eigen::Vector3d(e.key.head<3>()));
+      }
+  }
+  for (int d = 0; d < 3; ++d)
+    if (hi[d] - lo[d] < 1e-12) {
+      lo[d] -= b.key_spread_rad_s;
+      hi[d] += b.key_spread_rad_s;
+    }
+  MonteCarloSummary s;
+  s.runs = runs;
+  for (int i = 0; i < runs; ++i) {
+    MonteCarloRun r;
+    r.index = i;
+    std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32), static_cast<std::uint32_t>(i)};
+    std::mt19937_64 rng(seq);
+    r.seed = rng();
+    std::uniform_real_distribution<double> u(-1.0, 1.0), unit(0.0, 1.0);
+    for (int d = 0; d < 3; ++d) r.key[d] = lo[d] + (hi[d] - lo[d]) * unit(rng);
+    Scene sc = nominal;
+    sc.target0.omega_T = r.key;
+    const double fm = 1.0 + b.target_mass * u(rng);
+    const Eigen::Vector3d fi(1.0 + b.target_inertia * u(rng), 1.0 + b.target_inertia * u(rng), 1.0 + b.target_inertia * u(rng));
+    const double fbm = 1.0 + b.bus_mass * u(rng), fbi = 1.0 + b.bus_inertia * u(rng);
+    sc.target.mass *= fm;
+    sc.target.principal_inertia = sc.target.principal_inertia.cwiseProduct(fi);
+    sc.chaser.bodies[0].mass *= fbm;
+    sc.chaser.bodies[0].inertia *= fbi;
+    r.factors << fm, fi.mean(), fbm, fbi;
+    ClosedLoopConfig cfg = config;
+    cfg.controller_chaser = nominal.chaser;
+    cfg.controller_target = nominal.target;
+    cfg.camera.seed = r.seed;
+    try {
+      r.outcome = run_closed_loop(sc, table, cfg).outcome;
+    } catch (const Error& e) {
+      r.outcome.success = false;
+      r.outcome.failure = std::string("error: ") + e.what();
+    }
+    if (r.outcome.success) ++s.successes;
+    else ++s.failures[r.outcome.failure];
+    std::fprintf(stderr, "run %d/%d: %s\n", i + 1, runs, r.outcome.success ? "success" : r.outcome.failure.c_str());
+    s.details.push_back(std::move(r));
+  }
+  s.success_rate = double(s.successes) / runs;
+  wilson_interval(s.successes, runs, s.ci_low, s.ci_high);
+  return s;
+}
+
+void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& b, std::uint64_t seed, const std::string& path) {
+  std::ofstream j(path);
+  if (!j) throw Error(path + ": cannot open for writing", ErrorKind::IO);
+  auto f = [](double v) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.9g", v);
+    return std::string(buf);
+  };
+  j << "{\n  \"runs\": " << s.runs << ",\n  \"successes\": " << s.successes << ",\n  \"success_rate\": " << f(s.success_rate)
+    << ",\n  \"wilson_95\": [" << f(s.ci_low) << ", " << f(s.ci_high) << "],\n  \"seed\": " << seed
+    << ",\n  \"bounds\": {\"target_mass\": " << f(b.target_mass) << ", \"target_inertia\": " << f(b.target_inertia)
+    << ", \"bus_mass\": " << f(b.bus_mass) << ", \"bus_inertia\": " << f(b.bus_inertia)
+    << ", \"key_spread_rad_s\": " << f(b.key_spread_rad_s) << "},\n  \"failures\": {";
+  bool first = true;
+  for (const auto& [k, v] : s.failures) {
+    j << (first ? "" : ", ") << "\"" << k << "\": " << v;
+    first = false;
+  }
+  j << "},\n  \"details\": [\n";
+  for (size_t i = 0; i < s.details.size(); ++i) {
+    const MonteCarloRun& r = s.details[i];
+    const RunOutcome& o = r.outcome;
+    j << "    {\"index\": " << r.index << ", \"seed\": " << r.seed << ", \"key_rad_s\": [" << f(r.key[0]) << ", "
+      << f(r.key[1]) << ", " << f(r.key[2]) << "], \"factors\": [" << f(r.factors[0]) << ", " << f(r.factors[1]) << ", "
+      << f(r.factors[2]) << ", " << f(r.factors[3]) << "], \"success\": " << (o.success ? "true" : "false")
+      << ", \"failure\": \"" << o.failure << "\", \"grasp_position_error_m\": " << f(o.grasp_position_error)
+      << ", \"grasp_angle_error_rad\": " << f(o.grasp_angle_error) << ", \"key_distance\": " << f(o.key_distance)
+      << ", \"final_joint_rate_rad_s\": " << f(o.final_joint_rate) << "}" << (i + 1 < s.details.size() ? "," : "") << "\n";
+  }
+  j << "  ]\n}\n";
+  if (!j) throw Error(path + ": write failed", ErrorKind::IO);
+}
+
+}  // namespace tumblegrasp::simulation
