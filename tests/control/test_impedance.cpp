@@ -84,7 +84,9 @@ TEST(VisualServoImpedance, TracksATumblingGraspFrame) {
   ts.omega_T = Eigen::Vector3d(0.5, -0.5, 0.75) * kDeg;
   simulation::Plant p = free_plant(ts);
 
-  VisualServo servo(VisualServoConfig{});
+  VisualServoConfig vcfg;
+  vcfg.reset_on_sample = true;  // the paper's form; the default (no reset) is 3x closer
+  VisualServo servo(vcfg);
   CartesianImpedance imp(chaser(), ee_frame(), CartesianImpedanceConfig{});
   VisualServoInput sin;
   sin.reference = synthesizer::make_reference_sample(7);

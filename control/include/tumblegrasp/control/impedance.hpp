@@ -10,8 +10,8 @@
 ///   v_ff    = twist of H_e,des in I: w = w_G + R_IG w_ge,  v = v_G + w_G x (R_IG r_ge) + R_IG v_ge
 ///   xdot_ev = K_1 e_pose(H_e,des, H_ev) + v_ff,   integrated into the virtual frame H_ev
 /// with e_pose(H_1, H_2) = [p_1 - p_2; psi(R_1 R_2^T)], psi(R) = (R - R^T)^vee / 2 (the rotation
-/// part in I). H_ev is reset to the measured H_e whenever a new camera sample reached the EKF
-/// (paper: "initialized as H_e,v(n) = H_e(n)"; VisualServoConfig::reset_on_sample).
+/// part in I). With VisualServoConfig::reset_on_sample, H_ev is reset to the measured H_e whenever
+/// a new camera sample reached the EKF (paper: "initialized as H_e,v(n) = H_e(n)").
 ///
 /// Impedance (PD+ in Cartesian space with the joint-space feed-forward of the entry):
 ///   e = e_pose(H_ev, H_e), e_dot = xdot_ev - xdot_e  (in I; xdot_e = J [v_b; w_b; qd])
@@ -39,7 +39,12 @@ Vector6d pose_error(const dynamics::SE3& H_1, const dynamics::SE3& H_2) noexcept
 
 struct VisualServoConfig {
   Vector6d gain = Vector6d::Constant(2.0);  ///< K_1 (1/s), > 0, [linear; angular]
-  bool reset_on_sample = true;               ///< reset H_ev to H_e on every new camera sample
+  /// Reset H_ev to the measured H_e on every new camera sample (the paper's initialization of the
+  /// virtual frame). Off by default: the EKF's output is continuous at the control rate, so the
+  /// virtual frame needs no re-anchoring, and the reset discards the impedance's lag every frame
+  /// (measured on the planned entry at rest: 0.18 deg approach error with the reset, 0.02 deg
+  /// without; docs/control.md).
+  bool reset_on_sample = false;
 };
 
 struct VisualServoInput {

@@ -1,0 +1,123 @@
+// tumblegrasp simulate: one closed-loop run of a database entry (simulation/closed_loop.hpp).
+// Thin: load the database and its stored scenario, build the scene, call the library, print.
+#include <Eigen/Core>
+#include <filesystem>
+#include <cmath>
+#include <iostream>
+#include <memory>
+
+#include "commands.hpp"
+#include "tumblegrasp/database/database.hpp"
+#include "tumblegrasp/planner/scenario.hpp"
+#include "tumblegrasp/simulation/closed_loop.hpp"
+#include "tumblegrasp/simulation/monte_carlo.hpp"
+#include "tumblegrasp/synthesizer/synthesizer.hpp"
+
+namespace tumblegrasp::cli {
+
+namespace {
+
+struct Options {
+  std::string db, key, out;
+  bool no_noise = false;
+  double outliers = 0.02;
+  std::uint64_t seed = 1;
+  bool allow_outside = false;
+  int random = 0;
+};
+
+int run(const Options& o) {
+  if (o.key.empty() == (o.random == 0))
+    throw Error("simulate: give exactly one of --key wx,wy,wz and --random N", ErrorKind::Usage);
+  const std::vector<double> key = o.random ? std::vector<double>{0, 0, 0} : parse_number_list(o.key, "--key", 3);
+  if (!(o.outliers >= 0.0 && o.outliers <= 1.0))
+    throw Error("--outliers: expected a probability in [0, 1], got " + std::to_string(o.outliers), ErrorKind::Usage);
+  database::Reader reader(o.db);
+  planner::Scenario scenario;
+  planner::ScenarioModels models;
+  try {
+    scenario = planner::scenario_from_bundle(reader.metadata().scenario.text, o.db + ":scenario",
+                                             reader.metadata().scenario.files);
+    models = planner::load_models(scenario);
+  } catch (const Error& e) {
+    throw Error(o.db + ": the stored scenario cannot be rebuilt: " + e.what(), ErrorKind::Data);
+  }
+  const synthesizer::Table table = reader.load_table();
+  simulation::Scene scene;
+  scene.chaser = models.chaser;
+  scene.ee_frame = scenario.end_effector_frame;
+  scene.target = models.target;
+  scene.grasp_frame = scenario.grasp_frame;
+  scene.H_IB0 = scenario.H_IB0;
+  scene.q0 = scenario.q_init;
+  scene.target0.H_IT = scenario.H_IT0;
+  scene.target0.v_com = scenario.target_velocity;
+  scene.target0.omega_T = Eigen::Vector3d(key[0], key[1], key[2]);
+
+  simulation::ClosedLoopConfig cfg;
+  cfg.camera.noise = !o.no_noise;
+  cfg.camera.outlier_probability = o.no_noise ? 0.0 : o.outliers;
+  cfg.camera.seed = o.seed;
+  if (o.random) {
+    const simulation::ModelErrorBounds bounds;
+    std::filesystem::create_directories(o.out);
+    const simulation::MonteCarloSummary mc = simulation::run_monte_carlo(scene, table, cfg, o.random, o.seed, bounds);
+    simulation::write_monte_carlo(mc, bounds, o.seed, o.out + "/monte_carlo.json");
+    std::cout << mc.successes << " of " << mc.runs << " runs grasped and ended at rest: " << 100.0 * mc.success_rate
+              << "% (95% Wilson interval " << 100.0 * mc.ci_low << "-" << 100.0 * mc.ci_high << "%)\n"
+              << "  bounds: Target mass and principal inertias, bus mass and inertia +-10% (uniform); keys uniform in the\n"
+              << "  database's key box (+-" << bounds.key_spread_rad_s * 180.0 / M_PI
+              << " deg/s on single-node axes); camera noise and " << cfg.camera.outlier_probability
+              << " outliers per frame\n";
+    for (const auto& [reason, count] : mc.failures) std::cout << "  failure " << reason << ": " << count << "\n";
+    std::cout << "  summary: " << o.out << "/monte_carlo.json\n";
+    return mc.successes == mc.runs ? 0 : 1;
+  }
+  // Refuse a key the database does not cover (the record says why).
+  synthesizer::Selection sel = table.make_selection();
+  const synthesizer::Result r = table.select(Eigen::VectorXd(scene.target0.omega_T), sel);
+  if (r != synthesizer::Result::Ok && !(r == synthesizer::Result::OutsideCoverage && o.allow_outside)) {
+    simulation::RunRecord refused;
+    refused.outcome.failure = std::string("refused: ") + synthesizer::to_string(r) + " for key " + o.key +
+                              (r == synthesizer::Result::OutsideCoverage ? " (use --allow-outside to run anyway)" : "");
+    refused.outcome.key_true = scene.target0.omega_T;
+    refused.events.push_back({0.0, "refused", refused.outcome.failure});
+    simulation::write_record(refused, cfg, o.out);
+    throw Error(o.db + ": " + refused.outcome.failure, ErrorKind::Usage);
+  }
+  const simulation::RunRecord rec = simulation::run_closed_loop(scene, table, cfg);
+  simulation::write_record(rec, cfg, o.out);
+  const simulation::RunOutcome& oc = rec.outcome;
+  const double deg = 180.0 / M_PI;
+  std::cout << (oc.success ? "success" : "failure: " + oc.failure) << "\n"
+            << "  key estimate error " << (oc.key_estimate - oc.key_true).norm() * deg << " deg/s, selected grid index "
+            << (sel.entry ? sel.entry->grid_index : -1) << "\n"
+            << "  grasp: " << oc.grasp_position_error * 1e3 << " mm, " << oc.grasp_angle_error * deg << " deg, relative "
+            << oc.grasp_relative_speed * 1e3 << " mm/s, " << oc.grasp_relative_rate * deg << " deg/s\n"
+            << "  tracking (E against G composed with the reference): max " << oc.max_tracking_position_error * 1e3
+            << " mm, " << oc.max_tracking_angle_error * deg << " deg\n"
+            << "  end: max |qd| " << oc.final_joint_rate << " rad/s; max |tau|/tau_max " << oc.max_torque_ratio << "\n"
+            << "  camera: " << oc.frames << " frames, " << oc.applied << " applied, " << oc.rejected_outliers
+            << " rejected as outliers, " << oc.dropped << " dropped near contact\n"
+            << "  record: " << o.out << "/record.csv, " << o.out << "/summary.json\n";
+  return oc.success ? 0 : 1;
+}
+
+}  // namespace
+
+Command add_simulate_command(CLI::App& parent) {
+  auto opt = std::make_shared<Options>();
+  CLI::App* app = parent.add_subcommand(
+      "simulate", "Closed-loop simulation of one maneuver: camera, EKF, lookup, servo + impedance, grasp, Eq. 16 + PD+");
+  app->add_option("--db", opt->db, "database file")->required();
+  app->add_option("--key", opt->key, "the Target's true body rate at t = 0, w_x,w_y,w_z in rad/s");
+  app->add_option("--random", opt->random, "seeded Monte Carlo of N runs with model errors (instead of --key)");
+  app->add_option("--out", opt->out, "output directory (record.csv, summary.json)")->required();
+  app->add_flag("--no-noise", opt->no_noise, "exact camera poses (no noise, no outliers)");
+  app->add_option("--outliers", opt->outliers, "outlier probability per camera frame (default 0.02)");
+  app->add_option("--seed", opt->seed, "seed of the camera noise (--key) or of the whole Monte Carlo (--random); default 1");
+  app->add_flag("--allow-outside", opt->allow_outside, "run a key outside the database's coverage");
+  return {app, [opt] { return run(*opt); }};
+}
+
+}  // namespace tumblegrasp::cli
