@@ -319,6 +319,14 @@ RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, c
       tau = pd_out.tau;
     }
     for (int i = 0; i < n; ++i) out.max_torque_ratio = std::max(out.max_torque_ratio, std::abs(tau[i]) / scene.chaser.tau_max[i]);
+    // Joint limits of the plant's arm hold throughout (the post-grasp check of issue 14 too).
+    int over = -1;
+    for (int i = 0; i < n; ++i)
+      if (plant.q()[i] < scene.chaser.q_min[i] - 1e-9 || plant.q()[i] > scene.chaser.q_max[i] + 1e-9) over = i;
+    if (over >= 0) {
+      fail(t, "joint_limit", "joint " + std::to_string(over + 1) + " at " + fmt(plant.q()[over]) + " rad");
+      break;
+    }
 
     if (t >= next_record - 1e-9) {
       next_record += record_every;

@@ -90,6 +90,22 @@ TEST(ClosedLoop, AWrongTargetPoseFailsTheGraspWithAReason) {
   EXPECT_EQ(tight.outcome.failure, "grasp_position");
 }
 
+TEST(ClosedLoop, AJointLeavingItsLimitFailsWithTheJoint) {
+  SyntheticCase c = synthetic();
+  // Joint 4 moves by +0.2 rad in the synthetic entry: a limit 0.05 rad above its start is crossed.
+  c.scene.chaser.q_max[3] = c.scene.q0[3] + 0.05;
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  EXPECT_FALSE(rec.outcome.success);
+  EXPECT_EQ(rec.outcome.failure, "joint_limit");
+  ASSERT_FALSE(rec.events.empty());
+  bool named = false;
+  for (const Event& e : rec.events) named = named || e.detail.find("joint 4") != std::string::npos;
+  EXPECT_TRUE(named);
+}
+
 }  // namespace
 }  // namespace tumblegrasp::simulation
 

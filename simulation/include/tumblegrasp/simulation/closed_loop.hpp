@@ -98,7 +98,7 @@ struct Event {
 
 struct RunOutcome {
   bool success = false;
-  std::string failure;  ///< empty on success: "lookup", "grasp_position", "grasp_angle", ..., "not_at_rest"
+  std::string failure;  ///< empty on success: "lookup", "grasp_position", "grasp_angle", ..., "joint_limit", "not_at_rest"
   Eigen::Vector3d key_estimate = Eigen::Vector3d::Zero();  ///< EKF's omega_T at t = 0 (rad/s)
   Eigen::Vector3d key_true = Eigen::Vector3d::Zero();
   Eigen::VectorXd key_selected;

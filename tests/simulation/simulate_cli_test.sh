@@ -1,0 +1,29 @@
+#!/bin/sh
+# End-to-end check of `tumblegrasp simulate` on a planned database (label slow: plan-one takes
+# minutes). Usage: simulate_cli_test.sh TUMBLEGRASP WORKDIR
+# 1. plan the Target at rest; 2. exact models, no noise, key on the node: the grasp is within
+# 1 mm / 0.1 deg of G and the compound ends at rest; 3. a key outside the database's coverage is
+# refused with exit 64 and the refusal is recorded.
+set -eu
+tg=$1
+dir=$2
+rm -rf "$dir"
+mkdir -p "$dir"
+"$tg" plan-one --key 0,0,0 --db "$dir/rest.db" > "$dir/plan.log" 2>&1
+"$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/exact" --no-noise
+/usr/bin/python3 - "$dir/exact/summary.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+assert s["success"], s["failure"]
+assert s["grasp_position_error_m"] < 1e-3, s["grasp_position_error_m"]
+assert s["grasp_angle_error_deg"] < 0.1, s["grasp_angle_error_deg"]
+assert s["final_joint_rate_rad_s"] < 1e-3, s["final_joint_rate_rad_s"]
+print("exact run:", s["grasp_position_error_m"], "m,", s["grasp_angle_error_deg"], "deg at the grasp")
+PY
+set +e
+"$tg" simulate --db "$dir/rest.db" --key 0.1,0,0 --out "$dir/refused" --no-noise
+rc=$?
+set -e
+test "$rc" -eq 64 || { echo "expected exit 64 for an uncovered key, got $rc"; exit 1; }
+grep -q '"failure": "refused: OutsideCoverage' "$dir/refused/summary.json"
+echo "simulate_cli_test: ok"
