@@ -2,6 +2,8 @@
 // Thin: load the database and its stored scenario, build the scene, call the library, print.
 #include <Eigen/Core>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -24,7 +26,52 @@ struct Options {
   std::uint64_t seed = 1;
   bool allow_outside = false;
   int random = 0;
+  std::string errors;
 };
+
+// --errors FILE: JSON object of model-error bounds and camera noise (docs/control.md).
+void read_errors(const std::string& path, simulation::ModelErrorBounds& b, simulation::CameraConfig& cam) {
+  std::ifstream f(path);
+  if (!f) throw Error(path + ": cannot open the error file", ErrorKind::NoInput);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(f);
+  } catch (const std::exception& e) {
+    throw Error(path + ": not JSON: " + e.what(), ErrorKind::Config);
+  }
+  if (!j.is_object()) throw Error(path + ": expected a JSON object", ErrorKind::Config);
+  for (const auto& [k, v] : j.items()) {
+    if (!v.is_number()) throw Error(path + ": " + k + ": expected a number", ErrorKind::Config);
+    const double x = v.get<double>();
+    auto nonneg = [&](double& dst) {
+      if (!(x >= 0.0) || !std::isfinite(x))
+        throw Error(path + ": " + k + ": expected a finite value >= 0, got " + std::to_string(x), ErrorKind::Config);
+      dst = x;
+    };
+    if (k == "target_mass") b.target_mass = x;
+    else if (k == "target_inertia") b.target_inertia = x;
+    else if (k == "bus_mass") b.bus_mass = x;
+    else if (k == "bus_inertia") b.bus_inertia = x;
+    else if (k == "key_spread_deg_s") { nonneg(b.key_spread_rad_s); b.key_spread_rad_s *= M_PI / 180.0; }
+    else if (k == "camera_position_sigma_m") nonneg(cam.position_sigma_m);
+    else if (k == "camera_angle_sigma_deg") nonneg(cam.angle_sigma_deg);
+    else if (k == "camera_position_variance_m2") { double var = 0; nonneg(var); cam.position_sigma_m = std::sqrt(var); }
+    else if (k == "camera_angle_variance_deg2") { double var = 0; nonneg(var); cam.angle_sigma_deg = std::sqrt(var); }
+    else if (k == "outlier_probability") {
+      if (!(x >= 0.0 && x <= 1.0)) throw Error(path + ": outlier_probability: expected [0, 1], got " + std::to_string(x), ErrorKind::Config);
+      cam.outlier_probability = x;
+    } else {
+      throw Error(path + ": unknown field '" + k + "' (known: target_mass, target_inertia, bus_mass, bus_inertia, "
+                  "key_spread_deg_s, camera_position_sigma_m, camera_angle_sigma_deg, camera_position_variance_m2, "
+                  "camera_angle_variance_deg2, outlier_probability)", ErrorKind::Config);
+    }
+  }
+  try {
+    simulation::validate(b);
+  } catch (const Error& e) {
+    throw Error(path + ": " + e.what(), ErrorKind::Config);
+  }
+}
 
 int run(const Options& o) {
   if (o.key.empty() == (o.random == 0))
@@ -58,14 +105,28 @@ int run(const Options& o) {
   cfg.camera.noise = !o.no_noise;
   cfg.camera.outlier_probability = o.no_noise ? 0.0 : o.outliers;
   cfg.camera.seed = o.seed;
+  simulation::ModelErrorBounds bounds;
+  if (!o.errors.empty()) {
+    try {
+      read_errors(o.errors, bounds, cfg.camera);
+    } catch (const Error& e) {
+      simulation::RunRecord refused;  // the run records its refusal
+      refused.outcome.failure = std::string("refused: ") + e.what();
+      refused.events.push_back({0.0, "refused", refused.outcome.failure});
+      simulation::write_record(refused, cfg, o.out);
+      throw;
+    }
+    if (o.no_noise) cfg.camera.outlier_probability = 0.0;
+  }
   if (o.random) {
-    const simulation::ModelErrorBounds bounds;
     std::filesystem::create_directories(o.out);
     const simulation::MonteCarloSummary mc = simulation::run_monte_carlo(scene, table, cfg, o.random, o.seed, bounds);
     simulation::write_monte_carlo(mc, bounds, o.seed, o.out + "/monte_carlo.json");
     std::cout << mc.successes << " of " << mc.runs << " runs grasped and ended at rest: " << 100.0 * mc.success_rate
               << "% (95% Wilson interval " << 100.0 * mc.ci_low << "-" << 100.0 * mc.ci_high << "%)\n"
-              << "  bounds: Target mass and principal inertias, bus mass and inertia +-10% (uniform); keys uniform in the\n"
+              << "  bounds (uniform): Target mass +-" << 100 * bounds.target_mass << "%, principal inertias +-"
+              << 100 * bounds.target_inertia << "%, bus mass +-" << 100 * bounds.bus_mass << "%, bus inertia +-"
+              << 100 * bounds.bus_inertia << "%; keys uniform in the\n"
               << "  database's key box (+-" << bounds.key_spread_rad_s * 180.0 / M_PI
               << " deg/s on single-node axes); camera noise and " << cfg.camera.outlier_probability
               << " outliers per frame\n";
@@ -116,6 +177,8 @@ Command add_simulate_command(CLI::App& parent) {
   app->add_flag("--no-noise", opt->no_noise, "exact camera poses (no noise, no outliers)");
   app->add_option("--outliers", opt->outliers, "outlier probability per camera frame (default 0.02)");
   app->add_option("--seed", opt->seed, "seed of the camera noise (--key) or of the whole Monte Carlo (--random); default 1");
+  app->add_option("--errors", opt->errors,
+                  "JSON file of model-error bounds and camera noise (docs/control.md), e.g. {\"target_inertia\": 0.1}");
   app->add_flag("--allow-outside", opt->allow_outside, "run a key outside the database's coverage");
   return {app, [opt] { return run(*opt); }};
 }

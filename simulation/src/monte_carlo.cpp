@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <random>
+#include <utility>
 
 #include "tumblegrasp/core/error.hpp"
 
@@ -22,15 +23,22 @@ void wilson_interval(int k, int n, double& low, double& high) {
   high = std::min(1.0, c + w);
 }
 
-MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
-                                  int runs, std::uint64_t seed, const ModelErrorBounds& b) {
-  if (runs < 1) throw Error("--random: expected at least 1 run, got " + std::to_string(runs), ErrorKind::Usage);
-  for (double v : {b.target_mass, b.target_inertia, b.bus_mass, b.bus_inertia})
+void validate(const ModelErrorBounds& b) {
+  const std::pair<const char*, double> rel[] = {{"target_mass", b.target_mass}, {"target_inertia", b.target_inertia},
+                                                {"bus_mass", b.bus_mass}, {"bus_inertia", b.bus_inertia}};
+  for (const auto& [name, v] : rel)
     if (!(v >= 0.0 && v < 1.0))
-      throw Error("ModelErrorBounds: relative bounds must be in [0, 1), got " + std::to_string(v), ErrorKind::Config);
+      throw Error(std::string("ModelErrorBounds.") + name + ": expected a relative bound in [0, 1), got " + std::to_string(v),
+                  ErrorKind::Config);
   if (!(b.key_spread_rad_s >= 0.0) || !std::isfinite(b.key_spread_rad_s))
     throw Error("ModelErrorBounds.key_spread_rad_s: expected a finite value >= 0, got " + std::to_string(b.key_spread_rad_s),
                 ErrorKind::Config);
+}
+
+MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
+                                  int runs, std::uint64_t seed, const ModelErrorBounds& b) {
+  if (runs < 1) throw Error("--random: expected at least 1 run, got " + std::to_string(runs), ErrorKind::Usage);
+  validate(b);
   if (table.key_size() != 3) throw Error("Monte Carlo: the table's key must be the 3-D body rate", ErrorKind::Data);
   // The key box.
   Eigen::Vector3d lo, hi;
@@ -120,6 +128,7 @@ void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& b, st
       << f(r.factors[2]) << ", " << f(r.factors[3]) << "], \"success\": " << (o.success ? "true" : "false")
       << ", \"failure\": \"" << o.failure << "\", \"grasp_position_error_m\": " << f(o.grasp_position_error)
       << ", \"grasp_angle_error_rad\": " << f(o.grasp_angle_error) << ", \"key_distance\": " << f(o.key_distance)
+      << ", \"key_selected_rad_s\": [" << (o.key_selected.size() == 3 ? f(o.key_selected[0]) + ", " + f(o.key_selected[1]) + ", " + f(o.key_selected[2]) : std::string()) << "]"
       << ", \"final_joint_rate_rad_s\": " << f(o.final_joint_rate) << "}" << (i + 1 < s.details.size() ? "," : "") << "\n";
   }
   j << "  ]\n}\n";

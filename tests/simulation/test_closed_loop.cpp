@@ -149,6 +149,12 @@ TEST(MonteCarlo, SeededRunsWithModelErrorsAreReproducibleAndExplained) {
   EXPECT_THROW(run_monte_carlo(c.scene, table, cfg, 0, 1, b), Error);
   b.target_inertia = -0.1;
   EXPECT_THROW(run_monte_carlo(c.scene, table, cfg, 1, 1, b), Error);
+  try {
+    validate(b);
+    ADD_FAILURE() << "a negative bound must be refused";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("target_inertia"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

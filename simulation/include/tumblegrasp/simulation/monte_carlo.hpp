@@ -39,6 +39,10 @@ struct MonteCarloSummary {
   std::vector<MonteCarloRun> details;
 };
 
+/// Throws Error(Config) naming the field if a relative bound is outside [0, 1) or the key spread
+/// is negative or not finite.
+void validate(const ModelErrorBounds& bounds);
+
 /// Wilson score interval for k successes in n trials at z = 1.96.
 void wilson_interval(int k, int n, double& low, double& high);
 
