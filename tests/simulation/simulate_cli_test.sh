@@ -3,7 +3,7 @@
 # minutes). Usage: simulate_cli_test.sh TUMBLEGRASP WORKDIR
 # 1. plan the Target at rest; 2. exact models, no noise, key on the node: the grasp is within
 # 1 mm / 0.1 deg of G and the compound ends at rest; 3. a key outside the database's coverage is
-# refused with exit 64 and the refusal is recorded.
+# refused with exit 64 and the refusal is recorded; 4. so is an error file with a negative variance.
 set -eu
 tg=$1
 dir=$2
@@ -26,4 +26,12 @@ rc=$?
 set -e
 test "$rc" -eq 64 || { echo "expected exit 64 for an uncovered key, got $rc"; exit 1; }
 grep -q '"failure": "refused: OutsideCoverage' "$dir/refused/summary.json"
+# 4. an error file with a negative variance is refused (exit 78) and the refusal recorded.
+echo '{"camera_position_variance_m2": -1e-6}' > "$dir/bad_errors.json"
+set +e
+"$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/bad_errors" --errors "$dir/bad_errors.json"
+rc=$?
+set -e
+test "$rc" -eq 78 || { echo "expected exit 78 for a negative variance, got $rc"; exit 1; }
+grep -q 'refused: .*camera_position_variance_m2' "$dir/bad_errors/summary.json"
 echo "simulate_cli_test: ok"
