@@ -375,7 +375,8 @@ void write_record(const RunRecord& rec, const ClosedLoopConfig& cfg, const std::
   for (const char* name : {"q", "q_ref", "qd", "tau"})
     for (int i = 0; i < n; ++i) f << "," << name << i + 1;
   f << ",ee_x,ee_y,ee_z,g_x,g_y,g_z,g_est_x,g_est_y,g_est_z,omega_x,omega_y,omega_z,omega_est_x,omega_est_y,omega_est_z,"
-       "vision_position_error,ekf_position_error,chi2,ee_error_position,ee_error_angle\n";
+       "vision_position_error,ekf_position_error,chi2,ee_error_position,ee_error_angle,"
+       "ee_qw,ee_qx,ee_qy,ee_qz,g_qw,g_qx,g_qy,g_qz,g_est_qw,g_est_qx,g_est_qy,g_est_qz\n";
   for (const RecordRow& r : rec.rows) {
     f << fmt(r.t) << "," << r.phase;
     for (const Eigen::VectorXd* v : {&r.q, &r.q_ref, &r.qd, &r.tau})
@@ -383,7 +384,12 @@ void write_record(const RunRecord& rec, const ClosedLoopConfig& cfg, const std::
     for (const Eigen::Vector3d* v : {&r.H_IE.p, &r.H_IG_true.p, &r.H_IG_est.p, &r.omega_true, &r.omega_est})
       for (int i = 0; i < 3; ++i) f << "," << fmt((*v)[i]);
     f << "," << fmt(r.vision_position_error) << "," << fmt(r.ekf_position_error) << "," << fmt(r.chi2) << ","
-      << fmt(r.ee_error_position) << "," << fmt(r.ee_error_angle) << "\n";
+      << fmt(r.ee_error_position) << "," << fmt(r.ee_error_angle);
+    for (const Eigen::Matrix3d* R : {&r.H_IE.R, &r.H_IG_true.R, &r.H_IG_est.R}) {
+      const Eigen::Vector4d qw = dynamics::quaternion_wxyz(*R);
+      for (int i = 0; i < 4; ++i) f << "," << fmt(qw[i]);
+    }
+    f << "\n";
   }
   if (!f) throw Error(csv + ": write failed", ErrorKind::IO);
   const std::string js = dir + "/summary.json";

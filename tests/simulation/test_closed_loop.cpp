@@ -3,6 +3,7 @@
 // with outliers still grasps; bad situations fail with a reason.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -56,6 +57,11 @@ TEST(ClosedLoop, ExactModelsNoNoiseFollowTheEntryToTheGraspAndEndAtRest) {
   std::string header;
   std::getline(csv, header);
   EXPECT_NE(header.find("chi2"), std::string::npos);
+  EXPECT_NE(header.find("g_est_qz"), std::string::npos);
+  std::string first;
+  std::getline(csv, first);
+  EXPECT_EQ(std::count(header.begin(), header.end(), ','), std::count(first.begin(), first.end(), ','))
+      << "every row has every column";
   EXPECT_TRUE(std::filesystem::exists(dir + "/summary.json"));
 }
 
