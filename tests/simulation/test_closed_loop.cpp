@@ -1,0 +1,167 @@
+// The closed loop end to end on a synthetic, dynamically consistent entry (synthetic_entry.hpp):
+// exact models and an exact camera follow the entry to the grasp and end at rest; a noisy camera
+// with outliers still grasps; bad situations fail with a reason.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "synthetic_entry.hpp"
+#include "tumblegrasp/simulation/closed_loop.hpp"
+
+namespace tumblegrasp::simulation {
+namespace {
+
+using namespace testing;
+constexpr double kDeg = M_PI / 180.0;
+
+const SyntheticCase& synthetic() {
+  static const SyntheticCase c = make_synthetic_case(Eigen::Vector3d(0.6, -0.4, 0.5) * kDeg);
+  return c;
+}
+
+synthesizer::Table table_of(const synthesizer::Entry& e) {
+  return synthesizer::Table(synthesizer::KeySpec{}, std::vector<synthesizer::Entry>{e});
+}
+
+void print(const char* what, const RunOutcome& o) {
+  std::printf("%s: %s%s; key error %.2e rad/s; grasp %.3e m, %.4f deg, %.2e m/s, %.3f deg/s; tracking max %.3e m, %.4f deg; "
+              "final |qd| %.2e rad/s; frames %ld, applied %ld, outliers %ld, dropped %ld; max |tau|/tau_max %.3f\n",
+              what, o.success ? "success" : "FAILED ", o.failure.c_str(), (o.key_estimate - o.key_true).norm(),
+              o.grasp_position_error, o.grasp_angle_error / kDeg, o.grasp_relative_speed, o.grasp_relative_rate / kDeg,
+              o.max_tracking_position_error, o.max_tracking_angle_error / kDeg, o.final_joint_rate, o.frames, o.applied,
+              o.rejected_outliers, o.dropped, o.max_torque_ratio);
+}
+
+TEST(ClosedLoop, ExactModelsNoNoiseFollowTheEntryToTheGraspAndEndAtRest) {
+  const SyntheticCase& c = synthetic();
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  print("exact", rec.outcome);
+  for (const Event& e : rec.events) std::printf("  %8.3f %s %s\n", e.t, e.kind.c_str(), e.detail.c_str());
+  const RunOutcome& o = rec.outcome;
+  EXPECT_TRUE(o.success) << o.failure;
+  EXPECT_LT(o.max_tracking_position_error, 1e-3);
+  EXPECT_LT(o.max_tracking_angle_error, 0.1 * kDeg);
+  EXPECT_LT(o.grasp_position_error, 1e-3);
+  EXPECT_LT(o.grasp_angle_error, 0.1 * kDeg);
+  EXPECT_LT(o.final_joint_rate, 1e-3);
+  EXPECT_GT(o.dropped, 0) << "the camera loses G near contact";
+  const std::string dir = ::testing::TempDir() + "/closed_loop_exact";
+  write_record(rec, cfg, dir);
+  std::ifstream csv(dir + "/record.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_NE(header.find("chi2"), std::string::npos);
+  EXPECT_NE(header.find("g_est_qz"), std::string::npos);
+  std::string first;
+  std::getline(csv, first);
+  EXPECT_EQ(std::count(header.begin(), header.end(), ','), std::count(first.begin(), first.end(), ','))
+      << "every row has every column";
+  EXPECT_TRUE(std::filesystem::exists(dir + "/summary.json"));
+}
+
+TEST(ClosedLoop, NoisyCameraWithOutliersStillGrasps) {
+  const SyntheticCase& c = synthetic();
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = true;
+  cfg.camera.outlier_probability = 0.05;
+  cfg.camera.seed = 3;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  print("noisy", rec.outcome);
+  EXPECT_TRUE(rec.outcome.success) << rec.outcome.failure;
+  EXPECT_GT(rec.outcome.rejected_outliers, 0);
+}
+
+TEST(ClosedLoop, AWrongTargetPoseFailsTheGraspWithAReason) {
+  SyntheticCase c = synthetic();
+  // The Target is 5 cm away from where the entry's plan had it, and the camera sees that: the
+  // servo follows G, so the grasp still meets G (the point of tracking relative to G) ...
+  c.scene.target0.H_IT.p += Eigen::Vector3d(0.0, 0.05, 0.0);
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  print("shifted target", rec.outcome);
+  EXPECT_LT(rec.outcome.grasp_position_error, 0.02);
+  // ... while a capture envelope tighter than what is achieved is reported as the failure.
+  cfg.grasp.position_m = 1e-9;
+  const RunRecord tight = run_closed_loop(c.scene, table, cfg);
+  EXPECT_FALSE(tight.outcome.success);
+  EXPECT_EQ(tight.outcome.failure, "grasp_position");
+}
+
+TEST(ClosedLoop, AJointLeavingItsLimitFailsWithTheJoint) {
+  SyntheticCase c = synthetic();
+  // Joint 4 moves by +0.2 rad in the synthetic entry: a limit 0.05 rad above its start is crossed.
+  c.scene.chaser.q_max[3] = c.scene.q0[3] + 0.05;
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  EXPECT_FALSE(rec.outcome.success);
+  EXPECT_EQ(rec.outcome.failure, "joint_limit");
+  ASSERT_FALSE(rec.events.empty());
+  bool named = false;
+  for (const Event& e : rec.events) named = named || e.detail.find("joint 4") != std::string::npos;
+  EXPECT_TRUE(named);
+}
+
+}  // namespace
+}  // namespace tumblegrasp::simulation
+
+#include "tumblegrasp/simulation/monte_carlo.hpp"
+
+namespace tumblegrasp::simulation {
+namespace {
+
+TEST(MonteCarlo, WilsonInterval) {
+  double lo, hi;
+  wilson_interval(95, 100, lo, hi);
+  EXPECT_NEAR(lo, 0.8882, 1e-3);  // standard tables
+  EXPECT_NEAR(hi, 0.9785, 1e-3);
+  wilson_interval(0, 10, lo, hi);
+  EXPECT_EQ(lo, 0.0);
+  EXPECT_NEAR(hi, 0.2775, 1e-3);
+}
+
+// Model errors of 10% and keys 0.05 deg/s around the one entry; reproducible from the seed; every
+// run that fails names its reason.
+TEST(MonteCarlo, SeededRunsWithModelErrorsAreReproducibleAndExplained) {
+  const SyntheticCase& c = synthetic();
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.outlier_probability = 0.02;
+  ModelErrorBounds b;
+  b.key_spread_rad_s = 0.05 * kDeg;
+  const MonteCarloSummary a = run_monte_carlo(c.scene, table, cfg, 2, 42, b);
+  const MonteCarloSummary a2 = run_monte_carlo(c.scene, table, cfg, 2, 42, b);
+  ASSERT_EQ(a.details.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    const RunOutcome& o = a.details[i].outcome;
+    print("monte carlo", o);
+    EXPECT_EQ(o.success, o.failure.empty());
+    EXPECT_EQ(a.details[i].key, a2.details[i].key);
+    EXPECT_EQ(o.grasp_position_error, a2.details[i].outcome.grasp_position_error);
+    EXPECT_NE(a.details[i].factors, Eigen::Vector4d::Ones());
+    EXPECT_LE((a.details[i].factors.array() - 1.0).abs().maxCoeff(), 0.1);
+  }
+  EXPECT_EQ(a.successes, 2) << "10% inertia errors at this small key offset still grasp";
+  EXPECT_THROW(run_monte_carlo(c.scene, table, cfg, 0, 1, b), Error);
+  b.target_inertia = -0.1;
+  EXPECT_THROW(run_monte_carlo(c.scene, table, cfg, 1, 1, b), Error);
+  try {
+    validate(b);
+    ADD_FAILURE() << "a negative bound must be refused";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("target_inertia"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace tumblegrasp::simulation
