@@ -34,7 +34,7 @@ void check(Recheck& r, double value, double lo, double hi, const std::string& ph
 void check_joints(Recheck& r, const dynamics::Model& m, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
                   const Eigen::VectorXd& tau, const std::string& phase, double t) {
   for (Eigen::Index j = 0; j < q.size(); ++j) {
-    const std::string idx = "[" + std::to_string(j) + "]";
+    const std::string idx = '[' + std::to_string(j) + ']';
     check(r, q[j], m.q_min[j], m.q_max[j], phase, t, "q" + idx);
     check(r, qd[j], -m.qd_max[j], m.qd_max[j], phase, t, "qd" + idx);
     check(r, tau[j], -m.tau_max[j], m.tau_max[j], phase, t, "tau" + idx);

@@ -65,7 +65,6 @@ constexpr double kHandover = 0.5;
 // large against the rounding of maneuver times (~4e-15 s at 20 s).
 constexpr double kDoubledNodeGap = 1e-6;
 
-Eigen::Matrix3d skew(const Eigen::Vector3d& v) { return dynamics::skew<double>(v); }
 
 std::string num(double v) {
   std::ostringstream s;
