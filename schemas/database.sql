@@ -1,4 +1,4 @@
--- tumblegrasp planning database, schema version 1 (docs/database.md describes every field).
+-- tumblegrasp planning database, schema version 2 (docs/database.md describes every field).
 --
 -- The file is identified by PRAGMA application_id = 0x54474442 ('TGDB') and versioned by
 -- PRAGMA user_version; a reader refuses any other application id and any newer version.
@@ -10,10 +10,15 @@
 -- per sample, so each sample's values are contiguous), with their dimensions in explicit columns.
 -- CHECK constraints tie every BLOB's length to those dimensions. REAL columns hold copies of
 -- scalar fields for SQL queries and indexes; the exact values (SQLite stores -0.0 as 0 and NaN as
--- NULL) are in the `scalars` BLOB. Every row carries an FNV-1a 64 checksum of its exact content.
+-- NULL) are in the `scalars` BLOB. Every row carries an FNV-1a 64 checksum of its exact solution
+-- content (`checksum`) and one of its run statistics (`run_checksum`: wall times, host), which are
+-- kept apart so that the same solution planned twice has the same content checksum.
+--
+-- Version 2 (from 1): the wall times moved from `scalars` (20 -> 16 values) to `run_stats`, with
+-- `host` and `run_checksum`. Version-1 files are refused with a message; re-plan them.
 
 PRAGMA application_id = 1413956674;
-PRAGMA user_version = 1;
+PRAGMA user_version = 2;
 
 -- Key/value metadata: scenario text, source and signature, code and schema versions, creation
 -- time, global seed, and the checksum of all metadata (meta, scenario_file, grid_dimension,
@@ -60,7 +65,7 @@ CREATE TABLE entry (
   -- Queryable copies (the exact values are in `scalars`).
   cost          REAL,  -- total cost (approach + rigidization), NULL if NaN
   max_violation REAL,  -- max constraint violation over phases, NULL if NaN
-  wall_time_s   REAL,  -- whole entry, all starts (s)
+  wall_time_s   REAL,  -- whole entry, all starts (s); a run statistic (copy of run_stats[0])
   t_f1          REAL,  -- end of approach (s)
   t_f2          REAL,  -- end of tracking (s)
   t_f3          REAL,  -- rigidization duration (s)
@@ -85,10 +90,10 @@ CREATE TABLE entry (
   scalar_type  TEXT NOT NULL CHECK (scalar_type = 'float64'),
   byte_order   TEXT NOT NULL CHECK (byte_order = 'little'),
 
-  -- 20 values: cost, max_violation, wall_time_s, then (cost, max_violation, wall_time_s) of the
-  -- approach, tracking and rigidization solves, target mass, target principal inertia (3),
-  -- t_f1, t_f2, t_f3, rigidization duration.
-  scalars BLOB NOT NULL CHECK (length(scalars) = 8 * 20),
+  -- 16 values: cost, max_violation, then (cost, max_violation) of the approach, tracking and
+  -- rigidization solves, target mass, target principal inertia (3), t_f1, t_f2, t_f3,
+  -- rigidization duration.
+  scalars BLOB NOT NULL CHECK (length(scalars) = 8 * 16),
 
   approach_t          BLOB NOT NULL CHECK (length(approach_t) = 8 * n_approach),
   approach_position   BLOB NOT NULL CHECK (length(approach_position) = 8 * 3 * n_approach),
@@ -106,7 +111,13 @@ CREATE TABLE entry (
   rigid_qd_start      BLOB NOT NULL CHECK (length(rigid_qd_start) = 8 * n_joints),
   rigid_parameters    BLOB NOT NULL CHECK (length(rigid_parameters) = 8 * n_joints * n_parameters),
 
-  checksum INTEGER NOT NULL  -- FNV-1a 64 of the row's exact content (docs/database.md), as int64
+  checksum INTEGER NOT NULL,  -- FNV-1a 64 of the row's exact solution content (docs/database.md), as int64
+
+  -- Run statistics, outside `checksum`: 4 float64 wall times (s) of the whole entry, the approach,
+  -- tracking and rigidization; the planning host; FNV-1a 64 of (grid_index, run_stats, host).
+  run_stats    BLOB NOT NULL CHECK (length(run_stats) = 8 * 4),
+  host         TEXT NOT NULL,
+  run_checksum INTEGER NOT NULL
 );
 
 CREATE INDEX entry_by_status ON entry (status);

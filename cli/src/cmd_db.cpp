@@ -1,7 +1,8 @@
 // `tumblegrasp db info|validate|merge|export|diff`: inspection and maintenance of planning
 // databases (docs/database.md). Exit codes: sysexits.h for errors (64 usage, 65 bad data,
 // 66 no input, 74 I/O, 78 config); `validate` and `merge` exit 65 when they found bad rows;
-// `diff` exits 0 when the databases hold the same entries and 1 when they differ.
+// `diff` exits 0 when the databases hold the same entries and 1 when they differ (solution content
+// only: wall times and host are run statistics, listed with --timings).
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -339,6 +340,7 @@ int run_export(const ExportOptions& o) {
 struct DiffOptions {
   std::string a, b;
   bool json = false;
+  bool timings = false;
 };
 
 json diff_json(const db::EntryDiff& d) {
@@ -361,6 +363,15 @@ int run_diff(const DiffOptions& o) {
     for (const auto& d : r.added) out["added"].push_back(diff_json(d));
     for (const auto& d : r.removed) out["removed"].push_back(diff_json(d));
     for (const auto& d : r.changed) out["changed"].push_back(diff_json(d));
+    if (o.timings) {
+      out["run_changes"] = json::array();
+      for (const auto& t : r.run_changes)
+        out["run_changes"].push_back({{"grid_index", t.grid_index},
+                                      {"wall_time_s_a", js::number(t.wall_time_a)},
+                                      {"wall_time_s_b", js::number(t.wall_time_b)},
+                                      {"host_a", t.host_a},
+                                      {"host_b", t.host_b}});
+    }
     std::cout << out.dump(2) << "\n";
   } else {
     for (const auto& c : r.metadata_changes) std::cout << "meta    " << c << "\n";
@@ -373,8 +384,14 @@ int run_diff(const DiffOptions& o) {
     for (const auto& d : r.added) line("added  ", d);
     for (const auto& d : r.removed) line("removed", d);
     for (const auto& d : r.changed) line("changed", d);
+    if (o.timings)
+      for (const auto& t : r.run_changes)
+        std::cout << "timing  " << t.grid_index << ": wall " << fmt(t.wall_time_a) << " s -> " << fmt(t.wall_time_b)
+                  << " s, host '" << t.host_a << "' -> '" << t.host_b << "'\n";
     std::cout << r.added.size() << " added, " << r.removed.size() << " removed, " << r.changed.size()
-              << " changed, " << r.unchanged << " unchanged\n";
+              << " changed, " << r.unchanged << " unchanged";
+    if (o.timings) std::cout << ", " << r.run_changes.size() << " with other run statistics";
+    std::cout << "\n";
   }
   return r.empty() ? 0 : 1;
 }
@@ -418,6 +435,8 @@ Command add_db_command(CLI::App& parent) {
   c_dif->add_option("a", dif->a, "old database")->required();
   c_dif->add_option("b", dif->b, "new database")->required();
   c_dif->add_flag("--json", dif->json, "print one JSON object");
+  c_dif->add_flag("--timings", dif->timings,
+                  "also list entries whose run statistics (wall times, host) differ; never affects the exit code");
 
   return {app, [=] {
             if (c_info->parsed()) return run_info(*info);

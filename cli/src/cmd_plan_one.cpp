@@ -4,6 +4,8 @@
 // Exit codes: 0 usable entry (Optimal or Acceptable), 65 Infeasible, 70 SolverFailed (in both
 // cases the entry is written with its status), sysexits.h for errors (64 usage, 66 missing input,
 // 74 I/O, 78 bad configuration).
+#include <unistd.h>
+
 #include <iostream>
 
 #include "commands.hpp"
@@ -18,6 +20,12 @@ namespace {
 
 namespace sy = synthesizer;
 using nlohmann::json;
+
+std::string host_name() {
+  char buf[256] = {};
+  if (::gethostname(buf, sizeof buf - 1) != 0) return {};
+  return buf;
+}
 
 struct Options {
   std::string scenario, key, db, ipopt_log;
@@ -51,7 +59,8 @@ int run(const Options& o) {
   po.progress = [](const std::string& line) { std::cerr << "plan-one: " << line << "\n"; };
   po.log_prefix = o.ipopt_log;
   const planner::PlanResult r = planner::plan_entry(sc, models, key, 0, po);
-  const sy::Entry& e = r.entry;
+  sy::Entry e = r.entry;
+  e.host = host_name();  // a run statistic: stored apart from the solution content
   writer.write(e);
   std::cerr << "plan-one: wrote entry 0 (" << sy::to_string(e.status) << ") to " << o.db << "\n";
 

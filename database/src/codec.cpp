@@ -124,14 +124,14 @@ const std::string& entry_columns() {
     for (const char* n : kStatsNames) s += std::string(", ") + n;
     s += ", n_joints, n_approach, n_tracking, n_parameters, scalar_type, byte_order, scalars";
     for (const char* n : kArrayNames) s += std::string(", ") + n;
-    s += ", checksum";
+    s += ", checksum, run_stats, host, run_checksum";
     return s;
   }();
   return cols;
 }
 
 namespace {
-constexpr int kNumColumns = 11 + kNumStatsInts + 7 + kNumArrays + 1;
+constexpr int kNumColumns = 11 + kNumStatsInts + 7 + kNumArrays + 4;
 }
 
 const std::string& insert_entry_sql() {
@@ -159,6 +159,14 @@ std::int64_t EncodedEntry::compute_checksum() const noexcept {
   h.text(byte_order);
   h.field(scalars.data(), scalars.size());
   for (const auto& a : arrays) h.field(a.data(), a.size());
+  return static_cast<std::int64_t>(h.value());
+}
+
+std::int64_t EncodedEntry::compute_run_checksum() const noexcept {
+  Hasher h;
+  h.i64(grid_index);  // ties the run statistics to their row
+  h.field(run_stats.data(), run_stats.size());
+  h.text(host);
   return static_cast<std::int64_t>(h.value());
 }
 
@@ -192,11 +200,9 @@ EncodedEntry encode(const sy::Entry& e) {
   r.n_parameters = e.rigidization.parameters.cols();
   r.scalar_type = "float64";
   r.byte_order = "little";
-  for (double v : {e.cost, e.max_constraint_violation, e.wall_time_s, e.approach_stats.cost,
-                   e.approach_stats.max_constraint_violation, e.approach_stats.wall_time_s, e.tracking_stats.cost,
-                   e.tracking_stats.max_constraint_violation, e.tracking_stats.wall_time_s,
-                   e.rigidization_stats.cost, e.rigidization_stats.max_constraint_violation,
-                   e.rigidization_stats.wall_time_s, e.target.mass, e.target.principal_inertia.x(),
+  for (double v : {e.cost, e.max_constraint_violation, e.approach_stats.cost, e.approach_stats.max_constraint_violation,
+                   e.tracking_stats.cost, e.tracking_stats.max_constraint_violation, e.rigidization_stats.cost,
+                   e.rigidization_stats.max_constraint_violation, e.target.mass, e.target.principal_inertia.x(),
                    e.target.principal_inertia.y(), e.target.principal_inertia.z(), e.phases.t_f1, e.phases.t_f2,
                    e.phases.t_f3, e.rigidization.duration})
     put_f64(r.scalars, v);
@@ -214,6 +220,11 @@ EncodedEntry encode(const sy::Entry& e) {
   r.arrays[13] = pack(e.rigidization.qd_start);
   r.arrays[14] = pack(e.rigidization.parameters);
   r.checksum = r.compute_checksum();
+  for (double v : {e.wall_time_s, e.approach_stats.wall_time_s, e.tracking_stats.wall_time_s,
+                   e.rigidization_stats.wall_time_s})
+    put_f64(r.run_stats, v);
+  r.host = e.host;
+  r.run_checksum = r.compute_run_checksum();
   return r;
 }
 
@@ -232,6 +243,9 @@ void bind(Statement& s, const EncodedEntry& r) {
   s.bind_blob(i++, r.scalars);
   for (const auto& a : r.arrays) s.bind_blob(i++, a);
   s.bind(i++, r.checksum);
+  s.bind_blob(i++, r.run_stats);
+  s.bind(i++, std::string_view(r.host));
+  s.bind(i++, r.run_checksum);
 }
 
 EncodedEntry read_row(const Statement& s, const std::string& path) {
@@ -277,6 +291,9 @@ EncodedEntry read_row(const Statement& s, const std::string& path) {
   r.scalars = blob("scalars");
   for (int k = 0; k < kNumArrays; ++k) r.arrays[static_cast<std::size_t>(k)] = blob(kArrayNames[k]);
   r.checksum = integer("checksum");
+  r.run_stats = blob("run_stats");
+  r.host = text("host");
+  r.run_checksum = integer("run_checksum");
   if (!bad.empty())
     throw Error(path + ": entry grid_index " + std::to_string(r.grid_index) + ": column '" + bad +
                     "' has the wrong SQL type (corrupt database)",
@@ -292,6 +309,13 @@ sy::Entry decode(const EncodedEntry& r, std::vector<std::string>& problems) {
     std::snprintf(buf, sizeof buf, "checksum: stored %016llx, content hashes to %016llx",
                   static_cast<unsigned long long>(r.checksum),
                   static_cast<unsigned long long>(r.compute_checksum()));
+    problems.push_back(std::string(buf) + " (the row was altered or corrupted)");
+  }
+  if (r.compute_run_checksum() != r.run_checksum) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "run_checksum: stored %016llx, run statistics hash to %016llx",
+                  static_cast<unsigned long long>(r.run_checksum),
+                  static_cast<unsigned long long>(r.compute_run_checksum()));
     problems.push_back(std::string(buf) + " (the row was altered or corrupted)");
   }
   if (r.scalar_type != "float64") problems.push_back("scalar_type: '" + r.scalar_type + "', expected 'float64'");
@@ -341,18 +365,26 @@ sy::Entry decode(const EncodedEntry& r, std::vector<std::string>& problems) {
     for (int k = 0; k < kNumScalars; ++k) v[k] = get_f64(r.scalars.data() + 8 * k);
     e.cost = v[0];
     e.max_constraint_violation = v[1];
-    e.wall_time_s = v[2];
     sy::SolveStats* st[3] = {&e.approach_stats, &e.tracking_stats, &e.rigidization_stats};
     for (int p = 0; p < 3; ++p) {
-      st[p]->cost = v[3 + 3 * p];
-      st[p]->max_constraint_violation = v[4 + 3 * p];
-      st[p]->wall_time_s = v[5 + 3 * p];
+      st[p]->cost = v[2 + 2 * p];
+      st[p]->max_constraint_violation = v[3 + 2 * p];
     }
-    e.target.mass = v[12];
-    e.target.principal_inertia = Eigen::Vector3d(v[13], v[14], v[15]);
-    e.phases = {v[16], v[17], v[18]};
-    e.rigidization.duration = v[19];
+    e.target.mass = v[8];
+    e.target.principal_inertia = Eigen::Vector3d(v[9], v[10], v[11]);
+    e.phases = {v[12], v[13], v[14]};
+    e.rigidization.duration = v[15];
   }
+  if (r.run_stats.size() != 8 * kNumRunScalars) {
+    problems.push_back("run_stats: BLOB has " + std::to_string(r.run_stats.size()) + " bytes, expected " +
+                       std::to_string(8 * kNumRunScalars));
+  } else {
+    e.wall_time_s = get_f64(r.run_stats.data());
+    e.approach_stats.wall_time_s = get_f64(r.run_stats.data() + 8);
+    e.tracking_stats.wall_time_s = get_f64(r.run_stats.data() + 16);
+    e.rigidization_stats.wall_time_s = get_f64(r.run_stats.data() + 24);
+  }
+  e.host = r.host;
 
   const Eigen::Index nj = r.n_joints;
   sy::SampledReference* refs[2] = {&e.approach, &e.tracking};
@@ -463,7 +495,7 @@ void append_copy_problems(const EncodedEntry& r, const sy::Entry& e, std::vector
   const std::pair<const char*, std::pair<double, double>> pairs[] = {
       {"cost", {r.cost, e.cost}},
       {"max_violation", {r.max_violation, e.max_constraint_violation}},
-      {"wall_time_s", {r.wall_time_s, e.wall_time_s}},
+      {"wall_time_s", {r.wall_time_s, e.wall_time_s}},  // the copy of run_stats[0]
       {"t_f1", {r.t_f1, e.phases.t_f1}},
       {"t_f2", {r.t_f2, e.phases.t_f2}},
       {"t_f3", {r.t_f3, e.phases.t_f3}}};

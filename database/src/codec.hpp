@@ -30,7 +30,8 @@ class Hasher {
   std::uint64_t h_ = 1469598103934665603ull;
 };
 
-inline constexpr int kNumScalars = 20;
+inline constexpr int kNumScalars = 16;
+inline constexpr int kNumRunScalars = 4;
 inline constexpr int kNumArrays = 15;
 inline constexpr int kNumStatsInts = 11;
 
@@ -45,9 +46,15 @@ struct EncodedEntry {
   std::string scalar_type, byte_order;
   Bytes scalars;
   std::array<Bytes, kNumArrays> arrays;
-  std::int64_t checksum = 0;
+  std::int64_t checksum = 0;  // solution content only
+  // Run statistics (wall times, host), kept out of `checksum` so that the same solution planned
+  // twice has the same content checksum; `run_checksum` guards them against corruption.
+  Bytes run_stats;
+  std::string host;
+  std::int64_t run_checksum = 0;
 
   std::int64_t compute_checksum() const noexcept;
+  std::int64_t compute_run_checksum() const noexcept;
 };
 
 /// Column list shared by INSERT and SELECT, in EncodedEntry order.

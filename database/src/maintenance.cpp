@@ -2,6 +2,7 @@
 #include "codec.hpp"
 #include "sqlite.hpp"
 #include "tumblegrasp/database/database.hpp"
+#include "tumblegrasp/database/test_hooks.hpp"
 
 #include <unistd.h>
 
@@ -54,7 +55,8 @@ MergeReport merge(const std::string& output, const std::vector<std::string>& sha
   MergeReport report;
   std::unique_ptr<detail::Connection> out;
   Metadata out_meta;
-  for (const auto& shard_path : shards) {
+  for (std::size_t shard_number = 0; shard_number < shards.size(); ++shard_number) {
+    const std::string& shard_path = shards[shard_number];
     const Reader shard(shard_path);
     if (!out) {
       out_meta = shard.metadata();
@@ -125,6 +127,8 @@ MergeReport merge(const std::string& output, const std::vector<std::string>& sha
         insert.reset();
       }
     }
+    if (test_hooks::in_transaction)
+      test_hooks::in_transaction(test_hooks::Point::MergeCommit, static_cast<std::int64_t>(shard_number));
     tx.commit();
     read_tx.commit();
   }
@@ -159,6 +163,7 @@ void export_database(const std::string& source, const std::string& destination) 
     }
     const Reader check(tmp);
     (void)check.read_entries();
+    if (test_hooks::in_transaction) test_hooks::in_transaction(test_hooks::Point::ExportRename, 0);
   } catch (...) {
     std::filesystem::remove(tmp, ec);
     throw;
@@ -226,12 +231,17 @@ DiffReport diff(const std::string& a_path, const std::string& b_path) {
   for (const auto& [name, version] : ma.dependencies)
     if (!mb.dependencies.count(name)) note("dependency " + name, version, "(none)");
 
-  std::map<std::int64_t, std::pair<sy::Entry, std::int64_t>> in_a;
+  struct Stored {
+    sy::Entry entry;
+    std::int64_t checksum, run_checksum;
+  };
+  std::map<std::int64_t, Stored> in_a;
   for (auto& e : a.read_entries()) {
-    const auto c = detail::encode(e).checksum;
-    in_a.emplace(e.grid_index, std::make_pair(std::move(e), c));
+    const auto row = detail::encode(e);
+    in_a.emplace(e.grid_index, Stored{std::move(e), row.checksum, row.run_checksum});
   }
   for (const auto& e : b.read_entries()) {
+    const auto row = detail::encode(e);
     EntryDiff d;
     d.grid_index = e.grid_index;
     d.status_b = e.status;
@@ -243,22 +253,24 @@ DiffReport diff(const std::string& a_path, const std::string& b_path) {
       report.added.push_back(d);
       continue;
     }
-    const sy::Entry& old = it->second.first;
+    const sy::Entry& old = it->second.entry;
     d.status_a = old.status;
     d.cost_a = old.cost;
     d.violation_a = old.max_constraint_violation;
-    if (it->second.second == detail::encode(e).checksum)
+    if (it->second.checksum == row.checksum)
       ++report.unchanged;
     else
       report.changed.push_back(d);
+    if (it->second.run_checksum != row.run_checksum)
+      report.run_changes.push_back({e.grid_index, old.wall_time_s, e.wall_time_s, old.host, e.host});
     in_a.erase(it);
   }
   for (const auto& [index, value] : in_a) {
     EntryDiff d;
     d.grid_index = index;
-    d.status_a = value.first.status;
-    d.cost_a = value.first.cost;
-    d.violation_a = value.first.max_constraint_violation;
+    d.status_a = value.entry.status;
+    d.cost_a = value.entry.cost;
+    d.violation_a = value.entry.max_constraint_violation;
     d.cost_b = d.violation_b = nan();
     report.removed.push_back(d);
   }

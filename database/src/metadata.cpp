@@ -169,8 +169,13 @@ void check_identity(Connection& db, bool& fresh) {
     throw Error(path + ": schema version " + std::to_string(version) + " is newer than this build supports (" +
                     std::to_string(kSchemaVersion) + "); use a newer tumblegrasp",
                 ErrorKind::Data);
+  if (version == 1)
+    throw Error(path + ": schema version 1 is older than this build reads (" + std::to_string(kSchemaVersion) +
+                    "): version 2 keeps the wall times apart from the content checksum; re-plan the database "
+                    "with this build",
+                ErrorKind::Data);
   if (version < 1)
-    throw Error(path + ": schema version " + std::to_string(version) + " is not valid (expected 1.." +
+    throw Error(path + ": schema version " + std::to_string(version) + " is not valid (expected " +
                     std::to_string(kSchemaVersion) + ")",
                 ErrorKind::Data);
 }

@@ -1,6 +1,7 @@
 #include "codec.hpp"
 #include "sqlite.hpp"
 #include "tumblegrasp/database/database.hpp"
+#include "tumblegrasp/database/test_hooks.hpp"
 
 #include <Eigen/Core>
 
@@ -10,6 +11,10 @@
 namespace tumblegrasp::database {
 
 namespace sy = synthesizer;
+
+namespace test_hooks {
+void (*in_transaction)(Point, std::int64_t) = nullptr;
+}
 
 namespace detail {
 Progress read_progress(Connection& db, const GridSpec& grid);
@@ -104,6 +109,7 @@ void Writer::write(const sy::Entry& entry) {
   detail::Statement s(*db_, detail::insert_entry_sql(), what);
   detail::bind(s, row);
   s.step();
+  if (test_hooks::in_transaction) test_hooks::in_transaction(test_hooks::Point::WriterCommit, entry.grid_index);
   tx.commit();
 }
 

@@ -4,6 +4,8 @@
 #include <sqlite3.h>
 #include <sys/wait.h>
 
+#include <filesystem>
+
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
@@ -193,6 +195,84 @@ TEST_F(Cli, MergeAndDiff) {
   EXPECT_EQ(jd["unchanged"], 25);
   const CliRun text = run("db diff " + db_ + " " + nightly, dir_);
   EXPECT_NE(text.out.find("changed 2: Optimal -> Optimal, cost"), std::string::npos) << text.out;
+}
+
+// Failures of `db merge` and `db diff` come back as sysexits codes with a message (never >= 128),
+// and the run statistics (wall times, host) never make two databases differ.
+TEST_F(Cli, MergeAndDiffFailuresGiveSysexitsCodes) {
+  const std::string good = dir_.file("good.tgdb"), bad_row = dir_.file("bad_row.tgdb");
+  {
+    Writer w(good, meta_), b(bad_row, meta_);
+    for (std::size_t i = 0; i < 6; ++i) w.write(entries_[i]);
+    for (std::size_t i = 6; i < 9; ++i) b.write(entries_[i]);
+  }
+  sql(bad_row, "UPDATE entry SET seed = seed + 1 WHERE grid_index = 7");  // breaks its checksum
+  const std::string other = dir_.file("other.tgdb");
+  { Writer w(other, test_metadata("fnv1a64:00000000deadbeef")); }
+  const std::string flipped = dir_.file("flipped.tgdb");
+  std::filesystem::copy_file(good, flipped);
+  sql(flipped, "UPDATE entry SET checksum = checksum + 1 WHERE grid_index = 3");
+  const std::string future = dir_.file("future.tgdb");
+  std::filesystem::copy_file(good, future);
+  sql(future, "PRAGMA user_version = 9");
+  struct Case {
+    std::string name, command, needle;
+    int code;
+  };
+  const std::string out = dir_.file("merged.tgdb");
+  const std::vector<Case> cases = {
+      {"merge: a bad row is skipped and reported", "db merge -o " + out + " " + good + " " + bad_row,
+       "rejected grid_index 7", 65},
+      {"merge: shard of another scenario", "db merge -o " + out + " " + other, "made for another scenario", 65},
+      {"merge: missing shard", "db merge -o " + out + " " + dir_.file("missing.tgdb"), "no such file", 66},
+      {"merge: output given as a shard", "db merge -o " + out + " " + out, "also given as a shard", 64},
+      {"merge: no shards", "db merge -o " + out, "shards", 64},
+      {"merge: future version", "db merge -o " + dir_.file("m2.tgdb") + " " + future, "schema version 9 is newer", 65},
+      {"diff: missing file", "db diff " + good + " " + dir_.file("missing.tgdb"), "no such file", 66},
+      {"diff: corrupt row", "db diff " + good + " " + flipped, "checksum", 65},
+      {"diff: future version", "db diff " + future + " " + good, "schema version 9 is newer", 65},
+      {"diff: one file", "db diff " + good, "b", 64},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const CliRun r = run(c.command, dir_);
+    EXPECT_EQ(r.code, c.code) << r.out << r.err;
+    EXPECT_LT(r.code, 128);
+    EXPECT_NE((r.out + r.err).find(c.needle), std::string::npos) << r.out << r.err;
+    EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+  }
+  // The refused merges left the output with the good rows: 6 + 2 of the bad shard.
+  EXPECT_EQ(Reader(out).count(), 8);
+  // The same solutions planned again elsewhere and slower: identical, timing changes on request.
+  const std::string again = dir_.file("again.tgdb");
+  {
+    Writer w(again, meta_);
+    for (std::size_t i = 0; i < 6; ++i) {
+      sy::Entry e = entries_[i];
+      e.wall_time_s += 7.0;
+      e.rigidization_stats.wall_time_s += 1.0;
+      e.host = "elsewhere";
+      w.write(e);
+    }
+  }
+  const CliRun same = run("db diff " + good + " " + again, dir_);
+  EXPECT_EQ(same.code, 0) << same.out << same.err;
+  EXPECT_NE(same.out.find("0 added, 0 removed, 0 changed, 6 unchanged"), std::string::npos) << same.out;
+  EXPECT_EQ(same.out.find("timing"), std::string::npos) << same.out;
+  const CliRun timings = run("db diff --timings " + good + " " + again, dir_);
+  EXPECT_EQ(timings.code, 0) << timings.err;
+  EXPECT_NE(timings.out.find("timing  3: wall"), std::string::npos) << timings.out;
+  EXPECT_NE(timings.out.find("-> 'elsewhere'"), std::string::npos) << timings.out;
+  EXPECT_NE(timings.out.find("6 with other run statistics"), std::string::npos) << timings.out;
+  const json jt = json::parse(run("db diff --json --timings " + good + " " + again, dir_).out);
+  ASSERT_EQ(jt["run_changes"].size(), 6u);
+  EXPECT_NEAR(jt["run_changes"][0]["wall_time_s_b"].get<double>() - jt["run_changes"][0]["wall_time_s_a"].get<double>(),
+              7.0, 1e-9);
+  // Merging the re-run is a no-op: identical content, the stored run statistics stay.
+  const CliRun m = run("db merge --json -o " + good + " " + again, dir_);
+  EXPECT_EQ(m.code, 0) << m.err;
+  EXPECT_EQ(json::parse(m.out)["identical"], 6);
+  EXPECT_EQ(Reader(good).read_entry(0)->host, entries_[0].host);
 }
 
 TEST_F(Cli, ExportSqliteIsLoadable) {

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "../common/temp_dir.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 
@@ -23,7 +24,8 @@ struct CliResult {
 };
 
 CliResult run(const std::string& args) {
-  const std::string base = "/tmp/tg_cli_model_" + std::to_string(::getpid());
+  static const tumblegrasp::test::TempDir dir("tumblegrasp-cli-model");  // this test's own, removed at exit
+  const std::string base = dir.file("run");
   const std::string cmd = std::string(TUMBLEGRASP_CLI_PATH) + " " + args + " >" + base + ".out 2>" + base + ".err";
   const int status = std::system(cmd.c_str());
   CliResult r;

@@ -145,6 +145,7 @@ inline sy::Entry make_entry(const GridSpec& grid, std::int64_t index, std::mt199
   e.max_constraint_violation = std::max(e.approach_stats.max_constraint_violation, 5e-11);
   e.solver_iterations = e.approach_stats.iterations + e.tracking_stats.iterations + e.rigidization_stats.iterations;
   e.wall_time_s = 3.0 + u(rng);
+  e.host = "node" + std::to_string(index % 3);
   e.multistart = {8, 5, static_cast<std::int32_t>(rng() % 5), 2};
   e.target = {150.0, Eigen::Vector3d(20.0, 25.0, 30.0)};
   return e;

@@ -92,9 +92,18 @@ TEST_F(Corruption, WrongApplicationIsBadData) {
 
 TEST_F(Corruption, FutureVersionIsBadData) {
   const std::string p = copy("future.tgdb");
-  sql(p, "PRAGMA user_version = 2");
-  expect_error([&] { load_all(p); }, ErrorKind::Data, "schema version 2 is newer than this build supports (1)");
-  expect_error([&] { validate(p); }, ErrorKind::Data, "schema version 2");
+  sql(p, "PRAGMA user_version = 3");
+  expect_error([&] { load_all(p); }, ErrorKind::Data, "schema version 3 is newer than this build supports (2)");
+  expect_error([&] { validate(p); }, ErrorKind::Data, "schema version 3");
+}
+
+TEST_F(Corruption, VersionOneFileIsRefusedWithAMessage) {
+  // Version 1 kept the wall times inside the content checksum; this build reads version 2 only.
+  const std::string p = copy("v1.tgdb");
+  sql(p, "PRAGMA user_version = 1");
+  expect_error([&] { load_all(p); }, ErrorKind::Data, "schema version 1 is older than this build reads (2)");
+  expect_error([&] { validate(p); }, ErrorKind::Data, "re-plan the database");
+  expect_error([&] { Writer w(p, test_metadata()); }, ErrorKind::Data, "schema version 1 is older");
 }
 
 TEST_F(Corruption, OtherScenarioIsBadData) {

@@ -137,18 +137,23 @@ TEST_F(Maintenance, ConflictsKeepTheBetterEntryAndAreReported) {
 TEST_F(Maintenance, MergeRefusesShardsOfAnotherScenarioOrGrid) {
   const std::string out = dir_.file("merged.tgdb");
   merge(out, {shards_[0]});
-  const std::string before = dump_entries(out);
   const std::string other = dir_.file("other.tgdb");
   fill_database(other, test_metadata("fnv1a64:9999999999999999"));
   expect_error([&] { merge(out, {shards_[1], other}); }, ErrorKind::Data, "made for another scenario");
-  // Shards before the refused one are merged (one transaction per shard), nothing of it is.
+  // Shards before the refused one are merged (one transaction per shard), nothing of it is: the
+  // rows are exactly those of merging the two good shards alone.
+  const std::string expected = dir_.file("expected.tgdb");
+  merge(expected, {shards_[0], shards_[1]});
+  const std::string before = dump_entries(out);
+  EXPECT_EQ(before, dump_entries(expected));
   EXPECT_EQ(Reader(out).count(), static_cast<std::int64_t>(2 * (entries_.size() / 3)));
+  // Refusals that come before any row is read leave the output's rows untouched.
   const std::string grid = dir_.file("grid.tgdb");
   { Writer w(grid, test_metadata("fnv1a64:0123456789abcdef", 4)); }
   expect_error([&] { merge(out, {grid}); }, ErrorKind::Data, "another grid");
   expect_error([&] { merge(out, {out}); }, ErrorKind::Usage, "also given as a shard");
   expect_error([&] { merge(out, {}); }, ErrorKind::Usage, "at least one shard");
-  (void)before;
+  EXPECT_EQ(dump_entries(out), before);
 }
 
 TEST_F(Maintenance, MergeSkipsAndReportsInvalidRows) {
@@ -215,6 +220,11 @@ TEST_F(Maintenance, DiffReportsAddedRemovedAndChanged) {
     for (std::int64_t i = 2; i < 8; ++i) {
       sy::Entry e = entries_[static_cast<std::size_t>(i)];
       if (i == 3) e.cost += 0.25;
+      if (i == 4) {  // the same solution planned again, elsewhere and slower: run statistics only
+        e.wall_time_s += 10.0;
+        e.approach_stats.wall_time_s += 5.0;
+        e.host = "other-host";
+      }
       wb.write(e);
     }
   }
@@ -226,9 +236,15 @@ TEST_F(Maintenance, DiffReportsAddedRemovedAndChanged) {
   ASSERT_EQ(d.changed.size(), 1u);
   EXPECT_EQ(d.changed[0].grid_index, 3);
   EXPECT_NEAR(d.changed[0].cost_b - d.changed[0].cost_a, 0.25, 1e-12);
-  EXPECT_EQ(d.unchanged, 3);
+  EXPECT_EQ(d.unchanged, 3);  // 2, 4 and 5: entry 4 differs in its run statistics only
   EXPECT_TRUE(d.metadata_changes.empty());
+  ASSERT_EQ(d.run_changes.size(), 1u);
+  EXPECT_EQ(d.run_changes[0].grid_index, 4);
+  EXPECT_EQ(d.run_changes[0].wall_time_b - d.run_changes[0].wall_time_a, 10.0);
+  EXPECT_EQ(d.run_changes[0].host_a, entries_[4].host);
+  EXPECT_EQ(d.run_changes[0].host_b, "other-host");
   EXPECT_TRUE(diff(a, a).empty());
+  EXPECT_TRUE(diff(a, a).run_changes.empty());
 }
 
 }  // namespace

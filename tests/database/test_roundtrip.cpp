@@ -54,6 +54,7 @@ TEST(RoundTrip, WriteThenReadIsBitIdentical) {
   odd.approach_stats.cost = std::numeric_limits<double>::quiet_NaN();
   odd.seed = 0xfedcba9876543210ull;
   odd.wall_time_s = -0.0;
+  odd.host = "kn\xc3\xb6" "del-7";  // UTF-8 survives the TEXT column
   {
     Writer w(path, meta);
     w.write(odd);

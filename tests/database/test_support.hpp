@@ -2,6 +2,7 @@
 // Helpers of the database tests: temporary directories, bitwise entry comparison, file surgery.
 
 #include "entry_factory.hpp"
+#include "../common/temp_dir.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -15,21 +16,9 @@
 namespace tumblegrasp::database::testing {
 
 /// A fresh directory under the system temp dir, removed at destruction.
-class TempDir {
+class TempDir : public tumblegrasp::test::TempDir {
  public:
-  TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "tumblegrasp-db-XXXXXX").string();
-    if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  std::filesystem::path path_;
+  TempDir() : tumblegrasp::test::TempDir("tumblegrasp-db") {}
 };
 
 template <typename M>
@@ -51,6 +40,7 @@ inline ::testing::AssertionResult bit_identical(const sy::Entry& a, const sy::En
   if (a.status != b.status) return AssertionFailure() << "status";
   if (a.seed != b.seed) return AssertionFailure() << "seed";
   if (a.solver_iterations != b.solver_iterations) return AssertionFailure() << "solver_iterations";
+  if (a.host != b.host) return AssertionFailure() << "host";
   const double da[] = {a.cost, a.max_constraint_violation, a.wall_time_s, a.target.mass, a.phases.t_f1, a.phases.t_f2,
                        a.phases.t_f3, a.rigidization.duration};
   const double db[] = {b.cost, b.max_constraint_violation, b.wall_time_s, b.target.mass, b.phases.t_f1, b.phases.t_f2,

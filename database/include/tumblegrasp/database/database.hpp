@@ -171,17 +171,28 @@ struct EntryDiff {
   double violation_a = 0.0, violation_b = 0.0;  ///< NaN when absent or not computed
 };
 
+/// Run statistics of one grid index present in both databases (wall times in s, host).
+struct RunDiff {
+  std::int64_t grid_index = -1;
+  double wall_time_a = 0.0, wall_time_b = 0.0;  ///< whole entry (Entry::wall_time_s)
+  std::string host_a, host_b;
+};
+
 struct DiffReport {
   std::vector<EntryDiff> added;    ///< in B only
   std::vector<EntryDiff> removed;  ///< in A only
-  std::vector<EntryDiff> changed;  ///< in both with different content
+  std::vector<EntryDiff> changed;  ///< in both with different solution content
   std::int64_t unchanged = 0;
+  /// In both with different run statistics (wall times, host), whether or not the content changed.
+  /// Informational: not counted by empty().
+  std::vector<RunDiff> run_changes;
   std::vector<std::string> metadata_changes;  ///< e.g. "code_version: 0.1.0 -> 0.2.0"
   bool empty() const noexcept { return added.empty() && removed.empty() && changed.empty(); }
 };
 
 /// Entries added, removed and changed from `a` to `b` (both opened with full Reader checks;
-/// rows compared by content checksum).
+/// rows compared by content checksum, which leaves out the run statistics; those are compared by
+/// their own checksum into `run_changes`).
 DiffReport diff(const std::string& a, const std::string& b);
 
 }  // namespace tumblegrasp::database

@@ -18,8 +18,9 @@ namespace tumblegrasp::database {
 
 /// PRAGMA application_id of every tumblegrasp database: 'TGDB' as a big-endian 32-bit integer.
 inline constexpr std::int32_t kApplicationId = 0x54474442;
-/// PRAGMA user_version this build writes and the newest it reads.
-inline constexpr int kSchemaVersion = 1;
+/// PRAGMA user_version this build writes and the only one it reads: version 1 (wall times inside the
+/// content checksum) is refused with a message naming both versions; re-plan such a file.
+inline constexpr int kSchemaVersion = 2;
 
 /// The schema DDL (schemas/database.sql), compiled into the library.
 const std::string& schema_sql();

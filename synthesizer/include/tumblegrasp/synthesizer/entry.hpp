@@ -56,7 +56,8 @@ struct SolveStats {
   std::int32_t iterations = 0;     ///< solver iterations
   double cost = std::numeric_limits<double>::quiet_NaN();  ///< objective value (W^2 s for Eq. 7)
   double max_constraint_violation = std::numeric_limits<double>::quiet_NaN();  ///< SI units of each constraint
-  double wall_time_s = std::numeric_limits<double>::quiet_NaN();               ///< s
+  /// s; a run statistic, not solution content: stored apart and outside the content checksum
+  double wall_time_s = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Global (multi-start) search record for the entry.
@@ -98,7 +99,11 @@ struct Entry {
   double cost = std::numeric_limits<double>::quiet_NaN();                      ///< approach + rigidization cost
   double max_constraint_violation = std::numeric_limits<double>::quiet_NaN();  ///< max over phases
   std::int32_t solver_iterations = 0;                                          ///< sum over phases
-  double wall_time_s = std::numeric_limits<double>::quiet_NaN();               ///< whole entry, all starts
+  // Run statistics: how long this run took and where, not what it found. The database stores them
+  // apart from the solution, outside the content checksum, so planning the same key twice gives
+  // identical content (`db diff` says unchanged; `db diff --timings` lists these).
+  double wall_time_s = std::numeric_limits<double>::quiet_NaN();  ///< whole entry, all starts (s)
+  std::string host;  ///< machine that planned the entry (empty if not recorded)
 
   SolveStats approach_stats, tracking_stats, rigidization_stats;
   MultiStartStats multistart;
