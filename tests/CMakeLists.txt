@@ -23,6 +23,15 @@ function(tumblegrasp_add_test name)
   endif()
 endfunction()
 
+# The outside re-check of stored entries (tests/common/entry_recheck.hpp), shared by the planner's
+# end-to-end tests and the CLI tests: database Reader, dynamics, the synthesizer's evaluation and
+# the planner's scenario and camera_view only.
+if(TARGET tumblegrasp::planner AND TARGET tumblegrasp::database)
+  add_library(tumblegrasp_test_recheck STATIC common/entry_recheck.cpp)
+  target_link_libraries(tumblegrasp_test_recheck PUBLIC tumblegrasp::planner tumblegrasp::database)
+  tumblegrasp_set_warnings(tumblegrasp_test_recheck)
+endif()
+
 foreach(component dynamics models synthesizer database planner cli packaging fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
