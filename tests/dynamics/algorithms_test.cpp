@@ -128,6 +128,32 @@ TEST_F(Algorithms, FrameJacobianMatchesFiniteDifferences) {
       ASSERT_LT((v_fd - data.J.block<3, 1>(0, 6 + j)).norm(), 1e-7) << "joint " << j;
       ASSERT_LT((w_fd - data.J.block<3, 1>(3, 6 + j)).norm(), 1e-7) << "joint " << j;
     }
+    // The 6 base columns, per unit [v_b; w_b] (B's origin velocity and the base angular velocity,
+    // both in I): differences of the EE pose when the base is moved along I's axes and rotated
+    // about I's axes through B's origin.
+    for (int c = 0; c < 6; ++c) {
+      const Eigen::Vector3d axis = Eigen::Vector3d::Unit(c % 3);
+      auto moved = [&](double s) {
+        if (c < 3) return SE3(H.R, H.p + s * axis);
+        return SE3(Eigen::AngleAxisd(s, axis).toRotationMatrix() * H.R, H.p);
+      };
+      forward_kinematics(model, data, moved(h), q);
+      const SE3 Hp = data.frame_pose[ee];
+      forward_kinematics(model, data, moved(-h), q);
+      const SE3 Hm = data.frame_pose[ee];
+      forward_kinematics(model, data, H, q);
+      frame_jacobian(model, data, ee);
+      const Eigen::Vector3d v_fd = (Hp.p - Hm.p) / (2 * h);
+      const Eigen::Vector3d w_fd = log3(Hp.R * Hm.R.transpose()) / (2 * h);
+      ASSERT_LT((v_fd - data.J.block<3, 1>(0, c)).norm(), 1e-7) << "base column " << c;
+      ASSERT_LT((w_fd - data.J.block<3, 1>(3, c)).norm(), 1e-7) << "base column " << c;
+      // And the closed form: [I, -[p_E - p_b]x; 0, I].
+      const Eigen::Vector3d r = data.frame_pose[ee].p - H.p;
+      const Eigen::Vector3d v_exact = c < 3 ? axis : Eigen::Vector3d(axis.cross(r));
+      const Eigen::Vector3d w_exact = c < 3 ? Eigen::Vector3d::Zero() : axis;
+      ASSERT_LT((v_exact - data.J.block<3, 1>(0, c)).norm(), 1e-12) << "base column " << c;
+      ASSERT_LT((w_exact - data.J.block<3, 1>(3, c)).norm(), 1e-12) << "base column " << c;
+    }
   }
 }
 

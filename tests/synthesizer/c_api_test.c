@@ -134,6 +134,29 @@ int main(void) {
   CHECK(tg_synthesizer_start(syn, sel, q0m, qd0m, 18.5, &v) == TG_ERROR_LIMIT_VIOLATION);
   CHECK(v.num_violations >= 1 && v.joint == 4 && v.kind == 1 && fabs(v.time - 18.5) < 1e-12);
   CHECK(strcmp(tg_status_string(TG_ERROR_LIMIT_VIOLATION), "ErrorLimitViolation") == 0);
+  qd0m[4] = 0.01;
+
+  /* Non-finite measured states and start times are refused with a code, and a refused start
+     leaves nothing to evaluate (never a NaN trajectory). */
+  CHECK(tg_synthesizer_start(syn, sel, q0m, qd0m, 18.5, &v) == TG_OK);
+  qd0m[2] = NAN;
+  CHECK(tg_synthesizer_start(syn, sel, q0m, qd0m, 18.5, &v) == TG_ERROR_INVALID_INPUT);
+  CHECK(tg_synthesizer_evaluate(syn, 20.0, out_q, out_qd, out_qdd) == TG_ERROR_NOT_STARTED);
+  qd0m[2] = INFINITY;
+  CHECK(tg_synthesizer_start(syn, sel, q0m, qd0m, 18.5, &v) == TG_ERROR_INVALID_INPUT);
+  qd0m[2] = 0.01;
+  q0m[5] = -INFINITY;
+  CHECK(tg_synthesizer_start(syn, sel, q0m, qd0m, 18.5, &v) == TG_ERROR_INVALID_INPUT);
+  q0m[5] = NAN;
+  CHECK(tg_synthesizer_start(syn, sel, q0m, qd0m, 18.5, &v) == TG_ERROR_INVALID_INPUT);
+  q0m[5] = q_start[5] + 0.02;
+  CHECK(tg_synthesizer_start(syn, sel, q0m, qd0m, NAN, &v) == TG_ERROR_INVALID_INPUT);
+  CHECK(tg_synthesizer_start(syn, sel, q0m, qd0m, INFINITY, &v) == TG_ERROR_INVALID_INPUT);
+  CHECK(tg_synthesizer_evaluate(syn, 20.0, out_q, out_qd, out_qdd) == TG_ERROR_NOT_STARTED);
+  CHECK(tg_synthesizer_start(syn, sel, q0m, qd0m, 18.5, &v) == TG_OK);
+  CHECK(tg_synthesizer_evaluate(syn, NAN, out_q, out_qd, out_qdd) == TG_ERROR_INVALID_INPUT);
+  CHECK(tg_synthesizer_evaluate(syn, 20.0, out_q, out_qd, out_qdd) == TG_OK);
+  for (j = 0; j < NJ; ++j) CHECK(isfinite(out_q[j]) && isfinite(out_qd[j]) && isfinite(out_qdd[j]));
 
   /* Construction errors come back as codes with a message, never as exceptions. */
   entries[2].parameters = NULL;

@@ -8,6 +8,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
+#include <limits>
+#include <utility>
 #include <random>
 #include <sstream>
 
@@ -52,16 +55,57 @@ RigidizationPlan random_plan(std::mt19937_64& rng, int nj, int nb, double T) {
 
 }  // namespace
 
-TEST(Rigidization, HotCallsAreNoexcept) {
-  RigidizationSynthesizer s = make_synth(7);
-  RigidizationPlan p;
-  RigidizationInput in;
-  JointState out;
-  static_assert(noexcept(s.start(p, in)));
-  static_assert(noexcept(s.start(p, nullptr, nullptr, 0.0)));
-  static_assert(noexcept(s.evaluate(0.0, out)));
-  static_assert(noexcept(s.evaluate(0.0, nullptr, nullptr, nullptr)));
-  SUCCEED();
+// The hot calls are noexcept: checked when this file compiles (a runtime test would add nothing).
+static_assert(noexcept(std::declval<RigidizationSynthesizer&>().start(std::declval<const RigidizationPlan&>(),
+                                                                      std::declval<const RigidizationInput&>())));
+static_assert(noexcept(std::declval<RigidizationSynthesizer&>().start(std::declval<const RigidizationPlan&>(), nullptr,
+                                                                      nullptr, 0.0)));
+static_assert(noexcept(std::declval<const RigidizationSynthesizer&>().evaluate(0.0, std::declval<JointState&>())));
+static_assert(noexcept(std::declval<const RigidizationSynthesizer&>().evaluate(0.0, nullptr, nullptr, nullptr)));
+
+// Eq. 16 with a non-finite measured state or start time: refused with ErrorInvalidInput (never
+// a NaN trajectory), the previous trajectory cleared, validate() naming the field.
+TEST(Rigidization, NonFiniteMeasuredStateOrStartTimeIsRefused) {
+  const int nj = 7;
+  std::mt19937_64 rng(15);
+  RigidizationSynthesizer synth = make_synth(nj, 6);
+  const RigidizationPlan plan = random_plan(rng, nj, 6, 5.0);
+  RigidizationInput good = synth.make_input();
+  good.q0m = plan.q_start;
+  good.qd0m = plan.qd_start;
+  good.t_ri = 18.5;
+  JointState x = synth.make_output();
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  struct Case {
+    const char* name;
+    std::function<void(RigidizationInput&)> spoil;
+    const char* field;
+  };
+  const Case cases[] = {
+      {"NaN qd0m", [&](RigidizationInput& in) { in.qd0m(3) = nan; }, "qd0m"},
+      {"+inf qd0m", [&](RigidizationInput& in) { in.qd0m(0) = inf; }, "qd0m"},
+      {"-inf qd0m", [&](RigidizationInput& in) { in.qd0m(6) = -inf; }, "qd0m"},
+      {"+inf q0m", [&](RigidizationInput& in) { in.q0m(1) = inf; }, "q0m"},
+      {"-inf q0m", [&](RigidizationInput& in) { in.q0m(5) = -inf; }, "q0m"},
+      {"NaN t_ri", [&](RigidizationInput& in) { in.t_ri = nan; }, "t_ri"},
+      {"+inf t_ri", [&](RigidizationInput& in) { in.t_ri = inf; }, "t_ri"},
+      {"-inf t_ri", [&](RigidizationInput& in) { in.t_ri = -inf; }, "t_ri"},
+  };
+  for (const Case& c : cases) {
+    ASSERT_EQ(synth.start(plan, good), Result::Ok);
+    ASSERT_EQ(synth.evaluate(20.0, x), Result::Ok);
+    RigidizationInput in = good;
+    c.spoil(in);
+    EXPECT_EQ(synth.start(plan, in), Result::ErrorInvalidInput) << c.name;
+    EXPECT_EQ(synth.evaluate(20.0, x), Result::ErrorNotStarted) << c.name << ": a refused start clears the trajectory";
+    EXPECT_EQ(synth.start(plan, in.q0m.data(), in.qd0m.data(), in.t_ri), Result::ErrorInvalidInput) << c.name;
+    try {
+      synth.validate(plan, in);
+      ADD_FAILURE() << c.name << ": validate accepted it";
+    } catch (const tumblegrasp::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(c.field), std::string::npos) << c.name << ": " << e.what();
+    }
+  }
 }
 
 TEST(Rigidization, Eq16PropertiesForRandomMeasuredStates) {

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
 #include <random>
 
 using namespace tumblegrasp::synthesizer;
@@ -28,7 +29,9 @@ KeySpec spec_of(std::size_t dim) {
   s.names.clear();
   s.units.clear();
   for (std::size_t d = 0; d < dim; ++d) {
-    s.names.push_back("k" + std::to_string(d));
+    // A char, not the 1-char literal "k": GCC 12 at -O3 warns a bogus -Wrestrict on
+    // "k" + std::string (GCC bug 105329).
+    s.names.push_back('k' + std::to_string(d));
     s.units.push_back("rad/s");
   }
   return s;
@@ -57,17 +60,12 @@ void expect_matches_brute_force(const Table& table, std::mt19937_64& rng, double
 
 }  // namespace
 
-TEST(Table, HotCallsAreNoexcept) {
-  const Table t(KeySpec{}, entries_at(grid_keys(2, 2, 2, 0.0, 1.0)));
-  Selection s = t.make_selection();
-  static_assert(noexcept(t.select(static_cast<const double*>(nullptr), s)));
-  const Eigen::VectorXd key = Eigen::Vector3d::Zero();
-  static_assert(noexcept(t.select(key, s)));
-  ReferenceSample r;
-  const Entry& e = t.entries()[0];
-  static_assert(noexcept(e.reference(0.0, r)));
-  SUCCEED();
-}
+// The hot calls are noexcept: checked when this file compiles (a runtime test would add nothing).
+static_assert(noexcept(std::declval<const Table&>().select(static_cast<const double*>(nullptr),
+                                                           std::declval<Selection&>())));
+static_assert(noexcept(std::declval<const Table&>().select(std::declval<const Eigen::VectorXd&>(),
+                                                           std::declval<Selection&>())));
+static_assert(noexcept(std::declval<const Entry&>().reference(0.0, std::declval<ReferenceSample&>())));
 
 TEST(Table, DetectsFullRegularGridAndMatchesBruteForce) {
   std::mt19937_64 rng(41);
@@ -240,13 +238,33 @@ TEST(Table, ConstructionErrorsNameEntryAndField) {
 }
 
 TEST(Table, EntryReferenceSwitchesPhaseAtTf1) {
-  const Table t(KeySpec{}, entries_at(grid_keys(1, 1, 1, 0.0, 0.0)));
+  auto entries = entries_at(grid_keys(1, 1, 1, 0.0, 0.0));
+  // Make the phases tell apart: the tracking samples 1 rad and 1 m away from the approach's.
+  entries[0].tracking.q.array() += 1.0;
+  entries[0].tracking.position_ge.row(2).array() += 1.0;
+  const Table t(KeySpec{}, std::move(entries));
   const Entry& e = t.entries()[0];
-  ReferenceSample s = make_reference_sample(2);
-  EXPECT_EQ(e.reference(0.0, s), Result::Ok);
-  EXPECT_EQ(e.reference(14.99, s), Result::Ok);
-  EXPECT_EQ(e.reference(15.0, s), Result::Ok);
-  EXPECT_EQ(e.reference(18.5, s), Result::Ok);
+  ReferenceSample s = make_reference_sample(2), a = make_reference_sample(2), b = make_reference_sample(2);
+  auto same = [](const ReferenceSample& x, const ReferenceSample& y) {
+    return x.q == y.q && x.qd == y.qd && x.position_ge == y.position_ge &&
+           x.quaternion_ge_wxyz == y.quaternion_ge_wxyz && x.twist_ge == y.twist_ge;
+  };
+  // Before t_f1 the approach's values, from t_f1 on (inclusive) the tracking's.
+  for (double t : {0.0, 7.0, 14.99, 15.0 - 1e-12}) {
+    ASSERT_EQ(e.reference(t, s), Result::Ok) << t;
+    ASSERT_EQ(e.approach.evaluate(t, a), Result::Ok);
+    EXPECT_TRUE(same(s, a)) << "t = " << t << " s: expected the approach sample";
+  }
+  for (double t : {15.0, 16.0, 18.5}) {
+    ASSERT_EQ(e.reference(t, s), Result::Ok) << t;
+    ASSERT_EQ(e.tracking.evaluate(t, b), Result::Ok);
+    EXPECT_TRUE(same(s, b)) << "t = " << t << " s: expected the tracking sample";
+  }
+  // At t_f1 both phases have a sample; the tracking one is returned, 1 rad / 1 m from the other.
+  ASSERT_EQ(e.reference(15.0, s), Result::Ok);
+  ASSERT_EQ(e.approach.evaluate(15.0, a), Result::Ok);
+  EXPECT_NEAR((s.q - a.q).minCoeff(), 1.0, 1e-12);
+  EXPECT_NEAR(s.position_ge.z() - a.position_ge.z(), 1.0, 1e-12);
   EXPECT_EQ(e.reference(18.51, s), Result::ErrorOutOfRange);
   EXPECT_EQ(e.reference(-0.01, s), Result::ErrorOutOfRange);
   EXPECT_EQ(e.reference(std::nan(""), s), Result::ErrorInvalidInput);
