@@ -24,10 +24,13 @@ class Checker {
  public:
   Checker(EntryRecheck& r, double tolerance) : r_(r), tol_(tolerance) {}
 
-  void check(const std::string& phase, const std::string& what, double t, double value, double lo, double hi) {
+  // `limit`: a joint or camera limit, a candidate for `worst` (terminal and consistency checks are
+  // pass/fail only: their "margin" to the lower bound 0 means nothing).
+  void check(const std::string& phase, const std::string& what, double t, double value, double lo, double hi,
+             bool limit = true) {
     const double excess = std::isfinite(value) ? std::max(lo - value, value - hi) : INFINITY;
     RecheckFinding f{phase, what, t, value, lo, hi, excess};
-    if (excess > r_.worst.excess) r_.worst = f;
+    if (limit && excess > r_.worst.excess) r_.worst = f;
     if (excess > tol_) {
       ++r_.violation_count;
       if (r_.violations.size() < 200) r_.violations.push_back(f);
@@ -133,8 +136,21 @@ Eigen::Matrix3d integrate_attitude(const Eigen::Matrix3d& R0, double t0, double 
   return q.toRotationMatrix();
 }
 
+// Two stored samples closer than this are a deliberate discontinuity of the reference (the
+// tracking law's doubled node at the end of homing, 1e-6 s apart): the motion is checked on each
+// side, the velocity step between them is reported, never differentiated.
+constexpr double kDoubledNode = 1e-4;
+
+// The doubled nodes of a reference: intervals [t_k, t_k+1] shorter than kDoubledNode.
+std::vector<std::pair<double, double>> doubled_nodes(const sy::SampledReference& ref) {
+  std::vector<std::pair<double, double>> g;
+  for (Eigen::Index k = 0; k + 1 < ref.num_samples(); ++k)
+    if (ref.t[k + 1] - ref.t[k] < kDoubledNode) g.emplace_back(ref.t[k], ref.t[k + 1]);
+  return g;
+}
+
 // Times of one sampled phase: `points` per stored interval, plus a uniform grid of `uniform`
-// intervals over the phase, sorted and unique.
+// intervals over the phase, sorted and unique, none strictly inside a doubled node.
 std::vector<double> phase_times(const sy::SampledReference& ref, int points, int uniform) {
   std::vector<double> t;
   const Eigen::Index n = ref.num_samples();
@@ -145,12 +161,20 @@ std::vector<double> phase_times(const sy::SampledReference& ref, int points, int
     for (int i = 0; i <= uniform; ++i) t.push_back(ref.t[0] + (ref.t[n - 1] - ref.t[0]) * i / uniform);
   std::sort(t.begin(), t.end());
   t.erase(std::unique(t.begin(), t.end(), [](double a, double b) { return std::abs(a - b) < 1e-12; }), t.end());
+  const auto gaps = doubled_nodes(ref);
+  t.erase(std::remove_if(t.begin(), t.end(),
+                         [&](double x) {
+                           return std::any_of(gaps.begin(), gaps.end(),
+                                              [&](const auto& g) { return x > g.first && x < g.second; });
+                         }),
+          t.end());
   return t;
 }
 
 double min_spacing(const std::vector<double>& t) {
   double s = INFINITY;
-  for (size_t i = 1; i < t.size(); ++i) s = std::min(s, t[i] - t[i - 1]);
+  for (size_t i = 1; i < t.size(); ++i)
+    if (t[i] - t[i - 1] >= kDoubledNode) s = std::min(s, t[i] - t[i - 1]);
   return s;
 }
 
@@ -169,6 +193,8 @@ std::string EntryRecheck::summary() const {
   os << "\n  pre-grasp " << pregrasp_position_error << " m / " << pregrasp_angle_error << " rad, grasp "
      << grasp_position_error << " m / " << grasp_angle_error << " rad, stored H_GE vs dynamics "
      << reference_position_error << " m / " << reference_angle_error << " rad";
+  if (max_velocity_step > 0.0)
+    os << "\n  velocity step of " << max_velocity_step << " rad/s at the doubled node t=" << velocity_step_time << " s";
   return os.str();
 }
 
@@ -244,6 +270,16 @@ EntryRecheck recheck_entry(const planner::Scenario& sc, const planner::ScenarioM
     const char* name = approach ? "approach" : "tracking";
     const int uniform = approach ? o.via_density * ps.approach.via_points : 1;
     const std::vector<double> times = phase_times(p, o.points_per_stored_interval, uniform);
+    const auto gaps = doubled_nodes(p);
+    for (const auto& g : gaps) {
+      eval(p, g.first, ref_a);
+      eval(p, g.second, ref_b);
+      const double step = (ref_b.qd - ref_a.qd).cwiseAbs().maxCoeff();
+      if (step > r.max_velocity_step) {
+        r.max_velocity_step = step;
+        r.velocity_step_time = g.first;
+      }
+    }
     spacing = std::min(spacing, min_spacing(times));
     double t_prev = times.front();
     const double t_lo = p.t[0], t_hi = p.t[p.num_samples() - 1];
@@ -251,9 +287,13 @@ EntryRecheck recheck_entry(const planner::Scenario& sc, const planner::ScenarioM
       if (t > t_prev) R_IB = integrate_attitude(R_IB, t_prev, t, o.max_step, omega_pre(approach));
       t_prev = t;
       eval(p, t, ref);
-      // qdd: differences of the interpolated rate, inside this phase.
-      const double h = 1e-6;
-      const double ta = std::max(t_lo, t - h), tb = std::min(t_hi, t + h);
+      // qdd: differences of the interpolated rate, inside this phase and on one side of a doubled node.
+      const double h = 1e-7;
+      double ta = std::max(t_lo, t - h), tb = std::min(t_hi, t + h);
+      for (const auto& g : gaps) {
+        if (t <= g.first) tb = std::min(tb, g.first);
+        if (t >= g.second) ta = std::max(ta, g.second);
+      }
       eval(p, ta, ref_a);
       eval(p, tb, ref_b);
       const Eigen::VectorXd qdd = (ref_b.qd - ref_a.qd) / (tb - ta);
@@ -353,15 +393,25 @@ EntryRecheck recheck_entry(const planner::Scenario& sc, const planner::ScenarioM
   }
   r.min_sample_spacing = spacing;
 
+  // The Target the entry says it was planned for is the one the scenario describes.
+  check.check("consistency", "target_mass", 0.0, e.target.mass - models.target.mass, -1e-12 * models.target.mass,
+              1e-12 * models.target.mass, false);
+  for (int k = 0; k < 3; ++k) {
+    const double I = models.target.principal_inertia[k];
+    check.check("consistency", "target_inertia[" + std::to_string(k) + "]", 0.0,
+                e.target.principal_inertia[k] - I, -1e-12 * I, 1e-12 * I, false);
+  }
   if (o.check_poses) {
-    check.check("terminal", "pregrasp_position", t_f1, r.pregrasp_position_error, 0.0, o.position_tolerance);
-    check.check("terminal", "pregrasp_angle", t_f1, r.pregrasp_angle_error, 0.0, o.angle_tolerance);
-    check.check("terminal", "grasp_position", t_f2, r.grasp_position_error, 0.0, o.position_tolerance);
-    check.check("terminal", "grasp_angle", t_f2, r.grasp_angle_error, 0.0, o.angle_tolerance);
-    check.check("consistency", "stored_H_GE_position", 0.0, r.reference_position_error, 0.0, o.position_tolerance);
-    check.check("consistency", "stored_H_GE_angle", 0.0, r.reference_angle_error, 0.0, o.angle_tolerance);
-    check.check("consistency", "rigidization_start", t_f2, r.rigidization_start_error, 0.0, 1e-9);
-    check.check("consistency", "rigidization_end_speed", t_f2 + plan.duration, r.rigidization_end_speed, 0.0, 1e-9);
+    check.check("terminal", "pregrasp_position", t_f1, r.pregrasp_position_error, 0.0, o.position_tolerance, false);
+    check.check("terminal", "pregrasp_angle", t_f1, r.pregrasp_angle_error, 0.0, o.angle_tolerance, false);
+    check.check("terminal", "grasp_position", t_f2, r.grasp_position_error, 0.0, o.position_tolerance, false);
+    check.check("terminal", "grasp_angle", t_f2, r.grasp_angle_error, 0.0, o.angle_tolerance, false);
+    check.check("consistency", "stored_H_GE_position", 0.0, r.reference_position_error, 0.0,
+                o.reference_position_tolerance, false);
+    check.check("consistency", "stored_H_GE_angle", 0.0, r.reference_angle_error, 0.0, o.reference_angle_tolerance,
+                false);
+    check.check("consistency", "rigidization_start", t_f2, r.rigidization_start_error, 0.0, 1e-9, false);
+    check.check("consistency", "rigidization_end_speed", t_f2 + plan.duration, r.rigidization_end_speed, 0.0, 1e-9, false);
   }
   return r;
 }

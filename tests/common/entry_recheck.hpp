@@ -25,8 +25,14 @@ struct RecheckOptions {
   int via_density = 10;
   int points_per_stored_interval = 4;
   double limit_tolerance = 1e-6;       ///< allowed excess over a bound (its own units)
-  double position_tolerance = 1e-3;    ///< m, terminal poses and stored H_GE against the dynamics
+  double position_tolerance = 1e-3;    ///< m, terminal poses (E at the pre-grasp pose, at G)
   double angle_tolerance = 1.745329251994e-3;  ///< rad (0.1 deg), the same
+  /// Stored H_GE against the motion its joint trajectory produces (m, rad): only the integration
+  /// error of the planner's base attitude separates them (2.5e-5 m / 1.6e-5 rad at rest, 3.5e-5 m /
+  /// 2.1e-5 rad at 2 deg/s about (1,1,1)); a Target 1% off in one principal inertia shows as
+  /// 5e-4 m / 1e-3 rad at that key.
+  double reference_position_tolerance = 2e-4;
+  double reference_angle_tolerance = 2e-4;
   double max_step = 1e-3;              ///< s, RK4 step of the base attitude
   bool check_camera = true;            ///< Eqs. 8-10 during the approach (t > 0)
   bool check_poses = true;             ///< terminal poses and stored H_GE against the dynamics
@@ -53,6 +59,10 @@ struct EntryRecheck {
   double reference_position_error = 0.0, reference_angle_error = 0.0;  ///< stored H_GE vs dynamics, max
   double rigidization_start_error = 0.0;  ///< |rigidization (q, qd) start - tracking end| (rad, rad/s)
   double rigidization_end_speed = 0.0;    ///< |qd| at the end of rigidization (rad/s)
+  /// Largest joint-velocity step across a doubled node of a sampled reference (two samples < 1e-4 s
+  /// apart, e.g. the tracking law's end of homing), rad/s, and where. Reported, not a violation:
+  /// the torques are checked on each side of it, never across.
+  double max_velocity_step = 0.0, velocity_step_time = 0.0;
 
   bool ok() const { return violation_count == 0; }
   /// One line per violation (at most 20) plus the worst finding, for test messages.

@@ -76,6 +76,10 @@ TEST(EntryRecheck, CatchesAJointLimitViolationBetweenStoredSamples) {
   tumblegrasp::test::TempDir dir("tumblegrasp-recheck");
   const auto r = tumblegrasp::test::recheck_stored_entry(store(f, e, dir), 0, joints_only());
   EXPECT_TRUE(r.caught("approach", "q[" + std::to_string(j) + "]")) << r.summary();
+  // Caught at every instant checked where the interpolant is past the limit: the quarter points
+  // 7.25, 7.5, 7.75 s of the stored interval and the 0.1 s grid (10x the 1 s via spacing)
+  // 7.2 ... 7.8 s, 9 in all (the limit is passed on (7.11, 7.89) s).
+  EXPECT_EQ(r.violation_count, 9) << r.summary();
   for (const auto& v : r.violations) {
     EXPECT_EQ(v.what, "q[" + std::to_string(j) + "]") << r.summary();
     EXPECT_GT(v.t, 7.0);

@@ -1,10 +1,13 @@
-// A tumble state planned end to end (label "slow"): the entry is usable, meets the terminal pose,
-// keeps every limit at 10x the via-point density, is reproduced by an independent re-simulation of
-// its stored joint trajectory, and is bit-identical when planned again.
+// A tumble state planned end to end (label "slow"): the entry is usable, passes the outside
+// re-check of the stored entry (terminal poses, every limit at 10x the via-point density), is
+// reproduced by an independent re-simulation of its stored joint trajectory, and is bit-identical
+// when planned again.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
+#include "../common/entry_recheck.hpp"
+#include "../common/temp_dir.hpp"
 #include "fixture.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
@@ -77,21 +80,20 @@ TEST(Plan, AtRestIsUsableReproducibleAndReplays) {
   ASSERT_TRUE(synthesizer::is_usable(e.status)) << r.failure;
   EXPECT_TRUE(r.approach.stats.succeeded());
   EXPECT_TRUE(r.rigidization.stats.succeeded());
-  EXPECT_LE(e.max_constraint_violation, kMaxViolation);
   EXPECT_TRUE(synthesizer::find_problems(e, 3).empty());
 
-  // Terminal pose: EE at the pre-grasp pose at t_f1 within 1 mm / 0.1 deg (the NLP's own model).
+  // The outside re-check of the entry as stored (tests/common/entry_recheck.hpp): read back from a
+  // database file, sampled through the synthesizer at 10x the via density and more, every joint
+  // limit, the camera band and pixel bounds, E at the pre-grasp pose at t_f1 and at G at t_f2
+  // within 1 mm / 0.1 deg, all recomputed from the dynamics, not from the planner's flags.
+  const tumblegrasp::test::TempDir dir("tumblegrasp-plan");
+  tumblegrasp::test::write_single_entry_database(dir.file("rest.db"), f.sc, e);
+  const auto check = tumblegrasp::test::recheck_stored_entry(dir.file("rest.db"), 0);
+  EXPECT_TRUE(check.ok()) << check.summary();
+  std::cout << "outside re-check: " << check.summary() << "\n";
+
   ApproachProblem p(f.sc, f.models, key);
   const ApproachSample end = p.sample(r.approach.x, {p.duration()}).front();
-  const dynamics::SE3 P = p.pregrasp_pose(p.duration());
-  EXPECT_LE((end.H_IE.p - P.p).norm(), 1e-3);
-  EXPECT_LE(Eigen::AngleAxisd(P.R.transpose() * end.H_IE.R).angle(), 0.1 * M_PI / 180.0);
-
-  // Every limit at 10x the via-point density, in both NLP phases.
-  EXPECT_GE(r.approach_recheck.samples, 10 * f.sc.planner.approach.via_points);
-  EXPECT_LE(r.approach_recheck.max_violation, kRecheckTolerance) << r.approach_recheck.worst;
-  EXPECT_GE(r.rigidization_recheck.samples, 10 * f.sc.planner.rigidization.via_points);
-  EXPECT_LE(r.rigidization_recheck.max_violation, kRecheckTolerance) << r.rigidization_recheck.worst;
 
   // Independent re-simulation of the stored approach joint trajectory: base and EE pose at t_f1.
   dynamics::SE3 base, ee;

@@ -263,7 +263,7 @@ TEST(Rigidization, AttitudeIntegrationConverges) {
   EXPECT_LT((a.H_IE.p - b.H_IE.p).norm(), 1e-6);
 }
 
-TEST(Rigidization, PlanReproducesTheSpline) {
+TEST(Rigidization, PlanStartsAtTheGraspStateEndsAtRestAndIsDifferentiable) {
   Fixture& s = fixture();
   const RigidizationStart st = grasp_start(s, Eigen::Vector3d(0, 1 * kDeg, 0));
   RigidizationProblem p(s.sc, s.models, st);
@@ -276,13 +276,27 @@ TEST(Rigidization, PlanReproducesTheSpline) {
   synthesizer::control_points_from_parameters(plan.parameters, plan.q_start, plan.qd_start, plan.duration,
                                               synthesizer::EndCondition::Rest, C);
   EXPECT_TRUE(C == p.control_points(x));
+  // The stored plan starts from the grasp state it was given (not from anything the problem
+  // computed) and ends at its last parameter at rest ...
+  EXPECT_TRUE(plan.q_start == st.q);
+  EXPECT_TRUE(plan.qd_start == st.qd);
   const synthesizer::JointSpline spline(C, plan.duration);
-  Eigen::VectorXd q(7), qd(7), qdd(7);
-  for (const RigidizationSample& smp : p.sample(x, {0.0, 1.3, 2.5, 4.9, 5.0})) {
-    spline.evaluate(smp.t, &q, &qd, &qdd);
-    EXPECT_LT((q - smp.q).norm(), 1e-12);
-    EXPECT_LT((qd - smp.qd).norm(), 1e-12);
-    EXPECT_LT((qdd - smp.qdd).norm(), 1e-12);
+  Eigen::VectorXd q(7), qd(7), qdd(7), qa(7), qb(7), qda(7), qdb(7);
+  spline.evaluate(0.0, &q, &qd, &qdd);
+  EXPECT_LT((q - st.q).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((qd - st.qd).cwiseAbs().maxCoeff(), 1e-12);
+  spline.evaluate(plan.duration, &q, &qd, &qdd);
+  EXPECT_LT((q - plan.parameters.col(plan.num_parameters() - 1)).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT(qd.cwiseAbs().maxCoeff(), 1e-12);
+  // ... and the rates the synthesizer will serve are the derivatives of its positions (central
+  // differences), so a controller tracking (q, qd, qdd) gets one consistent motion.
+  const double h = 1e-5;
+  for (double t : {0.4, 1.3, 2.5, 3.77, 4.9}) {
+    spline.evaluate(t, &q, &qd, &qdd);
+    spline.evaluate(t - h, &qa, &qda, nullptr);
+    spline.evaluate(t + h, &qb, &qdb, nullptr);
+    EXPECT_LT((qd - (qb - qa) / (2 * h)).cwiseAbs().maxCoeff(), 1e-7) << "t = " << t;
+    EXPECT_LT((qdd - (qdb - qda) / (2 * h)).cwiseAbs().maxCoeff(), 1e-5) << "t = " << t;
   }
   // The initial guess is feasible for a slow tumble: within every bound.
   double f;
