@@ -26,3 +26,8 @@ target_include_directories(tumblegrasp_planner PRIVATE src)
 # compile it at -O2 (the later -O flag wins).
 set_source_files_properties(src/approach.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
 set_source_files_properties(src/rigidization.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
+# valijson's json_pointer.hpp (std::string::replace with 1-char literals), inlined at -O3, trips
+# GCC 12's false -Wrestrict (GCC bug 105329). The header is a system header already, but this
+# middle-end warning is reported anyway, so it is switched off for this one file on GCC 12.
+set_source_files_properties(src/scenario.cpp PROPERTIES COMPILE_OPTIONS
+  "$<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-restrict>")

@@ -51,9 +51,21 @@ if ((${#missing[@]} == 0)); then
   exit 0
 fi
 
-echo "install-deps: installing ${missing[*]}" >&2
 SUDO=""
 if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
 export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+# apt's and dpkg's progress goes to a log file, printed only when something fails, so a first run
+# shows one line per step instead of pages of unpacking messages.
+log=${INSTALL_DEPS_LOG:-${TMPDIR:-/tmp}/tumblegrasp-install-deps.log}
+: >"$log"
+run_logged() {
+  if ! "$@" >>"$log" 2>&1; then
+    echo "install-deps: '$*' failed; its output ($log):" >&2
+    cat "$log" >&2
+    exit 1
+  fi
+}
+echo "install-deps: installing ${#missing[@]} packages (${missing[*]}); log: $log" >&2
+run_logged $SUDO apt-get update -q
+run_logged $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+echo "install-deps: done" >&2

@@ -31,7 +31,7 @@ set_tests_properties(test_synthesizer_c_api PROPERTIES LABELS "synthesizer" TIME
 find_program(TUMBLEGRASP_RTSAN_CXX NAMES clang++-22 clang++-21 clang++-20)
 if(TUMBLEGRASP_RTSAN_CXX)
   get_target_property(eigen_includes Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
-  list(TRANSFORM eigen_includes PREPEND -I)
+  list(TRANSFORM eigen_includes PREPEND -isystem)  # third-party headers as system headers
   set(rtsan_bin ${CMAKE_CURRENT_BINARY_DIR}/test_synthesizer_rtsan)
   add_custom_command(OUTPUT ${rtsan_bin}
     COMMAND ${TUMBLEGRASP_RTSAN_CXX} -std=c++20 -O2 -g -fsanitize=realtime -Wno-function-effects

@@ -242,8 +242,8 @@ TEST(Table, EntryReferenceSwitchesPhaseAtTf1) {
   // Make the phases tell apart: the tracking samples 1 rad and 1 m away from the approach's.
   entries[0].tracking.q.array() += 1.0;
   entries[0].tracking.position_ge.row(2).array() += 1.0;
-  const Table t(KeySpec{}, std::move(entries));
-  const Entry& e = t.entries()[0];
+  const Table table(KeySpec{}, std::move(entries));
+  const Entry& e = table.entries()[0];
   ReferenceSample s = make_reference_sample(2), a = make_reference_sample(2), b = make_reference_sample(2);
   auto same = [](const ReferenceSample& x, const ReferenceSample& y) {
     return x.q == y.q && x.qd == y.qd && x.position_ge == y.position_ge &&
