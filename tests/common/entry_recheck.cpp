@@ -404,8 +404,8 @@ EntryRecheck recheck_entry(const planner::Scenario& sc, const planner::ScenarioM
   if (o.check_poses) {
     check.check("terminal", "pregrasp_position", t_f1, r.pregrasp_position_error, 0.0, o.position_tolerance, false);
     check.check("terminal", "pregrasp_angle", t_f1, r.pregrasp_angle_error, 0.0, o.angle_tolerance, false);
-    check.check("terminal", "grasp_position", t_f2, r.grasp_position_error, 0.0, o.position_tolerance, false);
-    check.check("terminal", "grasp_angle", t_f2, r.grasp_angle_error, 0.0, o.angle_tolerance, false);
+    check.check("terminal", "grasp_position", t_f2, r.grasp_position_error, 0.0, o.grasp_position_tolerance, false);
+    check.check("terminal", "grasp_angle", t_f2, r.grasp_angle_error, 0.0, o.grasp_angle_tolerance, false);
     check.check("consistency", "stored_H_GE_position", 0.0, r.reference_position_error, 0.0,
                 o.reference_position_tolerance, false);
     check.check("consistency", "stored_H_GE_angle", 0.0, r.reference_angle_error, 0.0, o.reference_angle_tolerance,

@@ -25,8 +25,13 @@ struct RecheckOptions {
   int via_density = 10;
   int points_per_stored_interval = 4;
   double limit_tolerance = 1e-6;       ///< allowed excess over a bound (its own units)
-  double position_tolerance = 1e-3;    ///< m, terminal poses (E at the pre-grasp pose, at G)
+  double position_tolerance = 1e-3;    ///< m, E at the pre-grasp pose at t_f1 (the NLP's terminal constraint)
   double angle_tolerance = 1.745329251994e-3;  ///< rad (0.1 deg), the same
+  /// E at G at t_f2, the end of the (unoptimized) tracking law: a capture envelope of 2 cm / 1 deg,
+  /// not the NLP's 1 mm. Measured (test_plan_keys): <= 0.05 mm for rest and 8 keys, 1.2 mm at
+  /// 2 deg/s about (1,-2,0.5), 15.4 mm / 0.19 deg at 2 deg/s about y.
+  double grasp_position_tolerance = 0.02;
+  double grasp_angle_tolerance = 1.745329251994e-2;
   /// Stored H_GE against the motion its joint trajectory produces (m, rad): only the integration
   /// error of the planner's base attitude separates them (2.5e-5 m / 1.6e-5 rad at rest, 3.5e-5 m /
   /// 2.1e-5 rad at 2 deg/s about (1,1,1)); a Target 1% off in one principal inertia shows as

@@ -1,8 +1,10 @@
 // The default scenario planned end to end for the set of tumble states (label "slow"):
 // 1 and 2 deg/s about x, y, z of T and about (1,1,1) and (1,-2,0.5) (rest: plan_test.cpp). Each
-// entry must be usable with both NLPs at Solve_Succeeded, constraint violation <= 1e-6, the EE at
-// the pre-grasp pose at t_f1 within 1 mm / 0.1 deg, every limit holding at 10x the via-point
-// density, and tracking within the URDF limits; the multi-start record must name the start stored
+// entry must be usable with both NLPs at Solve_Succeeded and pass the outside re-check of the
+// stored entry (E at the pre-grasp pose at t_f1 within 1 mm / 0.1 deg and at G at t_f2 within
+// 2 cm / 1 deg, every joint limit, camera band and pixel bound at 10x the via-point density,
+// recomputed from the dynamics, tests/common/entry_recheck.hpp); the multi-start record must name
+// the start stored
 // (2 deg/s about (1,-2,0.5) needs the second: the first approach ends where tracking drives joint 3
 // past its velocity limit).
 #include <gtest/gtest.h>
@@ -10,6 +12,8 @@
 #include <cmath>
 #include <ostream>
 
+#include "../common/entry_recheck.hpp"
+#include "../common/temp_dir.hpp"
 #include "fixture.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/plan.hpp"
@@ -41,15 +45,13 @@ TEST_P(PlanKeys, EntryIsUsableMeetsThePreGraspPoseAndKeepsEveryLimit) {
   ASSERT_TRUE(synthesizer::is_usable(r.entry.status)) << r.failure;
   EXPECT_EQ(r.approach.stats.ipopt_status, 0) << r.approach.stats.ipopt_status_name;
   EXPECT_TRUE(r.rigidization.stats.succeeded()) << r.rigidization.stats.ipopt_status_name;
-  EXPECT_LE(r.entry.max_constraint_violation, 1e-6);
-  ApproachProblem p(f.sc, f.models, key);
-  const ApproachSample end = p.sample(r.approach.x, {p.duration()}).front();
-  const dynamics::SE3 P = p.pregrasp_pose(p.duration());
-  EXPECT_LE((end.H_IE.p - P.p).norm(), 1e-3);
-  EXPECT_LE(Eigen::AngleAxisd(P.R.transpose() * end.H_IE.R).angle(), 0.1 * M_PI / 180.0);
-  EXPECT_LE(r.approach_recheck.max_violation, kRecheckTolerance) << r.approach_recheck.worst;
-  EXPECT_LE(r.rigidization_recheck.max_violation, kRecheckTolerance) << r.rigidization_recheck.worst;
-  EXPECT_EQ(r.tracking.status, TrackingStatus::Ok);
+  // The outside re-check of the entry as stored (tests/common/entry_recheck.hpp) instead of the
+  // planner's own flags, which plan_entry already requires of every usable entry.
+  const tumblegrasp::test::TempDir dir("tumblegrasp-plan-keys");
+  tumblegrasp::test::write_single_entry_database(dir.file("entry.db"), f.sc, r.entry);
+  const auto check = tumblegrasp::test::recheck_stored_entry(dir.file("entry.db"), 0);
+  EXPECT_TRUE(check.ok()) << c.name << ": " << check.summary();
+  std::cout << c.name << ": outside re-check: " << check.summary() << "\n";
   const synthesizer::MultiStartStats& ms = r.entry.multistart;
   EXPECT_EQ(ms.feasible_starts, 1);
   EXPECT_GE(ms.best_start, 0);

@@ -84,8 +84,8 @@ TEST(Plan, AtRestIsUsableReproducibleAndReplays) {
 
   // The outside re-check of the entry as stored (tests/common/entry_recheck.hpp): read back from a
   // database file, sampled through the synthesizer at 10x the via density and more, every joint
-  // limit, the camera band and pixel bounds, E at the pre-grasp pose at t_f1 and at G at t_f2
-  // within 1 mm / 0.1 deg, all recomputed from the dynamics, not from the planner's flags.
+  // limit, the camera band and pixel bounds, E at the pre-grasp pose at t_f1 (1 mm / 0.1 deg) and at
+  // G at t_f2 (2 cm / 1 deg), all recomputed from the dynamics, not from the planner's flags.
   const tumblegrasp::test::TempDir dir("tumblegrasp-plan");
   tumblegrasp::test::write_single_entry_database(dir.file("rest.db"), f.sc, e);
   const auto check = tumblegrasp::test::recheck_stored_entry(dir.file("rest.db"), 0);
