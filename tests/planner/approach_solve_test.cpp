@@ -1,11 +1,14 @@
 // A solve of the approach NLP on the default scenario (label "slow").
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <iostream>
 
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/solve.hpp"
 #include "fixture.hpp"
+#include "independent_cost.hpp"
 
 namespace tumblegrasp::planner {
 namespace {
@@ -20,8 +23,8 @@ namespace tumblegrasp::planner {
 namespace {
 
 // From the deterministic initial guess the solver converges (Newton steps on the differenced
-// Hessian) to a point that meets every constraint with less energy; the statistics describe exactly
-// the returned point; a second solve from the same input is bit-identical.
+// Hessian) to a point that meets every constraint with less energy; its reported cost agrees with
+// an independent integral of the dynamics' torques; a second solve from the same input is bit-identical.
 TEST(ApproachSolve, DefaultScenarioAtRest) {
   Fixture& s = fixture();
   ApproachProblem p(s.sc, s.models, Eigen::Vector3d::Zero());
@@ -41,10 +44,35 @@ TEST(ApproachSolve, DefaultScenarioAtRest) {
   EXPECT_LE(r.stats.max_violation, 1e-6) << r.stats.worst_constraint << " (" << r.stats.ipopt_status_name << ")";
   EXPECT_GT(r.stats.hessian_evaluations, 0);
   EXPECT_LT(r.stats.cost, f0);
+  // The reported cost against an independent computation: the integral of (tau^T qd)^2 with
+  // torques from the dynamics at zero momentum (not the NLP's AD evaluator), by Simpson's rule on
+  // 3000 intervals (not Gauss-Legendre per span).
+  {
+    const auto smp = p.sample(r.x, test::uniform_times(p.duration(), 3000));
+    dynamics::Data d(s.models.chaser);
+    std::vector<double> power2;
+    double tau_diff = 0.0;
+    for (const ApproachSample& a : smp) {
+      dynamics::forward_kinematics(s.models.chaser, d, a.H_IB, a.q);
+      dynamics::crba(s.models.chaser, d);
+      test::Vec6 tw;
+      dynamics::base_twist_from_momentum(s.models.chaser, d, test::Vec6::Zero(), a.qd, tw);
+      const Eigen::VectorXd tau = test::free_floating_torque(s.models.chaser, d, a.H_IB, tw, a.q, a.qd, a.qdd);
+      tau_diff = std::max(tau_diff, (tau - a.tau).cwiseAbs().maxCoeff());
+      power2.push_back(tau.dot(a.qd) * tau.dot(a.qd));
+    }
+    const double cost = test::simpson(power2, p.duration());
+    std::cout << "independent cost " << cost << " (reported " << r.stats.cost << "), torque difference " << tau_diff
+              << " N m\n";
+    // Measured 1.5e-3 apart: the NLP's 4-point Gauss-Legendre per knot span (3 s) against Simpson
+    // on 5 ms intervals; the torques themselves agree to 1e-14 N m.
+    EXPECT_NEAR(cost, r.stats.cost, 5e-3 * std::abs(r.stats.cost));
+    EXPECT_LT(tau_diff, 1e-9);
+  }
+  // The reported violation is the one at the returned point (the solver's own bookkeeping).
   double f;
   Eigen::VectorXd g;
   p.evaluate(r.x, false, f, g, nullptr, nullptr);
-  EXPECT_EQ(f, r.stats.cost);
   EXPECT_EQ(max_violation(g, lo, hi), r.stats.max_violation);
   const SolveResult again = solve(p, x0, settings);
   EXPECT_EQ(again.stats.ipopt_status, r.stats.ipopt_status);

@@ -1,6 +1,8 @@
 // A solve of the rigidization NLP from its initial guess on a realistic grasp (label "slow").
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <iostream>
 
 #include "tumblegrasp/dynamics/algorithms.hpp"
@@ -9,6 +11,7 @@
 #include "tumblegrasp/planner/solve.hpp"
 #include "fixture.hpp"
 #include "rigidization_fixture.hpp"
+#include "independent_cost.hpp"
 
 namespace tumblegrasp::planner {
 namespace {
@@ -17,8 +20,8 @@ using test::Fixture;
 using test::fixture;
 
 // The grasp at the end of a perfect tracking phase for a 1 deg/s tumble (the paper's rigidization
-// case): the solver lowers the energy and returns a point within every bound; the statistics
-// describe exactly the returned point.
+// case): the solver lowers the energy and returns a point within every bound; its reported cost
+// agrees with an independent integral of the compound's torques.
 TEST(RigidizationSolve, OneDegreePerSecondGrasp) {
   Fixture& s = fixture();
   const RigidizationStart st = test::grasp_start(s, Eigen::Vector3d(0, 0, M_PI / 180.0));
@@ -57,10 +60,31 @@ TEST(RigidizationSolve, OneDegreePerSecondGrasp) {
   EXPECT_LE(r.stats.max_violation, 1e-6) << r.stats.worst_constraint << " (" << r.stats.ipopt_status_name << ")";
   EXPECT_LT(r.stats.cost, f0);
   EXPECT_TRUE(r.stats.succeeded()) << r.stats.ipopt_status_name << " (the acceleration tie-breaker should make it converge)";
+  // The reported cost against an independent computation: torques from the compound's dynamics
+  // (CRBA + RNEA at the sampled base motion, not the NLP's evaluator), the integral of
+  // (tau^T qd)^2 + acceleration_weight |qdd|^2 by Simpson's rule on 2000 intervals.
+  {
+    const auto smp = p.sample(r.x, test::uniform_times(p.duration(), 2000));
+    const dynamics::Model& m = p.compound_model();
+    dynamics::Data d(m);
+    std::vector<double> integrand;
+    double tau_diff = 0.0;
+    const double w = s.sc.planner.rigidization.acceleration_weight;
+    for (const RigidizationSample& a : smp) {
+      const Eigen::VectorXd tau = test::free_floating_torque(m, d, a.H_IB, a.base_twist, a.q, a.qd, a.qdd);
+      tau_diff = std::max(tau_diff, (tau - a.tau).cwiseAbs().maxCoeff());
+      integrand.push_back(tau.dot(a.qd) * tau.dot(a.qd) + w * a.qdd.squaredNorm());
+    }
+    const double cost = test::simpson(integrand, p.duration());
+    std::cout << "independent cost " << cost << " (reported " << r.stats.cost << "), torque difference " << tau_diff
+              << " N m\n";
+    EXPECT_NEAR(cost, r.stats.cost, 1e-4 * std::abs(r.stats.cost));
+    EXPECT_LT(tau_diff, 1e-9);
+  }
+  // The reported violation is the one at the returned point (the solver's own bookkeeping).
   double f;
   Eigen::VectorXd g;
   p.evaluate(r.x, false, f, g, nullptr, nullptr);
-  EXPECT_EQ(f, r.stats.cost);
   EXPECT_EQ(max_violation(g, lo, hi), r.stats.max_violation);
   // The solution, re-sampled densely, stays within the joint limits between via points too and
   // ends at rest.
