@@ -12,6 +12,13 @@ tumblegrasp_add_test(cli_model_test SOURCES test_cli_model.cpp
 target_compile_definitions(cli_model_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_model_test tumblegrasp)
 
+# plan-one twice in two processes, db diff, the outside re-check and lookup on its output (slow: two
+# plans at rest run at once).
+tumblegrasp_add_test(cli_plan_test SOURCES test_cli_plan.cpp
+  LIBS tumblegrasp_test_recheck nlohmann_json::nlohmann_json LABELS "cli;slow" TIMEOUT 1200)
+target_compile_definitions(cli_plan_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
+add_dependencies(cli_plan_test tumblegrasp)
+
 # scripts/plot_entry.py through the binary (Debian's python3-matplotlib, scripts/install-deps.sh).
 tumblegrasp_add_test(cli_plot_test SOURCES test_cli_plot.cpp
   LIBS tumblegrasp::database tumblegrasp::planner LABELS cli)
