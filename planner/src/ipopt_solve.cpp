@@ -48,6 +48,45 @@ const char* status_name(Ipopt::ApplicationReturnStatus s) {
   return "Unknown_Status";
 }
 
+// Gradient of the Lagrangian obj_factor f + lambda^T g at x from one exact derivative evaluation;
+// false if the evaluation fails or is not finite.
+template <typename Problem>
+bool lagrangian_gradient(Problem& p, const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                         Eigen::VectorXd& out) {
+  double f;
+  Eigen::VectorXd g, grad, jac;
+  try {
+    p.evaluate(x, true, f, g, &grad, &jac);
+  } catch (const std::exception&) {
+    return false;
+  }
+  out = obj_factor * grad;
+  const auto& s = p.jacobian_structure();
+  for (size_t k = 0; k < s.rows.size(); ++k) out[s.cols[k]] += lambda[s.rows[k]] * jac[static_cast<Eigen::Index>(k)];
+  return out.allFinite();
+}
+
+// The `difference` Hessian: forward differences of the exact Lagrangian gradient, symmetrized.
+template <typename Problem>
+bool difference_hessian_impl(Problem& p, const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                             Eigen::MatrixXd& H) {
+  const auto n = x.size();
+  Eigen::VectorXd g0, gp;
+  if (!lagrangian_gradient(p, x, obj_factor, lambda, g0)) return false;
+  H.resize(n, n);
+  Eigen::VectorXd xp = x;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double h = 1e-6 * std::max(1.0, std::abs(x[i]));
+    xp[i] = x[i] + h;
+    if (!lagrangian_gradient(p, xp, obj_factor, lambda, gp)) return false;
+    H.col(i) = (gp - g0) / h;
+    xp[i] = x[i];
+  }
+  const Eigen::MatrixXd Ht = H.transpose();
+  H = 0.5 * (H + Ht);
+  return true;
+}
+
 // One TNLP per problem type (instantiated per Problem), caching the last evaluation by x.
 template <typename Problem>
 class ProblemTNLP : public Ipopt::TNLP {
@@ -149,20 +188,11 @@ class ProblemTNLP : public Ipopt::TNLP {
     const Eigen::Map<const Eigen::VectorXd> xv(x, n);
     const Eigen::Map<const Eigen::VectorXd> lam(lambda, m);
     if (mode_ == HessianMode::GaussNewton) return gauss_newton_hessian(xv, obj_factor, lam, values);
-    Eigen::VectorXd g0;
-    if (!lagrangian_gradient(xv, obj_factor, lam, g0)) return false;
-    Eigen::MatrixXd H(n, n);
-    Eigen::VectorXd xp = xv, gp;
-    for (Ipopt::Index i = 0; i < n; ++i) {
-      const double h = 1e-6 * std::max(1.0, std::abs(xv[i]));
-      xp[i] = xv[i] + h;
-      if (!lagrangian_gradient(xp, obj_factor, lam, gp)) return false;
-      H.col(i) = (gp - g0) / h;
-      xp[i] = xv[i];
-    }
+    Eigen::MatrixXd H;
+    if (!difference_hessian_impl(p_, Eigen::VectorXd(xv), obj_factor, Eigen::VectorXd(lam), H)) return false;
     Ipopt::Index k = 0;
     for (Ipopt::Index i = 0; i < n; ++i)
-      for (Ipopt::Index j = 0; j <= i; ++j) values[k++] = 0.5 * (H(i, j) + H(j, i));
+      for (Ipopt::Index j = 0; j <= i; ++j) values[k++] = H(i, j);
     ++hessian_evals_;
     return true;
   }
@@ -223,21 +253,6 @@ class ProblemTNLP : public Ipopt::TNLP {
       for (Eigen::Index j = 0; j <= i; ++j) values[k++] = 0.5 * (H(i, j) + H(j, i));
     ++hessian_evals_;
     return H.allFinite();
-  }
-
-  bool lagrangian_gradient(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
-                           Eigen::VectorXd& out) {
-    double f;
-    Eigen::VectorXd g, grad, jac;
-    try {
-      p_.evaluate(x, true, f, g, &grad, &jac);
-    } catch (const std::exception&) {
-      return false;
-    }
-    out = obj_factor * grad;
-    const auto& s = p_.jacobian_structure();
-    for (size_t k = 0; k < s.rows.size(); ++k) out[s.cols[k]] += lambda[s.rows[k]] * jac[static_cast<Eigen::Index>(k)];
-    return out.allFinite();
   }
 
   // Evaluates at x unless cached; derivative requests reuse a cached value-only evaluation's x.
@@ -343,6 +358,22 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
 }
 
 }  // namespace
+
+Eigen::MatrixXd difference_hessian(ApproachProblem& problem, const Eigen::VectorXd& x, double obj_factor,
+                                   const Eigen::VectorXd& lambda) {
+  Eigen::MatrixXd H;
+  if (!difference_hessian_impl(problem, x, obj_factor, lambda, H))
+    throw Error("difference_hessian: the approach evaluation failed or was not finite", ErrorKind::Data);
+  return H;
+}
+
+Eigen::MatrixXd difference_hessian(RigidizationProblem& problem, const Eigen::VectorXd& x, double obj_factor,
+                                   const Eigen::VectorXd& lambda) {
+  Eigen::MatrixXd H;
+  if (!difference_hessian_impl(problem, x, obj_factor, lambda, H))
+    throw Error("difference_hessian: the rigidization evaluation failed or was not finite", ErrorKind::Data);
+  return H;
+}
 
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
                   const std::string& log_file, const Eigen::VectorXd* lambda0) {

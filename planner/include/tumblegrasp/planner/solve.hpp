@@ -46,6 +46,14 @@ SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const Pla
 SolveResult solve(RigidizationProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
                   const std::string& log_file = "", const Eigen::VectorXd* lambda0 = nullptr);
 
+/// The Hessian of the Lagrangian obj_factor f(x) + lambda^T g(x) as the `difference` mode gives it to
+/// Ipopt: forward differences (step 1e-6 max(1, |x_i|)) of the exact gradient, symmetrized
+/// (num_variables() square). Throws Error if an evaluation fails.
+Eigen::MatrixXd difference_hessian(ApproachProblem& problem, const Eigen::VectorXd& x, double obj_factor,
+                                   const Eigen::VectorXd& lambda);
+Eigen::MatrixXd difference_hessian(RigidizationProblem& problem, const Eigen::VectorXd& x, double obj_factor,
+                                   const Eigen::VectorXd& lambda);
+
 /// Largest bound violation of g against [lower, upper], and the index where it occurs (-1 if none).
 double max_violation(const Eigen::VectorXd& g, const Eigen::VectorXd& lower,
                      const Eigen::VectorXd& upper, int* where = nullptr);

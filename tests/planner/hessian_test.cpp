@@ -1,0 +1,70 @@
+// The Hessian the Ipopt adapter gives in `difference` mode (forward differences of the exact
+// Lagrangian gradient, symmetrized) against 4th-order central differences of that gradient computed
+// here, for the approach and the rigidization NLPs, at their initial guesses with seeded random
+// multipliers. A failure prints the entry.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "fixture.hpp"
+#include "rigidization_fixture.hpp"
+#include "tumblegrasp/planner/solve.hpp"
+
+namespace tumblegrasp::planner {
+namespace {
+
+template <typename Problem>
+Eigen::VectorXd lagrangian_gradient(Problem& p, const Eigen::VectorXd& x, double sigma, const Eigen::VectorXd& lambda) {
+  double f;
+  Eigen::VectorXd g, grad, jac;
+  p.evaluate(x, true, f, g, &grad, &jac);
+  Eigen::VectorXd out = sigma * grad;
+  const JacobianStructure& s = p.jacobian_structure();
+  for (size_t k = 0; k < s.rows.size(); ++k) out[s.cols[k]] += lambda[s.rows[k]] * jac[static_cast<Eigen::Index>(k)];
+  return out;
+}
+
+template <typename Problem>
+void expect_matches_central_differences(Problem& p, const Eigen::VectorXd& x, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  Eigen::VectorXd lambda(p.num_constraints());
+  for (Eigen::Index i = 0; i < lambda.size(); ++i) lambda[i] = 0.01 * nd(rng);
+  const double sigma = 1e3;  // an objective scaling like Ipopt's (cost ~ 1e-5 .. 1e-3)
+  const Eigen::MatrixXd H = difference_hessian(p, x, sigma, lambda);
+  ASSERT_EQ(H.rows(), x.size());
+  EXPECT_EQ((H - H.transpose()).cwiseAbs().maxCoeff(), 0.0);
+  const auto n = x.size();
+  Eigen::MatrixXd C(n, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    auto at = [&](double e) {
+      Eigen::VectorXd xe = x;
+      xe[i] += e;
+      return lagrangian_gradient(p, xe, sigma, lambda);
+    };
+    const double e = 1e-3;
+    C.col(i) = (8.0 * (at(e) - at(-e)) - (at(2 * e) - at(-2 * e))) / (12.0 * e);
+  }
+  const Eigen::MatrixXd Cs = 0.5 * (C + C.transpose());
+  const double scale = Cs.cwiseAbs().maxCoeff();
+  ASSERT_GT(scale, 0.0);
+  for (Eigen::Index r = 0; r < n; ++r)
+    for (Eigen::Index c = 0; c < n; ++c)
+      ASSERT_LE(std::abs(H(r, c) - Cs(r, c)), 1e-4 * scale)
+          << "(" << r << ", " << c << "): " << H(r, c) << " vs " << Cs(r, c) << " (scale " << scale << ")";
+}
+
+TEST(DifferenceHessian, ApproachMatchesCentralDifferencesOfTheGradient) {
+  const auto& f = test::fixture();
+  ApproachProblem p(f.sc, f.models, Eigen::Vector3d(0.01, -0.02, 0.015));
+  expect_matches_central_differences(p, p.initial_guess(), 3);
+}
+
+TEST(DifferenceHessian, RigidizationMatchesCentralDifferencesOfTheGradient) {
+  const auto& f = test::fixture();
+  RigidizationProblem p(f.sc, f.models, test::grasp_start(f, Eigen::Vector3d(0.01, 0.015, -0.02)));
+  expect_matches_central_differences(p, p.initial_guess(), 4);
+}
+
+}  // namespace
+}  // namespace tumblegrasp::planner
