@@ -125,7 +125,7 @@ void free_floating_velocity(const Model& model, FreeFloatingData& d, ConstVector
     const V6 dh = cross_force<double>(S, d.H[b]) + data.composite[b] * d.psi[j];
     d.V0_q.col(j) = -(d.V0_h * dh);
   }
-  d.V0_qd.noalias() = -(d.V0_h * d.Mbm);
+  d.V0_qd.noalias() = (-d.V0_h) * d.Mbm;
 }
 
 void free_floating_torque(const Model& model, FreeFloatingData& d, ConstVectorRef<double> qdd, bool derivatives) {
@@ -149,7 +149,9 @@ void free_floating_torque(const Model& model, FreeFloatingData& d, ConstVectorRe
     d.F[b] += data.composite[b] * A0;
   }
   for (int j = 0; j < n; ++j) d.tau[j] = data.joint_motion.col(j).dot(d.F[j + 1]);
-  d.A0_qdd.noalias() = -(d.Mb_llt.solve(d.Mbm));
+  d.A0_qdd = d.Mbm;
+  d.Mb_llt.solveInPlace(d.A0_qdd);
+  d.A0_qdd = -d.A0_qdd;
   d.M_hat = data.M.bottomRightCorner(n, n);
   d.M_hat.noalias() += d.Mbm.transpose() * d.A0_qdd;
   d.stage = FreeFloatingData::kTorque;
@@ -205,15 +207,23 @@ void free_floating_torque(const Model& model, FreeFloatingData& d, ConstVectorRe
   }
   // Total derivatives: V_0 from the momentum condition, A_0 from the zero base wrench.
   const M6& Mb_inv = d.V0_h;
-  d.A0_q.noalias() = -(Mb_inv * (d.Fq0 + d.DV[0] * d.V0_q));
-  d.A0_qd.noalias() = -(Mb_inv * (d.Fqd0 + d.DV[0] * d.V0_qd));
+  // (Fq0, Fqd0 become the total base-wrench derivatives but for the A_0 term; products written
+  // with noalias into preallocated storage so that nothing allocates.)
+  d.Fq0.noalias() += d.DV[0] * d.V0_q;
+  d.Fqd0.noalias() += d.DV[0] * d.V0_qd;
+  d.A0_q.noalias() = (-Mb_inv) * d.Fq0;
+  d.A0_qd.noalias() = (-Mb_inv) * d.Fqd0;
   d.A0_h.noalias() = -(Mb_inv * d.DV[0] * Mb_inv);
   for (int c = 0; c < n; ++c) {
     const auto Sc = data.joint_motion.col(c);
     const Eigen::Matrix<double, 1, 6> rDV = Sc.transpose() * d.DV[c + 1];
     const Eigen::Matrix<double, 1, 6> rI = d.Mbm.col(c).transpose();
-    d.tau_q.row(c) = d.partial_q.row(c) + rDV * d.V0_q + rI * d.A0_q;
-    d.tau_qd.row(c) = d.partial_qd.row(c) + rDV * d.V0_qd + rI * d.A0_qd;
+    d.tau_q.row(c) = d.partial_q.row(c);
+    d.tau_q.row(c).noalias() += rDV * d.V0_q;
+    d.tau_q.row(c).noalias() += rI * d.A0_q;
+    d.tau_qd.row(c) = d.partial_qd.row(c);
+    d.tau_qd.row(c).noalias() += rDV * d.V0_qd;
+    d.tau_qd.row(c).noalias() += rI * d.A0_qd;
     d.tau_h.row(c) = rDV * d.V0_h + rI * d.A0_h;
   }
 }

@@ -11,6 +11,7 @@
 
 #include "../common/allocation_counter.hpp"
 #include "test_support.hpp"
+#include "tumblegrasp/dynamics/free_floating.hpp"
 
 namespace tumblegrasp::test {
 namespace {
@@ -53,6 +54,29 @@ TEST(NoAllocation, DataBasedCallsAllocateNothing) {
   EXPECT_EQ(allocations, 0);
   EXPECT_GT(energy, 0.0);
   EXPECT_TRUE(data.J_g_pinv.allFinite());
+}
+
+TEST(NoAllocation, EvaluationCoreAllocatesNothing) {
+  const Model& model = default_chaser();
+  FreeFloatingData d(model);
+  FrameMotion fm(model.n_joints);
+  const int ee = model.frame_id("camera");
+  std::mt19937 rng(2);
+  const Eigen::VectorXd q = random_q(model, rng);
+  const Eigen::VectorXd qd = random_vector(model.n_joints, 0.3, rng);
+  const Eigen::VectorXd qdd = random_vector(model.n_joints, 0.3, rng);
+  const Eigen::Matrix<double, 6, 1> h = random_vector(6, 1.0, rng);
+  const long allocations = allocations_in([&] {
+    for (int k = 0; k < 3; ++k) {
+      free_floating_kinematics(model, d, q);
+      free_floating_velocity(model, d, qd, h, true);
+      free_floating_torque(model, d, qdd, true);
+      free_floating_frame(model, d, ee, true, fm);
+    }
+  });
+  EXPECT_EQ(allocations, 0);
+  EXPECT_TRUE(d.tau_q.allFinite());
+  EXPECT_TRUE(fm.twist_qd.allFinite());
 }
 
 }  // namespace

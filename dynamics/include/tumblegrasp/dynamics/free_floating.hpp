@@ -66,7 +66,7 @@ struct FreeFloatingData {
   // scratch of the derivative passes
   std::vector<Matrix6<double>> Ic, Bc;   ///< composite inertia and subtree "B" (V x* I - I V x) matrices
   std::vector<Matrix6<double>> DV;       ///< dF_c/dV_0 per body
-  Matrix6X<double> Fq0, Fqd0;            ///< partial dF_0/dq, dF_0/dqd at fixed V_0, A_0
+  Matrix6X<double> Fq0, Fqd0;            ///< scratch: dF_0/dq, dF_0/dqd at fixed A_0 (base wrench)
   Matrix6X<double> A0_q, A0_qd, A0_qdd;  ///< dA_0/dq, dA_0/dqd, dA_0/dqdd
   Matrix6<double> A0_h;
   Matrix6X<double> Mbm;                  ///< M_bm (6 x n) copy for fixed-size access
