@@ -12,6 +12,7 @@
 
 #include <cmath>
 
+#include "evaluation.hpp"
 #include "tumblegrasp/planner/plan.hpp"
 
 namespace {
@@ -19,15 +20,7 @@ namespace {
 using namespace tumblegrasp::planner;
 namespace sy = tumblegrasp::synthesizer;
 
-struct Fixture {
-  Scenario sc = default_scenario();
-  ScenarioModels models = load_models(sc);
-};
-
-Fixture& fixture() {
-  static Fixture f;
-  return f;
-}
+bench::DefaultFixture& fixture() { return bench::default_fixture(); }
 
 struct Key {
   const char* name;

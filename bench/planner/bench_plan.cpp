@@ -14,15 +14,7 @@ namespace {
 
 using namespace tumblegrasp::planner;
 
-struct Fixture {
-  Scenario sc = default_scenario();
-  ScenarioModels models = load_models(sc);
-};
-
-Fixture& fixture() {
-  static Fixture f;
-  return f;
-}
+bench::DefaultFixture& fixture() { return bench::default_fixture(); }
 
 void BM_PlanEntry(benchmark::State& state) {
   auto& f = fixture();

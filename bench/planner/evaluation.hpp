@@ -7,7 +7,19 @@
 
 #include <Eigen/Core>
 
+#include "tumblegrasp/planner/scenario.hpp"
+
 namespace tumblegrasp::planner::bench {
+
+/// The default scenario and its models, loaded once per benchmark program.
+struct DefaultFixture {
+  Scenario sc = default_scenario();
+  ScenarioModels models = load_models(sc);
+};
+inline DefaultFixture& default_fixture() {
+  static DefaultFixture f;
+  return f;
+}
 
 template <typename Problem>
 void evaluate_function(benchmark::State& state, Problem& problem, const Eigen::VectorXd& x) {

@@ -14,6 +14,18 @@ bool all_finite(const MeasuredState& s, int n) noexcept {
          s.H_IB.R.allFinite() && s.H_IB.p.allFinite();
 }
 
+bool saturate_torques(const Eigen::VectorXd& tau_max, Eigen::VectorXd& tau) noexcept {
+  bool saturated = false;
+  for (Eigen::Index i = 0; i < tau.size(); ++i) {
+    const double lim = tau_max[i];
+    if (tau[i] > lim || tau[i] < -lim) {
+      tau[i] = tau[i] > 0 ? lim : -lim;
+      saturated = true;
+    }
+  }
+  return saturated;
+}
+
 void free_floating_terms(const dynamics::Model& model, dynamics::Data& data, int frame_id, const MeasuredState& s,
                          Eigen::VectorXd& nu, Eigen::VectorXd& h) noexcept {
   const int n = model.n_joints;

@@ -122,14 +122,7 @@ Result CartesianImpedance::update(const CartesianImpedanceInput& in, CartesianIm
   const Vector6d y = data_.J_g_pinv.transpose() * gamma_;
   tmp_.noalias() = data_.J_g.transpose() * y;
   out.tau += gamma_ - tmp_;
-  out.saturated = false;
-  for (int i = 0; i < n; ++i) {
-    const double lim = config_.tau_max[i];
-    if (out.tau[i] > lim || out.tau[i] < -lim) {
-      out.tau[i] = out.tau[i] > 0 ? lim : -lim;
-      out.saturated = true;
-    }
-  }
+  out.saturated = saturate_torques(config_.tau_max, out.tau);
   return Result::Ok;
 }
 

@@ -93,14 +93,7 @@ Result JointPdPlus::update(const MeasuredState& s, const JointReference& r, Join
   out.tau.noalias() += kp_ * out.error;
   tmp_ = r.qd - s.qd;
   out.tau.noalias() += kd_ * tmp_;
-  out.saturated = false;
-  for (int i = 0; i < n; ++i) {
-    const double lim = config_.tau_max[i];
-    if (out.tau[i] > lim || out.tau[i] < -lim) {
-      out.tau[i] = out.tau[i] > 0 ? lim : -lim;
-      out.saturated = true;
-    }
-  }
+  out.saturated = saturate_torques(config_.tau_max, out.tau);
   return Result::Ok;
 }
 

@@ -237,7 +237,7 @@ struct RateJacobian {
 /// the base twist and the torques depend on the attitude R as well as on (q, qd, qdd).
 class MomentumEvaluators {
  public:
-  MomentumEvaluators(const dynamics::Model& model, int ee) : model_(model), ee_(ee), d_(model_) {}
+  explicit MomentumEvaluators(const dynamics::Model& model) : model_(model), d_(model_) {}
 
   /// Base-rate terms at (q, qd); rate() then evaluates at any attitude.
   void prepare_rate(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, bool derivatives) {
@@ -319,7 +319,6 @@ class MomentumEvaluators {
   }
 
   dynamics::Model model_;
-  int ee_;
   bool derivatives_ = false;
   dynamics::FreeFloatingData d_;
   Eigen::VectorXd qd_;

@@ -118,7 +118,7 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
     c0 = dc.com;
     mass = dc.mass;
     momentum.L_c = L_O - c0.cross(momentum.P);
-    ev = std::make_unique<detail::MomentumEvaluators>(compound, ee);
+    ev = std::make_unique<detail::MomentumEvaluators>(compound);
 
     gauss_legendre(gauss_t, gauss_w);  // cost quadrature
 

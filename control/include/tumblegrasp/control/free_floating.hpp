@@ -33,4 +33,7 @@ void free_floating_terms(const dynamics::Model& model, dynamics::Data& data, int
 
 bool all_finite(const MeasuredState& s, int num_joints) noexcept;
 
+/// Clamps each joint torque to [-tau_max, tau_max] (N m); returns whether any was clamped.
+bool saturate_torques(const Eigen::VectorXd& tau_max, Eigen::VectorXd& tau) noexcept;
+
 }  // namespace tumblegrasp::control
