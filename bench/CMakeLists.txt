@@ -7,7 +7,7 @@ function(tumblegrasp_add_benchmark name)
   target_compile_definitions(${name} PRIVATE TUMBLEGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endfunction()
 
-foreach(component dynamics synthesizer database planner control)
+foreach(component dynamics synthesizer database planner generator control)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()

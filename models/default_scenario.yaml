@@ -31,10 +31,22 @@ initial_state:
 phases: {approach_s: 15.0, tracking_s: 3.5, rigidization_s: 5.0}
 tumble:
   max_rate_deg_s: 2.0          # Target angular-rate limit of the paper (Section I-B)
+# Planning grid of the Target body rate at t = 0 (in T, deg/s): 9 x 9 x 9 nodes 0.5 deg/s apart over
+# [-2, 2]^3; the 257 nodes with |w| <= 2 deg/s are planned, the others are out of range (tumblegrasp generate).
+grid:
+  omega_x_deg_s: {lower: -2.0, upper: 2.0, count: 9}
+  omega_y_deg_s: {lower: -2.0, upper: 2.0, count: 9}
+  omega_z_deg_s: {lower: -2.0, upper: 2.0, count: 9}
 # Planner settings (see the README's planner section).
 planner:
   seed: 1                      # global seed; every entry's seed derives from it and its grid index
-  starts: 4                    # initial guesses tried in order until one gives a usable entry (README: planner)
+  starts: 4                    # plan-one: initial guesses tried in order until one gives a usable entry (README: planner)
+  global_search:               # generate: every start runs, the cheapest usable solution is stored (README: generator)
+    starts: 16                 # S: the distinct IK branches of the pre-grasp pose, then seeded perturbations of them
+    perturbation_deg: 8.6      # scale of the perturbations (0.15 rad): end point N(0, 4.3^2), mid-course bump N(0, 8.6^2) deg
+    minima_tolerance: 1.0e-4   # usable costs closer than this (relative) count as one local minimum
+    max_sweeps: 3              # neighbour-consistency sweeps after the pass
+    sweep_tolerance: 1.0e-3    # a sweep converges when no node improves by more than this (relative)
   approach:
     free_parameters: 6         # N_B per joint (paper, Section IV)
     via_points: 15             # k: inequality constraints hold every t_f1 / 15 = 1 s

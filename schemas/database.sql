@@ -1,4 +1,4 @@
--- tumblegrasp planning database, schema version 2 (docs/database.md describes every field).
+-- tumblegrasp planning database, schema version 3 (docs/database.md describes every field).
 --
 -- The file is identified by PRAGMA application_id = 0x54474442 ('TGDB') and versioned by
 -- PRAGMA user_version; a reader refuses any other application id and any newer version.
@@ -15,10 +15,12 @@
 -- kept apart so that the same solution planned twice has the same content checksum.
 --
 -- Version 2 (from 1): the wall times moved from `scalars` (20 -> 16 values) to `run_stats`, with
--- `host` and `run_checksum`. Version-1 files are refused with a message; re-plan them.
+-- `host` and `run_checksum`. Version 3 (from 2): `ms_best_kind` (the winning start's kind) and
+-- `failure` (why an entry is not usable) in the entry table, the grid's tumble-rate limit
+-- (meta 'grid.max_key_norm'). Older files are refused with a message; re-plan them.
 
 PRAGMA application_id = 1413956674;
-PRAGMA user_version = 2;
+PRAGMA user_version = 3;
 
 -- Key/value metadata: scenario text, source and signature, code and schema versions, creation
 -- time, global seed, and the checksum of all metadata (meta, scenario_file, grid_dimension,
@@ -80,7 +82,8 @@ CREATE TABLE entry (
   ms_starts              INTEGER NOT NULL,  -- multi-start: starts attempted
   ms_feasible_starts     INTEGER NOT NULL,  -- starts that ended usable
   ms_best_start          INTEGER NOT NULL,  -- start that produced the stored solution (-1: none)
-  ms_distinct_minima     INTEGER NOT NULL,
+  ms_distinct_minima     INTEGER NOT NULL,  -- clusters of the usable starts' costs
+  ms_best_kind           INTEGER NOT NULL CHECK (ms_best_kind BETWEEN -1 AND 3),  -- synthesizer::StartKind
 
   -- Array dimensions and encoding.
   n_joints     INTEGER NOT NULL CHECK (n_joints >= 0),
@@ -111,6 +114,8 @@ CREATE TABLE entry (
   rigid_qd_start      BLOB NOT NULL CHECK (length(rigid_qd_start) = 8 * n_joints),
   rigid_parameters    BLOB NOT NULL CHECK (length(rigid_parameters) = 8 * n_joints * n_parameters),
 
+  failure TEXT NOT NULL,  -- why the entry is not usable (empty when usable); inside `checksum`
+
   checksum INTEGER NOT NULL,  -- FNV-1a 64 of the row's exact solution content (docs/database.md), as int64
 
   -- Run statistics, outside `checksum`: 4 float64 wall times (s) of the whole entry, the approach,
@@ -122,3 +127,11 @@ CREATE TABLE entry (
 
 CREATE INDEX entry_by_status ON entry (status);
 CREATE INDEX entry_by_key ON entry (key);
+
+-- What the generator remembers between runs (e.g. 'sweep.converged' = the content fingerprint of
+-- the entries when its neighbour-consistency sweep last converged). Not part of the metadata or
+-- of any entry's checksum: losing it costs only a repeated sweep; merge does not copy it.
+CREATE TABLE run_state (
+  key   TEXT PRIMARY KEY NOT NULL,
+  value TEXT NOT NULL
+) WITHOUT ROWID;

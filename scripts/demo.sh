@@ -1,42 +1,52 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds in Release and runs the main job on the bundled default scenario:
-# plans one tumble state (approach NLP, tracking, rigidization NLP), writes its entry into a
-# database, looks it up as the real-time controller would, and plots it.
-# Environment: BUILD_DIR (default build/release), OUT_DIR (default out/demo), KEY (rad/s, default
-# 0,0,0: the Target at rest).
+# Installs what is missing, builds in Release and runs the main job on a bundled scenario: generates
+# the look-up database of the small grid (models/small_grid.yaml: 5 tumble states within the 2 deg/s
+# limit, 4 starts each, then the neighbour sweep) with one worker per core, looks up a tumble state
+# between the grid nodes as the real-time controller would, and plots the entry and the grid.
+# Rerunning it resumes the database (nothing to do when nothing changed); a database made for an
+# older scenario is regenerated.
+# Environment: BUILD_DIR (default build/release), OUT_DIR (default out/demo), SCENARIO (default
+# models/small_grid.yaml), KEY (rad/s, default 0.004,0.009,0: 0.23 and 0.52 deg/s, off the nodes),
+# JOBS (default: one per core).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 BUILD_DIR=${BUILD_DIR:-build/release}
 OUT_DIR=${OUT_DIR:-out/demo}
-KEY=${KEY:-0,0,0}
+SCENARIO=${SCENARIO:-models/small_grid.yaml}
+KEY=${KEY:-0.004,0.009,0}
+JOBS=${JOBS:-$(nproc)}
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF \
   -DBUILD_BENCHMARKS=OFF -DBUILD_EXAMPLES=OFF >/dev/null
 cmake --build "$BUILD_DIR" --target tumblegrasp -j "$(nproc)"
 mkdir -p "$OUT_DIR"
 TG="$BUILD_DIR/cli/tumblegrasp"
-SCENARIO=models/default_scenario.yaml
-DB="$OUT_DIR/entry.db"
+DB="$OUT_DIR/grid.db"
 
-echo "== tumblegrasp model: the default chaser at its initial configuration (scenario $SCENARIO)"
+echo "== tumblegrasp model: the chaser at its initial configuration (scenario $SCENARIO)"
 "$TG" model --scenario "$SCENARIO" --json > "$OUT_DIR/model.json"
 echo "wrote $OUT_DIR/model.json (mass matrix, generalized inertia and Jacobian, EE pose, CoM)"
 
-echo "== tumblegrasp plan-one: tumble key $KEY rad/s"
-rm -f "$DB" "$DB-wal" "$DB-shm"
+echo "== tumblegrasp generate: the grid of $SCENARIO into $DB ($JOBS workers)"
 status=0
-"$TG" plan-one --scenario "$SCENARIO" --key "$KEY" --db "$DB" --json > "$OUT_DIR/plan.json" || status=$?
-echo "wrote $DB (exit $status; summary in $OUT_DIR/plan.json)"
-if [ "$status" -ne 0 ]; then
-  echo "the entry is not usable (see the failure above); nothing to look up or plot" >&2
-  exit "$status"
+"$TG" generate --scenario "$SCENARIO" --db "$DB" --jobs "$JOBS" || status=$?
+if [ "$status" -eq 65 ]; then
+  echo "$DB was made for another scenario or grid: regenerating it"
+  rm -f "$DB" "$DB-wal" "$DB-shm"
+  status=0
+  "$TG" generate --scenario "$SCENARIO" --db "$DB" --jobs "$JOBS" || status=$?
 fi
+[ "$status" -eq 0 ] || exit "$status"
+"$TG" db coverage "$DB" || true
 
-echo "== tumblegrasp lookup: what the 1 kHz controller gets for that tumble state"
+echo "== tumblegrasp lookup: what the 1 kHz controller gets for tumble state $KEY rad/s"
 "$TG" lookup --db "$DB" --key "$KEY"
 "$TG" lookup --db "$DB" --key "$KEY" --json > "$OUT_DIR/lookup.json"
-echo "wrote $OUT_DIR/lookup.json"
+INDEX=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["entry"]["grid_index"])' "$OUT_DIR/lookup.json")
+echo "wrote $OUT_DIR/lookup.json (the entry of grid node $INDEX)"
 
-echo "== scripts/plot_entry.py"
-/usr/bin/python3 scripts/plot_entry.py --db "$DB" --tumblegrasp "$TG" --out "$OUT_DIR/entry.png"
+echo "== scripts/plot_entry.py and scripts/plot_grid.py"
+/usr/bin/python3 scripts/plot_entry.py --db "$DB" --index "$INDEX" --tumblegrasp "$TG" --out "$OUT_DIR/entry.png"
 echo "wrote $OUT_DIR/entry.png"
+/usr/bin/python3 scripts/plot_grid.py "$DB" "$OUT_DIR/grid.png"
+echo "result: $DB (database), $OUT_DIR/entry.png, $OUT_DIR/grid.png"

@@ -33,6 +33,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # plotting
   python3 python3-numpy python3-matplotlib
+  # cluster scripts and their test on a single-node Slurm (tests/slurm/)
+  slurmctld slurmd slurm-client munge
 )
 
 # Optional: DART 6.12 and its URDF loader, only for bench/dynamics/bench_dynamics_dart.cpp.

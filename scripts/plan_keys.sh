@@ -3,7 +3,10 @@
 # time, and prints one line per key (entry status, iterations and wall time per phase, failure):
 # the Target at rest and 1 and 2 deg/s about x, y, z of T and about the skew axes (1,1,1) and
 # (1,-2,0.5). This is the command behind the README's per-key table.
-# Usage: scripts/plan_keys.sh [OUT_DIR (default out/keys)] [extra plan-one options, e.g. --scenario F]
+# With --global (plan-one's global search: every start of planner.global_search) a second table
+# gives per key the starts, usable starts, distinct minima, the winning start's kind and the stored
+# cost relative to the first start's (the README's global-search table).
+# Usage: scripts/plan_keys.sh [OUT_DIR (default out/keys)] [extra plan-one options, e.g. --scenario F --global]
 # Environment: TG (default build/release/cli/tumblegrasp), JOBS (default 2), KEYS (a space-separated
 # subset of the names below).
 set -euo pipefail
@@ -62,4 +65,25 @@ for n in names:
             return "not run"
         return f"{s['status']} {s['iterations']} it {s['wall_time_s']:.1f} s"
     print(f"{n:12} {r['status']:13} {ph('approach'):34} {ph('rigidization'):34} {r.get('failure','')}")
+rows = []
+for n in names:
+    try:
+        r = json.load(open(f"{out}/{n}.json"))
+    except Exception:
+        continue
+    if len(r.get("starts", [])) > 1:
+        rows.append((n, r))
+if rows:
+    print()
+    print(f"{'key':12} {'starts':>6} {'usable':>6} {'minima':>6} {'winner':14} {'cost':>12} {'first start':>12} {'ratio':>8} {'wall s':>7}")
+    for n, r in rows:
+        ms, st = r["multistart"], r["starts"]
+        first = st[0]["cost"] if st[0]["status"] in ("Optimal", "Acceptable") else None
+        cost = r["cost"] if r["status"] in ("Optimal", "Acceptable") else None
+        ratio = f"{cost / first:.4f}" if cost is not None and first else "-"
+        best = ms["best_start"]
+        winner = f"{ms['best_kind']} #{best + 1}" if best >= 0 else "-"
+        fc = f"{first:.6g}" if first is not None else st[0]["status"]
+        cs = f"{cost:.6g}" if cost is not None else r["status"]
+        print(f"{n:12} {ms['starts']:6} {ms['usable_starts']:6} {ms['distinct_minima']:6} {winner:14} {cs:>12} {fc:>12} {ratio:>8} {r['wall_time_s']:7.0f}")
 EOF

@@ -73,7 +73,7 @@ int run_info(const InfoOptions& o) {
   const db::Metadata& m = r.metadata();
   const db::Progress p = r.progress();
   if (!o.list.empty()) {
-    const auto& v = o.list == "done" ? p.done : (o.list == "failed" ? p.failed : p.missing);
+    const auto& v = o.list == "done" ? p.done : o.list == "failed" ? p.failed : o.list == "out-of-range" ? p.out_of_range : p.missing;
     std::cout << db::format_ranges(v) << "\n";
     return 0;
   }
@@ -93,6 +93,7 @@ int run_info(const InfoOptions& o) {
               {"done", p.done.size()},
               {"failed", p.failed.size()},
               {"missing", p.missing.size()},
+              {"out_of_range", p.out_of_range.size()},
               {"file_bytes", bytes},
               {"bytes_per_entry", n > 0 ? json(static_cast<double>(bytes) / static_cast<double>(n)) : json(nullptr)}};
   for (const auto& [path, text] : m.scenario.files) out["scenario"]["files"].push_back(path);
@@ -108,7 +109,7 @@ int run_info(const InfoOptions& o) {
               << "] x" << m.grid.counts[d];
   std::cout << "\n  code        " << m.code_version << "\n  created     " << m.created_utc << "\n  entries     "
             << n << ": " << p.done.size() << " done, " << p.failed.size() << " failed, " << p.missing.size()
-            << " missing\n  size        " << bytes << " bytes";
+            << " missing, " << p.out_of_range.size() << " out of range\n  size        " << bytes << " bytes";
   if (n > 0) std::cout << " (" << fmt(static_cast<double>(bytes) / static_cast<double>(n)) << " per entry)";
   std::cout << "\n";
   return 0;
@@ -407,7 +408,7 @@ Command add_db_command(CLI::App& parent) {
   c_info->add_option("file", info->file, "database file")->required();
   c_info->add_flag("--json", info->json, "print one JSON object");
   c_info->add_option("--list", info->list, "print the done, failed or missing grid indices as ranges (e.g. 0-3,7)")
-      ->check(CLI::IsMember({"done", "failed", "missing"}));
+      ->check(CLI::IsMember({"done", "failed", "missing", "out-of-range"}));
 
   auto val = std::make_shared<ValidateOptions>();
   CLI::App* c_val = app->add_subcommand("validate", "integrity_check plus semantic checks of every row (exit 65 if bad)");
@@ -438,7 +439,30 @@ Command add_db_command(CLI::App& parent) {
   c_dif->add_flag("--timings", dif->timings,
                   "also list entries whose run statistics (wall times, host) differ; never affects the exit code");
 
+  auto cov = std::make_shared<std::pair<std::string, bool>>();
+  CLI::App* c_cov = app->add_subcommand(
+      "coverage", "Status counts and the failed, missing and out-of-range nodes as ranges (exit 2 if any is missing)");
+  c_cov->add_option("file", cov->first, "database file")->required();
+  c_cov->add_flag("--json", cov->second, "print one JSON object");
+
+  struct NeighbourArgs {
+    std::string file;
+    int jobs = 0;
+    double tolerance = 1e-3;
+    bool json = false;
+  };
+  auto nb = std::make_shared<NeighbourArgs>();
+  CLI::App* c_nb = app->add_subcommand(
+      "neighbours", "Re-solve every node from each neighbour's solution and compare with the stored cost (reads only; "
+                    "exit 1 if a node improves by more than --tolerance)");
+  c_nb->add_option("file", nb->file, "database file")->required();
+  c_nb->add_option("--jobs", nb->jobs, "worker processes (default: one per core)")->check(CLI::NonNegativeNumber);
+  c_nb->add_option("--tolerance", nb->tolerance, "relative improvement that counts (default 1e-3)")->check(CLI::NonNegativeNumber);
+  c_nb->add_flag("--json", nb->json, "print one JSON object");
+
   return {app, [=] {
+            if (c_cov->parsed()) return run_coverage(cov->first, cov->second);
+            if (c_nb->parsed()) return run_neighbours(nb->file, nb->jobs, nb->tolerance, nb->json);
             if (c_info->parsed()) return run_info(*info);
             if (c_val->parsed()) return run_validate(*val);
             if (c_mrg->parsed()) return run_merge(*mrg);

@@ -64,6 +64,12 @@ int run(const Options& o) {
               {"scenario_signature", meta.scenario.signature},
               {"query", {{"key", key}, {"key_names", meta.grid.key_spec.names}, {"key_units", meta.grid.key_spec.units}}},
               {"result", sy::to_string(res)}};
+  if (res == sy::Result::ErrorBeyondTumbleLimit) {
+    std::cerr << "tumblegrasp lookup: the key's norm exceeds the tumble-rate limit the database was planned for ("
+              << meta.grid.max_key_norm << " rad/s): " << sy::to_string(res) << "\n";
+    if (o.json) std::cout << out.dump(2) << "\n";
+    return 65;
+  }
   if (!sy::is_ok(res)) {
     std::cerr << "tumblegrasp lookup: no usable entry for the key: " << sy::to_string(res) << "\n";
     if (o.json) std::cout << out.dump(2) << "\n";

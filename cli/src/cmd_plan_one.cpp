@@ -30,7 +30,7 @@ std::string host_name() {
 
 struct Options {
   std::string scenario, key, db, ipopt_log, warm_start;
-  bool json = false;
+  bool json = false, global = false;
 };
 
 // --warm-start DB[:INDEX]: the entry at INDEX, or the usable entry whose key is nearest --key.
@@ -90,7 +90,19 @@ int run(const Options& o) {
     std::cerr << "plan-one: warm start from entry " << from.grid_index << " (key [" << from.key.transpose()
               << "] rad/s) of " << o.warm_start << "\n";
   }
-  const planner::PlanResult r = planner::plan_entry(sc, models, key, 0, po);
+  planner::PlanResult r;
+  if (o.global) {
+    // The generator's global search for this key: every start of planner.global_search runs (after
+    // the warm start, if given), the cheapest usable one is stored. The seed is node 0's.
+    planner::Scenario node = sc;
+    node.planner.seed = planner::node_seed(sc.planner.seed, 0);
+    std::vector<planner::SearchStart> starts;
+    if (po.warm_start) starts.push_back({sy::StartKind::WarmStart, warm, -1});
+    for (planner::SearchStart& s : planner::search_starts(node, models, key)) starts.push_back(std::move(s));
+    r = planner::plan_global(node, models, key, 0, starts, po);
+  } else {
+    r = planner::plan_entry(sc, models, key, 0, po);
+  }
   sy::Entry e = r.entry;
   e.host = host_name();  // a run statistic: stored apart from the solution content
   writer.write(e);
@@ -107,7 +119,22 @@ int run(const Options& o) {
                   {"wall_time_s", s.stats.wall_time_s},
                   {"hessian_evaluations", s.stats.hessian_evaluations}};
     };
+    json starts = json::array();
+    for (const planner::StartRecord& s : r.starts)
+      starts.push_back({{"kind", sy::to_string(s.kind)},
+                        {"source", s.source},
+                        {"status", sy::to_string(s.status)},
+                        {"cost", js::number(s.cost)},
+                        {"iterations", s.iterations},
+                        {"wall_time_s", s.wall_time_s},
+                        {"failure", s.failure}});
     json out = {{"db", o.db},
+                {"starts", starts},
+                {"multistart", {{"starts", e.multistart.starts},
+                                {"usable_starts", e.multistart.feasible_starts},
+                                {"best_start", e.multistart.best_start},
+                                {"best_kind", sy::to_string(e.multistart.best_kind)},
+                                {"distinct_minima", e.multistart.distinct_minima}}},
                 {"key", k},
                 {"status", sy::to_string(e.status)},
                 {"failure", r.failure},
@@ -150,6 +177,9 @@ Command add_plan_one_command(CLI::App& parent) {
   app->add_option("--warm-start", opt->warm_start,
                   "DB[:INDEX]: start from the solution stored at grid index INDEX of DB (default: its usable entry "
                   "nearest --key); the deterministic starts remain as fallbacks");
+  app->add_flag("--global", opt->global,
+                "run the generator's global search (every start of planner.global_search, the cheapest usable is "
+                "stored) instead of the first usable of planner.starts");
   app->add_flag("--json", opt->json, "print the summary as one JSON object");
   app->footer("Exit codes: 0 usable entry, 65 infeasible, 70 solver failed (the entry is written in all three "
               "cases), 64 usage, 66 missing input, 74 I/O error, 78 bad configuration.");

@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
   commands.push_back(cli::add_lookup_command(app));
   commands.push_back(cli::add_plan_one_command(app));
   commands.push_back(cli::add_simulate_command(app));
+  commands.push_back(cli::add_generate_command(app));
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

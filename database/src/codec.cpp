@@ -99,7 +99,7 @@ const char* const kArrayNames[kNumArrays] = {
 const char* const kStatsNames[kNumStatsInts] = {
     "solver_iterations",      "approach_solver_status", "approach_iterations", "tracking_solver_status",
     "tracking_iterations",    "rigid_solver_status",    "rigid_iterations",    "ms_starts",
-    "ms_feasible_starts",     "ms_best_start",          "ms_distinct_minima"};
+    "ms_feasible_starts",     "ms_best_start",          "ms_distinct_minima",  "ms_best_kind"};
 
 std::string num(double v) {
   char buf[32];
@@ -124,14 +124,14 @@ const std::string& entry_columns() {
     for (const char* n : kStatsNames) s += std::string(", ") + n;
     s += ", n_joints, n_approach, n_tracking, n_parameters, scalar_type, byte_order, scalars";
     for (const char* n : kArrayNames) s += std::string(", ") + n;
-    s += ", checksum, run_stats, host, run_checksum";
+    s += ", failure, checksum, run_stats, host, run_checksum";
     return s;
   }();
   return cols;
 }
 
 namespace {
-constexpr int kNumColumns = 11 + kNumStatsInts + 7 + kNumArrays + 4;
+constexpr int kNumColumns = 11 + kNumStatsInts + 7 + kNumArrays + 5;
 }
 
 const std::string& insert_entry_sql() {
@@ -159,6 +159,7 @@ std::int64_t EncodedEntry::compute_checksum() const noexcept {
   h.text(byte_order);
   h.field(scalars.data(), scalars.size());
   for (const auto& a : arrays) h.field(a.data(), a.size());
+  h.text(failure);
   return static_cast<std::int64_t>(h.value());
 }
 
@@ -193,7 +194,8 @@ EncodedEntry encode(const sy::Entry& e) {
              e.multistart.starts,
              e.multistart.feasible_starts,
              e.multistart.best_start,
-             e.multistart.distinct_minima};
+             e.multistart.distinct_minima,
+             static_cast<std::int64_t>(e.multistart.best_kind)};
   r.n_joints = joints_of(e);
   r.n_approach = e.approach.num_samples();
   r.n_tracking = e.tracking.num_samples();
@@ -219,6 +221,7 @@ EncodedEntry encode(const sy::Entry& e) {
   r.arrays[12] = pack(e.rigidization.q_start);
   r.arrays[13] = pack(e.rigidization.qd_start);
   r.arrays[14] = pack(e.rigidization.parameters);
+  r.failure = e.failure;
   r.checksum = r.compute_checksum();
   for (double v : {e.wall_time_s, e.approach_stats.wall_time_s, e.tracking_stats.wall_time_s,
                    e.rigidization_stats.wall_time_s})
@@ -242,6 +245,7 @@ void bind(Statement& s, const EncodedEntry& r) {
   s.bind(i++, std::string_view(r.byte_order));
   s.bind_blob(i++, r.scalars);
   for (const auto& a : r.arrays) s.bind_blob(i++, a);
+  s.bind(i++, std::string_view(r.failure));
   s.bind(i++, r.checksum);
   s.bind_blob(i++, r.run_stats);
   s.bind(i++, std::string_view(r.host));
@@ -290,6 +294,7 @@ EncodedEntry read_row(const Statement& s, const std::string& path) {
   r.byte_order = text("byte_order");
   r.scalars = blob("scalars");
   for (int k = 0; k < kNumArrays; ++k) r.arrays[static_cast<std::size_t>(k)] = blob(kArrayNames[k]);
+  r.failure = text("failure");
   r.checksum = integer("checksum");
   r.run_stats = blob("run_stats");
   r.host = text("host");
@@ -356,6 +361,10 @@ sy::Entry decode(const EncodedEntry& r, std::vector<std::string>& problems) {
   e.multistart.feasible_starts = int32(r.stats[8], kStatsNames[8]);
   e.multistart.best_start = int32(r.stats[9], kStatsNames[9]);
   e.multistart.distinct_minima = int32(r.stats[10], kStatsNames[10]);
+  if (r.stats[11] < -1 || r.stats[11] > 3)
+    problems.push_back("ms_best_kind: " + std::to_string(r.stats[11]) + " is not a StartKind (-1..3)");
+  e.multistart.best_kind = static_cast<sy::StartKind>(r.stats[11]);
+  e.failure = r.failure;
 
   if (r.scalars.size() != 8 * kNumScalars) {
     problems.push_back("scalars: BLOB has " + std::to_string(r.scalars.size()) + " bytes, expected " +
@@ -466,6 +475,9 @@ std::vector<std::string> entry_problems(const sy::Entry& e, const GridSpec& grid
   if (ms.distinct_minima < 0 || ms.distinct_minima > ms.feasible_starts)
     out.push_back("multistart.distinct_minima: " + std::to_string(ms.distinct_minima) +
                   ", expected in [0, feasible_starts = " + std::to_string(ms.feasible_starts) + "]");
+  if ((ms.best_start < 0) != (ms.best_kind == sy::StartKind::None))
+    out.push_back(std::string("multistart.best_kind: ") + sy::to_string(ms.best_kind) + " with best_start " +
+                  std::to_string(ms.best_start) + ", expected none exactly when best_start is -1");
   if (e.solver_iterations < 0 || e.approach_stats.iterations < 0 || e.tracking_stats.iterations < 0 ||
       e.rigidization_stats.iterations < 0)
     out.push_back("iterations: negative iteration count");
@@ -478,6 +490,7 @@ std::vector<std::string> entry_problems(const sy::Entry& e, const GridSpec& grid
     if (ms.starts > 0 && (ms.feasible_starts < 1 || ms.best_start < 0))
       out.push_back("multistart: a usable entry from " + std::to_string(ms.starts) +
                     " starts needs feasible_starts >= 1 and best_start >= 0");
+    if (!e.failure.empty()) out.push_back("failure: '" + e.failure + "' on a usable entry, expected empty");
   } else {
     if (ms.feasible_starts != 0)
       out.push_back("multistart.feasible_starts: " + std::to_string(ms.feasible_starts) + " for status " +

@@ -33,7 +33,7 @@ class Hasher {
 inline constexpr int kNumScalars = 16;
 inline constexpr int kNumRunScalars = 4;
 inline constexpr int kNumArrays = 15;
-inline constexpr int kNumStatsInts = 11;
+inline constexpr int kNumStatsInts = 12;
 
 /// One row of the entry table, exactly as stored. encode() and the SELECT path both fill it, and
 /// compute_checksum() hashes it, so the writer and the reader hash the same bytes.
@@ -46,6 +46,7 @@ struct EncodedEntry {
   std::string scalar_type, byte_order;
   Bytes scalars;
   std::array<Bytes, kNumArrays> arrays;
+  std::string failure;        // why the entry is not usable (solution content)
   std::int64_t checksum = 0;  // solution content only
   // Run statistics (wall times, host), kept out of `checksum` so that the same solution planned
   // twice has the same content checksum; `run_checksum` guards them against corruption.

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cerrno>
 #include <cinttypes>
 #include <cstdlib>
@@ -79,12 +80,56 @@ std::vector<std::string> GridSpec::problems() const {
     else if (counts[d] == 1 && upper[d] != lower[d]) out.push_back(f + ": a single node needs upper = lower");
   }
   if (out.empty() && size() == 0) out.push_back("grid: more than 2^62 nodes");
+  if (!(max_key_norm > 0.0)) out.push_back("grid: max_key_norm " + std::to_string(max_key_norm) + ", expected > 0 or infinity");
   return out;
 }
 
 bool GridSpec::operator==(const GridSpec& o) const {
   return key_spec.names == o.key_spec.names && key_spec.units == o.key_spec.units && lower == o.lower &&
-         upper == o.upper && counts == o.counts;
+         upper == o.upper && counts == o.counts && max_key_norm == o.max_key_norm;
+}
+
+bool GridSpec::in_range(std::int64_t index) const {
+  return !(key(index).norm() > max_key_norm * (1.0 + 1e-9));
+}
+
+std::vector<std::int64_t> GridSpec::coordinates(std::int64_t index) const {
+  const std::int64_t n = size();
+  if (index < 0 || index >= n)
+    throw Error("grid index " + std::to_string(index) + " is outside the grid [0, " + std::to_string(n) + ")",
+                ErrorKind::Usage);
+  std::vector<std::int64_t> c(counts.size());
+  for (std::size_t d = counts.size(); d-- > 0;) {
+    c[d] = index % counts[d];
+    index /= counts[d];
+  }
+  return c;
+}
+
+std::int64_t GridSpec::index(const std::vector<std::int64_t>& c) const {
+  if (c.size() != counts.size()) throw Error("grid coordinates: wrong number of dimensions", ErrorKind::Usage);
+  std::int64_t i = 0;
+  for (std::size_t d = 0; d < counts.size(); ++d) {
+    if (c[d] < 0 || c[d] >= counts[d])
+      throw Error("grid coordinate " + std::to_string(c[d]) + " of dimension " + std::to_string(d) + " is outside [0, " +
+                      std::to_string(counts[d]) + ")",
+                  ErrorKind::Usage);
+    i = i * counts[d] + c[d];
+  }
+  return i;
+}
+
+std::vector<std::int64_t> GridSpec::neighbours(std::int64_t i) const {
+  std::vector<std::int64_t> out;
+  std::vector<std::int64_t> c = coordinates(i);
+  for (std::size_t d = 0; d < c.size(); ++d)
+    for (const std::int64_t step : {-1, 1}) {
+      c[d] += step;
+      if (c[d] >= 0 && c[d] < counts[d]) out.push_back(index(c));
+      c[d] -= step;
+    }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 std::string format_ranges(const std::vector<std::int64_t>& v) {
@@ -123,11 +168,20 @@ std::uint64_t metadata_checksum(const Metadata& m) {
     h.f64(m.grid.upper[d]);
     h.i64(m.grid.counts[d]);
   }
+  h.f64(m.grid.max_key_norm);
   for (const auto& [name, version] : m.dependencies) {
     h.text(name);
     h.text(version);
   }
   return h.value();
+}
+
+// Shortest text that reads back to the same double ("inf" for infinity).
+std::string num17(double v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
 }
 
 std::string hex(std::uint64_t v) {
@@ -169,10 +223,13 @@ void check_identity(Connection& db, bool& fresh) {
     throw Error(path + ": schema version " + std::to_string(version) + " is newer than this build supports (" +
                     std::to_string(kSchemaVersion) + "); use a newer tumblegrasp",
                 ErrorKind::Data);
-  if (version == 1)
-    throw Error(path + ": schema version 1 is older than this build reads (" + std::to_string(kSchemaVersion) +
-                    "): version 2 keeps the wall times apart from the content checksum; re-plan the database "
-                    "with this build",
+  if (version == 1 || version == 2)
+    throw Error(path + ": schema version " + std::to_string(version) + " is older than this build reads (" +
+                    std::to_string(kSchemaVersion) +
+                    (version == 1 ? "): version 2 keeps the wall times apart from the content checksum"
+                                  : "): version 3 adds the winning start's kind, the failure reason and the grid's "
+                                    "tumble-rate limit") +
+                    "; re-plan the database with this build",
                 ErrorKind::Data);
   if (version < 1)
     throw Error(path + ": schema version " + std::to_string(version) + " is not valid (expected " +
@@ -190,6 +247,7 @@ void write_metadata(Connection& db, const Metadata& m) {
         {"code_version", m.code_version},
         {"created_utc", m.created_utc},
         {"global_seed", std::to_string(m.global_seed)},
+        {"grid.max_key_norm", num17(m.grid.max_key_norm)},
         {"checksum", hex(metadata_checksum(m))}};
     for (const auto& [k, v] : rows) {
       s.bind(1, std::string_view(k));
@@ -259,6 +317,13 @@ Metadata read_metadata(Connection& db) {
     m.global_seed = std::strtoull(seed.c_str(), &end, 10);
     if (seed.empty() || errno != 0 || *end != '\0' || seed[0] == '-')
       throw Error(path + ": metadata: global_seed '" + seed + "' is not an unsigned integer", ErrorKind::Data);
+  }
+  {
+    const std::string v = get("grid.max_key_norm");
+    char* end = nullptr;
+    m.grid.max_key_norm = std::strtod(v.c_str(), &end);
+    if (v.empty() || *end != '\0' || std::isnan(m.grid.max_key_norm) || !(m.grid.max_key_norm > 0.0))
+      throw Error(path + ": metadata: grid.max_key_norm '" + v + "' is not a positive number or inf", ErrorKind::Data);
   }
   const std::string stored_checksum = get("checksum");
   {

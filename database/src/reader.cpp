@@ -2,6 +2,7 @@
 #include "sqlite.hpp"
 #include "tumblegrasp/database/database.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <system_error>
 
@@ -14,6 +15,7 @@ namespace detail {
 Progress read_progress(Connection& db, const GridSpec& grid) {
   Progress p;
   p.grid_size = grid.size();
+  auto unplanned = [&](std::int64_t i) { (grid.in_range(i) ? p.missing : p.out_of_range).push_back(i); };
   Transaction tx(db, "reading the progress", Transaction::Kind::Read);
   Statement s(db, "SELECT grid_index, status FROM entry ORDER BY grid_index", "reading the progress");
   std::int64_t next = 0;
@@ -21,16 +23,16 @@ Progress read_progress(Connection& db, const GridSpec& grid) {
     const std::int64_t i = s.column_int(0);
     const auto status = static_cast<sy::EntryStatus>(s.column_int(1));
     if (i < next || i >= p.grid_size) continue;  // outside the grid: validation reports it
-    for (; next < i; ++next) p.missing.push_back(next);
+    for (; next < i; ++next) unplanned(next);
     next = i + 1;
     if (sy::is_usable(status))
       p.done.push_back(i);
     else if (status == sy::EntryStatus::NotSolved)
-      p.missing.push_back(i);
+      unplanned(i);
     else
       p.failed.push_back(i);
   }
-  for (; next < p.grid_size; ++next) p.missing.push_back(next);
+  for (; next < p.grid_size; ++next) unplanned(next);
   tx.commit();
   return p;
 }
@@ -119,10 +121,28 @@ std::optional<sy::Entry> Reader::read_entry(std::int64_t grid_index) const {
 }
 
 sy::Table Reader::load_table(sy::TableOptions options) const {
+  options.max_key_norm = std::min(options.max_key_norm, metadata_.grid.max_key_norm);
   return sy::Table(metadata_.grid.key_spec, read_entries(), std::move(options));
 }
 
 Progress Reader::progress() const { return detail::read_progress(*db_, metadata_.grid); }
+
+std::optional<std::string> Reader::run_state(const std::string& key) const {
+  detail::Statement s(*db_, "SELECT value FROM run_state WHERE key = ?", "reading the run state");
+  s.bind(1, std::string_view(key));
+  if (!s.step()) return std::nullopt;
+  return s.column_text(0);
+}
+
+std::uint64_t Reader::content_fingerprint() const {
+  detail::Hasher h;
+  detail::Statement s(*db_, "SELECT grid_index, checksum FROM entry ORDER BY grid_index", "reading the checksums");
+  while (s.step()) {
+    h.i64(s.column_int(0));
+    h.i64(s.column_int(1));
+  }
+  return h.value();
+}
 
 sy::Table load_table(const std::string& path, const ReadOptions& read_options, sy::TableOptions table_options) {
   return Reader(path, read_options).load_table(std::move(table_options));

@@ -115,4 +115,14 @@ void Writer::write(const sy::Entry& entry) {
 
 Progress Writer::progress() const { return detail::read_progress(*db_, metadata_.grid); }
 
+void Writer::set_run_state(const std::string& key, const std::string& value) {
+  const std::string what = "writing run state '" + key + "'";
+  detail::Transaction tx(*db_, what);
+  detail::Statement s(*db_, "INSERT OR REPLACE INTO run_state (key, value) VALUES (?, ?)", what);
+  s.bind(1, std::string_view(key));
+  s.bind(2, std::string_view(value));
+  s.step();
+  tx.commit();
+}
+
 }  // namespace tumblegrasp::database

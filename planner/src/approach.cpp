@@ -410,6 +410,15 @@ dynamics::SE3 ApproachProblem::pregrasp_pose(double t) const {
 
 namespace {
 
+// Uniform in [0, 1) from a splitmix64 stream: the same sequence on every platform.
+double splitmix_uniform(std::uint64_t& state) {
+  std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+}
+
+
 // Damped least squares on the fixed-base Jacobian towards the pose P, clamped to [lo, hi] after every
 // step; returns the final pose error norm (position m + rotation rad).
 double clamped_ik(const dynamics::Model& model, dynamics::Data& d, const SE3& H_IB, int ee, const SE3& P,
@@ -442,7 +451,7 @@ double clamped_ik(const dynamics::Model& model, dynamics::Data& d, const SE3& H_
 
 Eigen::VectorXd ApproachProblem::initial_guess() const { return initial_guesses(1).front(); }
 
-std::vector<Eigen::VectorXd> ApproachProblem::initial_guesses(int count) const {
+std::vector<Eigen::VectorXd> ApproachProblem::pregrasp_configurations(int count) const {
   const Impl& m = *impl_;
   const dynamics::Model& model = m.models.chaser;
   const SE3 P = pregrasp_pose(m.T);
@@ -454,12 +463,7 @@ std::vector<Eigen::VectorXd> ApproachProblem::initial_guesses(int count) const {
   // when the branch it follows leaves the range. The converged solutions, nearest q_in first, one
   // per configuration (closer than kDistinct rad to an earlier one: the same), are the end points.
   std::uint64_t state = m.scenario.planner.seed;
-  auto uniform = [&state]() {
-    std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
-  };
+  auto uniform = [&state]() { return splitmix_uniform(state); };
   constexpr int kStarts = 24;
   constexpr double kConverged = 1e-8;
   constexpr double kDistinct = 0.1;
@@ -491,18 +495,40 @@ std::vector<Eigen::VectorXd> ApproachProblem::initial_guesses(int count) const {
       continue;
     ends.push_back(c.q);
   }
-  // Smooth blend q_in -> q_f with zero start velocity, sampled at the Greville abscissae.
-  std::vector<Eigen::VectorXd> guesses;
-  for (const Eigen::VectorXd& q : ends) {
-    Eigen::VectorXd x(m.nvar);
-    for (int l = 0; l < m.nb; ++l) {
-      const double u = m.basis.greville_fraction(l + 2);
-      const double s = u * u * (3.0 - 2.0 * u);
-      const Eigen::VectorXd c = m.scenario.q_init + s * (q - m.scenario.q_init);
-      for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = c[j];
-    }
-    guesses.push_back(x);
+  return ends;
+}
+
+Eigen::VectorXd ApproachProblem::blend_to(const Eigen::VectorXd& q_end, const Eigen::VectorXd& bump) const {
+  const Impl& m = *impl_;
+  // Smooth blend q_in -> q_f with zero start velocity, sampled at the Greville abscissae, plus
+  // bump * sin(pi u) (zero at both ends), clamped to the margin-tightened limits.
+  Eigen::VectorXd x(m.nvar);
+  for (int l = 0; l < m.nb; ++l) {
+    const double u = m.basis.greville_fraction(l + 2);
+    const double s = u * u * (3.0 - 2.0 * u);
+    Eigen::VectorXd c = m.scenario.q_init + s * (q_end - m.scenario.q_init);
+    if (bump.size() == m.n) c += std::sin(M_PI * u) * bump;
+    for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = std::clamp(c[j], m.q_lo[j], m.q_hi[j]);
   }
+  return x;
+}
+
+Eigen::VectorXd ApproachProblem::perturbed_guess(const Eigen::VectorXd& q_end, double scale, std::uint64_t& rng) const {
+  const Impl& m = *impl_;
+  // Normal deviates by Box-Muller from the splitmix64 stream.
+  auto normal = [&rng]() {
+    const double u1 = 1.0 - splitmix_uniform(rng), u2 = splitmix_uniform(rng);
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+  };
+  Eigen::VectorXd end = q_end, bump(m.n);
+  for (int j = 0; j < m.n; ++j) end[j] = std::clamp(q_end[j] + 0.5 * scale * normal(), m.q_lo[j], m.q_hi[j]);
+  for (int j = 0; j < m.n; ++j) bump[j] = scale * normal();
+  return blend_to(end, bump);
+}
+
+std::vector<Eigen::VectorXd> ApproachProblem::initial_guesses(int count) const {
+  std::vector<Eigen::VectorXd> guesses;
+  for (const Eigen::VectorXd& q : pregrasp_configurations(count)) guesses.push_back(blend_to(q));
   return guesses;
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <sstream>
 #include <vector>
 
@@ -267,57 +268,173 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
 
 }  // namespace
 
+namespace {
+
+// Usable beats not usable, then the lower cost (the database's merge policy, better_entry).
+bool better(const sy::Entry& a, const sy::Entry& b) {
+  const bool ua = sy::is_usable(a.status), ub = sy::is_usable(b.status);
+  if (ua != ub) return ua;
+  return ua && a.cost < b.cost;
+}
+
+// Clusters of sorted costs: a new minimum starts where a cost exceeds the cluster's first by more
+// than `tol` relative.
+int count_minima(std::vector<double> costs, double tol) {
+  std::sort(costs.begin(), costs.end());
+  int n = 0;
+  double first = 0.0;
+  for (double c : costs)
+    if (n == 0 || c > first + tol * std::max(std::abs(first), 1e-300)) {
+      ++n;
+      first = c;
+    }
+  return n;
+}
+
+// Runs `starts` in order (all of them, or until the first usable one) and keeps the best.
+PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
+                      std::int64_t grid_index, const PlanOptions& opt, ApproachProblem& approach,
+                      const std::vector<SearchStart>& starts, bool first_usable) {
+  const auto t_start = std::chrono::steady_clock::now();
+  auto say = [&](const std::string& line) {
+    if (opt.progress) opt.progress(line);
+  };
+  const int n_starts = static_cast<int>(starts.size());
+  PlanResult res;
+  std::int32_t iterations = 0;
+  std::string failures;
+  int best = -1, ran = 0;
+  std::vector<double> usable_costs;
+  std::vector<StartRecord> records;
+  for (int k = 0; k < n_starts; ++k) {
+    const SearchStart& st = starts[static_cast<size_t>(k)];
+    if (n_starts > 1) say("start " + std::to_string(k + 1) + " of " + std::to_string(n_starts) + " (" + sy::to_string(st.kind) + ")");
+    const std::string prefix =
+        opt.log_prefix.empty() || k == 0 ? opt.log_prefix : opt.log_prefix + "start" + std::to_string(k + 1) + ".";
+    const bool warm = st.warm.approach_x.size() == approach.num_variables();
+    const Eigen::VectorXd x0 = warm ? st.warm.approach_x : approach.initial_guess();
+    const auto t_k = std::chrono::steady_clock::now();
+    PlanResult r = plan_from(sc, models, omega_T0, grid_index, opt, approach, x0, prefix, &st.warm);
+    const double wall_k = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_k).count();
+    ++ran;
+    iterations += r.entry.solver_iterations;
+    const bool usable = sy::is_usable(r.entry.status);
+    records.push_back({st.kind, st.source, r.entry.status, r.entry.cost, r.entry.solver_iterations, wall_k,
+                       r.failure});
+    if (usable) {
+      usable_costs.push_back(r.entry.cost);
+    } else {
+      const std::string why = n_starts > 1 ? "start " + std::to_string(k + 1) + ": " + r.failure : r.failure;
+      failures += (failures.empty() ? "" : "; ") + why;
+      if (n_starts > 1) say(why);
+    }
+    if (k == 0 || better(r.entry, res.entry)) {
+      res = std::move(r);
+      if (usable) best = k;
+    }
+    if (usable && first_usable) break;
+  }
+  res.starts = std::move(records);
+  sy::Entry& e = res.entry;
+  e.solver_iterations = iterations;
+  e.multistart.starts = ran;
+  e.multistart.feasible_starts = static_cast<std::int32_t>(usable_costs.size());
+  e.multistart.best_start = best;
+  e.multistart.best_kind = best >= 0 ? starts[static_cast<size_t>(best)].kind : sy::StartKind::None;
+  e.multistart.distinct_minima = count_minima(usable_costs, sc.planner.global_search.minima_tolerance);
+  if (best < 0) res.failure = failures;
+  e.failure = res.failure;
+  e.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  say(best >= 0 ? std::string("entry: ") + sy::to_string(e.status) +
+                      (n_starts > 1 ? " (start " + std::to_string(best + 1) + " of " + std::to_string(ran) + ", " +
+                                          sy::to_string(e.multistart.best_kind) + ", " +
+                                          std::to_string(e.multistart.feasible_starts) + " usable, " +
+                                          std::to_string(e.multistart.distinct_minima) + " distinct minima)"
+                                    : "")
+                : std::string("entry: ") + sy::to_string(e.status) + ": " + res.failure);
+  return res;
+}
+
+}  // namespace
+
 PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
                       std::int64_t grid_index, const PlanOptions& opt) {
   if (!omega_T0.allFinite()) throw Error("plan: tumble key must be finite", ErrorKind::Usage);
   if (sc.planner.starts < 1)
     throw Error("plan: planner.starts = " + std::to_string(sc.planner.starts) + ", expected >= 1", ErrorKind::Usage);
-  const auto t_start = std::chrono::steady_clock::now();
-  auto say = [&](const std::string& line) {
-    if (opt.progress) opt.progress(line);
-  };
   ApproachProblem approach(sc, models, omega_T0);
-  std::vector<Eigen::VectorXd> guesses = approach.initial_guesses(sc.planner.starts);
+  std::vector<SearchStart> starts;
   // A warm start goes first; the deterministic starts remain as fallbacks.
-  const bool warm = opt.warm_start && opt.warm_start->approach_x.size() == approach.num_variables();
-  if (warm) guesses.insert(guesses.begin(), opt.warm_start->approach_x);
-  const int n_starts = static_cast<int>(guesses.size());
+  if (opt.warm_start && opt.warm_start->approach_x.size() == approach.num_variables())
+    starts.push_back({sy::StartKind::WarmStart, *opt.warm_start, -1});
+  std::int64_t branch = 0;
+  for (Eigen::VectorXd& x : approach.initial_guesses(sc.planner.starts)) {
+    SearchStart st{sy::StartKind::IkBranch, {}, branch++};
+    st.warm.approach_x = std::move(x);
+    starts.push_back(std::move(st));
+  }
   // Starts in order until one gives a usable entry; without one, the first start's record stands,
   // its failure extended by the others'.
-  PlanResult res;
-  std::int32_t iterations = 0;
-  std::string failures;
-  int used = -1;
-  for (int k = 0; k < n_starts; ++k) {
-    if (n_starts > 1) say("start " + std::to_string(k + 1) + " of " + std::to_string(n_starts));
-    const std::string prefix =
-        opt.log_prefix.empty() || k == 0 ? opt.log_prefix : opt.log_prefix + "start" + std::to_string(k + 1) + ".";
-    PlanResult r = plan_from(sc, models, omega_T0, grid_index, opt, approach, guesses[static_cast<size_t>(k)], prefix,
-                             warm && k == 0 ? opt.warm_start : nullptr);
-    iterations += r.entry.solver_iterations;
-    const bool usable = sy::is_usable(r.entry.status);
-    if (!usable) {
-      const std::string why = n_starts > 1 ? "start " + std::to_string(k + 1) + ": " + r.failure : r.failure;
-      failures += (failures.empty() ? "" : "; ") + why;
-      if (n_starts > 1) say(why);
-    }
-    if (k == 0 || usable) res = std::move(r);
-    if (usable) {
-      used = k;
-      break;
-    }
+  return run_starts(sc, models, omega_T0, grid_index, opt, approach, starts, true);
+}
+
+std::uint64_t node_seed(std::uint64_t global_seed, std::int64_t grid_index) {
+  // splitmix64 of the global seed advanced by (index + 1) golden-ratio steps: distinct, well-mixed
+  // seeds for neighbouring indices.
+  std::uint64_t z = global_seed + 0x9E3779B97F4A7C15ULL * (static_cast<std::uint64_t>(grid_index) + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+std::vector<SearchStart> search_starts(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0) {
+  const GlobalSearchSettings& g = sc.planner.global_search;
+  if (g.starts < 1)
+    throw Error("plan: planner.global_search.starts = " + std::to_string(g.starts) + ", expected >= 1", ErrorKind::Usage);
+  const ApproachProblem approach(sc, models, omega_T0);
+  const std::vector<Eigen::VectorXd> ends = approach.pregrasp_configurations(g.starts);
+  std::vector<SearchStart> out;
+  for (std::size_t b = 0; b < ends.size(); ++b) {
+    SearchStart st{sy::StartKind::IkBranch, {}, static_cast<std::int64_t>(b)};
+    st.warm.approach_x = approach.blend_to(ends[b]);
+    out.push_back(std::move(st));
   }
-  sy::Entry& e = res.entry;
-  e.solver_iterations = iterations;
-  e.multistart.starts = used >= 0 ? used + 1 : n_starts;
-  e.multistart.feasible_starts = used >= 0 ? 1 : 0;
-  e.multistart.best_start = used;
-  e.multistart.distinct_minima = used >= 0 ? 1 : 0;
-  if (used < 0) res.failure = failures;
-  e.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  say(used >= 0 ? std::string("entry: ") + sy::to_string(e.status) + (n_starts > 1 ? " (start " + std::to_string(used + 1) + " of " + std::to_string(n_starts) + ")" : "")
-                : std::string("entry: ") + sy::to_string(e.status) + ": " + res.failure);
-  return res;
+  // Perturbations of the branches in turn, from the node's seed (a stream apart from the IK's).
+  std::uint64_t rng = sc.planner.seed ^ 0xD1B54A32D192ED03ULL;
+  for (std::size_t k = 0; static_cast<int>(out.size()) < g.starts; ++k) {
+    const std::size_t b = k % ends.size();
+    SearchStart st{sy::StartKind::Perturbation, {}, static_cast<std::int64_t>(b)};
+    st.warm.approach_x = approach.perturbed_guess(ends[b], g.perturbation, rng);
+    out.push_back(std::move(st));
+  }
+  return out;
+}
+
+PlanResult plan_global(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
+                       std::int64_t grid_index, const std::vector<SearchStart>& starts, const PlanOptions& opt) {
+  if (!omega_T0.allFinite()) throw Error("plan: tumble key must be finite", ErrorKind::Usage);
+  if (starts.empty()) throw Error("plan: the global search needs at least one start", ErrorKind::Usage);
+  ApproachProblem approach(sc, models, omega_T0);
+  return run_starts(sc, models, omega_T0, grid_index, opt, approach, starts, false);
+}
+
+std::optional<synthesizer::Entry> improved_entry(const synthesizer::Entry& stored, const synthesizer::Entry& candidate,
+                                                 double minima_tolerance) {
+  if (!better(candidate, stored)) return std::nullopt;
+  sy::Entry e = candidate;
+  const auto& s = stored.multistart;
+  const auto& c = candidate.multistart;
+  e.multistart.starts = s.starts + c.starts;
+  e.multistart.feasible_starts = s.feasible_starts + c.feasible_starts;
+  e.multistart.best_start = s.starts + c.best_start;
+  // The candidate's minima that are not the stored one's (the stored search's other minima are
+  // not known any more: they are counted as they were).
+  int extra = c.distinct_minima;
+  if (sy::is_usable(stored.status) && count_minima({stored.cost, candidate.cost}, minima_tolerance) == 1) --extra;
+  e.multistart.distinct_minima = s.distinct_minima + std::max(0, extra);
+  e.solver_iterations = stored.solver_iterations + candidate.solver_iterations;
+  e.wall_time_s = stored.wall_time_s + candidate.wall_time_s;
+  return e;
 }
 
 }  // namespace tumblegrasp::planner

@@ -164,12 +164,38 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
   s.t_tracking = root["phases"]["tracking_s"].as<double>();
   s.t_rigidization = root["phases"]["rigidization_s"].as<double>();
   s.max_tumble_rate = root["tumble"]["max_rate_deg_s"].as<double>() * (M_PI / 180.0);
+  if (const YAML::Node g = root["grid"]) {
+    for (const char* axis : {"omega_x_deg_s", "omega_y_deg_s", "omega_z_deg_s"}) {
+      const YAML::Node a = g[axis];
+      GridAxis ax{a["lower"].as<double>() * (M_PI / 180.0), a["upper"].as<double>() * (M_PI / 180.0),
+                  a["count"].as<std::int64_t>()};
+      const std::string field = std::string("grid.") + axis;
+      if (!(ax.lower <= ax.upper))
+        throw Error(source + ": field '" + field + "': lower " + a["lower"].as<std::string>() + " > upper " +
+                    a["upper"].as<std::string>() + ", expected lower <= upper");
+      if (ax.count == 1 && ax.lower != ax.upper)
+        throw Error(source + ": field '" + field + ".count': 1 node needs lower = upper (got " +
+                    a["lower"].as<std::string>() + " and " + a["upper"].as<std::string>() + ")");
+      if (ax.count > 1 && ax.lower == ax.upper)
+        throw Error(source + ": field '" + field + ".count': " + std::to_string(ax.count) +
+                    " nodes need lower < upper (both are " + a["lower"].as<std::string>() + ")");
+      s.grid.push_back(ax);
+    }
+  }
   {
     const YAML::Node pl = root["planner"];
     PlannerSettings& ps = s.planner;
     constexpr double deg = M_PI / 180.0;
     ps.seed = pl["seed"].as<std::uint64_t>();
     if (pl["starts"]) ps.starts = pl["starts"].as<int>();
+    if (const YAML::Node gs = pl["global_search"]) {
+      GlobalSearchSettings& g = ps.global_search;
+      if (gs["starts"]) g.starts = gs["starts"].as<int>();
+      if (gs["perturbation_deg"]) g.perturbation = gs["perturbation_deg"].as<double>() * deg;
+      if (gs["minima_tolerance"]) g.minima_tolerance = gs["minima_tolerance"].as<double>();
+      if (gs["max_sweeps"]) g.max_sweeps = gs["max_sweeps"].as<int>();
+      if (gs["sweep_tolerance"]) g.sweep_tolerance = gs["sweep_tolerance"].as<double>();
+    }
     auto phase = [](const YAML::Node& n) {
       PhaseSettings p{n["free_parameters"].as<int>(), n["via_points"].as<int>(), n["integration_steps"].as<int>()};
       if (n["acceleration_weight"]) p.acceleration_weight = n["acceleration_weight"].as<double>();

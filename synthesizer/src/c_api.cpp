@@ -74,6 +74,7 @@ void tg_table_options_default(tg_table_options* o) {
   o->blend_max_parameter_difference = d.blend_max_parameter_difference;
   o->coverage_radius = d.coverage_radius;
   o->max_distance = d.max_distance;
+  o->max_key_norm = d.max_key_norm;
 }
 
 int tg_table_create(size_t key_dim, size_t num_joints, const tg_entry_desc* entries, size_t num_entries,
@@ -130,6 +131,7 @@ int tg_table_create(size_t key_dim, size_t num_joints, const tg_entry_desc* entr
       opts.blend_max_parameter_difference = options->blend_max_parameter_difference;
       opts.coverage_radius = options->coverage_radius;
       opts.max_distance = options->max_distance;
+      opts.max_key_norm = options->max_key_norm;
     }
     Table table(std::move(spec), std::move(v), std::move(opts));
     if (table.num_usable() > 0 && table.num_joints() != static_cast<int>(num_joints))

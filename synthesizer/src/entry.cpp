@@ -17,6 +17,17 @@ const char* to_string(EntryStatus s) noexcept {
   return "Unknown";
 }
 
+const char* to_string(StartKind k) noexcept {
+  switch (k) {
+    case StartKind::None: return "none";
+    case StartKind::IkBranch: return "ik_branch";
+    case StartKind::Perturbation: return "perturbation";
+    case StartKind::Neighbour: return "neighbour";
+    case StartKind::WarmStart: return "warm_start";
+  }
+  return "unknown";
+}
+
 Result Entry::reference(double t, ReferenceSample& out) const noexcept {
   if (!std::isfinite(t)) return Result::ErrorInvalidInput;
   return (t < phases.t_f1) ? approach.evaluate(t, out) : tracking.evaluate(t, out);

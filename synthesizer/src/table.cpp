@@ -51,6 +51,8 @@ Table::Table(KeySpec key_spec, std::vector<Entry> entries, TableOptions options)
                 std::to_string(options_.blend_max_parameter_difference));
   if (!(options_.max_distance > 0.0))
     throw Error("Table: options.max_distance must be > 0, got " + std::to_string(options_.max_distance));
+  if (!(options_.max_key_norm > 0.0))
+    throw Error("Table: options.max_key_norm must be > 0, got " + std::to_string(options_.max_key_norm));
 
   const std::size_t n = entries_.size();
   scaled_keys_.resize(n * dim_);
@@ -286,10 +288,13 @@ Result Table::select(const double* key, Selection& out) const noexcept {
   out.blend_sources = 0;
   if (key == nullptr) return Result::ErrorInvalidInput;
   double sq[max_key_dim];
+  double norm2 = 0.0;
   for (std::size_t d = 0; d < dim_; ++d) {
     if (!std::isfinite(key[d])) return Result::ErrorInvalidInput;
     sq[d] = key[d] * inv_scale_[d];
+    norm2 += key[d] * key[d];
   }
+  if (std::sqrt(norm2) > options_.max_key_norm * (1.0 + 1e-9)) return Result::ErrorBeyondTumbleLimit;
   if (usable_.empty()) return Result::ErrorNoUsableEntry;
 
   std::size_t e = Selection::npos;

@@ -24,3 +24,16 @@ tumblegrasp_add_test(cli_plot_test SOURCES test_cli_plot.cpp
   LIBS tumblegrasp::database tumblegrasp::planner LABELS cli)
 target_compile_definitions(cli_plot_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_plot_test tumblegrasp)
+
+# tumblegrasp generate through the binary on the tiny test grid (tests/cli/data/tiny_grid.yaml):
+# fill, resume, determinism across job counts and shards, SIGKILL/SIGTERM, worker crashes, time
+# limits, the neighbour sweep, bad input (slow: each case plans the grid at least once).
+tumblegrasp_add_test(cli_generate_test SOURCES test_cli_generate.cpp
+  LIBS tumblegrasp::database nlohmann_json::nlohmann_json LABELS "cli;slow" TIMEOUT 1200)
+target_compile_definitions(cli_generate_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
+add_dependencies(cli_generate_test tumblegrasp)
+
+# scripts/plot_grid.py on synthetic grid databases (statuses, kinds, out-of-range nodes, errors).
+add_test(NAME plot_grid_script COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/../scripts/plot_grid_test.sh
+                                        ${PROJECT_SOURCE_DIR}/scripts/plot_grid.py)
+set_tests_properties(plot_grid_script PROPERTIES LABELS "cli;scripts" TIMEOUT 120)

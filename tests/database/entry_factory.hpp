@@ -146,7 +146,8 @@ inline sy::Entry make_entry(const GridSpec& grid, std::int64_t index, std::mt199
   e.solver_iterations = e.approach_stats.iterations + e.tracking_stats.iterations + e.rigidization_stats.iterations;
   e.wall_time_s = 3.0 + u(rng);
   e.host = "node" + std::to_string(index % 3);
-  e.multistart = {8, 5, static_cast<std::int32_t>(rng() % 5), 2};
+  e.multistart = {8, 5, static_cast<std::int32_t>(rng() % 5), 2,
+                  rng() % 2 ? sy::StartKind::Perturbation : sy::StartKind::IkBranch};
   e.target = {150.0, Eigen::Vector3d(20.0, 25.0, 30.0)};
   return e;
 }
@@ -163,7 +164,8 @@ inline sy::Entry make_failed_entry(const GridSpec& grid, std::int64_t index, sy:
   e.solver_iterations = 3000;
   e.approach_stats = {2, 3000, 12.5, 0.25, 40.0};
   e.wall_time_s = 41.0;
-  e.multistart = {4, 0, -1, 0};
+  e.multistart = {4, 0, -1, 0, sy::StartKind::None};
+  e.failure = std::string("approach: ") + sy::to_string(status) + " (made by the test factory)";
   e.target = {150.0, Eigen::Vector3d(20.0, 25.0, 30.0)};
   return e;
 }

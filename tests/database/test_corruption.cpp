@@ -92,18 +92,22 @@ TEST_F(Corruption, WrongApplicationIsBadData) {
 
 TEST_F(Corruption, FutureVersionIsBadData) {
   const std::string p = copy("future.tgdb");
-  sql(p, "PRAGMA user_version = 3");
-  expect_error([&] { load_all(p); }, ErrorKind::Data, "schema version 3 is newer than this build supports (2)");
-  expect_error([&] { validate(p); }, ErrorKind::Data, "schema version 3");
+  sql(p, "PRAGMA user_version = 4");
+  expect_error([&] { load_all(p); }, ErrorKind::Data, "schema version 4 is newer than this build supports (3)");
+  expect_error([&] { validate(p); }, ErrorKind::Data, "schema version 4");
 }
 
-TEST_F(Corruption, VersionOneFileIsRefusedWithAMessage) {
-  // Version 1 kept the wall times inside the content checksum; this build reads version 2 only.
-  const std::string p = copy("v1.tgdb");
-  sql(p, "PRAGMA user_version = 1");
-  expect_error([&] { load_all(p); }, ErrorKind::Data, "schema version 1 is older than this build reads (2)");
-  expect_error([&] { validate(p); }, ErrorKind::Data, "re-plan the database");
-  expect_error([&] { Writer w(p, test_metadata()); }, ErrorKind::Data, "schema version 1 is older");
+TEST_F(Corruption, OlderVersionFilesAreRefusedWithAMessage) {
+  // Version 1 kept the wall times inside the content checksum, version 2 had no start kinds,
+  // failure reasons or tumble limit; this build reads version 3 only.
+  for (const int v : {1, 2}) {
+    const std::string p = copy("v" + std::to_string(v) + ".tgdb");
+    sql(p, "PRAGMA user_version = " + std::to_string(v));
+    const std::string older = "schema version " + std::to_string(v) + " is older";
+    expect_error([&] { load_all(p); }, ErrorKind::Data, older + " than this build reads (3)");
+    expect_error([&] { validate(p); }, ErrorKind::Data, "re-plan the database");
+    expect_error([&] { Writer w(p, test_metadata()); }, ErrorKind::Data, older);
+  }
 }
 
 TEST_F(Corruption, OtherScenarioIsBadData) {

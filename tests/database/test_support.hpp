@@ -56,6 +56,7 @@ inline ::testing::AssertionResult bit_identical(const sy::Entry& a, const sy::En
         !same_double(sa[p]->wall_time_s, sb[p]->wall_time_s))
       return AssertionFailure() << "solve stats of phase " << p;
   if (std::memcmp(&a.multistart, &b.multistart, sizeof a.multistart) != 0) return AssertionFailure() << "multistart";
+  if (a.failure != b.failure) return AssertionFailure() << "failure: '" << a.failure << "' vs '" << b.failure << "'";
   for (auto r : {same_bits(a.key, b.key, "key"),
                  same_bits(a.target.principal_inertia, b.target.principal_inertia, "inertia"),
                  same_bits(a.approach.t, b.approach.t, "approach.t"),

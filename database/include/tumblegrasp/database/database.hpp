@@ -58,6 +58,9 @@ class Writer {
   /// Done, failed and missing grid indices (a consistent snapshot).
   Progress progress() const;
 
+  /// Stores `value` under `key` in the run_state table (the generator's memory between runs).
+  void set_run_state(const std::string& key, const std::string& value);
+
   const Metadata& metadata() const noexcept { return metadata_; }
   const std::string& path() const noexcept { return path_; }
 
@@ -98,6 +101,11 @@ class Reader {
   /// read_entries() into a Table with the grid's KeySpec.
   synthesizer::Table load_table(synthesizer::TableOptions options = {}) const;
   Progress progress() const;
+  /// The run_state value under `key`, or nullopt.
+  std::optional<std::string> run_state(const std::string& key) const;
+  /// FNV-1a 64 of every (grid_index, content checksum) pair in index order: equal exactly when
+  /// the stored solutions are (up to checksum collisions); run statistics do not enter.
+  std::uint64_t content_fingerprint() const;
 
  private:
   std::string path_;

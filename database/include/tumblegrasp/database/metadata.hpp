@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -18,9 +19,10 @@ namespace tumblegrasp::database {
 
 /// PRAGMA application_id of every tumblegrasp database: 'TGDB' as a big-endian 32-bit integer.
 inline constexpr std::int32_t kApplicationId = 0x54474442;
-/// PRAGMA user_version this build writes and the only one it reads: version 1 (wall times inside the
-/// content checksum) is refused with a message naming both versions; re-plan such a file.
-inline constexpr int kSchemaVersion = 2;
+/// PRAGMA user_version this build writes and the only one it reads: versions 1 (wall times inside the
+/// content checksum) and 2 (no start kinds, failure reasons or tumble limit) are refused with a
+/// message naming both versions; re-plan such a file.
+inline constexpr int kSchemaVersion = 3;
 
 /// The schema DDL (schemas/database.sql), compiled into the library.
 const std::string& schema_sql();
@@ -33,12 +35,23 @@ struct GridSpec {
   std::vector<double> lower;          ///< first node per dimension (key units)
   std::vector<double> upper;          ///< last node per dimension (key units), >= lower
   std::vector<std::int64_t> counts;   ///< nodes per dimension, >= 1
+  /// Nodes whose key norm exceeds this (relative tolerance 1e-9) are out of range: not planned,
+  /// reported as such by progress() and refused by the Table's lookup (the tumble-rate limit,
+  /// rad/s). Infinity: no limit.
+  double max_key_norm = std::numeric_limits<double>::infinity();
 
   std::size_t dimensions() const noexcept { return counts.size(); }
   /// Number of grid nodes (product of counts).
   std::int64_t size() const noexcept;
   /// Key of grid node `index` (0 <= index < size()). Throws Error(Usage) otherwise.
   Eigen::VectorXd key(std::int64_t index) const;
+  /// True if node `index` lies within max_key_norm.
+  bool in_range(std::int64_t index) const;
+  /// Per-dimension node indices of grid index `index` (row-major) and back.
+  std::vector<std::int64_t> coordinates(std::int64_t index) const;
+  std::int64_t index(const std::vector<std::int64_t>& coordinates) const;
+  /// Grid indices one node away along one dimension, ascending.
+  std::vector<std::int64_t> neighbours(std::int64_t index) const;
   /// Problems (sizes, non-finite values, upper < lower, counts < 1, a single-node dimension with
   /// upper != lower, more than 2^62 nodes), each naming the field; empty when valid.
   std::vector<std::string> problems() const;
@@ -75,7 +88,8 @@ struct Progress {
   std::int64_t grid_size = 0;
   std::vector<std::int64_t> done;     ///< grid indices with a usable entry (Optimal, Acceptable)
   std::vector<std::int64_t> failed;   ///< entries that were planned but are not usable (Infeasible, SolverFailed)
-  std::vector<std::int64_t> missing;  ///< grid indices without an entry, or with status NotSolved
+  std::vector<std::int64_t> missing;  ///< in-range grid indices without an entry, or with status NotSolved
+  std::vector<std::int64_t> out_of_range;  ///< nodes beyond GridSpec::max_key_norm without an entry
 };
 
 /// "0-3,7,9-10": ascending indices as compact ranges (e.g. for `sbatch --array`).

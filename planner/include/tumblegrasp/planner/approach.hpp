@@ -30,6 +30,7 @@
 ///             from binding at t_f1 and the joint rates continuous there.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -94,6 +95,17 @@ class ApproachProblem {
   /// distinct converged IK solution (more than 0.1 rad apart), nearest q_in first. Fewer when the
   /// IK finds fewer.
   std::vector<Eigen::VectorXd> initial_guesses(int count) const;
+  /// The end points of initial_guesses(count): up to `count` distinct IK solutions of the pre-grasp
+  /// pose at t_f1 (the IK branches), nearest q_in first.
+  std::vector<Eigen::VectorXd> pregrasp_configurations(int count) const;
+  /// Parameters of the smooth zero-start-velocity blend from q_in to `q_end` (at the control
+  /// points' Greville abscissae u), plus bump * sin(pi u) if `bump` has one value per joint,
+  /// clamped to the margin-tightened joint limits.
+  Eigen::VectorXd blend_to(const Eigen::VectorXd& q_end, const Eigen::VectorXd& bump = {}) const;
+  /// A seeded random perturbation of the blend towards `q_end`: the end moved by N(0, (scale/2)^2)
+  /// and a mid-course bump of N(0, scale^2) per joint (rad), drawn from the splitmix64 stream
+  /// `rng` (advanced).
+  Eigen::VectorXd perturbed_guess(const Eigen::VectorXd& q_end, double scale, std::uint64_t& rng) const;
 
   /// The parameters x whose joint trajectory best fits samples q (n x K) at times t (K, in
   /// [0, t_f1]), in least squares; exact for samples of this problem's own spline.

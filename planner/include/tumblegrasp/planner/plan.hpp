@@ -13,8 +13,8 @@
 /// Later phases are not run after a failed one; an unusable entry carries no trajectory.
 ///
 /// Starts: with planner.starts = N > 1 the three phases run from ApproachProblem::initial_guesses(N)
-/// in order until one start gives a usable entry (a fallback, not a global search: the first usable
-/// start wins, not the cheapest). The entry's multistart record says how many were tried and which
+/// in order until one start gives a usable entry (a fallback for one key, plan-one: the first usable
+/// start wins, not the cheapest; plan_global below is the grid generator's global search). The entry's multistart record says how many were tried and which
 /// one was stored; its solver_iterations and wall time cover all of them. Without a usable start the
 /// first start's record is kept and `failure` lists every start's reason.
 ///
@@ -28,7 +28,9 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "tumblegrasp/planner/rigidization.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
@@ -52,6 +54,14 @@ struct WarmStart {
   Eigen::VectorXd rigidization_x, rigidization_lambda;
 };
 
+/// One start of a search: where it came from and its point (approach parameters at least; a
+/// neighbour's or a warm start's multipliers and rigidization parameters when it has them).
+struct SearchStart {
+  synthesizer::StartKind kind = synthesizer::StartKind::IkBranch;
+  WarmStart warm;
+  std::int64_t source = -1;  ///< IK branch index (branches, perturbations) or neighbour grid index
+};
+
 struct PlanOptions {
   /// Receives one line per step ("approach: Solve_Succeeded, 35 iterations, ..."); may be empty.
   std::function<void(const std::string&)> progress;
@@ -71,8 +81,20 @@ struct Recheck {
   std::string worst;           ///< e.g. "approach t=7.35 s: qd[3]" (empty if none)
 };
 
+/// What one start of a search ended with.
+struct StartRecord {
+  synthesizer::StartKind kind = synthesizer::StartKind::IkBranch;
+  std::int64_t source = -1;
+  synthesizer::EntryStatus status = synthesizer::EntryStatus::NotSolved;
+  double cost = 0.0;  ///< approach + rigidization (NaN if a phase did not run)
+  std::int32_t iterations = 0;
+  double wall_time_s = 0.0;
+  std::string failure;
+};
+
 struct PlanResult {
   synthesizer::Entry entry;
+  std::vector<StartRecord> starts;  ///< every start run, in order
   SolveResult approach, rigidization;  ///< full solver records (x empty if the phase was not run)
   TrackingResult tracking;
   Recheck approach_recheck, rigidization_recheck;
@@ -85,6 +107,36 @@ struct PlanResult {
 /// solver outcome is recorded in the entry instead.
 PlanResult plan_entry(const Scenario& scenario, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
                       std::int64_t grid_index, const PlanOptions& options = {});
+
+/// The seed of grid node `grid_index` under global seed `global_seed` (splitmix64 of
+/// global_seed + (grid_index + 1) * 0x9E3779B97F4A7C15): the planner.seed a node is planned with,
+/// so each node's IK restarts and perturbations are its own and do not depend on the order or the
+/// process that plans it. Stored as Entry::seed.
+std::uint64_t node_seed(std::uint64_t global_seed, std::int64_t grid_index);
+
+/// The global search's starts for one key (planner.global_search.starts = S of them): the distinct
+/// IK branches of the pre-grasp pose (ApproachProblem::pregrasp_configurations, nearest q_in
+/// first), then seeded perturbations of them in turn (perturbed_guess with
+/// global_search.perturbation, from a stream seeded by planner.seed). Deterministic.
+std::vector<SearchStart> search_starts(const Scenario& scenario, const ScenarioModels& models,
+                                       const Eigen::Vector3d& omega_T0);
+
+/// The global search: every start runs (approach, tracking, rigidization and the re-checks) and the
+/// cheapest usable entry is kept (ties: the earlier start). Its multi-start record counts the
+/// starts, the usable ones, the winner and its kind, and the distinct local minima (usable costs
+/// clustered: a cost more than planner.global_search.minima_tolerance relative above a cluster's
+/// lowest starts a new one). Without a usable start the first start's record is kept with every
+/// start's reason in `failure`. Throws Error(Usage) for an empty start list or a non-finite key.
+PlanResult plan_global(const Scenario& scenario, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
+                       std::int64_t grid_index, const std::vector<SearchStart>& starts, const PlanOptions& options = {});
+
+/// The entry to store when a further search (e.g. from the neighbours' solutions) produced
+/// `candidate` for a node that holds `stored`: nullopt unless the candidate is better (usable beats
+/// unusable, then the lower cost); otherwise the candidate with the two searches' records combined
+/// (starts, usable starts and iterations added, the winner numbered after the stored search's
+/// starts, the candidate's minima that differ from the stored cost added).
+std::optional<synthesizer::Entry> improved_entry(const synthesizer::Entry& stored, const synthesizer::Entry& candidate,
+                                                 double minima_tolerance);
 
 /// The warm start a stored entry gives (for any tumble key of the same scenario): the approach
 /// parameters fitted (least squares, exact for an entry of the same settings) to its stored joint

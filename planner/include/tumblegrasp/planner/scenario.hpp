@@ -42,6 +42,15 @@ enum class HessianMode {
   GaussNewton,
 };
 
+/// The global search per grid node (schema section `planner.global_search`; see global_search.hpp).
+struct GlobalSearchSettings {
+  int starts = 16;                ///< S: IK branches first, then perturbations of them
+  double perturbation = 0.15;     ///< rad, scale of the perturbations (ApproachProblem::perturbed_guess)
+  double minima_tolerance = 1e-4; ///< relative: usable costs closer than this are one local minimum
+  int max_sweeps = 3;             ///< neighbour-consistency sweeps after the pass
+  double sweep_tolerance = 1e-3;  ///< relative: a sweep converges when no node improves by more
+};
+
 /// Everything the planner needs beyond the models (schema section `planner`).
 struct PlannerSettings {
   std::uint64_t seed = 1;
@@ -73,6 +82,13 @@ struct PlannerSettings {
   double max_wall_time = 120.0;      ///< s, enforced through Ipopt's intermediate callback
   int print_level = 0;
   HessianMode hessian = HessianMode::Difference;
+  GlobalSearchSettings global_search;
+};
+
+/// One key dimension of the planning grid (schema section `grid`), in rad/s.
+struct GridAxis {
+  double lower = 0.0, upper = 0.0;
+  std::int64_t count = 1;
 };
 
 struct Scenario {
@@ -99,6 +115,9 @@ struct Scenario {
   double t_tracking = 0.0;      ///< t_f2 - t_f1 (s)
   double t_rigidization = 0.0;  ///< t_f3 (s)
   double max_tumble_rate = 0.0; ///< rad/s
+  /// The planning grid of the Target's body rate at t = 0 (omega_x, omega_y, omega_z in T); empty
+  /// if the scenario has no `grid` section (plan-one needs none, generate does).
+  std::vector<GridAxis> grid;
 
   PlannerSettings planner;
 };

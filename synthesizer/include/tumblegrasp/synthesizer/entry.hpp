@@ -60,12 +60,25 @@ struct SolveStats {
   double wall_time_s = std::numeric_limits<double>::quiet_NaN();
 };
 
+/// Where a start of the global search came from. The numeric values are stored in databases: never
+/// renumber.
+enum class StartKind : std::int32_t {
+  None = -1,         ///< no start produced a usable solution
+  IkBranch = 0,      ///< the blend towards one distinct IK solution of the pre-grasp pose
+  Perturbation = 1,  ///< a seeded random perturbation of an IK branch's blend
+  Neighbour = 2,     ///< the solution of a neighbouring grid node (continuation)
+  WarmStart = 3,     ///< a solution the caller supplied (plan-one --warm-start)
+};
+const char* to_string(StartKind k) noexcept;
+
 /// Global (multi-start) search record for the entry.
 struct MultiStartStats {
   std::int32_t starts = 0;           ///< starts attempted
   std::int32_t feasible_starts = 0;  ///< starts that ended usable
   std::int32_t best_start = -1;      ///< index of the start that produced the stored solution
-  std::int32_t distinct_minima = 0;  ///< usable starts whose costs differ by more than the solver tolerance
+  /// Clusters of the usable starts' costs (planner.global_search.minima_tolerance, relative).
+  std::int32_t distinct_minima = 0;
+  StartKind best_kind = StartKind::None;  ///< kind of start `best_start`
 };
 
 /// Inertial model of the Target the entry was planned for (mass kg, principal inertia kg m^2 about
@@ -104,6 +117,9 @@ struct Entry {
   // identical content (`db diff` says unchanged; `db diff --timings` lists these).
   double wall_time_s = std::numeric_limits<double>::quiet_NaN();  ///< whole entry, all starts (s)
   std::string host;  ///< machine that planned the entry (empty if not recorded)
+  /// Why the entry is not usable, e.g. "approach: Maximum_Iterations_Exceeded ..." or "worker killed
+  /// by signal 6 (Aborted)"; empty for usable entries. Solution content (inside the checksum).
+  std::string failure;
 
   SolveStats approach_stats, tracking_stats, rigidization_stats;
   MultiStartStats multistart;

@@ -26,6 +26,9 @@ enum class Result : int {
   /// joint and time. The outputs are still filled (for diagnosis or a deliberate decision by the
   /// caller) and every evaluate() repeats the code, so the violation cannot go unnoticed.
   ErrorLimitViolation = -6,
+  /// select(): the key's norm exceeds the tumble-rate limit the database was planned for
+  /// (TableOptions::max_key_norm): no entry covers it, nearest or not.
+  ErrorBeyondTumbleLimit = -7,
 };
 
 /// Short English name of a status code, e.g. "ErrorLimitViolation". Never null.
@@ -40,6 +43,7 @@ constexpr const char* to_string(Result r) noexcept {
     case Result::ErrorOutOfRange: return "ErrorOutOfRange";
     case Result::ErrorNoUsableEntry: return "ErrorNoUsableEntry";
     case Result::ErrorLimitViolation: return "ErrorLimitViolation";
+    case Result::ErrorBeyondTumbleLimit: return "ErrorBeyondTumbleLimit";
   }
   return "Unknown";
 }

@@ -28,6 +28,7 @@ enum tg_status {
   TG_ERROR_OUT_OF_RANGE = -4,
   TG_ERROR_NO_USABLE_ENTRY = -5,
   TG_ERROR_LIMIT_VIOLATION = -6, /* trajectory built and evaluable, but leaves the joint limits */
+  TG_ERROR_BEYOND_TUMBLE_LIMIT = -7, /* select: key norm above the database's tumble-rate limit */
   TG_ERROR_OUT_OF_MEMORY = -100
 };
 
@@ -71,6 +72,7 @@ typedef struct tg_table_options {
   double blend_max_parameter_difference; /* rad, rad/s; default 0.1 */
   double coverage_radius;                /* key units; NaN = automatic (default) */
   double max_distance;                   /* key units; default +inf */
+  double max_key_norm;                   /* key units (unscaled norm); default +inf */
 } tg_table_options;
 
 typedef struct tg_selection_info {
