@@ -326,7 +326,7 @@ TEST(CliGenerate, BadInputIsRefusedNamingTheFieldAndLosesNothing) {
   EXPECT_EQ(slurp(db), before);
   EXPECT_EQ(entries(db).size(), 1u);
   // An output that cannot be written.
-  expect_error("generate --scenario " + kTiny + " --db " + dir.file("no/such/dir/x.db"), 66, "no/such/dir", "unwritable");
+  expect_error("generate --scenario " + kTiny + " --db " + dir.file("no/such/dir/x.db"), 74, "no/such/dir", "unwritable");
 }
 
 }  // namespace
