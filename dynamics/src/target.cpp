@@ -44,6 +44,7 @@ TargetModel target_from_model(const Model& model, const std::string& source) {
   t.mass = b.mass;
   t.principal_inertia = b.inertia.diagonal();
   t.frames = model.frames;
+  t.collisions = model.collisions;
   return t;
 }
 

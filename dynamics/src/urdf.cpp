@@ -58,9 +58,51 @@ struct Builder {
                              : transform(H_body_link, b);
   }
 
+  void add_link_collisions(const urdf::Link& link, int body, const SE3& H_body_link) {
+    int index = 0;
+    for (const auto& c : link.collision_array) {
+      if (!c || !c->geometry) continue;
+      CollisionGeometry g;
+      g.source = source;
+      g.link = link.name;
+      if (const auto parent = link.getParent()) g.parent_link = parent->name;
+      g.name = c->name;
+      g.index = index++;
+      g.body = body;
+      g.placement = H_body_link * to_se3(c->origin);
+      switch (c->geometry->type) {
+        case urdf::Geometry::BOX: {
+          const auto& b = static_cast<const urdf::Box&>(*c->geometry);
+          g.type = GeometryType::Box;
+          g.size = Eigen::Vector3d(b.dim.x, b.dim.y, b.dim.z);
+          break;
+        }
+        case urdf::Geometry::CYLINDER: {
+          const auto& y = static_cast<const urdf::Cylinder&>(*c->geometry);
+          g.type = GeometryType::Cylinder;
+          g.size = Eigen::Vector3d(y.radius, y.length, 0.0);
+          break;
+        }
+        case urdf::Geometry::SPHERE:
+          g.type = GeometryType::Sphere;
+          g.size = Eigen::Vector3d(static_cast<const urdf::Sphere&>(*c->geometry).radius, 0.0, 0.0);
+          break;
+        case urdf::Geometry::MESH:
+          g.type = GeometryType::Mesh;
+          g.mesh_filename = static_cast<const urdf::Mesh&>(*c->geometry).filename;
+          break;
+        default:
+          throw Error(link_where(link) + " <collision> " + std::to_string(g.index) +
+                      ": unknown geometry type (use box, cylinder, sphere or mesh)");
+      }
+      model.collisions.push_back(std::move(g));
+    }
+  }
+
   void visit(const urdf::Link& link, int body, const SE3& H_body_link) {
     model.frames.push_back({link.name, body, H_body_link});
     add_link_inertia(link, body, H_body_link);
+    add_link_collisions(link, body, H_body_link);
     for (const auto& joint_ptr : link.child_joints) {
       const urdf::Joint& joint = *joint_ptr;
       const std::string jwhere = source + ": joint '" + joint.name + "'";

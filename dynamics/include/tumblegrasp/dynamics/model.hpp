@@ -33,6 +33,25 @@ struct FrameTpl {
   SE3Tpl<S> placement;   ///< pose of the frame in the body frame
 };
 
+/// Shape of a URDF `<collision>` element.
+enum class GeometryType { Box, Cylinder, Sphere, Mesh };
+
+/// One URDF `<collision>` element, kept as data (the dynamics never use it; the collision
+/// component builds its distance queries from it).
+struct CollisionGeometry {
+  std::string source;      ///< the file (or text source) it was read from, for error messages
+  std::string link;        ///< URDF link that carries it
+  std::string parent_link; ///< URDF parent link of `link` ("" for the root): adjacency
+  std::string name;        ///< the element's `name` attribute; "" if none
+  int index = 0;           ///< position among the link's `<collision>` elements
+  int body = 0;            ///< body the link is fixed to
+  SE3Tpl<double> placement;  ///< pose of the geometry in the body frame
+  GeometryType type = GeometryType::Box;
+  /// Box: full side lengths x, y, z (m). Cylinder (axis z): radius, length, 0. Sphere: radius, 0, 0.
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();
+  std::string mesh_filename;  ///< Mesh only, as written in the URDF
+};
+
 /// Inertial parameters of one rigid body in its own frame.
 template <typename S>
 struct BodyInertiaTpl {
@@ -90,6 +109,8 @@ struct ModelTpl {
   Eigen::VectorXd tau_max;       ///< N m or N (symmetric bound)
 
   std::vector<FrameTpl<S>> frames;
+  /// Every URDF `<collision>` element, in URDF link order (data only; see CollisionGeometry).
+  std::vector<CollisionGeometry> collisions;
 
   int nv() const { return 6 + n_joints; }
 
@@ -136,6 +157,7 @@ struct ModelTpl {
     for (const auto& X : joint_placement) r.joint_placement.push_back(X.template cast<T>());
     for (const auto& a : joint_axis) r.joint_axis.push_back(a.template cast<T>());
     for (const auto& f : frames) r.frames.push_back({f.name, f.body, f.placement.template cast<T>()});
+    r.collisions = collisions;
     return r;
   }
 };

@@ -18,6 +18,8 @@ struct TargetModel {
   double mass = 0.0;                                        ///< kg
   Eigen::Vector3d principal_inertia = Eigen::Vector3d::Zero();  ///< Ix, Iy, Iz about the CoM (kg m^2)
   std::vector<Frame> frames;  ///< frames fixed in T (body index 0), placements H_T(frame)
+  /// The URDF's `<collision>` elements, placements in T (body 0).
+  std::vector<CollisionGeometry> collisions;
 
   /// Index of a frame by name; throws `Error` listing the frames it has.
   int frame_id(const std::string& frame_name) const;
