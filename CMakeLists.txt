@@ -20,6 +20,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(core)
 add_subdirectory(dynamics)
+add_subdirectory(collision)
 add_subdirectory(synthesizer)
 add_subdirectory(database)
 add_subdirectory(planner)

@@ -1,0 +1,148 @@
+#pragma once
+/// \file
+/// Collision geometry of the chaser and the Target (the URDFs' `<collision>` elements), the pairs
+/// that are checked, and their signed distances with first derivatives.
+///
+/// Shapes: boxes, cylinders (axis z of the element's origin) and spheres. Meshes are rejected with
+/// an `Error` naming the file, the link and the element (FCL's signed distance needs convex
+/// primitives; a mesh would need its convex hull, which nothing here builds).
+///
+/// Pairs (CollisionModel::pairs), each in one group with its margin (CollisionSettings):
+///  - Target: every chaser shape (arm, gripper and the bus itself) vs every Target shape
+///    (`margin_target`);
+///  - Bus: every shape on a moving body vs the shapes of the base body B (the bus and the arm's
+///    mounting link `iiwa_link_0`, fixed to it) (`margin_bus`);
+///  - Self: arm shapes on two different moving bodies (`margin_self`).
+/// Never checked: shapes on the same body (rigidly joined: the distance is constant) and shapes of
+/// links adjacent in the URDF tree (parent and child link: they touch at their joint by design).
+/// `allowed` pairs are never checked either; `allowed_near_grasp` pairs are checked in the approach
+/// only, not during the homing-in, the grasp and the rigidization (CollisionPair::near_grasp_allowed):
+/// there the gripper closes on the Target's ring.
+///
+/// Names: a chaser shape is named by its URDF link ("iiwa_link_3"), with "#k" appended for the
+/// link's k-th element when it has more than one; a Target shape by its `<collision name>`
+/// ("solar_panel") or, if it has none, in the same way by its link. An allowed pair may name a
+/// shape or a link (then every shape of that link).
+///
+/// Signed distance: FCL 0.7's `fcl::distance` with `enable_signed_distance` and nearest points
+/// (solver in docs/collision.md: measured against closed forms). Positive when apart, minus the
+/// penetration depth when overlapping.
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "tumblegrasp/dynamics/data.hpp"
+#include "tumblegrasp/dynamics/model.hpp"
+#include "tumblegrasp/dynamics/target.hpp"
+
+namespace tumblegrasp::collision {
+
+/// FCL's GJK implementation used for the distances (docs/collision.md: which one is measured correct).
+enum class DistanceSolver { Libccd, Independent };
+
+/// The scenario's `collision` section (schemas/scenario.schema.json).
+struct CollisionSettings {
+  bool enabled = true;         ///< false: no pair is checked
+  double margin_target = 0.05; ///< m, chaser vs Target
+  double margin_bus = 0.05;    ///< m, arm vs the chaser's bus
+  double margin_self = 0.02;   ///< m, arm link vs arm link
+  /// Pairs (shape or link names, chaser first or Target first) never checked.
+  std::vector<std::pair<std::string, std::string>> allowed;
+  /// Pairs checked in the approach but not from the homing-in on (tracking, grasp, rigidization).
+  std::vector<std::pair<std::string, std::string>> allowed_near_grasp;
+  DistanceSolver solver = DistanceSolver::Independent;  ///< not a scenario field: tests compare both
+  double distance_tolerance = 1e-12;  ///< m, FCL's GJK termination tolerance (not a scenario field)
+};
+
+enum class PairGroup { Target, Bus, Self };
+
+/// Name of a group as written in reports: "target", "bus", "self".
+const char* group_name(PairGroup group);
+
+/// One collision shape (a copy of its URDF element with its name).
+struct Shape {
+  std::string name;             ///< see the file comment
+  bool on_target = false;       ///< a Target shape (body 0 of the Target = frame T)
+  dynamics::CollisionGeometry geometry;
+};
+
+/// One checked pair: shape `a` is always a chaser shape; `b` is a chaser or a Target shape.
+struct CollisionPair {
+  int a = 0, b = 0;             ///< indices in CollisionModel::shapes()
+  PairGroup group = PairGroup::Self;
+  double margin = 0.0;          ///< m, the NLP's bound on the distance
+  bool near_grasp_allowed = false;  ///< not checked from the homing-in on
+  std::string name;             ///< "a/b", e.g. "gripper/solar_panel"
+};
+
+/// The constant description: shapes, pairs and the FCL geometry built once.
+class CollisionModel {
+ public:
+  /// Builds the shapes from `chaser.collisions` and `target.collisions` and the pairs from
+  /// `settings`. Errors name `source` (the settings' file) and the field under `section`, e.g.
+  /// "scenario.yaml: field 'collision.allowed_pairs[0]'". Throws `Error` for a mesh (naming its
+  /// URDF file, link and element), a negative or non-finite margin, an allowed pair naming a shape
+  /// or link that does not exist, or a non-positive size.
+  CollisionModel(const dynamics::Model& chaser, const dynamics::TargetModel& target,
+                 const CollisionSettings& settings, const std::string& source,
+                 const std::string& section = "collision");
+  ~CollisionModel();
+  CollisionModel(CollisionModel&&) noexcept;
+  CollisionModel& operator=(CollisionModel&&) noexcept;
+
+  const std::vector<Shape>& shapes() const { return shapes_; }
+  const std::vector<CollisionPair>& pairs() const { return pairs_; }
+  const CollisionSettings& settings() const { return settings_; }
+  int n_joints() const { return n_joints_; }
+  /// Index of the pair named "a/b" (either order), -1 if none.
+  int pair_id(const std::string& a, const std::string& b) const;
+
+  struct Impl;
+  const Impl& impl() const { return *impl_; }
+
+ private:
+  std::vector<Shape> shapes_;
+  std::vector<CollisionPair> pairs_;
+  CollisionSettings settings_;
+  int n_joints_ = 0;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Result of one pair, all in I.
+struct PairDistance {
+  double distance = 0.0;        ///< signed distance (m)
+  Eigen::Vector3d point_a = Eigen::Vector3d::Zero();  ///< witness point on shape a (m, in I)
+  Eigen::Vector3d point_b = Eigen::Vector3d::Zero();  ///< witness point on shape b (m, in I)
+  /// Unit normal in I: the distance grows when b moves along it relative to a
+  /// (point_b - point_a = distance * normal).
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitX();
+};
+
+/// Workspace: per pair the distance and (with gradients) its derivatives.
+struct CollisionData {
+  explicit CollisionData(const CollisionModel& model);
+  std::vector<PairDistance> pairs;
+  /// d distance / dq (pairs x n, m/rad).
+  Eigen::MatrixXd d_q;
+  /// d distance / d base pose (pairs x 6): [dp_IB (in I); dtheta (in B, R_IB' = R_IB Exp(dtheta))],
+  /// the Target held fixed; zero for chaser-chaser pairs (the whole chaser moves rigidly).
+  Eigen::Matrix<double, Eigen::Dynamic, 6> d_base;
+};
+
+/// Signed distances of every pair for the chaser at base pose `H_IB` with `fk` from
+/// `dynamics::forward_kinematics(chaser, fk, SE3::Identity(), q)` (poses in B; e.g.
+/// `FreeFloatingData::data` after stage 1), and the Target at `H_IT`. With `gradients`, also
+/// `d_q` and `d_base` from the normal and the point Jacobians of the witness points, which are
+/// treated as fixed in their bodies (exact away from ties between features).
+void compute_distances(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
+                       const dynamics::SE3& H_IB, const dynamics::SE3& H_IT, bool gradients);
+
+/// Signed distance between two shapes of `model` at given poses in I of their bodies; the
+/// building block of compute_distances (no gradients).
+PairDistance shape_distance(const CollisionModel& model, int shape_a, const dynamics::SE3& H_I_body_a,
+                            int shape_b, const dynamics::SE3& H_I_body_b);
+
+}  // namespace tumblegrasp::collision
