@@ -18,7 +18,7 @@ add_custom_command(OUTPUT ${embed_out}
 tumblegrasp_add_component(planner
   SOURCES src/scenario.cpp src/approach.cpp src/rigidization.cpp src/ipopt_solve.cpp src/tracking.cpp src/plan.cpp
           ${embed_out}
-  PUBLIC_DEPS tumblegrasp::dynamics tumblegrasp::synthesizer
+  PUBLIC_DEPS tumblegrasp::dynamics tumblegrasp::collision tumblegrasp::synthesizer
   PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json PkgConfig::IPOPT)
 target_include_directories(tumblegrasp_planner PRIVATE src)
 # The AD-heavy approach evaluation is 30-40% slower at -O3 than at -O2 with GCC 12 (measured with

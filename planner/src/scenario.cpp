@@ -251,6 +251,28 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
                   "), so every via point is a camera point and every camera point an integration node");
     }
   }
+  if (const YAML::Node c = root["collision"]) {
+    collision::CollisionSettings& cs = s.collision;
+    cs.enabled = c["enabled"] ? c["enabled"].as<bool>() : true;
+    for (const auto& [key, value] : {std::pair<const char*, double*>{"margin_target_m", &cs.margin_target},
+                                     {"margin_bus_m", &cs.margin_bus},
+                                     {"margin_self_m", &cs.margin_self}}) {
+      if (!c[key]) continue;
+      *value = c[key].as<double>();
+      if (!(*value >= 0.0) || !std::isfinite(*value)) {
+        throw Error(source + ": field 'collision." + key + "': expected a finite margin >= 0 m, got " +
+                    c[key].as<std::string>());
+      }
+    }
+    for (const auto& [key, list] :
+         {std::pair<const char*, std::vector<std::pair<std::string, std::string>>*>{"allowed_pairs", &cs.allowed},
+          {"allowed_near_grasp", &cs.allowed_near_grasp}}) {
+      if (!c[key]) continue;
+      for (const auto& item : c[key]) list->emplace_back(item[0].as<std::string>(), item[1].as<std::string>());
+    }
+  } else {
+    s.collision.enabled = false;
+  }
   if (!s.q_init.allFinite() || !s.target_velocity.allFinite())
     throw Error(source + ": field 'initial_state': expected finite numbers");
   for (const auto& [field, path] : {std::pair<std::string, std::string>{"chaser.urdf", s.chaser_urdf},
@@ -368,6 +390,8 @@ ScenarioModels load_models(const Scenario& s) {
       throw Error(msg.str());
     }
   }
+  if (s.collision.enabled)
+    m.collision = std::make_shared<const collision::CollisionModel>(m.chaser, m.target, s.collision, s.source);
   return m;
 }
 

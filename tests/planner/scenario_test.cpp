@@ -2,10 +2,12 @@
 // that names the file, the field and what was expected.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 
 namespace tumblegrasp::planner {
@@ -124,6 +126,78 @@ TEST_F(ScenarioTest, JointCountAndLimitsAreChecked) {
   expect_error(replace(text, q_line, indent + "q_deg: [0, 0, 0]"), {"initial_state.q_deg", "expected 7 values"}, true);
   expect_error(replace(text, q_line, indent + "q_deg: [0, 170, 0, 0, 0, 0, 0]"),
                {"initial_state.q_deg[1]", "outside joint"}, true);
+}
+
+TEST_F(ScenarioTest, CollisionSectionIsOptional) {
+  const Scenario plain = parse_in_models(text);
+  EXPECT_FALSE(plain.collision.enabled);
+  EXPECT_EQ(load_models(plain).collision, nullptr);
+  const Scenario s = parse_in_models(text + "collision:\n  margin_self_m: 0.03\n"
+                                            "  allowed_pairs: [[iiwa_link_3, iiwa_link_5]]\n"
+                                            "  allowed_near_grasp: [[gripper, adapter_ring], [iiwa_link_7, adapter_ring]]\n");
+  EXPECT_TRUE(s.collision.enabled);
+  EXPECT_EQ(s.collision.margin_target, 0.05);
+  EXPECT_EQ(s.collision.margin_bus, 0.05);
+  EXPECT_EQ(s.collision.margin_self, 0.03);
+  ASSERT_EQ(s.collision.allowed_near_grasp.size(), 2u);
+  EXPECT_EQ(s.collision.allowed_near_grasp[1].first, "iiwa_link_7");
+  const ScenarioModels m = load_models(s);
+  ASSERT_NE(m.collision, nullptr);
+  EXPECT_EQ(m.collision->pair_id("iiwa_link_3", "iiwa_link_5"), -1);
+  ASSERT_GE(m.collision->pair_id("gripper", "adapter_ring"), 0);
+  EXPECT_TRUE(m.collision->pairs()[m.collision->pair_id("gripper", "adapter_ring")].near_grasp_allowed);
+  EXPECT_FALSE(parse_in_models(text + "collision: {enabled: false}\n").collision.enabled);
+}
+
+// The default placement with the default margins: the ready pose at t = 0, and the pre-grasp
+// pose of the Target at rest (E 0.10 m behind G, the base where the IK puts it), are clear of
+// every checked pair.
+TEST_F(ScenarioTest, DefaultPlacementKeepsTheMargins) {
+  // The wrist's coarse cylinders of links 5 and 7 overlap by 2.3 mm at the ready pose (joint 6 at
+  // -96 deg): the pair is allowed, as MoveIt's setup assistant would find it.
+  const Scenario s = parse_in_models(text + "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]]}\n");
+  const ScenarioModels m = load_models(s);
+  const collision::CollisionModel& cm = *m.collision;
+  collision::CollisionData cd(cm);
+  dynamics::Data fk(m.chaser);
+  dynamics::forward_kinematics(m.chaser, fk, dynamics::SE3::Identity(), s.q_init);
+  collision::compute_distances(cm, cd, fk, s.H_IB0, s.H_IT0, false);
+  for (size_t k = 0; k < cm.pairs().size(); ++k) {
+    const auto& p = cm.pairs()[k];
+    if (cd.pairs[k].distance < p.margin + 0.05)
+      std::printf("q_init: %-28s %-6s %.4f m (margin %.2f)\n", p.name.c_str(), collision::group_name(p.group),
+                  cd.pairs[k].distance, p.margin);
+    EXPECT_GE(cd.pairs[k].distance, p.margin) << p.name;
+  }
+  // The gripper at the pre-grasp pose relative to the Target (its body placed from E's frame).
+  const int e = m.end_effector_frame;
+  const dynamics::SE3 H_TG = m.target.frames[static_cast<size_t>(m.grasp_frame)].placement;
+  for (const double standoff : {s.planner.pregrasp_standoff, 0.0}) {
+    const dynamics::SE3 H_TE = H_TG * dynamics::SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, -standoff));
+    const dynamics::SE3 H_T_body = H_TE * m.chaser.frames[static_cast<size_t>(e)].placement.inverse();
+    for (size_t i = 0; i < cm.shapes().size(); ++i) {
+      if (cm.shapes()[i].on_target || cm.shapes()[i].geometry.body != m.chaser.frames[static_cast<size_t>(e)].body) continue;
+      for (size_t j = 0; j < cm.shapes().size(); ++j) {
+        if (!cm.shapes()[j].on_target) continue;
+        const double d = collision::shape_distance(cm, static_cast<int>(i), H_T_body, static_cast<int>(j),
+                                                   dynamics::SE3::Identity()).distance;
+        std::printf("%s: %s/%s %.4f m\n", standoff > 0.0 ? "pre-grasp" : "grasp", cm.shapes()[i].name.c_str(),
+                    cm.shapes()[j].name.c_str(), d);
+        // The approach ends at the pre-grasp pose: only the ring may be nearer than the margin there.
+        if (standoff > 0.0 && cm.shapes()[j].name != "adapter_ring") {
+          EXPECT_GE(d, cm.settings().margin_target);
+        }
+      }
+    }
+  }
+}
+
+TEST_F(ScenarioTest, CollisionErrorsNameTheField) {
+  expect_error(text + "collision: {margin_bus_m: -0.05}\n", {"test_scenario.yaml", "collision.margin_bus_m", "-0.05"});
+  expect_error(text + "collision: {margin_typo_m: 0.05}\n", {"test_scenario.yaml", "collision"});
+  expect_error(text + "collision: {allowed_pairs: [[gripper]]}\n", {"test_scenario.yaml", "collision.allowed_pairs"});
+  expect_error(text + "collision: {allowed_pairs: [[gripper, iiwa_link_9]]}\n",
+               {"test_scenario.yaml", "collision.allowed_pairs[0]", "'iiwa_link_9'"}, true);
 }
 
 }  // namespace

@@ -8,8 +8,10 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 
+#include "tumblegrasp/collision/collision.hpp"
 #include "tumblegrasp/dynamics/model.hpp"
 #include "tumblegrasp/dynamics/target.hpp"
 
@@ -120,6 +122,10 @@ struct Scenario {
   std::vector<GridAxis> grid;
 
   PlannerSettings planner;
+  /// The optional `collision` section: without it `collision.enabled` is false (no pair is
+  /// checked), with it true unless it says `enabled: false`; margins default to 0.05 m (Target,
+  /// bus) and 0.02 m (arm links).
+  collision::CollisionSettings collision;
 };
 
 /// The models a scenario names, loaded and cross-checked against it.
@@ -128,6 +134,8 @@ struct ScenarioModels {
   int end_effector_frame = -1;  ///< index in chaser.frames
   dynamics::TargetModel target;
   int grasp_frame = -1;         ///< index in target.frames
+  /// Shapes and checked pairs (Scenario::collision); null when collision checking is off.
+  std::shared_ptr<const collision::CollisionModel> collision;
 };
 
 /// Returns the text of a model file named in a scenario (path as written); throws `Error`.
@@ -158,7 +166,8 @@ dynamics::TargetState target_initial_state(const Scenario& scenario, const Eigen
 Scenario default_scenario();
 
 /// Loads the chaser and target models and checks the scenario against them (frames exist, q_init
-/// has one entry per joint and lies within the joint limits).
+/// has one entry per joint and lies within the joint limits; with collision checking on, the
+/// collision shapes are supported and the allowed pairs name existing links or shapes).
 ScenarioModels load_models(const Scenario& scenario);
 
 /// The scenario's JSON schema (schemas/scenario.schema.json, compiled in).
