@@ -18,6 +18,11 @@ namespace tumblegrasp::planner {
 using dynamics::SE3;
 using dynamics::TargetState;
 
+namespace {
+// 1/m: sharpness of the soft minimum over a pair group's distances (collision_rows).
+constexpr double kCollisionSharpness = 200.0;
+}  // namespace
+
 
 struct ApproachProblem::Impl : detail::PhaseSpline {
   Scenario scenario;
@@ -38,6 +43,12 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
   JacobianStructure structure;
   std::vector<bool> linear;
   Eigen::MatrixXd jac_dense;  // ncon x nvar scratch
+  // Collision rows: one per via point and pair group (soft minimum of distance - margin over the
+  // group's pairs, >= 0); absent when the scenario checks no pair.
+  std::vector<collision::PairGroup> collision_groups;
+  int row_collision = 0;
+  std::unique_ptr<dynamics::FreeFloatingData> collision_kin;
+  std::unique_ptr<collision::CollisionData> collision_data;
 
   Impl(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& w0)
       : scenario(sc), models(m), omega_T0(w0), ev(m.chaser, m.end_effector_frame) {
@@ -83,6 +94,16 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
 
     gauss_legendre(gauss_t, gauss_w);  // cost quadrature
 
+    if (m.collision) {
+      for (collision::PairGroup grp : {collision::PairGroup::Target, collision::PairGroup::Bus, collision::PairGroup::Self})
+        for (const auto& pr : m.collision->pairs())
+          if (pr.group == grp) {
+            collision_groups.push_back(grp);
+            break;
+          }
+      collision_kin = std::make_unique<dynamics::FreeFloatingData>(m.chaser);
+      collision_data = std::make_unique<collision::CollisionData>(*m.collision);
+    }
     q_lo = m.chaser.q_min.array() + ps.position_margin;
     q_hi = m.chaser.q_max.array() - ps.position_margin;
     qd_max = m.chaser.qd_max * ps.velocity_fraction;
@@ -95,7 +116,8 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     rows_per_via = 3 * n;
     row_camera = row_via + vias * rows_per_via;
     row_lookahead = row_camera + 4 * cams;
-    ncon = row_lookahead + n;
+    row_collision = row_lookahead + n;
+    ncon = row_collision + vias * static_cast<int>(collision_groups.size());
     g_lo.setZero(ncon);
     g_hi.setZero(ncon);
     names.clear();
@@ -154,6 +176,12 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
       g_hi[row_lookahead + j] = q_hi[j];
       linear[static_cast<size_t>(row_lookahead + j)] = true;
     }
+    for (int v = 0; v < vias; ++v)
+      for (size_t k = 0; k < collision_groups.size(); ++k) {
+        names.push_back("via[" + std::to_string(v + 1) + "].collision." + collision::group_name(collision_groups[k]));
+        g_lo[row_collision + v * static_cast<int>(collision_groups.size()) + static_cast<int>(k)] = 0.0;
+        g_hi[row_collision + v * static_cast<int>(collision_groups.size()) + static_cast<int>(k)] = inf;
+      }
     // Structure: linear rows touch the active basis functions of their own joint only.
     structure = {};
     for (int r = 0; r < ncon; ++r) {
@@ -223,6 +251,61 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
       if ((s + 1) % per_via == 0) {
         R_via.push_back(R);
         if (derivatives) S_via.push_back(S);
+      }
+    }
+  }
+
+  // Per pair group: the soft minimum s = -log(sum_i exp(-k e_i)) / k of e_i = distance_i - margin_i,
+  // k = kCollisionSharpness. One smooth row per group keeps the NLP small (every pair is checked;
+  // most are far from their bound); s <= min_i e_i, so s >= 0 implies every pair keeps its margin,
+  // at a cost of at most log(pairs) / k when pairs tie (3.5 mm for two). With derivatives, ds/dtheta
+  // (body-side base attitude perturbation) and ds/dq, the base position following the CoM condition
+  // p_b = c0 - R c_B(q).
+  void collision_rows(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const TargetState& tgt, bool terminal,
+                      bool derivatives,
+                      Eigen::Ref<Eigen::VectorXd> rows, Eigen::MatrixXd& d_theta, Eigen::MatrixXd& d_q) {
+    constexpr double k = kCollisionSharpness;
+    const collision::CollisionModel& cm = *models.collision;
+    dynamics::FreeFloatingData& kin = *collision_kin;
+    dynamics::free_floating_kinematics(models.chaser, kin, q);
+    const SE3 H_IB(R, c0 - R * kin.com);
+    collision::compute_distances(cm, *collision_data, kin.data, H_IB, tgt.H_IT, derivatives);
+    const auto G = static_cast<Eigen::Index>(collision_groups.size());
+    if (derivatives) {
+      d_theta.setZero(G, 3);
+      d_q.setZero(G, n);
+    }
+    const Eigen::Matrix3d Rc = R * so3::hat(kin.com);
+    for (Eigen::Index gi = 0; gi < G; ++gi) {
+      // At t_f1 the terminal constraints fix the gripper at the pre-grasp pose, whose clearance to
+      // G's ring is set by the geometry (4.45 cm with the default standoff): the pairs allowed
+      // near the grasp are not held to their margin there.
+      auto counted = [&](size_t i) {
+        return cm.pairs()[i].group == collision_groups[static_cast<size_t>(gi)] &&
+               !(terminal && cm.pairs()[i].near_grasp_allowed);
+      };
+      double e_min = INFINITY;
+      for (size_t i = 0; i < cm.pairs().size(); ++i)
+        if (counted(i)) e_min = std::min(e_min, collision_data->pairs[i].distance - cm.pairs()[i].margin);
+      if (!std::isfinite(e_min)) {  // every pair of the group is allowed here
+        rows[gi] = 1.0;
+        continue;
+      }
+      double sum = 0.0;
+      for (size_t i = 0; i < cm.pairs().size(); ++i) {
+        if (!counted(i)) continue;
+        const double wgt = std::exp(-k * (collision_data->pairs[i].distance - cm.pairs()[i].margin - e_min));
+        sum += wgt;
+        if (!derivatives) continue;
+        const auto I = static_cast<Eigen::Index>(i);
+        const Eigen::RowVector3d dp = collision_data->d_base.row(I).head<3>();
+        d_theta.row(gi) += wgt * (collision_data->d_base.row(I).tail<3>() + dp * Rc);
+        d_q.row(gi) += wgt * (collision_data->d_q.row(I) - dp * R * kin.com_q);
+      }
+      rows[gi] = e_min - std::log(sum) / k;
+      if (derivatives) {
+        d_theta.row(gi) /= sum;
+        d_q.row(gi) /= sum;
       }
     }
   }
@@ -306,6 +389,11 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
             chain(b, 1, lookahead * e, jac_dense.row(row_lookahead + j));
           }
       }
+      Eigen::MatrixXd col_theta, col_q;
+      const int rcol = row_collision + v * static_cast<int>(collision_groups.size());
+      if (via && !collision_groups.empty())
+        collision_rows(R_via[static_cast<size_t>(c)], q, tgt, terminal, derivatives,
+                       g.segment(rcol, static_cast<int>(collision_groups.size())), col_theta, col_q);
       if (!derivatives) continue;
       const Eigen::MatrixXd& S = S_via[static_cast<size_t>(c)];
       auto add_rows = [&](int row, const Eigen::MatrixXd& d_theta, const Eigen::MatrixXd& d_q,
@@ -318,6 +406,8 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
           if (d_qdd) chain(b, 2, d_qdd->row(a), r);
         }
       };
+      if (via && !collision_groups.empty())
+        add_rows(rcol, col_theta, col_q, Eigen::MatrixXd::Zero(col_q.rows(), n), nullptr);
       if (via) {
         for (int j = 0; j < n; ++j) {
           Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "tumblegrasp/core/error.hpp"
+#include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/camera.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
@@ -41,6 +42,38 @@ void check_joints(Recheck& r, const dynamics::Model& m, const Eigen::VectorXd& q
     check(r, tau[j], -m.tau_max[j], m.tau_max[j], phase, t, "tau" + idx);
   }
 }
+
+// Distances of the checked pairs against half the NLP's margin (the nominal margin: the NLP keeps
+// the full margin at its via points, as it keeps the position margin from the joint limits).
+// `near_grasp`: from the homing-in on, where the allowed_near_grasp pairs are not checked.
+class CollisionRecheck {
+ public:
+  explicit CollisionRecheck(const ScenarioModels& m) : model_(m.collision.get()), fk_(m.chaser) {
+    if (model_) data_.emplace(*model_);
+  }
+
+  void check_at(Recheck& r, const dynamics::Model& chaser, const Eigen::VectorXd& q, const dynamics::SE3& H_IB,
+                const dynamics::SE3& H_IT, bool near_grasp, const std::string& phase, double t) {
+    if (!model_) return;
+    dynamics::forward_kinematics(chaser, fk_, dynamics::SE3::Identity(), q);
+    collision::compute_distances(*model_, *data_, fk_, H_IB, H_IT, false);
+    for (size_t k = 0; k < model_->pairs().size(); ++k) {
+      const collision::CollisionPair& p = model_->pairs()[k];
+      if (near_grasp && p.near_grasp_allowed) continue;
+      const double d = data_->pairs[k].distance, bound = 0.5 * p.margin;
+      if (d >= bound) continue;
+      std::ostringstream what;
+      what << "collision " << p.name << " (" << collision::group_name(p.group) << ", distance " << d
+           << " m, nominal margin " << bound << " m)";
+      check(r, d, bound, INFINITY, phase, t, what.str());
+    }
+  }
+
+ private:
+  const collision::CollisionModel* model_;
+  dynamics::Data fk_;
+  std::optional<collision::CollisionData> data_;
+};
 
 std::vector<double> dense_times(double T, int intervals) {
   std::vector<double> t;
@@ -99,12 +132,15 @@ sy::SampledReference approach_reference(ApproachProblem& p, const Eigen::VectorX
   return r;
 }
 
-Recheck recheck_rigidization(RigidizationProblem& p, const Eigen::VectorXd& x, const dynamics::Model& chaser, int vias,
+Recheck recheck_rigidization(RigidizationProblem& p, const Eigen::VectorXd& x, const ScenarioModels& models, int vias,
                              int density) {
   Recheck r;
+  const dynamics::Model& chaser = models.chaser;
+  CollisionRecheck collisions(models);
   const double t0 = p.start().t;
   for (const RigidizationSample& s : p.sample(x, dense_times(p.duration(), vias * density))) {
     check_joints(r, chaser, s.q, s.qd, s.tau, "rigidization", t0 + s.t);
+    collisions.check_at(r, chaser, s.q, s.H_IB, s.H_IT, true, "rigidization", t0 + s.t);
     ++r.samples;
   }
   return r;
@@ -123,10 +159,13 @@ RigidizationStart rigidization_start(const TrackingFinalState& f) {
 }
 
 Recheck recheck_approach(ApproachProblem& p, const Eigen::VectorXd& x, const dynamics::Model& chaser,
-                         const PlannerSettings& s, int density) {
+                         const PlannerSettings& s, int density, const ScenarioModels* models) {
   Recheck r;
+  std::optional<CollisionRecheck> collisions;
+  if (models) collisions.emplace(*models);
   for (const ApproachSample& a : p.sample(x, dense_times(p.duration(), s.approach.via_points * density))) {
     check_joints(r, chaser, a.q, a.qd, a.tau, "approach", a.t);
+    if (collisions) collisions->check_at(r, chaser, a.q, a.H_IB, a.H_IT, false, "approach", a.t);
     if (a.t > 0.0) {  // Eqs. 8-10 hold at the camera points t_c = c t_f1 / m, c >= 1
       check(r, a.pitch, s.pitch_mid - s.pitch_delta, s.pitch_mid + s.pitch_delta, "approach", a.t, "fov_pitch");
       check(r, a.depth, kMinDepth, INFINITY, "approach", a.t, "depth");
@@ -195,7 +234,7 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
   if (!sy::is_usable(status)) return finish(status, "approach: " + as.ipopt_status_name + ", worst constraint " + as.worst_constraint);
   if (!(as.max_violation <= kMaxViolation))
     return finish(sy::EntryStatus::SolverFailed, "approach: violation " + std::to_string(as.max_violation) + " at " + as.worst_constraint);
-  res.approach_recheck = recheck_approach(approach, res.approach.x, models.chaser, ps);
+  res.approach_recheck = recheck_approach(approach, res.approach.x, models.chaser, ps, 10, &models);
   if (res.approach_recheck.max_violation > kRecheckTolerance)
     return finish(sy::EntryStatus::Infeasible, "approach re-check: " + res.approach_recheck.worst + " exceeds its bound by " +
                                                   std::to_string(res.approach_recheck.max_violation));
@@ -257,7 +296,7 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
     return finish(rstatus, "rigidization: " + rsx.ipopt_status_name + ", worst constraint " + rsx.worst_constraint);
   if (!(rsx.max_violation <= kMaxViolation))
     return finish(sy::EntryStatus::SolverFailed, "rigidization: violation " + std::to_string(rsx.max_violation) + " at " + rsx.worst_constraint);
-  res.rigidization_recheck = recheck_rigidization(rigid, res.rigidization.x, models.chaser, ps.rigidization.via_points, 10);
+  res.rigidization_recheck = recheck_rigidization(rigid, res.rigidization.x, models, ps.rigidization.via_points, 10);
   if (res.rigidization_recheck.max_violation > kRecheckTolerance)
     return finish(sy::EntryStatus::Infeasible, "rigidization re-check: " + res.rigidization_recheck.worst + " exceeds its bound by " +
                                                   std::to_string(res.rigidization_recheck.max_violation));

@@ -2,6 +2,9 @@
 // (label "slow") a solve of the default scenario re-checked independently.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <string>
 #include <vector>
@@ -113,6 +116,66 @@ TEST(Approach, DerivativesMatchFiniteDifferences) {
       EXPECT_LT(worst_g, 1e-6) << "w = " << w.transpose() << " worst at " << where;
     }
   }
+}
+
+// The collision rows (scenario with a `collision` section) against central differences.
+TEST(Approach, CollisionRowDerivativesMatchFiniteDifferences) {
+  Fixture& s = fixture();
+  const Scenario sc = scenario_from_bundle(s.sc.text + "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n", "collision_scenario.yaml", s.sc.files);
+  const ScenarioModels models = load_models(sc);
+  ASSERT_NE(models.collision, nullptr);
+  const double deg = M_PI / 180.0;
+  ApproachProblem p(sc, models, Eigen::Vector3d(0.8 * deg, -1.1 * deg, 1.2 * deg));
+  std::vector<int> rows;
+  for (int r = 0; r < p.num_constraints(); ++r)
+    if (p.constraint_names()[static_cast<size_t>(r)].find(".collision.") != std::string::npos) rows.push_back(r);
+  ASSERT_EQ(rows.size(), 3u * sc.planner.approach.via_points);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> nd(0.0, 0.05);
+  const Eigen::VectorXd x0 = p.initial_guess();
+  double worst = 0.0;
+  std::string where;
+  for (int trial = 0; trial < 2; ++trial) {
+    Eigen::VectorXd x = x0;
+    if (trial > 0)
+      for (Eigen::Index i = 0; i < x.size(); ++i) x[i] += nd(rng);
+    double f;
+    Eigen::VectorXd g, grad, jac;
+    p.evaluate(x, true, f, g, &grad, &jac);
+    double lowest = INFINITY;
+    for (int r : rows) lowest = std::min(lowest, g[r]);
+    std::printf("trial %d: lowest collision row %.4f m\n", trial, lowest);
+    const auto& st = p.jacobian_structure();
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(p.num_constraints(), p.num_variables());
+    for (size_t k = 0; k < st.rows.size(); ++k) J(st.rows[k], st.cols[k]) = jac[static_cast<Eigen::Index>(k)];
+    for (int i = 0; i < p.num_variables(); ++i) {
+      const double h = std::getenv("TG_FD_H") ? std::atof(std::getenv("TG_FD_H")) : 1e-4;
+      auto at = [&](double step) {
+        Eigen::VectorXd xs = x, gs;
+        xs[i] += step;
+        double fs;
+        p.evaluate(xs, false, fs, gs, nullptr, nullptr);
+        return gs;
+      };
+      const Eigen::VectorXd dg = (8 * (at(h) - at(-h)) - (at(2 * h) - at(-2 * h))) / (12 * h);
+      for (int r : rows) {
+        // Relative to the row's largest entry (or 1e-3 m/rad: a group dominated by a pair whose
+        // distance does not change, iiwa_link_6/gripper with coaxial end caps, has a near-zero row).
+        // The per-entry measure of the other rows' test reaches 4.6e-5 here: the witness points
+        // are refined to about 1e-9 m, not to rounding (docs/collision.md).
+        const double scale = J.row(r).cwiseAbs().maxCoeff() + 1e-3;
+        const double e = std::abs(dg[r] - J(r, i)) / scale;
+        if (e > worst) {
+          worst = e;
+          where = p.constraint_names()[static_cast<size_t>(r)] + " / x[" + std::to_string(i) + "]: analytic " +
+                  std::to_string(J(r, i)) + ", differences " + std::to_string(dg[r]) + ", row max " +
+                  std::to_string(J.row(r).cwiseAbs().maxCoeff());
+        }
+      }
+    }
+  }
+  std::printf("collision rows: worst relative error %.2e at %s\n", worst, where.c_str());
+  EXPECT_LT(worst, 1e-6) << where;
 }
 
 }  // namespace

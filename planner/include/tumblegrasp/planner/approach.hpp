@@ -27,7 +27,10 @@
 ///   hand-over (n, linear): q(t_f1) + qd(t_f1) / k within the planner's position limits, k the
 ///             tracking law's limit gain (TrackingOptions::limit_gain, 10 1/s): the tracking law
 ///             bounds a joint's rate by k times its distance to a limit, so this keeps that bound
-///             from binding at t_f1 and the joint rates continuous there.
+///             from binding at t_f1 and the joint rates continuous there;
+///   collision (only if the scenario checks pairs), per via point i = 1..k and pair group present
+///             (target, bus, self, in that order): a soft minimum over the group's pairs of signed
+///             distance - margin (m, >= 0; see approach.cpp's collision_rows for the aggregate).
 
 #include <Eigen/Core>
 #include <cstdint>

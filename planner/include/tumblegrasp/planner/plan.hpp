@@ -151,8 +151,11 @@ WarmStart warm_start_from_result(const PlanResult& result);
 /// The rigidization's start: the chaser and Target state at the end of tracking (the grasp).
 RigidizationStart rigidization_start(const TrackingFinalState& end_of_tracking);
 
-/// Re-checks an approach solution x at `density` times the via points of the problem.
+/// Re-checks an approach solution x at `density` times the via points of the problem: the joints
+/// against the URDF's nominal limits, the camera constraints, and (if `models` has a collision
+/// model) every checked pair's signed distance against half its NLP margin; the worst excess is
+/// named by phase, time and constraint (for a collision: the pair, its group and its distance).
 Recheck recheck_approach(ApproachProblem& problem, const Eigen::VectorXd& x, const dynamics::Model& chaser,
-                         const PlannerSettings& settings, int density = 10);
+                         const PlannerSettings& settings, int density = 10, const ScenarioModels* models = nullptr);
 
 }  // namespace tumblegrasp::planner
