@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <random>
 #include <string>
 #include <vector>
@@ -149,7 +148,7 @@ TEST(Approach, CollisionRowDerivativesMatchFiniteDifferences) {
     Eigen::MatrixXd J = Eigen::MatrixXd::Zero(p.num_constraints(), p.num_variables());
     for (size_t k = 0; k < st.rows.size(); ++k) J(st.rows[k], st.cols[k]) = jac[static_cast<Eigen::Index>(k)];
     for (int i = 0; i < p.num_variables(); ++i) {
-      const double h = std::getenv("TG_FD_H") ? std::atof(std::getenv("TG_FD_H")) : 1e-4;
+      const double h = 1e-4;  // 1e-5 to 1e-3 give the same worst error: it is not the differences
       auto at = [&](double step) {
         Eigen::VectorXd xs = x, gs;
         xs[i] += step;
