@@ -27,7 +27,7 @@ echo "== tumblegrasp model: the chaser at its initial configuration (scenario $S
 "$TG" model --scenario "$SCENARIO" --json > "$OUT_DIR/model.json"
 echo "wrote $OUT_DIR/model.json (mass matrix, generalized inertia and Jacobian, EE pose, CoM)"
 
-echo "== tumblegrasp generate: the grid of $SCENARIO into $DB ($JOBS workers)"
+echo "== tumblegrasp generate: the grid of $SCENARIO into $DB (--jobs $JOBS)"
 status=0
 "$TG" generate --scenario "$SCENARIO" --db "$DB" --jobs "$JOBS" || status=$?
 if [ "$status" -eq 65 ]; then
