@@ -44,12 +44,6 @@ struct Options {
   double node_time_limit = 0.0;
 };
 
-std::string host_name() {
-  char buf[256] = {};
-  if (::gethostname(buf, sizeof buf - 1) != 0) return {};
-  return buf;
-}
-
 std::string duration(double s) {
   if (s < 0) return "?";
   std::ostringstream os;

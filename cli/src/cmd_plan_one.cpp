@@ -22,12 +22,6 @@ namespace {
 namespace sy = synthesizer;
 using nlohmann::json;
 
-std::string host_name() {
-  char buf[256] = {};
-  if (::gethostname(buf, sizeof buf - 1) != 0) return {};
-  return buf;
-}
-
 struct Options {
   std::string scenario, key, db, ipopt_log, warm_start;
   bool json = false, global = false;

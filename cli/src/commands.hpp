@@ -26,6 +26,9 @@ int run_coverage(const std::string& file, bool as_json);
 /// db neighbours (cmd_db_grid.cpp): exit 1 when a node improves by more than `tolerance`.
 int run_neighbours(const std::string& file, int jobs, double tolerance, bool as_json);
 
+/// This machine's host name (recorded in entries as a run statistic), empty if unknown.
+std::string host_name();
+
 /// Parses "a,b,c" into numbers; throws Error(Usage) naming the option on bad input or wrong count
 /// (`expected` < 0 accepts any count).
 std::vector<double> parse_number_list(const std::string& text, const std::string& option, int expected);

@@ -1,5 +1,7 @@
 // tumblegrasp: the command-line front end. Exit codes follow sysexits.h (64 usage, 65 bad data,
 // 66 no input, 74 I/O error, 78 bad config); see each subcommand for its success codes.
+#include <unistd.h>
+
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
@@ -7,6 +9,12 @@
 #include "commands.hpp"
 
 namespace tumblegrasp::cli {
+
+std::string host_name() {
+  char buf[256] = {};
+  if (::gethostname(buf, sizeof buf - 1) != 0) return {};
+  return buf;
+}
 
 std::vector<double> parse_number_list(const std::string& text, const std::string& option, int expected) {
   std::vector<double> out;

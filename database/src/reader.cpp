@@ -3,6 +3,7 @@
 #include "tumblegrasp/database/database.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <system_error>
 
@@ -134,14 +135,16 @@ std::optional<std::string> Reader::run_state(const std::string& key) const {
   return s.column_text(0);
 }
 
-std::uint64_t Reader::content_fingerprint() const {
+std::string Reader::content_fingerprint() const {
   detail::Hasher h;
   detail::Statement s(*db_, "SELECT grid_index, checksum FROM entry ORDER BY grid_index", "reading the checksums");
   while (s.step()) {
     h.i64(s.column_int(0));
     h.i64(s.column_int(1));
   }
-  return h.value();
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "fnv1a64:%016llx", static_cast<unsigned long long>(h.value()));
+  return buf;
 }
 
 sy::Table load_table(const std::string& path, const ReadOptions& read_options, sy::TableOptions table_options) {

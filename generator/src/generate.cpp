@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cinttypes>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -37,12 +36,6 @@ int resolve_jobs(int jobs) {
 std::string num(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
-std::string hex(std::uint64_t v) {
-  char buf[24];
-  std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
   return buf;
 }
 
@@ -342,7 +335,7 @@ GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt)
     std::string fingerprint;
     {
       const database::Reader r(opt.db, fast_read());
-      fingerprint = hex(r.content_fingerprint());
+      fingerprint = r.content_fingerprint();
       rep.sweep_converged = r.run_state("sweep.converged") == fingerprint;
     }
     if (rep.sweep_converged) {
@@ -350,16 +343,14 @@ GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt)
       log("sweep: " + rep.sweep_note);
     }
     std::set<std::int64_t> changed;  // nodes whose solution the next sweep offers their neighbours
-    {
-      const auto stored = stored_entries(opt.db);
-      for (const auto& [i, s] : stored)
-        if (sy::is_usable(s.status)) changed.insert(i);
-    }
     for (int k = 1; !rep.sweep_converged && k <= gs.max_sweeps; ++k) {
       const std::string snap = temp_path(opt.db, "sweep");
       remove_quietly(snap);
       database::export_database(opt.db, snap);
       const auto stored = stored_entries(snap);
+      if (k == 1)  // the first sweep offers every usable solution
+        for (const auto& [i, e] : stored)
+          if (sy::is_usable(e.status)) changed.insert(i);
       std::map<std::int64_t, std::vector<std::int64_t>> sources;
       std::deque<PoolTask> sweep_tasks;
       for (std::int64_t i : order) {
@@ -435,7 +426,7 @@ GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt)
       if (changed.empty()) rep.sweep_converged = true;
     }
     if (rep.sweep_converged && !rep.stopped) {
-      const std::string fp = hex(database::Reader(opt.db, fast_read()).content_fingerprint());
+      const std::string fp = database::Reader(opt.db, fast_read()).content_fingerprint();
       database::Writer(opt.db, meta).set_run_state("sweep.converged", fp);
     } else if (!rep.stopped && rep.sweep_note.empty()) {
       rep.sweep_note = "not converged after " + std::to_string(gs.max_sweeps) + " sweeps; a rerun sweeps again";
@@ -475,8 +466,10 @@ std::vector<NeighbourCheck> check_neighbours(const std::string& db, const Neighb
   }
   const planner::Scenario& sc = *scp;
   const planner::ScenarioModels models = planner::load_models(sc);
+  // As a node's limit, with one start per neighbour: at most 2 per grid dimension.
+  const double neighbour_starts = 2.0 * static_cast<double>(grid.dimensions());
   const double limit = opt.node_time_limit_s > 0.0 ? opt.node_time_limit_s
-                                                   : (2.0 * 6 + 1.0) * sc.planner.max_wall_time;
+                                                   : (2.0 * neighbour_starts + 1.0) * sc.planner.max_wall_time;
   std::deque<PoolTask> tasks;
   for (const auto& [i, from] : sources)
     if (!from.empty()) tasks.push_back({i, 1});

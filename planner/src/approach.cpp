@@ -10,6 +10,7 @@
 
 #include "free_floating_eval.hpp"
 #include "phase_spline.hpp"
+#include "splitmix.hpp"
 #include "tumblegrasp/planner/tracking.hpp"
 #include "tumblegrasp/synthesizer/bspline.hpp"
 
@@ -500,13 +501,7 @@ dynamics::SE3 ApproachProblem::pregrasp_pose(double t) const {
 
 namespace {
 
-// Uniform in [0, 1) from a splitmix64 stream: the same sequence on every platform.
-double splitmix_uniform(std::uint64_t& state) {
-  std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
-}
+using detail::splitmix_uniform;
 
 
 // Damped least squares on the fixed-base Jacobian towards the pose P, clamped to [lo, hi] after every

@@ -12,6 +12,7 @@
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/camera.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
+#include "splitmix.hpp"
 
 namespace tumblegrasp::planner {
 
@@ -420,10 +421,7 @@ PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Ei
 std::uint64_t node_seed(std::uint64_t global_seed, std::int64_t grid_index) {
   // splitmix64 of the global seed advanced by (index + 1) golden-ratio steps: distinct, well-mixed
   // seeds for neighbouring indices.
-  std::uint64_t z = global_seed + 0x9E3779B97F4A7C15ULL * (static_cast<std::uint64_t>(grid_index) + 1);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31);
+  return detail::splitmix_mix(global_seed + detail::kGolden * (static_cast<std::uint64_t>(grid_index) + 1));
 }
 
 std::vector<SearchStart> search_starts(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0) {

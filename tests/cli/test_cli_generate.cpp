@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "../common/cli_run.hpp"
 #include "../common/temp_dir.hpp"
 #include "tumblegrasp/database/database.hpp"
 
@@ -32,20 +33,11 @@ using Clock = std::chrono::steady_clock;
 const std::string kCli = TUMBLEGRASP_CLI_PATH;
 const std::string kTiny = std::string(TUMBLEGRASP_TEST_DATA_DIR) + "/tiny_grid.yaml";
 
-struct CliRun {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  return {std::istreambuf_iterator<char>(f), {}};
-}
+using test::CliRun;
+using test::slurp;
 
 CliRun run(const std::string& args, const test::TempDir& dir, const std::string& name, const std::string& env = "") {
-  const std::string out = dir.file(name + ".out"), err = dir.file(name + ".err");
-  const int status = std::system((env + " " + kCli + " " + args + " >" + out + " 2>" + err).c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), slurp(out), slurp(err)};
+  return test::run_cli(args, dir, name, env);
 }
 
 // Starts the binary in the background (fork + exec, so its PID is ours to signal).

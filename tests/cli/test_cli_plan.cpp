@@ -9,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "../common/cli_run.hpp"
 #include "../common/entry_recheck.hpp"
 #include "../common/temp_dir.hpp"
 #include "tumblegrasp/database/database.hpp"
@@ -19,20 +20,11 @@ namespace {
 
 using nlohmann::json;
 
-struct CliRun {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  return {std::istreambuf_iterator<char>(f), {}};
-}
+using test::CliRun;
+using test::slurp;
 
 CliRun run(const std::string& args, const test::TempDir& dir, const std::string& name = "run") {
-  const std::string out = dir.file(name + ".out"), err = dir.file(name + ".err");
-  const int status = std::system((std::string(TUMBLEGRASP_CLI_PATH) + " " + args + " >" + out + " 2>" + err).c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), slurp(out), slurp(err)};
+  return test::run_cli(args, dir, name);
 }
 
 TEST(CliPlan, PlanOneInTwoProcessesIsIdenticalRechecksAndLooksUp) {

@@ -47,7 +47,9 @@ TEST(SearchStarts, BranchesFirstThenSeededPerturbationsDeterministic) {
     EXPECT_EQ(a[k].kind, sy::StartKind::IkBranch);
     EXPECT_TRUE(a[k].warm.approach_x == p.blend_to(branches[k]));
   }
-  EXPECT_EQ(k, std::min<std::size_t>(branches.size(), 8u));
+  EXPECT_EQ(std::count_if(a.begin(), a.end(), [](const SearchStart& s) { return s.kind == sy::StartKind::IkBranch; }),
+            static_cast<std::ptrdiff_t>(branches.size()))
+      << "one start per IK branch, then perturbations only";
   for (; k < a.size(); ++k) {
     EXPECT_EQ(a[k].kind, sy::StartKind::Perturbation);
     EXPECT_GT((a[k].warm.approach_x - a[static_cast<std::size_t>(a[k].source)].warm.approach_x).norm(), 1e-3);

@@ -103,9 +103,9 @@ class Reader {
   Progress progress() const;
   /// The run_state value under `key`, or nullopt.
   std::optional<std::string> run_state(const std::string& key) const;
-  /// FNV-1a 64 of every (grid_index, content checksum) pair in index order: equal exactly when
-  /// the stored solutions are (up to checksum collisions); run statistics do not enter.
-  std::uint64_t content_fingerprint() const;
+  /// "fnv1a64:<16 hex digits>" of every (grid_index, content checksum) pair in index order: equal
+  /// exactly when the stored solutions are (up to checksum collisions); run statistics do not enter.
+  std::string content_fingerprint() const;
 
  private:
   std::string path_;
