@@ -2,6 +2,9 @@ find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+# OMPL 1.5 (Debian's libompl-dev) exports variables, not a target: the seeds (src/ompl_seed.cpp) are
+# the only user, and no OMPL header is reachable from the planner's public headers.
+find_package(ompl 1.5 REQUIRED)
 
 # The bundled models, default scenario and schemas are compiled in (see src/embedded_files.hpp).
 set(embed_names chaser.urdf target.urdf default_scenario.yaml scenario.schema.json)
@@ -17,10 +20,12 @@ add_custom_command(OUTPUT ${embed_out}
 
 tumblegrasp_add_component(planner
   SOURCES src/scenario.cpp src/approach.cpp src/rigidization.cpp src/ipopt_solve.cpp src/tracking.cpp src/plan.cpp
+          src/ompl_seed.cpp
           ${embed_out}
   PUBLIC_DEPS tumblegrasp::dynamics tumblegrasp::collision tumblegrasp::synthesizer
-  PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json PkgConfig::IPOPT)
+  PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json PkgConfig::IPOPT ${OMPL_LIBRARIES})
 target_include_directories(tumblegrasp_planner PRIVATE src)
+target_include_directories(tumblegrasp_planner SYSTEM PRIVATE ${OMPL_INCLUDE_DIR})
 # The AD-heavy approach evaluation is 30-40% slower at -O3 than at -O2 with GCC 12 (measured with
 # bench_approach: derivatives 6.6 ms at -O3, 4.6 ms at -O2 even with assertions on), so Release builds
 # compile it at -O2 (the later -O flag wins).

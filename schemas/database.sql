@@ -83,7 +83,7 @@ CREATE TABLE entry (
   ms_feasible_starts     INTEGER NOT NULL,  -- starts that ended usable
   ms_best_start          INTEGER NOT NULL,  -- start that produced the stored solution (-1: none)
   ms_distinct_minima     INTEGER NOT NULL,  -- clusters of the usable starts' costs
-  ms_best_kind           INTEGER NOT NULL CHECK (ms_best_kind BETWEEN -1 AND 3),  -- synthesizer::StartKind
+  ms_best_kind           INTEGER NOT NULL CHECK (ms_best_kind BETWEEN -1 AND 4),  -- synthesizer::StartKind
 
   -- Array dimensions and encoding.
   n_joints     INTEGER NOT NULL CHECK (n_joints >= 0),

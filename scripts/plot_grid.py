@@ -42,7 +42,7 @@ STATUS_NAMES = {0: "optimal", 1: "acceptable", 2: "infeasible", 3: "solver_faile
 USABLE = (0, 1)
 # ms_best_kind -> (marker, legend label) of usable nodes.
 KINDS = {-1: ("h", "no start recorded"), 0: ("o", "IK branch"), 1: ("s", "perturbation"),
-         2: ("^", "neighbour"), 3: ("D", "warm start")}
+         2: ("^", "neighbour"), 3: ("D", "warm start"), 4: ("*", "planned path (OMPL)")}
 OTHER_KIND = ("P", "other start kind")
 # Non-usable categories -> scatter style and legend label.
 STYLES = {

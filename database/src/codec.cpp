@@ -361,8 +361,8 @@ sy::Entry decode(const EncodedEntry& r, std::vector<std::string>& problems) {
   e.multistart.feasible_starts = int32(r.stats[8], kStatsNames[8]);
   e.multistart.best_start = int32(r.stats[9], kStatsNames[9]);
   e.multistart.distinct_minima = int32(r.stats[10], kStatsNames[10]);
-  if (r.stats[11] < -1 || r.stats[11] > 3)
-    problems.push_back("ms_best_kind: " + std::to_string(r.stats[11]) + " is not a StartKind (-1..3)");
+  if (r.stats[11] < -1 || r.stats[11] > 4)
+    problems.push_back("ms_best_kind: " + std::to_string(r.stats[11]) + " is not a StartKind (-1..4)");
   e.multistart.best_kind = static_cast<sy::StartKind>(r.stats[11]);
   e.failure = r.failure;
 

@@ -598,6 +598,31 @@ Eigen::VectorXd ApproachProblem::blend_to(const Eigen::VectorXd& q_end, const Ei
   return x;
 }
 
+Eigen::VectorXd ApproachProblem::follow_path(const std::vector<Eigen::VectorXd>& waypoints) const {
+  const Impl& m = *impl_;
+  if (waypoints.empty() || std::any_of(waypoints.begin(), waypoints.end(), [&](const Eigen::VectorXd& w) {
+        return w.size() != m.n;
+      }))
+    throw Error("approach problem: follow_path needs waypoints of " + std::to_string(m.n) + " joints", ErrorKind::Usage);
+  std::vector<double> s{0.0};
+  for (size_t i = 1; i < waypoints.size(); ++i) s.push_back(s.back() + (waypoints[i] - waypoints[i - 1]).norm());
+  const double L = s.back();
+  Eigen::VectorXd x(m.nvar);
+  for (int l = 0; l < m.nb; ++l) {
+    const double u = m.basis.greville_fraction(l + 2);
+    const double at = L * u * u * (3.0 - 2.0 * u);
+    size_t k = 1;
+    while (k + 1 < s.size() && s[k] < at) ++k;
+    Eigen::VectorXd c = waypoints.back();
+    if (waypoints.size() > 1 && s[k] > s[k - 1]) {
+      const double f = std::clamp((at - s[k - 1]) / (s[k] - s[k - 1]), 0.0, 1.0);
+      c = waypoints[k - 1] + f * (waypoints[k] - waypoints[k - 1]);
+    }
+    for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = std::clamp(c[j], m.q_lo[j], m.q_hi[j]);
+  }
+  return x;
+}
+
 Eigen::VectorXd ApproachProblem::perturbed_guess(const Eigen::VectorXd& q_end, double scale, std::uint64_t& rng) const {
   const Impl& m = *impl_;
   // Normal deviates by Box-Muller from the splitmix64 stream.

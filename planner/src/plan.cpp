@@ -12,6 +12,7 @@
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/camera.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
+#include "ompl_seed.hpp"
 #include "splitmix.hpp"
 
 namespace tumblegrasp::planner {
@@ -424,16 +425,55 @@ std::uint64_t node_seed(std::uint64_t global_seed, std::int64_t grid_index) {
   return detail::splitmix_mix(global_seed + detail::kGolden * (static_cast<std::uint64_t>(grid_index) + 1));
 }
 
+namespace {
+
+// Smallest signed distance over every pair of the collision model (allowed_near_grasp ones included)
+// along the approach x at the re-check's density, against the moving Target and base as sample()
+// gives them; the pair and time in `where`.
+double closest_distance(ApproachProblem& approach, const Eigen::VectorXd& x, const ScenarioModels& models,
+                        int intervals, std::string& where) {
+  const collision::CollisionModel& cm = *models.collision;
+  collision::CollisionData cd(cm);
+  dynamics::Data fk(models.chaser);
+  double closest = INFINITY;
+  for (const ApproachSample& s : approach.sample(x, dense_times(approach.duration(), intervals))) {
+    dynamics::forward_kinematics(models.chaser, fk, dynamics::SE3::Identity(), s.q);
+    collision::compute_distances(cm, cd, fk, s.H_IB, s.H_IT, false);
+    for (size_t k = 0; k < cm.pairs().size(); ++k)
+      if (cd.pairs[k].distance < closest) {
+        closest = cd.pairs[k].distance;
+        where = cm.pairs()[k].name + " at t=" + std::to_string(s.t) + " s";
+      }
+  }
+  return closest;
+}
+
+}  // namespace
+
 std::vector<SearchStart> search_starts(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0) {
   const GlobalSearchSettings& g = sc.planner.global_search;
   if (g.starts < 1)
     throw Error("plan: planner.global_search.starts = " + std::to_string(g.starts) + ", expected >= 1", ErrorKind::Usage);
-  const ApproachProblem approach(sc, models, omega_T0);
+  ApproachProblem approach(sc, models, omega_T0);
   const std::vector<Eigen::VectorXd> ends = approach.pregrasp_configurations(g.starts);
   std::vector<SearchStart> out;
   for (std::size_t b = 0; b < ends.size(); ++b) {
     SearchStart st{sy::StartKind::IkBranch, {}, static_cast<std::int64_t>(b)};
     st.warm.approach_x = approach.blend_to(ends[b]);
+    // A blend that penetrates a shape (signed distance < 0 at the re-check's density) is replaced
+    // by an OMPL path to the same branch; one that only comes closer than the margin stays, the
+    // NLP's collision rows push it out. If OMPL finds no path the blend stays.
+    std::string where;
+    if (models.collision &&
+        closest_distance(approach, st.warm.approach_x, models, sc.planner.approach.via_points * 10, where) < 0.0) {
+      detail::OmplSeedOptions o;
+      o.seed = detail::splitmix_mix(sc.planner.seed ^ 0x4F4D504C5345ED5EULL) + b;  // a stream of its own per branch
+      const detail::OmplSeedResult path = detail::plan_seed_path(sc, models, omega_T0, ends[b], o);
+      if (path.solved) {
+        st.kind = sy::StartKind::PlannedPath;
+        st.warm.approach_x = approach.follow_path(path.path);
+      }
+    }
     out.push_back(std::move(st));
   }
   // Perturbations of the branches in turn, from the node's seed (a stream apart from the IK's).

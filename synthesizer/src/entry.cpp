@@ -24,6 +24,7 @@ const char* to_string(StartKind k) noexcept {
     case StartKind::Perturbation: return "perturbation";
     case StartKind::Neighbour: return "neighbour";
     case StartKind::WarmStart: return "warm_start";
+    case StartKind::PlannedPath: return "planned_path";
   }
   return "unknown";
 }

@@ -11,3 +11,6 @@ tumblegrasp_add_test(test_plan_keys SOURCES plan_keys_test.cpp LIBS tumblegrasp:
 tumblegrasp_add_test(test_plan_collision SOURCES plan_collision_test.cpp LIBS tumblegrasp::planner LABELS planner slow)
 tumblegrasp_add_test(test_plan_acceptance SOURCES acceptance_test.cpp LIBS tumblegrasp::planner LABELS planner slow)
 tumblegrasp_add_test(test_global_search SOURCES global_search_test.cpp LIBS tumblegrasp::planner LABELS planner slow)
+# OMPL seeds: a private header of the planner (planner/src/ompl_seed.hpp).
+tumblegrasp_add_test(test_ompl_seed SOURCES ompl_seed_test.cpp LIBS tumblegrasp::planner LABELS planner)
+target_include_directories(test_ompl_seed PRIVATE ${PROJECT_SOURCE_DIR}/planner/src)

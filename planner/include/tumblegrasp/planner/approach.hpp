@@ -105,6 +105,11 @@ class ApproachProblem {
   /// points' Greville abscissae u), plus bump * sin(pi u) if `bump` has one value per joint,
   /// clamped to the margin-tightened joint limits.
   Eigen::VectorXd blend_to(const Eigen::VectorXd& q_end, const Eigen::VectorXd& bump = {}) const;
+  /// Parameters of a joint path from q_in along the polyline `waypoints` (the first one q_in, the
+  /// last the end point; e.g. an OMPL seed): the point at arc length s = L smoothstep(u) (joint-space
+  /// Euclidean length, L the total) at each control point's Greville abscissa u, so the start
+  /// velocity is zero as in blend_to; clamped to the margin-tightened joint limits.
+  Eigen::VectorXd follow_path(const std::vector<Eigen::VectorXd>& waypoints) const;
   /// A seeded random perturbation of the blend towards `q_end`: the end moved by N(0, (scale/2)^2)
   /// and a mid-course bump of N(0, scale^2) per joint (rad), drawn from the splitmix64 stream
   /// `rng` (advanced).

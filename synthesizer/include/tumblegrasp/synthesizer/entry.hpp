@@ -68,6 +68,7 @@ enum class StartKind : std::int32_t {
   Perturbation = 1,  ///< a seeded random perturbation of an IK branch's blend
   Neighbour = 2,     ///< the solution of a neighbouring grid node (continuation)
   WarmStart = 3,     ///< a solution the caller supplied (plan-one --warm-start)
+  PlannedPath = 4,   ///< an OMPL joint-space path around the obstacles to an IK branch (collision scenarios)
 };
 const char* to_string(StartKind k) noexcept;
 

@@ -1,0 +1,220 @@
+#include "ompl_seed.hpp"
+
+#include <ompl/base/PlannerTerminationCondition.h>
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/SpaceInformation.h>
+#include <ompl/base/StateValidityChecker.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/datastructures/NearestNeighborsLinear.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/planners/prm/LazyPRM.h>
+#include <ompl/geometric/planners/rrt/BiTRRT.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
+#include <ompl/util/Console.h>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include "splitmix.hpp"
+#include "tumblegrasp/core/error.hpp"
+#include "tumblegrasp/dynamics/algorithms.hpp"
+#include "tumblegrasp/collision/collision.hpp"
+
+namespace tumblegrasp::planner::detail {
+
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+const char* to_string(OmplAlgorithm a) {
+  switch (a) {
+    case OmplAlgorithm::RRTConnect: return "RRTConnect";
+    case OmplAlgorithm::BiTRRT: return "BiTRRT";
+    case OmplAlgorithm::LazyPRM: return "LazyPRM";
+  }
+  return "?";
+}
+
+namespace {
+
+// The planner's only random source. OMPL seeds every RNG it creates from one process-wide seed
+// sequence (ompl::RNG::setSeed works only before the first RNG exists), so a result would depend on
+// what ran before in the process; the sampler's own generator is reseeded here instead.
+class SeededSampler : public ob::RealVectorStateSampler {
+ public:
+  SeededSampler(const ob::StateSpace* space, std::uint64_t seed) : ob::RealVectorStateSampler(space) {
+    rng_.setLocalSeed(static_cast<std::uint_fast32_t>(splitmix_mix(seed) >> 32));
+  }
+};
+
+// Distances in the same model and workspace types as the re-check.
+class Clearance {
+ public:
+  Clearance(const ScenarioModels& m, const dynamics::SE3& H_IB, const dynamics::SE3& H_IT, double fraction)
+      : models_(m), fk_(m.chaser), data_(*m.collision), H_IB_(H_IB), H_IT_(H_IT), fraction_(fraction) {}
+
+  double operator()(const Eigen::VectorXd& q, std::string* which = nullptr) {
+    ++checks;
+    dynamics::forward_kinematics(models_.chaser, fk_, dynamics::SE3::Identity(), q);
+    const collision::CollisionModel& cm = *models_.collision;
+    collision::compute_distances(cm, data_, fk_, H_IB_, H_IT_, false);
+    double worst = INFINITY;
+    for (size_t k = 0; k < cm.pairs().size(); ++k) {
+      const double e = data_.pairs[k].distance - fraction_ * cm.pairs()[k].margin;
+      if (e < worst) {
+        worst = e;
+        if (which) *which = cm.pairs()[k].name;
+      }
+    }
+    return worst;
+  }
+  long checks = 0;
+
+ private:
+  const ScenarioModels& models_;
+  dynamics::Data fk_;
+  collision::CollisionData data_;
+  dynamics::SE3 H_IB_, H_IT_;
+  double fraction_;
+};
+
+class Validity : public ob::StateValidityChecker {
+ public:
+  Validity(const ob::SpaceInformationPtr& si, Clearance& c, int n) : ob::StateValidityChecker(si), c_(c), q_(n) {}
+  bool isValid(const ob::State* s) const override {
+    const double* v = s->as<ob::RealVectorStateSpace::StateType>()->values;
+    for (Eigen::Index j = 0; j < q_.size(); ++j) q_[j] = v[j];
+    return si_->satisfiesBounds(s) && c_(q_) >= 0.0;
+  }
+
+ private:
+  Clearance& c_;
+  mutable Eigen::VectorXd q_;
+};
+
+double path_length(const std::vector<Eigen::VectorXd>& p) {
+  double L = 0.0;
+  for (size_t i = 1; i < p.size(); ++i) L += (p[i] - p[i - 1]).norm();
+  return L;
+}
+
+}  // namespace
+
+double clearance(const ScenarioModels& models, const Eigen::VectorXd& q, const dynamics::SE3& H_IB,
+                 const dynamics::SE3& H_IT, double fraction, std::string* which) {
+  if (!models.collision) return INFINITY;
+  Clearance c(models, H_IB, H_IT, fraction);
+  return c(q, which);
+}
+
+OmplSeedResult plan_seed_path(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
+                              const Eigen::VectorXd& q_goal, const OmplSeedOptions& opt) {
+  if (!models.collision) throw Error("OMPL seed: the scenario checks no collision pair", ErrorKind::Usage);
+  const auto t0 = std::chrono::steady_clock::now();
+  OmplSeedResult res;
+  const int n = models.chaser.n_joints;
+  const dynamics::TargetState at_tf1 =
+      dynamics::propagate_target(models.target, target_initial_state(sc, omega_T0), sc.t_approach);
+  Clearance clear(models, sc.H_IB0, at_tf1.H_IT, opt.margin_fraction);
+
+  ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
+  auto space = std::make_shared<ob::RealVectorStateSpace>(static_cast<unsigned>(n));
+  ob::RealVectorBounds bounds(static_cast<unsigned>(n));
+  for (int j = 0; j < n; ++j) {
+    bounds.setLow(static_cast<unsigned>(j), models.chaser.q_min[j] + sc.planner.position_margin);
+    bounds.setHigh(static_cast<unsigned>(j), models.chaser.q_max[j] - sc.planner.position_margin);
+  }
+  space->setBounds(bounds);
+  const std::uint64_t seed = opt.seed;
+  space->setStateSamplerAllocator(
+      [seed](const ob::StateSpace* s) -> ob::StateSamplerPtr { return std::make_shared<SeededSampler>(s, seed); });
+  auto si = std::make_shared<ob::SpaceInformation>(space);
+  si->setStateValidityChecker(std::make_shared<Validity>(si, clear, n));
+  si->setStateValidityCheckingResolution(opt.resolution);
+  si->setup();
+
+  auto to_state = [&](const Eigen::VectorXd& q, ob::ScopedState<ob::RealVectorStateSpace>& s) {
+    for (int j = 0; j < n; ++j) s[static_cast<unsigned>(j)] = q[j];
+  };
+  ob::ScopedState<ob::RealVectorStateSpace> start(space), goal(space);
+  to_state(sc.q_init, start);
+  to_state(q_goal, goal);
+  auto fail = [&](const std::string& why) {
+    res.failure = why;
+    res.validity_checks = clear.checks;
+    res.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return res;
+  };
+  std::string which;
+  if (const double c = clear(sc.q_init, &which); !(c >= 0.0) || !si->satisfiesBounds(start.get()))
+    return fail("OMPL seed: q_in is not valid (" + which + " " + std::to_string(c) + " m below its margin fraction)");
+  if (const double c = clear(q_goal, &which); !(c >= 0.0) || !si->satisfiesBounds(goal.get()))
+    return fail("OMPL seed: the pre-grasp configuration is not valid (" + which + " " + std::to_string(c) +
+                " m below its margin fraction)");
+
+  auto pdef = std::make_shared<ob::ProblemDefinition>(si);
+  pdef->setStartAndGoalStates(start, goal);
+  ob::PlannerPtr planner;
+  switch (opt.algorithm) {
+    case OmplAlgorithm::RRTConnect: {
+      auto p = std::make_shared<og::RRTConnect>(si);
+      p->setProblemDefinition(pdef);
+      p->setNearestNeighbors<ompl::NearestNeighborsLinear>();  // GNAT's k-centres draw from their own RNG
+      planner = p;
+      break;
+    }
+    case OmplAlgorithm::BiTRRT: {
+      auto p = std::make_shared<og::BiTRRT>(si);
+      p->setProblemDefinition(pdef);
+      p->setNearestNeighbors<ompl::NearestNeighborsLinear>();
+      planner = p;
+      break;
+    }
+    case OmplAlgorithm::LazyPRM: {
+      auto p = std::make_shared<og::LazyPRM>(si);
+      p->setProblemDefinition(pdef);
+      p->setNearestNeighbors<ompl::NearestNeighborsLinear>();
+      planner = p;
+      break;
+    }
+  }
+  planner->setup();
+  int calls = 0;
+  const int cap = opt.max_iterations;
+  const ob::PlannerTerminationCondition ptc([&calls, cap]() { return ++calls > cap; });
+  const ob::PlannerStatus status = planner->solve(ptc);
+  res.iterations = calls;
+  if (status != ob::PlannerStatus::EXACT_SOLUTION)
+    return fail(std::string("OMPL seed: ") + to_string(opt.algorithm) + " found no path (" + status.asString() +
+                ") in " + std::to_string(cap) + " iterations");
+  const auto* path = pdef->getSolutionPath()->as<og::PathGeometric>();
+  for (std::size_t i = 0; i < path->getStateCount(); ++i) {
+    const double* v = path->getState(static_cast<unsigned>(i))->as<ob::RealVectorStateSpace::StateType>()->values;
+    res.raw_path.emplace_back(Eigen::Map<const Eigen::VectorXd>(v, n));
+  }
+  res.raw_length = path_length(res.raw_path);
+
+  // Deterministic shortcutting (OMPL's PathSimplifier picks random pairs): from each kept waypoint,
+  // jump to the farthest later one joined to it by a valid straight motion.
+  const auto& raw = res.raw_path;
+  ob::ScopedState<ob::RealVectorStateSpace> a(space), b(space);
+  std::size_t i = 0;
+  res.path.push_back(raw.front());
+  while (i + 1 < raw.size()) {
+    std::size_t j = raw.size() - 1;
+    to_state(raw[i], a);
+    for (; j > i + 1; --j) {
+      to_state(raw[j], b);
+      if (si->checkMotion(a.get(), b.get())) break;
+    }
+    res.path.push_back(raw[j]);
+    i = j;
+  }
+  res.length = path_length(res.path);
+  res.solved = true;
+  res.validity_checks = clear.checks;
+  res.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+}  // namespace tumblegrasp::planner::detail
