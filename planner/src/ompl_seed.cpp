@@ -92,6 +92,17 @@ class Validity : public ob::StateValidityChecker {
   mutable Eigen::VectorXd q_;
 };
 
+// LazyPRM's setup gives its nearest-neighbour structure a distance function only when it makes the
+// default one itself.
+class LinearLazyPRM : public og::LazyPRM {
+ public:
+  using og::LazyPRM::LazyPRM;
+  void use_linear_neighbours() {
+    setNearestNeighbors<ompl::NearestNeighborsLinear>();
+    nn_->setDistanceFunction([this](const Vertex a, const Vertex b) { return distanceFunction(a, b); });
+  }
+};
+
 double path_length(const std::vector<Eigen::VectorXd>& p) {
   double L = 0.0;
   for (size_t i = 1; i < p.size(); ++i) L += (p[i] - p[i - 1]).norm();
@@ -171,9 +182,9 @@ OmplSeedResult plan_seed_path(const Scenario& sc, const ScenarioModels& models, 
       break;
     }
     case OmplAlgorithm::LazyPRM: {
-      auto p = std::make_shared<og::LazyPRM>(si);
+      auto p = std::make_shared<LinearLazyPRM>(si);
       p->setProblemDefinition(pdef);
-      p->setNearestNeighbors<ompl::NearestNeighborsLinear>();
+      p->use_linear_neighbours();
       planner = p;
       break;
     }

@@ -14,3 +14,4 @@ tumblegrasp_add_test(test_global_search SOURCES global_search_test.cpp LIBS tumb
 # OMPL seeds: a private header of the planner (planner/src/ompl_seed.hpp).
 tumblegrasp_add_test(test_ompl_seed SOURCES ompl_seed_test.cpp LIBS tumblegrasp::planner LABELS planner)
 target_include_directories(test_ompl_seed PRIVATE ${PROJECT_SOURCE_DIR}/planner/src)
+tumblegrasp_add_test(test_plan_obstacle SOURCES plan_obstacle_test.cpp LIBS tumblegrasp::planner LABELS planner slow)
