@@ -262,8 +262,8 @@ TEST(OmplSeed, DISABLED_ExploreObstacleNlp) {
   const Eigen::Quaterniond q0(0.8870108331782217, 0.0, 0.4617486132350339, 0.0);
   int solved = 0;
   const bool lattice = std::getenv("TUMBLEGRASP_EXPLORE_HALF_TURN") != nullptr;
-  for (int trial = 0; trial < (lattice ? 125 : 4000) && solved < 40; ++trial) {
-    double alpha = U(rng) * M_PI / 2, yaw = U(rng) * M_PI;
+  for (int trial = 0; trial < (lattice ? 125 : 4000) && solved < 80; ++trial) {
+    double alpha = U(rng) * M_PI / 4, yaw = M_PI + U(rng) * 0.6;
     Eigen::Vector3d dp(0.3 * U(rng), 0.3 * U(rng), 0.3 * U(rng));
     if (lattice) {
       alpha = 0.0;
@@ -294,7 +294,7 @@ TEST(OmplSeed, DISABLED_ExploreObstacleNlp) {
                           point_box(x, {0, 0, 0.493651}, {0.9, 0.5, 0.015}),
                           std::max(std::hypot(x.x(), x.y()) - 0.3, std::abs(x.z() + 0.451349) - 0.03)});
       }
-      if (!lattice && proxy - 0.05 > -0.05) continue;
+      if (!lattice && proxy > 1.0) continue;
       if (detail::clearance(m, sc.q_init, sc.H_IB0, sc.H_IT0, 1.0) < 0.0) continue;
       const ApproachSample st = a.sample(a.initial_guess(), {0.0}).front();
       if (std::abs(st.pitch - sc.planner.pitch_mid) > 0.8 * sc.planner.pitch_delta || st.depth < 0.1) continue;
@@ -314,6 +314,7 @@ TEST(OmplSeed, DISABLED_ExploreObstacleNlp) {
       const SolveResult r = solve(ap, ap.initial_guess(), plain.planner);
       std::string where;
       const double dmin = r.x.size() ? min_distance(a, r.x, m, where) : NAN;
+      if (!(dmin < 0.0) || r.stats.ipopt_status > 1) continue;
       std::printf("%s\n  alpha %.1f yaw %.1f deg: proxy %.3f, plain approach %s (%d it), closest %.3f (%s)\n", line,
                   alpha * 180 / M_PI, yaw * 180 / M_PI, proxy, r.stats.ipopt_status_name.c_str(), r.stats.iterations,
                   dmin, where.c_str());

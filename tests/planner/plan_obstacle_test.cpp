@@ -1,0 +1,135 @@
+// The bundled obstacle scenario (models/obstacle_scenario.yaml; label "slow"): the Target turned so
+// that its body lies across the straight way from the ready pose to the pre-grasp pose. Planned by
+// the global search without collision checking, the approach runs the arm through the Target (the
+// smallest signed distance per pair over the 10x-density samples is printed and is negative); with
+// the scenario's collision section the penetrating blends are replaced by OMPL seeds and the entry
+// is usable, every pair keeps half its margin at 10x density (plan_entry's re-check, and
+// independently here), and a second search gives a bit-identical entry.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "tumblegrasp/dynamics/algorithms.hpp"
+#include "tumblegrasp/planner/approach.hpp"
+#include "tumblegrasp/planner/plan.hpp"
+
+namespace tumblegrasp::planner {
+namespace {
+
+namespace sy = synthesizer;
+
+const std::string kObstacle = std::string(TUMBLEGRASP_SOURCE_DIR) + "/models/obstacle_scenario.yaml";
+
+// Per pair of `cm`: the smallest signed distance over the approach x at 10x the via points.
+std::map<int, double> closest_per_pair(ApproachProblem& p, const Eigen::VectorXd& x, const ScenarioModels& m,
+                                       const collision::CollisionModel& cm, int intervals) {
+  collision::CollisionData cd(cm);
+  dynamics::Data fk(m.chaser);
+  std::vector<double> times;
+  for (int i = 0; i <= intervals; ++i) times.push_back(p.duration() * i / intervals);
+  std::map<int, double> out;
+  for (const ApproachSample& s : p.sample(x, times)) {
+    dynamics::forward_kinematics(m.chaser, fk, dynamics::SE3::Identity(), s.q);
+    collision::compute_distances(cm, cd, fk, s.H_IB, s.H_IT, false);
+    for (size_t k = 0; k < cm.pairs().size(); ++k) {
+      auto [it, fresh] = out.emplace(static_cast<int>(k), cd.pairs[k].distance);
+      if (!fresh) it->second = std::min(it->second, cd.pairs[k].distance);
+    }
+  }
+  return out;
+}
+
+// Prints the pairs closer than twice their margin; returns min over pairs of distance - fraction * margin.
+double report(const char* what, const std::map<int, double>& closest, const collision::CollisionModel& cm,
+              double fraction) {
+  double worst = INFINITY;
+  std::printf("%s: smallest signed distance per pair over the approach (pairs within twice their margin)\n", what);
+  for (const auto& [k, d] : closest) {
+    const collision::CollisionPair& p = cm.pairs()[static_cast<size_t>(k)];
+    worst = std::min(worst, d - fraction * p.margin);
+    if (d < 2.0 * p.margin) std::printf("  %-28s %+.4f m (margin %.3f m)\n", p.name.c_str(), d, p.margin);
+  }
+  return worst;
+}
+
+const char* kinds(const std::vector<SearchStart>& starts, std::string& buf) {
+  buf.clear();
+  for (const SearchStart& s : starts) buf += std::string(buf.empty() ? "" : ", ") + sy::to_string(s.kind);
+  return buf.c_str();
+}
+
+TEST(PlanObstacle, PenetratesWithoutCollisionChecksAndKeepsTheMarginWithThem) {
+  const Scenario sc = load_scenario_file(kObstacle);
+  const ScenarioModels models = load_models(sc);
+  ASSERT_NE(models.collision, nullptr);
+  const collision::CollisionModel& cm = *models.collision;
+  Scenario plain = sc;
+  plain.collision.enabled = false;
+  const ScenarioModels plain_models = load_models(plain);
+  ASSERT_EQ(plain_models.collision, nullptr);
+  const Eigen::Vector3d key = Eigen::Vector3d::Zero();
+  const int dense = sc.planner.approach.via_points * 10;
+  std::string buf;
+
+  // Without collision checking (plan-one: the IK branches' straight blends in order until one is
+  // usable): the NLP does not see the Target's shapes.
+  const PlanResult r0 = plan_entry(plain, plain_models, key, 0);
+  std::printf("without collision checks: %s, cost %.6g, %.1f s\n", sy::to_string(r0.entry.status), r0.entry.cost,
+              r0.entry.wall_time_s);
+  ASSERT_TRUE(sy::is_usable(r0.entry.status)) << r0.failure;
+  {
+    ApproachProblem p(plain, plain_models, key);
+    const double worst = report("without collision checks", closest_per_pair(p, r0.approach.x, plain_models, cm, dense), cm, 0.0);
+    std::printf("without collision checks: deepest penetration %.4f m\n", worst);
+    EXPECT_LT(worst, 0.0);
+  }
+
+  // With the scenario's collision section.
+  const std::vector<SearchStart> starts = search_starts(sc, models, key);
+  std::printf("with collision checks, starts: %s\n", kinds(starts, buf));
+  EXPECT_TRUE(std::any_of(starts.begin(), starts.end(),
+                          [](const SearchStart& s) { return s.kind == sy::StartKind::PlannedPath; }));
+  // The first OMPL-seeded start only, to keep the test short (the generator runs them all).
+  std::vector<SearchStart> seeded;
+  for (const SearchStart& s : starts)
+    if (s.kind == sy::StartKind::PlannedPath && seeded.empty()) seeded.push_back(s);
+  PlanOptions opt;
+  opt.progress = [](const std::string& line) { std::printf("  %s\n", line.c_str()); };
+  const PlanResult r1 = plan_global(sc, models, key, 0, seeded, opt);
+  for (const StartRecord& s : r1.starts)
+    std::printf("  start %s (branch %lld): %s, cost %.6g, %.1f s %s\n", sy::to_string(s.kind),
+                static_cast<long long>(s.source), sy::to_string(s.status), s.cost, s.wall_time_s, s.failure.c_str());
+  std::printf("with collision checks: %s (winner %s), cost %.6g, %.1f s\n", sy::to_string(r1.entry.status),
+              sy::to_string(r1.entry.multistart.best_kind), r1.entry.cost, r1.entry.wall_time_s);
+  ASSERT_TRUE(sy::is_usable(r1.entry.status)) << r1.failure;
+  EXPECT_LE(r1.approach_recheck.max_violation, kRecheckTolerance) << r1.approach_recheck.worst;
+  {
+    ApproachProblem p(sc, models, key);
+    const double worst = report("with collision checks", closest_per_pair(p, r1.approach.x, models, cm, dense), cm, 0.5);
+    std::printf("with collision checks: smallest distance - half margin %.4f m\n", worst);
+    EXPECT_GE(worst, 0.0);
+  }
+
+  // Deterministic: the same search again gives the same bits.
+  std::vector<SearchStart> again;
+  for (const SearchStart& s : search_starts(sc, models, key))
+    if (s.kind == sy::StartKind::PlannedPath && again.empty()) again.push_back(s);
+  ASSERT_EQ(again.size(), seeded.size());
+  for (size_t k = 0; k < seeded.size(); ++k) EXPECT_EQ(again[k].warm.approach_x, seeded[k].warm.approach_x);
+  const PlanResult r2 = plan_global(sc, models, key, 0, again);
+  const sy::Entry &a = r2.entry, &e = r1.entry;
+  EXPECT_EQ(a.status, e.status);
+  EXPECT_EQ(a.cost, e.cost);
+  EXPECT_EQ(a.multistart.best_kind, e.multistart.best_kind);
+  EXPECT_TRUE(a.approach.t == e.approach.t && a.approach.q == e.approach.q && a.approach.qd == e.approach.qd &&
+              a.approach.position_ge == e.approach.position_ge &&
+              a.approach.quaternion_ge_wxyz == e.approach.quaternion_ge_wxyz && a.approach.twist_ge == e.approach.twist_ge);
+  EXPECT_TRUE(a.tracking.q == e.tracking.q && a.tracking.qd == e.tracking.qd);
+  EXPECT_TRUE(a.rigidization.parameters == e.rigidization.parameters);
+}
+
+}  // namespace
+}  // namespace tumblegrasp::planner
