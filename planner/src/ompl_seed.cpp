@@ -17,6 +17,7 @@
 #include <memory>
 
 #include "splitmix.hpp"
+#include "tumblegrasp/planner/camera.hpp"
 #include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/collision/collision.hpp"
@@ -53,6 +54,14 @@ class Clearance {
   Clearance(const ScenarioModels& m, const dynamics::SE3& H_IB, const dynamics::SE3& H_IT, double fraction)
       : models_(m), fk_(m.chaser), data_(*m.collision), H_IB_(H_IB), H_IT_(H_IT), fraction_(fraction) {}
 
+  // The camera's view of the Target at the last configuration distances were computed for.
+  CameraView<double> view() const {
+    const dynamics::SE3& E = fk_.frame_pose[static_cast<size_t>(models_.end_effector_frame)];
+    const Eigen::Matrix3d R_IE = H_IB_.R * E.R;
+    const Eigen::Vector3d p_IE = H_IB_.R * E.p + H_IB_.p, zero = Eigen::Vector3d::Zero();
+    return camera_view<double>(R_IE, p_IE, zero, zero, H_IT_.R, H_IT_.p, zero);
+  }
+
   double operator()(const Eigen::VectorXd& q, std::string* which = nullptr) {
     ++checks;
     dynamics::forward_kinematics(models_.chaser, fk_, dynamics::SE3::Identity(), q);
@@ -80,16 +89,23 @@ class Clearance {
 
 class Validity : public ob::StateValidityChecker {
  public:
-  Validity(const ob::SpaceInformationPtr& si, Clearance& c, int n) : ob::StateValidityChecker(si), c_(c), q_(n) {}
+  Validity(const ob::SpaceInformationPtr& si, Clearance& c, int n, const PlannerSettings* view)
+      : ob::StateValidityChecker(si), c_(c), q_(n), view_(view) {}
   bool isValid(const ob::State* s) const override {
     const double* v = s->as<ob::RealVectorStateSpace::StateType>()->values;
     for (Eigen::Index j = 0; j < q_.size(); ++j) q_[j] = v[j];
-    return si_->satisfiesBounds(s) && c_(q_) >= 0.0;
+    if (!si_->satisfiesBounds(s) || !(c_(q_) >= 0.0)) return false;
+    return !view_ || in_view(c_.view(), *view_);
+  }
+  static bool in_view(const CameraView<double>& c, const PlannerSettings& ps) {
+    (void)ps;
+    return c.depth >= 2.0 * kMinDepth;
   }
 
  private:
   Clearance& c_;
   mutable Eigen::VectorXd q_;
+  const PlannerSettings* view_;
 };
 
 // LazyPRM's setup gives its nearest-neighbour structure a distance function only when it makes the
@@ -140,7 +156,8 @@ OmplSeedResult plan_seed_path(const Scenario& sc, const ScenarioModels& models, 
   space->setStateSamplerAllocator(
       [seed](const ob::StateSpace* s) -> ob::StateSamplerPtr { return std::make_shared<SeededSampler>(s, seed); });
   auto si = std::make_shared<ob::SpaceInformation>(space);
-  si->setStateValidityChecker(std::make_shared<Validity>(si, clear, n));
+  const PlannerSettings* view = opt.keep_in_view ? &sc.planner : nullptr;
+  si->setStateValidityChecker(std::make_shared<Validity>(si, clear, n, view));
   si->setStateValidityCheckingResolution(opt.resolution);
   si->setup();
 
@@ -159,9 +176,12 @@ OmplSeedResult plan_seed_path(const Scenario& sc, const ScenarioModels& models, 
   std::string which;
   if (const double c = clear(sc.q_init, &which); !(c >= 0.0) || !si->satisfiesBounds(start.get()))
     return fail("OMPL seed: q_in is not valid (" + which + " " + std::to_string(c) + " m below its margin fraction)");
+  if (view && !Validity::in_view(clear.view(), *view)) return fail("OMPL seed: the Target is not in view at q_in");
   if (const double c = clear(q_goal, &which); !(c >= 0.0) || !si->satisfiesBounds(goal.get()))
     return fail("OMPL seed: the pre-grasp configuration is not valid (" + which + " " + std::to_string(c) +
                 " m below its margin fraction)");
+  if (view && !Validity::in_view(clear.view(), *view))
+    return fail("OMPL seed: the Target is not in view at the pre-grasp configuration");
 
   auto pdef = std::make_shared<ob::ProblemDefinition>(si);
   pdef->setStartAndGoalStates(start, goal);

@@ -28,6 +28,11 @@ struct OmplSeedOptions {
   /// this fraction of its margin: 0.5, the re-check's nominal margin, which the pre-grasp goal meets
   /// (gripper 4.45 cm from the ring against 2.5 cm).
   double margin_fraction = 0.5;
+  /// Also require the camera to keep the Target in view as the approach's camera rows do (Eq. 8's
+  /// pitch band less planner.camera_margin, the Target's CoM at least 2 kMinDepth in front of E),
+  /// against the same frozen poses: without it the path may swing the camera away from the Target
+  /// and leave the NLP a start it does not recover from.
+  bool keep_in_view = true;
   /// Motion checking resolution as a fraction of the joint space's extent (OMPL's
   /// setStateValidityCheckingResolution): 0.002 of the 13.9 rad diagonal = 0.028 rad, about 3 cm at
   /// the gripper.

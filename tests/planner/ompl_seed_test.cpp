@@ -147,7 +147,7 @@ TEST(OmplSeed, TwoProcessesGiveBitIdenticalPaths) {
 
 // The planner comparison of docs/collision.md (run by hand:
 // test_ompl_seed --gtest_also_run_disabled_tests --gtest_filter='*ComparePlanners*'): each planner
-// on every valid IK branch of the obstacle scenario's rest key, 10 seeds each.
+// on the obstacle scenario's rest key, the first IK branch (the nearest q_in), 5 seeds each.
 TEST(OmplSeed, DISABLED_ComparePlanners) {
   const Obstacle& o = obstacle();
   const Eigen::Vector3d key = Eigen::Vector3d::Zero();
@@ -157,11 +157,12 @@ TEST(OmplSeed, DISABLED_ComparePlanners) {
       dynamics::propagate_target(o.models.target, target_initial_state(o.sc, key), o.sc.t_approach);
   std::printf("| planner | branch | solved | mean time (s) | max time (s) | mean validity checks | mean length raw -> shortened (rad) | seed spline closest distance, mean (m) |\n|---|---|---|---|---|---|---|---|\n");
   for (auto alg : {detail::OmplAlgorithm::RRTConnect, detail::OmplAlgorithm::BiTRRT, detail::OmplAlgorithm::LazyPRM})
-    for (size_t b = 0; b < ends.size(); ++b) {
+    for (size_t b = 0; b < 1; ++b) {
       if (detail::clearance(o.models, ends[b], o.sc.H_IB0, tf1.H_IT, 0.5) < 0.0) continue;
       int solved = 0;
       double t = 0, tmax = 0, checks = 0, raw = 0, len = 0, dmin = 0;
-      for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+      constexpr int kSeeds = 5;
+      for (std::uint64_t seed = 1; seed <= kSeeds; ++seed) {
         detail::OmplSeedOptions opt;
         opt.algorithm = alg;
         opt.seed = seed;
@@ -177,8 +178,8 @@ TEST(OmplSeed, DISABLED_ComparePlanners) {
         dmin += min_distance(a, a.follow_path(r.path), o.models, where);
       }
       const double k = std::max(solved, 1);
-      std::printf("| %s | %zu | %d/10 | %.2f | %.2f | %.0f | %.2f -> %.2f | %.3f |\n", detail::to_string(alg), b, solved,
-                  t / 10, tmax, checks / 10, raw / k, len / k, dmin / k);
+      std::printf("| %s | %zu | %d/%d | %.2f | %.2f | %.0f | %.2f -> %.2f | %.3f |\n", detail::to_string(alg), b, solved,
+                  kSeeds, t / kSeeds, tmax, checks / kSeeds, raw / k, len / k, dmin / k);
       std::fflush(stdout);
     }
 }

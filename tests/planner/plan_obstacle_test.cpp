@@ -10,6 +10,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <map>
 
 #include "tumblegrasp/dynamics/algorithms.hpp"
@@ -92,10 +94,15 @@ TEST(PlanObstacle, PenetratesWithoutCollisionChecksAndKeepsTheMarginWithThem) {
   std::printf("with collision checks, starts: %s\n", kinds(starts, buf));
   EXPECT_TRUE(std::any_of(starts.begin(), starts.end(),
                           [](const SearchStart& s) { return s.kind == sy::StartKind::PlannedPath; }));
-  // The first OMPL-seeded start only, to keep the test short (the generator runs them all).
+  // The OMPL-seeded starts of the branches named by TUMBLEGRASP_OBSTACLE_BRANCHES (digits; default
+  // the first seeded one only, to keep the test short: the generator runs them all).
+  const char* pick = std::getenv("TUMBLEGRASP_OBSTACLE_BRANCHES");
   std::vector<SearchStart> seeded;
   for (const SearchStart& s : starts)
-    if (s.kind == sy::StartKind::PlannedPath && seeded.empty()) seeded.push_back(s);
+    if (s.kind == sy::StartKind::PlannedPath &&
+        (pick ? std::string(pick).find(static_cast<char>('0' + s.source)) != std::string::npos : seeded.empty()))
+      seeded.push_back(s);
+  ASSERT_FALSE(seeded.empty());
   PlanOptions opt;
   opt.progress = [](const std::string& line) { std::printf("  %s\n", line.c_str()); };
   const PlanResult r1 = plan_global(sc, models, key, 0, seeded, opt);
@@ -116,7 +123,9 @@ TEST(PlanObstacle, PenetratesWithoutCollisionChecksAndKeepsTheMarginWithThem) {
   // Deterministic: the same search again gives the same bits.
   std::vector<SearchStart> again;
   for (const SearchStart& s : search_starts(sc, models, key))
-    if (s.kind == sy::StartKind::PlannedPath && again.empty()) again.push_back(s);
+    if (s.kind == sy::StartKind::PlannedPath &&
+        (pick ? std::string(pick).find(static_cast<char>('0' + s.source)) != std::string::npos : again.empty()))
+      again.push_back(s);
   ASSERT_EQ(again.size(), seeded.size());
   for (size_t k = 0; k < seeded.size(); ++k) EXPECT_EQ(again[k].warm.approach_x, seeded[k].warm.approach_x);
   const PlanResult r2 = plan_global(sc, models, key, 0, again);
