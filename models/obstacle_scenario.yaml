@@ -1,7 +1,7 @@
 # tumblegrasp obstacle scenario: the default scenario (default_scenario.yaml, whose README.md gives the sources of
-# every number) with the Target turned and moved so that its main body lies across the arm's straight way from the
-# ready pose to the pre-grasp pose, a `collision:` section, and a 3 x 1 x 1 grid. Planned without the collision
-# section, the approach runs the gripper through the Target's body; with it, the global search replaces the
+# every number) with the Target turned and moved so that its adapter ring lies across the arm's energy-optimal way
+# from the ready pose to the pre-grasp pose, a `collision:` section, and a 3 x 1 x 1 grid. Planned without the
+# collision section, the approach runs the gripper into the ring; with it, the global search replaces the
 # penetrating blends by OMPL seeds (docs/collision.md, "Obstacle scenario"; tests/planner/plan_obstacle_test.cpp).
 # Units: SI; angles in degrees only where a field name says so (_deg, _deg_s); quaternions [w, x, y, z].
 schema_version: 1            # format version of this file
@@ -22,13 +22,13 @@ initial_state:
   # closest); the elbow is bent 55 deg.
   q_deg: [31.11, 65.85, -60.28, 55.49, 26.56, -96.27, 20.76]
   # H_IT at t = 0 (assumption, found by screening placements: tests/planner/ompl_seed_test.cpp,
-  # DISABLED_ExploreObstacleNlp): the default orientation turned about 36 deg about the camera's x axis at the
-  # ready pose (which keeps the camera's pitch relative to T at the start) and 198 deg about z_T, and moved.
-  # G is then at (1.387, 0.178, 1.069) m in I, z_G = (0.389, 0.399, 0.830): above the chaser, with the Target's
-  # body between the gripper's ready position and the pre-grasp point. Without collision checking the
-  # energy-optimal approach sweeps the wrist and gripper through the body (24 cm deep) and link 6 into the bus
-  # (models/README.md, "Obstacle scenario"); the ready pose keeps every pair outside its full margin.
-  target_pose: {position: [1.910, 0.360, 0.948], quaternion_wxyz: [-0.08403046373297245, 0.5428932506302206, 0.2150092924718903, 0.8074508057681974]}
+  # DISABLED_ExploreObstacleNlp): the default orientation turned 7.6 deg about the camera's x axis at the ready
+  # pose (which keeps the camera's pitch relative to T at the start) and 169.7 deg about z_T, and moved.
+  # G is then at (1.279, -0.131, 0.951) m in I, z_G = (0.286, 0.242, 0.927): above the chaser, the ring between
+  # the gripper's ready position and the pre-grasp point. Without collision checking the energy-optimal
+  # approach drives the gripper 1.3 cm into the ring (models/README.md, "Obstacle scenario"); the ready pose
+  # keeps every pair outside its full margin.
+  target_pose: {position: [1.845, -0.157, 0.973], quaternion_wxyz: [0.08811760516811067, 0.4666237364198138, 0.1061708388812074, 0.8736276834214389]}
   target_velocity: [0.0, 0.0, 0.0]   # CoM velocity of T in I, m/s: co-orbiting at rest relative to the chaser (paper I-B)
 # Phase durations (paper, Section IV and Fig. 5: phase transitions at t = 15 s and 18.5 s): approach 15 s,
 # tracking 3.5 s ("to allow for the gripper to close"), rigidization 5 s.
