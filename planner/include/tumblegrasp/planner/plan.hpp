@@ -117,7 +117,11 @@ std::uint64_t node_seed(std::uint64_t global_seed, std::int64_t grid_index);
 /// The global search's starts for one key (planner.global_search.starts = S of them): the distinct
 /// IK branches of the pre-grasp pose (ApproachProblem::pregrasp_configurations, nearest q_in
 /// first), then seeded perturbations of them in turn (perturbed_guess with
-/// global_search.perturbation, from a stream seeded by planner.seed). Deterministic.
+/// global_search.perturbation, from a stream seeded by planner.seed). With collision checking, an
+/// IK branch whose blend penetrates a shape (a pair's signed distance < 0 at 10x the via points,
+/// against the moving Target and base) becomes an OMPL joint-space path around the shapes to the
+/// same branch (StartKind::PlannedPath; docs/collision.md, "OMPL seeds"); if OMPL finds none, the
+/// blend stays. Deterministic (bit-identical in any process).
 std::vector<SearchStart> search_starts(const Scenario& scenario, const ScenarioModels& models,
                                        const Eigen::Vector3d& omega_T0);
 
