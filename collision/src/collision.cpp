@@ -289,9 +289,15 @@ CollisionData::CollisionData(const CollisionModel& model)
       d_q(Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(model.pairs().size()), model.n_joints())),
       d_base(Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(static_cast<Eigen::Index>(model.pairs().size()), 6)) {}
 
-void compute_distances(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
-                       const dynamics::SE3& H_IB, const dynamics::SE3& H_IT, bool gradients) {
+namespace {
+
+// compute_distances with the Target either free (attached_body < 0: at H_IT, moving with time only)
+// or fixed to chaser body attached_body at H_body_T.
+void distances(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk, const dynamics::SE3& H_IB,
+               const dynamics::SE3& H_IT_free, int attached_body, const dynamics::SE3& H_body_T, bool gradients) {
   const auto& impl = model.impl();
+  const bool attached = attached_body >= 0;
+  const dynamics::SE3 H_IT = attached ? H_IB * fk.body_pose[static_cast<size_t>(attached_body)] * H_body_T : H_IT_free;
   const int n = impl.n;
   const Eigen::Matrix3d& R = H_IB.R;
   // Velocity in B of a point p (in B) of chaser body `body` per unit qd_j.
@@ -320,13 +326,50 @@ void compute_distances(const CollisionModel& model, CollisionData& data, const d
     // Witness points in B (the chaser's), held fixed in their bodies.
     const Eigen::Vector3d pa_B = H_IB.inverse().act(r.point_a);
     point_jacobian_row(a.geometry.body, pa_B, n_B, -1.0, row_q);
-    if (b.on_target) {
+    if (b.on_target && attached) {
+      point_jacobian_row(attached_body, H_IB.inverse().act(r.point_b), n_B, 1.0, row_q);
+    } else if (b.on_target) {
       data.d_base.row(static_cast<Eigen::Index>(k)).head<3>() = -r.normal.transpose();
       data.d_base.row(static_cast<Eigen::Index>(k)).tail<3>() = -pa_B.cross(n_B).transpose();
     } else {
       point_jacobian_row(b.geometry.body, H_IB.inverse().act(r.point_b), n_B, 1.0, row_q);
     }
   }
+}
+
+}  // namespace
+
+void compute_distances(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
+                       const dynamics::SE3& H_IB, const dynamics::SE3& H_IT, bool gradients) {
+  distances(model, data, fk, H_IB, H_IT, -1, dynamics::SE3::Identity(), gradients);
+}
+
+void compute_distances_attached(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
+                                const dynamics::SE3& H_IB, int target_body, const dynamics::SE3& H_body_T,
+                                bool gradients) {
+  if (target_body < 0 || static_cast<size_t>(target_body) >= fk.body_pose.size())
+    throw Error("collision: attached Target body " + std::to_string(target_body) + " is not a body of the chaser",
+                ErrorKind::Usage);
+  distances(model, data, fk, H_IB, dynamics::SE3::Identity(), target_body, H_body_T, gradients);
+}
+
+double soft_minimum(const CollisionModel& model, const CollisionData& data, const std::vector<char>& counted,
+                    double sharpness, Eigen::VectorXd* weights) {
+  const size_t np = model.pairs().size();
+  if (weights) weights->setZero(static_cast<Eigen::Index>(np));
+  double e_min = INFINITY;
+  for (size_t i = 0; i < np && i < counted.size(); ++i)
+    if (counted[i]) e_min = std::min(e_min, data.pairs[i].distance - model.pairs()[i].margin);
+  if (!std::isfinite(e_min)) return e_min;
+  double sum = 0.0;
+  for (size_t i = 0; i < np && i < counted.size(); ++i) {
+    if (!counted[i]) continue;
+    const double w = std::exp(-sharpness * (data.pairs[i].distance - model.pairs()[i].margin - e_min));
+    sum += w;
+    if (weights) (*weights)[static_cast<Eigen::Index>(i)] = w;
+  }
+  if (weights) *weights /= sum;
+  return e_min - std::log(sum) / sharpness;
 }
 
 }  // namespace tumblegrasp::collision

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "collision_rows.hpp"
 #include "free_floating_eval.hpp"
 #include "phase_spline.hpp"
 #include "splitmix.hpp"
@@ -19,10 +20,7 @@ namespace tumblegrasp::planner {
 using dynamics::SE3;
 using dynamics::TargetState;
 
-namespace {
-// 1/m: sharpness of the soft minimum over a pair group's distances (collision_rows).
-constexpr double kCollisionSharpness = 200.0;
-}  // namespace
+using detail::kCollisionSharpness;
 
 
 struct ApproachProblem::Impl : detail::PhaseSpline {
@@ -50,6 +48,9 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
   int row_collision = 0;
   std::unique_ptr<dynamics::FreeFloatingData> collision_kin;
   std::unique_ptr<collision::CollisionData> collision_data;
+  // Per group, the pairs its row counts: [0] at the via points before t_f1, [1] at t_f1 (without
+  // the pairs allowed near the grasp).
+  std::vector<std::vector<char>> collision_counted[2];
 
   Impl(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& w0)
       : scenario(sc), models(m), omega_T0(w0), ev(m.chaser, m.end_effector_frame) {
@@ -96,12 +97,13 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     gauss_legendre(gauss_t, gauss_w);  // cost quadrature
 
     if (m.collision) {
-      for (collision::PairGroup grp : {collision::PairGroup::Target, collision::PairGroup::Bus, collision::PairGroup::Self})
-        for (const auto& pr : m.collision->pairs())
-          if (pr.group == grp) {
-            collision_groups.push_back(grp);
-            break;
-          }
+      const collision::CollisionModel& cm = *m.collision;
+      collision_groups = detail::present_groups(cm, [](const collision::CollisionPair&) { return true; });
+      for (collision::PairGroup grp : collision_groups) {
+        collision_counted[0].push_back(detail::group_mask(cm, grp, [](const collision::CollisionPair&) { return true; }));
+        collision_counted[1].push_back(
+            detail::group_mask(cm, grp, [](const collision::CollisionPair& p) { return !p.near_grasp_allowed; }));
+      }
       collision_kin = std::make_unique<dynamics::FreeFloatingData>(m.chaser);
       collision_data = std::make_unique<collision::CollisionData>(*m.collision);
     }
@@ -256,16 +258,15 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     }
   }
 
-  // Per pair group: the soft minimum s = -log(sum_i exp(-k e_i)) / k of e_i = distance_i - margin_i,
-  // k = kCollisionSharpness. One smooth row per group keeps the NLP small (every pair is checked;
-  // most are far from their bound); s <= min_i e_i, so s >= 0 implies every pair keeps its margin,
-  // at a cost of at most log(pairs) / k when pairs tie (3.5 mm for two). With derivatives, ds/dtheta
+  // Per pair group: the soft minimum (collision::soft_minimum, k = kCollisionSharpness) of
+  // distance - margin over the group's pairs. One smooth row per group keeps the NLP small (every
+  // pair is checked; most are far from their bound); s >= 0 implies every pair keeps its margin, at
+  // a cost of at most log(pairs) / k when pairs tie (3.5 mm for two). With derivatives, ds/dtheta
   // (body-side base attitude perturbation) and ds/dq, the base position following the CoM condition
   // p_b = c0 - R c_B(q).
   void collision_rows(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const TargetState& tgt, bool terminal,
                       bool derivatives,
                       Eigen::Ref<Eigen::VectorXd> rows, Eigen::MatrixXd& d_theta, Eigen::MatrixXd& d_q) {
-    constexpr double k = kCollisionSharpness;
     const collision::CollisionModel& cm = *models.collision;
     dynamics::FreeFloatingData& kin = *collision_kin;
     dynamics::free_floating_kinematics(models.chaser, kin, q);
@@ -277,36 +278,25 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
       d_q.setZero(G, n);
     }
     const Eigen::Matrix3d Rc = R * so3::hat(kin.com);
+    Eigen::VectorXd w;
     for (Eigen::Index gi = 0; gi < G; ++gi) {
       // At t_f1 the terminal constraints fix the gripper at the pre-grasp pose, whose clearance to
       // G's ring is set by the geometry (4.45 cm with the default standoff): the pairs allowed
-      // near the grasp are not held to their margin there.
-      auto counted = [&](size_t i) {
-        return cm.pairs()[i].group == collision_groups[static_cast<size_t>(gi)] &&
-               !(terminal && cm.pairs()[i].near_grasp_allowed);
-      };
-      double e_min = INFINITY;
-      for (size_t i = 0; i < cm.pairs().size(); ++i)
-        if (counted(i)) e_min = std::min(e_min, collision_data->pairs[i].distance - cm.pairs()[i].margin);
-      if (!std::isfinite(e_min)) {  // every pair of the group is allowed here
+      // near the grasp are not held to their margin there (collision_counted[1]).
+      const double s = collision::soft_minimum(cm, *collision_data, collision_counted[terminal ? 1 : 0][static_cast<size_t>(gi)],
+                                               kCollisionSharpness, derivatives ? &w : nullptr);
+      if (!std::isfinite(s)) {  // every pair of the group is allowed here
         rows[gi] = 1.0;
+        if (derivatives) w.setZero();
         continue;
       }
-      double sum = 0.0;
-      for (size_t i = 0; i < cm.pairs().size(); ++i) {
-        if (!counted(i)) continue;
-        const double wgt = std::exp(-k * (collision_data->pairs[i].distance - cm.pairs()[i].margin - e_min));
-        sum += wgt;
-        if (!derivatives) continue;
-        const auto I = static_cast<Eigen::Index>(i);
-        const Eigen::RowVector3d dp = collision_data->d_base.row(I).head<3>();
-        d_theta.row(gi) += wgt * (collision_data->d_base.row(I).tail<3>() + dp * Rc);
-        d_q.row(gi) += wgt * (collision_data->d_q.row(I) - dp * R * kin.com_q);
-      }
-      rows[gi] = e_min - std::log(sum) / k;
-      if (derivatives) {
-        d_theta.row(gi) /= sum;
-        d_q.row(gi) /= sum;
+      rows[gi] = s;
+      if (!derivatives) continue;
+      for (Eigen::Index i = 0; i < w.size(); ++i) {
+        if (w[i] == 0.0) continue;
+        const Eigen::RowVector3d dp = collision_data->d_base.row(i).head<3>();
+        d_theta.row(gi) += w[i] * (collision_data->d_base.row(i).tail<3>() + dp * Rc);
+        d_q.row(gi) += w[i] * (collision_data->d_q.row(i) - dp * R * kin.com_q);
       }
     }
   }

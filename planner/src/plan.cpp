@@ -269,6 +269,13 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
   e.tracking_stats = tracking_stats(tr);
   e.solver_iterations += tr.iterations;
   e.max_constraint_violation = std::max(e.max_constraint_violation, tr.max_violation);
+  if (tr.status == TrackingStatus::CollisionViolated) {
+    const CollisionClearance& c = tr.first_collision;
+    std::ostringstream os;
+    os << "tracking: CollisionViolated: collision " << c.pair << " (" << c.group << ") at t=" << c.time
+       << " s, distance " << c.distance << " m below the nominal margin " << c.bound << " m";
+    return finish(sy::EntryStatus::Infeasible, os.str());
+  }
   if (tr.status != TrackingStatus::Ok) {
     std::ostringstream os;
     os << "tracking: " << to_string(tr.status) << ": " << to_string(tr.first_violation.kind) << " limit of "

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <set>
 #include <sstream>
 
+#include "collision_rows.hpp"
 #include "free_floating_eval.hpp"
 #include "phase_spline.hpp"
 #include "tumblegrasp/dynamics/payload.hpp"
@@ -64,6 +66,18 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
   JacobianStructure structure;
   std::vector<bool> linear;
   Eigen::MatrixXd jac_dense;
+  // Collision rows (after the 3 n rows of every via point): one per via point and pair group, the
+  // soft minimum of distance - margin over the group's pairs (collision_rows.hpp), >= 0. After the
+  // grasp the Target moves with E's body, so every distance depends on q alone. Not counted: the
+  // pairs allowed near the grasp (the gripper closes on the ring) and the pairs between a Target
+  // shape and a shape on E's body (gripper, last link: their distance is fixed by the grasp).
+  std::vector<collision::PairGroup> collision_groups;
+  std::vector<std::vector<char>> collision_counted;  // per group
+  int row_collision = 0;
+  int target_body = -1;  // chaser body carrying E (and the Target after the grasp)
+  SE3 H_body_T;          // Target frame T in that body
+  std::unique_ptr<dynamics::Data> collision_fk;
+  std::unique_ptr<collision::CollisionData> collision_data;
 
   // The integrated base attitude: R and S at the nodes t_k = k h, and each step's rate w_k (in B)
   // with its derivative, which also interpolate the attitude inside the step.
@@ -126,6 +140,20 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
     q_hi = chaser.q_max.array() - ps.position_margin;
     qd_max = chaser.qd_max * ps.velocity_fraction;
     tau_max = chaser.tau_max * ps.torque_fraction;
+    if (m.collision) {
+      const collision::CollisionModel& cm = *m.collision;
+      target_body = chaser.frames[static_cast<size_t>(ee)].body;
+      H_body_T = chaser.frames[static_cast<size_t>(ee)].placement * H_ET;
+      const int tb = target_body;
+      auto keep = [&cm, tb](const collision::CollisionPair& p) {
+        const collision::Shape& b = cm.shapes()[static_cast<size_t>(p.b)];
+        return !p.near_grasp_allowed && !(b.on_target && cm.shapes()[static_cast<size_t>(p.a)].geometry.body == tb);
+      };
+      collision_groups = detail::present_groups(cm, keep);
+      for (collision::PairGroup grp : collision_groups) collision_counted.push_back(detail::group_mask(cm, grp, keep));
+      collision_fk = std::make_unique<dynamics::Data>(chaser);
+      collision_data = std::make_unique<collision::CollisionData>(cm);
+    }
     build_layout();
   }
 
@@ -163,7 +191,9 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
 
   void build_layout() {
     rows_per_via = 3 * n;
-    ncon = vias * rows_per_via;
+    row_collision = vias * rows_per_via;
+    const int G = static_cast<int>(collision_groups.size());
+    ncon = row_collision + vias * G;
     g_lo.setZero(ncon);
     g_hi.setZero(ncon);
     names.clear();
@@ -189,8 +219,31 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
         g_hi[r0 + 2 * n + j] = tau_max[j];
       }
     }
+    for (int v = 0; v < vias; ++v)
+      for (int k = 0; k < G; ++k) {
+        names.push_back("via[" + std::to_string(v + 1) + "].collision." + collision::group_name(collision_groups[static_cast<size_t>(k)]));
+        g_lo[row_collision + v * G + k] = 0.0;
+        g_hi[row_collision + v * G + k] = std::numeric_limits<double>::infinity();
+      }
     structure = {};
     for (int r = 0; r < ncon; ++r) {
+      if (r >= row_collision) {
+        // A collision row depends on q at its via point only: the active basis functions of every joint.
+        const int v = (r - row_collision) / G;
+        double w[4];
+        const int first = basis.weights(via_time(v), T, 0, w);
+        std::set<int> cols;
+        for (int j = 0; j < n; ++j)
+          for (int i = 0; i < 4; ++i) {
+            const int p = param_of(first + i);
+            if (p >= 0) cols.insert(j * nb + p);
+          }
+        for (int c : cols) {
+          structure.rows.push_back(r);
+          structure.cols.push_back(c);
+        }
+        continue;
+      }
       if (!linear[static_cast<size_t>(r)]) {
         for (int c = 0; c < nvar; ++c) {
           structure.rows.push_back(r);
@@ -279,6 +332,25 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
            tau * so3::right_jacobian(phi) * tr.dw[static_cast<size_t>(k)];
   }
 
+  // The collision rows of via point v at joint state q (basis b) and base attitude R: the
+  // distances depend on q alone (the base pose moves every shape rigidly), so R only places them.
+  void collision_rows(int v, const Basis& b, const Eigen::VectorXd& q, const Eigen::Matrix3d& R, bool derivatives,
+                      Eigen::VectorXd& g) {
+    const collision::CollisionModel& cm = *models.collision;
+    dynamics::forward_kinematics(models.chaser, *collision_fk, SE3::Identity(), q);
+    collision::compute_distances_attached(cm, *collision_data, *collision_fk, SE3(R, Eigen::Vector3d::Zero()),
+                                          target_body, H_body_T, derivatives);
+    const int G = static_cast<int>(collision_groups.size());
+    Eigen::VectorXd w;
+    for (int k = 0; k < G; ++k) {
+      const int row = row_collision + v * G + k;
+      const double s = collision::soft_minimum(cm, *collision_data, collision_counted[static_cast<size_t>(k)],
+                                               detail::kCollisionSharpness, derivatives ? &w : nullptr);
+      g[row] = s;
+      if (derivatives) chain(b, 0, w.transpose() * collision_data->d_q, jac_dense.row(row));
+    }
+  }
+
   void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
                 Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) {
     const Eigen::MatrixXd C = control_points(x);
@@ -339,6 +411,7 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
       g.segment(r0 + n, n) = qd;
       if (!derivatives) {
         g.segment(r0 + 2 * n, n) = ev->torque(tr.R[node], q, qd, qdd, momentum);
+        if (!collision_groups.empty()) collision_rows(v, b, q, tr.R[node], false, g);
         continue;
       }
       ev->torque_with_jacobian(tr.R[node], q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
@@ -349,6 +422,7 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
         chain(b, 0, e, jac_dense.row(r0 + j));
         chain(b, 1, e, jac_dense.row(r0 + n + j));
       }
+      if (!collision_groups.empty()) collision_rows(v, b, q, tr.R[node], derivatives, g);
       const Eigen::MatrixXd& Sn = tr.S[node];
       for (int a = 0; a < n; ++a) {
         auto r = jac_dense.row(r0 + 2 * n + a);

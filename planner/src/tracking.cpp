@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <vector>
 
@@ -26,6 +27,7 @@ const char* to_string(TrackingStatus s) noexcept {
     case TrackingStatus::Ok: return "Ok";
     case TrackingStatus::LimitViolated: return "LimitViolated";
     case TrackingStatus::NumericalFailure: return "NumericalFailure";
+    case TrackingStatus::CollisionViolated: return "CollisionViolated";
   }
   return "Unknown";
 }
@@ -409,7 +411,38 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
   int homing_last = -1;  // index of the last homing sample
   bool failed = false;
 
+  // Collision checks at every node (pairs allowed near the grasp excepted), against half the margin.
+  const collision::CollisionModel* cm = m.collision.get();
+  std::optional<collision::CollisionData> cdata;
+  std::optional<dynamics::Data> cfk;
+  if (cm) {
+    cdata.emplace(*cm);
+    cfk.emplace(model);
+  }
+  bool collided = false;
+  double least_clearance = std::numeric_limits<double>::infinity();
+  auto check_collisions = [&](double t, const Eigen::VectorXd& q, const dynamics::SE3& H_IB, const TargetState& st) {
+    if (!cm) return;
+    dynamics::forward_kinematics(model, *cfk, dynamics::SE3::Identity(), q);
+    collision::compute_distances(*cm, *cdata, *cfk, H_IB, st.H_IT, false);
+    for (size_t k = 0; k < cm->pairs().size(); ++k) {
+      const collision::CollisionPair& pr = cm->pairs()[k];
+      if (pr.near_grasp_allowed) continue;
+      const double d = cdata->pairs[k].distance, bound = 0.5 * pr.margin;
+      const CollisionClearance c{pr.name, collision::group_name(pr.group), t, d, bound};
+      if (d - bound < least_clearance) {
+        least_clearance = d - bound;
+        res.closest_pair = c;
+      }
+      if (d < bound && !collided) {
+        collided = true;
+        res.first_collision = c;
+      }
+    }
+  };
+
   auto record = [&](double t, const Eigen::VectorXd& q, const Point& p, const TargetState& st) {
+    check_collisions(t, q, p.H_IB, st);
     times.push_back(t);
     qs.push_back(q);
     qds.push_back(p.qd);
@@ -524,8 +557,9 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
 
   const int K = static_cast<int>(times.size());
   res.status = failed ? TrackingStatus::NumericalFailure
-                      : (res.first_violation.kind != LimitKind::None ? TrackingStatus::LimitViolated
-                                                                     : TrackingStatus::Ok);
+                : res.first_violation.kind != LimitKind::None ? TrackingStatus::LimitViolated
+                : collided                                    ? TrackingStatus::CollisionViolated
+                                                              : TrackingStatus::Ok;
   res.times = Eigen::Map<const Eigen::VectorXd>(times.data(), K);
   res.q.resize(n, K);
   res.qd.resize(n, K);

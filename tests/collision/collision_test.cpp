@@ -438,4 +438,112 @@ TEST(CollisionGradientTest, MatchesCentralDifferences) {
               checked, skipped, worst, worst_where.c_str());
 }
 
+// After the grasp the Target rides on the last arm body: compute_distances_attached gives the same
+// distances as compute_distances with the Target placed there, no base sensitivity, and q gradients
+// (the Target points moving with that body) that match central differences.
+TEST(CollisionGradientTest, AttachedTargetMatchesCentralDifferences) {
+  const CollisionModel m(chaser(), target(), CollisionSettings{}, "test");
+  CollisionData cd(m), ref(m), cp(m), cm(m);
+  dynamics::Data fk(chaser());
+  std::mt19937 rng(7);
+  const int n = chaser().n_joints;
+  const int body = chaser().n_bodies - 1;  // the last arm body (the gripper's)
+  const double h = 1e-6;
+  double worst = 0.0, worst_value = 0.0, worst_base = 0.0;
+  int checked = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    Eigen::VectorXd q(n);
+    for (int j = 0; j < n; ++j)
+      q[j] = std::uniform_real_distribution<double>(0.9 * chaser().q_min[j], 0.9 * chaser().q_max[j])(rng);
+    const SE3 H_IB = random_pose(rng, 0.1);
+    SE3 H_bT = random_pose(rng, 0.3);  // the Target about 0.8 m beyond the body's origin
+    H_bT.p += Vector3d(0.0, 0.0, 0.8);
+    dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), q);
+    collision::compute_distances_attached(m, cd, fk, H_IB, body, H_bT, true);
+    collision::compute_distances(m, ref, fk, H_IB, H_IB * fk.body_pose[static_cast<size_t>(body)] * H_bT, false);
+    for (size_t k = 0; k < m.pairs().size(); ++k)
+      worst_value = std::max(worst_value, std::abs(cd.pairs[k].distance - ref.pairs[k].distance));
+    worst_base = std::max(worst_base, cd.d_base.cwiseAbs().maxCoeff());
+    Eigen::MatrixXd fd(static_cast<Eigen::Index>(m.pairs().size()), n + 6);
+    for (int j = 0; j < n + 6; ++j) {
+      Eigen::VectorXd qp = q, qm = q;
+      SE3 Bp = H_IB, Bm = H_IB;
+      if (j < n) {
+        qp[j] += h;
+        qm[j] -= h;
+      } else if (j < n + 3) {
+        Bp.p[j - n] += h;
+        Bm.p[j - n] -= h;
+      } else {
+        Bp.R = H_IB.R * so3::exp(h * Vector3d::Unit(j - n - 3));
+        Bm.R = H_IB.R * so3::exp(-h * Vector3d::Unit(j - n - 3));
+      }
+      dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), qp);
+      collision::compute_distances_attached(m, cp, fk, Bp, body, H_bT, false);
+      dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), qm);
+      collision::compute_distances_attached(m, cm, fk, Bm, body, H_bT, false);
+      for (size_t k = 0; k < m.pairs().size(); ++k)
+        fd(static_cast<Eigen::Index>(k), j) = (cp.pairs[k].distance - cm.pairs[k].distance) / (2 * h);
+    }
+    for (size_t k = 0; k < m.pairs().size(); ++k) {
+      const auto K = static_cast<Eigen::Index>(k);
+      if (cd.pairs[k].distance < 1e-3) continue;  // touching or overlapping: not unique
+      Eigen::RowVectorXd g(n + 6);
+      g << cd.d_q.row(K), cd.d_base.row(K);
+      const double err = (g - fd.row(K)).cwiseAbs().maxCoeff() / std::max(g.cwiseAbs().maxCoeff(), 1e-2);
+      ++checked;
+      worst = std::max(worst, err);
+      EXPECT_LT(err, 1e-6) << "trial " << trial << " pair " << m.pairs()[k].name << "\n analytic " << g
+                           << "\n central  " << fd.row(K);
+    }
+  }
+  std::printf("attached Target: %d pair instants, worst gradient error %.2e, distances %.1e m from the free "
+              "computation, largest base sensitivity %.1e\n",
+              checked, worst, worst_value, worst_base);
+  EXPECT_GT(checked, 100);
+  EXPECT_LE(worst_value, 1e-12);
+  EXPECT_EQ(worst_base, 0.0);
+  EXPECT_THROW(collision::compute_distances_attached(m, cd, fk, SE3::Identity(), chaser().n_bodies, SE3::Identity(), false),
+               Error);
+}
+
+// The soft minimum: below the true minimum by at most log(count) / k, and its weights are its
+// derivatives in each counted distance.
+TEST(SoftMinimumTest, BoundsTheMinimumAndItsWeightsAreItsDerivatives) {
+  const CollisionModel m(chaser(), target(), CollisionSettings{}, "test");
+  CollisionData cd(m);
+  std::mt19937 rng(2);
+  std::vector<char> counted(m.pairs().size(), 0);
+  int count = 0;
+  for (size_t i = 0; i < counted.size(); ++i) {
+    cd.pairs[i].distance = std::uniform_real_distribution<double>(0.0, 0.1)(rng);
+    counted[i] = (i % 3) != 0;
+    count += counted[i];
+  }
+  const double k = 200.0;
+  Eigen::VectorXd w;
+  const double s = collision::soft_minimum(m, cd, counted, k, &w);
+  double e_min = INFINITY;
+  for (size_t i = 0; i < counted.size(); ++i)
+    if (counted[i]) e_min = std::min(e_min, cd.pairs[i].distance - m.pairs()[i].margin);
+  EXPECT_LE(s, e_min);
+  EXPECT_GE(s, e_min - std::log(count) / k);
+  EXPECT_NEAR(w.sum(), 1.0, 1e-14);
+  double worst = 0.0;
+  for (size_t i = 0; i < counted.size(); ++i) {
+    const double d0 = cd.pairs[i].distance, h = 1e-7;
+    cd.pairs[i].distance = d0 + h;
+    const double sp = collision::soft_minimum(m, cd, counted, k, nullptr);
+    cd.pairs[i].distance = d0 - h;
+    const double sm = collision::soft_minimum(m, cd, counted, k, nullptr);
+    cd.pairs[i].distance = d0;
+    worst = std::max(worst, std::abs((sp - sm) / (2 * h) - w[static_cast<Eigen::Index>(i)]));
+    if (!counted[i]) {
+      EXPECT_EQ(w[static_cast<Eigen::Index>(i)], 0.0);
+    }
+  }
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_TRUE(std::isinf(collision::soft_minimum(m, cd, std::vector<char>(m.pairs().size(), 0), k, &w)));
+}
+
 }  // namespace

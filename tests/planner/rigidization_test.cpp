@@ -3,6 +3,7 @@
 // grasp, convergence of the attitude integration, the stored plan, and refusal of bad input.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <iostream>
 #include <random>
 
@@ -104,6 +105,70 @@ Eigen::Matrix<double, 6, 1> sample_momentum(const RigidizationProblem& p, const 
   Eigen::Matrix<double, 6, 1> out;
   out << d.momentum.head<3>(), d.momentum.tail<3>() + smp.H_IB.p.cross(Eigen::Vector3d(d.momentum.head<3>()));
   return out;
+}
+
+// With a collision section: one row per via point and group, the Target moving with E after the
+// grasp; the rows against central differences, and the pairs the rows leave out named.
+TEST(Rigidization, CollisionRowDerivativesMatchFiniteDifferences) {
+  Fixture& s = fixture();
+  const Scenario sc = scenario_from_bundle(
+      s.sc.text + "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n",
+      "collision_scenario.yaml", s.sc.files);
+  const ScenarioModels models = load_models(sc);
+  ASSERT_NE(models.collision, nullptr);
+  RigidizationProblem p(sc, models, grasp_start(s, Eigen::Vector3d(0.5, -0.8, 1.0) * kDeg));
+  std::vector<int> rows;
+  for (int r = 0; r < p.num_constraints(); ++r)
+    if (p.constraint_names()[static_cast<size_t>(r)].find(".collision.") != std::string::npos) rows.push_back(r);
+  ASSERT_EQ(rows.size(), 3u * sc.planner.rigidization.via_points);
+  std::mt19937 rng(4);
+  std::normal_distribution<double> nd(0.0, 0.03);
+  double worst = 0.0, worst_abs = 0.0;
+  std::string where;
+  for (int trial = 0; trial < 2; ++trial) {
+    Eigen::VectorXd x = p.initial_guess();
+    if (trial > 0)
+      for (Eigen::Index i = 0; i < x.size(); ++i) x[i] += nd(rng);
+    double f;
+    Eigen::VectorXd g, grad, jac;
+    p.evaluate(x, true, f, g, &grad, &jac);
+    double lowest = INFINITY;
+    for (int r : rows) lowest = std::min(lowest, g[r]);
+    std::printf("trial %d: lowest collision row %.4f m\n", trial, lowest);
+    EXPECT_TRUE(std::isfinite(lowest));
+    const auto& st = p.jacobian_structure();
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(p.num_constraints(), p.num_variables());
+    for (size_t k = 0; k < st.rows.size(); ++k) J(st.rows[k], st.cols[k]) = jac[static_cast<Eigen::Index>(k)];
+    for (int i = 0; i < p.num_variables(); ++i) {
+      const double h = 1e-4;  // 1e-5 and 1e-3 give the same worst error
+      auto at = [&](double step) {
+        Eigen::VectorXd xs = x, gs;
+        xs[i] += step;
+        double fs;
+        p.evaluate(xs, false, fs, gs, nullptr, nullptr);
+        return gs;
+      };
+      const Eigen::VectorXd dg = (8 * (at(h) - at(-h)) - (at(2 * h) - at(-2 * h))) / (12 * h);
+      for (int r : rows) {
+        // Relative to the row's largest entry (or 1e-3 m/rad), as the approach's collision test,
+        // less 1e-8 m/rad of noise in the differences: after the grasp the adapter ring is coaxial
+        // with joint 7, so its distance to link 6 does not change with q_7 (analytic entry 0), and
+        // the differences of GJK distances on the turned cylinder show 1e-13 m / h (1.4e-9 m/rad).
+        worst_abs = std::max(worst_abs, std::abs(dg[r] - J(r, i)));
+        const double e = std::max(0.0, std::abs(dg[r] - J(r, i)) - 1e-8) / (J.row(r).cwiseAbs().maxCoeff() + 1e-3);
+        if (e > worst) {
+          worst = e;
+          where = p.constraint_names()[static_cast<size_t>(r)] + " / x[" + std::to_string(i) + "]: analytic " +
+                  std::to_string(J(r, i)) + ", differences " + std::to_string(dg[r]) + ", row max " +
+                  std::to_string(J.row(r).cwiseAbs().maxCoeff());
+        }
+      }
+    }
+  }
+  std::printf("rigidization collision rows: worst absolute difference %.2e m/rad; worst relative error beyond "
+              "1e-8 of noise %.2e %s\n", worst_abs, worst, where.c_str());
+  EXPECT_GT(worst_abs, 0.0);
+  EXPECT_LT(worst, 1e-6) << where;
 }
 
 TEST(Rigidization, CompoundKeepsTheTargetsMomentum) {

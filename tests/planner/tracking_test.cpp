@@ -634,5 +634,44 @@ TEST(Tracking, Deterministic) {
   EXPECT_EQ(a.status, b.status);
 }
 
+// With a collision section every node's distances are checked against half the margin: the
+// default geometry keeps them (the closest pair is reported), and a margin no pose can keep makes
+// the phase CollisionViolated at its first node, naming the pair.
+TEST(Tracking, ChecksTheCollisionPairsAtEveryNode) {
+  const Fixture& f = fixture();
+  const std::string section =
+      "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]";
+  const Scenario sc = scenario_from_bundle(f.sc.text + section + "}\n", "collision_scenario.yaml", f.sc.files);
+  const ScenarioModels models = load_models(sc);
+  ASSERT_NE(models.collision, nullptr);
+  const Eigen::Vector3d key(0.5 * kDeg, 0, 1 * kDeg);
+  const Case c = rest_start(sc, models, key);
+  const TrackingResult r = track(sc, models, key, c.start, c.q_pref);
+  EXPECT_EQ(r.status, TrackingStatus::Ok) << r.first_collision.pair << " at " << r.first_collision.time;
+  EXPECT_TRUE(r.first_collision.pair.empty());
+  ASSERT_FALSE(r.closest_pair.pair.empty());
+  EXPECT_GE(r.closest_pair.distance, r.closest_pair.bound);
+  EXPECT_GE(models.collision->pair_id("gripper", "adapter_ring"), 0);
+  EXPECT_NE(r.closest_pair.pair, "gripper/adapter_ring");  // allowed near the grasp: not checked here
+  std::printf("tracking: closest pair %s (%s) %.4f m at t = %.3f s (nominal margin %.3f m)\n",
+              r.closest_pair.pair.c_str(), r.closest_pair.group.c_str(), r.closest_pair.distance, r.closest_pair.time,
+              r.closest_pair.bound);
+
+  const Scenario tight =
+      scenario_from_bundle(f.sc.text + section + ", margin_self_m: 4.0}\n", "tight_scenario.yaml", f.sc.files);
+  const ScenarioModels tm = load_models(tight);
+  const TrackingResult v = track(tight, tm, key, c.start, c.q_pref);
+  EXPECT_EQ(v.status, TrackingStatus::CollisionViolated);
+  EXPECT_EQ(v.first_collision.group, "self");
+  EXPECT_DOUBLE_EQ(v.first_collision.time, sc.t_approach);
+  EXPECT_LT(v.first_collision.distance, v.first_collision.bound);
+  EXPECT_DOUBLE_EQ(v.first_collision.bound, 2.0);
+  EXPECT_GE(tm.collision->pair_id(v.first_collision.pair.substr(0, v.first_collision.pair.find('/')),
+                                  v.first_collision.pair.substr(v.first_collision.pair.find('/') + 1)),
+            0);
+  // The motion is the same: the check does not change the law.
+  EXPECT_EQ(v.q, r.q);
+}
+
 }  // namespace
 }  // namespace tumblegrasp::planner

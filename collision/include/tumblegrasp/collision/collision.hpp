@@ -140,6 +140,24 @@ struct CollisionData {
 void compute_distances(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
                        const dynamics::SE3& H_IB, const dynamics::SE3& H_IT, bool gradients);
 
+/// The same after the grasp, when the Target is rigidly attached to chaser body `target_body` at
+/// `H_body_T` (the pose of the Target frame T in that body): H_IT = H_IB fk.body_pose[target_body]
+/// H_body_T. Every shape then moves with the chaser, so each distance depends on q alone: `d_q` gets
+/// the Target points' Jacobians of `target_body` and `d_base` is zero for every pair. Pairs between
+/// a Target shape and a shape on `target_body` itself keep a constant distance.
+void compute_distances_attached(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
+                                const dynamics::SE3& H_IB, int target_body, const dynamics::SE3& H_body_T,
+                                bool gradients);
+
+/// Soft minimum over the pairs with `counted[i]` != 0 of e_i = distance_i - margin_i:
+/// s = e_min - log(sum_i exp(-k (e_i - e_min))) / k with k = `sharpness` (1/m). s <= min_i e_i, so
+/// s >= 0 implies every counted pair keeps its margin; s is smooth where the distances are, and at
+/// most log(number of tied pairs) / k below the true minimum. With `weights` (resized to the pair
+/// count), ds/de_i = weights[i] (zero for the pairs not counted; they sum to 1), so the derivative
+/// is sum_i weights[i] d(distance_i). Returns +inf when no pair is counted.
+double soft_minimum(const CollisionModel& model, const CollisionData& data, const std::vector<char>& counted,
+                    double sharpness, Eigen::VectorXd* weights);
+
 /// Signed distance between two shapes of `model` at given poses in I of their bodies; the
 /// building block of compute_distances (no gradients).
 PairDistance shape_distance(const CollisionModel& model, int shape_a, const dynamics::SE3& H_I_body_a,

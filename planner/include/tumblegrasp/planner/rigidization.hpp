@@ -36,6 +36,11 @@
 /// Constraints (Eq. 15), per via point i = 1..k (t_i = i t_f3 / k, k = planner.rigidization.via_points):
 ///   q (n, rad, linear), qd (n, rad/s, linear), tau (n, N m), within the planner limits (position
 ///   margin, velocity and torque fractions of the URDF limits).
+///   collision (only if the scenario checks pairs), per via point and pair group present (target,
+///   bus, self): the soft minimum of signed distance - margin over the group's pairs, >= 0 (m; as
+///   the approach's rows). The Target moves with E's body after the grasp, so every distance
+///   depends on q alone (collision::compute_distances_attached); the pairs allowed near the grasp
+///   and those between a Target shape and a shape on E's body (fixed by the grasp) are not counted.
 /// The paper imposes nothing else in this phase: the final zero velocity is built into the spline
 /// and "these loads are very low and do not require relative motion constraints".
 

@@ -101,6 +101,9 @@ enum class TrackingStatus : int {
   Ok = 0,                ///< all joint position and velocity limits hold at every node
   LimitViolated = 1,     ///< a limit is exceeded at some node (see first_violation)
   NumericalFailure = 2,  ///< the integration produced NaN/inf (the outputs end at the last finite node)
+  /// A checked collision pair is closer than half its margin at some node (see first_collision);
+  /// joint limits held. Only with a collision model (ScenarioModels::collision).
+  CollisionViolated = 3,
 };
 const char* to_string(TrackingStatus s) noexcept;
 
@@ -115,6 +118,18 @@ struct LimitViolation {
   double time = 0.0;       ///< s, maneuver time
   double value = 0.0;      ///< q (rad) or qd (rad/s) there
   double limit = 0.0;      ///< the bound it exceeds (with margin / fraction applied)
+};
+
+/// The first node in time where a checked pair is closer than its nominal margin (half the NLP's
+/// margin, as plan_entry's re-checks), or, without such a node, the closest pair met (`bound` then
+/// holds). Pairs allowed near the grasp (gripper and ring) are not checked in this phase: it is the
+/// homing-in.
+struct CollisionClearance {
+  std::string pair;        ///< "a/b" (collision::CollisionPair::name); empty without collision model
+  std::string group;       ///< "target", "bus" or "self"
+  double time = 0.0;       ///< s, maneuver time
+  double distance = 0.0;   ///< m, signed distance there
+  double bound = 0.0;      ///< m, half the pair's margin
 };
 
 /// State at t_f2 for the rigidization phase.
@@ -162,6 +177,9 @@ struct TrackingResult {
   double max_torque_fraction = 0.0;    ///< max_j |tau_j| / tau_max_j (URDF effort limit)
 
   TrackingFinalState final_state;
+  /// Collision checks at every node (only with a collision model): the first violation, if any
+  /// (status CollisionViolated), else the pair of least clearance (distance - bound).
+  CollisionClearance first_collision, closest_pair;
   int iterations = 0;  ///< integration steps taken
 };
 
@@ -169,7 +187,9 @@ struct TrackingResult {
 /// state at t_f1 = scenario.t_approach, resolving redundancy towards `q_preferred` (n, rad; the
 /// approach's final configuration). Throws `Error` (ErrorKind::Usage) for non-finite or wrongly
 /// sized input, a non-rotation start attitude, or non-positive step/durations; limit violations and
-/// numerical failure are reported in the result's status. Deterministic: same input, same bits.
+/// numerical failure are reported in the result's status. With a collision model, every node's
+/// signed distances are checked (CollisionClearance): the law has no repulsive term; an entry whose
+/// homing-in comes too close is Infeasible, naming the pair. Deterministic: same input, same bits.
 TrackingResult track(const Scenario& scenario, const ScenarioModels& models,
                      const Eigen::Vector3d& omega_T0, const TrackingStart& start,
                      const Eigen::VectorXd& q_preferred, const TrackingOptions& options = {});
