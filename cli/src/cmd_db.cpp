@@ -3,14 +3,17 @@
 // 66 no input, 74 I/O, 78 config); `validate` and `merge` exit 65 when they found bad rows;
 // `diff` exits 0 when the databases hold the same entries and 1 when they differ (solution content
 // only: wall times and host are run statistics, listed with --timings).
+#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "commands.hpp"
+#include "distances.hpp"
 #include "json_util.hpp"
 #include "maneuver.hpp"
 #include "tumblegrasp/database/database.hpp"
@@ -190,11 +193,90 @@ int run_merge(const MergeOptions& o) {
 
 // ---------------------------------------------------------------- export
 struct ExportOptions {
-  std::string file, output, format = "sqlite", indices;
+  std::string file, output, format = "sqlite", indices, scenario;
   double rate = 20.0;
 };
 
-void write_csv_header(std::ostream& out, const db::Metadata& m, int nj) {
+// The collision model of the exported distances: the stored scenario's, or the `collision` section
+// of --scenario applied to the stored models (the entries were planned with their geometry and
+// kinematics); null without one (no distance fields).
+std::shared_ptr<const collision::CollisionModel> export_collision_model(const ExportOptions& o,
+                                                                        const StoredScenario& s) {
+  if (o.scenario.empty()) return s.models.collision;
+  const planner::Scenario f = planner::load_scenario_file(o.scenario);
+  if (!f.collision.enabled)
+    throw Error(o.scenario + ": field 'collision': expected a collision section with checking enabled "
+                "(--scenario gives db export the pairs and margins to report)");
+  auto text_of = [](const planner::Scenario& sc, const std::string& path) {
+    const auto it = sc.files.find(path);
+    return it == sc.files.end() ? std::string() : it->second;
+  };
+  for (const auto& [what, mine, stored] :
+       {std::tuple<const char*, std::string, std::string>{"chaser.urdf", text_of(f, f.chaser_urdf),
+                                                          text_of(s.scenario, s.scenario.chaser_urdf)},
+        {"target.urdf", text_of(f, f.target_urdf), text_of(s.scenario, s.scenario.target_urdf)}})
+    if (mine != stored)
+      std::cerr << "db export: warning: " << o.scenario << ": field '" << what
+                << "' names a model that differs from the one stored in " << o.file
+                << "; the distances use the stored model's geometry\n";
+  return std::make_shared<const collision::CollisionModel>(s.models.chaser, s.models.target, f.collision, o.scenario);
+}
+
+const char* kGroupNames[kPairGroups] = {"target", "bus", "self"};
+
+double group_margin(const collision::CollisionSettings& cs, int group) {
+  return group == 0 ? cs.margin_target : group == 1 ? cs.margin_bus : cs.margin_self;
+}
+
+json collision_header(const collision::CollisionModel& cm, const std::string& source) {
+  json pairs = json::array();
+  for (const auto& p : cm.pairs())
+    pairs.push_back({{"name", p.name}, {"group", collision::group_name(p.group)}, {"margin", p.margin},
+                     {"near_grasp_allowed", p.near_grasp_allowed}});
+  json margins;
+  for (int g = 0; g < kPairGroups; ++g) margins[kGroupNames[g]] = group_margin(cm.settings(), g);
+  return {{"source", source}, {"margins", margins}, {"nominal_margin_fraction", 0.5}, {"pairs", pairs}};
+}
+
+json sample_distances_json(const collision::CollisionModel& cm, const std::array<GroupMinimum, kPairGroups>& groups) {
+  json out;
+  for (int g = 0; g < kPairGroups; ++g) {
+    const GroupMinimum& m = groups[static_cast<std::size_t>(g)];
+    out[kGroupNames[g]] = {{"distance", js::number(m.distance)},
+                           {"pair", m.pair < 0 ? json(nullptr) : json(cm.pairs()[static_cast<std::size_t>(m.pair)].name)},
+                           {"margin", group_margin(cm.settings(), g)}};
+  }
+  return out;
+}
+
+// Per pair its minimum over the entry, and per group the pair with the lowest one.
+void entry_distances_json(const collision::CollisionModel& cm, const ManeuverDistances& d, json& je) {
+  json pairs = json::array();
+  json summary = json::object();
+  std::array<int, kPairGroups> best{-1, -1, -1};
+  for (std::size_t i = 0; i < d.pairs.size(); ++i) {
+    const collision::CollisionPair& p = cm.pairs()[i];
+    const PairMinimum& m = d.pairs[i];
+    pairs.push_back({{"pair", p.name}, {"group", collision::group_name(p.group)}, {"margin", p.margin},
+                     {"near_grasp_allowed", p.near_grasp_allowed}, {"min_distance", js::number(m.distance)},
+                     {"t", js::number(m.t)}, {"phase", m.samples > 0 ? json(to_string(m.phase)) : json(nullptr)},
+                     {"samples", m.samples}});
+    int& b = best[static_cast<std::size_t>(p.group)];
+    if (m.samples > 0 && (b < 0 || m.distance < d.pairs[static_cast<std::size_t>(b)].distance)) b = static_cast<int>(i);
+  }
+  for (int g = 0; g < kPairGroups; ++g) {
+    const int b = best[static_cast<std::size_t>(g)];
+    if (b < 0) continue;
+    const PairMinimum& m = d.pairs[static_cast<std::size_t>(b)];
+    summary[kGroupNames[g]] = {{"pair", cm.pairs()[static_cast<std::size_t>(b)].name},
+                               {"min_distance", js::number(m.distance)}, {"t", m.t}, {"phase", to_string(m.phase)},
+                               {"margin", group_margin(cm.settings(), g)}};
+  }
+  je["distance_summary"] = summary;
+  je["pair_distances"] = pairs;
+}
+
+void write_csv_header(std::ostream& out, const db::Metadata& m, int nj, bool distances) {
   out << "grid_index,status";
   for (const auto& n : m.grid.key_spec.names) out << ",key_" << n;
   out << ",t,phase";
@@ -202,7 +284,10 @@ void write_csv_header(std::ostream& out, const db::Metadata& m, int nj) {
     for (int j = 1; j <= nj; ++j) out << "," << v << j;
   for (const char* p : {"base", "ee", "target", "grasp"})
     for (const char* c : {"px", "py", "pz", "qw", "qx", "qy", "qz"}) out << "," << p << "_" << c;
-  out << ",ee_vx,ee_vy,ee_vz,ee_wx,ee_wy,ee_wz,camera_pitch,camera_depth,camera_pixel_vx,camera_pixel_vy\n";
+  out << ",ee_vx,ee_vy,ee_vz,ee_wx,ee_wy,ee_wz,camera_pitch,camera_depth,camera_pixel_vx,camera_pixel_vy";
+  if (distances)
+    for (const char* g : kGroupNames) out << ",dist_" << g << ",dist_" << g << "_pair,margin_" << g;
+  out << "\n";
 }
 
 // The limits the planner imposes (planner/src/approach.cpp, rigidization.cpp), for plots.
@@ -227,6 +312,8 @@ json limits_json(const StoredScenario& s) {
 
 int run_export(const ExportOptions& o) {
   if (o.format == "sqlite") {
+    if (!o.scenario.empty())
+      throw Error("--scenario: only json and csv exports carry distances (got --format sqlite)", ErrorKind::Usage);
     db::export_database(o.file, o.output);
     std::cerr << o.output << ": exported (self-contained, rollback journal)\n";
     return 0;
@@ -236,6 +323,7 @@ int run_export(const ExportOptions& o) {
   const db::Reader reader(o.file);
   const db::Metadata& m = reader.metadata();
   const StoredScenario s = stored_scenario(m, o.file);
+  const std::shared_ptr<const collision::CollisionModel> cm = export_collision_model(o, s);
   std::vector<sy::Entry> entries;
   if (o.indices.empty()) {
     entries = reader.read_entries();
@@ -262,7 +350,7 @@ int run_export(const ExportOptions& o) {
   if (!out) throw Error(o.output + ": cannot open for writing", ErrorKind::IO);
   out.precision(17);
   const int nj = s.models.chaser.n_joints;
-  if (o.format == "csv") write_csv_header(out, m, nj);
+  if (o.format == "csv") write_csv_header(out, m, nj, cm != nullptr);
   if (o.format == "json") {
     json head = {{"format", "tumblegrasp-export"},
                  {"format_version", 1},
@@ -274,6 +362,7 @@ int run_export(const ExportOptions& o) {
                  {"joint_names", s.models.chaser.joint_names},
                  {"rate_hz", o.rate},
                  {"limits", limits_json(s)}};
+    if (cm) head["collision"] = collision_header(*cm, o.scenario.empty() ? "database" : o.scenario);
     std::string text = head.dump();
     text.pop_back();  // reopen the object to stream the entries
     out << text << ",\"entries\":[\n";
@@ -282,6 +371,8 @@ int run_export(const ExportOptions& o) {
   for (const auto& e : entries) {
     std::vector<ManeuverSample> samples;
     if (sy::is_usable(e.status)) samples = replay_maneuver(s.scenario, s.models, e, o.rate);
+    ManeuverDistances dist;
+    if (cm) dist = maneuver_distances(*cm, s.models.chaser, samples);
     if (o.format == "json") {
       json je = {{"grid_index", e.grid_index},
                  {"key", js::list(e.key)},
@@ -292,7 +383,9 @@ int run_export(const ExportOptions& o) {
                  {"phases", {{"t_f1", e.phases.t_f1}, {"t_f2", e.phases.t_f2}, {"t_f3", e.phases.t_f3}}},
                  {"target", {{"mass", js::number(e.target.mass)}, {"inertia", js::list(e.target.principal_inertia)}}},
                  {"samples", json::array()}};
-      for (const auto& smp : samples)
+      if (cm) entry_distances_json(*cm, dist, je);
+      for (std::size_t k = 0; k < samples.size(); ++k) {
+        const ManeuverSample& smp = samples[k];
         je["samples"].push_back({{"t", smp.t},
                                  {"phase", to_string(smp.phase)},
                                  {"q", js::list(smp.q)},
@@ -307,9 +400,12 @@ int run_export(const ExportOptions& o) {
                                    {"depth", js::number(smp.camera.depth)},
                                    {"pixel_vx", js::number(smp.camera.pixel_vx)},
                                    {"pixel_vy", js::number(smp.camera.pixel_vy)}}}});
+        if (cm) je["samples"].back()["distances"] = sample_distances_json(*cm, dist.samples[k]);
+      }
       out << (first ? "" : ",\n") << je.dump();
     } else {
-      for (const auto& smp : samples) {
+      for (std::size_t k = 0; k < samples.size(); ++k) {
+        const ManeuverSample& smp = samples[k];
         out << e.grid_index << "," << sy::to_string(e.status);
         for (Eigen::Index d = 0; d < e.key.size(); ++d) out << "," << e.key(d);
         out << "," << smp.t << "," << to_string(smp.phase);
@@ -322,7 +418,15 @@ int run_export(const ExportOptions& o) {
         }
         for (Eigen::Index i = 0; i < 6; ++i) out << "," << smp.ee_twist(i);
         out << "," << smp.camera.pitch << "," << smp.camera.depth << "," << smp.camera.pixel_vx << ","
-            << smp.camera.pixel_vy << "\n";
+            << smp.camera.pixel_vy;
+        if (cm)
+          for (int g = 0; g < kPairGroups; ++g) {
+            const GroupMinimum& gm = dist.samples[k][static_cast<std::size_t>(g)];
+            out << "," << gm.distance << ","
+                << (gm.pair < 0 ? std::string() : cm->pairs()[static_cast<std::size_t>(gm.pair)].name) << ","
+                << group_margin(cm->settings(), g);
+          }
+        out << "\n";
       }
     }
     first = false;
@@ -430,6 +534,9 @@ Command add_db_command(CLI::App& parent) {
       ->check(CLI::IsMember({"sqlite", "json", "csv"}));
   c_exp->add_option("--rate", exp->rate, "sampling rate of json/csv samples in Hz (default 20)");
   c_exp->add_option("--grid-index", exp->indices, "only these grid indices, comma-separated (json/csv)");
+  c_exp->add_option("--scenario", exp->scenario,
+                    "json/csv: report the signed distances of this scenario file's collision section (default: the "
+                    "stored scenario's, if it has one)");
 
   auto dif = std::make_shared<DiffOptions>();
   CLI::App* c_dif = app->add_subcommand("diff", "Entries added, removed and changed from A to B (exit 1 if any)");
