@@ -11,6 +11,10 @@ planner.position_margin / times velocity_fraction), the EE-to-G distance and the
 FOV pitch against the band pitch_mid +- pitch_delta (Eq. 8), the pixel velocities v_x/z, v_y/z
 against their bounds (Eqs. 9-10) and the EE speed. Eqs. 8-10 constrain the approach [0, t_f1]; the
 other phases are drawn faded in those panels. Vertical lines mark t_f1 and t_f2.
+When the scenario stored in the database has a `collision` section, one more panel: per pair group
+(Target, bus, self) the closest pair's signed distance over time against the group's margin (dashed)
+and half of it (dotted: the planner's re-check), the closest pair named at its minimum. Pairs allowed
+near the grasp count before t_f1 only, as in the re-check.
 
 --index N is the grid index; --key is the tumble-state key in rad/s (SI, as everywhere) and must be a
 grid node of the database. Without either, the first usable entry is plotted.
@@ -197,6 +201,68 @@ def to_arrays(entry, where):
     return cols
 
 
+GROUPS = (("target", "C0", "chaser vs Target"), ("bus", "C1", "arm vs bus"), ("self", "C2", "arm vs arm"))
+
+
+def distance_arrays(entry, where):
+    """The export's distance fields (db export on a scenario with a `collision` section), or None.
+
+    Per group: the closest counted pair's signed distance at each sample (m), its name, the margin.
+    """
+    import numpy as np
+
+    samples = entry["samples"]
+    if "distances" not in samples[0]:
+        return None
+    where = where + ": samples[].distances"
+    out = {}
+    for g, _, _ in GROUPS:
+        try:
+            rows = [x["distances"][g] for x in samples]
+            d = np.array([float("nan") if r["distance"] is None else r["distance"] for r in rows], dtype=float)
+            pairs = [r["pair"] for r in rows]
+            margin = float(rows[0]["margin"])
+        except (KeyError, TypeError, ValueError):
+            raise PlotError("%s.%s: missing or malformed in some sample (expected distance, pair, margin)"
+                            % (where, g))
+        out[g] = {"d": d, "pair": pairs, "margin": margin}
+    return out
+
+
+def plot_distances(ax, t, dist):
+    """Closest signed distance per group against its margin (--) and half of it (:, the re-check's)."""
+    import numpy as np
+
+    lowest, notes = 0.0, []
+    offsets = {"target": (6, 10), "bus": (6, -14), "self": (-60, -16)}  # keep near-equal minima apart
+    for g, color, label in GROUPS:
+        d, margin = dist[g]["d"], dist[g]["margin"]
+        if not np.isfinite(d).any():
+            continue
+        ax.plot(t, d, color=color, lw=1.4, label="%s (%s)" % (g, label))
+        ax.axhline(margin, color=color, lw=0.9, ls="--", alpha=0.8)
+        ax.axhline(0.5 * margin, color=color, lw=0.9, ls=":", alpha=0.8)
+        k = int(np.nanargmin(d))
+        lowest = min(lowest, float(d[k]))
+        ax.plot([t[k]], [d[k]], "o", color=color, ms=5)
+        ax.annotate("%s %.3g cm" % (dist[g]["pair"][k], 100 * d[k]), (t[k], d[k]), xytext=offsets[g],
+                    textcoords="offset points", fontsize=8, color=color,
+                    bbox=dict(boxstyle="round,pad=0.2", fc="white", ec=color, alpha=0.8))
+        notes.append("%s %.3g cm at %.3g s (margin %.3g cm)" % (g, 100 * d[k], t[k], 100 * margin))
+    ax.axhline(0.0, color="k", lw=0.8)
+    margins = [dist[g]["margin"] for g, _, _ in GROUPS]
+    # The interesting range is near the margins; far-apart stretches are clipped.
+    top = max(6.0 * max(margins), 0.3)
+    finite = np.concatenate([dist[g]["d"][np.isfinite(dist[g]["d"])] for g, _, _ in GROUPS])
+    if finite.size:
+        top = min(top, 1.05 * float(finite.max()))
+    ax.set_ylim(lowest - 0.1 * max(margins), max(top, 1.5 * max(margins)))
+    ax.set_ylabel("signed distance (m)")
+    ax.set_title("closest pair per group; -- margin, : half margin (re-check's); pairs allowed near the grasp "
+                 "count before t_f1 only\nminimum: " + "; ".join(notes), fontsize=9)
+    ax.legend(loc="upper right", fontsize=8)
+
+
 def plot(export, entry, out_path):
     import matplotlib
     matplotlib.use("Agg")
@@ -219,8 +285,23 @@ def plot(export, entry, out_path):
     nj = s["q"].shape[1]
     colors = plt.get_cmap("tab10")(np.arange(nj) % 10)
 
-    fig, axes = plt.subplots(3, 2, figsize=(15, 12), sharex=True)
-    (ax_q, ax_qd), (ax_d, ax_pitch), (ax_pix, ax_v) = axes
+    closest = distance_arrays(entry, where)
+    if closest is None:
+        fig, axes = plt.subplots(3, 2, figsize=(15, 12), sharex=True)
+        (ax_q, ax_qd), (ax_d, ax_pitch), (ax_pix, ax_v) = axes
+        all_axes = list(axes.flat)
+    else:
+        # One more row, both columns wide: the closest distance of each collision group.
+        fig = plt.figure(figsize=(15, 16))
+        grid = fig.add_gridspec(4, 2)
+        ax_q = fig.add_subplot(grid[0, 0])
+        ax_qd = fig.add_subplot(grid[0, 1], sharex=ax_q)
+        ax_d = fig.add_subplot(grid[1, 0], sharex=ax_q)
+        ax_pitch = fig.add_subplot(grid[1, 1], sharex=ax_q)
+        ax_pix = fig.add_subplot(grid[2, 0], sharex=ax_q)
+        ax_v = fig.add_subplot(grid[2, 1], sharex=ax_q)
+        ax_c = fig.add_subplot(grid[3, :], sharex=ax_q)
+        all_axes = [ax_q, ax_qd, ax_d, ax_pitch, ax_pix, ax_v, ax_c]
 
     def boundaries(ax):
         for tb in (t_f1, t_f2):
@@ -329,7 +410,13 @@ def plot(export, entry, out_path):
     ax_v.set_title("end-effector speed (twist in I)", fontsize=9)
     ax_v.set_xlabel("maneuver time t (s)")
 
-    for ax in axes.flat:
+    if closest is not None:
+        plot_distances(ax_c, t, closest)
+        ax_pix.set_xlabel("")
+        ax_v.set_xlabel("")
+        ax_c.set_xlabel("maneuver time t (s)")
+
+    for ax in all_axes:
         boundaries(ax)
 
     key = entry.get("key") or []
