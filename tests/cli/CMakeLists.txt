@@ -37,3 +37,11 @@ add_dependencies(cli_generate_test tumblegrasp)
 add_test(NAME plot_grid_script COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/../scripts/plot_grid_test.sh
                                         ${PROJECT_SOURCE_DIR}/scripts/plot_grid.py)
 set_tests_properties(plot_grid_script PROPERTIES LABELS "cli;scripts" TIMEOUT 120)
+
+# db export's collision distances and plot_entry.py's distance panel on a key planned by plan-one
+# with a collision section (tests/cli/data/tiny_grid.yaml plus the section; about 5 s per plan).
+tumblegrasp_add_test(cli_distances_test SOURCES test_cli_distances.cpp
+  LIBS tumblegrasp::database tumblegrasp::planner tumblegrasp::dynamics nlohmann_json::nlohmann_json LABELS cli
+  TIMEOUT 300)
+target_compile_definitions(cli_distances_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
+add_dependencies(cli_distances_test tumblegrasp)
