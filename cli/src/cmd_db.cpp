@@ -383,7 +383,7 @@ int run_export(const ExportOptions& o) {
                  {"phases", {{"t_f1", e.phases.t_f1}, {"t_f2", e.phases.t_f2}, {"t_f3", e.phases.t_f3}}},
                  {"target", {{"mass", js::number(e.target.mass)}, {"inertia", js::list(e.target.principal_inertia)}}},
                  {"samples", json::array()}};
-      if (cm) entry_distances_json(*cm, dist, je);
+      if (cm && !samples.empty()) entry_distances_json(*cm, dist, je);
       for (std::size_t k = 0; k < samples.size(); ++k) {
         const ManeuverSample& smp = samples[k];
         je["samples"].push_back({{"t", smp.t},
@@ -436,8 +436,9 @@ int run_export(const ExportOptions& o) {
   if (!out) throw Error(o.output + ": write failed", ErrorKind::IO);
   std::filesystem::rename(tmp, o.output);
   guard.done = true;
-  std::cerr << o.output << ": " << entries.size() << " entries exported as " << o.format << " at " << o.rate
-            << " Hz\n";
+  std::cerr << o.output << ": " << entries.size() << " entries exported as " << o.format << " at " << o.rate << " Hz";
+  if (cm) std::cerr << " with the signed distances of " << cm->pairs().size() << " collision pairs";
+  std::cerr << "\n";
   return 0;
 }
 

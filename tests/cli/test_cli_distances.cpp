@@ -296,8 +296,17 @@ class UncheckedDatabase : public ::testing::Test {
     sy::Entry e = make_entry(meta.grid, kUsable, rng, 31);
     e.target = {models.target.mass, models.target.principal_inertia};
     w.write(e);
+    sy::Entry f = make_failed_entry(meta.grid, kFailed, sy::EntryStatus::Infeasible, rng());
+    f.target = e.target;
+    w.write(f);
   }
-  static constexpr std::int64_t kUsable = 26;
+  // The usable entry of an export (the failed one comes first, by grid index).
+  static const json& usable(const json& j) {
+    EXPECT_EQ(j["entries"].size(), 2u);
+    EXPECT_EQ(j["entries"][0]["grid_index"], kFailed);
+    return j["entries"][1];
+  }
+  static constexpr std::int64_t kUsable = 26, kFailed = 4;
   TempDir dir_;
   std::string db_;
 };
@@ -307,7 +316,7 @@ TEST_F(UncheckedDatabase, WithoutACollisionSectionTheExportIsAsBefore) {
   ASSERT_EQ(run_cli("db export " + db_ + " -o " + out + " --format json", dir_).code, 0);
   const json j = load_json(out);
   EXPECT_FALSE(j.contains("collision"));
-  const json& e = j["entries"][0];
+  const json& e = usable(j);
   EXPECT_FALSE(e.contains("pair_distances"));
   EXPECT_FALSE(e.contains("distance_summary"));
   ASSERT_FALSE(e["samples"].empty());
@@ -337,7 +346,12 @@ TEST_F(UncheckedDatabase, ScenarioOptionReportsItsCollisionSection) {
   const json j = load_json(out);
   EXPECT_EQ(j["collision"]["source"], sc);
   EXPECT_EQ(j["collision"]["margins"]["target"], 0.08);
-  const json& e = j["entries"][0];
+  EXPECT_NE(r.err.find("with the signed distances of 65 collision pairs"), std::string::npos) << r.err;
+  const json& failed = j["entries"][0];
+  EXPECT_TRUE(failed["samples"].empty());
+  EXPECT_FALSE(failed.contains("pair_distances")) << "an unusable entry has no maneuver to measure";
+  EXPECT_FALSE(failed.contains("distance_summary"));
+  const json& e = usable(j);
   EXPECT_EQ(e["pair_distances"].size(), j["collision"]["pairs"].size());
   for (const json& s : e["samples"])
     for (const char* g : kGroups) {
