@@ -2,7 +2,8 @@
 """Plot one planned maneuver of a tumblegrasp database as a PNG (compare the paper's Fig. 5).
 
 Usage:
-  scripts/plot_entry.py --db FILE [--index N | --key wx,wy,wz] [--tumblegrasp BINARY] [--rate HZ] --out PNG
+  scripts/plot_entry.py --db FILE [--index N | --key wx,wy,wz] [--tumblegrasp BINARY] [--rate HZ]
+                        [--scenario YAML] --out PNG
 
 The entry is replayed by `tumblegrasp db export --format json` (joints, base from momentum, Target
 torque-free, EE twist, camera view of Eqs. 8-10); the limits come from the scenario stored in the
@@ -14,7 +15,8 @@ other phases are drawn faded in those panels. Vertical lines mark t_f1 and t_f2.
 When the scenario stored in the database has a `collision` section, one more panel: per pair group
 (Target, bus, self) the closest pair's signed distance over time against the group's margin (dashed)
 and half of it (dotted: the planner's re-check), the closest pair named at its minimum. Pairs allowed
-near the grasp count before t_f1 only, as in the re-check.
+near the grasp count before t_f1 only, as in the re-check. --scenario YAML takes the pairs and margins
+from that file's `collision` section instead (`db export --scenario`: e.g. for an entry planned without).
 
 --index N is the grid index; --key is the tumble-state key in rad/s (SI, as everywhere) and must be a
 grid node of the database. Without either, the first usable entry is plotted.
@@ -52,6 +54,8 @@ def parse_args(argv):
     p.add_argument("--tumblegrasp", help="the tumblegrasp binary (default: $TUMBLEGRASP, else %s)"
                    % DEFAULT_BINARY.relative_to(REPO))
     p.add_argument("--rate", type=float, default=20.0, help="sampling rate of the export in Hz (default 20)")
+    p.add_argument("--scenario", help="scenario file whose collision section the distance panel reports "
+                   "(default: the database's stored scenario, if it has one)")
     p.add_argument("--out", required=True, help="PNG file to write")
     # A key such as "-0.03,0,0" looks like an option to argparse: bind it to --key first.
     joined = []
@@ -120,9 +124,11 @@ def grid_index_of_key(db, info, key):
     return index
 
 
-def export_entries(binary, db, indices, rate, tmp):
+def export_entries(binary, db, indices, rate, tmp, scenario=None):
     out = os.path.join(tmp, "export.json")
     args = ["db", "export", db, "-o", out, "--format", "json", "--rate", repr(rate)]
+    if scenario is not None:
+        args += ["--scenario", scenario]
     if indices is not None:
         args += ["--grid-index", ",".join(str(i) for i in indices)]
     code, _, err = run_cli(binary, args)
@@ -145,7 +151,7 @@ def select_entry(args, binary, tmp):
         index = grid_index_of_key(db, json.loads(out), parse_key(args.key))
     if index is not None and index < 0:
         raise PlotError("%s: --index %d: grid indices are >= 0" % (db, index))
-    export = export_entries(binary, db, None if index is None else [index], args.rate, tmp)
+    export = export_entries(binary, db, None if index is None else [index], args.rate, tmp, args.scenario)
     entries = field(export, "entries", db)
     if index is None:
         usable = [e for e in entries if field(e, "samples", db + ": entry")]

@@ -358,6 +358,17 @@ TEST_F(UncheckedDatabase, ScenarioOptionReportsItsCollisionSection) {
       ASSERT_TRUE(s["distances"][g]["distance"].is_number()) << g;
       EXPECT_EQ(s["distances"][g]["margin"], std::string(g) == "target" ? 0.08 : std::string(g) == "bus" ? 0.05 : 0.02);
     }
+
+  // plot_entry.py passes --scenario on: the distance panel appears.
+  const std::string png = dir_.file("checked.png");
+  std::string err;
+  ASSERT_EQ(run_plot("--db " + db_ + " --index 26 --scenario " + sc + " --out " + png, dir_, err), 0) << err;
+  EXPECT_EQ(png_size(png), std::make_pair(1500u, 1600u));
+  const std::string none = dir_.file("none.png");
+  EXPECT_EQ(run_plot("--db " + db_ + " --index 26 --scenario " + dir_.file("missing.yaml") + " --out " + none, dir_, err), 2);
+  EXPECT_NE(err.find("missing.yaml: cannot open"), std::string::npos) << err;
+  EXPECT_EQ(err.find("Traceback"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(none));
 }
 
 TEST_F(UncheckedDatabase, BadScenarioOptionNamesTheFile) {
