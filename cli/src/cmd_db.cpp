@@ -195,6 +195,7 @@ int run_merge(const MergeOptions& o) {
 struct ExportOptions {
   std::string file, output, format = "sqlite", indices, scenario;
   double rate = 20.0;
+  bool every_pair = false;
 };
 
 // The collision model of the exported distances: the stored scenario's, or the `collision` section
@@ -276,7 +277,8 @@ void entry_distances_json(const collision::CollisionModel& cm, const ManeuverDis
   je["pair_distances"] = pairs;
 }
 
-void write_csv_header(std::ostream& out, const db::Metadata& m, int nj, bool distances) {
+void write_csv_header(std::ostream& out, const db::Metadata& m, int nj, const collision::CollisionModel* cm,
+                      bool every_pair) {
   out << "grid_index,status";
   for (const auto& n : m.grid.key_spec.names) out << ",key_" << n;
   out << ",t,phase";
@@ -285,8 +287,10 @@ void write_csv_header(std::ostream& out, const db::Metadata& m, int nj, bool dis
   for (const char* p : {"base", "ee", "target", "grasp"})
     for (const char* c : {"px", "py", "pz", "qw", "qx", "qy", "qz"}) out << "," << p << "_" << c;
   out << ",ee_vx,ee_vy,ee_vz,ee_wx,ee_wy,ee_wz,camera_pitch,camera_depth,camera_pixel_vx,camera_pixel_vy";
-  if (distances)
+  if (cm)
     for (const char* g : kGroupNames) out << ",dist_" << g << ",dist_" << g << "_pair,margin_" << g;
+  if (cm && every_pair)
+    for (const auto& p : cm->pairs()) out << ",pair_" << p.name;
   out << "\n";
 }
 
@@ -312,8 +316,10 @@ json limits_json(const StoredScenario& s) {
 
 int run_export(const ExportOptions& o) {
   if (o.format == "sqlite") {
-    if (!o.scenario.empty())
-      throw Error("--scenario: only json and csv exports carry distances (got --format sqlite)", ErrorKind::Usage);
+    if (!o.scenario.empty() || o.every_pair)
+      throw Error(std::string(o.every_pair ? "--every-pair" : "--scenario") +
+                      ": only json and csv exports carry distances (got --format sqlite)",
+                  ErrorKind::Usage);
     db::export_database(o.file, o.output);
     std::cerr << o.output << ": exported (self-contained, rollback journal)\n";
     return 0;
@@ -350,7 +356,10 @@ int run_export(const ExportOptions& o) {
   if (!out) throw Error(o.output + ": cannot open for writing", ErrorKind::IO);
   out.precision(17);
   const int nj = s.models.chaser.n_joints;
-  if (o.format == "csv") write_csv_header(out, m, nj, cm != nullptr);
+  if (o.every_pair && !cm)
+    throw Error("--every-pair: " + o.file + " stores a scenario without a collision section; give one with --scenario",
+                ErrorKind::Usage);
+  if (o.format == "csv") write_csv_header(out, m, nj, cm.get(), o.every_pair);
   if (o.format == "json") {
     json head = {{"format", "tumblegrasp-export"},
                  {"format_version", 1},
@@ -372,7 +381,7 @@ int run_export(const ExportOptions& o) {
     std::vector<ManeuverSample> samples;
     if (sy::is_usable(e.status)) samples = replay_maneuver(s.scenario, s.models, e, o.rate);
     ManeuverDistances dist;
-    if (cm) dist = maneuver_distances(*cm, s.models.chaser, samples);
+    if (cm) dist = maneuver_distances(*cm, s.models.chaser, samples, o.every_pair);
     if (o.format == "json") {
       json je = {{"grid_index", e.grid_index},
                  {"key", js::list(e.key)},
@@ -401,6 +410,11 @@ int run_export(const ExportOptions& o) {
                                    {"pixel_vx", js::number(smp.camera.pixel_vx)},
                                    {"pixel_vy", js::number(smp.camera.pixel_vy)}}}});
         if (cm) je["samples"].back()["distances"] = sample_distances_json(*cm, dist.samples[k]);
+        if (o.every_pair) {
+          json every = json::array();
+          for (const double d : dist.every[k]) every.push_back(js::number(d));
+          je["samples"].back()["pair_distances"] = std::move(every);
+        }
       }
       out << (first ? "" : ",\n") << je.dump();
     } else {
@@ -426,6 +440,8 @@ int run_export(const ExportOptions& o) {
                 << (gm.pair < 0 ? std::string() : cm->pairs()[static_cast<std::size_t>(gm.pair)].name) << ","
                 << group_margin(cm->settings(), g);
           }
+        if (o.every_pair)
+          for (const double d : dist.every[k]) out << "," << d;
         out << "\n";
       }
     }
@@ -538,6 +554,9 @@ Command add_db_command(CLI::App& parent) {
   c_exp->add_option("--scenario", exp->scenario,
                     "json/csv: report the signed distances of this scenario file's collision section (default: the "
                     "stored scenario's, if it has one)");
+  c_exp->add_flag("--every-pair", exp->every_pair,
+                  "json/csv: also every checked pair's signed distance at every sample (null/nan where it does not "
+                  "count)");
 
   auto dif = std::make_shared<DiffOptions>();
   CLI::App* c_dif = app->add_subcommand("diff", "Entries added, removed and changed from A to B (exit 1 if any)");

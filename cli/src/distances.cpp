@@ -9,11 +9,12 @@ bool pair_counts(const collision::CollisionPair& pair, Phase phase) {
 }
 
 ManeuverDistances maneuver_distances(const collision::CollisionModel& model, const dynamics::Model& chaser,
-                                     const std::vector<ManeuverSample>& samples) {
+                                     const std::vector<ManeuverSample>& samples, bool every_pair) {
   const std::vector<collision::CollisionPair>& pairs = model.pairs();
   ManeuverDistances out;
   out.samples.resize(samples.size());
   out.pairs.resize(pairs.size());
+  if (every_pair) out.every.assign(samples.size(), std::vector<double>(pairs.size(), NAN));
   collision::CollisionData data(model);
   dynamics::Data fk(chaser);
   for (std::size_t k = 0; k < samples.size(); ++k) {
@@ -24,6 +25,7 @@ ManeuverDistances maneuver_distances(const collision::CollisionModel& model, con
     for (std::size_t i = 0; i < pairs.size(); ++i) {
       if (!pair_counts(pairs[i], s.phase)) continue;
       const double d = data.pairs[i].distance;
+      if (every_pair) out.every[k][i] = d;
       GroupMinimum& g = out.samples[k][static_cast<std::size_t>(pairs[i].group)];
       if (d < g.distance) g = {d, static_cast<int>(i)};
       PairMinimum& p = out.pairs[i];

@@ -41,6 +41,8 @@ struct ManeuverDistances {
   std::vector<std::array<GroupMinimum, kPairGroups>> samples;
   /// One per CollisionModel::pairs().
   std::vector<PairMinimum> pairs;
+  /// With `every_pair`: samples x pairs, each pair's signed distance (m), NaN where it does not count.
+  std::vector<std::vector<double>> every;
 };
 
 /// Whether `pair` counts in `phase` (see the file comment).
@@ -48,8 +50,9 @@ bool pair_counts(const collision::CollisionPair& pair, Phase phase);
 
 /// Distances at every sample of `samples` (from replay_maneuver): the chaser `chaser` at the
 /// sample's q and base pose H_IB, the Target at the sample's H_IT (after the grasp it moves with
-/// the gripper). collision::compute_distances without gradients.
+/// the gripper). collision::compute_distances without gradients. `every_pair` also keeps every
+/// pair's distance at every sample (ManeuverDistances::every).
 ManeuverDistances maneuver_distances(const collision::CollisionModel& model, const dynamics::Model& chaser,
-                                     const std::vector<ManeuverSample>& samples);
+                                     const std::vector<ManeuverSample>& samples, bool every_pair = false);
 
 }  // namespace tumblegrasp::cli

@@ -3,8 +3,8 @@
 // (allowed pairs as docs/collision.md explains), exported as JSON and CSV. The exported minima are
 // recomputed independently from the exported joints and poses (forward kinematics and
 // collision::compute_distances here, the grouping and the near-grasp rule written out again) and
-// must agree to 1e-9 m. Without a collision section the export has no distance field; a bad
-// --scenario names the file.
+// must agree to 1e-9 m, as must every pair at every sample (--every-pair). Without a collision
+// section the export has no distance field; a bad --scenario names the file.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -237,6 +237,27 @@ TEST_F(PlannedDistances, ExportKeepsHalfTheMarginsAndAgreesWithARecomputation) {
   ASSERT_FALSE(after.empty());
   for (double d : after) EXPECT_NEAR(d, after.front(), 1e-9);
 
+  // --every-pair: every pair's distance at every sample, null where it does not count.
+  const std::string every = dir_.file("every.json");
+  ASSERT_EQ(run_cli("db export " + db_ + " -o " + every + " --format json --rate 20 --every-pair", dir_, "every").code, 0);
+  const json je = load_json(every)["entries"][0];
+  ASSERT_EQ(je["samples"].size(), samples.size());
+  double worst_every = 0.0;
+  for (const json& s : je["samples"]) {
+    const json& d = s["pair_distances"];
+    ASSERT_EQ(d.size(), pairs.size());
+    const std::vector<double>& mine = at_time.at(s["t"].get<double>());
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      if (s["phase"] != "approach" && pairs[i].near_grasp_allowed) {
+        EXPECT_TRUE(d[i].is_null()) << pairs[i].name << " at t = " << s["t"];
+        continue;
+      }
+      worst_every = std::max(worst_every, std::abs(d[i].get<double>() - mine[i]));
+    }
+  }
+  EXPECT_LE(worst_every, 1e-9);
+  EXPECT_EQ(je["pair_distances"], e["pair_distances"]) << "the summary does not depend on --every-pair";
+
   // CSV: the same minima, pair names and margins in the three column triples at the end.
   const std::string csv = dir_.file("export.csv");
   ASSERT_EQ(run_cli("db export " + db_ + " -o " + csv + " --format csv --rate 20", dir_, "csv").code, 0);
@@ -392,6 +413,8 @@ TEST_F(UncheckedDatabase, BadScenarioOptionNamesTheFile) {
       {"no collision section", base + none, "none.yaml: field 'collision'", 78},
       {"checking disabled", base + off, "off.yaml: field 'collision'", 78},
       {"sqlite export", "db export " + db_ + " -o " + out + " --scenario " + none, "only json and csv", 64},
+      {"every pair without a section", "db export " + db_ + " -o " + out + " --format json --every-pair",
+       "--every-pair: " + db_ + " stores a scenario without a collision section", 64},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.name);
