@@ -78,3 +78,14 @@ planner:
     max_wall_time_s: 300
     print_level: 0
     hessian: difference        # L-BFGS ("limited-memory") stalls on the dual residual here; see README
+# Collision avoidance (docs/collision.md) is off in the bundled default: this file has no `collision` section. With
+# one, the signed distances of the checked pairs become rows of both NLPs, every tracking node is checked and the 10x
+# re-checks cover them; the rows cost about 1.2x the rest of an approach evaluation with derivatives and 3.5x without
+# (README "Collision avoidance": bench_approach), and the generator's time grows with it. The section for this
+# geometry (scripts/plan_keys.sh OUT --collision appends it to a copy of this file):
+#   collision:
+#     margin_target_m: 0.05        # chaser vs Target shapes
+#     margin_bus_m: 0.05           # arm vs the bus and the arm's mounting link
+#     margin_self_m: 0.02          # arm link vs arm link
+#     allowed_pairs: [[iiwa_link_5, iiwa_link_7]]    # the coarse wrist cylinders overlap by 2.3 mm at the ready pose
+#     allowed_near_grasp: [[gripper, adapter_ring]]  # the gripper closes on the ring: checked in the approach only

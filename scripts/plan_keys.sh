@@ -6,7 +6,9 @@
 # With --global (plan-one's global search: every start of planner.global_search) a second table
 # gives per key the starts, usable starts, distinct minima, the winning start's kind and the stored
 # cost relative to the first start's (the README's global-search table).
-# Usage: scripts/plan_keys.sh [OUT_DIR (default out/keys)] [extra plan-one options, e.g. --scenario F --global]
+# With --collision the bundled default scenario is copied to OUT_DIR/scenario/ with the collision
+# section its comments give (models/default_scenario.yaml, end) appended, and planned instead.
+# Usage: scripts/plan_keys.sh [OUT_DIR (default out/keys)] [--collision] [extra plan-one options, e.g. --scenario F --global]
 # Environment: TG (default build/release/cli/tumblegrasp), JOBS (default 2), KEYS (a space-separated
 # subset of the names below).
 set -euo pipefail
@@ -45,7 +47,20 @@ run_one() {
   "$TG" plan-one --key "$key" --db "$OUT_DIR/$name.db" --json $EXTRA >"$OUT_DIR/$name.json" 2>"$OUT_DIR/$name.log" || true
 }
 export -f run_one
-EXTRA="$*"
+EXTRA=""
+for arg in "$@"; do
+  if [ "$arg" = --collision ]; then
+    mkdir -p "$OUT_DIR/scenario"
+    cp models/chaser.urdf models/target.urdf "$OUT_DIR/scenario/"
+    { cat models/default_scenario.yaml; sed -n 's/^#   //p' models/default_scenario.yaml; } \
+      >"$OUT_DIR/scenario/collision_scenario.yaml"
+    grep -q '^collision:' "$OUT_DIR/scenario/collision_scenario.yaml" ||
+      { echo "plan_keys.sh: models/default_scenario.yaml's comments give no '#   collision:' section" >&2; exit 2; }
+    EXTRA="$EXTRA --scenario $OUT_DIR/scenario/collision_scenario.yaml"
+  else
+    EXTRA="$EXTRA $arg"
+  fi
+done
 export TG OUT_DIR EXTRA
 for name in $names; do echo "$name ${KEY[$name]}"; done | xargs -P "$JOBS" -L 1 bash -c 'run_one "$@"' _
 

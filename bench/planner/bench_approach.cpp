@@ -1,21 +1,35 @@
 // Cost of one evaluation of the approach NLP (cost + constraints) and of one evaluation with exact
 // derivatives (cost gradient + constraint Jacobian), default scenario, at the initial guess.
 // The ratio of the two is the gradient-to-function cost ratio (finite differences would cost
-// 1 + n_var = 43 function evaluations).
+// 1 + n_var = 43 function evaluations). The same with the scenario's collision section enabled
+// (15 x 3 soft-minimum rows over 66 pairs), and the signed distances alone at one via point, give
+// the distance evaluations' share of an NLP evaluation.
 #include <benchmark/benchmark.h>
 
 #include "evaluation.hpp"
+#include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 
 namespace {
 
 using namespace tumblegrasp::planner;
 
+// The collision section models/default_scenario.yaml's comments give.
+Scenario with_collision(Scenario sc) {
+  sc.collision.enabled = true;
+  sc.collision.allowed = {{"iiwa_link_5", "iiwa_link_7"}};
+  sc.collision.allowed_near_grasp = {{"gripper", "adapter_ring"}};
+  return sc;
+}
+
 struct Fixture {
   Scenario sc = default_scenario();
   ScenarioModels models = load_models(sc);
   ApproachProblem problem{sc, models, Eigen::Vector3d(0.02, -0.01, 0.015)};
   Eigen::VectorXd x = problem.initial_guess();
+  Scenario sc_c = with_collision(default_scenario());
+  ScenarioModels models_c = load_models(sc_c);
+  ApproachProblem problem_c{sc_c, models_c, Eigen::Vector3d(0.02, -0.01, 0.015)};
 };
 
 Fixture& fixture() {
@@ -34,6 +48,35 @@ void BM_ApproachFunctionAndDerivatives(benchmark::State& state) {
   bench::evaluate_derivatives(state, f.problem, f.x);
 }
 BENCHMARK(BM_ApproachFunctionAndDerivatives)->Unit(benchmark::kMicrosecond);
+
+void BM_ApproachWithCollisionFunction(benchmark::State& state) {
+  auto& f = fixture();
+  bench::evaluate_function(state, f.problem_c, f.x);
+}
+BENCHMARK(BM_ApproachWithCollisionFunction)->Unit(benchmark::kMicrosecond);
+
+void BM_ApproachWithCollisionFunctionAndDerivatives(benchmark::State& state) {
+  auto& f = fixture();
+  bench::evaluate_derivatives(state, f.problem_c, f.x);
+}
+BENCHMARK(BM_ApproachWithCollisionFunctionAndDerivatives)->Unit(benchmark::kMicrosecond);
+
+// The signed distances of every checked pair at the initial guess's state at t = 7 s (arg 1: with
+// gradients), as one collision row group evaluation per via point needs them.
+void BM_CollisionDistances(benchmark::State& state) {
+  auto& f = fixture();
+  const ApproachSample s = f.problem_c.sample(f.x, {7.0})[0];
+  const tumblegrasp::collision::CollisionModel& cm = *f.models_c.collision;
+  tumblegrasp::collision::CollisionData cd(cm);
+  tumblegrasp::dynamics::Data fk(f.models_c.chaser);
+  tumblegrasp::dynamics::forward_kinematics(f.models_c.chaser, fk, tumblegrasp::dynamics::SE3::Identity(), s.q);
+  for (auto _ : state) {
+    tumblegrasp::collision::compute_distances(cm, cd, fk, s.H_IB, s.H_IT, state.range(0) != 0);
+    benchmark::DoNotOptimize(cd.pairs.data());
+  }
+  state.counters["pairs"] = static_cast<double>(cm.pairs().size());
+}
+BENCHMARK(BM_CollisionDistances)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -27,6 +27,7 @@ struct CollisionModel::Impl {
   std::vector<std::shared_ptr<fcl::CollisionGeometryd>> geometry;  // per shape
   // moves[body * n + j]: joint j moves chaser body `body` (its body j + 1 is body or an ancestor).
   std::vector<char> moves;
+  std::vector<double> radius;  // per shape: bounding sphere about its placement's origin (m)
   int n = 0;
   fcl::DistanceRequestd request;
 };
@@ -34,6 +35,9 @@ struct CollisionModel::Impl {
 namespace {
 
 constexpr int kRefineSteps = 50;  // alternating projections after GJK (shape_distance)
+// group_soft_minimum leaves out the pairs whose weight in the soft minimum is below exp(-40) = 4e-18
+// relative to the closest pair's: below double precision in the value and its derivatives.
+constexpr double kPruneWeights = 40.0;
 
 std::string describe(const dynamics::CollisionGeometry& g) {
   std::string s = g.source + ": link '" + g.link + "' <collision> " + std::to_string(g.index);
@@ -132,6 +136,9 @@ CollisionModel::CollisionModel(const dynamics::Model& chaser, const dynamics::Ta
       else
         s.name = per_link[g.link] > 1 ? g.link + "#" + std::to_string(g.index) : g.link;
       impl_->geometry.push_back(make_geometry(g));
+      impl_->radius.push_back(g.type == dynamics::GeometryType::Box        ? 0.5 * g.size.norm()
+                              : g.type == dynamics::GeometryType::Cylinder ? std::hypot(g.size.x(), 0.5 * g.size.y())
+                                                                           : g.size.x());
       shapes_.push_back(std::move(s));
     }
   };
@@ -291,15 +298,52 @@ CollisionData::CollisionData(const CollisionModel& model)
 
 namespace {
 
-// compute_distances with the Target either free (attached_body < 0: at H_IT, moving with time only)
-// or fixed to chaser body attached_body at H_body_T.
-void distances(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk, const dynamics::SE3& H_IB,
-               const dynamics::SE3& H_IT_free, int attached_body, const dynamics::SE3& H_body_T, bool gradients) {
+// Where the Target is: free at H_IT (moving with time only) or, with attached_body >= 0, fixed to
+// that chaser body at H_body_T.
+struct Placement {
+  dynamics::SE3 H_IT;
+  int attached_body = -1;
+  dynamics::SE3 H_body_T;
+};
+
+Placement place(const dynamics::Data& fk, const dynamics::SE3& H_IB, const TargetPlacement& target) {
+  Placement p;
+  p.attached_body = target.attached_body;
+  p.H_body_T = target.H_body_T;
+  if (target.attached_body >= 0) {
+    if (static_cast<size_t>(target.attached_body) >= fk.body_pose.size())
+      throw Error("collision: attached Target body " + std::to_string(target.attached_body) +
+                      " is not a body of the chaser",
+                  ErrorKind::Usage);
+    p.H_IT = H_IB * fk.body_pose[static_cast<size_t>(target.attached_body)] * target.H_body_T;
+  } else {
+    p.H_IT = target.H_IT;
+  }
+  return p;
+}
+
+// Poses in I of the bodies carrying pair k's shapes.
+std::pair<dynamics::SE3, dynamics::SE3> body_poses(const CollisionModel& model, size_t k, const dynamics::Data& fk,
+                                                   const dynamics::SE3& H_IB, const Placement& pl) {
+  const CollisionPair& pair = model.pairs()[k];
+  const Shape& a = model.shapes()[static_cast<size_t>(pair.a)];
+  const Shape& b = model.shapes()[static_cast<size_t>(pair.b)];
+  return {H_IB * fk.body_pose[static_cast<size_t>(a.geometry.body)],
+          b.on_target ? pl.H_IT : H_IB * fk.body_pose[static_cast<size_t>(b.geometry.body)]};
+}
+
+// Pair k's distance and, with gradients, its rows of d_q and d_base.
+void pair_distance(const CollisionModel& model, CollisionData& data, size_t k, const dynamics::Data& fk,
+                   const dynamics::SE3& H_IB, const Placement& pl, bool gradients) {
   const auto& impl = model.impl();
-  const bool attached = attached_body >= 0;
-  const dynamics::SE3 H_IT = attached ? H_IB * fk.body_pose[static_cast<size_t>(attached_body)] * H_body_T : H_IT_free;
   const int n = impl.n;
-  const Eigen::Matrix3d& R = H_IB.R;
+  const CollisionPair& pair = model.pairs()[k];
+  const Shape& a = model.shapes()[static_cast<size_t>(pair.a)];
+  const Shape& b = model.shapes()[static_cast<size_t>(pair.b)];
+  const auto [H_Ia, H_Ib] = body_poses(model, k, fk, H_IB, pl);
+  PairDistance& r = data.pairs[k];
+  r = shape_distance(model, pair.a, H_Ia, pair.b, H_Ib);
+  if (!gradients) return;
   // Velocity in B of a point p (in B) of chaser body `body` per unit qd_j.
   auto point_jacobian_row = [&](int body, const Eigen::Vector3d& p_B, const Eigen::Vector3d& n_B, double sign,
                                 Eigen::Ref<Eigen::RowVectorXd, 0, Eigen::InnerStride<>> row) {
@@ -310,47 +354,94 @@ void distances(const CollisionModel& model, CollisionData& data, const dynamics:
       row[j] += sign * n_B.dot(v);
     }
   };
-  for (size_t k = 0; k < model.pairs().size(); ++k) {
-    const CollisionPair& pair = model.pairs()[k];
-    const Shape& a = model.shapes()[pair.a];
-    const Shape& b = model.shapes()[pair.b];
-    const dynamics::SE3 H_Ia = H_IB * fk.body_pose[a.geometry.body];
-    const dynamics::SE3 H_Ib = b.on_target ? H_IT : H_IB * fk.body_pose[b.geometry.body];
-    PairDistance& r = data.pairs[k];
-    r = shape_distance(model, pair.a, H_Ia, pair.b, H_Ib);
-    if (!gradients) continue;
-    auto row_q = data.d_q.row(static_cast<Eigen::Index>(k));
-    row_q.setZero();
-    data.d_base.row(static_cast<Eigen::Index>(k)).setZero();
-    const Eigen::Vector3d n_B = R.transpose() * r.normal;
-    // Witness points in B (the chaser's), held fixed in their bodies.
-    const Eigen::Vector3d pa_B = H_IB.inverse().act(r.point_a);
-    point_jacobian_row(a.geometry.body, pa_B, n_B, -1.0, row_q);
-    if (b.on_target && attached) {
-      point_jacobian_row(attached_body, H_IB.inverse().act(r.point_b), n_B, 1.0, row_q);
-    } else if (b.on_target) {
-      data.d_base.row(static_cast<Eigen::Index>(k)).head<3>() = -r.normal.transpose();
-      data.d_base.row(static_cast<Eigen::Index>(k)).tail<3>() = -pa_B.cross(n_B).transpose();
-    } else {
-      point_jacobian_row(b.geometry.body, H_IB.inverse().act(r.point_b), n_B, 1.0, row_q);
-    }
+  const auto K = static_cast<Eigen::Index>(k);
+  auto row_q = data.d_q.row(K);
+  row_q.setZero();
+  data.d_base.row(K).setZero();
+  const Eigen::Vector3d n_B = H_IB.R.transpose() * r.normal;
+  // Witness points in B (the chaser's), held fixed in their bodies.
+  const Eigen::Vector3d pa_B = H_IB.inverse().act(r.point_a);
+  point_jacobian_row(a.geometry.body, pa_B, n_B, -1.0, row_q);
+  if (b.on_target && pl.attached_body >= 0) {
+    point_jacobian_row(pl.attached_body, H_IB.inverse().act(r.point_b), n_B, 1.0, row_q);
+  } else if (b.on_target) {
+    data.d_base.row(K).head<3>() = -r.normal.transpose();
+    data.d_base.row(K).tail<3>() = -pa_B.cross(n_B).transpose();
+  } else {
+    point_jacobian_row(b.geometry.body, H_IB.inverse().act(r.point_b), n_B, 1.0, row_q);
   }
+}
+
+// A lower bound of pair k's signed distance: the distance from the centre of the shape with the
+// smaller bounding sphere to the other shape (exact closed form), less that sphere's radius. Where
+// that is not positive the shapes may overlap, and a penetration depth has no such bound: -inf.
+double pair_lower_bound(const CollisionModel& model, size_t k, const dynamics::SE3& H_Ia, const dynamics::SE3& H_Ib) {
+  const CollisionPair& pair = model.pairs()[k];
+  const auto& ga = model.shapes()[static_cast<size_t>(pair.a)].geometry;
+  const auto& gb = model.shapes()[static_cast<size_t>(pair.b)].geometry;
+  const double ra = model.impl().radius[static_cast<size_t>(pair.a)];
+  const double rb = model.impl().radius[static_cast<size_t>(pair.b)];
+  const dynamics::SE3 Ha = H_Ia * ga.placement, Hb = H_Ib * gb.placement;
+  const double bound = ra <= rb ? (closest_point(gb, Hb, Ha.p) - Ha.p).norm() - ra
+                                : (closest_point(ga, Ha, Hb.p) - Hb.p).norm() - rb;
+  return bound > 0.0 ? bound : -INFINITY;
 }
 
 }  // namespace
 
 void compute_distances(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
                        const dynamics::SE3& H_IB, const dynamics::SE3& H_IT, bool gradients) {
-  distances(model, data, fk, H_IB, H_IT, -1, dynamics::SE3::Identity(), gradients);
+  compute_distances(model, data, fk, H_IB, TargetPlacement{H_IT, -1, dynamics::SE3::Identity()}, gradients);
+}
+
+void compute_distances(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
+                       const dynamics::SE3& H_IB, const TargetPlacement& target, bool gradients) {
+  const Placement pl = place(fk, H_IB, target);
+  for (size_t k = 0; k < model.pairs().size(); ++k) pair_distance(model, data, k, fk, H_IB, pl, gradients);
 }
 
 void compute_distances_attached(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
                                 const dynamics::SE3& H_IB, int target_body, const dynamics::SE3& H_body_T,
                                 bool gradients) {
-  if (target_body < 0 || static_cast<size_t>(target_body) >= fk.body_pose.size())
+  if (target_body < 0)
     throw Error("collision: attached Target body " + std::to_string(target_body) + " is not a body of the chaser",
                 ErrorKind::Usage);
-  distances(model, data, fk, H_IB, dynamics::SE3::Identity(), target_body, H_body_T, gradients);
+  compute_distances(model, data, fk, H_IB, TargetPlacement{dynamics::SE3::Identity(), target_body, H_body_T},
+                    gradients);
+}
+
+double group_soft_minimum(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
+                          const dynamics::SE3& H_IB, const TargetPlacement& target, const std::vector<char>& counted,
+                          double sharpness, bool gradients, Eigen::VectorXd* weights, GroupStats* stats) {
+  const Placement pl = place(fk, H_IB, target);
+  const size_t np = model.pairs().size();
+  // Pairs in ascending order of their lower bound's excess over the margin.
+  std::vector<std::pair<double, size_t>>& order = data.order;
+  order.clear();
+  for (size_t k = 0; k < np && k < counted.size(); ++k) {
+    if (!counted[k]) continue;
+    const auto [H_Ia, H_Ib] = body_poses(model, k, fk, H_IB, pl);
+    order.emplace_back(pair_lower_bound(model, k, H_Ia, H_Ib) - model.pairs()[k].margin, k);
+  }
+  std::sort(order.begin(), order.end());
+  // Exact distances until the next lower bound exceeds the least excess so far by kPruneWeights /
+  // sharpness: every pair after it has weight below exp(-kPruneWeights) relative to the minimum's.
+  std::vector<char>& computed = data.computed;
+  computed.assign(np, 0);
+  double e_min = INFINITY;
+  int exact = 0;
+  for (const auto& [bound, k] : order) {
+    if (bound > e_min + kPruneWeights / sharpness) break;
+    pair_distance(model, data, k, fk, H_IB, pl, gradients);
+    computed[k] = 1;
+    ++exact;
+    e_min = std::min(e_min, data.pairs[k].distance - model.pairs()[k].margin);
+  }
+  if (stats) {
+    stats->counted = static_cast<int>(order.size());
+    stats->computed = exact;
+  }
+  return soft_minimum(model, data, computed, sharpness, weights);
 }
 
 double soft_minimum(const CollisionModel& model, const CollisionData& data, const std::vector<char>& counted,

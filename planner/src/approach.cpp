@@ -258,7 +258,7 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     }
   }
 
-  // Per pair group: the soft minimum (collision::soft_minimum, k = kCollisionSharpness) of
+  // Per pair group: the soft minimum (collision::group_soft_minimum, k = kCollisionSharpness) of
   // distance - margin over the group's pairs. One smooth row per group keeps the NLP small (every
   // pair is checked; most are far from their bound); s >= 0 implies every pair keeps its margin, at
   // a cost of at most log(pairs) / k when pairs tie (3.5 mm for two). With derivatives, ds/dtheta
@@ -271,7 +271,7 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     dynamics::FreeFloatingData& kin = *collision_kin;
     dynamics::free_floating_kinematics(models.chaser, kin, q);
     const SE3 H_IB(R, c0 - R * kin.com);
-    collision::compute_distances(cm, *collision_data, kin.data, H_IB, tgt.H_IT, derivatives);
+    const collision::TargetPlacement target{tgt.H_IT, -1, SE3::Identity()};
     const auto G = static_cast<Eigen::Index>(collision_groups.size());
     if (derivatives) {
       d_theta.setZero(G, 3);
@@ -283,8 +283,9 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
       // At t_f1 the terminal constraints fix the gripper at the pre-grasp pose, whose clearance to
       // G's ring is set by the geometry (4.45 cm with the default standoff): the pairs allowed
       // near the grasp are not held to their margin there (collision_counted[1]).
-      const double s = collision::soft_minimum(cm, *collision_data, collision_counted[terminal ? 1 : 0][static_cast<size_t>(gi)],
-                                               kCollisionSharpness, derivatives ? &w : nullptr);
+      const double s = collision::group_soft_minimum(cm, *collision_data, kin.data, H_IB, target,
+                                                     collision_counted[terminal ? 1 : 0][static_cast<size_t>(gi)],
+                                                     kCollisionSharpness, derivatives, derivatives ? &w : nullptr);
       if (!std::isfinite(s)) {  // every pair of the group is allowed here
         rows[gi] = 1.0;
         if (derivatives) w.setZero();

@@ -338,14 +338,15 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
                       Eigen::VectorXd& g) {
     const collision::CollisionModel& cm = *models.collision;
     dynamics::forward_kinematics(models.chaser, *collision_fk, SE3::Identity(), q);
-    collision::compute_distances_attached(cm, *collision_data, *collision_fk, SE3(R, Eigen::Vector3d::Zero()),
-                                          target_body, H_body_T, derivatives);
+    const SE3 H_IB(R, Eigen::Vector3d::Zero());
+    const collision::TargetPlacement target{SE3::Identity(), target_body, H_body_T};
     const int G = static_cast<int>(collision_groups.size());
     Eigen::VectorXd w;
     for (int k = 0; k < G; ++k) {
       const int row = row_collision + v * G + k;
-      const double s = collision::soft_minimum(cm, *collision_data, collision_counted[static_cast<size_t>(k)],
-                                               detail::kCollisionSharpness, derivatives ? &w : nullptr);
+      const double s = collision::group_soft_minimum(cm, *collision_data, *collision_fk, H_IB, target,
+                                                     collision_counted[static_cast<size_t>(k)], detail::kCollisionSharpness,
+                                                     derivatives, derivatives ? &w : nullptr);
       g[row] = s;
       if (derivatives) chain(b, 0, w.transpose() * collision_data->d_q, jac_dense.row(row));
     }

@@ -546,4 +546,55 @@ TEST(SoftMinimumTest, BoundsTheMinimumAndItsWeightsAreItsDerivatives) {
   EXPECT_TRUE(std::isinf(collision::soft_minimum(m, cd, std::vector<char>(m.pairs().size(), 0), k, &w)));
 }
 
+// group_soft_minimum computes only the pairs that can matter: its value, weights and the weighted
+// pairs' gradients agree with every pair computed + soft_minimum, free and attached Target, apart
+// and overlapping.
+TEST(SoftMinimumTest, PrunedGroupAgreesWithEveryPairComputed) {
+  const CollisionModel m(chaser(), target(), CollisionSettings{}, "test");
+  CollisionData all(m), pruned(m);
+  dynamics::Data fk(chaser());
+  std::mt19937 rng(9);
+  const int n = chaser().n_joints;
+  const double k = 200.0;
+  double worst_value = 0.0, worst_weight = 0.0, worst_grad = 0.0;
+  int counted = 0, computed = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    Eigen::VectorXd q(n);
+    for (int j = 0; j < n; ++j)
+      q[j] = std::uniform_real_distribution<double>(0.9 * chaser().q_min[j], 0.9 * chaser().q_max[j])(rng);
+    const SE3 H_IB = random_pose(rng, 0.1);
+    SE3 H_IT = random_pose(rng, 0.3);
+    H_IT.p += H_IB.act(Vector3d(1.7 + 0.05 * trial, 0.0, 0.5));  // from overlapping the arm to clear of it
+    collision::TargetPlacement place{H_IT, -1, SE3::Identity()};
+    if (trial % 2 == 1)
+      place = {SE3::Identity(), chaser().n_bodies - 1, SE3(Eigen::Matrix3d::Identity(), Vector3d(0, 0, 0.7))};
+    dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), q);
+    collision::compute_distances(m, all, fk, H_IB, place, true);
+    for (collision::PairGroup g : {collision::PairGroup::Target, collision::PairGroup::Bus, collision::PairGroup::Self}) {
+      std::vector<char> mask(m.pairs().size(), 0);
+      for (size_t i = 0; i < mask.size(); ++i) mask[i] = m.pairs()[i].group == g;
+      Eigen::VectorXd w_all, w_pruned;
+      const double s_all = collision::soft_minimum(m, all, mask, k, &w_all);
+      collision::GroupStats st;
+      const double s_pruned = collision::group_soft_minimum(m, pruned, fk, H_IB, place, mask, k, true, &w_pruned, &st);
+      counted += st.counted;
+      computed += st.computed;
+      worst_value = std::max(worst_value, std::abs(s_all - s_pruned));
+      worst_weight = std::max(worst_weight, (w_all - w_pruned).cwiseAbs().maxCoeff());
+      const Eigen::RowVectorXd g_all = w_all.transpose() * all.d_q;
+      Eigen::RowVectorXd g_pruned = Eigen::RowVectorXd::Zero(n);
+      for (size_t i = 0; i < mask.size(); ++i)
+        if (pruned.computed[i]) g_pruned += w_pruned[static_cast<Eigen::Index>(i)] * pruned.d_q.row(static_cast<Eigen::Index>(i));
+      worst_grad = std::max(worst_grad, (g_all - g_pruned).cwiseAbs().maxCoeff());
+    }
+  }
+  std::printf("pruned soft minimum: %d of %d counted pairs computed (%.0f%%); value %.1e m, weights %.1e, "
+              "gradient %.1e m/rad from every pair computed\n",
+              computed, counted, 100.0 * computed / counted, worst_value, worst_weight, worst_grad);
+  EXPECT_LE(worst_value, 1e-15);
+  EXPECT_LE(worst_weight, 1e-15);
+  EXPECT_LE(worst_grad, 1e-14);
+  EXPECT_LT(computed, counted);  // the pruning does something
+}
+
 }  // namespace

@@ -29,6 +29,7 @@
 /// penetration depth when overlapping.
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <memory>
 #include <string>
 #include <utility>
@@ -125,6 +126,9 @@ struct PairDistance {
 struct CollisionData {
   explicit CollisionData(const CollisionModel& model);
   std::vector<PairDistance> pairs;
+  /// group_soft_minimum: which pairs it computed (the others keep older values), and its scratch.
+  std::vector<char> computed;
+  std::vector<std::pair<double, std::size_t>> order;
   /// d distance / dq (pairs x n, m/rad).
   Eigen::MatrixXd d_q;
   /// d distance / d base pose (pairs x 6): [dp_IB (in I); dtheta (in B, R_IB' = R_IB Exp(dtheta))],
@@ -139,6 +143,18 @@ struct CollisionData {
 /// treated as fixed in their bodies (exact away from ties between features).
 void compute_distances(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
                        const dynamics::SE3& H_IB, const dynamics::SE3& H_IT, bool gradients);
+
+/// Where the Target is: free at `H_IT` (its pose depends on time only), or, with `attached_body`
+/// >= 0, rigidly fixed to that chaser body at `H_body_T` (after the grasp).
+struct TargetPlacement {
+  dynamics::SE3 H_IT;
+  int attached_body = -1;
+  dynamics::SE3 H_body_T;
+};
+
+/// compute_distances for either placement of the Target.
+void compute_distances(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
+                       const dynamics::SE3& H_IB, const TargetPlacement& target, bool gradients);
 
 /// The same after the grasp, when the Target is rigidly attached to chaser body `target_body` at
 /// `H_body_T` (the pose of the Target frame T in that body): H_IT = H_IB fk.body_pose[target_body]
@@ -157,6 +173,22 @@ void compute_distances_attached(const CollisionModel& model, CollisionData& data
 /// is sum_i weights[i] d(distance_i). Returns +inf when no pair is counted.
 double soft_minimum(const CollisionModel& model, const CollisionData& data, const std::vector<char>& counted,
                     double sharpness, Eigen::VectorXd* weights);
+
+/// How many pairs group_soft_minimum counted and how many it computed exactly.
+struct GroupStats {
+  int counted = 0, computed = 0;
+};
+
+/// soft_minimum over the counted pairs, computing only the distances that can matter: pairs in
+/// ascending order of a lower bound (the distance from the centre of the smaller shape's bounding
+/// sphere to the other shape, less its radius) are computed exactly until the next bound exceeds
+/// the least excess found by 40 / sharpness (0.2 m at 200 1/m); the rest have weights below
+/// exp(-40) relative to the closest pair's and are left out. Value, weights and (with gradients)
+/// the computed pairs' d_q and d_base rows agree with compute_distances + soft_minimum to double
+/// precision; `data.computed` marks the pairs computed (the others keep older values).
+double group_soft_minimum(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
+                          const dynamics::SE3& H_IB, const TargetPlacement& target, const std::vector<char>& counted,
+                          double sharpness, bool gradients, Eigen::VectorXd* weights, GroupStats* stats = nullptr);
 
 /// Signed distance between two shapes of `model` at given poses in I of their bodies; the
 /// building block of compute_distances (no gradients).
