@@ -1,11 +1,12 @@
-// The rest key planned with collision checking on (label "slow"): the entry is usable, its 10x
-// re-checks hold every checked pair to half its margin, and the cost of the collision rows per NLP
-// evaluation is measured against the rest of the evaluation.
+// The acceptance set planned with collision checking on (label "slow"): the collision section the
+// default scenario's comments give (models/default_scenario.yaml), every key usable, its 10x
+// re-checks and the tracking checks holding every checked pair to half its margin, and the closest
+// approach per group printed (README "Collision avoidance").
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include "fixture.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
@@ -17,66 +18,88 @@ namespace {
 
 using test::fixture;
 
-// The wrist's coarse cylinders of links 5 and 7 overlap at the ready pose; the gripper closes on the
-// ring (docs/collision.md).
-constexpr const char* kSection =
-    "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n";
-
-double evaluation_ms(ApproachProblem& p, const Eigen::VectorXd& x, int count) {
-  double f;
-  Eigen::VectorXd g, grad, jac;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < count; ++i) p.evaluate(x, true, f, g, &grad, &jac);
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / count;
+// The section of models/default_scenario.yaml's comments (lines starting "#   "), appended.
+Scenario collision_scenario() {
+  const auto& f = fixture();
+  std::string section;
+  std::size_t pos = 0;
+  while (pos < f.sc.text.size()) {
+    const std::size_t end = std::min(f.sc.text.find('\n', pos), f.sc.text.size());
+    const std::string line = f.sc.text.substr(pos, end - pos);
+    if (line.rfind("#   ", 0) == 0) section += line.substr(4) + "\n";
+    pos = end + 1;
+  }
+  EXPECT_EQ(section.rfind("collision:", 0), 0u) << "the default scenario's comments give no collision section";
+  return scenario_from_bundle(f.sc.text + section, "collision_scenario.yaml", f.sc.files);
 }
 
-TEST(PlanCollision, RestKeyIsUsableAndKeepsTheMargins) {
-  const auto& f = fixture();
-  const Scenario sc = scenario_from_bundle(f.sc.text + kSection, "collision_scenario.yaml", f.sc.files);
-  const ScenarioModels m = load_models(sc);
+struct Case {
+  const char* name;  // as scripts/plan_keys.sh names it
+  double deg_per_s;
+  Eigen::Vector3d axis;
+};
+std::string case_name(const testing::TestParamInfo<Case>& i) { return i.param.name; }
+void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
+
+class PlanCollision : public testing::TestWithParam<Case> {};
+
+TEST_P(PlanCollision, UsableAndKeepsTheMargins) {
+  static const Scenario sc = collision_scenario();
+  static const ScenarioModels m = load_models(sc);
   ASSERT_NE(m.collision, nullptr);
-  const Eigen::Vector3d key = Eigen::Vector3d::Zero();
-
-  ApproachProblem plain(f.sc, f.models, key), checked(sc, m, key);
-  const Eigen::VectorXd x0 = plain.initial_guess();
-  const double t_plain = evaluation_ms(plain, x0, 20), t_checked = evaluation_ms(checked, x0, 20);
-  std::printf("approach evaluation with derivatives: %.2f ms without, %.2f ms with the collision rows (%d -> %d rows)\n",
-              t_plain, t_checked, plain.num_constraints(), checked.num_constraints());
-
-  const auto t0 = std::chrono::steady_clock::now();
+  const Case& c = GetParam();
+  const Eigen::Vector3d key =
+      c.deg_per_s == 0.0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(c.axis.normalized() * (c.deg_per_s * M_PI / 180.0));
   const PlanResult r = plan_entry(sc, m, key, 0);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("plan_entry with collision checks: %s in %.1f s, approach %d iterations, rigidization %d; failure '%s'\n",
-              synthesizer::to_string(r.entry.status), wall, r.approach.stats.iterations,
-              r.rigidization.stats.iterations, r.failure.c_str());
+  std::printf("%s: %s, approach %d it %.1f s, rigidization %d it, start %d; failure '%s'\n", c.name,
+              synthesizer::to_string(r.entry.status), r.approach.stats.iterations, r.approach.stats.wall_time_s,
+              r.rigidization.stats.iterations, r.entry.multistart.best_start + 1, r.failure.c_str());
   ASSERT_TRUE(synthesizer::is_usable(r.entry.status)) << r.failure;
   EXPECT_LE(r.approach_recheck.max_violation, 0.0) << r.approach_recheck.worst;
   EXPECT_LE(r.rigidization_recheck.max_violation, 0.0) << r.rigidization_recheck.worst;
+  EXPECT_EQ(r.tracking.status, TrackingStatus::Ok);
+  EXPECT_GE(r.tracking.closest_pair.distance, r.tracking.closest_pair.bound) << r.tracking.closest_pair.pair;
 
-  // The closest approach per group over the approach at 10x the via points, against the margins.
+  // The closest approach per group over the approach at 10x the via points, against the margins
+  // (an independent pass over the samples: every pair, no soft minimum).
+  ApproachProblem approach(sc, m, key);
   const int dense = sc.planner.approach.via_points * 10;
   std::vector<double> times;
-  for (int i = 0; i <= dense; ++i) times.push_back(checked.duration() * i / dense);
+  for (int i = 0; i <= dense; ++i) times.push_back(approach.duration() * i / dense);
   const collision::CollisionModel& cm = *m.collision;
   collision::CollisionData cd(cm);
   dynamics::Data fk(m.chaser);
   double closest[3] = {INFINITY, INFINITY, INFINITY};
   std::string which[3];
-  for (const ApproachSample& s : checked.sample(r.approach.x, times)) {
+  for (const ApproachSample& s : approach.sample(r.approach.x, times)) {
     dynamics::forward_kinematics(m.chaser, fk, dynamics::SE3::Identity(), s.q);
     collision::compute_distances(cm, cd, fk, s.H_IB, s.H_IT, false);
     for (size_t k = 0; k < cm.pairs().size(); ++k) {
       const int grp = static_cast<int>(cm.pairs()[k].group);
-      if (cd.pairs[k].distance - cm.pairs()[k].margin < closest[grp]) {
-        closest[grp] = cd.pairs[k].distance - cm.pairs()[k].margin;
+      const double excess = cd.pairs[k].distance - 0.5 * cm.pairs()[k].margin;
+      EXPECT_GE(excess, 0.0) << cm.pairs()[k].name << " at t = " << s.t;
+      if (excess < closest[grp]) {
+        closest[grp] = excess;
         which[grp] = cm.pairs()[k].name + " at t = " + std::to_string(s.t) + " s";
       }
     }
   }
   for (int grp = 0; grp < 3; ++grp)
-    std::printf("approach, closest %s pair: distance - margin %.4f m (%s)\n",
+    std::printf("  approach, closest %s pair: distance - half margin %.4f m (%s)\n",
                 collision::group_name(static_cast<collision::PairGroup>(grp)), closest[grp], which[grp].c_str());
+  std::printf("  tracking, closest pair %s %.4f m at t = %.2f s\n", r.tracking.closest_pair.pair.c_str(),
+              r.tracking.closest_pair.distance, r.tracking.closest_pair.time);
 }
+
+const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
+const Eigen::Vector3d S1(1, 1, 1), S2(1, -2, 0.5);
+
+INSTANTIATE_TEST_SUITE_P(AcceptanceSet, PlanCollision,
+                         testing::Values(Case{"rest", 0, X}, Case{"1deg_x", 1, X}, Case{"1deg_y", 1, Y},
+                                         Case{"1deg_z", 1, Z}, Case{"1deg_s111", 1, S1}, Case{"1deg_s1m21", 1, S2},
+                                         Case{"2deg_x", 2, X}, Case{"2deg_y", 2, Y}, Case{"2deg_z", 2, Z},
+                                         Case{"2deg_s111", 2, S1}, Case{"2deg_s1m21", 2, S2}),
+                         case_name);
 
 }  // namespace
 }  // namespace tumblegrasp::planner
