@@ -109,9 +109,15 @@ RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, c
   double next_record = t0;
   double cur_des_p = 0.0, cur_des_a = 0.0;
 
+  bool step_saturated = false;
+  double first_saturation = 0.0;
   auto fail = [&](double t, const std::string& why, const std::string& detail) {
     out.failure = why;
-    rec.events.push_back({t, "failure", why + ": " + detail});
+    std::string d = why + ": " + detail;
+    if (out.torque_saturated_steps > 0)
+      d += " (torques clipped to the effort limits in " + std::to_string(out.torque_saturated_steps) +
+           " steps from t = " + fmt(first_saturation) + " s)";
+    rec.events.push_back({t, "failure", d});
   };
 
   for (long step = 0;; ++step) {
@@ -245,6 +251,7 @@ RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, c
         break;
       }
       tau = imp_out.tau;
+      step_saturated = imp_out.saturated;
       // Following the entry: E against the true G composed with the reference.
       const Eigen::Vector4d& qw = sv_in.reference.quaternion_ge_wxyz;
       const dynamics::SE3 H_des_true =
@@ -317,8 +324,20 @@ RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, c
         break;
       }
       tau = pd_out.tau;
+      step_saturated = pd_out.saturated;
     }
     for (int i = 0; i < n; ++i) out.max_torque_ratio = std::max(out.max_torque_ratio, std::abs(tau[i]) / scene.chaser.tau_max[i]);
+    // The controllers clip their torques to the effort limits; a clipped step is counted, the first
+    // one is an event, and a run that then fails says so in its failure detail.
+    if (step_saturated) {
+      if (out.torque_saturated_steps == 0) {
+        first_saturation = t;
+        rec.events.push_back({t, "torque_saturation", std::string(grasped ? "PD+" : "impedance") +
+                                                          " torques clipped to the effort limits"});
+      }
+      ++out.torque_saturated_steps;
+    }
+    step_saturated = false;
     // Joint limits of the plant's arm hold throughout (the post-grasp check of issue 14 too).
     int over = -1;
     for (int i = 0; i < n; ++i)
@@ -416,6 +435,7 @@ void write_record(const RunRecord& rec, const ClosedLoopConfig& cfg, const std::
     << ",\n  \"max_tracking_position_error_m\": " << fmt(o.max_tracking_position_error)
     << ",\n  \"max_tracking_angle_error_deg\": " << fmt(o.max_tracking_angle_error / kDeg)
     << ",\n  \"final_joint_rate_rad_s\": " << fmt(o.final_joint_rate) << ",\n  \"max_torque_ratio\": " << fmt(o.max_torque_ratio)
+    << ",\n  \"torque_saturated_steps\": " << o.torque_saturated_steps
     << ",\n  \"camera_frames\": " << o.frames << ",\n  \"ekf_applied\": " << o.applied
     << ",\n  \"ekf_rejected_outliers\": " << o.rejected_outliers << ",\n  \"camera_dropped\": " << o.dropped
     << ",\n  \"config\": {\"control_rate_hz\": " << fmt(cfg.control_rate_hz) << ", \"camera_rate_hz\": " << fmt(cfg.camera.rate_hz)

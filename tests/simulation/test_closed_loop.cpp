@@ -112,6 +112,47 @@ TEST(ClosedLoop, AJointLeavingItsLimitFailsWithTheJoint) {
   EXPECT_TRUE(named);
 }
 
+TEST(ClosedLoop, TorquesClippedToTheEffortLimitsAreCountedAndNamedInTheFailure) {
+  SyntheticCase c = synthetic();
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  const RunRecord nominal = run_closed_loop(c.scene, table, cfg);
+  ASSERT_TRUE(nominal.outcome.success) << nominal.outcome.failure;
+  EXPECT_EQ(nominal.outcome.torque_saturated_steps, 0);
+  ASSERT_GT(nominal.outcome.max_torque_ratio, 0.0);
+  // Effort limits at a fifth of what the run commands at most: the controllers clip, the plant
+  // cannot follow the entry, and the failure says the torques were clipped.
+  c.scene.chaser.tau_max *= 0.2 * nominal.outcome.max_torque_ratio;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  print("effort limits at 0.2 x the need", rec.outcome);
+  EXPECT_GT(rec.outcome.torque_saturated_steps, 0);
+  EXPECT_LE(rec.outcome.max_torque_ratio, 1.0 + 1e-12) << "the controllers clip to the limits";
+  bool event = false, named = rec.outcome.success;
+  for (const Event& e : rec.events) {
+    event = event || e.kind == "torque_saturation";
+    named = named || (e.kind == "failure" && e.detail.find("clipped to the effort limits") != std::string::npos);
+  }
+  EXPECT_TRUE(event);
+  EXPECT_TRUE(named);
+  EXPECT_FALSE(rec.outcome.success) << "the entry cannot be followed at a fifth of the torque it needs";
+}
+
+TEST(ClosedLoop, NoUsableEntryNearTheKeyFailsTheLookup) {
+  SyntheticCase c = synthetic();
+  synthesizer::Entry unusable = c.entry;
+  unusable.status = synthesizer::EntryStatus::Infeasible;
+  const synthesizer::Table table = table_of(unusable);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  EXPECT_FALSE(rec.outcome.success);
+  EXPECT_EQ(rec.outcome.failure, "lookup");
+  bool named = false;
+  for (const Event& e : rec.events) named = named || e.detail.find("for the estimated key") != std::string::npos;
+  EXPECT_TRUE(named);
+}
+
 }  // namespace
 }  // namespace tumblegrasp::simulation
 

@@ -108,6 +108,9 @@ struct RunOutcome {
   double max_tracking_position_error = 0.0, max_tracking_angle_error = 0.0;  ///< last 1 s of tracking
   double final_joint_rate = 0.0;  ///< max |qd| at the end (rad/s)
   double max_torque_ratio = 0.0;  ///< max |tau_i| / tau_max_i over the run
+  /// Control steps in which a controller clipped its torques to the effort limits (the first is an
+  /// event "torque_saturation"; a failing run names it in its failure detail).
+  long torque_saturated_steps = 0;
   long frames = 0, applied = 0, rejected_outliers = 0, dropped = 0;
 };
 
