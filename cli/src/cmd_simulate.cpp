@@ -53,6 +53,8 @@ void read_errors(const std::string& path, simulation::ModelErrorBounds& b, simul
     else if (k == "bus_mass") b.bus_mass = x;
     else if (k == "bus_inertia") b.bus_inertia = x;
     else if (k == "key_spread_deg_s") { nonneg(b.key_spread_rad_s); b.key_spread_rad_s *= M_PI / 180.0; }
+    else if (k == "target_com_offset_m") nonneg(b.target_com_offset_m);
+    else if (k == "bus_com_offset_m") nonneg(b.bus_com_offset_m);
     else if (k == "camera_position_sigma_m") nonneg(cam.position_sigma_m);
     else if (k == "camera_angle_sigma_deg") nonneg(cam.angle_sigma_deg);
     else if (k == "camera_position_variance_m2") { double var = 0; nonneg(var); cam.position_sigma_m = std::sqrt(var); }
@@ -62,7 +64,7 @@ void read_errors(const std::string& path, simulation::ModelErrorBounds& b, simul
       cam.outlier_probability = x;
     } else {
       throw Error(path + ": unknown field '" + k + "' (known: target_mass, target_inertia, bus_mass, bus_inertia, "
-                  "key_spread_deg_s, camera_position_sigma_m, camera_angle_sigma_deg, camera_position_variance_m2, "
+                  "key_spread_deg_s, target_com_offset_m, bus_com_offset_m, camera_position_sigma_m, camera_angle_sigma_deg, camera_position_variance_m2, "
                   "camera_angle_variance_deg2, outlier_probability)", ErrorKind::Config);
     }
   }
@@ -126,7 +128,8 @@ int run(const Options& o) {
               << "% (95% Wilson interval " << 100.0 * mc.ci_low << "-" << 100.0 * mc.ci_high << "%)\n"
               << "  bounds (uniform): Target mass +-" << 100 * bounds.target_mass << "%, principal inertias +-"
               << 100 * bounds.target_inertia << "%, bus mass +-" << 100 * bounds.bus_mass << "%, bus inertia +-"
-              << 100 * bounds.bus_inertia << "%; keys uniform in the\n"
+              << 100 * bounds.bus_inertia << "%, Target and bus CoM +-" << 1000 * bounds.target_com_offset_m << " / "
+              << 1000 * bounds.bus_com_offset_m << " mm per axis; keys uniform in the\n"
               << "  database's key box (+-" << bounds.key_spread_rad_s * 180.0 / M_PI
               << " deg/s on single-node axes); camera noise and " << cfg.camera.outlier_probability
               << " outliers per frame\n";

@@ -30,6 +30,11 @@ void validate(const ModelErrorBounds& b) {
     if (!(v >= 0.0 && v < 1.0))
       throw Error(std::string("ModelErrorBounds.") + name + ": expected a relative bound in [0, 1), got " + std::to_string(v),
                   ErrorKind::Config);
+  for (const auto& [name, v] : {std::pair<const char*, double>{"target_com_offset_m", b.target_com_offset_m},
+                                {"bus_com_offset_m", b.bus_com_offset_m}})
+    if (!(v >= 0.0 && v < 1.0))
+      throw Error(std::string("ModelErrorBounds.") + name + ": expected an offset bound in [0, 1) m, got " + std::to_string(v),
+                  ErrorKind::Config);
   if (!(b.key_spread_rad_s >= 0.0) || !std::isfinite(b.key_spread_rad_s))
     throw Error("ModelErrorBounds.key_spread_rad_s: expected a finite value >= 0, got " + std::to_string(b.key_spread_rad_s),
                 ErrorKind::Config);
@@ -81,6 +86,16 @@ MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table
     sc.chaser.bodies[0].mass *= fbm;
     sc.chaser.bodies[0].inertia *= fbi;
     r.factors << fm, fi.mean(), fbm, fbi;
+    // CoM offsets, drawn last so that the draws above do not depend on them. The plant's Target
+    // turns about a CoM `target_com_offset` (in T) from T's origin: the frame at the true CoM is T
+    // shifted by it, the Target's frames are placed from there so that they start where they were.
+    const Eigen::Vector3d dT(u(rng), u(rng), u(rng)), dB(u(rng), u(rng), u(rng));
+    r.target_com_offset = b.target_com_offset_m * dT;
+    r.bus_com_offset = b.bus_com_offset_m * dB;
+    sc.target0.H_IT.p += sc.target0.H_IT.R * r.target_com_offset;
+    for (dynamics::Frame& fr : sc.target.frames) fr.placement.p -= r.target_com_offset;
+    for (dynamics::CollisionGeometry& cg : sc.target.collisions) cg.placement.p -= r.target_com_offset;
+    sc.chaser.bodies[0].com += r.bus_com_offset;
     ClosedLoopConfig cfg = config;
     cfg.controller_chaser = nominal.chaser;
     cfg.controller_target = nominal.target;
@@ -113,7 +128,8 @@ void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& b, st
     << ",\n  \"wilson_95\": [" << f(s.ci_low) << ", " << f(s.ci_high) << "],\n  \"seed\": " << seed
     << ",\n  \"bounds\": {\"target_mass\": " << f(b.target_mass) << ", \"target_inertia\": " << f(b.target_inertia)
     << ", \"bus_mass\": " << f(b.bus_mass) << ", \"bus_inertia\": " << f(b.bus_inertia)
-    << ", \"key_spread_rad_s\": " << f(b.key_spread_rad_s) << "},\n  \"failures\": {";
+    << ", \"key_spread_rad_s\": " << f(b.key_spread_rad_s) << ", \"target_com_offset_m\": " << f(b.target_com_offset_m)
+    << ", \"bus_com_offset_m\": " << f(b.bus_com_offset_m) << "},\n  \"failures\": {";
   bool first = true;
   for (const auto& [k, v] : s.failures) {
     j << (first ? "" : ", ") << "\"" << k << "\": " << v;
@@ -125,7 +141,9 @@ void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& b, st
     const RunOutcome& o = r.outcome;
     j << "    {\"index\": " << r.index << ", \"seed\": " << r.seed << ", \"key_rad_s\": [" << f(r.key[0]) << ", "
       << f(r.key[1]) << ", " << f(r.key[2]) << "], \"factors\": [" << f(r.factors[0]) << ", " << f(r.factors[1]) << ", "
-      << f(r.factors[2]) << ", " << f(r.factors[3]) << "], \"success\": " << (o.success ? "true" : "false")
+      << f(r.factors[2]) << ", " << f(r.factors[3]) << "], \"target_com_offset_m\": [" << f(r.target_com_offset[0]) << ", "
+      << f(r.target_com_offset[1]) << ", " << f(r.target_com_offset[2]) << "], \"bus_com_offset_m\": ["
+      << f(r.bus_com_offset[0]) << ", " << f(r.bus_com_offset[1]) << ", " << f(r.bus_com_offset[2]) << "], \"success\": " << (o.success ? "true" : "false")
       << ", \"failure\": \"" << o.failure << "\", \"grasp_position_error_m\": " << f(o.grasp_position_error)
       << ", \"grasp_angle_error_rad\": " << f(o.grasp_angle_error) << ", \"key_distance\": " << f(o.key_distance)
       << ", \"key_selected_rad_s\": [" << (o.key_selected.size() == 3 ? f(o.key_selected[0]) + ", " + f(o.key_selected[1]) + ", " + f(o.key_selected[2]) : std::string()) << "]"

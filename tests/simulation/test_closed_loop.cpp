@@ -191,8 +191,27 @@ TEST(MonteCarlo, SeededRunsWithModelErrorsAreReproducibleAndExplained) {
     EXPECT_EQ(o.grasp_position_error, a2.details[i].outcome.grasp_position_error);
     EXPECT_NE(a.details[i].factors, Eigen::Vector4d::Ones());
     EXPECT_LE((a.details[i].factors.array() - 1.0).abs().maxCoeff(), 0.1);
+    EXPECT_EQ(a.details[i].target_com_offset, a2.details[i].target_com_offset);
+    EXPECT_GT(a.details[i].target_com_offset.norm(), 0.0);
+    EXPECT_LE(a.details[i].target_com_offset.cwiseAbs().maxCoeff(), b.target_com_offset_m);
+    EXPECT_GT(a.details[i].bus_com_offset.norm(), 0.0);
+    EXPECT_LE(a.details[i].bus_com_offset.cwiseAbs().maxCoeff(), b.bus_com_offset_m);
   }
-  EXPECT_EQ(a.successes, 2) << "10% inertia errors at this small key offset still grasp";
+  EXPECT_EQ(a.successes, 2) << "10% inertia and 1 cm CoM errors at this small key offset still grasp";
+  // The CoM offsets reach the plant: without them the same seeds give other grasp errors, and the
+  // keys and mass factors (drawn before them) are the same.
+  ModelErrorBounds no_offsets = b;
+  no_offsets.target_com_offset_m = no_offsets.bus_com_offset_m = 0.0;
+  const MonteCarloSummary z = run_monte_carlo(c.scene, table, cfg, 2, 42, no_offsets);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(z.details[i].key, a.details[i].key);
+    EXPECT_EQ(z.details[i].factors, a.details[i].factors);
+    EXPECT_EQ(z.details[i].target_com_offset, Eigen::Vector3d::Zero());
+    EXPECT_NE(z.details[i].outcome.grasp_position_error, a.details[i].outcome.grasp_position_error);
+  }
+  ModelErrorBounds bad_offset = b;
+  bad_offset.bus_com_offset_m = -0.01;
+  EXPECT_THROW(validate(bad_offset), Error);
   EXPECT_THROW(run_monte_carlo(c.scene, table, cfg, 0, 1, b), Error);
   b.target_inertia = -0.1;
   EXPECT_THROW(run_monte_carlo(c.scene, table, cfg, 1, 1, b), Error);

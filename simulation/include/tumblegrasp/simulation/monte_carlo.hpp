@@ -21,6 +21,11 @@ struct ModelErrorBounds {
   /// Keys: uniform in the grid's box per dimension; a dimension with a single node (or a scattered
   /// table's box of zero width) is drawn within +- this around it (rad/s).
   double key_spread_rad_s = 0.5 * 3.14159265358979323846 / 180.0;
+  /// CoM offsets (m), uniform in +- this per axis: the plant's Target CoM sits this far from the
+  /// frame T the planner and the controllers take for it (its frames, G among them, keep their
+  /// initial poses in I), and the plant's bus CoM this far from the nominal one (in B).
+  double target_com_offset_m = 0.01;
+  double bus_com_offset_m = 0.01;
 };
 
 struct MonteCarloRun {
@@ -28,6 +33,8 @@ struct MonteCarloRun {
   std::uint64_t seed = 0;
   Eigen::Vector3d key = Eigen::Vector3d::Zero();  ///< true tumble state (rad/s)
   Eigen::Vector4d factors = Eigen::Vector4d::Ones();  ///< target mass, target inertia (mean), bus mass, bus inertia
+  Eigen::Vector3d target_com_offset = Eigen::Vector3d::Zero();  ///< m, in T
+  Eigen::Vector3d bus_com_offset = Eigen::Vector3d::Zero();     ///< m, in B
   RunOutcome outcome;
 };
 
