@@ -11,6 +11,7 @@
 #include <map>
 #include <sstream>
 
+#include "acceptance_keys.hpp"
 #include "fixture.hpp"
 #include "tumblegrasp/planner/plan.hpp"
 
@@ -35,29 +36,20 @@ std::map<std::string, std::pair<double, double>> recorded_costs() {
   return costs;
 }
 
-struct Case {
-  const char* name;  // as scripts/plan_keys.sh names it
-  double deg_per_s;
-  Eigen::Vector3d axis;
-};
-std::string case_name(const testing::TestParamInfo<Case>& i) { return i.param.name; }
-void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
-
 // Bound on |qdd| through tracking (rad/s^2). The homing hand-over stays near 1 rad/s^2; the largest
 // accelerations (13.5 rad/s^2 at 2 deg/s about y, 19.7 at 2 deg/s about (1,-2,0.5), in the dwell
 // before the grasp) are where the saturation in the null space switches a joint onto its rate bound
 // (10 1/s times its distance to a limit): the rates stay continuous, their slope does not.
 constexpr double kMaxTrackingAcceleration = 25.0;
 
-class Acceptance : public testing::TestWithParam<Case> {};
+class Acceptance : public testing::TestWithParam<test::AcceptanceKey> {};
 
 TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
   const auto& f = test::fixture();
-  const Case& c = GetParam();
+  const test::AcceptanceKey& c = GetParam();
   static const std::map<std::string, std::pair<double, double>> before = recorded_costs();
   ASSERT_TRUE(before.count(c.name)) << c.name << " not in acceptance_costs.txt";
-  const Eigen::Vector3d key =
-      c.deg_per_s == 0.0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(c.axis.normalized() * (c.deg_per_s * M_PI / 180.0));
+  const Eigen::Vector3d key = c.key();
   const PlanResult r = plan_entry(f.sc, f.models, key, 0);
   ASSERT_EQ(r.entry.status, synthesizer::EntryStatus::Optimal) << r.failure;
   const auto [old_cost, allowed] = before.at(c.name);
@@ -94,15 +86,7 @@ TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
   EXPECT_LE(acc, kMaxTrackingAcceleration);
 }
 
-const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
-const Eigen::Vector3d S1(1, 1, 1), S2(1, -2, 0.5);
-
-INSTANTIATE_TEST_SUITE_P(DefaultScenario, Acceptance,
-                         testing::Values(Case{"rest", 0, X}, Case{"1deg_x", 1, X}, Case{"1deg_y", 1, Y},
-                                         Case{"1deg_z", 1, Z}, Case{"1deg_s111", 1, S1}, Case{"1deg_s1m21", 1, S2},
-                                         Case{"2deg_x", 2, X}, Case{"2deg_y", 2, Y}, Case{"2deg_z", 2, Z},
-                                         Case{"2deg_s111", 2, S1}, Case{"2deg_s1m21", 2, S2}),
-                         case_name);
+INSTANTIATE_TEST_SUITE_P(DefaultScenario, Acceptance, test::acceptance_keys(), test::acceptance_key_name);
 
 }  // namespace
 }  // namespace tumblegrasp::planner

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <string>
 
+#include "acceptance_keys.hpp"
 #include "fixture.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
@@ -33,23 +34,14 @@ Scenario collision_scenario() {
   return scenario_from_bundle(f.sc.text + section, "collision_scenario.yaml", f.sc.files);
 }
 
-struct Case {
-  const char* name;  // as scripts/plan_keys.sh names it
-  double deg_per_s;
-  Eigen::Vector3d axis;
-};
-std::string case_name(const testing::TestParamInfo<Case>& i) { return i.param.name; }
-void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
-
-class PlanCollision : public testing::TestWithParam<Case> {};
+class PlanCollision : public testing::TestWithParam<test::AcceptanceKey> {};
 
 TEST_P(PlanCollision, UsableAndKeepsTheMargins) {
   static const Scenario sc = collision_scenario();
   static const ScenarioModels m = load_models(sc);
   ASSERT_NE(m.collision, nullptr);
-  const Case& c = GetParam();
-  const Eigen::Vector3d key =
-      c.deg_per_s == 0.0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(c.axis.normalized() * (c.deg_per_s * M_PI / 180.0));
+  const test::AcceptanceKey& c = GetParam();
+  const Eigen::Vector3d key = c.key();
   const PlanResult r = plan_entry(sc, m, key, 0);
   std::printf("%s: %s, approach %d it %.1f s, rigidization %d it, start %d; failure '%s'\n", c.name,
               synthesizer::to_string(r.entry.status), r.approach.stats.iterations, r.approach.stats.wall_time_s,
@@ -91,15 +83,7 @@ TEST_P(PlanCollision, UsableAndKeepsTheMargins) {
               r.tracking.closest_pair.distance, r.tracking.closest_pair.time);
 }
 
-const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
-const Eigen::Vector3d S1(1, 1, 1), S2(1, -2, 0.5);
-
-INSTANTIATE_TEST_SUITE_P(AcceptanceSet, PlanCollision,
-                         testing::Values(Case{"rest", 0, X}, Case{"1deg_x", 1, X}, Case{"1deg_y", 1, Y},
-                                         Case{"1deg_z", 1, Z}, Case{"1deg_s111", 1, S1}, Case{"1deg_s1m21", 1, S2},
-                                         Case{"2deg_x", 2, X}, Case{"2deg_y", 2, Y}, Case{"2deg_z", 2, Z},
-                                         Case{"2deg_s111", 2, S1}, Case{"2deg_s1m21", 2, S2}),
-                         case_name);
+INSTANTIATE_TEST_SUITE_P(AcceptanceSet, PlanCollision, test::acceptance_keys(), test::acceptance_key_name);
 
 }  // namespace
 }  // namespace tumblegrasp::planner
