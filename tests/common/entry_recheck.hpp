@@ -28,7 +28,7 @@ struct RecheckOptions {
   double position_tolerance = 1e-3;    ///< m, E at the pre-grasp pose at t_f1 (the NLP's terminal constraint)
   double angle_tolerance = 1.745329251994e-3;  ///< rad (0.1 deg), the same
   /// E at G at t_f2, the end of the (unoptimized) tracking law: a capture envelope of 2 cm / 1 deg,
-  /// not the NLP's 1 mm. Measured (test_plan_keys): <= 0.05 mm for rest and 8 keys, 1.2 mm at
+  /// not the NLP's 1 mm. Measured (the former test_plan_keys, now test_plan_acceptance): <= 0.05 mm for rest and 8 keys, 1.2 mm at
   /// 2 deg/s about (1,-2,0.5), 15.4 mm / 0.19 deg at 2 deg/s about y.
   double grasp_position_tolerance = 0.02;
   double grasp_angle_tolerance = 1.745329251994e-2;

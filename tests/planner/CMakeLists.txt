@@ -6,8 +6,7 @@ tumblegrasp_add_test(test_entry_recheck SOURCES entry_recheck_test.cpp LIBS tumb
   LABELS planner)
 tumblegrasp_add_test(test_plan SOURCES plan_test.cpp LIBS tumblegrasp::planner tumblegrasp_test_recheck
   LABELS planner slow)
-tumblegrasp_add_test(test_plan_keys SOURCES plan_keys_test.cpp LIBS tumblegrasp::planner tumblegrasp_test_recheck
-  LABELS planner slow)
 tumblegrasp_add_test(test_plan_collision SOURCES plan_collision_test.cpp LIBS tumblegrasp::planner LABELS planner slow)
-tumblegrasp_add_test(test_plan_acceptance SOURCES acceptance_test.cpp LIBS tumblegrasp::planner LABELS planner slow)
+tumblegrasp_add_test(test_plan_acceptance SOURCES acceptance_test.cpp LIBS tumblegrasp::planner tumblegrasp_test_recheck
+  LABELS planner slow)
 tumblegrasp_add_test(test_global_search SOURCES global_search_test.cpp LIBS tumblegrasp::planner LABELS planner slow)

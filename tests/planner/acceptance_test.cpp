@@ -3,7 +3,8 @@
 // entry's cost is within 1e-6 relative of, or lower than, the cost recorded from the earlier code
 // (tests/planner/data/acceptance_costs.txt, which says how it was made), and the joint motion is
 // smooth through the tracking phase: joint rates continuous across t_f1 and across the end of
-// homing, joint accelerations bounded.
+// homing, joint accelerations bounded; the stored entry passes the outside re-check
+// (tests/common/entry_recheck.hpp) and its multi-start record names the start stored.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,6 +12,8 @@
 #include <map>
 #include <sstream>
 
+#include "../common/entry_recheck.hpp"
+#include "../common/temp_dir.hpp"
 #include "acceptance_keys.hpp"
 #include "fixture.hpp"
 #include "tumblegrasp/planner/plan.hpp"
@@ -58,6 +61,25 @@ TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
               r.approach.stats.wall_time_s, r.rigidization.stats.iterations, r.rigidization.stats.wall_time_s,
               r.entry.multistart.best_start + 1);
   EXPECT_LE(r.entry.cost, old_cost * allowed) << c.name;
+  EXPECT_EQ(r.approach.stats.ipopt_status, 0) << r.approach.stats.ipopt_status_name;
+  EXPECT_TRUE(r.rigidization.stats.succeeded()) << r.rigidization.stats.ipopt_status_name;
+
+  // The outside re-check of the entry as stored (tests/common/entry_recheck.hpp) instead of the
+  // planner's own flags, which plan_entry already requires of every usable entry: E at the
+  // pre-grasp pose at t_f1 within 1 mm / 0.1 deg and at G at t_f2 within 2 cm / 1 deg, every joint
+  // limit, camera band and pixel bound at 10x the via-point density, recomputed from the dynamics.
+  const tumblegrasp::test::TempDir dir("tumblegrasp-acceptance");
+  tumblegrasp::test::write_single_entry_database(dir.file("entry.db"), f.sc, r.entry);
+  const auto check = tumblegrasp::test::recheck_stored_entry(dir.file("entry.db"), 0);
+  EXPECT_TRUE(check.ok()) << c.name << ": " << check.summary();
+  std::printf("%s: outside re-check: %s\n", c.name, check.summary().c_str());
+  // The multi-start record names the start stored (2 deg/s about (1,-2,0.5) needs the second: the
+  // first approach ends where tracking drives joint 3 past its velocity limit).
+  const synthesizer::MultiStartStats& ms = r.entry.multistart;
+  EXPECT_EQ(ms.feasible_starts, 1);
+  EXPECT_GE(ms.best_start, 0);
+  EXPECT_EQ(ms.starts, ms.best_start + 1);
+  EXPECT_LE(ms.starts, f.sc.planner.starts);
 
   // Joint rates across t_f1: the approach's last stored sample against tracking's first.
   const TrackingResult& tr = r.tracking;

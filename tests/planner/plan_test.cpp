@@ -71,7 +71,7 @@ void resimulate(const ScenarioModels& m, const Scenario& sc, const synthesizer::
   ee = d.frame_pose[static_cast<size_t>(m.end_effector_frame)];
 }
 
-// At rest (the tumbling keys: plan_keys_test.cpp).
+// At rest (the tumbling keys: acceptance_test.cpp).
 TEST(Plan, AtRestIsUsableReproducibleAndReplays) {
   const auto& f = fixture();
   const Eigen::Vector3d key = Eigen::Vector3d::Zero();
