@@ -112,6 +112,47 @@ TEST(ClosedLoop, AJointLeavingItsLimitFailsWithTheJoint) {
   EXPECT_TRUE(named);
 }
 
+TEST(ClosedLoop, TorquesClippedToTheEffortLimitsAreCountedAndNamedInTheFailure) {
+  SyntheticCase c = synthetic();
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  const RunRecord nominal = run_closed_loop(c.scene, table, cfg);
+  ASSERT_TRUE(nominal.outcome.success) << nominal.outcome.failure;
+  EXPECT_EQ(nominal.outcome.torque_saturated_steps, 0);
+  ASSERT_GT(nominal.outcome.max_torque_ratio, 0.0);
+  // Effort limits at a fifth of what the run commands at most: the controllers clip, the plant
+  // cannot follow the entry, and the failure says the torques were clipped.
+  c.scene.chaser.tau_max *= 0.2 * nominal.outcome.max_torque_ratio;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  print("effort limits at 0.2 x the need", rec.outcome);
+  EXPECT_GT(rec.outcome.torque_saturated_steps, 0);
+  EXPECT_LE(rec.outcome.max_torque_ratio, 1.0 + 1e-12) << "the controllers clip to the limits";
+  bool event = false, named = rec.outcome.success;
+  for (const Event& e : rec.events) {
+    event = event || e.kind == "torque_saturation";
+    named = named || (e.kind == "failure" && e.detail.find("clipped to the effort limits") != std::string::npos);
+  }
+  EXPECT_TRUE(event);
+  EXPECT_TRUE(named);
+  EXPECT_FALSE(rec.outcome.success) << "the entry cannot be followed at a fifth of the torque it needs";
+}
+
+TEST(ClosedLoop, NoUsableEntryNearTheKeyFailsTheLookup) {
+  SyntheticCase c = synthetic();
+  synthesizer::Entry unusable = c.entry;
+  unusable.status = synthesizer::EntryStatus::Infeasible;
+  const synthesizer::Table table = table_of(unusable);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  EXPECT_FALSE(rec.outcome.success);
+  EXPECT_EQ(rec.outcome.failure, "lookup");
+  bool named = false;
+  for (const Event& e : rec.events) named = named || e.detail.find("for the estimated key") != std::string::npos;
+  EXPECT_TRUE(named);
+}
+
 }  // namespace
 }  // namespace tumblegrasp::simulation
 
@@ -150,8 +191,27 @@ TEST(MonteCarlo, SeededRunsWithModelErrorsAreReproducibleAndExplained) {
     EXPECT_EQ(o.grasp_position_error, a2.details[i].outcome.grasp_position_error);
     EXPECT_NE(a.details[i].factors, Eigen::Vector4d::Ones());
     EXPECT_LE((a.details[i].factors.array() - 1.0).abs().maxCoeff(), 0.1);
+    EXPECT_EQ(a.details[i].target_com_offset, a2.details[i].target_com_offset);
+    EXPECT_GT(a.details[i].target_com_offset.norm(), 0.0);
+    EXPECT_LE(a.details[i].target_com_offset.cwiseAbs().maxCoeff(), b.target_com_offset_m);
+    EXPECT_GT(a.details[i].bus_com_offset.norm(), 0.0);
+    EXPECT_LE(a.details[i].bus_com_offset.cwiseAbs().maxCoeff(), b.bus_com_offset_m);
   }
-  EXPECT_EQ(a.successes, 2) << "10% inertia errors at this small key offset still grasp";
+  EXPECT_EQ(a.successes, 2) << "10% inertia and 1 cm CoM errors at this small key offset still grasp";
+  // The CoM offsets reach the plant: without them the same seeds give other grasp errors, and the
+  // keys and mass factors (drawn before them) are the same.
+  ModelErrorBounds no_offsets = b;
+  no_offsets.target_com_offset_m = no_offsets.bus_com_offset_m = 0.0;
+  const MonteCarloSummary z = run_monte_carlo(c.scene, table, cfg, 2, 42, no_offsets);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(z.details[i].key, a.details[i].key);
+    EXPECT_EQ(z.details[i].factors, a.details[i].factors);
+    EXPECT_EQ(z.details[i].target_com_offset, Eigen::Vector3d::Zero());
+    EXPECT_NE(z.details[i].outcome.grasp_position_error, a.details[i].outcome.grasp_position_error);
+  }
+  ModelErrorBounds bad_offset = b;
+  bad_offset.bus_com_offset_m = -0.01;
+  EXPECT_THROW(validate(bad_offset), Error);
   EXPECT_THROW(run_monte_carlo(c.scene, table, cfg, 0, 1, b), Error);
   b.target_inertia = -0.1;
   EXPECT_THROW(run_monte_carlo(c.scene, table, cfg, 1, 1, b), Error);
