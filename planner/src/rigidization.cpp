@@ -226,46 +226,33 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
         g_hi[row_collision + v * G + k] = std::numeric_limits<double>::infinity();
       }
     structure = {};
+    // Row r touches the parameters active at via point v of the joints [j0, j1) (with
+    // EndCondition::Rest the last parameter is two control points: each column is listed once).
+    auto add_active = [&](int r, int v, int deriv, int j0, int j1) {
+      double w[4];
+      const int first = basis.weights(via_time(v), T, deriv, w);
+      std::set<int> cols;
+      for (int j = j0; j < j1; ++j)
+        for (int i = 0; i < 4; ++i) {
+          const int p = param_of(first + i);
+          if (p >= 0) cols.insert(j * nb + p);
+        }
+      for (int c : cols) {
+        structure.rows.push_back(r);
+        structure.cols.push_back(c);
+      }
+    };
     for (int r = 0; r < ncon; ++r) {
       if (r >= row_collision) {
-        // A collision row depends on q at its via point only: the active basis functions of every joint.
-        const int v = (r - row_collision) / G;
-        double w[4];
-        const int first = basis.weights(via_time(v), T, 0, w);
-        std::set<int> cols;
-        for (int j = 0; j < n; ++j)
-          for (int i = 0; i < 4; ++i) {
-            const int p = param_of(first + i);
-            if (p >= 0) cols.insert(j * nb + p);
-          }
-        for (int c : cols) {
-          structure.rows.push_back(r);
-          structure.cols.push_back(c);
-        }
-        continue;
-      }
-      if (!linear[static_cast<size_t>(r)]) {
+        add_active(r, (r - row_collision) / G, 0, 0, n);  // q of every joint at its via point
+      } else if (!linear[static_cast<size_t>(r)]) {
         for (int c = 0; c < nvar; ++c) {
           structure.rows.push_back(r);
           structure.cols.push_back(c);
         }
-        continue;
-      }
-      const int v = r / rows_per_via;
-      const int within = r % rows_per_via;
-      const int j = within % n;
-      const int deriv = within / n;
-      double w[4];
-      const int first = basis.weights(via_time(v), T, deriv, w);
-      // With EndCondition::Rest the last parameter is two control points: list each column once.
-      std::set<int> cols;
-      for (int i = 0; i < 4; ++i) {
-        const int p = param_of(first + i);
-        if (p >= 0) cols.insert(j * nb + p);
-      }
-      for (int c : cols) {
-        structure.rows.push_back(r);
-        structure.cols.push_back(c);
+      } else {
+        const int within = r % rows_per_via, j = within % n;
+        add_active(r, r / rows_per_via, within / n, j, j + 1);
       }
     }
     jac_dense.setZero(ncon, nvar);

@@ -369,9 +369,40 @@ TEST(CollisionDistanceTest, CylinderCasesAgreeWithClosedForms) {
 }
 
 // Central differences of compute_distances on the default chaser and Target.
+// Central differences of every pair's distance in q (n columns), the base position and the base
+// attitude (R_IB Exp(dtheta)), with the Target placed as `place` says.
+Eigen::MatrixXd central_differences(const CollisionModel& m, const Eigen::VectorXd& q, const SE3& H_IB,
+                                    const collision::TargetPlacement& place, double h) {
+  const int n = chaser().n_joints;
+  CollisionData cp(m), cm(m);
+  dynamics::Data fk(chaser());
+  Eigen::MatrixXd fd(static_cast<Eigen::Index>(m.pairs().size()), n + 6);
+  for (int j = 0; j < n + 6; ++j) {
+    Eigen::VectorXd qp = q, qm = q;
+    SE3 Bp = H_IB, Bm = H_IB;
+    if (j < n) {
+      qp[j] += h;
+      qm[j] -= h;
+    } else if (j < n + 3) {
+      Bp.p[j - n] += h;
+      Bm.p[j - n] -= h;
+    } else {
+      Bp.R = H_IB.R * so3::exp(h * Vector3d::Unit(j - n - 3));
+      Bm.R = H_IB.R * so3::exp(-h * Vector3d::Unit(j - n - 3));
+    }
+    dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), qp);
+    collision::compute_distances(m, cp, fk, Bp, place, false);
+    dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), qm);
+    collision::compute_distances(m, cm, fk, Bm, place, false);
+    for (size_t k = 0; k < m.pairs().size(); ++k)
+      fd(static_cast<Eigen::Index>(k), j) = (cp.pairs[k].distance - cm.pairs[k].distance) / (2 * h);
+  }
+  return fd;
+}
+
 TEST(CollisionGradientTest, MatchesCentralDifferences) {
   const CollisionModel m(chaser(), target(), CollisionSettings{}, "test");
-  CollisionData cd(m), cp(m), cm(m);
+  CollisionData cd(m);
   dynamics::Data fk(chaser());
   std::mt19937 rng(3);
   const int n = chaser().n_joints;
@@ -389,29 +420,7 @@ TEST(CollisionGradientTest, MatchesCentralDifferences) {
     H_IT.p += H_IB.act(Vector3d(1.9, 0.0, 0.6));
     dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), q);
     collision::compute_distances(m, cd, fk, H_IB, H_IT, true);
-    auto eval = [&](const Eigen::VectorXd& qq, const SE3& HB, CollisionData& out) {
-      dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), qq);
-      collision::compute_distances(m, out, fk, HB, H_IT, false);
-    };
-    Eigen::MatrixXd fd(static_cast<Eigen::Index>(m.pairs().size()), n + 6);
-    for (int j = 0; j < n + 6; ++j) {
-      Eigen::VectorXd qp = q, qm = q;
-      SE3 Bp = H_IB, Bm = H_IB;
-      if (j < n) {
-        qp[j] += h;
-        qm[j] -= h;
-      } else if (j < n + 3) {
-        Bp.p[j - n] += h;
-        Bm.p[j - n] -= h;
-      } else {
-        Bp.R = H_IB.R * so3::exp(h * Vector3d::Unit(j - n - 3));
-        Bm.R = H_IB.R * so3::exp(-h * Vector3d::Unit(j - n - 3));
-      }
-      eval(qp, Bp, cp);
-      eval(qm, Bm, cm);
-      for (size_t k = 0; k < m.pairs().size(); ++k)
-        fd(static_cast<Eigen::Index>(k), j) = (cp.pairs[k].distance - cm.pairs[k].distance) / (2 * h);
-    }
+    const Eigen::MatrixXd fd = central_differences(m, q, H_IB, collision::TargetPlacement{H_IT, -1, SE3::Identity()}, h);
     for (size_t k = 0; k < m.pairs().size(); ++k) {
       const auto K = static_cast<Eigen::Index>(k);
       if (cd.pairs[k].distance < 1e-3) {
@@ -443,7 +452,7 @@ TEST(CollisionGradientTest, MatchesCentralDifferences) {
 // (the Target points moving with that body) that match central differences.
 TEST(CollisionGradientTest, AttachedTargetMatchesCentralDifferences) {
   const CollisionModel m(chaser(), target(), CollisionSettings{}, "test");
-  CollisionData cd(m), ref(m), cp(m), cm(m);
+  CollisionData cd(m), ref(m);
   dynamics::Data fk(chaser());
   std::mt19937 rng(7);
   const int n = chaser().n_joints;
@@ -464,27 +473,7 @@ TEST(CollisionGradientTest, AttachedTargetMatchesCentralDifferences) {
     for (size_t k = 0; k < m.pairs().size(); ++k)
       worst_value = std::max(worst_value, std::abs(cd.pairs[k].distance - ref.pairs[k].distance));
     worst_base = std::max(worst_base, cd.d_base.cwiseAbs().maxCoeff());
-    Eigen::MatrixXd fd(static_cast<Eigen::Index>(m.pairs().size()), n + 6);
-    for (int j = 0; j < n + 6; ++j) {
-      Eigen::VectorXd qp = q, qm = q;
-      SE3 Bp = H_IB, Bm = H_IB;
-      if (j < n) {
-        qp[j] += h;
-        qm[j] -= h;
-      } else if (j < n + 3) {
-        Bp.p[j - n] += h;
-        Bm.p[j - n] -= h;
-      } else {
-        Bp.R = H_IB.R * so3::exp(h * Vector3d::Unit(j - n - 3));
-        Bm.R = H_IB.R * so3::exp(-h * Vector3d::Unit(j - n - 3));
-      }
-      dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), qp);
-      collision::compute_distances_attached(m, cp, fk, Bp, body, H_bT, false);
-      dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), qm);
-      collision::compute_distances_attached(m, cm, fk, Bm, body, H_bT, false);
-      for (size_t k = 0; k < m.pairs().size(); ++k)
-        fd(static_cast<Eigen::Index>(k), j) = (cp.pairs[k].distance - cm.pairs[k].distance) / (2 * h);
-    }
+    const Eigen::MatrixXd fd = central_differences(m, q, H_IB, collision::TargetPlacement{SE3::Identity(), body, H_bT}, h);
     for (size_t k = 0; k < m.pairs().size(); ++k) {
       const auto K = static_cast<Eigen::Index>(k);
       if (cd.pairs[k].distance < 1e-3) continue;  // touching or overlapping: not unique
