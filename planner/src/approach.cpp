@@ -5,6 +5,7 @@
 #include <Eigen/QR>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 
@@ -36,6 +37,7 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
   Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
   // Layout.
   int row_terminal = 0, row_via = 12, rows_per_via = 0, row_camera = 0, row_lookahead = 0;
+  std::array<double, 2> pixel_bound{0.0, 0.0};  // 1/s, the via-margin-tightened bounds of Eqs. 9-10
   double lookahead = 0.0;  // s: 1 / the tracking law's limit gain
   std::vector<std::string> names;
   Eigen::VectorXd g_lo, g_hi;
@@ -162,12 +164,17 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
       names.push_back(p + "depth");
       g_lo[r0 + 1] = kMinDepth;
       g_hi[r0 + 1] = inf;
+      // Eqs. 9-10 as |v| <= k z, squared: v^2 - (k z)^2 <= 0 (m^2/s^2). With the depth row
+      // (z >= kMinDepth > 0) this is the same set as |v / z| <= k, without the division: the
+      // initial guesses pass the Target's CoM behind the camera (z through 0), where v / z and its
+      // gradient blow up and Ipopt spent most of its iterations (README: Performance).
+      pixel_bound = {keep * ps.pixel_velocity_max_x, keep * ps.pixel_velocity_max_y};
       names.push_back(p + "pixel_velocity_x");
-      g_lo[r0 + 2] = -keep * ps.pixel_velocity_max_x;
-      g_hi[r0 + 2] = keep * ps.pixel_velocity_max_x;
+      g_lo[r0 + 2] = -inf;
+      g_hi[r0 + 2] = 0.0;
       names.push_back(p + "pixel_velocity_y");
-      g_lo[r0 + 3] = -keep * ps.pixel_velocity_max_y;
-      g_hi[r0 + 3] = keep * ps.pixel_velocity_max_y;
+      g_lo[r0 + 3] = -inf;
+      g_hi[r0 + 3] = 0.0;
     }
     // Hand-over to tracking: q(t_f1) + qd(t_f1) / k within the margin-tightened limits, k the tracking
     // law's limit gain. It is the condition under which the law's rate bound near a position limit
@@ -367,8 +374,14 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
       }
       g[rc] = out.fov;
       g[rc + 1] = out.depth;
-      g[rc + 2] = out.pixel_vx;
-      g[rc + 3] = out.pixel_vy;
+      const double kx2 = pixel_bound[0] * pixel_bound[0], ky2 = pixel_bound[1] * pixel_bound[1];
+      g[rc + 2] = out.rel_vx * out.rel_vx - kx2 * out.depth * out.depth;
+      g[rc + 3] = out.rel_vy * out.rel_vy - ky2 * out.depth * out.depth;
+      if (derivatives)  // the point Jacobian's rows 2, 3 are d rel_v; row 1 is d depth
+        for (Eigen::MatrixXd* D : {&J.via_theta, &J.via_q, &J.via_qd}) {
+          D->row(2) = 2.0 * out.rel_vx * D->row(2) - (2.0 * kx2 * out.depth) * D->row(1);
+          D->row(3) = 2.0 * out.rel_vy * D->row(3) - (2.0 * ky2 * out.depth) * D->row(1);
+        }
       const bool terminal = (c == cams - 1);
       if (terminal) {
         g.segment(row_terminal, 12) = out.terminal;

@@ -24,17 +24,18 @@ struct PointOutputs {
   Eigen::VectorXd tau;
   Eigen::Matrix<double, 12, 1> terminal;  // position, orientation, twist errors to the pre-grasp frame
   double fov = 0, pitch = 0, depth = 0, pixel_vx = 0, pixel_vy = 0;
+  double rel_vx = 0, rel_vy = 0;  // the apparent velocity's x, y in E (m/s): pixel_v = rel_v / depth
   dynamics::SE3 H_IB, H_IE;
   Eigen::Matrix<double, 6, 1> ee_twist;
 };
 
 struct PointJacobian {
   Eigen::MatrixXd tau_q, tau_qd, tau_qdd;    // n x n
-  Eigen::MatrixXd via_theta, via_q, via_qd;  // 4 x {3, n, n}: fov, depth, pixel x, pixel y
+  Eigen::MatrixXd via_theta, via_q, via_qd;  // 4 x {3, n, n}: fov, depth, rel_vx, rel_vy
   Eigen::MatrixXd term_theta, term_q, term_qd;  // 12 x {3, n, n}
 };
 
-/// The pose-dependent outputs [terminal (12), fov, depth, pixel_vx, pixel_vy] from the base attitude
+/// The pose-dependent outputs [terminal (12), fov, depth, rel_vx, rel_vy] from the base attitude
 /// R_b, the CoM c_B, and E's pose and twist in B (p_BE, R_BE, v, w); the CoM of the system is fixed
 /// at c0 in I before the grasp, so p_b = c0 - R_b c_B.
 template <typename S>
@@ -67,8 +68,8 @@ Eigen::Matrix<S, 16, 1> pose_outputs(const dynamics::Matrix3<S>& R_b, const dyna
   const CameraView<S> cam = camera_view<S>(R_E, p_E, v_E, w_E, tgt.H_IT.R, tgt.H_IT.p, tgt.v_com);
   out[12] = (cam.pitch - S(pitch_mid)) * (cam.pitch - S(pitch_mid));
   out[13] = cam.depth;
-  out[14] = cam.pixel_vx;
-  out[15] = cam.pixel_vy;
+  out[14] = cam.rel_vx;
+  out[15] = cam.rel_vy;
   if (H_IB_out) *H_IB_out = dynamics::SE3Tpl<S>(R_b, p_b);
   if (H_IE_out) *H_IE_out = dynamics::SE3Tpl<S>(R_E, p_E);
   if (twist_out) *twist_out << v_E, w_E;
@@ -202,8 +203,10 @@ class Evaluators {
     out.terminal = o.head<12>();
     out.fov = o[12];
     out.depth = o[13];
-    out.pixel_vx = o[14];
-    out.pixel_vy = o[15];
+    out.rel_vx = o[14];
+    out.rel_vy = o[15];
+    out.pixel_vx = o[14] / o[13];
+    out.pixel_vy = o[15] / o[13];
     // The signed pitch for reports (the constraint only needs its square distance).
     out.pitch = camera_view<double>(out.H_IE.R, out.H_IE.p, out.ee_twist.head<3>(), out.ee_twist.tail<3>(),
                                     tgt.H_IT.R, tgt.H_IT.p, tgt.v_com)

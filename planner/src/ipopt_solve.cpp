@@ -1,8 +1,12 @@
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
 
-#include <chrono>
+#include <IpRegOptions.hpp>
 
+#include <chrono>
+#include <sstream>
+
+#include "ipopt_options.hpp"
 #include "tumblegrasp/planner/solve.hpp"
 
 namespace tumblegrasp::planner {
@@ -20,6 +24,84 @@ double max_violation(const Eigen::VectorXd& g, const Eigen::VectorXd& lower,
   }
   return worst;
 }
+
+namespace detail {
+
+namespace {
+
+// Ipopt's registered options (the same for every application; built once).
+Ipopt::RegisteredOptions& registered_options() {
+  static const Ipopt::SmartPtr<Ipopt::IpoptApplication> app = [] {
+    Ipopt::SmartPtr<Ipopt::IpoptApplication> a = new Ipopt::IpoptApplication(false, false);
+    return a;
+  }();
+  return *app->RegOptions();
+}
+
+bool parse_number(const std::string& text, double& out) {
+  std::istringstream in(text);
+  in >> out;
+  return in && (in >> std::ws).eof();
+}
+
+bool parse_integer(const std::string& text, Ipopt::Index& out) {
+  std::istringstream in(text);
+  long long v = 0;
+  in >> v;
+  if (!in || !(in >> std::ws).eof()) return false;
+  out = static_cast<Ipopt::Index>(v);
+  return static_cast<long long>(out) == v;
+}
+
+}  // namespace
+
+std::string check_ipopt_option(const std::string& name, const std::string& value) {
+  const Ipopt::SmartPtr<const Ipopt::RegisteredOption> opt = registered_options().GetOption(name);
+  if (!Ipopt::IsValid(opt)) return "the name of an Ipopt option (Ipopt has no option '" + name + "')";
+  switch (opt->Type()) {
+    case Ipopt::OT_Number: {
+      double v = 0.0;
+      if (!parse_number(value, v)) return "a number for Ipopt's option '" + name + "', got '" + value + "'";
+      if (!opt->IsValidNumberSetting(v)) return "a value in the range of Ipopt's option '" + name + "', got '" + value + "'";
+      return {};
+    }
+    case Ipopt::OT_Integer: {
+      Ipopt::Index v = 0;
+      if (!parse_integer(value, v)) return "an integer for Ipopt's option '" + name + "', got '" + value + "'";
+      if (!opt->IsValidIntegerSetting(v)) return "a value in the range of Ipopt's option '" + name + "', got '" + value + "'";
+      return {};
+    }
+    case Ipopt::OT_String: {
+      if (opt->IsValidStringSetting(value)) return {};
+      std::string valid;
+      for (const auto& e : opt->GetValidStrings()) valid += (valid.empty() ? "" : ", ") + e.value_;
+      return "one of {" + valid + "} for Ipopt's option '" + name + "', got '" + value + "'";
+    }
+    default:
+      return "an Ipopt option of a known type ('" + name + "' has none)";
+  }
+}
+
+bool set_ipopt_option(Ipopt::OptionsList& options, const std::string& name, const std::string& value) {
+  if (!check_ipopt_option(name, value).empty()) return false;
+  const Ipopt::SmartPtr<const Ipopt::RegisteredOption> opt = registered_options().GetOption(name);
+  switch (opt->Type()) {
+    case Ipopt::OT_Number: {
+      double v = 0.0;
+      parse_number(value, v);
+      return options.SetNumericValue(name, v);
+    }
+    case Ipopt::OT_Integer: {
+      Ipopt::Index v = 0;
+      parse_integer(value, v);
+      return options.SetIntegerValue(name, v);
+    }
+    default:
+      return options.SetStringValue(name, value);
+  }
+}
+
+}  // namespace detail
 
 namespace {
 
@@ -92,8 +174,13 @@ template <typename Problem>
 class ProblemTNLP : public Ipopt::TNLP {
  public:
   ProblemTNLP(Problem& p, const Eigen::VectorXd& x0, const Eigen::VectorXd* lambda0, double max_wall_time,
-              HessianMode mode)
-      : p_(p), x0_(x0), max_wall_(max_wall_time), start_(std::chrono::steady_clock::now()), mode_(mode) {
+              HessianMode mode, int hessian_refresh)
+      : p_(p),
+        x0_(x0),
+        max_wall_(max_wall_time),
+        start_(std::chrono::steady_clock::now()),
+        mode_(mode),
+        refresh_(std::max(1, hessian_refresh)) {
     p_.constraint_bounds(g_lo_, g_hi_);
     hessian_ = mode != HessianMode::LimitedMemory;
     if (lambda0 && lambda0->size() == p_.num_constraints()) lambda0_ = *lambda0;
@@ -188,6 +275,7 @@ class ProblemTNLP : public Ipopt::TNLP {
     const Eigen::Map<const Eigen::VectorXd> xv(x, n);
     const Eigen::Map<const Eigen::VectorXd> lam(lambda, m);
     if (mode_ == HessianMode::GaussNewton) return gauss_newton_hessian(xv, obj_factor, lam, values);
+    if (refresh_ > 1) return lagged_difference_hessian(xv, obj_factor, lam, values);
     Eigen::MatrixXd H;
     if (!difference_hessian_impl(p_, Eigen::VectorXd(xv), obj_factor, Eigen::VectorXd(lam), H)) return false;
     Ipopt::Index k = 0;
@@ -255,6 +343,46 @@ class ProblemTNLP : public Ipopt::TNLP {
     return H.allFinite();
   }
 
+  // obj_factor grad f + J^T lambda from the cached derivative evaluation (grad, jac).
+  Eigen::VectorXd lagrangian_gradient_of(const Eigen::VectorXd& grad, const Eigen::VectorXd& jac, double obj_factor,
+                                         const Eigen::Map<const Eigen::VectorXd>& lambda) const {
+    Eigen::VectorXd c = obj_factor * grad;
+    const auto& st = p_.jacobian_structure();
+    for (size_t k = 0; k < st.rows.size(); ++k) c[st.cols[k]] += lambda[st.rows[k]] * jac[static_cast<Eigen::Index>(k)];
+    return c;
+  }
+
+  // `difference` with hessian_refresh K > 1: the differenced Hessian at every K-th call, and in
+  // between a symmetric-rank-one update of it from the change of the exact Lagrangian gradient
+  // between the points Ipopt asks at (with the current multipliers on both sides). A change of
+  // obj_factor (Ipopt's restoration phase) refreshes.
+  bool lagged_difference_hessian(const Eigen::Map<const Eigen::VectorXd>& x, double obj_factor,
+                                 const Eigen::Map<const Eigen::VectorXd>& lambda, Ipopt::Number* values) {
+    const auto n = static_cast<Eigen::Index>(x.size());
+    if (!update(static_cast<Ipopt::Index>(n), x.data(), true)) return false;
+    const bool refresh = B_.rows() != n || since_refresh_ >= refresh_ || obj_factor != lag_obj_factor_;
+    if (refresh) {
+      if (!difference_hessian_impl(p_, Eigen::VectorXd(x), obj_factor, Eigen::VectorXd(lambda), B_)) return false;
+      since_refresh_ = 0;
+      lag_obj_factor_ = obj_factor;
+      ++hessian_evals_;
+    } else {
+      const Eigen::VectorXd s = x - prev_x_;
+      const Eigen::VectorXd r = lagrangian_gradient_of(grad_, jac_, obj_factor, lambda) -
+                                lagrangian_gradient_of(prev_grad_, prev_jac_, obj_factor, lambda) - B_ * s;
+      const double rs = r.dot(s);
+      if (s.norm() > 0.0 && std::abs(rs) > 1e-8 * r.norm() * s.norm()) B_.noalias() += (r * r.transpose()) / rs;
+    }
+    ++since_refresh_;
+    prev_x_ = x;
+    prev_grad_ = grad_;
+    prev_jac_ = jac_;
+    Ipopt::Index k = 0;
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (Eigen::Index j = 0; j <= i; ++j) values[k++] = 0.5 * (B_(i, j) + B_(j, i));
+    return B_.allFinite();
+  }
+
   // Evaluates at x unless cached; derivative requests reuse a cached value-only evaluation's x.
   bool update(Ipopt::Index n, const Ipopt::Number* x, bool derivatives) {
     const Eigen::Map<const Eigen::VectorXd> xv(x, n);
@@ -279,6 +407,9 @@ class ProblemTNLP : public Ipopt::TNLP {
   double max_wall_;
   std::chrono::steady_clock::time_point start_;
   HessianMode mode_;
+  int refresh_ = 1, since_refresh_ = 0;
+  double lag_obj_factor_ = 0.0;
+  Eigen::VectorXd prev_grad_;
   bool have_ = false, have_derivatives_ = false;
   Eigen::VectorXd x_, g_, grad_, jac_;
   Eigen::MatrixXd resjac_;
@@ -331,11 +462,18 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
     problem.evaluate(x0, false, f0, g0, nullptr, nullptr);
     if (std::isfinite(f0) && f0 > 0.0) o.SetNumericValue("obj_scaling_factor", 1.0 / std::max(f0, kCostFloor));
   }
+  // The scenario's own Ipopt options last, so they override the settings above; the scenario
+  // checked them when it loaded.
+  for (const auto& [name, value] : s.ipopt_options)
+    if (!detail::set_ipopt_option(o, name, value))
+      throw Error("planner.solver.ipopt_options: Ipopt refused option '" + name + "' = '" + value + "'",
+                  ErrorKind::Data);
   if (!log_file.empty()) app->OpenOutputFile(log_file, Ipopt::J_ITERSUMMARY);
   SolveResult result;
   // Initialize("") so that a stray ./ipopt.opt is never read.
   Ipopt::ApplicationReturnStatus st = app->Initialize("");
-  auto* raw = new ProblemTNLP<Problem>(problem, x0, warm ? lambda0 : nullptr, s.max_wall_time, s.hessian);
+  auto* raw = new ProblemTNLP<Problem>(problem, x0, warm ? lambda0 : nullptr, s.max_wall_time, s.hessian,
+                                       s.hessian_refresh);
   Ipopt::SmartPtr<Ipopt::TNLP> nlp = raw;
   if (st == Ipopt::Solve_Succeeded) st = app->OptimizeTNLP(nlp);
   result.stats.ipopt_status = static_cast<int>(st);

@@ -17,6 +17,7 @@
 #include <valijson/validator.hpp>
 
 #include "embedded_files.hpp"
+#include "ipopt_options.hpp"
 #include "tumblegrasp/dynamics/urdf.hpp"
 
 namespace tumblegrasp::planner {
@@ -225,6 +226,15 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
       ps.hessian = hm == "limited-memory" ? HessianMode::LimitedMemory
                    : hm == "gauss-newton" ? HessianMode::GaussNewton
                                           : HessianMode::Difference;
+    }
+    if (pl["solver"]["hessian_refresh"]) ps.hessian_refresh = pl["solver"]["hessian_refresh"].as<int>();
+    if (const YAML::Node io = pl["solver"]["ipopt_options"]) {
+      for (const auto& kv : io) {
+        const std::string name = kv.first.as<std::string>(), value = kv.second.as<std::string>();
+        if (const std::string expected = detail::check_ipopt_option(name, value); !expected.empty())
+          throw Error(source + ": field 'planner.solver.ipopt_options." + name + "': expected " + expected);
+        ps.ipopt_options[name] = value;
+      }
     }
     if (pl["solver"]["acceptable_tol"]) ps.acceptable_tol = pl["solver"]["acceptable_tol"].as<double>();
     if (pl["solver"]["acceptable_iter"]) ps.acceptable_iter = pl["solver"]["acceptable_iter"].as<int>();

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "tumblegrasp/dynamics/algorithms.hpp"
@@ -57,8 +58,8 @@ TEST(Approach, DerivativesMatchFiniteDifferences) {
     ApproachProblem p(s.sc, s.models, w);
     const Eigen::VectorXd x0 = p.initial_guess();
     std::normal_distribution<double> nd(0.0, 0.05);
-    // Points where every camera depth is at least kMinDepth: nearer the lens the differences of the
-    // pixel velocities v / z straddle their pole at z = 0 and stop being an oracle.
+    // Points where every camera depth is at least kMinDepth, the side of the depth rows the solver
+    // works on (the pixel-velocity rows have no pole at z = 0: see the next test).
     std::vector<int> depth_rows;
     for (int r = 0; r < p.num_constraints(); ++r)
       if (p.constraint_names()[static_cast<size_t>(r)].find(".depth") != std::string::npos) depth_rows.push_back(r);
@@ -115,6 +116,62 @@ TEST(Approach, DerivativesMatchFiniteDifferences) {
       EXPECT_LT(worst_g, 1e-6) << "w = " << w.transpose() << " worst at " << where;
     }
   }
+}
+
+// Eqs. 9-10 are rows v^2 - (k z)^2 <= 0 (k the via-margin-tightened bound): finite and
+// differentiable where the Target's CoM passes the lens (z through 0, where v / z has its pole, as
+// the initial guess at 2 deg/s about z does), and with z >= kMinDepth the same condition as
+// |v / z| <= k, checked against the pixel velocities the samples report.
+TEST(Approach, PixelVelocityRowsAreTheBoundWithoutTheDepthPole) {
+  Fixture& s = fixture();
+  const double deg = M_PI / 180.0;
+  ApproachProblem p(s.sc, s.models, Eigen::Vector3d(0, 0, 2 * deg));
+  const auto& names = p.constraint_names();
+  std::vector<int> depth_rows;
+  for (int r = 0; r < p.num_constraints(); ++r)
+    if (names[static_cast<size_t>(r)].find(".depth") != std::string::npos) depth_rows.push_back(r);
+  const int cams = static_cast<int>(depth_rows.size());
+  ASSERT_GT(cams, 0);
+  const PlannerSettings& ps = s.sc.planner;
+  const double kx = (1.0 - ps.camera_margin) * ps.pixel_velocity_max_x;
+  const double ky = (1.0 - ps.camera_margin) * ps.pixel_velocity_max_y;
+  std::vector<double> times;
+  for (int c = 0; c < cams; ++c) times.push_back((c + 1) * p.duration() / cams);
+  std::mt19937 rng(9);
+  std::normal_distribution<double> nd(0.0, 0.05);
+  const Eigen::VectorXd x0 = p.initial_guess();
+  int behind = 0, compared = 0, outside = 0;
+  for (int trial = 0; trial < 4; ++trial) {
+    Eigen::VectorXd x = x0;
+    if (trial > 0)
+      for (Eigen::Index i = 0; i < x.size(); ++i) x[i] += nd(rng);
+    double f;
+    Eigen::VectorXd g, grad, jac;
+    p.evaluate(x, true, f, g, &grad, &jac);
+    ASSERT_TRUE(g.allFinite() && jac.allFinite() && grad.allFinite()) << "trial " << trial;
+    const std::vector<ApproachSample> smp = p.sample(x, times);
+    for (int c = 0; c < cams; ++c) {
+      const int rd = depth_rows[static_cast<size_t>(c)];
+      ASSERT_EQ(names[static_cast<size_t>(rd + 1)], "camera[" + std::to_string(c + 1) + "].pixel_velocity_x");
+      const ApproachSample& a = smp[static_cast<size_t>(c)];
+      EXPECT_NEAR(g[rd], a.depth, 1e-12);
+      if (a.depth < kMinDepth) ++behind;
+      if (a.depth <= 0.0) continue;
+      for (const auto& [row, pix, k] : {std::tuple<int, double, double>{rd + 1, a.pixel_vx, kx},
+                                        {rd + 2, a.pixel_vy, ky}}) {
+        const double v = pix * a.depth;
+        EXPECT_NEAR(g[row], v * v - k * k * a.depth * a.depth, 1e-12 * (1.0 + v * v)) << names[static_cast<size_t>(row)];
+        if (std::abs(std::abs(pix) - k) < 1e-9) continue;  // on the bound: either side is rounding
+        EXPECT_EQ(g[row] <= 0.0, std::abs(pix) <= k) << names[static_cast<size_t>(row)] << " trial " << trial;
+        ++compared;
+        if (std::abs(pix) > k) ++outside;
+      }
+    }
+  }
+  // The comparison saw both sides of the bound and the initial guess's pass behind the lens.
+  EXPECT_GT(behind, 0);
+  EXPECT_GT(outside, 0);
+  EXPECT_GT(compared - outside, 0);
 }
 
 // The collision rows (scenario with a `collision` section) against central differences.

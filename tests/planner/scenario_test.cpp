@@ -113,6 +113,26 @@ TEST_F(ScenarioTest, SemanticErrorsNameTheField) {
   expect_error(replace(text, "camera_points: 45", "camera_points: 0"), {"planner.approach.camera_points"});
 }
 
+// planner.solver.ipopt_options: checked against Ipopt's registered options when the scenario
+// loads (name, type, range, valid strings), kept as given otherwise.
+TEST_F(ScenarioTest, IpoptOptionsAreCheckedWhenTheScenarioLoads) {
+  const std::string at = "    hessian: difference";
+  auto with = [&](const std::string& lines) { return replace(text, at, at + "\n    ipopt_options:\n" + lines); };
+  const Scenario ok = parse_in_models(with("      mu_oracle: probing\n      max_soc: 2\n      bound_push: 1.0e-3\n"));
+  EXPECT_EQ(ok.planner.ipopt_options.at("mu_oracle"), "probing");
+  EXPECT_EQ(ok.planner.ipopt_options.at("max_soc"), "2");
+  EXPECT_DOUBLE_EQ(std::stod(ok.planner.ipopt_options.at("bound_push")), 1e-3);
+  expect_error(with("      no_such_option: 1\n"),
+               {"test_scenario.yaml", "planner.solver.ipopt_options.no_such_option", "Ipopt has no option"});
+  expect_error(with("      mu_oracle: sometimes\n"),
+               {"planner.solver.ipopt_options.mu_oracle", "one of {", "probing", "got 'sometimes'"});
+  expect_error(with("      max_soc: two\n"), {"planner.solver.ipopt_options.max_soc", "an integer"});
+  expect_error(with("      bound_push: -1\n"), {"planner.solver.ipopt_options.bound_push", "range"});
+  expect_error(with("      tol: [1, 2]\n"), {"test_scenario.yaml", "ipopt_options"});
+  expect_error(replace(text, at, at + "\n    hessian_refresh: 0"), {"planner.solver.hessian_refresh"});
+  EXPECT_EQ(parse_in_models(replace(text, at, at + "\n    hessian_refresh: 3")).planner.hessian_refresh, 3);
+}
+
 TEST_F(ScenarioTest, JointCountAndLimitsAreChecked) {
   const Scenario s = parse_in_models(text);
   std::string q_line;

@@ -7,7 +7,8 @@
 ///   (phi_e - phi_e_mid)^2 <= phi_e_delta^2.
 /// - depth: z of T's CoM in E (m), positive in front of the camera.
 /// - pixel velocities (Eqs. 9-10): v_x / z and v_y / z of the apparent velocity of T's CoM seen from
-///   E, expressed in E (1/s).
+///   E, expressed in E (1/s); rel_vx, rel_vy are that apparent velocity's x and y (m/s), from
+///   which the approach NLP forms its pixel-velocity rows without the division (see approach.cpp).
 
 #include <Eigen/Core>
 #include <cmath>
@@ -19,7 +20,7 @@ inline constexpr double kMinDepth = 0.05;
 
 template <typename S>
 struct CameraView {
-  S pitch, depth, pixel_vx, pixel_vy;
+  S pitch, depth, pixel_vx, pixel_vy, rel_vx, rel_vy;
 };
 
 /// \param R_IE, p_IE pose of E in I; \param v_E, w_E its twist in I (velocity of E's origin,
@@ -37,6 +38,8 @@ CameraView<S> camera_view(const Eigen::Matrix<S, 3, 3>& R_IE, const Eigen::Matri
   const V3 r = R_IE.transpose() * (c_T.template cast<S>() - p_IE);
   const V3 v_rel = R_IE.transpose() * (v_c.template cast<S>() - v_E) - (R_IE.transpose() * w_E).cross(r);
   c.depth = r.z();
+  c.rel_vx = v_rel.x();
+  c.rel_vy = v_rel.y();
   c.pixel_vx = v_rel.x() / r.z();
   c.pixel_vy = v_rel.y() / r.z();
   return c;

@@ -84,6 +84,13 @@ struct PlannerSettings {
   double max_wall_time = 120.0;      ///< s, enforced through Ipopt's intermediate callback
   int print_level = 0;
   HessianMode hessian = HessianMode::Difference;
+  /// `difference` only: the differenced Hessian is recomputed every this many Ipopt iterations and
+  /// updated in between by symmetric-rank-one steps from the change of the exact Lagrangian
+  /// gradient (no extra evaluations). 1 = a differenced Hessian at every iteration.
+  int hessian_refresh = 1;
+  /// Further Ipopt options, passed as given (schema `planner.solver.ipopt_options`): name -> value
+  /// as text; the value's type (string, integer, number) is the option's registered type.
+  std::map<std::string, std::string> ipopt_options;
   GlobalSearchSettings global_search;
 };
 
