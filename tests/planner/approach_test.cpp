@@ -21,6 +21,15 @@ namespace {
 using test::Fixture;
 using test::fixture;
 
+// Trial 0 is x0 itself, later trials x0 with N(0, 0.05^2) added to every parameter.
+Eigen::VectorXd trial_point(const Eigen::VectorXd& x0, int trial, std::mt19937& rng) {
+  Eigen::VectorXd x = x0;
+  std::normal_distribution<double> nd(0.0, 0.05);
+  if (trial > 0)
+    for (Eigen::Index i = 0; i < x.size(); ++i) x[i] += nd(rng);
+  return x;
+}
+
 // The starts: the first is the deterministic initial guess, the others end at distinct IK solutions
 // of the pre-grasp pose.
 TEST(Approach, InitialGuessesAreDistinctIkSolutions) {
@@ -138,13 +147,10 @@ TEST(Approach, PixelVelocityRowsAreTheBoundWithoutTheDepthPole) {
   std::vector<double> times;
   for (int c = 0; c < cams; ++c) times.push_back((c + 1) * p.duration() / cams);
   std::mt19937 rng(9);
-  std::normal_distribution<double> nd(0.0, 0.05);
   const Eigen::VectorXd x0 = p.initial_guess();
   int behind = 0, compared = 0, outside = 0;
   for (int trial = 0; trial < 4; ++trial) {
-    Eigen::VectorXd x = x0;
-    if (trial > 0)
-      for (Eigen::Index i = 0; i < x.size(); ++i) x[i] += nd(rng);
+    const Eigen::VectorXd x = trial_point(x0, trial, rng);
     double f;
     Eigen::VectorXd g, grad, jac;
     p.evaluate(x, true, f, g, &grad, &jac);
@@ -187,14 +193,11 @@ TEST(Approach, CollisionRowDerivativesMatchFiniteDifferences) {
     if (p.constraint_names()[static_cast<size_t>(r)].find(".collision.") != std::string::npos) rows.push_back(r);
   ASSERT_EQ(rows.size(), 3u * sc.planner.approach.via_points);
   std::mt19937 rng(5);
-  std::normal_distribution<double> nd(0.0, 0.05);
   const Eigen::VectorXd x0 = p.initial_guess();
   double worst = 0.0;
   std::string where;
   for (int trial = 0; trial < 2; ++trial) {
-    Eigen::VectorXd x = x0;
-    if (trial > 0)
-      for (Eigen::Index i = 0; i < x.size(); ++i) x[i] += nd(rng);
+    const Eigen::VectorXd x = trial_point(x0, trial, rng);
     double f;
     Eigen::VectorXd g, grad, jac;
     p.evaluate(x, true, f, g, &grad, &jac);
