@@ -29,6 +29,30 @@ std::string fmt(double v) {
   return b;
 }
 
+}  // namespace
+
+std::string limit_breach_json(const JointLimitBreach& b) {
+  if (b.joint == 0) return "null";
+  return "{\"joint\": " + std::to_string(b.joint) + ", \"phase\": " + std::to_string(b.phase) + ", \"t\": " + fmt(b.t) +
+         ", \"q_rad\": " + fmt(b.q) + ", \"limit_rad\": " + fmt(b.limit) + ", \"excess_rad\": " + fmt(b.excess) +
+         ", \"q_ref_rad\": " + fmt(b.q_ref) + ", \"ref_margin_rad\": " + fmt(b.ref_margin) + "}";
+}
+
+std::string limit_margins_json(const RunOutcome& o) {
+  static const char* const name[] = {"approach", "tracking", "rigidization"};
+  std::string s = "{";
+  for (int p = 0; p < 3; ++p) {
+    const JointLimitMargin& m = o.limit_margin[p];
+    s += std::string(p ? ", " : "") + "\"" + name[p] + "\": ";
+    s += m.joint == 0 ? std::string("null")
+                      : "{\"joint\": " + std::to_string(m.joint) + ", \"margin_rad\": " + fmt(m.margin) + ", \"t\": " +
+                            fmt(m.t) + "}";
+  }
+  return s + "}";
+}
+
+namespace {
+
 struct Pending {
   double deliver = 0.0;
   control::TargetPoseMeasurement m;
@@ -117,6 +141,7 @@ RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, c
     if (out.torque_saturated_steps > 0)
       d += " (torques clipped to the effort limits in " + std::to_string(out.torque_saturated_steps) +
            " steps from t = " + fmt(first_saturation) + " s)";
+    out.failure_detail = d;
     rec.events.push_back({t, "failure", d});
   };
 
@@ -342,8 +367,33 @@ RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, c
     int over = -1;
     for (int i = 0; i < n; ++i)
       if (plant.q()[i] < scene.chaser.q_min[i] - 1e-9 || plant.q()[i] > scene.chaser.q_max[i] + 1e-9) over = i;
+    if (phase > 0) {
+      JointLimitMargin& lm = out.limit_margin[phase - 1];
+      for (int i = 0; i < n; ++i) {
+        const double m = std::min(plant.q()[i] - scene.chaser.q_min[i], scene.chaser.q_max[i] - plant.q()[i]);
+        if (lm.joint == 0 || m < lm.margin) lm = {i + 1, m, t};
+      }
+    }
     if (over >= 0) {
-      fail(t, "joint_limit", "joint " + std::to_string(over + 1) + " at " + fmt(plant.q()[over]) + " rad");
+      // Which joint, in which phase, how far past the limit and how far the phase's reference was
+      // from it: tells a controller that left the plan from a plan that already touched the limit.
+      JointLimitBreach& b = out.limit_breach;
+      const double qi = plant.q()[over];
+      const bool upper = qi > scene.chaser.q_max[over];
+      b.joint = over + 1;
+      b.phase = phase;
+      b.t = t;
+      b.q = qi;
+      b.limit = upper ? scene.chaser.q_max[over] : scene.chaser.q_min[over];
+      b.excess = std::abs(qi - b.limit);
+      b.q_ref = phase == 3 ? pd_ref.q[over] : (phase > 0 ? sv_in.reference.q[over] : qi);
+      b.ref_margin = upper ? b.limit - b.q_ref : b.q_ref - b.limit;
+      static const char* const phase_name[] = {"observation", "approach", "tracking", "rigidization"};
+      fail(t, "joint_limit",
+           "joint " + std::to_string(over + 1) + " at " + fmt(qi) + " rad in " + phase_name[phase] + ", " +
+               fmt(b.excess * 180.0 / M_PI) + " deg beyond its " + (upper ? "upper" : "lower") + " limit " +
+               fmt(b.limit) + " rad; reference " + fmt(b.q_ref) + " rad (" + fmt(b.ref_margin * 180.0 / M_PI) +
+               " deg inside the limit), the plant " + fmt((qi - b.q_ref) * 180.0 / M_PI) + " deg from it");
       break;
     }
 
@@ -426,6 +476,9 @@ void write_record(const RunRecord& rec, const ClosedLoopConfig& cfg, const std::
   };
   const RunOutcome& o = rec.outcome;
   j << "{\n  \"success\": " << (o.success ? "true" : "false") << ",\n  \"failure\": \"" << esc(o.failure) << "\",\n"
+    << "  \"failure_detail\": \"" << esc(o.failure_detail) << "\",\n"
+    << "  \"joint_limit_breach\": " << limit_breach_json(o.limit_breach) << ",\n"
+    << "  \"joint_limit_margins\": " << limit_margins_json(o) << ",\n"
     << "  \"key_true_rad_s\": " << vec(o.key_true) << ",\n  \"key_estimate_rad_s\": " << vec(o.key_estimate)
     << ",\n  \"key_selected_rad_s\": " << vec(o.key_selected) << ",\n  \"key_distance\": " << fmt(o.key_distance)
     << ",\n  \"grasp_position_error_m\": " << fmt(o.grasp_position_error)

@@ -105,10 +105,11 @@ MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table
     } catch (const Error& e) {
       r.outcome.success = false;
       r.outcome.failure = std::string("error: ") + e.what();
+      r.outcome.failure_detail = r.outcome.failure;
     }
     if (r.outcome.success) ++s.successes;
     else ++s.failures[r.outcome.failure];
-    std::fprintf(stderr, "run %d/%d: %s\n", i + 1, runs, r.outcome.success ? "success" : r.outcome.failure.c_str());
+    std::fprintf(stderr, "run %d/%d: %s\n", i + 1, runs, r.outcome.success ? "success" : r.outcome.failure_detail.c_str());
     s.details.push_back(std::move(r));
   }
   s.success_rate = double(s.successes) / runs;
@@ -123,6 +124,11 @@ void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& b, st
     char buf[40];
     std::snprintf(buf, sizeof buf, "%.9g", v);
     return std::string(buf);
+  };
+  auto esc = [](const std::string& t) {
+    std::string o;
+    for (char c : t) o += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+    return o;
   };
   j << "{\n  \"runs\": " << s.runs << ",\n  \"successes\": " << s.successes << ",\n  \"success_rate\": " << f(s.success_rate)
     << ",\n  \"wilson_95\": [" << f(s.ci_low) << ", " << f(s.ci_high) << "],\n  \"seed\": " << seed
@@ -144,7 +150,9 @@ void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& b, st
       << f(r.factors[2]) << ", " << f(r.factors[3]) << "], \"target_com_offset_m\": [" << f(r.target_com_offset[0]) << ", "
       << f(r.target_com_offset[1]) << ", " << f(r.target_com_offset[2]) << "], \"bus_com_offset_m\": ["
       << f(r.bus_com_offset[0]) << ", " << f(r.bus_com_offset[1]) << ", " << f(r.bus_com_offset[2]) << "], \"success\": " << (o.success ? "true" : "false")
-      << ", \"failure\": \"" << o.failure << "\", \"grasp_position_error_m\": " << f(o.grasp_position_error)
+      << ", \"failure\": \"" << esc(o.failure) << "\", \"failure_detail\": \"" << esc(o.failure_detail)
+      << "\", \"joint_limit_breach\": " << limit_breach_json(o.limit_breach)
+      << ", \"joint_limit_margins\": " << limit_margins_json(o) << ", \"grasp_position_error_m\": " << f(o.grasp_position_error)
       << ", \"grasp_angle_error_rad\": " << f(o.grasp_angle_error) << ", \"key_distance\": " << f(o.key_distance)
       << ", \"key_selected_rad_s\": [" << (o.key_selected.size() == 3 ? f(o.key_selected[0]) + ", " + f(o.key_selected[1]) + ", " + f(o.key_selected[2]) : std::string()) << "]"
       << ", \"final_joint_rate_rad_s\": " << f(o.final_joint_rate) << "}" << (i + 1 < s.details.size() ? "," : "") << "\n";

@@ -4,9 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include "synthetic_entry.hpp"
 #include "tumblegrasp/simulation/closed_loop.hpp"
@@ -99,9 +101,11 @@ TEST(ClosedLoop, AWrongTargetPoseFailsTheGraspWithAReason) {
 TEST(ClosedLoop, AJointLeavingItsLimitFailsWithTheJoint) {
   SyntheticCase c = synthetic();
   // Joint 4 moves by +0.2 rad in the synthetic entry: a limit 0.05 rad above its start is crossed.
+  // The controllers keep the URDF's limit (they do not know the plant's tighter one).
+  ClosedLoopConfig cfg;
+  cfg.controller_chaser = c.scene.chaser;
   c.scene.chaser.q_max[3] = c.scene.q0[3] + 0.05;
   const synthesizer::Table table = table_of(c.entry);
-  ClosedLoopConfig cfg;
   cfg.camera.noise = false;
   const RunRecord rec = run_closed_loop(c.scene, table, cfg);
   EXPECT_FALSE(rec.outcome.success);
@@ -110,6 +114,21 @@ TEST(ClosedLoop, AJointLeavingItsLimitFailsWithTheJoint) {
   bool named = false;
   for (const Event& e : rec.events) named = named || e.detail.find("joint 4") != std::string::npos;
   EXPECT_TRUE(named);
+  // The breach as data: joint, phase, how far past the limit, and where the reference was.
+  const JointLimitBreach& b = rec.outcome.limit_breach;
+  std::printf("breach: %s\n", rec.outcome.failure_detail.c_str());
+  EXPECT_EQ(b.joint, 4);
+  EXPECT_TRUE(b.phase == 1 || b.phase == 2) << b.phase;
+  EXPECT_EQ(b.limit, c.scene.chaser.q_max[3]);
+  EXPECT_GT(b.excess, 0.0);
+  EXPECT_LT(b.excess, 1e-2) << "caught at the first step past the limit";
+  EXPECT_NEAR(b.excess, b.q - b.limit, 1e-15);
+  EXPECT_LT(std::abs(b.ref_margin), 1e-3) << "the entry's reference itself reaches this limit, the plant follows it";
+  EXPECT_NEAR(b.ref_margin, b.limit - b.q_ref, 1e-15);
+  EXPECT_NE(rec.outcome.failure_detail.find("joint 4"), std::string::npos);
+  EXPECT_NE(rec.outcome.failure_detail.find("upper limit"), std::string::npos);
+  EXPECT_EQ(rec.outcome.limit_margin[b.phase - 1].joint, 4);
+  EXPECT_NEAR(rec.outcome.limit_margin[b.phase - 1].margin, -b.excess, 1e-15);
 }
 
 TEST(ClosedLoop, TorquesClippedToTheEffortLimitsAreCountedAndNamedInTheFailure) {
@@ -187,6 +206,7 @@ TEST(MonteCarlo, SeededRunsWithModelErrorsAreReproducibleAndExplained) {
     const RunOutcome& o = a.details[i].outcome;
     print("monte carlo", o);
     EXPECT_EQ(o.success, o.failure.empty());
+    EXPECT_EQ(o.failure.empty(), o.failure_detail.empty()) << "a failure carries its detail";
     EXPECT_EQ(a.details[i].key, a2.details[i].key);
     EXPECT_EQ(o.grasp_position_error, a2.details[i].outcome.grasp_position_error);
     EXPECT_NE(a.details[i].factors, Eigen::Vector4d::Ones());
@@ -198,6 +218,14 @@ TEST(MonteCarlo, SeededRunsWithModelErrorsAreReproducibleAndExplained) {
     EXPECT_LE(a.details[i].bus_com_offset.cwiseAbs().maxCoeff(), b.bus_com_offset_m);
   }
   EXPECT_EQ(a.successes, 2) << "10% inertia and 1 cm CoM errors at this small key offset still grasp";
+  // monte_carlo.json carries, per run, the failure's detail and the closest approach to the limits.
+  const std::string js = ::testing::TempDir() + "/monte_carlo_test.json";
+  write_monte_carlo(a, b, 42, js);
+  std::ifstream jf(js);
+  const std::string text((std::istreambuf_iterator<char>(jf)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(std::count(text.begin(), text.end(), '{'), std::count(text.begin(), text.end(), '}'));
+  EXPECT_NE(text.find("\"failure_detail\": \"\""), std::string::npos);
+  EXPECT_NE(text.find("\"joint_limit_margins\": {\"approach\": {\"joint\": "), std::string::npos);
   // The CoM offsets reach the plant: without them the same seeds give other grasp errors, and the
   // keys and mass factors (drawn before them) are the same.
   ModelErrorBounds no_offsets = b;

@@ -96,9 +96,34 @@ struct Event {
   std::string kind, detail;
 };
 
+/// The first step at which a joint of the plant left its URDF limits (failure `joint_limit`).
+struct JointLimitBreach {
+  int joint = 0;          ///< 1-based; 0 = no breach
+  int phase = 0;          ///< as RecordRow::phase: 1 approach (servo), 2 tracking, 3 rigidization (PD+)
+  double t = 0.0;         ///< maneuver time (s)
+  double q = 0.0;         ///< the plant's joint position (rad)
+  double limit = 0.0;     ///< the URDF limit it crossed (rad)
+  double excess = 0.0;    ///< |q - limit| (rad), > 0
+  double q_ref = 0.0;     ///< the phase's joint reference at t (rad): the entry's q_ref or Eq. 16's q_r
+  double ref_margin = 0.0;  ///< distance of q_ref from that limit (rad; negative: the reference is beyond it)
+};
+
+/// The smallest distance of a joint from its URDF limits over a phase (rad; negative = beyond).
+struct JointLimitMargin {
+  int joint = 0;  ///< 1-based; 0 = phase not reached
+  double margin = 0.0;
+  double t = 0.0;
+};
+
 struct RunOutcome {
   bool success = false;
   std::string failure;  ///< empty on success: "lookup", "grasp_position", "grasp_angle", ..., "joint_limit", "not_at_rest"
+  /// The failure event's text for people (the reason, the figures, and the torque-clipping note);
+  /// empty on success. The structured fields below carry the same figures as data.
+  std::string failure_detail;
+  JointLimitBreach limit_breach;   ///< set when failure == "joint_limit"
+  /// Closest approach to the URDF limits per phase (index 0 approach, 1 tracking, 2 rigidization).
+  JointLimitMargin limit_margin[3];
   Eigen::Vector3d key_estimate = Eigen::Vector3d::Zero();  ///< EKF's omega_T at t = 0 (rad/s)
   Eigen::Vector3d key_true = Eigen::Vector3d::Zero();
   Eigen::VectorXd key_selected;
@@ -126,6 +151,11 @@ RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, c
 /// Writes the record: `dir/record.csv` (one row per RecordRow) and `dir/summary.json` (outcome,
 /// events, configuration figures). Throws Error(IO) on failure.
 void write_record(const RunRecord& record, const ClosedLoopConfig& config, const std::string& dir);
+
+/// JSON of a breach (`null` when joint == 0) and of the per-phase margins, as summary.json and
+/// monte_carlo.json write them.
+std::string limit_breach_json(const JointLimitBreach& breach);
+std::string limit_margins_json(const RunOutcome& outcome);
 
 /// The Target state `t` seconds before `s` (torque-free motion backwards: propagate (R, -w) and
 /// negate the rate back; the CoM moves linearly).
