@@ -27,7 +27,43 @@ struct Options {
   bool allow_outside = false;
   int random = 0;
   std::string errors;
+  std::string controller;
 };
+
+// --controller FILE: JSON object of controller gains (docs/control.md); every field optional.
+void read_controller(const std::string& path, simulation::ClosedLoopConfig& cfg) {
+  std::ifstream f(path);
+  if (!f) throw Error(path + ": cannot open the controller file", ErrorKind::NoInput);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(f);
+  } catch (const std::exception& e) {
+    throw Error(path + ": not JSON: " + e.what(), ErrorKind::Config);
+  }
+  if (!j.is_object()) throw Error(path + ": expected a JSON object", ErrorKind::Config);
+  control::CartesianImpedanceConfig& im = cfg.impedance;
+  for (const auto& [k, v] : j.items()) {
+    if (!v.is_number()) throw Error(path + ": " + k + ": expected a number", ErrorKind::Config);
+    const double x = v.get<double>();
+    if (!(x >= 0.0) || !std::isfinite(x))
+      throw Error(path + ": " + k + ": expected a finite value >= 0, got " + std::to_string(x), ErrorKind::Config);
+    if (k == "nullspace_stiffness") im.nullspace_stiffness = x;
+    else if (k == "nullspace_damping") im.nullspace_damping = x;
+    else if (k == "limit_activation_deg") im.limit_activation = x * M_PI / 180.0;
+    else if (k == "limit_stiffness") im.limit_stiffness = x;
+    else if (k == "limit_damping") im.limit_damping = x;
+    else if (k == "limit_priority_distance_deg") im.limit_priority_distance = x * M_PI / 180.0;
+    else if (k == "limit_hold_distance_deg") im.limit_hold_distance = x * M_PI / 180.0;
+    else if (k == "limit_priority_bandwidth") im.limit_priority_bandwidth = x;
+    else if (k == "limit_priority_lookahead_s") im.limit_priority_lookahead = x;
+    else if (k == "max_position_error_m") im.max_position_error = x;
+    else if (k == "max_angle_error_deg") im.max_angle_error = x * M_PI / 180.0;
+    else
+      throw Error(path + ": unknown field '" + k + "' (known: nullspace_stiffness, nullspace_damping, "
+                  "limit_activation_deg, limit_stiffness, limit_damping, limit_priority_distance_deg, limit_hold_distance_deg, "
+                  "limit_priority_bandwidth, limit_priority_lookahead_s, max_position_error_m, max_angle_error_deg)", ErrorKind::Config);
+  }
+}
 
 // --errors FILE: JSON object of model-error bounds and camera noise (docs/control.md).
 void read_errors(const std::string& path, simulation::ModelErrorBounds& b, simulation::CameraConfig& cam) {
@@ -107,6 +143,7 @@ int run(const Options& o) {
   cfg.camera.noise = !o.no_noise;
   cfg.camera.outlier_probability = o.no_noise ? 0.0 : o.outliers;
   cfg.camera.seed = o.seed;
+  if (!o.controller.empty()) read_controller(o.controller, cfg);
   simulation::ModelErrorBounds bounds;
   if (!o.errors.empty()) {
     try {
@@ -114,6 +151,7 @@ int run(const Options& o) {
     } catch (const Error& e) {
       simulation::RunRecord refused;  // the run records its refusal
       refused.outcome.failure = std::string("refused: ") + e.what();
+      refused.outcome.failure_detail = refused.outcome.failure;
       refused.events.push_back({0.0, "refused", refused.outcome.failure});
       simulation::write_record(refused, cfg, o.out);
       throw;
@@ -144,6 +182,7 @@ int run(const Options& o) {
     simulation::RunRecord refused;
     refused.outcome.failure = std::string("refused: ") + synthesizer::to_string(r) + " for key " + o.key +
                               (r == synthesizer::Result::OutsideCoverage ? " (use --allow-outside to run anyway)" : "");
+    refused.outcome.failure_detail = refused.outcome.failure;
     refused.outcome.key_true = scene.target0.omega_T;
     refused.events.push_back({0.0, "refused", refused.outcome.failure});
     simulation::write_record(refused, cfg, o.out);
@@ -153,7 +192,7 @@ int run(const Options& o) {
   simulation::write_record(rec, cfg, o.out);
   const simulation::RunOutcome& oc = rec.outcome;
   const double deg = 180.0 / M_PI;
-  std::cout << (oc.success ? "success" : "failure: " + oc.failure) << "\n"
+  std::cout << (oc.success ? "success" : "failure: " + oc.failure_detail) << "\n"
             << "  key estimate error " << (oc.key_estimate - oc.key_true).norm() * deg << " deg/s, selected grid index "
             << (sel.entry ? sel.entry->grid_index : -1) << "\n"
             << "  grasp: " << oc.grasp_position_error * 1e3 << " mm, " << oc.grasp_angle_error * deg << " deg, relative "
@@ -182,6 +221,9 @@ Command add_simulate_command(CLI::App& parent) {
   app->add_option("--seed", opt->seed, "seed of the camera noise (--key) or of the whole Monte Carlo (--random); default 1");
   app->add_option("--errors", opt->errors,
                   "JSON file of model-error bounds and camera noise (docs/control.md), e.g. {\"target_inertia\": 0.1}");
+  app->add_option("--controller", opt->controller,
+                  "JSON file of controller gains (docs/control.md), e.g. {\"limit_stiffness\": 0} for the law without "
+                  "the joint-limit repulsion");
   app->add_flag("--allow-outside", opt->allow_outside, "run a key outside the database's coverage");
   return {app, [opt] { return run(*opt); }};
 }

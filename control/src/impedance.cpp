@@ -1,5 +1,6 @@
 #include "tumblegrasp/control/impedance.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -84,6 +85,31 @@ CartesianImpedance::CartesianImpedance(const dynamics::Model& model, int ee_fram
   }
   if (!(config_.nullspace_stiffness >= 0.0) || !(config_.nullspace_damping >= 0.0))
     throw Error("CartesianImpedanceConfig: nullspace_stiffness and nullspace_damping must be >= 0");
+  if (!(config_.limit_activation > 0.0) || !std::isfinite(config_.limit_activation))
+    throw Error("CartesianImpedanceConfig.limit_activation: expected a finite value > 0 (rad), got " +
+                std::to_string(config_.limit_activation));
+  if (!(config_.limit_stiffness >= 0.0) || !std::isfinite(config_.limit_stiffness) || !(config_.limit_damping >= 0.0) ||
+      !std::isfinite(config_.limit_damping))
+    throw Error("CartesianImpedanceConfig: limit_stiffness and limit_damping must be finite and >= 0 (got " +
+                std::to_string(config_.limit_stiffness) + ", " + std::to_string(config_.limit_damping) + ")");
+  if (!(config_.limit_priority_distance >= 0.0) || !std::isfinite(config_.limit_priority_distance) ||
+      (config_.limit_priority_distance > 0.0 &&
+       !(config_.limit_hold_distance >= 0.0 && config_.limit_hold_distance < config_.limit_priority_distance)) ||
+      !(config_.limit_priority_bandwidth > 0.0) || !std::isfinite(config_.limit_priority_bandwidth))
+    throw Error("CartesianImpedanceConfig: expected limit_priority_distance >= 0, 0 <= limit_hold_distance < "
+                "limit_priority_distance (rad) and limit_priority_bandwidth > 0 (rad/s), got " +
+                std::to_string(config_.limit_priority_distance) + ", " + std::to_string(config_.limit_hold_distance) + ", " +
+                std::to_string(config_.limit_priority_bandwidth));
+  if (!(config_.limit_priority_lookahead >= 0.0) || !std::isfinite(config_.limit_priority_lookahead) ||
+      !(config_.max_position_error > 0.0) || !(config_.max_angle_error > 0.0))
+    throw Error("CartesianImpedanceConfig: expected limit_priority_lookahead >= 0 (s), max_position_error > 0 (m) and "
+                "max_angle_error > 0 (rad), got " + std::to_string(config_.limit_priority_lookahead) + ", " +
+                std::to_string(config_.max_position_error) + ", " + std::to_string(config_.max_angle_error));
+  if (config_.q_min.size() == 0) config_.q_min = model_.q_min;
+  if (config_.q_max.size() == 0) config_.q_max = model_.q_max;
+  if (config_.q_min.size() != n || config_.q_max.size() != n)
+    throw Error("CartesianImpedanceConfig.q_min/q_max: expected " + std::to_string(n) + " values, got " +
+                std::to_string(config_.q_min.size()) + " and " + std::to_string(config_.q_max.size()));
   if (config_.tau_max.size() == 0) config_.tau_max = model_.tau_max;
   if (config_.tau_max.size() != n)
     throw Error("CartesianImpedanceConfig.tau_max: expected " + std::to_string(n) + " values, got " +
@@ -92,6 +118,12 @@ CartesianImpedance::CartesianImpedance(const dynamics::Model& model, int ee_fram
   h_ = Eigen::VectorXd::Zero(n);
   gamma_ = Eigen::VectorXd::Zero(n);
   tmp_ = Eigen::VectorXd::Zero(n);
+  X_ = Eigen::MatrixXd::Zero(n, n);
+  B_ = Eigen::MatrixXd::Zero(n, n);
+  rhs_ = Eigen::VectorXd::Zero(n);
+  weight_ = Eigen::VectorXd::Zero(n);
+  accel_ = Eigen::VectorXd::Zero(n);
+  active_ = Eigen::VectorXi::Zero(n);
 }
 
 CartesianImpedanceOutput CartesianImpedance::make_output() const {
@@ -112,16 +144,96 @@ Result CartesianImpedance::update(const CartesianImpedanceInput& in, CartesianIm
   dynamics::dynamically_consistent_pinv(model_, data_);
   if (!data_.J_g_pinv.allFinite()) return Result::ErrorNumerical;
   out.pose_error = pose_error(in.H_desired, out.H_IE);
-  const Vector6d F = config_.stiffness.cwiseProduct(out.pose_error) +
-                     config_.damping.cwiseProduct(in.twist_desired - out.ee_twist);
+  Vector6d e = out.pose_error;
+  const double ep = e.head<3>().norm(), ea = e.tail<3>().norm();
+  if (ep > config_.max_position_error) e.head<3>() *= config_.max_position_error / ep;
+  if (ea > config_.max_angle_error) e.tail<3>() *= config_.max_angle_error / ea;
+  const Vector6d F = config_.stiffness.cwiseProduct(e) + config_.damping.cwiseProduct(in.twist_desired - out.ee_twist);
   out.tau.noalias() = data_.J_g.transpose() * F;
   out.tau.noalias() += data_.M_hat * in.qdd_ff;
-  out.tau += h_;
   // Null space: (1 - J_g^T J_g*^T) Gamma.
   gamma_ = -config_.nullspace_stiffness * (in.state.q - in.q_ref) - config_.nullspace_damping * (in.state.qd - in.qd_ref);
+  out.limits_active = 0;
+  if (config_.limit_stiffness > 0.0 || config_.limit_damping > 0.0) {
+    // Joint-limit repulsion (Khatib's potential field; header): only the self-motion is used, so
+    // the Cartesian task is not traded for the limits.
+    const double a = config_.limit_activation;
+    for (int i = 0; i < n; ++i) {
+      const double q = in.state.q[i], qd = in.state.qd[i];
+      const double d_hi = config_.q_max[i] - q, d_lo = q - config_.q_min[i];
+      if (d_hi < a) {
+        const double s = (a - d_hi) / a;
+        gamma_[i] -= config_.limit_stiffness * a * s * s + config_.limit_damping * s * std::max(0.0, qd);
+        ++out.limits_active;
+      }
+      if (d_lo < a) {
+        const double s = (a - d_lo) / a;
+        gamma_[i] += config_.limit_stiffness * a * s * s + config_.limit_damping * s * std::max(0.0, -qd);
+        ++out.limits_active;
+      }
+    }
+  }
   const Vector6d y = data_.J_g_pinv.transpose() * gamma_;
   tmp_.noalias() = data_.J_g.transpose() * y;
   out.tau += gamma_ - tmp_;
+  // Limit priority (header): near a limit the task's torque stops accelerating the joint there.
+  // All joints in the zone at once (set A): tau_A += ((M_hat^-1)_AA)^-1 W (a_A - (M_hat^-1 tau)_A),
+  // so that qdd_A = (1 - W) (M_hat^-1 tau)_A + W a_A exactly; one joint after the other would let
+  // the second joint's correction push the first into its limit.
+  out.limits_held = 0;
+  if (config_.limit_priority_distance > 0.0) {
+    const double d0 = config_.limit_priority_distance, d1 = config_.limit_hold_distance;
+    const double wl = config_.limit_priority_bandwidth;
+    int k = 0;
+    for (int i = 0; i < n; ++i) {
+      const double q = in.state.q[i], qd = in.state.qd[i];
+      const double d_hi = config_.q_max[i] - q, d_lo = q - config_.q_min[i];
+      const bool upper = d_hi < d_lo;
+      const double toward = upper ? qd : -qd;
+      const double d = (upper ? d_hi : d_lo) - config_.limit_priority_lookahead * std::max(0.0, toward);
+      if (d >= d0) continue;
+      const double u = std::min(1.0, (d0 - d) / (d0 - d1));
+      const double q_hold = upper ? config_.q_max[i] - d1 : config_.q_min[i] + d1;
+      // Brakes and holds, never pulls toward the limit (that part is left to the task's (1 - w)).
+      const double a_hold = -wl * wl * (q - q_hold) - 2.0 * wl * qd;
+      active_[k] = i;
+      weight_[k] = u * u * (3.0 - 2.0 * u);  // smoothstep: C1 at both ends
+      accel_[k] = upper ? std::min(a_hold, 0.0) : std::max(a_hold, 0.0);
+      X_.col(k).setZero();
+      X_(i, k) = 1.0;
+      data_.M_hat_llt.solveInPlace(X_.col(k));  // M_hat^-1 e_i (factored by dynamically_consistent_pinv)
+      ++k;
+    }
+    out.limits_held = k;
+    if (k > 0) {
+      // B = (M_hat^-1)_AA, rhs = W (a - (M_hat^-1 tau)_A); Cholesky by hand (k <= n, no allocation).
+      for (int r = 0; r < k; ++r) {
+        for (int c = 0; c < k; ++c) B_(r, c) = X_(active_[r], c);
+        rhs_[r] = weight_[r] * (accel_[r] - X_.col(r).dot(out.tau));
+      }
+      for (int j = 0; j < k; ++j) {
+        double djj = B_(j, j);
+        for (int m = 0; m < j; ++m) djj -= B_(j, m) * B_(j, m);
+        if (!(djj > 0.0)) return Result::ErrorNumerical;
+        B_(j, j) = std::sqrt(djj);
+        for (int i = j + 1; i < k; ++i) {
+          double v = B_(i, j);
+          for (int m = 0; m < j; ++m) v -= B_(i, m) * B_(j, m);
+          B_(i, j) = v / B_(j, j);
+        }
+      }
+      for (int i = 0; i < k; ++i) {  // L y = rhs
+        for (int m = 0; m < i; ++m) rhs_[i] -= B_(i, m) * rhs_[m];
+        rhs_[i] /= B_(i, i);
+      }
+      for (int i = k - 1; i >= 0; --i) {  // L^T delta = y
+        for (int m = i + 1; m < k; ++m) rhs_[i] -= B_(m, i) * rhs_[m];
+        rhs_[i] /= B_(i, i);
+      }
+      for (int r = 0; r < k; ++r) out.tau[active_[r]] += rhs_[r];
+    }
+  }
+  out.tau += h_;
   out.saturated = saturate_torques(config_.tau_max, out.tau);
   return Result::Ok;
 }

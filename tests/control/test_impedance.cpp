@@ -3,7 +3,10 @@
 // servo with an exact estimate.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
+
+#include <Eigen/SVD>
 
 #include "test_support.hpp"
 #include "tumblegrasp/control/impedance.hpp"
@@ -125,6 +128,149 @@ TEST(VisualServoImpedance, TracksATumblingGraspFrame) {
   EXPECT_LT(max_late_a, 0.1 * kDeg);
 }
 
+// Joint-limit repulsion in the null space (exact models, E held at a fixed pose, limit priority
+// off to isolate the repulsion): the posture reference pulls the joint that moves most in the
+// arm's self-motion 30 deg towards a limit 5 deg away. Without the repulsion the self-motion
+// carries the joint over the limit; with the default repulsion it stays inside, and E stays where
+// the task wants it.
+struct LimitRun {
+  double max_over = -1e9;  // max of (q_k - limit) over the run, signed towards the limit (rad); > 0: crossed
+  double max_p = 0.0, max_a = 0.0;  // max pose error of E over the run (m, rad)
+  bool saturated = false;
+};
+
+LimitRun run_limit_case(const CartesianImpedanceConfig& base, int joint, double limit_offset, const Eigen::VectorXd& dq_ref,
+                        const dynamics::SE3& dH, int steps) {
+  dynamics::TargetState far;
+  far.H_IT.p << 5, 0, 0;
+  simulation::Plant p = free_plant(far);
+  dynamics::SE3 H_IE;
+  Vector6d tw;
+  p.ee_motion(H_IE, tw);
+  const double dir = limit_offset > 0 ? 1.0 : -1.0;
+  CartesianImpedanceConfig cfg = base;
+  cfg.q_min = chaser().q_min;
+  cfg.q_max = chaser().q_max;
+  const double limit = p.q()[joint] + limit_offset;
+  (dir > 0 ? cfg.q_max : cfg.q_min)[joint] = limit;
+  CartesianImpedance imp(chaser(), ee_frame(), cfg);
+  CartesianImpedanceInput in = make_impedance_input(7);
+  in.H_desired = dynamics::SE3(dH.R * H_IE.R, H_IE.p + dH.p);
+  in.q_ref = p.q() + dq_ref;
+  CartesianImpedanceOutput out = imp.make_output();
+  LimitRun r;
+  for (int k = 0; k < steps; ++k) {
+    measure(p, in.state);
+    EXPECT_EQ(imp.update(in, out), Result::Ok);
+    r.saturated = r.saturated || out.saturated;
+    r.max_over = std::max(r.max_over, dir * (p.q()[joint] - limit));
+    r.max_p = std::max(r.max_p, out.pose_error.head<3>().norm());
+    r.max_a = std::max(r.max_a, out.pose_error.tail<3>().norm());
+    p.step(1e-3, out.tau);
+  }
+  return r;
+}
+
+CartesianImpedanceConfig limits_off() {
+  CartesianImpedanceConfig c;
+  c.limit_stiffness = c.limit_damping = 0.0;
+  c.limit_priority_distance = 0.0;
+  return c;
+}
+
+TEST(CartesianImpedance, NullSpaceRepulsionKeepsAJointOffItsLimitWithoutDisturbingTheTask) {
+  // The self-motion: the kernel of J_g at the start; its largest joint component.
+  simulation::Plant p = free_plant(dynamics::TargetState{});
+  dynamics::Data d(chaser());
+  MeasuredState s0 = make_measured_state(7);
+  measure(p, s0);
+  Eigen::VectorXd nu(13), h(7);
+  free_floating_terms(chaser(), d, ee_frame(), s0, nu, h);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(d.J_g, Eigen::ComputeFullV);
+  const Eigen::VectorXd n = svd.matrixV().col(6);
+  int joint = 0;
+  n.cwiseAbs().maxCoeff(&joint);
+  const double dir = n[joint] > 0 ? 1.0 : -1.0;
+  Eigen::VectorXd dq = Eigen::VectorXd::Zero(7);
+  dq[joint] = dir * 30 * kDeg;
+  const dynamics::SE3 hold = dynamics::SE3::Identity();
+  const CartesianImpedanceConfig off = limits_off();
+  CartesianImpedanceConfig on = off;
+  on.limit_stiffness = CartesianImpedanceConfig{}.limit_stiffness;
+  on.limit_damping = CartesianImpedanceConfig{}.limit_damping;
+  const LimitRun a = run_limit_case(off, joint, dir * 5 * kDeg, dq, hold, 8000);
+  const LimitRun b = run_limit_case(on, joint, dir * 5 * kDeg, dq, hold, 8000);
+  std::printf("joint %d, limit 5 deg away, posture reference 30 deg beyond it: without repulsion %.3f deg past the limit, "
+              "E within %.2e m, %.2e rad; with it %.3f deg inside, E within %.2e m, %.2e rad\n",
+              joint + 1, a.max_over / kDeg, a.max_p, a.max_a, -b.max_over / kDeg, b.max_p, b.max_a);
+  EXPECT_GT(a.max_over, 1.0 * kDeg) << "the case must cross the limit without the repulsion";
+  EXPECT_LT(b.max_over, -0.5 * kDeg) << "the repulsion keeps the joint inside";
+  EXPECT_FALSE(b.saturated);
+  // The task is not traded: E stays within 0.05 mm and 0.002 deg of its set point (measured
+  // 5.5e-6 m, 1.9e-4 deg: the discrete-time residue of the null-space torque; the same case without
+  // the repulsion, whose self-motion runs 11 deg further, leaves E 3.6 mm off).
+  EXPECT_LT(b.max_p, 5e-5);
+  EXPECT_LT(b.max_a, 0.002 * kDeg);
+}
+
+// Limit priority: a set point the elbow cannot reach without passing a limit 1.5 deg away (the
+// self-motion cannot help: joint 4 sets the shoulder-wrist distance). Without the priority the
+// impedance drives it over; with it the joint stops inside and E gives way instead.
+TEST(CartesianImpedance, LimitPriorityHoldsAJointTheTaskDrivesIntoItsLimit) {
+  const int joint = 3;
+  // Which way does the elbow go for a 3 cm move of E towards the base? Measure it unconstrained.
+  const dynamics::SE3 move(Eigen::Matrix3d::Identity(), Eigen::Vector3d(-0.03, 0.0, -0.03));
+  const Eigen::VectorXd no_dq = Eigen::VectorXd::Zero(7);
+  const CartesianImpedanceConfig off = limits_off();
+  const LimitRun probe_up = run_limit_case(off, joint, 10.0, no_dq, move, 3000);    // far limits: the motion
+  const LimitRun probe_down = run_limit_case(off, joint, -10.0, no_dq, move, 3000);
+  // max_over = dir (q - limit); with the limit 10 rad away this is the largest excursion minus 10.
+  const double up = probe_up.max_over + 10.0, down = probe_down.max_over + 10.0;
+  const double dir = up > down ? 1.0 : -1.0;
+  const double travel = std::max(up, down);
+  ASSERT_GT(travel, 3 * kDeg) << "the move must drive the elbow a few degrees";
+  CartesianImpedanceConfig on = off;
+  on.limit_priority_distance = CartesianImpedanceConfig{}.limit_priority_distance;
+  const LimitRun a = run_limit_case(off, joint, dir * 1.5 * kDeg, no_dq, move, 3000);
+  const LimitRun b = run_limit_case(on, joint, dir * 1.5 * kDeg, no_dq, move, 3000);
+  std::printf("elbow travel %.2f deg for the move; limit 1.5 deg away: without priority %.3f deg past it, with it %.3f deg "
+              "inside, E off its set point by up to %.1f mm, %.2f deg\n",
+              travel / kDeg, a.max_over / kDeg, -b.max_over / kDeg, b.max_p * 1e3, b.max_a / kDeg);
+  EXPECT_GT(a.max_over, 1.0 * kDeg);
+  EXPECT_LT(b.max_over, -0.25 * kDeg) << "held near limit_hold_distance (0.5 deg) inside";
+}
+
+// Two joints held at once (elbow at its upper, joint 6 at its lower limit, both inside the hold
+// distance, at rest) while the set point pulls E 3 cm away: the joint accelerations the torque
+// produces (exact model, M_hat qdd = tau - h_tilde) are exactly the hold law's for both joints.
+TEST(CartesianImpedance, LimitPriorityHoldsTwoJointsExactly) {
+  CartesianImpedanceConfig cfg;
+  CartesianImpedance imp(chaser(), ee_frame(), cfg);
+  CartesianImpedanceInput in = make_impedance_input(7);
+  in.state.q = grasp_configuration();
+  in.state.q[3] = chaser().q_max[3] - 0.3 * kDeg;
+  in.state.q[5] = chaser().q_min[5] + 0.2 * kDeg;
+  in.q_ref = in.state.q;
+  CartesianImpedanceOutput out = imp.make_output();
+  ASSERT_EQ(imp.update(in, out), Result::Ok);  // measures H_IE
+  in.H_desired = dynamics::SE3(out.H_IE.R, out.H_IE.p + Eigen::Vector3d(0.02, -0.02, 0.01));
+  ASSERT_EQ(imp.update(in, out), Result::Ok);
+  ASSERT_FALSE(out.saturated);
+  EXPECT_EQ(out.limits_held, 2);
+  dynamics::Data d(chaser());
+  Eigen::VectorXd nu(13), h(7);
+  free_floating_terms(chaser(), d, ee_frame(), in.state, nu, h);
+  const Eigen::VectorXd qdd = d.M_hat.llt().solve(out.tau - h);
+  const double wl = cfg.limit_priority_bandwidth, d1 = cfg.limit_hold_distance;
+  const double a4 = std::min(-wl * wl * (in.state.q[3] - (chaser().q_max[3] - d1)), 0.0);
+  const double a6 = std::max(-wl * wl * (in.state.q[5] - (chaser().q_min[5] + d1)), 0.0);
+  std::printf("held: qdd_4 %.6f (law %.6f), qdd_6 %.6f (law %.6f) rad/s^2\n", qdd[3], a4, qdd[5], a6);
+  EXPECT_NEAR(qdd[3], a4, 1e-9);
+  EXPECT_NEAR(qdd[5], a6, 1e-9);
+  EXPECT_LT(a4, 0.0);
+  EXPECT_GT(a6, 0.0);
+}
+
 TEST(VisualServoImpedance, RejectBadInput) {
   VisualServo servo(VisualServoConfig{});
   VisualServoInput sin;
@@ -139,6 +285,12 @@ TEST(VisualServoImpedance, RejectBadInput) {
   CartesianImpedanceConfig cbad;
   cbad.damping[0] = -1.0;
   EXPECT_THROW(CartesianImpedance(chaser(), ee_frame(), cbad), Error);
+  CartesianImpedanceConfig lbad;
+  lbad.limit_activation = 0.0;
+  EXPECT_THROW(CartesianImpedance(chaser(), ee_frame(), lbad), Error);
+  lbad = CartesianImpedanceConfig{};
+  lbad.q_max = Eigen::VectorXd::Zero(3);
+  EXPECT_THROW(CartesianImpedance(chaser(), ee_frame(), lbad), Error);
   CartesianImpedance imp(chaser(), ee_frame(), CartesianImpedanceConfig{});
   CartesianImpedanceInput in = make_impedance_input(7);
   CartesianImpedanceOutput out = imp.make_output();

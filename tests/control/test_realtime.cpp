@@ -119,6 +119,17 @@ TEST(ControlRealtime, ServoAndImpedanceAllocateNothing) {
   EXPECT_EQ(n, 0);
   EXPECT_EQ(rs, Result::Ok);
   EXPECT_EQ(ri, Result::Ok);
+  // The joint-limit repulsion's branch: joints inside the activation distance of both limits.
+  in.state.q[1] = chaser().q_max[1] - 0.01;
+  in.state.q[3] = chaser().q_min[3] + 0.02;
+  in.state.qd[3] = -0.05;
+  const long n_limits = allocations_in([&] {
+    for (int k = 0; k < 50; ++k) ri = imp.update(in, out);
+  });
+  EXPECT_EQ(n_limits, 0);
+  EXPECT_EQ(ri, Result::Ok);
+  EXPECT_EQ(out.limits_active, 2);
+  EXPECT_EQ(out.limits_held, 2) << "both within the limit priority's distance";
 }
 
 }  // namespace

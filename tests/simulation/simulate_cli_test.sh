@@ -34,4 +34,11 @@ rc=$?
 set -e
 test "$rc" -eq 78 || { echo "expected exit 78 for a negative variance, got $rc"; exit 1; }
 grep -q 'refused: .*camera_position_variance_m2' "$dir/bad_errors/summary.json"
+# 5. a controller file with an unknown field is refused (exit 78).
+echo '{"limit_stifness": 50}' > "$dir/bad_controller.json"
+set +e
+"$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/bad_controller" --controller "$dir/bad_controller.json"
+rc=$?
+set -e
+test "$rc" -eq 78 || { echo "expected exit 78 for an unknown controller field, got $rc"; exit 1; }
 echo "simulate_cli_test: ok"

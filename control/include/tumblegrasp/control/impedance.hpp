@@ -15,10 +15,32 @@
 ///
 /// Impedance (PD+ in Cartesian space with the joint-space feed-forward of the entry):
 ///   e = e_pose(H_ev, H_e), e_dot = xdot_ev - xdot_e  (in I; xdot_e = J [v_b; w_b; qd])
-///   F = K e + D e_dot
+///   F = K sat(e) + D e_dot   (sat: position and angle parts clipped to max_position_error,
+///                             max_angle_error; an anti-windup that is inactive on a followed plan)
 ///   tau = J_g^T F + M_hat qdd_ff + h_tilde + (1 - J_g^T J_g*^T) Gamma,
-///   Gamma = -K_PN (q - q_ref) - K_DN (qd - qd_ref)
+///   Gamma = -K_PN (q - q_ref) - K_DN (qd - qd_ref) + Gamma_lim
 /// with J_g* the dynamically consistent pseudo-inverse (dynamics::dynamically_consistent_pinv).
+/// Gamma_lim is a joint-limit repulsion (Khatib 1986/1987's potential-field limit avoidance,
+/// projected into the task's null space as in Ott's Cartesian impedance with null-space posture,
+/// Ott 2008, Sec. 3.4): for a joint at distance d from a limit, inside the activation distance a,
+///   Gamma_lim,i = -+ (k_L (a - d)^2 / a + d_L s max(0, +-qd_i)),   s = (a - d) / a,
+/// pushing away from the limit, C1 at d = a, and damping only the motion toward it. In the null
+/// space it cannot disturb the Cartesian task (with exact models); it can only use the arm's
+/// self-motion (one dimension for 7 joints and a 6-D task), which hardly moves the elbow (joint 4
+/// of the iiwa sets the shoulder-wrist distance).
+///
+/// Limit priority (the task yields; the torque-level counterpart of Flacco et al. 2012's
+/// saturation in the null space, and of the joint-limit constraints placed above the task in
+/// Sentis and Khatib 2005's prioritized whole-body control): a joint closer than
+/// limit_priority_distance to a limit gets a weight w rising smoothly to 1 at limit_hold_distance,
+/// and the torque other than h_tilde is
+///   tau_task <- (1 - w e_i x^T / x_i) tau_task + w e_i a_i / x_i,   x = M_hat^-1 e_i,
+///   a_i = -w_L^2 (q_i - q_hold) - 2 w_L qd_i    (q_hold: limit_hold_distance inside the limit;
+///         clipped so that it only brakes or pushes away from the limit),
+/// so that joint i accelerates as (1 - w) (what the task asks) + w a_i: the Cartesian task no longer
+/// drives the joint into its limit once w = 1 (E gives way there instead of the joint). Several
+/// joints in the zone are held together (the set A: tau_A += ((M_hat^-1)_AA)^-1 W (a_A -
+/// (M_hat^-1 tau)_A), the single-joint formula above for |A| = 1).
 /// The feed-forward M_hat qdd_ff + h_tilde is the free-floating inverse dynamics at the entry's
 /// joint acceleration (Eq. 28's Lambda xdd + mu xd mapped to joints): with exact models and the
 /// reference met it is exactly the torque the plan needs.
@@ -86,6 +108,26 @@ struct CartesianImpedanceConfig {
   Vector6d damping = (Vector6d() << 60, 60, 60, 3, 3, 3).finished();
   double nullspace_stiffness = 5.0;  ///< K_PN (N m/rad), >= 0
   double nullspace_damping = 0.5;    ///< K_DN (N m s/rad), >= 0
+  /// Joint-limit repulsion in the null space (Gamma_lim above); limit_stiffness = 0 switches it off.
+  double limit_activation = 10.0 * 3.14159265358979323846 / 180.0;  ///< a (rad), > 0: distance from a limit where it starts
+  double limit_stiffness = 50.0;  ///< k_L (N m/rad), >= 0: the torque at the limit is k_L a
+  double limit_damping = 5.0;     ///< d_L (N m s/rad), >= 0, on the velocity toward the limit, scaled by s
+  /// Limit priority (header): starts limit_priority_distance (rad) from a limit, full at
+  /// limit_hold_distance (rad, < limit_priority_distance), where it holds the joint with a
+  /// critically damped a_i of bandwidth limit_priority_bandwidth (rad/s, > 0).
+  /// limit_priority_distance = 0 switches it off.
+  double limit_priority_distance = 1.5 * 3.14159265358979323846 / 180.0;
+  double limit_hold_distance = 0.5 * 3.14159265358979323846 / 180.0;
+  double limit_priority_bandwidth = 10.0;
+  /// The distance used by the limit priority is d - lookahead max(0, velocity toward the limit):
+  /// a joint running at the limit starts braking earlier (s, >= 0).
+  double limit_priority_lookahead = 0.1;
+  /// Anti-windup of the spring: the pose error e is clipped to these norms (m, rad; > 0) before
+  /// F = K e + D e_dot. While the task yields at a limit, the servo's set point runs on; an
+  /// unclipped spring would snap E back when the joint leaves the limit.
+  double max_position_error = 0.03;
+  double max_angle_error = 3.0 * 3.14159265358979323846 / 180.0;
+  Eigen::VectorXd q_min, q_max;   ///< limits (rad); empty = the model's q_min, q_max
   Eigen::VectorXd tau_max;           ///< per joint (N m); empty = the model's tau_max
 };
 
@@ -104,6 +146,8 @@ struct CartesianImpedanceOutput {
   Vector6d ee_twist = Vector6d::Zero();    ///< measured xdot_e (m/s, rad/s), in I
   dynamics::SE3 H_IE;                      ///< measured EE pose
   bool saturated = false;
+  int limits_active = 0;                   ///< joints inside the limit repulsion's activation distance
+  int limits_held = 0;                     ///< joints inside limit_priority_distance (the task yields there)
 };
 
 class CartesianImpedance {
@@ -121,6 +165,9 @@ class CartesianImpedance {
   CartesianImpedanceConfig config_;
   dynamics::Data data_;
   Eigen::VectorXd nu_, h_, gamma_, tmp_;
+  Eigen::MatrixXd X_, B_;  // limit priority: M_hat^-1 columns of the held joints, their block
+  Eigen::VectorXd rhs_, weight_, accel_;
+  Eigen::VectorXi active_;
 };
 
 }  // namespace tumblegrasp::control
