@@ -30,10 +30,10 @@ struct Options {
   std::string controller;
 };
 
-// --controller FILE: JSON object of controller gains (docs/control.md); every field optional.
-void read_controller(const std::string& path, simulation::ClosedLoopConfig& cfg) {
+// A JSON object read from `path`; `what` names the file's role in the errors.
+nlohmann::json read_json_object(const std::string& path, const std::string& what) {
   std::ifstream f(path);
-  if (!f) throw Error(path + ": cannot open the controller file", ErrorKind::NoInput);
+  if (!f) throw Error(path + ": cannot open the " + what + " file", ErrorKind::NoInput);
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(f);
@@ -41,6 +41,12 @@ void read_controller(const std::string& path, simulation::ClosedLoopConfig& cfg)
     throw Error(path + ": not JSON: " + e.what(), ErrorKind::Config);
   }
   if (!j.is_object()) throw Error(path + ": expected a JSON object", ErrorKind::Config);
+  return j;
+}
+
+// --controller FILE: JSON object of controller gains (docs/control.md); every field optional.
+void read_controller(const std::string& path, simulation::ClosedLoopConfig& cfg) {
+  const nlohmann::json j = read_json_object(path, "controller");
   control::CartesianImpedanceConfig& im = cfg.impedance;
   for (const auto& [k, v] : j.items()) {
     if (!v.is_number()) throw Error(path + ": " + k + ": expected a number", ErrorKind::Config);
@@ -67,15 +73,7 @@ void read_controller(const std::string& path, simulation::ClosedLoopConfig& cfg)
 
 // --errors FILE: JSON object of model-error bounds and camera noise (docs/control.md).
 void read_errors(const std::string& path, simulation::ModelErrorBounds& b, simulation::CameraConfig& cam) {
-  std::ifstream f(path);
-  if (!f) throw Error(path + ": cannot open the error file", ErrorKind::NoInput);
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(f);
-  } catch (const std::exception& e) {
-    throw Error(path + ": not JSON: " + e.what(), ErrorKind::Config);
-  }
-  if (!j.is_object()) throw Error(path + ": expected a JSON object", ErrorKind::Config);
+  const nlohmann::json j = read_json_object(path, "error");
   for (const auto& [k, v] : j.items()) {
     if (!v.is_number()) throw Error(path + ": " + k + ": expected a number", ErrorKind::Config);
     const double x = v.get<double>();
