@@ -130,6 +130,21 @@ const char* status_name(Ipopt::ApplicationReturnStatus s) {
   return "Unknown_Status";
 }
 
+// out += J^T lambda for a Jacobian given by its structure and values.
+template <typename Lambda>
+void add_jacobian_transpose(const JacobianStructure& st, const Eigen::VectorXd& jac, const Lambda& lambda,
+                            Eigen::VectorXd& out) {
+  for (size_t k = 0; k < st.rows.size(); ++k) out[st.cols[k]] += lambda[st.rows[k]] * jac[static_cast<Eigen::Index>(k)];
+}
+
+// Symmetric-rank-one update of B from the step s and the change y of the gradient it models, with
+// the usual safeguard: skipped when the residual r = y - B s is nearly orthogonal to s.
+void sr1_update(Eigen::MatrixXd& B, const Eigen::VectorXd& s, const Eigen::VectorXd& y) {
+  const Eigen::VectorXd r = y - B * s;
+  const double rs = r.dot(s);
+  if (s.norm() > 0.0 && std::abs(rs) > 1e-8 * r.norm() * s.norm()) B.noalias() += (r * r.transpose()) / rs;
+}
+
 // Gradient of the Lagrangian obj_factor f + lambda^T g at x from one exact derivative evaluation;
 // false if the evaluation fails or is not finite.
 template <typename Problem>
@@ -143,8 +158,7 @@ bool lagrangian_gradient(Problem& p, const Eigen::VectorXd& x, double obj_factor
     return false;
   }
   out = obj_factor * grad;
-  const auto& s = p.jacobian_structure();
-  for (size_t k = 0; k < s.rows.size(); ++k) out[s.cols[k]] += lambda[s.rows[k]] * jac[static_cast<Eigen::Index>(k)];
+  add_jacobian_transpose(p.jacobian_structure(), jac, lambda, out);
   return out.allFinite();
 }
 
@@ -318,19 +332,11 @@ class ProblemTNLP : public Ipopt::TNLP {
                             const Eigen::Map<const Eigen::VectorXd>& lambda, Ipopt::Number* values) {
     const auto n = static_cast<Eigen::Index>(x.size());
     if (!update(static_cast<Ipopt::Index>(n), x.data(), true)) return false;
-    const auto& st = p_.jacobian_structure();
-    Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
-    for (size_t k = 0; k < st.rows.size(); ++k) c[st.cols[k]] += lambda[st.rows[k]] * jac_[static_cast<Eigen::Index>(k)];
     if (B_.rows() != n) B_.setZero(n, n);
     if (prev_x_.size() == n) {
-      Eigen::VectorXd c_prev = Eigen::VectorXd::Zero(n);
-      for (size_t k = 0; k < st.rows.size(); ++k)
-        c_prev[st.cols[k]] += lambda[st.rows[k]] * prev_jac_[static_cast<Eigen::Index>(k)];
-      const Eigen::VectorXd s = x - prev_x_;
-      const Eigen::VectorXd r = (c - c_prev) - B_ * s;
-      const double rs = r.dot(s);
-      // The usual SR1 safeguard: skip the update when r is nearly orthogonal to s.
-      if (s.norm() > 0.0 && std::abs(rs) > 1e-8 * r.norm() * s.norm()) B_.noalias() += (r * r.transpose()) / rs;
+      const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
+      sr1_update(B_, x - prev_x_,
+                 lagrangian_gradient_of(zero, jac_, 0.0, lambda) - lagrangian_gradient_of(zero, prev_jac_, 0.0, lambda));
     }
     prev_x_ = x;
     prev_jac_ = jac_;
@@ -347,8 +353,7 @@ class ProblemTNLP : public Ipopt::TNLP {
   Eigen::VectorXd lagrangian_gradient_of(const Eigen::VectorXd& grad, const Eigen::VectorXd& jac, double obj_factor,
                                          const Eigen::Map<const Eigen::VectorXd>& lambda) const {
     Eigen::VectorXd c = obj_factor * grad;
-    const auto& st = p_.jacobian_structure();
-    for (size_t k = 0; k < st.rows.size(); ++k) c[st.cols[k]] += lambda[st.rows[k]] * jac[static_cast<Eigen::Index>(k)];
+    add_jacobian_transpose(p_.jacobian_structure(), jac, lambda, c);
     return c;
   }
 
@@ -367,11 +372,9 @@ class ProblemTNLP : public Ipopt::TNLP {
       lag_obj_factor_ = obj_factor;
       ++hessian_evals_;
     } else {
-      const Eigen::VectorXd s = x - prev_x_;
-      const Eigen::VectorXd r = lagrangian_gradient_of(grad_, jac_, obj_factor, lambda) -
-                                lagrangian_gradient_of(prev_grad_, prev_jac_, obj_factor, lambda) - B_ * s;
-      const double rs = r.dot(s);
-      if (s.norm() > 0.0 && std::abs(rs) > 1e-8 * r.norm() * s.norm()) B_.noalias() += (r * r.transpose()) / rs;
+      sr1_update(B_, x - prev_x_,
+                 lagrangian_gradient_of(grad_, jac_, obj_factor, lambda) -
+                     lagrangian_gradient_of(prev_grad_, prev_jac_, obj_factor, lambda));
     }
     ++since_refresh_;
     prev_x_ = x;

@@ -42,13 +42,19 @@ void measure(simulation::Plant& p, MeasuredState& s) {
   s.momentum = p.chaser_momentum();
 }
 
-TEST(CartesianImpedance, RegulatesToAFixedPose) {
+// The chaser with the Target 5 m away (out of reach), and E's pose at the start.
+simulation::Plant far_target_plant(dynamics::SE3& H_IE) {
   dynamics::TargetState far;
   far.H_IT.p << 5, 0, 0;
   simulation::Plant p = free_plant(far);
-  dynamics::SE3 H_IE;
   Vector6d tw;
   p.ee_motion(H_IE, tw);
+  return p;
+}
+
+TEST(CartesianImpedance, RegulatesToAFixedPose) {
+  dynamics::SE3 H_IE;
+  simulation::Plant p = far_target_plant(H_IE);
   CartesianImpedance imp(chaser(), ee_frame(), CartesianImpedanceConfig{});
   CartesianImpedanceInput in = make_impedance_input(7);
   in.H_desired = dynamics::SE3(Eigen::AngleAxisd(3 * kDeg, Eigen::Vector3d(0, 1, 0)).toRotationMatrix() * H_IE.R,
@@ -141,12 +147,8 @@ struct LimitRun {
 
 LimitRun run_limit_case(const CartesianImpedanceConfig& base, int joint, double limit_offset, const Eigen::VectorXd& dq_ref,
                         const dynamics::SE3& dH, int steps) {
-  dynamics::TargetState far;
-  far.H_IT.p << 5, 0, 0;
-  simulation::Plant p = free_plant(far);
   dynamics::SE3 H_IE;
-  Vector6d tw;
-  p.ee_motion(H_IE, tw);
+  simulation::Plant p = far_target_plant(H_IE);
   const double dir = limit_offset > 0 ? 1.0 : -1.0;
   CartesianImpedanceConfig cfg = base;
   cfg.q_min = chaser().q_min;
