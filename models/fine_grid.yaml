@@ -1,6 +1,8 @@
-# tumblegrasp fine-grid scenario: the small grid (small_grid.yaml) with nodes 0.75 deg/s apart instead of 1.5 in
-# omega_x and omega_y (5 x 5 x 1, 21 nodes within the rate limit), for the closed-loop grid-spacing question
-# (README, "Closed loop"); everything else is small_grid.yaml's, whose sources are default_scenario.yaml's.
+# tumblegrasp fine-grid scenario, the demo's (scripts/demo.sh): the small grid (small_grid.yaml) with nodes
+# 0.75 deg/s apart instead of 1.5 in omega_x and omega_y (5 x 5 x 1, 21 nodes within the rate limit) and 8 deg
+# instead of 2 kept from every joint limit, the two things the closed loop needs to grasp off the nodes
+# (README, "Monte Carlo": >= 98 of 100 on seeds 1-3); everything else is small_grid.yaml's, whose sources are
+# default_scenario.yaml's.
 # Units: SI; angles in degrees only where a field name says so (_deg, _deg_s); quaternions [w, x, y, z].
 schema_version: 1            # format version of this file
 name: fine_grid
@@ -64,7 +66,9 @@ planner:
   pregrasp_standoff_m: 0.10    # pre-grasp pose 0.10 m behind G along -z_G, closed by homing-in
   homing_duration_s: 2.0       # homing-in at constant speed 0.05 m/s, then 1.5 s for the gripper to close
   limits:
-    position_margin_deg: 2.0   # kept from every joint position limit
+    position_margin_deg: 8.0   # kept from every joint position limit: room for the closed loop off the nodes,
+                               # where G drifts toward the edge of the reach and the elbow must bend further
+                               # than the plan (2 deg: 92-96 of 100 on the small grid, 8 deg: 96-97; README)
     velocity_fraction: 0.9     # of the URDF velocity limits
     torque_fraction: 0.9       # of the URDF effort limits
   camera:

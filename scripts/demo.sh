@@ -1,21 +1,23 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds in Release and runs the main job on a bundled scenario: generates
-# the look-up database of the small grid (models/small_grid.yaml: 5 tumble states within the 2 deg/s
-# limit, 4 starts each, then the neighbour sweep) with one worker per core, looks up a tumble state
-# between the grid nodes as the real-time controller would, and plots the entry and the grid.
+# the look-up database of the fine grid (models/fine_grid.yaml: 21 tumble states 0.75 deg/s apart
+# within the 2 deg/s limit, 4 starts each, then the neighbour sweep) with one worker per core, looks
+# up a tumble state between the grid nodes as the real-time controller would, plots the entry and
+# the grid, and grades the database by a short seeded closed-loop Monte Carlo (MC_RUNS runs).
 # Rerunning it resumes the database (nothing to do when nothing changed); a database made for an
 # older scenario is regenerated.
 # Environment: BUILD_DIR (default build/release), OUT_DIR (default out/demo), SCENARIO (default
-# models/small_grid.yaml), KEY (rad/s, default 0.004,0.009,0: 0.23 and 0.52 deg/s, off the nodes),
-# JOBS (default: one per core).
+# models/fine_grid.yaml), KEY (rad/s, default 0.004,0.009,0: 0.23 and 0.52 deg/s, off the nodes),
+# JOBS (default: one per core), MC_RUNS (default 20; 0 skips the closed loop).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 BUILD_DIR=${BUILD_DIR:-build/release}
 OUT_DIR=${OUT_DIR:-out/demo}
-SCENARIO=${SCENARIO:-models/small_grid.yaml}
+SCENARIO=${SCENARIO:-models/fine_grid.yaml}
 KEY=${KEY:-0.004,0.009,0}
 JOBS=${JOBS:-$(nproc)}
+MC_RUNS=${MC_RUNS:-20}
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF \
   -DBUILD_BENCHMARKS=OFF -DBUILD_EXAMPLES=OFF >/dev/null
 cmake --build "$BUILD_DIR" --target tumblegrasp -j "$(nproc)"
@@ -49,4 +51,10 @@ echo "== scripts/plot_entry.py and scripts/plot_grid.py"
 /usr/bin/python3 scripts/plot_entry.py --db "$DB" --index "$INDEX" --tumblegrasp "$TG" --out "$OUT_DIR/entry.png"
 echo "wrote $OUT_DIR/entry.png"
 /usr/bin/python3 scripts/plot_grid.py "$DB" "$OUT_DIR/grid.png"
-echo "result: $DB (database), $OUT_DIR/entry.png, $OUT_DIR/grid.png"
+mc_result=""
+if [ "$MC_RUNS" -gt 0 ]; then
+  mc_result=", $OUT_DIR/mc/monte_carlo.json (closed loop)"
+  echo "== tumblegrasp simulate: $MC_RUNS seeded closed-loop runs on $DB (model errors, camera noise)"
+  "$TG" simulate --db "$DB" --random "$MC_RUNS" --seed 1 --out "$OUT_DIR/mc" 2>/dev/null || true
+fi
+echo "result: $DB (database), $OUT_DIR/entry.png, $OUT_DIR/grid.png$mc_result"

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <memory>
 
@@ -26,6 +27,7 @@ struct Options {
   std::uint64_t seed = 1;
   bool allow_outside = false;
   int random = 0;
+  int replay = -1;  // --run I: replay run I of the --random Monte Carlo with its record
   std::string errors;
   std::string controller;
 };
@@ -109,6 +111,31 @@ void read_errors(const std::string& path, simulation::ModelErrorBounds& b, simul
   }
 }
 
+std::string fmt_key(const Eigen::VectorXd& k) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "(%.6g, %.6g, %.6g)", k[0], k[1], k[2]);
+  return buf;
+}
+
+// The outcome of one run, as the single-run command and --run print it.
+void print_outcome(const simulation::RunOutcome& oc, std::int64_t grid_index, const std::string& out) {
+  const double deg = 180.0 / M_PI;
+  std::cout << (oc.success ? "success" : "failure: " + oc.failure_detail) << "\n"
+            << "  key estimate error " << (oc.key_estimate - oc.key_true).norm() * deg << " deg/s, selected "
+            << (grid_index >= 0 ? "grid index " + std::to_string(grid_index) : std::string("node"))
+            << (oc.key_selected.size() == 3 ? " at " + fmt_key(oc.key_selected) + " rad/s" : std::string()) << "\n"
+            << "  grasp: " << oc.grasp_position_error * 1e3 << " mm, " << oc.grasp_angle_error * deg << " deg, relative "
+            << oc.grasp_relative_speed * 1e3 << " mm/s, " << oc.grasp_relative_rate * deg << " deg/s\n"
+            << "  tracking (E against G composed with the reference): max " << oc.max_tracking_position_error * 1e3
+            << " mm, " << oc.max_tracking_angle_error * deg << " deg\n"
+            << "  end: max |qd| " << oc.final_joint_rate << " rad/s; max |tau|/tau_max " << oc.max_torque_ratio << "\n"
+            << "  camera: " << oc.frames << " frames, " << oc.applied << " applied, " << oc.rejected_outliers
+            << " rejected as outliers, " << oc.dropped << " dropped near contact"
+            << (oc.ekf_reinitializations ? ", EKF restarted " + std::to_string(oc.ekf_reinitializations) + " times" : std::string())
+            << "\n"
+            << "  record: " << out << "/record.csv, " << out << "/summary.json\n";
+}
+
 int run(const Options& o) {
   if (o.key.empty() == (o.random == 0))
     throw Error("simulate: give exactly one of --key wx,wy,wz and --random N", ErrorKind::Usage);
@@ -156,6 +183,24 @@ int run(const Options& o) {
     }
     if (o.no_noise) cfg.camera.outlier_probability = 0.0;
   }
+  if (o.replay >= 0 && o.random == 0) throw Error("--run I: replays run I of a Monte Carlo, give it with --random N", ErrorKind::Usage);
+  if (o.replay >= o.random && o.random > 0)
+    throw Error("--run: expected a run index in [0, " + std::to_string(o.random) + ") for --random " +
+                    std::to_string(o.random) + ", got " + std::to_string(o.replay),
+                ErrorKind::Usage);
+  if (o.replay >= 0) {
+    simulation::MonteCarloRun draws;
+    const simulation::RunRecord rec =
+        simulation::replay_monte_carlo_run(scene, table, cfg, o.seed, o.replay, bounds, &draws);
+    simulation::write_record(rec, cfg, o.out);
+    const auto& f = draws.factors;
+    std::cout << "run " << o.replay << " of the Monte Carlo seeded " << o.seed << ": key " << draws.key.transpose()
+              << " rad/s; factors Target mass " << f[0] << ", inertia (mean) " << f[1] << ", bus mass " << f[2]
+              << ", bus inertia " << f[3] << "; CoM offsets Target " << 1e3 * draws.target_com_offset.transpose()
+              << " mm, bus " << 1e3 * draws.bus_com_offset.transpose() << " mm\n";
+    print_outcome(rec.outcome, -1, o.out);
+    return rec.outcome.success ? 0 : 1;
+  }
   if (o.random) {
     std::filesystem::create_directories(o.out);
     const simulation::MonteCarloSummary mc = simulation::run_monte_carlo(scene, table, cfg, o.random, o.seed, bounds);
@@ -188,20 +233,8 @@ int run(const Options& o) {
   }
   const simulation::RunRecord rec = simulation::run_closed_loop(scene, table, cfg);
   simulation::write_record(rec, cfg, o.out);
-  const simulation::RunOutcome& oc = rec.outcome;
-  const double deg = 180.0 / M_PI;
-  std::cout << (oc.success ? "success" : "failure: " + oc.failure_detail) << "\n"
-            << "  key estimate error " << (oc.key_estimate - oc.key_true).norm() * deg << " deg/s, selected grid index "
-            << (sel.entry ? sel.entry->grid_index : -1) << "\n"
-            << "  grasp: " << oc.grasp_position_error * 1e3 << " mm, " << oc.grasp_angle_error * deg << " deg, relative "
-            << oc.grasp_relative_speed * 1e3 << " mm/s, " << oc.grasp_relative_rate * deg << " deg/s\n"
-            << "  tracking (E against G composed with the reference): max " << oc.max_tracking_position_error * 1e3
-            << " mm, " << oc.max_tracking_angle_error * deg << " deg\n"
-            << "  end: max |qd| " << oc.final_joint_rate << " rad/s; max |tau|/tau_max " << oc.max_torque_ratio << "\n"
-            << "  camera: " << oc.frames << " frames, " << oc.applied << " applied, " << oc.rejected_outliers
-            << " rejected as outliers, " << oc.dropped << " dropped near contact\n"
-            << "  record: " << o.out << "/record.csv, " << o.out << "/summary.json\n";
-  return oc.success ? 0 : 1;
+  print_outcome(rec.outcome, sel.entry ? sel.entry->grid_index : -1, o.out);
+  return rec.outcome.success ? 0 : 1;
 }
 
 }  // namespace
@@ -222,6 +255,10 @@ Command add_simulate_command(CLI::App& parent) {
   app->add_option("--controller", opt->controller,
                   "JSON file of controller gains (docs/control.md), e.g. {\"limit_stiffness\": 0} for the law without "
                   "the joint-limit repulsion");
+  app->add_option("--run", opt->replay,
+                  "with --random N: replay only run I (0-based, details[].index of monte_carlo.json) and write its "
+                  "whole record")
+      ->check(CLI::NonNegativeNumber);
   app->add_flag("--allow-outside", opt->allow_outside, "run a key outside the database's coverage");
   return {app, [opt] { return run(*opt); }};
 }

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include <Eigen/Cholesky>
 
@@ -76,6 +77,16 @@ TargetEkf::TargetEkf(const TargetEkfConfig& config) : config_(config) {
                 std::to_string(config_.gate_probability));
   if (!(config_.max_step > 0.0) || !std::isfinite(config_.max_step))
     throw Error("TargetEkfConfig.max_step: expected a finite value > 0 s, got " + std::to_string(config_.max_step));
+  if (config_.reinitialize_after < 0)
+    throw Error("TargetEkfConfig.reinitialize_after: expected a count >= 0 (0 = never), got " +
+                std::to_string(config_.reinitialize_after));
+  const std::pair<const char*, double> sigmas[] = {{"initial_angle_sigma", config_.initial_angle_sigma},
+                                                   {"initial_position_sigma", config_.initial_position_sigma},
+                                                   {"initial_omega_sigma", config_.initial_omega_sigma},
+                                                   {"initial_velocity_sigma", config_.initial_velocity_sigma}};
+  for (const auto& [name, v] : sigmas)
+    if (!(v > 0.0) || !std::isfinite(v))
+      throw Error(std::string("TargetEkfConfig.") + name + ": expected a finite value > 0, got " + std::to_string(v));
   gate_ = chi_square_6_quantile(config_.gate_probability);
 }
 
@@ -96,9 +107,38 @@ Result TargetEkf::initialize(const TargetEstimate& e) noexcept {
   s.P = e.covariance;
   base_ = s;
   output_ = s;
-  applied_ = rejected_outliers_ = rejected_stale_ = 0;
+  applied_ = rejected_outliers_ = rejected_stale_ = reinitializations_ = 0;
+  consecutive_rejections_ = 0;
   initialized_ = true;
   return Result::Ok;
+}
+
+void TargetEkf::start_state(const TargetPoseMeasurement& m, const Eigen::Vector3d& w, const Eigen::Vector3d& v,
+                            State& s) const noexcept {
+  s.t = m.t_capture;
+  s.q = Eigen::Quaterniond(m.quaternion_wxyz[0], m.quaternion_wxyz[1], m.quaternion_wxyz[2], m.quaternion_wxyz[3]).normalized();
+  s.r = m.position;
+  s.w = w;
+  s.v = v;
+  s.P.setZero();
+  // Error-state order [a; dr; domega; dv]; the measurement's covariance is [dr; dtheta].
+  s.P.block<3, 3>(0, 0) = m.covariance.block<3, 3>(3, 3) + Eigen::Matrix3d::Identity() * std::pow(config_.initial_angle_sigma, 2);
+  s.P.block<3, 3>(3, 3) = m.covariance.block<3, 3>(0, 0) + Eigen::Matrix3d::Identity() * std::pow(config_.initial_position_sigma, 2);
+  s.P.block<3, 3>(6, 6) = Eigen::Matrix3d::Identity() * std::pow(config_.initial_omega_sigma, 2);
+  s.P.block<3, 3>(9, 9) = Eigen::Matrix3d::Identity() * std::pow(config_.initial_velocity_sigma, 2);
+}
+
+Result TargetEkf::initialize_from(const TargetPoseMeasurement& m, const Eigen::Vector3d& omega_T,
+                                  const Eigen::Vector3d& velocity) noexcept {
+  if (!std::isfinite(m.t_capture) || !m.position.allFinite() || !m.quaternion_wxyz.allFinite() ||
+      m.quaternion_wxyz.norm() < 1e-9 || !symmetric_positive_definite(m.covariance) || !omega_T.allFinite() ||
+      !velocity.allFinite())
+    return Result::ErrorInvalidInput;
+  State s;
+  start_state(m, omega_T, velocity, s);
+  TargetEstimate e;
+  write(s, e);
+  return initialize(e);
 }
 
 void TargetEkf::substep(State& s, double h) const noexcept {
@@ -207,9 +247,20 @@ Result TargetEkf::update(const TargetPoseMeasurement& m, EkfUpdateInfo* info) no
     info->innovation = nu;
   }
   if (!(d2 <= gate_)) {
+    if (config_.reinitialize_after > 0 && ++consecutive_rejections_ >= config_.reinitialize_after) {
+      // Diverged (file comment): restart from this measurement, keeping the rates.
+      const double t_out = output_.t;
+      start_state(m, work_.w, work_.v, base_);
+      output_ = base_;
+      propagate(output_, t_out);
+      consecutive_rejections_ = 0;
+      ++reinitializations_;
+      return Result::Reinitialized;
+    }
     ++rejected_outliers_;
     return Result::RejectedOutlier;
   }
+  consecutive_rejections_ = 0;
   // K = P H^T S^-1; Joseph form keeps P symmetric positive definite.
   const Eigen::Matrix<double, 12, 6> K = llt.solve(PHt.transpose()).transpose();
   const Vector12d dx = K * nu;

@@ -200,25 +200,20 @@ RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, c
       pending.pop_front();
       last_vision_error = pm.position_error;
       if (!ekf.initialized()) {
-        control::TargetEstimate e0;
-        e0.t = pm.m.t_capture;  // starts at the capture time; predict() below brings it to t
-        e0.position = pm.m.position;
-        e0.quaternion_wxyz = pm.m.quaternion_wxyz;
-        e0.covariance.setZero();
-        e0.covariance.block<3, 3>(0, 0) = pm.m.covariance.block<3, 3>(3, 3) + Eigen::Matrix3d::Identity() * 1e-4;
-        e0.covariance.block<3, 3>(3, 3) = pm.m.covariance.block<3, 3>(0, 0) + Eigen::Matrix3d::Identity() * 1e-4;
-        e0.covariance.block<3, 3>(6, 6) = Eigen::Matrix3d::Identity() * std::pow(3.0 * kDeg, 2);
-        e0.covariance.block<3, 3>(9, 9) = Eigen::Matrix3d::Identity() * 1e-4;
-        ekf.initialize(e0);
+        ekf.initialize_from(pm.m);  // starts at the capture time; predict() below brings it to t
         rec.events.push_back({t, "ekf_initialized", "from the first frame"});
         continue;
       }
       control::EkfUpdateInfo info;
       const control::Result r = ekf.update(pm.m, &info);
-      if (r == control::Result::Ok || r == control::Result::RejectedOutlier) last_chi2 = info.mahalanobis2;
-      if (r == control::Result::Ok) new_sample = true;
-      else if (r == control::Result::RejectedOutlier)
+      if (r == control::Result::Ok || r == control::Result::RejectedOutlier || r == control::Result::Reinitialized)
+        last_chi2 = info.mahalanobis2;
+      if (r == control::Result::Ok || r == control::Result::Reinitialized) new_sample = true;
+      if (r == control::Result::RejectedOutlier)
         rec.events.push_back({t, "outlier_rejected", "d2 " + fmt(info.mahalanobis2)});
+      else if (r == control::Result::Reinitialized)
+        rec.events.push_back({t, "ekf_reinitialized", "after " + std::to_string(cfg.ekf.reinitialize_after) +
+                                                          " rejected frames in a row (d2 " + fmt(info.mahalanobis2) + ")"});
     }
     if (ekf.initialized()) ekf.predict(t, est);
 
@@ -423,6 +418,7 @@ RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, c
   }
   out.applied = ekf.applied();
   out.rejected_outliers = ekf.rejected_outliers();
+  out.ekf_reinitializations = ekf.reinitializations();
   out.final_joint_rate = plant.qd().cwiseAbs().maxCoeff();
   if (out.failure.empty()) {
     if (!grasped) fail(plant.time() + t0, "not_grasped", "the run ended before the grasp");
@@ -490,7 +486,8 @@ void write_record(const RunRecord& rec, const ClosedLoopConfig& cfg, const std::
     << ",\n  \"final_joint_rate_rad_s\": " << fmt(o.final_joint_rate) << ",\n  \"max_torque_ratio\": " << fmt(o.max_torque_ratio)
     << ",\n  \"torque_saturated_steps\": " << o.torque_saturated_steps
     << ",\n  \"camera_frames\": " << o.frames << ",\n  \"ekf_applied\": " << o.applied
-    << ",\n  \"ekf_rejected_outliers\": " << o.rejected_outliers << ",\n  \"camera_dropped\": " << o.dropped
+    << ",\n  \"ekf_rejected_outliers\": " << o.rejected_outliers
+    << ",\n  \"ekf_reinitializations\": " << o.ekf_reinitializations << ",\n  \"camera_dropped\": " << o.dropped
     << ",\n  \"config\": {\"control_rate_hz\": " << fmt(cfg.control_rate_hz) << ", \"camera_rate_hz\": " << fmt(cfg.camera.rate_hz)
     << ", \"camera_latency_s\": " << fmt(cfg.camera.latency_s) << ", \"camera_noise\": " << (cfg.camera.noise ? "true" : "false")
     << ", \"outlier_probability\": " << fmt(cfg.camera.outlier_probability) << ", \"capture_position_m\": " << fmt(cfg.grasp.position_m)

@@ -40,13 +40,12 @@ void validate(const ModelErrorBounds& b) {
                 ErrorKind::Config);
 }
 
-MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
-                                  int runs, std::uint64_t seed, const ModelErrorBounds& b) {
-  if (runs < 1) throw Error("--random: expected at least 1 run, got " + std::to_string(runs), ErrorKind::Usage);
-  validate(b);
+namespace {
+
+// The box the keys are drawn in: the grid's, or the usable entries' for a scattered table; a
+// dimension of zero width gets +- key_spread around it.
+void key_box(const synthesizer::Table& table, const ModelErrorBounds& b, Eigen::Vector3d& lo, Eigen::Vector3d& hi) {
   if (table.key_size() != 3) throw Error("Monte Carlo: the table's key must be the 3-D body rate", ErrorKind::Data);
-  // The key box.
-  Eigen::Vector3d lo, hi;
   if (table.is_regular_grid()) {
     for (int d = 0; d < 3; ++d) {
       lo[d] = table.grid().lower[d];
@@ -66,40 +65,86 @@ MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table
       lo[d] -= b.key_spread_rad_s;
       hi[d] += b.key_spread_rad_s;
     }
+}
+
+// Run i of the Monte Carlo seeded `seed`: its draws (in `r`), the plant's scene and the loop's
+// configuration. Depends on (seed, i) only, so one run can be replayed alone.
+// The key is uniform in the box and within the database's tumble-rate limit (|key| <= max_norm):
+// a key beyond it is drawn again from a stream of its own, so that the runs whose first key lies
+// within the limit draw everything else as they did before the limit was applied.
+void draw_run(const Scene& nominal, const ClosedLoopConfig& config, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+              double max_norm, std::uint64_t seed, int i, const ModelErrorBounds& b, MonteCarloRun& r, Scene& sc,
+              ClosedLoopConfig& cfg) {
+  r.index = i;
+  const auto s0 = static_cast<std::uint32_t>(seed), s1 = static_cast<std::uint32_t>(seed >> 32);
+  std::seed_seq seq{s0, s1, static_cast<std::uint32_t>(i)};
+  std::mt19937_64 rng(seq);
+  r.seed = rng();
+  std::uniform_real_distribution<double> u(-1.0, 1.0), unit(0.0, 1.0);
+  for (int d = 0; d < 3; ++d) r.key[d] = lo[d] + (hi[d] - lo[d]) * unit(rng);
+  if (r.key.norm() > max_norm) {
+    std::seed_seq kseq{s0, s1, static_cast<std::uint32_t>(i), 0x6b6579u};
+    std::mt19937_64 krng(kseq);
+    int tries = 0;
+    do {
+      if (++tries > 100000)
+        throw Error("Monte Carlo: the key box holds no tumble state within the database's tumble-rate limit (" +
+                        std::to_string(max_norm) + " rad/s)",
+                    ErrorKind::Data);
+      for (int d = 0; d < 3; ++d) r.key[d] = lo[d] + (hi[d] - lo[d]) * unit(krng);
+    } while (r.key.norm() > max_norm);
+  }
+  sc = nominal;
+  sc.target0.omega_T = r.key;
+  const double fm = 1.0 + b.target_mass * u(rng);
+  const Eigen::Vector3d fi(1.0 + b.target_inertia * u(rng), 1.0 + b.target_inertia * u(rng), 1.0 + b.target_inertia * u(rng));
+  const double fbm = 1.0 + b.bus_mass * u(rng), fbi = 1.0 + b.bus_inertia * u(rng);
+  sc.target.mass *= fm;
+  sc.target.principal_inertia = sc.target.principal_inertia.cwiseProduct(fi);
+  sc.chaser.bodies[0].mass *= fbm;
+  sc.chaser.bodies[0].inertia *= fbi;
+  r.factors << fm, fi.mean(), fbm, fbi;
+  // CoM offsets, drawn last so that the draws above do not depend on them. The plant's Target
+  // turns about a CoM `target_com_offset` (in T) from T's origin: the frame at the true CoM is T
+  // shifted by it, the Target's frames are placed from there so that they start where they were.
+  const Eigen::Vector3d dT(u(rng), u(rng), u(rng)), dB(u(rng), u(rng), u(rng));
+  r.target_com_offset = b.target_com_offset_m * dT;
+  r.bus_com_offset = b.bus_com_offset_m * dB;
+  sc.target0.H_IT.p += sc.target0.H_IT.R * r.target_com_offset;
+  for (dynamics::Frame& fr : sc.target.frames) fr.placement.p -= r.target_com_offset;
+  for (dynamics::CollisionGeometry& cg : sc.target.collisions) cg.placement.p -= r.target_com_offset;
+  sc.chaser.bodies[0].com += r.bus_com_offset;
+  cfg = config;
+  cfg.controller_chaser = nominal.chaser;
+  cfg.controller_target = nominal.target;
+  cfg.camera.seed = r.seed;
+}
+
+}  // namespace
+
+void draw_monte_carlo_run(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
+                          std::uint64_t seed, int index, const ModelErrorBounds& b, MonteCarloRun& run, Scene& plant,
+                          ClosedLoopConfig& run_config) {
+  if (index < 0) throw Error("--run: expected a run index >= 0, got " + std::to_string(index), ErrorKind::Usage);
+  validate(b);
+  Eigen::Vector3d lo, hi;
+  key_box(table, b, lo, hi);
+  draw_run(nominal, config, lo, hi, table.options().max_key_norm, seed, index, b, run, plant, run_config);
+}
+
+MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
+                                  int runs, std::uint64_t seed, const ModelErrorBounds& b) {
+  if (runs < 1) throw Error("--random: expected at least 1 run, got " + std::to_string(runs), ErrorKind::Usage);
+  validate(b);
+  Eigen::Vector3d lo, hi;
+  key_box(table, b, lo, hi);
   MonteCarloSummary s;
   s.runs = runs;
   for (int i = 0; i < runs; ++i) {
     MonteCarloRun r;
-    r.index = i;
-    std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32), static_cast<std::uint32_t>(i)};
-    std::mt19937_64 rng(seq);
-    r.seed = rng();
-    std::uniform_real_distribution<double> u(-1.0, 1.0), unit(0.0, 1.0);
-    for (int d = 0; d < 3; ++d) r.key[d] = lo[d] + (hi[d] - lo[d]) * unit(rng);
-    Scene sc = nominal;
-    sc.target0.omega_T = r.key;
-    const double fm = 1.0 + b.target_mass * u(rng);
-    const Eigen::Vector3d fi(1.0 + b.target_inertia * u(rng), 1.0 + b.target_inertia * u(rng), 1.0 + b.target_inertia * u(rng));
-    const double fbm = 1.0 + b.bus_mass * u(rng), fbi = 1.0 + b.bus_inertia * u(rng);
-    sc.target.mass *= fm;
-    sc.target.principal_inertia = sc.target.principal_inertia.cwiseProduct(fi);
-    sc.chaser.bodies[0].mass *= fbm;
-    sc.chaser.bodies[0].inertia *= fbi;
-    r.factors << fm, fi.mean(), fbm, fbi;
-    // CoM offsets, drawn last so that the draws above do not depend on them. The plant's Target
-    // turns about a CoM `target_com_offset` (in T) from T's origin: the frame at the true CoM is T
-    // shifted by it, the Target's frames are placed from there so that they start where they were.
-    const Eigen::Vector3d dT(u(rng), u(rng), u(rng)), dB(u(rng), u(rng), u(rng));
-    r.target_com_offset = b.target_com_offset_m * dT;
-    r.bus_com_offset = b.bus_com_offset_m * dB;
-    sc.target0.H_IT.p += sc.target0.H_IT.R * r.target_com_offset;
-    for (dynamics::Frame& fr : sc.target.frames) fr.placement.p -= r.target_com_offset;
-    for (dynamics::CollisionGeometry& cg : sc.target.collisions) cg.placement.p -= r.target_com_offset;
-    sc.chaser.bodies[0].com += r.bus_com_offset;
-    ClosedLoopConfig cfg = config;
-    cfg.controller_chaser = nominal.chaser;
-    cfg.controller_target = nominal.target;
-    cfg.camera.seed = r.seed;
+    Scene sc;
+    ClosedLoopConfig cfg;
+    draw_run(nominal, config, lo, hi, table.options().max_key_norm, seed, i, b, r, sc, cfg);
     try {
       r.outcome = run_closed_loop(sc, table, cfg).outcome;
     } catch (const Error& e) {
@@ -115,6 +160,20 @@ MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table
   s.success_rate = double(s.successes) / runs;
   wilson_interval(s.successes, runs, s.ci_low, s.ci_high);
   return s;
+}
+
+RunRecord replay_monte_carlo_run(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
+                                 std::uint64_t seed, int index, const ModelErrorBounds& b, MonteCarloRun* run) {
+  MonteCarloRun r;
+  Scene sc;
+  ClosedLoopConfig cfg;
+  draw_monte_carlo_run(nominal, table, config, seed, index, b, r, sc, cfg);
+  RunRecord rec = run_closed_loop(sc, table, cfg);
+  if (run) {
+    r.outcome = rec.outcome;
+    *run = std::move(r);
+  }
+  return rec;
 }
 
 void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& b, std::uint64_t seed, const std::string& path) {
@@ -155,7 +214,8 @@ void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& b, st
       << ", \"joint_limit_margins\": " << limit_margins_json(o) << ", \"grasp_position_error_m\": " << f(o.grasp_position_error)
       << ", \"grasp_angle_error_rad\": " << f(o.grasp_angle_error) << ", \"key_distance\": " << f(o.key_distance)
       << ", \"key_selected_rad_s\": [" << (o.key_selected.size() == 3 ? f(o.key_selected[0]) + ", " + f(o.key_selected[1]) + ", " + f(o.key_selected[2]) : std::string()) << "]"
-      << ", \"final_joint_rate_rad_s\": " << f(o.final_joint_rate) << "}" << (i + 1 < s.details.size() ? "," : "") << "\n";
+      << ", \"final_joint_rate_rad_s\": " << f(o.final_joint_rate)
+      << ", \"ekf_reinitializations\": " << o.ekf_reinitializations << "}" << (i + 1 < s.details.size() ? "," : "") << "\n";
   }
   j << "  ]\n}\n";
   if (!j) throw Error(path + ": write failed", ErrorKind::IO);

@@ -74,6 +74,7 @@ TEST(ControlRealtime, TargetEkfCallsAllocateNothing) {
   dynamics::SE3 H_IG;
   Vector6d tw;
   Result r_init = Result::ErrorInvalidInput, r_ok = Result::ErrorInvalidInput, r_out = Result::Ok;
+  Result r_restart = Result::Ok, r_from = Result::ErrorInvalidInput;
   const long n = allocations_in([&] {
     r_init = ekf.initialize(e);
     for (int k = 1; k <= 500; ++k) {
@@ -86,12 +87,22 @@ TEST(ControlRealtime, TargetEkfCallsAllocateNothing) {
       }
       grasp_frame_from_estimate(e, H_TG, H_IG, tw);
     }
+    // Lost track: reinitialize_after (10) rejections in a row (the loop's last update was one)
+    // restart the filter from the 10th.
+    for (int k = 1; k <= c.reinitialize_after && r_restart != Result::Reinitialized; ++k) {
+      (void)ekf.predict(0.5 + k * 1e-3, e);
+      outlier.t_capture = 0.5 + k * 1e-3;
+      r_restart = ekf.update(outlier);
+    }
+    r_from = ekf.initialize_from(m);
     (void)target_pose_from_camera(dynamics::SE3::Identity(), dynamics::SE3::Identity(), Matrix6d::Identity(), H_TG, 1.0, m);
   });
   EXPECT_EQ(n, 0);
   EXPECT_EQ(r_init, Result::Ok);
   EXPECT_EQ(r_ok, Result::Ok);
   EXPECT_EQ(r_out, Result::RejectedOutlier);
+  EXPECT_EQ(r_restart, Result::Reinitialized);
+  EXPECT_EQ(r_from, Result::Ok);
 }
 
 TEST(ControlRealtime, ServoAndImpedanceAllocateNothing) {

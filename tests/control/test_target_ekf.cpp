@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "test_support.hpp"
@@ -219,6 +220,7 @@ TEST(TargetEkf, RejectsInjectedOutliers) {
     }
     ekf.estimate(e);
     EXPECT_LT(error_of(e, truth.back()).segment<3>(3).norm(), 0.01) << "outliers did not pull the estimate";
+    EXPECT_EQ(ekf.reinitializations(), 0) << "a filter that keeps its track must not restart (run " << run << ")";
   }
   std::printf("outliers: %ld injected, %ld accepted; clean rejected %ld of %ld\n", injected, injected_accepted,
               clean_rejected, clean);
@@ -303,6 +305,16 @@ TEST(TargetEkf, DelayedMeasurementIsAppliedAtItsCaptureTime) {
   EXPECT_EQ(late.update(old), Result::ErrorInvalidInput);
 }
 
+// Constructing a filter from `c` throws Error whose message names `field`.
+void expect_error_mentions(const TargetEkfConfig& c, const std::string& field) {
+  try {
+    TargetEkf ekf(c);
+    ADD_FAILURE() << "no error for a bad " << field;
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+  }
+}
+
 TEST(TargetEkf, RejectsBadInput) {
   TargetEkf ekf(ekf_config());
   TargetEstimate e;
@@ -327,6 +339,78 @@ TEST(TargetEkf, RejectsBadInput) {
   c = ekf_config();
   c.principal_inertia[1] = 0.0;
   EXPECT_THROW(TargetEkf{c}, Error);
+  c = ekf_config();
+  c.reinitialize_after = -1;
+  expect_error_mentions(c, "reinitialize_after");
+  c = ekf_config();
+  c.initial_omega_sigma = 0.0;
+  expect_error_mentions(c, "initial_omega_sigma");
+  TargetEkf fresh(ekf_config());
+  TargetPoseMeasurement bad = measure(truth0(), 0.0, 1e-3, 1e-3, nullptr);
+  bad.position[1] = std::nan("");
+  EXPECT_EQ(fresh.initialize_from(bad), Result::ErrorInvalidInput);
+  EXPECT_FALSE(fresh.initialized());
+  EXPECT_EQ(fresh.initialize_from(measure(truth0(), 0.0, 1e-3, 1e-3, nullptr), Eigen::Vector3d(0, std::nan(""), 0)),
+            Result::ErrorInvalidInput);
+}
+
+// A filter that lost the track: 10 cm off with a wrong CoM velocity and a covariance that
+// believes neither (what a first frame that is an outlier followed by a few accepted frames did
+// in the closed loop's Monte Carlo: 558 clean frames rejected in a row). Every clean frame fails
+// the gate; without the restart the filter stays lost for the whole 10 s, with it the 10th
+// rejected frame restarts it (default initial_* covariance) and it converges, its error covered
+// by its covariance.
+TEST(TargetEkf, RestartsAfterLosingTheTrack) {
+  const double dt = 0.05;
+  const auto truth = truth_series(dt, 10.0);
+  for (const int after : {0, 10}) {
+    TargetEkfConfig c = ekf_config();
+    c.reinitialize_after = after;
+    TargetEkf ekf(c);
+    // Lost: 10 cm off, a CoM velocity 2 cm/s wrong, and a covariance that believes neither error.
+    TargetEstimate lost;
+    lost.t = 0.0;
+    lost.position = truth[0].H_IT.p + Eigen::Vector3d(0.06, -0.06, 0.05);
+    const Eigen::Quaterniond q0(truth[0].H_IT.R);
+    lost.quaternion_wxyz << q0.w(), q0.x(), q0.y(), q0.z();
+    lost.omega_T = truth[0].omega_T;
+    lost.velocity = truth[0].v_com + Eigen::Vector3d(0.02, 0.0, 0.0);
+    lost.covariance.setZero();
+    lost.covariance.diagonal() << Eigen::Vector3d::Constant(std::pow(0.3 * kDeg, 2)), Eigen::Vector3d::Constant(4e-6),
+        Eigen::Vector3d::Constant(std::pow(0.05 * kDeg, 2)), Eigen::Vector3d::Constant(1e-8);
+    ASSERT_EQ(ekf.initialize(lost), Result::Ok);
+    std::mt19937 rng(7);
+    TargetEstimate e;
+    long restarts = 0, rejected = 0;
+    int first_restart = -1;
+    for (size_t k = 1; k < truth.size(); ++k) {
+      ASSERT_EQ(ekf.predict(k * dt, e), Result::Ok);
+      const Result r = ekf.update(measure(truth[k], k * dt, 2e-3, 0.3 * kDeg, &rng));
+      if (r == Result::Reinitialized) {
+        ++restarts;
+        if (first_restart < 0) first_restart = static_cast<int>(k);
+      }
+      if (r == Result::RejectedOutlier) ++rejected;
+    }
+    ekf.estimate(e);
+    const Vector12d x = error_of(e, truth.back());
+    std::printf("reinitialize_after %d: %ld restarts (first at frame %d), %ld rejected of %zu, final position error "
+                "%.4f m, NEES %.1f\n", after, restarts, first_restart, rejected, truth.size() - 1, x.segment<3>(3).norm(),
+                nees(e, truth.back()));
+    EXPECT_EQ(ekf.reinitializations(), restarts);
+    if (after == 0) {
+      EXPECT_EQ(restarts, 0);
+      EXPECT_EQ(rejected, static_cast<long>(truth.size()) - 1) << "the lost filter accepted a frame";
+      EXPECT_GT(x.segment<3>(3).norm(), 0.1);
+    } else {
+      EXPECT_EQ(restarts, 1);
+      EXPECT_EQ(first_restart, after) << "the restart comes with the 10th rejection in a row";
+      EXPECT_EQ(rejected, after - 1);
+      EXPECT_LT(x.segment<3>(3).norm(), 3e-3);
+      EXPECT_LT(x.segment<3>(6).norm(), 0.05 * kDeg);
+      EXPECT_LT(nees(e, truth.back()), 32.9) << "chi2(12) at 99.9%";
+    }
+  }
 }
 
 // The covariance mapping of target_pose_from_camera against sampling: perturb H_EG by draws from

@@ -4,7 +4,9 @@
 # 1. plan the Target at rest; 2. exact models, no noise, key on the node: the grasp is within
 # 1 mm / 0.1 deg of G and the compound ends at rest; 3. a key outside the database's coverage is
 # refused with exit 64 and the refusal is recorded; 4. so is an error file with a negative variance;
-# 5. a controller file with an unknown field is refused.
+# 5. a controller file with an unknown field is refused; 6. --run I replays run I of a Monte Carlo
+# with the same outcome and writes its record; an index outside --random N is refused; 7. the
+# grid-spacing study runs and bins every run.
 set -eu
 tg=$1
 dir=$2
@@ -41,4 +43,29 @@ grep -q 'refused: .*camera_position_variance_m2' "$dir/bad_errors/summary.json"
 # 5. a controller file with an unknown field is refused (exit 78).
 echo '{"limit_stifness": 50}' > "$dir/bad_controller.json"
 expect_exit 78 "an unknown controller field" "$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/bad_controller" --controller "$dir/bad_controller.json"
+# 6. --run I replays run I of --random N --seed S alone, with its record.
+"$tg" simulate --db "$dir/rest.db" --random 2 --seed 3 --out "$dir/mc" > "$dir/mc.log" 2>&1 || true
+"$tg" simulate --db "$dir/rest.db" --random 2 --seed 3 --run 1 --out "$dir/run1" > "$dir/run1.log" 2>&1 || true
+test -s "$dir/run1/record.csv"
+/usr/bin/python3 - "$dir/mc/monte_carlo.json" "$dir/run1/summary.json" <<'PY'
+import json, sys
+mc = json.load(open(sys.argv[1]))["details"][1]
+one = json.load(open(sys.argv[2]))
+assert one["success"] == mc["success"], (one["success"], mc["success"])
+assert abs(one["grasp_position_error_m"] - mc["grasp_position_error_m"]) <= 1e-12 * max(1.0, mc["grasp_position_error_m"]), \
+    (one["grasp_position_error_m"], mc["grasp_position_error_m"])
+print("replayed run 1:", one["grasp_position_error_m"], "m at the grasp, as in the Monte Carlo")
+PY
+expect_exit 64 "--run outside --random N" "$tg" simulate --db "$dir/rest.db" --random 2 --run 2 --out "$dir/run2"
+expect_exit 64 "--run without --random" "$tg" simulate --db "$dir/rest.db" --run 0 --out "$dir/run0"
+# 7. the grid-spacing study bins the runs of every spread and seed by their key distance.
+study=$(dirname "$0")/../../scripts/grid_spacing_study.sh
+TG="$tg" SEEDS="1 2" sh "$study" "$dir/rest.db" "$dir/study" 2 0.5 > "$dir/study.log"
+test -s "$dir/study/spread_0.5_seed_2/monte_carlo.json"
+/usr/bin/python3 - "$dir/study.log" <<'PY'
+import sys
+rows = [l.split(" | ") for l in open(sys.argv[1]) if " | " in l and not l.startswith("key distance")]
+assert sum(int(r[1]) for r in rows) == 4, rows  # 2 runs x 2 seeds, each in one bin
+print("grid-spacing study:", len(rows), "bins,", sum(int(r[1]) for r in rows), "runs")
+PY
 echo "simulate_cli_test: ok"

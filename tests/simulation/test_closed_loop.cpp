@@ -180,6 +180,42 @@ TEST(ClosedLoop, NoUsableEntryNearTheKeyFailsTheLookup) {
 namespace tumblegrasp::simulation {
 namespace {
 
+// Keys are drawn in the box and within the database's tumble-rate limit; a run whose first key
+// lies within it draws exactly what it drew without the limit.
+TEST(MonteCarlo, KeysStayWithinTheTumbleRateLimit) {
+  const SyntheticCase& c = synthetic();
+  ModelErrorBounds b;
+  b.key_spread_rad_s = 0.5 * kDeg;
+  const synthesizer::Table open_table = table_of(c.entry);
+  synthesizer::TableOptions limited;
+  limited.max_key_norm = c.entry.key.norm();  // cuts the box through its centre
+  const synthesizer::Table limited_table(synthesizer::KeySpec{}, std::vector<synthesizer::Entry>{c.entry}, limited);
+  int beyond = 0;
+  for (int i = 0; i < 200; ++i) {
+    MonteCarloRun a, z;
+    Scene sa, sz;
+    ClosedLoopConfig ca, cz;
+    draw_monte_carlo_run(c.scene, open_table, ClosedLoopConfig{}, 5, i, b, a, sa, ca);
+    draw_monte_carlo_run(c.scene, limited_table, ClosedLoopConfig{}, 5, i, b, z, sz, cz);
+    EXPECT_LE(z.key.norm(), limited.max_key_norm) << "run " << i;
+    EXPECT_LE((z.key - c.entry.key).cwiseAbs().maxCoeff(), b.key_spread_rad_s * (1 + 1e-12)) << "run " << i;
+    EXPECT_EQ(z.factors, a.factors) << "the other draws do not depend on the limit";
+    EXPECT_EQ(z.target_com_offset, a.target_com_offset);
+    EXPECT_EQ(cz.camera.seed, ca.camera.seed);
+    EXPECT_EQ(sz.target0.omega_T, z.key);
+    if (a.key.norm() > limited.max_key_norm) ++beyond;
+    else EXPECT_EQ(z.key, a.key) << "run " << i;
+  }
+  EXPECT_GT(beyond, 50) << "the limit cuts the box: about half the first keys lie beyond it";
+  synthesizer::TableOptions tiny;
+  tiny.max_key_norm = 1e-9;  // far from the box
+  const synthesizer::Table tiny_table(synthesizer::KeySpec{}, std::vector<synthesizer::Entry>{c.entry}, tiny);
+  MonteCarloRun r;
+  Scene s;
+  ClosedLoopConfig cc;
+  EXPECT_THROW(draw_monte_carlo_run(c.scene, tiny_table, ClosedLoopConfig{}, 5, 0, b, r, s, cc), Error);
+}
+
 TEST(MonteCarlo, WilsonInterval) {
   double lo, hi;
   wilson_interval(95, 100, lo, hi);
@@ -218,6 +254,17 @@ TEST(MonteCarlo, SeededRunsWithModelErrorsAreReproducibleAndExplained) {
     EXPECT_LE(a.details[i].bus_com_offset.cwiseAbs().maxCoeff(), b.bus_com_offset_m);
   }
   EXPECT_EQ(a.successes, 2) << "10% inertia and 1 cm CoM errors at this small key offset still grasp";
+  // One run replayed alone (simulate --run I) draws the same and ends the same, with its record.
+  MonteCarloRun one;
+  const RunRecord replay = replay_monte_carlo_run(c.scene, table, cfg, 42, 1, b, &one);
+  EXPECT_EQ(one.index, 1);
+  EXPECT_EQ(one.key, a.details[1].key);
+  EXPECT_EQ(one.factors, a.details[1].factors);
+  EXPECT_EQ(one.bus_com_offset, a.details[1].bus_com_offset);
+  EXPECT_EQ(replay.outcome.grasp_position_error, a.details[1].outcome.grasp_position_error);
+  EXPECT_EQ(replay.outcome.final_joint_rate, a.details[1].outcome.final_joint_rate);
+  EXPECT_FALSE(replay.rows.empty());
+  EXPECT_THROW(replay_monte_carlo_run(c.scene, table, cfg, 42, -1, b), Error);
   // monte_carlo.json carries, per run, the failure's detail and the closest approach to the limits.
   const std::string js = ::testing::TempDir() + "/monte_carlo_test.json";
   write_monte_carlo(a, b, 42, js);

@@ -11,6 +11,10 @@ enum class Result : int {
   RejectedOutlier = 1,
   /// TargetEkf::update: the capture time lies before the last applied measurement; not applied.
   RejectedStale = 2,
+  /// TargetEkf::update: the filter had rejected TargetEkfConfig::reinitialize_after measurements
+  /// in a row (it had diverged, e.g. started from an outlier) and restarted from this one; the
+  /// estimate is valid.
+  Reinitialized = 3,
   /// A NaN/inf value, a wrong size, or a time that goes backwards.
   ErrorInvalidInput = -1,
   /// A call that needs initialize()/start() first.
@@ -24,6 +28,7 @@ constexpr const char* to_string(Result r) noexcept {
     case Result::Ok: return "Ok";
     case Result::RejectedOutlier: return "RejectedOutlier";
     case Result::RejectedStale: return "RejectedStale";
+    case Result::Reinitialized: return "Reinitialized";
     case Result::ErrorInvalidInput: return "ErrorInvalidInput";
     case Result::ErrorNotInitialized: return "ErrorNotInitialized";
     case Result::ErrorNumerical: return "ErrorNumerical";

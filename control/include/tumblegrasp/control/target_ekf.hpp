@@ -20,6 +20,12 @@
 /// - Outliers: the innovation's squared Mahalanobis distance d^2 = nu^T S^-1 nu against the
 ///   chi-square quantile with 6 degrees of freedom at `gate_probability` (0.999: 22.46). A
 ///   rejected measurement is counted and not applied.
+/// - Divergence: a filter that rejects every measurement is not seeing outliers but has lost the
+///   track (it started from an outlier, or a wrong velocity carried it away; then every clean
+///   frame fails the gate for good). After `reinitialize_after` rejections in a row it restarts
+///   from the latest measurement: the pose from it, the rates kept, the covariance as
+///   initialize_from() sets it. With independent outliers of probability p per frame a healthy
+///   filter sees n in a row with probability p^n (10 at 2%: 1e-17).
 /// - Delays: a measurement carries its capture time. The filter keeps its posterior at the last
 ///   applied capture time (the "base") and the output state at the control clock. update()
 ///   predicts the base to the capture time, applies the measurement there, and re-predicts the
@@ -52,6 +58,14 @@ struct TargetEkfConfig {
   double linear_acceleration_psd = 1e-10;
   double gate_probability = 0.999;  ///< chi-square gate (6 DOF), in (0, 1)
   double max_step = 5e-3;           ///< largest prediction substep (s)
+  /// Consecutive gate rejections after which the filter restarts (file comment); 0 = never.
+  int reinitialize_after = 10;
+  /// Standard deviations of the state initialize_from() and a restart start with: the pose's are
+  /// added in quadrature to the measurement's, the rates' are the whole uncertainty.
+  double initial_angle_sigma = 0.01;     ///< rad
+  double initial_position_sigma = 0.01;  ///< m
+  double initial_omega_sigma = 3.0 * 3.14159265358979323846 / 180.0;  ///< rad/s
+  double initial_velocity_sigma = 0.01;  ///< m/s
 };
 
 /// A pose of T in I with its capture time and covariance.
@@ -95,13 +109,20 @@ class TargetEkf {
   /// positive definite.
   Result initialize(const TargetEstimate& initial) noexcept;
 
+  /// Starts the filter from a pose measurement at its capture time, with body rate `omega_T` (in
+  /// T) and CoM velocity `velocity` (in I) and the covariance of the config's initial_* fields.
+  /// ErrorInvalidInput as update() for a bad measurement or for non-finite rates.
+  Result initialize_from(const TargetPoseMeasurement& m, const Eigen::Vector3d& omega_T = Eigen::Vector3d::Zero(),
+                         const Eigen::Vector3d& velocity = Eigen::Vector3d::Zero()) noexcept;
+
   /// Advances the output to time t (s, >= the current output time) and writes it to `out`.
   /// ErrorNotInitialized, ErrorInvalidInput (NaN, t going backwards).
   Result predict(double t, TargetEstimate& out) noexcept;
 
   /// Applies a measurement at its capture time (see file comment). Returns Ok (applied),
   /// RejectedOutlier (failed the gate; counted), RejectedStale (captured before the last applied
-  /// one), ErrorInvalidInput (NaN, capture time after the output time, covariance not positive
+  /// one), Reinitialized (restarted from it after reinitialize_after rejections in a row; not
+  /// counted as rejected), ErrorInvalidInput (NaN, capture time after the output time, covariance not positive
   /// definite), ErrorNotInitialized. `info` (may be null) gets the gate statistic for Ok and
   /// RejectedOutlier.
   Result update(const TargetPoseMeasurement& m, EkfUpdateInfo* info = nullptr) noexcept;
@@ -115,6 +136,7 @@ class TargetEkf {
   long applied() const noexcept { return applied_; }
   long rejected_outliers() const noexcept { return rejected_outliers_; }
   long rejected_stale() const noexcept { return rejected_stale_; }
+  long reinitializations() const noexcept { return reinitializations_; }
   bool initialized() const noexcept { return initialized_; }
 
  private:
@@ -127,12 +149,16 @@ class TargetEkf {
   void propagate(State& s, double t) const noexcept;
   void substep(State& s, double h) const noexcept;
   static void write(const State& s, TargetEstimate& out) noexcept;
+  /// The restart state at m's capture time (pose from m, the given rates, initial covariance).
+  void start_state(const TargetPoseMeasurement& m, const Eigen::Vector3d& w, const Eigen::Vector3d& v,
+                   State& s) const noexcept;
 
   TargetEkfConfig config_;
   double gate_ = 0.0;
   bool initialized_ = false;
   State base_, output_, work_;
-  long applied_ = 0, rejected_outliers_ = 0, rejected_stale_ = 0;
+  long applied_ = 0, rejected_outliers_ = 0, rejected_stale_ = 0, reinitializations_ = 0;
+  int consecutive_rejections_ = 0;
 };
 
 /// Turns a camera measurement of G in E into a measurement of T in I (Eq. 23): H_IT = H_IE H_EG

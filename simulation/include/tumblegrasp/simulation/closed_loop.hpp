@@ -63,7 +63,11 @@ struct GraspCriteria {
 struct ClosedLoopConfig {
   double control_rate_hz = 1000.0;
   double observation_s = 10.0;        ///< EKF observation before the approach
-  double settle_s = 1.0;              ///< simulated time after the end of rigidization
+  /// Simulated time after the end of rigidization before "at rest" is judged: the PD+ law's own
+  /// settling (critically damped at JointPdPlusConfig::bandwidth w = 4 rad/s: a joint-rate
+  /// transient w^2 e0 t e^(-w t) from a tracking error e0 at the reference's end drops below
+  /// 1e-3 rad/s for e0 up to 1e-2 rad within 2 s; 1 s left runs with e0 = 2.5e-3 rad still at 1.4e-3).
+  double settle_s = 2.0;
   double record_rate_hz = 100.0;      ///< rows of the time-series record
   double rest_joint_rate = 1e-3;      ///< "at rest": max |qd| (rad/s) at the end
   CameraConfig camera;
@@ -137,6 +141,7 @@ struct RunOutcome {
   /// event "torque_saturation"; a failing run names it in its failure detail).
   long torque_saturated_steps = 0;
   long frames = 0, applied = 0, rejected_outliers = 0, dropped = 0;
+  long ekf_reinitializations = 0;  ///< restarts of the EKF after it lost the track (TargetEkf)
 };
 
 struct RunRecord {

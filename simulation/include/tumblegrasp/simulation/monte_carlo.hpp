@@ -18,8 +18,9 @@ struct ModelErrorBounds {
   double target_inertia = 0.10;  ///< each principal moment of the Target, independently
   double bus_mass = 0.10;        ///< chaser bus (base body) mass
   double bus_inertia = 0.10;     ///< chaser bus rotational inertia (scaled as a whole)
-  /// Keys: uniform in the grid's box per dimension; a dimension with a single node (or a scattered
-  /// table's box of zero width) is drawn within +- this around it (rad/s).
+  /// Keys: uniform in the grid's box per dimension and within the database's tumble-rate limit
+  /// (Table's max_key_norm: the mission's domain; a key beyond it is drawn again); a dimension with
+  /// a single node (or a scattered table's box of zero width) is drawn within +- this around it (rad/s).
   double key_spread_rad_s = 0.5 * 3.14159265358979323846 / 180.0;
   /// CoM offsets (m), uniform in +- this per axis: the plant's Target CoM sits this far from the
   /// frame T the planner and the controllers take for it (its frames, G among them, keep their
@@ -57,6 +58,23 @@ void wilson_interval(int k, int n, double& low, double& high);
 /// (seed, run index). Throws Error for runs < 1 or negative bounds.
 MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
                                   int runs, std::uint64_t seed, const ModelErrorBounds& bounds);
+
+/// The draws of run `index` of the Monte Carlo seeded `seed` without running it: `run` gets the
+/// key, factors and offsets (its outcome untouched), `plant` the plant's scene and `run_config`
+/// the loop's configuration (the controllers' nominal models, the camera's seed). Depends on
+/// (seed, index, bounds, the table's key box and tumble-rate limit) only. Throws Error for a
+/// negative index, bounds as validate() does, or a key box without a key within the limit.
+void draw_monte_carlo_run(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
+                          std::uint64_t seed, int index, const ModelErrorBounds& bounds, MonteCarloRun& run,
+                          Scene& plant, ClosedLoopConfig& run_config);
+
+/// Run `index` (0-based, as `details[].index` of the summary) of the Monte Carlo seeded `seed`,
+/// alone and with its whole record: the same draws, hence the same outcome, as in
+/// run_monte_carlo(..., runs > index, seed, bounds). `run`, if given, receives the draws and the
+/// outcome. Throws Error for a negative index or bounds as validate() does.
+RunRecord replay_monte_carlo_run(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
+                                 std::uint64_t seed, int index, const ModelErrorBounds& bounds,
+                                 MonteCarloRun* run = nullptr);
 
 /// Writes `path` (JSON): rate, interval, failure counts, and one object per run.
 void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& bounds, std::uint64_t seed, const std::string& path);
