@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <string>
 
 namespace tumblegrasp::synthesizer {
@@ -27,6 +28,64 @@ const char* to_string(StartKind k) noexcept {
     case StartKind::PlannedPath: return "planned_path";
   }
   return "unknown";
+}
+
+namespace {
+
+constexpr const char* kPhaseNames[] = {"none", "approach", "tracking", "rigidization", "approach_recheck",
+                                       "rigidization_recheck", "worker"};
+constexpr const char* kKindNames[] = {"none",   "solver_status",    "joint_position",   "joint_velocity",
+                                      "joint_torque", "fov_pitch", "depth",            "pixel_velocity_x",
+                                      "pixel_velocity_y", "collision", "terminal", "lookahead",
+                                      "numerical", "process", "exception"};
+
+template <typename E, std::size_t N>
+bool lookup(std::string_view name, const char* const (&names)[N], E& out) noexcept {
+  for (std::size_t i = 0; i < N; ++i)
+    if (name == names[i]) {
+      out = static_cast<E>(i);
+      return true;
+    }
+  return false;
+}
+
+bool same(double a, double b) noexcept { return (std::isnan(a) && std::isnan(b)) || a == b; }
+
+std::string short_num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+}  // namespace
+
+const char* to_string(FailurePhase p) noexcept {
+  const auto i = static_cast<std::size_t>(p);
+  return i < std::size(kPhaseNames) ? kPhaseNames[i] : "unknown";
+}
+
+const char* to_string(FailureKind k) noexcept {
+  const auto i = static_cast<std::size_t>(k);
+  return i < std::size(kKindNames) ? kKindNames[i] : "unknown";
+}
+
+bool from_string(std::string_view name, FailurePhase& out) noexcept { return lookup(name, kPhaseNames, out); }
+bool from_string(std::string_view name, FailureKind& out) noexcept { return lookup(name, kKindNames, out); }
+
+bool FailureRecord::operator==(const FailureRecord& o) const noexcept {
+  return phase == o.phase && kind == o.kind && index == o.index && same(t, o.t) && same(value, o.value) &&
+         same(bound, o.bound) && solver_status == o.solver_status && constraint == o.constraint;
+}
+
+std::string describe(const FailureRecord& r) {
+  if (r.empty()) return "none";
+  std::string s = std::string(to_string(r.phase)) + " " + to_string(r.kind);
+  if (r.index >= 0) s += "[" + std::to_string(r.index) + "]";
+  if (!r.solver_status.empty()) s += " " + r.solver_status;
+  if (!std::isnan(r.t)) s += " at t=" + short_num(r.t) + " s";
+  if (!std::isnan(r.value) || !std::isnan(r.bound)) s += ": " + short_num(r.value) + " beyond " + short_num(r.bound);
+  if (!r.constraint.empty()) s += " (" + r.constraint + ")";
+  return s;
 }
 
 Result Entry::reference(double t, ReferenceSample& out) const noexcept {

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace tumblegrasp::synthesizer {
@@ -82,6 +83,81 @@ struct MultiStartStats {
   StartKind best_kind = StartKind::None;  ///< kind of start `best_start`
 };
 
+/// The phase in which an entry became unusable. Stored in databases by name (to_string): never rename.
+enum class FailurePhase : std::int32_t {
+  None = 0,                 ///< no failure (usable entries, not-yet-planned nodes)
+  Approach = 1,             ///< the approach NLP (Eqs. 2-10)
+  Tracking = 2,             ///< the tracking law (inverse differential kinematics)
+  Rigidization = 3,         ///< the rigidization NLP (Eqs. 11-15)
+  ApproachRecheck = 4,      ///< the approach re-checked at 10x the via-point density
+  RigidizationRecheck = 5,  ///< the rigidization re-checked at 10x the via-point density
+  Worker = 6,               ///< the generator's worker: killed, timed out, or planning threw
+};
+const char* to_string(FailurePhase p) noexcept;
+/// The phase named `name` (to_string's spelling); false if there is none.
+bool from_string(std::string_view name, FailurePhase& out) noexcept;
+
+/// What failed. Names follow the planner's constraint names (q/qd/tau rows, fov_pitch, depth,
+/// pixel_velocity_x/y, terminal.*, terminal.lookahead[j], collision). Stored by name: never rename.
+enum class FailureKind : std::int32_t {
+  None = 0,
+  SolverStatus = 1,     ///< the NLP ended with a status that is not usable (FailureRecord::solver_status)
+  JointPosition = 2,    ///< q_j outside its limits (rad)
+  JointVelocity = 3,    ///< qd_j outside its limits (rad/s)
+  JointTorque = 4,      ///< tau_j outside its limits (N m)
+  FovPitch = 5,         ///< the camera pitch band, Eq. 8 (NLP row: rad^2; re-check: rad)
+  Depth = 6,            ///< the Target's depth in the camera (m)
+  PixelVelocityX = 7,   ///< Eq. 9 (NLP row: m^2/s^2; re-check: 1/s)
+  PixelVelocityY = 8,   ///< Eq. 10 (as x)
+  Collision = 9,        ///< a signed distance below its margin (m)
+  Terminal = 10,        ///< the approach's terminal pose/twist rows (m, rad, m/s, rad/s)
+  Lookahead = 11,       ///< the hand-over row q(t_f1) + qd(t_f1) / k within the joint limits (rad)
+  Numerical = 12,       ///< NaN or inf in an integration
+  Process = 13,         ///< the worker process died or exceeded its time limit
+  Exception = 14,       ///< planning threw (an input the planner refused for this node)
+};
+const char* to_string(FailureKind k) noexcept;
+/// The kind named `name` (to_string's spelling); false if there is none.
+bool from_string(std::string_view name, FailureKind& out) noexcept;
+
+/// Structured account of why an entry is not usable: the first check that failed, in the phase
+/// where it failed. Plain data; `empty()` (phase None) for usable entries. Solution content (inside
+/// the database's content checksum). The free-text Entry::failure says the same in words.
+///
+///  - index: the joint index (0-based, as q[j] in the constraint names) for joint_position,
+///    joint_velocity, joint_torque and lookahead; the collision pair's index in
+///    collision::CollisionModel::pairs() for a re-check's or the tracking's collision; -1 otherwise
+///    (an NLP collision row is per group: `constraint` names it).
+///  - t: maneuver time (s, t = 0 at the start of the approach) where it failed; for an NLP row the
+///    time of its via or camera point; NaN if none (a solver status without a violated row).
+///  - value, bound: the constrained quantity there and the bound it exceeds, in the constraint's
+///    units (the NLP row's own for NLP phases: e.g. squared for fov_pitch and pixel_velocity_*);
+///    NaN if none.
+///  - For kind solver_status, index, t, value, bound and constraint describe the worst row at the
+///    point the solver returned (NaN and -1 if none is violated).
+struct FailureRecord {
+  FailurePhase phase = FailurePhase::None;
+  FailureKind kind = FailureKind::None;
+  std::int32_t index = -1;
+  double t = std::numeric_limits<double>::quiet_NaN();
+  double value = std::numeric_limits<double>::quiet_NaN();
+  double bound = std::numeric_limits<double>::quiet_NaN();
+  /// Ipopt ApplicationReturnStatus name of the phase's solve ("Maximum_Iterations_Exceeded"), for
+  /// the NLP phases; empty otherwise.
+  std::string solver_status;
+  /// What exactly: the NLP row ("via[3].qd[2]"), the re-check's quantity ("qd[3]"), the joint's URDF
+  /// name (tracking), the collision pair "a/b", or the worker's reason. May be empty.
+  std::string constraint;
+
+  bool empty() const noexcept { return phase == FailurePhase::None; }
+  /// Field-wise equality (NaN equals NaN, so a stored record compares equal to its original).
+  bool operator==(const FailureRecord& o) const noexcept;
+};
+
+/// One line for humans: "approach_recheck joint_velocity[3] at t=7.35 s: 1.52 beyond 1.48
+/// (qd[3])"; "none" for an empty record.
+std::string describe(const FailureRecord& r);
+
 /// Inertial model of the Target the entry was planned for (mass kg, principal inertia kg m^2 about
 /// its CoM in T). Not used by the synthesizer; carried for export and consistency checks.
 struct TargetModel {
@@ -121,6 +197,8 @@ struct Entry {
   /// Why the entry is not usable, e.g. "approach: Maximum_Iterations_Exceeded ..." or "worker killed
   /// by signal 6 (Aborted)"; empty for usable entries. Solution content (inside the checksum).
   std::string failure;
+  /// The same, structured (empty for usable entries). Solution content (inside the checksum).
+  FailureRecord failure_record;
 
   SolveStats approach_stats, tracking_stats, rigidization_stats;
   MultiStartStats multistart;
