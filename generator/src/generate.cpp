@@ -105,7 +105,8 @@ Eigen::Vector3d key3(const database::GridSpec& g, std::int64_t index) {
 
 // The entry the parent records for a node whose worker failed twice.
 sy::Entry failed_entry(const planner::Scenario& sc, const planner::ScenarioModels& models, const database::GridSpec& g,
-                       std::int64_t index, const std::string& why, const std::string& host) {
+                       std::int64_t index, const std::string& why, const std::string& host,
+                       sy::FailureKind kind = sy::FailureKind::Process) {
   sy::Entry e;
   e.grid_index = index;
   e.key = g.key(index);
@@ -115,6 +116,9 @@ sy::Entry failed_entry(const planner::Scenario& sc, const planner::ScenarioModel
   e.target.mass = models.target.mass;
   e.target.principal_inertia = models.target.principal_inertia;
   e.failure = why;
+  e.failure_record.phase = sy::FailurePhase::Worker;
+  e.failure_record.kind = kind;
+  e.failure_record.constraint = why;
   e.host = host;
   return e;
 }
@@ -252,7 +256,8 @@ GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt)
       const std::vector<planner::SearchStart> starts = planner::search_starts(node, models, key);
       e = planner::plan_global(node, models, key, task.id, starts).entry;
     } catch (const Error& err) {  // an unusable input for this node: recorded, not fatal
-      e = failed_entry(sc, models, grid, task.id, std::string("planning threw: ") + err.what(), "");
+      e = failed_entry(sc, models, grid, task.id, std::string("planning threw: ") + err.what(), "",
+                       sy::FailureKind::Exception);
     }
     e.host = opt.host;
     database::Writer(opt.db, meta).write(e);

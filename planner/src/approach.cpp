@@ -40,6 +40,7 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
   std::array<double, 2> pixel_bound{0.0, 0.0};  // 1/s, the via-margin-tightened bounds of Eqs. 9-10
   double lookahead = 0.0;  // s: 1 / the tracking law's limit gain
   std::vector<std::string> names;
+  std::vector<ConstraintRow> row_info;  // parallel to names
   Eigen::VectorXd g_lo, g_hi;
   JacobianStructure structure;
   std::vector<bool> linear;
@@ -126,30 +127,35 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     g_lo.setZero(ncon);
     g_hi.setZero(ncon);
     names.clear();
+    row_info.clear();
+    using FK = synthesizer::FailureKind;
+    auto row = [&](std::string name, FK kind, int index, double t) {
+      names.push_back(std::move(name));
+      row_info.push_back({kind, index, t});
+    };
     const char* axes[3] = {"x", "y", "z"};
-    for (int i = 0; i < 3; ++i) names.push_back(std::string("terminal.position.") + axes[i]);
-    for (int i = 0; i < 3; ++i) names.push_back(std::string("terminal.orientation.") + axes[i]);
-    for (int i = 0; i < 3; ++i) names.push_back(std::string("terminal.velocity.") + axes[i]);
-    for (int i = 0; i < 3; ++i) names.push_back(std::string("terminal.angular_velocity.") + axes[i]);
+    for (const char* what : {"position", "orientation", "velocity", "angular_velocity"})
+      for (int i = 0; i < 3; ++i) row(std::string("terminal.") + what + "." + axes[i], FK::Terminal, -1, T);
     linear.assign(static_cast<size_t>(ncon), false);
     const double inf = 2e19;  // Ipopt's infinity
     for (int v = 0; v < vias; ++v) {
       const int r0 = row_via + v * rows_per_via;
       const std::string p = "via[" + std::to_string(v + 1) + "].";
+      const double t_v = (v + 1) * T / vias;
       for (int j = 0; j < n; ++j) {
-        names.push_back(p + "q[" + std::to_string(j) + "]");
+        row(p + "q[" + std::to_string(j) + "]", FK::JointPosition, j, t_v);
         g_lo[r0 + j] = q_lo[j];
         g_hi[r0 + j] = q_hi[j];
         linear[static_cast<size_t>(r0 + j)] = true;
       }
       for (int j = 0; j < n; ++j) {
-        names.push_back(p + "qd[" + std::to_string(j) + "]");
+        row(p + "qd[" + std::to_string(j) + "]", FK::JointVelocity, j, t_v);
         g_lo[r0 + n + j] = -qd_max[j];
         g_hi[r0 + n + j] = qd_max[j];
         linear[static_cast<size_t>(r0 + n + j)] = true;
       }
       for (int j = 0; j < n; ++j) {
-        names.push_back(p + "tau[" + std::to_string(j) + "]");
+        row(p + "tau[" + std::to_string(j) + "]", FK::JointTorque, j, t_v);
         g_lo[r0 + 2 * n + j] = -tau_max[j];
         g_hi[r0 + 2 * n + j] = tau_max[j];
       }
@@ -157,11 +163,12 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     for (int c = 0; c < cams; ++c) {
       const int r0 = row_camera + 4 * c;
       const std::string p = "camera[" + std::to_string(c + 1) + "].";
-      names.push_back(p + "fov_pitch");
+      const double t_c = (c + 1) * T / cams;
+      row(p + "fov_pitch", FK::FovPitch, -1, t_c);
       g_lo[r0] = -inf;
       const double keep = 1.0 - ps.camera_margin;
       g_hi[r0] = keep * keep * ps.pitch_delta * ps.pitch_delta;
-      names.push_back(p + "depth");
+      row(p + "depth", FK::Depth, -1, t_c);
       g_lo[r0 + 1] = kMinDepth;
       g_hi[r0 + 1] = inf;
       // Eqs. 9-10 as |v| <= k z, squared: v^2 - (k z)^2 <= 0 (m^2/s^2). With the depth row
@@ -169,10 +176,10 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
       // initial guesses pass the Target's CoM behind the camera (z through 0), where v / z and its
       // gradient blow up and Ipopt spent most of its iterations (README: Performance).
       pixel_bound = {keep * ps.pixel_velocity_max_x, keep * ps.pixel_velocity_max_y};
-      names.push_back(p + "pixel_velocity_x");
+      row(p + "pixel_velocity_x", FK::PixelVelocityX, -1, t_c);
       g_lo[r0 + 2] = -inf;
       g_hi[r0 + 2] = 0.0;
-      names.push_back(p + "pixel_velocity_y");
+      row(p + "pixel_velocity_y", FK::PixelVelocityY, -1, t_c);
       g_lo[r0 + 3] = -inf;
       g_hi[r0 + 3] = 0.0;
     }
@@ -181,14 +188,15 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
     // (k times the distance to it) does not bind at t_f1, so the joint rates stay continuous there.
     lookahead = 1.0 / TrackingOptions{}.limit_gain;
     for (int j = 0; j < n; ++j) {
-      names.push_back("terminal.lookahead[" + std::to_string(j) + "]");
+      row("terminal.lookahead[" + std::to_string(j) + "]", FK::Lookahead, j, T);
       g_lo[row_lookahead + j] = q_lo[j];
       g_hi[row_lookahead + j] = q_hi[j];
       linear[static_cast<size_t>(row_lookahead + j)] = true;
     }
     for (int v = 0; v < vias; ++v)
       for (size_t k = 0; k < collision_groups.size(); ++k) {
-        names.push_back("via[" + std::to_string(v + 1) + "].collision." + collision::group_name(collision_groups[k]));
+        row("via[" + std::to_string(v + 1) + "].collision." + collision::group_name(collision_groups[k]), FK::Collision, -1,
+            (v + 1) * T / vias);
         g_lo[row_collision + v * static_cast<int>(collision_groups.size()) + static_cast<int>(k)] = 0.0;
         g_hi[row_collision + v * static_cast<int>(collision_groups.size()) + static_cast<int>(k)] = inf;
       }
@@ -444,6 +452,7 @@ void ApproachProblem::constraint_bounds(Eigen::VectorXd& lower, Eigen::VectorXd&
   upper = impl_->g_hi;
 }
 const std::vector<std::string>& ApproachProblem::constraint_names() const { return impl_->names; }
+const std::vector<ConstraintRow>& ApproachProblem::constraint_rows() const { return impl_->row_info; }
 const JacobianStructure& ApproachProblem::jacobian_structure() const { return impl_->structure; }
 const std::vector<bool>& ApproachProblem::linear_rows() const { return impl_->linear; }
 double ApproachProblem::duration() const { return impl_->T; }

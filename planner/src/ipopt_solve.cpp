@@ -494,7 +494,13 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   problem.constraint_bounds(lo, hi);
   int worst = -1;
   result.stats.max_violation = max_violation(g, lo, hi, &worst);
-  if (worst >= 0) result.stats.worst_constraint = problem.constraint_names()[static_cast<size_t>(worst)];
+  if (worst >= 0) {
+    const auto w = static_cast<Eigen::Index>(worst);
+    result.stats.worst_constraint = problem.constraint_names()[static_cast<size_t>(worst)];
+    result.stats.worst_row = worst;
+    result.stats.worst_value = g[w];
+    result.stats.worst_bound = g[w] < lo[w] ? lo[w] : g[w] > hi[w] ? hi[w] : std::numeric_limits<double>::quiet_NaN();
+  }
   return result;
 }
 
@@ -514,6 +520,24 @@ Eigen::MatrixXd difference_hessian(RigidizationProblem& problem, const Eigen::Ve
   if (!difference_hessian_impl(problem, x, obj_factor, lambda, H))
     throw Error("difference_hessian: the rigidization evaluation failed or was not finite", ErrorKind::Data);
   return H;
+}
+
+synthesizer::FailureRecord solve_failure(synthesizer::FailurePhase phase, const SolveStats& stats,
+                                         const std::vector<ConstraintRow>& rows) {
+  synthesizer::FailureRecord f;
+  f.phase = phase;
+  f.kind = synthesizer::FailureKind::SolverStatus;
+  f.solver_status = stats.ipopt_status_name;
+  if (stats.worst_row >= 0 && static_cast<std::size_t>(stats.worst_row) < rows.size()) {
+    const ConstraintRow& r = rows[static_cast<std::size_t>(stats.worst_row)];
+    if (stats.succeeded()) f.kind = r.kind;
+    f.index = r.index;
+    f.t = r.t;
+    f.value = stats.worst_value;
+    f.bound = stats.worst_bound;
+    f.constraint = stats.worst_constraint;
+  }
+  return f;
 }
 
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,

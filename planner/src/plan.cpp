@@ -21,27 +21,43 @@ namespace sy = synthesizer;
 
 namespace {
 
-// Records the largest excess of `value` over [lo, hi] in `r`.
-void check(Recheck& r, double value, double lo, double hi, const std::string& phase, double t,
-           const std::string& what) {
+using FK = sy::FailureKind;
+using FP = sy::FailurePhase;
+
+const char* phase_word(FP p) { return p == FP::RigidizationRecheck ? "rigidization" : "approach"; }
+
+// Records the largest excess of `value` over [lo, hi] in `r`: in words (`worst`) and as a record
+// (`what` is the re-checked quantity's name; `name` overrides it in the words, e.g. for collisions).
+void check(Recheck& r, double value, double lo, double hi, FP phase, double t, FK kind, int index,
+           const std::string& what, const std::string& name = "") {
   const double v = !std::isfinite(value) ? INFINITY : std::max({lo - value, value - hi, 0.0});
   if (v > r.max_violation) {
     r.max_violation = v;
     std::ostringstream os;
-    os << phase << " t=" << t << " s: " << what;
+    os << phase_word(phase) << " t=" << t << " s: " << (name.empty() ? what : name);
     r.worst = os.str();
+    sy::FailureRecord& f = r.worst_record;
+    f = {};
+    f.phase = phase;
+    f.kind = kind;
+    f.index = index;
+    f.t = t;
+    f.value = value;
+    f.bound = value < lo ? lo : value > hi ? hi : NAN;
+    f.constraint = what;
   }
 }
 
 // The re-checks hold a trajectory to the URDF's nominal joint limits (the NLPs keep the planner's
 // position margin and velocity/torque fractions from them at their via points).
 void check_joints(Recheck& r, const dynamics::Model& m, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
-                  const Eigen::VectorXd& tau, const std::string& phase, double t) {
+                  const Eigen::VectorXd& tau, FP phase, double t) {
   for (Eigen::Index j = 0; j < q.size(); ++j) {
     const std::string idx = '[' + std::to_string(j) + ']';
-    check(r, q[j], m.q_min[j], m.q_max[j], phase, t, "q" + idx);
-    check(r, qd[j], -m.qd_max[j], m.qd_max[j], phase, t, "qd" + idx);
-    check(r, tau[j], -m.tau_max[j], m.tau_max[j], phase, t, "tau" + idx);
+    const int i = static_cast<int>(j);
+    check(r, q[j], m.q_min[j], m.q_max[j], phase, t, FK::JointPosition, i, "q" + idx);
+    check(r, qd[j], -m.qd_max[j], m.qd_max[j], phase, t, FK::JointVelocity, i, "qd" + idx);
+    check(r, tau[j], -m.tau_max[j], m.tau_max[j], phase, t, FK::JointTorque, i, "tau" + idx);
   }
 }
 
@@ -55,7 +71,7 @@ class CollisionRecheck {
   }
 
   void check_at(Recheck& r, const dynamics::Model& chaser, const Eigen::VectorXd& q, const dynamics::SE3& H_IB,
-                const dynamics::SE3& H_IT, bool near_grasp, const std::string& phase, double t) {
+                const dynamics::SE3& H_IT, bool near_grasp, FP phase, double t) {
     if (!model_) return;
     dynamics::forward_kinematics(chaser, fk_, dynamics::SE3::Identity(), q);
     collision::compute_distances(*model_, *data_, fk_, H_IB, H_IT, false);
@@ -67,7 +83,7 @@ class CollisionRecheck {
       std::ostringstream what;
       what << "collision " << p.name << " (" << collision::group_name(p.group) << ", distance " << d
            << " m, nominal margin " << bound << " m)";
-      check(r, d, bound, INFINITY, phase, t, what.str());
+      check(r, d, bound, INFINITY, phase, t, FK::Collision, static_cast<int>(k), p.name, what.str());
     }
   }
 
@@ -141,8 +157,8 @@ Recheck recheck_rigidization(RigidizationProblem& p, const Eigen::VectorXd& x, c
   CollisionRecheck collisions(models);
   const double t0 = p.start().t;
   for (const RigidizationSample& s : p.sample(x, dense_times(p.duration(), vias * density))) {
-    check_joints(r, chaser, s.q, s.qd, s.tau, "rigidization", t0 + s.t);
-    collisions.check_at(r, chaser, s.q, s.H_IB, s.H_IT, true, "rigidization", t0 + s.t);
+    check_joints(r, chaser, s.q, s.qd, s.tau, FP::RigidizationRecheck, t0 + s.t);
+    collisions.check_at(r, chaser, s.q, s.H_IB, s.H_IT, true, FP::RigidizationRecheck, t0 + s.t);
     ++r.samples;
   }
   return r;
@@ -166,13 +182,16 @@ Recheck recheck_approach(ApproachProblem& p, const Eigen::VectorXd& x, const dyn
   std::optional<CollisionRecheck> collisions;
   if (models) collisions.emplace(*models);
   for (const ApproachSample& a : p.sample(x, dense_times(p.duration(), s.approach.via_points * density))) {
-    check_joints(r, chaser, a.q, a.qd, a.tau, "approach", a.t);
-    if (collisions) collisions->check_at(r, chaser, a.q, a.H_IB, a.H_IT, false, "approach", a.t);
+    check_joints(r, chaser, a.q, a.qd, a.tau, FP::ApproachRecheck, a.t);
+    if (collisions) collisions->check_at(r, chaser, a.q, a.H_IB, a.H_IT, false, FP::ApproachRecheck, a.t);
     if (a.t > 0.0) {  // Eqs. 8-10 hold at the camera points t_c = c t_f1 / m, c >= 1
-      check(r, a.pitch, s.pitch_mid - s.pitch_delta, s.pitch_mid + s.pitch_delta, "approach", a.t, "fov_pitch");
-      check(r, a.depth, kMinDepth, INFINITY, "approach", a.t, "depth");
-      check(r, a.pixel_vx, -s.pixel_velocity_max_x, s.pixel_velocity_max_x, "approach", a.t, "pixel_velocity_x");
-      check(r, a.pixel_vy, -s.pixel_velocity_max_y, s.pixel_velocity_max_y, "approach", a.t, "pixel_velocity_y");
+      const FP ph = FP::ApproachRecheck;
+      check(r, a.pitch, s.pitch_mid - s.pitch_delta, s.pitch_mid + s.pitch_delta, ph, a.t, FK::FovPitch, -1, "fov_pitch");
+      check(r, a.depth, kMinDepth, INFINITY, ph, a.t, FK::Depth, -1, "depth");
+      check(r, a.pixel_vx, -s.pixel_velocity_max_x, s.pixel_velocity_max_x, ph, a.t, FK::PixelVelocityX, -1,
+            "pixel_velocity_x");
+      check(r, a.pixel_vy, -s.pixel_velocity_max_y, s.pixel_velocity_max_y, ph, a.t, FK::PixelVelocityY, -1,
+            "pixel_velocity_y");
     }
     ++r.samples;
   }
@@ -211,9 +230,10 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
   e.target.principal_inertia = models.target.principal_inertia;
   e.solver_iterations = 0;
 
-  auto finish = [&](sy::EntryStatus status, const std::string& why) -> PlanResult& {
+  auto finish = [&](sy::EntryStatus status, const std::string& why, const sy::FailureRecord& record) -> PlanResult& {
     e.status = status;
     res.failure = why;
+    res.failure_record = record;
     if (!sy::is_usable(status)) {  // an unusable entry carries no trajectory
       e.approach = {};
       e.tracking = {};
@@ -233,13 +253,19 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
   e.cost = as.cost;
   e.max_constraint_violation = as.max_violation;
   sy::EntryStatus status = status_of(as);
-  if (!sy::is_usable(status)) return finish(status, "approach: " + as.ipopt_status_name + ", worst constraint " + as.worst_constraint);
+  if (!sy::is_usable(status))
+    return finish(status, "approach: " + as.ipopt_status_name + ", worst constraint " + as.worst_constraint,
+                  solve_failure(FP::Approach, as, approach.constraint_rows()));
   if (!(as.max_violation <= kMaxViolation))
-    return finish(sy::EntryStatus::SolverFailed, "approach: violation " + std::to_string(as.max_violation) + " at " + as.worst_constraint);
+    return finish(sy::EntryStatus::SolverFailed,
+                  "approach: violation " + std::to_string(as.max_violation) + " at " + as.worst_constraint,
+                  solve_failure(FP::Approach, as, approach.constraint_rows()));
   res.approach_recheck = recheck_approach(approach, res.approach.x, models.chaser, ps, 10, &models);
   if (res.approach_recheck.max_violation > kRecheckTolerance)
-    return finish(sy::EntryStatus::Infeasible, "approach re-check: " + res.approach_recheck.worst + " exceeds its bound by " +
-                                                  std::to_string(res.approach_recheck.max_violation));
+    return finish(sy::EntryStatus::Infeasible,
+                  "approach re-check: " + res.approach_recheck.worst + " exceeds its bound by " +
+                      std::to_string(res.approach_recheck.max_violation),
+                  res.approach_recheck.worst_record);
   e.approach = approach_reference(approach, res.approach.x, opt.approach_sample_step);
 
   // Tracking, from the approach's final state.
@@ -275,7 +301,7 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
     std::ostringstream os;
     os << "tracking: CollisionViolated: collision " << c.pair << " (" << c.group << ") at t=" << c.time
        << " s, distance " << c.distance << " m below the nominal margin " << c.bound << " m";
-    return finish(sy::EntryStatus::Infeasible, os.str());
+    return finish(sy::EntryStatus::Infeasible, os.str(), tracking_failure(tr));
   }
   if (tr.status != TrackingStatus::Ok) {
     std::ostringstream os;
@@ -283,7 +309,7 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
        << tr.first_violation.joint_name << " at t=" << tr.first_violation.time << " s (" << tr.first_violation.value
        << " beyond " << tr.first_violation.limit << ")";
     return finish(tr.status == TrackingStatus::LimitViolated ? sy::EntryStatus::Infeasible : sy::EntryStatus::SolverFailed,
-                  os.str());
+                  os.str(), tracking_failure(tr));
   }
   e.tracking = tr.reference;
 
@@ -302,16 +328,21 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
   e.max_constraint_violation = std::max(e.max_constraint_violation, rsx.max_violation);
   const sy::EntryStatus rstatus = status_of(rsx);
   if (!sy::is_usable(rstatus))
-    return finish(rstatus, "rigidization: " + rsx.ipopt_status_name + ", worst constraint " + rsx.worst_constraint);
+    return finish(rstatus, "rigidization: " + rsx.ipopt_status_name + ", worst constraint " + rsx.worst_constraint,
+                  solve_failure(FP::Rigidization, rsx, rigid.constraint_rows()));
   if (!(rsx.max_violation <= kMaxViolation))
-    return finish(sy::EntryStatus::SolverFailed, "rigidization: violation " + std::to_string(rsx.max_violation) + " at " + rsx.worst_constraint);
+    return finish(sy::EntryStatus::SolverFailed,
+                  "rigidization: violation " + std::to_string(rsx.max_violation) + " at " + rsx.worst_constraint,
+                  solve_failure(FP::Rigidization, rsx, rigid.constraint_rows()));
   res.rigidization_recheck = recheck_rigidization(rigid, res.rigidization.x, models, ps.rigidization.via_points, 10);
   if (res.rigidization_recheck.max_violation > kRecheckTolerance)
-    return finish(sy::EntryStatus::Infeasible, "rigidization re-check: " + res.rigidization_recheck.worst + " exceeds its bound by " +
-                                                  std::to_string(res.rigidization_recheck.max_violation));
+    return finish(sy::EntryStatus::Infeasible,
+                  "rigidization re-check: " + res.rigidization_recheck.worst + " exceeds its bound by " +
+                      std::to_string(res.rigidization_recheck.max_violation),
+                  res.rigidization_recheck.worst_record);
   e.rigidization = rigid.plan(res.rigidization.x);
   if (status == sy::EntryStatus::Optimal) status = rstatus;
-  return finish(status, "");
+  return finish(status, "", {});
 }
 
 }  // namespace
@@ -368,7 +399,7 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
     iterations += r.entry.solver_iterations;
     const bool usable = sy::is_usable(r.entry.status);
     records.push_back({st.kind, st.source, r.entry.status, r.entry.cost, r.entry.solver_iterations, wall_k,
-                       r.failure});
+                       r.failure, r.failure_record});
     if (usable) {
       usable_costs.push_back(r.entry.cost);
     } else {
@@ -392,6 +423,7 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
   e.multistart.distinct_minima = count_minima(usable_costs, sc.planner.global_search.minima_tolerance);
   if (best < 0) res.failure = failures;
   e.failure = res.failure;
+  e.failure_record = res.failure_record;  // the kept start's (the first, without a usable one)
   e.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   say(best >= 0 ? std::string("entry: ") + sy::to_string(e.status) +
                       (n_starts > 1 ? " (start " + std::to_string(best + 1) + " of " + std::to_string(ran) + ", " +

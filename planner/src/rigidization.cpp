@@ -62,6 +62,7 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
   std::vector<double> gauss_t, gauss_w;
   Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
   std::vector<std::string> names;
+  std::vector<ConstraintRow> row_info;  // parallel to names
   Eigen::VectorXd g_lo, g_hi;
   JacobianStructure structure;
   std::vector<bool> linear;
@@ -197,31 +198,38 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
     g_lo.setZero(ncon);
     g_hi.setZero(ncon);
     names.clear();
+    row_info.clear();
+    using FK = synthesizer::FailureKind;
+    auto row = [&](std::string name, FK kind, int index, double t) {
+      names.push_back(std::move(name));
+      row_info.push_back({kind, index, start.t + t});
+    };
     linear.assign(static_cast<size_t>(ncon), false);
     for (int v = 0; v < vias; ++v) {
       const int r0 = v * rows_per_via;
       const std::string p = "via[" + std::to_string(v + 1) + "].";
       for (int j = 0; j < n; ++j) {
-        names.push_back(p + "q[" + std::to_string(j) + "]");
+        row(p + "q[" + std::to_string(j) + "]", FK::JointPosition, j, via_time(v));
         g_lo[r0 + j] = q_lo[j];
         g_hi[r0 + j] = q_hi[j];
         linear[static_cast<size_t>(r0 + j)] = true;
       }
       for (int j = 0; j < n; ++j) {
-        names.push_back(p + "qd[" + std::to_string(j) + "]");
+        row(p + "qd[" + std::to_string(j) + "]", FK::JointVelocity, j, via_time(v));
         g_lo[r0 + n + j] = -qd_max[j];
         g_hi[r0 + n + j] = qd_max[j];
         linear[static_cast<size_t>(r0 + n + j)] = true;
       }
       for (int j = 0; j < n; ++j) {
-        names.push_back(p + "tau[" + std::to_string(j) + "]");
+        row(p + "tau[" + std::to_string(j) + "]", FK::JointTorque, j, via_time(v));
         g_lo[r0 + 2 * n + j] = -tau_max[j];
         g_hi[r0 + 2 * n + j] = tau_max[j];
       }
     }
     for (int v = 0; v < vias; ++v)
       for (int k = 0; k < G; ++k) {
-        names.push_back("via[" + std::to_string(v + 1) + "].collision." + collision::group_name(collision_groups[static_cast<size_t>(k)]));
+        row("via[" + std::to_string(v + 1) + "].collision." + collision::group_name(collision_groups[static_cast<size_t>(k)]),
+            FK::Collision, -1, via_time(v));
         g_lo[row_collision + v * G + k] = 0.0;
         g_hi[row_collision + v * G + k] = std::numeric_limits<double>::infinity();
       }
@@ -439,6 +447,7 @@ void RigidizationProblem::constraint_bounds(Eigen::VectorXd& lower, Eigen::Vecto
   upper = impl_->g_hi;
 }
 const std::vector<std::string>& RigidizationProblem::constraint_names() const { return impl_->names; }
+const std::vector<ConstraintRow>& RigidizationProblem::constraint_rows() const { return impl_->row_info; }
 const JacobianStructure& RigidizationProblem::jacobian_structure() const { return impl_->structure; }
 const std::vector<bool>& RigidizationProblem::linear_rows() const { return impl_->linear; }
 double RigidizationProblem::duration() const { return impl_->T; }

@@ -46,6 +46,34 @@ synthesizer::SolveStats tracking_stats(const TrackingResult& r) {
   return s;
 }
 
+synthesizer::FailureRecord tracking_failure(const TrackingResult& r) {
+  using FK = synthesizer::FailureKind;
+  synthesizer::FailureRecord f;
+  if (r.status == TrackingStatus::Ok) return f;
+  f.phase = synthesizer::FailurePhase::Tracking;
+  if (r.status == TrackingStatus::LimitViolated) {
+    const LimitViolation& v = r.first_violation;
+    f.kind = v.kind == LimitKind::Position ? FK::JointPosition : FK::JointVelocity;
+    f.index = v.joint;
+    f.t = v.time;
+    f.value = v.value;
+    f.bound = v.limit;
+    f.constraint = v.joint_name;
+  } else if (r.status == TrackingStatus::CollisionViolated) {
+    const CollisionClearance& c = r.first_collision;
+    f.kind = FK::Collision;
+    f.index = c.pair_index;
+    f.t = c.time;
+    f.value = c.distance;
+    f.bound = c.bound;
+    f.constraint = c.pair;
+  } else {
+    f.kind = FK::Numerical;
+    if (r.times.size() > 0) f.t = r.times[r.times.size() - 1];
+  }
+  return f;
+}
+
 namespace {
 
 using detail::JointBounds;
@@ -267,7 +295,7 @@ class Recorder {
       const collision::CollisionPair& pr = cm_->pairs()[k];
       if (pr.near_grasp_allowed) continue;
       const double d = cdata_->pairs[k].distance, bound = 0.5 * pr.margin;
-      const CollisionClearance c{pr.name, collision::group_name(pr.group), t, d, bound};
+      const CollisionClearance c{pr.name, collision::group_name(pr.group), t, d, bound, static_cast<int>(k)};
       if (d - bound < least_clearance_) {
         least_clearance_ = d - bound;
         res_.closest_pair = c;

@@ -40,12 +40,22 @@
 
 #include "tumblegrasp/dynamics/target.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
+#include "tumblegrasp/synthesizer/entry.hpp"
 
 namespace tumblegrasp::planner {
 
 /// Sparse structure of a constraint Jacobian (row, column) pairs, constant over the solve.
 struct JacobianStructure {
   std::vector<int> rows, cols;
+};
+
+/// What one constraint row of an NLP constrains, for failure records (synthesizer::FailureRecord):
+/// its kind, the joint index (0-based; -1 for rows of no single joint) and the maneuver time of its
+/// via or camera point (s; the terminal rows: t_f1).
+struct ConstraintRow {
+  synthesizer::FailureKind kind = synthesizer::FailureKind::None;
+  int index = -1;
+  double t = 0.0;
 };
 
 /// Samples of a solved (or any) approach trajectory, for output and re-checking.
@@ -74,6 +84,8 @@ class ApproachProblem {
   void constraint_bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
   /// Names of the constraints ("terminal.position.x", "via[3].tau[2]", "camera[7].fov_pitch", ...) for reports.
   const std::vector<std::string>& constraint_names() const;
+  /// What each constraint row constrains (num_constraints() entries, in row order).
+  const std::vector<ConstraintRow>& constraint_rows() const;
   /// Nonzeros of the constraint Jacobian: joint position/velocity rows only touch the basis
   /// functions active at their via point; all other rows are dense.
   const JacobianStructure& jacobian_structure() const;

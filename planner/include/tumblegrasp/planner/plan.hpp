@@ -7,7 +7,8 @@
 ///  - Optimal: both NLPs returned Solve_Succeeded, tracking kept every limit, and the re-check below
 ///    passed; Acceptable: the same with an NLP at Solved_To_Acceptable_Level;
 ///  - Infeasible: an NLP reported Infeasible_Problem_Detected, tracking left a limit, or the re-check
-///    failed (the phase and constraint are named in `PlanResult::failure`);
+///    failed (the phase and constraint are named in `PlanResult::failure`, and as a structured
+///    synthesizer::FailureRecord in `PlanResult::failure_record` = Entry::failure_record);
 ///  - SolverFailed: any other solver outcome (iteration or time limit, restoration failure, an
 ///    evaluation error) or a converged point whose violation exceeds kMaxViolation.
 /// Later phases are not run after a failed one; an unusable entry carries no trajectory.
@@ -79,6 +80,10 @@ struct Recheck {
   int samples = 0;
   double max_violation = 0.0;  ///< largest excess over a bound (constraint units), 0 if none
   std::string worst;           ///< e.g. "approach t=7.35 s: qd[3]" (empty if none)
+  /// The same, structured: phase approach_recheck / rigidization_recheck, the kind, joint or
+  /// collision pair index, t, the value and the bound it exceeds, `constraint` e.g. "qd[3]" or the
+  /// pair "a/b" (empty if none).
+  synthesizer::FailureRecord worst_record;
 };
 
 /// What one start of a search ended with.
@@ -90,6 +95,7 @@ struct StartRecord {
   std::int32_t iterations = 0;
   double wall_time_s = 0.0;
   std::string failure;
+  synthesizer::FailureRecord failure_record;  ///< the same, structured (empty if usable)
 };
 
 struct PlanResult {
@@ -99,6 +105,8 @@ struct PlanResult {
   TrackingResult tracking;
   Recheck approach_recheck, rigidization_recheck;
   std::string failure;  ///< why the entry is not usable (empty when it is)
+  /// The same, structured (Entry::failure_record): the record of the start whose entry is kept.
+  synthesizer::FailureRecord failure_record;
 };
 
 /// Plans tumble key `omega_T0` (Target body rate at t = 0 in T, rad/s) for `scenario`, storing it

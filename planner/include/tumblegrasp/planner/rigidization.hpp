@@ -89,6 +89,9 @@ class RigidizationProblem {
   void constraint_bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
   /// Names of the constraints ("via[3].tau[2]", ...) for reports.
   const std::vector<std::string>& constraint_names() const;
+  /// What each constraint row constrains (num_constraints() entries, in row order; times are maneuver
+  /// times, start().t + the via point's time).
+  const std::vector<ConstraintRow>& constraint_rows() const;
   /// Nonzeros of the constraint Jacobian: joint position/velocity rows only touch the parameters
   /// active at their via point; torque rows are dense.
   const JacobianStructure& jacobian_structure() const;

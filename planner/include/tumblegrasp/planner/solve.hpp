@@ -5,6 +5,7 @@
 /// Ipopt 3.11 with MUMPS is not thread-safe: call this from one thread per process only.
 
 #include <Eigen/Core>
+#include <limits>
 #include <string>
 
 #include "tumblegrasp/planner/approach.hpp"
@@ -20,6 +21,9 @@ struct SolveStats {
   double cost = 0.0;                  ///< objective at the returned point
   double max_violation = 0.0;         ///< max bound violation of the constraints at the returned point
   std::string worst_constraint;       ///< name of the constraint with that violation
+  int worst_row = -1;                 ///< its row (constraint_names(), constraint_rows()), -1 if none violated
+  double worst_value = std::numeric_limits<double>::quiet_NaN();  ///< g there (the row's units)
+  double worst_bound = std::numeric_limits<double>::quiet_NaN();  ///< the bound it exceeds
   double wall_time_s = 0.0;
   int function_evaluations = 0;       ///< eval_f / eval_g calls that recomputed
   int derivative_evaluations = 0;     ///< eval_grad_f / eval_jac_g calls that recomputed
@@ -53,6 +57,13 @@ Eigen::MatrixXd difference_hessian(ApproachProblem& problem, const Eigen::Vector
                                    const Eigen::VectorXd& lambda);
 Eigen::MatrixXd difference_hessian(RigidizationProblem& problem, const Eigen::VectorXd& x, double obj_factor,
                                    const Eigen::VectorXd& lambda);
+
+/// The failure record of a phase whose solve is not usable (plan_entry): kind solver_status with the
+/// status name when `stats` is not Solve_Succeeded / Solved_To_Acceptable_Level, otherwise (a
+/// converged point violating a row by more than kMaxViolation) the worst row's kind; index and t
+/// from `rows[stats.worst_row]`, value and bound from the stats, `constraint` the row's name.
+synthesizer::FailureRecord solve_failure(synthesizer::FailurePhase phase, const SolveStats& stats,
+                                         const std::vector<ConstraintRow>& rows);
 
 /// Largest bound violation of g against [lower, upper], and the index where it occurs (-1 if none).
 double max_violation(const Eigen::VectorXd& g, const Eigen::VectorXd& lower,

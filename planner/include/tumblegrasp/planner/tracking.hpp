@@ -130,6 +130,7 @@ struct CollisionClearance {
   double time = 0.0;       ///< s, maneuver time
   double distance = 0.0;   ///< m, signed distance there
   double bound = 0.0;      ///< m, half the pair's margin
+  int pair_index = -1;     ///< the pair's index in collision::CollisionModel::pairs(), -1 if none
 };
 
 /// State at t_f2 for the rigidization phase.
@@ -197,5 +198,12 @@ TrackingResult track(const Scenario& scenario, const ScenarioModels& models,
 /// The entry's tracking-phase record: solver_status 0, iterations = integration steps, cost NaN,
 /// max_constraint_violation = max_violation.
 synthesizer::SolveStats tracking_stats(const TrackingResult& result);
+
+/// The entry's failure record for a tracking phase that did not end Ok (empty when it did): phase
+/// tracking; LimitViolated: kind joint_position / joint_velocity of first_violation (index the
+/// joint, t, value, bound = limit, constraint the joint's URDF name); CollisionViolated: kind
+/// collision of first_collision (index the pair, value the distance, bound half its margin,
+/// constraint the pair's name); NumericalFailure: kind numerical at the last finite node.
+synthesizer::FailureRecord tracking_failure(const TrackingResult& result);
 
 }  // namespace tumblegrasp::planner
