@@ -1,4 +1,4 @@
--- tumblegrasp planning database, schema version 3 (docs/database.md describes every field).
+-- tumblegrasp planning database, schema version 4 (docs/database.md describes every field).
 --
 -- The file is identified by PRAGMA application_id = 0x54474442 ('TGDB') and versioned by
 -- PRAGMA user_version; a reader refuses any other application id and any newer version.
@@ -17,10 +17,14 @@
 -- Version 2 (from 1): the wall times moved from `scalars` (20 -> 16 values) to `run_stats`, with
 -- `host` and `run_checksum`. Version 3 (from 2): `ms_best_kind` (the winning start's kind) and
 -- `failure` (why an entry is not usable) in the entry table, the grid's tumble-rate limit
--- (meta 'grid.max_key_norm'). Older files are refused with a message; re-plan them.
+-- (meta 'grid.max_key_norm'). Version 4 (from 3): `failure_record` (the structured failure, a
+-- JSON object; NULL for none), the last column of the entry table. A version-3 file is read as is
+-- (every row with an empty record) and migrated in place by the first writer that opens it
+-- (ALTER TABLE entry ADD COLUMN failure_record TEXT; PRAGMA user_version = 4): its rows stay valid,
+-- their checksums unchanged. Versions 1 and 2 are refused with a message; re-plan them.
 
 PRAGMA application_id = 1413956674;
-PRAGMA user_version = 3;
+PRAGMA user_version = 4;
 
 -- Key/value metadata: scenario text, source and signature, code and schema versions, creation
 -- time, global seed, and the checksum of all metadata (meta, scenario_file, grid_dimension,
@@ -122,7 +126,15 @@ CREATE TABLE entry (
   -- tracking and rigidization; the planning host; FNV-1a 64 of (grid_index, run_stats, host).
   run_stats    BLOB NOT NULL CHECK (length(run_stats) = 8 * 4),
   host         TEXT NOT NULL,
-  run_checksum INTEGER NOT NULL
+  run_checksum INTEGER NOT NULL,
+
+  failure_record TEXT
+  -- Version 4: the structured failure (synthesizer::FailureRecord), NULL for none (usable entries,
+  -- rows migrated from version 3): {"phase": "approach_recheck", "kind": "joint_velocity",
+  -- "index": 3, "t": 7.35, "value": 1.52, "bound": 1.48, "solver_status": "", "constraint":
+  -- "qd[3]"}, numbers as %.17g, NaN as null, +-inf as +-1e999. Inside `checksum` when not NULL.
+  -- (The comment follows the column: SQLite's DROP COLUMN, which the tests use to make a version-3
+  -- file, fails on this comment placed before it.)
 );
 
 CREATE INDEX entry_by_status ON entry (status);

@@ -117,8 +117,213 @@ std::int64_t joints_of(const sy::Entry& e) {
 
 }  // namespace
 
-const std::string& entry_columns() {
-  static const std::string cols = [] {
+// --- failure_record: one flat JSON object (schemas/database.sql)
+
+namespace {
+
+void put_json_string(std::string& out, const std::string& v) {
+  out += '"';
+  for (const char c : v) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (u < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", u);
+      out += buf;
+    } else {
+      out += c;  // UTF-8 passes through
+    }
+  }
+  out += '"';
+}
+
+void put_json_number(std::string& out, double v) {
+  if (std::isnan(v)) out += "null";
+  else if (std::isinf(v)) out += v > 0 ? "1e999" : "-1e999";  // JSON has no infinity; strtod reads these back
+  else out += num(v);
+}
+
+// A strict reader for exactly the object encode_failure_record writes (keys in any order).
+class RecordParser {
+ public:
+  explicit RecordParser(const std::string& text) : s_(text) {}
+
+  bool parse(sy::FailureRecord& r, std::string& error) {
+    static constexpr const char* kFields[] = {"phase", "kind", "index", "t", "value", "bound", "solver_status",
+                                              "constraint"};
+    bool seen[8] = {};
+    if (!expect('{')) return fail(error, "expected '{'");
+    skip_ws();
+    if (peek() == '}') return fail(error, "empty object, expected the fields phase, kind, index, t, value, bound, "
+                                          "solver_status, constraint");
+    while (true) {
+      std::string key;
+      skip_ws();
+      if (!string(key)) return fail(error, "expected a field name");
+      if (!expect(':')) return fail(error, "expected ':' after \"" + key + "\"");
+      int f = -1;
+      for (int k = 0; k < 8; ++k)
+        if (key == kFields[k]) f = k;
+      if (f < 0) return fail(error, "unknown field \"" + key + "\"");
+      if (seen[f]) return fail(error, "field \"" + key + "\" given twice");
+      seen[f] = true;
+      skip_ws();
+      if (f == 0 || f == 1 || f >= 6) {
+        std::string v;
+        if (!string(v)) return fail(error, "field \"" + key + "\": expected a string");
+        if (f == 0 && !sy::from_string(v, r.phase))
+          return fail(error, "field \"phase\": '" + v + "' is not a failure phase");
+        if (f == 1 && !sy::from_string(v, r.kind))
+          return fail(error, "field \"kind\": '" + v + "' is not a failure kind");
+        if (f == 6) r.solver_status = v;
+        if (f == 7) r.constraint = v;
+      } else {
+        double v = 0.0;
+        if (!number(v)) return fail(error, "field \"" + key + "\": expected a number or null");
+        if (f == 2) {
+          if (!(v == std::floor(v) && v >= std::numeric_limits<std::int32_t>::min() &&
+                v <= std::numeric_limits<std::int32_t>::max()))
+            return fail(error, "field \"index\": " + num(v) + " is not a 32-bit integer");
+          r.index = static_cast<std::int32_t>(v);
+        } else {
+          (f == 3 ? r.t : f == 4 ? r.value : r.bound) = v;
+        }
+      }
+      skip_ws();
+      if (peek() == ',') {
+        ++i_;
+        continue;
+      }
+      if (!expect('}')) return fail(error, "expected ',' or '}'");
+      break;
+    }
+    skip_ws();
+    if (i_ != s_.size()) return fail(error, "text after the object");
+    for (int k = 0; k < 8; ++k)
+      if (!seen[k]) return fail(error, std::string("field \"") + kFields[k] + "\" is missing");
+    return true;
+  }
+
+ private:
+  char peek() const { return i_ < s_.size() ? s_[i_] : '\0'; }
+  void skip_ws() {
+    while (i_ < s_.size() && (s_[i_] == ' ' || s_[i_] == '\t' || s_[i_] == '\n' || s_[i_] == '\r')) ++i_;
+  }
+  bool expect(char c) {
+    skip_ws();
+    if (peek() != c) return false;
+    ++i_;
+    return true;
+  }
+  bool fail(std::string& error, const std::string& what) {
+    error = "not a valid record at offset " + std::to_string(i_) + ": " + what;
+    return false;
+  }
+  bool string(std::string& out) {
+    if (peek() != '"') return false;
+    ++i_;
+    while (i_ < s_.size()) {
+      const char c = s_[i_++];
+      if (c == '"') return true;
+      if (static_cast<unsigned char>(c) < 0x20) return false;
+      if (c != '\\') {
+        out += c;
+        continue;
+      }
+      if (i_ >= s_.size()) return false;
+      const char e = s_[i_++];
+      switch (e) {
+        case '"': case '\\': case '/': out += e; break;
+        case 'b': out += '\b'; break;
+        case 'f': out += '\f'; break;
+        case 'n': out += '\n'; break;
+        case 'r': out += '\r'; break;
+        case 't': out += '\t'; break;
+        case 'u': {
+          if (i_ + 4 > s_.size()) return false;
+          unsigned cp = 0;
+          for (int k = 0; k < 4; ++k) {
+            const char h = s_[i_++];
+            cp <<= 4;
+            if (h >= '0' && h <= '9') cp |= static_cast<unsigned>(h - '0');
+            else if (h >= 'a' && h <= 'f') cp |= static_cast<unsigned>(h - 'a' + 10);
+            else if (h >= 'A' && h <= 'F') cp |= static_cast<unsigned>(h - 'A' + 10);
+            else return false;
+          }
+          if (cp >= 0xD800 && cp <= 0xDFFF) return false;  // surrogates: never written
+          if (cp < 0x80) {
+            out += static_cast<char>(cp);
+          } else if (cp < 0x800) {
+            out += static_cast<char>(0xC0 | (cp >> 6));
+            out += static_cast<char>(0x80 | (cp & 0x3F));
+          } else {
+            out += static_cast<char>(0xE0 | (cp >> 12));
+            out += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
+            out += static_cast<char>(0x80 | (cp & 0x3F));
+          }
+          break;
+        }
+        default: return false;
+      }
+    }
+    return false;
+  }
+  bool number(double& v) {
+    if (s_.compare(i_, 4, "null") == 0) {
+      i_ += 4;
+      v = std::numeric_limits<double>::quiet_NaN();
+      return true;
+    }
+    const std::size_t b = i_;
+    while (i_ < s_.size() && s_[i_] != '\0' && std::strchr("+-0123456789.eE", s_[i_]) != nullptr) ++i_;
+    const std::string tok = s_.substr(b, i_ - b);
+    if (tok.empty()) return false;
+    char* end = nullptr;
+    v = std::strtod(tok.c_str(), &end);  // 1e999 -> inf (ERANGE) is intended
+    return end == tok.c_str() + tok.size() && !std::isnan(v);
+  }
+
+  const std::string& s_;
+  std::size_t i_ = 0;
+};
+
+}  // namespace
+
+std::string encode_failure_record(const sy::FailureRecord& r) {
+  if (r == sy::FailureRecord{}) return "";
+  std::string out = "{\"phase\":";
+  put_json_string(out, sy::to_string(r.phase));
+  out += ",\"kind\":";
+  put_json_string(out, sy::to_string(r.kind));
+  out += ",\"index\":" + std::to_string(r.index) + ",\"t\":";
+  put_json_number(out, r.t);
+  out += ",\"value\":";
+  put_json_number(out, r.value);
+  out += ",\"bound\":";
+  put_json_number(out, r.bound);
+  out += ",\"solver_status\":";
+  put_json_string(out, r.solver_status);
+  out += ",\"constraint\":";
+  put_json_string(out, r.constraint);
+  return out + "}";
+}
+
+sy::FailureRecord parse_failure_record(const std::string& text, std::vector<std::string>& problems) {
+  sy::FailureRecord r;
+  if (text.empty()) return r;
+  std::string error;
+  if (!RecordParser(text).parse(r, error)) {
+    const std::string shown = text.size() > 80 ? text.substr(0, 77) + "..." : text;
+    problems.push_back("failure_record: " + error + " (text '" + shown + "')");
+    return {};
+  }
+  return r;
+}
+
+const std::string& entry_columns(int schema_version) {
+  static const std::string v3 = [] {
     std::string s =
         "grid_index, status, seed, key_dim, key, cost, max_violation, wall_time_s, t_f1, t_f2, t_f3";
     for (const char* n : kStatsNames) s += std::string(", ") + n;
@@ -127,11 +332,13 @@ const std::string& entry_columns() {
     s += ", failure, checksum, run_stats, host, run_checksum";
     return s;
   }();
-  return cols;
+  static const std::string v3_select = v3 + ", NULL AS failure_record";  // version 3 has no such column
+  static const std::string current = v3 + ", failure_record";
+  return schema_version <= 3 ? v3_select : current;
 }
 
 namespace {
-constexpr int kNumColumns = 11 + kNumStatsInts + 7 + kNumArrays + 5;
+constexpr int kNumColumns = 11 + kNumStatsInts + 7 + kNumArrays + 6;
 }
 
 const std::string& insert_entry_sql() {
@@ -160,6 +367,9 @@ std::int64_t EncodedEntry::compute_checksum() const noexcept {
   h.field(scalars.data(), scalars.size());
   for (const auto& a : arrays) h.field(a.data(), a.size());
   h.text(failure);
+  // Only a record that exists is hashed: a row of version 3 (no record) keeps its checksum after
+  // the migration, and an empty record is the same content as a missing one.
+  if (!failure_record.empty()) h.text(failure_record);
   return static_cast<std::int64_t>(h.value());
 }
 
@@ -222,6 +432,7 @@ EncodedEntry encode(const sy::Entry& e) {
   r.arrays[13] = pack(e.rigidization.qd_start);
   r.arrays[14] = pack(e.rigidization.parameters);
   r.failure = e.failure;
+  r.failure_record = encode_failure_record(e.failure_record);
   r.checksum = r.compute_checksum();
   for (double v : {e.wall_time_s, e.approach_stats.wall_time_s, e.tracking_stats.wall_time_s,
                    e.rigidization_stats.wall_time_s})
@@ -250,6 +461,10 @@ void bind(Statement& s, const EncodedEntry& r) {
   s.bind_blob(i++, r.run_stats);
   s.bind(i++, std::string_view(r.host));
   s.bind(i++, r.run_checksum);
+  if (r.failure_record.empty())
+    s.bind_null(i++);
+  else
+    s.bind(i++, std::string_view(r.failure_record));
 }
 
 EncodedEntry read_row(const Statement& s, const std::string& path) {
@@ -299,6 +514,10 @@ EncodedEntry read_row(const Statement& s, const std::string& path) {
   r.run_stats = blob("run_stats");
   r.host = text("host");
   r.run_checksum = integer("run_checksum");
+  if (s.column_type(i) == SQLITE_NULL)
+    ++i;  // no record
+  else
+    r.failure_record = text("failure_record");
   if (!bad.empty())
     throw Error(path + ": entry grid_index " + std::to_string(r.grid_index) + ": column '" + bad +
                     "' has the wrong SQL type (corrupt database)",
@@ -365,6 +584,7 @@ sy::Entry decode(const EncodedEntry& r, std::vector<std::string>& problems) {
     problems.push_back("ms_best_kind: " + std::to_string(r.stats[11]) + " is not a StartKind (-1..4)");
   e.multistart.best_kind = static_cast<sy::StartKind>(r.stats[11]);
   e.failure = r.failure;
+  e.failure_record = parse_failure_record(r.failure_record, problems);
 
   if (r.scalars.size() != 8 * kNumScalars) {
     problems.push_back("scalars: BLOB has " + std::to_string(r.scalars.size()) + " bytes, expected " +
@@ -478,6 +698,20 @@ std::vector<std::string> entry_problems(const sy::Entry& e, const GridSpec& grid
   if ((ms.best_start < 0) != (ms.best_kind == sy::StartKind::None))
     out.push_back(std::string("multistart.best_kind: ") + sy::to_string(ms.best_kind) + " with best_start " +
                   std::to_string(ms.best_start) + ", expected none exactly when best_start is -1");
+  {
+    const sy::FailureRecord& f = e.failure_record;
+    const bool phase_ok = std::string_view(sy::to_string(f.phase)) != "unknown";
+    const bool kind_ok = std::string_view(sy::to_string(f.kind)) != "unknown";
+    if (!phase_ok || !kind_ok)
+      out.push_back(std::string("failure_record: phase ") + std::to_string(static_cast<int>(f.phase)) + ", kind " +
+                    std::to_string(static_cast<int>(f.kind)) + ": not a FailurePhase / FailureKind");
+    else if ((f.phase == sy::FailurePhase::None) != (f.kind == sy::FailureKind::None))
+      out.push_back(std::string("failure_record: phase ") + sy::to_string(f.phase) + " with kind " +
+                    sy::to_string(f.kind) + ", expected both none or neither");
+    else if (f.phase == sy::FailurePhase::None && !(f == sy::FailureRecord{}))
+      out.push_back("failure_record: phase none with fields set, expected an empty record");
+    if (f.index < -1) out.push_back("failure_record.index: " + std::to_string(f.index) + ", expected >= -1");
+  }
   if (e.solver_iterations < 0 || e.approach_stats.iterations < 0 || e.tracking_stats.iterations < 0 ||
       e.rigidization_stats.iterations < 0)
     out.push_back("iterations: negative iteration count");
@@ -491,6 +725,8 @@ std::vector<std::string> entry_problems(const sy::Entry& e, const GridSpec& grid
       out.push_back("multistart: a usable entry from " + std::to_string(ms.starts) +
                     " starts needs feasible_starts >= 1 and best_start >= 0");
     if (!e.failure.empty()) out.push_back("failure: '" + e.failure + "' on a usable entry, expected empty");
+    if (!(e.failure_record == sy::FailureRecord{}))
+      out.push_back("failure_record: " + sy::describe(e.failure_record) + " on a usable entry, expected empty");
   } else {
     if (ms.feasible_starts != 0)
       out.push_back("multistart.feasible_starts: " + std::to_string(ms.feasible_starts) + " for status " +

@@ -47,6 +47,7 @@ struct EncodedEntry {
   Bytes scalars;
   std::array<Bytes, kNumArrays> arrays;
   std::string failure;        // why the entry is not usable (solution content)
+  std::string failure_record; // the structured failure as JSON text, empty for none (stored NULL)
   std::int64_t checksum = 0;  // solution content only
   // Run statistics (wall times, host), kept out of `checksum` so that the same solution planned
   // twice has the same content checksum; `run_checksum` guards them against corruption.
@@ -58,12 +59,17 @@ struct EncodedEntry {
   std::int64_t compute_run_checksum() const noexcept;
 };
 
-/// Column list shared by INSERT and SELECT, in EncodedEntry order.
-const std::string& entry_columns();
+/// Column list shared by INSERT and SELECT, in EncodedEntry order. For SELECTs from a file of
+/// `schema_version` 3 the missing `failure_record` is read as NULL (an empty record).
+const std::string& entry_columns(int schema_version = kSchemaVersion);
 /// "INSERT OR REPLACE INTO entry (...) VALUES (?, ...)".
 const std::string& insert_entry_sql();
 
 EncodedEntry encode(const synthesizer::Entry& e);
+/// The failure_record column's text of `r` (empty for an empty record) and back. parse appends
+/// "failure_record: ..." problems (never throws) and returns an empty record after one.
+std::string encode_failure_record(const synthesizer::FailureRecord& r);
+synthesizer::FailureRecord parse_failure_record(const std::string& text, std::vector<std::string>& problems);
 void bind(Statement& insert, const EncodedEntry& row);
 /// Reads the columns of entry_columns() from a SELECT positioned on a row. Throws Error(Data)
 /// naming `path` and the grid index for a column of the wrong type.
@@ -84,6 +90,9 @@ void append_copy_problems(const EncodedEntry& row, const synthesizer::Entry& e, 
 /// Checks application_id and user_version. A file with neither (a new, empty file) gives
 /// `fresh` = true if it has no tables either. Throws Error(Data) otherwise.
 void check_identity(Connection& db, bool& fresh);
+/// Brings a readable older file (version 3) to kSchemaVersion, inside the caller's write
+/// transaction: adds the failure_record column (NULL in every existing row, which stays valid).
+void migrate(Connection& db, int from_version);
 void write_metadata(Connection& db, const Metadata& m);
 /// Reads and checks the metadata (completeness, grid, checksum); throws Error(Data).
 Metadata read_metadata(Connection& db);

@@ -71,7 +71,9 @@ MergeReport merge(const std::string& output, const std::vector<std::string>& sha
     // skipped instead of aborting the shard.
     auto in = detail::open_for_reading(shard_path, options.busy_timeout_ms);
     detail::Transaction read_tx(*in, "reading the shard", detail::Transaction::Kind::Read);
-    detail::Statement rows(*in, "SELECT " + detail::entry_columns() + " FROM entry ORDER BY grid_index",
+    detail::Statement rows(*in,
+                           "SELECT " + detail::entry_columns(shard.metadata().schema_version) +
+                               " FROM entry ORDER BY grid_index",
                            "reading the shard's entries");
     detail::Transaction tx(*out, "merging " + shard_path);
     detail::Statement find(*out, "SELECT " + detail::entry_columns() + " FROM entry WHERE grid_index = ?",
@@ -190,7 +192,8 @@ ValidationReport validate(const std::string& path, const std::optional<std::stri
   if (expected_signature && *expected_signature != meta.scenario.signature)
     report.problems.push_back("meta: made for another scenario: stored signature " + meta.scenario.signature +
                               ", expected " + *expected_signature);
-  detail::Statement s(*db, "SELECT " + detail::entry_columns() + " FROM entry ORDER BY grid_index", "validating entries");
+  detail::Statement s(*db, "SELECT " + detail::entry_columns(meta.schema_version) + " FROM entry ORDER BY grid_index",
+                      "validating entries");
   while (s.step()) {
     ++report.entries;
     std::vector<std::string> problems;

@@ -225,7 +225,7 @@ void check_identity(Connection& db, bool& fresh) {
                 ErrorKind::Data);
   if (version == 1 || version == 2)
     throw Error(path + ": schema version " + std::to_string(version) + " is older than this build reads (" +
-                    std::to_string(kSchemaVersion) +
+                    std::to_string(kOldestSchemaVersion) + "-" + std::to_string(kSchemaVersion) +
                     (version == 1 ? "): version 2 keeps the wall times apart from the content checksum"
                                   : "): version 3 adds the winning start's kind, the failure reason and the grid's "
                                     "tumble-rate limit") +
@@ -235,6 +235,18 @@ void check_identity(Connection& db, bool& fresh) {
     throw Error(path + ": schema version " + std::to_string(version) + " is not valid (expected " +
                     std::to_string(kSchemaVersion) + ")",
                 ErrorKind::Data);
+}
+
+void migrate(Connection& db, int from_version) {
+  if (from_version >= kSchemaVersion) return;
+  if (from_version != 3)
+    throw Error(db.path() + ": cannot migrate schema version " + std::to_string(from_version) + " to " +
+                    std::to_string(kSchemaVersion),
+                ErrorKind::Data);
+  // Version 4: the structured failure record, NULL (none) in every existing row, whose checksum
+  // does not cover a missing record (codec.cpp), so every row stays valid.
+  db.exec("ALTER TABLE entry ADD COLUMN failure_record TEXT; PRAGMA user_version = 4;",
+          "migrating schema version 3 to 4");
 }
 
 void write_metadata(Connection& db, const Metadata& m) {
@@ -368,7 +380,11 @@ void check_same_origin(const Metadata& stored, const Metadata& expected, const s
                 ErrorKind::Data);
   if (!(stored.grid == expected.grid))
     throw Error(path + ": " + what + ": made for another grid than the expected one", ErrorKind::Data);
-  if (stored.schema_version != expected.schema_version)
+  // Readable versions (kOldestSchemaVersion..kSchemaVersion) go together: rows are decoded and
+  // written in the current encoding, and a writer migrates its file first.
+  auto readable = [](int v) { return v >= kOldestSchemaVersion && v <= kSchemaVersion; };
+  if (stored.schema_version != expected.schema_version &&
+      !(readable(stored.schema_version) && readable(expected.schema_version)))
     throw Error(path + ": " + what + ": schema version " + std::to_string(stored.schema_version) + ", expected " +
                     std::to_string(expected.schema_version),
                 ErrorKind::Data);

@@ -107,14 +107,14 @@ std::vector<sy::Entry> Reader::read_entries() const {
   std::vector<sy::Entry> out;
   detail::Transaction tx(*db_, "reading entries", detail::Transaction::Kind::Read);
   out.reserve(static_cast<std::size_t>(count()));
-  detail::Statement s(*db_, "SELECT " + detail::entry_columns() + " FROM entry ORDER BY grid_index", "reading entries");
+  detail::Statement s(*db_, "SELECT " + detail::entry_columns(metadata_.schema_version) + " FROM entry ORDER BY grid_index", "reading entries");
   while (s.step()) out.push_back(detail::checked_entry(s, path_, metadata_.grid));
   tx.commit();
   return out;
 }
 
 std::optional<sy::Entry> Reader::read_entry(std::int64_t grid_index) const {
-  detail::Statement s(*db_, "SELECT " + detail::entry_columns() + " FROM entry WHERE grid_index = ?",
+  detail::Statement s(*db_, "SELECT " + detail::entry_columns(metadata_.schema_version) + " FROM entry WHERE grid_index = ?",
                       "reading an entry");
   s.bind(1, grid_index);
   if (!s.step()) return std::nullopt;

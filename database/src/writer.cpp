@@ -77,8 +77,13 @@ std::unique_ptr<Connection> open_for_writing(const std::string& path, Metadata& 
     db->exec(schema_sql(), "creating the schema");
     write_metadata(*db, metadata);
   } else {
-    const Metadata stored = read_metadata(*db);
+    Metadata stored = read_metadata(*db);
     check_same_origin(stored, metadata, path, "cannot add entries");
+    // An older readable file of the same origin is brought to this version before anything is added.
+    if (stored.schema_version < kSchemaVersion) {
+      migrate(*db, stored.schema_version);
+      stored.schema_version = kSchemaVersion;
+    }
     metadata = stored;  // the file's own record (creation time, versions of its creator)
   }
   tx.commit();

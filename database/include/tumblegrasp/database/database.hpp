@@ -80,7 +80,7 @@ struct ReadOptions {
 class Reader {
  public:
   /// Opens `path` read-only and checks, in this order: the file exists (NoInput), it is an SQLite
-  /// database with application_id kApplicationId, user_version in [1, kSchemaVersion], quick_check
+  /// database with application_id kApplicationId, user_version in [kOldestSchemaVersion, kSchemaVersion], quick_check
   /// passes, the metadata is complete and its checksum matches, and the expected signature.
   explicit Reader(const std::string& path, ReadOptions options = {});
   ~Reader();
@@ -147,8 +147,8 @@ struct MergeReport {
 
 /// Merges `shards` into `output` (created with the first shard's metadata if it does not exist),
 /// one shard per BEGIN IMMEDIATE transaction. Every shard is opened as a Reader (quick_check,
-/// identity, version); a shard of another scenario signature, grid or schema version is refused
-/// with Error(Data) before any of its rows are written. Invalid rows are not merged and are
+/// identity, version); a shard of another scenario signature or grid is refused with Error(Data)
+/// before any of its rows are written (a version-3 shard is read and its rows written as version 4). Invalid rows are not merged and are
 /// reported. Idempotent: merging a shard again changes nothing.
 MergeReport merge(const std::string& output, const std::vector<std::string>& shards,
                   WriterOptions options = {});

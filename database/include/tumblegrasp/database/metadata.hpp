@@ -19,10 +19,13 @@ namespace tumblegrasp::database {
 
 /// PRAGMA application_id of every tumblegrasp database: 'TGDB' as a big-endian 32-bit integer.
 inline constexpr std::int32_t kApplicationId = 0x54474442;
-/// PRAGMA user_version this build writes and the only one it reads: versions 1 (wall times inside the
-/// content checksum) and 2 (no start kinds, failure reasons or tumble limit) are refused with a
-/// message naming both versions; re-plan such a file.
-inline constexpr int kSchemaVersion = 3;
+/// PRAGMA user_version this build writes. It reads kOldestSchemaVersion (3: no structured failure
+/// records; its rows read with empty ones) to kSchemaVersion; a Writer opening a version-3 file
+/// migrates it in place (schemas/database.sql). Versions 1 (wall times inside the content checksum)
+/// and 2 (no start kinds, failure reasons or tumble limit) are refused with a message naming both
+/// versions; re-plan such a file.
+inline constexpr int kSchemaVersion = 4;
+inline constexpr int kOldestSchemaVersion = 3;
 
 /// The schema DDL (schemas/database.sql), compiled into the library.
 const std::string& schema_sql();
