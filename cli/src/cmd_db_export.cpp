@@ -215,6 +215,8 @@ int run_export(const ExportOptions& o) {
       json je = {{"grid_index", e.grid_index},
                  {"key", js::list(e.key)},
                  {"status", sy::to_string(e.status)},
+                 {"failure", e.failure},
+                 {"failure_record", js::failure_record(e.failure_record)},
                  {"cost", js::number(e.cost)},
                  {"max_constraint_violation", js::number(e.max_constraint_violation)},
                  {"seed", e.seed},

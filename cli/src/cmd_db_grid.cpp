@@ -22,16 +22,26 @@ int run_coverage(const std::string& file, bool as_json) {
   const db::Progress p = r.progress();
   std::map<std::string, std::vector<std::int64_t>> by_status;
   std::map<std::string, int> kinds;
+  // Failed nodes by what failed ("phase/kind" of their failure records; "unrecorded" for rows
+  // planned before records existed).
+  std::map<std::string, std::vector<std::int64_t>> by_cause;
   std::vector<std::int64_t> not_solved;
   for (const sy::Entry& e : r.read_entries()) {
     if (e.grid_index < 0 || e.grid_index >= p.grid_size) continue;
     by_status[sy::to_string(e.status)].push_back(e.grid_index);
     if (sy::is_usable(e.status)) ++kinds[sy::to_string(e.multistart.best_kind)];
+    else if (e.status != sy::EntryStatus::NotSolved)
+      by_cause[e.failure_record.empty() ? std::string("unrecorded")
+                                        : std::string(sy::to_string(e.failure_record.phase)) + "/" +
+                                              sy::to_string(e.failure_record.kind)]
+          .push_back(e.grid_index);
   }
   const std::int64_t in_range = p.grid_size - static_cast<std::int64_t>(p.out_of_range.size());
   if (as_json) {
     json st = json::object();
     for (const auto& [k, v] : by_status) st[k] = {{"count", v.size()}, {"ranges", db::format_ranges(v)}};
+    json causes = json::object();
+    for (const auto& [k, v] : by_cause) causes[k] = {{"count", v.size()}, {"ranges", db::format_ranges(v)}};
     json out = {{"file", file},
                 {"grid_size", p.grid_size},
                 {"in_range", in_range},
@@ -40,6 +50,7 @@ int run_coverage(const std::string& file, bool as_json) {
                 {"missing", {{"count", p.missing.size()}, {"ranges", db::format_ranges(p.missing)}}},
                 {"out_of_range", {{"count", p.out_of_range.size()}, {"ranges", db::format_ranges(p.out_of_range)}}},
                 {"statuses", st},
+                {"failure_causes", causes},
                 {"best_start_kinds", kinds},
                 {"complete", p.missing.empty()}};
     std::cout << out.dump(2) << "\n";
@@ -48,6 +59,7 @@ int run_coverage(const std::string& file, bool as_json) {
               << "  usable        " << p.done.size() << "\n";
     for (const auto& [k, v] : by_status)
       if (k != "Optimal" && k != "Acceptable") std::cout << "  " << k << (k.size() < 13 ? std::string(14 - k.size(), ' ') : " ") << v.size() << ": " << db::format_ranges(v) << "\n";
+    for (const auto& [k, v] : by_cause) std::cout << "    " << k << " " << v.size() << ": " << db::format_ranges(v) << "\n";
     std::cout << "  missing       " << p.missing.size() << (p.missing.empty() ? "" : ": " + db::format_ranges(p.missing))
               << "\n  out of range  " << p.out_of_range.size()
               << (p.out_of_range.empty() ? "" : ": " + db::format_ranges(p.out_of_range)) << "\n  winning starts";

@@ -121,7 +121,8 @@ int run(const Options& o) {
                         {"cost", js::number(s.cost)},
                         {"iterations", s.iterations},
                         {"wall_time_s", s.wall_time_s},
-                        {"failure", s.failure}});
+                        {"failure", s.failure},
+                        {"failure_record", js::failure_record(s.failure_record)}});
     json out = {{"db", o.db},
                 {"starts", starts},
                 {"multistart", {{"starts", e.multistart.starts},
@@ -132,6 +133,7 @@ int run(const Options& o) {
                 {"key", k},
                 {"status", sy::to_string(e.status)},
                 {"failure", r.failure},
+                {"failure_record", js::failure_record(e.failure_record)},
                 {"cost", js::number(e.cost)},
                 {"max_constraint_violation", js::number(e.max_constraint_violation)},
                 {"wall_time_s", e.wall_time_s},
@@ -151,6 +153,8 @@ int run(const Options& o) {
   } else {
     std::cout << sy::to_string(e.status) << " cost " << e.cost << " J^2 s, max violation " << e.max_constraint_violation
               << ", " << e.solver_iterations << " iterations, " << e.wall_time_s << " s -> " << o.db << "\n";
+    if (!sy::is_usable(e.status))
+      std::cout << "failure: " << e.failure << "\nfailure record: " << sy::describe(e.failure_record) << "\n";
   }
   if (sy::is_usable(e.status)) return 0;
   return e.status == sy::EntryStatus::Infeasible ? 65 : 70;

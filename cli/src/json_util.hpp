@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tumblegrasp/dynamics/spatial.hpp"
+#include "tumblegrasp/synthesizer/entry.hpp"
 
 namespace tumblegrasp::cli::js {
 
@@ -36,6 +37,21 @@ nlohmann::json rows(const M& m) {
 
 inline nlohmann::json pose(const dynamics::SE3& H) {
   return {{"position", list(H.p)}, {"quaternion_wxyz", list(dynamics::quaternion_wxyz(H.R))}};
+}
+
+/// A failure record as an object (null for an empty one): phase, kind, index (-1: none), t, value,
+/// bound (null: none or not finite), solver_status, constraint, and `text` (describe()).
+inline nlohmann::json failure_record(const synthesizer::FailureRecord& r) {
+  if (r.empty()) return nullptr;
+  return {{"phase", synthesizer::to_string(r.phase)},
+          {"kind", synthesizer::to_string(r.kind)},
+          {"index", r.index},
+          {"t", number(r.t)},
+          {"value", number(r.value)},
+          {"bound", number(r.bound)},
+          {"solver_status", r.solver_status},
+          {"constraint", r.constraint},
+          {"text", synthesizer::describe(r)}};
 }
 
 }  // namespace tumblegrasp::cli::js
