@@ -531,5 +531,86 @@ TEST_F(Cli, PlanOneBadInputGivesSysexitsCodesAndWritesNothing) {
   EXPECT_EQ(Reader(db_).read_entries().size(), before);
 }
 
+// The structured failure record through the commands: `db export --format json` and `db coverage`
+// print it, a file of schema version 3 (no record column) is read and validated as is, and
+// `plan-one` on a scenario that cannot succeed prints the record it stores.
+TEST_F(Cli, FailureRecordsArePrintedAndVersion3FilesRead) {
+  const std::string out = dir_.file("failed.json");
+  const CliRun r = run("db export " + db_ + " -o " + out + " --format json --rate 5 --grid-index 4,0", dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(out);
+  const json j = json::parse(in);
+  ASSERT_EQ(j["entries"].size(), 2u);
+  for (const json& e : j["entries"]) {
+    if (e["grid_index"] == 0) {
+      EXPECT_TRUE(e["failure_record"].is_null());
+      EXPECT_EQ(e["failure"], "");
+      continue;
+    }
+    const json& f = e["failure_record"];
+    EXPECT_EQ(f["phase"], "approach");
+    EXPECT_EQ(f["kind"], "solver_status");
+    EXPECT_EQ(f["index"], 3);
+    EXPECT_EQ(f["t"], 7.5);
+    EXPECT_EQ(f["value"], 1.7);
+    EXPECT_EQ(f["bound"], 1.4783);
+    EXPECT_EQ(f["solver_status"], "Maximum_Iterations_Exceeded");
+    EXPECT_EQ(f["constraint"], "via[5].qd[3]");
+    EXPECT_EQ(f["text"], sy::describe(entries_[4].failure_record));
+    EXPECT_EQ(e["failure"], entries_[4].failure);
+  }
+  const CliRun cov = run("db coverage --json " + db_, dir_);
+  ASSERT_EQ(cov.code, 0) << cov.err;
+  const json jc = json::parse(cov.out);
+  EXPECT_EQ(jc["failure_causes"]["approach/solver_status"]["count"], 1);
+  EXPECT_EQ(jc["failure_causes"]["approach/solver_status"]["ranges"], "4");
+  const CliRun cov_text = run("db coverage " + db_, dir_);
+  EXPECT_NE(cov_text.out.find("approach/solver_status 1: 4"), std::string::npos) << cov_text.out;
+
+  // Version 3: the same file without the column (and without the failed row, whose checksum covers
+  // its record; version 3 rows had none).
+  const std::string v3 = dir_.file("v3.tgdb");
+  std::filesystem::copy_file(db_, v3);
+  sql(v3, "DELETE FROM entry WHERE grid_index = 4; ALTER TABLE entry DROP COLUMN failure_record; "
+          "PRAGMA user_version = 3;");
+  const CliRun info = run("db info --json " + v3, dir_);
+  ASSERT_EQ(info.code, 0) << info.err;
+  EXPECT_EQ(json::parse(info.out)["schema_version"], 3);
+  const CliRun val = run("db validate " + v3, dir_);
+  EXPECT_EQ(val.code, 0) << val.out << val.err;
+  EXPECT_EQ(run("db diff " + db_ + " " + v3, dir_).code, 1);  // entry 4 removed, nothing else
+  const CliRun m = run("db merge --json -o " + dir_.file("m4.tgdb") + " " + v3, dir_);
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_EQ(json::parse(m.out)["added"], 26);
+  EXPECT_EQ(json::parse(run("db info --json " + dir_.file("m4.tgdb"), dir_).out)["schema_version"], 4);
+
+  // plan-one on a scenario whose approach cannot converge in 5 iterations: exit 70 (solver failed),
+  // the record printed and stored.
+  std::string text = scenario_.text;
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{"max_iter: 400", "max_iter: 5"},
+                                 {"velocity_fraction: 0.9", "velocity_fraction: 0.0001"}}) {
+    ASSERT_NE(text.find(from), std::string::npos) << from;
+    text.replace(text.find(from), from.size(), to);
+  }
+  scenario_file();  // the model files next to it
+  std::ofstream(dir_.file("failing.yaml")) << text;
+  const std::string planned = dir_.file("failing.tgdb");
+  const CliRun p = run("plan-one --scenario " + dir_.file("failing.yaml") + " --key 0,0,0 --db " + planned + " --json",
+                       dir_);
+  ASSERT_EQ(p.code, 70) << p.err;
+  const json jp = json::parse(p.out);
+  const json& f = jp["failure_record"];
+  ASSERT_TRUE(f.is_object()) << p.out;
+  EXPECT_EQ(f["phase"], "approach");
+  EXPECT_EQ(f["kind"], "solver_status");
+  EXPECT_EQ(f["solver_status"], "Maximum_Iterations_Exceeded");
+  EXPECT_EQ(f["constraint"], jp["approach"]["worst_constraint"]);
+  EXPECT_EQ(jp["starts"][0]["failure_record"], f);
+  const std::vector<sy::Entry> stored = Reader(planned).read_entries();
+  ASSERT_EQ(stored.size(), 1u);
+  EXPECT_EQ(sy::describe(stored[0].failure_record), f["text"].get<std::string>());
+  EXPECT_EQ(stored[0].failure_record.solver_status, "Maximum_Iterations_Exceeded");
+}
+
 }  // namespace
 }  // namespace tumblegrasp::database::testing

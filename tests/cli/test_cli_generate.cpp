@@ -239,6 +239,10 @@ TEST(CliGenerate, AWorkerKilledByASignalCostsOnlyItsNodeWhichIsRetried) {
   EXPECT_EQ(e2.at(4).status, sy::EntryStatus::SolverFailed);
   EXPECT_NE(e2.at(4).failure.find("killed by signal 6"), std::string::npos) << e2.at(4).failure;
   EXPECT_NE(e2.at(4).failure.find("twice"), std::string::npos) << e2.at(4).failure;
+  EXPECT_EQ(e2.at(4).failure_record.phase, sy::FailurePhase::Worker);
+  EXPECT_EQ(e2.at(4).failure_record.kind, sy::FailureKind::Process);
+  EXPECT_EQ(e2.at(4).failure_record.constraint, e2.at(4).failure);
+  EXPECT_TRUE(e2.at(1).failure_record.empty() || !sy::is_usable(e2.at(1).status));
   for (std::int64_t i : {1, 3, 5, 7}) {  // the other nodes: the same entries as without the crash
     EXPECT_EQ(e2.at(i).status, e1.at(i).status) << i;
     EXPECT_EQ(e2.at(i).cost, e1.at(i).cost) << i;
@@ -256,6 +260,7 @@ TEST(CliGenerate, AWorkerOverItsTimeLimitIsKilledAndRecorded) {
   ASSERT_EQ(e.size(), 5u);
   EXPECT_EQ(e.at(1).status, sy::EntryStatus::SolverFailed);
   EXPECT_NE(e.at(1).failure.find("exceeded the time limit of 60 s"), std::string::npos) << e.at(1).failure;
+  EXPECT_EQ(sy::describe(e.at(1).failure_record).rfind("worker process (", 0), 0u) << sy::describe(e.at(1).failure_record);
   EXPECT_TRUE(sy::is_usable(e.at(4).status));
 }
 

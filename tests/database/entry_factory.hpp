@@ -166,6 +166,14 @@ inline sy::Entry make_failed_entry(const GridSpec& grid, std::int64_t index, sy:
   e.wall_time_s = 41.0;
   e.multistart = {4, 0, -1, 0, sy::StartKind::None};
   e.failure = std::string("approach: ") + sy::to_string(status) + " (made by the test factory)";
+  e.failure_record.phase = sy::FailurePhase::Approach;
+  e.failure_record.kind = sy::FailureKind::SolverStatus;
+  e.failure_record.index = 3;
+  e.failure_record.t = 7.5;
+  e.failure_record.value = 1.7;
+  e.failure_record.bound = 1.4783;
+  e.failure_record.solver_status = "Maximum_Iterations_Exceeded";
+  e.failure_record.constraint = "via[5].qd[3]";
   e.target = {150.0, Eigen::Vector3d(20.0, 25.0, 30.0)};
   return e;
 }

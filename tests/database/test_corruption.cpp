@@ -92,19 +92,19 @@ TEST_F(Corruption, WrongApplicationIsBadData) {
 
 TEST_F(Corruption, FutureVersionIsBadData) {
   const std::string p = copy("future.tgdb");
-  sql(p, "PRAGMA user_version = 4");
-  expect_error([&] { load_all(p); }, ErrorKind::Data, "schema version 4 is newer than this build supports (3)");
-  expect_error([&] { validate(p); }, ErrorKind::Data, "schema version 4");
+  sql(p, "PRAGMA user_version = 5");
+  expect_error([&] { load_all(p); }, ErrorKind::Data, "schema version 5 is newer than this build supports (4)");
+  expect_error([&] { validate(p); }, ErrorKind::Data, "schema version 5");
 }
 
 TEST_F(Corruption, OlderVersionFilesAreRefusedWithAMessage) {
   // Version 1 kept the wall times inside the content checksum, version 2 had no start kinds,
-  // failure reasons or tumble limit; this build reads version 3 only.
+  // failure reasons or tumble limit; this build reads versions 3 (migrated on writing) and 4.
   for (const int v : {1, 2}) {
     const std::string p = copy("v" + std::to_string(v) + ".tgdb");
     sql(p, "PRAGMA user_version = " + std::to_string(v));
     const std::string older = "schema version " + std::to_string(v) + " is older";
-    expect_error([&] { load_all(p); }, ErrorKind::Data, older + " than this build reads (3)");
+    expect_error([&] { load_all(p); }, ErrorKind::Data, older + " than this build reads (3-4)");
     expect_error([&] { validate(p); }, ErrorKind::Data, "re-plan the database");
     expect_error([&] { Writer w(p, test_metadata()); }, ErrorKind::Data, older);
   }

@@ -57,6 +57,13 @@ inline ::testing::AssertionResult bit_identical(const sy::Entry& a, const sy::En
       return AssertionFailure() << "solve stats of phase " << p;
   if (std::memcmp(&a.multistart, &b.multistart, sizeof a.multistart) != 0) return AssertionFailure() << "multistart";
   if (a.failure != b.failure) return AssertionFailure() << "failure: '" << a.failure << "' vs '" << b.failure << "'";
+  {
+    const sy::FailureRecord &fa = a.failure_record, &fb = b.failure_record;
+    if (fa.phase != fb.phase || fa.kind != fb.kind || fa.index != fb.index || !same_double(fa.t, fb.t) ||
+        !same_double(fa.value, fb.value) || !same_double(fa.bound, fb.bound) || fa.solver_status != fb.solver_status ||
+        fa.constraint != fb.constraint)
+      return AssertionFailure() << "failure_record: " << sy::describe(fa) << " vs " << sy::describe(fb);
+  }
   for (auto r : {same_bits(a.key, b.key, "key"),
                  same_bits(a.target.principal_inertia, b.target.principal_inertia, "inertia"),
                  same_bits(a.approach.t, b.approach.t, "approach.t"),

@@ -2,6 +2,7 @@ tumblegrasp_add_test(test_planner SOURCES scenario_test.cpp approach_test.cpp tr
   LABELS planner)
 tumblegrasp_add_test(test_planner_solve SOURCES approach_solve_test.cpp rigidization_solve_test.cpp LIBS tumblegrasp::planner
   LABELS planner slow)
+tumblegrasp_add_test(test_failure_record SOURCES failure_record_test.cpp LIBS tumblegrasp::planner LABELS planner)
 tumblegrasp_add_test(test_entry_recheck SOURCES entry_recheck_test.cpp LIBS tumblegrasp_test_recheck
   LABELS planner)
 tumblegrasp_add_test(test_plan SOURCES plan_test.cpp LIBS tumblegrasp::planner tumblegrasp_test_recheck

@@ -131,6 +131,23 @@ TEST(Plan, ContradictoryLimitsGiveAnUnusableEntry) {
   EXPECT_FALSE(r.failure.empty());
   EXPECT_TRUE(r.entry.approach.empty());
   EXPECT_NE(r.approach.stats.ipopt_status, 0);
+  // The structured record: the approach's solver status, with the worst row at the point returned.
+  const synthesizer::FailureRecord& fr = r.entry.failure_record;
+  EXPECT_TRUE(fr == r.failure_record);
+  EXPECT_EQ(fr.phase, synthesizer::FailurePhase::Approach);
+  EXPECT_EQ(fr.solver_status, r.approach.stats.ipopt_status_name);
+  EXPECT_EQ(fr.kind, r.approach.stats.succeeded() ? synthesizer::FailureKind::JointVelocity
+                                                  : synthesizer::FailureKind::SolverStatus);
+  EXPECT_EQ(fr.constraint, r.approach.stats.worst_constraint);
+  ASSERT_GE(r.approach.stats.worst_row, 0);
+  const ApproachProblem ap(sc, f.models, Eigen::Vector3d::Zero());
+  const ConstraintRow& row = ap.constraint_rows()[static_cast<std::size_t>(r.approach.stats.worst_row)];
+  EXPECT_EQ(fr.index, row.index);
+  EXPECT_EQ(fr.t, row.t);
+  EXPECT_NEAR(std::abs(fr.value - fr.bound), r.approach.stats.max_violation, 1e-12 * (1 + std::abs(fr.value)));
+  ASSERT_EQ(r.starts.size(), 1u);
+  EXPECT_TRUE(r.starts[0].failure_record == fr);
+  std::cout << "contradictory limits: " << synthesizer::describe(fr) << "\n";
   EXPECT_THROW(plan_entry(f.sc, f.models, Eigen::Vector3d(NAN, 0, 0), 0), Error);
 }
 
@@ -157,6 +174,17 @@ TEST(Plan, UnreachableTargetGivesAnInfeasibleEntry) {
   EXPECT_TRUE(r.entry.approach.empty());
   EXPECT_EQ(r.entry.rigidization.num_parameters(), 0);
   EXPECT_GT(r.approach.stats.max_violation, 0.1);  // the terminal pose stays far from the pre-grasp
+  // The entry keeps the first start's record: the approach, its worst row a terminal one.
+  const synthesizer::FailureRecord& fr = r.entry.failure_record;
+  ASSERT_EQ(r.starts.size(), 2u);
+  EXPECT_TRUE(fr == r.starts[0].failure_record);
+  EXPECT_FALSE(r.starts[1].failure_record.empty());
+  EXPECT_EQ(fr.phase, synthesizer::FailurePhase::Approach);
+  EXPECT_EQ(fr.solver_status, r.approach.stats.ipopt_status_name);
+  EXPECT_EQ(fr.constraint.rfind("terminal.", 0), 0u) << fr.constraint;
+  EXPECT_DOUBLE_EQ(fr.t, sc.t_approach);
+  EXPECT_NEAR(std::abs(fr.value - fr.bound), r.approach.stats.max_violation, 1e-9);
+  std::cout << "unreachable: " << synthesizer::describe(fr) << "\n";
 }
 
 }  // namespace
