@@ -3,7 +3,7 @@
 
 Usage: scripts/plot_grid.py DB OUT.png [--title T]   (/usr/bin/python3 with Debian's numpy and matplotlib)
 
-The database (schema version 3) is read directly with sqlite3, read-only; only grid_dimension
+The database (schema version 3 or 4) is read directly with sqlite3, read-only; only grid_dimension
 (dim, name, unit, lower, upper, count), meta (key grid.max_key_norm) and entry (grid_index, status,
 cost, ms_best_kind) are read. One subplot per value of the last key dimension (omega_z slices),
 axes the first two (omega_x, omega_y; rad/s shown as deg/s); 1-D and 2-D grids give one subplot.
@@ -32,7 +32,7 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm, Normalize  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4  # reads 3 too: the columns it uses are the same
 COLUMNS = {
     "grid_dimension": ("dim", "name", "unit", "lower", "upper", "count"),
     "meta": ("key", "value"),
@@ -82,7 +82,7 @@ def open_database(path):
 
 def check_schema(db, path):
     version = db.execute("PRAGMA user_version").fetchone()[0]
-    hint = f"schema version {version}; plot_grid.py reads version {SCHEMA_VERSION}"
+    hint = f"schema version {version}; plot_grid.py reads versions 3-{SCHEMA_VERSION}"
     for table, columns in COLUMNS.items():
         have = {row[1] for row in db.execute(f"PRAGMA table_info({table})")}
         if not have:
