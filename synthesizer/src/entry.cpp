@@ -80,7 +80,8 @@ bool FailureRecord::operator==(const FailureRecord& o) const noexcept {
 std::string describe(const FailureRecord& r) {
   if (r.empty()) return "none";
   std::string s = std::string(to_string(r.phase)) + " " + to_string(r.kind);
-  if (r.index >= 0) s += "[" + std::to_string(r.index) + "]";
+  // A solver status's index is its worst row's, which `constraint` names in full.
+  if (r.index >= 0 && r.kind != FailureKind::SolverStatus) s += "[" + std::to_string(r.index) + "]";
   if (!r.solver_status.empty()) s += " " + r.solver_status;
   if (!std::isnan(r.t)) s += " at t=" + short_num(r.t) + " s";
   if (!std::isnan(r.value) || !std::isnan(r.bound)) s += ": " + short_num(r.value) + " beyond " + short_num(r.bound);

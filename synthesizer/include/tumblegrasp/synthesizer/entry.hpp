@@ -155,7 +155,8 @@ struct FailureRecord {
 };
 
 /// One line for humans: "approach_recheck joint_velocity[3] at t=7.35 s: 1.52 beyond 1.48
-/// (qd[3])"; "none" for an empty record.
+/// (qd[3])", "approach solver_status Maximum_Iterations_Exceeded at t=15 s: -1.06 beyond 0
+/// (terminal.position.x)"; "none" for an empty record.
 std::string describe(const FailureRecord& r);
 
 /// Inertial model of the Target the entry was planned for (mass kg, principal inertia kg m^2 about
