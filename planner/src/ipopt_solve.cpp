@@ -476,7 +476,7 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   // Initialize("") so that a stray ./ipopt.opt is never read.
   Ipopt::ApplicationReturnStatus st = app->Initialize("");
   auto* raw = new ProblemTNLP<Problem>(problem, x0, warm ? lambda0 : nullptr, s.max_wall_time, s.hessian,
-                                       s.hessian_refresh);
+                                       warm ? s.warm_start_hessian_refresh : s.hessian_refresh);
   Ipopt::SmartPtr<Ipopt::TNLP> nlp = raw;
   if (st == Ipopt::Solve_Succeeded) st = app->OptimizeTNLP(nlp);
   result.stats.ipopt_status = static_cast<int>(st);

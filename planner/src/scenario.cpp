@@ -228,6 +228,8 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
                                           : HessianMode::Difference;
     }
     if (pl["solver"]["hessian_refresh"]) ps.hessian_refresh = pl["solver"]["hessian_refresh"].as<int>();
+    if (pl["solver"]["warm_start_hessian_refresh"])
+      ps.warm_start_hessian_refresh = pl["solver"]["warm_start_hessian_refresh"].as<int>();
     if (const YAML::Node io = pl["solver"]["ipopt_options"]) {
       for (const auto& kv : io) {
         const std::string name = kv.first.as<std::string>(), value = kv.second.as<std::string>();

@@ -131,6 +131,8 @@ TEST_F(ScenarioTest, IpoptOptionsAreCheckedWhenTheScenarioLoads) {
   expect_error(with("      tol: [1, 2]\n"), {"test_scenario.yaml", "ipopt_options"});
   expect_error(replace(text, at, at + "\n    hessian_refresh: 0"), {"planner.solver.hessian_refresh"});
   EXPECT_EQ(parse_in_models(replace(text, at, at + "\n    hessian_refresh: 3")).planner.hessian_refresh, 3);
+  expect_error(replace(text, at, at + "\n    warm_start_hessian_refresh: 0"), {"planner.solver.warm_start_hessian_refresh"});
+  EXPECT_EQ(parse_in_models(replace(text, at, at + "\n    warm_start_hessian_refresh: 1")).planner.warm_start_hessian_refresh, 1);
 }
 
 TEST_F(ScenarioTest, JointCountAndLimitsAreChecked) {
