@@ -47,6 +47,12 @@ bool symmetric_positive_definite(const Matrix6d& S) {
   return llt.info() == Eigen::Success;
 }
 
+// A measurement the filter can use: finite, a non-zero quaternion, a positive definite covariance.
+bool valid_measurement(const TargetPoseMeasurement& m) {
+  return std::isfinite(m.t_capture) && m.position.allFinite() && m.quaternion_wxyz.allFinite() &&
+         m.quaternion_wxyz.norm() >= 1e-9 && symmetric_positive_definite(m.covariance);
+}
+
 }  // namespace
 
 double chi_square_6_quantile(double p) noexcept {
@@ -130,10 +136,7 @@ void TargetEkf::start_state(const TargetPoseMeasurement& m, const Eigen::Vector3
 
 Result TargetEkf::initialize_from(const TargetPoseMeasurement& m, const Eigen::Vector3d& omega_T,
                                   const Eigen::Vector3d& velocity) noexcept {
-  if (!std::isfinite(m.t_capture) || !m.position.allFinite() || !m.quaternion_wxyz.allFinite() ||
-      m.quaternion_wxyz.norm() < 1e-9 || !symmetric_positive_definite(m.covariance) || !omega_T.allFinite() ||
-      !velocity.allFinite())
-    return Result::ErrorInvalidInput;
+  if (!valid_measurement(m) || !omega_T.allFinite() || !velocity.allFinite()) return Result::ErrorInvalidInput;
   State s;
   start_state(m, omega_T, velocity, s);
   TargetEstimate e;
@@ -215,9 +218,7 @@ Result TargetEkf::predict(double t, TargetEstimate& out) noexcept {
 
 Result TargetEkf::update(const TargetPoseMeasurement& m, EkfUpdateInfo* info) noexcept {
   if (!initialized_) return Result::ErrorNotInitialized;
-  if (!std::isfinite(m.t_capture) || !m.position.allFinite() || !m.quaternion_wxyz.allFinite() ||
-      m.quaternion_wxyz.norm() < 1e-9 || !symmetric_positive_definite(m.covariance))
-    return Result::ErrorInvalidInput;
+  if (!valid_measurement(m)) return Result::ErrorInvalidInput;
   if (m.t_capture > output_.t + 1e-9) return Result::ErrorInvalidInput;
   if (m.t_capture < base_.t - 1e-9) {
     ++rejected_stale_;

@@ -11,16 +11,6 @@
 namespace tumblegrasp::database::testing {
 namespace {
 
-void sql(const std::string& path, const std::string& statement) {
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
-  char* err = nullptr;
-  const int rc = sqlite3_exec(db, statement.c_str(), nullptr, nullptr, &err);
-  EXPECT_EQ(rc, SQLITE_OK) << (err ? err : "");
-  sqlite3_free(err);
-  sqlite3_close(db);
-}
-
 // Loads everything a controller would: open with checks, decode every row, build the Table.
 std::vector<sy::Entry> load_all(const std::string& path) {
   const Reader r(path, {.expected_signature = test_metadata().scenario.signature});

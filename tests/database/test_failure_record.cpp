@@ -13,16 +13,6 @@
 namespace tumblegrasp::database::testing {
 namespace {
 
-void sql(const std::string& path, const std::string& statement) {
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
-  char* err = nullptr;
-  const int rc = sqlite3_exec(db, statement.c_str(), nullptr, nullptr, &err);
-  EXPECT_EQ(rc, SQLITE_OK) << statement << ": " << (err ? err : "");
-  sqlite3_free(err);
-  sqlite3_close(db);
-}
-
 // The first column of the first row of `query`, as text ("NULL" for NULL).
 std::string sql_text(const std::string& path, const std::string& query) {
   sqlite3* db = nullptr;

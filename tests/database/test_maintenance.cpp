@@ -16,8 +16,6 @@ int try_sql(const std::string& path, const std::string& statement) {
   return rc;
 }
 
-void sql(const std::string& path, const std::string& statement) { EXPECT_EQ(try_sql(path, statement), SQLITE_OK); }
-
 // The logical content: every entry row (all columns, in grid order) as one string.
 std::string dump_entries(const std::string& path) {
   sqlite3* db = nullptr;

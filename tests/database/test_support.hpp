@@ -5,6 +5,7 @@
 #include "../common/temp_dir.hpp"
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 #include <unistd.h>
 
 #include <cstring>
@@ -122,6 +123,18 @@ inline std::vector<sy::Entry> fill_database(const std::string& path, const Metad
     written.push_back(std::move(e));
   }
   return written;
+}
+
+/// Runs one SQL statement on the file at `path` (file surgery behind the library's back); a
+/// failing statement fails the test with SQLite's message.
+inline void sql(const std::string& path, const std::string& statement) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  char* err = nullptr;
+  const int rc = sqlite3_exec(db, statement.c_str(), nullptr, nullptr, &err);
+  EXPECT_EQ(rc, SQLITE_OK) << statement << ": " << (err ? err : "");
+  sqlite3_free(err);
+  sqlite3_close(db);
 }
 
 }  // namespace tumblegrasp::database::testing

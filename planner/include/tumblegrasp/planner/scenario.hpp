@@ -90,7 +90,7 @@ struct PlannerSettings {
   int hessian_refresh = 1;
   /// hessian_refresh of a warm start with a neighbour's multipliers (Ipopt's warm-start point):
   /// started next to the solution, the SR1 updates are good steps and halve the Hessians that are
-  /// differenced (README, "Warm starts": median 9 iterations and 0.41 s against 12 and 0.65 s with
+  /// differenced (README, "Warm starts": median 9 iterations and 0.27 s against 12 and 0.65 s with
   /// a differenced Hessian at every iteration). Cold starts keep hessian_refresh: from far away
   /// the lagged Hessian costs the worst key more than it saves.
   int warm_start_hessian_refresh = 2;
