@@ -19,7 +19,8 @@ add_custom_command(OUTPUT ${embed_out}
   COMMENT "Embedding default models and schemas" VERBATIM)
 
 tumblegrasp_add_component(planner
-  SOURCES src/scenario.cpp src/approach.cpp src/rigidization.cpp src/ipopt_solve.cpp src/tracking.cpp src/plan.cpp
+  SOURCES src/scenario.cpp src/approach.cpp src/approach_layout.cpp src/approach_evaluate.cpp src/approach_guesses.cpp
+          src/rigidization.cpp src/ipopt_solve.cpp src/tracking.cpp src/plan.cpp
           src/ompl_seed.cpp
           ${embed_out}
   PUBLIC_DEPS tumblegrasp::dynamics tumblegrasp::collision tumblegrasp::synthesizer
@@ -29,7 +30,8 @@ target_include_directories(tumblegrasp_planner SYSTEM PRIVATE ${OMPL_INCLUDE_DIR
 # The AD-heavy approach evaluation is 30-40% slower at -O3 than at -O2 with GCC 12 (measured with
 # bench_approach: derivatives 6.6 ms at -O3, 4.6 ms at -O2 even with assertions on), so Release builds
 # compile it at -O2 (the later -O flag wins).
-set_source_files_properties(src/approach.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
+set_source_files_properties(src/approach.cpp src/approach_layout.cpp src/approach_evaluate.cpp src/approach_guesses.cpp
+  PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
 set_source_files_properties(src/rigidization.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
 # valijson's json_pointer.hpp (std::string::replace with 1-char literals), inlined at -O3, trips
 # GCC 12's false -Wrestrict (GCC bug 105329). The header is a system header already, but this

@@ -1,0 +1,195 @@
+// The approach NLP's evaluation: the base-attitude integration with its sensitivity, the cost and
+// the constraints with exact first derivatives.
+#include "approach_impl.hpp"
+
+namespace tumblegrasp::planner {
+
+void ApproachProblem::Impl::integrate_base(const Eigen::MatrixXd& C, bool derivatives,
+                                           std::vector<Eigen::Matrix3d>& R_via, std::vector<Eigen::MatrixXd>& S_via) {
+  Eigen::Matrix3d R = scenario.H_IB0.R;
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(3, nvar);
+  Eigen::MatrixXd dw = Eigen::MatrixXd::Zero(3, nvar);
+  Eigen::VectorXd q, qd, qdd;
+  R_via.clear();
+  S_via.clear();
+  const int per_via = steps / cams;
+  for (int s = 0; s < steps; ++s) {
+    const double t = (s + 0.5) * h;
+    const Basis b = joint_state(C, t, q, qd, qdd);
+    Eigen::Vector3d w;
+    if (derivatives) {
+      Eigen::Matrix<double, 3, Eigen::Dynamic> Aq(3, n), Aqd(3, n);
+      ev.base_rate_with_jacobian(q, qd, w, Aq, Aqd);
+      dw.setZero();
+      for (int a = 0; a < 3; ++a) {
+        chain(b, 0, Aq.row(a), dw.row(a));
+        chain(b, 1, Aqd.row(a), dw.row(a));
+      }
+      const Eigen::Matrix3d E = so3::exp(h * w);
+      S = E.transpose() * S + h * so3::right_jacobian(h * w) * dw;
+    } else {
+      w = ev.base_rate(q, qd);
+    }
+    R = R * so3::exp(h * w);
+    if ((s + 1) % per_via == 0) {
+      R_via.push_back(R);
+      if (derivatives) S_via.push_back(S);
+    }
+  }
+}
+
+void ApproachProblem::Impl::collision_rows(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const TargetState& tgt,
+                                           bool terminal, bool derivatives, Eigen::Ref<Eigen::VectorXd> rows,
+                                           Eigen::MatrixXd& d_theta, Eigen::MatrixXd& d_q) {
+  const collision::CollisionModel& cm = *models.collision;
+  dynamics::FreeFloatingData& kin = *collision_kin;
+  dynamics::free_floating_kinematics(models.chaser, kin, q);
+  const SE3 H_IB(R, c0 - R * kin.com);
+  const collision::TargetPlacement target{tgt.H_IT, -1, SE3::Identity()};
+  const auto G = static_cast<Eigen::Index>(collision_groups.size());
+  if (derivatives) {
+    d_theta.setZero(G, 3);
+    d_q.setZero(G, n);
+  }
+  const Eigen::Matrix3d Rc = R * so3::hat(kin.com);
+  Eigen::VectorXd w;
+  for (Eigen::Index gi = 0; gi < G; ++gi) {
+    // At t_f1 the terminal constraints fix the gripper at the pre-grasp pose, whose clearance to
+    // G's ring is set by the geometry (4.45 cm with the default standoff): the pairs allowed
+    // near the grasp are not held to their margin there (collision_counted[1]).
+    const double s = collision::group_soft_minimum(cm, *collision_data, kin.data, H_IB, target,
+                                                   collision_counted[terminal ? 1 : 0][static_cast<size_t>(gi)],
+                                                   kCollisionSharpness, derivatives, derivatives ? &w : nullptr);
+    if (!std::isfinite(s)) {  // every pair of the group is allowed here
+      rows[gi] = 1.0;
+      if (derivatives) w.setZero();
+      continue;
+    }
+    rows[gi] = s;
+    if (!derivatives) continue;
+    for (Eigen::Index i = 0; i < w.size(); ++i) {
+      if (w[i] == 0.0) continue;
+      const Eigen::RowVector3d dp = collision_data->d_base.row(i).head<3>();
+      d_theta.row(gi) += w[i] * (collision_data->d_base.row(i).tail<3>() + dp * Rc);
+      d_q.row(gi) += w[i] * (collision_data->d_q.row(i) - dp * R * kin.com_q);
+    }
+  }
+}
+
+void ApproachProblem::Impl::evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                                     Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
+                                     Eigen::MatrixXd* residual_jacobian) {
+  const Eigen::MatrixXd C = control_points(x);
+  std::vector<Eigen::Matrix3d> R_via;
+  std::vector<Eigen::MatrixXd> S_via;
+  integrate_base(C, derivatives, R_via, S_via);
+  g.setZero(ncon);
+  if (derivatives) {
+    grad->setZero(nvar);
+    jac_dense.setZero();
+    if (residual_jacobian) residual_jacobian->setZero(static_cast<Eigen::Index>(gauss_t.size()), nvar);
+  }
+  Eigen::VectorXd q, qd, qdd;
+
+  // Cost: integral of (tau^T qd)^2 = |r|^2 with r_k = sqrt(w_k) P_k (Gauss-Newton form).
+  cost = 0.0;
+  for (size_t k = 0; k < gauss_t.size(); ++k) {
+    const Basis b = joint_state(C, gauss_t[k], q, qd, qdd);
+    if (derivatives) {
+      double P;
+      Eigen::RowVectorXd dq(n), dqd(n), dqdd(n);
+      ev.power_with_gradient(q, qd, qdd, P, dq, dqd, dqdd);
+      cost += gauss_w[k] * P * P;
+      Eigen::RowVectorXd dP = Eigen::RowVectorXd::Zero(nvar);
+      chain(b, 0, dq, dP);
+      chain(b, 1, dqd, dP);
+      chain(b, 2, dqdd, dP);
+      *grad += (2.0 * gauss_w[k] * P) * dP.transpose();
+      if (residual_jacobian) residual_jacobian->row(static_cast<Eigen::Index>(k)) = std::sqrt(gauss_w[k]) * dP;
+    } else {
+      const Eigen::VectorXd tau = ev.torque(q, qd, qdd);
+      const double P = tau.dot(qd);
+      cost += gauss_w[k] * P * P;
+    }
+  }
+
+  // Camera points (Eqs. 8-10); every (cams / vias)-th is a via point with the joint limits, and the
+  // last is t_f1, which also carries the terminal constraints.
+  const int cams_per_via = cams / vias;
+  for (int c = 0; c < cams; ++c) {
+    const double t = (c + 1) * T / cams;
+    const Basis b = joint_state(C, t, q, qd, qdd);
+    const bool via = (c + 1) % cams_per_via == 0;
+    const int v = (c + 1) / cams_per_via - 1;
+    const int r0 = row_via + v * rows_per_via;
+    const int rc = row_camera + 4 * c;
+    const TargetState& tgt = target_at_cam[static_cast<size_t>(c)];
+    detail::PointOutputs out;
+    detail::PointJacobian J;
+    ev.point_outputs(R_via[static_cast<size_t>(c)], c0, q, qd, qdd, tgt, scenario.planner.pitch_mid,
+                     pregrasp(tgt), derivatives ? &J : nullptr, out, via);
+    if (via) {
+      g.segment(r0, n) = q;
+      g.segment(r0 + n, n) = qd;
+      g.segment(r0 + 2 * n, n) = out.tau;
+    }
+    g[rc] = out.fov;
+    g[rc + 1] = out.depth;
+    const double kx2 = pixel_bound[0] * pixel_bound[0], ky2 = pixel_bound[1] * pixel_bound[1];
+    g[rc + 2] = out.rel_vx * out.rel_vx - kx2 * out.depth * out.depth;
+    g[rc + 3] = out.rel_vy * out.rel_vy - ky2 * out.depth * out.depth;
+    if (derivatives)  // the point Jacobian's rows 2, 3 are d rel_v; row 1 is d depth
+      for (Eigen::MatrixXd* D : {&J.via_theta, &J.via_q, &J.via_qd}) {
+        D->row(2) = 2.0 * out.rel_vx * D->row(2) - (2.0 * kx2 * out.depth) * D->row(1);
+        D->row(3) = 2.0 * out.rel_vy * D->row(3) - (2.0 * ky2 * out.depth) * D->row(1);
+      }
+    const bool terminal = (c == cams - 1);
+    if (terminal) {
+      g.segment(row_terminal, 12) = out.terminal;
+      g.segment(row_lookahead, n) = q + lookahead * qd;
+      if (derivatives)
+        for (int j = 0; j < n; ++j) {
+          Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
+          e[j] = 1.0;
+          chain(b, 0, e, jac_dense.row(row_lookahead + j));
+          chain(b, 1, lookahead * e, jac_dense.row(row_lookahead + j));
+        }
+    }
+    Eigen::MatrixXd col_theta, col_q;
+    const int rcol = row_collision + v * static_cast<int>(collision_groups.size());
+    if (via && !collision_groups.empty())
+      collision_rows(R_via[static_cast<size_t>(c)], q, tgt, terminal, derivatives,
+                     g.segment(rcol, static_cast<int>(collision_groups.size())), col_theta, col_q);
+    if (!derivatives) continue;
+    const Eigen::MatrixXd& S = S_via[static_cast<size_t>(c)];
+    auto add_rows = [&](int row, const Eigen::MatrixXd& d_theta, const Eigen::MatrixXd& d_q,
+                        const Eigen::MatrixXd& d_qd, const Eigen::MatrixXd* d_qdd) {
+      for (Eigen::Index a = 0; a < d_q.rows(); ++a) {
+        auto r = jac_dense.row(row + static_cast<int>(a));
+        r += d_theta.row(a) * S;
+        chain(b, 0, d_q.row(a), r);
+        chain(b, 1, d_qd.row(a), r);
+        if (d_qdd) chain(b, 2, d_qdd->row(a), r);
+      }
+    };
+    if (via && !collision_groups.empty())
+      add_rows(rcol, col_theta, col_q, Eigen::MatrixXd::Zero(col_q.rows(), n), nullptr);
+    if (via) {
+      for (int j = 0; j < n; ++j) {
+        Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
+        e[j] = 1.0;
+        chain(b, 0, e, jac_dense.row(r0 + j));
+        chain(b, 1, e, jac_dense.row(r0 + n + j));
+      }
+      add_rows(r0 + 2 * n, Eigen::MatrixXd::Zero(n, 3), J.tau_q, J.tau_qd, &J.tau_qdd);
+    }
+    add_rows(rc, J.via_theta, J.via_q, J.via_qd, nullptr);
+    if (terminal) add_rows(row_terminal, J.term_theta, J.term_q, J.term_qd, nullptr);
+  }
+  if (derivatives) {
+    for (size_t k = 0; k < structure.rows.size(); ++k)
+      (*jac_values)[static_cast<Eigen::Index>(k)] = jac_dense(structure.rows[k], structure.cols[k]);
+  }
+}
+
+}  // namespace tumblegrasp::planner
