@@ -2,6 +2,8 @@
 // samples as JSON or CSV for plotting, with the signed distances of a collision section
 // (docs/database.md, docs/collision.md).
 #include <array>
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -104,21 +106,52 @@ void entry_distances_json(const collision::CollisionModel& cm, const ManeuverDis
   je["pair_distances"] = pairs;
 }
 
-void write_csv_header(std::ostream& out, const db::Metadata& m, int nj, const collision::CollisionModel* cm,
-                      bool every_pair) {
+// Writes the header; returns the number of per-sample columns (from t to the last distance).
+int write_csv_header(std::ostream& out, const db::Metadata& m, int nj, const collision::CollisionModel* cm,
+                     bool every_pair) {
+  std::vector<std::string> sample{"t", "phase"};
+  for (const char* v : {"q", "qd"})
+    for (int j = 1; j <= nj; ++j) sample.push_back(v + std::to_string(j));
+  for (const char* p : {"base", "ee", "target", "grasp"})
+    for (const char* c : {"px", "py", "pz", "qw", "qx", "qy", "qz"}) sample.push_back(std::string(p) + "_" + c);
+  for (const char* c : {"ee_vx", "ee_vy", "ee_vz", "ee_wx", "ee_wy", "ee_wz", "camera_pitch", "camera_depth",
+                        "camera_pixel_vx", "camera_pixel_vy"})
+    sample.push_back(c);
+  if (cm)
+    for (const std::string g : kGroupNames)
+      for (const std::string& c : {"dist_" + g, "dist_" + g + "_pair", "margin_" + g}) sample.push_back(c);
+  if (cm && every_pair)
+    for (const auto& p : cm->pairs()) sample.push_back("pair_" + p.name);
   out << "grid_index,status";
   for (const auto& n : m.grid.key_spec.names) out << ",key_" << n;
-  out << ",t,phase";
-  for (const char* v : {"q", "qd"})
-    for (int j = 1; j <= nj; ++j) out << "," << v << j;
-  for (const char* p : {"base", "ee", "target", "grasp"})
-    for (const char* c : {"px", "py", "pz", "qw", "qx", "qy", "qz"}) out << "," << p << "_" << c;
-  out << ",ee_vx,ee_vy,ee_vz,ee_wx,ee_wy,ee_wz,camera_pitch,camera_depth,camera_pixel_vx,camera_pixel_vy";
-  if (cm)
-    for (const char* g : kGroupNames) out << ",dist_" << g << ",dist_" << g << "_pair,margin_" << g;
-  if (cm && every_pair)
-    for (const auto& p : cm->pairs()) out << ",pair_" << p.name;
-  out << "\n";
+  for (const std::string& c : sample) out << "," << c;
+  out << ",failure_phase,failure_kind,failure_index,failure_t,failure_value,failure_bound,failure_solver_status,"
+         "failure_constraint\n";
+  return static_cast<int>(sample.size());
+}
+
+// One CSV field: quoted (with doubled quotes) when it holds a comma, a quote or a line break.
+std::string csv_field(const std::string& v) {
+  if (v.find_first_of(",\"\n\r") == std::string::npos) return v;
+  std::string q = "\"";
+  for (char c : v) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+// The failure columns: empty for a usable entry; numbers in their shortest exact text.
+void write_csv_failure(std::ostream& out, const sy::FailureRecord& f) {
+  if (f.empty()) {
+    out << ",,,,,,,,";
+    return;
+  }
+  out << "," << sy::to_string(f.phase) << "," << sy::to_string(f.kind) << ",";
+  if (f.index >= 0) out << f.index;
+  for (const double v : {f.t, f.value, f.bound}) {
+    out << ",";
+    char buf[32];
+    if (!std::isnan(v)) out.write(buf, std::to_chars(buf, buf + sizeof buf, v).ptr - buf);
+  }
+  out << "," << csv_field(f.solver_status) << "," << csv_field(f.constraint);
 }
 
 // The limits the planner imposes (planner/src/approach.cpp, rigidization.cpp), for plots.
@@ -188,7 +221,7 @@ int run_export(const ExportOptions& o) {
   if (o.every_pair && !cm)
     throw Error("--every-pair: " + o.file + " stores a scenario without a collision section; give one with --scenario",
                 ErrorKind::Usage);
-  if (o.format == "csv") write_csv_header(out, m, nj, cm.get(), o.every_pair);
+  const int csv_sample_columns = o.format == "csv" ? write_csv_header(out, m, nj, cm.get(), o.every_pair) : 0;
   if (o.format == "json") {
     json head = {{"format", "tumblegrasp-export"},
                  {"format_version", 1},
@@ -249,6 +282,13 @@ int run_export(const ExportOptions& o) {
       }
       out << (first ? "" : ",\n") << je.dump();
     } else {
+      if (samples.empty()) {  // an unusable entry: one row with its failure record, no sample
+        out << e.grid_index << "," << sy::to_string(e.status);
+        for (Eigen::Index d = 0; d < e.key.size(); ++d) out << "," << e.key(d);
+        out << std::string(static_cast<std::size_t>(csv_sample_columns), ',');
+        write_csv_failure(out, e.failure_record);
+        out << "\n";
+      }
       for (std::size_t k = 0; k < samples.size(); ++k) {
         const ManeuverSample& smp = samples[k];
         out << e.grid_index << "," << sy::to_string(e.status);
@@ -273,6 +313,7 @@ int run_export(const ExportOptions& o) {
           }
         if (o.every_pair)
           for (const double d : dist.every[k]) out << "," << d;
+        write_csv_failure(out, e.failure_record);
         out << "\n";
       }
     }

@@ -4,6 +4,7 @@
 #include <sqlite3.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include <Eigen/Geometry>
@@ -445,9 +446,37 @@ TEST_F(Cli, ExportCsvHasOneRowPerSample) {
   EXPECT_EQ(header.rfind("grid_index,status,key_omega_x,key_omega_y,key_omega_z,t,phase,q1,", 0), 0u) << header;
   EXPECT_NE(header.find(",grasp_qz,ee_vx,"), std::string::npos);
   EXPECT_NE(header.find(",camera_pixel_vy"), std::string::npos);
+  EXPECT_NE(header.find(",camera_pixel_vy,failure_phase,failure_kind,failure_index,failure_t,failure_value,"
+                        "failure_bound,failure_solver_status,failure_constraint"),
+            std::string::npos)
+      << header;
+  const auto columns = [](const std::string& l) { return std::count(l.begin(), l.end(), ',') + 1; };
   int rows = 0;
-  while (std::getline(in, line)) ++rows;
+  while (std::getline(in, line)) {
+    ++rows;
+    EXPECT_EQ(columns(line), columns(header)) << line;
+    EXPECT_EQ(line.substr(line.size() - 8), ",,,,,,,,") << "a usable entry has no failure record: " << line;
+  }
   EXPECT_EQ(rows, 2 * (235 + 1));  // 23.5 s at 10 Hz, both ends
+}
+
+// An unusable entry has no samples: one row with its key, empty sample columns and its failure
+// record (the JSON export's failure_record) at the end.
+TEST_F(Cli, ExportCsvGivesAnUnusableEntryItsFailureRecord) {
+  const std::string out = dir_.file("failed.csv");
+  const CliRun r = run("db export " + db_ + " -o " + out + " --format csv --rate 10 --grid-index 4", dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(out);
+  std::string header, line;
+  std::getline(in, header);
+  ASSERT_TRUE(std::getline(in, line));
+  std::string more;
+  EXPECT_FALSE(std::getline(in, more)) << "one row only";
+  EXPECT_EQ(line.rfind("4,Infeasible,", 0), 0u) << line;
+  EXPECT_NE(line.find(",approach,solver_status,3,7.5,1.7,1.4783,Maximum_Iterations_Exceeded,via[5].qd[3]"),
+            std::string::npos)
+      << line;
+  EXPECT_EQ(std::count(line.begin(), line.end(), ','), std::count(header.begin(), header.end(), ',')) << line;
 }
 
 TEST_F(Cli, LookupGivesReferencesAndTheRigidizationTrajectory) {

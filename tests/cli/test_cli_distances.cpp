@@ -268,16 +268,25 @@ TEST_F(PlannedDistances, ExportKeepsHalfTheMarginsAndAgreesWithARecomputation) {
                       "dist_self,dist_self_pair,margin_self"),
             std::string::npos)
       << line;
+  // The triples by their header names (the failure record's columns follow them).
+  const auto split = [](const std::string& l) {
+    std::vector<std::string> cells;
+    std::stringstream ss(l + ",");  // a trailing comma keeps a last empty cell
+    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+    return cells;
+  };
+  const std::vector<std::string> names = split(line);
+  const auto first = std::find(names.begin(), names.end(), "dist_target");
+  ASSERT_NE(first, names.end());
+  const auto c0 = static_cast<std::size_t>(first - names.begin());
   std::size_t k = 0;
   for (; std::getline(in, line); ++k) {
     ASSERT_LT(k, samples.size());
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
-    ASSERT_GE(cells.size(), 9u);
+    const std::vector<std::string> cells = split(line);
+    ASSERT_EQ(cells.size(), names.size()) << line;
     for (int g = 0; g < 3; ++g) {
       const json& x = samples[k]["distances"][kGroups[g]];
-      const std::size_t c = cells.size() - 9 + 3 * static_cast<std::size_t>(g);
+      const std::size_t c = c0 + 3 * static_cast<std::size_t>(g);
       EXPECT_NEAR(std::stod(cells[c]), x["distance"].get<double>(), 1e-15);
       EXPECT_EQ(cells[c + 1], x["pair"].get<std::string>());
       EXPECT_EQ(std::stod(cells[c + 2]), x["margin"].get<double>());
@@ -348,7 +357,7 @@ TEST_F(UncheckedDatabase, WithoutACollisionSectionTheExportIsAsBefore) {
   std::ifstream in(csv);
   std::string header;
   std::getline(in, header);
-  EXPECT_EQ(header.substr(header.size() - std::strlen(",camera_pixel_vy")), ",camera_pixel_vy") << header;
+  EXPECT_NE(header.find(",camera_pixel_vy,failure_phase,"), std::string::npos) << "no distance columns: " << header;
 
   const std::string png = dir_.file("plain.png");
   std::string err;
