@@ -23,6 +23,10 @@ packages=(
   libeigen3-dev liburdfdom-dev liburdfdom-headers-dev
   # planner: NLP, integrators, sparse linear algebra, collision, sampling planner
   coinor-libipopt-dev libsundials-dev libsuitesparse-dev
+  # an optimized BLAS/LAPACK under MUMPS (Debian's alternatives make it libblas.so.3): the reference
+  # BLAS made the linear algebra a quarter of a planner solve; serial, as the generator runs one
+  # process per core (README, "Hessian options")
+  libopenblas0-serial
   libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
   libboost-program-options-dev libfcl-dev libccd-dev liboctomap-dev
   # database

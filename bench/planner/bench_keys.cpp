@@ -61,6 +61,8 @@ void BM_AcceptanceKey(benchmark::State& state) {
     state.counters["cold_it"] = cold.approach.stats.iterations;
     state.counters["cold_s"] = cold.approach.stats.wall_time_s;
     state.counters["cold_entry_s"] = cold.entry.wall_time_s;
+    state.counters["rigid_it"] = cold.rigidization.stats.iterations;
+    state.counters["rigid_s"] = cold.rigidization.stats.wall_time_s;
     state.counters["warm_it"] = warm.approach.stats.iterations;
     state.counters["warm_s"] = warm.approach.stats.wall_time_s;
     state.counters["warm_entry_s"] = warm.entry.wall_time_s;

@@ -9,6 +9,7 @@
 #include "evaluation.hpp"
 #include "tumblegrasp/planner/plan.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
+#include "tumblegrasp/planner/solve.hpp"
 
 namespace {
 
@@ -60,6 +61,24 @@ void BM_RigidizationFunctionAndDerivatives(benchmark::State& state) {
   bench::evaluate_derivatives(state, *f.problem, f.x);
 }
 BENCHMARK(BM_RigidizationFunctionAndDerivatives)->Unit(benchmark::kMicrosecond);
+
+// The Hessian of the Lagrangian per Ipopt iteration: differenced (num_variables() derivative
+// evaluations) against structured (one integration with sensitivities plus the local second
+// derivatives at the quadrature nodes and the via points), with multipliers on every row.
+void BM_RigidizationHessian(benchmark::State& state) {
+  auto& f = rigid();
+  const Eigen::VectorXd lambda = Eigen::VectorXd::Constant(f.problem->num_constraints(), 1e-3);
+  Eigen::MatrixXd H;
+  for (auto _ : state) {
+    if (state.range(0) == 0)
+      H = difference_hessian(*f.problem, f.x, 1.0, lambda);
+    else
+      f.problem->structured_hessian(f.x, 1.0, lambda, H);
+    benchmark::DoNotOptimize(H.data());
+  }
+  state.SetLabel(state.range(0) == 0 ? "difference" : "structured");
+}
+BENCHMARK(BM_RigidizationHessian)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -183,6 +183,21 @@ bool difference_hessian_impl(Problem& p, const Eigen::VectorXd& x, double obj_fa
   return true;
 }
 
+// HessianMode::Structured: the rigidization has one; the approach's constraints depend on the
+// integrated attitude (terminal pose, camera), whose second-order sensitivity it would leave out.
+bool structured_hessian_of(ApproachProblem&, const Eigen::VectorXd&, double, const Eigen::VectorXd&,
+                           Eigen::MatrixXd&) {
+  return false;
+}
+bool structured_hessian_of(RigidizationProblem& p, const Eigen::VectorXd& x, double obj_factor,
+                           const Eigen::VectorXd& lambda, Eigen::MatrixXd& H) {
+  try {
+    return p.structured_hessian(x, obj_factor, lambda, H);
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 // One TNLP per problem type (instantiated per Problem), caching the last evaluation by x.
 template <typename Problem>
 class ProblemTNLP : public Ipopt::TNLP {
@@ -271,7 +286,8 @@ class ProblemTNLP : public Ipopt::TNLP {
     return jac_.allFinite();
   }
 
-  // Hessian of the Lagrangian by forward differences of its exact gradient (dense lower triangle).
+  // Hessian of the Lagrangian (dense lower triangle): by forward differences of its exact gradient,
+  // Gauss-Newton + SR1, or the problem's structured Hessian, as the mode says.
   bool eval_h(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number obj_factor, Ipopt::Index m,
               const Ipopt::Number* lambda, bool, Ipopt::Index nele, Ipopt::Index* iRow, Ipopt::Index* jCol,
               Ipopt::Number* values) override {
@@ -289,9 +305,12 @@ class ProblemTNLP : public Ipopt::TNLP {
     const Eigen::Map<const Eigen::VectorXd> xv(x, n);
     const Eigen::Map<const Eigen::VectorXd> lam(lambda, m);
     if (mode_ == HessianMode::GaussNewton) return gauss_newton_hessian(xv, obj_factor, lam, values);
-    if (refresh_ > 1) return lagged_difference_hessian(xv, obj_factor, lam, values);
+    if (mode_ != HessianMode::Structured && refresh_ > 1) return lagged_difference_hessian(xv, obj_factor, lam, values);
     Eigen::MatrixXd H;
-    if (!difference_hessian_impl(p_, Eigen::VectorXd(xv), obj_factor, Eigen::VectorXd(lam), H)) return false;
+    const bool ok = mode_ == HessianMode::Structured
+                        ? structured_hessian_of(p_, Eigen::VectorXd(xv), obj_factor, Eigen::VectorXd(lam), H)
+                        : difference_hessian_impl(p_, Eigen::VectorXd(xv), obj_factor, Eigen::VectorXd(lam), H);
+    if (!ok) return false;
     Ipopt::Index k = 0;
     for (Ipopt::Index i = 0; i < n; ++i)
       for (Ipopt::Index j = 0; j <= i; ++j) values[k++] = H(i, j);
@@ -542,6 +561,11 @@ synthesizer::FailureRecord solve_failure(synthesizer::FailurePhase phase, const 
 
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
                   const std::string& log_file, const Eigen::VectorXd* lambda0) {
+  if (settings.hessian == HessianMode::Structured)
+    throw Error("planner.solver.hessian: 'structured' is the rigidization's (planner.rigidization.hessian); the "
+                "approach's constraints depend on the integrated attitude, whose second-order sensitivity it "
+                "leaves out",
+                ErrorKind::Usage);
   return solve_impl(problem, x0, settings, log_file, lambda0);
 }
 

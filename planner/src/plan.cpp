@@ -318,7 +318,7 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
   const bool warm_rigid = warm && warm->rigidization_x.size() == rigid.num_variables();
   const Eigen::VectorXd* rlambda0 =
       warm_rigid && warm->rigidization_lambda.size() == rigid.num_constraints() ? &warm->rigidization_lambda : nullptr;
-  res.rigidization = solve(rigid, warm_rigid ? warm->rigidization_x : rigid.initial_guess(), ps,
+  res.rigidization = solve(rigid, warm_rigid ? warm->rigidization_x : rigid.initial_guess(), ps.for_rigidization(),
                            log_prefix.empty() ? "" : log_prefix + "rigidization.log", rlambda0);
   const SolveStats& rsx = res.rigidization.stats;
   say(describe("rigidization", rsx));

@@ -347,6 +347,145 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
     }
   }
 
+  // ---- The structured Hessian (HessianMode::Structured) ----
+  // At one instant the cost integrand and the torque rows are functions of the local state
+  // z = (dtheta, q, qd, qdd) (3 + 3n: right-trivialized base attitude, joint state), and z depends
+  // on x through the spline basis (linear) and the attitude sensitivity S. The Hessian chains the
+  // exact local second derivatives, d2f/dz2, through G = dz/dx; what it leaves out is the
+  // attitude's own second-order sensitivity, (df/dtheta) d2theta/dx2.
+
+  // Jacobian of z with respect to x at an instant with basis b and attitude sensitivity S.
+  void state_jacobian(const Basis& b, const Eigen::MatrixXd& S, Eigen::MatrixXd& G) const {
+    G.setZero(3 + 3 * n, nvar);
+    G.topRows<3>() = S;
+    Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
+    for (int d = 0; d < 3; ++d)
+      for (int j = 0; j < n; ++j) {
+        e.setZero();
+        e[j] = 1.0;
+        chain(b, d, e, G.row(3 + d * n + j));
+      }
+  }
+
+  // Gradient over z of f = tau^T qd (the power; lam null) or of f = lam^T tau, at attitude R.
+  double local_gradient(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                        const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, Eigen::VectorXd& gz) {
+    Eigen::VectorXd tau;
+    Eigen::MatrixXd Tth, Tq, Tqd, Tqdd;
+    ev->torque_with_jacobian(R, q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
+    const Eigen::VectorXd& c = lam ? *lam : qd;
+    gz.resize(3 + 3 * n);
+    gz.head<3>() = Tth.transpose() * c;
+    gz.segment(3, n) = Tq.transpose() * c;
+    gz.segment(3 + n, n) = Tqd.transpose() * c;
+    if (!lam) gz.segment(3 + n, n) += tau;
+    gz.segment(3 + 2 * n, n) = Tqdd.transpose() * c;
+    return c.dot(tau);
+  }
+
+  // d2f/dz2 by forward differences of local_gradient in dtheta, q and qd; the torques are linear in
+  // qdd, so the qdd block is zero and the qdd columns follow by symmetry.
+  Eigen::MatrixXd local_hessian(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, const Eigen::VectorXd& g0) {
+    const int m = 3 + 3 * n, moved = 3 + 2 * n;
+    Eigen::MatrixXd Hz = Eigen::MatrixXd::Zero(m, m);
+    Eigen::VectorXd qp = q, qdp = qd, gi;
+    for (int i = 0; i < moved; ++i) {
+      double step = 1e-6;
+      if (i < 3) {
+        local_gradient(R * so3::exp(step * Eigen::Vector3d::Unit(i)), q, qd, qdd, lam, gi);
+      } else if (i < 3 + n) {
+        const int j = i - 3;
+        step *= std::max(1.0, std::abs(q[j]));
+        qp[j] = q[j] + step;
+        local_gradient(R, qp, qd, qdd, lam, gi);
+        qp[j] = q[j];
+      } else {
+        const int j = i - 3 - n;
+        step *= std::max(1.0, std::abs(qd[j]));
+        qdp[j] = qd[j] + step;
+        local_gradient(R, q, qdp, qdd, lam, gi);
+        qdp[j] = qd[j];
+      }
+      Hz.col(i) = (gi - g0) / step;
+    }
+    Hz.bottomRightCorner(n, n).setZero();
+    Hz.topRightCorner(moved, n) = Hz.bottomLeftCorner(n, moved).transpose();
+    const Eigen::MatrixXd Ht = Hz.transpose();
+    return 0.5 * (Hz + Ht);
+  }
+
+  // The collision rows' curvature: their distances depend on q alone, so d2g/dq2 by forward
+  // differences of the q-gradient of the group's soft minimum.
+  Eigen::VectorXd collision_gradient(int k, const Eigen::VectorXd& q, const Eigen::Matrix3d& R) {
+    const collision::CollisionModel& cm = *models.collision;
+    dynamics::forward_kinematics(models.chaser, *collision_fk, SE3::Identity(), q);
+    const collision::TargetPlacement target{SE3::Identity(), target_body, H_body_T};
+    Eigen::VectorXd w;
+    collision::group_soft_minimum(cm, *collision_data, *collision_fk, SE3(R, Eigen::Vector3d::Zero()), target,
+                                  collision_counted[static_cast<size_t>(k)], detail::kCollisionSharpness, true, &w);
+    return (w.transpose() * collision_data->d_q).transpose();
+  }
+
+  void structured_hessian(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                          Eigen::MatrixXd& H) {
+    const Eigen::MatrixXd C = control_points(x);
+    Trajectory tr;
+    integrate(C, true, tr);
+    H.setZero(nvar, nvar);
+    Eigen::VectorXd q, qd, qdd, gz;
+    Eigen::MatrixXd S, G;
+    Eigen::Matrix3d R;
+    for (size_t k = 0; k < gauss_t.size(); ++k) {
+      const Basis b = joint_state(C, gauss_t[k], q, qd, qdd);
+      attitude_at(tr, gauss_t[k], true, R, &S);
+      state_jacobian(b, S, G);
+      const double P = local_gradient(R, q, qd, qdd, nullptr, gz);
+      const Eigen::MatrixXd Hz = local_hessian(R, q, qd, qdd, nullptr, gz);
+      // cost w_k (P^2 + a |qdd|^2): 2 w_k (dP^T dP + P d2P + a dqdd^T dqdd).
+      const Eigen::RowVectorXd dP = gz.transpose() * G;
+      const double c = 2.0 * obj_factor * gauss_w[k];
+      H.noalias() += c * (dP.transpose() * dP);
+      H.noalias() += (c * P) * (G.transpose() * Hz * G);
+      const auto Ga = G.bottomRows(n);
+      H.noalias() += (c * accel_weight) * (Ga.transpose() * Ga);
+    }
+    const int per_via = steps / vias;
+    const int G_groups = static_cast<int>(collision_groups.size());
+    for (int v = 0; v < vias; ++v) {
+      const Eigen::VectorXd lam = lambda.segment(v * rows_per_via + 2 * n, n);
+      bool collision_active = false;
+      for (int k = 0; k < G_groups; ++k) collision_active |= lambda[row_collision + v * G_groups + k] != 0.0;
+      if (lam.isZero(0.0) && !collision_active) continue;
+      const Basis b = joint_state(C, via_time(v), q, qd, qdd);
+      const size_t node = static_cast<size_t>((v + 1) * per_via);
+      state_jacobian(b, tr.S[node], G);
+      if (!lam.isZero(0.0)) {
+        local_gradient(tr.R[node], q, qd, qdd, &lam, gz);
+        const Eigen::MatrixXd Hz = local_hessian(tr.R[node], q, qd, qdd, &lam, gz);
+        H.noalias() += G.transpose() * Hz * G;
+      }
+      const auto Gq = G.middleRows(3, n);
+      for (int k = 0; k < G_groups; ++k) {
+        const double l = lambda[row_collision + v * G_groups + k];
+        if (l == 0.0) continue;
+        const Eigen::VectorXd g0 = collision_gradient(k, q, tr.R[node]);
+        Eigen::MatrixXd Hq(n, n);
+        Eigen::VectorXd qp = q;
+        for (int j = 0; j < n; ++j) {
+          const double step = 1e-6 * std::max(1.0, std::abs(q[j]));
+          qp[j] = q[j] + step;
+          Hq.col(j) = (collision_gradient(k, qp, tr.R[node]) - g0) / step;
+          qp[j] = q[j];
+        }
+        const Eigen::MatrixXd Hs = 0.5 * l * (Hq + Hq.transpose());
+        H.noalias() += Gq.transpose() * Hs * Gq;
+      }
+    }
+    const Eigen::MatrixXd Ht = H.transpose();
+    H = 0.5 * (H + Ht);
+  }
+
   void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
                 Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) {
     const Eigen::MatrixXd C = control_points(x);
@@ -480,6 +619,17 @@ void RigidizationProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, d
     jac_values->resize(static_cast<Eigen::Index>(impl_->structure.rows.size()));
   }
   impl_->evaluate(x, derivatives, cost, g, grad, jac_values, derivatives ? residual_jacobian : nullptr);
+}
+
+bool RigidizationProblem::structured_hessian(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                                             Eigen::MatrixXd& H) {
+  if (x.size() != impl_->nvar || lambda.size() != impl_->ncon)
+    throw Error("rigidization problem: structured_hessian needs x of " + std::to_string(impl_->nvar) +
+                    " and lambda of " + std::to_string(impl_->ncon) + " entries, got " + std::to_string(x.size()) +
+                    " and " + std::to_string(lambda.size()),
+                ErrorKind::Usage);
+  impl_->structured_hessian(x, obj_factor, lambda, H);
+  return H.allFinite();
 }
 
 Eigen::MatrixXd RigidizationProblem::control_points(const Eigen::VectorXd& x) const {

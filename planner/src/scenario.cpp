@@ -26,6 +26,14 @@ namespace {
 
 constexpr const char* kEmbeddedSource = "<embedded default>";
 
+// The schema's names of HessianMode (the schema has checked the value).
+HessianMode hessian_mode(const std::string& name) {
+  return name == "limited-memory" ? HessianMode::LimitedMemory
+         : name == "gauss-newton" ? HessianMode::GaussNewton
+         : name == "structured"   ? HessianMode::Structured
+                                  : HessianMode::Difference;
+}
+
 std::string embedded_text(std::string_view name) {
   bool found = false;
   const std::string_view text = embedded::find(name, found);
@@ -221,23 +229,25 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
     ps.max_iter = pl["solver"]["max_iter"].as<int>();
     ps.max_wall_time = pl["solver"]["max_wall_time_s"].as<double>();
     if (pl["solver"]["print_level"]) ps.print_level = pl["solver"]["print_level"].as<int>();
-    if (pl["solver"]["hessian"]) {
-      const std::string hm = pl["solver"]["hessian"].as<std::string>();
-      ps.hessian = hm == "limited-memory" ? HessianMode::LimitedMemory
-                   : hm == "gauss-newton" ? HessianMode::GaussNewton
-                                          : HessianMode::Difference;
-    }
+    if (pl["solver"]["hessian"]) ps.hessian = hessian_mode(pl["solver"]["hessian"].as<std::string>());
     if (pl["solver"]["hessian_refresh"]) ps.hessian_refresh = pl["solver"]["hessian_refresh"].as<int>();
     if (pl["solver"]["warm_start_hessian_refresh"])
       ps.warm_start_hessian_refresh = pl["solver"]["warm_start_hessian_refresh"].as<int>();
-    if (const YAML::Node io = pl["solver"]["ipopt_options"]) {
+    // Ipopt options by name, checked against Ipopt's registered options.
+    auto ipopt_options = [&source](const YAML::Node& io, const std::string& field,
+                                   std::map<std::string, std::string>& out) {
+      if (!io) return;
       for (const auto& kv : io) {
         const std::string name = kv.first.as<std::string>(), value = kv.second.as<std::string>();
         if (const std::string expected = detail::check_ipopt_option(name, value); !expected.empty())
-          throw Error(source + ": field 'planner.solver.ipopt_options." + name + "': expected " + expected);
-        ps.ipopt_options[name] = value;
+          throw Error(source + ": field '" + field + "." + name + "': expected " + expected);
+        out[name] = value;
       }
-    }
+    };
+    ipopt_options(pl["solver"]["ipopt_options"], "planner.solver.ipopt_options", ps.ipopt_options);
+    if (const YAML::Node rh = pl["rigidization"]["hessian"]) ps.rigidization_hessian = hessian_mode(rh.as<std::string>());
+    ipopt_options(pl["rigidization"]["ipopt_options"], "planner.rigidization.ipopt_options",
+                  ps.rigidization_ipopt_options);
     if (pl["solver"]["acceptable_tol"]) ps.acceptable_tol = pl["solver"]["acceptable_tol"].as<double>();
     if (pl["solver"]["acceptable_iter"]) ps.acceptable_iter = pl["solver"]["acceptable_iter"].as<int>();
     if (pl["solver"]["warm_start_mu_init"]) ps.warm_start_mu_init = pl["solver"]["warm_start_mu_init"].as<double>();
@@ -413,6 +423,13 @@ dynamics::TargetState target_initial_state(const Scenario& sc, const Eigen::Vect
   s.omega_T = omega_T0;
   s.v_com = sc.target_velocity;
   return s;
+}
+
+PlannerSettings PlannerSettings::for_rigidization() const {
+  PlannerSettings r = *this;
+  if (rigidization_hessian) r.hessian = *rigidization_hessian;
+  for (const auto& [name, value] : rigidization_ipopt_options) r.ipopt_options[name] = value;
+  return r;
 }
 
 }  // namespace tumblegrasp::planner

@@ -4,6 +4,7 @@
 // multipliers. A failure prints the entry.
 #include <gtest/gtest.h>
 
+#include <iostream>
 #include <random>
 
 #include "fixture.hpp"
@@ -64,6 +65,65 @@ TEST(DifferenceHessian, RigidizationMatchesCentralDifferencesOfTheGradient) {
   const auto& f = test::fixture();
   RigidizationProblem p(f.sc, f.models, test::grasp_start(f, Eigen::Vector3d(0.01, 0.015, -0.02)));
   expect_matches_central_differences(p, p.initial_guess(), 4);
+}
+
+
+// HessianMode::Structured: the rigidization's Hessian from the local second derivatives, chained
+// through the spline basis and the attitude sensitivity, against the differenced one. What it
+// leaves out (the attitude's second-order sensitivity) is small for a tumbling Target of this
+// size: within 1e-3 of the Hessian's largest entry; with zero multipliers on the torque rows their
+// curvature vanishes from both.
+double structured_vs_differenced(RigidizationProblem& p, const Eigen::VectorXd& x, const Eigen::VectorXd& lambda,
+                                 double sigma) {
+  Eigen::MatrixXd Hs;
+  EXPECT_TRUE(p.structured_hessian(x, sigma, lambda, Hs));
+  EXPECT_EQ((Hs - Hs.transpose()).cwiseAbs().maxCoeff(), 0.0);
+  const Eigen::MatrixXd Hd = difference_hessian(p, x, sigma, lambda);
+  const double scale = Hd.cwiseAbs().maxCoeff();
+  EXPECT_GT(scale, 0.0);
+  return (Hs - Hd).cwiseAbs().maxCoeff() / scale;
+}
+
+TEST(StructuredHessian, RigidizationMatchesTheDifferencedHessian) {
+  const auto& f = test::fixture();
+  for (const Eigen::Vector3d& w : {Eigen::Vector3d(0.01, 0.015, -0.02), Eigen::Vector3d(0.0, 0.0349, 0.0)}) {
+    RigidizationProblem p(f.sc, f.models, test::grasp_start(f, w));
+    std::mt19937 rng(5);
+    std::normal_distribution<double> nd(0.0, 1.0);
+    Eigen::VectorXd lambda(p.num_constraints());
+    for (Eigen::Index i = 0; i < lambda.size(); ++i) lambda[i] = 0.01 * nd(rng);
+    Eigen::VectorXd x = p.initial_guess();
+    const double err = structured_vs_differenced(p, x, lambda, 1e3);
+    std::cout << "structured vs differenced, w = " << w.transpose() << ": " << err << "\n";
+    EXPECT_LT(err, 1e-3);
+    const double err0 = structured_vs_differenced(p, x, Eigen::VectorXd::Zero(p.num_constraints()), 1e3);
+    std::cout << "  zero multipliers: " << err0 << "\n";
+    EXPECT_LT(err0, 1e-3);
+  }
+}
+
+// The approach's terminal and camera rows depend on the integrated attitude, whose second-order
+// sensitivity the structured form leaves out: a solve asking for it is refused, naming the field.
+TEST(StructuredHessian, IsRefusedForTheApproach) {
+  const auto& f = test::fixture();
+  ApproachProblem p(f.sc, f.models, Eigen::Vector3d(0.0, 0.0, 0.01));
+  PlannerSettings s = f.sc.planner;
+  s.hessian = HessianMode::Structured;
+  try {
+    solve(p, p.initial_guess(), s);
+    FAIL() << "solve accepted HessianMode::Structured for the approach";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("planner.solver.hessian"), std::string::npos) << e.what();
+  }
+}
+
+TEST(StructuredHessian, RejectsWrongSizes) {
+  const auto& f = test::fixture();
+  RigidizationProblem p(f.sc, f.models, test::grasp_start(f, Eigen::Vector3d(0.01, 0.0, 0.0)));
+  Eigen::MatrixXd H;
+  EXPECT_THROW(p.structured_hessian(p.initial_guess(), 1.0, Eigen::VectorXd::Zero(3), H), Error);
+  EXPECT_THROW(p.structured_hessian(Eigen::VectorXd::Zero(2), 1.0, Eigen::VectorXd::Zero(p.num_constraints()), H),
+               Error);
 }
 
 }  // namespace

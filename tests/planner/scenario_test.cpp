@@ -135,6 +135,35 @@ TEST_F(ScenarioTest, IpoptOptionsAreCheckedWhenTheScenarioLoads) {
   EXPECT_EQ(parse_in_models(replace(text, at, at + "\n    warm_start_hessian_refresh: 1")).planner.warm_start_hessian_refresh, 1);
 }
 
+// planner.rigidization.hessian and .ipopt_options: the rigidization's own solver settings, over
+// planner.solver's; without them the rigidization uses the solver's.
+TEST_F(ScenarioTest, RigidizationHessianAndOptionsApplyToTheRigidizationOnly) {
+  const Scenario s = parse_in_models(text);
+  ASSERT_TRUE(s.planner.rigidization_hessian.has_value());
+  EXPECT_EQ(*s.planner.rigidization_hessian, HessianMode::Structured);
+  EXPECT_EQ(s.planner.hessian, HessianMode::Difference);
+  EXPECT_EQ(s.planner.ipopt_options.count("mu_oracle"), 0u);
+  const PlannerSettings r = s.planner.for_rigidization();
+  EXPECT_EQ(r.hessian, HessianMode::Structured);
+  EXPECT_EQ(r.ipopt_options.at("mu_oracle"), "probing");
+  EXPECT_EQ(r.tol, s.planner.tol);
+
+  const std::string h = "    hessian: structured", o = "    ipopt_options: {mu_oracle: probing}";
+  const Scenario without = parse_in_models(replace(replace(text, h, "   "), o, "   "));
+  EXPECT_FALSE(without.planner.rigidization_hessian.has_value());
+  EXPECT_EQ(without.planner.for_rigidization().hessian, HessianMode::Difference);
+  EXPECT_EQ(without.planner.for_rigidization().ipopt_options.count("mu_oracle"), 0u);
+  EXPECT_EQ(parse_in_models(replace(text, h, "    hessian: limited-memory")).planner.for_rigidization().hessian,
+            HessianMode::LimitedMemory);
+
+  expect_error(replace(text, h, "    hessian: exact"), {"test_scenario.yaml", "planner.rigidization.hessian"});
+  expect_error(replace(text, o, "    ipopt_options: {mu_oracle: sometimes}"),
+               {"test_scenario.yaml", "planner.rigidization.ipopt_options.mu_oracle", "got 'sometimes'"});
+  // `structured` is the rigidization's: the approach's planner.solver.hessian has no such value.
+  expect_error(replace(text, "    hessian: difference", "    hessian: structured"),
+               {"test_scenario.yaml", "planner.solver.hessian"});
+}
+
 TEST_F(ScenarioTest, JointCountAndLimitsAreChecked) {
   const Scenario s = parse_in_models(text);
   std::string q_line;

@@ -58,6 +58,8 @@ planner:
     via_points: 5
     integration_steps: 25
     acceleration_weight: 1.0e-2
+    hessian: structured
+    ipopt_options: {mu_oracle: probing}
   pregrasp_standoff_m: 0.10    # pre-grasp pose 0.10 m behind G along -z_G, closed by homing-in
   homing_duration_s: 2.0       # homing-in at constant speed 0.05 m/s, then 1.5 s for the gripper to close
   limits:

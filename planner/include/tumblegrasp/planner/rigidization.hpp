@@ -104,6 +104,15 @@ class RigidizationProblem {
   /// residuals (num_cost_residuals() x num_variables(), cost = |r|^2), for a Gauss-Newton Hessian.
   void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
                 Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian = nullptr);
+  /// Hessian of the Lagrangian obj_factor * cost + lambda^T g (dense, num_variables() square) for
+  /// HessianMode::Structured: at every quadrature node and via point the exact second derivatives
+  /// of the power and of lambda^T tau in the local state (base attitude, q, qd, qdd; forward
+  /// differences of their analytic gradients, the qdd block exact zero), chained through the spline
+  /// basis and the attitude sensitivity; the collision rows' d2/dq2 likewise. Left out: the
+  /// attitude's own second-order sensitivity to x, times d(power)/d(attitude). False if a value is
+  /// not finite; throws Error for wrong sizes.
+  bool structured_hessian(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                          Eigen::MatrixXd& H);
   /// Rows of the cost's least-squares form: sqrt(w_k) P(t_k) at the quadrature nodes, then
   /// sqrt(w_k a) qdd_j(t_k) for the tie-breaker (a = acceleration_weight).
   int num_cost_residuals() const;

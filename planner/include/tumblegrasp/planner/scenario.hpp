@@ -9,6 +9,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "tumblegrasp/collision/collision.hpp"
@@ -42,6 +43,10 @@ enum class HessianMode {
   /// Gauss-Newton for the least-squares cost (2 J_r^T J_r) plus a symmetric-rank-one estimate of
   /// the constraints' curvature: no evaluation beyond the first derivatives Ipopt asks for.
   GaussNewton,
+  /// Rigidization only (RigidizationProblem::structured_hessian): the exact second derivatives of
+  /// each instant's power and torques in its local state, chained through the spline basis and the
+  /// attitude sensitivity; only the attitude's second-order sensitivity is left out.
+  Structured,
 };
 
 /// The global search per grid node (schema section `planner.global_search`; see global_search.hpp).
@@ -97,7 +102,17 @@ struct PlannerSettings {
   /// Further Ipopt options, passed as given (schema `planner.solver.ipopt_options`): name -> value
   /// as text; the value's type (string, integer, number) is the option's registered type.
   std::map<std::string, std::string> ipopt_options;
+  /// planner.rigidization.hessian: the rigidization's Hessian (absent: `hessian`). The bundled
+  /// scenarios choose Structured (README, "Hessian options").
+  std::optional<HessianMode> rigidization_hessian;
+  /// planner.rigidization.ipopt_options: Ipopt options of the rigidization's solve, over
+  /// ipopt_options (same form).
+  std::map<std::string, std::string> rigidization_ipopt_options;
   GlobalSearchSettings global_search;
+
+  /// The settings the rigidization's solve uses: rigidization_hessian and
+  /// rigidization_ipopt_options applied over hessian and ipopt_options.
+  PlannerSettings for_rigidization() const;
 };
 
 /// One key dimension of the planning grid (schema section `grid`), in rad/s.

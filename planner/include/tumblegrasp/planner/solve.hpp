@@ -27,7 +27,7 @@ struct SolveStats {
   double wall_time_s = 0.0;
   int function_evaluations = 0;       ///< eval_f / eval_g calls that recomputed
   int derivative_evaluations = 0;     ///< eval_grad_f / eval_jac_g calls that recomputed
-  int hessian_evaluations = 0;        ///< eval_h calls (each costs num_variables + 1 derivative evaluations)
+  int hessian_evaluations = 0;        ///< eval_h calls (differenced: num_variables + 1 derivative evaluations each)
   bool succeeded() const { return ipopt_status == 0 || ipopt_status == 1; }
 };
 
@@ -43,10 +43,13 @@ struct SolveResult {
 /// empty, receives Ipopt's iteration log.
 /// `lambda0`, if given (num_constraints() entries, e.g. a neighbouring solve's multipliers), starts
 /// Ipopt from that dual point too (warm_start_init_point, mu_init = settings.warm_start_mu_init).
+/// Throws Error for HessianMode::Structured (the rigidization's only).
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
                   const std::string& log_file = "", const Eigen::VectorXd* lambda0 = nullptr);
 
-/// Solves the rigidization NLP from `x0`, with the same settings and solver options as the approach.
+/// Solves the rigidization NLP from `x0` with `settings` as given (plan_entry passes
+/// PlannerSettings::for_rigidization(): planner.rigidization.hessian and .ipopt_options over the
+/// solver's); HessianMode::Structured uses RigidizationProblem::structured_hessian.
 SolveResult solve(RigidizationProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
                   const std::string& log_file = "", const Eigen::VectorXd* lambda0 = nullptr);
 
