@@ -158,8 +158,8 @@ void write_csv_failure(std::ostream& out, const sy::FailureRecord& f) {
 json limits_json(const StoredScenario& s) {
   const dynamics::Model& c = s.models.chaser;
   const planner::PlannerSettings& ps = s.scenario.planner;
-  const Eigen::VectorXd q_lo = c.q_min.array() + ps.position_margin, q_hi = c.q_max.array() - ps.position_margin;
-  const Eigen::VectorXd qd_max = c.qd_max * ps.velocity_fraction;
+  const planner::JointLimits lim = planner::planner_joint_limits(c, ps);
+  const Eigen::VectorXd &q_lo = lim.q_lo, &q_hi = lim.q_hi, &qd_max = lim.qd_max;
   return {{"q_min_urdf", js::list(c.q_min)},
           {"q_max_urdf", js::list(c.q_max)},
           {"position_margin", js::number(ps.position_margin)},

@@ -114,10 +114,11 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
       collision_kin = std::make_unique<dynamics::FreeFloatingData>(m.chaser);
       collision_data = std::make_unique<collision::CollisionData>(*m.collision);
     }
-    q_lo = m.chaser.q_min.array() + ps.position_margin;
-    q_hi = m.chaser.q_max.array() - ps.position_margin;
-    qd_max = m.chaser.qd_max * ps.velocity_fraction;
-    tau_max = m.chaser.tau_max * ps.torque_fraction;
+    JointLimits lim = planner_joint_limits(m.chaser, ps);
+    q_lo = std::move(lim.q_lo);
+    q_hi = std::move(lim.q_hi);
+    qd_max = std::move(lim.qd_max);
+    tau_max = std::move(lim.tau_max);
     build_layout();
   }
 

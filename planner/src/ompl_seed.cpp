@@ -147,9 +147,10 @@ OmplSeedResult plan_seed_path(const Scenario& sc, const ScenarioModels& models, 
   ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
   auto space = std::make_shared<ob::RealVectorStateSpace>(static_cast<unsigned>(n));
   ob::RealVectorBounds bounds(static_cast<unsigned>(n));
+  const JointLimits lim = planner_joint_limits(models.chaser, sc.planner);
   for (int j = 0; j < n; ++j) {
-    bounds.setLow(static_cast<unsigned>(j), models.chaser.q_min[j] + sc.planner.position_margin);
-    bounds.setHigh(static_cast<unsigned>(j), models.chaser.q_max[j] - sc.planner.position_margin);
+    bounds.setLow(static_cast<unsigned>(j), lim.q_lo[j]);
+    bounds.setHigh(static_cast<unsigned>(j), lim.q_hi[j]);
   }
   space->setBounds(bounds);
   const std::uint64_t seed = opt.seed;

@@ -137,10 +137,11 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
 
     gauss_legendre(gauss_t, gauss_w);  // cost quadrature
 
-    q_lo = chaser.q_min.array() + ps.position_margin;
-    q_hi = chaser.q_max.array() - ps.position_margin;
-    qd_max = chaser.qd_max * ps.velocity_fraction;
-    tau_max = chaser.tau_max * ps.torque_fraction;
+    JointLimits lim = planner_joint_limits(chaser, ps);
+    q_lo = std::move(lim.q_lo);
+    q_hi = std::move(lim.q_hi);
+    qd_max = std::move(lim.qd_max);
+    tau_max = std::move(lim.tau_max);
     if (m.collision) {
       const collision::CollisionModel& cm = *m.collision;
       target_body = chaser.frames[static_cast<size_t>(ee)].body;

@@ -432,4 +432,14 @@ PlannerSettings PlannerSettings::for_rigidization() const {
   return r;
 }
 
+JointLimits joint_limits(const dynamics::Model& model, double position_margin, double velocity_fraction,
+                         double torque_fraction) {
+  return {model.q_min.array() + position_margin, model.q_max.array() - position_margin,
+          model.qd_max * velocity_fraction, model.tau_max * torque_fraction};
+}
+
+JointLimits planner_joint_limits(const dynamics::Model& model, const PlannerSettings& ps) {
+  return joint_limits(model, ps.position_margin, ps.velocity_fraction, ps.torque_fraction);
+}
+
 }  // namespace tumblegrasp::planner

@@ -395,8 +395,8 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
   }
   // The law keeps the planner's limits (the rigidization NLP starts from the grasp state and holds
   // them from its first via point); the status checks those or the nominal ones.
-  const JointBounds planner_bounds(model, ps.position_margin, ps.velocity_fraction);
-  const JointBounds checked = options.nominal_limits ? JointBounds(model, 0.0, 1.0) : planner_bounds;
+  const JointBounds planner_bounds = planner_joint_limits(model, ps);
+  const JointBounds checked = options.nominal_limits ? joint_limits(model, 0.0, 1.0, 1.0) : planner_bounds;
 
   // Step plan: the homing piece [t1, ts] in N1 equal steps; the dwell piece starts with the tiny
   // step to the doubled node, then N2 equal steps to t2.

@@ -35,14 +35,9 @@ inline double homing_profile_rate(double u) { return 30.0 * u * u * (1.0 - u) * 
 // for the rigidization to absorb).
 inline constexpr double kHandover = 0.5;
 
-// Joint position and rate bounds: the URDF's, or the planner's (position margin and velocity
-// fraction applied).
-struct JointBounds {
-  Eigen::VectorXd q_lo, q_hi, qd_max;
-  JointBounds(const dynamics::Model& model, double margin, double velocity_fraction)
-      : q_lo(model.q_min.array() + margin), q_hi(model.q_max.array() - margin),
-        qd_max(model.qd_max * velocity_fraction) {}
-};
+// Joint position and rate bounds: the URDF's (joint_limits without margin), or the planner's
+// (planner_joint_limits).
+using JointBounds = JointLimits;
 
 // Everything the law computes at one (t, R_IB, q).
 struct Point {

@@ -115,6 +115,18 @@ struct PlannerSettings {
   PlannerSettings for_rigidization() const;
 };
 
+/// Joint limits as the planner imposes them: the URDF position limits less a margin, the velocity and
+/// effort limits times fractions (rad, rad/s, N m; one entry per joint).
+struct JointLimits {
+  Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
+};
+/// [q_min + position_margin, q_max - position_margin], qd_max velocity_fraction, tau_max torque_fraction.
+JointLimits joint_limits(const dynamics::Model& model, double position_margin, double velocity_fraction,
+                         double torque_fraction);
+/// The limits of planner.limits (position_margin, velocity_fraction, torque_fraction): what the
+/// approach and rigidization NLPs, the tracking law's saturation and the sampling-based seed keep.
+JointLimits planner_joint_limits(const dynamics::Model& model, const PlannerSettings& ps);
+
 /// One key dimension of the planning grid (schema section `grid`), in rad/s.
 struct GridAxis {
   double lower = 0.0, upper = 0.0;
