@@ -457,11 +457,12 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
       const Eigen::VectorXd lam = lambda.segment(v * rows_per_via + 2 * n, n);
       bool collision_active = false;
       for (int k = 0; k < G_groups; ++k) collision_active |= lambda[row_collision + v * G_groups + k] != 0.0;
-      if (lam.isZero(0.0) && !collision_active) continue;
+      const bool torque_active = !lam.isZero(0.0);
+      if (!torque_active && !collision_active) continue;
       const Basis b = joint_state(C, via_time(v), q, qd, qdd);
       const size_t node = static_cast<size_t>((v + 1) * per_via);
       state_jacobian(b, tr.S[node], G);
-      if (!lam.isZero(0.0)) {
+      if (torque_active) {
         local_gradient(tr.R[node], q, qd, qdd, &lam, gz);
         const Eigen::MatrixXd Hz = local_hessian(tr.R[node], q, qd, qdd, &lam, gz);
         H.noalias() += G.transpose() * Hz * G;

@@ -71,8 +71,8 @@ TEST(DifferenceHessian, RigidizationMatchesCentralDifferencesOfTheGradient) {
 // HessianMode::Structured: the rigidization's Hessian from the local second derivatives, chained
 // through the spline basis and the attitude sensitivity, against the differenced one. What it
 // leaves out (the attitude's second-order sensitivity) is small for a tumbling Target of this
-// size: within 1e-3 of the Hessian's largest entry; with zero multipliers on the torque rows their
-// curvature vanishes from both.
+// size: within 2e-4 of the Hessian's largest entry (7.7e-5 and 9.8e-5 measured); with zero
+// multipliers on the torque rows their curvature vanishes from both.
 double structured_vs_differenced(RigidizationProblem& p, const Eigen::VectorXd& x, const Eigen::VectorXd& lambda,
                                  double sigma) {
   Eigen::MatrixXd Hs;
@@ -95,10 +95,10 @@ TEST(StructuredHessian, RigidizationMatchesTheDifferencedHessian) {
     Eigen::VectorXd x = p.initial_guess();
     const double err = structured_vs_differenced(p, x, lambda, 1e3);
     std::cout << "structured vs differenced, w = " << w.transpose() << ": " << err << "\n";
-    EXPECT_LT(err, 1e-3);
+    EXPECT_LT(err, 2e-4);
     const double err0 = structured_vs_differenced(p, x, Eigen::VectorXd::Zero(p.num_constraints()), 1e3);
     std::cout << "  zero multipliers: " << err0 << "\n";
-    EXPECT_LT(err0, 1e-3);
+    EXPECT_LT(err0, 2e-4);
   }
 }
 
