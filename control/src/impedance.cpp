@@ -71,7 +71,7 @@ CartesianImpedanceInput make_impedance_input(int n) {
 }
 
 CartesianImpedance::CartesianImpedance(const dynamics::Model& model, int ee_frame, const CartesianImpedanceConfig& config)
-    : model_(model), ee_frame_(ee_frame), config_(config), data_(model_) {
+    : model_(model), ee_frame_(ee_frame), config_(config), terms_(model_), data_(model_) {
   const int n = model_.n_joints;
   if (ee_frame < 0 || ee_frame >= static_cast<int>(model_.frames.size()))
     throw Error("CartesianImpedance: ee_frame " + std::to_string(ee_frame) + " is not a frame of '" + model_.name + "'");
@@ -114,8 +114,6 @@ CartesianImpedance::CartesianImpedance(const dynamics::Model& model, int ee_fram
   if (config_.tau_max.size() != n)
     throw Error("CartesianImpedanceConfig.tau_max: expected " + std::to_string(n) + " values, got " +
                 std::to_string(config_.tau_max.size()));
-  nu_ = Eigen::VectorXd::Zero(6 + n);
-  h_ = Eigen::VectorXd::Zero(n);
   gamma_ = Eigen::VectorXd::Zero(n);
   tmp_ = Eigen::VectorXd::Zero(n);
   X_ = Eigen::MatrixXd::Zero(n, n);
@@ -138,9 +136,11 @@ Result CartesianImpedance::update(const CartesianImpedanceInput& in, CartesianIm
       in.qd_ref.size() != n || in.qdd_ff.size() != n || !in.q_ref.allFinite() || !in.qd_ref.allFinite() ||
       !in.qdd_ff.allFinite() || out.tau.size() != n)
     return Result::ErrorInvalidInput;
-  free_floating_terms(model_, data_, ee_frame_, in.state, nu_, h_);  // also J (frame) and J_g, M_hat
-  out.H_IE = data_.frame_pose[ee_frame_];
-  out.ee_twist.noalias() = data_.J * nu_;
+  free_floating_terms(model_, ee_frame_, in.state, terms_);  // M_hat, h_tilde, E's pose, twist and J_g
+  out.H_IE = terms_.H_IF;
+  out.ee_twist = terms_.twist;
+  data_.M_hat = terms_.M_hat();
+  data_.J_g = terms_.J_g;
   dynamics::dynamically_consistent_pinv(model_, data_);
   if (!data_.J_g_pinv.allFinite()) return Result::ErrorNumerical;
   out.pose_error = pose_error(in.H_desired, out.H_IE);
@@ -149,8 +149,8 @@ Result CartesianImpedance::update(const CartesianImpedanceInput& in, CartesianIm
   if (ep > config_.max_position_error) e.head<3>() *= config_.max_position_error / ep;
   if (ea > config_.max_angle_error) e.tail<3>() *= config_.max_angle_error / ea;
   const Vector6d F = config_.stiffness.cwiseProduct(e) + config_.damping.cwiseProduct(in.twist_desired - out.ee_twist);
-  out.tau.noalias() = data_.J_g.transpose() * F;
-  out.tau.noalias() += data_.M_hat * in.qdd_ff;
+  out.tau.noalias() = terms_.J_g.transpose() * F;
+  out.tau.noalias() += terms_.M_hat() * in.qdd_ff;
   // Null space: (1 - J_g^T J_g*^T) Gamma.
   gamma_ = -config_.nullspace_stiffness * (in.state.q - in.q_ref) - config_.nullspace_damping * (in.state.qd - in.qd_ref);
   out.limits_active = 0;
@@ -174,7 +174,7 @@ Result CartesianImpedance::update(const CartesianImpedanceInput& in, CartesianIm
     }
   }
   const Vector6d y = data_.J_g_pinv.transpose() * gamma_;
-  tmp_.noalias() = data_.J_g.transpose() * y;
+  tmp_.noalias() = terms_.J_g.transpose() * y;
   out.tau += gamma_ - tmp_;
   // Limit priority (header): near a limit the task's torque stops accelerating the joint there.
   // All joints in the zone at once (set A): tau_A += ((M_hat^-1)_AA)^-1 W (a_A - (M_hat^-1 tau)_A),
@@ -233,7 +233,7 @@ Result CartesianImpedance::update(const CartesianImpedanceInput& in, CartesianIm
       for (int r = 0; r < k; ++r) out.tau[active_[r]] += rhs_[r];
     }
   }
-  out.tau += h_;
+  out.tau += terms_.h;
   out.saturated = saturate_torques(config_.tau_max, out.tau);
   return Result::Ok;
 }

@@ -24,7 +24,7 @@ void check_gains(const Eigen::VectorXd& g, int n, const char* name) {
 }  // namespace
 
 JointPdPlus::JointPdPlus(const dynamics::Model& model, int frame_id, const JointPdPlusConfig& config)
-    : model_(model), frame_id_(frame_id), config_(config), data_(model_) {
+    : model_(model), config_(config), terms_(model_), M_hat_llt_(model_.n_joints) {
   const int n = model_.n_joints;
   if (frame_id < 0 || frame_id >= static_cast<int>(model_.frames.size()))
     throw Error("JointPdPlus: frame_id " + std::to_string(frame_id) + " is not a frame of '" + model_.name + "'");
@@ -38,8 +38,6 @@ JointPdPlus::JointPdPlus(const dynamics::Model& model, int frame_id, const Joint
   }
   if (config_.tau_max.size() == 0) config_.tau_max = model_.tau_max;
   check_gains(config_.tau_max, n, "tau_max");
-  nu_ = Eigen::VectorXd::Zero(6 + n);
-  h_ = Eigen::VectorXd::Zero(n);
   tmp_ = Eigen::VectorXd::Zero(n);
   kp_ = Eigen::MatrixXd::Zero(n, n);
   kd_ = Eigen::MatrixXd::Zero(n, n);
@@ -60,12 +58,12 @@ Result JointPdPlus::set_gains(const MeasuredState& s) noexcept {
     gains_set_ = true;
     return Result::Ok;
   }
-  free_floating_terms(model_, data_, frame_id_, s, nu_, h_);
-  data_.M_hat_llt.compute(data_.M_hat);
-  if (data_.M_hat_llt.info() != Eigen::Success) return Result::ErrorNumerical;
+  free_floating_terms(model_, -1, s, terms_);  // M_hat, h_tilde (no frame)
+  M_hat_llt_.compute(terms_.M_hat());
+  if (M_hat_llt_.info() != Eigen::Success) return Result::ErrorNumerical;
   const double w = config_.bandwidth;
-  kp_ = (w * w) * data_.M_hat;
-  kd_ = (2.0 * config_.damping_ratio * w) * data_.M_hat;
+  kp_ = (w * w) * terms_.M_hat();
+  kd_ = (2.0 * config_.damping_ratio * w) * terms_.M_hat();
   gains_set_ = true;
   return Result::Ok;
 }
@@ -81,15 +79,16 @@ Result JointPdPlus::update(const MeasuredState& s, const JointReference& r, Join
       !r.qd.allFinite() || !r.qdd.allFinite() || out.tau.size() != n || out.error.size() != n)
     return Result::ErrorInvalidInput;
   if (!gains_set_) return Result::ErrorNotInitialized;
-  free_floating_terms(model_, data_, frame_id_, s, nu_, h_);
+  free_floating_terms(model_, -1, s, terms_);  // M_hat, h_tilde (no frame)
+  const Eigen::MatrixXd& M_hat = terms_.M_hat();
   if (config_.shaping == GainShaping::Continuous) {
     const double w = config_.bandwidth;
-    kp_ = (w * w) * data_.M_hat;
-    kd_ = (2.0 * config_.damping_ratio * w) * data_.M_hat;
+    kp_ = (w * w) * M_hat;
+    kd_ = (2.0 * config_.damping_ratio * w) * M_hat;
   }
   out.error = r.q - s.q;
-  out.tau.noalias() = data_.M_hat * r.qdd;
-  out.tau += h_;
+  out.tau.noalias() = M_hat * r.qdd;
+  out.tau += terms_.h;
   out.tau.noalias() += kp_ * out.error;
   tmp_ = r.qd - s.qd;
   out.tau.noalias() += kd_ * tmp_;

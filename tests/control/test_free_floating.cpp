@@ -3,6 +3,8 @@
 // momentum.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <random>
 
 #include "test_support.hpp"
@@ -18,7 +20,8 @@ TEST(FreeFloating, InverseDynamicsInvertsForwardDynamics) {
   std::normal_distribution<double> nd(0.0, 1.0);
   const dynamics::Model& m = chaser();
   const int n = m.n_joints;
-  dynamics::Data d(m), d2(m);
+  FreeFloatingTerms t(m);
+  dynamics::Data d2(m);
   for (int trial = 0; trial < 20; ++trial) {
     MeasuredState s = make_measured_state(n);
     s.H_IB = dynamics::SE3(Eigen::AngleAxisd(nd(rng), Eigen::Vector3d(nd(rng), nd(rng), nd(rng)).normalized()).toRotationMatrix(),
@@ -31,20 +34,76 @@ TEST(FreeFloating, InverseDynamicsInvertsForwardDynamics) {
     Eigen::VectorXd tau(n);
     for (int j = 0; j < n; ++j) tau[j] = 2.0 * nd(rng);
     // Forward: the base velocity from the momentum, then M^-1 (tau - C nu).
-    Eigen::VectorXd nu(6 + n), h(n);
-    free_floating_terms(m, d, ee_frame(), s, nu, h);
+    free_floating_terms(m, ee_frame(), s, t);
+    const Eigen::VectorXd& nu = t.nu;
     Eigen::VectorXd gen = Eigen::VectorXd::Zero(6 + n);
     gen.tail(n) = tau;
     dynamics::forward_kinematics(m, d2, s.H_IB, s.q);
     dynamics::forward_dynamics(m, d2, nu, gen);
     const Eigen::VectorXd qdd = d2.ddq.tail(n);
-    const Eigen::VectorXd tau_back = d.M_hat * qdd + h;
+    const Eigen::VectorXd tau_back = t.M_hat() * qdd + t.h;
     EXPECT_LT((tau_back - tau).norm(), 1e-9 * (1.0 + tau.norm())) << "trial " << trial << "\n"
         << tau.transpose() << "\n" << tau_back.transpose();
     // The momentum of nu is the one given (Eq. 32).
     dynamics::momentum(m, d2, nu);
     EXPECT_LT((d2.momentum - s.momentum).norm(), 1e-9 * (1.0 + s.momentum.norm()));
   }
+}
+
+
+// The terms from the evaluation core (in B, rotated into I) against the per-algorithm path they
+// replaced (forward_kinematics, crba, generalized_jacobian, base_twist_from_momentum and
+// nonlinear_effects on dynamics::Data, all in I), at random states with momentum and a tilted,
+// displaced base.
+TEST(FreeFloating, CoreTermsMatchThePerAlgorithmPath) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  const dynamics::Model& m = chaser();
+  const int n = m.n_joints;
+  const int frame = ee_frame();
+  FreeFloatingTerms t(m);
+  dynamics::Data d(m);
+  double worst = 0.0;
+  const auto rel = [&worst](const auto& a, const auto& b) {
+    const double r = (a - b).norm() / (1.0 + b.norm());
+    worst = std::max(worst, r);
+    return r;
+  };
+  for (int trial = 0; trial < 10; ++trial) {
+    MeasuredState s = make_measured_state(n);
+    s.H_IB = dynamics::SE3(Eigen::AngleAxisd(1.0 + nd(rng), Eigen::Vector3d(nd(rng), nd(rng), nd(rng)).normalized())
+                               .toRotationMatrix(),
+                           Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
+    for (int j = 0; j < n; ++j) {
+      s.q[j] = 0.8 * nd(rng);
+      s.qd[j] = 0.3 * nd(rng);
+    }
+    for (int k = 0; k < 6; ++k) s.momentum[k] = 5.0 * nd(rng);
+    free_floating_terms(m, frame, s, t);
+
+    // The old path, in I.
+    dynamics::forward_kinematics(m, d, s.H_IB, s.q);
+    dynamics::crba(m, d);
+    dynamics::generalized_jacobian(m, d, frame);
+    Vector6d vb;
+    dynamics::base_twist_from_momentum(m, d, s.momentum, s.qd, vb);
+    Eigen::VectorXd nu(6 + n);
+    nu << vb, s.qd;
+    dynamics::nonlinear_effects(m, d, nu);
+    Eigen::VectorXd h = d.nle.tail(n);
+    h.noalias() -= d.Mb_inv_Mbm.transpose() * d.nle.head<6>();
+    const Vector6d twist = d.J * nu;
+    const dynamics::SE3& H = d.frame_pose[static_cast<size_t>(frame)];
+
+    EXPECT_LT(rel(t.nu, nu), 1e-10) << "trial " << trial << "\n" << t.nu.transpose() << "\n" << nu.transpose();
+    EXPECT_LT(rel(t.h, h), 1e-10) << "trial " << trial << "\n" << t.h.transpose() << "\n" << h.transpose();
+    EXPECT_LT(rel(t.M_hat(), d.M_hat), 1e-10) << "trial " << trial;
+    EXPECT_LT(rel(t.J_g, d.J_g), 1e-10) << "trial " << trial << "\n" << t.J_g << "\n" << d.J_g;
+    EXPECT_LT(rel(t.H_IF.p, H.p), 1e-10) << "trial " << trial;
+    EXPECT_LT(rel(t.H_IF.R, H.R), 1e-10) << "trial " << trial;
+    EXPECT_LT(rel(t.twist, twist), 1e-10) << "trial " << trial << "\n" << t.twist.transpose() << "\n" << twist.transpose();
+  }
+  std::printf("core terms against the per-algorithm path: largest relative difference %.1e\n", worst);
 }
 
 }  // namespace
@@ -76,12 +135,11 @@ TEST(FreeFloating, MatchesThePlantAfterTheGrasp) {
   s.q = p.q();
   s.qd = p.qd();
   s.momentum = p.chaser_momentum();
-  dynamics::Data dc(p.model());
-  Eigen::VectorXd nu(6 + n), h(n);
-  free_floating_terms(p.model(), dc, ee_frame(), s, nu, h);
-  EXPECT_LT((nu - p.nu()).norm(), 1e-12) << nu.transpose() << "\n" << p.nu().transpose();
+  FreeFloatingTerms t(p.model());
+  free_floating_terms(p.model(), ee_frame(), s, t);
+  EXPECT_LT((t.nu - p.nu()).norm(), 1e-12) << t.nu.transpose() << "\n" << p.nu().transpose();
   const Eigen::VectorXd tau = (Eigen::VectorXd(7) << 5, -3, 2, 4, -1, 2, 1).finished();
-  const Eigen::VectorXd qdd = dc.M_hat.llt().solve(tau - h);
+  const Eigen::VectorXd qdd = t.M_hat().llt().solve(tau - t.h);
   const double dt = 1e-6;
   p.step(dt, tau);
   const Eigen::VectorXd qdd_plant = (p.qd() - s.qd) / dt;

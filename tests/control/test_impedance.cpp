@@ -183,12 +183,11 @@ CartesianImpedanceConfig limits_off() {
 TEST(CartesianImpedance, NullSpaceRepulsionKeepsAJointOffItsLimitWithoutDisturbingTheTask) {
   // The self-motion: the kernel of J_g at the start; its largest joint component.
   simulation::Plant p = free_plant(dynamics::TargetState{});
-  dynamics::Data d(chaser());
+  FreeFloatingTerms t(chaser());
   MeasuredState s0 = make_measured_state(7);
   measure(p, s0);
-  Eigen::VectorXd nu(13), h(7);
-  free_floating_terms(chaser(), d, ee_frame(), s0, nu, h);
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(d.J_g, Eigen::ComputeFullV);
+  free_floating_terms(chaser(), ee_frame(), s0, t);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(t.J_g, Eigen::ComputeFullV);
   const Eigen::VectorXd n = svd.matrixV().col(6);
   int joint = 0;
   n.cwiseAbs().maxCoeff(&joint);
@@ -259,10 +258,9 @@ TEST(CartesianImpedance, LimitPriorityHoldsTwoJointsExactly) {
   ASSERT_EQ(imp.update(in, out), Result::Ok);
   ASSERT_FALSE(out.saturated);
   EXPECT_EQ(out.limits_held, 2);
-  dynamics::Data d(chaser());
-  Eigen::VectorXd nu(13), h(7);
-  free_floating_terms(chaser(), d, ee_frame(), in.state, nu, h);
-  const Eigen::VectorXd qdd = d.M_hat.llt().solve(out.tau - h);
+  FreeFloatingTerms t(chaser());
+  free_floating_terms(chaser(), ee_frame(), in.state, t);
+  const Eigen::VectorXd qdd = t.M_hat().llt().solve(out.tau - t.h);
   const double wl = cfg.limit_priority_bandwidth, d1 = cfg.limit_hold_distance;
   const double a4 = std::min(-wl * wl * (in.state.q[3] - (chaser().q_max[3] - d1)), 0.0);
   const double a6 = std::max(-wl * wl * (in.state.q[5] - (chaser().q_min[5] + d1)), 0.0);

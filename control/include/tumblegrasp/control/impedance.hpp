@@ -163,8 +163,11 @@ class CartesianImpedance {
   dynamics::Model model_;
   int ee_frame_;
   CartesianImpedanceConfig config_;
+  FreeFloatingTerms terms_;
+  // dynamically_consistent_pinv's workspace: its M_hat and J_g (in I) are copied from terms_, it
+  // adds M_hat_llt, J_g_pinv and Lambda (the core does not compute them).
   dynamics::Data data_;
-  Eigen::VectorXd nu_, h_, gamma_, tmp_;
+  Eigen::VectorXd gamma_, tmp_;
   Eigen::MatrixXd X_, B_;  // limit priority: M_hat^-1 columns of the held joints, their block
   Eigen::VectorXd rhs_, weight_, accel_;
   Eigen::VectorXi active_;

@@ -15,11 +15,11 @@
 /// laws coincide on the reference (e_d = 0).
 ///
 /// Real time: construction allocates; update() is noexcept, allocation-free, and returns a Result.
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 
 #include "tumblegrasp/control/free_floating.hpp"
 #include "tumblegrasp/control/result.hpp"
-#include "tumblegrasp/dynamics/data.hpp"
 #include "tumblegrasp/dynamics/model.hpp"
 
 namespace tumblegrasp::control {
@@ -66,9 +66,9 @@ struct JointPdPlusOutput {
 
 class JointPdPlus {
  public:
-  /// `model`: the controller's model (the compound after the grasp); `frame_id`: the EE frame (any
-  /// frame works, it only fixes which J_g the shared workspace computes). Throws Error naming the
-  /// field if a gain vector has the wrong size or a gain is not > 0.
+  /// `model`: the controller's model (the compound after the grasp); `frame_id`: the EE frame
+  /// (checked to be a frame of `model`; the joint-space law itself evaluates no frame). Throws
+  /// Error naming the field if a gain vector has the wrong size or a gain is not > 0.
   JointPdPlus(const dynamics::Model& model, int frame_id, const JointPdPlusConfig& config);
 
   JointPdPlusOutput make_output() const;  ///< sized output (allocates; call at init)
@@ -88,10 +88,10 @@ class JointPdPlus {
 
  private:
   dynamics::Model model_;
-  int frame_id_;
   JointPdPlusConfig config_;
-  dynamics::Data data_;
-  Eigen::VectorXd nu_, h_, tmp_;
+  FreeFloatingTerms terms_;
+  Eigen::LLT<Eigen::MatrixXd> M_hat_llt_;  // set_gains' positive-definiteness check
+  Eigen::VectorXd tmp_;
   Eigen::MatrixXd kp_, kd_;
   bool gains_set_ = false;
 };
