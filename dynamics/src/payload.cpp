@@ -17,4 +17,18 @@ Model attach_payload(const Model& model, int frame_id, const BodyInertia& payloa
   return out;
 }
 
+TargetGrasp grasp_target(const Model& chaser, int ee_frame, const SE3& H_IE, const TargetModel& target,
+                         const TargetState& state) {
+  std::vector<Frame> frames;
+  frames.reserve(target.frames.size() + 1);
+  frames.push_back({"T", 0, SE3::Identity()});
+  for (const Frame& f : target.frames) frames.push_back(f);
+  TargetGrasp g;
+  g.H_ET = H_IE.inverse() * state.H_IT;
+  g.compound = attach_payload(chaser, ee_frame, target.body(), g.H_ET, frames, "target/");
+  g.P = target.mass * state.v_com;
+  g.L_O = target_angular_momentum(target, state) + state.H_IT.p.cross(g.P);
+  return g;
+}
+
 }  // namespace tumblegrasp::dynamics

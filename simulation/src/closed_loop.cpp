@@ -304,10 +304,15 @@ RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, c
       dynamics::Data dtmp(cm);
       dynamics::forward_kinematics(cm, dtmp, plant.base_pose(), plant.q());
       const dynamics::SE3 H_IE_c = dtmp.frame_pose[cee];
-      const dynamics::Model compound = dynamics::attach_payload(cm, cee, ct.body(), H_IE_c.inverse() * H_IT_est);
+      dynamics::TargetState ts_est;
+      ts_est.H_IT = H_IT_est;
+      ts_est.omega_T = est.omega_T;
+      ts_est.v_com = est.velocity;
+      const dynamics::TargetGrasp g = dynamics::grasp_target(cm, cee, H_IE_c, ct, ts_est);
+      const dynamics::Model& compound = g.compound;
       // Momentum the compound keeps: the chaser's (zero before the grasp) plus the estimated Target's.
-      p_compound = ct.mass * est.velocity;
-      L_O = H_IT_est.R * ct.principal_inertia.cwiseProduct(est.omega_T) + H_IT_est.p.cross(p_compound);
+      p_compound = g.P;
+      L_O = g.L_O;
       pd = std::make_unique<control::JointPdPlus>(compound, cee, cfg.pd);
       pd_out = pd->make_output();
       synthesizer::RigidizationConfig rc;

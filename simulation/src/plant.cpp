@@ -149,12 +149,8 @@ void Plant::grasp() {
   const Vector6d L = total_momentum();  // about I's origin, before
   // Relative pose of T in E as it is now.
   dynamics::forward_kinematics(chaser_, data_chaser_, pose(p_b_, quat_b_), q_);
-  const dynamics::SE3 H_IE = data_chaser_.frame_pose[ee_frame_];
-  const dynamics::SE3 H_ET = H_IE.inverse() * target_state_.H_IT;
-  std::vector<dynamics::Frame> frames;
-  frames.push_back({"T", 0, dynamics::SE3::Identity()});
-  for (const auto& f : target_.frames) frames.push_back(f);
-  compound_ = dynamics::attach_payload(chaser_, ee_frame_, target_.body(), H_ET, frames, "target/");
+  compound_ =
+      dynamics::grasp_target(chaser_, ee_frame_, data_chaser_.frame_pose[ee_frame_], target_, target_state_).compound;
   compound_target_frame_ = compound_.frame_id("target/T");
   data_compound_ = dynamics::Data(compound_);
   grasped_ = true;
