@@ -39,21 +39,24 @@ std::string num(double v) {
   return buf;
 }
 
-// The summary a worker sends back: "key=value" tokens, then "failure=" and the rest of the text.
+// The summary a worker sends back: "key=value" tokens, then " record=" and the described failure
+// record, then " failure=" and the rest of the text.
 std::string encode_summary(const sy::Entry& e) {
   std::ostringstream os;
   os << "status=" << static_cast<int>(e.status) << " cost=" << num(e.cost) << " iterations=" << e.solver_iterations
      << " kind=" << static_cast<int>(e.multistart.best_kind) << " starts=" << e.multistart.starts
      << " usable=" << e.multistart.feasible_starts << " minima=" << e.multistart.distinct_minima
-     << " failure=" << e.failure;
+     << " record=" << sy::describe(e.failure_record) << " failure=" << e.failure;
   return os.str();
 }
 
 NodeRecord decode_summary(std::int64_t index, const std::string& s) {
   NodeRecord r;
   r.grid_index = index;
-  const auto f = s.find("failure=");
-  std::istringstream is(s.substr(0, f));
+  const auto rec = s.find(" record=");
+  const auto f = s.find(" failure=", rec == std::string::npos ? 0 : rec);
+  if (rec != std::string::npos && f != std::string::npos) r.failure_record = s.substr(rec + 8, f - rec - 8);
+  std::istringstream is(s.substr(0, std::min(rec, f)));
   std::string tok;
   std::map<std::string, std::string> kv;
   while (is >> tok) {
@@ -68,7 +71,7 @@ NodeRecord decode_summary(std::int64_t index, const std::string& s) {
   r.starts = std::atoi(get("starts").c_str());
   r.usable_starts = std::atoi(get("usable").c_str());
   r.distinct_minima = std::atoi(get("minima").c_str());
-  if (f != std::string::npos) r.failure = s.substr(f + 8);
+  if (f != std::string::npos) r.failure = s.substr(f + 9);
   return r;
 }
 
@@ -276,7 +279,7 @@ GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt)
         os << ", cost " << n.cost << ", " << n.usable_starts << "/" << n.starts << " starts usable, "
            << n.distinct_minima << " minima, best: " << sy::to_string(n.best_kind);
       else
-        os << ": " << n.failure.substr(0, 300);
+        os << ": " << n.failure_record << "; " << n.failure.substr(0, 300);
       os << ", " << n.iterations << " iterations, " << std::lround(n.wall_time_s * 10) / 10.0 << " s";
       log(os.str());
       rep.nodes.push_back(std::move(n));
@@ -295,11 +298,13 @@ GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt)
       return true;
     }
     const std::string why = what + " (twice: first attempt and retry)";
-    database::Writer(opt.db, meta).write(failed_entry(sc, models, grid, r.id, why, opt.host));
+    const sy::Entry failed = failed_entry(sc, models, grid, r.id, why, opt.host);
+    database::Writer(opt.db, meta).write(failed);
     NodeRecord n;
     n.grid_index = r.id;
     n.status = sy::EntryStatus::SolverFailed;
     n.failure = why;
+    n.failure_record = sy::describe(failed.failure_record);
     n.attempts = r.attempt;
     n.wall_time_s = r.wall_time_s + first_attempt_time[r.id];
     ++st.finished;

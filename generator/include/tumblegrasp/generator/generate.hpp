@@ -79,6 +79,7 @@ struct NodeRecord {
   std::int32_t starts = 0, usable_starts = 0, distinct_minima = 0;
   int attempts = 1;
   std::string failure;
+  std::string failure_record;  ///< synthesizer::describe of the entry's structured record ("none" if usable)
 };
 
 struct GenerateReport {
