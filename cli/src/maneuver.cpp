@@ -6,7 +6,8 @@
 #include <memory>
 
 #include "tumblegrasp/core/error.hpp"
-#include "tumblegrasp/dynamics/algorithms.hpp"
+#include "tumblegrasp/core/so3_integrate.hpp"
+#include "tumblegrasp/dynamics/free_floating.hpp"
 #include "tumblegrasp/dynamics/payload.hpp"
 #include "tumblegrasp/dynamics/target.hpp"
 #include "tumblegrasp/synthesizer/bspline.hpp"
@@ -57,51 +58,44 @@ class JointMotion {
 };
 
 // Free-floating system with a conserved momentum: total mass M, linear momentum P and angular
-// momentum L_O about I's origin, CoM c(t) = c0 + P / M (t - t0).
+// momentum L_O about I's origin, CoM c(t) = c0 + P / M (t - t0). Evaluated with the dynamics' core
+// (in the base frame B; the results are rotated into I here).
 struct FloatingSystem {
   const dynamics::Model& model;
-  dynamics::Data data;
+  dynamics::FreeFloatingData core;
+  dynamics::FrameMotion frame_motion;
   Eigen::Vector3d P = Eigen::Vector3d::Zero(), L_O = Eigen::Vector3d::Zero(), c0 = Eigen::Vector3d::Zero();
   double mass = 0.0, t0 = 0.0;
+  dynamics::SE3 H_IB;  // the base pose of the last configure()
 
-  explicit FloatingSystem(const dynamics::Model& m) : model(m), data(m) {}
+  explicit FloatingSystem(const dynamics::Model& m) : model(m), core(m), frame_motion(m.n_joints) {}
 
-  // Base position for attitude R and joints q such that the CoM is at c(t).
-  Eigen::Vector3d base_position(double t, const Eigen::Matrix3d& R, const Eigen::VectorXd& q) {
-    dynamics::forward_kinematics(model, data, dynamics::SE3(R, Eigen::Vector3d::Zero()), q);
-    dynamics::center_of_mass(model, data);
-    return c0 + P / mass * (t - t0) - data.com;
+  // The CoM (in I) and mass at base pose H and joints q: where c(t) starts.
+  void set_center_of_mass(const dynamics::SE3& H, const Eigen::VectorXd& q) {
+    dynamics::free_floating_kinematics(model, core, q);
+    c0 = H.p + H.R * core.com;
+    mass = core.mass;
   }
-  // Configures data at (t, R, q) and returns the base twist [v_b; w_b] (in I).
-  Vector6d base_twist(double t, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
-    const Eigen::Vector3d p = base_position(t, R, q);
-    dynamics::forward_kinematics(model, data, dynamics::SE3(R, p), q);
-    dynamics::crba(model, data);
-    Vector6d L;
-    L << P, L_O - p.cross(P);  // angular momentum about the base origin
+  // Runs the core at (t, R, q, qd): the base pose puts the CoM at c(t); returns the base twist
+  // [v_b; w_b] (in I).
+  Vector6d configure(double t, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
+    dynamics::free_floating_kinematics(model, core, q);
+    const Eigen::Vector3d p = c0 + P / mass * (t - t0) - R * core.com;
+    H_IB = dynamics::SE3(R, p);
+    Vector6d h;  // [p; L about the base origin] in B
+    h << R.transpose() * P, R.transpose() * (L_O - p.cross(P));
+    dynamics::free_floating_velocity(model, core, qd, h, false);
     Vector6d twist;
-    dynamics::base_twist_from_momentum(model, data, L, qd, twist);
+    twist << R * core.base_twist.head<3>(), R * core.base_twist.tail<3>();
     return twist;
   }
-  // Configures data at (t, R, q) and returns the base angular velocity (in I).
-  Eigen::Vector3d base_rate(double t, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
-    return base_twist(t, R, q, qd).tail<3>();
+  // Pose and twist [v of the frame's origin; w] (in I) of a frame after configure().
+  void frame(int frame_id, dynamics::SE3& pose, Vector6d& twist) {
+    dynamics::free_floating_frame(model, core, frame_id, false, frame_motion);
+    pose = H_IB * frame_motion.pose;
+    twist << H_IB.R * frame_motion.twist.head<3>(), H_IB.R * frame_motion.twist.tail<3>();
   }
 };
-
-Eigen::Quaterniond derivative(const Eigen::Quaterniond& q, const Eigen::Vector3d& w_I) {
-  // dq/dt = [0, w] q / 2 for an angular velocity expressed in I.
-  const Eigen::Quaterniond w(0.0, w_I.x(), w_I.y(), w_I.z());
-  Eigen::Quaterniond d = w * q;
-  d.coeffs() *= 0.5;
-  return d;
-}
-
-Eigen::Quaterniond add(const Eigen::Quaterniond& q, const Eigen::Quaterniond& d, double h) {
-  Eigen::Quaterniond r;
-  r.coeffs() = q.coeffs() + h * d.coeffs();
-  return r;
-}
 
 }  // namespace
 
@@ -138,17 +132,14 @@ std::vector<ManeuverSample> replay_maneuver(const planner::Scenario& sc, const p
   FloatingSystem chaser(models.chaser);
   Eigen::VectorXd q(nj), qd(nj);
   joints.eval(Phase::Approach, 0.0, q, qd);
-  dynamics::forward_kinematics(models.chaser, chaser.data, sc.H_IB0, q);
-  dynamics::center_of_mass(models.chaser, chaser.data);
-  chaser.c0 = chaser.data.com;
-  chaser.mass = chaser.data.mass;
+  chaser.set_center_of_mass(sc.H_IB0, q);
   const int ee = models.end_effector_frame;
 
   std::unique_ptr<dynamics::Model> compound_model;
   std::unique_ptr<FloatingSystem> compound;
   dynamics::SE3 H_ET;  // Target in E after the grasp
 
-  Eigen::Quaterniond att(sc.H_IB0.R);
+  Eigen::Matrix3d att = sc.H_IB0.R;
   double t = 0.0;
   Phase phase = Phase::Approach;
   auto phase_at = [&](double time) {
@@ -156,24 +147,23 @@ std::vector<ManeuverSample> replay_maneuver(const planner::Scenario& sc, const p
   };
   auto system = [&]() -> FloatingSystem& { return phase == Phase::Rigidization ? *compound : chaser; };
 
-  // RK4 on the attitude over [t, t1] inside one phase.
+  // RKMK4 on the attitude over [t, t1] inside one phase (the joints are given, no vector part).
+  Eigen::VectorXd none;
+  so3::Rkmk4Workspace<Eigen::VectorXd> ws;
   auto integrate_to = [&](double t1) {
     const int n = std::max(1, static_cast<int>(std::ceil((t1 - t) / max_step - 1e-9)));
     const double h = (t1 - t) / n;
     FloatingSystem& s = system();
-    auto f = [&](double time, const Eigen::Quaterniond& a) {
-      joints.eval(phase, time, q, qd);
-      return derivative(a, s.base_rate(time, a.normalized().toRotationMatrix(), q, qd));
-    };
     for (int i = 0; i < n; ++i) {
       const double t0 = t + i * h;
-      const auto k1 = f(t0, att);
-      const auto k2 = f(t0 + h / 2, add(att, k1, h / 2));
-      const auto k3 = f(t0 + h / 2, add(att, k2, h / 2));
-      const auto k4 = f(t0 + h, add(att, k3, h));
-      Eigen::Quaterniond next;
-      next.coeffs() = att.coeffs() + h / 6 * (k1.coeffs() + 2 * k2.coeffs() + 2 * k3.coeffs() + k4.coeffs());
-      att = next.normalized();
+      auto field = [&](int stage, const Eigen::Matrix3d& R, const Eigen::VectorXd&, Eigen::Vector3d& w,
+                       Eigen::VectorXd&) {
+        const double time = t0 + so3::kRkmk4Nodes[stage] * h;
+        joints.eval(phase, time, q, qd);
+        w = R.transpose() * s.configure(time, R, q, qd).tail<3>();  // the body rate
+        return true;
+      };
+      so3::rkmk4_step(att, none, h, field, ws);
     }
     t = t1;
   };
@@ -185,21 +175,18 @@ std::vector<ManeuverSample> replay_maneuver(const planner::Scenario& sc, const p
   auto grasp = [&]() {
     advance_target(t_f2);
     joints.eval(Phase::Tracking, t_f2, q, qd);
-    const Eigen::Matrix3d R = att.toRotationMatrix();
-    const Eigen::Vector3d p = chaser.base_position(t_f2, R, q);
-    dynamics::forward_kinematics(models.chaser, chaser.data, dynamics::SE3(R, p), q);
-    const dynamics::SE3 H_IE = chaser.data.frame_pose[ee];
-    H_ET = H_IE.inverse() * ts.H_IT;
-    compound_model = std::make_unique<dynamics::Model>(
-        dynamics::attach_payload(models.chaser, ee, target.body(), H_ET, {}, "target/"));
+    chaser.configure(t_f2, att, q, qd);
+    dynamics::SE3 H_IE;
+    Vector6d ee_twist;
+    chaser.frame(ee, H_IE, ee_twist);
+    dynamics::TargetGrasp g = dynamics::grasp_target(models.chaser, ee, H_IE, target, ts);
+    H_ET = g.H_ET;
+    compound_model = std::make_unique<dynamics::Model>(std::move(g.compound));
     compound = std::make_unique<FloatingSystem>(*compound_model);
-    // Momentum of the Target: P = m v, L_O = r x P + L_com; the chaser's is zero.
-    compound->P = target.mass * ts.v_com;
-    compound->L_O = ts.H_IT.p.cross(compound->P) + dynamics::target_angular_momentum(target, ts);
-    dynamics::forward_kinematics(*compound_model, compound->data, dynamics::SE3(R, p), q);
-    dynamics::center_of_mass(*compound_model, compound->data);
-    compound->c0 = compound->data.com;
-    compound->mass = compound->data.mass;
+    // The chaser's momentum is zero, so the compound keeps the Target's.
+    compound->P = g.P;
+    compound->L_O = g.L_O;
+    compound->set_center_of_mass(chaser.H_IB, q);
     compound->t0 = t_f2;
   };
 
@@ -207,7 +194,7 @@ std::vector<ManeuverSample> replay_maneuver(const planner::Scenario& sc, const p
   out.reserve(times.size());
   for (const double ts_k : times) {
     const Phase target_phase = phase_at(ts_k);
-    // Integrate phase by phase so no RK4 step straddles a boundary (velocity steps, the grasp).
+    // Integrate phase by phase so no RKMK4 step straddles a boundary (velocity steps, the grasp).
     while (phase != target_phase) {
       const double boundary = phase == Phase::Approach ? t_f1 : t_f2;
       integrate_to(boundary);
@@ -223,15 +210,9 @@ std::vector<ManeuverSample> replay_maneuver(const planner::Scenario& sc, const p
     s.q = q;
     s.qd = qd;
     FloatingSystem& sys = system();
-    const Eigen::Matrix3d R = att.toRotationMatrix();
-    // base_twist leaves data configured at the sample (forward kinematics, crba).
-    s.base_twist = sys.base_twist(ts_k, R, q, qd);
-    s.base = sys.data.H_base;
-    s.ee = sys.data.frame_pose[ee];
-    dynamics::frame_jacobian(sys.model, sys.data, ee);
-    Eigen::VectorXd nu(6 + nj);
-    nu << s.base_twist, qd;
-    s.ee_twist = sys.data.J * nu;
+    s.base_twist = sys.configure(ts_k, att, q, qd);
+    s.base = sys.H_IB;
+    sys.frame(ee, s.ee, s.ee_twist);
     if (phase == Phase::Rigidization) {
       s.target = s.ee * H_ET;
       // T's CoM (T's origin) is rigid in E after the grasp.

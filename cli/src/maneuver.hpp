@@ -8,11 +8,11 @@
 //   rigidization spline (q_start, qd_start, parameters) on [t_f2, t_f2 + t_f3].
 // - Base: momentum conservation. Before the grasp the total momentum is zero; at t_f2 the Target
 //   is attached rigidly to E where it is (dynamics::attach_payload) and the compound keeps the
-//   sum of the momenta (Eq. 32, no impact). The base twist follows from the momentum
-//   (dynamics::base_twist_from_momentum); the attitude is integrated with RK4 on the unit
-//   quaternion (step <= max_step); the position follows from the system CoM, which is fixed in I
-//   before the grasp and moves with constant velocity P / M after it.
-// - EE twist: J(q) [base twist; qd] (dynamics::frame_jacobian) with the base twist from the momentum.
+//   sum of the momenta (Eq. 32, no impact). The base twist follows from the momentum (the
+//   dynamics' evaluation core, dynamics::free_floating_velocity); the attitude is integrated with
+//   RKMK4 on SO(3) (so3::rkmk4_step, step <= max_step); the position follows from the system CoM,
+//   which is fixed in I before the grasp and moves with constant velocity P / M after it.
+// - EE twist: the core's frame motion (dynamics::free_floating_frame) at that base twist.
 // - Camera: planner::camera_view of T's CoM from E (Eqs. 8-10); after the grasp T's CoM moves with E.
 
 #include <Eigen/Core>
