@@ -6,8 +6,12 @@ namespace tumblegrasp::planner {
 
 ApproachProblem::ApproachProblem(const Scenario& scenario, const ScenarioModels& models,
                                  const Eigen::Vector3d& omega_T0)
-    : impl_(std::make_unique<Impl>(scenario, models, omega_T0)) {}
+    : impl_(std::make_unique<Impl>(scenario, models, omega_T0)), workspace_(std::make_unique<Workspace>(*this)) {}
 ApproachProblem::~ApproachProblem() = default;
+
+ApproachProblem::Workspace::Workspace(const ApproachProblem& problem)
+    : d_(std::make_unique<Data>(*problem.impl_)) {}
+ApproachProblem::Workspace::~Workspace() = default;
 
 int ApproachProblem::num_variables() const { return impl_->nvar; }
 int ApproachProblem::num_constraints() const { return impl_->ncon; }
@@ -23,9 +27,14 @@ double ApproachProblem::duration() const { return impl_->T; }
 
 int ApproachProblem::num_cost_residuals() const { return static_cast<int>(impl_->gauss_t.size()); }
 
-void ApproachProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost,
-                               Eigen::VectorXd& g, Eigen::VectorXd* grad,
-                               Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) {
+void ApproachProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                               Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) {
+  evaluate(*workspace_, x, derivatives, cost, g, grad, jac_values, residual_jacobian);
+}
+
+void ApproachProblem::evaluate(Workspace& workspace, const Eigen::VectorXd& x, bool derivatives, double& cost,
+                               Eigen::VectorXd& g, Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
+                               Eigen::MatrixXd* residual_jacobian) const {
   if (x.size() != impl_->nvar) throw Error("approach problem: wrong number of variables");
   if (derivatives && (!grad || !jac_values))
     throw Error("approach problem: derivative outputs missing");
@@ -33,7 +42,8 @@ void ApproachProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, doubl
     grad->resize(impl_->nvar);
     jac_values->resize(static_cast<Eigen::Index>(impl_->structure.rows.size()));
   }
-  impl_->evaluate(x, derivatives, cost, g, grad, jac_values, derivatives ? residual_jacobian : nullptr);
+  impl_->evaluate(workspace.data(), x, derivatives, cost, g, grad, jac_values,
+                  derivatives ? residual_jacobian : nullptr);
 }
 
 Eigen::VectorXd ApproachProblem::fit_parameters(const Eigen::VectorXd& t, const Eigen::MatrixXd& q) const {
@@ -76,43 +86,55 @@ dynamics::SE3 ApproachProblem::pregrasp_pose(double t) const {
   return impl_->pregrasp(dynamics::propagate_target(impl_->models.target, s0, t));
 }
 
-std::vector<ApproachSample> ApproachProblem::sample(const Eigen::VectorXd& x,
-                                                    const std::vector<double>& times) {
-  Impl& m = *impl_;
-  const Eigen::MatrixXd C = m.control_points(x);
-  std::vector<ApproachSample> out;
-  const TargetState s0 = target_initial_state(m.scenario, m.omega_T0);
-  // Same midpoint attitude integration as evaluate(); samples between nodes integrate a partial
-  // step from the preceding node.
-  Eigen::Matrix3d R = m.scenario.H_IB0.R;
-  double t_node = 0.0;
+ApproachTrajectory ApproachProblem::trajectory(const Eigen::VectorXd& x) const { return ApproachTrajectory(*this, x); }
+
+std::vector<ApproachSample> ApproachProblem::sample(const Eigen::VectorXd& x, const std::vector<double>& times) const {
+  return trajectory(x).sample(times);
+}
+
+ApproachTrajectory::ApproachTrajectory(const ApproachProblem& problem, const Eigen::VectorXd& x)
+    : problem_(&problem), x_(x) {
+  const ApproachProblem::Impl& m = *problem.impl_;
+  C_ = m.control_points(x);
+  detail::Evaluators ev(m.models.chaser, m.models.end_effector_frame);
   Eigen::VectorXd q, qd, qdd;
-  auto advance = [&](double t_to) {
-    while (t_node + m.h <= t_to + 1e-12) {
-      m.joint_state(C, t_node + 0.5 * m.h, q, qd, qdd);
-      R = R * so3::exp(m.h * m.ev.base_rate(q, qd));
-      t_node += m.h;
-    }
-  };
+  // The same midpoint rule as evaluate() (Impl::integrate_base), every node kept.
+  auto rate = [&](const Eigen::Matrix3d&, const Eigen::MatrixXd*, Eigen::MatrixXd*) { return ev.base_rate(q, qd); };
+  Eigen::Matrix3d R = m.scenario.H_IB0.R;
+  R_node_.reserve(static_cast<size_t>(m.steps) + 1);
+  R_node_.push_back(R);
+  for (int k = 0; k < m.steps; ++k) {
+    m.joint_state(C_, (k + 0.5) * m.h, q, qd, qdd);
+    so3::midpoint_step(R, nullptr, m.h, false, rate);
+    R_node_.push_back(R);
+  }
+}
+
+double ApproachTrajectory::duration() const { return problem_->duration(); }
+
+std::vector<ApproachSample> ApproachTrajectory::sample(const std::vector<double>& times) const {
+  const ApproachProblem::Impl& m = *problem_->impl_;
+  detail::Evaluators ev(m.models.chaser, m.models.end_effector_frame);  // this call's scratch
+  const TargetState s0 = target_initial_state(m.scenario, m.omega_T0);
+  Eigen::VectorXd q, qd, qdd;
+  auto rate = [&](const Eigen::Matrix3d&, const Eigen::MatrixXd*, Eigen::MatrixXd*) { return ev.base_rate(q, qd); };
+  std::vector<ApproachSample> out;
+  out.reserve(times.size());
   for (double t : times) {
-    if (t < t_node - 1e-12) {  // times must ascend; restart otherwise
-      R = m.scenario.H_IB0.R;
-      t_node = 0.0;
-    }
-    advance(t);
-    Eigen::Matrix3d Rt = R;
-    const double rest = t - t_node;
+    // The last node at or before t (within 1e-12 s), then a partial midpoint step to t.
+    const int k = std::clamp(static_cast<int>(std::floor((t + 1e-12) / m.h)), 0, m.steps);
+    Eigen::Matrix3d R = R_node_[static_cast<size_t>(k)];
+    const double rest = t - k * m.h;
     if (rest > 1e-12) {
-      m.joint_state(C, t_node + 0.5 * rest, q, qd, qdd);
-      Rt = R * so3::exp(rest * m.ev.base_rate(q, qd));
+      m.joint_state(C_, k * m.h + 0.5 * rest, q, qd, qdd);
+      so3::midpoint_step(R, nullptr, rest, false, rate);
     }
     ApproachSample smp;
     smp.t = t;
-    m.joint_state(C, t, smp.q, smp.qd, smp.qdd);
+    m.joint_state(C_, t, smp.q, smp.qd, smp.qdd);
     const TargetState tgt = dynamics::propagate_target(m.models.target, s0, t);
     detail::PointOutputs po;
-    m.ev.point_outputs(Rt, m.c0, smp.q, smp.qd, smp.qdd, tgt, m.scenario.planner.pitch_mid,
-                       m.pregrasp(tgt), nullptr, po);
+    ev.point_outputs(R, m.c0, smp.q, smp.qd, smp.qdd, tgt, m.scenario.planner.pitch_mid, m.pregrasp(tgt), nullptr, po);
     smp.tau = po.tau;
     smp.H_IB = po.H_IB;
     smp.H_IE = po.H_IE;

@@ -4,8 +4,10 @@
 
 namespace tumblegrasp::planner {
 
-void ApproachProblem::Impl::integrate_base(const Eigen::MatrixXd& C, bool derivatives,
-                                           std::vector<Eigen::Matrix3d>& R_via, std::vector<Eigen::MatrixXd>& S_via) {
+void ApproachProblem::Impl::integrate_base(Work& work, const Eigen::MatrixXd& C, bool derivatives,
+                                           std::vector<Eigen::Matrix3d>& R_via,
+                                           std::vector<Eigen::MatrixXd>& S_via) const {
+  detail::Evaluators& ev = work.ev;
   Eigen::Matrix3d R = scenario.H_IB0.R;
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(3, nvar);
   Eigen::MatrixXd dw = Eigen::MatrixXd::Zero(3, nvar);
@@ -14,23 +16,21 @@ void ApproachProblem::Impl::integrate_base(const Eigen::MatrixXd& C, bool deriva
   S_via.clear();
   const int per_via = steps / cams;
   for (int s = 0; s < steps; ++s) {
-    const double t = (s + 0.5) * h;
-    const Basis b = joint_state(C, t, q, qd, qdd);
-    Eigen::Vector3d w;
-    if (derivatives) {
+    const Basis b = joint_state(C, (s + 0.5) * h, q, qd, qdd);
+    // Zero momentum: the body rate is a function of (q, qd) alone, so the midpoint rule needs one rate.
+    auto rate = [&](const Eigen::Matrix3d&, const Eigen::MatrixXd*, Eigen::MatrixXd* dw_dx) -> Eigen::Vector3d {
+      if (dw_dx == nullptr) return ev.base_rate(q, qd);
+      Eigen::Vector3d w;
       Eigen::Matrix<double, 3, Eigen::Dynamic> Aq(3, n), Aqd(3, n);
       ev.base_rate_with_jacobian(q, qd, w, Aq, Aqd);
-      dw.setZero();
+      dw_dx->setZero(3, nvar);
       for (int a = 0; a < 3; ++a) {
-        chain(b, 0, Aq.row(a), dw.row(a));
-        chain(b, 1, Aqd.row(a), dw.row(a));
+        chain(b, 0, Aq.row(a), dw_dx->row(a));
+        chain(b, 1, Aqd.row(a), dw_dx->row(a));
       }
-      const Eigen::Matrix3d E = so3::exp(h * w);
-      S = E.transpose() * S + h * so3::right_jacobian(h * w) * dw;
-    } else {
-      w = ev.base_rate(q, qd);
-    }
-    R = R * so3::exp(h * w);
+      return w;
+    };
+    so3::midpoint_step(R, derivatives ? &S : nullptr, h, false, rate, &dw);
     if ((s + 1) % per_via == 0) {
       R_via.push_back(R);
       if (derivatives) S_via.push_back(S);
@@ -38,11 +38,13 @@ void ApproachProblem::Impl::integrate_base(const Eigen::MatrixXd& C, bool deriva
   }
 }
 
-void ApproachProblem::Impl::collision_rows(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const TargetState& tgt,
-                                           bool terminal, bool derivatives, Eigen::Ref<Eigen::VectorXd> rows,
-                                           Eigen::MatrixXd& d_theta, Eigen::MatrixXd& d_q) {
+void ApproachProblem::Impl::collision_rows(Work& work, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
+                                           const TargetState& tgt, bool terminal, bool derivatives,
+                                           Eigen::Ref<Eigen::VectorXd> rows, Eigen::MatrixXd& d_theta,
+                                           Eigen::MatrixXd& d_q) const {
   const collision::CollisionModel& cm = *models.collision;
-  dynamics::FreeFloatingData& kin = *collision_kin;
+  dynamics::FreeFloatingData& kin = *work.collision_kin;
+  collision::CollisionData* const collision_data = work.collision_data.get();
   dynamics::free_floating_kinematics(models.chaser, kin, q);
   const SE3 H_IB(R, c0 - R * kin.com);
   const collision::TargetPlacement target{tgt.H_IT, -1, SE3::Identity()};
@@ -76,13 +78,15 @@ void ApproachProblem::Impl::collision_rows(const Eigen::Matrix3d& R, const Eigen
   }
 }
 
-void ApproachProblem::Impl::evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                                     Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
-                                     Eigen::MatrixXd* residual_jacobian) {
+void ApproachProblem::Impl::evaluate(Work& work, const Eigen::VectorXd& x, bool derivatives, double& cost,
+                                     Eigen::VectorXd& g, Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
+                                     Eigen::MatrixXd* residual_jacobian) const {
+  detail::Evaluators& ev = work.ev;
+  Eigen::MatrixXd& jac_dense = work.jac_dense;
   const Eigen::MatrixXd C = control_points(x);
   std::vector<Eigen::Matrix3d> R_via;
   std::vector<Eigen::MatrixXd> S_via;
-  integrate_base(C, derivatives, R_via, S_via);
+  integrate_base(work, C, derivatives, R_via, S_via);
   g.setZero(ncon);
   if (derivatives) {
     grad->setZero(nvar);
@@ -158,7 +162,7 @@ void ApproachProblem::Impl::evaluate(const Eigen::VectorXd& x, bool derivatives,
     Eigen::MatrixXd col_theta, col_q;
     const int rcol = row_collision + v * static_cast<int>(collision_groups.size());
     if (via && !collision_groups.empty())
-      collision_rows(R_via[static_cast<size_t>(c)], q, tgt, terminal, derivatives,
+      collision_rows(work, R_via[static_cast<size_t>(c)], q, tgt, terminal, derivatives,
                      g.segment(rcol, static_cast<int>(collision_groups.size())), col_theta, col_q);
     if (!derivatives) continue;
     const Eigen::MatrixXd& S = S_via[static_cast<size_t>(c)];

@@ -66,8 +66,8 @@ std::vector<Eigen::VectorXd> ApproachProblem::pregrasp_configurations(int count)
   for (int start = 0; start <= kStarts; ++start) {
     Eigen::VectorXd q = m.scenario.q_init;
     if (start > 0)
-      for (int j = 0; j < m.n; ++j) q[j] = m.q_lo[j] + uniform() * (m.q_hi[j] - m.q_lo[j]);
-    const double err = clamped_ik(model, d, m.scenario.H_IB0, ee, P, m.q_lo, m.q_hi, q);
+      for (int j = 0; j < m.n; ++j) q[j] = m.limits.q_lo[j] + uniform() * (m.limits.q_hi[j] - m.limits.q_lo[j]);
+    const double err = clamped_ik(model, d, m.scenario.H_IB0, ee, P, m.limits.q_lo, m.limits.q_hi, q);
     all.push_back({q, err, (q - m.scenario.q_init).norm()});
   }
   // Converged ones first, nearest q_in first; without any, the least error (stable: start order
@@ -99,7 +99,7 @@ Eigen::VectorXd ApproachProblem::blend_to(const Eigen::VectorXd& q_end, const Ei
     const double s = u * u * (3.0 - 2.0 * u);
     Eigen::VectorXd c = m.scenario.q_init + s * (q_end - m.scenario.q_init);
     if (bump.size() == m.n) c += std::sin(M_PI * u) * bump;
-    for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = std::clamp(c[j], m.q_lo[j], m.q_hi[j]);
+    for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = std::clamp(c[j], m.limits.q_lo[j], m.limits.q_hi[j]);
   }
   return x;
 }
@@ -124,7 +124,7 @@ Eigen::VectorXd ApproachProblem::follow_path(const std::vector<Eigen::VectorXd>&
       const double f = std::clamp((at - s[k - 1]) / (s[k] - s[k - 1]), 0.0, 1.0);
       c = waypoints[k - 1] + f * (waypoints[k] - waypoints[k - 1]);
     }
-    for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = std::clamp(c[j], m.q_lo[j], m.q_hi[j]);
+    for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = std::clamp(c[j], m.limits.q_lo[j], m.limits.q_hi[j]);
   }
   return x;
 }
@@ -137,7 +137,8 @@ Eigen::VectorXd ApproachProblem::perturbed_guess(const Eigen::VectorXd& q_end, d
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
   };
   Eigen::VectorXd end = q_end, bump(m.n);
-  for (int j = 0; j < m.n; ++j) end[j] = std::clamp(q_end[j] + 0.5 * scale * normal(), m.q_lo[j], m.q_hi[j]);
+  for (int j = 0; j < m.n; ++j)
+    end[j] = std::clamp(q_end[j] + 0.5 * scale * normal(), m.limits.q_lo[j], m.limits.q_hi[j]);
   for (int j = 0; j < m.n; ++j) bump[j] = scale * normal();
   return blend_to(end, bump);
 }

@@ -17,7 +17,9 @@
 #include "collision_rows.hpp"
 #include "free_floating_eval.hpp"
 #include "phase_spline.hpp"
+#include "row_layout.hpp"
 #include "splitmix.hpp"
+#include "tumblegrasp/core/so3_integrate.hpp"
 #include "tumblegrasp/planner/tracking.hpp"
 #include "tumblegrasp/synthesizer/bspline.hpp"
 
@@ -28,39 +30,32 @@ using dynamics::TargetState;
 
 using detail::kCollisionSharpness;
 
-struct ApproachProblem::Impl : detail::PhaseSpline {
+struct ApproachProblem::Impl : detail::PhaseSpline, detail::RowLayout {
+  using Work = ApproachProblem::Workspace::Data;
   Scenario scenario;
   ScenarioModels models;
   Eigen::Vector3d omega_T0;
   int nvar = 0, steps = 0, vias = 0, cams = 0, ncon = 0;
   double h = 0.0;
-  detail::Evaluators ev;
   Eigen::Vector3d c0;               // system CoM in I (fixed before the grasp)
   std::vector<TargetState> target_at_cam;  // at t_c = c T / cams, c = 1..cams (the vias are among them)
   std::vector<double> gauss_t, gauss_w;     // cost quadrature
-  Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
+  JointLimits limits;  // planner.limits
   // Layout.
   int row_terminal = 0, row_via = 12, rows_per_via = 0, row_camera = 0, row_lookahead = 0;
   std::array<double, 2> pixel_bound{0.0, 0.0};  // 1/s, the via-margin-tightened bounds of Eqs. 9-10
   double lookahead = 0.0;  // s: 1 / the tracking law's limit gain
-  std::vector<std::string> names;
-  std::vector<ConstraintRow> row_info;  // parallel to names
-  Eigen::VectorXd g_lo, g_hi;
   JacobianStructure structure;
-  std::vector<bool> linear;
-  Eigen::MatrixXd jac_dense;  // ncon x nvar scratch
   // Collision rows: one per via point and pair group (soft minimum of distance - margin over the
   // group's pairs, >= 0); absent when the scenario checks no pair.
   std::vector<collision::PairGroup> collision_groups;
   int row_collision = 0;
-  std::unique_ptr<dynamics::FreeFloatingData> collision_kin;
-  std::unique_ptr<collision::CollisionData> collision_data;
   // Per group, the pairs its row counts: [0] at the via points before t_f1, [1] at t_f1 (without
   // the pairs allowed near the grasp).
   std::vector<std::vector<char>> collision_counted[2];
 
   Impl(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& w0)
-      : scenario(sc), models(m), omega_T0(w0), ev(m.chaser, m.end_effector_frame) {
+      : scenario(sc), models(m), omega_T0(w0) {
     const PlannerSettings& ps = sc.planner;
     n = m.chaser.n_joints;
     nb = ps.approach.free_parameters;
@@ -111,14 +106,8 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
         collision_counted[1].push_back(
             detail::group_mask(cm, grp, [](const collision::CollisionPair& p) { return !p.near_grasp_allowed; }));
       }
-      collision_kin = std::make_unique<dynamics::FreeFloatingData>(m.chaser);
-      collision_data = std::make_unique<collision::CollisionData>(*m.collision);
     }
-    JointLimits lim = planner_joint_limits(m.chaser, ps);
-    q_lo = std::move(lim.q_lo);
-    q_hi = std::move(lim.q_hi);
-    qd_max = std::move(lim.qd_max);
-    tau_max = std::move(lim.tau_max);
+    limits = planner_joint_limits(m.chaser, ps);
     build_layout();
   }
 
@@ -130,8 +119,8 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
   }
 
   // Integrates the base attitude over [0, T]; stores R and the sensitivity S at every camera node.
-  void integrate_base(const Eigen::MatrixXd& C, bool derivatives, std::vector<Eigen::Matrix3d>& R_via,
-                      std::vector<Eigen::MatrixXd>& S_via);
+  void integrate_base(Work& w, const Eigen::MatrixXd& C, bool derivatives, std::vector<Eigen::Matrix3d>& R_via,
+                      std::vector<Eigen::MatrixXd>& S_via) const;
 
   // Per pair group: the soft minimum (collision::group_soft_minimum, k = kCollisionSharpness) of
   // distance - margin over the group's pairs. One smooth row per group keeps the NLP small (every
@@ -139,19 +128,35 @@ struct ApproachProblem::Impl : detail::PhaseSpline {
   // a cost of at most log(pairs) / k when pairs tie (3.5 mm for two). With derivatives, ds/dtheta
   // (body-side base attitude perturbation) and ds/dq, the base position following the CoM condition
   // p_b = c0 - R c_B(q).
-  void collision_rows(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const TargetState& tgt, bool terminal,
-                      bool derivatives,
-                      Eigen::Ref<Eigen::VectorXd> rows, Eigen::MatrixXd& d_theta, Eigen::MatrixXd& d_q);
+  void collision_rows(Work& w, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const TargetState& tgt,
+                      bool terminal, bool derivatives, Eigen::Ref<Eigen::VectorXd> rows, Eigen::MatrixXd& d_theta,
+                      Eigen::MatrixXd& d_q) const;
 
   dynamics::SE3 pregrasp(const TargetState& st) const {
     SE3 H_IG;
     Eigen::Matrix<double, 6, 1> tw;
     dynamics::target_frame_motion(models.target, st, models.grasp_frame, H_IG, tw);
-    return SE3(H_IG.R, H_IG.p - scenario.planner.pregrasp_standoff * H_IG.R.col(2));
+    return pregrasp_frame(scenario.planner, H_IG);
   }
 
-  void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian);
+  void evaluate(Work& w, const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) const;
+};
+
+// The scratch of one evaluating thread (ApproachProblem::Workspace).
+struct ApproachProblem::Workspace::Data {
+  detail::Evaluators ev;
+  Eigen::MatrixXd jac_dense;  // ncon x nvar
+  std::unique_ptr<dynamics::FreeFloatingData> collision_kin;
+  std::unique_ptr<collision::CollisionData> collision_data;
+
+  explicit Data(const ApproachProblem::Impl& m)
+      : ev(m.models.chaser, m.models.end_effector_frame), jac_dense(Eigen::MatrixXd::Zero(m.ncon, m.nvar)) {
+    if (m.models.collision) {
+      collision_kin = std::make_unique<dynamics::FreeFloatingData>(m.models.chaser);
+      collision_data = std::make_unique<collision::CollisionData>(*m.models.collision);
+    }
+  }
 };
 
 }  // namespace tumblegrasp::planner

@@ -10,41 +10,18 @@ void ApproachProblem::Impl::build_layout() {
   row_lookahead = row_camera + 4 * cams;
   row_collision = row_lookahead + n;
   ncon = row_collision + vias * static_cast<int>(collision_groups.size());
-  g_lo.setZero(ncon);
-  g_hi.setZero(ncon);
-  names.clear();
-  row_info.clear();
+  reset_rows(ncon);
   using FK = synthesizer::FailureKind;
-  auto row = [&](std::string name, FK kind, int index, double t) {
-    names.push_back(std::move(name));
-    row_info.push_back({kind, index, t});
-  };
+  auto row = [&](std::string name, FK kind, int index, double t) { add_row(std::move(name), kind, index, t); };
   const char* axes[3] = {"x", "y", "z"};
   for (const char* what : {"position", "orientation", "velocity", "angular_velocity"})
     for (int i = 0; i < 3; ++i) row(std::string("terminal.") + what + "." + axes[i], FK::Terminal, -1, T);
-  linear.assign(static_cast<size_t>(ncon), false);
   const double inf = 2e19;  // Ipopt's infinity
   for (int v = 0; v < vias; ++v) {
     const int r0 = row_via + v * rows_per_via;
     const std::string p = "via[" + std::to_string(v + 1) + "].";
     const double t_v = (v + 1) * T / vias;
-    for (int j = 0; j < n; ++j) {
-      row(p + "q[" + std::to_string(j) + "]", FK::JointPosition, j, t_v);
-      g_lo[r0 + j] = q_lo[j];
-      g_hi[r0 + j] = q_hi[j];
-      linear[static_cast<size_t>(r0 + j)] = true;
-    }
-    for (int j = 0; j < n; ++j) {
-      row(p + "qd[" + std::to_string(j) + "]", FK::JointVelocity, j, t_v);
-      g_lo[r0 + n + j] = -qd_max[j];
-      g_hi[r0 + n + j] = qd_max[j];
-      linear[static_cast<size_t>(r0 + n + j)] = true;
-    }
-    for (int j = 0; j < n; ++j) {
-      row(p + "tau[" + std::to_string(j) + "]", FK::JointTorque, j, t_v);
-      g_lo[r0 + 2 * n + j] = -tau_max[j];
-      g_hi[r0 + 2 * n + j] = tau_max[j];
-    }
+    add_joint_rows(r0, p, t_v, limits);
   }
   for (int c = 0; c < cams; ++c) {
     const int r0 = row_camera + 4 * c;
@@ -75,8 +52,8 @@ void ApproachProblem::Impl::build_layout() {
   lookahead = 1.0 / TrackingOptions{}.limit_gain;
   for (int j = 0; j < n; ++j) {
     row("terminal.lookahead[" + std::to_string(j) + "]", FK::Lookahead, j, T);
-    g_lo[row_lookahead + j] = q_lo[j];
-    g_hi[row_lookahead + j] = q_hi[j];
+    g_lo[row_lookahead + j] = limits.q_lo[j];
+    g_hi[row_lookahead + j] = limits.q_hi[j];
     linear[static_cast<size_t>(row_lookahead + j)] = true;
   }
   for (int v = 0; v < vias; ++v)
@@ -117,7 +94,6 @@ void ApproachProblem::Impl::build_layout() {
       structure.cols.push_back(j * nb + c - 2);
     }
   }
-  jac_dense.setZero(ncon, nvar);
 }
 
 }  // namespace tumblegrasp::planner

@@ -117,10 +117,10 @@ sy::SolveStats entry_stats(const SolveStats& s) {
 }
 
 // The approach reference: E relative to G (sampled_reference.hpp conventions) and the joint state.
-sy::SampledReference approach_reference(ApproachProblem& p, const Eigen::VectorXd& x, double step) {
+sy::SampledReference approach_reference(const ApproachTrajectory& p, double step) {
   const double T = p.duration();
   const int intervals = std::max(1, static_cast<int>(std::ceil(T / step - 1e-9)));
-  const std::vector<ApproachSample> smp = p.sample(x, dense_times(T, intervals));
+  const std::vector<ApproachSample> smp = p.sample(dense_times(T, intervals));
   const auto K = static_cast<Eigen::Index>(smp.size());
   const int n = static_cast<int>(smp.front().q.size());
   sy::SampledReference r;
@@ -150,7 +150,7 @@ sy::SampledReference approach_reference(ApproachProblem& p, const Eigen::VectorX
   return r;
 }
 
-Recheck recheck_rigidization(RigidizationProblem& p, const Eigen::VectorXd& x, const ScenarioModels& models, int vias,
+Recheck recheck_rigidization(const RigidizationProblem& p, const Eigen::VectorXd& x, const ScenarioModels& models, int vias,
                              int density) {
   Recheck r;
   const dynamics::Model& chaser = models.chaser;
@@ -176,12 +176,17 @@ RigidizationStart rigidization_start(const TrackingFinalState& f) {
   return s;
 }
 
-Recheck recheck_approach(ApproachProblem& p, const Eigen::VectorXd& x, const dynamics::Model& chaser,
+Recheck recheck_approach(const ApproachProblem& p, const Eigen::VectorXd& x, const dynamics::Model& chaser,
                          const PlannerSettings& s, int density, const ScenarioModels* models) {
+  return recheck_approach(p.trajectory(x), chaser, s, density, models);
+}
+
+Recheck recheck_approach(const ApproachTrajectory& p, const dynamics::Model& chaser, const PlannerSettings& s,
+                         int density, const ScenarioModels* models) {
   Recheck r;
   std::optional<CollisionRecheck> collisions;
   if (models) collisions.emplace(*models);
-  for (const ApproachSample& a : p.sample(x, dense_times(p.duration(), s.approach.via_points * density))) {
+  for (const ApproachSample& a : p.sample(dense_times(p.duration(), s.approach.via_points * density))) {
     check_joints(r, chaser, a.q, a.qd, a.tau, FP::ApproachRecheck, a.t);
     if (collisions) collisions->check_at(r, chaser, a.q, a.H_IB, a.H_IT, false, FP::ApproachRecheck, a.t);
     if (a.t > 0.0) {  // Eqs. 8-10 hold at the camera points t_c = c t_f1 / m, c >= 1
@@ -260,16 +265,18 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
     return finish(sy::EntryStatus::SolverFailed,
                   "approach: violation " + std::to_string(as.max_violation) + " at " + as.worst_constraint,
                   solve_failure(FP::Approach, as, approach.constraint_rows()));
-  res.approach_recheck = recheck_approach(approach, res.approach.x, models.chaser, ps, 10, &models);
+  // The solution integrated once; the re-check, the stored reference and tracking's start read it.
+  const ApproachTrajectory path = approach.trajectory(res.approach.x);
+  res.approach_recheck = recheck_approach(path, models.chaser, ps, 10, &models);
   if (res.approach_recheck.max_violation > kRecheckTolerance)
     return finish(sy::EntryStatus::Infeasible,
                   "approach re-check: " + res.approach_recheck.worst + " exceeds its bound by " +
                       std::to_string(res.approach_recheck.max_violation),
                   res.approach_recheck.worst_record);
-  e.approach = approach_reference(approach, res.approach.x, opt.approach_sample_step);
+  e.approach = approach_reference(path, opt.approach_sample_step);
 
   // Tracking, from the approach's final state.
-  const ApproachSample end = approach.sample(res.approach.x, {approach.duration()}).front();
+  const ApproachSample end = path.sample({path.duration()}).front();
   TrackingStart ts;
   ts.H_IB = end.H_IB;
   ts.q = end.q;
@@ -469,7 +476,7 @@ namespace {
 // Smallest signed distance over every pair of the collision model (allowed_near_grasp ones included)
 // along the approach x at the re-check's density, against the moving Target and base as sample()
 // gives them; the pair and time in `where`.
-double closest_distance(ApproachProblem& approach, const Eigen::VectorXd& x, const ScenarioModels& models,
+double closest_distance(const ApproachProblem& approach, const Eigen::VectorXd& x, const ScenarioModels& models,
                         int intervals, std::string& where) {
   const collision::CollisionModel& cm = *models.collision;
   collision::CollisionData cd(cm);

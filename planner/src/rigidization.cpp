@@ -9,6 +9,8 @@
 #include "collision_rows.hpp"
 #include "free_floating_eval.hpp"
 #include "phase_spline.hpp"
+#include "row_layout.hpp"
+#include "tumblegrasp/core/so3_integrate.hpp"
 #include "tumblegrasp/dynamics/payload.hpp"
 #include "tumblegrasp/synthesizer/bspline.hpp"
 
@@ -45,7 +47,19 @@ void require_rotation(const Eigen::Matrix3d& R, const std::string& field) {
 
 }  // namespace
 
-struct RigidizationProblem::Impl : detail::PhaseSpline {
+// The scratch of one evaluating thread (RigidizationProblem::Workspace): the problem (Impl) is not
+// changed by an evaluation.
+struct RigidizationProblem::Workspace::Data {
+  detail::MomentumEvaluators ev;
+  Eigen::MatrixXd jac_dense;  // ncon x nvar
+  std::unique_ptr<dynamics::Data> collision_fk;
+  std::unique_ptr<collision::CollisionData> collision_data;
+
+  explicit Data(const RigidizationProblem::Impl& m);
+};
+
+struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
+  using Work = RigidizationProblem::Workspace::Data;
   Scenario scenario;
   ScenarioModels models;
   RigidizationStart start;
@@ -58,15 +72,9 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
   int nvar = 0, steps = 0, vias = 0, ncon = 0, rows_per_via = 0;
   double h = 0.0;
   double accel_weight = 0.0;  // planner.rigidization.acceleration_weight
-  std::unique_ptr<detail::MomentumEvaluators> ev;
   std::vector<double> gauss_t, gauss_w;
-  Eigen::VectorXd q_lo, q_hi, qd_max, tau_max;
-  std::vector<std::string> names;
-  std::vector<ConstraintRow> row_info;  // parallel to names
-  Eigen::VectorXd g_lo, g_hi;
+  JointLimits limits;  // planner.limits
   JacobianStructure structure;
-  std::vector<bool> linear;
-  Eigen::MatrixXd jac_dense;
   // Collision rows (after the 3 n rows of every via point): one per via point and pair group, the
   // soft minimum of distance - margin over the group's pairs (collision_rows.hpp), >= 0. After the
   // grasp the Target moves with E's body, so every distance depends on q alone. Not counted: the
@@ -77,8 +85,6 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
   int row_collision = 0;
   int target_body = -1;  // chaser body carrying E (and the Target after the grasp)
   SE3 H_body_T;          // Target frame T in that body
-  std::unique_ptr<dynamics::Data> collision_fk;
-  std::unique_ptr<collision::CollisionData> collision_data;
 
   // The integrated base attitude: R and S at the nodes t_k = k h, and each step's rate w_k (in B)
   // with its derivative, which also interpolate the attitude inside the step.
@@ -121,27 +127,23 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
     ee = m.end_effector_frame;
     dynamics::Data d(chaser);
     dynamics::forward_kinematics(chaser, d, start.H_IB, start.q);
-    H_ET = d.frame_pose[static_cast<size_t>(ee)].inverse() * start.target.H_IT;
-    compound = dynamics::attach_payload(chaser, ee, m.target.body(), H_ET, m.target.frames, "target/");
-
     // Momentum: the chaser's is zero before the grasp, so the compound carries the Target's.
-    momentum.P = m.target.mass * start.target.v_com;
-    L_O = dynamics::target_angular_momentum(m.target, start.target) + start.target.H_IT.p.cross(momentum.P);
+    dynamics::TargetGrasp grasp =
+        dynamics::grasp_target(chaser, ee, d.frame_pose[static_cast<size_t>(ee)], m.target, start.target);
+    compound = std::move(grasp.compound);
+    H_ET = grasp.H_ET;
+    momentum.P = grasp.P;
+    L_O = grasp.L_O;
     dynamics::Data dc(compound);
     dynamics::forward_kinematics(compound, dc, start.H_IB, start.q);
     dynamics::center_of_mass(compound, dc);
     c0 = dc.com;
     mass = dc.mass;
     momentum.L_c = L_O - c0.cross(momentum.P);
-    ev = std::make_unique<detail::MomentumEvaluators>(compound);
 
     gauss_legendre(gauss_t, gauss_w);  // cost quadrature
 
-    JointLimits lim = planner_joint_limits(chaser, ps);
-    q_lo = std::move(lim.q_lo);
-    q_hi = std::move(lim.q_hi);
-    qd_max = std::move(lim.qd_max);
-    tau_max = std::move(lim.tau_max);
+    limits = planner_joint_limits(chaser, ps);
     if (m.collision) {
       const collision::CollisionModel& cm = *m.collision;
       target_body = chaser.frames[static_cast<size_t>(ee)].body;
@@ -153,8 +155,6 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
       };
       collision_groups = detail::present_groups(cm, keep);
       for (collision::PairGroup grp : collision_groups) collision_counted.push_back(detail::group_mask(cm, grp, keep));
-      collision_fk = std::make_unique<dynamics::Data>(chaser);
-      collision_data = std::make_unique<collision::CollisionData>(cm);
     }
     build_layout();
   }
@@ -196,37 +196,13 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
     row_collision = vias * rows_per_via;
     const int G = static_cast<int>(collision_groups.size());
     ncon = row_collision + vias * G;
-    g_lo.setZero(ncon);
-    g_hi.setZero(ncon);
-    names.clear();
-    row_info.clear();
+    reset_rows(ncon);
     using FK = synthesizer::FailureKind;
     auto row = [&](std::string name, FK kind, int index, double t) {
-      names.push_back(std::move(name));
-      row_info.push_back({kind, index, start.t + t});
+      add_row(std::move(name), kind, index, start.t + t);
     };
-    linear.assign(static_cast<size_t>(ncon), false);
-    for (int v = 0; v < vias; ++v) {
-      const int r0 = v * rows_per_via;
-      const std::string p = "via[" + std::to_string(v + 1) + "].";
-      for (int j = 0; j < n; ++j) {
-        row(p + "q[" + std::to_string(j) + "]", FK::JointPosition, j, via_time(v));
-        g_lo[r0 + j] = q_lo[j];
-        g_hi[r0 + j] = q_hi[j];
-        linear[static_cast<size_t>(r0 + j)] = true;
-      }
-      for (int j = 0; j < n; ++j) {
-        row(p + "qd[" + std::to_string(j) + "]", FK::JointVelocity, j, via_time(v));
-        g_lo[r0 + n + j] = -qd_max[j];
-        g_hi[r0 + n + j] = qd_max[j];
-        linear[static_cast<size_t>(r0 + n + j)] = true;
-      }
-      for (int j = 0; j < n; ++j) {
-        row(p + "tau[" + std::to_string(j) + "]", FK::JointTorque, j, via_time(v));
-        g_lo[r0 + 2 * n + j] = -tau_max[j];
-        g_hi[r0 + 2 * n + j] = tau_max[j];
-      }
-    }
+    for (int v = 0; v < vias; ++v)
+      add_joint_rows(v * rows_per_via, "via[" + std::to_string(v + 1) + "].", start.t + via_time(v), limits);
     for (int v = 0; v < vias; ++v)
       for (int k = 0; k < G; ++k) {
         row("via[" + std::to_string(v + 1) + "].collision." + collision::group_name(collision_groups[static_cast<size_t>(k)]),
@@ -264,7 +240,6 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
         add_active(r, r / rows_per_via, within / n, j, j + 1);
       }
     }
-    jac_dense.setZero(ncon, nvar);
   }
 
   double via_time(int v) const { return (v + 1) * T / vias; }
@@ -281,7 +256,8 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
     return dw;
   }
 
-  void integrate(const Eigen::MatrixXd& C, bool derivatives, Trajectory& tr) const {
+  // The base attitude over the phase with the evaluators `e` (the problem's own or a caller's scratch).
+  void integrate(const Eigen::MatrixXd& C, bool derivatives, Trajectory& tr, detail::MomentumEvaluators& e) const {
     Eigen::Matrix3d R = start.H_IB.R;
     Eigen::MatrixXd S = Eigen::MatrixXd::Zero(3, nvar);
     tr.R.assign(1, R);
@@ -292,25 +268,22 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
     Eigen::VectorXd q, qd, qdd;
     for (int s = 0; s < steps; ++s) {
       const Basis b = joint_state(C, (s + 0.5) * h, q, qd, qdd);
-      ev->prepare_rate(q, qd, derivatives);
-      // Stage 1: the attitude at the midpoint by a half Euler step.
-      detail::RateJacobian Ja, Jb;
-      const Eigen::Vector3d wa = ev->rate(R, momentum, derivatives ? &Ja : nullptr);
-      const Eigen::Matrix3d Ea = so3::exp(0.5 * h * wa);
-      const Eigen::Matrix3d Ra = R * Ea;
-      // Stage 2: the rate there drives the whole step.
-      const Eigen::Vector3d w = ev->rate(Ra, momentum, derivatives ? &Jb : nullptr);
-      const Eigen::Matrix3d E = so3::exp(h * w);
+      e.prepare_rate(q, qd, derivatives);
+      // The rate depends on the attitude (the momentum is fixed in I), so the midpoint rule takes two.
+      auto rate = [&](const Eigen::Matrix3d& Rs, const Eigen::MatrixXd* Ss, Eigen::MatrixXd* dw_dx) {
+        if (dw_dx == nullptr) return e.rate(Rs, momentum, nullptr);
+        detail::RateJacobian J;
+        const Eigen::Vector3d w = e.rate(Rs, momentum, &J);
+        *dw_dx = rate_derivative(J, b, *Ss);
+        return w;
+      };
+      Eigen::MatrixXd dw;
+      const Eigen::Vector3d w = so3::midpoint_step(R, derivatives ? &S : nullptr, h, true, rate, &dw);
       if (derivatives) {
-        const Eigen::MatrixXd dwa = rate_derivative(Ja, b, S);
-        const Eigen::MatrixXd Sa = Ea.transpose() * S + 0.5 * h * so3::right_jacobian(0.5 * h * wa) * dwa;
-        Eigen::MatrixXd dw = rate_derivative(Jb, b, Sa);
-        S = E.transpose() * S + h * so3::right_jacobian(h * w) * dw;
         tr.dw.push_back(std::move(dw));
         tr.S.push_back(S);
       }
       tr.w.push_back(w);
-      R = R * E;
       tr.R.push_back(R);
     }
   }
@@ -320,33 +293,47 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
     int k = static_cast<int>(std::floor(t / h));
     k = std::clamp(k, 0, steps - 1);
     const double tau = t - k * h;
-    const Eigen::Vector3d phi = tau * tr.w[static_cast<size_t>(k)];
-    const Eigen::Matrix3d E = so3::exp(phi);
-    R = tr.R[static_cast<size_t>(k)] * E;
-    if (derivatives)
-      *S = E.transpose() * tr.S[static_cast<size_t>(k)] +
-           tau * so3::right_jacobian(phi) * tr.dw[static_cast<size_t>(k)];
+    const auto kk = static_cast<size_t>(k);
+    R = tr.R[kk];
+    if (derivatives) *S = tr.S[kk];
+    so3::advance(R, derivatives ? S : nullptr, tau, tr.w[kk], derivatives ? &tr.dw[kk] : nullptr);
   }
 
   // The collision rows of via point v at joint state q (basis b) and base attitude R: the
   // distances depend on q alone (the base pose moves every shape rigidly), so R only places them.
-  void collision_rows(int v, const Basis& b, const Eigen::VectorXd& q, const Eigen::Matrix3d& R, bool derivatives,
-                      Eigen::VectorXd& g) {
+  void collision_rows(Work& ws, int v, const Basis& b, const Eigen::VectorXd& q, const Eigen::Matrix3d& R,
+                      bool derivatives, Eigen::VectorXd& g) const {
+    Eigen::VectorXd s;
+    Eigen::MatrixXd s_q;
+    group_minima(ws, q, R, s, derivatives ? &s_q : nullptr);
+    const int G = static_cast<int>(collision_groups.size());
+    for (int k = 0; k < G; ++k) {
+      const int row = row_collision + v * G + k;
+      g[row] = s[k];
+      if (derivatives) chain(b, 0, s_q.row(k), ws.jac_dense.row(row));
+    }
+  }
+
+  // The soft minimum of every pair group at joints q and base attitude R and, with s_q given, its
+  // q-gradient (row k for group k): one forward kinematics serves all groups.
+  void group_minima(Work& ws, const Eigen::VectorXd& q, const Eigen::Matrix3d& R, Eigen::VectorXd& s,
+                    Eigen::MatrixXd* s_q) const {
     const collision::CollisionModel& cm = *models.collision;
-    dynamics::forward_kinematics(models.chaser, *collision_fk, SE3::Identity(), q);
+    dynamics::forward_kinematics(models.chaser, *ws.collision_fk, SE3::Identity(), q);
     const SE3 H_IB(R, Eigen::Vector3d::Zero());
     const collision::TargetPlacement target{SE3::Identity(), target_body, H_body_T};
     const int G = static_cast<int>(collision_groups.size());
+    s.resize(G);
+    if (s_q != nullptr) s_q->resize(G, n);
     Eigen::VectorXd w;
     for (int k = 0; k < G; ++k) {
-      const int row = row_collision + v * G + k;
-      const double s = collision::group_soft_minimum(cm, *collision_data, *collision_fk, H_IB, target,
-                                                     collision_counted[static_cast<size_t>(k)], detail::kCollisionSharpness,
-                                                     derivatives, derivatives ? &w : nullptr);
-      g[row] = s;
-      if (derivatives) chain(b, 0, w.transpose() * collision_data->d_q, jac_dense.row(row));
+      s[k] = collision::group_soft_minimum(cm, *ws.collision_data, *ws.collision_fk, H_IB, target,
+                                           collision_counted[static_cast<size_t>(k)], detail::kCollisionSharpness,
+                                           s_q != nullptr, s_q != nullptr ? &w : nullptr);
+      if (s_q != nullptr) s_q->row(k) = w.transpose() * ws.collision_data->d_q;
     }
   }
+
 
   // ---- The structured Hessian (HessianMode::Structured) ----
   // At one instant the cost integrand and the torque rows are functions of the local state
@@ -369,11 +356,11 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
   }
 
   // Gradient over z of f = tau^T qd (the power; lam null) or of f = lam^T tau, at attitude R.
-  double local_gradient(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
-                        const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, Eigen::VectorXd& gz) {
+  double local_gradient(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                        const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, Eigen::VectorXd& gz) const {
     Eigen::VectorXd tau;
     Eigen::MatrixXd Tth, Tq, Tqd, Tqdd;
-    ev->torque_with_jacobian(R, q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
+    ws.ev.torque_with_jacobian(R, q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
     const Eigen::VectorXd& c = lam ? *lam : qd;
     gz.resize(3 + 3 * n);
     gz.head<3>() = Tth.transpose() * c;
@@ -386,26 +373,27 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
 
   // d2f/dz2 by forward differences of local_gradient in dtheta, q and qd; the torques are linear in
   // qdd, so the qdd block is zero and the qdd columns follow by symmetry.
-  Eigen::MatrixXd local_hessian(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
-                                const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, const Eigen::VectorXd& g0) {
+  Eigen::MatrixXd local_hessian(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
+                                const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam,
+                                const Eigen::VectorXd& g0) const {
     const int m = 3 + 3 * n, moved = 3 + 2 * n;
     Eigen::MatrixXd Hz = Eigen::MatrixXd::Zero(m, m);
     Eigen::VectorXd qp = q, qdp = qd, gi;
     for (int i = 0; i < moved; ++i) {
       double step = 1e-6;
       if (i < 3) {
-        local_gradient(R * so3::exp(step * Eigen::Vector3d::Unit(i)), q, qd, qdd, lam, gi);
+        local_gradient(ws, R * so3::exp(step * Eigen::Vector3d::Unit(i)), q, qd, qdd, lam, gi);
       } else if (i < 3 + n) {
         const int j = i - 3;
         step *= std::max(1.0, std::abs(q[j]));
         qp[j] = q[j] + step;
-        local_gradient(R, qp, qd, qdd, lam, gi);
+        local_gradient(ws, R, qp, qd, qdd, lam, gi);
         qp[j] = q[j];
       } else {
         const int j = i - 3 - n;
         step *= std::max(1.0, std::abs(qd[j]));
         qdp[j] = qd[j] + step;
-        local_gradient(R, q, qdp, qdd, lam, gi);
+        local_gradient(ws, R, q, qdp, qdd, lam, gi);
         qdp[j] = qd[j];
       }
       Hz.col(i) = (gi - g0) / step;
@@ -416,23 +404,11 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
     return 0.5 * (Hz + Ht);
   }
 
-  // The collision rows' curvature: their distances depend on q alone, so d2g/dq2 by forward
-  // differences of the q-gradient of the group's soft minimum.
-  Eigen::VectorXd collision_gradient(int k, const Eigen::VectorXd& q, const Eigen::Matrix3d& R) {
-    const collision::CollisionModel& cm = *models.collision;
-    dynamics::forward_kinematics(models.chaser, *collision_fk, SE3::Identity(), q);
-    const collision::TargetPlacement target{SE3::Identity(), target_body, H_body_T};
-    Eigen::VectorXd w;
-    collision::group_soft_minimum(cm, *collision_data, *collision_fk, SE3(R, Eigen::Vector3d::Zero()), target,
-                                  collision_counted[static_cast<size_t>(k)], detail::kCollisionSharpness, true, &w);
-    return (w.transpose() * collision_data->d_q).transpose();
-  }
-
-  void structured_hessian(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
-                          Eigen::MatrixXd& H) {
+  void structured_hessian(Work& ws, const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                          Eigen::MatrixXd& H) const {
     const Eigen::MatrixXd C = control_points(x);
     Trajectory tr;
-    integrate(C, true, tr);
+    integrate(C, true, tr, ws.ev);
     H.setZero(nvar, nvar);
     Eigen::VectorXd q, qd, qdd, gz;
     Eigen::MatrixXd S, G;
@@ -441,8 +417,8 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
       const Basis b = joint_state(C, gauss_t[k], q, qd, qdd);
       attitude_at(tr, gauss_t[k], true, R, &S);
       state_jacobian(b, S, G);
-      const double P = local_gradient(R, q, qd, qdd, nullptr, gz);
-      const Eigen::MatrixXd Hz = local_hessian(R, q, qd, qdd, nullptr, gz);
+      const double P = local_gradient(ws, R, q, qd, qdd, nullptr, gz);
+      const Eigen::MatrixXd Hz = local_hessian(ws, R, q, qd, qdd, nullptr, gz);
       // cost w_k (P^2 + a |qdd|^2): 2 w_k (dP^T dP + P d2P + a dqdd^T dqdd).
       const Eigen::RowVectorXd dP = gz.transpose() * G;
       const double c = 2.0 * obj_factor * gauss_w[k];
@@ -463,24 +439,32 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
       const size_t node = static_cast<size_t>((v + 1) * per_via);
       state_jacobian(b, tr.S[node], G);
       if (torque_active) {
-        local_gradient(tr.R[node], q, qd, qdd, &lam, gz);
-        const Eigen::MatrixXd Hz = local_hessian(tr.R[node], q, qd, qdd, &lam, gz);
+        local_gradient(ws, tr.R[node], q, qd, qdd, &lam, gz);
+        const Eigen::MatrixXd Hz = local_hessian(ws, tr.R[node], q, qd, qdd, &lam, gz);
         H.noalias() += G.transpose() * Hz * G;
+      }
+      if (!collision_active) continue;
+      // The collision rows' curvature: their distances depend on q alone, so d2s/dq2 by forward
+      // differences of the groups' q-gradients (one forward kinematics per perturbed q for all).
+      Eigen::VectorXd s0, sp;
+      Eigen::MatrixXd g0, gp;
+      group_minima(ws, q, tr.R[node], s0, &g0);
+      std::vector<Eigen::MatrixXd> Hq(static_cast<size_t>(G_groups), Eigen::MatrixXd(n, n));
+      Eigen::VectorXd qp = q;
+      for (int j = 0; j < n; ++j) {
+        const double step = 1e-6 * std::max(1.0, std::abs(q[j]));
+        qp[j] = q[j] + step;
+        group_minima(ws, qp, tr.R[node], sp, &gp);
+        for (int k = 0; k < G_groups; ++k)
+          Hq[static_cast<size_t>(k)].col(j) = (gp.row(k) - g0.row(k)).transpose() / step;
+        qp[j] = q[j];
       }
       const auto Gq = G.middleRows(3, n);
       for (int k = 0; k < G_groups; ++k) {
         const double l = lambda[row_collision + v * G_groups + k];
         if (l == 0.0) continue;
-        const Eigen::VectorXd g0 = collision_gradient(k, q, tr.R[node]);
-        Eigen::MatrixXd Hq(n, n);
-        Eigen::VectorXd qp = q;
-        for (int j = 0; j < n; ++j) {
-          const double step = 1e-6 * std::max(1.0, std::abs(q[j]));
-          qp[j] = q[j] + step;
-          Hq.col(j) = (collision_gradient(k, qp, tr.R[node]) - g0) / step;
-          qp[j] = q[j];
-        }
-        const Eigen::MatrixXd Hs = 0.5 * l * (Hq + Hq.transpose());
+        const Eigen::MatrixXd& Hk = Hq[static_cast<size_t>(k)];
+        const Eigen::MatrixXd Hs = 0.5 * l * (Hk + Hk.transpose());
         H.noalias() += Gq.transpose() * Hs * Gq;
       }
     }
@@ -488,11 +472,13 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
     H = 0.5 * (H + Ht);
   }
 
-  void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) {
+  void evaluate(Work& ws, const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) const {
+    detail::MomentumEvaluators& ev = ws.ev;
+    Eigen::MatrixXd& jac_dense = ws.jac_dense;
     const Eigen::MatrixXd C = control_points(x);
     Trajectory tr;
-    integrate(C, derivatives, tr);
+    integrate(C, derivatives, tr, ev);
     g.setZero(ncon);
     const auto nq = static_cast<Eigen::Index>(gauss_t.size());
     if (derivatives) {
@@ -509,7 +495,7 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
       const Basis b = joint_state(C, gauss_t[k], q, qd, qdd);
       attitude_at(tr, gauss_t[k], derivatives, R, &S);
       if (derivatives) {
-        ev->torque_with_jacobian(R, q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
+        ev.torque_with_jacobian(R, q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
         const double P = tau.dot(qd);
         cost += gauss_w[k] * P * P;
         Eigen::RowVectorXd dP = (qd.transpose() * Tth) * S;
@@ -531,7 +517,7 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
           }
         }
       } else {
-        tau = ev->torque(R, q, qd, qdd, momentum);
+        tau = ev.torque(R, q, qd, qdd, momentum);
         const double P = tau.dot(qd);
         cost += gauss_w[k] * P * P;
       }
@@ -547,11 +533,11 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
       g.segment(r0, n) = q;
       g.segment(r0 + n, n) = qd;
       if (!derivatives) {
-        g.segment(r0 + 2 * n, n) = ev->torque(tr.R[node], q, qd, qdd, momentum);
-        if (!collision_groups.empty()) collision_rows(v, b, q, tr.R[node], false, g);
+        g.segment(r0 + 2 * n, n) = ev.torque(tr.R[node], q, qd, qdd, momentum);
+        if (!collision_groups.empty()) collision_rows(ws, v, b, q, tr.R[node], false, g);
         continue;
       }
-      ev->torque_with_jacobian(tr.R[node], q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
+      ev.torque_with_jacobian(tr.R[node], q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
       g.segment(r0 + 2 * n, n) = tau;
       for (int j = 0; j < n; ++j) {
         Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
@@ -559,7 +545,7 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
         chain(b, 0, e, jac_dense.row(r0 + j));
         chain(b, 1, e, jac_dense.row(r0 + n + j));
       }
-      if (!collision_groups.empty()) collision_rows(v, b, q, tr.R[node], derivatives, g);
+      if (!collision_groups.empty()) collision_rows(ws, v, b, q, tr.R[node], derivatives, g);
       const Eigen::MatrixXd& Sn = tr.S[node];
       for (int a = 0; a < n; ++a) {
         auto r = jac_dense.row(r0 + 2 * n + a);
@@ -576,10 +562,22 @@ struct RigidizationProblem::Impl : detail::PhaseSpline {
   }
 };
 
+RigidizationProblem::Workspace::Data::Data(const RigidizationProblem::Impl& m)
+    : ev(m.compound), jac_dense(Eigen::MatrixXd::Zero(m.ncon, m.nvar)) {
+  if (m.models.collision) {
+    collision_fk = std::make_unique<dynamics::Data>(m.models.chaser);
+    collision_data = std::make_unique<collision::CollisionData>(*m.models.collision);
+  }
+}
+
 RigidizationProblem::RigidizationProblem(const Scenario& scenario, const ScenarioModels& models,
                                          const RigidizationStart& start)
-    : impl_(std::make_unique<Impl>(scenario, models, start)) {}
+    : impl_(std::make_unique<Impl>(scenario, models, start)), workspace_(std::make_unique<Workspace>(*this)) {}
 RigidizationProblem::~RigidizationProblem() = default;
+
+RigidizationProblem::Workspace::Workspace(const RigidizationProblem& problem)
+    : d_(std::make_unique<Data>(*problem.impl_)) {}
+RigidizationProblem::Workspace::~Workspace() = default;
 
 int RigidizationProblem::num_variables() const { return impl_->nvar; }
 int RigidizationProblem::num_constraints() const { return impl_->ncon; }
@@ -610,6 +608,12 @@ int RigidizationProblem::num_cost_residuals() const {
 void RigidizationProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
                                    Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
                                    Eigen::MatrixXd* residual_jacobian) {
+  evaluate(*workspace_, x, derivatives, cost, g, grad, jac_values, residual_jacobian);
+}
+
+void RigidizationProblem::evaluate(Workspace& workspace, const Eigen::VectorXd& x, bool derivatives, double& cost,
+                                   Eigen::VectorXd& g, Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
+                                   Eigen::MatrixXd* residual_jacobian) const {
   if (x.size() != impl_->nvar)
     throw Error("rigidization problem: x has " + std::to_string(x.size()) + " entries, expected " +
                     std::to_string(impl_->nvar),
@@ -620,7 +624,8 @@ void RigidizationProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, d
     grad->resize(impl_->nvar);
     jac_values->resize(static_cast<Eigen::Index>(impl_->structure.rows.size()));
   }
-  impl_->evaluate(x, derivatives, cost, g, grad, jac_values, derivatives ? residual_jacobian : nullptr);
+  impl_->evaluate(workspace.data(), x, derivatives, cost, g, grad, jac_values,
+                  derivatives ? residual_jacobian : nullptr);
 }
 
 bool RigidizationProblem::structured_hessian(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
@@ -630,7 +635,7 @@ bool RigidizationProblem::structured_hessian(const Eigen::VectorXd& x, double ob
                     " and lambda of " + std::to_string(impl_->ncon) + " entries, got " + std::to_string(x.size()) +
                     " and " + std::to_string(lambda.size()),
                 ErrorKind::Usage);
-  impl_->structured_hessian(x, obj_factor, lambda, H);
+  impl_->structured_hessian(workspace_->data(), x, obj_factor, lambda, H);
   return H.allFinite();
 }
 
@@ -664,18 +669,19 @@ Eigen::VectorXd RigidizationProblem::initial_guess() const {
     const double u = m.basis.greville_fraction(l + 2);
     const double s = 1.0 - (1.0 - u) * (1.0 - u);
     const Eigen::VectorXd c =
-        (m.start.q + (0.5 * m.T * s) * m.start.qd).cwiseMax(m.q_lo).cwiseMin(m.q_hi);
+        (m.start.q + (0.5 * m.T * s) * m.start.qd).cwiseMax(m.limits.q_lo).cwiseMin(m.limits.q_hi);
     for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = c[j];
   }
   return x;
 }
 
 std::vector<RigidizationSample> RigidizationProblem::sample(const Eigen::VectorXd& x,
-                                                            const std::vector<double>& times) {
-  Impl& m = *impl_;
+                                                            const std::vector<double>& times) const {
+  const Impl& m = *impl_;
   const Eigen::MatrixXd C = control_points(x);
+  detail::MomentumEvaluators ev(m.compound);  // this call's scratch
   Impl::Trajectory tr;
-  m.integrate(C, false, tr);
+  m.integrate(C, false, tr, ev);
   dynamics::Data d(m.compound);
   std::vector<RigidizationSample> out;
   out.reserve(times.size());
@@ -690,7 +696,7 @@ std::vector<RigidizationSample> RigidizationProblem::sample(const Eigen::VectorX
     Eigen::Matrix3d R;
     m.attitude_at(tr, t, false, R, nullptr);
     Eigen::Matrix<double, 6, 1> tw_B;
-    smp.tau = m.ev->torque(R, smp.q, smp.qd, smp.qdd, m.momentum, &tw_B);
+    smp.tau = ev.torque(R, smp.q, smp.qd, smp.qdd, m.momentum, &tw_B);
     dynamics::forward_kinematics(m.compound, d, SE3::Identity(), smp.q);
     dynamics::center_of_mass(m.compound, d);
     const Eigen::Vector3d c = m.c0 + (t / m.mass) * m.momentum.P;

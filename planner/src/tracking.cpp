@@ -9,7 +9,7 @@
 
 #include "tracking_law.hpp"
 #include "tumblegrasp/core/error.hpp"
-#include "tumblegrasp/core/so3.hpp"
+#include "tumblegrasp/core/so3_integrate.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 
 namespace tumblegrasp::planner {
@@ -18,6 +18,19 @@ using dynamics::SE3;
 using dynamics::TargetState;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+RelativeReference homing_reference(const PlannerSettings& ps, double tau) {
+  const double s = ps.pregrasp_standoff, Th = ps.homing_duration;
+  const double u = std::clamp(tau / Th, 0.0, 1.0);
+  RelativeReference ref;
+  ref.r.z() = -s * (1.0 - detail::homing_profile(u));
+  ref.v.z() = s * detail::homing_profile_rate(u) / Th;
+  return ref;
+}
+
+SE3 pregrasp_frame(const PlannerSettings& ps, const SE3& H_IG) {
+  return SE3(H_IG.R, H_IG.p + H_IG.R * homing_reference(ps, 0.0).r);
+}
 
 const char* to_string(TrackingStatus s) noexcept {
   switch (s) {
@@ -347,31 +360,6 @@ class Recorder {
   std::vector<Vec6> rel_tw_;
 };
 
-// One RKMK4 step on SO(3) x R^n (header) of length h from the node (t, R, q), p1 being the law
-// there: (R, q) advance to t + h; false if the law fails at a stage (R, q are then unchanged).
-bool rkmk4_step(Tracker& tr, double t, double h, const TargetState& tgt_mid, const TargetState& tgt_next,
-                bool homing, const Point& p1, Eigen::Matrix3d& R, Eigen::VectorXd& q, Point& p2, Point& p3,
-                Point& p4, Eigen::VectorXd& q_stage) {
-  const Eigen::Vector3d k1 = p1.w_B;
-  Eigen::Vector3d th = 0.5 * h * k1;
-  q_stage = q + 0.5 * h * p1.qd;
-  bool ok = tr.eval(t + 0.5 * h, tgt_mid, homing, R * so3::exp(th), q_stage, p2);
-  const Eigen::Vector3d k2 = so3::right_jacobian_inverse(th) * p2.w_B;
-  th = 0.5 * h * k2;
-  q_stage = q + 0.5 * h * p2.qd;
-  ok = ok && tr.eval(t + 0.5 * h, tgt_mid, homing, R * so3::exp(th), q_stage, p3);
-  const Eigen::Vector3d k3 = so3::right_jacobian_inverse(th) * p3.w_B;
-  th = h * k3;
-  q_stage = q + h * p3.qd;
-  ok = ok && tr.eval(t + h, tgt_next, homing, R * so3::exp(th), q_stage, p4);
-  const Eigen::Vector3d k4 = so3::right_jacobian_inverse(th) * p4.w_B;
-  if (!ok) return false;
-  const Eigen::Vector3d th_end = h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-  q += h / 6.0 * (p1.qd + 2.0 * p2.qd + 2.0 * p3.qd + p4.qd);
-  R = R * so3::exp(th_end);
-  return true;
-}
-
 }  // namespace
 
 TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& omega_T0,
@@ -380,7 +368,6 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
   validate(sc, m, omega_T0, start, q_preferred, options);
   const dynamics::Model& model = m.chaser;
   const PlannerSettings& ps = sc.planner;
-  const int n = model.n_joints;
   const double t1 = sc.t_approach, t2 = sc.t_approach + sc.t_tracking;
   const double Th = ps.homing_duration;
   const double ts = t1 + Th;
@@ -423,8 +410,8 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
 
   Eigen::Matrix3d R = start.H_IB.R;
   Eigen::VectorXd q = start.q;
-  Point p1, p2, p3, p4;
-  Eigen::VectorXd q_stage(n);
+  Point p1, p_stage;
+  so3::Rkmk4Workspace<Eigen::VectorXd> ws;
   double t = t1;
   for (const Piece& pc : pieces) {
     if (failed) break;
@@ -450,7 +437,16 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
       const double h = t_next - t;
       const TargetState tgt_mid = dynamics::propagate_target(m.target, tgt, 0.5 * h);
       const TargetState tgt_next = dynamics::propagate_target(m.target, tgt_mid, 0.5 * h);
-      if (!rkmk4_step(tr, t, h, tgt_mid, tgt_next, pc.homing, p1, R, q, p2, p3, p4, q_stage)) {
+      // RKMK4 on SO(3) x R^n (the joints), the law evaluated at each stage; p1 is the node's sample.
+      auto law = [&](int stage, const Eigen::Matrix3d& Rs, const Eigen::VectorXd& qs, Eigen::Vector3d& w,
+                     Eigen::VectorXd& qd) {
+        if (!tr.eval(t + so3::kRkmk4Nodes[stage] * h, stage == 3 ? tgt_next : tgt_mid, pc.homing, Rs, qs, p_stage))
+          return false;
+        w = p_stage.w_B;
+        qd = p_stage.qd;
+        return true;
+      };
+      if (!so3::rkmk4_step(R, q, h, p1.w_B, p1.qd, law, ws)) {
         failed = true;
         break;
       }

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "tumblegrasp/core/so3.hpp"
-#include "tumblegrasp/dynamics/algorithms.hpp"
+#include "tumblegrasp/dynamics/free_floating.hpp"
 #include "tumblegrasp/planner/tracking.hpp"
 
 namespace tumblegrasp::planner::detail {
@@ -55,9 +55,10 @@ class Tracker {
   Tracker(const Scenario& sc, const ScenarioModels& m, const TrackingOptions& o,
           const Eigen::VectorXd& q_pref, const Eigen::VectorXd& qd_start, const Eigen::Vector3d& c0,
           const JointBounds& saturation)
-      : sc_(sc), m_(m), o_(o), d_(m.chaser), n_(m.chaser.n_joints), q_pref_(q_pref), qd_start_(qd_start), c0_(c0),
+      : sc_(sc), m_(m), o_(o), core_(m.chaser), frame_(m.chaser.n_joints), n_(m.chaser.n_joints), q_pref_(q_pref), qd_start_(qd_start), c0_(c0),
         b_(saturation) {
     Y_.resize(n_, 6);
+    zero_ = Eigen::VectorXd::Zero(n_);
     z_.resize(n_);
     lo_.resize(n_);
     hi_.resize(n_);
@@ -68,24 +69,25 @@ class Tracker {
             const Eigen::VectorXd& q, Point& out) {
     const dynamics::Model& model = m_.chaser;
     const int ee = m_.end_effector_frame;
-    // Kinematics with the base at the identity (the physics is invariant under a rigid motion of
-    // the whole system; the approach evaluates the same way), then rotated by R_IB.
-    dynamics::forward_kinematics(model, d_, SE3::Identity(), q);
-    dynamics::crba(model, d_);
-    dynamics::center_of_mass(model, d_);
-    dynamics::generalized_jacobian(model, d_, ee);
-    out.H_IB = SE3(R, c0_ - R * d_.com);
-    out.H_IE = out.H_IB * d_.frame_pose[static_cast<size_t>(ee)];
+    // The dynamics' core in B (the base at the identity: the physics is invariant under a rigid
+    // motion of the whole system; the approach evaluates the same way), then rotated by R_IB. At
+    // zero momentum J_g, M^ and the base twist's map dV_0/dqd depend on q alone, so the velocity
+    // and torque stages run once, at qd = qdd = 0, before qd is known.
+    dynamics::free_floating_kinematics(model, core_, q);
+    dynamics::free_floating_velocity(model, core_, zero_, Vec6::Zero(), true);
+    dynamics::free_floating_torque(model, core_, zero_, false);  // for M^
+    dynamics::free_floating_frame(model, core_, ee, true, frame_);
+    out.H_IB = SE3(R, c0_ - R * core_.com);
+    out.H_IE = out.H_IB * frame_.pose;
     dynamics::target_frame_motion(m_.target, tgt, m_.grasp_frame, out.H_IG, out.grasp_twist);
 
     // Commanded relative motion (header): a quintic rest-to-rest profile along z_G, then at rest at G.
-    const double s = sc_.planner.pregrasp_standoff, Th = sc_.planner.homing_duration;
     const double tau = t - sc_.t_approach;
-    const double uh = std::clamp(tau / Th, 0.0, 1.0);
     Eigen::Vector3d r_d = Eigen::Vector3d::Zero(), v_d = Eigen::Vector3d::Zero();
     if (homing) {
-      r_d.z() = -s * (1.0 - homing_profile(uh));
-      v_d.z() = s * homing_profile_rate(uh) / Th;
+      const RelativeReference ref = homing_reference(sc_.planner, tau);
+      r_d = ref.r;
+      v_d = ref.v;
     }
     out.r_cmd = r_d;
     const Eigen::Matrix3d& R_IG = out.H_IG.R;
@@ -105,12 +107,12 @@ class Tracker {
     // kinematic singularity (the weighting does not change J_g's rank). It minimizes
     // |J qd - u|^2 + lambda^2 qd^T (M^ / m) qd with m = tr(M^) / n, so lambda is in the units of J_g's
     // singular values whatever the inertia scale.
-    const auto& J = d_.J_g;
-    d_.M_hat_llt.compute(d_.M_hat);
+    const auto& J = frame_.twist_qd;  // J_g in B
+    M_hat_llt_.compute(core_.M_hat);
     Y_ = J.transpose();
-    d_.M_hat_llt.solveInPlace(Y_);
+    M_hat_llt_.solveInPlace(Y_);
     Mat6 A = J * Y_;
-    out.sigma_min = damp(J, d_.M_hat, A);
+    out.sigma_min = damp(J, core_.M_hat, A);
     const Eigen::LDLT<Mat6> A_ldlt(A);
     // Null-space reference: the approach's final joint rates handed over to the posture term along
     // the homing profile, so qd is continuous at t_f1 (J qd_start is the task twist there).
@@ -123,8 +125,7 @@ class Tracker {
     out.qd = Y_ * A_ldlt.solve(u_B - Jz) + z_;  // J^# u + (1 - J^# J) z
     if (o_.saturate_limits) saturate(q, u_B, out.qd);
 
-    Vec6 tw;
-    dynamics::base_twist_from_momentum(model, d_, Vec6::Zero(), out.qd, tw);
+    const Vec6 tw = core_.V0_qd * out.qd;  // the base twist in B (Eq. 32 at zero momentum)
     out.w_B = tw.tail<3>();
     out.base_twist.head<3>() = R * tw.head<3>();
     out.base_twist.tail<3>() = R * tw.tail<3>();
@@ -152,7 +153,7 @@ class Tracker {
   // free joints remain than the task has rows, the worst one is fixed on the bound it leaves and the
   // least-energy problem min (qd - z)^T M^ (qd - z) s.t. J qd = u is solved again over the others.
   void saturate(const Eigen::VectorXd& q, const Vec6& u_B, Eigen::VectorXd& qd) {
-    const auto& J = d_.J_g;
+    const auto& J = frame_.twist_qd;
     bool inside = true;
     for (int j = 0; j < n_; ++j) {
       lo_[j] = std::clamp(o_.limit_gain * (b_.q_lo[j] - q[j]), -b_.qd_max[j], b_.qd_max[j]);
@@ -179,11 +180,11 @@ class Tracker {
       S.push_back(js);
       F.erase(F.begin() + static_cast<std::ptrdiff_t>(worst));
       // Optimality: M_FF e_F + M_FS e_S + J_F^T lambda = 0 with e = qd - z, and J_F qd_F = u - J_S qd_S.
-      const Eigen::MatrixXd M_FF = d_.M_hat(F, F);
+      const Eigen::MatrixXd M_FF = core_.M_hat(F, F);
       const Eigen::LLT<Eigen::MatrixXd> llt(M_FF);
       const Eigen::MatrixXd J_F = J(Eigen::all, F);
       const Eigen::VectorXd e_S = qd(S) - z_(S);
-      const Eigen::VectorXd e0 = -llt.solve(d_.M_hat(F, S) * e_S);
+      const Eigen::VectorXd e0 = -llt.solve(core_.M_hat(F, S) * e_S);
       const Eigen::MatrixXd Y_F = llt.solve(J_F.transpose());
       Mat6 A_F = J_F * Y_F;
       damp(J_F, M_FF, A_F);
@@ -197,30 +198,24 @@ class Tracker {
   // for which no wrench acts on the base (Eq. 1, first block row = 0).
   Eigen::VectorXd torque(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd) {
     const dynamics::Model& model = m_.chaser;
-    dynamics::forward_kinematics(model, d_, SE3::Identity(), q);
-    dynamics::crba(model, d_);
-    Vec6 tw;
-    dynamics::base_twist_from_momentum(model, d_, Vec6::Zero(), qd, tw);
-    Eigen::VectorXd nu(6 + n_);
-    nu << tw, qd;
-    dynamics::nonlinear_effects(model, d_, nu);
-    const Vec6 rhs = d_.nle.head<6>() + d_.M.block(0, 6, 6, n_) * qdd;
-    d_.Mb_llt.compute(d_.M.topLeftCorner<6, 6>());
-    const Vec6 a_b = -d_.Mb_llt.solve(rhs);
-    return d_.M.block(0, 6, 6, n_).transpose() * a_b + d_.M.bottomRightCorner(n_, n_) * qdd +
-           d_.nle.tail(n_);
+    dynamics::free_floating_kinematics(model, core_, q);
+    dynamics::free_floating_velocity(model, core_, qd, Vec6::Zero(), false);
+    dynamics::free_floating_torque(model, core_, qdd, false);
+    return core_.tau;
   }
 
  private:
   const Scenario& sc_;
   const ScenarioModels& m_;
   const TrackingOptions& o_;
-  dynamics::Data d_;
+  dynamics::FreeFloatingData core_;
+  dynamics::FrameMotion frame_;
+  Eigen::LLT<Eigen::MatrixXd> M_hat_llt_;
   int n_;
   Eigen::VectorXd q_pref_, qd_start_;
   Eigen::Vector3d c0_;
   Eigen::Matrix<double, Eigen::Dynamic, 6> Y_;
-  Eigen::VectorXd z_;
+  Eigen::VectorXd z_, zero_;
   const JointBounds& b_;     // saturation bounds
   Eigen::VectorXd lo_, hi_;  // rate bounds at the current q
 };

@@ -1,4 +1,4 @@
-tumblegrasp_add_test(test_planner SOURCES scenario_test.cpp approach_test.cpp tracking_test.cpp rigidization_test.cpp hessian_test.cpp LIBS tumblegrasp::planner
+tumblegrasp_add_test(test_planner SOURCES scenario_test.cpp approach_test.cpp tracking_test.cpp rigidization_test.cpp hessian_test.cpp workspace_test.cpp LIBS tumblegrasp::planner
   LABELS planner)
 tumblegrasp_add_test(test_planner_solve SOURCES approach_solve_test.cpp rigidization_solve_test.cpp LIBS tumblegrasp::planner
   LABELS planner slow)

@@ -69,6 +69,29 @@ struct ApproachSample {
   double pixel_vx = 0.0, pixel_vy = 0.0;  ///< 1/s
 };
 
+class ApproachProblem;
+
+/// The approach of one parameter vector x integrated once: the joint spline and the base attitude
+/// at every integration node (the NLP's midpoint rule), so any number of sample() calls read from
+/// it; a time between nodes takes a partial midpoint step from the node before it. Made by
+/// ApproachProblem::trajectory; valid while that problem lives. sample() is const and keeps its
+/// own scratch, so one trajectory may be sampled from several threads.
+class ApproachTrajectory {
+ public:
+  /// The whole state at the given times in [0, t_f1] (any order).
+  std::vector<ApproachSample> sample(const std::vector<double>& times) const;
+  const Eigen::VectorXd& parameters() const { return x_; }
+  double duration() const;
+
+ private:
+  friend class ApproachProblem;
+  ApproachTrajectory(const ApproachProblem& problem, const Eigen::VectorXd& x);
+  const ApproachProblem* problem_;
+  Eigen::VectorXd x_;
+  Eigen::MatrixXd C_;                     // control points
+  std::vector<Eigen::Matrix3d> R_node_;  // base attitude at t = k h, k = 0..steps
+};
+
 class ApproachProblem {
  public:
   /// \param omega_T0 the Target's body angular velocity at t = 0 (rad/s, in T): the tumble key.
@@ -98,6 +121,26 @@ class ApproachProblem {
   /// residuals r (num_cost_residuals() x num_variables(), cost = |r|^2), for a Gauss-Newton Hessian.
   void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
                 Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian = nullptr);
+
+  /// The mutable scratch of an evaluation (kinematics, the dense Jacobian, the collision queries):
+  /// evaluating does not change the problem, so several threads may evaluate one problem, each with
+  /// its own Workspace. evaluate() without one uses the problem's own (one thread at a time).
+  class Workspace {
+   public:
+    explicit Workspace(const ApproachProblem& problem);
+    ~Workspace();
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    struct Data;  // defined in the implementation
+    Data& data() { return *d_; }
+
+   private:
+    std::unique_ptr<Data> d_;
+  };
+  /// evaluate() in the caller's workspace (made from this problem).
+  void evaluate(Workspace& workspace, const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
+                Eigen::MatrixXd* residual_jacobian = nullptr) const;
   /// Rows of the cost's least-squares form: r_k = sqrt(w_k) P(t_k) at the quadrature nodes.
   int num_cost_residuals() const;
 
@@ -134,17 +177,21 @@ class ApproachProblem {
   /// Control points (n x N) of the approach spline for x (c_0 = c_1 = q_in).
   Eigen::MatrixXd control_points(const Eigen::VectorXd& x) const;
 
-  /// Reconstructs the whole state at the given times in [0, t_f1] (base attitude by the same
-  /// integration as evaluate, so results are consistent with the constraints).
-  std::vector<ApproachSample> sample(const Eigen::VectorXd& x, const std::vector<double>& times);
+  /// x integrated once (base attitude by the same integration as evaluate, so samples are
+  /// consistent with the constraints), to be sampled at any times.
+  ApproachTrajectory trajectory(const Eigen::VectorXd& x) const;
+  /// trajectory(x).sample(times): the whole state at the given times in [0, t_f1].
+  std::vector<ApproachSample> sample(const Eigen::VectorXd& x, const std::vector<double>& times) const;
 
   double duration() const;
   /// Pre-grasp frame P at time t: H_IG(t) offset by the standoff along -z_G.
   dynamics::SE3 pregrasp_pose(double t) const;
 
  private:
+  friend class ApproachTrajectory;
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  std::unique_ptr<Workspace> workspace_;  // the problem's own, for evaluate() without one
 };
 
 }  // namespace tumblegrasp::planner

@@ -167,7 +167,10 @@ RigidizationStart rigidization_start(const TrackingFinalState& end_of_tracking);
 /// against the URDF's nominal limits, the camera constraints, and (if `models` has a collision
 /// model) every checked pair's signed distance against half its NLP margin; the worst excess is
 /// named by phase, time and constraint (for a collision: the pair, its group and its distance).
-Recheck recheck_approach(ApproachProblem& problem, const Eigen::VectorXd& x, const dynamics::Model& chaser,
+Recheck recheck_approach(const ApproachProblem& problem, const Eigen::VectorXd& x, const dynamics::Model& chaser,
+                         const PlannerSettings& settings, int density = 10, const ScenarioModels* models = nullptr);
+/// The same on an already integrated approach.
+Recheck recheck_approach(const ApproachTrajectory& trajectory, const dynamics::Model& chaser,
                          const PlannerSettings& settings, int density = 10, const ScenarioModels* models = nullptr);
 
 }  // namespace tumblegrasp::planner

@@ -104,6 +104,26 @@ class RigidizationProblem {
   /// residuals (num_cost_residuals() x num_variables(), cost = |r|^2), for a Gauss-Newton Hessian.
   void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
                 Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian = nullptr);
+
+  /// The mutable scratch of an evaluation (the torque evaluators, the dense Jacobian, the collision
+  /// queries): evaluating does not change the problem, so several threads may evaluate one problem,
+  /// each with its own Workspace. evaluate() without one uses the problem's own (one thread at a time).
+  class Workspace {
+   public:
+    explicit Workspace(const RigidizationProblem& problem);
+    ~Workspace();
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    struct Data;  // defined in the implementation
+    Data& data() { return *d_; }
+
+   private:
+    std::unique_ptr<Data> d_;
+  };
+  /// evaluate() in the caller's workspace (made from this problem).
+  void evaluate(Workspace& workspace, const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
+                Eigen::MatrixXd* residual_jacobian = nullptr) const;
   /// Hessian of the Lagrangian obj_factor * cost + lambda^T g (dense, num_variables() square) for
   /// HessianMode::Structured: at every quadrature node and via point the exact second derivatives
   /// of the power and of lambda^T tau in the local state (base attitude, q, qd, qdd; forward
@@ -131,7 +151,7 @@ class RigidizationProblem {
   /// Reconstructs the whole state at phase times in [0, t_f3] (base attitude by the same integration
   /// as evaluate(), so results are consistent with the cost and constraints). Throws Error for a
   /// time outside the phase.
-  std::vector<RigidizationSample> sample(const Eigen::VectorXd& x, const std::vector<double>& times);
+  std::vector<RigidizationSample> sample(const Eigen::VectorXd& x, const std::vector<double>& times) const;
 
   double duration() const;
   const RigidizationStart& start() const;
@@ -149,6 +169,7 @@ class RigidizationProblem {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  std::unique_ptr<Workspace> workspace_;  // the problem's own, for evaluate() without one
 };
 
 }  // namespace tumblegrasp::planner

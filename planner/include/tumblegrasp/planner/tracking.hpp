@@ -37,9 +37,11 @@
 /// remaining excess is left to the limit check and reported.
 ///
 /// Integration: before the grasp the momentum is zero, so the base twist is M_b^-1 (0 - M_bm qd)
-/// (base_twist_from_momentum) and the system CoM stays where it is at t_f1. The state is
+/// (the dynamics' evaluation core, dynamics/free_floating.hpp, which also gives J_g, M^ and the
+/// recorded torques) and the system CoM stays where it is at t_f1. The state is
 /// (R_IB, q) in SO(3) x R^n; the base position follows algebraically, p_B = c_0 - R_IB c_B(q) (exact
-/// linear momentum). The closed loop is integrated by the 4th-order Runge-Kutta-Munthe-Kaas method:
+/// linear momentum). The closed loop is integrated by the 4th-order Runge-Kutta-Munthe-Kaas method
+/// (so3::rkmk4_step, the joints as the vector part):
 /// classical RK4 on (theta, q) with R_IB = R_k Exp(theta), dtheta/dt = J_r(theta)^-1 w_B, where w_B is
 /// the base angular velocity in B. Steps are at most planner.tracking_step, with the end of homing
 /// t_f1 + T_h a node where the law switches pieces (both agree there). The Target is propagated with
@@ -56,6 +58,20 @@
 #include "tumblegrasp/synthesizer/sampled_reference.hpp"
 
 namespace tumblegrasp::planner {
+
+/// The commanded motion of E relative to G (the relative motion of the header, in G) at tau = t - t_f1
+/// during homing: position r and velocity v (R_ge = 1, zero relative rate). The one place that
+/// builds this reference: the approach's pre-grasp frame is its value at tau = 0, the tracking law
+/// follows it; after homing it is zero.
+struct RelativeReference {
+  Eigen::Vector3d r = Eigen::Vector3d::Zero();  ///< m, ^g r^{ge}
+  Eigen::Vector3d v = Eigen::Vector3d::Zero();  ///< m/s, ^g v^{ge}
+};
+RelativeReference homing_reference(const PlannerSettings& settings, double tau);
+
+/// The pre-grasp frame P for the grasp frame's pose H_IG: homing_reference at tau = 0 (s behind G
+/// along -z_G, same orientation).
+dynamics::SE3 pregrasp_frame(const PlannerSettings& settings, const dynamics::SE3& H_IG);
 
 /// The chaser's state at t_f1 = scenario.t_approach, as the approach ends.
 struct TrackingStart {
