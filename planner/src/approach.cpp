@@ -36,6 +36,8 @@ void ApproachProblem::evaluate(Workspace& workspace, const Eigen::VectorXd& x, b
                                Eigen::VectorXd& g, Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
                                Eigen::MatrixXd* residual_jacobian) const {
   if (x.size() != impl_->nvar) throw Error("approach problem: wrong number of variables");
+  if (workspace.data().owner != impl_.get())
+    throw Error("approach problem: the workspace was made from another problem", ErrorKind::Usage);
   if (derivatives && (!grad || !jac_values))
     throw Error("approach problem: derivative outputs missing");
   if (derivatives) {

@@ -145,13 +145,15 @@ struct ApproachProblem::Impl : detail::PhaseSpline, detail::RowLayout {
 
 // The scratch of one evaluating thread (ApproachProblem::Workspace).
 struct ApproachProblem::Workspace::Data {
+  const ApproachProblem::Impl* owner;  // the problem it is sized for
   detail::Evaluators ev;
   Eigen::MatrixXd jac_dense;  // ncon x nvar
   std::unique_ptr<dynamics::FreeFloatingData> collision_kin;
   std::unique_ptr<collision::CollisionData> collision_data;
 
   explicit Data(const ApproachProblem::Impl& m)
-      : ev(m.models.chaser, m.models.end_effector_frame), jac_dense(Eigen::MatrixXd::Zero(m.ncon, m.nvar)) {
+      : owner(&m), ev(m.models.chaser, m.models.end_effector_frame),
+        jac_dense(Eigen::MatrixXd::Zero(m.ncon, m.nvar)) {
     if (m.models.collision) {
       collision_kin = std::make_unique<dynamics::FreeFloatingData>(m.models.chaser);
       collision_data = std::make_unique<collision::CollisionData>(*m.models.collision);

@@ -50,6 +50,7 @@ void require_rotation(const Eigen::Matrix3d& R, const std::string& field) {
 // The scratch of one evaluating thread (RigidizationProblem::Workspace): the problem (Impl) is not
 // changed by an evaluation.
 struct RigidizationProblem::Workspace::Data {
+  const RigidizationProblem::Impl* owner;  // the problem it is sized for
   detail::MomentumEvaluators ev;
   Eigen::MatrixXd jac_dense;  // ncon x nvar
   std::unique_ptr<dynamics::Data> collision_fk;
@@ -563,7 +564,7 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
 };
 
 RigidizationProblem::Workspace::Data::Data(const RigidizationProblem::Impl& m)
-    : ev(m.compound), jac_dense(Eigen::MatrixXd::Zero(m.ncon, m.nvar)) {
+    : owner(&m), ev(m.compound), jac_dense(Eigen::MatrixXd::Zero(m.ncon, m.nvar)) {
   if (m.models.collision) {
     collision_fk = std::make_unique<dynamics::Data>(m.models.chaser);
     collision_data = std::make_unique<collision::CollisionData>(*m.models.collision);
@@ -618,6 +619,8 @@ void RigidizationProblem::evaluate(Workspace& workspace, const Eigen::VectorXd& 
     throw Error("rigidization problem: x has " + std::to_string(x.size()) + " entries, expected " +
                     std::to_string(impl_->nvar),
                 ErrorKind::Usage);
+  if (workspace.data().owner != impl_.get())
+    throw Error("rigidization problem: the workspace was made from another problem", ErrorKind::Usage);
   if (derivatives && (!grad || !jac_values))
     throw Error("rigidization problem: derivative outputs missing", ErrorKind::Usage);
   if (derivatives) {

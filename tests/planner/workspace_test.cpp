@@ -7,9 +7,11 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <string>
 #include <thread>
 #include <vector>
 
+#include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
 #include "fixture.hpp"
@@ -86,6 +88,26 @@ TEST(Workspace, RigidizationEvaluationsInOwnWorkspacesEqualTheProblemsOwn) {
   Fixture& s = fixture();
   RigidizationProblem p(s.sc, s.models, grasp_start(s, Eigen::Vector3d(0.0, 1.0 * kDeg, 0.5 * kDeg)));
   expect_threads_match_own(p, points_near(p.initial_guess(), 5));
+}
+
+TEST(Workspace, AWorkspaceOfAnotherProblemIsRefused) {
+  Fixture& s = fixture();
+  const ApproachProblem a(s.sc, s.models, Eigen::Vector3d::Zero());
+  const ApproachProblem b(s.sc, s.models, Eigen::Vector3d(0.0, 0.0, kDeg));
+  ApproachProblem::Workspace wa(a);
+  double f;
+  Eigen::VectorXd g;
+  EXPECT_NO_THROW(a.evaluate(wa, a.initial_guess(), false, f, g, nullptr, nullptr));
+  try {
+    b.evaluate(wa, b.initial_guess(), false, f, g, nullptr, nullptr);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("another problem"), std::string::npos) << e.what();
+  }
+  const RigidizationProblem r1(s.sc, s.models, grasp_start(s, Eigen::Vector3d(0.0, 0.0, kDeg)));
+  const RigidizationProblem r2(s.sc, s.models, grasp_start(s, Eigen::Vector3d(kDeg, 0.0, 0.0)));
+  RigidizationProblem::Workspace w1(r1);
+  EXPECT_THROW(r2.evaluate(w1, r2.initial_guess(), false, f, g, nullptr, nullptr), Error);
 }
 
 TEST(Workspace, AnApproachIntegratedOnceSamplesAsSampleDoesInAnyOrder) {
