@@ -39,6 +39,14 @@ std::string num(double v) {
   return buf;
 }
 
+// The described failure record for the summary: at most 300 characters, and without the text that
+// starts the free-text field (a worker's reason is free text too).
+std::string summary_record(const sy::FailureRecord& r) {
+  std::string s = sy::describe(r).substr(0, 300);
+  for (std::string::size_type p; (p = s.find(" failure=")) != std::string::npos;) s[p + 8] = ':';
+  return s;
+}
+
 // The summary a worker sends back: "key=value" tokens, then " record=" and the described failure
 // record, then " failure=" and the rest of the text.
 std::string encode_summary(const sy::Entry& e) {
@@ -46,7 +54,7 @@ std::string encode_summary(const sy::Entry& e) {
   os << "status=" << static_cast<int>(e.status) << " cost=" << num(e.cost) << " iterations=" << e.solver_iterations
      << " kind=" << static_cast<int>(e.multistart.best_kind) << " starts=" << e.multistart.starts
      << " usable=" << e.multistart.feasible_starts << " minima=" << e.multistart.distinct_minima
-     << " record=" << sy::describe(e.failure_record) << " failure=" << e.failure;
+     << " record=" << summary_record(e.failure_record) << " failure=" << e.failure;
   return os.str();
 }
 

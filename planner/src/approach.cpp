@@ -88,7 +88,7 @@ dynamics::SE3 ApproachProblem::pregrasp_pose(double t) const {
   return impl_->pregrasp(dynamics::propagate_target(impl_->models.target, s0, t));
 }
 
-ApproachTrajectory ApproachProblem::trajectory(const Eigen::VectorXd& x) const { return ApproachTrajectory(*this, x); }
+ApproachTrajectory ApproachProblem::trajectory(const Eigen::VectorXd& x) const& { return ApproachTrajectory(*this, x); }
 
 std::vector<ApproachSample> ApproachProblem::sample(const Eigen::VectorXd& x, const std::vector<double>& times) const {
   return trajectory(x).sample(times);
@@ -123,6 +123,11 @@ std::vector<ApproachSample> ApproachTrajectory::sample(const std::vector<double>
   std::vector<ApproachSample> out;
   out.reserve(times.size());
   for (double t : times) {
+    if (!(t >= -1e-9 && t <= m.T + 1e-9))
+      throw Error("approach problem: sample time " + std::to_string(t) + " s is outside the phase [0, " +
+                      std::to_string(m.T) + "] s",
+                  ErrorKind::Usage);
+    t = std::clamp(t, 0.0, m.T);
     // The last node at or before t (within 1e-12 s), then a partial midpoint step to t.
     const int k = std::clamp(static_cast<int>(std::floor((t + 1e-12) / m.h)), 0, m.steps);
     Eigen::Matrix3d R = R_node_[static_cast<size_t>(k)];

@@ -1,6 +1,7 @@
 // No-allocation proof of the controllers' update calls: this executable compiles the control
-// sources itself with EIGEN_RUNTIME_NO_MALLOC and without NDEBUG (so Eigen's malloc assertion is
-// live in them and in the header-only dynamics they call), and counts every operator new.
+// sources and the dynamics sources (the evaluation core they call) itself with
+// EIGEN_RUNTIME_NO_MALLOC and without NDEBUG (so Eigen's malloc assertion is live in all of them),
+// and counts every operator new.
 #ifdef NDEBUG
 #error "the real-time proof must be built with assertions (EIGEN_RUNTIME_NO_MALLOC is an assertion)"
 #endif

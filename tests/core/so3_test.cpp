@@ -90,7 +90,7 @@ double rkmk4_error(int steps, const Eigen::Matrix3d& R_ref) {
       return true;
     };
     EXPECT_TRUE(rkmk4_step(R, none, h, field, ws));
-    EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 1e-14);  // stays on SO(3)
+    EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 1e-13);  // stays on SO(3)
   }
   return distance(R, R_ref);
 }

@@ -4,6 +4,7 @@
 // sample() gives, in any order of the times.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -14,6 +15,7 @@
 #include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
+#include "tumblegrasp/planner/scenario.hpp"
 #include "fixture.hpp"
 #include "rigidization_fixture.hpp"
 
@@ -90,6 +92,22 @@ TEST(Workspace, RigidizationEvaluationsInOwnWorkspacesEqualTheProblemsOwn) {
   expect_threads_match_own(p, points_near(p.initial_guess(), 5));
 }
 
+// The same with the collision section on: the collision queries' scratch is per workspace too.
+TEST(Workspace, EvaluationsWithCollisionRowsInOwnWorkspacesEqualTheProblemsOwn) {
+  Fixture& s = fixture();
+  const Scenario sc = scenario_from_bundle(
+      s.sc.text +
+          "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n",
+      "collision_scenario.yaml", s.sc.files);
+  const ScenarioModels models = load_models(sc);
+  ASSERT_NE(models.collision, nullptr);
+  ApproachProblem a(sc, models, Eigen::Vector3d(0.8, -1.1, 1.2) * kDeg);
+  expect_threads_match_own(a, points_near(a.initial_guess(), 9));
+  // The grasp state does not depend on the collision section.
+  RigidizationProblem r(sc, models, grasp_start(s, Eigen::Vector3d(0.0, 0.0, 1.0 * kDeg)));
+  expect_threads_match_own(r, points_near(r.initial_guess(), 11));
+}
+
 TEST(Workspace, AWorkspaceOfAnotherProblemIsRefused) {
   Fixture& s = fixture();
   const ApproachProblem a(s.sc, s.models, Eigen::Vector3d::Zero());
@@ -140,6 +158,20 @@ TEST(Workspace, AnApproachIntegratedOnceSamplesAsSampleDoesInAnyOrder) {
   // Sampled alone, the end is the same as among the others (each time reads the stored nodes).
   const ApproachSample end = path.sample({p.duration()}).front();
   EXPECT_TRUE(end.H_IB.R == ascending.back().H_IB.R);
+  // The partial steps continue the nodes: just before and after a node time the attitude differs
+  // from the node's by |w| dt (a wrong node or step length would jump by a step's rotation).
+  const double h = p.duration() / s.sc.planner.approach.integration_steps;
+  for (int k : {1, 7, s.sc.planner.approach.integration_steps / 2}) {
+    const double tk = k * h, dt = 1e-7;
+    const std::vector<ApproachSample> near = path.sample({tk - dt, tk, tk + dt});
+    for (int side : {0, 2}) {
+      const double angle = Eigen::AngleAxisd(near[1].H_IB.R.transpose() * near[static_cast<size_t>(side)].H_IB.R).angle();
+      EXPECT_LT(angle, 1e-6) << "node " << k << " side " << side;  // |w_B| < 10 rad/s
+    }
+  }
+  // Outside the phase: an error naming the time, not an extrapolation.
+  EXPECT_THROW(path.sample({p.duration() + 0.1}), Error);
+  EXPECT_THROW(path.sample({-0.1}), Error);
 }
 
 }  // namespace

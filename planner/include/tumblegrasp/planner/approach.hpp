@@ -78,7 +78,7 @@ class ApproachProblem;
 /// own scratch, so one trajectory may be sampled from several threads.
 class ApproachTrajectory {
  public:
-  /// The whole state at the given times in [0, t_f1] (any order).
+  /// The whole state at the given times in [0, t_f1] (any order); throws Error for a time outside.
   std::vector<ApproachSample> sample(const std::vector<double>& times) const;
   const Eigen::VectorXd& parameters() const { return x_; }
   double duration() const;
@@ -179,7 +179,8 @@ class ApproachProblem {
 
   /// x integrated once (base attitude by the same integration as evaluate, so samples are
   /// consistent with the constraints), to be sampled at any times.
-  ApproachTrajectory trajectory(const Eigen::VectorXd& x) const;
+  ApproachTrajectory trajectory(const Eigen::VectorXd& x) const&;
+  ApproachTrajectory trajectory(const Eigen::VectorXd& x) const&& = delete;  // it would outlive the problem
   /// trajectory(x).sample(times): the whole state at the given times in [0, t_f1].
   std::vector<ApproachSample> sample(const Eigen::VectorXd& x, const std::vector<double>& times) const;
 
