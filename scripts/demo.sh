@@ -18,7 +18,9 @@ SCENARIO=${SCENARIO:-models/fine_grid.yaml}
 KEY=${KEY:-0.004,0.009,0}
 JOBS=${JOBS:-$(nproc)}
 MC_RUNS=${MC_RUNS:-20}
-cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF \
+# shellcheck source=scripts/ccache-env.sh
+source scripts/ccache-env.sh
+cmake -S . -B "$BUILD_DIR" -G Ninja "${CCACHE_LAUNCHER[@]}" -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF \
   -DBUILD_BENCHMARKS=OFF -DBUILD_EXAMPLES=OFF >/dev/null
 cmake --build "$BUILD_DIR" --target tumblegrasp -j "$(nproc)"
 mkdir -p "$OUT_DIR"

@@ -16,6 +16,8 @@ done
 packages=(
   # toolchain (a fresh Debian machine has none of these)
   build-essential cmake ninja-build pkg-config git ca-certificates
+  # compiler cache: scripts/test.sh and scripts/demo.sh use it when present (scripts/ccache-env.sh)
+  ccache
   clang-14 libclang-rt-14-dev clang-format
   # real-time sanitizer (-fsanitize=realtime) for the synthesizer's hot-path proof
   clang-22 libclang-rt-22-dev
