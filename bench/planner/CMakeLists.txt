@@ -1,3 +1,5 @@
 tumblegrasp_add_benchmark(bench_approach SOURCES bench_approach.cpp LIBS tumblegrasp::planner)
 tumblegrasp_add_benchmark(bench_plan SOURCES bench_plan.cpp LIBS tumblegrasp::planner)
 tumblegrasp_add_benchmark(bench_keys SOURCES bench_keys.cpp LIBS tumblegrasp::planner)
+tumblegrasp_add_benchmark(bench_search SOURCES bench_search.cpp LIBS tumblegrasp::planner)
+tumblegrasp_add_benchmark(bench_quadrature SOURCES bench_quadrature.cpp LIBS tumblegrasp::planner)

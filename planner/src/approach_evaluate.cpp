@@ -117,6 +117,29 @@ void ApproachProblem::Impl::evaluate(Work& work, const Eigen::VectorXd& x, bool 
     }
   }
 
+  // The joint torques at t = 0 (q and qd are the start state; qdd(0) is free), and the free control
+  // points themselves (the convex hull keeps q(t) inside their bounds).
+  {
+    const Basis b = joint_state(C, 0.0, q, qd, qdd);
+    if (!derivatives) {
+      g.segment(row_start, n) = ev.torque(q, qd, qdd);
+    } else {
+      Eigen::VectorXd tau;
+      Eigen::MatrixXd Tq, Tqd, Tqdd;
+      ev.torque_with_jacobian(q, qd, qdd, tau, Tq, Tqd, Tqdd);
+      g.segment(row_start, n) = tau;
+      for (int a = 0; a < n; ++a) {
+        auto r = jac_dense.row(row_start + a);
+        chain(b, 0, Tq.row(a), r);
+        chain(b, 1, Tqd.row(a), r);
+        chain(b, 2, Tqdd.row(a), r);
+      }
+    }
+    g.segment(row_ctrl, nvar) = x;
+    if (derivatives)
+      for (int i = 0; i < nvar; ++i) jac_dense(row_ctrl + i, i) = 1.0;
+  }
+
   // Camera points (Eqs. 8-10); every (cams / vias)-th is a via point with the joint limits, and the
   // last is t_f1, which also carries the terminal constraints.
   const int cams_per_via = cams / vias;
@@ -133,9 +156,8 @@ void ApproachProblem::Impl::evaluate(Work& work, const Eigen::VectorXd& x, bool 
     ev.point_outputs(R_via[static_cast<size_t>(c)], c0, q, qd, qdd, tgt, scenario.planner.pitch_mid,
                      pregrasp(tgt), derivatives ? &J : nullptr, out, via);
     if (via) {
-      g.segment(r0, n) = q;
-      g.segment(r0 + n, n) = qd;
-      g.segment(r0 + 2 * n, n) = out.tau;
+      g.segment(r0, n) = qd;
+      g.segment(r0 + n, n) = out.tau;
     }
     g[rc] = out.fov;
     g[rc + 1] = out.depth;
@@ -182,10 +204,9 @@ void ApproachProblem::Impl::evaluate(Work& work, const Eigen::VectorXd& x, bool 
       for (int j = 0; j < n; ++j) {
         Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
         e[j] = 1.0;
-        chain(b, 0, e, jac_dense.row(r0 + j));
-        chain(b, 1, e, jac_dense.row(r0 + n + j));
+        chain(b, 1, e, jac_dense.row(r0 + j));
       }
-      add_rows(r0 + 2 * n, Eigen::MatrixXd::Zero(n, 3), J.tau_q, J.tau_qd, &J.tau_qdd);
+      add_rows(r0 + n, Eigen::MatrixXd::Zero(n, 3), J.tau_q, J.tau_qd, &J.tau_qdd);
     }
     add_rows(rc, J.via_theta, J.via_q, J.via_qd, nullptr);
     if (terminal) add_rows(row_terminal, J.term_theta, J.term_q, J.term_qd, nullptr);

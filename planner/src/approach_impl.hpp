@@ -42,7 +42,7 @@ struct ApproachProblem::Impl : detail::PhaseSpline, detail::RowLayout {
   std::vector<double> gauss_t, gauss_w;     // cost quadrature
   JointLimits limits;  // planner.limits
   // Layout.
-  int row_terminal = 0, row_via = 12, rows_per_via = 0, row_camera = 0, row_lookahead = 0;
+  int row_terminal = 0, row_via = 12, rows_per_via = 0, row_start = 0, row_ctrl = 0, row_camera = 0, row_lookahead = 0;
   std::array<double, 2> pixel_bound{0.0, 0.0};  // 1/s, the via-margin-tightened bounds of Eqs. 9-10
   double lookahead = 0.0;  // s: 1 / the tracking law's limit gain
   JacobianStructure structure;
@@ -96,7 +96,7 @@ struct ApproachProblem::Impl : detail::PhaseSpline, detail::RowLayout {
       target_at_cam.push_back(s);
     }
 
-    gauss_legendre(gauss_t, gauss_w);  // cost quadrature
+    gauss_legendre(ps.approach.cost_points_per_span, gauss_t, gauss_w);  // cost quadrature
 
     if (m.collision) {
       const collision::CollisionModel& cm = *m.collision;

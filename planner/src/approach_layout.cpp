@@ -5,8 +5,10 @@ namespace tumblegrasp::planner {
 
 void ApproachProblem::Impl::build_layout() {
   const PlannerSettings& ps = scenario.planner;
-  rows_per_via = 3 * n;
-  row_camera = row_via + vias * rows_per_via;
+  rows_per_via = 2 * n;
+  row_start = row_via + vias * rows_per_via;
+  row_ctrl = row_start + n;
+  row_camera = row_ctrl + n * nb;
   row_lookahead = row_camera + 4 * cams;
   row_collision = row_lookahead + n;
   ncon = row_collision + vias * static_cast<int>(collision_groups.size());
@@ -23,6 +25,10 @@ void ApproachProblem::Impl::build_layout() {
     const double t_v = (v + 1) * T / vias;
     add_joint_rows(r0, p, t_v, limits);
   }
+  add_torque_rows(row_start, "start.", 0.0, limits);
+  std::vector<double> t_ctrl;
+  for (int l = 0; l < nb; ++l) t_ctrl.push_back(T * basis.greville_fraction(l + 2));
+  add_control_point_rows(row_ctrl, nb, t_ctrl, limits);
   for (int c = 0; c < cams; ++c) {
     const int r0 = row_camera + 4 * c;
     const std::string p = "camera[" + std::to_string(c + 1) + "].";
@@ -81,12 +87,16 @@ void ApproachProblem::Impl::build_layout() {
       }
       continue;
     }
+    if (r >= row_ctrl) {  // the parameter itself
+      structure.rows.push_back(r);
+      structure.cols.push_back(r - row_ctrl);
+      continue;
+    }
+    // qd at a via point: the active basis functions of its joint.
     const int v = (r - row_via) / rows_per_via;
-    const int within = (r - row_via) % rows_per_via;
-    const int j = within % n;
-    const int deriv = within / n;
+    const int j = (r - row_via) % rows_per_via;
     double w[4];
-    const int first = basis.weights((v + 1) * T / vias, T, deriv, w);
+    const int first = basis.weights((v + 1) * T / vias, T, 1, w);
     for (int i = 0; i < 4; ++i) {
       const int c = first + i;
       if (c < 2) continue;  // c_0, c_1 are fixed by q(0), qd(0)

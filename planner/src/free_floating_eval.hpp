@@ -106,6 +106,18 @@ class Evaluators {
     return d_.tau;
   }
 
+  /// Joint torques at zero momentum and their Jacobians (n x n each; d tau / d qdd = M^).
+  void torque_with_jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
+                            Eigen::VectorXd& tau, Eigen::MatrixXd& Tq, Eigen::MatrixXd& Tqd, Eigen::MatrixXd& Tqdd) {
+    dynamics::free_floating_kinematics(model_, d_, q);
+    dynamics::free_floating_velocity(model_, d_, qd, kZero, true);
+    dynamics::free_floating_torque(model_, d_, qdd, true);
+    tau = d_.tau;
+    Tq = d_.tau_q;
+    Tqd = d_.tau_qd;
+    Tqdd = d_.M_hat;
+  }
+
   /// Mechanical power tau^T qd and its gradient (the cost integrand is its square).
   void power_with_gradient(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
                            double& P, Eigen::RowVectorXd& dq, Eigen::RowVectorXd& dqd,

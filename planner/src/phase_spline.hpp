@@ -5,8 +5,11 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
+#include <string>
 #include <vector>
 
+#include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/synthesizer/bspline.hpp"
 
 namespace tumblegrasp::planner::detail {
@@ -65,22 +68,48 @@ struct PhaseSpline {
     }
   }
 
-  // 4-point Gauss-Legendre nodes and weights on every knot span of [0, T] (exact for the polynomial
-  // degree 7 per span; the cost integrands are smooth on each span).
-  void gauss_legendre(std::vector<double>& t, std::vector<double>& w) const {
-    static const double gx[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563,
-                                 0.8611363115940526};
-    static const double gw[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461,
-                                 0.3478548451374538};
+  // m-point Gauss-Legendre nodes and weights on every knot span of [0, T] (exact for polynomials
+  // of degree 2m - 1 per span; the cost integrands are analytic on each span and only C0 across
+  // knots, so the rule never straddles one). Throws on m outside [1, 64].
+  void gauss_legendre(int m, std::vector<double>& t, std::vector<double>& w) const {
+    std::vector<double> gx, gw;
+    gauss_legendre_rule(m, gx, gw);
     const int spans = basis.num_spans();
     const double hs = T / spans;
     t.clear();
     w.clear();
     for (int k = 0; k < spans; ++k)
-      for (int i = 0; i < 4; ++i) {
-        t.push_back(hs * (k + 0.5 * (gx[i] + 1.0)));
-        w.push_back(0.5 * hs * gw[i]);
+      for (int i = 0; i < m; ++i) {
+        t.push_back(hs * (k + 0.5 * (gx[static_cast<size_t>(i)] + 1.0)));
+        w.push_back(0.5 * hs * gw[static_cast<size_t>(i)]);
       }
+  }
+
+  // The m-point rule on [-1, 1]: nodes ascending, by Newton's iteration on the Legendre polynomial
+  // P_m from the Tricomi estimate (converges to machine precision in a few steps).
+  static void gauss_legendre_rule(int m, std::vector<double>& x, std::vector<double>& w) {
+    if (m < 1 || m > 64) throw Error("Gauss-Legendre rule: " + std::to_string(m) + " points (expected 1..64)");
+    x.assign(static_cast<size_t>(m), 0.0);
+    w.assign(static_cast<size_t>(m), 0.0);
+    for (int i = 0; i < (m + 1) / 2; ++i) {
+      double z = std::cos(M_PI * (i + 0.75) / (m + 0.5)), dp = 1.0;
+      for (int it = 0; it < 100; ++it) {
+        double p0 = 1.0, p1 = z;  // P_0, P_1; after the loop p1 = P_m(z), p0 = P_{m-1}(z)
+        for (int k = 2; k <= m; ++k) {
+          const double p2 = ((2.0 * k - 1.0) * z * p1 - (k - 1.0) * p0) / k;
+          p0 = p1;
+          p1 = p2;
+        }
+        dp = m * (z * p1 - p0) / (z * z - 1.0);
+        const double dz = p1 / dp;
+        z -= dz;
+        if (std::abs(dz) < 1e-16) break;
+      }
+      const double wi = 2.0 / ((1.0 - z * z) * dp * dp);
+      x[static_cast<size_t>(i)] = -z;
+      x[static_cast<size_t>(m - 1 - i)] = z;
+      w[static_cast<size_t>(i)] = w[static_cast<size_t>(m - 1 - i)] = wi;
+    }
   }
 };
 

@@ -205,11 +205,34 @@ Recheck recheck_approach(const ApproachTrajectory& p, const dynamics::Model& cha
 
 namespace {
 
+// What the global search tells one start (plan_from): a cap on its approach's iterations, and when
+// to stop once the approach has converged (it repeats an earlier start's, or cannot win).
+struct StartControl {
+  int max_iter = 0;                                   // 0: the scenario's planner.solver.max_iter
+  double cost_bound = INFINITY;                       // the best usable entry's cost so far
+  std::vector<std::pair<int, Eigen::VectorXd>> converged;  // (start number, approach x) so far
+  double duplicate_tolerance = -1.0;                  // < 0: no duplicate check
+};
+
+// Why a converged approach x at cost `cost` need not go on (empty if it must).
+std::string prune_reason(const StartControl& c, const Eigen::VectorXd& x, double cost) {
+  for (const auto& [start, xi] : c.converged)
+    if (c.duplicate_tolerance >= 0.0 && (x - xi).lpNorm<Eigen::Infinity>() < c.duplicate_tolerance)
+      return "duplicate of start " + std::to_string(start);
+  if (cost >= c.cost_bound) {
+    std::ostringstream os;
+    os << "approach cost " << cost << " >= best " << c.cost_bound;
+    return os.str();
+  }
+  return "";
+}
+
 // One start: the approach from x0, then tracking and rigidization. Fills everything of the entry
 // except its multi-start record and wall time; `failure` is empty when the entry is usable.
 PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
                      std::int64_t grid_index, const PlanOptions& opt, ApproachProblem& approach,
-                     const Eigen::VectorXd& x0, const std::string& log_prefix, const WarmStart* warm) {
+                     const Eigen::VectorXd& x0, const std::string& log_prefix, const WarmStart* warm,
+                     const StartControl* ctl) {
   const PlannerSettings& ps = sc.planner;
   auto say = [&](const std::string& line) {
     if (opt.progress) opt.progress(line);
@@ -250,7 +273,9 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
   // Approach.
   const Eigen::VectorXd* lambda0 =
       warm && warm->approach_lambda.size() == approach.num_constraints() ? &warm->approach_lambda : nullptr;
-  res.approach = solve(approach, x0, ps, log_prefix.empty() ? "" : log_prefix + "approach.log", lambda0);
+  PlannerSettings aps = ps;
+  if (ctl && ctl->max_iter > 0) aps.max_iter = std::min(aps.max_iter, ctl->max_iter);
+  res.approach = solve(approach, x0, aps, log_prefix.empty() ? "" : log_prefix + "approach.log", lambda0);
   const SolveStats& as = res.approach.stats;
   say(describe("approach", as));
   e.approach_stats = entry_stats(as);
@@ -265,6 +290,13 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
     return finish(sy::EntryStatus::SolverFailed,
                   "approach: violation " + std::to_string(as.max_violation) + " at " + as.worst_constraint,
                   solve_failure(FP::Approach, as, approach.constraint_rows()));
+  if (ctl) {
+    res.pruned = prune_reason(*ctl, res.approach.x, as.cost);
+    if (!res.pruned.empty()) {
+      say("pruned: " + res.pruned);
+      return finish(sy::EntryStatus::NotSolved, "", {});
+    }
+  }
   // The solution integrated once; the re-check, the stored reference and tracking's start read it.
   const ApproachTrajectory path = approach.trajectory(res.approach.x);
   res.approach_recheck = recheck_approach(path, models.chaser, ps, 10, &models);
@@ -392,6 +424,10 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
   int best = -1, ran = 0;
   std::vector<double> usable_costs;
   std::vector<StartRecord> records;
+  const GlobalSearchSettings& g = sc.planner.global_search;
+  StartControl ctl;
+  if (g.prune) ctl.duplicate_tolerance = g.duplicate_tolerance;
+  int converged_runs = 0, distinct_minima = 0, most_iterations = 0;
   for (int k = 0; k < n_starts; ++k) {
     const SearchStart& st = starts[static_cast<size_t>(k)];
     if (n_starts > 1) say("start " + std::to_string(k + 1) + " of " + std::to_string(n_starts) + " (" + sy::to_string(st.kind) + ")");
@@ -400,15 +436,31 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
     const bool warm = st.warm.approach_x.size() == approach.num_variables();
     const Eigen::VectorXd x0 = warm ? st.warm.approach_x : approach.initial_guess();
     const auto t_k = std::chrono::steady_clock::now();
-    PlanResult r = plan_from(sc, models, omega_T0, grid_index, opt, approach, x0, prefix, &st.warm);
+    PlanResult r = plan_from(sc, models, omega_T0, grid_index, opt, approach, x0, prefix, &st.warm,
+                             first_usable ? nullptr : &ctl);
     const double wall_k = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_k).count();
     ++ran;
     iterations += r.entry.solver_iterations;
     const bool usable = sy::is_usable(r.entry.status);
     records.push_back({st.kind, st.source, r.entry.status, r.entry.cost, r.entry.solver_iterations, wall_k,
-                       r.failure, r.failure_record});
+                       r.failure, r.failure_record, r.pruned, r.approach.stats.iterations});
+    if (!first_usable && r.failure_record.phase != sy::FailurePhase::Approach) {
+      // The search's state for the next starts: converged approaches, their minima and iterations.
+      ++converged_runs;
+      bool repeat = false;
+      for (const auto& c : ctl.converged)
+        repeat |= (r.approach.x - c.second).lpNorm<Eigen::Infinity>() < g.duplicate_tolerance;
+      if (!repeat) ++distinct_minima;
+      ctl.converged.emplace_back(k + 1, r.approach.x);
+      most_iterations = std::max(most_iterations, r.approach.stats.iterations);
+      if (g.iteration_factor > 0.0)
+        ctl.max_iter = std::max(30, static_cast<int>(std::ceil(g.iteration_factor * most_iterations)));
+    }
     if (usable) {
       usable_costs.push_back(r.entry.cost);
+    } else if (!r.pruned.empty()) {
+      if (r.pruned.rfind("duplicate", 0) == 0)
+        failures += (failures.empty() ? "" : "; ") + ("start " + std::to_string(k + 1) + ": " + r.pruned);
     } else {
       const std::string why = n_starts > 1 ? "start " + std::to_string(k + 1) + ": " + r.failure : r.failure;
       failures += (failures.empty() ? "" : "; ") + why;
@@ -419,6 +471,16 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
       if (usable) best = k;
     }
     if (usable && first_usable) break;
+    if (!first_usable && g.prune && best >= 0) ctl.cost_bound = res.entry.cost;
+    // The stopping rule (Boender and Rinnooy Kan): the posterior estimate of the number of minima
+    // after n converged searches that found w, w (n - 1) / (n - w - 2), within 0.5 of w.
+    const int n_done = converged_runs, w = distinct_minima;
+    if (!first_usable && k + 1 >= g.min_starts && k + 1 < n_starts && n_done >= w + 3 &&
+        static_cast<double>(w) * (n_done - 1) / (n_done - w - 2) < w + 0.5) {
+      say("stopping after " + std::to_string(k + 1) + " starts: " + std::to_string(n_done) + " converged approaches, " +
+          std::to_string(w) + " distinct");
+      break;
+    }
   }
   res.starts = std::move(records);
   sy::Entry& e = res.entry;

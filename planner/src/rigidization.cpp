@@ -70,7 +70,7 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
   detail::Momentum momentum;
   double mass = 0.0;
   Eigen::Vector3d c0, L_O;  // compound CoM at the grasp; angular momentum about I's origin
-  int nvar = 0, steps = 0, vias = 0, ncon = 0, rows_per_via = 0;
+  int nvar = 0, steps = 0, vias = 0, ncon = 0, rows_per_via = 0, row_start = 0, row_ctrl = 0;
   double h = 0.0;
   double accel_weight = 0.0;  // planner.rigidization.acceleration_weight
   std::vector<double> gauss_t, gauss_w;
@@ -142,7 +142,7 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
     mass = dc.mass;
     momentum.L_c = L_O - c0.cross(momentum.P);
 
-    gauss_legendre(gauss_t, gauss_w);  // cost quadrature
+    gauss_legendre(ps.rigidization.cost_points_per_span, gauss_t, gauss_w);  // cost quadrature
 
     limits = planner_joint_limits(chaser, ps);
     if (m.collision) {
@@ -193,8 +193,10 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
   }
 
   void build_layout() {
-    rows_per_via = 3 * n;
-    row_collision = vias * rows_per_via;
+    rows_per_via = 2 * n;
+    row_start = vias * rows_per_via;
+    row_ctrl = row_start + n;
+    row_collision = row_ctrl + n * nb;
     const int G = static_cast<int>(collision_groups.size());
     ncon = row_collision + vias * G;
     reset_rows(ncon);
@@ -204,6 +206,10 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
     };
     for (int v = 0; v < vias; ++v)
       add_joint_rows(v * rows_per_via, "via[" + std::to_string(v + 1) + "].", start.t + via_time(v), limits);
+    add_torque_rows(row_start, "start.", start.t, limits);
+    std::vector<double> t_ctrl;
+    for (int l = 0; l < nb; ++l) t_ctrl.push_back(start.t + T * basis.greville_fraction(l + 2));
+    add_control_point_rows(row_ctrl, nb, t_ctrl, limits);
     for (int v = 0; v < vias; ++v)
       for (int k = 0; k < G; ++k) {
         row("via[" + std::to_string(v + 1) + "].collision." + collision::group_name(collision_groups[static_cast<size_t>(k)]),
@@ -236,9 +242,12 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
           structure.rows.push_back(r);
           structure.cols.push_back(c);
         }
-      } else {
-        const int within = r % rows_per_via, j = within % n;
-        add_active(r, r / rows_per_via, within / n, j, j + 1);
+      } else if (r >= row_ctrl) {  // the parameter itself
+        structure.rows.push_back(r);
+        structure.cols.push_back(r - row_ctrl);
+      } else {  // qd of joint j at its via point
+        const int j = r % rows_per_via;
+        add_active(r, r / rows_per_via, 1, j, j + 1);
       }
     }
   }
@@ -430,14 +439,16 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
     }
     const int per_via = steps / vias;
     const int G_groups = static_cast<int>(collision_groups.size());
-    for (int v = 0; v < vias; ++v) {
-      const Eigen::VectorXd lam = lambda.segment(v * rows_per_via + 2 * n, n);
+    // Torque points: the phase start (p = 0, node 0) and via point v = p - 1.
+    for (int p = 0; p <= vias; ++p) {
+      const int v = p - 1;
+      const Eigen::VectorXd lam = lambda.segment(p == 0 ? row_start : v * rows_per_via + n, n);
       bool collision_active = false;
-      for (int k = 0; k < G_groups; ++k) collision_active |= lambda[row_collision + v * G_groups + k] != 0.0;
+      for (int k = 0; p > 0 && k < G_groups; ++k) collision_active |= lambda[row_collision + v * G_groups + k] != 0.0;
       const bool torque_active = !lam.isZero(0.0);
       if (!torque_active && !collision_active) continue;
-      const Basis b = joint_state(C, via_time(v), q, qd, qdd);
-      const size_t node = static_cast<size_t>((v + 1) * per_via);
+      const Basis b = joint_state(C, p == 0 ? 0.0 : via_time(v), q, qd, qdd);
+      const size_t node = static_cast<size_t>(p * per_via);
       state_jacobian(b, tr.S[node], G);
       if (torque_active) {
         local_gradient(ws, tr.R[node], q, qd, qdd, &lam, gz);
@@ -471,6 +482,24 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
     }
     const Eigen::MatrixXd Ht = H.transpose();
     H = 0.5 * (H + Ht);
+  }
+
+  // The n torque rows from r0 at the joint state (q, qd, qdd) with basis b, attitude R and its
+  // sensitivity S: values into g, derivatives into jac.
+  void torque_rows(detail::MomentumEvaluators& ev, const Basis& b, const Eigen::Matrix3d& R, const Eigen::MatrixXd& S,
+                   const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, int r0,
+                   Eigen::VectorXd& g, Eigen::MatrixXd* jac) const {
+    Eigen::VectorXd tau;
+    Eigen::MatrixXd Tth, Tq, Tqd, Tqdd;
+    ev.torque_with_jacobian(R, q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
+    g.segment(r0, n) = tau;
+    for (int a = 0; a < n; ++a) {
+      auto r = jac->row(r0 + a);
+      r += Tth.row(a) * S;
+      chain(b, 0, Tq.row(a), r);
+      chain(b, 1, Tqd.row(a), r);
+      chain(b, 2, Tqdd.row(a), r);
+    }
   }
 
   void evaluate(Work& ws, const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
@@ -522,7 +551,7 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
         const double P = tau.dot(qd);
         cost += gauss_w[k] * P * P;
       }
-      // Tie-breaker (exact: qdd is linear on each span, so 4-point Gauss integrates its square).
+      // Tie-breaker (exact: qdd is linear on each span, so any Gauss rule of 2+ points integrates its square).
       cost += gauss_w[k] * accel_weight * qdd.squaredNorm();
     }
 
@@ -531,30 +560,31 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
       const Basis b = joint_state(C, via_time(v), q, qd, qdd);
       const size_t node = static_cast<size_t>((v + 1) * per_via);
       const int r0 = v * rows_per_via;
-      g.segment(r0, n) = q;
-      g.segment(r0 + n, n) = qd;
+      g.segment(r0, n) = qd;
       if (!derivatives) {
-        g.segment(r0 + 2 * n, n) = ev.torque(tr.R[node], q, qd, qdd, momentum);
+        g.segment(r0 + n, n) = ev.torque(tr.R[node], q, qd, qdd, momentum);
         if (!collision_groups.empty()) collision_rows(ws, v, b, q, tr.R[node], false, g);
         continue;
       }
-      ev.torque_with_jacobian(tr.R[node], q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
-      g.segment(r0 + 2 * n, n) = tau;
       for (int j = 0; j < n; ++j) {
         Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
         e[j] = 1.0;
-        chain(b, 0, e, jac_dense.row(r0 + j));
-        chain(b, 1, e, jac_dense.row(r0 + n + j));
+        chain(b, 1, e, jac_dense.row(r0 + j));
       }
       if (!collision_groups.empty()) collision_rows(ws, v, b, q, tr.R[node], derivatives, g);
-      const Eigen::MatrixXd& Sn = tr.S[node];
-      for (int a = 0; a < n; ++a) {
-        auto r = jac_dense.row(r0 + 2 * n + a);
-        r += Tth.row(a) * Sn;
-        chain(b, 0, Tq.row(a), r);
-        chain(b, 1, Tqd.row(a), r);
-        chain(b, 2, Tqdd.row(a), r);
-      }
+      torque_rows(ev, b, tr.R[node], tr.S[node], q, qd, qdd, r0 + n, g, &jac_dense);
+    }
+    // The torques at t = 0 (q, qd are the grasp state; qdd(0) is free) and the free control points
+    // themselves (the convex hull keeps q(t) inside their bounds).
+    {
+      const Basis b = joint_state(C, 0.0, q, qd, qdd);
+      if (!derivatives)
+        g.segment(row_start, n) = ev.torque(tr.R[0], q, qd, qdd, momentum);
+      else
+        torque_rows(ev, b, tr.R[0], tr.S[0], q, qd, qdd, row_start, g, &jac_dense);
+      g.segment(row_ctrl, nvar) = x;
+      if (derivatives)
+        for (int i = 0; i < nvar; ++i) jac_dense(row_ctrl + i, i) = 1.0;
     }
     if (derivatives) {
       for (size_t k = 0; k < structure.rows.size(); ++k)

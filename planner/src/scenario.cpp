@@ -200,6 +200,10 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
     if (const YAML::Node gs = pl["global_search"]) {
       GlobalSearchSettings& g = ps.global_search;
       if (gs["starts"]) g.starts = gs["starts"].as<int>();
+      g.min_starts = gs["min_starts"] ? gs["min_starts"].as<int>() : std::min(g.min_starts, g.starts);
+      if (gs["prune"]) g.prune = gs["prune"].as<bool>();
+      if (gs["duplicate_tolerance"]) g.duplicate_tolerance = gs["duplicate_tolerance"].as<double>();
+      if (gs["iteration_factor"]) g.iteration_factor = gs["iteration_factor"].as<double>();
       if (gs["perturbation_deg"]) g.perturbation = gs["perturbation_deg"].as<double>() * deg;
       if (gs["minima_tolerance"]) g.minima_tolerance = gs["minima_tolerance"].as<double>();
       if (gs["max_sweeps"]) g.max_sweeps = gs["max_sweeps"].as<int>();
@@ -209,6 +213,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
       PhaseSettings p{n["free_parameters"].as<int>(), n["via_points"].as<int>(), n["integration_steps"].as<int>()};
       if (n["acceleration_weight"]) p.acceleration_weight = n["acceleration_weight"].as<double>();
       if (n["camera_points"]) p.camera_points = n["camera_points"].as<int>();
+      if (n["cost_points_per_span"]) p.cost_points_per_span = n["cost_points_per_span"].as<int>();
       return p;
     };
     ps.approach = phase(pl["approach"]);
@@ -256,6 +261,10 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
       m << source << ": field 'planner.homing_duration_s': " << ps.homing_duration
         << " s exceeds the tracking phase (phases.tracking_s = " << s.t_tracking << " s)";
       throw Error(m.str());
+    }
+    if (const GlobalSearchSettings& g = ps.global_search; g.min_starts > g.starts) {
+      throw Error(source + ": field 'planner.global_search.min_starts': " + std::to_string(g.min_starts) +
+                  " exceeds planner.global_search.starts (" + std::to_string(g.starts) + ")");
     }
     for (const auto& [name, st] : {std::pair<const char*, PhaseSettings>{"approach", ps.approach},
                                    {"rigidization", ps.rigidization}}) {

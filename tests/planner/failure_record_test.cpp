@@ -28,15 +28,17 @@ using test::fixture;
 
 constexpr double kDeg = M_PI / 180.0;
 
-// Every row's kind, joint and time agree with its name: "via[v].q[j]" is joint_position of joint j
-// at the v-th of `vias` via points (t0 + v T / vias), "camera[c].depth" depth at t0 + c T / cams,
+// Every row's kind, joint and time agree with its name: "via[v].qd[j]" is joint_velocity of joint j
+// at the v-th of `vias` via points (t0 + v T / vias), "start.tau[j]" joint_torque at t0,
+// "ctrl[l].q[j]" joint_position at the free control point's time in (t0, t0 + T], "camera[c].depth" depth at t0 + c T / cams,
 // "terminal.*" terminal (lookahead for terminal.lookahead[j]) at t0 + T.
 void expect_rows_match_names(const std::vector<std::string>& names, const std::vector<ConstraintRow>& rows, double t0,
                              double T, int vias, int cams) {
   ASSERT_EQ(names.size(), rows.size());
   const std::regex via(R"(via\[(\d+)\]\.(q|qd|tau)\[(\d+)\])"), via_col(R"(via\[(\d+)\]\.collision\.\w+)"),
       cam(R"(camera\[(\d+)\]\.(fov_pitch|depth|pixel_velocity_x|pixel_velocity_y))"),
-      look(R"(terminal\.lookahead\[(\d+)\])"), term(R"(terminal\.\w+\.[xyz])");
+      look(R"(terminal\.lookahead\[(\d+)\])"), term(R"(terminal\.\w+\.[xyz])"),
+      start(R"(start\.tau\[(\d+)\])"), ctrl(R"(ctrl\[(\d+)\]\.q\[(\d+)\])");
   int checked = 0;
   for (std::size_t r = 0; r < names.size(); ++r) {
     std::smatch m;
@@ -47,6 +49,15 @@ void expect_rows_match_names(const std::vector<std::string>& names, const std::v
       EXPECT_EQ(row.kind, kind) << n;
       EXPECT_EQ(row.index, std::stoi(m[3])) << n;
       EXPECT_NEAR(row.t, t0 + std::stoi(m[1]) * T / vias, 1e-12) << n;
+    } else if (std::regex_match(n, m, start)) {
+      EXPECT_EQ(row.kind, FK::JointTorque) << n;
+      EXPECT_EQ(row.index, std::stoi(m[1])) << n;
+      EXPECT_DOUBLE_EQ(row.t, t0) << n;
+    } else if (std::regex_match(n, m, ctrl)) {
+      EXPECT_EQ(row.kind, FK::JointPosition) << n;
+      EXPECT_EQ(row.index, std::stoi(m[2])) << n;
+      EXPECT_GT(row.t, t0) << n;  // a free control point's Greville time
+      EXPECT_LE(row.t, t0 + T + 1e-12) << n;
     } else if (std::regex_match(n, m, via_col)) {
       EXPECT_EQ(row.kind, FK::Collision) << n;
       EXPECT_EQ(row.index, -1) << n;

@@ -10,14 +10,21 @@
 ///   position follows as p_b = c_0 - R_IB c_B(q).
 /// - Exact first derivatives of this discretization: the attitude sensitivity S_k (3 x n_var,
 ///   right-trivialized) is propagated alongside, S_{k+1} = E^T S_k + h J_r(h w) dw/dp, and every
-///   output is differentiated by forward-mode AD in (dtheta, q, qd[, qdd]) only, then chained with
-///   the constant B-spline basis weights. Finite differences are a test oracle only.
+///   output is differentiated in the local state (dtheta, q, qd[, qdd]) by the dynamics' analytic
+///   derivatives (the pose outputs by forward-mode AD), then chained with the constant B-spline
+///   basis weights. Finite differences are a test oracle only.
+/// Cost (Eq. 7, J^2 s): the integral of (tau^T qd)^2 by Gauss-Legendre with
+/// planner.approach.cost_points_per_span points on every knot span (docs/planner.md).
 ///
 /// Variables x: joint-major, x[j * N_B + l] is free control point l of joint j (rad).
 /// Constraints (in this order):
 ///   terminal: EE position - pre-grasp position (3, m, in I), orientation error
 ///             vee(R_P^T R_E - R_E^T R_P)/2 (3), EE twist - pre-grasp frame twist (6, [v; w] in I);
-///   per via point i = 1..k (t_i = i t_f1 / k): q (n, rad), qd (n, rad/s), tau (n, N m);
+///   per via point i = 1..k (t_i = i t_f1 / k): qd (n, rad/s, linear), tau (n, N m);
+///   start: tau at t = 0 (n, N m; q and qd are fixed there, qdd is not);
+///   control points (n N_B, linear): every free parameter x[j N_B + l] within joint j's position
+///             limits, so that q(t) keeps them at every t (a cubic B-spline lies in the convex hull
+///             of its active control points), not only at points;
 ///   per camera point c = 1..m (t_c = c t_f1 / m, m = planner.approach.camera_points, a multiple of
 ///             k, so the via points are among them): (phi_e - phi_mid)^2 (Eq. 8), depth of T's CoM
 ///             in E (m, > 0.05), pixel velocities v_x / z and v_y / z of T's CoM relative to E in E

@@ -96,6 +96,10 @@ struct StartRecord {
   double wall_time_s = 0.0;
   std::string failure;
   synthesizer::FailureRecord failure_record;  ///< the same, structured (empty if usable)
+  /// Why the global search stopped this start after its approach converged (status NotSolved):
+  /// "duplicate of start K" or "approach cost C >= best B"; empty if it ran to its end.
+  std::string pruned;
+  int approach_iterations = 0;  ///< of this start's approach solve (0 if none ran)
 };
 
 struct PlanResult {
@@ -105,6 +109,7 @@ struct PlanResult {
   TrackingResult tracking;
   Recheck approach_recheck, rigidization_recheck;
   std::string failure;  ///< why the entry is not usable (empty when it is)
+  std::string pruned;   ///< why the global search stopped this start early (StartRecord::pruned)
   /// The same, structured (Entry::failure_record): the record of the start whose entry is kept.
   synthesizer::FailureRecord failure_record;
 };
@@ -133,12 +138,21 @@ std::uint64_t node_seed(std::uint64_t global_seed, std::int64_t grid_index);
 std::vector<SearchStart> search_starts(const Scenario& scenario, const ScenarioModels& models,
                                        const Eigen::Vector3d& omega_T0);
 
-/// The global search: every start runs (approach, tracking, rigidization and the re-checks) and the
-/// cheapest usable entry is kept (ties: the earlier start). Its multi-start record counts the
-/// starts, the usable ones, the winner and its kind, and the distinct local minima (usable costs
-/// clustered: a cost more than planner.global_search.minima_tolerance relative above a cluster's
-/// lowest starts a new one). Without a usable start the first start's record is kept with every
-/// start's reason in `failure`. Throws Error(Usage) for an empty start list or a non-finite key.
+/// The global search: the starts run in order (approach, tracking, rigidization and the re-checks)
+/// and the cheapest usable entry is kept (ties: the earlier start). With planner.global_search:
+///  - prune: a start whose converged approach repeats an earlier start's (duplicate_tolerance) or
+///    costs at least the best usable entry so far stops there (it cannot win: costs are >= 0);
+///  - iteration_factor: after the first converged approach, later approaches are capped at that
+///    many times the most iterations a converged approach took;
+///  - min_starts < starts: after min_starts starts the search stops once the Bayesian estimate of
+///    the number of approach minima (Boender and Rinnooy Kan: w (n - 1) / (n - w - 2) after n
+///    converged approaches that found w distinct ones, n >= w + 3) is below w + 0.5.
+/// All of it depends on the starts' results alone, so the entry is the same in any process.
+/// Its multi-start record counts the starts run, the usable ones, the winner and its kind, and the
+/// distinct local minima (usable costs clustered: a cost more than minima_tolerance relative above
+/// a cluster's lowest starts a new one). Without a usable start the first start's record is kept
+/// with every start's reason in `failure`. Throws Error(Usage) for an empty start list or a
+/// non-finite key.
 PlanResult plan_global(const Scenario& scenario, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
                        std::int64_t grid_index, const std::vector<SearchStart>& starts, const PlanOptions& options = {});
 

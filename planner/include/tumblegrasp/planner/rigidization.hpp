@@ -29,13 +29,15 @@
 /// Variables x: joint-major, x[j * N_B + l] is free control point l of joint j (rad), with
 /// synthesizer::EndCondition::Rest (c_0, c_1 from the start state; the last parameter is the final
 /// configuration, reached with zero velocity).
-/// Cost (Eq. 11 with Gamma_3 as Eq. 7): integral of (tau^T qd)^2 (W^2 s), 4-point Gauss-Legendre
-/// per knot span, plus planner.rigidization.acceleration_weight times the integral of |qdd|^2 as a
+/// Cost (Eq. 11 with Gamma_3 as Eq. 7): integral of (tau^T qd)^2 (W^2 s), Gauss-Legendre with
+/// planner.rigidization.cost_points_per_span points per knot span, plus planner.rigidization.acceleration_weight times the integral of |qdd|^2 as a
 /// tie-breaker: the energy cost alone is minimal for every constant-power profile that absorbs the
 /// same kinetic energy (Cauchy-Schwarz), a flat valley in which Ipopt creeps until max_iter.
 /// Constraints (Eq. 15), per via point i = 1..k (t_i = i t_f3 / k, k = planner.rigidization.via_points):
-///   q (n, rad, linear), qd (n, rad/s, linear), tau (n, N m), within the planner limits (position
-///   margin, velocity and torque fractions of the URDF limits).
+///   qd (n, rad/s, linear), tau (n, N m), within the planner limits (velocity and torque fractions
+///   of the URDF limits); then tau at t = 0 (n: the grasp state fixes q and qd there, not qdd);
+///   then every free parameter x[j N_B + l] within joint j's position limits less the margin (n N_B,
+///   linear: the curve lies in the convex hull of its control points, so q(t) keeps them at every t).
 ///   collision (only if the scenario checks pairs), per via point and pair group present (target,
 ///   bus, self): the soft minimum of signed distance - margin over the group's pairs, >= 0 (m; as
 ///   the approach's rows). The Target moves with E's body after the grasp, so every distance

@@ -31,6 +31,9 @@ struct PhaseSettings {
   /// (rigidization only; see the README): the energy cost alone is minimized by every
   /// constant-power profile, a flat valley in which Ipopt does not converge.
   double acceleration_weight = 0.0;
+  /// Gauss-Legendre points per knot span of the cost quadrature (1..64): the rule integrates the
+  /// cost and its derivatives; too few let the optimizer place the power between the points.
+  int cost_points_per_span = 8;
 };
 
 /// How Ipopt obtains the Hessian of the Lagrangian.
@@ -51,7 +54,17 @@ enum class HessianMode {
 
 /// The global search per grid node (schema section `planner.global_search`; see global_search.hpp).
 struct GlobalSearchSettings {
-  int starts = 16;                ///< S: IK branches first, then perturbations of them
+  int starts = 16;                ///< S, the most starts: IK branches first, then perturbations of them
+  /// The fewest starts before the stopping rule may end the search (plan_global); = starts runs
+  /// every start.
+  int min_starts = 6;
+  /// Stop a start whose converged approach repeats an earlier start's (parameters within
+  /// duplicate_tolerance) or costs at least the best usable entry so far: it cannot win.
+  bool prune = true;
+  double duplicate_tolerance = 1e-4;  ///< rad, max norm of the approach parameters' difference
+  /// A start's approach iteration cap after the first converged one: this many times the most
+  /// iterations a converged approach took (at least 30, at most planner.solver.max_iter); 0: none.
+  double iteration_factor = 3.0;
   double perturbation = 0.15;     ///< rad, scale of the perturbations (ApproachProblem::perturbed_guess)
   double minima_tolerance = 1e-4; ///< relative: usable costs closer than this are one local minimum
   int max_sweeps = 3;             ///< neighbour-consistency sweeps after the pass

@@ -1,0 +1,136 @@
+// The global search's quality on the planner issue's acceptance set (rest, 1 and 2 deg/s about x, y,
+// z of T and about (1,1,1) and (1,-2,0.5)): one row per key, each running plan_global over the
+// scenario's planner.global_search.starts once. Counters per key, and summed in the last row
+// (BM_Total):
+//  - starts run, approach NLPs converged, of those failing the approach re-check, tracking failures
+//    (of the approaches that passed), rigidization NLPs converged and failing their re-check, usable
+//    starts, the stored cost and the node's wall time;
+//  - recheck_pass: converged NLP solves (approach and rigidization) that pass their 10x re-check,
+//    over all converged solves; tracking_fail_rate: tracking failures over the converged approaches
+//    that passed their re-check.
+// The scenario is the bundled default unless TG_BENCH_SCENARIO names a scenario file (e.g. the copy
+// with the collision section that `scripts/plan_keys.sh OUT --collision` writes).
+//   build/release/bench/planner/bench_search --benchmark_counters_tabular=true
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+
+#include "tumblegrasp/planner/plan.hpp"
+
+namespace {
+
+using namespace tumblegrasp::planner;
+namespace sy = tumblegrasp::synthesizer;
+
+struct Fixture {
+  Scenario sc;
+  ScenarioModels models;
+  Fixture() : sc(load()), models(load_models(sc)) {}
+  static Scenario load() {
+    const char* path = std::getenv("TG_BENCH_SCENARIO");
+    return path && *path ? load_scenario_file(path) : default_scenario();
+  }
+};
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+struct Key {
+  const char* name;
+  double deg_s;
+  Eigen::Vector3d axis;
+};
+const Key kKeys[] = {{"rest", 0, {1, 0, 0}},      {"1deg_x", 1, {1, 0, 0}},    {"1deg_y", 1, {0, 1, 0}},
+                     {"1deg_z", 1, {0, 0, 1}},    {"1deg_s111", 1, {1, 1, 1}}, {"1deg_s1m21", 1, {1, -2, 0.5}},
+                     {"2deg_x", 2, {1, 0, 0}},    {"2deg_y", 2, {0, 1, 0}},    {"2deg_z", 2, {0, 0, 1}},
+                     {"2deg_s111", 2, {1, 1, 1}}, {"2deg_s1m21", 2, {1, -2, 0.5}}};
+
+// What the starts of one search ended with, by the phase of their failure records.
+struct Tally {
+  double starts = 0, approach_converged = 0, approach_recheck_fail = 0, tracking_fail = 0;
+  double rigid_converged = 0, rigid_recheck_fail = 0, usable = 0, seconds = 0;
+
+  void add(const PlanResult& r) {
+    using FP = sy::FailurePhase;
+    for (const StartRecord& s : r.starts) {
+      ++starts;
+      const bool usable_start = sy::is_usable(s.status);
+      const FP p = usable_start ? FP::None : s.failure_record.phase;
+      if (p == FP::Approach) continue;
+      ++approach_converged;
+      if (p == FP::ApproachRecheck) {
+        ++approach_recheck_fail;
+        continue;
+      }
+      if (p == FP::Tracking) {
+        ++tracking_fail;
+        continue;
+      }
+      if (p == FP::Rigidization) continue;
+      ++rigid_converged;
+      if (p == FP::RigidizationRecheck) ++rigid_recheck_fail;
+      if (usable_start) ++usable;
+    }
+  }
+  void add(const Tally& o) {
+    starts += o.starts;
+    approach_converged += o.approach_converged;
+    approach_recheck_fail += o.approach_recheck_fail;
+    tracking_fail += o.tracking_fail;
+    rigid_converged += o.rigid_converged;
+    rigid_recheck_fail += o.rigid_recheck_fail;
+    usable += o.usable;
+    seconds += o.seconds;
+  }
+  void report(benchmark::State& state) const {
+    state.counters["starts"] = starts;
+    state.counters["appr_conv"] = approach_converged;
+    state.counters["appr_recheck_fail"] = approach_recheck_fail;
+    state.counters["track_fail"] = tracking_fail;
+    state.counters["rigid_conv"] = rigid_converged;
+    state.counters["rigid_recheck_fail"] = rigid_recheck_fail;
+    state.counters["usable"] = usable;
+    const double converged = approach_converged + rigid_converged;
+    state.counters["recheck_pass"] =
+        converged > 0 ? (converged - approach_recheck_fail - rigid_recheck_fail) / converged : NAN;
+    const double passed = approach_converged - approach_recheck_fail;
+    state.counters["tracking_fail_rate"] = passed > 0 ? tracking_fail / passed : NAN;
+    state.counters["node_s"] = seconds;
+  }
+};
+
+Tally g_total;
+
+void BM_GlobalSearch(benchmark::State& state) {
+  Fixture& f = fixture();
+  const Key& k = kKeys[state.range(0)];
+  const Eigen::Vector3d key = k.deg_s == 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(k.axis.normalized() * (k.deg_s * M_PI / 180.0));
+  Tally t;
+  double cost = NAN;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const PlanResult r = plan_global(f.sc, f.models, key, 0, search_starts(f.sc, f.models, key));
+    t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    t.add(r);
+    cost = sy::is_usable(r.entry.status) ? r.entry.cost : NAN;
+  }
+  g_total.add(t);
+  t.report(state);
+  state.counters["cost"] = cost;
+  state.SetLabel(k.name);
+}
+BENCHMARK(BM_GlobalSearch)->DenseRange(0, 10)->Iterations(1)->Unit(benchmark::kSecond);
+
+void BM_Total(benchmark::State& state) {
+  for (auto _ : state) benchmark::DoNotOptimize(g_total.starts);
+  g_total.report(state);
+  state.SetLabel("all keys");
+}
+BENCHMARK(BM_Total)->Iterations(1);
+
+}  // namespace
+
+BENCHMARK_MAIN();
