@@ -1,5 +1,6 @@
-// `tumblegrasp plan-one`: plans one tumble state (approach NLP, tracking, rigidization NLP) from the
-// deterministic initial guess and writes the entry into a one-node database. Progress and a
+// `tumblegrasp plan-one`: plans one tumble state (approach NLP, tracking, rigidization NLP) by the
+// generator's global search (or, with --first-usable, the first usable deterministic start) and
+// writes the entry into a one-node database. Progress and a
 // solver summary go to stderr, a summary (JSON with --json) to stdout.
 // Exit codes: 0 usable entry (Optimal or Acceptable), 65 Infeasible, 70 SolverFailed (in both
 // cases the entry is written with its status), sysexits.h for errors (64 usage, 66 missing input,
@@ -24,7 +25,7 @@ using nlohmann::json;
 
 struct Options {
   std::string scenario, key, db, ipopt_log, warm_start;
-  bool json = false, global = false;
+  bool json = false, global = false, first_usable = false;
 };
 
 // --warm-start DB[:INDEX]: the entry at INDEX, or the usable entry whose key is nearest --key.
@@ -85,7 +86,7 @@ int run(const Options& o) {
               << "] rad/s) of " << o.warm_start << "\n";
   }
   planner::PlanResult r;
-  if (o.global) {
+  if (!o.first_usable) {
     // The generator's global search for this key: every start of planner.global_search runs (after
     // the warm start, if given), the cheapest usable one is stored. The seed is node 0's.
     planner::Scenario node = sc;
@@ -176,8 +177,12 @@ Command add_plan_one_command(CLI::App& parent) {
                   "DB[:INDEX]: start from the solution stored at grid index INDEX of DB (default: its usable entry "
                   "nearest --key); the deterministic starts remain as fallbacks");
   app->add_flag("--global", opt->global,
-                "run the generator's global search (every start of planner.global_search, the cheapest usable is "
-                "stored) instead of the first usable of planner.starts");
+                "the generator's global search (planner.global_search: the starts run, pruned and stopped as "
+                "the generator's are, the cheapest usable is stored); the default");
+  app->add_flag("--first-usable", opt->first_usable,
+                "quick mode, not the generator's search: the first usable of planner.starts deterministic starts "
+                "is stored, not the cheapest")
+      ->excludes("--global");
   app->add_flag("--json", opt->json, "print the summary as one JSON object");
   app->footer("Exit codes: 0 usable entry, 65 infeasible, 70 solver failed (the entry is written in all three "
               "cases), 64 usage, 66 missing input, 74 I/O error, 78 bad configuration.");

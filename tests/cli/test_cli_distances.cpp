@@ -95,7 +95,7 @@ class PlannedDistances : public ::testing::Test {
   void SetUp() override {
     scenario_ = tiny_scenario(dir_, "tiny_collision.yaml", kSection);
     db_ = dir_.file("planned.tgdb");
-    const CliRun r = run_cli("plan-one --scenario " + scenario_ + " --key 0.026179938779914945,0,0 --db " + db_, dir_,
+    const CliRun r = run_cli("plan-one --first-usable --scenario " + scenario_ + " --key 0.026179938779914945,0,0 --db " + db_, dir_,
                              "plan");
     ASSERT_EQ(r.code, 0) << r.err;
   }

@@ -44,9 +44,9 @@ TEST(CliPlan, PlanOneInTwoProcessesIsIdenticalRechecksAndLooksUp) {
   const std::string scenario = " --scenario " + dir.file("scenario.yaml");
   // Both processes at once (each is single-threaded): the same key, the same scenario.
   const std::string cli = TUMBLEGRASP_CLI_PATH;
-  const std::string both = "(" + cli + " plan-one" + scenario + " --key 0,0,0 --db " + a + " >" + dir.file("a.out") + " 2>" +
+  const std::string both = "(" + cli + " plan-one --first-usable" + scenario + " --key 0,0,0 --db " + a + " >" + dir.file("a.out") + " 2>" +
                            dir.file("a.err") + "; echo $? >" + dir.file("a.rc") + ") & (" + cli +
-                           " plan-one" + scenario + " --key 0,0,0 --db " + b + " >" + dir.file("b.out") + " 2>" + dir.file("b.err") +
+                           " plan-one --first-usable" + scenario + " --key 0,0,0 --db " + b + " >" + dir.file("b.out") + " 2>" + dir.file("b.err") +
                            "; echo $? >" + dir.file("b.rc") + ") & wait";
   ASSERT_EQ(std::system(("sh -c '" + both + "'").c_str()), 0);
   ASSERT_EQ(slurp(dir.file("a.rc")), "0\n") << slurp(dir.file("a.err"));

@@ -23,7 +23,7 @@ expect_exit() {
   test "$rc" -eq "$code" || { echo "expected exit $code for $what, got $rc"; exit 1; }
 }
 mkdir -p "$dir"
-"$tg" plan-one --key 0,0,0 --db "$dir/rest.db" > "$dir/plan.log" 2>&1
+"$tg" plan-one --first-usable --key 0,0,0 --db "$dir/rest.db" > "$dir/plan.log" 2>&1
 "$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/exact" --no-noise
 /usr/bin/python3 - "$dir/exact/summary.json" <<'PY'
 import json, sys
