@@ -7,8 +7,26 @@
 #include <sstream>
 
 #include "commands.hpp"
+#include "tumblegrasp/database/metadata.hpp"
 
 namespace tumblegrasp::cli {
+
+// Defined in the source generated at build time (cli/version/version.cpp.in).
+const char* project_version();  // CMake's project version
+const char* git_revision();     // 12 hex digits, "-dirty" appended for local changes, or "unknown"
+
+namespace {
+
+// What `tumblegrasp --version` prints: three lines, "tumblegrasp X.Y.Z", "git revision R",
+// "database schema N (reads M to N)".
+std::string version_text() {
+  return std::string("tumblegrasp ") + project_version() + "\ngit revision " + git_revision() +
+         "\ndatabase schema " + std::to_string(database::kSchemaVersion) + " (reads " +
+         std::to_string(database::kOldestSchemaVersion) + " to " +
+         std::to_string(database::kSchemaVersion) + ")";
+}
+
+}  // namespace
 
 std::string host_name() {
   char buf[256] = {};
@@ -45,6 +63,7 @@ int main(int argc, char** argv) {
   using namespace tumblegrasp;
   CLI::App app{"tumblegrasp: plans and serves the motions a free-floating space robot needs to grasp "
                "a tumbling satellite"};
+  app.set_version_flag("--version", cli::version_text, "Print the version, git revision and database schema");
   app.require_subcommand(1);
   std::vector<cli::Command> commands;
   commands.push_back(cli::add_model_command(app));
@@ -55,7 +74,7 @@ int main(int argc, char** argv) {
   commands.push_back(cli::add_generate_command(app));
   try {
     app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
+  } catch (const CLI::Success& e) {  // --help, --version: printed, exit 0
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     app.exit(e);

@@ -45,3 +45,10 @@ tumblegrasp_add_test(cli_distances_test SOURCES test_cli_distances.cpp
   TIMEOUT 300)
 target_compile_definitions(cli_distances_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_distances_test tumblegrasp)
+
+# tumblegrasp --version: version, git revision, database schema.
+tumblegrasp_add_test(cli_version_test SOURCES test_cli_version.cpp LIBS tumblegrasp::database LABELS cli)
+target_compile_definitions(cli_version_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>"
+                                                    TUMBLEGRASP_PROJECT_VERSION="${PROJECT_VERSION}")
+add_dependencies(cli_version_test tumblegrasp)
+
