@@ -7,8 +7,9 @@ Usage:
 Each JSON file is the output of one benchmark program run with
 `--benchmark_out=FILE --benchmark_out_format=json`. The page gets one table per program, in the
 order given: a row per benchmark (for repeated runs the median aggregate, with the repetitions and
-the coefficient of variation of the CPU time), wall and CPU time per iteration in the program's
-unit, the iteration count and every user counter of the program. The page is headed by the git
+the coefficient of variation of the CPU time), the benchmark's label if it sets one, wall and CPU
+time per iteration in the program's unit, the iteration count (of a single run; "-" for a median)
+and every user counter of the program. The page is headed by the git
 commit of the repository (`git rev-parse HEAD`, "-dirty" when tracked files differ), the date of the
 run, the machine as the JSON's context describes it (host name, CPU count, MHz, caches, the
 benchmark library's build type, load average) and the command that reproduces the page (--command).
@@ -72,7 +73,7 @@ def number(value):
         return str(value)
     if value == 0:
         return "0"
-    if float(value).is_integer() and abs(value) < 1e7:
+    if float(value).is_integer() and abs(value) < 1e12:
         return "%d" % value
     if 1e-3 <= abs(value) < 1e7:
         digits = max(0, 3 - int(_floor_log10(abs(value))))
@@ -155,20 +156,24 @@ def table(data):
             if k not in STANDARD and isinstance(v, (int, float)) and k not in counters:
                 counters.append(k)
     repeated = any(reps for _, _, reps, _ in records)
-    head = ["benchmark", "wall time", "CPU time", "iterations"]
+    labelled = any(b.get("label") for _, b, _, _ in records)
+    head = ["benchmark"] + (["label"] if labelled else []) + ["wall time", "CPU time", "iterations"]
     if repeated:
         head += ["repetitions", "CPU time CV"]
     head += counters
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name, b, reps, cv in records:
         unit = b.get("time_unit", "ns")
+        label = [str(b.get("label", ""))] if labelled else []
         if b.get("error_occurred"):
-            cells = ["`%s`" % name, "error: " + str(b.get("error_message", "")), "", ""]
+            cells = ["`%s`" % name] + label + ["error: " + str(b.get("error_message", "")), "", ""]
             cells += ["", ""] if repeated else []
             cells += [""] * len(counters)
         else:
-            cells = ["`%s`" % name, "%s %s" % (number(b.get("real_time", 0)), unit),
-                     "%s %s" % (number(b.get("cpu_time", 0)), unit), number(b.get("iterations", 0))]
+            cells = ["`%s`" % name] + label + ["%s %s" % (number(b.get("real_time", 0)), unit),
+                     "%s %s" % (number(b.get("cpu_time", 0)), unit),
+                     # an aggregate's "iterations" is its repetition count, not the iterations timed
+                     "-" if reps else number(b.get("iterations", 0))]
             if repeated:
                 cells += [number(reps) if reps else "1",
                           "%.1f%%" % (100 * cv) if isinstance(cv, (int, float)) else ""]
