@@ -41,6 +41,14 @@ FAST=(
   "bench_approach|planner|--benchmark_repetitions=3 --benchmark_report_aggregates_only=true"
   "bench_plan|planner|--benchmark_filter=Rigidization --benchmark_repetitions=3 --benchmark_report_aggregates_only=true"
 )
+ABOUT=(
+  "bench_dynamics=The default chaser (bus + 7-joint arm + gripper, 8 bodies, 11 frames): forward kinematics (all bodies and frames, spatial inertias), CRBA (13x13 mass matrix), RNEA (free-floating inverse dynamics), J_g with M^ after FK + CRBA, FK + CRBA + J_g + the dynamically consistent J_g*, forward dynamics (CRBA + RNEA + Cholesky). The DART comparison: docs/dart-comparison.md."
+  "bench_synthesizer=The real-time calls, 10^5 random queries each: select on a full grid and on a kd-tree of 10^3 to 10^5 entries, start (Eq. 16 + the exact limit check, 7 joints), evaluate (q, qd, qdd), reference. The counters and the goals (select median <= 1 us, start <= 2 us, evaluate <= 200 ns, worst case max_min3_ns <= 20 us): docs/synthesizer.md#performance."
+  "bench_database=Loading a database of 10^4 entries into a Table, by approach samples per entry (16 or 151), and the open with quick_check alone; bytes_per_entry is the file size over the entries. Method: docs/database.md#performance."
+  "bench_control=The controllers' update calls: EKF predict (1 ms step), EKF update of a frame captured 70 ms earlier, visual servo + Cartesian impedance, joint PD+ on the compound; and a whole closed loop on the synthetic entry (simulated_s_per_wall_s). max_ns, the single-call maxima, are preemption on a shared machine, not the code. Laws: docs/control.md."
+  "bench_approach=One evaluation of the approach NLP (default scenario, 42 variables, 519 constraints) at the bench's key and initial guess: cost and constraints, and with exact derivatives; the same with the collision section of the default scenario's comments (pruned soft minimum); the signed distances of every checked pair at one instant without (/0) and with (/1) gradients. docs/planner.md, docs/collision.md."
+  "bench_plan=The rigidization NLP: one evaluation, one with exact derivatives, and the Hessian of the Lagrangian per Ipopt iteration, differenced (/0) against structured (/1). docs/planner.md, docs/design.md."
+)
 BY_HAND=(
   "bench_keys=cmake --build $BUILD_DIR --target bench_keys && $BUILD_DIR/bench/planner/bench_keys --benchmark_counters_tabular=true"
   "bench_plan (PlanEntry)=cmake --build $BUILD_DIR --target bench_plan && $BUILD_DIR/bench/planner/bench_plan --benchmark_filter=PlanEntry --benchmark_counters_tabular=true"
@@ -92,4 +100,5 @@ fi
 if [[ -n "$ONLY" ]]; then command+=" --only $ONLY"; fi
 by_hand=()
 for item in "${BY_HAND[@]}"; do by_hand+=(--by-hand "$item"); done
+for item in "${ABOUT[@]}"; do by_hand+=(--about "$item"); done
 /usr/bin/python3 scripts/perf_report.py --out "$PAGE" --command "$command" "${note[@]}" "${by_hand[@]}" "${files[@]}"
