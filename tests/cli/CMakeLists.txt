@@ -52,3 +52,5 @@ target_compile_definitions(cli_version_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARG
                                                     TUMBLEGRASP_PROJECT_VERSION="${PROJECT_VERSION}")
 add_dependencies(cli_version_test tumblegrasp)
 
+# README.md's C++ example is a part of examples/01_lookup.cpp (which example_01_lookup builds and runs).
+tumblegrasp_add_test(readme_example_test SOURCES test_readme_example.cpp LABELS "cli;examples")
