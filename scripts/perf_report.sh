@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Builds the micro-benchmarks in Release, runs each once into Google Benchmark JSON and writes
 # docs/performance.md from them with scripts/perf_report.py (commit, date, machine, one table per
-# program). The benchmarks that take minutes (bench_keys, bench_generate, bench_search, bench_plan's
-# PlanEntry, the DART comparison) are not run; the page lists each with its command.
+# program). The benchmarks that take minutes (bench_keys, bench_generate, bench_search, the DART
+# comparison) are not run; the page lists each with its command.
 # Usage: scripts/perf_report.sh [--quick] [--only NAME[,NAME...]] [--json-dir DIR] [--page FILE]
 #   --quick      --benchmark_min_time=0.01 and no repetitions: checks the pipeline in seconds; the
 #                figures are not fit to publish (write them with --page elsewhere)
@@ -11,7 +11,7 @@
 #   --page       the page to write (default docs/performance.md)
 # Environment: BUILD_DIR (default build/bench), JOBS (build jobs, default: number of cores),
 # BENCH_PREFIX (a command put before each benchmark, e.g. "taskset -c 1"; default none).
-# About 2 min of benchmarks on a 2-core machine after the build. Exit: 0 page written; 2 bad usage;
+# About 6 min of benchmarks on a 2-core machine after the build. Exit: 0 page written; 2 bad usage;
 # otherwise the failing step's code.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -39,7 +39,7 @@ FAST=(
   "bench_database|database|"
   "bench_control|control|--benchmark_repetitions=5 --benchmark_report_aggregates_only=true"
   "bench_approach|planner|--benchmark_repetitions=3 --benchmark_report_aggregates_only=true"
-  "bench_plan|planner|--benchmark_filter=Rigidization --benchmark_repetitions=3 --benchmark_report_aggregates_only=true"
+  "bench_plan|planner|--benchmark_repetitions=3 --benchmark_report_aggregates_only=true"
 )
 ABOUT=(
   "bench_dynamics=The default chaser (bus + 7-joint arm + gripper, 8 bodies, 11 frames): forward kinematics (all bodies and frames, spatial inertias), CRBA (13x13 mass matrix), RNEA (free-floating inverse dynamics), J_g with M^ after FK + CRBA, FK + CRBA + J_g + the dynamically consistent J_g*, forward dynamics (CRBA + RNEA + Cholesky). The DART comparison: docs/dart-comparison.md."
@@ -47,11 +47,10 @@ ABOUT=(
   "bench_database=Loading a database of 10^4 entries into a Table, by approach samples per entry (16 or 151), and the open with quick_check alone; bytes_per_entry is the file size over the entries. Method: docs/database.md#performance."
   "bench_control=The controllers' update calls: EKF predict (1 ms step), EKF update of a frame captured 70 ms earlier, visual servo + Cartesian impedance, joint PD+ on the compound; and a whole closed loop on the synthetic entry (simulated_s_per_wall_s). max_ns, the single-call maxima, are preemption on a shared machine, not the code. Laws: docs/control.md."
   "bench_approach=One evaluation of the approach NLP (default scenario, 42 variables, 519 constraints) at the bench's key and initial guess: cost and constraints, and with exact derivatives; the same with the collision section of the default scenario's comments (pruned soft minimum); the signed distances of every checked pair at one instant without (/0) and with (/1) gradients. docs/planner.md, docs/collision.md."
-  "bench_plan=The rigidization NLP: one evaluation, one with exact derivatives, and the Hessian of the Lagrangian per Ipopt iteration, differenced (/0) against structured (/1). docs/planner.md, docs/design.md."
+  "bench_plan=One whole entry (plan_entry, one start) at 0, 1 and 2 deg/s about the Target's z axis, wall time with the phases' times and iterations as counters; the rigidization NLP: one evaluation, one with exact derivatives, and the Hessian of the Lagrangian per Ipopt iteration, differenced (/0) against structured (/1). docs/planner.md, docs/design.md."
 )
 BY_HAND=(
   "bench_keys=cmake --build $BUILD_DIR --target bench_keys && $BUILD_DIR/bench/planner/bench_keys --benchmark_counters_tabular=true"
-  "bench_plan (PlanEntry)=cmake --build $BUILD_DIR --target bench_plan && $BUILD_DIR/bench/planner/bench_plan --benchmark_filter=PlanEntry --benchmark_counters_tabular=true"
   "bench_search=cmake --build $BUILD_DIR --target bench_search && $BUILD_DIR/bench/planner/bench_search --benchmark_counters_tabular=true"
   "bench_generate=cmake --build $BUILD_DIR --target bench_generate && $BUILD_DIR/bench/generator/bench_generate --benchmark_counters_tabular=true"
   "bench_dynamics_dart=scripts/bench-dart.sh"
