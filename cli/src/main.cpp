@@ -1,5 +1,6 @@
-// tumblegrasp: the command-line front end. Exit codes follow sysexits.h (64 usage, 65 bad data,
-// 66 no input, 74 I/O error, 78 bad config); see each subcommand for its success codes.
+// tumblegrasp: the command-line front end (`tumblegrasp --version`: version, git revision, database
+// schema). Exit codes follow sysexits.h (64 usage, 65 bad data, 66 no input, 74 I/O error, 78 bad
+// config); see each subcommand for its success codes.
 #include <unistd.h>
 
 #include <cstdlib>
@@ -63,7 +64,8 @@ int main(int argc, char** argv) {
   using namespace tumblegrasp;
   CLI::App app{"tumblegrasp: plans and serves the motions a free-floating space robot needs to grasp "
                "a tumbling satellite"};
-  app.set_version_flag("--version", cli::version_text, "Print the version, git revision and database schema");
+  app.set_version_flag("--version", cli::version_text,
+                       "Print the version, git revision and database schema");
   app.require_subcommand(1);
   std::vector<cli::Command> commands;
   commands.push_back(cli::add_model_command(app));

@@ -51,15 +51,18 @@ TEST(ReadmeExample, TheCppBlockIsPartOfExample01Lookup) {
   for (const auto& piece : pieces) {
     if (piece.empty()) continue;
     total += piece.size();
-    size_t found = example.size(), longest = 0;  // the longest run of the piece's lines that matches
+    size_t found = example.size(),
+           longest = 0;  // the longest run of the piece's lines that matches
     for (size_t i = at; i < example.size() && found == example.size(); ++i) {
       size_t n = 0;
       while (n < piece.size() && i + n < example.size() && example[i + n] == piece[n]) ++n;
       if (n == piece.size()) found = i;
       longest = std::max(longest, n);
     }
-    ASSERT_LT(found, example.size()) << "README.md line not in examples/01_lookup.cpp where the lines "
-                                        "before it are (in order): \"" << piece[longest] << "\"";
+    ASSERT_LT(found, example.size())
+        << "README.md line not in examples/01_lookup.cpp where the lines "
+           "before it are (in order): \""
+        << piece[longest] << "\"";
     at = found + piece.size();
   }
   EXPECT_GE(total, 10u) << "the README's example should show the lookup and Eq. 16";
