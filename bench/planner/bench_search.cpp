@@ -2,12 +2,13 @@
 // z of T and about (1,1,1) and (1,-2,0.5)): one row per key, each running plan_global over the
 // scenario's planner.global_search.starts once. Counters per key, and summed in the last row
 // (BM_Total):
-//  - starts run, approach NLPs converged, of those failing the approach re-check, tracking failures
-//    (of the approaches that passed), rigidization NLPs converged and failing their re-check, usable
-//    starts, the stored cost and the node's wall time;
-//  - recheck_pass: converged NLP solves (approach and rigidization) that pass their 10x re-check,
+//  - starts run, approach NLPs converged, of those pruned (stopped after the approach: a duplicate
+//    or no better than the best so far), failing the approach re-check, tracking failures (of the
+//    approaches that passed), rigidization NLPs converged and failing their re-check, usable starts,
+//    the stored cost and the node's wall time;
+//  - recheck_pass: converged NLP solves (approach, not pruned, and rigidization) that pass their 10x re-check,
 //    over all converged solves; tracking_fail_rate: tracking failures over the converged approaches
-//    that passed their re-check.
+//    that went on to tracking (not pruned, re-check passed).
 // The scenario is the bundled default unless TG_BENCH_SCENARIO names a scenario file (e.g. the copy
 // with the collision section that `scripts/plan_keys.sh OUT --collision` writes).
 //   build/release/bench/planner/bench_search --benchmark_counters_tabular=true
@@ -51,7 +52,7 @@ const Key kKeys[] = {{"rest", 0, {1, 0, 0}},      {"1deg_x", 1, {1, 0, 0}},    {
 // What the starts of one search ended with, by the phase of their failure records.
 struct Tally {
   double starts = 0, approach_converged = 0, approach_recheck_fail = 0, tracking_fail = 0;
-  double rigid_converged = 0, rigid_recheck_fail = 0, usable = 0, seconds = 0;
+  double rigid_converged = 0, rigid_recheck_fail = 0, usable = 0, pruned = 0, seconds = 0;
 
   void add(const PlanResult& r) {
     using FP = sy::FailurePhase;
@@ -61,6 +62,10 @@ struct Tally {
       const FP p = usable_start ? FP::None : s.failure_record.phase;
       if (p == FP::Approach) continue;
       ++approach_converged;
+      if (!s.pruned.empty()) {  // stopped after its approach: it could not win
+        ++pruned;
+        continue;
+      }
       if (p == FP::ApproachRecheck) {
         ++approach_recheck_fail;
         continue;
@@ -83,6 +88,7 @@ struct Tally {
     rigid_converged += o.rigid_converged;
     rigid_recheck_fail += o.rigid_recheck_fail;
     usable += o.usable;
+    pruned += o.pruned;
     seconds += o.seconds;
   }
   void report(benchmark::State& state) const {
@@ -93,10 +99,11 @@ struct Tally {
     state.counters["rigid_conv"] = rigid_converged;
     state.counters["rigid_recheck_fail"] = rigid_recheck_fail;
     state.counters["usable"] = usable;
-    const double converged = approach_converged + rigid_converged;
+    state.counters["pruned"] = pruned;
+    const double converged = approach_converged - pruned + rigid_converged;  // pruned: not re-checked
     state.counters["recheck_pass"] =
         converged > 0 ? (converged - approach_recheck_fail - rigid_recheck_fail) / converged : NAN;
-    const double passed = approach_converged - approach_recheck_fail;
+    const double passed = approach_converged - pruned - approach_recheck_fail;
     state.counters["tracking_fail_rate"] = passed > 0 ? tracking_fail / passed : NAN;
     state.counters["node_s"] = seconds;
   }

@@ -71,6 +71,7 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
   double mass = 0.0;
   Eigen::Vector3d c0, L_O;  // compound CoM at the grasp; angular momentum about I's origin
   int nvar = 0, steps = 0, vias = 0, ncon = 0, rows_per_via = 0, row_start = 0, row_ctrl = 0;
+  int early_vias = 0, row_early = 0;  // the via points where c_1 (fixed by the grasp state) is active
   double h = 0.0;
   double accel_weight = 0.0;  // planner.rigidization.acceleration_weight
   std::vector<double> gauss_t, gauss_w;
@@ -196,7 +197,13 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
     rows_per_via = 2 * n;
     row_start = vias * rows_per_via;
     row_ctrl = row_start + n;
-    row_collision = row_ctrl + n * nb;
+    row_early = row_ctrl + n * nb;
+    // c_1 = q0 + qd0 h / 3 is fixed by the grasp state and may lie outside the bounds (a joint near
+    // its limit moving towards it), where the convex hull guarantees nothing: q is held at the via
+    // points of the spans c_1 is active on, the first two.
+    early_vias = 0;
+    while (early_vias < vias && via_time(early_vias) < 2.0 * T / basis.num_spans() - 1e-12) ++early_vias;
+    row_collision = row_early + early_vias * n;
     const int G = static_cast<int>(collision_groups.size());
     ncon = row_collision + vias * G;
     reset_rows(ncon);
@@ -210,6 +217,15 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
     std::vector<double> t_ctrl;
     for (int l = 0; l < nb; ++l) t_ctrl.push_back(start.t + T * basis.greville_fraction(l + 2));
     add_control_point_rows(row_ctrl, nb, t_ctrl, limits);
+    for (int v = 0; v < early_vias; ++v)
+      for (int j = 0; j < n; ++j) {
+        const int r = row_early + v * n + j;
+        add_row("via[" + std::to_string(v + 1) + "].q[" + std::to_string(j) + "]", FK::JointPosition, j,
+                start.t + via_time(v));
+        g_lo[r] = limits.q_lo[j];
+        g_hi[r] = limits.q_hi[j];
+        linear[static_cast<size_t>(r)] = true;
+      }
     for (int v = 0; v < vias; ++v)
       for (int k = 0; k < G; ++k) {
         row("via[" + std::to_string(v + 1) + "].collision." + collision::group_name(collision_groups[static_cast<size_t>(k)]),
@@ -242,6 +258,8 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
           structure.rows.push_back(r);
           structure.cols.push_back(c);
         }
+      } else if (r >= row_early) {  // q of joint j at an early via point
+        add_active(r, (r - row_early) / n, 0, (r - row_early) % n, (r - row_early) % n + 1);
       } else if (r >= row_ctrl) {  // the parameter itself
         structure.rows.push_back(r);
         structure.cols.push_back(r - row_ctrl);
@@ -561,6 +579,14 @@ struct RigidizationProblem::Impl : detail::PhaseSpline, detail::RowLayout {
       const size_t node = static_cast<size_t>((v + 1) * per_via);
       const int r0 = v * rows_per_via;
       g.segment(r0, n) = qd;
+      if (v < early_vias) {
+        g.segment(row_early + v * n, n) = q;
+        for (int j = 0; derivatives && j < n; ++j) {
+          Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
+          e[j] = 1.0;
+          chain(b, 0, e, jac_dense.row(row_early + v * n + j));
+        }
+      }
       if (!derivatives) {
         g.segment(r0 + n, n) = ev.torque(tr.R[node], q, qd, qdd, momentum);
         if (!collision_groups.empty()) collision_rows(ws, v, b, q, tr.R[node], false, g);

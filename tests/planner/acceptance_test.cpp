@@ -1,7 +1,8 @@
 // The planner-speed issue's acceptance set against what the planner stored before it (label "slow"):
 // every key of the set (rest, 1 and 2 deg/s about x, y, z, (1,1,1), (1,-2,0.5)) plans Optimal, its
 // entry's cost is within 1e-6 relative of, or lower than, the cost recorded from the earlier code
-// (tests/planner/data/acceptance_costs.txt, which says how it was made), and the joint motion is
+// (tests/planner/data/acceptance_costs.txt, which says how it was made) and within 1e-5 of the
+// integrals computed apart from the NLPs (independent_cost.hpp), and the joint motion is
 // smooth through the tracking phase: joint rates continuous across t_f1 and across the end of
 // homing, joint accelerations bounded; the stored entry passes the outside re-check
 // (tests/common/entry_recheck.hpp) and its multi-start record names the start stored.
@@ -16,6 +17,7 @@
 #include "../common/temp_dir.hpp"
 #include "acceptance_keys.hpp"
 #include "fixture.hpp"
+#include "independent_cost.hpp"
 #include "tumblegrasp/planner/plan.hpp"
 
 namespace tumblegrasp::planner {
@@ -61,6 +63,18 @@ TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
               r.approach.stats.wall_time_s, r.rigidization.stats.iterations, r.rigidization.stats.wall_time_s,
               r.entry.multistart.best_start + 1);
   EXPECT_LE(r.entry.cost, old_cost * allowed) << c.name;
+  // The stored cost against the integrals computed apart from the NLPs (independent_cost.hpp).
+  {
+    const ApproachProblem ap(f.sc, f.models, key);
+    const RigidizationProblem rp(f.sc, f.models, rigidization_start(r.tracking.final_state));
+    const test::IndependentCost ia = test::approach_cost(ap, r.approach.x, f.models.chaser);
+    const test::IndependentCost ir =
+        test::rigidization_cost(rp, r.rigidization.x, f.sc.planner.rigidization.acceleration_weight);
+    std::printf("%s: independent cost %.9g (approach %.9g, rigidization %.9g), relative difference %.2g\n", c.name,
+                ia.cost + ir.cost, ia.cost, ir.cost, std::abs(ia.cost + ir.cost - r.entry.cost) / r.entry.cost);
+    EXPECT_NEAR(ia.cost + ir.cost, r.entry.cost, 1e-5 * r.entry.cost) << c.name;
+    EXPECT_LT(std::max(ia.torque_difference, ir.torque_difference), 1e-9) << c.name;
+  }
   EXPECT_EQ(r.approach.stats.ipopt_status, 0) << r.approach.stats.ipopt_status_name;
   EXPECT_TRUE(r.rigidization.stats.succeeded()) << r.rigidization.stats.ipopt_status_name;
 

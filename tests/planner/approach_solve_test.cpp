@@ -48,28 +48,14 @@ TEST(ApproachSolve, DefaultScenarioAtRest) {
   // torques from the dynamics at zero momentum (not the NLP's AD evaluator), by Simpson's rule on
   // 3000 intervals (not Gauss-Legendre per span).
   {
-    const auto smp = p.sample(r.x, test::uniform_times(p.duration(), 3000));
-    dynamics::Data d(s.models.chaser);
-    std::vector<double> power2;
-    double tau_diff = 0.0;
-    for (const ApproachSample& a : smp) {
-      dynamics::forward_kinematics(s.models.chaser, d, a.H_IB, a.q);
-      dynamics::crba(s.models.chaser, d);
-      test::Vec6 tw;
-      dynamics::base_twist_from_momentum(s.models.chaser, d, test::Vec6::Zero(), a.qd, tw);
-      const Eigen::VectorXd tau = test::free_floating_torque(s.models.chaser, d, a.H_IB, tw, a.q, a.qd, a.qdd);
-      tau_diff = std::max(tau_diff, (tau - a.tau).cwiseAbs().maxCoeff());
-      power2.push_back(tau.dot(a.qd) * tau.dot(a.qd));
-    }
-    const double cost = test::simpson(power2, p.duration());
+    const test::IndependentCost ic = test::approach_cost(p, r.x, s.models.chaser);
+    const double cost = ic.cost, tau_diff = ic.torque_difference;
     std::cout << "independent cost " << cost << " (reported " << r.stats.cost << "), torque difference " << tau_diff
               << " N m\n";
-    // The torques agree to 1e-14 N m; the costs differ by the NLP's quadrature (4-point
-    // Gauss-Legendre per 3 s knot span against Simpson on 5 ms intervals): 1.5e-3 at the earlier
-    // solution, 11.9% at this one, whose power peaks between the nodes, so the optimizer exploits
-    // the coarse quadrature. An open defect (README, "Acceptance set"): held to 15% until the cost
-    // quadrature is refined, which changes every stored cost.
-    EXPECT_NEAR(cost, r.stats.cost, 0.15 * std::abs(r.stats.cost));
+    // The torques agree to 1e-14 N m; the NLP's quadrature (planner.approach.cost_points_per_span
+    // Gauss-Legendre points per 3 s knot span) and Simpson on 5 ms intervals agree to 1e-5 at the
+    // solver's optimum, where the power is placed to suit the rule (4 points were 11.9% under).
+    EXPECT_NEAR(cost, r.stats.cost, 1e-5 * std::abs(r.stats.cost));
     EXPECT_LT(tau_diff, 1e-9);
   }
   // The reported violation is the one at the returned point (the solver's own bookkeeping).

@@ -1,7 +1,8 @@
 // The global search of one tumble state (plan_global over search_starts) on the generator's tiny test
 // scenario (tests/cli/data/tiny_grid.yaml: coarse, 2 starts): the stored entry is the cheapest usable
-// start, each start's record equals that start run alone, the multi-start record says so, and
-// improved_entry keeps the better of two searches with their records combined. Plus the seed and
+// start, each start's record equals that start run alone, the multi-start record says so, a start
+// that repeats an earlier one is pruned without changing the entry, and improved_entry keeps the
+// better of two searches with their records combined. Plus the seed and
 // start construction, which need no solve.
 #include <gtest/gtest.h>
 
@@ -79,6 +80,10 @@ TEST(SearchStarts, BranchesFirstThenSeededPerturbationsDeterministic) {
 TEST(GlobalSearch, StoresTheCheapestUsableStartAndEachRecordEqualsThatStartAlone) {
   Scenario sc = load_scenario_file(kTiny);
   sc.planner.global_search.starts = 3;
+  // Every start to its end: no pruning, no iteration cap, no stopping rule (tested below).
+  sc.planner.global_search.min_starts = 3;
+  sc.planner.global_search.prune = false;
+  sc.planner.global_search.iteration_factor = 0.0;
   sc.planner.seed = node_seed(sc.planner.seed, 4);
   const ScenarioModels models = load_models(sc);
   const Eigen::Vector3d key(0.0, 0.0, 0.0);
@@ -130,6 +135,36 @@ TEST(GlobalSearch, StoresTheCheapestUsableStartAndEachRecordEqualsThatStartAlone
   EXPECT_EQ(better->multistart.best_start, 2 + e.multistart.best_start);
   EXPECT_EQ(better->solver_iterations, 100 + e.solver_iterations);
   EXPECT_TRUE(better->failure.empty());
+}
+
+// Pruning: the same start twice converges to the same approach, so the second stops there as a
+// duplicate of the first; the entry is the first start's, as the first start alone gives it. Without
+// pruning the second runs to its end.
+TEST(GlobalSearch, PrunesAStartThatRepeatsAnEarlierOne) {
+  Scenario sc = load_scenario_file(kTiny);
+  sc.planner.global_search.starts = 2;
+  sc.planner.seed = node_seed(sc.planner.seed, 4);
+  const ScenarioModels models = load_models(sc);
+  const Eigen::Vector3d key(0.0, 0.0, 0.0);
+  const std::vector<SearchStart> starts = search_starts(sc, models, key);
+  ASSERT_FALSE(starts.empty());
+  const std::vector<SearchStart> twice = {starts[0], starts[0]};
+  const PlanResult alone = plan_global(sc, models, key, 4, {starts[0]});
+  ASSERT_TRUE(sy::is_usable(alone.entry.status)) << alone.failure;
+  const PlanResult pruned = plan_global(sc, models, key, 4, twice);
+  ASSERT_EQ(pruned.starts.size(), 2u);
+  EXPECT_TRUE(pruned.starts[0].pruned.empty());
+  EXPECT_EQ(pruned.starts[1].pruned, "duplicate of start 1");
+  EXPECT_EQ(pruned.starts[1].status, sy::EntryStatus::NotSolved);
+  EXPECT_EQ(pruned.entry.cost, alone.entry.cost);
+  EXPECT_EQ(pruned.entry.multistart.best_start, 0);
+  EXPECT_EQ(pruned.entry.multistart.feasible_starts, 1);
+  EXPECT_LT(pruned.starts[1].iterations, pruned.starts[0].iterations) << "the duplicate skipped tracking and rigidization";
+  sc.planner.global_search.prune = false;
+  const PlanResult full = plan_global(sc, models, key, 4, twice);
+  EXPECT_TRUE(full.starts[1].pruned.empty());
+  EXPECT_TRUE(sy::is_usable(full.starts[1].status));
+  EXPECT_EQ(full.entry.cost, alone.entry.cost);
 }
 
 }  // namespace

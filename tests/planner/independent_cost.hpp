@@ -2,11 +2,14 @@
 // An independent second computation of the NLP costs for the solve tests: joint torques of the
 // free-floating motion from the dynamics (CRBA + RNEA with the base acceleration for which no
 // wrench acts on the base) at the sampled (q, qd, qdd), and the integral of the squared power
-// by composite Simpson on a fine uniform grid (the NLPs use 4-point Gauss-Legendre per knot span
-// and their own AD evaluators).
+// by composite Simpson on a fine uniform grid (the NLPs use Gauss-Legendre per knot span and their
+// own evaluators).
+#include <algorithm>
 #include <vector>
 
 #include "tumblegrasp/dynamics/algorithms.hpp"
+#include "tumblegrasp/planner/approach.hpp"
+#include "tumblegrasp/planner/rigidization.hpp"
 
 namespace tumblegrasp::planner::test {
 
@@ -39,6 +42,52 @@ inline std::vector<double> uniform_times(double duration, int intervals) {
   std::vector<double> t;
   for (int i = 0; i <= intervals; ++i) t.push_back(duration * i / intervals);
   return t;
+}
+
+/// A phase's cost computed apart from the NLP, and the largest difference of its torques from the
+/// NLP's samples (N m).
+struct IndependentCost {
+  double cost = 0.0;
+  double torque_difference = 0.0;
+};
+
+/// The approach cost at x: the integral of (tau^T qd)^2 with torques from the dynamics at zero
+/// momentum (CRBA + RNEA, not the NLP's evaluator), by Simpson on `intervals` uniform intervals
+/// (not Gauss-Legendre per span); `intervals` a multiple of twice the knot spans keeps every knot,
+/// where the integrand is only C0, on a panel boundary.
+inline IndependentCost approach_cost(const ApproachProblem& p, const Eigen::VectorXd& x, const dynamics::Model& chaser,
+                                     int intervals = 3000) {
+  dynamics::Data d(chaser);
+  std::vector<double> power2;
+  IndependentCost c;
+  for (const ApproachSample& a : p.sample(x, uniform_times(p.duration(), intervals))) {
+    dynamics::forward_kinematics(chaser, d, a.H_IB, a.q);
+    dynamics::crba(chaser, d);
+    Vec6 tw;
+    dynamics::base_twist_from_momentum(chaser, d, Vec6::Zero(), a.qd, tw);
+    const Eigen::VectorXd tau = free_floating_torque(chaser, d, a.H_IB, tw, a.q, a.qd, a.qdd);
+    c.torque_difference = std::max(c.torque_difference, (tau - a.tau).cwiseAbs().maxCoeff());
+    power2.push_back(tau.dot(a.qd) * tau.dot(a.qd));
+  }
+  c.cost = simpson(power2, p.duration());
+  return c;
+}
+
+/// The rigidization cost at x: the integral of (tau^T qd)^2 + acceleration_weight |qdd|^2 with
+/// torques from the compound's dynamics at the sampled base motion, by Simpson as above.
+inline IndependentCost rigidization_cost(const RigidizationProblem& p, const Eigen::VectorXd& x,
+                                         double acceleration_weight, int intervals = 2000) {
+  const dynamics::Model& m = p.compound_model();
+  dynamics::Data d(m);
+  std::vector<double> integrand;
+  IndependentCost c;
+  for (const RigidizationSample& a : p.sample(x, uniform_times(p.duration(), intervals))) {
+    const Eigen::VectorXd tau = free_floating_torque(m, d, a.H_IB, a.base_twist, a.q, a.qd, a.qdd);
+    c.torque_difference = std::max(c.torque_difference, (tau - a.tau).cwiseAbs().maxCoeff());
+    integrand.push_back(tau.dot(a.qd) * tau.dot(a.qd) + acceleration_weight * a.qdd.squaredNorm());
+  }
+  c.cost = simpson(integrand, p.duration());
+  return c;
 }
 
 }  // namespace tumblegrasp::planner::test

@@ -64,21 +64,12 @@ TEST(RigidizationSolve, OneDegreePerSecondGrasp) {
   // (CRBA + RNEA at the sampled base motion, not the NLP's evaluator), the integral of
   // (tau^T qd)^2 + acceleration_weight |qdd|^2 by Simpson's rule on 2000 intervals.
   {
-    const auto smp = p.sample(r.x, test::uniform_times(p.duration(), 2000));
-    const dynamics::Model& m = p.compound_model();
-    dynamics::Data d(m);
-    std::vector<double> integrand;
-    double tau_diff = 0.0;
-    const double w = s.sc.planner.rigidization.acceleration_weight;
-    for (const RigidizationSample& a : smp) {
-      const Eigen::VectorXd tau = test::free_floating_torque(m, d, a.H_IB, a.base_twist, a.q, a.qd, a.qdd);
-      tau_diff = std::max(tau_diff, (tau - a.tau).cwiseAbs().maxCoeff());
-      integrand.push_back(tau.dot(a.qd) * tau.dot(a.qd) + w * a.qdd.squaredNorm());
-    }
-    const double cost = test::simpson(integrand, p.duration());
+    const test::IndependentCost ic =
+        test::rigidization_cost(p, r.x, s.sc.planner.rigidization.acceleration_weight);
+    const double cost = ic.cost, tau_diff = ic.torque_difference;
     std::cout << "independent cost " << cost << " (reported " << r.stats.cost << "), torque difference " << tau_diff
               << " N m\n";
-    EXPECT_NEAR(cost, r.stats.cost, 1e-4 * std::abs(r.stats.cost));
+    EXPECT_NEAR(cost, r.stats.cost, 1e-5 * std::abs(r.stats.cost));
     EXPECT_LT(tau_diff, 1e-9);
   }
   // The reported violation is the one at the returned point (the solver's own bookkeeping).

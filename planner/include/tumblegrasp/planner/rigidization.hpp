@@ -37,7 +37,9 @@
 ///   qd (n, rad/s, linear), tau (n, N m), within the planner limits (velocity and torque fractions
 ///   of the URDF limits); then tau at t = 0 (n: the grasp state fixes q and qd there, not qdd);
 ///   then every free parameter x[j N_B + l] within joint j's position limits less the margin (n N_B,
-///   linear: the curve lies in the convex hull of its control points, so q(t) keeps them at every t).
+///   linear: the curve lies in the convex hull of its control points, so q(t) keeps them at every t);
+///   then q (n, linear) at the via points of the first two knot spans, where the fixed c_1 = q0 +
+///   qd0 h / 3 is active and may lie outside the bounds.
 ///   collision (only if the scenario checks pairs), per via point and pair group present (target,
 ///   bus, self): the soft minimum of signed distance - margin over the group's pairs, >= 0 (m; as
 ///   the approach's rows). The Target moves with E's body after the grasp, so every distance
