@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
-# Plans the planner issue's acceptance set of tumble states with `tumblegrasp plan-one`, two at a
-# time, and prints one line per key (entry status, iterations and wall time per phase, failure):
+# Plans the planner issue's acceptance set of tumble states with `tumblegrasp plan-one` (the
+# generator's global search; pass --first-usable for the quick mode), two at a time, and prints one
+# line per key (entry status, iterations and wall time per phase of the stored start, failure):
 # the Target at rest and 1 and 2 deg/s about x, y, z of T and about the skew axes (1,1,1) and
 # (1,-2,0.5). This is the command behind the README's per-key table.
-# With --global (plan-one's global search: every start of planner.global_search) a second table
-# gives per key the starts, usable starts, distinct minima, the winning start's kind and the stored
-# cost relative to the first start's (the README's global-search table).
+# For the global search a second table gives per key the starts run, usable starts, distinct
+# minima, the winning start's kind and the stored cost relative to the first start's
+# (docs/planner.md, "Global search").
 # With --collision the bundled default scenario is copied to OUT_DIR/scenario/ with the collision
 # section its comments give (models/default_scenario.yaml, end) appended, and planned instead.
-# Usage: scripts/plan_keys.sh [OUT_DIR (default out/keys)] [--collision] [extra plan-one options, e.g. --scenario F --global]
+# Usage: scripts/plan_keys.sh [OUT_DIR (default out/keys)] [--collision] [extra plan-one options, e.g. --scenario F --first-usable]
 # Environment: TG (default build/release/cli/tumblegrasp), JOBS (default 2), KEYS (a space-separated
 # subset of the names below).
 set -euo pipefail
