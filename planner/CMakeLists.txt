@@ -20,7 +20,7 @@ add_custom_command(OUTPUT ${embed_out}
 
 tumblegrasp_add_component(planner
   SOURCES src/scenario.cpp src/approach.cpp src/approach_layout.cpp src/approach_evaluate.cpp src/approach_guesses.cpp
-          src/rigidization.cpp src/ipopt_solve.cpp src/tracking.cpp src/plan.cpp
+          src/rigidization.cpp src/ipopt_solve.cpp src/tracking.cpp src/plan.cpp src/plan_one.cpp src/maneuver.cpp
           src/ompl_seed.cpp
           ${embed_out}
   PUBLIC_DEPS tumblegrasp::dynamics tumblegrasp::collision tumblegrasp::synthesizer

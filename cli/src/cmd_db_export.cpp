@@ -16,7 +16,6 @@
 #include "db_common.hpp"
 #include "distances.hpp"
 #include "json_util.hpp"
-#include "maneuver.hpp"
 #include "tumblegrasp/database/database.hpp"
 
 namespace tumblegrasp::cli {

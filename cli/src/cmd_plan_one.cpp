@@ -13,6 +13,7 @@
 #include "json_util.hpp"
 #include "tumblegrasp/database/database.hpp"
 #include "tumblegrasp/planner/plan.hpp"
+#include "tumblegrasp/planner/plan_one.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 
 namespace tumblegrasp::cli {
@@ -84,19 +85,8 @@ int run(const Options& o) {
     std::cerr << "plan-one: warm start from entry " << from.grid_index << " (key [" << from.key.transpose()
               << "] rad/s) of " << o.warm_start << "\n";
   }
-  planner::PlanResult r;
-  if (o.global) {
-    // The generator's global search for this key: every start of planner.global_search runs (after
-    // the warm start, if given), the cheapest usable one is stored. The seed is node 0's.
-    planner::Scenario node = sc;
-    node.planner.seed = planner::node_seed(sc.planner.seed, 0);
-    std::vector<planner::SearchStart> starts;
-    if (po.warm_start) starts.push_back({sy::StartKind::WarmStart, warm, -1});
-    for (planner::SearchStart& s : planner::search_starts(node, models, key)) starts.push_back(std::move(s));
-    r = planner::plan_global(node, models, key, 0, starts, po);
-  } else {
-    r = planner::plan_entry(sc, models, key, 0, po);
-  }
+  // --global: the generator's global search for this key; otherwise the first usable start.
+  const planner::PlanResult r = planner::plan_one(sc, models, key, o.global, po);
   sy::Entry e = r.entry;
   e.host = host_name();  // a run statistic: stored apart from the solution content
   writer.write(e);

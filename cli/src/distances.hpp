@@ -13,11 +13,16 @@
 #include <cmath>
 #include <vector>
 
-#include "maneuver.hpp"
+#include "tumblegrasp/planner/maneuver.hpp"
 #include "tumblegrasp/collision/collision.hpp"
 #include "tumblegrasp/dynamics/model.hpp"
 
 namespace tumblegrasp::cli {
+
+// The maneuver replay lives in the planner (tumblegrasp/planner/maneuver.hpp).
+using Phase = planner::ManeuverPhase;
+using planner::ManeuverSample;
+using planner::replay_maneuver;
 
 /// Number of pair groups (collision::PairGroup: Target, Bus, Self, in this order).
 inline constexpr int kPairGroups = 3;
