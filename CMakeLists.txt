@@ -27,6 +27,7 @@ add_subdirectory(planner)
 add_subdirectory(generator)
 add_subdirectory(control)
 add_subdirectory(simulation)
+add_subdirectory(python)
 add_subdirectory(cli)
 
 install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/tumblegrasp/models)

@@ -39,6 +39,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # plotting
   python3 python3-numpy python3-matplotlib
+  # the Python module (python/, pybind11) and its tests; ffmpeg encodes scripts/replay.py's MP4 (docs/python.md)
+  python3-dev pybind11-dev python3-pybind11 python3-pytest ffmpeg
   # cluster scripts and their test on a single-node Slurm (tests/slurm/)
   slurmctld slurmd slurm-client munge
 )
