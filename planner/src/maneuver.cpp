@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "tumblegrasp/core/error.hpp"
+#include "tumblegrasp/core/so3.hpp"
 #include "tumblegrasp/core/so3_integrate.hpp"
 #include "tumblegrasp/dynamics/free_floating.hpp"
 #include "tumblegrasp/dynamics/payload.hpp"
@@ -216,29 +217,16 @@ class Replayer {
   so3::Rkmk4Workspace<Eigen::VectorXd> ws_;
 };
 
-// Appends pose H and twist [v; w] as column k of a joint-free reference; the quaternion's sign
-// follows the previous column (the interpolation needs sign-continuous samples).
-void put_pose(sy::SampledReference& r, Eigen::Index k, double t, const dynamics::SE3& H, const Vector6d& twist) {
-  Eigen::Vector4d qw = dynamics::quaternion_wxyz(H.R);
-  if (k > 0 && qw.dot(r.quaternion_ge_wxyz.col(k - 1)) < 0.0) qw = -qw;
-  r.t(k) = t;
-  r.position_ge.col(k) = H.p;
-  r.quaternion_ge_wxyz.col(k) = qw;
-  r.twist_ge.col(k) = twist;
-}
-
-void resize_reference(sy::SampledReference& r, Eigen::Index n) {
-  r.t.resize(n);
-  r.position_ge.resize(3, n);
-  r.quaternion_ge_wxyz.resize(4, n);
-  r.twist_ge.resize(6, n);
-  r.q.resize(0, n);
-  r.qd.resize(0, n);
-}
-
-dynamics::SE3 pose_of(const sy::ReferenceSample& s) {
-  return dynamics::se3_from_position_quaternion_wxyz(s.position_ge, s.quaternion_ge_wxyz);
-}
+// The cubic Hermite basis at s in [0, 1] (h) and its derivative in s (d), as the synthesizer's
+// SampledReference::evaluate uses it.
+struct Hermite {
+  double h00, h10, h01, h11, d00, d10, d01, d11;
+  explicit Hermite(double s) {
+    const double s2 = s * s, s3 = s2 * s;
+    h00 = 2 * s3 - 3 * s2 + 1, h10 = s3 - 2 * s2 + s, h01 = -2 * s3 + 3 * s2, h11 = s3 - s2;
+    d00 = 6 * s2 - 6 * s, d10 = 3 * s2 - 4 * s + 1, d01 = -6 * s2 + 6 * s, d11 = 3 * s2 - 2 * s;
+  }
+};
 
 }  // namespace
 
@@ -277,15 +265,35 @@ ManeuverTrajectory::ManeuverTrajectory(const Scenario& sc, const ScenarioModels&
     const double a = bounds[p], b = bounds[p + 1];
     const auto n = static_cast<Eigen::Index>(std::max(1.0, std::ceil((b - a) / step - 1e-9))) + 1;
     PhaseGrid& g = grid_[p];
-    for (sy::SampledReference* r : {&g.base, &g.ee, &g.target}) resize_reference(*r, n);
+    g.t.resize(n);
+    for (PoseTrack& track : g.body) {
+      for (Eigen::Matrix3Xd* m : {&track.p, &track.v, &track.w}) m->resize(3, n);
+      track.phi1.resize(3, n - 1);
+      track.phid1.resize(3, n - 1);
+      track.q.resize(static_cast<std::size_t>(n));
+    }
     for (Eigen::Index k = 0; k < n; ++k) {
       const double t = k + 1 == n ? b : a + (b - a) * static_cast<double>(k) / static_cast<double>(n - 1);
       const ManeuverSample s = replay.sample(t, static_cast<Phase>(p));
-      Vector6d target_twist;
-      target_twist << s.target_com_velocity, s.target_angular_velocity;
-      put_pose(g.base, k, t, s.base, s.base_twist);
-      put_pose(g.ee, k, t, s.ee, s.ee_twist);
-      put_pose(g.target, k, t, s.target, target_twist);
+      g.t(k) = t;
+      const dynamics::SE3* poses[3] = {&s.base, &s.ee, &s.target};
+      const Vector6d twists[3] = {s.base_twist, s.ee_twist,
+                                  (Vector6d() << s.target_com_velocity, s.target_angular_velocity).finished()};
+      for (int i = 0; i < 3; ++i) {
+        PoseTrack& track = g.body[i];
+        track.p.col(k) = poses[i]->p;
+        track.v.col(k) = twists[i].head<3>();
+        track.w.col(k) = twists[i].tail<3>();
+        Eigen::Quaterniond q(poses[i]->R);
+        q.normalize();
+        const auto kk = static_cast<std::size_t>(k);
+        if (k > 0 && q.dot(track.q[kk - 1]) < 0.0) q.coeffs() = -q.coeffs();  // sign-continuous samples
+        track.q[kk] = q;
+        if (k == 0) continue;
+        // The segment ending here: R_k R_k-1^T as a spatial rotation vector and its rate at the end.
+        track.phi1.col(k - 1) = so3::log(q * track.q[kk - 1].conjugate());
+        track.phid1.col(k - 1) = so3::left_jacobian_inverse(track.phi1.col(k - 1)) * track.w.col(k);
+      }
     }
   }
 }
@@ -303,22 +311,53 @@ bool ManeuverTrajectory::sample(double t, ManeuverSample& out, sy::ReferenceSamp
   if (!(t >= 0.0 && t <= t_end_)) return false;
   const Phase phase = t < phases_.t_f1 ? Phase::Approach : (t <= phases_.t_f2 ? Phase::Tracking : Phase::Rigidization);
   const PhaseGrid& g = grid_[static_cast<int>(phase)];
-  sy::ReferenceSample pose;  // no joints: nothing to allocate
-  auto eval = [&](const sy::SampledReference& r, dynamics::SE3& H, Vector6d& twist) {
-    r.evaluate(std::clamp(t, r.t_begin(), r.t_end()), pose);
-    H = pose_of(pose);
-    twist = pose.twist_ge;
-  };
-  Vector6d target_twist;
-  eval(g.base, out.base, out.base_twist);
-  eval(g.ee, out.ee, out.ee_twist);
-  eval(g.target, out.target, target_twist);
+  // Segment k with t_k <= t <= t_k+1 (the last segment includes its right end), as the synthesizer.
+  const Eigen::Index n = g.t.size();
+  const double time = std::clamp(t, g.t(0), g.t(n - 1));
+  const Eigen::Index k =
+      std::clamp<Eigen::Index>(std::upper_bound(g.t.data(), g.t.data() + n, time) - g.t.data() - 1, 0, n - 2);
+  const double dt = g.t(k + 1) - g.t(k);
+  const Hermite h((time - g.t(k)) / dt);
+  dynamics::SE3* poses[3] = {&out.base, &out.ee, &out.target};
+  Vector6d twists[3];
+  for (int i = 0; i < 3; ++i) {
+    const PoseTrack& b = g.body[i];
+    const Eigen::Vector3d v0 = b.v.col(k) * dt, v1 = b.v.col(k + 1) * dt;
+    poses[i]->p = h.h00 * b.p.col(k) + h.h10 * v0 + h.h01 * b.p.col(k + 1) + h.h11 * v1;
+    twists[i].head<3>() = (h.d00 * b.p.col(k) + h.d10 * v0 + h.d01 * b.p.col(k + 1) + h.d11 * v1) / dt;
+    const Eigen::Vector3d w0 = b.w.col(k) * dt, phid1 = b.phid1.col(k) * dt;
+    const Eigen::Vector3d phi = h.h10 * w0 + h.h01 * b.phi1.col(k) + h.h11 * phid1;
+    const Eigen::Vector3d phid = (h.d10 * w0 + h.d01 * b.phi1.col(k) + h.d11 * phid1) / dt;
+    Eigen::Quaterniond r = so3::exp_quaternion(phi) * b.q[static_cast<std::size_t>(k)];
+    r.normalize();
+    poses[i]->R = r.toRotationMatrix();
+    twists[i].tail<3>() = so3::left_jacobian(phi) * phid;
+  }
   out.t = t;
   out.phase = phase;
-  out.target_com_velocity = target_twist.head<3>();
-  out.target_angular_velocity = target_twist.tail<3>();
+  out.base_twist = twists[0];
+  out.ee_twist = twists[1];
+  out.target_com_velocity = twists[2].head<3>();
+  out.target_angular_velocity = twists[2].tail<3>();
   out.grasp = out.target * H_TG_;
-  phase_joints(entry_, rigidization_[0], phase, t, scratch, out.q, out.qd);
+  if (phase == Phase::Rigidization) {
+    phase_joints(entry_, rigidization_[0], phase, t, scratch, out.q, out.qd);
+  } else {
+    // q, qd as SampledReference::evaluate gives them (the same Hermite, term for term), without
+    // its reference pose, which the replay does not need.
+    const sy::SampledReference& ref = phase == Phase::Approach ? entry_.approach : entry_.tracking;
+    const Eigen::Index m = ref.t.size();
+    const double tr = std::clamp(t, ref.t(0), ref.t(m - 1));
+    const Eigen::Index j = std::clamp<Eigen::Index>(std::upper_bound(ref.t.data(), ref.t.data() + m, tr) - ref.t.data() - 1,
+                                                    0, m - 2);
+    const double dtr = ref.t(j + 1) - ref.t(j);
+    const Hermite hr((tr - ref.t(j)) / dtr);
+    for (Eigen::Index i = 0; i < ref.q.rows(); ++i) {
+      const double p0 = ref.q(i, j), p1 = ref.q(i, j + 1), v0 = ref.qd(i, j) * dtr, v1 = ref.qd(i, j + 1) * dtr;
+      out.q(i) = hr.h00 * p0 + hr.h10 * v0 + hr.h01 * p1 + hr.h11 * v1;
+      out.qd(i) = (hr.d00 * p0 + hr.d10 * v0 + hr.d01 * p1 + hr.d11 * v1) / dtr;
+    }
+  }
   out.camera = camera_view<double>(out.ee.R, out.ee.p, Eigen::Vector3d(out.ee_twist.head<3>()),
                                    Eigen::Vector3d(out.ee_twist.tail<3>()), out.target.R, out.target.p,
                                    out.target_com_velocity);

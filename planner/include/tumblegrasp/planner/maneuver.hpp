@@ -63,7 +63,7 @@ std::vector<ManeuverSample> replay_maneuver(const Scenario& scenario, const Scen
 /// the velocity step at t_f1 and the grasp at t_f2 are not smoothed over), and sample() returns
 /// the joints exactly (the entry's references and rigidization spline) and the poses and twists
 /// of the base, E and T interpolated between the grid's samples with the synthesizer's C1 scheme
-/// (synthesizer::SampledReference: cubic Hermite in position and in the rotation vector); G is T's
+/// (synthesizer::SampledReference's: cubic Hermite in position and in the rotation vector); G is T's
 /// pose composed with the grasp frame's placement. At a grid time the result is the replay's
 /// sample there. Construction allocates and costs one replay (not real-time); sample() does not
 /// allocate once `out` is sized (make_sample()). Throws as replay_maneuver, and Error(Usage) for
@@ -85,8 +85,16 @@ class ManeuverTrajectory {
   bool sample(double t, ManeuverSample& out, synthesizer::ReferenceSample& scratch) const;
 
  private:
+  // One body's pose on a phase's grid: per sample position, velocity, orientation and angular
+  // velocity (in I); per segment the rotation vector to the next sample and its rate there
+  // (the synthesizer's Hermite data, computed once).
+  struct PoseTrack {
+    Eigen::Matrix3Xd p, v, w, phi1, phid1;
+    std::vector<Eigen::Quaterniond> q;
+  };
   struct PhaseGrid {
-    synthesizer::SampledReference base, ee, target;  // poses in I, twists [v; w] in I, no joints
+    Eigen::VectorXd t;
+    PoseTrack body[3];  // base, E, T
   };
 
   synthesizer::Entry entry_;
