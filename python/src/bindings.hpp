@@ -83,10 +83,6 @@ std::vector<double> read_vector(py::handle obj, long n, const char* what);
 std::vector<double> read_times(py::handle obj, bool& scalar, const char* what);
 /// A (rows x n) float64 array, or a 1-D array of n values when `scalar`.
 py::array_t<double> new_array(std::size_t rows, std::size_t n, bool scalar);
-/// Writes value j of row i of an array made by new_array.
-inline void put(py::array_t<double>& a, std::size_t i, std::size_t cols, std::size_t j, double v) {
-  a.mutable_data()[i * cols + j] = v;
-}
 py::dict failure_record_dict(const sy::FailureRecord& r);
 py::dict pose_dict(const dynamics::SE3& H);
 

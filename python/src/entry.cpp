@@ -35,17 +35,18 @@ py::list starts_list(const std::vector<planner::StartRecord>& starts) {
 struct Columns {
   std::vector<std::pair<const char*, std::size_t>> spec;
   std::vector<py::array_t<double>> arrays;
+  std::vector<double*> data;  // each array's buffer, taken once (mutable_data() checks flags per call)
   Columns(std::size_t rows, bool scalar, std::vector<std::pair<const char*, std::size_t>> s) : spec(std::move(s)) {
     for (const auto& [name, width] : spec) {
       (void)name;
       if (width == 0) arrays.push_back(scalar ? py::array_t<double>(std::vector<py::ssize_t>{})
                                               : py::array_t<double>(std::vector<py::ssize_t>{static_cast<py::ssize_t>(rows)}));
       else arrays.push_back(new_array(rows, width, scalar));
+      data.push_back(arrays.back().mutable_data());
     }
   }
-  double* row(std::size_t column, std::size_t i) {
-    const std::size_t w = std::max<std::size_t>(1, spec[column].second);
-    return arrays[column].mutable_data() + i * w;
+  double* row(std::size_t column, std::size_t i) const {
+    return data[column] + i * std::max<std::size_t>(1, spec[column].second);
   }
   py::dict dict() const {
     py::dict d;
