@@ -25,7 +25,8 @@ set(TUMBLEGRASP_DATABASE_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/metadata.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/writer.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/reader.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/maintenance.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/maintenance.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/write_target.cpp)
 # Exposed for the libFuzzer build (tests/fuzz), which compiles the same sources with clang.
 set_property(GLOBAL PROPERTY TUMBLEGRASP_DATABASE_SOURCES ${TUMBLEGRASP_DATABASE_SOURCES})
 

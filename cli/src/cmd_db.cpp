@@ -17,6 +17,7 @@
 #include "db_common.hpp"
 #include "json_util.hpp"
 #include "tumblegrasp/database/database.hpp"
+#include "tumblegrasp/database/write_target.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 
 namespace tumblegrasp::cli {
@@ -157,6 +158,8 @@ struct MergeOptions {
 };
 
 int run_merge(const MergeOptions& o) {
+  db::check_writable(o.output);
+  const db::WriterLock lock(o.output, "db merge");  // one writer per database (generate holds it too)
   const db::MergeReport r = db::merge(o.output, o.shards);
   if (o.json) {
     json conflicts = json::array(), rejected = json::array();

@@ -2,6 +2,8 @@
 // samples as JSON or CSV for plotting, with the signed distances of a collision section
 // (docs/database.md, docs/collision.md).
 #include <array>
+#include <cerrno>
+#include <cstring>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +20,7 @@
 #include "json_util.hpp"
 #include "maneuver.hpp"
 #include "tumblegrasp/database/database.hpp"
+#include "tumblegrasp/database/write_target.hpp"
 
 namespace tumblegrasp::cli {
 
@@ -174,6 +177,14 @@ json limits_json(const StoredScenario& s) {
           {"pixel_velocity_max_y", js::number(ps.pixel_velocity_max_y)}};
 }
 
+// A failed write of the export's temporary file: names the output, the file written and the
+// operating system's cause (ENOSPC, EFBIG, EROFS, EACCES, ...).
+[[noreturn]] void export_write_failed(const std::string& output, const std::string& tmp, int err) {
+  throw Error(output + ": write failed (writing " + tmp + "): " + (err != 0 ? std::strerror(err) : "unknown cause") +
+                  "; nothing was exported",
+              ErrorKind::IO);
+}
+
 }  // namespace
 
 int run_export(const ExportOptions& o) {
@@ -188,6 +199,7 @@ int run_export(const ExportOptions& o) {
   }
   if (std::filesystem::exists(o.output))
     throw Error(o.output + ": already exists (export never overwrites)", ErrorKind::Usage);
+  db::check_writable(o.output);
   const db::Reader reader(o.file);
   const db::Metadata& m = reader.metadata();
   const StoredScenario s = stored_scenario(m, o.file);
@@ -215,7 +227,7 @@ int run_export(const ExportOptions& o) {
     }
   } guard{tmp};
   std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-  if (!out) throw Error(o.output + ": cannot open for writing", ErrorKind::IO);
+  if (!out) export_write_failed(o.output, tmp, errno);
   out.precision(17);
   const int nj = s.models.chaser.n_joints;
   if (o.every_pair && !cm)
@@ -318,10 +330,13 @@ int run_export(const ExportOptions& o) {
       }
     }
     first = false;
+    out.flush();
+    if (!out) export_write_failed(o.output, tmp, errno);  // stop at the first failed write
   }
   if (o.format == "json") out << "\n]}\n";
+  errno = 0;
   out.close();
-  if (!out) throw Error(o.output + ": write failed", ErrorKind::IO);
+  if (!out) export_write_failed(o.output, tmp, errno);
   std::filesystem::rename(tmp, o.output);
   guard.done = true;
   std::cerr << o.output << ": " << entries.size() << " entries exported as " << o.format << " at " << o.rate << " Hz";

@@ -1,5 +1,6 @@
 // tumblegrasp: the command-line front end. Exit codes follow sysexits.h (64 usage, 65 bad data,
-// 66 no input, 74 I/O error, 78 bad config); see each subcommand for its success codes.
+// 66 no input, 74 I/O error, 75 another process holds the database's writer lock, 78 bad config);
+// see each subcommand for its success codes.
 #include <unistd.h>
 
 #include <cstdlib>
@@ -7,6 +8,7 @@
 #include <sstream>
 
 #include "commands.hpp"
+#include "tumblegrasp/database/write_target.hpp"
 
 namespace tumblegrasp::cli {
 
@@ -65,6 +67,9 @@ int main(int argc, char** argv) {
     if (!c.app->parsed()) continue;
     try {
       return c.run();
+    } catch (const database::LockedError& e) {  // another writer holds the database: EX_TEMPFAIL
+      std::cerr << "tumblegrasp " << c.app->get_name() << ": error: " << e.what() << "\n";
+      return 75;
     } catch (const Error& e) {
       std::cerr << "tumblegrasp " << c.app->get_name() << ": error: " << e.what() << "\n";
       return exit_code(e.kind());

@@ -3,6 +3,7 @@
 #include "sqlite.hpp"
 #include "tumblegrasp/database/database.hpp"
 #include "tumblegrasp/database/test_hooks.hpp"
+#include "tumblegrasp/database/write_target.hpp"
 
 #include <unistd.h>
 
@@ -52,6 +53,7 @@ MergeReport merge(const std::string& output, const std::vector<std::string>& sha
     if (s == output || same_file(s, output))
       throw Error(output + ": the output is also given as a shard", ErrorKind::Usage);
 
+  check_writable(output);
   MergeReport report;
   std::unique_ptr<detail::Connection> out;
   Metadata out_meta;
@@ -141,6 +143,7 @@ void export_database(const std::string& source, const std::string& destination) 
   std::error_code ec;
   if (std::filesystem::exists(destination, ec))
     throw Error(destination + ": already exists (export never overwrites)", ErrorKind::Usage);
+  check_writable(destination);
   const Reader reader(source);
   (void)reader.read_entries();  // refuse to export rows that would not load
   const std::string tmp = destination + ".tmp-" + std::to_string(::getpid());

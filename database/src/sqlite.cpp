@@ -1,6 +1,8 @@
 #include "sqlite.hpp"
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace tumblegrasp::database::detail {
@@ -26,12 +28,28 @@ ErrorKind error_kind(int rc, bool reading) noexcept {
   }
 }
 
+std::string os_cause(int rc, int system_errno) {
+  switch (rc & 0xff) {
+    case SQLITE_FULL:  // SQLite reports ENOSPC as SQLITE_FULL and records no errno for it
+      return " (" + std::string(std::strerror(ENOSPC)) + ")";
+    case SQLITE_IOERR:
+    case SQLITE_CANTOPEN:
+      // The operating system's reason (EFBIG, EROFS, EACCES, EIO, ...): SQLite's own message says
+      // "disk I/O error" for all of them. SQLite records the errno for these two codes only.
+      if (system_errno != 0) return " (" + std::string(std::strerror(system_errno)) + ")";
+      return {};
+    default:
+      return {};
+  }
+}
+
 Connection::Connection(const std::string& path, Mode mode, int busy_timeout_ms) : path_(path), mode_(mode) {
   const int flags = (mode == Mode::ReadOnly ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE) |
                     SQLITE_OPEN_NOMUTEX;
   const int rc = sqlite3_open_v2(path.c_str(), &db_, flags, nullptr);
   if (rc != SQLITE_OK) {
-    const std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+    const std::string msg = (db_ ? std::string(sqlite3_errmsg(db_)) : std::string(sqlite3_errstr(rc))) +
+                            (db_ ? os_cause(rc, sqlite3_system_errno(db_)) : std::string());
     sqlite3_close(db_);
     db_ = nullptr;
     throw Error(path + ": cannot open database: " + msg, error_kind(rc, reading()));
@@ -43,8 +61,13 @@ Connection::Connection(const std::string& path, Mode mode, int busy_timeout_ms) 
 Connection::~Connection() { sqlite3_close(db_); }
 
 void Connection::fail(int rc, std::string_view what) const {
+  // SQLite records the errno of some failing calls only (sqlite3_system_errno); otherwise the
+  // thread's errno still holds the last failed system call's (successful calls leave it alone).
+  const int last_errno = errno;
+  const int recorded = sqlite3_system_errno(db_);
   std::string msg = path_ + ": " + std::string(what) + ": " + sqlite3_errmsg(db_);
   if ((rc & 0xff) == SQLITE_BUSY) msg += " (another process held the lock longer than the busy timeout)";
+  msg += os_cause(rc, recorded != 0 ? recorded : last_errno);
   throw Error(msg, error_kind(rc, reading()));
 }
 

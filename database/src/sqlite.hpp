@@ -18,6 +18,9 @@ namespace tumblegrasp::database::detail {
 /// missing input when reading.
 ErrorKind error_kind(int rc, bool reading) noexcept;
 
+/// " (<strerror>)" naming the operating system's cause of an I/O-class result code, else "".
+std::string os_cause(int rc, int system_errno);
+
 class Connection {
  public:
   enum class Mode { ReadOnly, ReadWriteCreate };

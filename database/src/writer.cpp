@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 
 #include <chrono>
+#include <filesystem>
 #include <thread>
 
 namespace tumblegrasp::database {
@@ -46,8 +47,27 @@ Metadata prepared(Metadata m, const std::string& path) {
 
 namespace detail {
 
-std::unique_ptr<Connection> open_for_writing(const std::string& path, Metadata& metadata, const WriterOptions& options) {
-  metadata = prepared(metadata, path);
+namespace {
+
+// After a failed creation of `path` (a full disk, a file-size limit): removes what SQLite left of the
+// new file (a header page, an uncommitted -wal), unless it has become a database meanwhile, so that
+// no half-created file poses as a database.
+void remove_failed_creation(const std::string& path) {
+  bool fresh = false;
+  try {
+    Connection c(path, Connection::Mode::ReadOnly, 1000);
+    check_identity(c, fresh);
+  } catch (const Error&) {
+    std::error_code ec;
+    fresh = std::filesystem::exists(path, ec) && std::filesystem::file_size(path, ec) <= 4096;
+  }
+  if (!fresh) return;
+  std::error_code ec;
+  for (const char* suffix : {"", "-wal", "-shm", "-journal"}) std::filesystem::remove(path + suffix, ec);
+}
+
+std::unique_ptr<Connection> open_existing_or_create(const std::string& path, Metadata& metadata,
+                                                    const WriterOptions& options) {
   auto db = std::make_unique<Connection>(path, Connection::Mode::ReadWriteCreate, options.busy_timeout_ms);
   // Identity first, so that nothing is changed in a file that is not ours.
   bool fresh = false;
@@ -88,6 +108,20 @@ std::unique_ptr<Connection> open_for_writing(const std::string& path, Metadata& 
   }
   tx.commit();
   return db;
+}
+
+}  // namespace
+
+std::unique_ptr<Connection> open_for_writing(const std::string& path, Metadata& metadata, const WriterOptions& options) {
+  metadata = prepared(metadata, path);
+  std::error_code ec;
+  const bool existed = std::filesystem::exists(path, ec);
+  try {
+    return open_existing_or_create(path, metadata, options);
+  } catch (const Error&) {
+    if (!existed) remove_failed_creation(path);
+    throw;
+  }
 }
 
 }  // namespace detail
