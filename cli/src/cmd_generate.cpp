@@ -4,8 +4,10 @@
 // 60 s. A final summary goes to stdout (one JSON object with --json).
 // Exit codes: 0 the run ended normally (every node planned or recorded with its reason, or
 // --max-nodes reached: the summary says what remains); 130 / 143 stopped by SIGINT / SIGTERM (the
-// database is valid; the same command resumes); sysexits.h for errors (64 usage, 65 a database of
-// another scenario or grid, 66 missing input, 74 I/O, 78 bad configuration).
+// database is valid; the same command resumes); 75 another process is writing the database (its
+// writer lock; the message names the holder); sysexits.h for errors (64 usage, 65 a database of
+// another scenario or grid, 66 missing input, 74 I/O: a read-only target, refused before planning,
+// or a failed write such as a full disk, naming the file and the cause; 78 bad configuration).
 #include <unistd.h>
 
 #include <algorithm>
@@ -42,6 +44,7 @@ struct Options {
   bool retry_failed = false, quiet = false, json = false, no_sweep = false;
   std::int64_t max_nodes = -1;
   double node_time_limit = 0.0;
+  double sweep_frontier_tolerance = 1e-6;
 };
 
 std::string duration(double s) {
@@ -57,7 +60,8 @@ std::string duration(double s) {
 std::string status_line(const generator::RunStatus& s) {
   std::ostringstream os;
   os << s.phase << ": " << s.finished << "/" << s.total << " done (" << s.usable << " usable, " << s.failed
-     << " failed), " << s.running << " running, " << s.out_of_range << " out of range, " << s.skipped
+     << " failed" << (s.phase.rfind("sweep", 0) == 0 ? ", " + std::to_string(s.improved) + " improved" : std::string())
+     << "), " << s.running << " running, " << s.out_of_range << " out of range, " << s.skipped
      << " skipped, " << std::lround(s.nodes_per_hour) << " nodes/h, ETA " << duration(s.eta_s);
   return os.str();
 }
@@ -84,6 +88,11 @@ std::string resume_command(const Options& o) {
   if (!o.shard.empty()) c += " --shard " + o.shard;
   if (o.retry_failed) c += " --retry-failed";
   if (o.no_sweep) c += " --no-sweep";
+  if (o.sweep_frontier_tolerance != 1e-6) {
+    char t[32];
+    std::snprintf(t, sizeof t, "%.17g", o.sweep_frontier_tolerance);
+    c += std::string(" --sweep-frontier-tolerance ") + t;
+  }
   return c;
 }
 
@@ -97,6 +106,7 @@ int run(const Options& o) {
   go.max_nodes = o.max_nodes;
   go.node_time_limit_s = o.node_time_limit;
   go.sweep = !o.no_sweep;
+  go.sweep_frontier_tolerance = o.sweep_frontier_tolerance;
   go.host = host_name();
   go.stop = &g_stop;
 
@@ -163,6 +173,7 @@ int run(const Options& o) {
                 {"cost_min", js::number(cost_min)},
                 {"cost_max", js::number(cost_max)},
                 {"sweeps", r.sweeps},
+                {"first_sweep", r.first_sweep},
                 {"sweep_converged", r.sweep_converged},
                 {"sweep_improved", r.sweep_improved},
                 {"sweep_note", r.sweep_note},
@@ -221,10 +232,14 @@ Command add_generate_command(CLI::App& parent) {
                   "kill a worker after this many seconds (default (2 S + 1) x planner.solver.max_wall_time_s)")
       ->check(CLI::NonNegativeNumber);
   app->add_flag("--no-sweep", opt->no_sweep, "skip the neighbour-consistency sweep after the pass");
+  app->add_option("--sweep-frontier-tolerance", opt->sweep_frontier_tolerance,
+                  "relative cost improvement a sweep re-solve must exceed to put the node's neighbours on the next "
+                  "sweep (default 1e-6)");
   app->add_flag("--quiet", opt->quiet, "no progress output");
   app->add_flag("--json", opt->json, "print the final summary as one JSON object");
   app->footer("Exit codes: 0 done (or --max-nodes reached), 130/143 stopped by SIGINT/SIGTERM (resumable), 64 usage, "
-              "65 database of another scenario or grid, 66 missing input, 74 I/O error, 78 bad configuration.");
+              "65 database of another scenario or grid, 66 missing input, 74 I/O error (read-only target, failed write), "
+              "75 another process is writing the database, 78 bad configuration.");
   return {app, [opt] { return run(*opt); }};
 }
 

@@ -18,10 +18,12 @@
 #include "tumblegrasp/database/database.hpp"
 #include "tumblegrasp/generator/process_pool.hpp"
 #include "tumblegrasp/planner/plan.hpp"
+#include "tumblegrasp/database/write_target.hpp"
+#include "generate_internal.hpp"
 
 namespace tumblegrasp::generator {
 
-namespace {
+namespace detail {
 
 namespace sy = synthesizer;
 using Clock = std::chrono::steady_clock;
@@ -146,11 +148,6 @@ database::ReadOptions fast_read() {
   return r;
 }
 
-struct Stored {
-  sy::EntryStatus status;
-  double cost;
-};
-
 std::map<std::int64_t, Stored> stored_entries(const std::string& db) {
   std::map<std::int64_t, Stored> out;
   for (const sy::Entry& e : database::Reader(db, fast_read()).read_entries()) out[e.grid_index] = {e.status, e.cost};
@@ -173,16 +170,14 @@ planner::PlanResult plan_from_neighbours(const planner::Scenario& sc, const plan
   return planner::plan_global(node, models, key3(g, index), index, starts);
 }
 
-std::string temp_path(const std::string& db, const std::string& what) {
-  return db + "." + what + "-" + std::to_string(::getpid()) + ".tmp";
-}
-
 void remove_quietly(const std::string& path) {
   std::error_code ec;
   for (const char* suffix : {"", "-wal", "-shm", "-journal"}) std::filesystem::remove(path + suffix, ec);
 }
 
-}  // namespace
+}  // namespace detail
+
+using namespace detail;
 
 GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt) {
   const auto t0 = Clock::now();
@@ -191,9 +186,16 @@ GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt)
   if (opt.max_nodes < -1) throw Error("--max-nodes: " + std::to_string(opt.max_nodes) + ", expected >= 0", ErrorKind::Usage);
   if (!(opt.node_time_limit_s >= 0.0))
     throw Error("--node-time-limit: expected >= 0 s (0: the default)", ErrorKind::Usage);
+  if (!(opt.sweep_frontier_tolerance >= 0.0) || !std::isfinite(opt.sweep_frontier_tolerance))
+    throw Error("--sweep-frontier-tolerance: " + num(opt.sweep_frontier_tolerance) + ", expected a finite number >= 0",
+                ErrorKind::Usage);
   const planner::ScenarioModels models = planner::load_models(sc);
   const database::Metadata meta = grid_metadata(sc);
   const database::GridSpec& grid = meta.grid;
+  // A read-only target is refused before anything is planned; one writer per database (released
+  // by the kernel when this process ends, however it ends).
+  database::check_writable(opt.db);
+  const database::WriterLock lock(opt.db, "generate");
   const planner::GlobalSearchSettings& gs = sc.planner.global_search;
   const double node_limit = opt.node_time_limit_s > 0.0
                                 ? opt.node_time_limit_s
@@ -271,10 +273,14 @@ GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt)
                        sy::FailureKind::Exception);
     }
     e.host = opt.host;
-    database::Writer(opt.db, meta).write(e);
-    return encode_summary(e);
+    return write_entry_or_report(opt.db, meta, e, encode_summary(e));
   };
+  WriteFailures failures;
   cb.done = [&](const TaskResult& r) {
+    if (r.end == TaskEnd::Ok && is_write_failure(r.output)) {  // not retried: a fresh process cannot help
+      failures.record(r.id, write_failure_message(r.output));
+      return false;
+    }
     if (r.end == TaskEnd::Ok) {
       NodeRecord n = decode_summary(r.id, r.output);
       n.wall_time_s = r.wall_time_s + first_attempt_time[r.id];
@@ -307,7 +313,8 @@ GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt)
     }
     const std::string why = what + " (twice: first attempt and retry)";
     const sy::Entry failed = failed_entry(sc, models, grid, r.id, why, opt.host);
-    database::Writer(opt.db, meta).write(failed);
+    failures.attempt(r.id, [&] { database::Writer(opt.db, meta).write(failed); });
+    if (failures.failed()) return false;
     NodeRecord n;
     n.grid_index = r.id;
     n.status = sy::EntryStatus::SolverFailed;
@@ -326,10 +333,12 @@ GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt)
   po.jobs = jobs;
   po.time_limit_s = node_limit;
   po.stop = opt.stop;
+  po.halt = failures.halt();
   std::deque<PoolTask> tasks;
   for (std::int64_t i : todo) tasks.push_back({i, 1});
   const PoolSummary ps = run_pool(std::move(tasks), po, cb);
   show(0);
+  if (failures.failed()) failures.raise(opt.db);
   rep.stopped = ps.stopped;
   rep.not_started += static_cast<std::int64_t>(ps.not_started.size());
 
@@ -350,106 +359,16 @@ GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt)
                      : rep.stopped                    ? "stopped before the sweep"
                                                       : "nodes are missing: rerun to complete the grid, then the sweep runs";
   } else {
-    std::string fingerprint;
-    {
-      const database::Reader r(opt.db, fast_read());
-      fingerprint = r.content_fingerprint();
-      rep.sweep_converged = r.run_state("sweep.converged") == fingerprint;
-    }
-    if (rep.sweep_converged) {
-      rep.sweep_note = "the sweep converged earlier for these entries";
-      log("sweep: " + rep.sweep_note);
-    }
-    std::set<std::int64_t> changed;  // nodes whose solution the next sweep offers their neighbours
-    for (int k = 1; !rep.sweep_converged && k <= gs.max_sweeps; ++k) {
-      const std::string snap = temp_path(opt.db, "sweep");
-      remove_quietly(snap);
-      database::export_database(opt.db, snap);
-      const auto stored = stored_entries(snap);
-      if (k == 1)  // the first sweep offers every usable solution
-        for (const auto& [i, e] : stored)
-          if (sy::is_usable(e.status)) changed.insert(i);
-      std::map<std::int64_t, std::vector<std::int64_t>> sources;
-      std::deque<PoolTask> sweep_tasks;
-      for (std::int64_t i : order) {
-        if (!stored.count(i)) continue;
-        std::vector<std::int64_t> from;
-        for (std::int64_t j : grid.neighbours(i))
-          if (changed.count(j) && stored.count(j) && sy::is_usable(stored.at(j).status)) from.push_back(j);
-        if (from.empty()) continue;
-        sources[i] = from;
-        sweep_tasks.push_back({i, 1});
-      }
-      st = RunStatus{};
-      st.phase = "sweep " + std::to_string(k);
-      st.total = static_cast<std::int64_t>(sweep_tasks.size());
-      st.out_of_range = rep.out_of_range;
-      t_phase = Clock::now();
-      log("sweep " + std::to_string(k) + ": " + std::to_string(sweep_tasks.size()) +
-          " nodes to re-solve from their neighbours' solutions");
-      std::set<std::int64_t> improved;
-      double worst_gain = 0.0;
-      PoolCallbacks sc_cb;
-      sc_cb.work = [&](const PoolTask& task) {
-        const database::Reader snapshot(snap, fast_read());
-        const std::optional<sy::Entry> held = snapshot.read_entry(task.id);
-        if (!held) throw Error("node " + std::to_string(task.id) + " is not in the sweep's snapshot");
-        const planner::PlanResult r = plan_from_neighbours(sc, models, grid, snapshot, task.id, sources.at(task.id));
-        std::optional<sy::Entry> better = planner::improved_entry(*held, r.entry, gs.minima_tolerance);
-        if (!better) return std::string("kept");
-        better->host = opt.host;
-        database::Writer(opt.db, meta).write(*better);
-        return "improved from=" + std::to_string(r.entry.multistart.best_start >= 0
-                                                     ? sources.at(task.id)[static_cast<std::size_t>(r.entry.multistart.best_start)]
-                                                     : -1) +
-               " " + encode_summary(*better);
-      };
-      sc_cb.done = [&](const TaskResult& r) {
-        ++st.finished;
-        if (r.end != TaskEnd::Ok) {
-          ++st.failed;
-          log("sweep " + std::to_string(k) + ": node " + std::to_string(r.id) + ": worker " + r.reason +
-              (r.output.empty() ? "" : ": " + r.output) + "; its entry is kept");
-          return false;
-        }
-        if (r.output.rfind("improved", 0) == 0) {
-          const NodeRecord n = decode_summary(r.id, r.output.substr(r.output.find(' ') + 1));
-          const Stored& old = stored.at(r.id);
-          const double gain = relative_gain(old.status, old.cost, n.status, n.cost);
-          worst_gain = std::max(worst_gain, gain);
-          improved.insert(r.id);
-          ++rep.sweep_improved;
-          std::ostringstream os;
-          os << "sweep " << k << ": node " << r.id << " improved " << (sy::is_usable(old.status) ? num(old.cost) : sy::to_string(old.status))
-             << " -> " << n.cost << " (relative " << gain << ") from a neighbour's solution";
-          log(os.str());
-        }
-        return false;
-      };
-      sc_cb.tick = [&](int running, std::size_t) { show(running); };
-      const PoolSummary sps = run_pool(std::move(sweep_tasks), po, sc_cb);
-      show(0);
-      remove_quietly(snap);
-      ++rep.sweeps;
-      if (sps.stopped) {
-        rep.stopped = true;
-        rep.sweep_note = "stopped during sweep " + std::to_string(k);
-        break;
-      }
-      std::ostringstream os;
-      os << "sweep " << k << ": " << improved.size() << " nodes improved, largest relative improvement " << worst_gain;
-      log(os.str());
-      if (worst_gain <= gs.sweep_tolerance) rep.sweep_converged = true;
-      changed = improved;
-      if (changed.empty()) rep.sweep_converged = true;
-    }
-    if (rep.sweep_converged && !rep.stopped) {
-      const std::string fp = database::Reader(opt.db, fast_read()).content_fingerprint();
-      database::Writer(opt.db, meta).set_run_state("sweep.converged", fp);
-    } else if (!rep.stopped && rep.sweep_note.empty()) {
-      rep.sweep_note = "not converged after " + std::to_string(gs.max_sweeps) + " sweeps; a rerun sweeps again";
-      log("sweep: " + rep.sweep_note);
-    }
+    SweepContext ctx{sc, models, meta, order, opt, po, failures, log,
+                     [&](RunStatus& s, int running) {
+                       s.out_of_range = rep.out_of_range;
+                       st = s;
+                       show(running);
+                     },
+                     !rep.nodes.empty()};
+    t_phase = Clock::now();
+    run_sweeps(ctx, rep);
+    if (failures.failed()) failures.raise(opt.db);
   }
   rep.progress = database::Reader(opt.db).progress();
   rep.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();

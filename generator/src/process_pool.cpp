@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -101,7 +102,10 @@ PoolSummary run_pool(std::deque<PoolTask> queue, const PoolOptions& opt, const P
   auto kill_all = [&] {
     for (auto& [pid, c] : running) ::kill(pid, SIGKILL);
   };
-  auto stop_level = [&] { return opt.stop ? static_cast<int>(*opt.stop) : 0; };
+  auto stop_level = [&] {
+    const int halt = opt.halt && *opt.halt != 0 ? 2 : 0;
+    return std::max(opt.stop ? static_cast<int>(*opt.stop) : 0, halt);
+  };
   auto last_tick = Clock::now();
   while (true) {
     const int stop = stop_level();

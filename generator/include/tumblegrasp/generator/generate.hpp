@@ -19,7 +19,12 @@
 ///   planner.global_search.sweep_tolerance (relative) or after max_sweeps. A converged sweep is
 ///   recorded in the database (run_state 'sweep.converged' = the entries' content fingerprint), so
 ///   a rerun over unchanged entries does not sweep again. Shards never sweep: run generate on the
-///   merged database to sweep it.
+///   merged database to sweep it. Only an improvement beyond sweep_frontier_tolerance puts a
+///   node's neighbours on the next frontier; an interrupted sweep resumes where it was
+///   (sweep_state.hpp).
+/// - One writer: generate holds the database's writer lock (database::WriterLock) for the whole
+///   run and refuses a read-only target before planning (database::check_writable); a failed
+///   write ends the run (write_failure.hpp) instead of being retried.
 /// - Crashes: a worker killed by a signal, ending with an error, or overrunning the node time limit
 ///   is retried once in a fresh process; a second failure is recorded as SolverFailed with the
 ///   reason. The node time limit defaults to (2 S + 1) planner.solver.max_wall_time_s: S starts of
@@ -46,6 +51,7 @@ struct RunStatus {
   std::int64_t total = 0;      ///< nodes this phase has to plan
   std::int64_t finished = 0;   ///< of them, ended (usable or not)
   std::int64_t usable = 0, failed = 0;
+  std::int64_t improved = 0;   ///< sweeps: of the finished, entries replaced by a better one
   int running = 0;
   std::int64_t skipped = 0;       ///< nodes already usable in the database (or failed, without --retry-failed)
   std::int64_t out_of_range = 0;  ///< grid nodes beyond the tumble-rate limit
@@ -62,6 +68,9 @@ struct GenerateOptions {
   std::int64_t max_nodes = -1;      ///< plan at most this many nodes in this run (-1: all)
   double node_time_limit_s = 0.0;   ///< 0: (2 S + 1) planner.solver.max_wall_time_s
   bool sweep = true;                ///< run the neighbour sweep after a complete pass (never for shards)
+  /// Only a sweep re-solve that improves a node's cost by more than this (relative) puts its
+  /// neighbours on the next sweep's frontier (moves_frontier, sweep_state.hpp); >= 0.
+  double sweep_frontier_tolerance = 1e-6;
   std::string host;                 ///< recorded in each entry (run statistic)
   const volatile std::sig_atomic_t* stop = nullptr;  ///< see the file comment; may be null
   std::function<void(const std::string&)> log;       ///< one line per event; may be empty
@@ -89,7 +98,8 @@ struct GenerateReport {
   std::int64_t abandoned = 0;         ///< killed by a stop, left unplanned
   std::int64_t not_started = 0;       ///< left for a later run (stop, --max-nodes)
   std::vector<NodeRecord> nodes;      ///< the first pass's nodes of this run, in completion order
-  int sweeps = 0;                     ///< sweeps run in this run
+  int sweeps = 0;                     ///< sweeps run (or resumed) in this run
+  int first_sweep = 0;                ///< the number of this run's first sweep (> 1: an interrupted sweep resumed), 0 if none ran
   bool sweep_converged = false;       ///< the sweep converged (now or in an earlier run)
   std::int64_t sweep_improved = 0;    ///< entries the sweeps replaced
   std::string sweep_note;             ///< why no sweep ran, if none did
@@ -101,7 +111,9 @@ struct GenerateReport {
 
 /// Runs the generator for `scenario` into options.db. Throws Error for bad options (Usage), a
 /// scenario without a grid (Config), an output of another scenario or grid (Data, before anything is
-/// written), or an unwritable output (IO); every planning outcome is recorded in the database.
+/// written), an output another process is writing (database::LockedError), an unwritable output (IO, before
+/// anything is planned) or a write that failed during the run (IO, naming the file and the cause;
+/// what was committed stays); every planning outcome is recorded in the database.
 GenerateReport generate(const planner::Scenario& scenario, const GenerateOptions& options);
 
 /// What the best of a node's neighbours' solutions gives it (db neighbours).

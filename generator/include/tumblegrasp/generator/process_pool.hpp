@@ -49,6 +49,9 @@ struct PoolOptions {
   /// Set asynchronously (e.g. by a signal handler): 1 = start no new task and wait for the running
   /// ones, 2 = also kill the running ones (their results are Abandoned). May be null.
   const volatile std::sig_atomic_t* stop = nullptr;
+  /// Set by the caller's callbacks (e.g. after a failed write, which no further task can avoid):
+  /// non-zero acts as stop = 2. May be null.
+  const volatile std::sig_atomic_t* halt = nullptr;
 };
 
 struct PoolCallbacks {
