@@ -32,7 +32,7 @@ if(TARGET tumblegrasp::planner AND TARGET tumblegrasp::database)
   tumblegrasp_set_warnings(tumblegrasp_test_recheck)
 endif()
 
-foreach(component core dynamics collision models synthesizer database planner control simulation cli packaging fuzz slurm)
+foreach(component core dynamics collision models synthesizer database planner generator control simulation cli packaging fuzz slurm)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()

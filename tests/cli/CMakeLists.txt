@@ -45,3 +45,11 @@ tumblegrasp_add_test(cli_distances_test SOURCES test_cli_distances.cpp
   TIMEOUT 300)
 target_compile_definitions(cli_distances_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_distances_test tumblegrasp)
+
+# Faults around generate, db merge and db export (issue 27): the writer lock, a full disk (a tmpfs
+# in the test's own mount namespace when root, else a file-size limit), read-only targets (slow:
+# the disk-full case plans the 3-node row of the tiny grid).
+tumblegrasp_add_test(cli_generate_faults_test SOURCES test_cli_generate_faults.cpp
+  LIBS tumblegrasp::database nlohmann_json::nlohmann_json LABELS "cli;slow" TIMEOUT 600)
+target_compile_definitions(cli_generate_faults_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
+add_dependencies(cli_generate_faults_test tumblegrasp)
