@@ -14,7 +14,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
+#include <cstdio>
 #include <map>
+#include <sstream>
 #include <set>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -104,6 +107,71 @@ std::map<std::int64_t, sy::Entry> entries(const std::string& db) {
 // The tiny grid's layout: 3 x 3 x 1, the corners (0, 2, 6, 8) out of range.
 const std::vector<std::int64_t> kInRange{1, 3, 4, 5, 7};
 
+// The sweep in progress in `db` (run_state 'sweep.state'): its number and how many nodes it has
+// finished; {0, 0} when none is.
+std::pair<int, std::size_t> sweep_progress(const std::string& db) {
+  try {
+    const auto text = database::Reader(db, {.expected_signature = std::nullopt, .quick_check = false}).run_state("sweep.state");
+    if (!text || text->empty()) return {0, 0};
+    const int k = std::atoi(text->c_str() + text->find("sweep=") + 6);
+    const auto d = text->find(";done=") + 6;
+    const std::string done = text->substr(d, text->find(';', d) - d);
+    return {k, done.empty() ? 0 : 1 + static_cast<std::size_t>(std::count(done.begin(), done.end(), ','))};
+  } catch (const Error&) {
+    return {0, 0};  // not created yet
+  }
+}
+
+// Runs generate into `db` with one worker and SIGKILLs it once a sweep has finished a node; returns
+// the sweep it was killed in (0 if the run ended first).
+int kill_during_sweep(const std::string& db, const test::TempDir& dir) {
+  const pid_t pid = start({"generate", "--scenario", kTiny, "--db", db, "--jobs", "1"}, dir.file("b1.out"), dir.file("b1.err"));
+  int killed_in = 0;
+  while (::waitpid(pid, nullptr, WNOHANG) == 0) {
+    const auto [k, done] = sweep_progress(db);
+    if (k >= 1 && done >= 1) {
+      ::kill(pid, SIGKILL);
+      killed_in = k;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  if (killed_in) { EXPECT_EQ(wait_code(pid), 128 + SIGKILL); }
+  return killed_in;
+}
+
+// From a run's log: each sweep k > 1 re-solves exactly the nodes with a grid neighbour that improved
+// in sweep k - 1 by more than `tolerance` (relative).
+void check_sweep_frontiers(const std::string& log, const std::string& db, double tolerance) {
+  const database::GridSpec grid = database::Reader(db).metadata().grid;
+  std::map<int, std::set<std::int64_t>> moved;
+  std::map<int, long> resolved;
+  std::istringstream in(log);
+  for (std::string line; std::getline(in, line);) {
+    int k = 0;
+    long n = 0, node = 0;
+    char rest[64];
+    if (line.find(" nodes to re-solve from") != std::string::npos &&
+        std::sscanf(line.c_str(), "generate: sweep %d: %ld nodes", &k, &n) == 2)
+      resolved[k] = n;
+    const auto rel = line.find("(relative ");
+    if (std::sscanf(line.c_str(), "generate: sweep %d: node %ld improved %63s", &k, &node, rest) == 3 &&
+        rel != std::string::npos && std::strtod(line.c_str() + rel + 10, nullptr) > tolerance)
+      moved[k].insert(node);
+  }
+  for (const auto& [k, n] : resolved) {
+    if (k == 1) continue;
+    long expected = 0;
+    for (std::int64_t i : kInRange) {
+      bool next_to_moved = false;
+      for (std::int64_t j : grid.neighbours(i)) next_to_moved = next_to_moved || moved[k - 1].count(j) > 0;
+      expected += next_to_moved ? 1 : 0;
+    }
+    EXPECT_EQ(n, expected) << "sweep " << k << "'s frontier:\n" << log;
+  }
+  std::cout << "sweeps re-solving: " << resolved.size() << " (frontier checked for sweeps after the first)\n";
+}
+
 TEST(CliGenerate, FillsTheGridIdenticallyAcrossJobCountsAndNoNodeImprovesFromANeighbour) {
   const test::TempDir dir("tumblegrasp-generate");
   const std::string a = dir.file("a.db"), b = dir.file("b.db");
@@ -120,14 +188,18 @@ TEST(CliGenerate, FillsTheGridIdenticallyAcrossJobCountsAndNoNodeImprovesFromANe
   EXPECT_EQ(s["database"]["out_of_range"], 4);
   std::cout << g.err;
 
-  // Every in-range node has an entry: usable, or with its reason; each with its own seed.
+  // Every in-range node has an entry: the rest state (node 4) usable, each other node usable or
+  // unusable with its reason in both forms (free text and structured record); each its own seed.
   const auto ea = entries(a);
   ASSERT_EQ(ea.size(), kInRange.size());
+  ASSERT_TRUE(ea.count(4));
+  EXPECT_TRUE(sy::is_usable(ea.at(4).status)) << "the rest state must plan: " << ea.at(4).failure;
   std::set<std::uint64_t> seeds;
   for (std::int64_t i : kInRange) {
     ASSERT_TRUE(ea.count(i)) << "node " << i;
     const sy::Entry& e = ea.at(i);
-    EXPECT_TRUE(sy::is_usable(e.status) || !e.failure.empty()) << "node " << i;
+    EXPECT_EQ(e.failure.empty(), sy::is_usable(e.status)) << "node " << i << ": " << e.failure;
+    EXPECT_EQ(e.failure_record.empty(), sy::is_usable(e.status)) << "node " << i << ": " << sy::describe(e.failure_record);
     if (sy::is_usable(e.status)) {
       EXPECT_GE(e.multistart.starts, 2);
       EXPECT_NE(e.multistart.best_kind, sy::StartKind::None);
@@ -148,9 +220,22 @@ TEST(CliGenerate, FillsTheGridIdenticallyAcrossJobCountsAndNoNodeImprovesFromANe
   EXPECT_EQ(json::parse(again.out)["skipped"], 5);
   EXPECT_EQ(json::parse(again.out)["sweeps"], 0);
 
-  // One worker: bit-identical entries (content checksums), sweep included.
-  const CliRun g1 = run("generate --scenario " + kTiny + " --db " + b + " --jobs 1 --quiet", dir, "b");
+  // The frontier: sweep k > 1 re-solves exactly the nodes next to one that improved in sweep k - 1 by
+  // more than the frontier tolerance (1e-6 relative).
+  check_sweep_frontiers(g.err, a, 1e-6);
+
+  // One worker, killed (SIGKILL) in the middle of a sweep and resumed: the resumed run continues the
+  // same sweep and ends bit-identical to the two-worker run (content checksums), sweep included.
+  const int killed_in = kill_during_sweep(b, dir);
+  ASSERT_GE(killed_in, 1) << "the run was not killed during a sweep: " << slurp(dir.file("b1.err"));
+  const CliRun g1 = run("generate --scenario " + kTiny + " --db " + b + " --jobs 1 --json", dir, "b");
   ASSERT_EQ(g1.code, 0) << g1.err;
+  EXPECT_EQ(json::parse(g1.out)["planned"], 0) << "the pass was complete before the kill";
+  EXPECT_EQ(json::parse(g1.out)["first_sweep"], killed_in) << g1.err;
+  EXPECT_NE(g1.err.find("resuming the interrupted sweep " + std::to_string(killed_in)), std::string::npos) << g1.err;
+  EXPECT_EQ(g1.err.find("snapshot is gone"), std::string::npos) << g1.err;
+  EXPECT_TRUE(json::parse(g1.out)["sweep_converged"].get<bool>()) << g1.err;
+  EXPECT_FALSE(std::filesystem::exists(b + ".sweep-snapshot")) << "the snapshot is removed when the sweep ends";
   const CliRun d = run("db diff " + a + " " + b, dir, "diff");
   EXPECT_EQ(d.code, 0) << d.out;
   EXPECT_NE(d.out.find("0 added, 0 removed, 0 changed, 5 unchanged"), std::string::npos) << d.out;
@@ -242,7 +327,8 @@ TEST(CliGenerate, AWorkerKilledByASignalCostsOnlyItsNodeWhichIsRetried) {
   EXPECT_EQ(e2.at(4).failure_record.phase, sy::FailurePhase::Worker);
   EXPECT_EQ(e2.at(4).failure_record.kind, sy::FailureKind::Process);
   EXPECT_EQ(e2.at(4).failure_record.constraint, e2.at(4).failure);
-  EXPECT_TRUE(e2.at(1).failure_record.empty() || !sy::is_usable(e2.at(1).status));
+  // Node 1's own record follows its status: empty exactly when usable.
+  EXPECT_EQ(e2.at(1).failure_record.empty(), sy::is_usable(e2.at(1).status)) << sy::describe(e2.at(1).failure_record);
   for (std::int64_t i : {1, 3, 5, 7}) {  // the other nodes: the same entries as without the crash
     EXPECT_EQ(e2.at(i).status, e1.at(i).status) << i;
     EXPECT_EQ(e2.at(i).cost, e1.at(i).cost) << i;
