@@ -16,4 +16,10 @@ target_compile_definitions(test_dynamics_no_allocation PRIVATE EIGEN_RUNTIME_NO_
   TUMBLEGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TUMBLEGRASP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_compile_options(test_dynamics_no_allocation PRIVATE -UNDEBUG)
 target_compile_features(test_dynamics_no_allocation PRIVATE cxx_std_20)
-gtest_discover_tests(test_dynamics_no_allocation DISCOVERY_TIMEOUT 60 PROPERTIES LABELS realtime)
+# Labelled like the other no-allocation proofs (component;realtime): through an include file, since
+# gtest_discover_tests loses the list separator in PROPERTIES (see tumblegrasp_add_test).
+gtest_discover_tests(test_dynamics_no_allocation DISCOVERY_TIMEOUT 60)
+set(no_alloc_labels ${CMAKE_CURRENT_BINARY_DIR}/test_dynamics_no_allocation_labels.cmake)
+file(WRITE ${no_alloc_labels}
+     "foreach(t IN LISTS test_dynamics_no_allocation_TESTS)\n  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"dynamics;realtime\")\nendforeach()\n")
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${no_alloc_labels})

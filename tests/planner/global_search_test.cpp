@@ -25,7 +25,9 @@ TEST(NodeSeed, DiffersPerNodeAndPerGlobalSeedAndIsStable) {
   for (std::int64_t i = 0; i < 1000; ++i) seen.insert(node_seed(1, i));
   EXPECT_EQ(seen.size(), 1000u);
   EXPECT_NE(node_seed(1, 0), node_seed(2, 0));
-  EXPECT_EQ(node_seed(1, 7), node_seed(1, 7));
+  // An independent reference: node_seed(0, 0) is the first output of Vigna's splitmix64 seeded with 0
+  // (state += golden ratio, then the mix), 0xE220A8397B1DCDAF in the published sequence.
+  EXPECT_EQ(node_seed(0, 0), 0xE220A8397B1DCDAFULL);
   // The documented formula: splitmix64 of global + (index + 1) * golden ratio.
   std::uint64_t z = 1 + 0x9E3779B97F4A7C15ULL * 8;
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <unistd.h>
 
+#include "../common/temp_dir.hpp"
 #include "ompl_seed.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
@@ -132,8 +133,8 @@ TEST(OmplSeed, PathIsValidShortenedAndBitIdenticalInOneProcess) {
 }
 
 TEST(OmplSeed, TwoProcessesGiveBitIdenticalPaths) {
-  const std::string file = ::testing::TempDir() + "ompl_seed_hash.txt";
-  std::remove(file.c_str());
+  const test::TempDir dir("tumblegrasp-ompl-seed");  // the test's own directory, not a fixed /tmp name
+  const std::string file = dir.file("ompl_seed_hash.txt");
   const std::string cmd = "TUMBLEGRASP_OMPL_HASH_OUT='" + file +
                           "' /proc/" + std::to_string(::getpid()) +
                           "/exe --gtest_filter=OmplSeed.WriteHashForParentProcess > /dev/null";
@@ -142,6 +143,8 @@ TEST(OmplSeed, TwoProcessesGiveBitIdenticalPaths) {
   std::string child((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   const std::string here = plan_first_branch();
   std::printf("path hash: this process %s, child process %s\n", here.c_str(), child.c_str());
+  // Both "unsolved" would be equal too: the path must exist for the comparison to prove anything.
+  ASSERT_EQ(here.rfind("unsolved", 0), std::string::npos) << here;
   EXPECT_EQ(child, here);
 }
 

@@ -136,8 +136,11 @@ TEST(Plan, ContradictoryLimitsGiveAnUnusableEntry) {
   EXPECT_TRUE(fr == r.failure_record);
   EXPECT_EQ(fr.phase, synthesizer::FailurePhase::Approach);
   EXPECT_EQ(fr.solver_status, r.approach.stats.ipopt_status_name);
-  EXPECT_EQ(fr.kind, r.approach.stats.succeeded() ? synthesizer::FailureKind::JointVelocity
-                                                  : synthesizer::FailureKind::SolverStatus);
+  // No point meets a velocity bound of 1.7e-4 rad/s over this distance, so Ipopt must not claim a
+  // solution (it reports Infeasible_Problem_Detected): the record is the solver's status. A solver
+  // that "succeeded" here would be a bug, whatever the re-check then recorded.
+  EXPECT_FALSE(r.approach.stats.succeeded()) << r.approach.stats.ipopt_status_name;
+  EXPECT_EQ(fr.kind, synthesizer::FailureKind::SolverStatus) << synthesizer::describe(fr);
   EXPECT_EQ(fr.constraint, r.approach.stats.worst_constraint);
   ASSERT_GE(r.approach.stats.worst_row, 0);
   const ApproachProblem ap(sc, f.models, Eigen::Vector3d::Zero());

@@ -44,13 +44,24 @@ grep -q 'refused: .*camera_position_variance_m2' "$dir/bad_errors/summary.json"
 echo '{"limit_stifness": 50}' > "$dir/bad_controller.json"
 expect_exit 78 "an unknown controller field" "$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/bad_controller" --controller "$dir/bad_controller.json"
 # 6. --run I replays run I of --random N --seed S alone, with its record.
-"$tg" simulate --db "$dir/rest.db" --random 2 --seed 3 --out "$dir/mc" > "$dir/mc.log" 2>&1 || true
-"$tg" simulate --db "$dir/rest.db" --random 2 --seed 3 --run 1 --out "$dir/run1" > "$dir/run1.log" 2>&1 || true
-test -s "$dir/run1/record.csv"
-/usr/bin/python3 - "$dir/mc/monte_carlo.json" "$dir/run1/summary.json" <<'PY'
+# Their exit codes are checked against their results: 0 when every run grasps, 1 when some run
+# fails (a crash, a usage error or any other code fails the test).
+set +e
+"$tg" simulate --db "$dir/rest.db" --random 2 --seed 3 --out "$dir/mc" > "$dir/mc.log" 2>&1
+mc_rc=$?
+"$tg" simulate --db "$dir/rest.db" --random 2 --seed 3 --run 1 --out "$dir/run1" > "$dir/run1.log" 2>&1
+run1_rc=$?
+set -e
+test -s "$dir/run1/record.csv" || { cat "$dir/run1.log"; exit 1; }
+/usr/bin/python3 - "$dir/mc/monte_carlo.json" "$dir/run1/summary.json" "$mc_rc" "$run1_rc" <<'PY'
 import json, sys
-mc = json.load(open(sys.argv[1]))["details"][1]
+whole = json.load(open(sys.argv[1]))
+mc = whole["details"][1]
 one = json.load(open(sys.argv[2]))
+mc_rc, run1_rc = int(sys.argv[3]), int(sys.argv[4])
+all_grasp = all(d["success"] for d in whole["details"])
+assert mc_rc == (0 if all_grasp else 1), ("Monte Carlo exit code", mc_rc, "runs grasped:", [d["success"] for d in whole["details"]])
+assert run1_rc == (0 if one["success"] else 1), ("--run 1 exit code", run1_rc, "success:", one["success"])
 assert one["success"] == mc["success"], (one["success"], mc["success"])
 assert abs(one["grasp_position_error_m"] - mc["grasp_position_error_m"]) <= 1e-12 * max(1.0, mc["grasp_position_error_m"]), \
     (one["grasp_position_error_m"], mc["grasp_position_error_m"])

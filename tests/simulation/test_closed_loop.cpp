@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "../common/temp_dir.hpp"
 #include "synthetic_entry.hpp"
 #include "tumblegrasp/simulation/closed_loop.hpp"
 
@@ -53,8 +54,12 @@ TEST(ClosedLoop, ExactModelsNoNoiseFollowTheEntryToTheGraspAndEndAtRest) {
   EXPECT_LT(o.grasp_angle_error, 0.1 * kDeg);
   EXPECT_LT(o.final_joint_rate, 1e-3);
   EXPECT_GT(o.dropped, 0) << "the camera loses G near contact";
-  const std::string dir = ::testing::TempDir() + "/closed_loop_exact";
+  // The test's own fresh directory: a record of an earlier run cannot satisfy the checks.
+  const test::TempDir tmp("tumblegrasp-closed-loop");
+  const std::string dir = tmp.file("closed_loop_exact");
+  ASSERT_FALSE(std::filesystem::exists(dir + "/record.csv"));
   write_record(rec, cfg, dir);
+  ASSERT_TRUE(std::filesystem::exists(dir + "/record.csv")) << "write_record wrote no record";
   std::ifstream csv(dir + "/record.csv");
   std::string header;
   std::getline(csv, header);
@@ -266,8 +271,10 @@ TEST(MonteCarlo, SeededRunsWithModelErrorsAreReproducibleAndExplained) {
   EXPECT_FALSE(replay.rows.empty());
   EXPECT_THROW(replay_monte_carlo_run(c.scene, table, cfg, 42, -1, b), Error);
   // monte_carlo.json carries, per run, the failure's detail and the closest approach to the limits.
-  const std::string js = ::testing::TempDir() + "/monte_carlo_test.json";
+  const test::TempDir tmp("tumblegrasp-monte-carlo");
+  const std::string js = tmp.file("monte_carlo_test.json");
   write_monte_carlo(a, b, 42, js);
+  ASSERT_TRUE(std::filesystem::exists(js)) << "write_monte_carlo wrote nothing";
   std::ifstream jf(js);
   const std::string text((std::istreambuf_iterator<char>(jf)), std::istreambuf_iterator<char>());
   EXPECT_EQ(std::count(text.begin(), text.end(), '{'), std::count(text.begin(), text.end(), '}'));

@@ -78,10 +78,15 @@ int main(void) {
   CHECK(tg_selection_create(table, &sel) == TG_OK);
 
   {
-    const double key[3] = {0.009, 0.0085, 0.0};  /* nearest node 3 is infeasible */
-    CHECK(tg_table_select(table, key, sel) == TG_OK || tg_table_select(table, key, sel) == TG_OUTSIDE_COVERAGE);
+    /* The nearest node (3) is infeasible: the nearest usable entry is returned, flagged outside the
+     * covered region. The automatic radius of this full 2 x 2 x 1 grid is half a cell diagonal,
+     * 0.5 * sqrt(0.01^2 + 0.01^2) = 0.00707; entry 1 is sqrt(0.001^2 + 0.0085^2) = 0.00856 away. */
+    const double key[3] = {0.009, 0.0085, 0.0};
+    CHECK(tg_table_select(table, key, sel) == TG_OUTSIDE_COVERAGE);
     CHECK(tg_selection_get_info(sel, &info) == TG_OK);
     CHECK(info.entry_index == 1); /* (0.01, 0, 0) is closer than (0, 0.01, 0) */
+    CHECK(info.inside == 0);
+    CHECK(fabs(info.distance - sqrt(0.001 * 0.001 + 0.0085 * 0.0085)) < 1e-15);
     CHECK(info.num_parameters == NB);
   }
   {
