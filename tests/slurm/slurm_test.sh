@@ -12,8 +12,12 @@
 #  4. scripts/nightly.sh --slurm: publishes a database equal to the reference; a rerun reports no
 #     change and submits nothing.
 # A trap stops every daemon it started (by PID: TERM, wait, KILL) and removes the temporary
-# directory, also on failure. Exit 0 pass, 1 fail, 77 skip (only when the daemons cannot start; the
-# reason is printed).
+# directory (the munge key with it), also on failure and on SIGTERM: ctest sends SIGTERM at its
+# timeout (TIMEOUT_SIGNAL_NAME, CMake >= 3.27), and the script's own watchdog sends it to itself
+# TG_SLURM_TEST_DEADLINE seconds (default 1400, below ctest's 1500) after the start, so daemons never
+# outlive the test with an older ctest that would SIGKILL it. Exit 0 pass, 1 fail (also when a daemon
+# cannot start as root: its log is printed at once), 77 skip (only when Slurm or munge is not
+# installed or the test does not run as root).
 set -uo pipefail
 
 bin=${1:?usage: $0 path/to/tumblegrasp SOURCE_DIR}
@@ -40,6 +44,7 @@ stop_daemons() {
     wait "$p" 2>/dev/null || true
   done
   pids=()
+  [[ -n "${watchdog_pid:-}" ]] && kill -TERM "$watchdog_pid" 2>/dev/null
   # munged runs under runuser/su (stopped above, which normally stops munged too); its own PID is
   # in its pid file.
   if [[ -n "${munged_pid:-}" ]] && kill -0 "$munged_pid" 2>/dev/null; then
@@ -78,7 +83,12 @@ cleanup() {
 }
 trap cleanup EXIT
 trap 'exit 130' INT
-trap 'exit 143' TERM
+trap 'log "SIGTERM (timeout): stopping the daemons" >&2; exit 143' TERM
+# The watchdog: SIGTERM to this script before ctest's own timeout (stopped by PID in stop_daemons).
+( trap 'kill "$sleep_pid" 2>/dev/null; exit 0' TERM
+  sleep "${TG_SLURM_TEST_DEADLINE:-1400}" & sleep_pid=$!
+  wait "$sleep_pid" && kill -TERM $$ ) >/dev/null 2>&1 &
+watchdog_pid=$!
 
 fail() { log "FAIL: $*" >&2; exit 1; }
 skip() { log "SKIP: $*" >&2; exit 77; }
@@ -97,12 +107,12 @@ done
 bin=$tmp/tumblegrasp
 
 # ---- munge -------------------------------------------------------------------------------------
-mkdir -p "$tmp/munge" "$tmp/munge-run" "$tmp/log" "$tmp/state" "$tmp/spool" "$tmp/run"
-dd if=/dev/urandom of="$tmp/munge/munge.key" bs=1024 count=1 status=none
-chown -R munge:munge "$tmp/munge" "$tmp/munge-run"
-chmod 700 "$tmp/munge"
-chmod 755 "$tmp/munge-run"   # munged requires the socket's directory to be searchable by all
-chmod 400 "$tmp/munge/munge.key"
+mkdir -p "$tmp/munge" "$tmp/munge-run" "$tmp/log" "$tmp/state" "$tmp/spool" "$tmp/run" || fail "mkdir in $tmp"
+dd if=/dev/urandom of="$tmp/munge/munge.key" bs=1024 count=1 status=none || fail "writing the munge key"
+chown -R munge:munge "$tmp/munge" "$tmp/munge-run" || fail "chown munge $tmp/munge"
+chmod 700 "$tmp/munge" || fail "chmod $tmp/munge"
+chmod 755 "$tmp/munge-run" || fail "chmod $tmp/munge-run"   # munged requires the socket's directory to be searchable by all
+chmod 400 "$tmp/munge/munge.key" || fail "chmod the munge key"
 socket=$tmp/munge-run/munge.socket
 munge_cmd=(munged -F --socket="$socket" --key-file="$tmp/munge/munge.key" --pid-file="$tmp/munge-run/munged.pid"
            --log-file="$tmp/munge/munged.log" --seed-file="$tmp/munge/munged.seed")
@@ -112,13 +122,13 @@ else
   su -s /bin/sh munge -c "$(printf '%q ' "${munge_cmd[@]}")" >"$tmp/log/munged.stdout" 2>&1 &
 fi
 pids+=($!)
-for _ in $(seq 1 50); do [[ -S "$socket" ]] && break; sleep 0.1; done
+for _ in $(seq 1 50); do [[ -S "$socket" ]] && break; kill -0 "${pids[-1]}" 2>/dev/null || break; sleep 0.1; done
 if [[ ! -S "$socket" ]]; then
   cat "$tmp/log/munged.stdout" "$tmp/munge/munged.log" 2>/dev/null >&2
-  skip "munged did not start (log above)"
+  fail "munged did not start as root (log above)"
 fi
 munged_pid=$(cat "$tmp/munge-run/munged.pid" 2>/dev/null || true)
-munge -S "$socket" -n </dev/null | unmunge -S "$socket" >/dev/null 2>&1 || skip "munge credential round trip failed on $socket"
+munge -S "$socket" -n </dev/null | unmunge -S "$socket" >/dev/null 2>&1 || fail "munge credential round trip failed on $socket"
 
 # ---- slurm.conf ----------------------------------------------------------------------------------
 read -r port_ctld port_d < <(python3 -c '
@@ -126,6 +136,7 @@ import socket
 s = [socket.socket() for _ in range(2)]
 for x in s: x.bind(("127.0.0.1", 0))
 print(*[x.getsockname()[1] for x in s])')
+[[ -n "${port_d:-}" ]] || fail "no free ports for slurmctld and slurmd"
 cpus=$(nproc)
 export SLURM_CONF=$tmp/slurm.conf
 cat >"$SLURM_CONF" <<CONF
@@ -161,21 +172,32 @@ KillWait=10
 NodeName=localhost CPUs=$cpus State=UNKNOWN
 PartitionName=test Nodes=localhost Default=YES MaxTime=INFINITE State=UP OverSubscribe=NO
 CONF
+[[ -s "$SLURM_CONF" ]] || fail "cannot write $SLURM_CONF"
 
 slurmctld -D -i -f "$SLURM_CONF" >"$tmp/log/slurmctld.stdout" 2>&1 &
-pids+=($!)
+ctld_pid=$!
+pids+=("$ctld_pid")
 slurmd -D -N localhost -f "$SLURM_CONF" >"$tmp/log/slurmd.stdout" 2>&1 &
-pids+=($!)
+slurmd_pid=$!
+pids+=("$slurmd_pid")
+daemon_failed() {  # NAME LOG: a daemon died: its log now, then fail
+  tail -n 30 "$tmp/log/$1.log" "$tmp/log/$1.stdout" 2>/dev/null >&2
+  fail "$1 could not start as root (it exited; its log above)"
+}
 up=0
-for _ in $(seq 1 60); do
-  if state=$(scontrol show node localhost 2>/dev/null | grep -o 'State=[A-Z+_]*'); then
+start_wait=$SECONDS
+while ((SECONDS - start_wait < 30)); do
+  # The PIDs first: a daemon that died (e.g. slurmd without a cgroup file system) fails at once.
+  kill -0 "$ctld_pid" 2>/dev/null || daemon_failed slurmctld
+  kill -0 "$slurmd_pid" 2>/dev/null || daemon_failed slurmd
+  if state=$(timeout 5 scontrol show node localhost 2>/dev/null | grep -o 'State=[A-Z+_]*'); then
     [[ "$state" == State=IDLE* ]] && { up=1; break; }
   fi
   sleep 0.5
 done
 if ((!up)); then
   tail -n 20 "$tmp"/log/slurmctld.log "$tmp"/log/slurmd.log "$tmp"/log/*.stdout 2>/dev/null >&2
-  skip "slurmctld/slurmd did not bring node localhost to IDLE within 30 s (logs above; node: ${state:-none})"
+  fail "slurmctld/slurmd did not bring node localhost to IDLE within 30 s (logs above; node: ${state:-none})"
 fi
 log "slurm up: slurmctld :$port_ctld, slurmd :$port_d, $cpus CPUs, munge $socket"
 
