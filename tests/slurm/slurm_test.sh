@@ -124,7 +124,7 @@ fi
 pids+=($!)
 for _ in $(seq 1 50); do [[ -S "$socket" ]] && break; kill -0 "${pids[-1]}" 2>/dev/null || break; sleep 0.1; done
 if [[ ! -S "$socket" ]]; then
-  cat "$tmp/log/munged.stdout" "$tmp/munge/munged.log" 2>/dev/null >&2
+  cat "$tmp/log/munged.stdout" "$tmp/munge/munged.log" >&2 2>/dev/null
   fail "munged did not start as root (log above)"
 fi
 munged_pid=$(cat "$tmp/munge-run/munged.pid" 2>/dev/null || true)
@@ -181,7 +181,7 @@ slurmd -D -N localhost -f "$SLURM_CONF" >"$tmp/log/slurmd.stdout" 2>&1 &
 slurmd_pid=$!
 pids+=("$slurmd_pid")
 daemon_failed() {  # NAME LOG: a daemon died: its log now, then fail
-  tail -n 30 "$tmp/log/$1.log" "$tmp/log/$1.stdout" 2>/dev/null >&2
+  tail -n 30 "$tmp/log/$1.log" "$tmp/log/$1.stdout" >&2 2>/dev/null
   fail "$1 could not start as root (it exited; its log above)"
 }
 up=0
@@ -196,7 +196,7 @@ while ((SECONDS - start_wait < 30)); do
   sleep 0.5
 done
 if ((!up)); then
-  tail -n 20 "$tmp"/log/slurmctld.log "$tmp"/log/slurmd.log "$tmp"/log/*.stdout 2>/dev/null >&2
+  tail -n 20 "$tmp"/log/slurmctld.log "$tmp"/log/slurmd.log "$tmp"/log/*.stdout >&2 2>/dev/null
   fail "slurmctld/slurmd did not bring node localhost to IDLE within 30 s (logs above; node: ${state:-none})"
 fi
 log "slurm up: slurmctld :$port_ctld, slurmd :$port_d, $cpus CPUs, munge $socket"
