@@ -70,6 +70,7 @@ cleanup() {
       sleep 1
     done
   fi
+  [[ -n "${child_pid:-}" ]] && kill -TERM "$child_pid" 2>/dev/null
   stop_daemons
   # A job step that outlived the daemons would run the private copy of the binary: stop those.
   local p exe
@@ -91,6 +92,18 @@ trap 'log "SIGTERM (timeout): stopping the daemons" >&2; exit 143' TERM
 watchdog_pid=$!
 
 fail() { log "FAIL: $*" >&2; exit 1; }
+# Runs a long command in the background and waits for it: bash defers a trap until a foreground
+# command ends, but `wait` returns at once on a trapped signal, so SIGTERM stops the test in time
+# (cleanup then stops the command by its PID).
+child_pid=""
+interruptible() {
+  "$@" &
+  child_pid=$!
+  wait "$child_pid"
+  local rc=$?
+  child_pid=""
+  return "$rc"
+}
 skip() { log "SKIP: $*" >&2; exit 77; }
 
 for c in munged slurmctld slurmd sbatch squeue scontrol scancel; do
@@ -226,7 +239,7 @@ same_as_reference() {  # DB: db diff against the local unsharded run
 # ---- 1. reference: a local unsharded run -----------------------------------------------------------
 ref=$tmp/reference.db
 log "local unsharded reference run of $scenario"
-"$bin" generate --scenario "$scenario" --db "$ref" --jobs "$cpus" --quiet >"$tmp/reference.txt" 2>&1 ||
+interruptible "$bin" generate --scenario "$scenario" --db "$ref" --jobs "$cpus" --quiet >"$tmp/reference.txt" 2>&1 ||
   { cat "$tmp/reference.txt" >&2; fail "reference generate failed"; }
 "$bin" db coverage "$ref" >/dev/null || fail "reference run is incomplete"
 
@@ -292,10 +305,10 @@ same_as_reference "$out2/merged.db" || fail "resubmitted merged.db differs from 
 nightly=("$src/scripts/nightly.sh" --scenario "$scenario" --published "$tmp/pub/grid.db" --workdir "$tmp/nightly"
          --slurm --shards 2 --cpus-per-task 1 --merge-cpus "$cpus" --poll 2 --date slurmday --binary "$bin")
 log "nightly.sh --slurm: first publication"
-"${nightly[@]}" >"$tmp/nightly.txt" 2>&1 || { cat "$tmp/nightly.txt" >&2; fail "nightly.sh --slurm exited $?"; }
+interruptible "${nightly[@]}" >"$tmp/nightly.txt" 2>&1 || { cat "$tmp/nightly.txt" >&2; fail "nightly.sh --slurm exited $?"; }
 [[ -f "$tmp/pub/grid.db" ]] || { cat "$tmp/nightly.txt" >&2; fail "nightly.sh --slurm did not publish"; }
 same_as_reference "$tmp/pub/grid.db" || fail "the database nightly.sh --slurm published differs from the unsharded reference"
-"${nightly[@]}" >"$tmp/nightly.txt" 2>&1 || { cat "$tmp/nightly.txt" >&2; fail "the rerun of nightly.sh --slurm exited $?"; }
+interruptible "${nightly[@]}" >"$tmp/nightly.txt" 2>&1 || { cat "$tmp/nightly.txt" >&2; fail "the rerun of nightly.sh --slurm exited $?"; }
 grep -q "no change" "$tmp/nightly.txt" || { cat "$tmp/nightly.txt" >&2; fail "the rerun of nightly.sh --slurm did not report 'no change'"; }
 [[ $(wc -l <"$tmp/nightly/slurmday.slurm/jobs.tsv") == 1 ]] || fail "the rerun of nightly.sh --slurm submitted again"
 log "nightly.sh --slurm published a database equal to the unsharded run; its rerun changed nothing"
