@@ -136,8 +136,28 @@ const std::string& scenario_schema_text() {
   return text;
 }
 
+namespace {
+
+// parse_scenario's body. A field of the wrong YAML kind or shape that the schema let through (found
+// by tests/fuzz/fuzz_scenario_loader) throws YAML::Exception from a conversion; parse_scenario
+// turns it into the Error its contract promises.
+Scenario parse_scenario_fields(const std::string& text, const std::string& source, const FileResolver& resolve);
+
+}  // namespace
+
 Scenario parse_scenario(const std::string& text, const std::string& source,
                         const FileResolver& resolve) {
+  try {
+    return parse_scenario_fields(text, source, resolve);
+  } catch (const YAML::Exception& e) {
+    throw Error(source + ": a field of an unexpected kind or shape: " + e.what());
+  }
+}
+
+namespace {
+
+Scenario parse_scenario_fields(const std::string& text, const std::string& source,
+                               const FileResolver& resolve) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -310,6 +330,8 @@ Scenario parse_scenario(const std::string& text, const std::string& source,
   }
   return s;
 }
+
+}  // namespace
 
 namespace {
 std::string read_text_file(const std::string& path, const char* what) {
