@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Sanitizer runs of the test suite (docs/tests.md, "Sanitizers"), each in its own build directory:
+# Sanitizer runs of the test suite (docs/fault-tests.md, "Sanitizers"), each in its own build directory:
 #  1. ASan + UBSan (clang-14, -fsanitize=address,undefined, UBSan errors fatal): every test that is
 #     not labelled slow (the fast suite; the fuzz tests are skipped: they carry their own sanitizers),
 #     leaks included (LeakSanitizer);
