@@ -1,6 +1,7 @@
 // tumblegrasp: the command-line front end (`tumblegrasp --version`: version, git revision, database
-// schema). Exit codes follow sysexits.h (64 usage, 65 bad data, 66 no input, 74 I/O error, 78 bad
-// config); see each subcommand for its success codes.
+// schema). Exit codes follow sysexits.h (64 usage, 65 bad data, 66 no input, 74 I/O error, 75
+// another process holds the database's writer lock, 78 bad config); see each subcommand for its
+// success codes.
 #include <unistd.h>
 
 #include <cstdlib>
@@ -9,6 +10,7 @@
 
 #include "commands.hpp"
 #include "tumblegrasp/database/metadata.hpp"
+#include "tumblegrasp/database/write_target.hpp"
 
 namespace tumblegrasp::cli {
 
@@ -86,6 +88,9 @@ int main(int argc, char** argv) {
     if (!c.app->parsed()) continue;
     try {
       return c.run();
+    } catch (const database::LockedError& e) {  // another writer holds the database: EX_TEMPFAIL
+      std::cerr << "tumblegrasp " << c.app->get_name() << ": error: " << e.what() << "\n";
+      return 75;
     } catch (const Error& e) {
       std::cerr << "tumblegrasp " << c.app->get_name() << ": error: " << e.what() << "\n";
       return exit_code(e.kind());
