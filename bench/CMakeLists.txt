@@ -4,7 +4,7 @@ function(tumblegrasp_add_benchmark name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)
-  target_compile_definitions(${name} PRIVATE TUMBLEGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  tumblegrasp_use_test_paths(${name})
 endfunction()
 
 foreach(component dynamics synthesizer database planner generator control)

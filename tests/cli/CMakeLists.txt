@@ -4,25 +4,21 @@ find_package(nlohmann_json 3.10 REQUIRED)
 tumblegrasp_add_test(cli_db_test SOURCES test_cli_db.cpp
   LIBS tumblegrasp::database tumblegrasp::planner tumblegrasp::dynamics SQLite::SQLite3 nlohmann_json::nlohmann_json
   LABELS "cli;database")
-target_compile_definitions(cli_db_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_db_test tumblegrasp)
 
 tumblegrasp_add_test(cli_model_test SOURCES test_cli_model.cpp
   LIBS tumblegrasp::planner tumblegrasp::dynamics nlohmann_json::nlohmann_json LABELS cli)
-target_compile_definitions(cli_model_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_model_test tumblegrasp)
 
 # plan-one twice in two processes, db diff, the outside re-check and lookup on its output (slow: two
 # plans at rest run at once).
 tumblegrasp_add_test(cli_plan_test SOURCES test_cli_plan.cpp
   LIBS tumblegrasp_test_recheck nlohmann_json::nlohmann_json LABELS "cli;slow" TIMEOUT 1200)
-target_compile_definitions(cli_plan_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_plan_test tumblegrasp)
 
 # scripts/plot_entry.py through the binary (Debian's python3-matplotlib, scripts/install-deps.sh).
 tumblegrasp_add_test(cli_plot_test SOURCES test_cli_plot.cpp
   LIBS tumblegrasp::database tumblegrasp::planner LABELS cli)
-target_compile_definitions(cli_plot_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_plot_test tumblegrasp)
 
 # tumblegrasp generate through the binary on the tiny test grid (tests/cli/data/tiny_grid.yaml):
@@ -30,7 +26,6 @@ add_dependencies(cli_plot_test tumblegrasp)
 # limits, the neighbour sweep, bad input (slow: each case plans the grid at least once).
 tumblegrasp_add_test(cli_generate_test SOURCES test_cli_generate.cpp
   LIBS tumblegrasp::database nlohmann_json::nlohmann_json LABELS "cli;slow" TIMEOUT 1200)
-target_compile_definitions(cli_generate_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_generate_test tumblegrasp)
 
 # scripts/plot_grid.py on synthetic grid databases (statuses, kinds, out-of-range nodes, errors).
@@ -43,13 +38,11 @@ set_tests_properties(plot_grid_script PROPERTIES LABELS "cli;scripts" TIMEOUT 12
 tumblegrasp_add_test(cli_distances_test SOURCES test_cli_distances.cpp
   LIBS tumblegrasp::database tumblegrasp::planner tumblegrasp::dynamics nlohmann_json::nlohmann_json LABELS cli
   TIMEOUT 300)
-target_compile_definitions(cli_distances_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_distances_test tumblegrasp)
 
 # tumblegrasp --version: version, git revision, database schema.
 tumblegrasp_add_test(cli_version_test SOURCES test_cli_version.cpp LIBS tumblegrasp::database LABELS cli)
-target_compile_definitions(cli_version_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>"
-                                                    TUMBLEGRASP_PROJECT_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(cli_version_test PRIVATE TUMBLEGRASP_PROJECT_VERSION="${PROJECT_VERSION}")
 add_dependencies(cli_version_test tumblegrasp)
 
 # README.md's C++ example is a part of examples/01_lookup.cpp (which example_01_lookup builds and runs).
@@ -60,5 +53,4 @@ tumblegrasp_add_test(readme_example_test SOURCES test_readme_example.cpp LABELS 
 # the disk-full case plans the 3-node row of the tiny grid).
 tumblegrasp_add_test(cli_generate_faults_test SOURCES test_cli_generate_faults.cpp
   LIBS tumblegrasp::database nlohmann_json::nlohmann_json LABELS "cli;slow" TIMEOUT 600)
-target_compile_definitions(cli_generate_faults_test PRIVATE TUMBLEGRASP_CLI_PATH="$<TARGET_FILE:tumblegrasp>")
 add_dependencies(cli_generate_faults_test tumblegrasp)

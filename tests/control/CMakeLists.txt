@@ -14,7 +14,8 @@ target_include_directories(test_control_realtime PRIVATE ${PROJECT_SOURCE_DIR}/c
                                                          ${PROJECT_SOURCE_DIR}/dynamics/include)
 target_link_libraries(test_control_realtime PRIVATE Eigen3::Eigen tumblegrasp::core tumblegrasp::synthesizer
                       urdfdom::urdfdom_model console_bridge::console_bridge GTest::gtest GTest::gtest_main)
-target_compile_definitions(test_control_realtime PRIVATE EIGEN_RUNTIME_NO_MALLOC TUMBLEGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(test_control_realtime PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+tumblegrasp_use_test_paths(test_control_realtime)
 target_compile_options(test_control_realtime PRIVATE -UNDEBUG)
 target_compile_features(test_control_realtime PRIVATE cxx_std_20)
 tumblegrasp_set_warnings(test_control_realtime)

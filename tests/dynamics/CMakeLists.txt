@@ -12,8 +12,8 @@ add_executable(test_dynamics_no_allocation no_allocation_test.cpp ${TUMBLEGRASP_
 target_include_directories(test_dynamics_no_allocation PRIVATE ${PROJECT_SOURCE_DIR}/dynamics/include)
 target_link_libraries(test_dynamics_no_allocation PRIVATE Eigen3::Eigen tumblegrasp::core
   urdfdom::urdfdom_model SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared GTest::gtest GTest::gtest_main)
-target_compile_definitions(test_dynamics_no_allocation PRIVATE EIGEN_RUNTIME_NO_MALLOC
-  TUMBLEGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TUMBLEGRASP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+target_compile_definitions(test_dynamics_no_allocation PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+tumblegrasp_use_test_paths(test_dynamics_no_allocation)
 target_compile_options(test_dynamics_no_allocation PRIVATE -UNDEBUG)
 target_compile_features(test_dynamics_no_allocation PRIVATE cxx_std_20)
 # Labelled like the other no-allocation proofs (component;realtime): through an include file, since
