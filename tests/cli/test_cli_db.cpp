@@ -540,8 +540,19 @@ TEST_F(Cli, PlanOneBadInputGivesSysexitsCodesAndWritesNothing) {
   EXPECT_NE(r.err.find("--key"), std::string::npos) << r.err;
   r = run("plan-one --key 0,0,x --db " + out, dir_);
   EXPECT_EQ(r.code, 64) << r.err;
+  // Non-finite keys: refused by the parser, for plan-one, lookup and simulate alike.
+  for (const std::string& cmd : {"plan-one --key nan,0,0 --db " + out, "plan-one --key 0,inf,0 --db " + out,
+                                "lookup --db " + db_ + " --key 0,0,-inf", "simulate --db " + db_ + " --key nan,0,0 --out " + dir_.file("sim")}) {
+    r = run(cmd, dir_);
+    EXPECT_EQ(r.code, 64) << cmd << ": " << r.err;
+    EXPECT_NE(r.err.find("is not a finite number"), std::string::npos) << cmd << ": " << r.err;
+  }
   r = run("plan-one --scenario " + dir_.file("missing.yaml") + " --key 0,0,0 --db " + out, dir_);
   EXPECT_EQ(r.code, 66) << r.err;
+  // generate with a missing scenario file: 66 naming the file, no database made.
+  r = run("generate --scenario " + dir_.file("missing.yaml") + " --db " + out, dir_);
+  EXPECT_EQ(r.code, 66) << r.err;
+  EXPECT_NE(r.err.find("missing.yaml"), std::string::npos) << r.err;
   // A malformed config: a planner field of the wrong type, named in the message.
   std::string text = scenario_.text;
   const std::string field = "via_points: 15";
