@@ -22,20 +22,9 @@ namespace sy = tumblegrasp::synthesizer;
 
 bench::DefaultFixture& fixture() { return bench::default_fixture(); }
 
-struct Key {
-  const char* name;
-  double deg_s;
-  Eigen::Vector3d axis;
-};
-
-const Key kKeys[] = {{"rest", 0, {1, 0, 0}},      {"1deg_x", 1, {1, 0, 0}},    {"1deg_y", 1, {0, 1, 0}},
-                     {"1deg_z", 1, {0, 0, 1}},    {"1deg_s111", 1, {1, 1, 1}}, {"1deg_s1m21", 1, {1, -2, 0.5}},
-                     {"2deg_x", 2, {1, 0, 0}},    {"2deg_y", 2, {0, 1, 0}},    {"2deg_z", 2, {0, 0, 1}},
-                     {"2deg_s111", 2, {1, 1, 1}}, {"2deg_s1m21", 2, {1, -2, 0.5}}};
-
-Eigen::Vector3d key_of(double deg_s, const Eigen::Vector3d& axis) {
-  return axis.normalized() * (deg_s * M_PI / 180.0);
-}
+using bench::key_of;
+using Key = bench::AcceptanceKey;
+const auto& kKeys = bench::kAcceptanceKeys;
 
 void BM_AcceptanceKey(benchmark::State& state) {
   auto& f = fixture();

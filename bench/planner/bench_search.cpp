@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "evaluation.hpp"
 #include "tumblegrasp/planner/plan.hpp"
 
 namespace {
@@ -39,15 +40,8 @@ Fixture& fixture() {
   return f;
 }
 
-struct Key {
-  const char* name;
-  double deg_s;
-  Eigen::Vector3d axis;
-};
-const Key kKeys[] = {{"rest", 0, {1, 0, 0}},      {"1deg_x", 1, {1, 0, 0}},    {"1deg_y", 1, {0, 1, 0}},
-                     {"1deg_z", 1, {0, 0, 1}},    {"1deg_s111", 1, {1, 1, 1}}, {"1deg_s1m21", 1, {1, -2, 0.5}},
-                     {"2deg_x", 2, {1, 0, 0}},    {"2deg_y", 2, {0, 1, 0}},    {"2deg_z", 2, {0, 0, 1}},
-                     {"2deg_s111", 2, {1, 1, 1}}, {"2deg_s1m21", 2, {1, -2, 0.5}}};
+using Key = bench::AcceptanceKey;
+const auto& kKeys = bench::kAcceptanceKeys;
 
 // What the starts of one search ended with, by the phase of their failure records.
 struct Tally {
@@ -114,7 +108,7 @@ Tally g_total;
 void BM_GlobalSearch(benchmark::State& state) {
   Fixture& f = fixture();
   const Key& k = kKeys[state.range(0)];
-  const Eigen::Vector3d key = k.deg_s == 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(k.axis.normalized() * (k.deg_s * M_PI / 180.0));
+  const Eigen::Vector3d key = bench::key_of(k.deg_s, k.axis);
   Tally t;
   double cost = NAN;
   for (auto _ : state) {
