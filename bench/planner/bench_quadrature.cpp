@@ -33,28 +33,29 @@ Scenario with_rule(int points) {
   return sc;
 }
 
-void report(benchmark::State& state, const SolveResult& r, double reference) {
+// Solves `p` (the rule under test) from its initial guess and reports the returned point's cost
+// against the same point evaluated by `reference` (64 points per span).
+template <typename Problem>
+void solve_and_report(benchmark::State& state, Problem& p, Problem& reference, const PlannerSettings& settings) {
+  SolveResult r;
+  for (auto _ : state) r = solve(p, p.initial_guess(), settings);
+  double c;
+  Eigen::VectorXd g;
+  reference.evaluate(r.x, false, c, g, nullptr, nullptr);
   state.counters["cost"] = r.stats.cost;
-  state.counters["rel_error"] = std::abs(r.stats.cost - reference) / reference;
+  state.counters["rel_error"] = std::abs(r.stats.cost - c) / c;
   state.counters["iterations"] = r.stats.iterations;
   state.counters["solve_s"] = r.stats.wall_time_s;
   state.counters["succeeded"] = r.stats.succeeded() ? 1 : 0;
+  state.SetLabel(kKeyNames[state.range(0)]);
 }
 
 void BM_Approach(benchmark::State& state) {
   auto& f = fixture();
-  const int points = static_cast<int>(state.range(1));
   const Eigen::Vector3d& key = kKeys[state.range(0)];
-  const Scenario sc = with_rule(points);
-  ApproachProblem p(sc, f.models, key);
-  SolveResult r;
-  for (auto _ : state) r = solve(p, p.initial_guess(), sc.planner);
-  ApproachProblem ref(with_rule(64), f.models, key);
-  double c;
-  Eigen::VectorXd g;
-  ref.evaluate(r.x, false, c, g, nullptr, nullptr);
-  report(state, r, c);
-  state.SetLabel(kKeyNames[state.range(0)]);
+  const Scenario sc = with_rule(static_cast<int>(state.range(1)));
+  ApproachProblem p(sc, f.models, key), ref(with_rule(64), f.models, key);
+  solve_and_report(state, p, ref, sc.planner);
 }
 BENCHMARK(BM_Approach)
     ->ArgsProduct({{0, 1, 2}, {4, 6, 8, 12}})
@@ -63,7 +64,6 @@ BENCHMARK(BM_Approach)
 
 void BM_Rigidization(benchmark::State& state) {
   auto& f = fixture();
-  const int points = static_cast<int>(state.range(1));
   const Eigen::Vector3d& key = kKeys[state.range(0)];
   const PlanResult plan = plan_entry(f.sc, f.models, key, 0);
   if (plan.tracking.status != TrackingStatus::Ok) {
@@ -71,16 +71,9 @@ void BM_Rigidization(benchmark::State& state) {
     return;
   }
   const RigidizationStart start = rigidization_start(plan.tracking.final_state);
-  const Scenario sc = with_rule(points);
-  RigidizationProblem p(sc, f.models, start);
-  SolveResult r;
-  for (auto _ : state) r = solve(p, p.initial_guess(), sc.planner.for_rigidization());
-  RigidizationProblem ref(with_rule(64), f.models, start);
-  double c;
-  Eigen::VectorXd g;
-  ref.evaluate(r.x, false, c, g, nullptr, nullptr);
-  report(state, r, c);
-  state.SetLabel(kKeyNames[state.range(0)]);
+  const Scenario sc = with_rule(static_cast<int>(state.range(1)));
+  RigidizationProblem p(sc, f.models, start), ref(with_rule(64), f.models, start);
+  solve_and_report(state, p, ref, sc.planner.for_rigidization());
 }
 BENCHMARK(BM_Rigidization)
     ->ArgsProduct({{0, 1, 2}, {4, 6, 8, 12}})

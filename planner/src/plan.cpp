@@ -211,14 +211,21 @@ struct StartControl {
   int max_iter = 0;                                   // 0: the scenario's planner.solver.max_iter
   double cost_bound = INFINITY;                       // the best usable entry's cost so far
   std::vector<std::pair<int, Eigen::VectorXd>> converged;  // (start number, approach x) so far
-  double duplicate_tolerance = -1.0;                  // < 0: no duplicate check
+  double duplicate_tolerance = 0.0;                   // rad, max norm (global_search.duplicate_tolerance)
+  bool prune = false;                                 // global_search.prune
+
+  // The number of the earlier start whose converged approach x repeats, or -1.
+  int repeated_start(const Eigen::VectorXd& x) const {
+    for (const auto& [start, xi] : converged)
+      if ((x - xi).lpNorm<Eigen::Infinity>() < duplicate_tolerance) return start;
+    return -1;
+  }
 };
 
 // Why a converged approach x at cost `cost` need not go on (empty if it must).
 std::string prune_reason(const StartControl& c, const Eigen::VectorXd& x, double cost) {
-  for (const auto& [start, xi] : c.converged)
-    if (c.duplicate_tolerance >= 0.0 && (x - xi).lpNorm<Eigen::Infinity>() < c.duplicate_tolerance)
-      return "duplicate of start " + std::to_string(start);
+  if (!c.prune) return "";
+  if (const int start = c.repeated_start(x); start >= 0) return "duplicate of start " + std::to_string(start);
   if (cost >= c.cost_bound) {
     std::ostringstream os;
     os << "approach cost " << cost << " >= best " << c.cost_bound;
@@ -426,8 +433,9 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
   std::vector<StartRecord> records;
   const GlobalSearchSettings& g = sc.planner.global_search;
   StartControl ctl;
-  if (g.prune) ctl.duplicate_tolerance = g.duplicate_tolerance;
-  int converged_runs = 0, distinct_minima = 0, most_iterations = 0;
+  ctl.prune = g.prune;
+  ctl.duplicate_tolerance = g.duplicate_tolerance;
+  int distinct_minima = 0, most_iterations = 0;
   for (int k = 0; k < n_starts; ++k) {
     const SearchStart& st = starts[static_cast<size_t>(k)];
     if (n_starts > 1) say("start " + std::to_string(k + 1) + " of " + std::to_string(n_starts) + " (" + sy::to_string(st.kind) + ")");
@@ -443,13 +451,12 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
     iterations += r.entry.solver_iterations;
     const bool usable = sy::is_usable(r.entry.status);
     records.push_back({st.kind, st.source, r.entry.status, r.entry.cost, r.entry.solver_iterations, wall_k,
-                       r.failure, r.failure_record, r.pruned, r.approach.stats.iterations});
-    if (!first_usable && r.failure_record.phase != sy::FailurePhase::Approach) {
+                       r.failure, r.failure_record, r.pruned});
+    // Whether this start's converged approach repeats an earlier one (what prune_reason judged).
+    const bool converged = !first_usable && r.failure_record.phase != sy::FailurePhase::Approach;
+    const bool repeat = converged && ctl.repeated_start(r.approach.x) >= 0;
+    if (converged) {
       // The search's state for the next starts: converged approaches, their minima and iterations.
-      ++converged_runs;
-      bool repeat = false;
-      for (const auto& c : ctl.converged)
-        repeat |= (r.approach.x - c.second).lpNorm<Eigen::Infinity>() < g.duplicate_tolerance;
       if (!repeat) ++distinct_minima;
       ctl.converged.emplace_back(k + 1, r.approach.x);
       most_iterations = std::max(most_iterations, r.approach.stats.iterations);
@@ -459,7 +466,7 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
     if (usable) {
       usable_costs.push_back(r.entry.cost);
     } else if (!r.pruned.empty()) {
-      if (r.pruned.rfind("duplicate", 0) == 0)
+      if (repeat)  // a duplicate is named among the failures; a start that could not win is not
         failures += (failures.empty() ? "" : "; ") + ("start " + std::to_string(k + 1) + ": " + r.pruned);
     } else {
       const std::string why = n_starts > 1 ? "start " + std::to_string(k + 1) + ": " + r.failure : r.failure;
@@ -474,7 +481,7 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
     if (!first_usable && g.prune && best >= 0) ctl.cost_bound = res.entry.cost;
     // The stopping rule (Boender and Rinnooy Kan): the posterior estimate of the number of minima
     // after n converged searches that found w, w (n - 1) / (n - w - 2), within 0.5 of w.
-    const int n_done = converged_runs, w = distinct_minima;
+    const int n_done = static_cast<int>(ctl.converged.size()), w = distinct_minima;
     if (!first_usable && k + 1 >= g.min_starts && k + 1 < n_starts && n_done >= w + 3 &&
         static_cast<double>(w) * (n_done - 1) / (n_done - w - 2) < w + 0.5) {
       say("stopping after " + std::to_string(k + 1) + " starts: " + std::to_string(n_done) + " converged approaches, " +

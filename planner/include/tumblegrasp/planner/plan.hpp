@@ -99,7 +99,6 @@ struct StartRecord {
   /// Why the global search stopped this start after its approach converged (status NotSolved):
   /// "duplicate of start K" or "approach cost C >= best B"; empty if it ran to its end.
   std::string pruned;
-  int approach_iterations = 0;  ///< of this start's approach solve (0 if none ran)
 };
 
 struct PlanResult {
