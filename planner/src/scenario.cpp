@@ -19,6 +19,7 @@
 #include "embedded_files.hpp"
 #include "ipopt_options.hpp"
 #include "tumblegrasp/dynamics/urdf.hpp"
+#include "utf8.hpp"
 
 namespace tumblegrasp::planner {
 
@@ -55,19 +56,28 @@ const valijson::Schema& scenario_schema() {
 
 // YAML -> JSON with YAML 1.2 core-schema scalar typing (valijson's yaml-cpp adapter cannot
 // check uniqueItems, and JSON keeps numbers and strings apart). Quoted scalars stay strings.
-nlohmann::json yaml_to_json(const YAML::Node& node) {
+// A key twice in one mapping is an error (YAML 1.2 forbids it; the schema would check one copy
+// and the field reader the other).
+nlohmann::json yaml_to_json(const YAML::Node& node, const std::string& source) {
   switch (node.Type()) {
     case YAML::NodeType::Null:
     case YAML::NodeType::Undefined:
       return nullptr;
     case YAML::NodeType::Sequence: {
       nlohmann::json a = nlohmann::json::array();
-      for (const auto& item : node) a.push_back(yaml_to_json(item));
+      for (const auto& item : node) a.push_back(yaml_to_json(item, source));
       return a;
     }
     case YAML::NodeType::Map: {
       nlohmann::json o = nlohmann::json::object();
-      for (const auto& kv : node) o[kv.first.as<std::string>()] = yaml_to_json(kv.second);
+      for (const auto& kv : node) {
+        const std::string key = kv.first.as<std::string>();
+        if (o.contains(key))
+          throw Error(source + ":" + std::to_string(kv.first.Mark().line + 1) + ":" +
+                      std::to_string(kv.first.Mark().column + 1) + ": key '" + key +
+                      "' appears twice in one mapping (each key once)");
+        o[key] = yaml_to_json(kv.second, source);
+      }
       return o;
     }
     case YAML::NodeType::Scalar: {
@@ -158,6 +168,18 @@ namespace {
 
 Scenario parse_scenario_fields(const std::string& text, const std::string& source,
                                const FileResolver& resolve) {
+  if (const auto bad = detail::first_invalid_utf8(text)) {
+    const std::string_view head(text.data(), *bad);
+    const std::size_t line = static_cast<std::size_t>(std::count(head.begin(), head.end(), '\n')) + 1;
+    const std::string_view row = head.substr(head.rfind('\n') == std::string_view::npos ? 0 : head.rfind('\n') + 1);
+    const std::size_t column = static_cast<std::size_t>(std::count_if(row.begin(), row.end(), [](char c) {
+                                 return (static_cast<unsigned char>(c) & 0xC0) != 0x80;
+                               })) + 1;  // characters, not bytes
+    char byte[8];
+    std::snprintf(byte, sizeof byte, "0x%02X", static_cast<unsigned char>(text[*bad]));
+    throw Error(source + ":" + std::to_string(line) + ":" + std::to_string(column) +
+                ": not UTF-8 text (byte " + byte + " starts no valid UTF-8 sequence)");
+  }
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -168,7 +190,7 @@ Scenario parse_scenario_fields(const std::string& text, const std::string& sourc
   {
     valijson::Validator validator;
     valijson::ValidationResults results;
-    const nlohmann::json doc = yaml_to_json(root);
+    const nlohmann::json doc = yaml_to_json(root, source);
     valijson::adapters::NlohmannJsonAdapter adapter(doc);
     if (!validator.validate(scenario_schema(), adapter, &results)) {
       std::string msg = source + ": does not match the scenario schema (schemas/scenario.schema.json):";

@@ -66,7 +66,8 @@ set(scenario_seeds ${CMAKE_CURRENT_BINARY_DIR}/seeds_scenario)
 set(urdf_seeds ${CMAKE_CURRENT_BINARY_DIR}/seeds_urdf)
 # regressions/: inputs the fuzzers once crashed on, replayed first in every run (e.g. a scenario
 # with two planner.solver maps: the schema saw one, the field reader the other, and yaml-cpp's
-# conversion exception escaped parse_scenario).
+# conversion exception escaped parse_scenario; a key twice in one mapping, read as an empty
+# 3-vector; a malformed UTF-8 sequence in a length-bounded string, on which valijson reads past a table).
 file(GLOB scenario_seed_files ${PROJECT_SOURCE_DIR}/models/*.yaml ${PROJECT_SOURCE_DIR}/tests/cli/data/*.yaml
      ${CMAKE_CURRENT_SOURCE_DIR}/regressions/scenario_*.yaml)
 file(GLOB urdf_seed_files ${PROJECT_SOURCE_DIR}/models/*.urdf ${PROJECT_SOURCE_DIR}/tests/dynamics/data/*.urdf)

@@ -1,5 +1,7 @@
-tumblegrasp_add_test(test_planner SOURCES scenario_test.cpp approach_test.cpp tracking_test.cpp rigidization_test.cpp hessian_test.cpp workspace_test.cpp LIBS tumblegrasp::planner
+tumblegrasp_add_test(test_planner SOURCES scenario_test.cpp approach_test.cpp tracking_test.cpp rigidization_test.cpp hessian_test.cpp workspace_test.cpp utf8_test.cpp LIBS tumblegrasp::planner
   LABELS planner)
+# utf8_test.cpp: a private header of the scenario loader (planner/src/utf8.hpp).
+target_include_directories(test_planner PRIVATE ${PROJECT_SOURCE_DIR}/planner/src)
 tumblegrasp_add_test(test_planner_solve SOURCES approach_solve_test.cpp rigidization_solve_test.cpp LIBS tumblegrasp::planner
   LABELS planner slow)
 tumblegrasp_add_test(test_failure_record SOURCES failure_record_test.cpp LIBS tumblegrasp::planner LABELS planner)

@@ -89,6 +89,22 @@ TEST_F(ScenarioTest, MalformedYamlNamesLineAndColumn) {
   expect_error("name: [unclosed\n", {"test_scenario.yaml:", "not valid YAML"});
 }
 
+TEST_F(ScenarioTest, TextThatIsNotUtf8NamesLineAndColumn) {
+  // A malformed sequence in a string the schema bounds by length (valijson reads past a table on it).
+  expect_error(replace(text, "grasp_frame: grasp", "grasp_frame: gr\xF8\x80\x80\x80\x80" "asp"),
+               {"test_scenario.yaml:", "not UTF-8 text (byte 0xF8"});
+  expect_error("name: \xC2\xB0\nchaser: \xC0\xAF\n", {"test_scenario.yaml:2:9:", "byte 0xC0"});
+}
+
+TEST_F(ScenarioTest, AKeyTwiceInAMappingIsNamed) {
+  // The schema would see one copy and the field reader the other (a fuzzer found a 3-vector read
+  // from an empty one this way).
+  const std::string pose = "  target_velocity:";
+  expect_error(replace(text, pose, "  target_pose: {position: [1.0], quaternion_wxyz: [1.0]}\n" + pose),
+               {"test_scenario.yaml:", "key 'target_pose' appears twice"});
+  expect_error("name: a\nname: b\n", {"test_scenario.yaml:2:1:", "key 'name' appears twice"});
+}
+
 TEST_F(ScenarioTest, SchemaViolationsNameTheField) {
   expect_error(replace(text, "approach_s: 15.0", "approach_s: -1.0"), {"test_scenario.yaml", "phases.approach_s"});
   expect_error(replace(text, "approach_s: 15.0", "approach_s: fifteen"), {"phases.approach_s"});
