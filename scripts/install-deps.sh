@@ -19,6 +19,8 @@ packages=(
   # compiler cache: scripts/test.sh and scripts/demo.sh use it when present (scripts/ccache-env.sh)
   ccache
   clang-14 libclang-rt-14-dev clang-format
+  # scripts/check_sizes.py measures functions with Universal Ctags
+  universal-ctags
   # real-time sanitizer (-fsanitize=realtime) for the synthesizer's hot-path proof
   clang-22 libclang-rt-22-dev
   # numerics and models
