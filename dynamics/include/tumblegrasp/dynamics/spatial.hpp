@@ -2,7 +2,7 @@
 /// \file
 /// Spatial algebra used by the free-floating algorithms.
 ///
-/// Conventions (also in the README):
+/// Conventions (also in docs/design.md, "Conventions"):
 /// - A pose `SE3 H_ab` is the pose of frame b in frame a: `p_a = H_ab.R * p_b + H_ab.p`.
 /// - Twists and spatial motion vectors are `[v; w]`, linear part first.
 /// - Internally the algorithms work with *spatial* vectors expressed in the inertial frame I and

@@ -28,7 +28,7 @@ struct PhaseSettings {
   /// integration_steps: the camera view changes faster between via points than the joints do.
   int camera_points = 0;
   /// Weight (W^2 s^3 / rad^2) of the integral of |qdd|^2 added to the energy cost as a tie-breaker
-  /// (rigidization only; see the README): the energy cost alone is minimized by every
+  /// (rigidization only): the energy cost alone is minimized by every
   /// constant-power profile, a flat valley in which Ipopt does not converge.
   double acceleration_weight = 0.0;
   /// Gauss-Legendre points per knot span of the cost quadrature (1..64): the rule integrates the
@@ -108,15 +108,14 @@ struct PlannerSettings {
   int hessian_refresh = 1;
   /// hessian_refresh of a warm start with a neighbour's multipliers (Ipopt's warm-start point):
   /// started next to the solution, the SR1 updates are good steps and halve the Hessians that are
-  /// differenced (README, "Warm starts": median 9 iterations and 0.27 s against 12 and 0.65 s with
-  /// a differenced Hessian at every iteration). Cold starts keep hessian_refresh: from far away
-  /// the lagged Hessian costs the worst key more than it saves.
+  /// differenced (measured in docs/planner.md, "Warm starts"). Cold starts keep hessian_refresh:
+  /// from far away the lagged Hessian costs the worst key more than it saves.
   int warm_start_hessian_refresh = 2;
   /// Further Ipopt options, passed as given (schema `planner.solver.ipopt_options`): name -> value
   /// as text; the value's type (string, integer, number) is the option's registered type.
   std::map<std::string, std::string> ipopt_options;
   /// planner.rigidization.hessian: the rigidization's Hessian (absent: `hessian`). The bundled
-  /// scenarios choose Structured (README, "Hessian options").
+  /// scenarios choose Structured (docs/planner.md, "Hessian options").
   std::optional<HessianMode> rigidization_hessian;
   /// planner.rigidization.ipopt_options: Ipopt options of the rigidization's solve, over
   /// ipopt_options (same form).

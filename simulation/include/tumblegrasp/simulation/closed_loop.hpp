@@ -66,7 +66,7 @@ struct ClosedLoopConfig {
   /// Simulated time after the end of rigidization before "at rest" is judged: the PD+ law's own
   /// settling (critically damped at JointPdPlusConfig::bandwidth w = 4 rad/s: a joint-rate
   /// transient w^2 e0 t e^(-w t) from a tracking error e0 at the reference's end drops below
-  /// 1e-3 rad/s for e0 up to 1e-2 rad within 2 s; 1 s left runs with e0 = 2.5e-3 rad still at 1.4e-3).
+  /// 1e-3 rad/s for e0 up to 1e-2 rad within 2 s).
   double settle_s = 2.0;
   double record_rate_hz = 100.0;      ///< rows of the time-series record
   double rest_joint_rate = 1e-3;      ///< "at rest": max |qd| (rad/s) at the end
