@@ -31,7 +31,7 @@ if(TARGET tumblegrasp::planner AND TARGET tumblegrasp::database)
   tumblegrasp_set_warnings(tumblegrasp_test_recheck)
 endif()
 
-foreach(component core dynamics collision models synthesizer database planner generator control simulation cli python packaging fuzz slurm)
+foreach(component core dynamics collision models synthesizer database planner online generator control simulation cli python packaging fuzz slurm)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()

@@ -11,14 +11,19 @@
 namespace tumblegrasp::test {
 inline std::atomic<long> g_allocations{0};
 inline std::atomic<bool> g_counting{false};
+inline thread_local bool t_counting = false;  ///< allocations_in_this_thread: this thread's only
+
+inline void count_allocation() {
+  if (g_counting.load(std::memory_order_relaxed) || t_counting) g_allocations.fetch_add(1, std::memory_order_relaxed);
+}
 
 inline void* counted_alloc(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  count_allocation();
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
 inline void* counted_alloc_aligned(std::size_t n, std::align_val_t a) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  count_allocation();
   const std::size_t al = static_cast<std::size_t>(a);
   if (void* p = std::aligned_alloc(al, (n + al - 1) / al * al)) return p;
   throw std::bad_alloc();
@@ -33,6 +38,18 @@ long allocations_in(F&& f) {
   f();
   g_counting = false;
   Eigen::internal::set_is_malloc_allowed(true);
+  return g_allocations.load();
+}
+
+/// Heap allocations made by f in the calling thread alone, while other threads may allocate (e.g. a
+/// worker the real-time side must not wait for). Eigen's malloc assertion is global, so it is not
+/// armed here. Call it from one thread at a time.
+template <class F>
+long allocations_in_this_thread(F&& f) {
+  g_allocations = 0;
+  t_counting = true;
+  f();
+  t_counting = false;
   return g_allocations.load();
 }
 }  // namespace tumblegrasp::test
