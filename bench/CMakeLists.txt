@@ -7,7 +7,7 @@ function(tumblegrasp_add_benchmark name)
   tumblegrasp_use_test_paths(${name})
 endfunction()
 
-foreach(component dynamics synthesizer database planner generator control)
+foreach(component dynamics synthesizer database planner online generator control)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()

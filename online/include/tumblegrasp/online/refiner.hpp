@@ -55,7 +55,7 @@ struct RefineReport {
   std::string reason;
   double wall_time_s = 0.0;        ///< request to end (s)
   double cpu_time_s = 0.0;         ///< CPU time of the refining thread (s)
-  std::int32_t approach_iterations = 0, rigidization_iterations = 0;  ///< summed over the starts tried
+  std::int32_t approach_iterations = 0, rigidization_iterations = 0;  ///< of the refined entry's solves
   std::int32_t starts = 0;         ///< starts tried (the warm start first)
   Eigen::Vector3d key = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());  ///< rad/s
   double cost_looked_up = std::numeric_limits<double>::quiet_NaN();  ///< the looked-up entry's (W^2 s)
