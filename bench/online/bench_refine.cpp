@@ -6,9 +6,11 @@
 //    the scenario's first deterministic start behind it);
 //  - warm_dual: the same from the rest plan's own solution and multipliers (what storing the
 //    multipliers in the database would give);
+//  - warm_refresh2, 4, 8: refine() with a differenced approach Hessian every 2, 4 or 8 iterations
+//    (SR1 updates in between);
 //  - cold: plan_entry from the deterministic first start alone.
 // Counters: the fraction usable, median and 95th percentile of the wall and of the refining
-// thread's CPU time (one core), the approach and rigidization iterations' medians. A row's time is
+// thread's CPU time (one core), the approach and rigidization iterations' and solve times' medians. A row's time is
 // the whole row's; the deadline is 60 s so no plan is cut short.
 #include <benchmark/benchmark.h>
 
@@ -60,30 +62,38 @@ double quantile(std::vector<double> v, double q) {
   return v[static_cast<size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1];
 }
 
-enum Way { kWarm = 0, kWarmDual = 1, kCold = 2 };
+enum Way { kWarm = 0, kWarmRefresh2, kWarmRefresh4, kWarmRefresh8, kWarmDual, kCold, kWays };
+const char* const kLabels[kWays] = {"warm", "warm_refresh2", "warm_refresh4", "warm_refresh8",
+                                    "warm_dual", "cold"};
 
 void BM_Refine(benchmark::State& state) {
   World& w = world();
   const Way way = static_cast<Way>(state.range(0));
-  state.SetLabel(way == kWarm ? "warm" : way == kWarmDual ? "warm_dual" : "cold");
+  state.SetLabel(kLabels[way]);
   online::RefineSettings settings;
   settings.deadline_s = 60.0;
+  if (way == kWarmRefresh2) settings.hessian_refresh = 2;
+  if (way == kWarmRefresh4) settings.hessian_refresh = 4;
+  if (way == kWarmRefresh8) settings.hessian_refresh = 8;
+  const bool refine = way <= kWarmRefresh8;
   planner::Scenario one = w.sc;
   one.planner.starts = 1;
   const planner::WarmStart dual = planner::warm_start_from_result(w.rest);
   for (auto _ : state) {
-    std::vector<double> wall, cpu, it_a, it_r;
+    std::vector<double> wall, cpu, it_a, it_r, s_a, s_r;
     int usable = 0;
     for (const Eigen::Vector3d& key : w.keys) {
       const auto t0 = std::chrono::steady_clock::now();
       const double c0 = cpu_s();
       bool ok = false;
-      if (way == kWarm) {
+      if (refine) {
         sy::Entry out;
         const online::RefineReport r = online::refine(w.sc, w.models, settings, w.rest.entry, key, out);
         ok = r.outcome == online::RefineOutcome::Refined;
         it_a.push_back(r.approach_iterations);
         it_r.push_back(r.rigidization_iterations);
+        s_a.push_back(out.approach_stats.wall_time_s);
+        s_r.push_back(out.rigidization_stats.wall_time_s);
       } else {
         planner::PlanOptions o;
         if (way == kWarmDual) o.warm_start = &dual;
@@ -91,6 +101,8 @@ void BM_Refine(benchmark::State& state) {
         ok = sy::is_usable(r.entry.status);
         it_a.push_back(r.entry.approach_stats.iterations);
         it_r.push_back(r.entry.rigidization_stats.iterations);
+        s_a.push_back(r.entry.approach_stats.wall_time_s);
+        s_r.push_back(r.entry.rigidization_stats.wall_time_s);
       }
       cpu.push_back(cpu_s() - c0);
       wall.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
@@ -103,9 +115,11 @@ void BM_Refine(benchmark::State& state) {
     state.counters["cpu_p95_s"] = quantile(cpu, 0.95);
     state.counters["approach_it"] = quantile(it_a, 0.5);
     state.counters["rigid_it"] = quantile(it_r, 0.5);
+    state.counters["approach_s"] = quantile(s_a, 0.5);
+    state.counters["rigid_s"] = quantile(s_r, 0.5);
   }
 }
-BENCHMARK(BM_Refine)->DenseRange(kWarm, kCold)->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_Refine)->DenseRange(kWarm, kWays - 1)->Iterations(1)->Unit(benchmark::kSecond);
 
 }  // namespace
 

@@ -34,6 +34,9 @@ void check_settings(const RefineSettings& s) {
   if (!(s.deadline_s > 0.0) || !std::isfinite(s.deadline_s))
     throw Error("refine: deadline_s = " + std::to_string(s.deadline_s) + ", expected a finite value > 0",
                 ErrorKind::Usage);
+  if (s.hessian_refresh < 0)
+    throw Error("refine: hessian_refresh = " + std::to_string(s.hessian_refresh) + ", expected >= 0",
+                ErrorKind::Usage);
   if (s.max_iterations < 0)
     throw Error("refine: max_iterations = " + std::to_string(s.max_iterations) + ", expected >= 0",
                 ErrorKind::Usage);
@@ -45,6 +48,7 @@ planner::Scenario refinement_scenario(const planner::Scenario& sc, const RefineS
   planner::Scenario r = sc;
   r.planner.max_wall_time = std::min(r.planner.max_wall_time, s.deadline_s);
   if (s.max_iterations > 0) r.planner.max_iter = s.max_iterations;
+  if (s.hessian_refresh > 0) r.planner.hessian_refresh = s.hessian_refresh;
   r.planner.starts = 1;
   return r;
 }

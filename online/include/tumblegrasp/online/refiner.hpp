@@ -33,6 +33,10 @@ struct RefineSettings {
   /// Iteration cap of each NLP solve (Ipopt max_iter; 0: the scenario's planner.solver.max_iter).
   /// A deterministic bound where the deadline is not (a Monte Carlo run on a loaded machine).
   int max_iterations = 0;
+  /// With the `difference` Hessian: how many Ipopt iterations a differenced Hessian serves,
+  /// SR1-updated in between (0: the scenario's planner.solver.hessian_refresh). Started next to a
+  /// solution, fewer differenced Hessians pay; 4 was the fastest of 1, 2, 4 and 8 (docs/online.md).
+  int hessian_refresh = 4;
   /// After a warm start that gives no usable entry, the scenario's first deterministic start
   /// (planner.starts = 1) is tried within the same deadline.
   bool cold_start_after_warm = true;
