@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the micro-benchmarks in Release, runs each once into Google Benchmark JSON and writes
 # docs/performance.md from them with scripts/perf_report.py (commit, date, machine, one table per
-# program). The benchmarks that take minutes (bench_keys, bench_generate, bench_search, the DART
+# program). The benchmarks that take minutes (bench_keys, bench_generate, bench_search, bench_refine, the DART
 # comparison) are not run; the page lists each with its command.
 # Usage: scripts/perf_report.sh [--quick] [--only NAME[,NAME...]] [--json-dir DIR] [--page FILE]
 #   --quick      --benchmark_min_time=0.01 and no repetitions: checks the pipeline in seconds; the
@@ -53,6 +53,7 @@ BY_HAND=(
   "bench_keys=cmake --build $BUILD_DIR --target bench_keys && $BUILD_DIR/bench/planner/bench_keys --benchmark_counters_tabular=true"
   "bench_search=cmake --build $BUILD_DIR --target bench_search && $BUILD_DIR/bench/planner/bench_search --benchmark_counters_tabular=true"
   "bench_generate=cmake --build $BUILD_DIR --target bench_generate && $BUILD_DIR/bench/generator/bench_generate --benchmark_counters_tabular=true"
+  "bench_refine=cmake --build $BUILD_DIR --target bench_refine && $BUILD_DIR/bench/online/bench_refine --benchmark_counters_tabular=true"
   "bench_dynamics_dart=scripts/bench-dart.sh"
 )
 

@@ -76,7 +76,10 @@ void read_controller(const std::string& path, simulation::ClosedLoopConfig& cfg)
 // --errors FILE: JSON object of model-error bounds and camera noise (docs/control.md).
 void read_errors(const std::string& path, simulation::ModelErrorBounds& b, simulation::CameraConfig& cam) {
   const nlohmann::json j = read_json_object(path, "error");
-  for (const auto& [k, v] : j.items()) {
+  for (const auto& item : j.items()) {
+    // Named, not a structured binding: clang before 16 cannot capture those in the lambda below.
+    const std::string& k = item.key();
+    const nlohmann::json& v = item.value();
     if (!v.is_number()) throw Error(path + ": " + k + ": expected a number", ErrorKind::Config);
     const double x = v.get<double>();
     auto nonneg = [&](double& dst) {
