@@ -20,7 +20,8 @@ add_custom_command(OUTPUT ${embed_out}
 
 tumblegrasp_add_component(planner
   SOURCES src/scenario.cpp src/approach.cpp src/approach_layout.cpp src/approach_evaluate.cpp src/approach_guesses.cpp
-          src/rigidization.cpp src/ipopt_solve.cpp src/tracking.cpp src/plan.cpp src/plan_one.cpp src/maneuver.cpp
+          src/rigidization.cpp src/rigidization_layout.cpp src/rigidization_evaluate.cpp
+          src/rigidization_hessian.cpp src/ipopt_solve.cpp src/tracking.cpp src/plan.cpp src/plan_one.cpp src/maneuver.cpp
           src/ompl_seed.cpp
           ${embed_out}
   PUBLIC_DEPS tumblegrasp::dynamics tumblegrasp::collision tumblegrasp::synthesizer
@@ -32,7 +33,8 @@ target_include_directories(tumblegrasp_planner SYSTEM PRIVATE ${OMPL_INCLUDE_DIR
 # compile it at -O2 (the later -O flag wins).
 set_source_files_properties(src/approach.cpp src/approach_layout.cpp src/approach_evaluate.cpp src/approach_guesses.cpp
   PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
-set_source_files_properties(src/rigidization.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
+set_source_files_properties(src/rigidization.cpp src/rigidization_layout.cpp src/rigidization_evaluate.cpp
+  src/rigidization_hessian.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
 # valijson's json_pointer.hpp (std::string::replace with 1-char literals), inlined at -O3, trips
 # GCC 12's false -Wrestrict (GCC bug 105329). The header is a system header already, but this
 # middle-end warning is reported anyway, so it is switched off for this one file on GCC 12.

@@ -4,49 +4,14 @@
 
 namespace tumblegrasp::planner {
 
+template class NlpProblem<ApproachProblem>;
+
 ApproachProblem::ApproachProblem(const Scenario& scenario, const ScenarioModels& models,
                                  const Eigen::Vector3d& omega_T0)
-    : impl_(std::make_unique<Impl>(scenario, models, omega_T0)), workspace_(std::make_unique<Workspace>(*this)) {}
+    : NlpProblem(scenario, models, omega_T0) {}
 ApproachProblem::~ApproachProblem() = default;
 
-ApproachProblem::Workspace::Workspace(const ApproachProblem& problem)
-    : d_(std::make_unique<Data>(*problem.impl_)) {}
-ApproachProblem::Workspace::~Workspace() = default;
-
-int ApproachProblem::num_variables() const { return impl_->nvar; }
-int ApproachProblem::num_constraints() const { return impl_->ncon; }
-void ApproachProblem::constraint_bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
-  lower = impl_->g_lo;
-  upper = impl_->g_hi;
-}
-const std::vector<std::string>& ApproachProblem::constraint_names() const { return impl_->names; }
-const std::vector<ConstraintRow>& ApproachProblem::constraint_rows() const { return impl_->row_info; }
-const JacobianStructure& ApproachProblem::jacobian_structure() const { return impl_->structure; }
-const std::vector<bool>& ApproachProblem::linear_rows() const { return impl_->linear; }
 double ApproachProblem::duration() const { return impl_->T; }
-
-int ApproachProblem::num_cost_residuals() const { return static_cast<int>(impl_->gauss_t.size()); }
-
-void ApproachProblem::evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                               Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) {
-  evaluate(*workspace_, x, derivatives, cost, g, grad, jac_values, residual_jacobian);
-}
-
-void ApproachProblem::evaluate(Workspace& workspace, const Eigen::VectorXd& x, bool derivatives, double& cost,
-                               Eigen::VectorXd& g, Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
-                               Eigen::MatrixXd* residual_jacobian) const {
-  if (x.size() != impl_->nvar) throw Error("approach problem: wrong number of variables");
-  if (workspace.data().owner != impl_.get())
-    throw Error("approach problem: the workspace was made from another problem", ErrorKind::Usage);
-  if (derivatives && (!grad || !jac_values))
-    throw Error("approach problem: derivative outputs missing");
-  if (derivatives) {
-    grad->resize(impl_->nvar);
-    jac_values->resize(static_cast<Eigen::Index>(impl_->structure.rows.size()));
-  }
-  impl_->evaluate(workspace.data(), x, derivatives, cost, g, grad, jac_values,
-                  derivatives ? residual_jacobian : nullptr);
-}
 
 Eigen::VectorXd ApproachProblem::fit_parameters(const Eigen::VectorXd& t, const Eigen::MatrixXd& q) const {
   const Impl& m = *impl_;

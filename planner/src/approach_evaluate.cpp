@@ -78,25 +78,11 @@ void ApproachProblem::Impl::collision_rows(Work& work, const Eigen::Matrix3d& R,
   }
 }
 
-void ApproachProblem::Impl::evaluate(Work& work, const Eigen::VectorXd& x, bool derivatives, double& cost,
-                                     Eigen::VectorXd& g, Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
-                                     Eigen::MatrixXd* residual_jacobian) const {
-  detail::Evaluators& ev = work.ev;
-  Eigen::MatrixXd& jac_dense = work.jac_dense;
-  const Eigen::MatrixXd C = control_points(x);
-  std::vector<Eigen::Matrix3d> R_via;
-  std::vector<Eigen::MatrixXd> S_via;
-  integrate_base(work, C, derivatives, R_via, S_via);
-  g.setZero(ncon);
-  if (derivatives) {
-    grad->setZero(nvar);
-    jac_dense.setZero();
-    if (residual_jacobian) residual_jacobian->setZero(static_cast<Eigen::Index>(gauss_t.size()), nvar);
-  }
+double ApproachProblem::Impl::cost_integral(detail::Evaluators& ev, const Eigen::MatrixXd& C,
+                                            bool derivatives, Eigen::VectorXd* grad,
+                                            Eigen::MatrixXd* residual_jacobian) const {
   Eigen::VectorXd q, qd, qdd;
-
-  // Cost: integral of (tau^T qd)^2 = |r|^2 with r_k = sqrt(w_k) P_k (Gauss-Newton form).
-  cost = 0.0;
+  double cost = 0.0;
   for (size_t k = 0; k < gauss_t.size(); ++k) {
     const Basis b = joint_state(C, gauss_t[k], q, qd, qdd);
     if (derivatives) {
@@ -116,105 +102,139 @@ void ApproachProblem::Impl::evaluate(Work& work, const Eigen::VectorXd& x, bool 
       cost += gauss_w[k] * P * P;
     }
   }
+  return cost;
+}
 
-  // The joint torques at t = 0 (q and qd are the start state; qdd(0) is free), and the free control
-  // points themselves (the convex hull keeps q(t) inside their bounds).
-  {
-    const Basis b = joint_state(C, 0.0, q, qd, qdd);
-    if (!derivatives) {
-      g.segment(row_start, n) = ev.torque(q, qd, qdd);
-    } else {
-      Eigen::VectorXd tau;
-      Eigen::MatrixXd Tq, Tqd, Tqdd;
-      ev.torque_with_jacobian(q, qd, qdd, tau, Tq, Tqd, Tqdd);
-      g.segment(row_start, n) = tau;
-      for (int a = 0; a < n; ++a) {
-        auto r = jac_dense.row(row_start + a);
-        chain(b, 0, Tq.row(a), r);
-        chain(b, 1, Tqd.row(a), r);
-        chain(b, 2, Tqdd.row(a), r);
-      }
+void ApproachProblem::Impl::start_rows(Work& work, const Eigen::MatrixXd& C,
+                                       const Eigen::VectorXd& x, bool derivatives,
+                                       Eigen::VectorXd& g) const {
+  Eigen::VectorXd q, qd, qdd;
+  const Basis b = joint_state(C, 0.0, q, qd, qdd);
+  if (!derivatives) {
+    g.segment(row_start, n) = work.ev.torque(q, qd, qdd);
+  } else {
+    Eigen::VectorXd tau;
+    Eigen::MatrixXd Tq, Tqd, Tqdd;
+    work.ev.torque_with_jacobian(q, qd, qdd, tau, Tq, Tqd, Tqdd);
+    g.segment(row_start, n) = tau;
+    for (int a = 0; a < n; ++a) {
+      auto r = work.jac_dense.row(row_start + a);
+      chain(b, 0, Tq.row(a), r);
+      chain(b, 1, Tqd.row(a), r);
+      chain(b, 2, Tqdd.row(a), r);
     }
-    g.segment(row_ctrl, nvar) = x;
-    if (derivatives)
-      for (int i = 0; i < nvar; ++i) jac_dense(row_ctrl + i, i) = 1.0;
   }
+  control_point_values(row_ctrl, x, g, derivatives ? &work.jac_dense : nullptr);
+}
 
+void ApproachProblem::Impl::camera_rows(const detail::PointOutputs& out, int rc, Eigen::VectorXd& g,
+                                        detail::PointJacobian* J) const {
+  g[rc] = out.fov;
+  g[rc + 1] = out.depth;
+  const double kx2 = pixel_bound[0] * pixel_bound[0], ky2 = pixel_bound[1] * pixel_bound[1];
+  g[rc + 2] = out.rel_vx * out.rel_vx - kx2 * out.depth * out.depth;
+  g[rc + 3] = out.rel_vy * out.rel_vy - ky2 * out.depth * out.depth;
+  if (J)  // the point Jacobian's rows 2, 3 are d rel_v; row 1 is d depth
+    for (Eigen::MatrixXd* D : {&J->via_theta, &J->via_q, &J->via_qd}) {
+      D->row(2) = 2.0 * out.rel_vx * D->row(2) - (2.0 * kx2 * out.depth) * D->row(1);
+      D->row(3) = 2.0 * out.rel_vy * D->row(3) - (2.0 * ky2 * out.depth) * D->row(1);
+    }
+}
+
+void ApproachProblem::Impl::terminal_rows(const detail::PointOutputs& out, const Basis& b,
+                                          const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                          bool derivatives, Eigen::VectorXd& g,
+                                          Eigen::MatrixXd& jac_dense) const {
+  g.segment(row_terminal, 12) = out.terminal;
+  g.segment(row_lookahead, n) = q + lookahead * qd;
+  if (derivatives) {
+    chain_joint_rows(b, 0, 1.0, row_lookahead, jac_dense);
+    chain_joint_rows(b, 1, lookahead, row_lookahead, jac_dense);
+  }
+}
+
+void ApproachProblem::Impl::add_point_rows(Eigen::MatrixXd& jac_dense, int row, const Basis& b,
+                                           const Eigen::MatrixXd& S, const Eigen::MatrixXd& d_theta,
+                                           const Eigen::MatrixXd& d_q, const Eigen::MatrixXd& d_qd,
+                                           const Eigen::MatrixXd* d_qdd) const {
+  for (Eigen::Index a = 0; a < d_q.rows(); ++a) {
+    auto r = jac_dense.row(row + static_cast<int>(a));
+    r += d_theta.row(a) * S;
+    chain(b, 0, d_q.row(a), r);
+    chain(b, 1, d_qd.row(a), r);
+    if (d_qdd) chain(b, 2, d_qdd->row(a), r);
+  }
+}
+
+void ApproachProblem::Impl::camera_point_rows(Work& work, const Eigen::MatrixXd& C,
+                                              const Eigen::Matrix3d& R, const Eigen::MatrixXd* S,
+                                              int c, Eigen::VectorXd& g) const {
+  const bool derivatives = S != nullptr;
+  Eigen::MatrixXd& jac_dense = work.jac_dense;
+  Eigen::VectorXd q, qd, qdd;
+  const int cams_per_via = cams / vias;
+  const double t = (c + 1) * T / cams;
+  const Basis b = joint_state(C, t, q, qd, qdd);
+  const bool via = (c + 1) % cams_per_via == 0;
+  const int v = (c + 1) / cams_per_via - 1;
+  const int r0 = row_via + v * rows_per_via;
+  const int rc = row_camera + 4 * c;
+  const TargetState& tgt = target_at_cam[static_cast<size_t>(c)];
+  detail::PointOutputs out;
+  detail::PointJacobian J;
+  work.ev.point_outputs(R, c0, q, qd, qdd, tgt, scenario.planner.pitch_mid, pregrasp(tgt),
+                        derivatives ? &J : nullptr, out, via);
+  if (via) {
+    g.segment(r0, n) = qd;
+    g.segment(r0 + n, n) = out.tau;
+  }
+  camera_rows(out, rc, g, derivatives ? &J : nullptr);
+  const bool terminal = (c == cams - 1);
+  if (terminal) terminal_rows(out, b, q, qd, derivatives, g, jac_dense);
+  Eigen::MatrixXd col_theta, col_q;
+  const int groups = static_cast<int>(collision_groups.size());
+  const int rcol = row_collision + v * groups;
+  if (via && groups > 0)
+    collision_rows(work, R, q, tgt, terminal, derivatives, g.segment(rcol, groups), col_theta,
+                   col_q);
+  if (!derivatives) return;
+  if (via && groups > 0)
+    add_point_rows(jac_dense, rcol, b, *S, col_theta, col_q, Eigen::MatrixXd::Zero(col_q.rows(), n),
+                   nullptr);
+  if (via) {
+    chain_joint_rows(b, 1, 1.0, r0, jac_dense);
+    add_point_rows(jac_dense, r0 + n, b, *S, Eigen::MatrixXd::Zero(n, 3), J.tau_q, J.tau_qd,
+                   &J.tau_qdd);
+  }
+  add_point_rows(jac_dense, rc, b, *S, J.via_theta, J.via_q, J.via_qd, nullptr);
+  if (terminal)
+    add_point_rows(jac_dense, row_terminal, b, *S, J.term_theta, J.term_q, J.term_qd, nullptr);
+}
+
+void ApproachProblem::Impl::evaluate(Work& work, const Eigen::VectorXd& x, bool derivatives,
+                                     double& cost, Eigen::VectorXd& g, Eigen::VectorXd* grad,
+                                     Eigen::VectorXd* jac_values,
+                                     Eigen::MatrixXd* residual_jacobian) const {
+  const Eigen::MatrixXd C = control_points(x);
+  std::vector<Eigen::Matrix3d> R_via;
+  std::vector<Eigen::MatrixXd> S_via;
+  integrate_base(work, C, derivatives, R_via, S_via);
+  g.setZero(ncon);
+  if (derivatives) {
+    grad->setZero(nvar);
+    work.jac_dense.setZero();
+    if (residual_jacobian) residual_jacobian->setZero(num_cost_residuals(), nvar);
+  }
+  // Cost: integral of (tau^T qd)^2 = |r|^2 with r_k = sqrt(w_k) P_k (Gauss-Newton form).
+  cost = cost_integral(work.ev, C, derivatives, grad, residual_jacobian);
+  start_rows(work, C, x, derivatives, g);
   // Camera points (Eqs. 8-10); every (cams / vias)-th is a via point with the joint limits, and the
   // last is t_f1, which also carries the terminal constraints.
-  const int cams_per_via = cams / vias;
   for (int c = 0; c < cams; ++c) {
-    const double t = (c + 1) * T / cams;
-    const Basis b = joint_state(C, t, q, qd, qdd);
-    const bool via = (c + 1) % cams_per_via == 0;
-    const int v = (c + 1) / cams_per_via - 1;
-    const int r0 = row_via + v * rows_per_via;
-    const int rc = row_camera + 4 * c;
-    const TargetState& tgt = target_at_cam[static_cast<size_t>(c)];
-    detail::PointOutputs out;
-    detail::PointJacobian J;
-    ev.point_outputs(R_via[static_cast<size_t>(c)], c0, q, qd, qdd, tgt, scenario.planner.pitch_mid,
-                     pregrasp(tgt), derivatives ? &J : nullptr, out, via);
-    if (via) {
-      g.segment(r0, n) = qd;
-      g.segment(r0 + n, n) = out.tau;
-    }
-    g[rc] = out.fov;
-    g[rc + 1] = out.depth;
-    const double kx2 = pixel_bound[0] * pixel_bound[0], ky2 = pixel_bound[1] * pixel_bound[1];
-    g[rc + 2] = out.rel_vx * out.rel_vx - kx2 * out.depth * out.depth;
-    g[rc + 3] = out.rel_vy * out.rel_vy - ky2 * out.depth * out.depth;
-    if (derivatives)  // the point Jacobian's rows 2, 3 are d rel_v; row 1 is d depth
-      for (Eigen::MatrixXd* D : {&J.via_theta, &J.via_q, &J.via_qd}) {
-        D->row(2) = 2.0 * out.rel_vx * D->row(2) - (2.0 * kx2 * out.depth) * D->row(1);
-        D->row(3) = 2.0 * out.rel_vy * D->row(3) - (2.0 * ky2 * out.depth) * D->row(1);
-      }
-    const bool terminal = (c == cams - 1);
-    if (terminal) {
-      g.segment(row_terminal, 12) = out.terminal;
-      g.segment(row_lookahead, n) = q + lookahead * qd;
-      if (derivatives)
-        for (int j = 0; j < n; ++j) {
-          Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
-          e[j] = 1.0;
-          chain(b, 0, e, jac_dense.row(row_lookahead + j));
-          chain(b, 1, lookahead * e, jac_dense.row(row_lookahead + j));
-        }
-    }
-    Eigen::MatrixXd col_theta, col_q;
-    const int rcol = row_collision + v * static_cast<int>(collision_groups.size());
-    if (via && !collision_groups.empty())
-      collision_rows(work, R_via[static_cast<size_t>(c)], q, tgt, terminal, derivatives,
-                     g.segment(rcol, static_cast<int>(collision_groups.size())), col_theta, col_q);
-    if (!derivatives) continue;
-    const Eigen::MatrixXd& S = S_via[static_cast<size_t>(c)];
-    auto add_rows = [&](int row, const Eigen::MatrixXd& d_theta, const Eigen::MatrixXd& d_q,
-                        const Eigen::MatrixXd& d_qd, const Eigen::MatrixXd* d_qdd) {
-      for (Eigen::Index a = 0; a < d_q.rows(); ++a) {
-        auto r = jac_dense.row(row + static_cast<int>(a));
-        r += d_theta.row(a) * S;
-        chain(b, 0, d_q.row(a), r);
-        chain(b, 1, d_qd.row(a), r);
-        if (d_qdd) chain(b, 2, d_qdd->row(a), r);
-      }
-    };
-    if (via && !collision_groups.empty())
-      add_rows(rcol, col_theta, col_q, Eigen::MatrixXd::Zero(col_q.rows(), n), nullptr);
-    if (via) {
-      for (int j = 0; j < n; ++j) {
-        Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
-        e[j] = 1.0;
-        chain(b, 1, e, jac_dense.row(r0 + j));
-      }
-      add_rows(r0 + n, Eigen::MatrixXd::Zero(n, 3), J.tau_q, J.tau_qd, &J.tau_qdd);
-    }
-    add_rows(rc, J.via_theta, J.via_q, J.via_qd, nullptr);
-    if (terminal) add_rows(row_terminal, J.term_theta, J.term_q, J.term_qd, nullptr);
+    const auto i = static_cast<size_t>(c);
+    camera_point_rows(work, C, R_via[i], derivatives ? &S_via[i] : nullptr, c, g);
   }
-  if (derivatives) {
-    for (size_t k = 0; k < structure.rows.size(); ++k)
-      (*jac_values)[static_cast<Eigen::Index>(k)] = jac_dense(structure.rows[k], structure.cols[k]);
-  }
+  if (derivatives) jacobian_values(work.jac_dense, *jac_values);
 }
 
 }  // namespace tumblegrasp::planner

@@ -16,6 +16,7 @@
 
 #include "collision_rows.hpp"
 #include "free_floating_eval.hpp"
+#include "nlp_problem.hpp"
 #include "phase_spline.hpp"
 #include "row_layout.hpp"
 #include "splitmix.hpp"
@@ -30,7 +31,8 @@ using dynamics::TargetState;
 
 using detail::kCollisionSharpness;
 
-struct ApproachProblem::Impl : detail::PhaseSpline, detail::RowLayout {
+template <>
+struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayout {
   using Work = ApproachProblem::Workspace::Data;
   Scenario scenario;
   ScenarioModels models;
@@ -44,8 +46,7 @@ struct ApproachProblem::Impl : detail::PhaseSpline, detail::RowLayout {
   // Layout.
   int row_terminal = 0, row_via = 12, rows_per_via = 0, row_start = 0, row_ctrl = 0, row_camera = 0, row_lookahead = 0;
   std::array<double, 2> pixel_bound{0.0, 0.0};  // 1/s, the via-margin-tightened bounds of Eqs. 9-10
-  double lookahead = 0.0;  // s: 1 / the tracking law's limit gain
-  JacobianStructure structure;
+  double lookahead = 0.0;                       // s: 1 / the tracking law's limit gain
   // Collision rows: one per via point and pair group (soft minimum of distance - margin over the
   // group's pairs, >= 0); absent when the scenario checks no pair.
   std::vector<collision::PairGroup> collision_groups;
@@ -111,8 +112,15 @@ struct ApproachProblem::Impl : detail::PhaseSpline, detail::RowLayout {
     build_layout();
   }
 
-
+  // The constraint rows in the order approach.hpp lists them (names, kinds, times, bounds,
+  // linearity), then the Jacobian structure.
   void build_layout();
+  // The four rows of camera point c (0-based): FOV pitch band, depth, pixel velocities x, y.
+  void add_camera_layout_rows(int c);
+  // The hand-over rows q(t_f1) + qd(t_f1) / k within the position limits (linear); sets lookahead.
+  void add_lookahead_rows();
+  // The nonzeros of the constraint Jacobian from the rows' linearity and kinds.
+  void build_structure();
 
   Eigen::MatrixXd control_points(const Eigen::VectorXd& x) const {
     return spline_points(x, scenario.q_init, Eigen::VectorXd::Zero(n));
@@ -139,26 +147,61 @@ struct ApproachProblem::Impl : detail::PhaseSpline, detail::RowLayout {
     return pregrasp_frame(scenario.planner, H_IG);
   }
 
+  int num_cost_residuals() const { return static_cast<int>(gauss_t.size()); }
+
+  // Throws the approach's Error for an x of the wrong size, a workspace of another problem or
+  // missing derivative outputs (NlpProblem::evaluate's checks).
+  void check_evaluation(const Eigen::VectorXd& x, bool own_workspace, bool outputs_missing) const {
+    if (x.size() != nvar) throw Error("approach problem: wrong number of variables");
+    if (!own_workspace)
+      throw Error("approach problem: the workspace was made from another problem",
+                  ErrorKind::Usage);
+    if (outputs_missing) throw Error("approach problem: derivative outputs missing");
+  }
+
+  // The cost (Eq. 7, J^2 s): the Gauss-Legendre sum of w_k P_k^2, P = tau^T qd. With derivatives,
+  // its gradient added into grad (nvar, zeroed) and, if residual_jacobian (num_cost_residuals() x
+  // nvar, zeroed) is given, the rows sqrt(w_k) dP_k/dx.
+  double cost_integral(detail::Evaluators& ev, const Eigen::MatrixXd& C, bool derivatives,
+                       Eigen::VectorXd* grad, Eigen::MatrixXd* residual_jacobian) const;
+  // The joint torques at t = 0 (q and qd are the start state; qdd(0) is free) and the free control
+  // points themselves (the convex hull keeps q(t) inside their bounds): values into g, derivatives
+  // into w.jac_dense.
+  void start_rows(Work& w, const Eigen::MatrixXd& C, const Eigen::VectorXd& x, bool derivatives,
+                  Eigen::VectorXd& g) const;
+  // The four camera rows from rc (Eqs. 8-10): (phi_e - phi_mid)^2, depth (m), and the pixel bounds
+  // as rel_v^2 - (k z)^2 (m^2/s^2). With J, its camera rows 2, 3 become those squares' derivatives.
+  void camera_rows(const detail::PointOutputs& out, int rc, Eigen::VectorXd& g,
+                   detail::PointJacobian* J) const;
+  // The terminal rows at t_f1 (pose and twist errors to the pre-grasp frame) and the hand-over rows
+  // q + qd / k; with derivatives, the hand-over rows' Jacobian (the terminal rows' comes from the
+  // point Jacobian).
+  void terminal_rows(const detail::PointOutputs& out, const Basis& b, const Eigen::VectorXd& q,
+                     const Eigen::VectorXd& qd, bool derivatives, Eigen::VectorXd& g,
+                     Eigen::MatrixXd& jac_dense) const;
+  // Adds the Jacobian rows from `row` of outputs whose local derivatives are d_theta (k x 3, base
+  // attitude), d_q, d_qd (and d_qdd if given) (k x n), chained through the attitude sensitivity S
+  // and the basis b.
+  void add_point_rows(Eigen::MatrixXd& jac_dense, int row, const Basis& b, const Eigen::MatrixXd& S,
+                      const Eigen::MatrixXd& d_theta, const Eigen::MatrixXd& d_q,
+                      const Eigen::MatrixXd& d_qd, const Eigen::MatrixXd* d_qdd) const;
+  // Every row of camera point c (0-based, t = (c + 1) T / cams) at base attitude R: the camera
+  // rows; at a via point the joint rates, torques and collision rows; at t_f1 the terminal and
+  // hand-over rows. With S (the attitude sensitivity, 3 x nvar) also their derivatives into
+  // w.jac_dense.
+  void camera_point_rows(Work& w, const Eigen::MatrixXd& C, const Eigen::Matrix3d& R,
+                         const Eigen::MatrixXd* S, int c, Eigen::VectorXd& g) const;
+
   void evaluate(Work& w, const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
                 Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) const;
 };
 
 // The scratch of one evaluating thread (ApproachProblem::Workspace).
-struct ApproachProblem::Workspace::Data {
-  const ApproachProblem::Impl* owner;  // the problem it is sized for
-  detail::Evaluators ev;
-  Eigen::MatrixXd jac_dense;  // ncon x nvar
-  std::unique_ptr<dynamics::FreeFloatingData> collision_kin;
-  std::unique_ptr<collision::CollisionData> collision_data;
-
-  explicit Data(const ApproachProblem::Impl& m)
-      : owner(&m), ev(m.models.chaser, m.models.end_effector_frame),
-        jac_dense(Eigen::MatrixXd::Zero(m.ncon, m.nvar)) {
-    if (m.models.collision) {
-      collision_kin = std::make_unique<dynamics::FreeFloatingData>(m.models.chaser);
-      collision_data = std::make_unique<collision::CollisionData>(*m.models.collision);
-    }
-  }
+template <>
+struct NlpProblem<ApproachProblem>::Workspace::Data
+    : detail::EvaluationScratch<Impl, detail::Evaluators, dynamics::FreeFloatingData> {
+  explicit Data(const Impl& m)
+      : EvaluationScratch(m, m.models.chaser, m.models.end_effector_frame) {}
 };
 
 }  // namespace tumblegrasp::planner

@@ -134,11 +134,11 @@ class Evaluators {
 
   /// The outputs at one instant of the approach; with_torque = false skips the joint torques and
   /// their Jacobian (camera points between the via points need only the camera rows).
-  void point_outputs(const Eigen::Matrix3d& R_bar, const Eigen::Vector3d& c0, const Eigen::VectorXd& q,
-                     const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, const dynamics::TargetState& tgt,
-                     double pitch_mid, const dynamics::SE3& pregrasp, PointJacobian* J, PointOutputs& out,
+  void point_outputs(const Eigen::Matrix3d& R_bar, const Eigen::Vector3d& c0,
+                     const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                     const Eigen::VectorXd& qdd, const dynamics::TargetState& tgt, double pitch_mid,
+                     const dynamics::SE3& pregrasp, PointJacobian* J, PointOutputs& out,
                      bool with_torque = true) {
-    const int n = model_.n_joints;
     const bool deriv = J != nullptr;
     dynamics::free_floating_kinematics(model_, d_, q);
     dynamics::free_floating_velocity(model_, d_, qd, kZero, deriv);
@@ -147,10 +147,10 @@ class Evaluators {
       dynamics::free_floating_torque(model_, d_, qdd, deriv);
       out.tau = d_.tau;
     }
-    const dynamics::SE3& H_BE = frame_.pose;
-    const Eigen::Vector3d v_B = frame_.twist.head<3>(), w_B = frame_.twist.tail<3>();
     Eigen::Matrix<double, 16, 1> o;
     if (!deriv) {
+      const dynamics::SE3& H_BE = frame_.pose;
+      const Eigen::Vector3d v_B = frame_.twist.head<3>(), w_B = frame_.twist.tail<3>();
       dynamics::SE3 H_IB, H_IE;
       dynamics::Vector6<double> tw;
       o = pose_outputs<double>(R_bar, d_.com, H_BE.p, H_BE.R, v_B, w_B, c0, tgt, pitch_mid, pregrasp, &H_IB, &H_IE,
@@ -159,53 +159,7 @@ class Evaluators {
       out.H_IE = H_IE;
       out.ee_twist = tw;
     } else {
-      // Intermediates: dtheta (base attitude, right perturbation), dc_B, dp_BE, dphi (R_BE -> Exp(dphi)
-      // R_BE), dv, dw; first order is exact for the derivatives at 0.
-      using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 18, 1>>;
-      using V3 = dynamics::Vector3<AD>;
-      using M3 = dynamics::Matrix3<AD>;
-      V3 th, dc, dp, dphi, dv, dw;
-      for (int a = 0; a < 3; ++a) {
-        th[a] = AD(0.0, 18, a);
-        dc[a] = AD(d_.com[a], 18, 3 + a);
-        dp[a] = AD(H_BE.p[a], 18, 6 + a);
-        dphi[a] = AD(0.0, 18, 9 + a);
-        dv[a] = AD(v_B[a], 18, 12 + a);
-        dw[a] = AD(w_B[a], 18, 15 + a);
-      }
-      const M3 R_b = R_bar.cast<AD>() * (M3::Identity() + dynamics::skew<AD>(th));
-      const M3 R_BE = (M3::Identity() + dynamics::skew<AD>(dphi)) * H_BE.R.cast<AD>();
-      dynamics::SE3Tpl<AD> H_IB, H_IE;
-      dynamics::Vector6<AD> tw;
-      const Eigen::Matrix<AD, 16, 1> oa =
-          pose_outputs<AD>(R_b, dc, dp, R_BE, dv, dw, c0, tgt, pitch_mid, pregrasp, &H_IB, &H_IE, &tw);
-      // d(intermediates)/dq and /dqd from the core.
-      Eigen::Matrix<double, 15, Eigen::Dynamic> Iq(15, n), Iqd(15, n);
-      Iq.topRows<3>() = d_.com_q;
-      Iq.middleRows<6>(3) = frame_.pose_q;
-      Iq.bottomRows<6>() = frame_.twist_q;
-      Iqd.topRows<9>().setZero();
-      Iqd.bottomRows<6>() = frame_.twist_qd;
-      Eigen::Matrix<double, 16, 18> D;
-      for (int r = 0; r < 16; ++r) {
-        o[r] = oa[r].value();
-        D.row(r) = oa[r].derivatives().transpose();
-      }
-      J->term_theta = D.topLeftCorner<12, 3>();
-      J->term_q.noalias() = D.topRightCorner<12, 15>() * Iq;
-      J->term_qd.noalias() = D.topRightCorner<12, 15>() * Iqd;
-      J->via_theta = D.bottomLeftCorner<4, 3>();
-      J->via_q.noalias() = D.bottomRightCorner<4, 15>() * Iq;
-      J->via_qd.noalias() = D.bottomRightCorner<4, 15>() * Iqd;
-      for (int a = 0; a < 3; ++a) {
-        out.H_IE.p[a] = H_IE.p[a].value();
-        out.H_IB.p[a] = H_IB.p[a].value();
-        for (int b = 0; b < 3; ++b) {
-          out.H_IE.R(a, b) = H_IE.R(a, b).value();
-          out.H_IB.R(a, b) = H_IB.R(a, b).value();
-        }
-      }
-      for (int a = 0; a < 6; ++a) out.ee_twist[a] = tw[a].value();
+      o = pose_outputs_with_jacobian(R_bar, c0, tgt, pitch_mid, pregrasp, *J, out);
       if (with_torque) {
         J->tau_q = d_.tau_q;
         J->tau_qd = d_.tau_qd;
@@ -226,6 +180,66 @@ class Evaluators {
   }
 
  private:
+  // The 16 pose outputs (pose_outputs) at the kinematics prepared in d_ and frame_, with their
+  // Jacobians into J (term_*, via_*: by forward-mode AD over the 18 intermediates, chained with the
+  // core's q and qd derivatives) and the poses and twist into out.
+  Eigen::Matrix<double, 16, 1> pose_outputs_with_jacobian(
+      const Eigen::Matrix3d& R_bar, const Eigen::Vector3d& c0, const dynamics::TargetState& tgt,
+      double pitch_mid, const dynamics::SE3& pregrasp, PointJacobian& J, PointOutputs& out) const {
+    const int n = model_.n_joints;
+    const dynamics::SE3& H_BE = frame_.pose;
+    const Eigen::Vector3d v_B = frame_.twist.head<3>(), w_B = frame_.twist.tail<3>();
+    Eigen::Matrix<double, 16, 1> o;
+    // Intermediates: dtheta (base attitude, right perturbation), dc_B, dp_BE, dphi (R_BE ->
+    // Exp(dphi) R_BE), dv, dw; first order is exact for the derivatives at 0.
+    using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 18, 1>>;
+    using V3 = dynamics::Vector3<AD>;
+    using M3 = dynamics::Matrix3<AD>;
+    V3 th, dc, dp, dphi, dv, dw;
+    for (int a = 0; a < 3; ++a) {
+      th[a] = AD(0.0, 18, a);
+      dc[a] = AD(d_.com[a], 18, 3 + a);
+      dp[a] = AD(H_BE.p[a], 18, 6 + a);
+      dphi[a] = AD(0.0, 18, 9 + a);
+      dv[a] = AD(v_B[a], 18, 12 + a);
+      dw[a] = AD(w_B[a], 18, 15 + a);
+    }
+    const M3 R_b = R_bar.cast<AD>() * (M3::Identity() + dynamics::skew<AD>(th));
+    const M3 R_BE = (M3::Identity() + dynamics::skew<AD>(dphi)) * H_BE.R.cast<AD>();
+    dynamics::SE3Tpl<AD> H_IB, H_IE;
+    dynamics::Vector6<AD> tw;
+    const Eigen::Matrix<AD, 16, 1> oa = pose_outputs<AD>(R_b, dc, dp, R_BE, dv, dw, c0, tgt,
+                                                         pitch_mid, pregrasp, &H_IB, &H_IE, &tw);
+    // d(intermediates)/dq and /dqd from the core.
+    Eigen::Matrix<double, 15, Eigen::Dynamic> Iq(15, n), Iqd(15, n);
+    Iq.topRows<3>() = d_.com_q;
+    Iq.middleRows<6>(3) = frame_.pose_q;
+    Iq.bottomRows<6>() = frame_.twist_q;
+    Iqd.topRows<9>().setZero();
+    Iqd.bottomRows<6>() = frame_.twist_qd;
+    Eigen::Matrix<double, 16, 18> D;
+    for (int r = 0; r < 16; ++r) {
+      o[r] = oa[r].value();
+      D.row(r) = oa[r].derivatives().transpose();
+    }
+    J.term_theta = D.topLeftCorner<12, 3>();
+    J.term_q.noalias() = D.topRightCorner<12, 15>() * Iq;
+    J.term_qd.noalias() = D.topRightCorner<12, 15>() * Iqd;
+    J.via_theta = D.bottomLeftCorner<4, 3>();
+    J.via_q.noalias() = D.bottomRightCorner<4, 15>() * Iq;
+    J.via_qd.noalias() = D.bottomRightCorner<4, 15>() * Iqd;
+    for (int a = 0; a < 3; ++a) {
+      out.H_IE.p[a] = H_IE.p[a].value();
+      out.H_IB.p[a] = H_IB.p[a].value();
+      for (int b = 0; b < 3; ++b) {
+        out.H_IE.R(a, b) = H_IE.R(a, b).value();
+        out.H_IB.R(a, b) = H_IB.R(a, b).value();
+      }
+    }
+    for (int a = 0; a < 6; ++a) out.ee_twist[a] = tw[a].value();
+    return o;
+  }
+
   inline static const Eigen::Matrix<double, 6, 1> kZero = Eigen::Matrix<double, 6, 1>::Zero();
   dynamics::Model model_;  // a copy: the workspace below is sized from it
   int ee_;

@@ -68,6 +68,18 @@ struct PhaseSpline {
     }
   }
 
+  // Adds scale * d(q^(deriv)_j)/dx into row r0 + j of jac for every joint j: the Jacobian rows of
+  // a joint-state constraint (q, qd or qdd of every joint, times scale).
+  template <typename Matrix>
+  void chain_joint_rows(const Basis& b, int deriv, double scale, Eigen::Index r0,
+                        Matrix& jac) const {
+    for (int j = 0; j < n; ++j) {
+      Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
+      e[j] = scale;
+      chain(b, deriv, e, jac.row(r0 + j));
+    }
+  }
+
   // m-point Gauss-Legendre nodes and weights on every knot span of [0, T] (exact for polynomials
   // of degree 2m - 1 per span; the cost integrands are analytic on each span and only C0 across
   // knots, so the rule never straddles one). Throws on m outside [1, 64].

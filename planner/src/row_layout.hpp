@@ -7,7 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "tumblegrasp/planner/approach.hpp"
+#include "tumblegrasp/collision/collision.hpp"
+#include "tumblegrasp/planner/nlp.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 
 namespace tumblegrasp::planner::detail {
@@ -17,6 +18,7 @@ struct RowLayout {
   std::vector<ConstraintRow> row_info;  // parallel to names
   Eigen::VectorXd g_lo, g_hi;
   std::vector<bool> linear;
+  JacobianStructure structure;  // nonzeros of the constraint Jacobian
 
   // Empties the names and rows and sizes the bounds and linearity flags for ncon rows.
   void reset_rows(int ncon) {
@@ -68,6 +70,43 @@ struct RowLayout {
         g_hi[r] = lim.q_hi[j];
         linear[static_cast<size_t>(r)] = true;
       }
+  }
+  // The collision rows from r0: per via point v (at maneuver time t_via[v]) and pair group k, row
+  // r0 + v G + k (G groups), "via[v+1].collision.<group>": the group's soft minimum of signed
+  // distance - margin within [0, upper] (m; upper the solver's infinity).
+  void add_collision_rows(int r0, const std::vector<double>& t_via,
+                          const std::vector<collision::PairGroup>& groups, double upper) {
+    const auto G = static_cast<int>(groups.size());
+    for (int v = 0; v < static_cast<int>(t_via.size()); ++v)
+      for (int k = 0; k < G; ++k) {
+        add_row("via[" + std::to_string(v + 1) + "].collision." +
+                    collision::group_name(groups[static_cast<size_t>(k)]),
+                synthesizer::FailureKind::Collision, -1, t_via[static_cast<size_t>(v)]);
+        g_lo[r0 + v * G + k] = 0.0;
+        g_hi[r0 + v * G + k] = upper;
+      }
+  }
+  // Row r of the Jacobian structure touches every one of the nvar columns.
+  void add_dense_structure_row(int r, int nvar) {
+    for (int c = 0; c < nvar; ++c) {
+      structure.rows.push_back(r);
+      structure.cols.push_back(c);
+    }
+  }
+
+  // The control-point rows' values from r0 (the parameters x themselves) into g and, with jac (the
+  // dense ncon x nvar Jacobian), their unit derivatives.
+  static void control_point_values(int r0, const Eigen::VectorXd& x, Eigen::VectorXd& g,
+                                   Eigen::MatrixXd* jac) {
+    g.segment(r0, x.size()) = x;
+    if (jac)
+      for (Eigen::Index i = 0; i < x.size(); ++i) (*jac)(r0 + i, i) = 1.0;
+  }
+  // The Jacobian values in structure order (jac_values, sized to the structure) from the dense
+  // ncon x nvar Jacobian.
+  void jacobian_values(const Eigen::MatrixXd& jac_dense, Eigen::VectorXd& jac_values) const {
+    for (size_t k = 0; k < structure.rows.size(); ++k)
+      jac_values[static_cast<Eigen::Index>(k)] = jac_dense(structure.rows[k], structure.cols[k]);
   }
 };
 

@@ -46,24 +46,11 @@
 #include <vector>
 
 #include "tumblegrasp/dynamics/target.hpp"
+#include "tumblegrasp/planner/nlp.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 #include "tumblegrasp/synthesizer/entry.hpp"
 
 namespace tumblegrasp::planner {
-
-/// Sparse structure of a constraint Jacobian (row, column) pairs, constant over the solve.
-struct JacobianStructure {
-  std::vector<int> rows, cols;
-};
-
-/// What one constraint row of an NLP constrains, for failure records (synthesizer::FailureRecord):
-/// its kind, the joint index (0-based; -1 for rows of no single joint) and the maneuver time of its
-/// via or camera point (s; the terminal rows: t_f1).
-struct ConstraintRow {
-  synthesizer::FailureKind kind = synthesizer::FailureKind::None;
-  int index = -1;
-  double t = 0.0;
-};
 
 /// Samples of a solved (or any) approach trajectory, for output and re-checking.
 struct ApproachSample {
@@ -99,57 +86,16 @@ class ApproachTrajectory {
   std::vector<Eigen::Matrix3d> R_node_;  // base attitude at t = k h, k = 0..steps
 };
 
-class ApproachProblem {
+class ApproachProblem : public NlpProblem<ApproachProblem> {
  public:
   /// \param omega_T0 the Target's body angular velocity at t = 0 (rad/s, in T): the tumble key.
   ApproachProblem(const Scenario& scenario, const ScenarioModels& models,
                   const Eigen::Vector3d& omega_T0);
   ~ApproachProblem();
-  ApproachProblem(const ApproachProblem&) = delete;
-  ApproachProblem& operator=(const ApproachProblem&) = delete;
 
-  int num_variables() const;
-  int num_constraints() const;
-  /// Lower/upper bounds of the constraints (inequalities as ranges, equalities as equal bounds).
-  void constraint_bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
-  /// Names of the constraints ("terminal.position.x", "via[3].tau[2]", "camera[7].fov_pitch", ...) for reports.
-  const std::vector<std::string>& constraint_names() const;
-  /// What each constraint row constrains (num_constraints() entries, in row order).
-  const std::vector<ConstraintRow>& constraint_rows() const;
-  /// Nonzeros of the constraint Jacobian: joint position/velocity rows only touch the basis
-  /// functions active at their via point; all other rows are dense.
-  const JacobianStructure& jacobian_structure() const;
-  /// Rows whose Jacobian is constant (linear constraints).
-  const std::vector<bool>& linear_rows() const;
-
-  /// Cost (Eq. 7, J^2 s, Gauss-Legendre quadrature) and constraints at x. With `derivatives`,
-  /// also the cost gradient and the Jacobian values in jacobian_structure() order.
-  /// With `residual_jacobian` (and derivatives) also the Jacobian of the cost's least-squares
-  /// residuals r (num_cost_residuals() x num_variables(), cost = |r|^2), for a Gauss-Newton Hessian.
-  void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian = nullptr);
-
-  /// The mutable scratch of an evaluation (kinematics, the dense Jacobian, the collision queries):
-  /// evaluating does not change the problem, so several threads may evaluate one problem, each with
-  /// its own Workspace. evaluate() without one uses the problem's own (one thread at a time).
-  class Workspace {
-   public:
-    explicit Workspace(const ApproachProblem& problem);
-    ~Workspace();
-    Workspace(const Workspace&) = delete;
-    Workspace& operator=(const Workspace&) = delete;
-    struct Data;  // defined in the implementation
-    Data& data() { return *d_; }
-
-   private:
-    std::unique_ptr<Data> d_;
-  };
-  /// evaluate() in the caller's workspace (made from this problem).
-  void evaluate(Workspace& workspace, const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
-                Eigen::MatrixXd* residual_jacobian = nullptr) const;
-  /// Rows of the cost's least-squares form: r_k = sqrt(w_k) P(t_k) at the quadrature nodes.
-  int num_cost_residuals() const;
+  // The NLP interface (NlpProblem): the constraint rows are listed above; linear rows touch only
+  // the basis functions active at their via point. num_cost_residuals: r_k = sqrt(w_k) P(t_k) at
+  // the quadrature nodes (cost Eq. 7, J^2 s).
 
   /// Deterministic initial guess: damped least-squares IK of the pre-grasp pose at t_f1 (base held
   /// at its initial pose, joints clamped to their limits) from q_in and from 24 pseudo-random starts
@@ -197,9 +143,6 @@ class ApproachProblem {
 
  private:
   friend class ApproachTrajectory;
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-  std::unique_ptr<Workspace> workspace_;  // the problem's own, for evaluate() without one
 };
 
 }  // namespace tumblegrasp::planner

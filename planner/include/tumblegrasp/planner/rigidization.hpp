@@ -55,7 +55,7 @@
 
 #include "tumblegrasp/dynamics/model.hpp"
 #include "tumblegrasp/dynamics/target.hpp"
-#include "tumblegrasp/planner/approach.hpp"
+#include "tumblegrasp/planner/nlp.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 #include "tumblegrasp/synthesizer/entry.hpp"
 
@@ -77,57 +77,20 @@ struct RigidizationSample {
   Eigen::Matrix<double, 6, 1> base_twist;  ///< [v_b; w_b] in I: B origin's velocity, base angular velocity
 };
 
-class RigidizationProblem {
+class RigidizationProblem : public NlpProblem<RigidizationProblem> {
  public:
   /// Throws tumblegrasp::Error (naming the field and the expected vs actual value) for a start state
   /// with non-finite values, wrong sizes, a non-orthonormal rotation, or joint positions / rates
   /// outside the URDF limits, and for unusable planner.rigidization settings.
   RigidizationProblem(const Scenario& scenario, const ScenarioModels& models, const RigidizationStart& start);
   ~RigidizationProblem();
-  RigidizationProblem(const RigidizationProblem&) = delete;
-  RigidizationProblem& operator=(const RigidizationProblem&) = delete;
 
-  int num_variables() const;
-  int num_constraints() const;
-  /// Lower/upper bounds of the constraints.
-  void constraint_bounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
-  /// Names of the constraints ("via[3].tau[2]", ...) for reports.
-  const std::vector<std::string>& constraint_names() const;
-  /// What each constraint row constrains (num_constraints() entries, in row order; times are maneuver
-  /// times, start().t + the via point's time).
-  const std::vector<ConstraintRow>& constraint_rows() const;
-  /// Nonzeros of the constraint Jacobian: joint position/velocity rows only touch the parameters
-  /// active at their via point; torque rows are dense.
-  const JacobianStructure& jacobian_structure() const;
-  /// Rows whose Jacobian is constant (joint positions and rates).
-  const std::vector<bool>& linear_rows() const;
+  // The NLP interface (NlpProblem): the constraint rows are listed above, their times maneuver
+  // times (start().t + the via point's time); the joint position and rate rows are linear and
+  // touch only the parameters active at their via point. Cost in W^2 s; num_cost_residuals:
+  // sqrt(w_k) P(t_k) at the quadrature nodes, then sqrt(w_k a) qdd_j(t_k) for the tie-breaker
+  // (a = acceleration_weight).
 
-  /// Cost (W^2 s) and constraints at x. With `derivatives`, also the cost gradient and the Jacobian
-  /// values in jacobian_structure() order.
-  /// With `residual_jacobian` (and derivatives) also the Jacobian of the cost's least-squares
-  /// residuals (num_cost_residuals() x num_variables(), cost = |r|^2), for a Gauss-Newton Hessian.
-  void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian = nullptr);
-
-  /// The mutable scratch of an evaluation (the torque evaluators, the dense Jacobian, the collision
-  /// queries): evaluating does not change the problem, so several threads may evaluate one problem,
-  /// each with its own Workspace. evaluate() without one uses the problem's own (one thread at a time).
-  class Workspace {
-   public:
-    explicit Workspace(const RigidizationProblem& problem);
-    ~Workspace();
-    Workspace(const Workspace&) = delete;
-    Workspace& operator=(const Workspace&) = delete;
-    struct Data;  // defined in the implementation
-    Data& data() { return *d_; }
-
-   private:
-    std::unique_ptr<Data> d_;
-  };
-  /// evaluate() in the caller's workspace (made from this problem).
-  void evaluate(Workspace& workspace, const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
-                Eigen::MatrixXd* residual_jacobian = nullptr) const;
   /// Hessian of the Lagrangian obj_factor * cost + lambda^T g (dense, num_variables() square) for
   /// HessianMode::Structured: at every quadrature node and via point the exact second derivatives
   /// of the power and of lambda^T tau in the local state (base attitude, q, qd, qdd; forward
@@ -135,11 +98,8 @@ class RigidizationProblem {
   /// basis and the attitude sensitivity; the collision rows' d2/dq2 likewise. Left out: the
   /// attitude's own second-order sensitivity to x, times d(power)/d(attitude). False if a value is
   /// not finite; throws Error for wrong sizes.
-  bool structured_hessian(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
-                          Eigen::MatrixXd& H);
-  /// Rows of the cost's least-squares form: sqrt(w_k) P(t_k) at the quadrature nodes, then
-  /// sqrt(w_k a) qdd_j(t_k) for the tie-breaker (a = acceleration_weight).
-  int num_cost_residuals() const;
+  bool structured_hessian(const Eigen::VectorXd& x, double obj_factor,
+                          const Eigen::VectorXd& lambda, Eigen::MatrixXd& H);
 
   /// Deterministic initial guess: each joint decelerates uniformly from its start rate to rest over
   /// the phase (q_start + qd_start t_f3 / 2 (1 - (1 - u)^2), u = t / t_f3), sampled at the control
@@ -169,11 +129,6 @@ class RigidizationProblem {
   /// Conserved total momentum [P; L_O] in I: linear momentum (kg m/s) and angular momentum about
   /// I's origin (kg m^2/s).
   Eigen::Matrix<double, 6, 1> total_momentum() const;
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-  std::unique_ptr<Workspace> workspace_;  // the problem's own, for evaluate() without one
 };
 
 }  // namespace tumblegrasp::planner

@@ -1,0 +1,138 @@
+// The rigidization NLP's structured Hessian (HessianMode::Structured): the local second
+// derivatives of the power and of lambda^T tau, chained through the spline basis and the attitude
+// sensitivity, and the collision rows' curvature.
+#include <algorithm>
+#include <cmath>
+
+#include "rigidization_impl.hpp"
+#include "tumblegrasp/core/so3.hpp"
+
+namespace tumblegrasp::planner {
+
+void RigidizationProblem::Impl::state_jacobian(const Basis& b, const Eigen::MatrixXd& S,
+                                               Eigen::MatrixXd& G) const {
+  G.setZero(3 + 3 * n, nvar);
+  G.topRows<3>() = S;
+  for (int d = 0; d < 3; ++d) chain_joint_rows(b, d, 1.0, 3 + d * n, G);
+}
+
+double RigidizationProblem::Impl::local_gradient(
+    Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+    const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, Eigen::VectorXd& gz) const {
+  Eigen::VectorXd tau;
+  Eigen::MatrixXd Tth, Tq, Tqd, Tqdd;
+  ws.ev.torque_with_jacobian(R, q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
+  const Eigen::VectorXd& c = lam ? *lam : qd;
+  gz.resize(3 + 3 * n);
+  gz.head<3>() = Tth.transpose() * c;
+  gz.segment(3, n) = Tq.transpose() * c;
+  gz.segment(3 + n, n) = Tqd.transpose() * c;
+  if (!lam) gz.segment(3 + n, n) += tau;
+  gz.segment(3 + 2 * n, n) = Tqdd.transpose() * c;
+  return c.dot(tau);
+}
+
+Eigen::MatrixXd RigidizationProblem::Impl::local_hessian(
+    Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+    const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, const Eigen::VectorXd& g0) const {
+  const int m = 3 + 3 * n, moved = 3 + 2 * n;
+  Eigen::MatrixXd Hz = Eigen::MatrixXd::Zero(m, m);
+  Eigen::VectorXd qp = q, qdp = qd, gi;
+  for (int i = 0; i < moved; ++i) {
+    double step = 1e-6;
+    if (i < 3) {
+      local_gradient(ws, R * so3::exp(step * Eigen::Vector3d::Unit(i)), q, qd, qdd, lam, gi);
+    } else if (i < 3 + n) {
+      const int j = i - 3;
+      step *= std::max(1.0, std::abs(q[j]));
+      qp[j] = q[j] + step;
+      local_gradient(ws, R, qp, qd, qdd, lam, gi);
+      qp[j] = q[j];
+    } else {
+      const int j = i - 3 - n;
+      step *= std::max(1.0, std::abs(qd[j]));
+      qdp[j] = qd[j] + step;
+      local_gradient(ws, R, q, qdp, qdd, lam, gi);
+      qdp[j] = qd[j];
+    }
+    Hz.col(i) = (gi - g0) / step;
+  }
+  Hz.bottomRightCorner(n, n).setZero();
+  Hz.topRightCorner(moved, n) = Hz.bottomLeftCorner(n, moved).transpose();
+  const Eigen::MatrixXd Ht = Hz.transpose();
+  return 0.5 * (Hz + Ht);
+}
+
+void RigidizationProblem::Impl::structured_hessian(Work& ws, const Eigen::VectorXd& x,
+                                                   double obj_factor, const Eigen::VectorXd& lambda,
+                                                   Eigen::MatrixXd& H) const {
+  const Eigen::MatrixXd C = control_points(x);
+  Trajectory tr;
+  integrate(C, true, tr, ws.ev);
+  H.setZero(nvar, nvar);
+  Eigen::VectorXd q, qd, qdd, gz;
+  Eigen::MatrixXd S, G;
+  Eigen::Matrix3d R;
+  for (size_t k = 0; k < gauss_t.size(); ++k) {
+    const Basis b = joint_state(C, gauss_t[k], q, qd, qdd);
+    attitude_at(tr, gauss_t[k], true, R, &S);
+    state_jacobian(b, S, G);
+    const double P = local_gradient(ws, R, q, qd, qdd, nullptr, gz);
+    const Eigen::MatrixXd Hz = local_hessian(ws, R, q, qd, qdd, nullptr, gz);
+    // cost w_k (P^2 + a |qdd|^2): 2 w_k (dP^T dP + P d2P + a dqdd^T dqdd).
+    const Eigen::RowVectorXd dP = gz.transpose() * G;
+    const double c = 2.0 * obj_factor * gauss_w[k];
+    H.noalias() += c * (dP.transpose() * dP);
+    H.noalias() += (c * P) * (G.transpose() * Hz * G);
+    const auto Ga = G.bottomRows(n);
+    H.noalias() += (c * accel_weight) * (Ga.transpose() * Ga);
+  }
+  const int per_via = steps / vias;
+  const int G_groups = static_cast<int>(collision_groups.size());
+  // Torque points: the phase start (p = 0, node 0) and via point v = p - 1.
+  for (int p = 0; p <= vias; ++p) {
+    const int v = p - 1;
+    const Eigen::VectorXd lam = lambda.segment(p == 0 ? row_start : v * rows_per_via + n, n);
+    bool collision_active = false;
+    for (int k = 0; p > 0 && k < G_groups; ++k)
+      collision_active |= lambda[row_collision + v * G_groups + k] != 0.0;
+    const bool torque_active = !lam.isZero(0.0);
+    if (!torque_active && !collision_active) continue;
+    const Basis b = joint_state(C, p == 0 ? 0.0 : via_time(v), q, qd, qdd);
+    const size_t node = static_cast<size_t>(p * per_via);
+    state_jacobian(b, tr.S[node], G);
+    if (torque_active) {
+      local_gradient(ws, tr.R[node], q, qd, qdd, &lam, gz);
+      const Eigen::MatrixXd Hz = local_hessian(ws, tr.R[node], q, qd, qdd, &lam, gz);
+      H.noalias() += G.transpose() * Hz * G;
+    }
+    if (!collision_active) continue;
+    // The collision rows' curvature: their distances depend on q alone, so d2s/dq2 by forward
+    // differences of the groups' q-gradients (one forward kinematics per perturbed q for all).
+    Eigen::VectorXd s0, sp;
+    Eigen::MatrixXd g0, gp;
+    group_minima(ws, q, tr.R[node], s0, &g0);
+    std::vector<Eigen::MatrixXd> Hq(static_cast<size_t>(G_groups), Eigen::MatrixXd(n, n));
+    Eigen::VectorXd qp = q;
+    for (int j = 0; j < n; ++j) {
+      const double step = 1e-6 * std::max(1.0, std::abs(q[j]));
+      qp[j] = q[j] + step;
+      group_minima(ws, qp, tr.R[node], sp, &gp);
+      for (int k = 0; k < G_groups; ++k)
+        Hq[static_cast<size_t>(k)].col(j) = (gp.row(k) - g0.row(k)).transpose() / step;
+      qp[j] = q[j];
+    }
+    const auto Gq = G.middleRows(3, n);
+    for (int k = 0; k < G_groups; ++k) {
+      const double l = lambda[row_collision + v * G_groups + k];
+      if (l == 0.0) continue;
+      const Eigen::MatrixXd& Hk = Hq[static_cast<size_t>(k)];
+      const Eigen::MatrixXd Hs = 0.5 * l * (Hk + Hk.transpose());
+      H.noalias() += Gq.transpose() * Hs * Gq;
+    }
+  }
+  const Eigen::MatrixXd Ht = H.transpose();
+  H = 0.5 * (H + Ht);
+}
+
+}  // namespace tumblegrasp::planner
