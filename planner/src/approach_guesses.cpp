@@ -119,11 +119,11 @@ Eigen::VectorXd ApproachProblem::follow_path(const std::vector<Eigen::VectorXd>&
     const double at = L * u * u * (3.0 - 2.0 * u);
     size_t k = 1;
     while (k + 1 < s.size() && s[k] < at) ++k;
-    Eigen::VectorXd c = waypoints.back();
-    if (waypoints.size() > 1 && s[k] > s[k - 1]) {
-      const double f = std::clamp((at - s[k - 1]) / (s[k] - s[k - 1]), 0.0, 1.0);
-      c = waypoints[k - 1] + f * (waypoints[k] - waypoints[k - 1]);
-    }
+    // Constructed, not reassigned: GCC 12 reports a false -Wuse-after-free on a reassignment here.
+    const bool between = waypoints.size() > 1 && s[k] > s[k - 1];
+    const double f = between ? std::clamp((at - s[k - 1]) / (s[k] - s[k - 1]), 0.0, 1.0) : 0.0;
+    const Eigen::VectorXd c =
+        between ? Eigen::VectorXd(waypoints[k - 1] + f * (waypoints[k] - waypoints[k - 1])) : waypoints.back();
     for (int j = 0; j < m.n; ++j) x[j * m.nb + l] = std::clamp(c[j], m.limits.q_lo[j], m.limits.q_hi[j]);
   }
   return x;
