@@ -43,7 +43,9 @@ long allocations_in(F&& f) {
 
 /// Heap allocations made by f in the calling thread alone, while other threads may allocate (e.g. a
 /// worker the real-time side must not wait for). Eigen's malloc assertion is global, so it is not
-/// armed here. Call it from one thread at a time.
+/// armed here. Call it from one thread at a time. Under AddressSanitizer the replaced operators
+/// below are not defined (ASan's own take their place; libraries that free through function
+/// pointers to the operators then mismatch): kCountsAllocations is false and this returns 0.
 template <class F>
 long allocations_in_this_thread(F&& f) {
   g_allocations = 0;
@@ -54,6 +56,23 @@ long allocations_in_this_thread(F&& f) {
 }
 }  // namespace tumblegrasp::test
 
+#if defined(__SANITIZE_ADDRESS__)
+#define TUMBLEGRASP_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define TUMBLEGRASP_TEST_ASAN 1
+#endif
+#endif
+
+namespace tumblegrasp::test {
+#ifdef TUMBLEGRASP_TEST_ASAN
+inline constexpr bool kCountsAllocations = false;
+#else
+inline constexpr bool kCountsAllocations = true;
+#endif
+}  // namespace tumblegrasp::test
+
+#ifndef TUMBLEGRASP_TEST_ASAN
 void* operator new(std::size_t n) { return tumblegrasp::test::counted_alloc(n); }
 void* operator new[](std::size_t n) { return tumblegrasp::test::counted_alloc(n); }
 void* operator new(std::size_t n, std::align_val_t a) { return tumblegrasp::test::counted_alloc_aligned(n, a); }
@@ -66,3 +85,4 @@ void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+#endif  // TUMBLEGRASP_TEST_ASAN

@@ -24,6 +24,7 @@ using namespace testing;
 using tumblegrasp::test::allocations_in;
 
 TEST(ControlRealtime, CounterCountsAndEigenAssertionIsArmed) {
+  if (!tumblegrasp::test::kCountsAllocations) GTEST_SKIP() << "AddressSanitizer build: allocations are not counted";
   EXPECT_GT(allocations_in([] { volatile int* p = new int(3); delete p; }), 0);
   EXPECT_DEATH(allocations_in([] { Eigen::MatrixXd m(4, 4); m.setZero(); }), "");
 }

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <thread>
 
 #include "../common/allocation_counter.hpp"
 #include "../common/entry_recheck.hpp"
@@ -97,6 +98,17 @@ TEST(Refine, BadSettingsAndEstimatesAreRefused) {
   EXPECT_THROW(Refiner(s.sc, s.models, bad), Error);
 }
 
+TEST(Refiner, TheCounterSeesThisThreadsAllocationsOnly) {
+  if (!test::kCountsAllocations) GTEST_SKIP() << "AddressSanitizer build: allocations are not counted";
+  EXPECT_GT(test::allocations_in_this_thread([] { volatile int* p = new int(3); delete p; }), 0);
+  std::thread other;
+  EXPECT_EQ(test::allocations_in_this_thread([&] {
+              other = std::thread([] { volatile int* p = new int(4); delete p; });
+              other.join();
+            }),
+            1);  // std::thread's own state, allocated here; the other thread's int is not counted
+}
+
 TEST(Refiner, TheRealTimeCallsNeitherWaitNorAllocateWhileTheWorkerPlans) {
   World& s = setup();
   RefineSettings settings;
@@ -115,7 +127,7 @@ TEST(Refiner, TheRealTimeCallsNeitherWaitNorAllocateWhileTheWorkerPlans) {
     chosen = &refiner.choose(s.rest);
     refined = refiner.refined();
   });
-  EXPECT_EQ(allocations, 0);
+  EXPECT_EQ(allocations, 0);  // 0 also when the build cannot count (kCountsAllocations, ASan)
   EXPECT_EQ(seen, RefineOutcome::Running);
   EXPECT_EQ(chosen, &s.rest);
   EXPECT_EQ(refined, nullptr);
