@@ -6,6 +6,7 @@
 #include <random>
 #include <utility>
 
+#include "json_text.hpp"
 #include "tumblegrasp/core/error.hpp"
 
 namespace tumblegrasp::simulation {
@@ -125,7 +126,9 @@ void draw_run(const Scene& nominal, const ClosedLoopConfig& config, const Eigen:
 void draw_monte_carlo_run(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
                           std::uint64_t seed, int index, const ModelErrorBounds& b, MonteCarloRun& run, Scene& plant,
                           ClosedLoopConfig& run_config) {
-  if (index < 0) throw Error("--run: expected a run index >= 0, got " + std::to_string(index), ErrorKind::Usage);
+  if (index < 0)
+    throw Error("draw_monte_carlo_run: index: expected a run index >= 0, got " + std::to_string(index),
+                ErrorKind::Usage);
   validate(b);
   Eigen::Vector3d lo, hi;
   key_box(table, b, lo, hi);
@@ -134,7 +137,8 @@ void draw_monte_carlo_run(const Scene& nominal, const synthesizer::Table& table,
 
 MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
                                   int runs, std::uint64_t seed, const ModelErrorBounds& b) {
-  if (runs < 1) throw Error("--random: expected at least 1 run, got " + std::to_string(runs), ErrorKind::Usage);
+  if (runs < 1)
+    throw Error("run_monte_carlo: runs: expected at least 1 run, got " + std::to_string(runs), ErrorKind::Usage);
   validate(b);
   Eigen::Vector3d lo, hi;
   key_box(table, b, lo, hi);
@@ -176,48 +180,55 @@ RunRecord replay_monte_carlo_run(const Scene& nominal, const synthesizer::Table&
   return rec;
 }
 
+namespace {
+
+using detail::Json;
+
+// One run of monte_carlo.json: its draws and the figures of its outcome.
+Json run_json(const MonteCarloRun& r) {
+  const RunOutcome& o = r.outcome;
+  return {{"index", r.index},
+          {"seed", r.seed},
+          {"key_rad_s", detail::list_json(r.key)},
+          {"factors", detail::list_json(r.factors)},
+          {"target_com_offset_m", detail::list_json(r.target_com_offset)},
+          {"bus_com_offset_m", detail::list_json(r.bus_com_offset)},
+          {"success", o.success},
+          {"failure", o.failure},
+          {"failure_detail", o.failure_detail},
+          {"joint_limit_breach", detail::breach_json(o.limit_breach)},
+          {"joint_limit_margins", detail::margins_json(o)},
+          {"grasp_position_error_m", o.grasp_position_error},
+          {"grasp_angle_error_rad", o.grasp_angle_error},
+          {"key_distance", o.key_distance},
+          {"key_selected_rad_s", o.key_selected.size() == 3 ? detail::list_json(o.key_selected) : Json::array()},
+          {"final_joint_rate_rad_s", o.final_joint_rate},
+          {"ekf_reinitializations", o.ekf_reinitializations}};
+}
+
+}  // namespace
+
 void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& b, std::uint64_t seed, const std::string& path) {
   std::ofstream j(path);
   if (!j) throw Error(path + ": cannot open for writing", ErrorKind::IO);
-  auto f = [](double v) {
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.9g", v);
-    return std::string(buf);
-  };
-  auto esc = [](const std::string& t) {
-    std::string o;
-    for (char c : t) o += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
-    return o;
-  };
-  j << "{\n  \"runs\": " << s.runs << ",\n  \"successes\": " << s.successes << ",\n  \"success_rate\": " << f(s.success_rate)
-    << ",\n  \"wilson_95\": [" << f(s.ci_low) << ", " << f(s.ci_high) << "],\n  \"seed\": " << seed
-    << ",\n  \"bounds\": {\"target_mass\": " << f(b.target_mass) << ", \"target_inertia\": " << f(b.target_inertia)
-    << ", \"bus_mass\": " << f(b.bus_mass) << ", \"bus_inertia\": " << f(b.bus_inertia)
-    << ", \"key_spread_rad_s\": " << f(b.key_spread_rad_s) << ", \"target_com_offset_m\": " << f(b.target_com_offset_m)
-    << ", \"bus_com_offset_m\": " << f(b.bus_com_offset_m) << "},\n  \"failures\": {";
-  bool first = true;
-  for (const auto& [k, v] : s.failures) {
-    j << (first ? "" : ", ") << "\"" << k << "\": " << v;
-    first = false;
-  }
-  j << "},\n  \"details\": [\n";
-  for (size_t i = 0; i < s.details.size(); ++i) {
-    const MonteCarloRun& r = s.details[i];
-    const RunOutcome& o = r.outcome;
-    j << "    {\"index\": " << r.index << ", \"seed\": " << r.seed << ", \"key_rad_s\": [" << f(r.key[0]) << ", "
-      << f(r.key[1]) << ", " << f(r.key[2]) << "], \"factors\": [" << f(r.factors[0]) << ", " << f(r.factors[1]) << ", "
-      << f(r.factors[2]) << ", " << f(r.factors[3]) << "], \"target_com_offset_m\": [" << f(r.target_com_offset[0]) << ", "
-      << f(r.target_com_offset[1]) << ", " << f(r.target_com_offset[2]) << "], \"bus_com_offset_m\": ["
-      << f(r.bus_com_offset[0]) << ", " << f(r.bus_com_offset[1]) << ", " << f(r.bus_com_offset[2]) << "], \"success\": " << (o.success ? "true" : "false")
-      << ", \"failure\": \"" << esc(o.failure) << "\", \"failure_detail\": \"" << esc(o.failure_detail)
-      << "\", \"joint_limit_breach\": " << limit_breach_json(o.limit_breach)
-      << ", \"joint_limit_margins\": " << limit_margins_json(o) << ", \"grasp_position_error_m\": " << f(o.grasp_position_error)
-      << ", \"grasp_angle_error_rad\": " << f(o.grasp_angle_error) << ", \"key_distance\": " << f(o.key_distance)
-      << ", \"key_selected_rad_s\": [" << (o.key_selected.size() == 3 ? f(o.key_selected[0]) + ", " + f(o.key_selected[1]) + ", " + f(o.key_selected[2]) : std::string()) << "]"
-      << ", \"final_joint_rate_rad_s\": " << f(o.final_joint_rate)
-      << ", \"ekf_reinitializations\": " << o.ekf_reinitializations << "}" << (i + 1 < s.details.size() ? "," : "") << "\n";
-  }
-  j << "  ]\n}\n";
+  Json doc = {{"runs", s.runs},
+              {"successes", s.successes},
+              {"success_rate", s.success_rate},
+              {"wilson_95", {s.ci_low, s.ci_high}},
+              {"seed", seed},
+              {"bounds",
+               {{"target_mass", b.target_mass},
+                {"target_inertia", b.target_inertia},
+                {"bus_mass", b.bus_mass},
+                {"bus_inertia", b.bus_inertia},
+                {"key_spread_rad_s", b.key_spread_rad_s},
+                {"target_com_offset_m", b.target_com_offset_m},
+                {"bus_com_offset_m", b.bus_com_offset_m}}},
+              {"failures", Json::object()},
+              {"details", Json::array()}};
+  for (const auto& [k, v] : s.failures) doc["failures"][k] = v;
+  for (const MonteCarloRun& r : s.details) doc["details"].push_back(run_json(r));
+  detail::write_document(j, doc);
   if (!j) throw Error(path + ": write failed", ErrorKind::IO);
 }
 
