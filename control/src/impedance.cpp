@@ -17,6 +17,96 @@ Eigen::Matrix3d exp_so3(const Eigen::Vector3d& phi) {
   return Eigen::AngleAxisd(a, phi / a).toRotationMatrix();
 }
 bool finite(const dynamics::SE3& H) { return H.R.allFinite() && H.p.allFinite(); }
+
+// Joint-limit repulsion (Khatib's potential field; header) added to the null-space torque `gamma`
+// (N m, n values) for each side of a joint within limit_activation (rad) of its limit; returns the
+// number of such sides. Allocation-free.
+int add_limit_repulsion(const CartesianImpedanceConfig& c, const MeasuredState& s, int n,
+                        Eigen::VectorXd& gamma) noexcept {
+  if (!(c.limit_stiffness > 0.0 || c.limit_damping > 0.0)) return 0;
+  // Only the self-motion is used, so the Cartesian task is not traded for the limits.
+  int active = 0;
+  const double a = c.limit_activation;
+  for (int i = 0; i < n; ++i) {
+    const double q = s.q[i], qd = s.qd[i];
+    const double d_hi = c.q_max[i] - q, d_lo = q - c.q_min[i];
+    if (d_hi < a) {
+      const double u = (a - d_hi) / a;
+      gamma[i] -= c.limit_stiffness * a * u * u + c.limit_damping * u * std::max(0.0, qd);
+      ++active;
+    }
+    if (d_lo < a) {
+      const double u = (a - d_lo) / a;
+      gamma[i] += c.limit_stiffness * a * u * u + c.limit_damping * u * std::max(0.0, -qd);
+      ++active;
+    }
+  }
+  return active;
+}
+
+// The held set A of the limit priority: the joints within limit_priority_distance (rad, less the
+// lookahead's travel) of their nearer limit, in `active` (indices), `weight` (smoothstep W),
+// `accel` (the braking and holding acceleration a_A, rad/s^2) and the columns M_hat^-1 e_i of `X`
+// (from `llt`, M_hat factored); returns |A|. Workspaces sized n; allocation-free.
+int collect_held_joints(const CartesianImpedanceConfig& c, const MeasuredState& s, int n,
+                        const Eigen::LLT<Eigen::MatrixXd>& llt, Eigen::VectorXi& active, Eigen::VectorXd& weight,
+                        Eigen::VectorXd& accel, Eigen::MatrixXd& X) noexcept {
+  const double d0 = c.limit_priority_distance, d1 = c.limit_hold_distance;
+  const double wl = c.limit_priority_bandwidth;
+  int k = 0;
+  for (int i = 0; i < n; ++i) {
+    const double q = s.q[i], qd = s.qd[i];
+    const double d_hi = c.q_max[i] - q, d_lo = q - c.q_min[i];
+    const bool upper = d_hi < d_lo;
+    const double toward = upper ? qd : -qd;
+    const double d = (upper ? d_hi : d_lo) - c.limit_priority_lookahead * std::max(0.0, toward);
+    if (d >= d0) continue;
+    const double u = std::min(1.0, (d0 - d) / (d0 - d1));
+    const double q_hold = upper ? c.q_max[i] - d1 : c.q_min[i] + d1;
+    // Brakes and holds, never pulls toward the limit (that part is left to the task's (1 - w)).
+    const double a_hold = -wl * wl * (q - q_hold) - 2.0 * wl * qd;
+    active[k] = i;
+    weight[k] = u * u * (3.0 - 2.0 * u);  // smoothstep: C1 at both ends
+    accel[k] = upper ? std::min(a_hold, 0.0) : std::max(a_hold, 0.0);
+    X.col(k).setZero();
+    X(i, k) = 1.0;
+    llt.solveInPlace(X.col(k));  // M_hat^-1 e_i
+    ++k;
+  }
+  return k;
+}
+
+// Adds to `tau` (N m) the correction of the k held joints: tau_A += B^-1 rhs with
+// B = (M_hat^-1)_AA and rhs = W (a - (M_hat^-1 tau)_A), B factored by a hand-written Cholesky in
+// the workspaces B and rhs (k <= n, no allocation). False when B is not positive definite.
+bool hold_joints(int k, const Eigen::MatrixXd& X, const Eigen::VectorXi& active, const Eigen::VectorXd& weight,
+                 const Eigen::VectorXd& accel, Eigen::MatrixXd& B, Eigen::VectorXd& rhs, Eigen::VectorXd& tau) noexcept {
+  for (int r = 0; r < k; ++r) {
+    for (int c = 0; c < k; ++c) B(r, c) = X(active[r], c);
+    rhs[r] = weight[r] * (accel[r] - X.col(r).dot(tau));
+  }
+  for (int j = 0; j < k; ++j) {
+    double djj = B(j, j);
+    for (int m = 0; m < j; ++m) djj -= B(j, m) * B(j, m);
+    if (!(djj > 0.0)) return false;
+    B(j, j) = std::sqrt(djj);
+    for (int i = j + 1; i < k; ++i) {
+      double v = B(i, j);
+      for (int m = 0; m < j; ++m) v -= B(i, m) * B(j, m);
+      B(i, j) = v / B(j, j);
+    }
+  }
+  for (int i = 0; i < k; ++i) {  // L y = rhs
+    for (int m = 0; m < i; ++m) rhs[i] -= B(i, m) * rhs[m];
+    rhs[i] /= B(i, i);
+  }
+  for (int i = k - 1; i >= 0; --i) {  // L^T delta = y
+    for (int m = i + 1; m < k; ++m) rhs[i] -= B(m, i) * rhs[m];
+    rhs[i] /= B(i, i);
+  }
+  for (int r = 0; r < k; ++r) tau[active[r]] += rhs[r];
+  return true;
+}
 }  // namespace
 
 Vector6d pose_error(const dynamics::SE3& H_1, const dynamics::SE3& H_2) noexcept {
@@ -153,26 +243,7 @@ Result CartesianImpedance::update(const CartesianImpedanceInput& in, CartesianIm
   out.tau.noalias() += terms_.M_hat() * in.qdd_ff;
   // Null space: (1 - J_g^T J_g*^T) Gamma.
   gamma_ = -config_.nullspace_stiffness * (in.state.q - in.q_ref) - config_.nullspace_damping * (in.state.qd - in.qd_ref);
-  out.limits_active = 0;
-  if (config_.limit_stiffness > 0.0 || config_.limit_damping > 0.0) {
-    // Joint-limit repulsion (Khatib's potential field; header): only the self-motion is used, so
-    // the Cartesian task is not traded for the limits.
-    const double a = config_.limit_activation;
-    for (int i = 0; i < n; ++i) {
-      const double q = in.state.q[i], qd = in.state.qd[i];
-      const double d_hi = config_.q_max[i] - q, d_lo = q - config_.q_min[i];
-      if (d_hi < a) {
-        const double s = (a - d_hi) / a;
-        gamma_[i] -= config_.limit_stiffness * a * s * s + config_.limit_damping * s * std::max(0.0, qd);
-        ++out.limits_active;
-      }
-      if (d_lo < a) {
-        const double s = (a - d_lo) / a;
-        gamma_[i] += config_.limit_stiffness * a * s * s + config_.limit_damping * s * std::max(0.0, -qd);
-        ++out.limits_active;
-      }
-    }
-  }
+  out.limits_active = add_limit_repulsion(config_, in.state, n, gamma_);
   const Vector6d y = data_.J_g_pinv.transpose() * gamma_;
   tmp_.noalias() = terms_.J_g.transpose() * y;
   out.tau += gamma_ - tmp_;
@@ -182,56 +253,9 @@ Result CartesianImpedance::update(const CartesianImpedanceInput& in, CartesianIm
   // the second joint's correction push the first into its limit.
   out.limits_held = 0;
   if (config_.limit_priority_distance > 0.0) {
-    const double d0 = config_.limit_priority_distance, d1 = config_.limit_hold_distance;
-    const double wl = config_.limit_priority_bandwidth;
-    int k = 0;
-    for (int i = 0; i < n; ++i) {
-      const double q = in.state.q[i], qd = in.state.qd[i];
-      const double d_hi = config_.q_max[i] - q, d_lo = q - config_.q_min[i];
-      const bool upper = d_hi < d_lo;
-      const double toward = upper ? qd : -qd;
-      const double d = (upper ? d_hi : d_lo) - config_.limit_priority_lookahead * std::max(0.0, toward);
-      if (d >= d0) continue;
-      const double u = std::min(1.0, (d0 - d) / (d0 - d1));
-      const double q_hold = upper ? config_.q_max[i] - d1 : config_.q_min[i] + d1;
-      // Brakes and holds, never pulls toward the limit (that part is left to the task's (1 - w)).
-      const double a_hold = -wl * wl * (q - q_hold) - 2.0 * wl * qd;
-      active_[k] = i;
-      weight_[k] = u * u * (3.0 - 2.0 * u);  // smoothstep: C1 at both ends
-      accel_[k] = upper ? std::min(a_hold, 0.0) : std::max(a_hold, 0.0);
-      X_.col(k).setZero();
-      X_(i, k) = 1.0;
-      data_.M_hat_llt.solveInPlace(X_.col(k));  // M_hat^-1 e_i (factored by dynamically_consistent_pinv)
-      ++k;
-    }
+    const int k = collect_held_joints(config_, in.state, n, data_.M_hat_llt, active_, weight_, accel_, X_);
     out.limits_held = k;
-    if (k > 0) {
-      // B = (M_hat^-1)_AA, rhs = W (a - (M_hat^-1 tau)_A); Cholesky by hand (k <= n, no allocation).
-      for (int r = 0; r < k; ++r) {
-        for (int c = 0; c < k; ++c) B_(r, c) = X_(active_[r], c);
-        rhs_[r] = weight_[r] * (accel_[r] - X_.col(r).dot(out.tau));
-      }
-      for (int j = 0; j < k; ++j) {
-        double djj = B_(j, j);
-        for (int m = 0; m < j; ++m) djj -= B_(j, m) * B_(j, m);
-        if (!(djj > 0.0)) return Result::ErrorNumerical;
-        B_(j, j) = std::sqrt(djj);
-        for (int i = j + 1; i < k; ++i) {
-          double v = B_(i, j);
-          for (int m = 0; m < j; ++m) v -= B_(i, m) * B_(j, m);
-          B_(i, j) = v / B_(j, j);
-        }
-      }
-      for (int i = 0; i < k; ++i) {  // L y = rhs
-        for (int m = 0; m < i; ++m) rhs_[i] -= B_(i, m) * rhs_[m];
-        rhs_[i] /= B_(i, i);
-      }
-      for (int i = k - 1; i >= 0; --i) {  // L^T delta = y
-        for (int m = i + 1; m < k; ++m) rhs_[i] -= B_(m, i) * rhs_[m];
-        rhs_[i] /= B_(i, i);
-      }
-      for (int r = 0; r < k; ++r) out.tau[active_[r]] += rhs_[r];
-    }
+    if (k > 0 && !hold_joints(k, X_, active_, weight_, accel_, B_, rhs_, out.tau)) return Result::ErrorNumerical;
   }
   out.tau += terms_.h;
   out.saturated = saturate_torques(config_.tau_max, out.tau);
