@@ -184,18 +184,157 @@ json limits_json(const StoredScenario& s) {
               ErrorKind::IO);
 }
 
+// `db export --format sqlite`: the self-contained copy (distances are not part of it).
+int export_sqlite(const ExportOptions& o) {
+  if (!o.scenario.empty() || o.every_pair)
+    throw Error(std::string(o.every_pair ? "--every-pair" : "--scenario") +
+                    ": only json and csv exports carry distances (got --format sqlite)",
+                ErrorKind::Usage);
+  db::export_database(o.file, o.output);
+  std::cerr << o.output << ": exported (self-contained, rollback journal)\n";
+  return 0;
+}
+
+// The entries to export: all, or those of --grid-index (Usage for a non-integer, Data for a
+// missing one).
+std::vector<sy::Entry> export_entries(const ExportOptions& o, const db::Reader& reader) {
+  if (o.indices.empty()) return reader.read_entries();
+  std::vector<sy::Entry> entries;
+  for (double v : parse_number_list(o.indices, "--grid-index", -1)) {
+    const auto i = static_cast<std::int64_t>(v);
+    if (static_cast<double>(i) != v) throw Error("--grid-index: " + fmt(v) + " is not an integer", ErrorKind::Usage);
+    auto e = reader.read_entry(i);
+    if (!e) throw Error(o.file + ": no entry with grid_index " + std::to_string(i), ErrorKind::Data);
+    entries.push_back(std::move(*e));
+  }
+  return entries;
+}
+
+// Removes `path` on destruction unless `done`: the output appears only when complete.
+struct RemoveOnError {
+  const std::string& path;
+  bool done = false;
+  ~RemoveOnError() {
+    std::error_code ec;
+    if (!done) std::filesystem::remove(path, ec);
+  }
+};
+
+// The JSON export's header object, left open for the streamed "entries" array.
+void write_json_head(std::ostream& out, const ExportOptions& o, const db::Metadata& m, const StoredScenario& s,
+                     const collision::CollisionModel* cm) {
+  json head = {{"format", "tumblegrasp-export"},
+               {"format_version", 1},
+               {"database", o.file},
+               {"scenario", {{"name", s.scenario.name}, {"signature", m.scenario.signature}}},
+               {"code_version", m.code_version},
+               {"key_names", m.grid.key_spec.names},
+               {"key_units", m.grid.key_spec.units},
+               {"joint_names", s.models.chaser.joint_names},
+               {"rate_hz", o.rate},
+               {"limits", limits_json(s)}};
+  if (cm) head["collision"] = collision_header(*cm, o.scenario.empty() ? "database" : o.scenario);
+  std::string text = head.dump();
+  text.pop_back();  // reopen the object to stream the entries
+  out << text << ",\"entries\":[\n";
+}
+
+json sample_json(const ManeuverSample& smp) {
+  return {{"t", smp.t},
+          {"phase", to_string(smp.phase)},
+          {"q", js::list(smp.q)},
+          {"qd", js::list(smp.qd)},
+          {"base_pose", js::pose(smp.base)},
+          {"ee_pose", js::pose(smp.ee)},
+          {"target_pose", js::pose(smp.target)},
+          {"grasp_pose", js::pose(smp.grasp)},
+          {"ee_twist", js::list(smp.ee_twist)},
+          {"camera",
+           {{"pitch", js::number(smp.camera.pitch)},
+            {"depth", js::number(smp.camera.depth)},
+            {"pixel_vx", js::number(smp.camera.pixel_vx)},
+            {"pixel_vy", js::number(smp.camera.pixel_vy)}}}};
+}
+
+// One entry of the JSON export: its record, the distances (with a collision model) and samples.
+json entry_json(const sy::Entry& e, const std::vector<ManeuverSample>& samples, const ManeuverDistances& dist,
+                const collision::CollisionModel* cm, bool every_pair) {
+  json je = {{"grid_index", e.grid_index},
+             {"key", js::list(e.key)},
+             {"status", sy::to_string(e.status)},
+             {"failure", e.failure},
+             {"failure_record", js::failure_record(e.failure_record)},
+             {"cost", js::number(e.cost)},
+             {"max_constraint_violation", js::number(e.max_constraint_violation)},
+             {"seed", e.seed},
+             {"phases", {{"t_f1", e.phases.t_f1}, {"t_f2", e.phases.t_f2}, {"t_f3", e.phases.t_f3}}},
+             {"target", {{"mass", js::number(e.target.mass)}, {"inertia", js::list(e.target.principal_inertia)}}},
+             {"samples", json::array()}};
+  if (cm && !samples.empty()) entry_distances_json(*cm, dist, je);
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    je["samples"].push_back(sample_json(samples[k]));
+    if (cm) je["samples"].back()["distances"] = sample_distances_json(*cm, dist.samples[k]);
+    if (every_pair) {
+      json every = json::array();
+      for (const double d : dist.every[k]) every.push_back(js::number(d));
+      je["samples"].back()["pair_distances"] = std::move(every);
+    }
+  }
+  return je;
+}
+
+// The CSV columns of sample k from t on (no line break): the sample, the group distances and
+// every pair's.
+void write_csv_sample(std::ostream& out, const ManeuverSample& smp, const ManeuverDistances& dist, std::size_t k,
+                      const collision::CollisionModel* cm, bool every_pair) {
+  out << "," << smp.t << "," << to_string(smp.phase);
+  for (Eigen::Index j = 0; j < smp.q.size(); ++j) out << "," << smp.q(j);
+  for (Eigen::Index j = 0; j < smp.qd.size(); ++j) out << "," << smp.qd(j);
+  for (const auto* H : {&smp.base, &smp.ee, &smp.target, &smp.grasp}) {
+    const Eigen::Vector4d qw = dynamics::quaternion_wxyz(H->R);
+    out << "," << H->p.x() << "," << H->p.y() << "," << H->p.z() << "," << qw[0] << "," << qw[1] << "," << qw[2]
+        << "," << qw[3];
+  }
+  for (Eigen::Index i = 0; i < 6; ++i) out << "," << smp.ee_twist(i);
+  out << "," << smp.camera.pitch << "," << smp.camera.depth << "," << smp.camera.pixel_vx << "," << smp.camera.pixel_vy;
+  if (cm)
+    for (int g = 0; g < kPairGroups; ++g) {
+      const GroupMinimum& gm = dist.samples[k][static_cast<std::size_t>(g)];
+      out << "," << gm.distance << ","
+          << (gm.pair < 0 ? std::string() : cm->pairs()[static_cast<std::size_t>(gm.pair)].name) << ","
+          << group_margin(cm->settings(), g);
+    }
+  if (every_pair)
+    for (const double d : dist.every[k]) out << "," << d;
+}
+
+// The CSV rows of one entry: one per sample, or for an unusable entry one with its failure
+// record and empty sample columns.
+void write_csv_entry(std::ostream& out, const sy::Entry& e, const std::vector<ManeuverSample>& samples,
+                     const ManeuverDistances& dist, const collision::CollisionModel* cm, bool every_pair,
+                     int csv_sample_columns) {
+  auto key_columns = [&] {
+    out << e.grid_index << "," << sy::to_string(e.status);
+    for (Eigen::Index d = 0; d < e.key.size(); ++d) out << "," << e.key(d);
+  };
+  if (samples.empty()) {
+    key_columns();
+    out << std::string(static_cast<std::size_t>(csv_sample_columns), ',');
+    write_csv_failure(out, e.failure_record);
+    out << "\n";
+  }
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    key_columns();
+    write_csv_sample(out, samples[k], dist, k, cm, every_pair);
+    write_csv_failure(out, e.failure_record);
+    out << "\n";
+  }
+}
+
 }  // namespace
 
 int run_export(const ExportOptions& o) {
-  if (o.format == "sqlite") {
-    if (!o.scenario.empty() || o.every_pair)
-      throw Error(std::string(o.every_pair ? "--every-pair" : "--scenario") +
-                      ": only json and csv exports carry distances (got --format sqlite)",
-                  ErrorKind::Usage);
-    db::export_database(o.file, o.output);
-    std::cerr << o.output << ": exported (self-contained, rollback journal)\n";
-    return 0;
-  }
+  if (o.format == "sqlite") return export_sqlite(o);
   if (std::filesystem::exists(o.output))
     throw Error(o.output + ": already exists (export never overwrites)", ErrorKind::Usage);
   db::check_writable(o.output);
@@ -203,28 +342,9 @@ int run_export(const ExportOptions& o) {
   const db::Metadata& m = reader.metadata();
   const StoredScenario s = stored_scenario(m, o.file);
   const std::shared_ptr<const collision::CollisionModel> cm = export_collision_model(o, s);
-  std::vector<sy::Entry> entries;
-  if (o.indices.empty()) {
-    entries = reader.read_entries();
-  } else {
-    for (double v : parse_number_list(o.indices, "--grid-index", -1)) {
-      const auto i = static_cast<std::int64_t>(v);
-      if (static_cast<double>(i) != v) throw Error("--grid-index: " + fmt(v) + " is not an integer", ErrorKind::Usage);
-      auto e = reader.read_entry(i);
-      if (!e) throw Error(o.file + ": no entry with grid_index " + std::to_string(i), ErrorKind::Data);
-      entries.push_back(std::move(*e));
-    }
-  }
+  const std::vector<sy::Entry> entries = export_entries(o, reader);
   const std::string tmp = o.output + ".tmp";
-  // Never leave a partial file behind: the output appears only when complete.
-  struct RemoveOnError {
-    const std::string& path;
-    bool done = false;
-    ~RemoveOnError() {
-      std::error_code ec;
-      if (!done) std::filesystem::remove(path, ec);
-    }
-  } guard{tmp};
+  RemoveOnError guard{tmp};
   std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
   if (!out) export_write_failed(o.output, tmp, errno);
   out.precision(17);
@@ -233,101 +353,15 @@ int run_export(const ExportOptions& o) {
     throw Error("--every-pair: " + o.file + " stores a scenario without a collision section; give one with --scenario",
                 ErrorKind::Usage);
   const int csv_sample_columns = o.format == "csv" ? write_csv_header(out, m, nj, cm.get(), o.every_pair) : 0;
-  if (o.format == "json") {
-    json head = {{"format", "tumblegrasp-export"},
-                 {"format_version", 1},
-                 {"database", o.file},
-                 {"scenario", {{"name", s.scenario.name}, {"signature", m.scenario.signature}}},
-                 {"code_version", m.code_version},
-                 {"key_names", m.grid.key_spec.names},
-                 {"key_units", m.grid.key_spec.units},
-                 {"joint_names", s.models.chaser.joint_names},
-                 {"rate_hz", o.rate},
-                 {"limits", limits_json(s)}};
-    if (cm) head["collision"] = collision_header(*cm, o.scenario.empty() ? "database" : o.scenario);
-    std::string text = head.dump();
-    text.pop_back();  // reopen the object to stream the entries
-    out << text << ",\"entries\":[\n";
-  }
+  if (o.format == "json") write_json_head(out, o, m, s, cm.get());
   bool first = true;
   for (const auto& e : entries) {
     std::vector<ManeuverSample> samples;
     if (sy::is_usable(e.status)) samples = replay_maneuver(s.scenario, s.models, e, o.rate);
     ManeuverDistances dist;
     if (cm) dist = maneuver_distances(*cm, s.models.chaser, samples, o.every_pair);
-    if (o.format == "json") {
-      json je = {{"grid_index", e.grid_index},
-                 {"key", js::list(e.key)},
-                 {"status", sy::to_string(e.status)},
-                 {"failure", e.failure},
-                 {"failure_record", js::failure_record(e.failure_record)},
-                 {"cost", js::number(e.cost)},
-                 {"max_constraint_violation", js::number(e.max_constraint_violation)},
-                 {"seed", e.seed},
-                 {"phases", {{"t_f1", e.phases.t_f1}, {"t_f2", e.phases.t_f2}, {"t_f3", e.phases.t_f3}}},
-                 {"target", {{"mass", js::number(e.target.mass)}, {"inertia", js::list(e.target.principal_inertia)}}},
-                 {"samples", json::array()}};
-      if (cm && !samples.empty()) entry_distances_json(*cm, dist, je);
-      for (std::size_t k = 0; k < samples.size(); ++k) {
-        const ManeuverSample& smp = samples[k];
-        je["samples"].push_back({{"t", smp.t},
-                                 {"phase", to_string(smp.phase)},
-                                 {"q", js::list(smp.q)},
-                                 {"qd", js::list(smp.qd)},
-                                 {"base_pose", js::pose(smp.base)},
-                                 {"ee_pose", js::pose(smp.ee)},
-                                 {"target_pose", js::pose(smp.target)},
-                                 {"grasp_pose", js::pose(smp.grasp)},
-                                 {"ee_twist", js::list(smp.ee_twist)},
-                                 {"camera",
-                                  {{"pitch", js::number(smp.camera.pitch)},
-                                   {"depth", js::number(smp.camera.depth)},
-                                   {"pixel_vx", js::number(smp.camera.pixel_vx)},
-                                   {"pixel_vy", js::number(smp.camera.pixel_vy)}}}});
-        if (cm) je["samples"].back()["distances"] = sample_distances_json(*cm, dist.samples[k]);
-        if (o.every_pair) {
-          json every = json::array();
-          for (const double d : dist.every[k]) every.push_back(js::number(d));
-          je["samples"].back()["pair_distances"] = std::move(every);
-        }
-      }
-      out << (first ? "" : ",\n") << je.dump();
-    } else {
-      if (samples.empty()) {  // an unusable entry: one row with its failure record, no sample
-        out << e.grid_index << "," << sy::to_string(e.status);
-        for (Eigen::Index d = 0; d < e.key.size(); ++d) out << "," << e.key(d);
-        out << std::string(static_cast<std::size_t>(csv_sample_columns), ',');
-        write_csv_failure(out, e.failure_record);
-        out << "\n";
-      }
-      for (std::size_t k = 0; k < samples.size(); ++k) {
-        const ManeuverSample& smp = samples[k];
-        out << e.grid_index << "," << sy::to_string(e.status);
-        for (Eigen::Index d = 0; d < e.key.size(); ++d) out << "," << e.key(d);
-        out << "," << smp.t << "," << to_string(smp.phase);
-        for (Eigen::Index j = 0; j < smp.q.size(); ++j) out << "," << smp.q(j);
-        for (Eigen::Index j = 0; j < smp.qd.size(); ++j) out << "," << smp.qd(j);
-        for (const auto* H : {&smp.base, &smp.ee, &smp.target, &smp.grasp}) {
-          const Eigen::Vector4d qw = dynamics::quaternion_wxyz(H->R);
-          out << "," << H->p.x() << "," << H->p.y() << "," << H->p.z() << "," << qw[0] << "," << qw[1] << ","
-              << qw[2] << "," << qw[3];
-        }
-        for (Eigen::Index i = 0; i < 6; ++i) out << "," << smp.ee_twist(i);
-        out << "," << smp.camera.pitch << "," << smp.camera.depth << "," << smp.camera.pixel_vx << ","
-            << smp.camera.pixel_vy;
-        if (cm)
-          for (int g = 0; g < kPairGroups; ++g) {
-            const GroupMinimum& gm = dist.samples[k][static_cast<std::size_t>(g)];
-            out << "," << gm.distance << ","
-                << (gm.pair < 0 ? std::string() : cm->pairs()[static_cast<std::size_t>(gm.pair)].name) << ","
-                << group_margin(cm->settings(), g);
-          }
-        if (o.every_pair)
-          for (const double d : dist.every[k]) out << "," << d;
-        write_csv_failure(out, e.failure_record);
-        out << "\n";
-      }
-    }
+    if (o.format == "json") out << (first ? "" : ",\n") << entry_json(e, samples, dist, cm.get(), o.every_pair).dump();
+    else write_csv_entry(out, e, samples, dist, cm.get(), o.every_pair, csv_sample_columns);
     first = false;
     out.flush();
     if (!out) export_write_failed(o.output, tmp, errno);  // stop at the first failed write

@@ -52,15 +52,8 @@ sy::Entry warm_start_entry(const std::string& spec, const Eigen::Vector3d& key) 
   return *best;
 }
 
-int run(const Options& o) {
-  const planner::Scenario sc = o.scenario.empty() ? planner::default_scenario() : planner::load_scenario_file(o.scenario);
-  const planner::ScenarioModels models = planner::load_models(sc);
-  const std::vector<double> k = parse_number_list(o.key, "--key", 3);
-  const Eigen::Vector3d key(k[0], k[1], k[2]);
-  if (key.norm() > sc.max_tumble_rate * (1.0 + 1e-12))
-    std::cerr << "plan-one: warning: |key| = " << key.norm() << " rad/s exceeds the scenario's max_tumble_rate "
-              << sc.max_tumble_rate << " rad/s\n";
-
+// The metadata of a one-node database at key k (rad/s) planned for `sc`.
+database::Metadata one_node_metadata(const planner::Scenario& sc, const std::vector<double>& k) {
   database::Metadata meta;
   meta.scenario.text = sc.text;
   meta.scenario.source = sc.source;
@@ -70,8 +63,75 @@ int run(const Options& o) {
   meta.grid.upper = k;
   meta.grid.counts = {1, 1, 1};
   meta.global_seed = sc.planner.seed;
+  return meta;
+}
+
+// One NLP's solver figures.
+json solve_json(const planner::SolveResult& s) {
+  return json{{"status", s.stats.ipopt_status_name},
+              {"ipopt_status", s.stats.ipopt_status},
+              {"iterations", s.stats.iterations},
+              {"cost", js::number(s.stats.cost)},
+              {"max_violation", js::number(s.stats.max_violation)},
+              {"worst_constraint", s.stats.worst_constraint},
+              {"wall_time_s", s.stats.wall_time_s},
+              {"hessian_evaluations", s.stats.hessian_evaluations}};
+}
+
+json starts_json(const planner::PlanResult& r) {
+  json starts = json::array();
+  for (const planner::StartRecord& s : r.starts)
+    starts.push_back({{"kind", sy::to_string(s.kind)},
+                      {"source", s.source},
+                      {"status", sy::to_string(s.status)},
+                      {"cost", js::number(s.cost)},
+                      {"iterations", s.iterations},
+                      {"wall_time_s", s.wall_time_s},
+                      {"failure", s.failure},
+                      {"failure_record", js::failure_record(s.failure_record)}});
+  return starts;
+}
+
+// The --json summary of the planned entry `e` (the result's, with its host) at key k.
+json summary_json(const Options& o, const planner::PlanResult& r, const sy::Entry& e, const std::vector<double>& k) {
+  return {{"db", o.db},
+          {"starts", starts_json(r)},
+          {"multistart", {{"starts", e.multistart.starts},
+                          {"usable_starts", e.multistart.feasible_starts},
+                          {"best_start", e.multistart.best_start},
+                          {"best_kind", sy::to_string(e.multistart.best_kind)},
+                          {"distinct_minima", e.multistart.distinct_minima}}},
+          {"key", k},
+          {"status", sy::to_string(e.status)},
+          {"failure", r.failure},
+          {"failure_record", js::failure_record(e.failure_record)},
+          {"cost", js::number(e.cost)},
+          {"max_constraint_violation", js::number(e.max_constraint_violation)},
+          {"wall_time_s", e.wall_time_s},
+          {"approach", solve_json(r.approach)},
+          {"approach_recheck", {{"samples", r.approach_recheck.samples},
+                                {"max_violation", r.approach_recheck.max_violation},
+                                {"worst", r.approach_recheck.worst}}},
+          {"tracking", {{"status", planner::to_string(r.tracking.status)},
+                        {"steps", r.tracking.iterations},
+                        {"max_position_error_m", r.tracking.max_position_error},
+                        {"max_orientation_error_rad", r.tracking.max_orientation_error}}},
+          {"rigidization", solve_json(r.rigidization)},
+          {"rigidization_recheck", {{"samples", r.rigidization_recheck.samples},
+                                    {"max_violation", r.rigidization_recheck.max_violation},
+                                    {"worst", r.rigidization_recheck.worst}}}};
+}
+
+int run(const Options& o) {
+  const planner::Scenario sc = o.scenario.empty() ? planner::default_scenario() : planner::load_scenario_file(o.scenario);
+  const planner::ScenarioModels models = planner::load_models(sc);
+  const std::vector<double> k = parse_number_list(o.key, "--key", 3);
+  const Eigen::Vector3d key(k[0], k[1], k[2]);
+  if (key.norm() > sc.max_tumble_rate * (1.0 + 1e-12))
+    std::cerr << "plan-one: warning: |key| = " << key.norm() << " rad/s exceeds the scenario's max_tumble_rate "
+              << sc.max_tumble_rate << " rad/s\n";
   // Open (or create) the database before planning, so a wrong file fails in milliseconds.
-  database::Writer writer(o.db, meta);
+  database::Writer writer(o.db, one_node_metadata(sc, k));
 
   std::cerr << "plan-one: scenario '" << sc.name << "' (" << sc.source << "), key [" << k[0] << ", " << k[1] << ", "
             << k[2] << "] rad/s\n";
@@ -94,53 +154,7 @@ int run(const Options& o) {
   std::cerr << "plan-one: wrote entry 0 (" << sy::to_string(e.status) << ") to " << o.db << "\n";
 
   if (o.json) {
-    auto phase = [](const planner::SolveResult& s) {
-      return json{{"status", s.stats.ipopt_status_name},
-                  {"ipopt_status", s.stats.ipopt_status},
-                  {"iterations", s.stats.iterations},
-                  {"cost", js::number(s.stats.cost)},
-                  {"max_violation", js::number(s.stats.max_violation)},
-                  {"worst_constraint", s.stats.worst_constraint},
-                  {"wall_time_s", s.stats.wall_time_s},
-                  {"hessian_evaluations", s.stats.hessian_evaluations}};
-    };
-    json starts = json::array();
-    for (const planner::StartRecord& s : r.starts)
-      starts.push_back({{"kind", sy::to_string(s.kind)},
-                        {"source", s.source},
-                        {"status", sy::to_string(s.status)},
-                        {"cost", js::number(s.cost)},
-                        {"iterations", s.iterations},
-                        {"wall_time_s", s.wall_time_s},
-                        {"failure", s.failure},
-                        {"failure_record", js::failure_record(s.failure_record)}});
-    json out = {{"db", o.db},
-                {"starts", starts},
-                {"multistart", {{"starts", e.multistart.starts},
-                                {"usable_starts", e.multistart.feasible_starts},
-                                {"best_start", e.multistart.best_start},
-                                {"best_kind", sy::to_string(e.multistart.best_kind)},
-                                {"distinct_minima", e.multistart.distinct_minima}}},
-                {"key", k},
-                {"status", sy::to_string(e.status)},
-                {"failure", r.failure},
-                {"failure_record", js::failure_record(e.failure_record)},
-                {"cost", js::number(e.cost)},
-                {"max_constraint_violation", js::number(e.max_constraint_violation)},
-                {"wall_time_s", e.wall_time_s},
-                {"approach", phase(r.approach)},
-                {"approach_recheck", {{"samples", r.approach_recheck.samples},
-                                      {"max_violation", r.approach_recheck.max_violation},
-                                      {"worst", r.approach_recheck.worst}}},
-                {"tracking", {{"status", planner::to_string(r.tracking.status)},
-                              {"steps", r.tracking.iterations},
-                              {"max_position_error_m", r.tracking.max_position_error},
-                              {"max_orientation_error_rad", r.tracking.max_orientation_error}}},
-                {"rigidization", phase(r.rigidization)},
-                {"rigidization_recheck", {{"samples", r.rigidization_recheck.samples},
-                                          {"max_violation", r.rigidization_recheck.max_violation},
-                                          {"worst", r.rigidization_recheck.worst}}}};
-    std::cout << out.dump(2) << "\n";
+    std::cout << summary_json(o, r, e, k).dump(2) << "\n";
   } else {
     std::cout << sy::to_string(e.status) << " cost " << e.cost << " J^2 s, max violation " << e.max_constraint_violation
               << ", " << e.solver_iterations << " iterations, " << e.wall_time_s << " s -> " << o.db << "\n";

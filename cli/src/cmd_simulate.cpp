@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "db_common.hpp"
 #include "tumblegrasp/database/database.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 #include "tumblegrasp/simulation/closed_loop.hpp"
@@ -136,6 +137,108 @@ void print_outcome(const simulation::RunOutcome& oc, std::int64_t grid_index, co
             << "  record: " << out << "/record.csv, " << out << "/summary.json\n";
 }
 
+// The scene of the database's stored scenario with the Target tumbling at `key` (rad/s, in T).
+simulation::Scene scene_of(const StoredScenario& s, const std::vector<double>& key) {
+  simulation::Scene scene;
+  scene.chaser = s.models.chaser;
+  scene.ee_frame = s.scenario.end_effector_frame;
+  scene.target = s.models.target;
+  scene.grasp_frame = s.scenario.grasp_frame;
+  scene.H_IB0 = s.scenario.H_IB0;
+  scene.q0 = s.scenario.q_init;
+  scene.target0.H_IT = s.scenario.H_IT0;
+  scene.target0.v_com = s.scenario.target_velocity;
+  scene.target0.omega_T = Eigen::Vector3d(key[0], key[1], key[2]);
+  return scene;
+}
+
+// Writes the record of a run refused before it started (failure "refused: ..."; key_true: the
+// requested key or zero) into `out`.
+void write_refusal(const std::string& failure, const Eigen::Vector3d& key_true, const simulation::ClosedLoopConfig& cfg,
+                   const std::string& out) {
+  simulation::RunRecord refused;
+  refused.outcome.failure = failure;
+  refused.outcome.failure_detail = refused.outcome.failure;
+  refused.outcome.key_true = key_true;
+  refused.events.push_back({0.0, "refused", refused.outcome.failure});
+  simulation::write_record(refused, cfg, out);
+}
+
+// The loop's configuration from the options, and the model-error bounds of --errors (a refused
+// error file is recorded in --out before its Error is rethrown).
+simulation::ClosedLoopConfig loop_config(const Options& o, simulation::ModelErrorBounds& bounds) {
+  simulation::ClosedLoopConfig cfg;
+  cfg.camera.noise = !o.no_noise;
+  cfg.camera.outlier_probability = o.no_noise ? 0.0 : o.outliers;
+  cfg.camera.seed = o.seed;
+  if (!o.controller.empty()) read_controller(o.controller, cfg);
+  if (!o.errors.empty()) {
+    try {
+      read_errors(o.errors, bounds, cfg.camera);
+    } catch (const Error& e) {
+      write_refusal(std::string("refused: ") + e.what(), Eigen::Vector3d::Zero(), cfg, o.out);
+      throw;
+    }
+    if (o.no_noise) cfg.camera.outlier_probability = 0.0;
+  }
+  return cfg;
+}
+
+// --run I: run I of the --random Monte Carlo alone, with its record; exit 0 when it grasped.
+int replay_run(const Options& o, const simulation::Scene& scene, const synthesizer::Table& table,
+               const simulation::ClosedLoopConfig& cfg, const simulation::ModelErrorBounds& bounds) {
+  simulation::MonteCarloRun draws;
+  const simulation::RunRecord rec = simulation::replay_monte_carlo_run(scene, table, cfg, o.seed, o.replay, bounds, &draws);
+  simulation::write_record(rec, cfg, o.out);
+  const auto& f = draws.factors;
+  std::cout << "run " << o.replay << " of the Monte Carlo seeded " << o.seed << ": key " << draws.key.transpose()
+            << " rad/s; factors Target mass " << f[0] << ", inertia (mean) " << f[1] << ", bus mass " << f[2]
+            << ", bus inertia " << f[3] << "; CoM offsets Target " << 1e3 * draws.target_com_offset.transpose()
+            << " mm, bus " << 1e3 * draws.bus_com_offset.transpose() << " mm\n";
+  print_outcome(rec.outcome, -1, o.out);
+  return rec.outcome.success ? 0 : 1;
+}
+
+// --random N: the Monte Carlo into --out/monte_carlo.json; exit 0 when every run grasped.
+int monte_carlo(const Options& o, const simulation::Scene& scene, const synthesizer::Table& table,
+                const simulation::ClosedLoopConfig& cfg, const simulation::ModelErrorBounds& bounds) {
+  if (o.random < 1)
+    throw Error("--random: expected at least 1 run, got " + std::to_string(o.random), ErrorKind::Usage);
+  std::filesystem::create_directories(o.out);
+  const simulation::MonteCarloSummary mc = simulation::run_monte_carlo(scene, table, cfg, o.random, o.seed, bounds);
+  simulation::write_monte_carlo(mc, bounds, o.seed, o.out + "/monte_carlo.json");
+  std::cout << mc.successes << " of " << mc.runs << " runs grasped and ended at rest: " << 100.0 * mc.success_rate
+            << "% (95% Wilson interval " << 100.0 * mc.ci_low << "-" << 100.0 * mc.ci_high << "%)\n"
+            << "  bounds (uniform): Target mass +-" << 100 * bounds.target_mass << "%, principal inertias +-"
+            << 100 * bounds.target_inertia << "%, bus mass +-" << 100 * bounds.bus_mass << "%, bus inertia +-"
+            << 100 * bounds.bus_inertia << "%, Target and bus CoM +-" << 1000 * bounds.target_com_offset_m << " / "
+            << 1000 * bounds.bus_com_offset_m << " mm per axis; keys uniform in the\n"
+            << "  database's key box (+-" << bounds.key_spread_rad_s * 180.0 / M_PI
+            << " deg/s on single-node axes); camera noise and " << cfg.camera.outlier_probability
+            << " outliers per frame\n";
+  for (const auto& [reason, count] : mc.failures) std::cout << "  failure " << reason << ": " << count << "\n";
+  std::cout << "  summary: " << o.out << "/monte_carlo.json\n";
+  return mc.successes == mc.runs ? 0 : 1;
+}
+
+// --key: one run, refused (and recorded) for a key the database does not cover unless
+// --allow-outside; exit 0 when it grasped.
+int single_run(const Options& o, const simulation::Scene& scene, const synthesizer::Table& table,
+               const simulation::ClosedLoopConfig& cfg) {
+  synthesizer::Selection sel = table.make_selection();
+  const synthesizer::Result r = table.select(Eigen::VectorXd(scene.target0.omega_T), sel);
+  if (r != synthesizer::Result::Ok && !(r == synthesizer::Result::OutsideCoverage && o.allow_outside)) {
+    const std::string failure = std::string("refused: ") + synthesizer::to_string(r) + " for key " + o.key +
+                                (r == synthesizer::Result::OutsideCoverage ? " (use --allow-outside to run anyway)" : "");
+    write_refusal(failure, scene.target0.omega_T, cfg, o.out);
+    throw Error(o.db + ": " + failure, ErrorKind::Usage);
+  }
+  const simulation::RunRecord rec = simulation::run_closed_loop(scene, table, cfg);
+  simulation::write_record(rec, cfg, o.out);
+  print_outcome(rec.outcome, sel.entry ? sel.entry->grid_index : -1, o.out);
+  return rec.outcome.success ? 0 : 1;
+}
+
 int run(const Options& o) {
   if (o.key.empty() == (o.random == 0))
     throw Error("simulate: give exactly one of --key wx,wy,wz and --random N", ErrorKind::Usage);
@@ -143,98 +246,18 @@ int run(const Options& o) {
   if (!(o.outliers >= 0.0 && o.outliers <= 1.0))
     throw Error("--outliers: expected a probability in [0, 1], got " + std::to_string(o.outliers), ErrorKind::Usage);
   database::Reader reader(o.db);
-  planner::Scenario scenario;
-  planner::ScenarioModels models;
-  try {
-    scenario = planner::scenario_from_bundle(reader.metadata().scenario.text, o.db + ":scenario",
-                                             reader.metadata().scenario.files);
-    models = planner::load_models(scenario);
-  } catch (const Error& e) {
-    throw Error(o.db + ": the stored scenario cannot be rebuilt: " + e.what(), ErrorKind::Data);
-  }
+  const simulation::Scene scene = scene_of(stored_scenario(reader.metadata(), o.db), key);
   const synthesizer::Table table = reader.load_table();
-  simulation::Scene scene;
-  scene.chaser = models.chaser;
-  scene.ee_frame = scenario.end_effector_frame;
-  scene.target = models.target;
-  scene.grasp_frame = scenario.grasp_frame;
-  scene.H_IB0 = scenario.H_IB0;
-  scene.q0 = scenario.q_init;
-  scene.target0.H_IT = scenario.H_IT0;
-  scene.target0.v_com = scenario.target_velocity;
-  scene.target0.omega_T = Eigen::Vector3d(key[0], key[1], key[2]);
-
-  simulation::ClosedLoopConfig cfg;
-  cfg.camera.noise = !o.no_noise;
-  cfg.camera.outlier_probability = o.no_noise ? 0.0 : o.outliers;
-  cfg.camera.seed = o.seed;
-  if (!o.controller.empty()) read_controller(o.controller, cfg);
   simulation::ModelErrorBounds bounds;
-  if (!o.errors.empty()) {
-    try {
-      read_errors(o.errors, bounds, cfg.camera);
-    } catch (const Error& e) {
-      simulation::RunRecord refused;  // the run records its refusal
-      refused.outcome.failure = std::string("refused: ") + e.what();
-      refused.outcome.failure_detail = refused.outcome.failure;
-      refused.events.push_back({0.0, "refused", refused.outcome.failure});
-      simulation::write_record(refused, cfg, o.out);
-      throw;
-    }
-    if (o.no_noise) cfg.camera.outlier_probability = 0.0;
-  }
+  const simulation::ClosedLoopConfig cfg = loop_config(o, bounds);
   if (o.replay >= 0 && o.random == 0) throw Error("--run I: replays run I of a Monte Carlo, give it with --random N", ErrorKind::Usage);
   if (o.replay >= o.random && o.random > 0)
     throw Error("--run: expected a run index in [0, " + std::to_string(o.random) + ") for --random " +
                     std::to_string(o.random) + ", got " + std::to_string(o.replay),
                 ErrorKind::Usage);
-  if (o.replay >= 0) {
-    simulation::MonteCarloRun draws;
-    const simulation::RunRecord rec =
-        simulation::replay_monte_carlo_run(scene, table, cfg, o.seed, o.replay, bounds, &draws);
-    simulation::write_record(rec, cfg, o.out);
-    const auto& f = draws.factors;
-    std::cout << "run " << o.replay << " of the Monte Carlo seeded " << o.seed << ": key " << draws.key.transpose()
-              << " rad/s; factors Target mass " << f[0] << ", inertia (mean) " << f[1] << ", bus mass " << f[2]
-              << ", bus inertia " << f[3] << "; CoM offsets Target " << 1e3 * draws.target_com_offset.transpose()
-              << " mm, bus " << 1e3 * draws.bus_com_offset.transpose() << " mm\n";
-    print_outcome(rec.outcome, -1, o.out);
-    return rec.outcome.success ? 0 : 1;
-  }
-  if (o.random) {
-    std::filesystem::create_directories(o.out);
-    const simulation::MonteCarloSummary mc = simulation::run_monte_carlo(scene, table, cfg, o.random, o.seed, bounds);
-    simulation::write_monte_carlo(mc, bounds, o.seed, o.out + "/monte_carlo.json");
-    std::cout << mc.successes << " of " << mc.runs << " runs grasped and ended at rest: " << 100.0 * mc.success_rate
-              << "% (95% Wilson interval " << 100.0 * mc.ci_low << "-" << 100.0 * mc.ci_high << "%)\n"
-              << "  bounds (uniform): Target mass +-" << 100 * bounds.target_mass << "%, principal inertias +-"
-              << 100 * bounds.target_inertia << "%, bus mass +-" << 100 * bounds.bus_mass << "%, bus inertia +-"
-              << 100 * bounds.bus_inertia << "%, Target and bus CoM +-" << 1000 * bounds.target_com_offset_m << " / "
-              << 1000 * bounds.bus_com_offset_m << " mm per axis; keys uniform in the\n"
-              << "  database's key box (+-" << bounds.key_spread_rad_s * 180.0 / M_PI
-              << " deg/s on single-node axes); camera noise and " << cfg.camera.outlier_probability
-              << " outliers per frame\n";
-    for (const auto& [reason, count] : mc.failures) std::cout << "  failure " << reason << ": " << count << "\n";
-    std::cout << "  summary: " << o.out << "/monte_carlo.json\n";
-    return mc.successes == mc.runs ? 0 : 1;
-  }
-  // Refuse a key the database does not cover (the record says why).
-  synthesizer::Selection sel = table.make_selection();
-  const synthesizer::Result r = table.select(Eigen::VectorXd(scene.target0.omega_T), sel);
-  if (r != synthesizer::Result::Ok && !(r == synthesizer::Result::OutsideCoverage && o.allow_outside)) {
-    simulation::RunRecord refused;
-    refused.outcome.failure = std::string("refused: ") + synthesizer::to_string(r) + " for key " + o.key +
-                              (r == synthesizer::Result::OutsideCoverage ? " (use --allow-outside to run anyway)" : "");
-    refused.outcome.failure_detail = refused.outcome.failure;
-    refused.outcome.key_true = scene.target0.omega_T;
-    refused.events.push_back({0.0, "refused", refused.outcome.failure});
-    simulation::write_record(refused, cfg, o.out);
-    throw Error(o.db + ": " + refused.outcome.failure, ErrorKind::Usage);
-  }
-  const simulation::RunRecord rec = simulation::run_closed_loop(scene, table, cfg);
-  simulation::write_record(rec, cfg, o.out);
-  print_outcome(rec.outcome, sel.entry ? sel.entry->grid_index : -1, o.out);
-  return rec.outcome.success ? 0 : 1;
+  if (o.replay >= 0) return replay_run(o, scene, table, cfg, bounds);
+  if (o.random) return monte_carlo(o, scene, table, cfg, bounds);
+  return single_run(o, scene, table, cfg);
 }
 
 }  // namespace
