@@ -11,7 +11,8 @@ tumblegrasp_add_test(cli_model_test SOURCES test_cli_model.cpp
 add_dependencies(cli_model_test tumblegrasp)
 
 # plan-one twice in two processes, db diff, the outside re-check and lookup on its output (slow: two
-# plans at rest run at once).
+# plans at rest run at once); on the tiny grid's rest entry plan-one --warm-start, simulate
+# --outliers and --allow-outside (seconds each).
 tumblegrasp_add_test(cli_plan_test SOURCES test_cli_plan.cpp
   LIBS tumblegrasp_test_recheck nlohmann_json::nlohmann_json LABELS "cli;slow" TIMEOUT 1200)
 add_dependencies(cli_plan_test tumblegrasp)

@@ -1,11 +1,11 @@
 // `tumblegrasp generate` end to end through the binary, on the tiny test grid
-// (tests/cli/data/tiny_grid.yaml: the small grid's 5 in-range nodes with a coarse discretization and
-// 2 starts, so a grid plans in seconds), with 2 workers: the grid fills; the same config gives
-// bit-identical entries across runs, job counts and shards (merged); SIGKILL of the parent leaves no
-// worker and a valid file that a rerun completes without re-planning finished nodes; a worker killed
-// by a signal costs only its node, which is retried; SIGTERM leaves a valid file and exit 143; after
-// the sweep no node improves from a neighbour (db neighbours); a node stored failed is planned again
-// on resume only with --retry-failed; bad input is refused with the field.
+// (tests/cli/data/tiny_grid.yaml: the small grid's 5 in-range nodes with a coarse discretization
+// and 2 starts, so a grid plans in seconds), with 2 workers: the grid fills; the same config gives
+// bit-identical entries across runs, job counts and shards (merged); SIGKILL of the parent leaves
+// no worker and a valid file that a rerun completes without re-planning finished nodes; a worker
+// killed by a signal costs only its node, which is retried; SIGTERM leaves a valid file and exit
+// 143; after the sweep no node improves from a neighbour (db neighbours); a node stored failed is
+// planned again on resume only with --retry-failed; bad input is refused with the field.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -372,14 +372,15 @@ TEST(CliGenerate, SigtermLeavesAValidDatabaseAndExit143AndARerunCompletes) {
   EXPECT_EQ(run("db coverage " + t, dir, "coverage2").code, 0);
 }
 
-// --retry-failed: a node stored SolverFailed (node 4 made to abort in both attempts) is left alone by
-// a resume without the flag, which plans the next node instead; with the flag the resume plans it
-// again (node 4 first: the solve order starts at the rest state) and stores the usable entry. No
+// --retry-failed: a node stored SolverFailed (node 4 made to abort in both attempts) is left alone
+// by a resume without the flag, which plans the next node instead; with the flag the resume plans
+// it again (node 4 first: the solve order starts at the rest state) and stores the usable entry. No
 // sweep, so that only the pass decides what is planned.
 TEST(CliGenerate, RetryFailedReplansAFailedNodeOnlyWithTheFlag) {
   const test::TempDir dir("tumblegrasp-generate-retry");
   const std::string db = dir.file("r.db");
-  const std::string base = "generate --scenario " + kTiny + " --db " + db + " --jobs 1 --no-sweep --max-nodes 1 --json";
+  const std::string base =
+      "generate --scenario " + kTiny + " --db " + db + " --jobs 1 --no-sweep --max-nodes 1 --json";
   const CliRun f = run(base, dir, "fail", "TUMBLEGRASP_TEST_ABORT_NODE=4");
   ASSERT_EQ(f.code, 0) << f.err;
   const auto failed = entries(db);
@@ -394,7 +395,8 @@ TEST(CliGenerate, RetryFailedReplansAFailedNodeOnlyWithTheFlag) {
   EXPECT_EQ(json::parse(keep.out)["planned"], 1) << keep.err;
   const auto kept = entries(db);
   ASSERT_EQ(kept.size(), 2u);
-  EXPECT_EQ(kept.at(4).status, sy::EntryStatus::SolverFailed) << "node 4 was planned again without --retry-failed";
+  EXPECT_EQ(kept.at(4).status, sy::EntryStatus::SolverFailed)
+      << "node 4 was planned again without --retry-failed";
   EXPECT_EQ(kept.at(4).failure, failed.at(4).failure);
 
   // With the flag: node 4 is planned again and now usable; the other stored node is skipped.
@@ -404,8 +406,9 @@ TEST(CliGenerate, RetryFailedReplansAFailedNodeOnlyWithTheFlag) {
   EXPECT_EQ(json::parse(retry.out)["planned"], 1) << retry.err;
   const auto after = entries(db);
   ASSERT_EQ(after.size(), 2u);
-  EXPECT_TRUE(sy::is_usable(after.at(4).status)) << "node 4 was not planned again with --retry-failed: "
-                                                 << after.at(4).failure << "\n" << retry.err;
+  EXPECT_TRUE(sy::is_usable(after.at(4).status))
+      << "node 4 was not planned again with --retry-failed: " << after.at(4).failure << "\n"
+      << retry.err;
   EXPECT_TRUE(after.at(4).failure.empty()) << after.at(4).failure;
   for (const auto& [i, e] : kept)
     if (i != 4) {
