@@ -125,6 +125,110 @@ double path_length(const std::vector<Eigen::VectorXd>& p) {
   return L;
 }
 
+// q's first n values into an OMPL state of the joint space.
+void set_state(const Eigen::VectorXd& q, int n, ob::ScopedState<ob::RealVectorStateSpace>& s) {
+  for (int j = 0; j < n; ++j) s[static_cast<unsigned>(j)] = q[j];
+}
+
+// The chaser's joint space (rad) within the margin-tightened joint limits of `ps`, its states drawn
+// by a SeededSampler from `seed`.
+std::shared_ptr<ob::RealVectorStateSpace> joint_space(const ScenarioModels& models, const PlannerSettings& ps,
+                                                      std::uint64_t seed) {
+  const int n = models.chaser.n_joints;
+  auto space = std::make_shared<ob::RealVectorStateSpace>(static_cast<unsigned>(n));
+  ob::RealVectorBounds bounds(static_cast<unsigned>(n));
+  const JointLimits lim = planner_joint_limits(models.chaser, ps);
+  for (int j = 0; j < n; ++j) {
+    bounds.setLow(static_cast<unsigned>(j), lim.q_lo[j]);
+    bounds.setHigh(static_cast<unsigned>(j), lim.q_hi[j]);
+  }
+  space->setBounds(bounds);
+  space->setStateSamplerAllocator(
+      [seed](const ob::StateSpace* s) -> ob::StateSamplerPtr { return std::make_shared<SeededSampler>(s, seed); });
+  return space;
+}
+
+// Why q_in (state `start`) or the pre-grasp configuration q_goal (state `goal`) cannot end a path:
+// below its margin fraction, outside the bounds, or (`view` set) the Target out of view; "" if both can.
+std::string endpoint_failure(Clearance& clear, const ob::SpaceInformation& si, const Eigen::VectorXd& q_in,
+                             const ob::State* start, const Eigen::VectorXd& q_goal, const ob::State* goal,
+                             const PlannerSettings* view) {
+  std::string which;
+  if (const double c = clear(q_in, &which); !(c >= 0.0) || !si.satisfiesBounds(start))
+    return "OMPL seed: q_in is not valid (" + which + " " + std::to_string(c) + " m below its margin fraction)";
+  if (view && !Validity::in_view(clear.view(), *view)) return "OMPL seed: the Target is not in view at q_in";
+  if (const double c = clear(q_goal, &which); !(c >= 0.0) || !si.satisfiesBounds(goal))
+    return "OMPL seed: the pre-grasp configuration is not valid (" + which + " " + std::to_string(c) +
+           " m below its margin fraction)";
+  if (view && !Validity::in_view(clear.view(), *view))
+    return "OMPL seed: the Target is not in view at the pre-grasp configuration";
+  return "";
+}
+
+// Planner `a` on problem `pdef`, with linear nearest neighbours (GNAT's k-centres draw from their
+// own RNG).
+ob::PlannerPtr make_planner(OmplAlgorithm a, const ob::SpaceInformationPtr& si, const ob::ProblemDefinitionPtr& pdef) {
+  switch (a) {
+    case OmplAlgorithm::RRTConnect: {
+      auto p = std::make_shared<og::RRTConnect>(si);
+      p->setProblemDefinition(pdef);
+      p->setNearestNeighbors<ompl::NearestNeighborsLinear>();
+      return p;
+    }
+    case OmplAlgorithm::BiTRRT: {
+      auto p = std::make_shared<og::BiTRRT>(si);
+      p->setProblemDefinition(pdef);
+      p->setNearestNeighbors<ompl::NearestNeighborsLinear>();
+      return p;
+    }
+    case OmplAlgorithm::LazyPRM: {
+      auto p = std::make_shared<LinearLazyPRM>(si);
+      p->setProblemDefinition(pdef);
+      p->use_linear_neighbours();
+      return p;
+    }
+  }
+  return nullptr;
+}
+
+// The solution path of `pdef` (a PathGeometric) as n-joint configurations.
+std::vector<Eigen::VectorXd> solution_path(const ob::ProblemDefinition& pdef, int n) {
+  std::vector<Eigen::VectorXd> out;
+  const auto* path = pdef.getSolutionPath()->as<og::PathGeometric>();
+  for (std::size_t i = 0; i < path->getStateCount(); ++i) {
+    const double* v = path->getState(static_cast<unsigned>(i))->as<ob::RealVectorStateSpace::StateType>()->values;
+    out.emplace_back(Eigen::Map<const Eigen::VectorXd>(v, n));
+  }
+  return out;
+}
+
+// Deterministic shortcutting of `raw` (OMPL's PathSimplifier picks random pairs): from each kept
+// waypoint, jump to the farthest later one joined to it by a motion valid in `si`.
+std::vector<Eigen::VectorXd> shortcut(const std::vector<Eigen::VectorXd>& raw, const ob::SpaceInformation& si,
+                                      const ob::StateSpacePtr& space, int n) {
+  std::vector<Eigen::VectorXd> out;
+  ob::ScopedState<ob::RealVectorStateSpace> a(space), b(space);
+  std::size_t i = 0;
+  out.push_back(raw.front());
+  while (i + 1 < raw.size()) {
+    std::size_t j = raw.size() - 1;
+    set_state(raw[i], n, a);
+    for (; j > i + 1; --j) {
+      set_state(raw[j], n, b);
+      if (si.checkMotion(a.get(), b.get())) break;
+    }
+    out.push_back(raw[j]);
+    i = j;
+  }
+  return out;
+}
+
+// Ends `res`: the validity checks `clear` made and the wall time since t0 (s).
+void close_result(OmplSeedResult& res, const Clearance& clear, std::chrono::steady_clock::time_point t0) {
+  res.validity_checks = clear.checks;
+  res.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 }  // namespace
 
 double clearance(const ScenarioModels& models, const Eigen::VectorXd& q, const dynamics::SE3& H_IB,
@@ -145,107 +249,43 @@ OmplSeedResult plan_seed_path(const Scenario& sc, const ScenarioModels& models, 
   Clearance clear(models, sc.H_IB0, at_tf1.H_IT, opt.margin_fraction);
 
   ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
-  auto space = std::make_shared<ob::RealVectorStateSpace>(static_cast<unsigned>(n));
-  ob::RealVectorBounds bounds(static_cast<unsigned>(n));
-  const JointLimits lim = planner_joint_limits(models.chaser, sc.planner);
-  for (int j = 0; j < n; ++j) {
-    bounds.setLow(static_cast<unsigned>(j), lim.q_lo[j]);
-    bounds.setHigh(static_cast<unsigned>(j), lim.q_hi[j]);
-  }
-  space->setBounds(bounds);
-  const std::uint64_t seed = opt.seed;
-  space->setStateSamplerAllocator(
-      [seed](const ob::StateSpace* s) -> ob::StateSamplerPtr { return std::make_shared<SeededSampler>(s, seed); });
+  const auto space = joint_space(models, sc.planner, opt.seed);
   auto si = std::make_shared<ob::SpaceInformation>(space);
   const PlannerSettings* view = opt.keep_in_view ? &sc.planner : nullptr;
   si->setStateValidityChecker(std::make_shared<Validity>(si, clear, n, view));
   si->setStateValidityCheckingResolution(opt.resolution);
   si->setup();
 
-  auto to_state = [&](const Eigen::VectorXd& q, ob::ScopedState<ob::RealVectorStateSpace>& s) {
-    for (int j = 0; j < n; ++j) s[static_cast<unsigned>(j)] = q[j];
-  };
   ob::ScopedState<ob::RealVectorStateSpace> start(space), goal(space);
-  to_state(sc.q_init, start);
-  to_state(q_goal, goal);
-  auto fail = [&](const std::string& why) {
-    res.failure = why;
-    res.validity_checks = clear.checks;
-    res.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  set_state(sc.q_init, n, start);
+  set_state(q_goal, n, goal);
+  res.failure = endpoint_failure(clear, *si, sc.q_init, start.get(), q_goal, goal.get(), view);
+  if (!res.failure.empty()) {
+    close_result(res, clear, t0);
     return res;
-  };
-  std::string which;
-  if (const double c = clear(sc.q_init, &which); !(c >= 0.0) || !si->satisfiesBounds(start.get()))
-    return fail("OMPL seed: q_in is not valid (" + which + " " + std::to_string(c) + " m below its margin fraction)");
-  if (view && !Validity::in_view(clear.view(), *view)) return fail("OMPL seed: the Target is not in view at q_in");
-  if (const double c = clear(q_goal, &which); !(c >= 0.0) || !si->satisfiesBounds(goal.get()))
-    return fail("OMPL seed: the pre-grasp configuration is not valid (" + which + " " + std::to_string(c) +
-                " m below its margin fraction)");
-  if (view && !Validity::in_view(clear.view(), *view))
-    return fail("OMPL seed: the Target is not in view at the pre-grasp configuration");
+  }
 
   auto pdef = std::make_shared<ob::ProblemDefinition>(si);
   pdef->setStartAndGoalStates(start, goal);
-  ob::PlannerPtr planner;
-  switch (opt.algorithm) {
-    case OmplAlgorithm::RRTConnect: {
-      auto p = std::make_shared<og::RRTConnect>(si);
-      p->setProblemDefinition(pdef);
-      p->setNearestNeighbors<ompl::NearestNeighborsLinear>();  // GNAT's k-centres draw from their own RNG
-      planner = p;
-      break;
-    }
-    case OmplAlgorithm::BiTRRT: {
-      auto p = std::make_shared<og::BiTRRT>(si);
-      p->setProblemDefinition(pdef);
-      p->setNearestNeighbors<ompl::NearestNeighborsLinear>();
-      planner = p;
-      break;
-    }
-    case OmplAlgorithm::LazyPRM: {
-      auto p = std::make_shared<LinearLazyPRM>(si);
-      p->setProblemDefinition(pdef);
-      p->use_linear_neighbours();
-      planner = p;
-      break;
-    }
-  }
+  const ob::PlannerPtr planner = make_planner(opt.algorithm, si, pdef);
   planner->setup();
   int calls = 0;
   const int cap = opt.max_iterations;
   const ob::PlannerTerminationCondition ptc([&calls, cap]() { return ++calls > cap; });
   const ob::PlannerStatus status = planner->solve(ptc);
   res.iterations = calls;
-  if (status != ob::PlannerStatus::EXACT_SOLUTION)
-    return fail(std::string("OMPL seed: ") + to_string(opt.algorithm) + " found no path (" + status.asString() +
-                ") in " + std::to_string(cap) + " iterations");
-  const auto* path = pdef->getSolutionPath()->as<og::PathGeometric>();
-  for (std::size_t i = 0; i < path->getStateCount(); ++i) {
-    const double* v = path->getState(static_cast<unsigned>(i))->as<ob::RealVectorStateSpace::StateType>()->values;
-    res.raw_path.emplace_back(Eigen::Map<const Eigen::VectorXd>(v, n));
+  if (status != ob::PlannerStatus::EXACT_SOLUTION) {
+    res.failure = std::string("OMPL seed: ") + to_string(opt.algorithm) + " found no path (" + status.asString() +
+                  ") in " + std::to_string(cap) + " iterations";
+    close_result(res, clear, t0);
+    return res;
   }
+  res.raw_path = solution_path(*pdef, n);
   res.raw_length = path_length(res.raw_path);
-
-  // Deterministic shortcutting (OMPL's PathSimplifier picks random pairs): from each kept waypoint,
-  // jump to the farthest later one joined to it by a valid straight motion.
-  const auto& raw = res.raw_path;
-  ob::ScopedState<ob::RealVectorStateSpace> a(space), b(space);
-  std::size_t i = 0;
-  res.path.push_back(raw.front());
-  while (i + 1 < raw.size()) {
-    std::size_t j = raw.size() - 1;
-    to_state(raw[i], a);
-    for (; j > i + 1; --j) {
-      to_state(raw[j], b);
-      if (si->checkMotion(a.get(), b.get())) break;
-    }
-    res.path.push_back(raw[j]);
-    i = j;
-  }
+  res.path = shortcut(res.raw_path, *si, space, n);
   res.length = path_length(res.path);
   res.solved = true;
-  res.validity_checks = clear.checks;
-  res.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  close_result(res, clear, t0);
   return res;
 }
 
