@@ -360,6 +360,104 @@ class Recorder {
   std::vector<Vec6> rel_tw_;
 };
 
+// One piece of the step plan: the homing piece or the dwell piece after it, [t_begin, t_end] (s)
+// in `steps` equal steps, after the kDoubledNodeGap step when `lead_step`.
+struct Piece {
+  bool homing;
+  double t_begin, t_end;
+  int steps;
+  bool lead_step;  // first step is the kDoubledNodeGap step
+};
+
+// The step plan from t1 to t2 (s): the homing piece [t1, t1 + homing_duration] in N1 equal steps;
+// the dwell piece (if any time is left) starts with the tiny step to the doubled node, then N2
+// equal steps to t2. Steps are at most planner.tracking_step long.
+std::vector<Piece> step_plan(const PlannerSettings& ps, double t1, double t2) {
+  const double Th = ps.homing_duration;
+  const double ts = t1 + Th;
+  std::vector<Piece> pieces;
+  pieces.push_back({true, t1, ts, std::max(1, static_cast<int>(std::ceil(Th / ps.tracking_step - 1e-9))), false});
+  const double dwell = t2 - ts - kDoubledNodeGap;
+  if (dwell > 0.0)
+    pieces.push_back({false, ts, t2, std::max(1, static_cast<int>(std::ceil(dwell / ps.tracking_step - 1e-9))), true});
+  return pieces;
+}
+
+// The chaser's CoM in I at the start state (m); it stays there (zero linear momentum).
+Eigen::Vector3d start_com(const dynamics::Model& model, const TrackingStart& start) {
+  dynamics::Data d(model);
+  dynamics::forward_kinematics(model, d, start.H_IB, start.q);
+  dynamics::center_of_mass(model, d);
+  return d.com;
+}
+
+// The integration's state at a node: time (s), Target, base attitude R_IB, joints, the node's
+// sample p1 (the first stage of the next step), and the index of the last homing sample.
+struct StepState {
+  double t;
+  TargetState tgt;
+  Eigen::Matrix3d R;
+  Eigen::VectorXd q;
+  Point p1, p_stage;
+  so3::Rkmk4Workspace<Eigen::VectorXd> ws;
+  int homing_last = -1;
+};
+
+// Time of node k + 1 of piece pc (`total` steps, the regular ones h_main s long), counted from the
+// piece's start so the times do not accumulate rounding; the last is exact.
+double node_time(const Piece& pc, int k, int total, double h_main) {
+  if (k == total - 1) return pc.t_end;
+  if (pc.lead_step) return pc.t_begin + kDoubledNodeGap + k * h_main;
+  return pc.t_begin + (k + 1) * h_main;
+}
+
+// One RKMK4 step on SO(3) x R^n (the joints) from s.t to t_next, the law of piece pc evaluated at
+// each stage (the Target propagated by `target`) and again at the new node into s.p1; false if the
+// law or the step fails.
+bool step_to(StepState& s, const Piece& pc, double t_next, const dynamics::TargetModel& target, Tracker& tr) {
+  const double h = t_next - s.t;
+  const TargetState tgt_mid = dynamics::propagate_target(target, s.tgt, 0.5 * h);
+  const TargetState tgt_next = dynamics::propagate_target(target, tgt_mid, 0.5 * h);
+  auto law = [&](int stage, const Eigen::Matrix3d& Rs, const Eigen::VectorXd& qs, Eigen::Vector3d& w,
+                 Eigen::VectorXd& qd) {
+    if (!tr.eval(s.t + so3::kRkmk4Nodes[stage] * h, stage == 3 ? tgt_next : tgt_mid, pc.homing, Rs, qs, s.p_stage))
+      return false;
+    w = s.p_stage.w_B;
+    qd = s.p_stage.qd;
+    return true;
+  };
+  if (!so3::rkmk4_step(s.R, s.q, h, s.p1.w_B, s.p1.qd, law, s.ws)) return false;
+  s.t = t_next;
+  s.tgt = tgt_next;
+  return true;
+}
+
+// Integrates piece pc from s, recording every node (the homing piece's start too, and the velocity
+// step from qd_start there); false if the law or a step fails. Counts the steps in res.iterations.
+bool run_piece(StepState& s, const Piece& pc, const Eigen::VectorXd& qd_start, const dynamics::TargetModel& target,
+               Tracker& tr, Recorder& rec, TrackingResult& res) {
+  const double h_main = (pc.t_end - pc.t_begin - (pc.lead_step ? kDoubledNodeGap : 0.0)) / pc.steps;
+  const int total = pc.steps + (pc.lead_step ? 1 : 0);
+  // The first stage of a piece's first step: the law changes between pieces, so the last node's
+  // sample of the previous piece cannot be reused.
+  if (!tr.eval(s.t, s.tgt, pc.homing, s.R, s.q, s.p1)) return false;
+  if (pc.homing) {
+    rec.add(s.t, s.q, s.p1, s.tgt);
+    s.homing_last = 0;
+    res.start_velocity_step = (s.p1.qd - qd_start).cwiseAbs().maxCoeff();
+  }
+  for (int k = 0; k < total; ++k) {
+    if (!step_to(s, pc, node_time(pc, k, total, h_main), target, tr)) return false;
+    ++res.iterations;
+    // The node's sample with this piece's law (at ts: the homing law, i.e. the left limit); it is
+    // also the first stage of the next step.
+    if (!tr.eval(s.t, s.tgt, pc.homing, s.R, s.q, s.p1)) return false;
+    rec.add(s.t, s.q, s.p1, s.tgt);
+    if (pc.homing) s.homing_last = rec.size() - 1;
+  }
+  return true;
+}
+
 }  // namespace
 
 TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& omega_T0,
@@ -369,101 +467,28 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
   const dynamics::Model& model = m.chaser;
   const PlannerSettings& ps = sc.planner;
   const double t1 = sc.t_approach, t2 = sc.t_approach + sc.t_tracking;
-  const double Th = ps.homing_duration;
-  const double ts = t1 + Th;
-
-  // The CoM stays where the start state puts it (zero linear momentum).
-  Eigen::Vector3d c0;
-  {
-    dynamics::Data d(model);
-    dynamics::forward_kinematics(model, d, start.H_IB, start.q);
-    dynamics::center_of_mass(model, d);
-    c0 = d.com;
-  }
+  const Eigen::Vector3d c0 = start_com(model, start);
   // The law keeps the planner's limits (the rigidization NLP starts from the grasp state and holds
   // them from its first via point); the status checks those or the nominal ones.
   const JointBounds planner_bounds = planner_joint_limits(model, ps);
   const JointBounds checked = options.nominal_limits ? joint_limits(model, 0.0, 1.0, 1.0) : planner_bounds;
+  const std::vector<Piece> pieces = step_plan(ps, t1, t2);
 
-  // Step plan: the homing piece [t1, ts] in N1 equal steps; the dwell piece starts with the tiny
-  // step to the doubled node, then N2 equal steps to t2.
-  struct Piece {
-    bool homing;
-    double t_begin, t_end;
-    int steps;
-    bool lead_step;  // first step is the kDoubledNodeGap step
-  };
-  std::vector<Piece> pieces;
-  pieces.push_back({true, t1, ts, std::max(1, static_cast<int>(std::ceil(Th / ps.tracking_step - 1e-9))), false});
-  const double dwell = t2 - ts - kDoubledNodeGap;
-  if (dwell > 0.0)
-    pieces.push_back({false, ts, t2, std::max(1, static_cast<int>(std::ceil(dwell / ps.tracking_step - 1e-9))), true});
-
-  TargetState tgt;
-  tgt = dynamics::propagate_target(m.target, target_initial_state(sc, omega_T0), t1);  // as ApproachProblem::pregrasp_pose(t_f1)
-
+  StepState s;
+  s.t = t1;
+  s.tgt = dynamics::propagate_target(m.target, target_initial_state(sc, omega_T0), t1);  // as ApproachProblem::pregrasp_pose(t_f1)
+  s.R = start.H_IB.R;
+  s.q = start.q;
   Tracker tr(sc, m, options, q_preferred, start.qd, c0, planner_bounds);
   TrackingResult res;
   Recorder rec(model, m.collision.get(), checked, res);
-  int homing_last = -1;  // index of the last homing sample
   bool failed = false;
-
-  Eigen::Matrix3d R = start.H_IB.R;
-  Eigen::VectorXd q = start.q;
-  Point p1, p_stage;
-  so3::Rkmk4Workspace<Eigen::VectorXd> ws;
-  double t = t1;
-  for (const Piece& pc : pieces) {
-    if (failed) break;
-    const double h_main = (pc.t_end - pc.t_begin - (pc.lead_step ? kDoubledNodeGap : 0.0)) / pc.steps;
-    const int total = pc.steps + (pc.lead_step ? 1 : 0);
-    // The first stage of a piece's first step: the law changes between pieces, so the last node's
-    // sample of the previous piece cannot be reused.
-    if (!tr.eval(t, tgt, pc.homing, R, q, p1)) {
+  for (const Piece& pc : pieces)
+    if (!run_piece(s, pc, start.qd, m.target, tr, rec, res)) {
       failed = true;
       break;
     }
-    if (pc.homing) {
-      rec.add(t, q, p1, tgt);
-      homing_last = 0;
-      res.start_velocity_step = (p1.qd - start.qd).cwiseAbs().maxCoeff();
-    }
-    for (int k = 0; k < total; ++k) {
-      // Node times from the piece's start so they do not accumulate rounding; the last is exact.
-      double t_next;
-      if (k == total - 1) t_next = pc.t_end;
-      else if (pc.lead_step) t_next = pc.t_begin + kDoubledNodeGap + k * h_main;
-      else t_next = pc.t_begin + (k + 1) * h_main;
-      const double h = t_next - t;
-      const TargetState tgt_mid = dynamics::propagate_target(m.target, tgt, 0.5 * h);
-      const TargetState tgt_next = dynamics::propagate_target(m.target, tgt_mid, 0.5 * h);
-      // RKMK4 on SO(3) x R^n (the joints), the law evaluated at each stage; p1 is the node's sample.
-      auto law = [&](int stage, const Eigen::Matrix3d& Rs, const Eigen::VectorXd& qs, Eigen::Vector3d& w,
-                     Eigen::VectorXd& qd) {
-        if (!tr.eval(t + so3::kRkmk4Nodes[stage] * h, stage == 3 ? tgt_next : tgt_mid, pc.homing, Rs, qs, p_stage))
-          return false;
-        w = p_stage.w_B;
-        qd = p_stage.qd;
-        return true;
-      };
-      if (!so3::rkmk4_step(R, q, h, p1.w_B, p1.qd, law, ws)) {
-        failed = true;
-        break;
-      }
-      t = t_next;
-      tgt = tgt_next;
-      ++res.iterations;
-      // The node's sample with this piece's law (at ts: the homing law, i.e. the left limit); it is
-      // also the first stage of the next step.
-      if (!tr.eval(t, tgt, pc.homing, R, q, p1)) {
-        failed = true;
-        break;
-      }
-      rec.add(t, q, p1, tgt);
-      if (pc.homing) homing_last = rec.size() - 1;
-    }
-  }
-  rec.finish(failed, homing_last, tr);
+  rec.finish(failed, s.homing_last, tr);
   return res;
 }
 
