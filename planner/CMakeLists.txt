@@ -22,6 +22,7 @@ tumblegrasp_add_component(planner
   SOURCES src/scenario.cpp src/approach.cpp src/approach_layout.cpp src/approach_evaluate.cpp src/approach_guesses.cpp
           src/rigidization.cpp src/ipopt_solve.cpp src/tracking.cpp src/plan.cpp src/plan_one.cpp src/maneuver.cpp
           src/ompl_seed.cpp
+          src/scenario_fields.cpp src/ipopt_options.cpp src/recheck.cpp src/global_search.cpp
           ${embed_out}
   PUBLIC_DEPS tumblegrasp::dynamics tumblegrasp::collision tumblegrasp::synthesizer
   PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json PkgConfig::IPOPT ${OMPL_LIBRARIES})

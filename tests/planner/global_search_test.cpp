@@ -156,7 +156,7 @@ TEST(GlobalSearch, PrunesAStartThatRepeatsAnEarlierOne) {
   const PlanResult pruned = plan_global(sc, models, key, 4, twice);
   ASSERT_EQ(pruned.starts.size(), 2u);
   EXPECT_TRUE(pruned.starts[0].pruned.empty());
-  EXPECT_EQ(pruned.starts[1].pruned, "duplicate of start 1");
+  EXPECT_EQ(to_string(pruned.starts[1].pruned), "duplicate of start 1");
   EXPECT_EQ(pruned.starts[1].status, sy::EntryStatus::NotSolved);
   EXPECT_EQ(pruned.entry.cost, alone.entry.cost);
   EXPECT_EQ(pruned.entry.multistart.best_start, 0);

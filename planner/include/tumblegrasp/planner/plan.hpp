@@ -86,6 +86,27 @@ struct Recheck {
   synthesizer::FailureRecord worst_record;
 };
 
+/// Why the global search stopped a start after its approach converged (StartRecord::pruned).
+enum class PruneKind {
+  None,       ///< not stopped: the start ran to its end
+  Duplicate,  ///< its converged approach repeats an earlier start's (PruneRecord::start)
+  CannotWin,  ///< its approach cost is at least the best usable entry's so far (costs are >= 0)
+};
+
+/// A prune reason, structured: its kind and what it names. Plain data; `empty()` (kind None) for a
+/// start that was not stopped.
+struct PruneRecord {
+  PruneKind kind = PruneKind::None;
+  int start = 0;      ///< Duplicate: the earlier start's number (1-based)
+  double cost = 0.0;  ///< CannotWin: the approach's cost
+  double best = 0.0;  ///< CannotWin: the best usable entry's cost so far
+  bool empty() const noexcept { return kind == PruneKind::None; }
+};
+
+/// The reason in words: "duplicate of start K", "approach cost C >= best B" (C and B as an
+/// std::ostream prints them by default), or "" for kind None.
+std::string to_string(const PruneRecord& record);
+
 /// What one start of a search ended with.
 struct StartRecord {
   synthesizer::StartKind kind = synthesizer::StartKind::IkBranch;
@@ -96,9 +117,9 @@ struct StartRecord {
   double wall_time_s = 0.0;
   std::string failure;
   synthesizer::FailureRecord failure_record;  ///< the same, structured (empty if usable)
-  /// Why the global search stopped this start after its approach converged (status NotSolved):
-  /// "duplicate of start K" or "approach cost C >= best B"; empty if it ran to its end.
-  std::string pruned;
+  /// Why the global search stopped this start after its approach converged (status NotSolved);
+  /// empty if it ran to its end.
+  PruneRecord pruned;
 };
 
 struct PlanResult {
@@ -108,7 +129,7 @@ struct PlanResult {
   TrackingResult tracking;
   Recheck approach_recheck, rigidization_recheck;
   std::string failure;  ///< why the entry is not usable (empty when it is)
-  std::string pruned;   ///< why the global search stopped this start early (StartRecord::pruned)
+  PruneRecord pruned;   ///< why the global search stopped this start early (StartRecord::pruned)
   /// The same, structured (Entry::failure_record): the record of the start whose entry is kept.
   synthesizer::FailureRecord failure_record;
 };
