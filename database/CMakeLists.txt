@@ -1,6 +1,7 @@
 # SQLite store of planned entries: schema, writer, reader -> synthesizer Table, merge, validate,
 # export, diff. Depends on the synthesizer (public) and SQLite (private) only.
 find_package(SQLite3 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)  # the failure_record column's JSON
 
 # The DDL is compiled in (see cmake/embed_sql.cmake).
 set(schema_in ${PROJECT_SOURCE_DIR}/schemas/database.sql)
@@ -22,6 +23,8 @@ add_custom_target(tumblegrasp_database_version
 set(TUMBLEGRASP_DATABASE_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/sqlite.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/codec.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/failure_record_json.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/entry_checks.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/metadata.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/writer.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/reader.cpp
@@ -33,6 +36,6 @@ set_property(GLOBAL PROPERTY TUMBLEGRASP_DATABASE_SOURCES ${TUMBLEGRASP_DATABASE
 tumblegrasp_add_component(database
   SOURCES ${TUMBLEGRASP_DATABASE_SOURCES} ${schema_out}
   PUBLIC_DEPS tumblegrasp::synthesizer
-  PRIVATE_DEPS SQLite::SQLite3)
+  PRIVATE_DEPS SQLite::SQLite3 nlohmann_json::nlohmann_json)
 add_dependencies(tumblegrasp_database tumblegrasp_database_version)
 target_include_directories(tumblegrasp_database PRIVATE src ${version_dir})

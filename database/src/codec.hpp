@@ -102,4 +102,11 @@ void check_same_origin(const Metadata& stored, const Metadata& expected, const s
 
 std::string utc_now_iso8601();
 
+/// `v` as "%.17g" (exact; "nan", "inf" for the non-finite), the form of numbers in messages and in
+/// the failure_record column.
+std::string num(double v);
+/// The joint dimension of an entry: the largest of the rigidization plan's rows and the joint
+/// arrays' rows (one rule for encoding and checking).
+std::int64_t joints_of(const synthesizer::Entry& e);
+
 }  // namespace tumblegrasp::database::detail

@@ -47,12 +47,107 @@ bool better_entry(const sy::Entry& a, const sy::Entry& b) {
   return less(a.max_constraint_violation, b.max_constraint_violation);
 }
 
-MergeReport merge(const std::string& output, const std::vector<std::string>& shards, WriterOptions options) {
+namespace {
+
+void check_merge_arguments(const std::string& output, const std::vector<std::string>& shards) {
   if (shards.empty()) throw Error(output + ": merge needs at least one shard", ErrorKind::Usage);
   for (const auto& s : shards)
     if (s == output || same_file(s, output))
       throw Error(output + ": the output is also given as a shard", ErrorKind::Usage);
+}
 
+// Reads the shard row `rows` is on into `row` and `incoming`; returns its problems (decoding, the
+// entry checks against `grid`, or the Error a bad column threw), empty for a good row.
+std::vector<std::string> read_incoming(const detail::Statement& rows, const std::string& shard_path,
+                                       const GridSpec& grid, detail::EncodedEntry& row, sy::Entry& incoming) {
+  std::vector<std::string> problems;
+  try {
+    row = detail::read_row(rows, shard_path);
+    incoming = detail::decode(row, problems);
+    if (problems.empty()) problems = detail::entry_problems(incoming, grid);
+  } catch (const Error& e) {
+    problems.push_back(e.what());
+  }
+  return problems;
+}
+
+// Compares `incoming` (encoded as `canonical`) with the output's entry at its grid index (`find`
+// prepared on the output) and counts it in `report` as added, identical or a conflict; returns
+// whether the incoming entry is to be written.
+bool weigh_against_output(detail::Statement& find, const std::string& output, const std::string& shard_path,
+                          const sy::Entry& incoming, const detail::EncodedEntry& canonical, MergeReport& report) {
+  find.bind(1, incoming.grid_index);
+  bool write = true;
+  if (find.step()) {
+    std::vector<std::string> existing_problems;
+    const detail::EncodedEntry existing_row = detail::read_row(find, output);
+    const sy::Entry existing = detail::decode(existing_row, existing_problems);
+    if (existing_problems.empty() && existing_row.checksum == canonical.checksum) {
+      ++report.identical;
+      write = false;
+    } else {
+      const bool replace = !existing_problems.empty() || better_entry(incoming, existing);
+      MergeConflict c;
+      c.grid_index = incoming.grid_index;
+      c.shard = shard_path;
+      c.replaced = replace;
+      const sy::Entry& kept = replace ? incoming : existing;
+      const sy::Entry& other = replace ? existing : incoming;
+      c.kept_status = kept.status;
+      c.kept_cost = kept.cost;
+      c.other_status = other.status;
+      c.other_cost = other.cost;
+      report.conflicts.push_back(c);
+      write = replace;
+    }
+  } else {
+    ++report.added;
+  }
+  find.reset();
+  return write;
+}
+
+// Merges the rows of shard `shard_number` into `out` in one write transaction. The rows are read
+// independently of the Reader API so that one bad row is reported and skipped instead of
+// aborting the shard.
+void merge_shard(detail::Connection& out, const Metadata& out_meta, const Reader& shard, const std::string& output,
+                 const std::string& shard_path, std::size_t shard_number, const WriterOptions& options,
+                 MergeReport& report) {
+  auto in = detail::open_for_reading(shard_path, options.busy_timeout_ms);
+  detail::Transaction read_tx(*in, "reading the shard", detail::Transaction::Kind::Read);
+  detail::Statement rows(*in,
+                         "SELECT " + detail::entry_columns(shard.metadata().schema_version) +
+                             " FROM entry ORDER BY grid_index",
+                         "reading the shard's entries");
+  detail::Transaction tx(out, "merging " + shard_path);
+  detail::Statement find(out, "SELECT " + detail::entry_columns() + " FROM entry WHERE grid_index = ?",
+                         "reading the output's entry");
+  detail::Statement insert(out, detail::insert_entry_sql(), "writing a merged entry");
+  while (rows.step()) {
+    detail::EncodedEntry row;
+    sy::Entry incoming;
+    const std::vector<std::string> problems = read_incoming(rows, shard_path, out_meta.grid, row, incoming);
+    if (!problems.empty()) {
+      report.rejected.push_back({shard_path, row.grid_index, problems.front()});
+      continue;
+    }
+    const detail::EncodedEntry canonical = detail::encode(incoming);
+    if (weigh_against_output(find, output, shard_path, incoming, canonical, report)) {
+      detail::bind(insert, canonical);
+      insert.step();
+      insert.reset();
+    }
+  }
+  if (test_hooks::in_transaction)
+    test_hooks::in_transaction(test_hooks::Point::MergeCommit, static_cast<std::int64_t>(shard_number));
+  tx.commit();
+  read_tx.commit();
+}
+
+}  // namespace
+
+MergeReport merge(const std::string& output, const std::vector<std::string>& shards, WriterOptions options) {
+  check_merge_arguments(output, shards);
   check_writable(output);
   MergeReport report;
   std::unique_ptr<detail::Connection> out;
@@ -68,73 +163,7 @@ MergeReport merge(const std::string& output, const std::vector<std::string>& sha
     if (shard.metadata().code_version != out_meta.code_version)
       report.warnings.push_back(shard_path + ": made by code version '" + shard.metadata().code_version +
                                 "', the output records '" + out_meta.code_version + "'");
-
-    // Read the shard's rows independently of the Reader API so that one bad row is reported and
-    // skipped instead of aborting the shard.
-    auto in = detail::open_for_reading(shard_path, options.busy_timeout_ms);
-    detail::Transaction read_tx(*in, "reading the shard", detail::Transaction::Kind::Read);
-    detail::Statement rows(*in,
-                           "SELECT " + detail::entry_columns(shard.metadata().schema_version) +
-                               " FROM entry ORDER BY grid_index",
-                           "reading the shard's entries");
-    detail::Transaction tx(*out, "merging " + shard_path);
-    detail::Statement find(*out, "SELECT " + detail::entry_columns() + " FROM entry WHERE grid_index = ?",
-                           "reading the output's entry");
-    detail::Statement insert(*out, detail::insert_entry_sql(), "writing a merged entry");
-    while (rows.step()) {
-      std::vector<std::string> problems;
-      detail::EncodedEntry row;
-      sy::Entry incoming;
-      try {
-        row = detail::read_row(rows, shard_path);
-        incoming = detail::decode(row, problems);
-        if (problems.empty()) problems = detail::entry_problems(incoming, out_meta.grid);
-      } catch (const Error& e) {
-        problems.push_back(e.what());
-      }
-      if (!problems.empty()) {
-        report.rejected.push_back({shard_path, row.grid_index, problems.front()});
-        continue;
-      }
-      const detail::EncodedEntry canonical = detail::encode(incoming);
-      find.bind(1, incoming.grid_index);
-      bool write = true;
-      if (find.step()) {
-        std::vector<std::string> existing_problems;
-        const detail::EncodedEntry existing_row = detail::read_row(find, output);
-        const sy::Entry existing = detail::decode(existing_row, existing_problems);
-        if (existing_problems.empty() && existing_row.checksum == canonical.checksum) {
-          ++report.identical;
-          write = false;
-        } else {
-          const bool replace = !existing_problems.empty() || better_entry(incoming, existing);
-          MergeConflict c;
-          c.grid_index = incoming.grid_index;
-          c.shard = shard_path;
-          c.replaced = replace;
-          const sy::Entry& kept = replace ? incoming : existing;
-          const sy::Entry& other = replace ? existing : incoming;
-          c.kept_status = kept.status;
-          c.kept_cost = kept.cost;
-          c.other_status = other.status;
-          c.other_cost = other.cost;
-          report.conflicts.push_back(c);
-          write = replace;
-        }
-      } else {
-        ++report.added;
-      }
-      find.reset();
-      if (write) {
-        detail::bind(insert, canonical);
-        insert.step();
-        insert.reset();
-      }
-    }
-    if (test_hooks::in_transaction)
-      test_hooks::in_transaction(test_hooks::Point::MergeCommit, static_cast<std::int64_t>(shard_number));
-    tx.commit();
-    read_tx.commit();
+    merge_shard(*out, out_meta, shard, output, shard_path, shard_number, options, report);
   }
   return report;
 }

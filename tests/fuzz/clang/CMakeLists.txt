@@ -6,6 +6,7 @@ project(tumblegrasp_fuzz LANGUAGES CXX)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(SQLite3 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)  # the database's failure_record column
 
 set(sanitizers -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 add_executable(fuzz_database_loader ${TUMBLEGRASP_SOURCE_DIR}/tests/fuzz/fuzz_database_loader.cpp
@@ -17,7 +18,7 @@ target_include_directories(fuzz_database_loader PRIVATE
 target_compile_features(fuzz_database_loader PRIVATE cxx_std_20)
 target_compile_options(fuzz_database_loader PRIVATE ${sanitizers} -g -O1)
 target_link_options(fuzz_database_loader PRIVATE ${sanitizers})
-target_link_libraries(fuzz_database_loader PRIVATE Eigen3::Eigen SQLite::SQLite3)
+target_link_libraries(fuzz_database_loader PRIVATE Eigen3::Eigen SQLite::SQLite3 nlohmann_json::nlohmann_json)
 
 # The URDF loader: the dynamics sources compiled here, instrumented whole.
 find_package(urdfdom REQUIRED)
@@ -36,7 +37,6 @@ target_link_libraries(fuzz_urdf_loader PRIVATE Eigen3::Eigen urdfdom::urdfdom_mo
 # objects here define every symbol of scenario.cpp and of the dynamics sources, so those archive
 # members are never linked twice.
 find_package(yaml-cpp REQUIRED)
-find_package(nlohmann_json 3.10 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 find_package(ompl 1.5 REQUIRED)
