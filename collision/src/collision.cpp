@@ -112,80 +112,70 @@ void check_margin(double v, const std::string& where, const char* field) {
   }
 }
 
-}  // namespace
+// Radius (m) of a bounding sphere of a primitive about its placement's origin.
+double bounding_radius(const dynamics::CollisionGeometry& g) {
+  return g.type == dynamics::GeometryType::Box        ? 0.5 * g.size.norm()
+         : g.type == dynamics::GeometryType::Cylinder ? std::hypot(g.size.x(), 0.5 * g.size.y())
+                                                      : g.size.x();
+}
 
-CollisionModel::CollisionModel(const dynamics::Model& chaser, const dynamics::TargetModel& target,
-                               const CollisionSettings& settings, const std::string& source,
-                               const std::string& section)
-    : settings_(settings), n_joints_(chaser.n_joints), impl_(std::make_unique<Impl>()) {
-  const std::string where = source + ": field '" + section + ".";
-  check_margin(settings.margin_target, where, "margin_target_m");
-  check_margin(settings.margin_bus, where, "margin_bus_m");
-  check_margin(settings.margin_self, where, "margin_self_m");
+// Appends the shapes of `list` (of the target if `on_target`) to `shapes` with their FCL geometry
+// and bounding radius to `impl`. A shape is named after its link, "link#k" when the link has several
+// elements; a named target element keeps its own name. Throws Error for an unsupported geometry.
+void add_shapes(const std::vector<dynamics::CollisionGeometry>& list, bool on_target, std::vector<Shape>& shapes,
+                CollisionModel::Impl& impl) {
+  std::map<std::string, int> per_link;
+  for (const auto& g : list) ++per_link[g.link];
+  for (const auto& g : list) {
+    Shape s;
+    s.on_target = on_target;
+    s.geometry = g;
+    if (on_target && !g.name.empty())
+      s.name = g.name;
+    else
+      s.name = per_link[g.link] > 1 ? g.link + "#" + std::to_string(g.index) : g.link;
+    impl.geometry.push_back(make_geometry(g));
+    impl.radius.push_back(bounding_radius(g));
+    shapes.push_back(std::move(s));
+  }
+}
 
-  // Shapes and their names (the link, "#k" when a link has several elements).
-  auto add_shapes = [&](const std::vector<dynamics::CollisionGeometry>& list, bool on_target) {
-    std::map<std::string, int> per_link;
-    for (const auto& g : list) ++per_link[g.link];
-    for (const auto& g : list) {
-      Shape s;
-      s.on_target = on_target;
-      s.geometry = g;
-      if (on_target && !g.name.empty())
-        s.name = g.name;
-      else
-        s.name = per_link[g.link] > 1 ? g.link + "#" + std::to_string(g.index) : g.link;
-      impl_->geometry.push_back(make_geometry(g));
-      impl_->radius.push_back(g.type == dynamics::GeometryType::Box        ? 0.5 * g.size.norm()
-                              : g.type == dynamics::GeometryType::Cylinder ? std::hypot(g.size.x(), 0.5 * g.size.y())
-                                                                           : g.size.x());
-      shapes_.push_back(std::move(s));
-    }
-  };
-  add_shapes(chaser.collisions, false);
-  add_shapes(target.collisions, true);
-
-  const int n = chaser.n_joints;
-  impl_->n = n;
-  impl_->moves.assign(static_cast<size_t>(chaser.n_bodies) * n, 0);
-  for (int body = 1; body < chaser.n_bodies; ++body)
-    for (int a = body; a > 0; a = chaser.parent[a]) impl_->moves[static_cast<size_t>(body) * n + (a - 1)] = 1;
-
-  // Allowed lists: each name must be a shape or a link of either model.
-  std::set<std::string> links;
-  for (const auto& f : chaser.frames) links.insert(f.name);
-  for (const auto& f : target.frames) links.insert(f.name);
-  auto matches = [&](const Shape& s, const std::string& name) {
-    return s.name == name || s.geometry.link == name;
-  };
-  auto check_names = [&](const std::vector<std::pair<std::string, std::string>>& list, const char* field) {
-    for (size_t k = 0; k < list.size(); ++k) {
-      for (const std::string& name : {list[k].first, list[k].second}) {
-        bool known = links.count(name) > 0;
-        for (const auto& s : shapes_) known = known || s.name == name;
-        if (!known) {
-          std::string names;
-          for (const auto& s : shapes_) names += (names.empty() ? "" : ", ") + s.name;
-          throw Error(where + field + "[" + std::to_string(k) + "]': no link or collision shape named '" +
-                      name + "' (shapes: " + names + ")");
-        }
+// Each name of the allowed list `field` must be a shape or one of `links`; throws Error naming the
+// entry (`where` is "source: field 'section.") and listing the shapes otherwise.
+void check_allowed_names(const std::vector<std::pair<std::string, std::string>>& list, const std::string& where,
+                         const char* field, const std::set<std::string>& links, const std::vector<Shape>& shapes) {
+  for (size_t k = 0; k < list.size(); ++k) {
+    for (const std::string& name : {list[k].first, list[k].second}) {
+      bool known = links.count(name) > 0;
+      for (const auto& s : shapes) known = known || s.name == name;
+      if (!known) {
+        std::string names;
+        for (const auto& s : shapes) names += (names.empty() ? "" : ", ") + s.name;
+        throw Error(where + field + "[" + std::to_string(k) + "]': no link or collision shape named '" + name +
+                    "' (shapes: " + names + ")");
       }
     }
-  };
-  check_names(settings.allowed, "allowed_pairs");
-  check_names(settings.allowed_near_grasp, "allowed_near_grasp");
-  auto listed = [&](const std::vector<std::pair<std::string, std::string>>& list, const Shape& a, const Shape& b) {
-    for (const auto& [x, y] : list)
-      if ((matches(a, x) && matches(b, y)) || (matches(a, y) && matches(b, x))) return true;
-    return false;
-  };
+  }
+}
 
-  if (!settings.enabled) return;
-  for (size_t i = 0; i < shapes_.size(); ++i) {
-    const Shape& a = shapes_[i];
+// Whether the pair (a, b), in either order, is on `list` by shape or link names.
+bool listed(const std::vector<std::pair<std::string, std::string>>& list, const Shape& a, const Shape& b) {
+  auto matches = [](const Shape& s, const std::string& name) { return s.name == name || s.geometry.link == name; };
+  for (const auto& [x, y] : list)
+    if ((matches(a, x) && matches(b, y)) || (matches(a, y) && matches(b, x))) return true;
+  return false;
+}
+
+// The pairs checked: every chaser shape with every later shape, except shapes on one body or on a
+// parent and child link, and the pairs on settings.allowed; grouped (target, bus, self) with
+// their group's margin.
+std::vector<CollisionPair> checked_pairs(const std::vector<Shape>& shapes, const CollisionSettings& settings) {
+  std::vector<CollisionPair> pairs;
+  for (size_t i = 0; i < shapes.size(); ++i) {
+    const Shape& a = shapes[i];
     if (a.on_target) continue;
-    for (size_t k = i + 1; k < shapes_.size(); ++k) {
-      const Shape& b = shapes_[k];
+    for (size_t k = i + 1; k < shapes.size(); ++k) {
+      const Shape& b = shapes[k];
       CollisionPair p;
       p.a = static_cast<int>(i);
       p.b = static_cast<int>(k);
@@ -202,10 +192,40 @@ CollisionModel::CollisionModel(const dynamics::Model& chaser, const dynamics::Ta
       if (listed(settings.allowed, a, b)) continue;
       p.near_grasp_allowed = listed(settings.allowed_near_grasp, a, b);
       p.name = a.name + "/" + b.name;
-      pairs_.push_back(std::move(p));
+      pairs.push_back(std::move(p));
     }
   }
+  return pairs;
+}
 
+}  // namespace
+
+CollisionModel::CollisionModel(const dynamics::Model& chaser, const dynamics::TargetModel& target,
+                               const CollisionSettings& settings, const std::string& source,
+                               const std::string& section)
+    : settings_(settings), n_joints_(chaser.n_joints), impl_(std::make_unique<Impl>()) {
+  const std::string where = source + ": field '" + section + ".";
+  check_margin(settings.margin_target, where, "margin_target_m");
+  check_margin(settings.margin_bus, where, "margin_bus_m");
+  check_margin(settings.margin_self, where, "margin_self_m");
+  add_shapes(chaser.collisions, false, shapes_, *impl_);
+  add_shapes(target.collisions, true, shapes_, *impl_);
+
+  const int n = chaser.n_joints;
+  impl_->n = n;
+  impl_->moves.assign(static_cast<size_t>(chaser.n_bodies) * n, 0);
+  for (int body = 1; body < chaser.n_bodies; ++body)
+    for (int a = body; a > 0; a = chaser.parent[a]) impl_->moves[static_cast<size_t>(body) * n + (a - 1)] = 1;
+
+  // Allowed lists: each name must be a shape or a link of either model.
+  std::set<std::string> links;
+  for (const auto& f : chaser.frames) links.insert(f.name);
+  for (const auto& f : target.frames) links.insert(f.name);
+  check_allowed_names(settings.allowed, where, "allowed_pairs", links, shapes_);
+  check_allowed_names(settings.allowed_near_grasp, where, "allowed_near_grasp", links, shapes_);
+
+  if (!settings.enabled) return;
+  pairs_ = checked_pairs(shapes_, settings);
   impl_->request.enable_nearest_points = true;
   // The penetration depth comes from fcl::collide (shape_distance), not from FCL's signed-distance
   // path, which breaks on the pairs it finds no contact for.

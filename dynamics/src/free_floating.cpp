@@ -128,13 +128,15 @@ void free_floating_velocity(const Model& model, FreeFloatingData& d, ConstVector
   d.V0_qd.noalias() = (-d.V0_h) * d.Mbm;
 }
 
-void free_floating_torque(const Model& model, FreeFloatingData& d, ConstVectorRef<double> qdd, bool derivatives) {
-  assert(d.stage >= FreeFloatingData::kVelocity);
-  assert(!derivatives || d.derivatives);
+namespace {
+
+// Joint torques, base acceleration A_0 and the reduced inertia M_hat for the joint accelerations
+// qdd (rad/s^2) at the velocity stage's state: accelerations with A_0 = 0 first; A_0 then follows
+// from the zero wrench on the base. Body quantities in the inertial frame.
+void torque_and_base_acceleration(const Model& model, FreeFloatingData& d, ConstVectorRef<double> qdd) {
   const Data& data = d.data;
   const int n = model.n_joints;
   const int nb = model.n_bodies;
-  // Accelerations with A_0 = 0 first; A_0 then follows from the zero wrench on the base.
   d.A[0].setZero();
   for (int b = 1; b < nb; ++b) {
     const auto S = data.joint_motion.col(b - 1);
@@ -154,11 +156,13 @@ void free_floating_torque(const Model& model, FreeFloatingData& d, ConstVectorRe
   d.A0_qdd = -d.A0_qdd;
   d.M_hat = data.M.bottomRightCorner(n, n);
   d.M_hat.noalias() += d.Mbm.transpose() * d.A0_qdd;
-  d.stage = FreeFloatingData::kTorque;
-  if (!derivatives) return;
+}
 
-  // Subtree matrices: composite inertias and B = V x* I - I V x (the velocity derivative of the
-  // gyroscopic term), and dF_c/dV_0 = Bc_c + Ic_c [V_0 x] + (e -> e x* H_c).
+// Subtree matrices: composite inertias Ic and B = V x* I - I V x (the velocity derivative of the
+// gyroscopic term), and DV_c = dF_c/dV_0 = Bc_c + Ic_c [V_0 x] + (e -> e x* H_c).
+void subtree_matrices(const Model& model, FreeFloatingData& d) {
+  const Data& data = d.data;
+  const int nb = model.n_bodies;
   for (int b = 0; b < nb; ++b) {
     const M6 I = data.inertia[b].matrix();
     d.Bc[b] = force_cross_matrix(d.V[b]) * I - I * motion_cross_matrix(d.V[b]);
@@ -169,9 +173,15 @@ void free_floating_torque(const Model& model, FreeFloatingData& d, ConstVectorRe
     d.Ic[b] = data.composite[b].matrix();
     d.DV[b] = d.Bc[b] + d.Ic[b] * V0x + dual_cross_matrix(d.H[b]);
   }
-  // Partial derivatives at fixed V_0 and A_0 (forward quantities psi_j, phi_j of joint j; backward
-  // sums over the subtree of every body c that joint j moves, or the whole subtree of j for its
-  // ancestors).
+}
+
+// Partial derivatives of the torques at fixed V_0 and A_0 (partial_q, partial_qd; forward
+// quantities psi_j, phi_j of joint j; backward sums over the subtree of every body c that joint j
+// moves, or the whole subtree of j for its ancestors), and of the base wrench (Fq0, Fqd0).
+void partial_derivatives(const Model& model, FreeFloatingData& d) {
+  const Data& data = d.data;
+  const int n = model.n_joints;
+  const int nb = model.n_bodies;
   const auto anc = [&](int a, int c) { return d.ancestor[static_cast<size_t>(a * nb + c)] != 0; };
   for (int j = 0; j < n; ++j) {
     const int b = j + 1;
@@ -205,7 +215,13 @@ void free_floating_torque(const Model& model, FreeFloatingData& d, ConstVectorRe
     d.Fq0.col(j) = G;
     d.Fqd0.col(j) = K;
   }
-  // Total derivatives: V_0 from the momentum condition, A_0 from the zero base wrench.
+}
+
+// Total derivatives of the torques (tau_q, tau_qd, tau_h): V_0 from the momentum condition, A_0
+// from the zero base wrench.
+void total_derivatives(const Model& model, FreeFloatingData& d) {
+  const Data& data = d.data;
+  const int n = model.n_joints;
   const M6& Mb_inv = d.V0_h;
   // (Fq0, Fqd0 become the total base-wrench derivatives but for the A_0 term; products written
   // with noalias into preallocated storage so that nothing allocates.)
@@ -226,6 +242,19 @@ void free_floating_torque(const Model& model, FreeFloatingData& d, ConstVectorRe
     d.tau_qd.row(c).noalias() += rI * d.A0_qd;
     d.tau_h.row(c) = rDV * d.V0_h + rI * d.A0_h;
   }
+}
+
+}  // namespace
+
+void free_floating_torque(const Model& model, FreeFloatingData& d, ConstVectorRef<double> qdd, bool derivatives) {
+  assert(d.stage >= FreeFloatingData::kVelocity);
+  assert(!derivatives || d.derivatives);
+  torque_and_base_acceleration(model, d, qdd);
+  d.stage = FreeFloatingData::kTorque;
+  if (!derivatives) return;
+  subtree_matrices(model, d);
+  partial_derivatives(model, d);
+  total_derivatives(model, d);
 }
 
 void free_floating_frame(const Model& model, const FreeFloatingData& d, int frame_id, bool derivatives,

@@ -170,42 +170,56 @@ Result RigidizationSynthesizer::start(const RigidizationPlan& plan, const double
   return state_;
 }
 
+namespace {
+
+// Where and how far one joint's `kind` limit is exceeded on span k (of length h s, starting at
+// t_ri + k h s), recorded in `rec` and counted in `num_violations` the first time. Scans the
+// candidates u in [0, 1] (ascending, including every extremum of `value` on the span, so `value`
+// is monotone between neighbours); excess(u) > 0 means violated, bound(v) is the limit v exceeds.
+// The start of the first violation is bisected between its candidate and the one before. Real-time:
+// no allocation, no throw.
+template <typename Value, typename Excess, typename Bound>
+void scan_span(LimitKind kind, int j, int k, const double* cand, int n, const Value& value, const Excess& excess,
+               const Bound& bound, double t_ri, double h, double tol, LimitViolation& rec,
+               int& num_violations) noexcept {
+  for (int c = 0; c < n; ++c) {
+    const double ex = excess(cand[c]);
+    if (!(ex > 0.0)) continue;
+    if (rec.joint < 0) {
+      double start = cand[c];
+      if (c > 0 && !(excess(cand[c - 1]) > 0.0)) {
+        double lo = cand[c - 1], hi = cand[c];
+        for (int it = 0; it < 60; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          (excess(mid) > 0.0 ? hi : lo) = mid;
+        }
+        start = hi;
+      }
+      rec.kind = kind;
+      rec.joint = j;
+      rec.time = t_ri + (k + start) * h;
+      ++num_violations;
+    }
+    if (std::isnan(rec.value) || ex > std::abs(rec.value - rec.limit) - tol) {
+      const double v = value(cand[c]);
+      rec.value = v;
+      rec.limit = bound(v);
+      rec.peak_time = t_ri + (k + cand[c]) * h;
+    }
+  }
+}
+
+}  // namespace
+
 void RigidizationSynthesizer::run_limit_check() noexcept {
   for (auto& v : per_) v = LimitViolation{};
   check_ = LimitCheck{};
   const double tol = limits_.tolerance;
   const double ih = 1.0 / h_, ih2 = ih * ih;
-
-  // Scans the candidates u (ascending, including every extremum of `value` on the span, so `value` is
-  // monotone between neighbours). excess(u) > 0 means violated; bound(v) is the limit v exceeds.
   auto scan = [&](LimitKind kind, int j, int k, const double* cand, int n, auto&& value, auto&& excess,
                   auto&& bound) {
     LimitViolation& rec = per_[static_cast<std::size_t>(j) * 3 + static_cast<std::size_t>(kind)];
-    for (int c = 0; c < n; ++c) {
-      const double ex = excess(cand[c]);
-      if (!(ex > 0.0)) continue;
-      if (rec.joint < 0) {
-        double start = cand[c];
-        if (c > 0 && !(excess(cand[c - 1]) > 0.0)) {
-          double lo = cand[c - 1], hi = cand[c];
-          for (int it = 0; it < 60; ++it) {
-            const double mid = 0.5 * (lo + hi);
-            (excess(mid) > 0.0 ? hi : lo) = mid;
-          }
-          start = hi;
-        }
-        rec.kind = kind;
-        rec.joint = j;
-        rec.time = t_ri_ + (k + start) * h_;
-        ++check_.num_violations;
-      }
-      if (std::isnan(rec.value) || ex > std::abs(rec.value - rec.limit) - tol) {
-        const double v = value(cand[c]);
-        rec.value = v;
-        rec.limit = bound(v);
-        rec.peak_time = t_ri_ + (k + cand[c]) * h_;
-      }
-    }
+    scan_span(kind, j, k, cand, n, value, excess, bound, t_ri_, h_, tol, rec, check_.num_violations);
   };
 
   for (int k = 0; k < spans_; ++k) {

@@ -18,6 +18,117 @@ std::string where(std::size_t i, const Entry& e) {
   return "Table: entry " + std::to_string(i) + " (grid index " + std::to_string(e.grid_index) + "): ";
 }
 
+// Checks the key spec and the options for a key of `dim` dimensions (an empty key_scale becomes
+// all ones) and returns 1 / key_scale per dimension. Throws Error naming the bad field.
+std::vector<double> checked_inverse_scale(const KeySpec& key_spec, std::size_t dim, TableOptions& options) {
+  if (dim < 1 || dim > max_key_dim)
+    throw Error("Table: key_spec has " + std::to_string(dim) + " dimensions, expected 1.." + std::to_string(max_key_dim));
+  if (key_spec.units.size() != dim)
+    throw Error("Table: key_spec.units has " + std::to_string(key_spec.units.size()) + " entries, expected " +
+                std::to_string(dim) + " (one per name)");
+  if (options.key_scale.empty()) options.key_scale.assign(dim, 1.0);
+  if (options.key_scale.size() != dim)
+    throw Error("Table: options.key_scale has " + std::to_string(options.key_scale.size()) + " values, expected " +
+                std::to_string(dim));
+  std::vector<double> inv_scale(dim);
+  for (std::size_t d = 0; d < dim; ++d) {
+    const double s = options.key_scale[d];
+    if (!(std::isfinite(s) && s > 0.0))
+      throw Error("Table: options.key_scale[" + std::to_string(d) + "] = " + std::to_string(s) + ", expected finite > 0");
+    inv_scale[d] = 1.0 / s;
+  }
+  if (options.blend == BlendMode::Multilinear && dim > max_blend_dim)
+    throw Error("Table: options.blend = Multilinear supports at most " + std::to_string(max_blend_dim) +
+                " key dimensions, the key has " + std::to_string(dim));
+  if (!(options.blend_max_parameter_difference >= 0.0))
+    throw Error("Table: options.blend_max_parameter_difference must be >= 0, got " +
+                std::to_string(options.blend_max_parameter_difference));
+  if (!(options.max_distance > 0.0))
+    throw Error("Table: options.max_distance must be > 0, got " + std::to_string(options.max_distance));
+  if (!(options.max_key_norm > 0.0))
+    throw Error("Table: options.max_key_norm must be > 0, got " + std::to_string(options.max_key_norm));
+  return inv_scale;
+}
+
+// Axis `d` of the entries' keys as a grid: its first value, spacing and node count into `grid`,
+// the axis's tolerance (1e-9 of its range) into `tol`; false if the distinct values (within tol)
+// are not evenly spaced.
+bool grid_axis(const std::vector<Entry>& entries, std::size_t d, GridInfo& grid, double& tol) {
+  const std::size_t n = entries.size();
+  std::vector<double> v(n);
+  for (std::size_t i = 0; i < n; ++i) v[i] = entries[i].key(static_cast<Eigen::Index>(d));
+  std::sort(v.begin(), v.end());
+  const double range = v.back() - v.front();
+  tol = 1e-9 * range;
+  std::vector<double> uniq{v.front()};
+  for (double x : v)
+    if (x - uniq.back() > tol) uniq.push_back(x);
+  const std::size_t c = uniq.size();
+  const double spacing = (c > 1) ? range / static_cast<double>(c - 1) : 0.0;
+  bool even = true;
+  for (std::size_t i = 0; i < c; ++i)
+    if (std::abs(uniq[i] - (v.front() + static_cast<double>(i) * spacing)) > tol) even = false;
+  grid.lower[d] = v.front();
+  grid.spacing[d] = spacing;
+  grid.counts[d] = c;
+  return even;
+}
+
+// Each entry's grid node (column-major `strides`) into `node_entry`; false if a key is off its
+// node (beyond `tol`) or two entries share a node.
+bool assign_grid_nodes(const std::vector<Entry>& entries, const GridInfo& grid, const std::vector<double>& tol,
+                       const std::vector<std::size_t>& strides, std::vector<std::size_t>& node_entry) {
+  const std::size_t dim = strides.size();
+  node_entry.assign(entries.size(), static_cast<std::size_t>(-1));
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    std::size_t node = 0;
+    bool on_node = true;
+    for (std::size_t d = 0; d < dim; ++d) {
+      const double x = entries[i].key(static_cast<Eigen::Index>(d));
+      const double sp = grid.spacing[d];
+      const auto k = sp > 0.0 ? static_cast<std::size_t>(std::llround((x - grid.lower[d]) / sp)) : 0;
+      if (std::abs(x - (grid.lower[d] + static_cast<double>(k) * sp)) > tol[d]) on_node = false;
+      node += k * strides[d];
+    }
+    if (!on_node) return false;
+    if (node_entry[node] != static_cast<std::size_t>(-1)) return false;  // duplicate key
+    node_entry[node] = i;
+  }
+  return true;
+}
+
+// Regular-grid detection on all entries of a `dim`-dimensional key (a grid with infeasible nodes is
+// still a grid): true with `grid`, `strides` and `node_entry` filled if the keys are exactly the
+// nodes of a full grid, one entry per node; false with all three empty otherwise.
+bool detect_grid(const std::vector<Entry>& entries, std::size_t dim, GridInfo& grid, std::vector<std::size_t>& strides,
+                 std::vector<std::size_t>& node_entry) {
+  const std::size_t n = entries.size();
+  bool regular = true;
+  grid.lower.assign(dim, 0.0);
+  grid.spacing.assign(dim, 0.0);
+  grid.counts.assign(dim, 1);
+  std::vector<double> tol(dim, 0.0);
+  std::size_t product = 1;
+  for (std::size_t d = 0; d < dim && regular; ++d) {
+    if (!grid_axis(entries, d, grid, tol[d])) regular = false;
+    const std::size_t c = grid.counts[d];
+    if (product > n / c + 1) regular = false;  // overflow guard; the product test below decides
+    product *= c;
+  }
+  if (regular && product != n) regular = false;
+  if (regular) {
+    strides.assign(dim, 1);
+    for (std::size_t d = 1; d < dim; ++d) strides[d] = strides[d - 1] * grid.counts[d - 1];
+    regular = assign_grid_nodes(entries, grid, tol, strides, node_entry);
+  }
+  if (!regular) {
+    grid = GridInfo{};
+    strides.clear();
+    node_entry.clear();
+  }
+  return regular;
+}
+
 }  // namespace
 
 Table::~Table() = default;
@@ -27,32 +138,7 @@ Table& Table::operator=(Table&&) noexcept = default;
 Table::Table(KeySpec key_spec, std::vector<Entry> entries, TableOptions options)
     : key_spec_(std::move(key_spec)), entries_(std::move(entries)), options_(std::move(options)) {
   dim_ = key_spec_.size();
-  if (dim_ < 1 || dim_ > max_key_dim)
-    throw Error("Table: key_spec has " + std::to_string(dim_) + " dimensions, expected 1.." + std::to_string(max_key_dim));
-  if (key_spec_.units.size() != dim_)
-    throw Error("Table: key_spec.units has " + std::to_string(key_spec_.units.size()) + " entries, expected " +
-                std::to_string(dim_) + " (one per name)");
-  if (options_.key_scale.empty()) options_.key_scale.assign(dim_, 1.0);
-  if (options_.key_scale.size() != dim_)
-    throw Error("Table: options.key_scale has " + std::to_string(options_.key_scale.size()) + " values, expected " +
-                std::to_string(dim_));
-  inv_scale_.resize(dim_);
-  for (std::size_t d = 0; d < dim_; ++d) {
-    const double s = options_.key_scale[d];
-    if (!(std::isfinite(s) && s > 0.0))
-      throw Error("Table: options.key_scale[" + std::to_string(d) + "] = " + std::to_string(s) + ", expected finite > 0");
-    inv_scale_[d] = 1.0 / s;
-  }
-  if (options_.blend == BlendMode::Multilinear && dim_ > max_blend_dim)
-    throw Error("Table: options.blend = Multilinear supports at most " + std::to_string(max_blend_dim) +
-                " key dimensions, the key has " + std::to_string(dim_));
-  if (!(options_.blend_max_parameter_difference >= 0.0))
-    throw Error("Table: options.blend_max_parameter_difference must be >= 0, got " +
-                std::to_string(options_.blend_max_parameter_difference));
-  if (!(options_.max_distance > 0.0))
-    throw Error("Table: options.max_distance must be > 0, got " + std::to_string(options_.max_distance));
-  if (!(options_.max_key_norm > 0.0))
-    throw Error("Table: options.max_key_norm must be > 0, got " + std::to_string(options_.max_key_norm));
+  inv_scale_ = checked_inverse_scale(key_spec_, dim_, options_);
 
   const std::size_t n = entries_.size();
   scaled_keys_.resize(n * dim_);
@@ -81,57 +167,7 @@ Table::Table(KeySpec key_spec, std::vector<Entry> entries, TableOptions options)
   tree_ = std::make_unique<detail::KdTree>();
   tree_->build(usable_points.data(), usable_.size(), dim_);
 
-  // Regular-grid detection on all entries (a grid with infeasible nodes is still a grid).
-  if (options_.detect_grid && n > 0) {
-    grid_ = true;
-    grid_info_.lower.assign(dim_, 0.0);
-    grid_info_.spacing.assign(dim_, 0.0);
-    grid_info_.counts.assign(dim_, 1);
-    std::vector<double> tol(dim_, 0.0);
-    std::size_t product = 1;
-    for (std::size_t d = 0; d < dim_ && grid_; ++d) {
-      std::vector<double> v(n);
-      for (std::size_t i = 0; i < n; ++i) v[i] = entries_[i].key(static_cast<Eigen::Index>(d));
-      std::sort(v.begin(), v.end());
-      const double range = v.back() - v.front();
-      tol[d] = 1e-9 * range;
-      std::vector<double> uniq{v.front()};
-      for (double x : v)
-        if (x - uniq.back() > tol[d]) uniq.push_back(x);
-      const std::size_t c = uniq.size();
-      const double spacing = (c > 1) ? range / static_cast<double>(c - 1) : 0.0;
-      for (std::size_t i = 0; i < c; ++i)
-        if (std::abs(uniq[i] - (v.front() + static_cast<double>(i) * spacing)) > tol[d]) grid_ = false;
-      grid_info_.lower[d] = v.front();
-      grid_info_.spacing[d] = spacing;
-      grid_info_.counts[d] = c;
-      if (product > n / c + 1) grid_ = false;  // overflow guard; the product test below decides
-      product *= c;
-    }
-    if (grid_ && product != n) grid_ = false;
-    if (grid_) {
-      strides_.assign(dim_, 1);
-      for (std::size_t d = 1; d < dim_; ++d) strides_[d] = strides_[d - 1] * grid_info_.counts[d - 1];
-      node_entry_.assign(n, static_cast<std::size_t>(-1));
-      for (std::size_t i = 0; i < n && grid_; ++i) {
-        std::size_t node = 0;
-        for (std::size_t d = 0; d < dim_; ++d) {
-          const double x = entries_[i].key(static_cast<Eigen::Index>(d));
-          const double sp = grid_info_.spacing[d];
-          const auto k = sp > 0.0 ? static_cast<std::size_t>(std::llround((x - grid_info_.lower[d]) / sp)) : 0;
-          if (std::abs(x - (grid_info_.lower[d] + static_cast<double>(k) * sp)) > tol[d]) grid_ = false;
-          node += k * strides_[d];
-        }
-        if (grid_ && node_entry_[node] != static_cast<std::size_t>(-1)) grid_ = false;  // duplicate key
-        if (grid_) node_entry_[node] = i;
-      }
-    }
-    if (!grid_) {
-      grid_info_ = GridInfo{};
-      strides_.clear();
-      node_entry_.clear();
-    }
-  }
+  if (options_.detect_grid && n > 0) grid_ = detect_grid(entries_, dim_, grid_info_, strides_, node_entry_);
   if (options_.blend == BlendMode::Multilinear && !grid_) options_.blend = BlendMode::Nearest;
 
   if (std::isnan(options_.coverage_radius)) {
