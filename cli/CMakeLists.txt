@@ -18,6 +18,8 @@ add_executable(tumblegrasp src/main.cpp src/cmd_model.cpp src/cmd_db.cpp src/cmd
 target_link_libraries(tumblegrasp PRIVATE tumblegrasp::generator tumblegrasp::planner tumblegrasp::simulation tumblegrasp::dynamics tumblegrasp::database
                                           tumblegrasp::synthesizer CLI11::CLI11
                                           nlohmann_json::nlohmann_json)
+# generator/src for its internal test_hooks.hpp only (the workers' test faults; docs/design.md).
+target_include_directories(tumblegrasp PRIVATE ${PROJECT_SOURCE_DIR}/generator/src)
 target_compile_features(tumblegrasp PRIVATE cxx_std_20)
 add_dependencies(tumblegrasp tumblegrasp_version)
 tumblegrasp_set_warnings(tumblegrasp)

@@ -14,12 +14,15 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <iostream>
 #include <map>
 #include <sstream>
 
 #include "commands.hpp"
 #include "json_util.hpp"
+#include "test_hooks.hpp"  // generator/src: the workers' test faults
 #include "tumblegrasp/generator/generate.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 
@@ -96,12 +99,71 @@ std::string resume_command(const Options& o) {
   return c;
 }
 
-int run(const Options& o) {
-  const planner::Scenario sc = o.scenario.empty() ? planner::default_scenario() : planner::load_scenario_file(o.scenario);
+// The GenerateOptions field names in generate()'s Error(Usage) messages, and the flags they are
+// set by: the user is told the flag.
+const std::pair<const char*, const char*> kFlagOfField[] = {
+    {"GenerateOptions.jobs", "--jobs"},
+    {"GenerateOptions.db", "--db"},
+    {"GenerateOptions.max_nodes", "--max-nodes"},
+    {"GenerateOptions.node_time_limit_s", "--node-time-limit"},
+    {"GenerateOptions.sweep_frontier_tolerance", "--sweep-frontier-tolerance"}};
+
+// generator::generate with an Error(Usage) that names a GenerateOptions field rethrown naming its
+// flag instead; every other error passes unchanged.
+generator::GenerateReport generate_naming_flags(const planner::Scenario& sc, const generator::GenerateOptions& go) {
+  try {
+    return generator::generate(sc, go);
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    if (e.kind() == ErrorKind::Usage)
+      for (const auto& [field, flag] : kFlagOfField)
+        if (what.rfind(std::string(field) + ":", 0) == 0)
+          throw Error(flag + what.substr(std::strlen(field)), ErrorKind::Usage);
+    throw;
+  }
+}
+
+// The test hooks of tests/cli/test_cli_generate.cpp, read from the environment here in the CLI
+// only (docs/design.md, "Test hooks"): TUMBLEGRASP_TEST_ABORT_NODE / _ABORT_ONCE / _HANG_NODE.
+void set_worker_faults_from_environment() {
+  auto node = [](const char* var) -> std::int64_t {
+    const char* v = std::getenv(var);
+    return v != nullptr && *v != '\0' ? std::strtoll(v, nullptr, 10) : -1;
+  };
+  generator::test_hooks::WorkerFaults& f = generator::test_hooks::worker_faults;
+  f.abort_node = node("TUMBLEGRASP_TEST_ABORT_NODE");
+  const char* once = std::getenv("TUMBLEGRASP_TEST_ABORT_ONCE");
+  f.abort_once_file = once != nullptr ? once : "";
+  f.hang_node = node("TUMBLEGRASP_TEST_HANG_NODE");
+}
+
+// The progress output on stderr (none with --quiet): one line per event; the status line updated
+// in place on a terminal, else printed every 60 s. `line_shown`: a status line is on screen.
+void set_progress_output(const Options& o, generator::GenerateOptions& go, bool& line_shown) {
+  if (o.quiet) return;
+  const bool tty = ::isatty(STDERR_FILENO) == 1;
+  go.log = [&line_shown](const std::string& line) {
+    if (line_shown) std::cerr << "\r\033[K";
+    line_shown = false;
+    std::cerr << "generate: " << line << "\n";
+  };
+  go.status = [&line_shown, tty, last_summary = std::chrono::steady_clock::now()](
+                  const generator::RunStatus& s) mutable {
+    if (tty) {
+      std::cerr << "\r\033[K" << status_line(s) << std::flush;
+      line_shown = true;
+    } else if (std::chrono::steady_clock::now() - last_summary > std::chrono::seconds(60)) {
+      std::cerr << "generate: " << status_line(s) << "\n";
+      last_summary = std::chrono::steady_clock::now();
+    }
+  };
+}
+
+generator::GenerateOptions generate_options(const Options& o) {
   generator::GenerateOptions go;
   go.db = o.db;
   go.jobs = o.jobs;
-  if (!o.shard.empty()) go.shard = generator::parse_shard(o.shard);
+  if (!o.shard.empty()) go.shard = generator::parse_shard(o.shard, "--shard");
   go.retry_failed = o.retry_failed;
   go.max_nodes = o.max_nodes;
   go.node_time_limit_s = o.node_time_limit;
@@ -109,101 +171,110 @@ int run(const Options& o) {
   go.sweep_frontier_tolerance = o.sweep_frontier_tolerance;
   go.host = host_name();
   go.stop = &g_stop;
+  return go;
+}
 
-  const bool tty = ::isatty(STDERR_FILENO) == 1;
-  bool line_shown = false;
-  auto last_summary = std::chrono::steady_clock::now();
-  if (!o.quiet) {
-    go.log = [&](const std::string& line) {
-      if (line_shown) std::cerr << "\r\033[K";
-      line_shown = false;
-      std::cerr << "generate: " << line << "\n";
-    };
-    go.status = [&](const generator::RunStatus& s) {
-      if (tty) {
-        std::cerr << "\r\033[K" << status_line(s) << std::flush;
-        line_shown = true;
-      } else if (std::chrono::steady_clock::now() - last_summary > std::chrono::seconds(60)) {
-        std::cerr << "generate: " << status_line(s) << "\n";
-        last_summary = std::chrono::steady_clock::now();
-      }
-    };
-  }
+void install_stop_handlers() {
   struct sigaction sa {};
   sa.sa_handler = on_stop_signal;
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
-  const generator::GenerateReport r = generator::generate(sc, go);
+}
+
+// What the summary says of the nodes planned in this run.
+struct NodeSummary {
+  std::map<std::string, int> statuses, kinds;  // count per status, per winning start kind
+  std::vector<double> times, iterations;
+  double cost_min = INFINITY, cost_max = -INFINITY;  // over the usable nodes
+  double worst_time = NAN, worst_iterations = NAN;
+};
+
+NodeSummary summarize(const std::vector<generator::NodeRecord>& nodes) {
+  NodeSummary s;
+  for (const generator::NodeRecord& n : nodes) {
+    ++s.statuses[sy::to_string(n.status)];
+    s.times.push_back(n.wall_time_s);
+    s.iterations.push_back(n.iterations);
+    if (sy::is_usable(n.status)) {
+      ++s.kinds[sy::to_string(n.best_kind)];
+      s.cost_min = std::min(s.cost_min, n.cost);
+      s.cost_max = std::max(s.cost_max, n.cost);
+    }
+  }
+  if (!s.times.empty()) s.worst_time = *std::max_element(s.times.begin(), s.times.end());
+  if (!s.iterations.empty()) s.worst_iterations = *std::max_element(s.iterations.begin(), s.iterations.end());
+  return s;
+}
+
+void print_json_summary(const Options& o, const generator::GenerateReport& r, const NodeSummary& s) {
+  const database::Progress& p = r.progress;
+  json out = {{"db", o.db},
+              {"grid_size", r.grid_size},
+              {"in_range", r.in_range},
+              {"out_of_range", r.out_of_range},
+              {"in_shard", r.in_shard},
+              {"skipped", r.skipped},
+              {"planned", r.nodes.size()},
+              {"abandoned", r.abandoned},
+              {"not_started", r.not_started},
+              {"statuses", s.statuses},
+              {"best_start_kinds", s.kinds},
+              {"median_wall_time_s", js::number(median(s.times))},
+              {"worst_wall_time_s", js::number(s.worst_time)},
+              {"median_iterations", js::number(median(s.iterations))},
+              {"worst_iterations", js::number(s.worst_iterations)},
+              {"cost_min", js::number(s.cost_min)},
+              {"cost_max", js::number(s.cost_max)},
+              {"sweeps", r.sweeps},
+              {"first_sweep", r.first_sweep},
+              {"sweep_converged", r.sweep_converged},
+              {"sweep_improved", r.sweep_improved},
+              {"sweep_note", r.sweep_note},
+              {"stopped", r.stopped},
+              {"complete", r.complete},
+              {"database", {{"done", p.done.size()}, {"failed", p.failed.size()}, {"missing", p.missing.size()},
+                            {"out_of_range", p.out_of_range.size()}}},
+              {"wall_time_s", r.wall_time_s}};
+  std::cout << out.dump(2) << "\n";
+}
+
+void print_text_summary(const Options& o, const generator::GenerateReport& r, const NodeSummary& s) {
+  const database::Progress& p = r.progress;
+  std::cout << "generate: " << r.nodes.size() << " nodes planned in " << duration(r.wall_time_s) << " (";
+  bool first = true;
+  for (const auto& [k, v] : s.statuses) {
+    std::cout << (first ? "" : ", ") << v << " " << k;
+    first = false;
+  }
+  std::cout << (first ? "none" : "") << "), " << r.skipped << " skipped\n";
+  if (!r.nodes.empty()) {
+    std::cout << "  per node: median " << median(s.times) << " s / " << median(s.iterations) << " iterations, worst "
+              << s.worst_time << " s / " << s.worst_iterations << " iterations\n";
+    if (s.cost_min <= s.cost_max) std::cout << "  cost range [" << s.cost_min << ", " << s.cost_max << "] J^2 s\n";
+    std::cout << "  winning starts:";
+    for (const auto& [k, v] : s.kinds) std::cout << " " << k << " " << v;
+    std::cout << "\n";
+  }
+  std::cout << "  sweep: " << (r.sweeps > 0 ? std::to_string(r.sweeps) + " sweeps, " + std::to_string(r.sweep_improved) + " entries improved, " + (r.sweep_converged ? "converged" : "not converged")
+                                            : r.sweep_note)
+            << "\n  database " << o.db << ": " << p.done.size() << " usable, " << p.failed.size() << " failed, "
+            << p.missing.size() << " missing, " << p.out_of_range.size() << " out of range\n";
+}
+
+int run(const Options& o) {
+  const planner::Scenario sc = o.scenario.empty() ? planner::default_scenario() : planner::load_scenario_file(o.scenario);
+  generator::GenerateOptions go = generate_options(o);
+  bool line_shown = false;
+  set_progress_output(o, go, line_shown);
+  install_stop_handlers();
+  set_worker_faults_from_environment();
+  const generator::GenerateReport r = generate_naming_flags(sc, go);
   if (line_shown) std::cerr << "\n";
 
-  // Summary.
-  std::map<std::string, int> statuses, kinds;
-  std::vector<double> times, iterations;
-  double cost_min = INFINITY, cost_max = -INFINITY;
-  for (const generator::NodeRecord& n : r.nodes) {
-    ++statuses[sy::to_string(n.status)];
-    times.push_back(n.wall_time_s);
-    iterations.push_back(n.iterations);
-    if (sy::is_usable(n.status)) {
-      ++kinds[sy::to_string(n.best_kind)];
-      cost_min = std::min(cost_min, n.cost);
-      cost_max = std::max(cost_max, n.cost);
-    }
-  }
-  const double worst_time = times.empty() ? NAN : *std::max_element(times.begin(), times.end());
-  const double worst_it = iterations.empty() ? NAN : *std::max_element(iterations.begin(), iterations.end());
-  const database::Progress& p = r.progress;
-  if (o.json) {
-    json out = {{"db", o.db},
-                {"grid_size", r.grid_size},
-                {"in_range", r.in_range},
-                {"out_of_range", r.out_of_range},
-                {"in_shard", r.in_shard},
-                {"skipped", r.skipped},
-                {"planned", r.nodes.size()},
-                {"abandoned", r.abandoned},
-                {"not_started", r.not_started},
-                {"statuses", statuses},
-                {"best_start_kinds", kinds},
-                {"median_wall_time_s", js::number(median(times))},
-                {"worst_wall_time_s", js::number(worst_time)},
-                {"median_iterations", js::number(median(iterations))},
-                {"worst_iterations", js::number(worst_it)},
-                {"cost_min", js::number(cost_min)},
-                {"cost_max", js::number(cost_max)},
-                {"sweeps", r.sweeps},
-                {"first_sweep", r.first_sweep},
-                {"sweep_converged", r.sweep_converged},
-                {"sweep_improved", r.sweep_improved},
-                {"sweep_note", r.sweep_note},
-                {"stopped", r.stopped},
-                {"complete", r.complete},
-                {"database", {{"done", p.done.size()}, {"failed", p.failed.size()}, {"missing", p.missing.size()},
-                              {"out_of_range", p.out_of_range.size()}}},
-                {"wall_time_s", r.wall_time_s}};
-    std::cout << out.dump(2) << "\n";
-  } else {
-    std::cout << "generate: " << r.nodes.size() << " nodes planned in " << duration(r.wall_time_s) << " (";
-    bool first = true;
-    for (const auto& [k, v] : statuses) {
-      std::cout << (first ? "" : ", ") << v << " " << k;
-      first = false;
-    }
-    std::cout << (first ? "none" : "") << "), " << r.skipped << " skipped\n";
-    if (!r.nodes.empty()) {
-      std::cout << "  per node: median " << median(times) << " s / " << median(iterations) << " iterations, worst "
-                << worst_time << " s / " << worst_it << " iterations\n";
-      if (cost_min <= cost_max) std::cout << "  cost range [" << cost_min << ", " << cost_max << "] J^2 s\n";
-      std::cout << "  winning starts:";
-      for (const auto& [k, v] : kinds) std::cout << " " << k << " " << v;
-      std::cout << "\n";
-    }
-    std::cout << "  sweep: " << (r.sweeps > 0 ? std::to_string(r.sweeps) + " sweeps, " + std::to_string(r.sweep_improved) + " entries improved, " + (r.sweep_converged ? "converged" : "not converged")
-                                              : r.sweep_note)
-              << "\n  database " << o.db << ": " << p.done.size() << " usable, " << p.failed.size() << " failed, "
-              << p.missing.size() << " missing, " << p.out_of_range.size() << " out of range\n";
-  }
+  const NodeSummary s = summarize(r.nodes);
+  if (o.json) print_json_summary(o, r, s);
+  else print_text_summary(o, r, s);
   if (r.stopped) {
     std::cerr << "generate: stopped by " << (g_signal == SIGTERM ? "SIGTERM" : "SIGINT") << "; " << o.db
               << " is valid; resume with:\n  " << resume_command(o) << "\n";

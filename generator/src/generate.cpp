@@ -1,7 +1,5 @@
 #include "tumblegrasp/generator/generate.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -20,6 +18,7 @@
 #include "tumblegrasp/planner/plan.hpp"
 #include "tumblegrasp/database/write_target.hpp"
 #include "generate_internal.hpp"
+#include "test_hooks.hpp"
 
 namespace tumblegrasp::generator {
 
@@ -28,8 +27,10 @@ namespace detail {
 namespace sy = synthesizer;
 using Clock = std::chrono::steady_clock;
 
-int resolve_jobs(int jobs) {
-  if (jobs < 0) throw Error("--jobs: " + std::to_string(jobs) + ", expected >= 1 (or 0: one per core)", ErrorKind::Usage);
+int resolve_jobs(int jobs, const char* owner) {
+  if (jobs < 0)
+    throw Error(std::string(owner) + ".jobs: " + std::to_string(jobs) + ", expected >= 1 (or 0: one per core)",
+                ErrorKind::Usage);
   if (jobs > 0) return jobs;
   const unsigned n = std::thread::hardware_concurrency();
   return n > 0 ? static_cast<int>(n) : 1;
@@ -83,26 +84,6 @@ NodeRecord decode_summary(std::int64_t index, const std::string& s) {
   r.distinct_minima = std::atoi(get("minima").c_str());
   if (f != std::string::npos) r.failure = s.substr(f + 9);
   return r;
-}
-
-// Test hooks (tests/cli/generate_test.sh): make the worker of one node abort or hang, to prove that
-// it costs only that node. Read in the worker only; unset in every product run.
-void test_hooks(std::int64_t index) {
-  auto node_is = [index](const char* var) {
-    const char* v = std::getenv(var);
-    return v != nullptr && *v != '\0' && std::strtoll(v, nullptr, 10) == index;
-  };
-  if (node_is("TUMBLEGRASP_TEST_ABORT_NODE")) {
-    const char* once = std::getenv("TUMBLEGRASP_TEST_ABORT_ONCE");
-    if (once == nullptr || *once == '\0') std::abort();
-    if (!std::filesystem::exists(once)) {
-      std::FILE* f = std::fopen(once, "w");
-      if (f) std::fclose(f);
-      std::abort();
-    }
-  }
-  if (node_is("TUMBLEGRASP_TEST_HANG_NODE"))
-    while (true) ::pause();
 }
 
 planner::Scenario node_scenario(const planner::Scenario& sc, std::int64_t index) {
@@ -177,41 +158,29 @@ void remove_quietly(const std::string& path) {
 
 }  // namespace detail
 
-using namespace detail;
+namespace detail {
+namespace {
 
-GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt) {
-  const auto t0 = Clock::now();
-  const int jobs = resolve_jobs(opt.jobs);
-  if (opt.db.empty()) throw Error("--db: no output database given", ErrorKind::Usage);
-  if (opt.max_nodes < -1) throw Error("--max-nodes: " + std::to_string(opt.max_nodes) + ", expected >= 0", ErrorKind::Usage);
+// The options generate() refuses (Error(Usage) naming the GenerateOptions field; the CLI maps the
+// field to its flag).
+void check_options(const GenerateOptions& opt) {
+  if (opt.db.empty()) throw Error("GenerateOptions.db: no output database given", ErrorKind::Usage);
+  if (opt.max_nodes < -1)
+    throw Error("GenerateOptions.max_nodes: " + std::to_string(opt.max_nodes) + ", expected >= 0", ErrorKind::Usage);
   if (!(opt.node_time_limit_s >= 0.0))
-    throw Error("--node-time-limit: expected >= 0 s (0: the default)", ErrorKind::Usage);
+    throw Error("GenerateOptions.node_time_limit_s: expected >= 0 s (0: the default)", ErrorKind::Usage);
   if (!(opt.sweep_frontier_tolerance >= 0.0) || !std::isfinite(opt.sweep_frontier_tolerance))
-    throw Error("--sweep-frontier-tolerance: " + num(opt.sweep_frontier_tolerance) + ", expected a finite number >= 0",
+    throw Error("GenerateOptions.sweep_frontier_tolerance: " + num(opt.sweep_frontier_tolerance) +
+                    ", expected a finite number >= 0",
                 ErrorKind::Usage);
-  const planner::ScenarioModels models = planner::load_models(sc);
-  const database::Metadata meta = grid_metadata(sc);
-  const database::GridSpec& grid = meta.grid;
-  // A read-only target is refused before anything is planned; one writer per database (released
-  // by the kernel when this process ends, however it ends).
-  database::check_writable(opt.db);
-  const database::WriterLock lock(opt.db, "generate");
-  const planner::GlobalSearchSettings& gs = sc.planner.global_search;
-  const double node_limit = opt.node_time_limit_s > 0.0
-                                ? opt.node_time_limit_s
-                                : (2.0 * gs.starts + 1.0) * sc.planner.max_wall_time;
-  auto log = [&](const std::string& line) {
-    if (opt.log) opt.log(line);
-  };
+}
 
-  GenerateReport rep;
-  rep.grid_size = grid.size();
-  const std::vector<std::int64_t> order = solve_order(grid);
-  rep.in_range = static_cast<std::int64_t>(order.size());
-  rep.out_of_range = rep.grid_size - rep.in_range;
-
-  // Open (or create) the database first: another scenario's or grid's file, or an unwritable path,
-  // fails here before anything is planned. Closed again before the pool forks.
+// Opens (or creates) the database and returns the nodes of `order` this run plans: in the shard,
+// not already done (nor failed, without retry_failed), at most max_nodes; fills in_shard, skipped
+// and not_started. Another scenario's or grid's file, or an unwritable path, fails here before
+// anything is planned; the writer is closed again before the pool forks.
+std::vector<std::int64_t> nodes_to_plan(const GenerateOptions& opt, const database::Metadata& meta,
+                                        const std::vector<std::int64_t>& order, GenerateReport& rep) {
   std::vector<std::int64_t> todo;
   {
     database::Writer writer(opt.db, meta);
@@ -231,221 +200,240 @@ GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt)
     rep.not_started = static_cast<std::int64_t>(todo.size()) - opt.max_nodes;
     todo.resize(static_cast<std::size_t>(opt.max_nodes));
   }
-  {
-    std::ostringstream os;
-    os << "grid: " << rep.grid_size << " nodes, " << rep.in_range << " within the tumble-rate limit, "
-       << rep.out_of_range << " out of range";
-    if (opt.shard.count > 1) os << "; shard " << opt.shard.index << "/" << opt.shard.count << ": " << rep.in_shard << " nodes";
-    os << "; " << rep.skipped << " already in " << opt.db << ", " << todo.size() << " to plan with " << gs.starts
-       << " starts each, " << jobs << " worker" << (jobs == 1 ? "" : "s");
-    log(os.str());
+  return todo;
+}
+
+// The run's first log line: the grid, the shard, what is skipped and what is planned how.
+std::string plan_line(const GenerateOptions& opt, const GenerateReport& rep, std::size_t todo, int starts, int jobs) {
+  std::ostringstream os;
+  os << "grid: " << rep.grid_size << " nodes, " << rep.in_range << " within the tumble-rate limit, "
+     << rep.out_of_range << " out of range";
+  if (opt.shard.count > 1) os << "; shard " << opt.shard.index << "/" << opt.shard.count << ": " << rep.in_shard << " nodes";
+  os << "; " << rep.skipped << " already in " << opt.db << ", " << todo << " to plan with " << starts
+     << " starts each, " << jobs << " worker" << (jobs == 1 ? "" : "s");
+  return os.str();
+}
+
+// The log line of a node whose worker returned its summary `n`.
+std::string node_line(const database::GridSpec& grid, std::int64_t id, const NodeRecord& n) {
+  std::ostringstream os;
+  os << "node " << id << " [" << (grid.key(id).transpose() * (180.0 / M_PI)) << "] deg/s: " << sy::to_string(n.status);
+  if (sy::is_usable(n.status))
+    os << ", cost " << n.cost << ", " << n.usable_starts << "/" << n.starts << " starts usable, " << n.distinct_minima
+       << " minima, best: " << sy::to_string(n.best_kind);
+  else
+    os << ": " << n.failure_record << "; " << n.failure.substr(0, 300);
+  os << ", " << n.iterations << " iterations, " << std::lround(n.wall_time_s * 10) / 10.0 << " s";
+  return os.str();
+}
+
+// One generate() run: its inputs, report and live status, and the pass's pool callbacks.
+class Run {
+ public:
+  Run(const planner::Scenario& sc, const GenerateOptions& opt)
+      : sc_(sc), opt_(opt), models_(planner::load_models(sc)), meta_(grid_metadata(sc)), grid_(meta_.grid) {}
+
+  // Pass 1: the global search of every node this run plans (nodes_to_plan); fills rep.nodes,
+  // abandoned, stopped and not_started. Throws the first failed write (WriteFailures::raise).
+  void pass(std::vector<std::int64_t> todo, int jobs, double node_limit) {
+    st_.phase = "pass";
+    st_.total = static_cast<std::int64_t>(todo.size());
+    PoolCallbacks cb;
+    cb.work = [this](const PoolTask& task) { return plan_node(task.id); };
+    cb.done = [this](const TaskResult& r) { return node_done(r); };
+    cb.tick = [this](int running, std::size_t) { show(running); };
+    pool_.jobs = jobs;
+    pool_.time_limit_s = node_limit;
+    pool_.stop = opt_.stop;
+    pool_.halt = failures_.halt();
+    std::deque<PoolTask> tasks;
+    for (std::int64_t i : todo) tasks.push_back({i, 1});
+    const PoolSummary ps = run_pool(std::move(tasks), pool_, cb);
+    show(0);
+    if (failures_.failed()) failures_.raise(opt_.db);
+    rep_.stopped = ps.stopped;
+    rep_.not_started += static_cast<std::int64_t>(ps.not_started.size());
   }
 
-  // The status display of one phase.
-  RunStatus st;
-  st.skipped = rep.skipped;
-  st.out_of_range = rep.out_of_range;
-  auto t_phase = Clock::now();
-  auto show = [&](int running) {
-    if (!opt.status) return;
-    st.running = running;
-    st.elapsed_s = std::chrono::duration<double>(Clock::now() - t_phase).count();
-    st.nodes_per_hour = st.finished > 0 && st.elapsed_s > 0.0 ? 3600.0 * static_cast<double>(st.finished) / st.elapsed_s : 0.0;
-    st.eta_s = st.nodes_per_hour > 0.0 ? 3600.0 * static_cast<double>(st.total - st.finished) / st.nodes_per_hour : -1.0;
-    opt.status(st);
-  };
+  // Whether every in-range node of the shard has an entry now.
+  bool shard_complete() const {
+    const database::Progress p = database::Reader(opt_.db, fast_read()).progress();
+    std::int64_t missing = 0;
+    for (std::int64_t i : p.missing)
+      if (opt_.shard.contains(i)) ++missing;
+    return missing == 0;
+  }
 
-  // Pass 1: the global search of every node to plan.
-  st.phase = "pass";
-  st.total = static_cast<std::int64_t>(todo.size());
-  std::map<std::int64_t, double> first_attempt_time;
-  PoolCallbacks cb;
-  cb.work = [&](const PoolTask& task) {
-    test_hooks(task.id);
-    const planner::Scenario node = node_scenario(sc, task.id);
-    const Eigen::Vector3d key = key3(grid, task.id);
+  // The neighbour-consistency sweep after a complete pass, or the note why none runs.
+  void sweep(const std::vector<std::int64_t>& order) {
+    const int max_sweeps = sc_.planner.global_search.max_sweeps;
+    const bool can_sweep = opt_.sweep && max_sweeps > 0 && opt_.shard.count == 1 && rep_.complete && !rep_.stopped;
+    if (!can_sweep) {
+      rep_.sweep_note = !opt_.sweep || max_sweeps == 0 ? "sweep disabled"
+                        : opt_.shard.count > 1         ? "shards do not sweep: run generate on the merged database"
+                        : rep_.stopped                 ? "stopped before the sweep"
+                                                       : "nodes are missing: rerun to complete the grid, then the sweep runs";
+      return;
+    }
+    SweepContext ctx{sc_,
+                     models_,
+                     meta_,
+                     order,
+                     opt_,
+                     pool_,
+                     failures_,
+                     [this](const std::string& line) { log(line); },
+                     [this](RunStatus& s, int running) {
+                       s.out_of_range = rep_.out_of_range;
+                       st_ = s;
+                       show(running);
+                     },
+                     !rep_.nodes.empty()};
+    t_phase_ = Clock::now();
+    run_sweeps(ctx, rep_);
+    if (failures_.failed()) failures_.raise(opt_.db);
+  }
+
+  void log(const std::string& line) const {
+    if (opt_.log) opt_.log(line);
+  }
+  // The status display starts counting skipped and out-of-range nodes from the report.
+  void start_status() {
+    st_.skipped = rep_.skipped;
+    st_.out_of_range = rep_.out_of_range;
+    t_phase_ = Clock::now();
+  }
+
+  const database::Metadata& meta() const { return meta_; }
+  GenerateReport& report() { return rep_; }
+
+ private:
+  // In a worker: plans node `id` (an Error is recorded as an Exception failure) and writes it.
+  std::string plan_node(std::int64_t id) const {
+    test_hooks::apply_worker_faults(id);
+    const planner::Scenario node = node_scenario(sc_, id);
+    const Eigen::Vector3d key = key3(grid_, id);
     sy::Entry e;
     try {
-      const std::vector<planner::SearchStart> starts = planner::search_starts(node, models, key);
-      e = planner::plan_global(node, models, key, task.id, starts).entry;
+      const std::vector<planner::SearchStart> starts = planner::search_starts(node, models_, key);
+      e = planner::plan_global(node, models_, key, id, starts).entry;
     } catch (const Error& err) {  // an unusable input for this node: recorded, not fatal
-      e = failed_entry(sc, models, grid, task.id, std::string("planning threw: ") + err.what(), "",
+      e = failed_entry(sc_, models_, grid_, id, std::string("planning threw: ") + err.what(), "",
                        sy::FailureKind::Exception);
     }
-    e.host = opt.host;
-    return write_entry_or_report(opt.db, meta, e, encode_summary(e));
-  };
-  WriteFailures failures;
-  cb.done = [&](const TaskResult& r) {
+    e.host = opt_.host;
+    return write_entry_or_report(opt_.db, meta_, e, encode_summary(e));
+  }
+
+  // In the parent: a worker ended. Returns whether to retry the node in a fresh process.
+  bool node_done(const TaskResult& r) {
     if (r.end == TaskEnd::Ok && is_write_failure(r.output)) {  // not retried: a fresh process cannot help
-      failures.record(r.id, write_failure_message(r.output));
+      failures_.record(r.id, write_failure_message(r.output));
       return false;
     }
     if (r.end == TaskEnd::Ok) {
       NodeRecord n = decode_summary(r.id, r.output);
-      n.wall_time_s = r.wall_time_s + first_attempt_time[r.id];
+      n.wall_time_s = r.wall_time_s + first_attempt_time_[r.id];
       n.attempts = r.attempt;
-      ++st.finished;
-      ++(sy::is_usable(n.status) ? st.usable : st.failed);
-      std::ostringstream os;
-      os << "node " << r.id << " [" << (grid.key(r.id).transpose() * (180.0 / M_PI)) << "] deg/s: " << sy::to_string(n.status);
-      if (sy::is_usable(n.status))
-        os << ", cost " << n.cost << ", " << n.usable_starts << "/" << n.starts << " starts usable, "
-           << n.distinct_minima << " minima, best: " << sy::to_string(n.best_kind);
-      else
-        os << ": " << n.failure_record << "; " << n.failure.substr(0, 300);
-      os << ", " << n.iterations << " iterations, " << std::lround(n.wall_time_s * 10) / 10.0 << " s";
-      log(os.str());
-      rep.nodes.push_back(std::move(n));
+      ++st_.finished;
+      ++(sy::is_usable(n.status) ? st_.usable : st_.failed);
+      log(node_line(grid_, r.id, n));
+      rep_.nodes.push_back(std::move(n));
       return false;
     }
     if (r.end == TaskEnd::Abandoned) {
-      ++rep.abandoned;
+      ++rep_.abandoned;
       log("node " + std::to_string(r.id) + ": abandoned (the run was stopped); a rerun plans it");
       return false;
     }
-    const std::string what = r.end == TaskEnd::TimedOut ? r.reason : "worker " + r.reason +
-                                                                     (r.output.empty() ? "" : ": " + r.output);
+    const std::string what =
+        r.end == TaskEnd::TimedOut ? r.reason : "worker " + r.reason + (r.output.empty() ? "" : ": " + r.output);
     if (r.attempt == 1) {
-      first_attempt_time[r.id] = r.wall_time_s;
+      first_attempt_time_[r.id] = r.wall_time_s;
       log("node " + std::to_string(r.id) + ": " + what + "; retrying in a fresh process");
       return true;
     }
-    const std::string why = what + " (twice: first attempt and retry)";
-    const sy::Entry failed = failed_entry(sc, models, grid, r.id, why, opt.host);
-    failures.attempt(r.id, [&] { database::Writer(opt.db, meta).write(failed); });
-    if (failures.failed()) return false;
+    record_failed_twice(r, what + " (twice: first attempt and retry)");
+    return false;
+  }
+
+  // A node whose worker failed on its retry too: stored SolverFailed with `why` (by the parent).
+  void record_failed_twice(const TaskResult& r, const std::string& why) {
+    const sy::Entry failed = failed_entry(sc_, models_, grid_, r.id, why, opt_.host);
+    failures_.attempt(r.id, [&] { database::Writer(opt_.db, meta_).write(failed); });
+    if (failures_.failed()) return;
     NodeRecord n;
     n.grid_index = r.id;
     n.status = sy::EntryStatus::SolverFailed;
     n.failure = why;
     n.failure_record = sy::describe(failed.failure_record);
     n.attempts = r.attempt;
-    n.wall_time_s = r.wall_time_s + first_attempt_time[r.id];
-    ++st.finished;
-    ++st.failed;
+    n.wall_time_s = r.wall_time_s + first_attempt_time_[r.id];
+    ++st_.finished;
+    ++st_.failed;
     log("node " + std::to_string(r.id) + ": SolverFailed: " + why);
-    rep.nodes.push_back(std::move(n));
-    return false;
-  };
-  cb.tick = [&](int running, std::size_t) { show(running); };
-  PoolOptions po;
-  po.jobs = jobs;
-  po.time_limit_s = node_limit;
-  po.stop = opt.stop;
-  po.halt = failures.halt();
-  std::deque<PoolTask> tasks;
-  for (std::int64_t i : todo) tasks.push_back({i, 1});
-  const PoolSummary ps = run_pool(std::move(tasks), po, cb);
-  show(0);
-  if (failures.failed()) failures.raise(opt.db);
-  rep.stopped = ps.stopped;
-  rep.not_started += static_cast<std::int64_t>(ps.not_started.size());
-
-  // Is the shard complete?
-  {
-    const database::Progress p = database::Reader(opt.db, fast_read()).progress();
-    std::int64_t missing = 0;
-    for (std::int64_t i : p.missing)
-      if (opt.shard.contains(i)) ++missing;
-    rep.complete = missing == 0;
+    rep_.nodes.push_back(std::move(n));
   }
 
-  // The neighbour-consistency sweep.
-  const bool can_sweep = opt.sweep && gs.max_sweeps > 0 && opt.shard.count == 1 && rep.complete && !rep.stopped;
-  if (!can_sweep) {
-    rep.sweep_note = !opt.sweep || gs.max_sweeps == 0 ? "sweep disabled"
-                     : opt.shard.count > 1            ? "shards do not sweep: run generate on the merged database"
-                     : rep.stopped                    ? "stopped before the sweep"
-                                                      : "nodes are missing: rerun to complete the grid, then the sweep runs";
-  } else {
-    SweepContext ctx{sc, models, meta, order, opt, po, failures, log,
-                     [&](RunStatus& s, int running) {
-                       s.out_of_range = rep.out_of_range;
-                       st = s;
-                       show(running);
-                     },
-                     !rep.nodes.empty()};
-    t_phase = Clock::now();
-    run_sweeps(ctx, rep);
-    if (failures.failed()) failures.raise(opt.db);
+  // The live status of the phase, with `running` workers.
+  void show(int running) {
+    if (!opt_.status) return;
+    st_.running = running;
+    st_.elapsed_s = std::chrono::duration<double>(Clock::now() - t_phase_).count();
+    st_.nodes_per_hour =
+        st_.finished > 0 && st_.elapsed_s > 0.0 ? 3600.0 * static_cast<double>(st_.finished) / st_.elapsed_s : 0.0;
+    st_.eta_s = st_.nodes_per_hour > 0.0 ? 3600.0 * static_cast<double>(st_.total - st_.finished) / st_.nodes_per_hour
+                                         : -1.0;
+    opt_.status(st_);
   }
+
+  const planner::Scenario& sc_;
+  const GenerateOptions& opt_;
+  const planner::ScenarioModels models_;
+  const database::Metadata meta_;
+  const database::GridSpec& grid_;
+  GenerateReport rep_;
+  RunStatus st_;
+  Clock::time_point t_phase_ = Clock::now();
+  std::map<std::int64_t, double> first_attempt_time_;
+  WriteFailures failures_;
+  PoolOptions pool_;
+};
+
+}  // namespace
+
+}  // namespace detail
+
+using namespace detail;
+
+GenerateReport generate(const planner::Scenario& sc, const GenerateOptions& opt) {
+  const auto t0 = Clock::now();
+  const int jobs = resolve_jobs(opt.jobs, "GenerateOptions");
+  check_options(opt);
+  Run run(sc, opt);
+  const database::GridSpec& grid = run.meta().grid;
+  // A read-only target is refused before anything is planned; one writer per database (released
+  // by the kernel when this process ends, however it ends).
+  database::check_writable(opt.db);
+  const database::WriterLock lock(opt.db, "generate");
+  const planner::GlobalSearchSettings& gs = sc.planner.global_search;
+  const double node_limit =
+      opt.node_time_limit_s > 0.0 ? opt.node_time_limit_s : (2.0 * gs.starts + 1.0) * sc.planner.max_wall_time;
+
+  GenerateReport& rep = run.report();
+  rep.grid_size = grid.size();
+  const std::vector<std::int64_t> order = solve_order(grid);
+  rep.in_range = static_cast<std::int64_t>(order.size());
+  rep.out_of_range = rep.grid_size - rep.in_range;
+  std::vector<std::int64_t> todo = nodes_to_plan(opt, run.meta(), order, rep);
+  run.log(plan_line(opt, rep, todo.size(), gs.starts, jobs));
+  run.start_status();
+  run.pass(std::move(todo), jobs, node_limit);
+  rep.complete = run.shard_complete();
+  run.sweep(order);
   rep.progress = database::Reader(opt.db).progress();
   rep.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
   return rep;
-}
-
-std::vector<NeighbourCheck> check_neighbours(const std::string& db, const NeighbourOptions& opt) {
-  const int jobs = resolve_jobs(opt.jobs);
-  std::map<std::int64_t, NeighbourCheck> checks;
-  std::map<std::int64_t, std::vector<std::int64_t>> sources;
-  std::optional<planner::Scenario> scp;
-  database::GridSpec grid;
-  {
-    const database::Reader r(db);
-    const database::Metadata& m = r.metadata();
-    scp = planner::scenario_from_bundle(m.scenario.text, db + " (stored scenario)", m.scenario.files);
-    if (planner::scenario_signature(*scp) != m.scenario.signature)
-      throw Error(db + ": the stored scenario does not match its signature (corrupt database)", ErrorKind::Data);
-    grid = m.grid;
-    std::map<std::int64_t, Stored> stored;
-    for (const sy::Entry& e : r.read_entries()) stored[e.grid_index] = {e.status, e.cost};
-    for (const auto& [i, s] : stored) {
-      NeighbourCheck c;
-      c.grid_index = i;
-      c.stored_status = s.status;
-      c.stored_cost = s.cost;
-      for (std::int64_t j : grid.neighbours(i))
-        if (stored.count(j) && sy::is_usable(stored.at(j).status)) sources[i].push_back(j);
-      c.neighbours = static_cast<std::int32_t>(sources[i].size());
-      checks[i] = c;
-    }
-  }
-  const planner::Scenario& sc = *scp;
-  const planner::ScenarioModels models = planner::load_models(sc);
-  // As a node's limit, with one start per neighbour: at most 2 per grid dimension.
-  const double neighbour_starts = 2.0 * static_cast<double>(grid.dimensions());
-  const double limit = opt.node_time_limit_s > 0.0 ? opt.node_time_limit_s
-                                                   : (2.0 * neighbour_starts + 1.0) * sc.planner.max_wall_time;
-  std::deque<PoolTask> tasks;
-  for (const auto& [i, from] : sources)
-    if (!from.empty()) tasks.push_back({i, 1});
-  PoolCallbacks cb;
-  cb.work = [&](const PoolTask& t) {
-    const database::Reader snapshot(db, fast_read());
-    const planner::PlanResult r = plan_from_neighbours(sc, models, grid, snapshot, t.id, sources.at(t.id));
-    const std::int64_t from =
-        r.entry.multistart.best_start >= 0 ? sources.at(t.id)[static_cast<std::size_t>(r.entry.multistart.best_start)] : -1;
-    return "from=" + std::to_string(from) + " " + encode_summary(r.entry);
-  };
-  cb.done = [&](const TaskResult& r) {
-    NeighbourCheck& c = checks.at(r.id);
-    if (r.end != TaskEnd::Ok) {
-      c.error = r.reason + (r.output.empty() ? "" : ": " + r.output);
-    } else {
-      const auto sp = r.output.find(' ');
-      c.best_from = std::strtoll(r.output.c_str() + 5, nullptr, 10);
-      const NodeRecord n = decode_summary(r.id, r.output.substr(sp + 1));
-      c.reachable = sy::is_usable(n.status);
-      c.best_cost = n.cost;
-      c.relative_improvement = relative_gain(c.stored_status, c.stored_cost, n.status, n.cost);
-    }
-    if (opt.log) {
-      std::ostringstream os;
-      os << "node " << r.id << ": stored " << c.stored_cost << ", best from a neighbour "
-         << (c.reachable ? num(c.best_cost) : std::string("none usable")) << (c.error.empty() ? "" : " (" + c.error + ")");
-      opt.log(os.str());
-    }
-    return false;
-  };
-  PoolOptions po;
-  po.jobs = jobs;
-  po.time_limit_s = limit;
-  po.stop = opt.stop;
-  run_pool(std::move(tasks), po, cb);
-  std::vector<NeighbourCheck> out;
-  for (auto& [i, c] : checks) out.push_back(std::move(c));
-  return out;
 }
 
 }  // namespace tumblegrasp::generator

@@ -16,6 +16,9 @@
 namespace tumblegrasp::generator::detail {
 
 std::string num(double v);
+/// `jobs` of the options struct `owner` ("GenerateOptions", "NeighbourOptions"), 0 resolved to
+/// one per core. Throws Error(Usage) naming `owner`.jobs for a negative value.
+int resolve_jobs(int jobs, const char* owner);
 /// The summary a worker sends back, and its decoding in the parent.
 std::string encode_summary(const synthesizer::Entry& e);
 NodeRecord decode_summary(std::int64_t index, const std::string& s);

@@ -33,6 +33,6 @@ struct Shard {
 };
 
 /// Parses "i/n" (0 <= i < n, n >= 1). Throws Error(Usage) naming `option` and what was expected.
-Shard parse_shard(const std::string& text, const std::string& option = "--shard");
+Shard parse_shard(const std::string& text, const std::string& option = "shard");
 
 }  // namespace tumblegrasp::generator
