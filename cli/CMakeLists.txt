@@ -15,7 +15,7 @@ add_custom_target(tumblegrasp_version
 add_executable(tumblegrasp src/main.cpp src/cmd_model.cpp src/cmd_db.cpp src/cmd_db_export.cpp src/cmd_lookup.cpp src/cmd_plan_one.cpp
                            src/cmd_simulate.cpp src/cmd_generate.cpp src/cmd_db_grid.cpp
                            src/distances.cpp ${tumblegrasp_version_cpp})
-target_link_libraries(tumblegrasp PRIVATE tumblegrasp::generator tumblegrasp::planner tumblegrasp::simulation tumblegrasp::dynamics tumblegrasp::database
+target_link_libraries(tumblegrasp PRIVATE tumblegrasp::generator tumblegrasp::planner tumblegrasp::online tumblegrasp::simulation tumblegrasp::dynamics tumblegrasp::database
                                           tumblegrasp::synthesizer CLI11::CLI11
                                           nlohmann_json::nlohmann_json)
 # generator/src for its internal test_hooks.hpp only (the workers' test faults; docs/design.md).

@@ -7,11 +7,13 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <algorithm>
 #include <memory>
 
 #include "commands.hpp"
 #include "db_common.hpp"
 #include "tumblegrasp/database/database.hpp"
+#include "tumblegrasp/online/refiner.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 #include "tumblegrasp/simulation/closed_loop.hpp"
 #include "tumblegrasp/simulation/monte_carlo.hpp"
@@ -31,6 +33,8 @@ struct Options {
   int replay = -1;  // --run I: replay run I of the --random Monte Carlo with its record
   std::string errors;
   std::string controller;
+  bool refine = false;       // --refine: online refinement of the looked-up entry (online/)
+  double refine_lead = 2.0;  // --refine-lead S: before t = 0, also the refinement's deadline (s)
 };
 
 // A JSON object read from `path`; `what` names the file's role in the errors.
@@ -187,6 +191,27 @@ simulation::ClosedLoopConfig loop_config(const Options& o, simulation::ModelErro
   return cfg;
 }
 
+// --refine: the loop's refinement hook on online::refine with the stored scenario's nominal models
+// (what the planner plans with), the deadline --refine-lead; `stored` must outlive the runs.
+void add_refinement(const Options& o, const StoredScenario& stored, simulation::ClosedLoopConfig& cfg) {
+  if (!(o.refine_lead > 0.0 && o.refine_lead < cfg.observation_s))
+    throw Error("--refine-lead: expected seconds in (0, " + fmt(cfg.observation_s) + "), got " +
+                    fmt(o.refine_lead),
+                ErrorKind::Usage);
+  online::RefineSettings settings;
+  settings.deadline_s = o.refine_lead;
+  cfg.refine.lead_s = o.refine_lead;
+  cfg.refine.run = [&stored, settings](const synthesizer::Entry& looked_up, const Eigen::Vector3d& estimate,
+                                       synthesizer::Entry& out, std::string& note) {
+    const online::RefineReport r = online::refine(stored.scenario, stored.models, settings, looked_up, estimate, out);
+    const std::string figures = fmt(r.wall_time_s) + " s wall, " + fmt(r.cpu_time_s) + " s CPU, " +
+                                std::to_string(r.approach_iterations) + " + " +
+                                std::to_string(r.rigidization_iterations) + " iterations";
+    note = r.outcome == online::RefineOutcome::Refined ? figures : r.reason + " (" + figures + ")";
+    return r.outcome == online::RefineOutcome::Refined;
+  };
+}
+
 // --run I: run I of the --random Monte Carlo alone, with its record; exit 0 when it grasped.
 int replay_run(const Options& o, const simulation::Scene& scene, const synthesizer::Table& table,
                const simulation::ClosedLoopConfig& cfg, const simulation::ModelErrorBounds& bounds) {
@@ -220,6 +245,11 @@ int monte_carlo(const Options& o, const simulation::Scene& scene, const synthesi
             << " deg/s on single-node axes); camera noise and " << cfg.camera.outlier_probability
             << " outliers per frame\n";
   for (const auto& [reason, count] : mc.failures) std::cout << "  failure " << reason << ": " << count << "\n";
+  if (o.refine) {
+    const auto refined = std::count_if(mc.details.begin(), mc.details.end(),
+                                       [](const simulation::MonteCarloRun& r) { return r.outcome.refine == "refined"; });
+    std::cout << "  refined: " << refined << " of " << mc.runs << " runs flew a refined entry (the others the lookup)\n";
+  }
   std::cout << "  summary: " << o.out << "/monte_carlo.json\n";
   return mc.successes == mc.runs ? 0 : 1;
 }
@@ -249,10 +279,12 @@ int run(const Options& o) {
   if (!(o.outliers >= 0.0 && o.outliers <= 1.0))
     throw Error("--outliers: expected a probability in [0, 1], got " + std::to_string(o.outliers), ErrorKind::Usage);
   database::Reader reader(o.db);
-  const simulation::Scene scene = scene_of(stored_scenario(reader.metadata(), o.db), key);
+  const StoredScenario stored = stored_scenario(reader.metadata(), o.db);
+  const simulation::Scene scene = scene_of(stored, key);
   const synthesizer::Table table = reader.load_table();
   simulation::ModelErrorBounds bounds;
-  const simulation::ClosedLoopConfig cfg = loop_config(o, bounds);
+  simulation::ClosedLoopConfig cfg = loop_config(o, bounds);
+  if (o.refine) add_refinement(o, stored, cfg);
   if (o.replay >= 0 && o.random == 0) throw Error("--run I: replays run I of a Monte Carlo, give it with --random N", ErrorKind::Usage);
   if (o.replay >= o.random && o.random > 0)
     throw Error("--run: expected a run index in [0, " + std::to_string(o.random) + ") for --random " +
@@ -286,6 +318,11 @@ Command add_simulate_command(CLI::App& parent) {
                   "whole record")
       ->check(CLI::NonNegativeNumber);
   app->add_flag("--allow-outside", opt->allow_outside, "run a key outside the database's coverage");
+  app->add_flag("--refine", opt->refine,
+                "refine the looked-up entry for the EKF's estimate before the approach (online refinement, "
+                "docs/online.md); the lookup's entry is flown when it falls back");
+  app->add_option("--refine-lead", opt->refine_lead,
+                  "with --refine: seconds before t = 0 at which it starts, also its deadline (default 2)");
   return {app, [opt] { return run(*opt); }};
 }
 

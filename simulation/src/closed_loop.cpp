@@ -35,6 +35,9 @@ void check_inputs(const Scene& scene, const ClosedLoopConfig& cfg) {
     throw Error("Scene.q0: expected " + std::to_string(n) + " joint positions, got " + std::to_string(scene.q0.size()));
   if (!(cfg.control_rate_hz > 0) || !(cfg.camera.rate_hz > 0) || !(cfg.camera.latency_s >= 0) || !(cfg.observation_s > 0))
     throw Error("ClosedLoopConfig: control_rate_hz, camera.rate_hz and observation_s must be > 0, camera.latency_s >= 0");
+  if (cfg.refine.run && !(cfg.refine.lead_s > 0 && cfg.refine.lead_s < cfg.observation_s))
+    throw Error("ClosedLoopConfig: refine.lead_s = " + std::to_string(cfg.refine.lead_s) +
+                ", expected > 0 and < observation_s = " + std::to_string(cfg.observation_s));
 }
 
 // The controllers' models: the config's where it gives them, else the plant's. Throws Error when

@@ -187,7 +187,7 @@ using detail::Json;
 // One run of monte_carlo.json: its draws and the figures of its outcome.
 Json run_json(const MonteCarloRun& r) {
   const RunOutcome& o = r.outcome;
-  return {{"index", r.index},
+  Json j = {{"index", r.index},
           {"seed", r.seed},
           {"key_rad_s", detail::list_json(r.key)},
           {"factors", detail::list_json(r.factors)},
@@ -204,7 +204,10 @@ Json run_json(const MonteCarloRun& r) {
           {"key_selected_rad_s", o.key_selected.size() == 3 ? detail::list_json(o.key_selected) : Json::array()},
           {"final_joint_rate_rad_s", o.final_joint_rate},
           {"ekf_reinitializations", o.ekf_reinitializations}};
+  if (!o.refine.empty()) j["refine"] = o.refine;  // runs with ClosedLoopConfig::refine
+  return j;
 }
+
 
 }  // namespace
 

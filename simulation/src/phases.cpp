@@ -33,6 +33,8 @@ const Eigen::VectorXd& ManeuverPhases::q_ref(const Eigen::VectorXd& q_plant) con
 
 bool ManeuverPhases::step(double t, const StepTruth& truth, bool ekf_ready, bool new_sample,
                           const control::TargetEstimate& est, Plant& plant, RunLog& log) {
+  if (cfg_.refine.run && !refine_done_ && t >= -cfg_.refine.lead_s - 1e-9 && !refine(t, ekf_ready, est, log))
+    return false;
   if (!entry_ && t >= -1e-9 && !lookup(t, ekf_ready, est, truth.H_IE, log)) return false;
   phase_ = 0;
   tau_.setZero();
@@ -45,6 +47,32 @@ bool ManeuverPhases::step(double t, const StepTruth& truth, bool ekf_ready, bool
   return !grasped_ || rigidization_step(t, plant, log);
 }
 
+bool ManeuverPhases::refine(double t, bool ekf_ready, const control::TargetEstimate& est, RunLog& log) {
+  refine_done_ = true;
+  std::string note;  // "refined[: detail]" or "fallback: why"
+  if (!ekf_ready) {
+    note = "fallback: no camera frame reached the EKF before the refinement";
+  } else {
+    const Eigen::Vector3d estimate = est.omega_T;
+    const synthesizer::Result r = table_.select(estimate, sel_);
+    if (synthesizer::Result::Ok != r && synthesizer::Result::OutsideCoverage != r) {
+      note = std::string("fallback: lookup ") + synthesizer::to_string(r) + " for the estimated key";
+    } else {
+      synthesizer::Entry refined;
+      std::string detail;
+      if (cfg_.refine.run(*sel_.entry, estimate, refined, detail)) {
+        refined_ = std::move(refined);
+        note = detail.empty() ? "refined" : "refined: " + detail;
+      } else {
+        note = "fallback: " + detail;
+      }
+    }
+  }
+  log.outcome().refine = refined_ ? "refined" : note;
+  log.event(t, "refine", note);
+  return true;
+}
+
 bool ManeuverPhases::lookup(double t, bool ekf_ready, const control::TargetEstimate& est, const dynamics::SE3& H_IE,
                             RunLog& log) {
   RunOutcome& out = log.outcome();
@@ -54,6 +82,17 @@ bool ManeuverPhases::lookup(double t, bool ekf_ready, const control::TargetEstim
     return false;
   }
   out.key_estimate = est.omega_T;
+  if (refined_) {
+    entry_ = &*refined_;
+    out.key_selected = entry_->key;
+    out.key_distance = (out.key_estimate - Eigen::Vector3d(entry_->key)).norm();
+    log.event(t, "lookup", "refined entry for the estimate at t = -" + fmt(cfg_.refine.lead_s) + " s, distance " +
+                               fmt(out.key_distance));
+    t_f2_ = entry_->phases.t_f2;
+    t_end_ = t_f2_ + entry_->phases.t_f3 + cfg_.settle_s;
+    servo_.reset(H_IE);
+    return true;
+  }
   const synthesizer::Result r = table_.select(out.key_estimate, sel_);
   if (synthesizer::Result::Ok != r && synthesizer::Result::OutsideCoverage != r) {
     log.fail(t, "lookup", std::string(synthesizer::to_string(r)) + " for the estimated key");

@@ -2,6 +2,7 @@
 // Internal to the closed loop: the maneuver's phases (lookup, approach and tracking, grasp,
 // rigidization) and the controllers that run in them.
 #include <memory>
+#include <optional>
 
 #include "run_log.hpp"
 #include "tumblegrasp/control/impedance.hpp"
@@ -59,7 +60,10 @@ class ManeuverPhases {
 
  private:
   bool tracking_phase() const noexcept { return phase_ == 1 || phase_ == 2; }
-  // The lookup at t = 0 from the EKF's tumble estimate; false after a failure.
+  // With cfg.refine: at t = -lead_s the lookup for the EKF's estimate then, refined by
+  // cfg.refine.run; the refined entry, if any, is flown from t = 0. False after a failure.
+  bool refine(double t, bool ekf_ready, const control::TargetEstimate& est, RunLog& log);
+  // The lookup at t = 0 from the EKF's tumble estimate (or the refined entry); false after a failure.
   bool lookup(double t, bool ekf_ready, const control::TargetEstimate& est, const dynamics::SE3& H_IE, RunLog& log);
   // Phases 1-2: servo + impedance torques; false after a failure.
   bool approach_step(double t, const StepTruth& truth, bool new_sample, const control::TargetEstimate& est,
@@ -96,6 +100,8 @@ class ManeuverPhases {
 
   synthesizer::Selection sel_;
   const synthesizer::Entry* entry_ = nullptr;
+  bool refine_done_ = false;
+  std::optional<synthesizer::Entry> refined_;  ///< the entry cfg.refine.run returned
   double t_f2_ = 0.0, t_end_ = 0.0;
   bool grasped_ = false;
   std::unique_ptr<control::JointPdPlus> pd_;

@@ -100,6 +100,7 @@ Json summary_json(const RunRecord& rec, const ClosedLoopConfig& cfg) {
             {"camera_dropped", o.dropped},
             {"config", config_json(cfg)},
             {"events", Json::array()}};
+  if (!o.refine.empty()) j["refine"] = o.refine;  // runs with ClosedLoopConfig::refine
   for (const Event& e : rec.events) j["events"].push_back({{"t", e.t}, {"kind", e.kind}, {"detail", e.detail}});
   return j;
 }

@@ -12,6 +12,7 @@
 
 #include "../common/temp_dir.hpp"
 #include "synthetic_entry.hpp"
+#include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/simulation/closed_loop.hpp"
 
 namespace tumblegrasp::simulation {
@@ -70,6 +71,58 @@ TEST(ClosedLoop, ExactModelsNoNoiseFollowTheEntryToTheGraspAndEndAtRest) {
   EXPECT_EQ(std::count(header.begin(), header.end(), ','), std::count(first.begin(), first.end(), ','))
       << "every row has every column";
   EXPECT_TRUE(std::filesystem::exists(dir + "/summary.json"));
+}
+
+// ClosedLoopConfig::refine: called once at -lead_s with the entry looked up then; an entry it returns
+// is flown from t = 0, a refusal keeps the lookup at 0, and both are recorded.
+TEST(ClosedLoop, ARefinedEntryIsFlownAndAFallbackKeepsTheLookup) {
+  const SyntheticCase& c = synthetic();
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  int calls = 0;
+  Eigen::Vector3d seen = Eigen::Vector3d::Zero();
+  cfg.refine.lead_s = 3.0;
+  cfg.refine.run = [&](const synthesizer::Entry& looked_up, const Eigen::Vector3d& estimate, synthesizer::Entry& out,
+                       std::string& note) {
+    ++calls;
+    seen = estimate;
+    EXPECT_EQ(looked_up.grid_index, c.entry.grid_index);
+    out = looked_up;  // the same motion, keyed by the estimate: it must be the one flown
+    out.key = estimate;
+    out.grid_index = 41;
+    note = "test refinement";
+    return true;
+  };
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  EXPECT_EQ(calls, 1);
+  EXPECT_TRUE(rec.outcome.success) << rec.outcome.failure_detail;
+  EXPECT_EQ(rec.outcome.refine, "refined");
+  ASSERT_EQ(rec.outcome.key_selected.size(), 3);
+  EXPECT_EQ(Eigen::Vector3d(rec.outcome.key_selected), seen);
+  auto event = [&](const RunRecord& r, const std::string& kind) {
+    const auto it = std::find_if(r.events.begin(), r.events.end(), [&](const Event& e) { return e.kind == kind; });
+    return it == r.events.end() ? Event{NAN, "", ""} : *it;
+  };
+  EXPECT_NEAR(event(rec, "refine").t, -3.0, 2e-3);
+  EXPECT_EQ(event(rec, "refine").detail, "refined: test refinement");
+  EXPECT_EQ(event(rec, "lookup").detail.rfind("refined entry for the estimate at t = -3 s", 0), 0u)
+      << event(rec, "lookup").detail;
+
+  cfg.refine.run = [&](const synthesizer::Entry&, const Eigen::Vector3d&, synthesizer::Entry&, std::string& note) {
+    ++calls;
+    note = "deadline missed: 9 s > 3 s";
+    return false;
+  };
+  const RunRecord fallback = run_closed_loop(c.scene, table, cfg);
+  EXPECT_EQ(calls, 2);
+  EXPECT_TRUE(fallback.outcome.success) << fallback.outcome.failure_detail;
+  EXPECT_EQ(fallback.outcome.refine, "fallback: deadline missed: 9 s > 3 s");
+  EXPECT_EQ(Eigen::Vector3d(fallback.outcome.key_selected), Eigen::Vector3d(c.entry.key));
+  EXPECT_NEAR(event(fallback, "lookup").t, 0.0, 2e-3);
+
+  cfg.refine.lead_s = cfg.observation_s;  // must start after the observation does
+  EXPECT_THROW(run_closed_loop(c.scene, table, cfg), Error);
 }
 
 TEST(ClosedLoop, NoisyCameraWithOutliersStillGrasps) {

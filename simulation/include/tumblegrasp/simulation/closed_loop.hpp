@@ -12,6 +12,7 @@
 /// Eq. 16 reference started from the measured joint state; the run ends settle_s after t_f2 + t_f3.
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,19 @@ struct GraspCriteria {
   double relative_rate_deg_s = 2.0;   ///< |w_G - w_E|
 };
 
+/// Online refinement of the looked-up entry (optional; the CLI builds `run` on online::refine, so
+/// the simulation itself stays planner-free). At maneuver time -lead_s the entry looked up for the
+/// EKF's estimate then is handed to `run` with that estimate; an entry `run` returns (usable,
+/// planned for the estimate, ready within lead_s) is flown from t = 0 instead of the lookup at 0.
+struct Refinement {
+  /// Returns true with the entry to fly in `out`, or false (the lookup at t = 0 stands); `note`
+  /// says what happened (the "refine" event and RunOutcome::refine). May throw Error.
+  std::function<bool(const synthesizer::Entry& looked_up, const Eigen::Vector3d& estimate, synthesizer::Entry& out,
+                     std::string& note)>
+      run;
+  double lead_s = 2.0;  ///< s before t = 0, the time the refinement has (> 0, < observation_s)
+};
+
 struct ClosedLoopConfig {
   double control_rate_hz = 1000.0;
   double observation_s = 10.0;        ///< EKF observation before the approach
@@ -79,6 +93,7 @@ struct ClosedLoopConfig {
   /// The controllers' models (what the chaser believes); empty name = the plant's (exact models).
   dynamics::Model controller_chaser;
   dynamics::TargetModel controller_target;
+  Refinement refine;  ///< off unless refine.run is set
 };
 
 /// One row of the record (every 1 / record_rate_hz).
@@ -132,6 +147,9 @@ struct RunOutcome {
   Eigen::Vector3d key_true = Eigen::Vector3d::Zero();
   Eigen::VectorXd key_selected;
   double key_distance = 0.0;
+  /// With ClosedLoopConfig::refine: "refined" (the refined entry was flown) or "fallback: <why>"
+  /// (the lookup at t = 0 was); empty without refinement.
+  std::string refine;
   double grasp_position_error = 0.0, grasp_angle_error = 0.0;  ///< m, rad at t_f2
   double grasp_relative_speed = 0.0, grasp_relative_rate = 0.0;  ///< m/s, rad/s
   double max_tracking_position_error = 0.0, max_tracking_angle_error = 0.0;  ///< last 1 s of tracking
