@@ -132,7 +132,7 @@ void print_outcome(const simulation::RunOutcome& oc, std::int64_t grid_index, co
             << "  key estimate error " << (oc.key_estimate - oc.key_true).norm() * deg << " deg/s, selected "
             << (grid_index >= 0 ? "grid index " + std::to_string(grid_index) : std::string("node"))
             << (oc.key_selected.size() == 3 ? " at " + fmt_key(oc.key_selected) + " rad/s" : std::string()) << "\n"
-            << "  grasp: " << oc.grasp_position_error * 1e3 << " mm, " << oc.grasp_angle_error * deg << " deg, relative "
+            << (oc.refine.empty() ? std::string() : "  refine: " + oc.refine + "\n") << "  grasp: " << oc.grasp_position_error * 1e3 << " mm, " << oc.grasp_angle_error * deg << " deg, relative "
             << oc.grasp_relative_speed * 1e3 << " mm/s, " << oc.grasp_relative_rate * deg << " deg/s\n"
             << "  tracking (E against G composed with the reference): max " << oc.max_tracking_position_error * 1e3
             << " mm, " << oc.max_tracking_angle_error * deg << " deg\n"
