@@ -2,7 +2,8 @@
 # Sanitizer runs of the test suite (docs/fault-tests.md, "Sanitizers"), each in its own build directory:
 #  1. ASan + UBSan (clang-14, -fsanitize=address,undefined, UBSan errors fatal): every test that is
 #     not labelled slow (the fast suite; the fuzz tests are skipped: they carry their own sanitizers),
-#     leaks included (LeakSanitizer);
+#     leaks included (LeakSanitizer; third-party leaks in scripts/lsan_suppressions.txt, each with
+#     its evidence; full unwinding on malloc so that their frames are on the stacks);
 #  2. TSan (clang-14, -fsanitize=thread): the planner's two-thread workspace tests (Workspace.*).
 # Not part of scripts/test.sh: the two builds take longer than CI's budget leaves.
 # Environment: ASAN_BUILD_DIR (default build/asan), TSAN_BUILD_DIR (default build/tsan), JOBS
@@ -10,6 +11,7 @@
 # Exit: 0 when both runs are clean, 1 otherwise; prints the figures of each run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+REPO=$(pwd)
 ASAN_BUILD_DIR=${ASAN_BUILD_DIR:-build/asan}
 TSAN_BUILD_DIR=${TSAN_BUILD_DIR:-build/tsan}
 JOBS=${JOBS:-$(nproc)}
@@ -36,7 +38,8 @@ if [[ -z "$ONLY" || "$ONLY" == asan ]]; then
   t0=$SECONDS
   # shellcheck disable=SC2086
   if (cd "$ASAN_BUILD_DIR" &&
-      ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:strict_string_checks=1 \
+      ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:strict_string_checks=1:fast_unwind_on_malloc=0 \
+      LSAN_OPTIONS=suppressions=$REPO/scripts/lsan_suppressions.txt:print_suppressions=0 \
       UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
       ctest --output-on-failure -j "$JOBS" -LE 'slow|fuzz' ${CTEST_ARGS:-}); then
     echo "sanitize.sh: ASan+UBSan: fast suite clean ($((SECONDS - t0)) s)"
