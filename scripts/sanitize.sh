@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Sanitizer runs of the test suite (docs/fault-tests.md, "Sanitizers"), each in its own build directory:
 #  1. ASan + UBSan (clang-14, -fsanitize=address,undefined, UBSan errors fatal): every test that is
-#     not labelled slow (the fast suite; the fuzz tests are skipped: they carry their own sanitizers),
+#     not labelled slow (the fast suite; the fuzz tests are skipped: they carry their own sanitizers;
+#     so are the Python tests: an instrumented extension does not load into the uninstrumented
+#     interpreter, and the C++ it binds is tested directly),
 #     leaks included (LeakSanitizer; third-party leaks in scripts/lsan_suppressions.txt, each with
 #     its evidence; full unwinding on malloc so that their frames are on the stacks);
 #  2. TSan (clang-14, -fsanitize=thread): the planner's two-thread workspace tests (Workspace.*).
@@ -41,7 +43,7 @@ if [[ -z "$ONLY" || "$ONLY" == asan ]]; then
       ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:strict_string_checks=1:fast_unwind_on_malloc=0 \
       LSAN_OPTIONS=suppressions=$REPO/scripts/lsan_suppressions.txt:print_suppressions=0 \
       UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-      ctest --output-on-failure -j "$JOBS" -LE 'slow|fuzz' ${CTEST_ARGS:-}); then
+      ctest --output-on-failure -j "$JOBS" -LE 'slow|fuzz|python' ${CTEST_ARGS:-}); then
     echo "sanitize.sh: ASan+UBSan: fast suite clean ($((SECONDS - t0)) s)"
   else
     echo "sanitize.sh: ASan+UBSan: failures above ($((SECONDS - t0)) s)"
