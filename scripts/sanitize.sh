@@ -5,7 +5,7 @@
 #     so are the Python tests: an instrumented extension does not load into the uninstrumented
 #     interpreter, and the C++ it binds is tested directly),
 #     leaks included (LeakSanitizer; third-party leaks in scripts/lsan_suppressions.txt, each with
-#     its evidence; full unwinding on malloc so that their frames are on the stacks);
+#     its evidence; the OMPL seed tests with full unwinding on malloc so their frames are seen);
 #  2. TSan (clang-14, -fsanitize=thread): the planner's two-thread workspace tests (Workspace.*).
 # Not part of scripts/test.sh: the two builds take longer than CI's budget leaves.
 # Environment: ASAN_BUILD_DIR (default build/asan), TSAN_BUILD_DIR (default build/tsan), JOBS
@@ -39,11 +39,15 @@ if [[ -z "$ONLY" || "$ONLY" == asan ]]; then
   echo "sanitize.sh: ASan+UBSan build $((SECONDS - t0)) s"
   t0=$SECONDS
   # shellcheck disable=SC2086
+  # Full unwinding on malloc (slow) only for the OMPL seed tests, whose suppressed third-party leak
+  # is recognised by a frame inside libompl (no frame pointers there); the rest unwinds fast.
+  asan="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:strict_string_checks=1"
   if (cd "$ASAN_BUILD_DIR" &&
-      ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:strict_string_checks=1:fast_unwind_on_malloc=0 \
-      LSAN_OPTIONS=suppressions=$REPO/scripts/lsan_suppressions.txt:print_suppressions=0 \
-      UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-      ctest --output-on-failure -j "$JOBS" -LE 'slow|fuzz|python' ${CTEST_ARGS:-}); then
+      export LSAN_OPTIONS=suppressions=$REPO/scripts/lsan_suppressions.txt:print_suppressions=0 \
+             UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 &&
+      ASAN_OPTIONS=$asan ctest --output-on-failure -j "$JOBS" -LE 'slow|fuzz|python' -E '^OmplSeed\.' ${CTEST_ARGS:-} &&
+      ASAN_OPTIONS=$asan:fast_unwind_on_malloc=0 ctest --output-on-failure -j "$JOBS" -LE 'slow|fuzz|python' \
+        -R '^OmplSeed\.' ${CTEST_ARGS:-}); then
     echo "sanitize.sh: ASan+UBSan: fast suite clean ($((SECONDS - t0)) s)"
   else
     echo "sanitize.sh: ASan+UBSan: failures above ($((SECONDS - t0)) s)"

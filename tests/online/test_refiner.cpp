@@ -39,7 +39,7 @@ TEST(Refine, ANearbyEstimateGivesAnEntryThatPassesTheOutsideRecheck) {
   ASSERT_TRUE(synthesizer::is_usable(s.rest.status)) << s.rest.failure;
   synthesizer::Entry out;
   RefineSettings settings;
-  settings.deadline_s = 60.0;  // correctness here; the deadline is the next test's subject
+  settings.deadline_s = 3600.0;  // correctness here (also under sanitizers); the deadline is the next test's subject
   const RefineReport r = refine(s.sc, s.models, settings, s.rest, kEstimate, out);
   ASSERT_EQ(r.outcome, RefineOutcome::Refined) << r.reason;
   EXPECT_TRUE(r.reason.empty());
@@ -112,7 +112,7 @@ TEST(Refiner, TheCounterSeesThisThreadsAllocationsOnly) {
 TEST(Refiner, TheRealTimeCallsNeitherWaitNorAllocateWhileTheWorkerPlans) {
   World& s = setup();
   RefineSettings settings;
-  settings.deadline_s = 60.0;
+  settings.deadline_s = 3600.0;  // no deadline miss, however slow the build (sanitizers)
   Refiner refiner(s.sc, s.models, settings);
   EXPECT_EQ(refiner.outcome(), RefineOutcome::Idle);
   EXPECT_EQ(&refiner.choose(s.rest), &s.rest);
