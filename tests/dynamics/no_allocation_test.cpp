@@ -19,6 +19,7 @@ namespace {
 using namespace dynamics;
 
 TEST(NoAllocation, DataBasedCallsAllocateNothing) {
+  if (!tumblegrasp::test::kCountsAllocations) GTEST_SKIP() << "AddressSanitizer build: allocations are not counted";
   const Model& model = default_chaser();
   Data data(model);
   const int ee = model.frame_id("camera");
