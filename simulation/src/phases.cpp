@@ -82,27 +82,23 @@ bool ManeuverPhases::lookup(double t, bool ekf_ready, const control::TargetEstim
     return false;
   }
   out.key_estimate = est.omega_T;
+  std::string what;
   if (refined_) {
     entry_ = &*refined_;
-    out.key_selected = entry_->key;
     out.key_distance = (out.key_estimate - Eigen::Vector3d(entry_->key)).norm();
-    log.event(t, "lookup", "refined entry for the estimate at t = -" + fmt(cfg_.refine.lead_s) + " s, distance " +
-                               fmt(out.key_distance));
-    t_f2_ = entry_->phases.t_f2;
-    t_end_ = t_f2_ + entry_->phases.t_f3 + cfg_.settle_s;
-    servo_.reset(H_IE);
-    return true;
+    what = "refined entry for the estimate at t = -" + fmt(cfg_.refine.lead_s) + " s";
+  } else {
+    const synthesizer::Result r = table_.select(out.key_estimate, sel_);
+    if (synthesizer::Result::Ok != r && synthesizer::Result::OutsideCoverage != r) {
+      log.fail(t, "lookup", std::string(synthesizer::to_string(r)) + " for the estimated key");
+      return false;
+    }
+    entry_ = sel_.entry;
+    out.key_distance = sel_.distance;
+    what = std::string(synthesizer::to_string(r)) + ", grid index " + std::to_string(entry_->grid_index);
   }
-  const synthesizer::Result r = table_.select(out.key_estimate, sel_);
-  if (synthesizer::Result::Ok != r && synthesizer::Result::OutsideCoverage != r) {
-    log.fail(t, "lookup", std::string(synthesizer::to_string(r)) + " for the estimated key");
-    return false;
-  }
-  entry_ = sel_.entry;
   out.key_selected = entry_->key;
-  out.key_distance = sel_.distance;
-  log.event(t, "lookup", std::string(synthesizer::to_string(r)) + ", grid index " + std::to_string(entry_->grid_index) +
-                             ", distance " + fmt(sel_.distance));
+  log.event(t, "lookup", what + ", distance " + fmt(out.key_distance));
   t_f2_ = entry_->phases.t_f2;
   t_end_ = t_f2_ + entry_->phases.t_f3 + cfg_.settle_s;
   servo_.reset(H_IE);
