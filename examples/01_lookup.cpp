@@ -1,7 +1,7 @@
 // 01_lookup: the whole real-time use of the synthesizer. A real table comes from a database file;
 // this one is made by hand (E resting on G, constant plans). After "init", the 1 kHz loop's calls.
-#include <tumblegrasp/synthesizer/synthesizer.hpp>
 #include <cstdio>
+#include <tumblegrasp/synthesizer/synthesizer.hpp>
 #include <tuple>
 using namespace tumblegrasp::synthesizer;
 int main() {
@@ -11,7 +11,8 @@ int main() {
     Entry e;
     e.key = Eigen::Vector3d(0.0, 0.0, wz);
     e.status = EntryStatus::Optimal;
-    for (auto [r, t0, t1] : {std::tuple{&e.approach, 0.0, e.phases.t_f1}, {&e.tracking, e.phases.t_f1, e.phases.t_f2}}) {
+    for (auto [r, t0, t1] :
+         {std::tuple{&e.approach, 0.0, e.phases.t_f1}, {&e.tracking, e.phases.t_f1, e.phases.t_f2}}) {
       r->t = Eigen::Vector2d(t0, t1);
       r->position_ge = Eigen::Matrix3Xd::Zero(3, 2);
       r->quaternion_ge_wxyz = Eigen::Vector4d(1.0, 0.0, 0.0, 0.0).replicate(1, 2);  // [w x y z]

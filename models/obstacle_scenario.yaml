@@ -2,7 +2,7 @@
 # every number) with the Target turned and moved so that its adapter ring lies across the arm's energy-optimal way
 # from the ready pose to the pre-grasp pose, a `collision:` section, and a 3 x 1 x 1 grid. Planned without the
 # collision section, the approach runs the gripper into the ring; with it, the global search replaces the
-# penetrating blends by OMPL seeds (docs/collision.md, "Obstacle scenario"; tests/planner/plan_obstacle_test.cpp).
+# penetrating blends by OMPL seeds (docs/collision.md, "Obstacle scenario"; tests/planner/test_plan_obstacle.cpp).
 # Units: SI; angles in degrees only where a field name says so (_deg, _deg_s); quaternions [w, x, y, z].
 schema_version: 1            # format version of this file
 name: obstacle
@@ -21,7 +21,7 @@ initial_state:
   # 40 +- 7.5 deg from the start. Every joint is at least 23 deg inside its limit (joint 6: -96 of +-120 is the
   # closest); the elbow is bent 55 deg.
   q_deg: [31.11, 65.85, -60.28, 55.49, 26.56, -96.27, 20.76]
-  # H_IT at t = 0 (assumption, found by screening placements: tests/planner/ompl_seed_test.cpp,
+  # H_IT at t = 0 (assumption, found by screening placements: tests/planner/test_ompl_seed.cpp,
   # DISABLED_ExploreObstacleNlp): the default orientation turned 7.6 deg about the camera's x axis at the ready
   # pose (which keeps the camera's pitch relative to T at the start) and 169.7 deg about z_T, and moved.
   # G is then at (1.279, -0.131, 0.951) m in I, z_G = (0.286, 0.242, 0.927): above the chaser, the ring between

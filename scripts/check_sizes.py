@@ -14,7 +14,7 @@ import shutil
 import subprocess
 import sys
 
-PRODUCT = ["core", "dynamics", "collision", "planner", "synthesizer", "database", "generator",
+PRODUCT = ["core", "dynamics", "collision", "planner", "synthesizer", "database", "generator", "online",
            "simulation", "control", "cli", "python/src"]
 SUFFIXES = {".cpp", ".hpp", ".h", ".c"}
 

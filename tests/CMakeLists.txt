@@ -36,3 +36,11 @@ foreach(component core dynamics collision models synthesizer database planner on
     add_subdirectory(${component})
   endif()
 endforeach()
+
+# The sources' style (label "style"): every tracked C/C++ file as .clang-format says
+# (scripts/check_format.sh; skipped without clang-format 14), and no product file or function over
+# the size limits of docs/design.md, "Rooms of the right size" (scripts/check_sizes.py).
+add_test(NAME style_format COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_format.sh)
+set_tests_properties(style_format PROPERTIES LABELS style SKIP_RETURN_CODE 77)
+add_test(NAME style_sizes COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_sizes.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(style_sizes PROPERTIES LABELS style)

@@ -101,8 +101,7 @@ void BM_JointPdPlus(benchmark::State& state) {
   dynamics::Data d(chaser());
   dynamics::forward_kinematics(chaser(), d, dynamics::SE3::Identity(), q_grasp());
   const dynamics::SE3 H_TG = target().frames[target().frame_id("grasp")].placement;
-  const dynamics::Model compound =
-      dynamics::attach_payload(chaser(), ee, target().body(), H_TG.inverse());
+  const dynamics::Model compound = dynamics::attach_payload(chaser(), ee, target().body(), H_TG.inverse());
   control::JointPdPlus pd(compound, ee, control::JointPdPlusConfig{});
   control::MeasuredState ms = control::make_measured_state(7);
   ms.q = q_grasp();

@@ -66,12 +66,10 @@ struct Setup {
     // state. State 1 differs in everything (base pose too, so DART's root joint is dirtied).
     std::mt19937 rng(42);
     std::uniform_real_distribution<double> u(-1.0, 1.0);
-    state[0].H =
-        tg::SE3(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix(),
-                Eigen::Vector3d(0.1, 0.2, 0.3));
-    state[1].H =
-        tg::SE3(Eigen::AngleAxisd(-0.5, Eigen::Vector3d(3, -1, 2).normalized()).toRotationMatrix(),
-                Eigen::Vector3d(-0.2, 0.4, 0.1));
+    state[0].H = tg::SE3(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix(),
+                         Eigen::Vector3d(0.1, 0.2, 0.3));
+    state[1].H = tg::SE3(Eigen::AngleAxisd(-0.5, Eigen::Vector3d(3, -1, 2).normalized()).toRotationMatrix(),
+                         Eigen::Vector3d(-0.2, 0.4, 0.1));
     const int n = model.n_joints;
     for (auto& s : state) {
       s.q = Eigen::VectorXd::NullaryExpr(n, [&] { return u(rng); });
@@ -84,9 +82,8 @@ struct Setup {
   void load_dart() {
     // Root link -> FreeJoint (FLOATING). Links without <inertial> (the camera frame) must be
     // massless as in tumblegrasp, not DART's default 1 kg / identity inertia.
-    dart::utils::DartLoader::Options options(
-        nullptr, dart::utils::DartLoader::RootJointType::FLOATING,
-        dd::Inertia(0.0, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero()));
+    dart::utils::DartLoader::Options options(nullptr, dart::utils::DartLoader::RootJointType::FLOATING,
+                                             dd::Inertia(0.0, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero()));
     dart::utils::DartLoader loader(options);
     const std::string path = std::string(TUMBLEGRASP_SOURCE_DIR) + "/models/chaser.urdf";
     skel = loader.parseSkeleton(dart::common::Uri::createFromPath(path));
@@ -96,8 +93,7 @@ struct Setup {
     if (root->getType() != dd::FreeJoint::getStaticType())
       fail("DART root joint is " + root->getType() + ", expected FreeJoint");
     if (skel->getNumDofs() != static_cast<size_t>(model.nv()))
-      fail("DART has " + std::to_string(skel->getNumDofs()) + " dofs, tumblegrasp " +
-           std::to_string(model.nv()));
+      fail("DART has " + std::to_string(skel->getNumDofs()) + " dofs, tumblegrasp " + std::to_string(model.nv()));
     base_index = static_cast<int>(root->getIndexInSkeleton(0));
     for (const auto& name : model.joint_names) {
       dd::Joint* j = skel->getJoint(name);
@@ -150,19 +146,17 @@ struct Setup {
     return (a - ref).cwiseAbs().maxCoeff() / scale;
   }
 
-  static void expect(const char* what, int k, const Eigen::MatrixXd& tg_value,
-                     const Eigen::MatrixXd& dart_mapped) {
+  static void expect(const char* what, int k, const Eigen::MatrixXd& tg_value, const Eigen::MatrixXd& dart_mapped) {
     const double e = rel_error(tg_value, dart_mapped);
     std::fprintf(stderr, "  check state %d %-36s rel. error %.2e\n", k, what, e);
     if (!(e <= kTolerance))
-      fail(std::string("tumblegrasp and DART disagree on ") + what + " (state " +
-           std::to_string(k) + "): relative error " + std::to_string(e) + " > 1e-8");
+      fail(std::string("tumblegrasp and DART disagree on ") + what + " (state " + std::to_string(k) +
+           "): relative error " + std::to_string(e) + " > 1e-8");
   }
 
   /// Aborts unless both libraries agree for both states.
   void check() {
-    std::fprintf(stderr, "bench_dynamics_dart: checking tumblegrasp against DART %s\n",
-                 DART_VERSION);
+    std::fprintf(stderr, "bench_dynamics_dart: checking tumblegrasp against DART %s\n", DART_VERSION);
     const int n = model.n_joints;
     for (int k = 0; k < 2; ++k) {
       const State& s = state[k];
@@ -178,8 +172,7 @@ struct Setup {
         if (!bn) fail("DART has no body node for link " + f.name);
         const Eigen::Isometry3d& X = bn->getWorldTransform();
         const tg::SE3& P = data.frame_pose[&f - model.frames.data()];
-        pose_err = std::max({pose_err, rel_error(P.R, X.linear()),
-                             rel_error(P.p, X.translation())});
+        pose_err = std::max({pose_err, rel_error(P.R, X.linear()), rel_error(P.p, X.translation())});
       }
       std::fprintf(stderr, "  check state %d %-36s rel. error %.2e\n", k, "link poses", pose_err);
       if (!(pose_err <= kTolerance)) fail("tumblegrasp and DART disagree on link poses");
@@ -202,15 +195,13 @@ struct Setup {
       // C_tg nu = T^T (C_dart dq + M_dart Tdot nu).
       tg::nonlinear_effects(model, data, s.nu);
       const Eigen::VectorXd Cd = skel->getCoriolisForces();
-      expect("Coriolis T^T (C dq + M Tdot nu)", k, data.nle,
-             s.T.transpose() * (Cd + Md * Tdot_nu(s)));
+      expect("Coriolis T^T (C dq + M Tdot nu)", k, data.nle, s.T.transpose() * (Cd + Md * Tdot_nu(s)));
 
       // Jacobian of the camera frame: tumblegrasp [v; w] in I per nu, DART [w; v] in world per dq.
       tg::frame_jacobian(model, data, ee);
       const dart::math::Jacobian& Jb = dart_ee->getWorldJacobian();  // dependent-dof columns
       Eigen::MatrixXd Jd = Eigen::MatrixXd::Zero(6, model.nv());
-      for (int c = 0; c < Jb.cols(); ++c)
-        Jd.col(static_cast<int>(dart_ee->getDependentGenCoordIndex(c))) = Jb.col(c);
+      for (int c = 0; c < Jb.cols(); ++c) Jd.col(static_cast<int>(dart_ee->getDependentGenCoordIndex(c))) = Jb.col(c);
       Eigen::MatrixXd Jd_vw(6, model.nv());
       Jd_vw << Jd.bottomRows<3>(), Jd.topRows<3>();
       expect("camera Jacobian P J_dart T", k, data.J, Jd_vw * s.T);

@@ -24,7 +24,8 @@ const std::string kScenario = std::string(TUMBLEGRASP_SOURCE_DIR) + "/models/sma
 
 std::string fresh_db(const std::string& name) {
   const std::string path = (std::filesystem::temp_directory_path() /
-                            ("tumblegrasp-bench-" + std::to_string(::getpid()) + "-" + name + ".db")).string();
+                            ("tumblegrasp-bench-" + std::to_string(::getpid()) + "-" + name + ".db"))
+                               .string();
   for (const char* s : {"", "-wal", "-shm"}) std::filesystem::remove(path + s);
   return path;
 }

@@ -63,8 +63,7 @@ double quantile(std::vector<double> v, double q) {
 }
 
 enum Way { kWarm = 0, kWarmRefresh2, kWarmRefresh4, kWarmRefresh8, kWarmDual, kCold, kWays };
-const char* const kLabels[kWays] = {"warm", "warm_refresh2", "warm_refresh4", "warm_refresh8",
-                                    "warm_dual", "cold"};
+const char* const kLabels[kWays] = {"warm", "warm_refresh2", "warm_refresh4", "warm_refresh8", "warm_dual", "cold"};
 
 void BM_Refine(benchmark::State& state) {
   World& w = world();

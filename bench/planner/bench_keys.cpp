@@ -20,7 +20,9 @@ namespace {
 using namespace tumblegrasp::planner;
 namespace sy = tumblegrasp::synthesizer;
 
-bench::DefaultFixture& fixture() { return bench::default_fixture(); }
+bench::DefaultFixture& fixture() {
+  return bench::default_fixture();
+}
 
 using bench::key_of;
 using Key = bench::AcceptanceKey;

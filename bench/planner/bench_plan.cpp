@@ -15,7 +15,9 @@ namespace {
 
 using namespace tumblegrasp::planner;
 
-bench::DefaultFixture& fixture() { return bench::default_fixture(); }
+bench::DefaultFixture& fixture() {
+  return bench::default_fixture();
+}
 
 void BM_PlanEntry(benchmark::State& state) {
   auto& f = fixture();
@@ -28,7 +30,8 @@ void BM_PlanEntry(benchmark::State& state) {
   state.counters["tracking_steps"] = r.tracking.iterations;
   state.counters["rigid_s"] = r.rigidization.stats.wall_time_s;
   state.counters["rigid_iter"] = r.rigidization.stats.iterations;
-  state.SetLabel(std::string(tumblegrasp::synthesizer::to_string(r.entry.status)) + (r.failure.empty() ? "" : ": " + r.failure));
+  state.SetLabel(std::string(tumblegrasp::synthesizer::to_string(r.entry.status)) +
+                 (r.failure.empty() ? "" : ": " + r.failure));
 }
 BENCHMARK(BM_PlanEntry)->Arg(0)->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 

@@ -19,7 +19,9 @@ namespace {
 
 using namespace tumblegrasp::planner;
 
-bench::DefaultFixture& fixture() { return bench::default_fixture(); }
+bench::DefaultFixture& fixture() {
+  return bench::default_fixture();
+}
 
 const double kDeg = M_PI / 180.0;
 const Eigen::Vector3d kKeys[] = {Eigen::Vector3d::Zero(), Eigen::Vector3d(2 * kDeg, 0, 0),
@@ -57,10 +59,7 @@ void BM_Approach(benchmark::State& state) {
   ApproachProblem p(sc, f.models, key), ref(with_rule(64), f.models, key);
   solve_and_report(state, p, ref, sc.planner);
 }
-BENCHMARK(BM_Approach)
-    ->ArgsProduct({{0, 1, 2}, {4, 6, 8, 12}})
-    ->Iterations(1)
-    ->Unit(benchmark::kSecond);
+BENCHMARK(BM_Approach)->ArgsProduct({{0, 1, 2}, {4, 6, 8, 12}})->Iterations(1)->Unit(benchmark::kSecond);
 
 void BM_Rigidization(benchmark::State& state) {
   auto& f = fixture();
@@ -75,10 +74,7 @@ void BM_Rigidization(benchmark::State& state) {
   RigidizationProblem p(sc, f.models, start), ref(with_rule(64), f.models, start);
   solve_and_report(state, p, ref, sc.planner.for_rigidization());
 }
-BENCHMARK(BM_Rigidization)
-    ->ArgsProduct({{0, 1, 2}, {4, 6, 8, 12}})
-    ->Iterations(1)
-    ->Unit(benchmark::kSecond);
+BENCHMARK(BM_Rigidization)->ArgsProduct({{0, 1, 2}, {4, 6, 8, 12}})->Iterations(1)->Unit(benchmark::kSecond);
 
 }  // namespace
 

@@ -30,9 +30,9 @@ struct AcceptanceKey {
   Eigen::Vector3d axis;
 };
 inline const AcceptanceKey kAcceptanceKeys[] = {
-    {"rest", 0, {1, 0, 0}},      {"1deg_x", 1, {1, 0, 0}},    {"1deg_y", 1, {0, 1, 0}},
-    {"1deg_z", 1, {0, 0, 1}},    {"1deg_s111", 1, {1, 1, 1}}, {"1deg_s1m21", 1, {1, -2, 0.5}},
-    {"2deg_x", 2, {1, 0, 0}},    {"2deg_y", 2, {0, 1, 0}},    {"2deg_z", 2, {0, 0, 1}},
+    {"rest", 0, {1, 0, 0}},      {"1deg_x", 1, {1, 0, 0}},       {"1deg_y", 1, {0, 1, 0}},
+    {"1deg_z", 1, {0, 0, 1}},    {"1deg_s111", 1, {1, 1, 1}},    {"1deg_s1m21", 1, {1, -2, 0.5}},
+    {"2deg_x", 2, {1, 0, 0}},    {"2deg_y", 2, {0, 1, 0}},       {"2deg_z", 2, {0, 0, 1}},
     {"2deg_s111", 2, {1, 1, 1}}, {"2deg_s1m21", 2, {1, -2, 0.5}}};
 /// The Target's body rate (rad/s, in T) of deg_s deg/s about axis.
 inline Eigen::Vector3d key_of(double deg_s, const Eigen::Vector3d& axis) {

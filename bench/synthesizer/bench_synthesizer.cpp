@@ -115,20 +115,25 @@ void BM_Select(benchmark::State& state, bool grid) {
     benchmark::DoNotOptimize(s.entry);
   });
 }
-void BM_SelectGrid(benchmark::State& state) { BM_Select(state, true); }
-void BM_SelectKdTree(benchmark::State& state) { BM_Select(state, false); }
+void BM_SelectGrid(benchmark::State& state) {
+  BM_Select(state, true);
+}
+void BM_SelectKdTree(benchmark::State& state) {
+  BM_Select(state, false);
+}
 
 struct StartFixture {
   RigidizationSynthesizer synth;
   RigidizationPlan plan;
   std::vector<Eigen::VectorXd> q0m, qd0m;
-  StartFixture() : synth([] {
-      RigidizationConfig c;
-      c.num_joints = 7;
-      c.max_parameters = 16;
-      c.limits = wide_limits(7);
-      return c;
-    }()) {
+  StartFixture()
+      : synth([] {
+          RigidizationConfig c;
+          c.num_joints = 7;
+          c.max_parameters = 16;
+          c.limits = wide_limits(7);
+          return c;
+        }()) {
     plan = make_entry(Eigen::Vector3d(0.01, 0.0, -0.01)).rigidization;
     std::mt19937_64 rng(3);
     std::uniform_real_distribution<double> U(-0.1, 0.1);

@@ -16,6 +16,7 @@
 #include "commands.hpp"
 #include "db_common.hpp"
 #include "json_util.hpp"
+#include "tumblegrasp/core/number_text.hpp"
 #include "tumblegrasp/database/database.hpp"
 #include "tumblegrasp/database/write_target.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
@@ -23,10 +24,7 @@
 namespace tumblegrasp::cli {
 
 std::string fmt(double v) {
-  if (std::isnan(v)) return "nan";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
+  return number_text(v, kDigitsShort);
 }
 
 StoredScenario stored_scenario(const database::Metadata& m, const std::string& path) {
@@ -46,8 +44,9 @@ namespace sy = synthesizer;
 namespace db = database;
 using nlohmann::json;
 
-
-std::string status_name(const std::optional<sy::EntryStatus>& s) { return s ? sy::to_string(*s) : "-"; }
+std::string status_name(const std::optional<sy::EntryStatus>& s) {
+  return s ? sy::to_string(*s) : "-";
+}
 
 json grid_json(const db::GridSpec& g) {
   json dims = json::array();
@@ -72,29 +71,32 @@ int run_info(const InfoOptions& o) {
   const db::Metadata& m = r.metadata();
   const db::Progress p = r.progress();
   if (!o.list.empty()) {
-    const auto& v = o.list == "done" ? p.done : o.list == "failed" ? p.failed : o.list == "out-of-range" ? p.out_of_range : p.missing;
+    const auto& v = o.list == "done"           ? p.done
+                    : o.list == "failed"       ? p.failed
+                    : o.list == "out-of-range" ? p.out_of_range
+                                               : p.missing;
     std::cout << db::format_ranges(v) << "\n";
     return 0;
   }
   const auto bytes = std::filesystem::file_size(o.file);
   const std::int64_t n = r.count();
-  json out = {{"file", o.file},
-              {"schema_version", m.schema_version},
-              {"application_id", "0x54474442 (TGDB)"},
-              {"scenario", {{"source", m.scenario.source}, {"signature", m.scenario.signature},
-                            {"files", json::array()}}},
-              {"grid", grid_json(m.grid)},
-              {"code_version", m.code_version},
-              {"dependencies", m.dependencies},
-              {"global_seed", m.global_seed},
-              {"created_utc", m.created_utc},
-              {"entries", n},
-              {"done", p.done.size()},
-              {"failed", p.failed.size()},
-              {"missing", p.missing.size()},
-              {"out_of_range", p.out_of_range.size()},
-              {"file_bytes", bytes},
-              {"bytes_per_entry", n > 0 ? json(static_cast<double>(bytes) / static_cast<double>(n)) : json(nullptr)}};
+  json out = {
+      {"file", o.file},
+      {"schema_version", m.schema_version},
+      {"application_id", "0x54474442 (TGDB)"},
+      {"scenario", {{"source", m.scenario.source}, {"signature", m.scenario.signature}, {"files", json::array()}}},
+      {"grid", grid_json(m.grid)},
+      {"code_version", m.code_version},
+      {"dependencies", m.dependencies},
+      {"global_seed", m.global_seed},
+      {"created_utc", m.created_utc},
+      {"entries", n},
+      {"done", p.done.size()},
+      {"failed", p.failed.size()},
+      {"missing", p.missing.size()},
+      {"out_of_range", p.out_of_range.size()},
+      {"file_bytes", bytes},
+      {"bytes_per_entry", n > 0 ? json(static_cast<double>(bytes) / static_cast<double>(n)) : json(nullptr)}};
   for (const auto& [path, text] : m.scenario.files) out["scenario"]["files"].push_back(path);
   if (o.json) {
     std::cout << out.dump(2) << "\n";
@@ -106,9 +108,9 @@ int run_info(const InfoOptions& o) {
   for (std::size_t d = 0; d < m.grid.dimensions(); ++d)
     std::cout << " " << m.grid.key_spec.names[d] << " [" << fmt(m.grid.lower[d]) << ", " << fmt(m.grid.upper[d])
               << "] x" << m.grid.counts[d];
-  std::cout << "\n  code        " << m.code_version << "\n  created     " << m.created_utc << "\n  entries     "
-            << n << ": " << p.done.size() << " done, " << p.failed.size() << " failed, " << p.missing.size()
-            << " missing, " << p.out_of_range.size() << " out of range\n  size        " << bytes << " bytes";
+  std::cout << "\n  code        " << m.code_version << "\n  created     " << m.created_utc << "\n  entries     " << n
+            << ": " << p.done.size() << " done, " << p.failed.size() << " failed, " << p.missing.size() << " missing, "
+            << p.out_of_range.size() << " out of range\n  size        " << bytes << " bytes";
   if (n > 0) std::cout << " (" << fmt(static_cast<double>(bytes) / static_cast<double>(n)) << " per entry)";
   std::cout << "\n";
   return 0;
@@ -138,7 +140,10 @@ int run_validate(const ValidateOptions& o) {
     }
   }
   if (o.json) {
-    std::cout << json{{"file", o.file}, {"ok", r.ok()}, {"entries", r.entries}, {"usable", r.usable},
+    std::cout << json{{"file", o.file},
+                      {"ok", r.ok()},
+                      {"entries", r.entries},
+                      {"usable", r.usable},
                       {"problems", r.problems}}
                      .dump(2)
               << "\n";
@@ -164,13 +169,16 @@ int run_merge(const MergeOptions& o) {
   if (o.json) {
     json conflicts = json::array(), rejected = json::array();
     for (const auto& c : r.conflicts)
-      conflicts.push_back({{"grid_index", c.grid_index}, {"shard", c.shard}, {"replaced", c.replaced},
-                           {"kept_status", sy::to_string(c.kept_status)}, {"kept_cost", js::number(c.kept_cost)},
+      conflicts.push_back({{"grid_index", c.grid_index},
+                           {"shard", c.shard},
+                           {"replaced", c.replaced},
+                           {"kept_status", sy::to_string(c.kept_status)},
+                           {"kept_cost", js::number(c.kept_cost)},
                            {"other_status", sy::to_string(c.other_status)},
                            {"other_cost", js::number(c.other_cost)}});
     for (const auto& x : r.rejected)
       rejected.push_back({{"grid_index", x.grid_index}, {"shard", x.shard}, {"reason", x.reason}});
-    std::cout << json{{"output", o.output}, {"added", r.added}, {"identical", r.identical},
+    std::cout << json{{"output", o.output},     {"added", r.added},     {"identical", r.identical},
                       {"conflicts", conflicts}, {"rejected", rejected}, {"warnings", r.warnings}}
                      .dump(2)
               << "\n";
@@ -211,8 +219,13 @@ json diff_json(const db::EntryDiff& d) {
 int run_diff(const DiffOptions& o) {
   const db::DiffReport r = db::diff(o.a, o.b);
   if (o.json) {
-    json out = {{"a", o.a}, {"b", o.b}, {"unchanged", r.unchanged}, {"metadata_changes", r.metadata_changes},
-                {"added", json::array()}, {"removed", json::array()}, {"changed", json::array()}};
+    json out = {{"a", o.a},
+                {"b", o.b},
+                {"unchanged", r.unchanged},
+                {"metadata_changes", r.metadata_changes},
+                {"added", json::array()},
+                {"removed", json::array()},
+                {"changed", json::array()}};
     for (const auto& d : r.added) out["added"].push_back(diff_json(d));
     for (const auto& d : r.removed) out["removed"].push_back(diff_json(d));
     for (const auto& d : r.changed) out["changed"].push_back(diff_json(d));
@@ -241,12 +254,31 @@ int run_diff(const DiffOptions& o) {
       for (const auto& t : r.run_changes)
         std::cout << "timing  " << t.grid_index << ": wall " << fmt(t.wall_time_a) << " s -> " << fmt(t.wall_time_b)
                   << " s, host '" << t.host_a << "' -> '" << t.host_b << "'\n";
-    std::cout << r.added.size() << " added, " << r.removed.size() << " removed, " << r.changed.size()
-              << " changed, " << r.unchanged << " unchanged";
+    std::cout << r.added.size() << " added, " << r.removed.size() << " removed, " << r.changed.size() << " changed, "
+              << r.unchanged << " unchanged";
     if (o.timings) std::cout << ", " << r.run_changes.size() << " with other run statistics";
     std::cout << "\n";
   }
   return r.empty() ? 0 : 1;
+}
+
+// `db export` and its options, read into `exp`.
+CLI::App* add_export(CLI::App* app, const std::shared_ptr<ExportOptions>& exp) {
+  CLI::App* c_exp =
+      app->add_subcommand("export", "Self-contained copy for the robot, or JSON/CSV samples for plotting");
+  c_exp->add_option("file", exp->file, "database file")->required();
+  c_exp->add_option("-o,--output", exp->output, "output file (never overwritten)")->required();
+  c_exp->add_option("--format", exp->format, "sqlite (VACUUM INTO), json or csv")
+      ->check(CLI::IsMember({"sqlite", "json", "csv"}));
+  c_exp->add_option("--rate", exp->rate, "sampling rate of json/csv samples in Hz (default 20)");
+  c_exp->add_option("--grid-index", exp->indices, "only these grid indices, comma-separated (json/csv)");
+  c_exp->add_option("--scenario", exp->scenario,
+                    "json/csv: report the signed distances of this scenario file's collision section (default: the "
+                    "stored scenario's, if it has one)");
+  c_exp->add_flag("--every-pair", exp->every_pair,
+                  "json/csv: also every checked pair's signed distance at every sample (null/nan where it does not "
+                  "count)");
+  return c_exp;
 }
 
 }  // namespace
@@ -263,7 +295,8 @@ Command add_db_command(CLI::App& parent) {
       ->check(CLI::IsMember({"done", "failed", "missing", "out-of-range"}));
 
   auto val = std::make_shared<ValidateOptions>();
-  CLI::App* c_val = app->add_subcommand("validate", "integrity_check plus semantic checks of every row (exit 65 if bad)");
+  CLI::App* c_val =
+      app->add_subcommand("validate", "integrity_check plus semantic checks of every row (exit 65 if bad)");
   c_val->add_option("file", val->file, "database file")->required();
   c_val->add_option("--scenario", val->scenario, "require the database to be planned for this scenario file");
   c_val->add_flag("--json", val->json, "print one JSON object");
@@ -275,19 +308,7 @@ Command add_db_command(CLI::App& parent) {
   c_mrg->add_flag("--json", mrg->json, "print one JSON object");
 
   auto exp = std::make_shared<ExportOptions>();
-  CLI::App* c_exp = app->add_subcommand("export", "Self-contained copy for the robot, or JSON/CSV samples for plotting");
-  c_exp->add_option("file", exp->file, "database file")->required();
-  c_exp->add_option("-o,--output", exp->output, "output file (never overwritten)")->required();
-  c_exp->add_option("--format", exp->format, "sqlite (VACUUM INTO), json or csv")
-      ->check(CLI::IsMember({"sqlite", "json", "csv"}));
-  c_exp->add_option("--rate", exp->rate, "sampling rate of json/csv samples in Hz (default 20)");
-  c_exp->add_option("--grid-index", exp->indices, "only these grid indices, comma-separated (json/csv)");
-  c_exp->add_option("--scenario", exp->scenario,
-                    "json/csv: report the signed distances of this scenario file's collision section (default: the "
-                    "stored scenario's, if it has one)");
-  c_exp->add_flag("--every-pair", exp->every_pair,
-                  "json/csv: also every checked pair's signed distance at every sample (null/nan where it does not "
-                  "count)");
+  CLI::App* c_exp = add_export(app, exp);
 
   auto dif = std::make_shared<DiffOptions>();
   CLI::App* c_dif = app->add_subcommand("diff", "Entries added, removed and changed from A to B (exit 1 if any)");
@@ -311,11 +332,13 @@ Command add_db_command(CLI::App& parent) {
   };
   auto nb = std::make_shared<NeighbourArgs>();
   CLI::App* c_nb = app->add_subcommand(
-      "neighbours", "Re-solve every node from each neighbour's solution and compare with the stored cost (reads only; "
-                    "exit 1 if a node improves by more than --tolerance)");
+      "neighbours",
+      "Re-solve every node from each neighbour's solution and compare with the stored cost (reads only; "
+      "exit 1 if a node improves by more than --tolerance)");
   c_nb->add_option("file", nb->file, "database file")->required();
   c_nb->add_option("--jobs", nb->jobs, "worker processes (default: one per core)")->check(CLI::NonNegativeNumber);
-  c_nb->add_option("--tolerance", nb->tolerance, "relative improvement that counts (default 1e-3)")->check(CLI::NonNegativeNumber);
+  c_nb->add_option("--tolerance", nb->tolerance, "relative improvement that counts (default 1e-3)")
+      ->check(CLI::NonNegativeNumber);
   c_nb->add_flag("--json", nb->json, "print one JSON object");
 
   return {app, [=] {

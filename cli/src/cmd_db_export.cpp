@@ -3,10 +3,10 @@
 // (docs/database.md, docs/collision.md).
 #include <array>
 #include <cerrno>
-#include <cstring>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -37,7 +37,8 @@ std::shared_ptr<const collision::CollisionModel> export_collision_model(const Ex
   if (o.scenario.empty()) return s.models.collision;
   const planner::Scenario f = planner::load_scenario_file(o.scenario);
   if (!f.collision.enabled)
-    throw Error(o.scenario + ": field 'collision': expected a collision section with checking enabled "
+    throw Error(o.scenario +
+                ": field 'collision': expected a collision section with checking enabled "
                 "(--scenario gives db export the pairs and margins to report)");
   auto text_of = [](const planner::Scenario& sc, const std::string& path) {
     const auto it = sc.files.find(path);
@@ -63,7 +64,9 @@ double group_margin(const collision::CollisionSettings& cs, int group) {
 json collision_header(const collision::CollisionModel& cm, const std::string& source) {
   json pairs = json::array();
   for (const auto& p : cm.pairs())
-    pairs.push_back({{"name", p.name}, {"group", collision::group_name(p.group)}, {"margin", p.margin},
+    pairs.push_back({{"name", p.name},
+                     {"group", collision::group_name(p.group)},
+                     {"margin", p.margin},
                      {"near_grasp_allowed", p.near_grasp_allowed}});
   json margins;
   for (int g = 0; g < kPairGroups; ++g) margins[kGroupNames[g]] = group_margin(cm.settings(), g);
@@ -74,9 +77,10 @@ json sample_distances_json(const collision::CollisionModel& cm, const std::array
   json out;
   for (int g = 0; g < kPairGroups; ++g) {
     const GroupMinimum& m = groups[static_cast<std::size_t>(g)];
-    out[kGroupNames[g]] = {{"distance", js::number(m.distance)},
-                           {"pair", m.pair < 0 ? json(nullptr) : json(cm.pairs()[static_cast<std::size_t>(m.pair)].name)},
-                           {"margin", group_margin(cm.settings(), g)}};
+    out[kGroupNames[g]] = {
+        {"distance", js::number(m.distance)},
+        {"pair", m.pair < 0 ? json(nullptr) : json(cm.pairs()[static_cast<std::size_t>(m.pair)].name)},
+        {"margin", group_margin(cm.settings(), g)}};
   }
   return out;
 }
@@ -89,9 +93,13 @@ void entry_distances_json(const collision::CollisionModel& cm, const ManeuverDis
   for (std::size_t i = 0; i < d.pairs.size(); ++i) {
     const collision::CollisionPair& p = cm.pairs()[i];
     const PairMinimum& m = d.pairs[i];
-    pairs.push_back({{"pair", p.name}, {"group", collision::group_name(p.group)}, {"margin", p.margin},
-                     {"near_grasp_allowed", p.near_grasp_allowed}, {"min_distance", js::number(m.distance)},
-                     {"t", js::number(m.t)}, {"phase", m.samples > 0 ? json(to_string(m.phase)) : json(nullptr)},
+    pairs.push_back({{"pair", p.name},
+                     {"group", collision::group_name(p.group)},
+                     {"margin", p.margin},
+                     {"near_grasp_allowed", p.near_grasp_allowed},
+                     {"min_distance", js::number(m.distance)},
+                     {"t", js::number(m.t)},
+                     {"phase", m.samples > 0 ? json(to_string(m.phase)) : json(nullptr)},
                      {"samples", m.samples}});
     int& b = best[static_cast<std::size_t>(p.group)];
     if (m.samples > 0 && (b < 0 || m.distance < d.pairs[static_cast<std::size_t>(b)].distance)) b = static_cast<int>(i);
@@ -101,7 +109,9 @@ void entry_distances_json(const collision::CollisionModel& cm, const ManeuverDis
     if (b < 0) continue;
     const PairMinimum& m = d.pairs[static_cast<std::size_t>(b)];
     summary[kGroupNames[g]] = {{"pair", cm.pairs()[static_cast<std::size_t>(b)].name},
-                               {"min_distance", js::number(m.distance)}, {"t", m.t}, {"phase", to_string(m.phase)},
+                               {"min_distance", js::number(m.distance)},
+                               {"t", m.t},
+                               {"phase", to_string(m.phase)},
                                {"margin", group_margin(cm.settings(), g)}};
   }
   je["distance_summary"] = summary;
@@ -292,8 +302,8 @@ void write_csv_sample(std::ostream& out, const ManeuverSample& smp, const Maneuv
   for (Eigen::Index j = 0; j < smp.qd.size(); ++j) out << "," << smp.qd(j);
   for (const auto* H : {&smp.base, &smp.ee, &smp.target, &smp.grasp}) {
     const Eigen::Vector4d qw = dynamics::quaternion_wxyz(H->R);
-    out << "," << H->p.x() << "," << H->p.y() << "," << H->p.z() << "," << qw[0] << "," << qw[1] << "," << qw[2]
-        << "," << qw[3];
+    out << "," << H->p.x() << "," << H->p.y() << "," << H->p.z() << "," << qw[0] << "," << qw[1] << "," << qw[2] << ","
+        << qw[3];
   }
   for (Eigen::Index i = 0; i < 6; ++i) out << "," << smp.ee_twist(i);
   out << "," << smp.camera.pitch << "," << smp.camera.depth << "," << smp.camera.pixel_vx << "," << smp.camera.pixel_vy;
@@ -360,8 +370,10 @@ int run_export(const ExportOptions& o) {
     if (sy::is_usable(e.status)) samples = replay_maneuver(s.scenario, s.models, e, o.rate);
     ManeuverDistances dist;
     if (cm) dist = maneuver_distances(*cm, s.models.chaser, samples, o.every_pair);
-    if (o.format == "json") out << (first ? "" : ",\n") << entry_json(e, samples, dist, cm.get(), o.every_pair).dump();
-    else write_csv_entry(out, e, samples, dist, cm.get(), o.every_pair, csv_sample_columns);
+    if (o.format == "json")
+      out << (first ? "" : ",\n") << entry_json(e, samples, dist, cm.get(), o.every_pair).dump();
+    else
+      write_csv_entry(out, e, samples, dist, cm.get(), o.every_pair, csv_sample_columns);
     first = false;
     out.flush();
     if (!out) export_write_failed(o.output, tmp, errno);  // stop at the first failed write

@@ -29,11 +29,12 @@ int run_coverage(const std::string& file, bool as_json) {
   for (const sy::Entry& e : r.read_entries()) {
     if (e.grid_index < 0 || e.grid_index >= p.grid_size) continue;
     by_status[sy::to_string(e.status)].push_back(e.grid_index);
-    if (sy::is_usable(e.status)) ++kinds[sy::to_string(e.multistart.best_kind)];
+    if (sy::is_usable(e.status))
+      ++kinds[sy::to_string(e.multistart.best_kind)];
     else if (e.status != sy::EntryStatus::NotSolved)
-      by_cause[e.failure_record.empty() ? std::string("unrecorded")
-                                        : std::string(sy::to_string(e.failure_record.phase)) + "/" +
-                                              sy::to_string(e.failure_record.kind)]
+      by_cause[e.failure_record.empty()
+                   ? std::string("unrecorded")
+                   : std::string(sy::to_string(e.failure_record.phase)) + "/" + sy::to_string(e.failure_record.kind)]
           .push_back(e.grid_index);
   }
   const std::int64_t in_range = p.grid_size - static_cast<std::int64_t>(p.out_of_range.size());
@@ -58,11 +59,15 @@ int run_coverage(const std::string& file, bool as_json) {
     std::cout << file << ": " << p.grid_size << " grid nodes, " << in_range << " within the tumble-rate limit\n"
               << "  usable        " << p.done.size() << "\n";
     for (const auto& [k, v] : by_status)
-      if (k != "Optimal" && k != "Acceptable") std::cout << "  " << k << (k.size() < 13 ? std::string(14 - k.size(), ' ') : " ") << v.size() << ": " << db::format_ranges(v) << "\n";
-    for (const auto& [k, v] : by_cause) std::cout << "    " << k << " " << v.size() << ": " << db::format_ranges(v) << "\n";
-    std::cout << "  missing       " << p.missing.size() << (p.missing.empty() ? "" : ": " + db::format_ranges(p.missing))
-              << "\n  out of range  " << p.out_of_range.size()
-              << (p.out_of_range.empty() ? "" : ": " + db::format_ranges(p.out_of_range)) << "\n  winning starts";
+      if (k != "Optimal" && k != "Acceptable")
+        std::cout << "  " << k << (k.size() < 13 ? std::string(14 - k.size(), ' ') : " ") << v.size() << ": "
+                  << db::format_ranges(v) << "\n";
+    for (const auto& [k, v] : by_cause)
+      std::cout << "    " << k << " " << v.size() << ": " << db::format_ranges(v) << "\n";
+    std::cout << "  missing       " << p.missing.size()
+              << (p.missing.empty() ? "" : ": " + db::format_ranges(p.missing)) << "\n  out of range  "
+              << p.out_of_range.size() << (p.out_of_range.empty() ? "" : ": " + db::format_ranges(p.out_of_range))
+              << "\n  winning starts";
     for (const auto& [k, v] : kinds) std::cout << " " << k << " " << v;
     std::cout << "\n";
   }
@@ -92,9 +97,12 @@ int run_neighbours(const std::string& file, int jobs, double tolerance, bool as_
                     {"exceeds_tolerance", bad},
                     {"error", c.error}});
     if (!as_json) {
-      std::cout << "node " << c.grid_index << " (" << sy::to_string(c.stored_status) << ", cost " << c.stored_cost << "): ";
-      if (c.neighbours == 0) std::cout << "no usable neighbour";
-      else if (!c.reachable) std::cout << "no neighbour's solution gives a usable entry" << (c.error.empty() ? "" : " (" + c.error + ")");
+      std::cout << "node " << c.grid_index << " (" << sy::to_string(c.stored_status) << ", cost " << c.stored_cost
+                << "): ";
+      if (c.neighbours == 0)
+        std::cout << "no usable neighbour";
+      else if (!c.reachable)
+        std::cout << "no neighbour's solution gives a usable entry" << (c.error.empty() ? "" : " (" + c.error + ")");
       else
         std::cout << "best from neighbour " << c.best_from << " " << c.best_cost << ", relative improvement "
                   << c.relative_improvement << (bad ? "  EXCEEDS " : "");
@@ -102,8 +110,10 @@ int run_neighbours(const std::string& file, int jobs, double tolerance, bool as_
     }
   }
   if (as_json) {
-    std::cout << json({{"file", file}, {"tolerance", tolerance}, {"nodes", rows}, {"exceeding", worse}, {"errors", errors}}).dump(2)
-              << "\n";
+    std::cout
+        << json({{"file", file}, {"tolerance", tolerance}, {"nodes", rows}, {"exceeding", worse}, {"errors", errors}})
+               .dump(2)
+        << "\n";
   } else {
     std::cout << checks.size() << " nodes checked, " << worse << " improve by more than " << tolerance
               << " relative from a neighbour's solution, " << errors << " worker errors\n";

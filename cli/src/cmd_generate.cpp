@@ -23,6 +23,7 @@
 #include "commands.hpp"
 #include "json_util.hpp"
 #include "test_hooks.hpp"  // generator/src: the workers' test faults
+#include "tumblegrasp/core/number_text.hpp"
 #include "tumblegrasp/generator/generate.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 
@@ -54,18 +55,21 @@ std::string duration(double s) {
   if (s < 0) return "?";
   std::ostringstream os;
   const long t = std::lround(s);
-  if (t >= 3600) os << t / 3600 << "h" << (t % 3600) / 60 << "m";
-  else if (t >= 60) os << t / 60 << "m" << t % 60 << "s";
-  else os << t << "s";
+  if (t >= 3600)
+    os << t / 3600 << "h" << (t % 3600) / 60 << "m";
+  else if (t >= 60)
+    os << t / 60 << "m" << t % 60 << "s";
+  else
+    os << t << "s";
   return os.str();
 }
 
 std::string status_line(const generator::RunStatus& s) {
   std::ostringstream os;
-  os << s.phase << ": " << s.finished << "/" << s.total << " done (" << s.usable << " usable, " << s.failed
-     << " failed" << (s.phase.rfind("sweep", 0) == 0 ? ", " + std::to_string(s.improved) + " improved" : std::string())
-     << "), " << s.running << " running, " << s.out_of_range << " out of range, " << s.skipped
-     << " skipped, " << std::lround(s.nodes_per_hour) << " nodes/h, ETA " << duration(s.eta_s);
+  os << s.phase << ": " << s.finished << "/" << s.total << " done (" << s.usable << " usable, " << s.failed << " failed"
+     << (s.phase.rfind("sweep", 0) == 0 ? ", " + std::to_string(s.improved) + " improved" : std::string()) << "), "
+     << s.running << " running, " << s.out_of_range << " out of range, " << s.skipped << " skipped, "
+     << std::lround(s.nodes_per_hour) << " nodes/h, ETA " << duration(s.eta_s);
   return os.str();
 }
 
@@ -92,9 +96,7 @@ std::string resume_command(const Options& o) {
   if (o.retry_failed) c += " --retry-failed";
   if (o.no_sweep) c += " --no-sweep";
   if (o.sweep_frontier_tolerance != 1e-6) {
-    char t[32];
-    std::snprintf(t, sizeof t, "%.17g", o.sweep_frontier_tolerance);
-    c += std::string(" --sweep-frontier-tolerance ") + t;
+    c += " --sweep-frontier-tolerance " + number_text(o.sweep_frontier_tolerance, kDigitsExact);
   }
   return c;
 }
@@ -147,8 +149,8 @@ void set_progress_output(const Options& o, generator::GenerateOptions& go, bool&
     line_shown = false;
     std::cerr << "generate: " << line << "\n";
   };
-  go.status = [&line_shown, tty, last_summary = std::chrono::steady_clock::now()](
-                  const generator::RunStatus& s) mutable {
+  go.status = [&line_shown, tty,
+               last_summary = std::chrono::steady_clock::now()](const generator::RunStatus& s) mutable {
     if (tty) {
       std::cerr << "\r\033[K" << status_line(s) << std::flush;
       line_shown = true;
@@ -233,8 +235,11 @@ void print_json_summary(const Options& o, const generator::GenerateReport& r, co
               {"sweep_note", r.sweep_note},
               {"stopped", r.stopped},
               {"complete", r.complete},
-              {"database", {{"done", p.done.size()}, {"failed", p.failed.size()}, {"missing", p.missing.size()},
-                            {"out_of_range", p.out_of_range.size()}}},
+              {"database",
+               {{"done", p.done.size()},
+                {"failed", p.failed.size()},
+                {"missing", p.missing.size()},
+                {"out_of_range", p.out_of_range.size()}}},
               {"wall_time_s", r.wall_time_s}};
   std::cout << out.dump(2) << "\n";
 }
@@ -256,14 +261,17 @@ void print_text_summary(const Options& o, const generator::GenerateReport& r, co
     for (const auto& [k, v] : s.kinds) std::cout << " " << k << " " << v;
     std::cout << "\n";
   }
-  std::cout << "  sweep: " << (r.sweeps > 0 ? std::to_string(r.sweeps) + " sweeps, " + std::to_string(r.sweep_improved) + " entries improved, " + (r.sweep_converged ? "converged" : "not converged")
-                                            : r.sweep_note)
+  std::cout << "  sweep: "
+            << (r.sweeps > 0 ? std::to_string(r.sweeps) + " sweeps, " + std::to_string(r.sweep_improved) +
+                                   " entries improved, " + (r.sweep_converged ? "converged" : "not converged")
+                             : r.sweep_note)
             << "\n  database " << o.db << ": " << p.done.size() << " usable, " << p.failed.size() << " failed, "
             << p.missing.size() << " missing, " << p.out_of_range.size() << " out of range\n";
 }
 
 int run(const Options& o) {
-  const planner::Scenario sc = o.scenario.empty() ? planner::default_scenario() : planner::load_scenario_file(o.scenario);
+  const planner::Scenario sc =
+      o.scenario.empty() ? planner::default_scenario() : planner::load_scenario_file(o.scenario);
   generator::GenerateOptions go = generate_options(o);
   bool line_shown = false;
   set_progress_output(o, go, line_shown);
@@ -273,8 +281,10 @@ int run(const Options& o) {
   if (line_shown) std::cerr << "\n";
 
   const NodeSummary s = summarize(r.nodes);
-  if (o.json) print_json_summary(o, r, s);
-  else print_text_summary(o, r, s);
+  if (o.json)
+    print_json_summary(o, r, s);
+  else
+    print_text_summary(o, r, s);
   if (r.stopped) {
     std::cerr << "generate: stopped by " << (g_signal == SIGTERM ? "SIGTERM" : "SIGINT") << "; " << o.db
               << " is valid; resume with:\n  " << resume_command(o) << "\n";
@@ -292,10 +302,12 @@ Command add_generate_command(CLI::App& parent) {
   auto opt = std::make_shared<Options>();
   CLI::App* app = parent.add_subcommand(
       "generate", "Plan every node of the scenario's grid (global search per node, worker processes, resumable)");
-  app->add_option("--scenario", opt->scenario, "scenario file with a grid section; default: the bundled default scenario");
+  app->add_option("--scenario", opt->scenario,
+                  "scenario file with a grid section; default: the bundled default scenario");
   app->add_option("--db", opt->db, "output database (created, or resumed if it exists)")->required();
   app->add_option("--jobs", opt->jobs, "worker processes (default: one per core)")->check(CLI::NonNegativeNumber);
-  app->add_option("--shard", opt->shard, "i/n: plan only the nodes whose grid index is i mod n (0 <= i < n), for db merge");
+  app->add_option("--shard", opt->shard,
+                  "i/n: plan only the nodes whose grid index is i mod n (0 <= i < n), for db merge");
   app->add_flag("--retry-failed", opt->retry_failed, "plan again nodes stored Infeasible or SolverFailed");
   app->add_option("--max-nodes", opt->max_nodes, "plan at most K nodes in this run (then exit; rerun to continue)")
       ->check(CLI::NonNegativeNumber);
@@ -308,9 +320,10 @@ Command add_generate_command(CLI::App& parent) {
                   "sweep (default 1e-6)");
   app->add_flag("--quiet", opt->quiet, "no progress output");
   app->add_flag("--json", opt->json, "print the final summary as one JSON object");
-  app->footer("Exit codes: 0 done (or --max-nodes reached), 130/143 stopped by SIGINT/SIGTERM (resumable), 64 usage, "
-              "65 database of another scenario or grid, 66 missing input, 74 I/O error (read-only target, failed write), "
-              "75 another process is writing the database, 78 bad configuration.");
+  app->footer(
+      "Exit codes: 0 done (or --max-nodes reached), 130/143 stopped by SIGINT/SIGTERM (resumable), 64 usage, "
+      "65 database of another scenario or grid, 66 missing input, 74 I/O error (read-only target, failed write), "
+      "75 another process is writing the database, 78 bad configuration.");
   return {app, [opt] { return run(*opt); }};
 }
 

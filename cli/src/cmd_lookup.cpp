@@ -70,10 +70,15 @@ json entry_json(const sy::Entry& e) {
 json references_json(const Options& o, const sy::Entry& e, const std::vector<double>& times) {
   sy::ReferenceSample rs = sy::make_reference_sample(e.num_joints());
   json refs = {{"frames", "pose and twist of E relative to G, expressed in G; twist [v; w]"},
-               {"t", json::array()}, {"position_ge", json::array()}, {"quaternion_ge_wxyz", json::array()},
-               {"twist_ge", json::array()}, {"q", json::array()}, {"qd", json::array()}};
+               {"t", json::array()},
+               {"position_ge", json::array()},
+               {"quaternion_ge_wxyz", json::array()},
+               {"twist_ge", json::array()},
+               {"q", json::array()},
+               {"qd", json::array()}};
   for (double t : times) {
-    if (!sy::is_ok(e.reference(t, rs))) throw Error(o.db + ": reference evaluation failed at t = " + std::to_string(t), ErrorKind::Data);
+    if (!sy::is_ok(e.reference(t, rs)))
+      throw Error(o.db + ": reference evaluation failed at t = " + std::to_string(t), ErrorKind::Data);
     refs["t"].push_back(t);
     refs["position_ge"].push_back(js::list(rs.position_ge));
     refs["quaternion_ge_wxyz"].push_back(js::list(rs.quaternion_ge_wxyz));
@@ -91,7 +96,8 @@ sy::RigidizationConfig rigidization_config(const Options& o, const database::Met
   const planner::ScenarioModels models = stored_scenario(meta, o.db).models;
   if (models.chaser.n_joints != nj)
     throw Error(o.db + ": entries have " + std::to_string(nj) + " joints, the stored chaser " +
-                    std::to_string(models.chaser.n_joints), ErrorKind::Data);
+                    std::to_string(models.chaser.n_joints),
+                ErrorKind::Data);
   sy::RigidizationConfig cfg;
   cfg.num_joints = nj;
   cfg.max_parameters = std::max(16, sel.plan().num_parameters());
@@ -127,12 +133,18 @@ json rigidization_json(const Options& o, sy::RigidizationSynthesizer& synth, con
               {"q0m", js::list(in.q0m)},
               {"qd0m", js::list(in.qd0m)},
               {"result", sy::to_string(started)},
-              {"t", json::array()}, {"q", json::array()}, {"qd", json::array()}, {"qdd", json::array()}};
+              {"t", json::array()},
+              {"q", json::array()},
+              {"qd", json::array()},
+              {"qdd", json::array()}};
   const sy::LimitCheck& lc = synth.limit_check();
   rig["limit_check"] = {{"violations", lc.num_violations}};
   if (lc.num_violations > 0)
-    rig["limit_check"]["first"] = {{"kind", kind_name(lc.first.kind)}, {"joint", lc.first.joint},
-                                   {"time", lc.first.time}, {"value", lc.first.value}, {"limit", lc.first.limit}};
+    rig["limit_check"]["first"] = {{"kind", kind_name(lc.first.kind)},
+                                   {"joint", lc.first.joint},
+                                   {"time", lc.first.time},
+                                   {"value", lc.first.value},
+                                   {"limit", lc.first.limit}};
   for (double t : times) {
     const sy::Result r = synth.evaluate(t, js);
     if (r != sy::Result::Ok && r != sy::Result::Finished && r != sy::Result::ErrorLimitViolation)
@@ -151,8 +163,8 @@ void print_summary(const sy::Selection& sel, const json& out, std::size_t ref_sa
   const sy::Entry& e = *sel.entry;
   std::cout << "entry grid_index " << e.grid_index << " (" << sy::to_string(e.status) << ", cost " << e.cost
             << "), distance " << sel.distance << ", " << out["coverage"].get<std::string>() << "\n"
-            << "phases: approach 0-" << e.phases.t_f1 << " s, tracking -" << e.phases.t_f2
-            << " s, rigidization " << e.phases.t_f3 << " s\n"
+            << "phases: approach 0-" << e.phases.t_f1 << " s, tracking -" << e.phases.t_f2 << " s, rigidization "
+            << e.phases.t_f3 << " s\n"
             << "references: " << ref_samples << " samples; rigidization ("
             << out["rigidization"]["source"].get<std::string>() << "): " << rig_samples << " samples, "
             << sy::to_string(started) << "\n"
@@ -186,16 +198,17 @@ int run(const Options& o) {
 
   sy::Selection sel = table.make_selection();
   const sy::Result res = table.select(key.data(), sel);
-  json out = {{"db", o.db},
-              {"scenario_signature", meta.scenario.signature},
-              {"query", {{"key", key}, {"key_names", meta.grid.key_spec.names}, {"key_units", meta.grid.key_spec.units}}},
-              {"result", sy::to_string(res)}};
+  json out = {
+      {"db", o.db},
+      {"scenario_signature", meta.scenario.signature},
+      {"query", {{"key", key}, {"key_names", meta.grid.key_spec.names}, {"key_units", meta.grid.key_spec.units}}},
+      {"result", sy::to_string(res)}};
   if (const int code = refuse_lookup(o, meta, res, out); code >= 0) return code;
   const sy::Entry& e = *sel.entry;
   const int nj = e.num_joints();
   if (res == sy::Result::OutsideCoverage)
-    std::cerr << "tumblegrasp lookup: warning: the key lies outside the covered region (distance "
-              << sel.distance << "); the nearest usable entry is returned\n";
+    std::cerr << "tumblegrasp lookup: warning: the key lies outside the covered region (distance " << sel.distance
+              << "); the nearest usable entry is returned\n";
   out["coverage"] = sel.coverage == sy::Coverage::Inside ? "inside" : "outside";
   out["distance"] = sel.distance;
   out["entry"] = entry_json(e);
@@ -209,8 +222,10 @@ int run(const Options& o) {
   const std::vector<double> rig_times = series_times(o, synth.start_time(), synth.end_time());
   out["rigidization"] = rigidization_json(o, synth, in, sel.blended, started, rig_times);
 
-  if (o.json) std::cout << out.dump(2) << "\n";
-  else print_summary(sel, out, ref_times.size(), rig_times.size(), started);
+  if (o.json)
+    std::cout << out.dump(2) << "\n";
+  else
+    print_summary(sel, out, ref_times.size(), rig_times.size(), started);
   if (started == sy::Result::ErrorLimitViolation) {
     const sy::LimitCheck& lc = synth.limit_check();
     std::cerr << "tumblegrasp lookup: the rigidization trajectory leaves the " << kind_name(lc.first.kind)
@@ -218,7 +233,8 @@ int run(const Options& o) {
               << ", limit " << lc.first.limit << ")\n";
     return 65;
   }
-  if (!sy::is_ok(started)) throw Error(o.db + ": rigidization start failed: " + sy::to_string(started), ErrorKind::Data);
+  if (!sy::is_ok(started))
+    throw Error(o.db + ": rigidization start failed: " + sy::to_string(started), ErrorKind::Data);
   return 0;
 }
 

@@ -54,8 +54,7 @@ int run(const Options& opt) {
   out["model"] = model.name;
   out["conventions"] = {
       {"units", "SI; angles in rad"},
-      {"generalized_velocity",
-       "[v_b (velocity of the base origin, in I); w_b (base angular velocity, in I); qd]"},
+      {"generalized_velocity", "[v_b (velocity of the base origin, in I); w_b (base angular velocity, in I); qd]"},
       {"mass_matrix", std::to_string(model.nv()) + "x" + std::to_string(model.nv()) +
                           " rows, base coordinates first in the order of generalized_velocity"},
       {"twist", "[v; w], linear first, both in I; v is the velocity of the frame origin"},
@@ -80,11 +79,10 @@ int run(const Options& opt) {
     return 0;
   }
   const auto& H = data.frame_pose[ee];
-  std::cout << "model '" << model.name << "' from " << sc.source << ": " << model.n_bodies
-            << " bodies, " << n << " joints, total mass " << data.mass << " kg\n";
+  std::cout << "model '" << model.name << "' from " << sc.source << ": " << model.n_bodies << " bodies, " << n
+            << " joints, total mass " << data.mass << " kg\n";
   std::cout << "system CoM in I [m]: " << data.com.transpose() << "\n";
-  std::cout << "EE frame '" << sc.end_effector_frame << "' position in I [m]: " << H.p.transpose()
-            << "\n";
+  std::cout << "EE frame '" << sc.end_effector_frame << "' position in I [m]: " << H.p.transpose() << "\n";
   std::cout << "EE quaternion_wxyz: " << dynamics::quaternion_wxyz(H.R).transpose() << "\n";
   std::cout << "generalized Jacobian J_g (6x" << n << ", [v; w] in I per rad/s):\n" << data.J_g << "\n";
   std::cout << "(use --json for the mass matrix, generalized inertia and everything else)\n";

@@ -42,7 +42,8 @@ sy::Entry warm_start_entry(const std::string& spec, const Eigen::Vector3d& key) 
   const database::Reader reader(path);
   if (index) {
     const auto e = reader.read_entry(*index);
-    if (!e) throw Error("--warm-start: " + path + " has no entry at grid index " + std::to_string(*index), ErrorKind::Data);
+    if (!e)
+      throw Error("--warm-start: " + path + " has no entry at grid index " + std::to_string(*index), ErrorKind::Data);
     return *e;
   }
   std::optional<sy::Entry> best;
@@ -69,10 +70,10 @@ database::Metadata one_node_metadata(const planner::Scenario& sc, const std::vec
 // One NLP's solver figures.
 json solve_json(const planner::SolveResult& s) {
   return json{{"status", s.stats.ipopt_status_name},
-              {"ipopt_status", s.stats.ipopt_status},
+              {"ipopt_status", s.stats.solver_status},
               {"iterations", s.stats.iterations},
               {"cost", js::number(s.stats.cost)},
-              {"max_violation", js::number(s.stats.max_violation)},
+              {"max_violation", js::number(s.stats.max_constraint_violation)},
               {"worst_constraint", s.stats.worst_constraint},
               {"wall_time_s", s.stats.wall_time_s},
               {"hessian_evaluations", s.stats.hessian_evaluations}};
@@ -96,11 +97,12 @@ json starts_json(const planner::PlanResult& r) {
 json summary_json(const Options& o, const planner::PlanResult& r, const sy::Entry& e, const std::vector<double>& k) {
   return {{"db", o.db},
           {"starts", starts_json(r)},
-          {"multistart", {{"starts", e.multistart.starts},
-                          {"usable_starts", e.multistart.feasible_starts},
-                          {"best_start", e.multistart.best_start},
-                          {"best_kind", sy::to_string(e.multistart.best_kind)},
-                          {"distinct_minima", e.multistart.distinct_minima}}},
+          {"multistart",
+           {{"starts", e.multistart.starts},
+            {"usable_starts", e.multistart.feasible_starts},
+            {"best_start", e.multistart.best_start},
+            {"best_kind", sy::to_string(e.multistart.best_kind)},
+            {"distinct_minima", e.multistart.distinct_minima}}},
           {"key", k},
           {"status", sy::to_string(e.status)},
           {"failure", r.failure},
@@ -109,21 +111,25 @@ json summary_json(const Options& o, const planner::PlanResult& r, const sy::Entr
           {"max_constraint_violation", js::number(e.max_constraint_violation)},
           {"wall_time_s", e.wall_time_s},
           {"approach", solve_json(r.approach)},
-          {"approach_recheck", {{"samples", r.approach_recheck.samples},
-                                {"max_violation", r.approach_recheck.max_violation},
-                                {"worst", r.approach_recheck.worst}}},
-          {"tracking", {{"status", planner::to_string(r.tracking.status)},
-                        {"steps", r.tracking.iterations},
-                        {"max_position_error_m", r.tracking.max_position_error},
-                        {"max_orientation_error_rad", r.tracking.max_orientation_error}}},
+          {"approach_recheck",
+           {{"samples", r.approach_recheck.samples},
+            {"max_violation", r.approach_recheck.max_violation},
+            {"worst", r.approach_recheck.worst}}},
+          {"tracking",
+           {{"status", planner::to_string(r.tracking.status)},
+            {"steps", r.tracking.iterations},
+            {"max_position_error_m", r.tracking.max_position_error},
+            {"max_orientation_error_rad", r.tracking.max_orientation_error}}},
           {"rigidization", solve_json(r.rigidization)},
-          {"rigidization_recheck", {{"samples", r.rigidization_recheck.samples},
-                                    {"max_violation", r.rigidization_recheck.max_violation},
-                                    {"worst", r.rigidization_recheck.worst}}}};
+          {"rigidization_recheck",
+           {{"samples", r.rigidization_recheck.samples},
+            {"max_violation", r.rigidization_recheck.max_violation},
+            {"worst", r.rigidization_recheck.worst}}}};
 }
 
 int run(const Options& o) {
-  const planner::Scenario sc = o.scenario.empty() ? planner::default_scenario() : planner::load_scenario_file(o.scenario);
+  const planner::Scenario sc =
+      o.scenario.empty() ? planner::default_scenario() : planner::load_scenario_file(o.scenario);
   const planner::ScenarioModels models = planner::load_models(sc);
   const std::vector<double> k = parse_number_list(o.key, "--key", 3);
   const Eigen::Vector3d key(k[0], k[1], k[2]);
@@ -188,8 +194,9 @@ Command add_plan_one_command(CLI::App& parent) {
                 "is stored, not the cheapest")
       ->excludes("--global");
   app->add_flag("--json", opt->json, "print the summary as one JSON object");
-  app->footer("Exit codes: 0 usable entry, 65 infeasible, 70 solver failed (the entry is written in all three "
-              "cases), 64 usage, 66 missing input, 74 I/O error, 78 bad configuration.");
+  app->footer(
+      "Exit codes: 0 usable entry, 65 infeasible, 70 solver failed (the entry is written in all three "
+      "cases), 64 usage, 66 missing input, 74 I/O error, 78 bad configuration.");
   return {app, [opt] { return run(*opt); }};
 }
 

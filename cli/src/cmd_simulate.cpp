@@ -1,17 +1,18 @@
 // tumblegrasp simulate: one closed-loop run of a database entry (simulation/closed_loop.hpp).
 // Thin: load the database and its stored scenario, build the scene, call the library, print.
 #include <Eigen/Core>
-#include <filesystem>
-#include <fstream>
-#include <nlohmann/json.hpp>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
-#include <algorithm>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "commands.hpp"
 #include "db_common.hpp"
+#include "tumblegrasp/core/number_text.hpp"
 #include "tumblegrasp/database/database.hpp"
 #include "tumblegrasp/online/refiner.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
@@ -60,21 +61,36 @@ void read_controller(const std::string& path, simulation::ClosedLoopConfig& cfg)
     const double x = v.get<double>();
     if (!(x >= 0.0) || !std::isfinite(x))
       throw Error(path + ": " + k + ": expected a finite value >= 0, got " + std::to_string(x), ErrorKind::Config);
-    if (k == "nullspace_stiffness") im.nullspace_stiffness = x;
-    else if (k == "nullspace_damping") im.nullspace_damping = x;
-    else if (k == "limit_activation_deg") im.limit_activation = x * M_PI / 180.0;
-    else if (k == "limit_stiffness") im.limit_stiffness = x;
-    else if (k == "limit_damping") im.limit_damping = x;
-    else if (k == "limit_priority_distance_deg") im.limit_priority_distance = x * M_PI / 180.0;
-    else if (k == "limit_hold_distance_deg") im.limit_hold_distance = x * M_PI / 180.0;
-    else if (k == "limit_priority_bandwidth") im.limit_priority_bandwidth = x;
-    else if (k == "limit_priority_lookahead_s") im.limit_priority_lookahead = x;
-    else if (k == "max_position_error_m") im.max_position_error = x;
-    else if (k == "max_angle_error_deg") im.max_angle_error = x * M_PI / 180.0;
+    if (k == "nullspace_stiffness")
+      im.nullspace_stiffness = x;
+    else if (k == "nullspace_damping")
+      im.nullspace_damping = x;
+    else if (k == "limit_activation_deg")
+      im.limit_activation = x * M_PI / 180.0;
+    else if (k == "limit_stiffness")
+      im.limit_stiffness = x;
+    else if (k == "limit_damping")
+      im.limit_damping = x;
+    else if (k == "limit_priority_distance_deg")
+      im.limit_priority_distance = x * M_PI / 180.0;
+    else if (k == "limit_hold_distance_deg")
+      im.limit_hold_distance = x * M_PI / 180.0;
+    else if (k == "limit_priority_bandwidth")
+      im.limit_priority_bandwidth = x;
+    else if (k == "limit_priority_lookahead_s")
+      im.limit_priority_lookahead = x;
+    else if (k == "max_position_error_m")
+      im.max_position_error = x;
+    else if (k == "max_angle_error_deg")
+      im.max_angle_error = x * M_PI / 180.0;
     else
-      throw Error(path + ": unknown field '" + k + "' (known: nullspace_stiffness, nullspace_damping, "
-                  "limit_activation_deg, limit_stiffness, limit_damping, limit_priority_distance_deg, limit_hold_distance_deg, "
-                  "limit_priority_bandwidth, limit_priority_lookahead_s, max_position_error_m, max_angle_error_deg)", ErrorKind::Config);
+      throw Error(
+          path + ": unknown field '" + k +
+              "' (known: nullspace_stiffness, nullspace_damping, "
+              "limit_activation_deg, limit_stiffness, limit_damping, limit_priority_distance_deg, "
+              "limit_hold_distance_deg, "
+              "limit_priority_bandwidth, limit_priority_lookahead_s, max_position_error_m, max_angle_error_deg)",
+          ErrorKind::Config);
   }
 }
 
@@ -92,24 +108,44 @@ void read_errors(const std::string& path, simulation::ModelErrorBounds& b, simul
         throw Error(path + ": " + k + ": expected a finite value >= 0, got " + std::to_string(x), ErrorKind::Config);
       dst = x;
     };
-    if (k == "target_mass") b.target_mass = x;
-    else if (k == "target_inertia") b.target_inertia = x;
-    else if (k == "bus_mass") b.bus_mass = x;
-    else if (k == "bus_inertia") b.bus_inertia = x;
-    else if (k == "key_spread_deg_s") { nonneg(b.key_spread_rad_s); b.key_spread_rad_s *= M_PI / 180.0; }
-    else if (k == "target_com_offset_m") nonneg(b.target_com_offset_m);
-    else if (k == "bus_com_offset_m") nonneg(b.bus_com_offset_m);
-    else if (k == "camera_position_sigma_m") nonneg(cam.position_sigma_m);
-    else if (k == "camera_angle_sigma_deg") nonneg(cam.angle_sigma_deg);
-    else if (k == "camera_position_variance_m2") { double var = 0; nonneg(var); cam.position_sigma_m = std::sqrt(var); }
-    else if (k == "camera_angle_variance_deg2") { double var = 0; nonneg(var); cam.angle_sigma_deg = std::sqrt(var); }
-    else if (k == "outlier_probability") {
-      if (!(x >= 0.0 && x <= 1.0)) throw Error(path + ": outlier_probability: expected [0, 1], got " + std::to_string(x), ErrorKind::Config);
+    if (k == "target_mass")
+      b.target_mass = x;
+    else if (k == "target_inertia")
+      b.target_inertia = x;
+    else if (k == "bus_mass")
+      b.bus_mass = x;
+    else if (k == "bus_inertia")
+      b.bus_inertia = x;
+    else if (k == "key_spread_deg_s") {
+      nonneg(b.key_spread_rad_s);
+      b.key_spread_rad_s *= M_PI / 180.0;
+    } else if (k == "target_com_offset_m")
+      nonneg(b.target_com_offset_m);
+    else if (k == "bus_com_offset_m")
+      nonneg(b.bus_com_offset_m);
+    else if (k == "camera_position_sigma_m")
+      nonneg(cam.position_sigma_m);
+    else if (k == "camera_angle_sigma_deg")
+      nonneg(cam.angle_sigma_deg);
+    else if (k == "camera_position_variance_m2") {
+      double var = 0;
+      nonneg(var);
+      cam.position_sigma_m = std::sqrt(var);
+    } else if (k == "camera_angle_variance_deg2") {
+      double var = 0;
+      nonneg(var);
+      cam.angle_sigma_deg = std::sqrt(var);
+    } else if (k == "outlier_probability") {
+      if (!(x >= 0.0 && x <= 1.0))
+        throw Error(path + ": outlier_probability: expected [0, 1], got " + std::to_string(x), ErrorKind::Config);
       cam.outlier_probability = x;
     } else {
-      throw Error(path + ": unknown field '" + k + "' (known: target_mass, target_inertia, bus_mass, bus_inertia, "
-                  "key_spread_deg_s, target_com_offset_m, bus_com_offset_m, camera_position_sigma_m, camera_angle_sigma_deg, camera_position_variance_m2, "
-                  "camera_angle_variance_deg2, outlier_probability)", ErrorKind::Config);
+      throw Error(path + ": unknown field '" + k +
+                      "' (known: target_mass, target_inertia, bus_mass, bus_inertia, "
+                      "key_spread_deg_s, target_com_offset_m, bus_com_offset_m, camera_position_sigma_m, "
+                      "camera_angle_sigma_deg, camera_position_variance_m2, "
+                      "camera_angle_variance_deg2, outlier_probability)",
+                  ErrorKind::Config);
     }
   }
   try {
@@ -120,9 +156,8 @@ void read_errors(const std::string& path, simulation::ModelErrorBounds& b, simul
 }
 
 std::string fmt_key(const Eigen::VectorXd& k) {
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "(%.6g, %.6g, %.6g)", k[0], k[1], k[2]);
-  return buf;
+  return "(" + number_text(k[0], kDigitsShort) + ", " + number_text(k[1], kDigitsShort) + ", " +
+         number_text(k[2], kDigitsShort) + ")";
 }
 
 // The outcome of one run, as the single-run command and --run print it.
@@ -132,14 +167,17 @@ void print_outcome(const simulation::RunOutcome& oc, std::int64_t grid_index, co
             << "  key estimate error " << (oc.key_estimate - oc.key_true).norm() * deg << " deg/s, selected "
             << (grid_index >= 0 ? "grid index " + std::to_string(grid_index) : std::string("node"))
             << (oc.key_selected.size() == 3 ? " at " + fmt_key(oc.key_selected) + " rad/s" : std::string()) << "\n"
-            << (oc.refine.empty() ? std::string() : "  refine: " + oc.refine + "\n") << "  grasp: " << oc.grasp_position_error * 1e3 << " mm, " << oc.grasp_angle_error * deg << " deg, relative "
-            << oc.grasp_relative_speed * 1e3 << " mm/s, " << oc.grasp_relative_rate * deg << " deg/s\n"
+            << (oc.refine.empty() ? std::string() : "  refine: " + oc.refine + "\n")
+            << "  grasp: " << oc.grasp_position_error * 1e3 << " mm, " << oc.grasp_angle_error * deg
+            << " deg, relative " << oc.grasp_relative_speed * 1e3 << " mm/s, " << oc.grasp_relative_rate * deg
+            << " deg/s\n"
             << "  tracking (E against G composed with the reference): max " << oc.max_tracking_position_error * 1e3
             << " mm, " << oc.max_tracking_angle_error * deg << " deg\n"
             << "  end: max |qd| " << oc.final_joint_rate << " rad/s; max |tau|/tau_max " << oc.max_torque_ratio << "\n"
             << "  camera: " << oc.frames << " frames, " << oc.applied << " applied, " << oc.rejected_outliers
             << " rejected as outliers, " << oc.dropped << " dropped near contact"
-            << (oc.ekf_reinitializations ? ", EKF restarted " + std::to_string(oc.ekf_reinitializations) + " times" : std::string())
+            << (oc.ekf_reinitializations ? ", EKF restarted " + std::to_string(oc.ekf_reinitializations) + " times"
+                                         : std::string())
             << "\n"
             << "  record: " << out << "/record.csv, " << out << "/summary.json\n";
 }
@@ -195,8 +233,7 @@ simulation::ClosedLoopConfig loop_config(const Options& o, simulation::ModelErro
 // (what the planner plans with), the deadline --refine-lead; `stored` must outlive the runs.
 void add_refinement(const Options& o, const StoredScenario& stored, simulation::ClosedLoopConfig& cfg) {
   if (!(o.refine_lead > 0.0 && o.refine_lead < cfg.observation_s))
-    throw Error("--refine-lead: expected seconds in (0, " + fmt(cfg.observation_s) + "), got " +
-                    fmt(o.refine_lead),
+    throw Error("--refine-lead: expected seconds in (0, " + fmt(cfg.observation_s) + "), got " + fmt(o.refine_lead),
                 ErrorKind::Usage);
   online::RefineSettings settings;
   settings.deadline_s = o.refine_lead;
@@ -216,7 +253,8 @@ void add_refinement(const Options& o, const StoredScenario& stored, simulation::
 int replay_run(const Options& o, const simulation::Scene& scene, const synthesizer::Table& table,
                const simulation::ClosedLoopConfig& cfg, const simulation::ModelErrorBounds& bounds) {
   simulation::MonteCarloRun draws;
-  const simulation::RunRecord rec = simulation::replay_monte_carlo_run(scene, table, cfg, o.seed, o.replay, bounds, &draws);
+  const simulation::RunRecord rec =
+      simulation::replay_monte_carlo_run(scene, table, cfg, o.seed, o.replay, bounds, &draws);
   simulation::write_record(rec, cfg, o.out);
   const auto& f = draws.factors;
   std::cout << "run " << o.replay << " of the Monte Carlo seeded " << o.seed << ": key " << draws.key.transpose()
@@ -230,8 +268,7 @@ int replay_run(const Options& o, const simulation::Scene& scene, const synthesiz
 // --random N: the Monte Carlo into --out/monte_carlo.json; exit 0 when every run grasped.
 int monte_carlo(const Options& o, const simulation::Scene& scene, const synthesizer::Table& table,
                 const simulation::ClosedLoopConfig& cfg, const simulation::ModelErrorBounds& bounds) {
-  if (o.random < 1)
-    throw Error("--random: expected at least 1 run, got " + std::to_string(o.random), ErrorKind::Usage);
+  if (o.random < 1) throw Error("--random: expected at least 1 run, got " + std::to_string(o.random), ErrorKind::Usage);
   std::filesystem::create_directories(o.out);
   const simulation::MonteCarloSummary mc = simulation::run_monte_carlo(scene, table, cfg, o.random, o.seed, bounds);
   simulation::write_monte_carlo(mc, bounds, o.seed, o.out + "/monte_carlo.json");
@@ -246,9 +283,11 @@ int monte_carlo(const Options& o, const simulation::Scene& scene, const synthesi
             << " outliers per frame\n";
   for (const auto& [reason, count] : mc.failures) std::cout << "  failure " << reason << ": " << count << "\n";
   if (o.refine) {
-    const auto refined = std::count_if(mc.details.begin(), mc.details.end(),
-                                       [](const simulation::MonteCarloRun& r) { return r.outcome.refine == "refined"; });
-    std::cout << "  refined: " << refined << " of " << mc.runs << " runs flew a refined entry (the others the lookup)\n";
+    const auto refined = std::count_if(mc.details.begin(), mc.details.end(), [](const simulation::MonteCarloRun& r) {
+      return r.outcome.refine == "refined";
+    });
+    std::cout << "  refined: " << refined << " of " << mc.runs
+              << " runs flew a refined entry (the others the lookup)\n";
   }
   std::cout << "  summary: " << o.out << "/monte_carlo.json\n";
   return mc.successes == mc.runs ? 0 : 1;
@@ -261,8 +300,9 @@ int single_run(const Options& o, const simulation::Scene& scene, const synthesiz
   synthesizer::Selection sel = table.make_selection();
   const synthesizer::Result r = table.select(Eigen::VectorXd(scene.target0.omega_T), sel);
   if (r != synthesizer::Result::Ok && !(r == synthesizer::Result::OutsideCoverage && o.allow_outside)) {
-    const std::string failure = std::string("refused: ") + synthesizer::to_string(r) + " for key " + o.key +
-                                (r == synthesizer::Result::OutsideCoverage ? " (use --allow-outside to run anyway)" : "");
+    const std::string failure =
+        std::string("refused: ") + synthesizer::to_string(r) + " for key " + o.key +
+        (r == synthesizer::Result::OutsideCoverage ? " (use --allow-outside to run anyway)" : "");
     write_refusal(failure, scene.target0.omega_T, cfg, o.out);
     throw Error(o.db + ": " + failure, ErrorKind::Usage);
   }
@@ -285,7 +325,8 @@ int run(const Options& o) {
   simulation::ModelErrorBounds bounds;
   simulation::ClosedLoopConfig cfg = loop_config(o, bounds);
   if (o.refine) add_refinement(o, stored, cfg);
-  if (o.replay >= 0 && o.random == 0) throw Error("--run I: replays run I of a Monte Carlo, give it with --random N", ErrorKind::Usage);
+  if (o.replay >= 0 && o.random == 0)
+    throw Error("--run I: replays run I of a Monte Carlo, give it with --random N", ErrorKind::Usage);
   if (o.replay >= o.random && o.random > 0)
     throw Error("--run: expected a run index in [0, " + std::to_string(o.random) + ") for --random " +
                     std::to_string(o.random) + ", got " + std::to_string(o.replay),
@@ -300,14 +341,16 @@ int run(const Options& o) {
 Command add_simulate_command(CLI::App& parent) {
   auto opt = std::make_shared<Options>();
   CLI::App* app = parent.add_subcommand(
-      "simulate", "Closed-loop simulation of one maneuver: camera, EKF, lookup, servo + impedance, grasp, Eq. 16 + PD+");
+      "simulate",
+      "Closed-loop simulation of one maneuver: camera, EKF, lookup, servo + impedance, grasp, Eq. 16 + PD+");
   app->add_option("--db", opt->db, "database file")->required();
   app->add_option("--key", opt->key, "the Target's true body rate at t = 0, w_x,w_y,w_z in rad/s");
   app->add_option("--random", opt->random, "seeded Monte Carlo of N runs with model errors (instead of --key)");
   app->add_option("--out", opt->out, "output directory (record.csv, summary.json)")->required();
   app->add_flag("--no-noise", opt->no_noise, "exact camera poses (no noise, no outliers)");
   app->add_option("--outliers", opt->outliers, "outlier probability per camera frame (default 0.02)");
-  app->add_option("--seed", opt->seed, "seed of the camera noise (--key) or of the whole Monte Carlo (--random); default 1");
+  app->add_option("--seed", opt->seed,
+                  "seed of the camera noise (--key) or of the whole Monte Carlo (--random); default 1");
   app->add_option("--errors", opt->errors,
                   "JSON file of model-error bounds and camera noise (docs/control.md), e.g. {\"target_inertia\": 0.1}");
   app->add_option("--controller", opt->controller,

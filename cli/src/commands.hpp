@@ -15,8 +15,8 @@ struct Command {
 };
 
 Command add_model_command(CLI::App& parent);
-Command add_db_command(CLI::App& parent);      ///< db info|validate|merge|export|diff (cmd_db.cpp)
-Command add_lookup_command(CLI::App& parent);  ///< lookup (cmd_lookup.cpp)
+Command add_db_command(CLI::App& parent);        ///< db info|validate|merge|export|diff (cmd_db.cpp)
+Command add_lookup_command(CLI::App& parent);    ///< lookup (cmd_lookup.cpp)
 Command add_plan_one_command(CLI::App& parent);  ///< plan-one (cmd_plan_one.cpp)
 Command add_simulate_command(CLI::App& parent);  ///< simulate (cmd_simulate.cpp)
 Command add_generate_command(CLI::App& parent);  ///< generate (cmd_generate.cpp)

@@ -8,7 +8,7 @@
 
 namespace tumblegrasp::cli {
 
-/// %.6g, "nan" for NaN.
+/// number_text(v, kDigitsShort): "%.6g", "nan" for NaN.
 std::string fmt(double v);
 
 /// The scenario stored in a database, rebuilt and loaded (for poses and joint limits).

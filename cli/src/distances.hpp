@@ -13,9 +13,9 @@
 #include <cmath>
 #include <vector>
 
-#include "tumblegrasp/planner/maneuver.hpp"
 #include "tumblegrasp/collision/collision.hpp"
 #include "tumblegrasp/dynamics/model.hpp"
+#include "tumblegrasp/planner/maneuver.hpp"
 
 namespace tumblegrasp::cli {
 
@@ -38,7 +38,7 @@ struct PairMinimum {
   double distance = INFINITY;  ///< signed distance (m); +inf when it counts at no sample
   double t = NAN;              ///< maneuver time of the minimum (s), the first one on a tie
   Phase phase = Phase::Approach;
-  int samples = 0;             ///< samples at which the pair counts
+  int samples = 0;  ///< samples at which the pair counts
 };
 
 struct ManeuverDistances {

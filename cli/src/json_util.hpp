@@ -10,7 +10,9 @@
 namespace tumblegrasp::cli::js {
 
 /// A number, or null for NaN/inf (JSON has no NaN).
-inline nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+inline nlohmann::json number(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
 
 template <typename V>
 nlohmann::json list(const V& v) {

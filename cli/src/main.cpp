@@ -23,10 +23,9 @@ namespace {
 // What `tumblegrasp --version` prints: three lines, "tumblegrasp X.Y.Z", "git revision R",
 // "database schema N (reads M to N)".
 std::string version_text() {
-  return std::string("tumblegrasp ") + project_version() + "\ngit revision " + git_revision() +
-         "\ndatabase schema " + std::to_string(database::kSchemaVersion) + " (reads " +
-         std::to_string(database::kOldestSchemaVersion) + " to " +
-         std::to_string(database::kSchemaVersion) + ")";
+  return std::string("tumblegrasp ") + project_version() + "\ngit revision " + git_revision() + "\ndatabase schema " +
+         std::to_string(database::kSchemaVersion) + " (reads " + std::to_string(database::kOldestSchemaVersion) +
+         " to " + std::to_string(database::kSchemaVersion) + ")";
 }
 
 }  // namespace
@@ -64,10 +63,10 @@ std::vector<double> parse_number_list(const std::string& text, const std::string
 
 int main(int argc, char** argv) {
   using namespace tumblegrasp;
-  CLI::App app{"tumblegrasp: plans and serves the motions a free-floating space robot needs to grasp "
-               "a tumbling satellite"};
-  app.set_version_flag("--version", cli::version_text,
-                       "Print the version, git revision and database schema");
+  CLI::App app{
+      "tumblegrasp: plans and serves the motions a free-floating space robot needs to grasp "
+      "a tumbling satellite"};
+  app.set_version_flag("--version", cli::version_text, "Print the version, git revision and database schema");
   app.require_subcommand(1);
   std::vector<cli::Command> commands;
   commands.push_back(cli::add_model_command(app));

@@ -66,8 +66,7 @@ std::shared_ptr<fcl::CollisionGeometryd> make_geometry(const dynamics::Collision
     case dynamics::GeometryType::Sphere:
       positive(g.size.x(), "sphere radius");
       return std::make_shared<fcl::Sphered>(g.size.x());
-    case dynamics::GeometryType::Mesh:
-      break;
+    case dynamics::GeometryType::Mesh: break;
   }
   throw Error(describe(g) + ": mesh '" + g.mesh_filename +
               "' is not supported as collision geometry (FCL's signed distance needs convex "
@@ -79,9 +78,7 @@ Eigen::Vector3d closest_point(const dynamics::CollisionGeometry& g, const dynami
   const Eigen::Vector3d x = H.R.transpose() * (p - H.p);
   Eigen::Vector3d c;
   switch (g.type) {
-    case dynamics::GeometryType::Box:
-      c = x.cwiseMax(-0.5 * g.size).cwiseMin(0.5 * g.size);
-      break;
+    case dynamics::GeometryType::Box: c = x.cwiseMax(-0.5 * g.size).cwiseMin(0.5 * g.size); break;
     case dynamics::GeometryType::Cylinder: {
       const double rho = std::hypot(x.x(), x.y()), r = g.size.x(), half = 0.5 * g.size.y();
       const double scale = rho > r ? r / rho : 1.0;
@@ -91,8 +88,7 @@ Eigen::Vector3d closest_point(const dynamics::CollisionGeometry& g, const dynami
     case dynamics::GeometryType::Sphere:
       c = x.norm() > g.size.x() ? Eigen::Vector3d(x * (g.size.x() / x.norm())) : x;
       break;
-    default:
-      c = x;
+    default: c = x;
   }
   return H.act(c);
 }
@@ -201,8 +197,7 @@ std::vector<CollisionPair> checked_pairs(const std::vector<Shape>& shapes, const
 }  // namespace
 
 CollisionModel::CollisionModel(const dynamics::Model& chaser, const dynamics::TargetModel& target,
-                               const CollisionSettings& settings, const std::string& source,
-                               const std::string& section)
+                               const CollisionSettings& settings, const std::string& source, const std::string& section)
     : settings_(settings), n_joints_(chaser.n_joints), impl_(std::make_unique<Impl>()) {
   const std::string where = source + ": field '" + section + ".";
   check_margin(settings.margin_target, where, "margin_target_m");
@@ -230,8 +225,7 @@ CollisionModel::CollisionModel(const dynamics::Model& chaser, const dynamics::Ta
   // The penetration depth comes from fcl::collide (shape_distance), not from FCL's signed-distance
   // path, which breaks on the pairs it finds no contact for.
   impl_->request.enable_signed_distance = false;
-  impl_->request.gjk_solver_type =
-      settings.solver == DistanceSolver::Independent ? fcl::GST_INDEP : fcl::GST_LIBCCD;
+  impl_->request.gjk_solver_type = settings.solver == DistanceSolver::Independent ? fcl::GST_INDEP : fcl::GST_LIBCCD;
   impl_->request.distance_tolerance = settings.distance_tolerance;
 }
 
@@ -248,8 +242,8 @@ int CollisionModel::pair_id(const std::string& a, const std::string& b) const {
   return -1;
 }
 
-PairDistance shape_distance(const CollisionModel& model, int shape_a, const dynamics::SE3& H_I_body_a,
-                            int shape_b, const dynamics::SE3& H_I_body_b) {
+PairDistance shape_distance(const CollisionModel& model, int shape_a, const dynamics::SE3& H_I_body_a, int shape_b,
+                            const dynamics::SE3& H_I_body_b) {
   const auto& impl = model.impl();
   const dynamics::SE3 Ha = H_I_body_a * model.shapes()[shape_a].geometry.placement;
   const dynamics::SE3 Hb = H_I_body_b * model.shapes()[shape_b].geometry.placement;
@@ -332,9 +326,9 @@ Placement place(const dynamics::Data& fk, const dynamics::SE3& H_IB, const Targe
   p.H_body_T = target.H_body_T;
   if (target.attached_body >= 0) {
     if (static_cast<size_t>(target.attached_body) >= fk.body_pose.size())
-      throw Error("collision: attached Target body " + std::to_string(target.attached_body) +
-                      " is not a body of the chaser",
-                  ErrorKind::Usage);
+      throw Error(
+          "collision: attached Target body " + std::to_string(target.attached_body) + " is not a body of the chaser",
+          ErrorKind::Usage);
     p.H_IT = H_IB * fk.body_pose[static_cast<size_t>(target.attached_body)] * target.H_body_T;
   } else {
     p.H_IT = target.H_IT;
@@ -402,8 +396,8 @@ double pair_lower_bound(const CollisionModel& model, size_t k, const dynamics::S
   const double ra = model.impl().radius[static_cast<size_t>(pair.a)];
   const double rb = model.impl().radius[static_cast<size_t>(pair.b)];
   const dynamics::SE3 Ha = H_Ia * ga.placement, Hb = H_Ib * gb.placement;
-  const double bound = ra <= rb ? (closest_point(gb, Hb, Ha.p) - Ha.p).norm() - ra
-                                : (closest_point(ga, Ha, Hb.p) - Hb.p).norm() - rb;
+  const double bound =
+      ra <= rb ? (closest_point(gb, Hb, Ha.p) - Ha.p).norm() - ra : (closest_point(ga, Ha, Hb.p) - Hb.p).norm() - rb;
   return bound > 0.0 ? bound : -INFINITY;
 }
 

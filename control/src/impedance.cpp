@@ -16,7 +16,9 @@ Eigen::Matrix3d exp_so3(const Eigen::Vector3d& phi) {
   if (a < 1e-12) return Eigen::Matrix3d::Identity();
   return Eigen::AngleAxisd(a, phi / a).toRotationMatrix();
 }
-bool finite(const dynamics::SE3& H) { return H.R.allFinite() && H.p.allFinite(); }
+bool finite(const dynamics::SE3& H) {
+  return H.R.allFinite() && H.p.allFinite();
+}
 
 // Joint-limit repulsion (Khatib's potential field; header) added to the null-space torque `gamma`
 // (N m, n values) for each side of a joint within limit_activation (rad) of its limit; returns the
@@ -80,7 +82,8 @@ int collect_held_joints(const CartesianImpedanceConfig& c, const MeasuredState& 
 // B = (M_hat^-1)_AA and rhs = W (a - (M_hat^-1 tau)_A), B factored by a hand-written Cholesky in
 // the workspaces B and rhs (k <= n, no allocation). False when B is not positive definite.
 bool hold_joints(int k, const Eigen::MatrixXd& X, const Eigen::VectorXi& active, const Eigen::VectorXd& weight,
-                 const Eigen::VectorXd& accel, Eigen::MatrixXd& B, Eigen::VectorXd& rhs, Eigen::VectorXd& tau) noexcept {
+                 const Eigen::VectorXd& accel, Eigen::MatrixXd& B, Eigen::VectorXd& rhs,
+                 Eigen::VectorXd& tau) noexcept {
   for (int r = 0; r < k; ++r) {
     for (int c = 0; c < k; ++c) B(r, c) = X(active[r], c);
     rhs[r] = weight[r] * (accel[r] - X.col(r).dot(tau));
@@ -160,11 +163,13 @@ CartesianImpedanceInput make_impedance_input(int n) {
   return in;
 }
 
-CartesianImpedance::CartesianImpedance(const dynamics::Model& model, int ee_frame, const CartesianImpedanceConfig& config)
+CartesianImpedance::CartesianImpedance(const dynamics::Model& model, int ee_frame,
+                                       const CartesianImpedanceConfig& config)
     : model_(model), ee_frame_(ee_frame), config_(config), terms_(model_), data_(model_) {
   const int n = model_.n_joints;
   if (ee_frame < 0 || ee_frame >= static_cast<int>(model_.frames.size()))
-    throw Error("CartesianImpedance: ee_frame " + std::to_string(ee_frame) + " is not a frame of '" + model_.name + "'");
+    throw Error("CartesianImpedance: ee_frame " + std::to_string(ee_frame) + " is not a frame of '" + model_.name +
+                "'");
   for (int i = 0; i < 6; ++i) {
     if (!(config_.stiffness[i] > 0.0) || !std::isfinite(config_.stiffness[i]))
       throw Error("CartesianImpedanceConfig.stiffness[" + std::to_string(i) + "]: expected a finite value > 0, got " +
@@ -186,15 +191,18 @@ CartesianImpedance::CartesianImpedance(const dynamics::Model& model, int ee_fram
       (config_.limit_priority_distance > 0.0 &&
        !(config_.limit_hold_distance >= 0.0 && config_.limit_hold_distance < config_.limit_priority_distance)) ||
       !(config_.limit_priority_bandwidth > 0.0) || !std::isfinite(config_.limit_priority_bandwidth))
-    throw Error("CartesianImpedanceConfig: expected limit_priority_distance >= 0, 0 <= limit_hold_distance < "
-                "limit_priority_distance (rad) and limit_priority_bandwidth > 0 (rad/s), got " +
-                std::to_string(config_.limit_priority_distance) + ", " + std::to_string(config_.limit_hold_distance) + ", " +
-                std::to_string(config_.limit_priority_bandwidth));
+    throw Error(
+        "CartesianImpedanceConfig: expected limit_priority_distance >= 0, 0 <= limit_hold_distance < "
+        "limit_priority_distance (rad) and limit_priority_bandwidth > 0 (rad/s), got " +
+        std::to_string(config_.limit_priority_distance) + ", " + std::to_string(config_.limit_hold_distance) + ", " +
+        std::to_string(config_.limit_priority_bandwidth));
   if (!(config_.limit_priority_lookahead >= 0.0) || !std::isfinite(config_.limit_priority_lookahead) ||
       !(config_.max_position_error > 0.0) || !(config_.max_angle_error > 0.0))
-    throw Error("CartesianImpedanceConfig: expected limit_priority_lookahead >= 0 (s), max_position_error > 0 (m) and "
-                "max_angle_error > 0 (rad), got " + std::to_string(config_.limit_priority_lookahead) + ", " +
-                std::to_string(config_.max_position_error) + ", " + std::to_string(config_.max_angle_error));
+    throw Error(
+        "CartesianImpedanceConfig: expected limit_priority_lookahead >= 0 (s), max_position_error > 0 (m) and "
+        "max_angle_error > 0 (rad), got " +
+        std::to_string(config_.limit_priority_lookahead) + ", " + std::to_string(config_.max_position_error) + ", " +
+        std::to_string(config_.max_angle_error));
   if (config_.q_min.size() == 0) config_.q_min = model_.q_min;
   if (config_.q_max.size() == 0) config_.q_max = model_.q_max;
   if (config_.q_min.size() != n || config_.q_max.size() != n)
@@ -242,7 +250,8 @@ Result CartesianImpedance::update(const CartesianImpedanceInput& in, CartesianIm
   out.tau.noalias() = terms_.J_g.transpose() * F;
   out.tau.noalias() += terms_.M_hat() * in.qdd_ff;
   // Null space: (1 - J_g^T J_g*^T) Gamma.
-  gamma_ = -config_.nullspace_stiffness * (in.state.q - in.q_ref) - config_.nullspace_damping * (in.state.qd - in.qd_ref);
+  gamma_ =
+      -config_.nullspace_stiffness * (in.state.q - in.q_ref) - config_.nullspace_damping * (in.state.qd - in.qd_ref);
   out.limits_active = add_limit_repulsion(config_, in.state, n, gamma_);
   const Vector6d y = data_.J_g_pinv.transpose() * gamma_;
   tmp_.noalias() = terms_.J_g.transpose() * y;

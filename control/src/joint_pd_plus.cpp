@@ -18,8 +18,8 @@ void check_gains(const Eigen::VectorXd& g, int n, const char* name) {
                 std::to_string(g.size()));
   for (int i = 0; i < n; ++i)
     if (!(g[i] > 0.0) || !std::isfinite(g[i]))
-      throw Error(std::string("JointPdPlusConfig.") + name + "[" + std::to_string(i) + "]: expected a finite value > 0, got " +
-                  std::to_string(g[i]));
+      throw Error(std::string("JointPdPlusConfig.") + name + "[" + std::to_string(i) +
+                  "]: expected a finite value > 0, got " + std::to_string(g[i]));
 }
 }  // namespace
 

@@ -42,7 +42,8 @@ Eigen::Quaterniond quat_from_mrp4(const Eigen::Vector3d& a) {
 }
 
 bool symmetric_positive_definite(const Matrix6d& S) {
-  if (!S.allFinite() || (S - S.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1.0 + S.cwiseAbs().maxCoeff())) return false;
+  if (!S.allFinite() || (S - S.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1.0 + S.cwiseAbs().maxCoeff()))
+    return false;
   Eigen::LLT<Matrix6d> llt(S);
   return llt.info() == Eigen::Success;
 }
@@ -100,13 +101,15 @@ Result TargetEkf::initialize(const TargetEstimate& e) noexcept {
   if (!std::isfinite(e.t) || !e.position.allFinite() || !e.quaternion_wxyz.allFinite() || !e.omega_T.allFinite() ||
       !e.velocity.allFinite() || !e.covariance.allFinite() || e.quaternion_wxyz.norm() < 1e-9)
     return Result::ErrorInvalidInput;
-  if ((e.covariance - e.covariance.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1.0 + e.covariance.cwiseAbs().maxCoeff()))
+  if ((e.covariance - e.covariance.transpose()).cwiseAbs().maxCoeff() >
+      1e-9 * (1.0 + e.covariance.cwiseAbs().maxCoeff()))
     return Result::ErrorInvalidInput;
   Eigen::LLT<Matrix12d> llt(e.covariance);
   if (llt.info() != Eigen::Success) return Result::ErrorInvalidInput;
   State s;
   s.t = e.t;
-  s.q = Eigen::Quaterniond(e.quaternion_wxyz[0], e.quaternion_wxyz[1], e.quaternion_wxyz[2], e.quaternion_wxyz[3]).normalized();
+  s.q = Eigen::Quaterniond(e.quaternion_wxyz[0], e.quaternion_wxyz[1], e.quaternion_wxyz[2], e.quaternion_wxyz[3])
+            .normalized();
   s.r = e.position;
   s.w = e.omega_T;
   s.v = e.velocity;
@@ -122,14 +125,17 @@ Result TargetEkf::initialize(const TargetEstimate& e) noexcept {
 void TargetEkf::start_state(const TargetPoseMeasurement& m, const Eigen::Vector3d& w, const Eigen::Vector3d& v,
                             State& s) const noexcept {
   s.t = m.t_capture;
-  s.q = Eigen::Quaterniond(m.quaternion_wxyz[0], m.quaternion_wxyz[1], m.quaternion_wxyz[2], m.quaternion_wxyz[3]).normalized();
+  s.q = Eigen::Quaterniond(m.quaternion_wxyz[0], m.quaternion_wxyz[1], m.quaternion_wxyz[2], m.quaternion_wxyz[3])
+            .normalized();
   s.r = m.position;
   s.w = w;
   s.v = v;
   s.P.setZero();
   // Error-state order [a; dr; domega; dv]; the measurement's covariance is [dr; dtheta].
-  s.P.block<3, 3>(0, 0) = m.covariance.block<3, 3>(3, 3) + Eigen::Matrix3d::Identity() * std::pow(config_.initial_angle_sigma, 2);
-  s.P.block<3, 3>(3, 3) = m.covariance.block<3, 3>(0, 0) + Eigen::Matrix3d::Identity() * std::pow(config_.initial_position_sigma, 2);
+  s.P.block<3, 3>(0, 0) =
+      m.covariance.block<3, 3>(3, 3) + Eigen::Matrix3d::Identity() * std::pow(config_.initial_angle_sigma, 2);
+  s.P.block<3, 3>(3, 3) =
+      m.covariance.block<3, 3>(0, 0) + Eigen::Matrix3d::Identity() * std::pow(config_.initial_position_sigma, 2);
   s.P.block<3, 3>(6, 6) = Eigen::Matrix3d::Identity() * std::pow(config_.initial_omega_sigma, 2);
   s.P.block<3, 3>(9, 9) = Eigen::Matrix3d::Identity() * std::pow(config_.initial_velocity_sigma, 2);
 }
@@ -227,7 +233,8 @@ Result TargetEkf::update(const TargetPoseMeasurement& m, EkfUpdateInfo* info) no
   work_ = base_;
   propagate(work_, m.t_capture);
   const Eigen::Quaterniond qm =
-      Eigen::Quaterniond(m.quaternion_wxyz[0], m.quaternion_wxyz[1], m.quaternion_wxyz[2], m.quaternion_wxyz[3]).normalized();
+      Eigen::Quaterniond(m.quaternion_wxyz[0], m.quaternion_wxyz[1], m.quaternion_wxyz[2], m.quaternion_wxyz[3])
+          .normalized();
   Vector6d nu;
   nu.head<3>() = m.position - work_.r;
   nu.tail<3>() = mrp4(work_.q.conjugate() * qm);
@@ -284,8 +291,12 @@ Result TargetEkf::update(const TargetPoseMeasurement& m, EkfUpdateInfo* info) no
   return Result::Ok;
 }
 
-void TargetEkf::estimate(TargetEstimate& out) const noexcept { write(output_, out); }
-void TargetEkf::posterior(TargetEstimate& out) const noexcept { write(base_, out); }
+void TargetEkf::estimate(TargetEstimate& out) const noexcept {
+  write(output_, out);
+}
+void TargetEkf::posterior(TargetEstimate& out) const noexcept {
+  write(base_, out);
+}
 
 Result target_pose_from_camera(const dynamics::SE3& H_IE, const dynamics::SE3& H_EG, const Matrix6d& cov_E,
                                const dynamics::SE3& H_TG, double t_capture, TargetPoseMeasurement& out) noexcept {
@@ -309,7 +320,8 @@ Result target_pose_from_camera(const dynamics::SE3& H_IE, const dynamics::SE3& H
 
 void grasp_frame_from_estimate(const TargetEstimate& est, const dynamics::SE3& H_TG, dynamics::SE3& H_IG,
                                Vector6d& twist_I) noexcept {
-  const Eigen::Quaterniond q(est.quaternion_wxyz[0], est.quaternion_wxyz[1], est.quaternion_wxyz[2], est.quaternion_wxyz[3]);
+  const Eigen::Quaterniond q(est.quaternion_wxyz[0], est.quaternion_wxyz[1], est.quaternion_wxyz[2],
+                             est.quaternion_wxyz[3]);
   const dynamics::SE3 H_IT(q.normalized().toRotationMatrix(), est.position);
   H_IG = H_IT * H_TG;
   const Eigen::Vector3d w = H_IT.R * est.omega_T;

@@ -9,6 +9,8 @@
 #include <ctime>
 #include <limits>
 
+#include "tumblegrasp/core/number_text.hpp"
+
 namespace tumblegrasp::database::detail {
 
 namespace sy = synthesizer;
@@ -38,7 +40,9 @@ void Hasher::i64(std::int64_t v) noexcept {
   bytes(b, 8);
 }
 
-void Hasher::f64(double v) noexcept { i64(std::bit_cast<std::int64_t>(v)); }
+void Hasher::f64(double v) noexcept {
+  i64(std::bit_cast<std::int64_t>(v));
+}
 
 void Hasher::field(const void* data, std::size_t n) noexcept {
   i64(static_cast<std::int64_t>(n));
@@ -76,8 +80,7 @@ void unpack(const Bytes& b, Eigen::Index rows, Eigen::Index cols, M& out, const 
   const auto expected = static_cast<std::size_t>(rows * cols) * 8;
   if (rows < 0 || cols < 0 || b.size() != expected) {
     problems.push_back(std::string(name) + ": BLOB has " + std::to_string(b.size()) + " bytes, expected " +
-                       std::to_string(rows) + " x " + std::to_string(cols) + " float64 = " +
-                       std::to_string(expected));
+                       std::to_string(rows) + " x " + std::to_string(cols) + " float64 = " + std::to_string(expected));
     return;
   }
   out.resize(rows, cols);
@@ -91,35 +94,31 @@ void unpack(const Bytes& b, Eigen::Index rows, Eigen::Index cols, M& out, const 
 }
 
 const char* const kArrayNames[kNumArrays] = {
-    "approach_t",         "approach_position", "approach_quaternion", "approach_twist", "approach_q",
-    "approach_qd",        "tracking_t",        "tracking_position",   "tracking_quaternion",
-    "tracking_twist",     "tracking_q",        "tracking_qd",         "rigid_q_start",
-    "rigid_qd_start",     "rigid_parameters"};
+    "approach_t",  "approach_position", "approach_quaternion", "approach_twist",      "approach_q",
+    "approach_qd", "tracking_t",        "tracking_position",   "tracking_quaternion", "tracking_twist",
+    "tracking_q",  "tracking_qd",       "rigid_q_start",       "rigid_qd_start",      "rigid_parameters"};
 
 const char* const kStatsNames[kNumStatsInts] = {
-    "solver_iterations",      "approach_solver_status", "approach_iterations", "tracking_solver_status",
-    "tracking_iterations",    "rigid_solver_status",    "rigid_iterations",    "ms_starts",
-    "ms_feasible_starts",     "ms_best_start",          "ms_distinct_minima",  "ms_best_kind"};
+    "solver_iterations",   "approach_solver_status", "approach_iterations", "tracking_solver_status",
+    "tracking_iterations", "rigid_solver_status",    "rigid_iterations",    "ms_starts",
+    "ms_feasible_starts",  "ms_best_start",          "ms_distinct_minima",  "ms_best_kind"};
 
 }  // namespace
 
 std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+  return number_text(v, kDigitsExact);
 }
 
 std::int64_t joints_of(const sy::Entry& e) {
   Eigen::Index nj = e.rigidization.parameters.rows();
-  nj = std::max({nj, e.rigidization.q_start.size(), e.rigidization.qd_start.size(), e.approach.q.rows(),
-                 e.tracking.q.rows()});
+  nj = std::max(
+      {nj, e.rigidization.q_start.size(), e.rigidization.qd_start.size(), e.approach.q.rows(), e.tracking.q.rows()});
   return nj;
 }
 
 const std::string& entry_columns(int schema_version) {
   static const std::string v3 = [] {
-    std::string s =
-        "grid_index, status, seed, key_dim, key, cost, max_violation, wall_time_s, t_f1, t_f2, t_f3";
+    std::string s = "grid_index, status, seed, key_dim, key, cost, max_violation, wall_time_s, t_f1, t_f2, t_f3";
     for (const char* n : kStatsNames) s += std::string(", ") + n;
     s += ", n_joints, n_approach, n_tracking, n_parameters, scalar_type, byte_order, scalars";
     for (const char* n : kArrayNames) s += std::string(", ") + n;
@@ -228,8 +227,8 @@ EncodedEntry encode(const sy::Entry& e) {
   r.failure = e.failure;
   r.failure_record = encode_failure_record(e.failure_record);
   r.checksum = r.compute_checksum();
-  for (double v : {e.wall_time_s, e.approach_stats.wall_time_s, e.tracking_stats.wall_time_s,
-                   e.rigidization_stats.wall_time_s})
+  for (double v :
+       {e.wall_time_s, e.approach_stats.wall_time_s, e.tracking_stats.wall_time_s, e.rigidization_stats.wall_time_s})
     put_f64(r.run_stats, v);
   r.host = e.host;
   r.run_checksum = r.compute_run_checksum();
@@ -326,8 +325,7 @@ void integrity_problems(const EncodedEntry& r, std::vector<std::string>& problem
   if (r.compute_checksum() != r.checksum) {
     char buf[80];
     std::snprintf(buf, sizeof buf, "checksum: stored %016llx, content hashes to %016llx",
-                  static_cast<unsigned long long>(r.checksum),
-                  static_cast<unsigned long long>(r.compute_checksum()));
+                  static_cast<unsigned long long>(r.checksum), static_cast<unsigned long long>(r.compute_checksum()));
     problems.push_back(std::string(buf) + " (the row was altered or corrupted)");
   }
   if (r.compute_run_checksum() != r.run_checksum) {

@@ -46,9 +46,9 @@ struct EncodedEntry {
   std::string scalar_type, byte_order;
   Bytes scalars;
   std::array<Bytes, kNumArrays> arrays;
-  std::string failure;        // why the entry is not usable (solution content)
-  std::string failure_record; // the structured failure as JSON text, empty for none (stored NULL)
-  std::int64_t checksum = 0;  // solution content only
+  std::string failure;         // why the entry is not usable (solution content)
+  std::string failure_record;  // the structured failure as JSON text, empty for none (stored NULL)
+  std::int64_t checksum = 0;   // solution content only
   // Run statistics (wall times, host), kept out of `checksum` so that the same solution planned
   // twice has the same content checksum; `run_checksum` guards them against corruption.
   Bytes run_stats;
@@ -102,7 +102,7 @@ void check_same_origin(const Metadata& stored, const Metadata& expected, const s
 
 std::string utc_now_iso8601();
 
-/// `v` as "%.17g" (exact; "nan", "inf" for the non-finite), the form of numbers in messages and in
+/// `v` as number_text(v, kDigitsExact) (exact; "nan", "inf"), the form of numbers in messages and in
 /// the failure_record column.
 std::string num(double v);
 /// The joint dimension of an entry: the largest of the rigidization plan's rows and the joint

@@ -37,8 +37,8 @@ void key_problems(const sy::Entry& e, const GridSpec& grid, std::vector<std::str
 void rows_problem(Eigen::Index rows, Eigen::Index size, std::int64_t nj, const char* name,
                   std::vector<std::string>& out) {
   if (rows != nj && size != 0)
-    out.push_back(std::string(name) + ": has " + std::to_string(rows) + " rows, expected n_joints = " +
-                  std::to_string(nj));
+    out.push_back(std::string(name) + ": has " + std::to_string(rows) +
+                  " rows, expected n_joints = " + std::to_string(nj));
 }
 
 // Shapes must agree with one joint count (rigidization rows), so the row encoding is exact; the
@@ -49,12 +49,11 @@ void shape_problems(const sy::Entry& e, std::vector<std::string>& out) {
   rows_problem(e.approach.qd.rows(), e.approach.qd.size(), nj, "approach.qd", out);
   rows_problem(e.tracking.q.rows(), e.tracking.q.size(), nj, "tracking.q", out);
   rows_problem(e.tracking.qd.rows(), e.tracking.qd.size(), nj, "tracking.qd", out);
-  rows_problem(e.rigidization.parameters.rows(), e.rigidization.parameters.size(), nj, "rigidization.parameters",
-               out);
+  rows_problem(e.rigidization.parameters.rows(), e.rigidization.parameters.size(), nj, "rigidization.parameters", out);
   if (e.rigidization.q_start.size() != nj || e.rigidization.qd_start.size() != nj)
     out.push_back("rigidization.q_start/qd_start: have " + std::to_string(e.rigidization.q_start.size()) + "/" +
-                  std::to_string(e.rigidization.qd_start.size()) + " values, expected n_joints = " +
-                  std::to_string(nj));
+                  std::to_string(e.rigidization.qd_start.size()) +
+                  " values, expected n_joints = " + std::to_string(nj));
   const sy::SampledReference* refs[2] = {&e.approach, &e.tracking};
   for (const auto* ref : refs) {
     const Eigen::Index n = ref->t.size();
@@ -73,8 +72,8 @@ void multistart_problems(const sy::MultiStartStats& ms, std::vector<std::string>
     out.push_back("multistart: expected 0 <= feasible_starts <= starts, got feasible_starts = " +
                   std::to_string(ms.feasible_starts) + ", starts = " + std::to_string(ms.starts));
   if (ms.best_start < -1 || (ms.best_start >= 0 && ms.best_start >= ms.starts))
-    out.push_back("multistart.best_start: " + std::to_string(ms.best_start) + ", expected -1 or in [0, starts = " +
-                  std::to_string(ms.starts) + ")");
+    out.push_back("multistart.best_start: " + std::to_string(ms.best_start) +
+                  ", expected -1 or in [0, starts = " + std::to_string(ms.starts) + ")");
   if (ms.distinct_minima < 0 || ms.distinct_minima > ms.feasible_starts)
     out.push_back("multistart.distinct_minima: " + std::to_string(ms.distinct_minima) +
                   ", expected in [0, feasible_starts = " + std::to_string(ms.feasible_starts) + "]");

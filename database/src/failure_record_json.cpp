@@ -40,8 +40,10 @@ std::string expand_short_escapes(const std::string& dumped) {
     if (dumped[i] != '\\' || i + 1 == dumped.size()) continue;
     const char e = dumped[++i];  // an escape: \" \\ \uXXXX are kept as nlohmann wrote them
     const char* s = e != '\0' ? std::strchr(shorts, e) : nullptr;
-    if (s != nullptr) out.replace(out.size() - 1, 1, codes[s - shorts]);
-    else out += e;
+    if (s != nullptr)
+      out.replace(out.size() - 1, 1, codes[s - shorts]);
+    else
+      out += e;
   }
   return out;
 }
@@ -53,9 +55,12 @@ void put_json_string(std::string& out, const std::string& v) {
 }
 
 void put_json_number(std::string& out, double v) {
-  if (std::isnan(v)) out += "null";
-  else if (std::isinf(v)) out += v > 0 ? kPositiveInfinity : kNegativeInfinity;
-  else out += num(v);
+  if (std::isnan(v))
+    out += "null";
+  else if (std::isinf(v))
+    out += v > 0 ? kPositiveInfinity : kNegativeInfinity;
+  else
+    out += num(v);
 }
 
 // The values of the number tokens of `text` (outside strings, in text order), read with strtod as
@@ -159,8 +164,8 @@ class RecordReader {
   bool is_string_field() const { return field_ == 0 || field_ == 1 || field_ >= 6; }
   bool wrong_value() {
     if (depth_ == 0) return fail("expected '{'");
-    return fail("field \"" + std::string(kFields[field_]) + "\": " +
-                (is_string_field() ? "expected a string" : "expected a number or null"));
+    return fail("field \"" + std::string(kFields[field_]) +
+                "\": " + (is_string_field() ? "expected a string" : "expected a number or null"));
   }
   bool number(double v);
 

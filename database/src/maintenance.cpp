@@ -29,7 +29,9 @@ bool same_file(const std::string& a, const std::string& b) {
   return std::filesystem::equivalent(a, b, ec) && !ec;
 }
 
-double nan() { return std::numeric_limits<double>::quiet_NaN(); }
+double nan() {
+  return std::numeric_limits<double>::quiet_NaN();
+}
 
 }  // namespace
 
@@ -115,10 +117,9 @@ void merge_shard(detail::Connection& out, const Metadata& out_meta, const Reader
                  MergeReport& report) {
   auto in = detail::open_for_reading(shard_path, options.busy_timeout_ms);
   detail::Transaction read_tx(*in, "reading the shard", detail::Transaction::Kind::Read);
-  detail::Statement rows(*in,
-                         "SELECT " + detail::entry_columns(shard.metadata().schema_version) +
-                             " FROM entry ORDER BY grid_index",
-                         "reading the shard's entries");
+  detail::Statement rows(
+      *in, "SELECT " + detail::entry_columns(shard.metadata().schema_version) + " FROM entry ORDER BY grid_index",
+      "reading the shard's entries");
   detail::Transaction tx(out, "merging " + shard_path);
   detail::Statement find(out, "SELECT " + detail::entry_columns() + " FROM entry WHERE grid_index = ?",
                          "reading the output's entry");

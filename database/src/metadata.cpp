@@ -2,6 +2,7 @@
 
 #include "codec.hpp"
 #include "tumblegrasp/core/error.hpp"
+#include "tumblegrasp/core/number_text.hpp"
 #include "tumblegrasp_database_version.hpp"
 
 #include <Eigen/Core>
@@ -9,9 +10,9 @@
 #include <algorithm>
 #include <cerrno>
 #include <cinttypes>
-#include <cstdlib>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 
 namespace tumblegrasp::database {
@@ -74,13 +75,18 @@ std::vector<std::string> GridSpec::problems() const {
   for (std::size_t d = 0; d < n; ++d) {
     const std::string f = "grid dimension " + std::to_string(d) + " (" + key_spec.names[d] + ")";
     if (key_spec.names[d].empty()) out.push_back(f + ": empty name");
-    if (!std::isfinite(lower[d]) || !std::isfinite(upper[d])) out.push_back(f + ": lower/upper not finite");
-    else if (upper[d] < lower[d]) out.push_back(f + ": upper < lower");
-    if (counts[d] < 1) out.push_back(f + ": count " + std::to_string(counts[d]) + ", expected >= 1");
-    else if (counts[d] == 1 && upper[d] != lower[d]) out.push_back(f + ": a single node needs upper = lower");
+    if (!std::isfinite(lower[d]) || !std::isfinite(upper[d]))
+      out.push_back(f + ": lower/upper not finite");
+    else if (upper[d] < lower[d])
+      out.push_back(f + ": upper < lower");
+    if (counts[d] < 1)
+      out.push_back(f + ": count " + std::to_string(counts[d]) + ", expected >= 1");
+    else if (counts[d] == 1 && upper[d] != lower[d])
+      out.push_back(f + ": a single node needs upper = lower");
   }
   if (out.empty() && size() == 0) out.push_back("grid: more than 2^62 nodes");
-  if (!(max_key_norm > 0.0)) out.push_back("grid: max_key_norm " + std::to_string(max_key_norm) + ", expected > 0 or infinity");
+  if (!(max_key_norm > 0.0))
+    out.push_back("grid: max_key_norm " + std::to_string(max_key_norm) + ", expected > 0 or infinity");
   return out;
 }
 
@@ -111,8 +117,8 @@ std::int64_t GridSpec::index(const std::vector<std::int64_t>& c) const {
   std::int64_t i = 0;
   for (std::size_t d = 0; d < counts.size(); ++d) {
     if (c[d] < 0 || c[d] >= counts[d])
-      throw Error("grid coordinate " + std::to_string(c[d]) + " of dimension " + std::to_string(d) + " is outside [0, " +
-                      std::to_string(counts[d]) + ")",
+      throw Error("grid coordinate " + std::to_string(c[d]) + " of dimension " + std::to_string(d) +
+                      " is outside [0, " + std::to_string(counts[d]) + ")",
                   ErrorKind::Usage);
     i = i * counts[d] + c[d];
   }
@@ -178,10 +184,7 @@ std::uint64_t metadata_checksum(const Metadata& m) {
 
 // Shortest text that reads back to the same double ("inf" for infinity).
 std::string num17(double v) {
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+  return number_text(v, kDigitsExact);
 }
 
 std::string hex(std::uint64_t v) {
@@ -209,8 +212,9 @@ void check_identity(Connection& db, bool& fresh) {
       fresh = true;
       return;
     }
-    throw Error(path + ": not a tumblegrasp database (an SQLite database with application_id 0 and tables of "
-                       "its own)",
+    throw Error(path +
+                    ": not a tumblegrasp database (an SQLite database with application_id 0 and tables of "
+                    "its own)",
                 ErrorKind::Data);
   }
   if (app != kApplicationId) {
@@ -252,15 +256,14 @@ void migrate(Connection& db, int from_version) {
 void write_metadata(Connection& db, const Metadata& m) {
   {
     Statement s(db, "INSERT INTO meta (key, value) VALUES (?, ?)", "writing the metadata");
-    const std::pair<const char*, std::string> rows[] = {
-        {"scenario.text", m.scenario.text},
-        {"scenario.source", m.scenario.source},
-        {"scenario.signature", m.scenario.signature},
-        {"code_version", m.code_version},
-        {"created_utc", m.created_utc},
-        {"global_seed", std::to_string(m.global_seed)},
-        {"grid.max_key_norm", num17(m.grid.max_key_norm)},
-        {"checksum", hex(metadata_checksum(m))}};
+    const std::pair<const char*, std::string> rows[] = {{"scenario.text", m.scenario.text},
+                                                        {"scenario.source", m.scenario.source},
+                                                        {"scenario.signature", m.scenario.signature},
+                                                        {"code_version", m.code_version},
+                                                        {"created_utc", m.created_utc},
+                                                        {"global_seed", std::to_string(m.global_seed)},
+                                                        {"grid.max_key_norm", num17(m.grid.max_key_norm)},
+                                                        {"checksum", hex(metadata_checksum(m))}};
     for (const auto& [k, v] : rows) {
       s.bind(1, std::string_view(k));
       s.bind(2, std::string_view(v));

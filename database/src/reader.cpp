@@ -42,14 +42,13 @@ Progress read_progress(Connection& db, const GridSpec& grid) {
 std::unique_ptr<Connection> open_for_reading(const std::string& path, int busy_timeout_ms) {
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
-  if (ec || !std::filesystem::exists(status))
-    throw Error(path + ": no such file", ErrorKind::NoInput);
-  if (!std::filesystem::is_regular_file(status))
-    throw Error(path + ": not a regular file", ErrorKind::NoInput);
+  if (ec || !std::filesystem::exists(status)) throw Error(path + ": no such file", ErrorKind::NoInput);
+  if (!std::filesystem::is_regular_file(status)) throw Error(path + ": not a regular file", ErrorKind::NoInput);
   auto db = std::make_unique<Connection>(path, Connection::Mode::ReadOnly, busy_timeout_ms);
   bool fresh = false;
   check_identity(*db, fresh);
-  if (fresh) throw Error(path + ": not a tumblegrasp database (an empty file or an empty SQLite database)", ErrorKind::Data);
+  if (fresh)
+    throw Error(path + ": not a tumblegrasp database (an empty file or an empty SQLite database)", ErrorKind::Data);
   return db;
 }
 
@@ -92,8 +91,8 @@ Reader::Reader(const std::string& path, ReadOptions options) : path_(path) {
   metadata_ = detail::read_metadata(*db_);
   tx.commit();
   if (options.expected_signature && *options.expected_signature != metadata_.scenario.signature)
-    throw Error(path + ": made for another scenario: stored signature " + metadata_.scenario.signature +
-                    ", expected " + *options.expected_signature + " (scenario '" + metadata_.scenario.source + "')",
+    throw Error(path + ": made for another scenario: stored signature " + metadata_.scenario.signature + ", expected " +
+                    *options.expected_signature + " (scenario '" + metadata_.scenario.source + "')",
                 ErrorKind::Data);
 }
 
@@ -101,20 +100,25 @@ Reader::~Reader() = default;
 Reader::Reader(Reader&&) noexcept = default;
 Reader& Reader::operator=(Reader&&) noexcept = default;
 
-std::int64_t Reader::count() const { return db_->query_int("SELECT count(*) FROM entry", "counting entries"); }
+std::int64_t Reader::count() const {
+  return db_->query_int("SELECT count(*) FROM entry", "counting entries");
+}
 
 std::vector<sy::Entry> Reader::read_entries() const {
   std::vector<sy::Entry> out;
   detail::Transaction tx(*db_, "reading entries", detail::Transaction::Kind::Read);
   out.reserve(static_cast<std::size_t>(count()));
-  detail::Statement s(*db_, "SELECT " + detail::entry_columns(metadata_.schema_version) + " FROM entry ORDER BY grid_index", "reading entries");
+  detail::Statement s(*db_,
+                      "SELECT " + detail::entry_columns(metadata_.schema_version) + " FROM entry ORDER BY grid_index",
+                      "reading entries");
   while (s.step()) out.push_back(detail::checked_entry(s, path_, metadata_.grid));
   tx.commit();
   return out;
 }
 
 std::optional<sy::Entry> Reader::read_entry(std::int64_t grid_index) const {
-  detail::Statement s(*db_, "SELECT " + detail::entry_columns(metadata_.schema_version) + " FROM entry WHERE grid_index = ?",
+  detail::Statement s(*db_,
+                      "SELECT " + detail::entry_columns(metadata_.schema_version) + " FROM entry WHERE grid_index = ?",
                       "reading an entry");
   s.bind(1, grid_index);
   if (!s.step()) return std::nullopt;
@@ -126,7 +130,9 @@ sy::Table Reader::load_table(sy::TableOptions options) const {
   return sy::Table(metadata_.grid.key_spec, read_entries(), std::move(options));
 }
 
-Progress Reader::progress() const { return detail::read_progress(*db_, metadata_.grid); }
+Progress Reader::progress() const {
+  return detail::read_progress(*db_, metadata_.grid);
+}
 
 std::optional<std::string> Reader::run_state(const std::string& key) const {
   detail::Statement s(*db_, "SELECT value FROM run_state WHERE key = ?", "reading the run state");

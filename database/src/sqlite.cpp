@@ -16,10 +16,8 @@ ErrorKind error_kind(int rc, bool reading) noexcept {
     case SQLITE_MISMATCH:
     case SQLITE_CONSTRAINT:
     case SQLITE_TOOBIG:
-    case SQLITE_RANGE:
-      return ErrorKind::Data;
-    case SQLITE_CANTOPEN:
-      return reading ? ErrorKind::NoInput : ErrorKind::IO;
+    case SQLITE_RANGE: return ErrorKind::Data;
+    case SQLITE_CANTOPEN: return reading ? ErrorKind::NoInput : ErrorKind::IO;
     case SQLITE_ERROR:
       // Also what SQLite reports for a damaged schema ("malformed database schema").
       return ErrorKind::Data;
@@ -38,8 +36,7 @@ std::string os_cause(int rc, int system_errno) {
       // "disk I/O error" for all of them. SQLite records the errno for these two codes only.
       if (system_errno != 0) return " (" + std::string(std::strerror(system_errno)) + ")";
       return {};
-    default:
-      return {};
+    default: return {};
   }
 }
 
@@ -58,7 +55,9 @@ Connection::Connection(const std::string& path, Mode mode, int busy_timeout_ms) 
   sqlite3_busy_timeout(db_, busy_timeout_ms);
 }
 
-Connection::~Connection() { sqlite3_close(db_); }
+Connection::~Connection() {
+  sqlite3_close(db_);
+}
 
 void Connection::fail(int rc, std::string_view what) const {
   // SQLite records the errno of some failing calls only (sqlite3_system_errno); otherwise the
@@ -87,7 +86,9 @@ Statement::Statement(Connection& db, const std::string& sql, std::string_view wh
   if (rc != SQLITE_OK) db_.fail(rc, what_);
 }
 
-Statement::~Statement() { sqlite3_finalize(stmt_); }
+Statement::~Statement() {
+  sqlite3_finalize(stmt_);
+}
 
 void Statement::bind(int index, std::int64_t value) {
   const int rc = sqlite3_bind_int64(stmt_, index, value);
@@ -107,8 +108,8 @@ void Statement::bind(int index, std::string_view text) {
 void Statement::bind_blob(int index, std::span<const unsigned char> bytes) {
   // A zero-length blob must still be a BLOB (not NULL): pass a non-null pointer.
   static const unsigned char empty = 0;
-  const int rc = sqlite3_bind_blob64(stmt_, index, bytes.empty() ? &empty : bytes.data(), bytes.size(),
-                                     SQLITE_TRANSIENT);
+  const int rc =
+      sqlite3_bind_blob64(stmt_, index, bytes.empty() ? &empty : bytes.data(), bytes.size(), SQLITE_TRANSIENT);
   if (rc != SQLITE_OK) db_.fail(rc, what_);
 }
 

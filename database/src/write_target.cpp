@@ -48,14 +48,17 @@ std::string directory_of(const std::string& path) {
 
 void check_writable(const std::string& path) {
   std::string why = why_not_writable(path, "database file");
-  if (why.empty()) why = why_not_writable(directory_of(path), "database's directory (SQLite creates its -wal and -shm files there)");
+  if (why.empty())
+    why = why_not_writable(directory_of(path), "database's directory (SQLite creates its -wal and -shm files there)");
   if (why.empty())
     for (const char* side : {"-wal", "-shm"})
       if (why.empty()) why = why_not_writable(path + side, "database's side file");
   if (!why.empty()) throw Error(why, ErrorKind::IO);
 }
 
-std::string lock_path(const std::string& db) { return db + ".lock"; }
+std::string lock_path(const std::string& db) {
+  return db + ".lock";
+}
 
 WriterLock::WriterLock(const std::string& db, const std::string& command) : path_(lock_path(db)) {
   fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);

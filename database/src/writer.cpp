@@ -112,7 +112,8 @@ std::unique_ptr<Connection> open_existing_or_create(const std::string& path, Met
 
 }  // namespace
 
-std::unique_ptr<Connection> open_for_writing(const std::string& path, Metadata& metadata, const WriterOptions& options) {
+std::unique_ptr<Connection> open_for_writing(const std::string& path, Metadata& metadata,
+                                             const WriterOptions& options) {
   metadata = prepared(metadata, path);
   std::error_code ec;
   const bool existed = std::filesystem::exists(path, ec);
@@ -152,7 +153,9 @@ void Writer::write(const sy::Entry& entry) {
   tx.commit();
 }
 
-Progress Writer::progress() const { return detail::read_progress(*db_, metadata_.grid); }
+Progress Writer::progress() const {
+  return detail::read_progress(*db_, metadata_.grid);
+}
 
 void Writer::set_run_state(const std::string& key, const std::string& value) {
   const std::string what = "writing run state '" + key + "'";

@@ -104,8 +104,7 @@ void free_floating_velocity(const Model& model, FreeFloatingData& d, ConstVector
   rhs.noalias() -= d.Mbm * qd;
   d.base_twist = d.Mb_llt.solve(rhs);
   d.V[0] = d.base_twist;
-  for (int b = 1; b < model.n_bodies; ++b)
-    d.V[b] = d.V[model.parent[b]] + data.joint_motion.col(b - 1) * qd[b - 1];
+  for (int b = 1; b < model.n_bodies; ++b) d.V[b] = d.V[model.parent[b]] + data.joint_motion.col(b - 1) * qd[b - 1];
   for (int b = 0; b < model.n_bodies; ++b) {
     d.hb[b] = data.inertia[b] * d.V[b];
     d.H[b] = d.hb[b];

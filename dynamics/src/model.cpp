@@ -35,8 +35,8 @@ void check_physical(const BodyInertia& body, const std::string& where) {
   }
   const double tol = 1e-9 * e.sum();
   if (e[2] > e[0] + e[1] + tol) {
-    throw Error(where + ": inertia violates the triangle inequality: principal moments " +
-                fmt3(e) + " kg m^2, expected the largest <= the sum of the other two");
+    throw Error(where + ": inertia violates the triangle inequality: principal moments " + fmt3(e) +
+                " kg m^2, expected the largest <= the sum of the other two");
   }
 }
 
@@ -50,8 +50,8 @@ void validate(const Model& m) {
   if (m.joint_names.size() != nj || m.joint_type.size() != nj || m.joint_placement.size() != nj ||
       m.joint_axis.size() != nj)
     fail("per-joint arrays must have n_joints entries");
-  if (m.q_min.size() != m.n_joints || m.q_max.size() != m.n_joints ||
-      m.qd_max.size() != m.n_joints || m.tau_max.size() != m.n_joints)
+  if (m.q_min.size() != m.n_joints || m.q_max.size() != m.n_joints || m.qd_max.size() != m.n_joints ||
+      m.tau_max.size() != m.n_joints)
     fail("limit vectors must have n_joints entries");
   if (m.parent[0] != -1) fail("body 0 (the base) must have parent -1");
   for (int i = 1; i < m.n_bodies; ++i)

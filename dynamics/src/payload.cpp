@@ -5,15 +5,14 @@ namespace tumblegrasp::dynamics {
 Model attach_payload(const Model& model, int frame_id, const BodyInertia& payload, const SE3& H_FP,
                      const std::vector<Frame>& payload_frames, const std::string& prefix) {
   if (frame_id < 0 || frame_id >= static_cast<int>(model.frames.size()))
-    throw Error("attach_payload: frame index " + std::to_string(frame_id) + " out of range for model '" +
-                model.name + "'");
+    throw Error("attach_payload: frame index " + std::to_string(frame_id) + " out of range for model '" + model.name +
+                "'");
   check_physical(payload, "attach_payload: payload");
   Model out = model;
   const Frame& F = model.frames[frame_id];
   const SE3 H_body_P = F.placement * H_FP;
   out.bodies[F.body] = combine(out.bodies[F.body], transform(H_body_P, payload));
-  for (const auto& pf : payload_frames)
-    out.frames.push_back({prefix + pf.name, F.body, H_body_P * pf.placement});
+  for (const auto& pf : payload_frames) out.frames.push_back({prefix + pf.name, F.body, H_body_P * pf.placement});
   return out;
 }
 

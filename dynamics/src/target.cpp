@@ -21,23 +21,22 @@ BodyInertia TargetModel::body() const {
 TargetModel target_from_model(const Model& model, const std::string& source) {
   if (model.n_joints != 0) {
     throw Error(source + ": the Target must be one rigid body (fixed joints only), found " +
-                std::to_string(model.n_joints) + " movable joint(s) (first: '" +
-                model.joint_names[0] + "')");
+                std::to_string(model.n_joints) + " movable joint(s) (first: '" + model.joint_names[0] + "')");
   }
   const BodyInertia& b = model.bodies[0];
   const double scale = b.inertia.diagonal().cwiseAbs().maxCoeff();
   if (b.com.norm() > 1e-9) {
     throw Error(source + ": root link '" + model.body_names[0] +
                 "' must be the Target frame T at its centre of mass; the merged CoM is at (" +
-                std::to_string(b.com.x()) + ", " + std::to_string(b.com.y()) + ", " +
-                std::to_string(b.com.z()) + ") m, expected (0, 0, 0)");
+                std::to_string(b.com.x()) + ", " + std::to_string(b.com.y()) + ", " + std::to_string(b.com.z()) +
+                ") m, expected (0, 0, 0)");
   }
   const Eigen::Matrix3d off = b.inertia - Eigen::Matrix3d(b.inertia.diagonal().asDiagonal());
   if (off.cwiseAbs().maxCoeff() > 1e-9 * scale) {
     throw Error(source + ": root link '" + model.body_names[0] +
                 "' axes must be the Target's principal axes: the merged inertia has off-diagonal "
-                "terms (largest " + std::to_string(off.cwiseAbs().maxCoeff()) +
-                " kg m^2), expected a diagonal tensor");
+                "terms (largest " +
+                std::to_string(off.cwiseAbs().maxCoeff()) + " kg m^2), expected a diagonal tensor");
   }
   TargetModel t;
   t.name = model.name;
@@ -78,8 +77,7 @@ Vec7 rotational_rhs(const Eigen::Vector3d& I, const Vec7& y) {
 }
 }  // namespace
 
-TargetState propagate_target(const TargetModel& target, const TargetState& initial, double t,
-                             double max_step) {
+TargetState propagate_target(const TargetModel& target, const TargetState& initial, double t, double max_step) {
   if (!(t >= 0.0) || !std::isfinite(t)) throw Error("propagate_target: time must be finite and >= 0");
   if (!(max_step > 0.0)) throw Error("propagate_target: max_step must be > 0");
   TargetState s = initial;
@@ -104,8 +102,8 @@ TargetState propagate_target(const TargetModel& target, const TargetState& initi
   return s;
 }
 
-void target_frame_motion(const TargetModel& target, const TargetState& state, int frame_id,
-                         SE3& H_I_frame, Eigen::Matrix<double, 6, 1>& twist_I) {
+void target_frame_motion(const TargetModel& target, const TargetState& state, int frame_id, SE3& H_I_frame,
+                         Eigen::Matrix<double, 6, 1>& twist_I) {
   const Frame& f = target.frames.at(static_cast<size_t>(frame_id));
   H_I_frame = state.H_IT * f.placement;
   const Eigen::Vector3d w_I = state.H_IT.R * state.omega_T;

@@ -30,17 +30,14 @@ std::mutex& parser_mutex() {
 
 SE3 to_se3(const urdf::Pose& pose) {
   Eigen::Quaterniond q(pose.rotation.w, pose.rotation.x, pose.rotation.y, pose.rotation.z);
-  return SE3(q.normalized().toRotationMatrix(),
-             Eigen::Vector3d(pose.position.x, pose.position.y, pose.position.z));
+  return SE3(q.normalized().toRotationMatrix(), Eigen::Vector3d(pose.position.x, pose.position.y, pose.position.z));
 }
 
 struct Builder {
   std::string source;
   Model model;
 
-  std::string link_where(const urdf::Link& link) const {
-    return source + ": link '" + link.name + "'";
-  }
+  std::string link_where(const urdf::Link& link) const { return source + ": link '" + link.name + "'"; }
 
   void add_link_inertia(const urdf::Link& link, int body, const SE3& H_body_link) {
     if (!link.inertial) return;
@@ -53,9 +50,8 @@ struct Builder {
     b.com = H_link_com.p;
     b.inertia = H_link_com.R * I * H_link_com.R.transpose();
     check_physical(b, link_where(link) + " <inertial>");
-    model.bodies[body] = model.bodies[body].mass > 0.0
-                             ? combine(model.bodies[body], transform(H_body_link, b))
-                             : transform(H_body_link, b);
+    model.bodies[body] = model.bodies[body].mass > 0.0 ? combine(model.bodies[body], transform(H_body_link, b))
+                                                       : transform(H_body_link, b);
   }
 
   void add_link_collisions(const urdf::Link& link, int body, const SE3& H_body_link) {
@@ -112,19 +108,15 @@ struct Builder {
         return urdf::LinkConstSharedPtr();
       }();
       if (!child_ptr) throw Error(jwhere + ": child link '" + joint.child_link_name + "' not found");
-      if (joint.mimic)
-        throw Error(jwhere + ": <mimic> joints are not supported (each joint must be independent)");
+      if (joint.mimic) throw Error(jwhere + ": <mimic> joints are not supported (each joint must be independent)");
       const SE3 X = H_body_link * to_se3(joint.parent_to_joint_origin_transform);
       switch (joint.type) {
-        case urdf::Joint::FIXED:
-          visit(*child_ptr, body, X);
-          break;
+        case urdf::Joint::FIXED: visit(*child_ptr, body, X); break;
         case urdf::Joint::REVOLUTE:
         case urdf::Joint::CONTINUOUS:
         case urdf::Joint::PRISMATIC: {
           Eigen::Vector3d axis(joint.axis.x, joint.axis.y, joint.axis.z);
-          if (!(axis.norm() > 1e-12))
-            throw Error(jwhere + ": <axis xyz> must be a non-zero vector");
+          if (!(axis.norm() > 1e-12)) throw Error(jwhere + ": <axis xyz> must be a non-zero vector");
           axis.normalize();
           const int child = model.n_bodies++;
           const int j = model.n_joints++;
@@ -132,8 +124,7 @@ struct Builder {
           model.body_names.push_back(child_ptr->name);
           model.bodies.emplace_back();
           model.joint_names.push_back(joint.name);
-          model.joint_type.push_back(joint.type == urdf::Joint::PRISMATIC ? JointType::Prismatic
-                                                                          : JointType::Revolute);
+          model.joint_type.push_back(joint.type == urdf::Joint::PRISMATIC ? JointType::Prismatic : JointType::Revolute);
           model.joint_placement.push_back(X);
           model.joint_axis.push_back(axis);
           const double inf = std::numeric_limits<double>::infinity();
@@ -148,8 +139,7 @@ struct Builder {
           }
           if (!(lo < hi) && joint.type != urdf::Joint::CONTINUOUS) {
             std::ostringstream s;
-            s << jwhere << ": <limit lower upper> must satisfy lower < upper, got lower = " << lo
-              << ", upper = " << hi;
+            s << jwhere << ": <limit lower upper> must satisfy lower < upper, got lower = " << lo << ", upper = " << hi;
             throw Error(s.str());
           }
           auto grow = [&](Eigen::VectorXd& v, double x) {
@@ -169,13 +159,14 @@ struct Builder {
           break;
         }
         case urdf::Joint::FLOATING:
-          throw Error(jwhere + ": type 'floating' is not supported: the free-floating base is "
+          throw Error(jwhere +
+                      ": type 'floating' is not supported: the free-floating base is "
                       "added in code; the URDF root link must be the base itself");
         case urdf::Joint::PLANAR:
-          throw Error(jwhere + ": type 'planar' is not supported (use revolute, continuous, "
+          throw Error(jwhere +
+                      ": type 'planar' is not supported (use revolute, continuous, "
                       "prismatic or fixed)");
-        default:
-          throw Error(jwhere + ": unknown joint type (use revolute, continuous, prismatic or fixed)");
+        default: throw Error(jwhere + ": unknown joint type (use revolute, continuous, prismatic or fixed)");
       }
     }
   }
@@ -200,8 +191,7 @@ Model load_urdf_string(const std::string& xml, const std::string& source_name) {
     messages = handler.messages;
   }
   if (!urdf_model) {
-    throw Error(source_name + ": not a valid URDF" +
-                (messages.empty() ? std::string() : " (" + messages + ")"));
+    throw Error(source_name + ": not a valid URDF" + (messages.empty() ? std::string() : " (" + messages + ")"));
   }
   const urdf::LinkConstSharedPtr root = urdf_model->getRoot();
   if (!root) throw Error(source_name + ": URDF has no root link");

@@ -43,8 +43,8 @@ std::vector<NeighbourCheck> check_neighbours(const std::string& db, const Neighb
   const planner::ScenarioModels models = planner::load_models(sc);
   // As a node's limit, with one start per neighbour: at most 2 per grid dimension.
   const double neighbour_starts = 2.0 * static_cast<double>(grid.dimensions());
-  const double limit = opt.node_time_limit_s > 0.0 ? opt.node_time_limit_s
-                                                   : (2.0 * neighbour_starts + 1.0) * sc.planner.max_wall_time;
+  const double limit =
+      opt.node_time_limit_s > 0.0 ? opt.node_time_limit_s : (2.0 * neighbour_starts + 1.0) * sc.planner.max_wall_time;
   std::deque<PoolTask> tasks;
   for (const auto& [i, from] : sources)
     if (!from.empty()) tasks.push_back({i, 1});
@@ -52,8 +52,9 @@ std::vector<NeighbourCheck> check_neighbours(const std::string& db, const Neighb
   cb.work = [&](const PoolTask& t) {
     const database::Reader snapshot(db, fast_read());
     const planner::PlanResult r = plan_from_neighbours(sc, models, grid, snapshot, t.id, sources.at(t.id));
-    const std::int64_t from =
-        r.entry.multistart.best_start >= 0 ? sources.at(t.id)[static_cast<std::size_t>(r.entry.multistart.best_start)] : -1;
+    const std::int64_t from = r.entry.multistart.best_start >= 0
+                                  ? sources.at(t.id)[static_cast<std::size_t>(r.entry.multistart.best_start)]
+                                  : -1;
     return "from=" + std::to_string(from) + " " + encode_summary(r.entry);
   };
   cb.done = [&](const TaskResult& r) {
@@ -71,7 +72,8 @@ std::vector<NeighbourCheck> check_neighbours(const std::string& db, const Neighb
     if (opt.log) {
       std::ostringstream os;
       os << "node " << r.id << ": stored " << c.stored_cost << ", best from a neighbour "
-         << (c.reachable ? num(c.best_cost) : std::string("none usable")) << (c.error.empty() ? "" : " (" + c.error + ")");
+         << (c.reachable ? num(c.best_cost) : std::string("none usable"))
+         << (c.error.empty() ? "" : " (" + c.error + ")");
       opt.log(os.str());
     }
     return false;

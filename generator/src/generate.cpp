@@ -12,13 +12,14 @@
 #include <sstream>
 #include <thread>
 
-#include "tumblegrasp/core/error.hpp"
-#include "tumblegrasp/database/database.hpp"
-#include "tumblegrasp/generator/process_pool.hpp"
-#include "tumblegrasp/planner/plan.hpp"
-#include "tumblegrasp/database/write_target.hpp"
 #include "generate_internal.hpp"
 #include "test_hooks.hpp"
+#include "tumblegrasp/core/error.hpp"
+#include "tumblegrasp/core/number_text.hpp"
+#include "tumblegrasp/database/database.hpp"
+#include "tumblegrasp/database/write_target.hpp"
+#include "tumblegrasp/generator/process_pool.hpp"
+#include "tumblegrasp/planner/plan.hpp"
 
 namespace tumblegrasp::generator {
 
@@ -37,9 +38,7 @@ int resolve_jobs(int jobs, const char* owner) {
 }
 
 std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+  return number_text(v, kDigitsExact);
 }
 
 // The described failure record for the summary: at most 300 characters, and without the text that
@@ -206,9 +205,10 @@ std::vector<std::int64_t> nodes_to_plan(const GenerateOptions& opt, const databa
 // The run's first log line: the grid, the shard, what is skipped and what is planned how.
 std::string plan_line(const GenerateOptions& opt, const GenerateReport& rep, std::size_t todo, int starts, int jobs) {
   std::ostringstream os;
-  os << "grid: " << rep.grid_size << " nodes, " << rep.in_range << " within the tumble-rate limit, "
-     << rep.out_of_range << " out of range";
-  if (opt.shard.count > 1) os << "; shard " << opt.shard.index << "/" << opt.shard.count << ": " << rep.in_shard << " nodes";
+  os << "grid: " << rep.grid_size << " nodes, " << rep.in_range << " within the tumble-rate limit, " << rep.out_of_range
+     << " out of range";
+  if (opt.shard.count > 1)
+    os << "; shard " << opt.shard.index << "/" << opt.shard.count << ": " << rep.in_shard << " nodes";
   os << "; " << rep.skipped << " already in " << opt.db << ", " << todo << " to plan with " << starts
      << " starts each, " << jobs << " worker" << (jobs == 1 ? "" : "s");
   return os.str();
@@ -272,7 +272,7 @@ class Run {
       rep_.sweep_note = !opt_.sweep || max_sweeps == 0 ? "sweep disabled"
                         : opt_.shard.count > 1         ? "shards do not sweep: run generate on the merged database"
                         : rep_.stopped                 ? "stopped before the sweep"
-                                                       : "nodes are missing: rerun to complete the grid, then the sweep runs";
+                                       : "nodes are missing: rerun to complete the grid, then the sweep runs";
       return;
     }
     SweepContext ctx{sc_,
@@ -382,8 +382,8 @@ class Run {
     st_.elapsed_s = std::chrono::duration<double>(Clock::now() - t_phase_).count();
     st_.nodes_per_hour =
         st_.finished > 0 && st_.elapsed_s > 0.0 ? 3600.0 * static_cast<double>(st_.finished) / st_.elapsed_s : 0.0;
-    st_.eta_s = st_.nodes_per_hour > 0.0 ? 3600.0 * static_cast<double>(st_.total - st_.finished) / st_.nodes_per_hour
-                                         : -1.0;
+    st_.eta_s =
+        st_.nodes_per_hour > 0.0 ? 3600.0 * static_cast<double>(st_.total - st_.finished) / st_.nodes_per_hour : -1.0;
     opt_.status(st_);
   }
 

@@ -9,8 +9,9 @@ namespace tumblegrasp::generator {
 
 database::GridSpec grid_spec(const planner::Scenario& sc) {
   if (sc.grid.size() != 3)
-    throw Error(sc.source + ": has no 'grid' section (grid.omega_x_deg_s, omega_y_deg_s, omega_z_deg_s: lower, upper, "
-                            "count); generate needs one",
+    throw Error(sc.source +
+                    ": has no 'grid' section (grid.omega_x_deg_s, omega_y_deg_s, omega_z_deg_s: lower, upper, "
+                    "count); generate needs one",
                 ErrorKind::Config);
   database::GridSpec g;
   for (const planner::GridAxis& a : sc.grid) {

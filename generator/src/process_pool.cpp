@@ -197,7 +197,8 @@ void drain_and_time_out(Running& running, const PoolOptions& opt, Clock::time_po
 }  // namespace
 
 PoolSummary run_pool(std::deque<PoolTask> queue, const PoolOptions& opt, const PoolCallbacks& cb) {
-  if (opt.jobs < 1) throw Error("process pool: jobs = " + std::to_string(opt.jobs) + ", expected >= 1", ErrorKind::Usage);
+  if (opt.jobs < 1)
+    throw Error("process pool: jobs = " + std::to_string(opt.jobs) + ", expected >= 1", ErrorKind::Usage);
   Running running;
   PoolSummary summary;
   const pid_t self = ::getpid();

@@ -19,10 +19,13 @@ namespace {
 
 namespace sy = synthesizer;
 
-std::string snapshot_path(const std::string& db) { return db + ".sweep-snapshot"; }
+std::string snapshot_path(const std::string& db) {
+  return db + ".sweep-snapshot";
+}
 
 void save_state(const SweepContext& ctx, std::int64_t node, const SweepState& s) {
-  ctx.failures.attempt(node, [&] { database::Writer(ctx.opt.db, ctx.meta).set_run_state(kSweepStateKey, encode_sweep_state(s)); });
+  ctx.failures.attempt(
+      node, [&] { database::Writer(ctx.opt.db, ctx.meta).set_run_state(kSweepStateKey, encode_sweep_state(s)); });
 }
 
 // The state a sweep resumes from, or nullopt to start at sweep 1.
@@ -49,10 +52,12 @@ std::map<std::int64_t, Stored> prepare_snapshot(const SweepContext& ctx, SweepSt
   const std::string snap = snapshot_path(ctx.opt.db);
   if (resumed) {
     try {
-      if (database::Reader(snap, fast_read()).content_fingerprint() == s.snapshot_fingerprint) return stored_entries(snap);
+      if (database::Reader(snap, fast_read()).content_fingerprint() == s.snapshot_fingerprint)
+        return stored_entries(snap);
     } catch (const Error&) {  // missing or damaged: a fresh snapshot of the live file below
     }
-    ctx.log("sweep " + std::to_string(s.sweep) + ": its snapshot is gone; continuing from a new snapshot of " + ctx.opt.db);
+    ctx.log("sweep " + std::to_string(s.sweep) + ": its snapshot is gone; continuing from a new snapshot of " +
+            ctx.opt.db);
   }
   remove_quietly(snap);
   database::export_database(ctx.opt.db, snap);
@@ -74,7 +79,8 @@ std::string improvement_line(int k, std::int64_t id, const Stored& old, const No
 }
 
 // Runs sweep s.sweep over the nodes it has not finished; returns whether the pool was stopped.
-bool one_sweep(const SweepContext& ctx, SweepState& s, const std::map<std::int64_t, Stored>& stored, GenerateReport& rep) {
+bool one_sweep(const SweepContext& ctx, SweepState& s, const std::map<std::int64_t, Stored>& stored,
+               GenerateReport& rep) {
   const int k = s.sweep;
   const std::string snap = snapshot_path(ctx.opt.db);
   const database::GridSpec& grid = ctx.meta.grid;
@@ -92,15 +98,18 @@ bool one_sweep(const SweepContext& ctx, SweepState& s, const std::map<std::int64
   RunStatus st;
   st.phase = "sweep " + std::to_string(k);
   st.total = static_cast<std::int64_t>(tasks.size());
-  ctx.log("sweep " + std::to_string(k) + ": " + std::to_string(tasks.size()) + " nodes to re-solve from their neighbours' solutions" +
+  ctx.log("sweep " + std::to_string(k) + ": " + std::to_string(tasks.size()) +
+          " nodes to re-solve from their neighbours' solutions" +
           (s.done.empty() ? std::string() : " (resumed: " + std::to_string(s.done.size()) + " finished before)"));
   PoolCallbacks cb;
   cb.work = [&](const PoolTask& task) {
     const database::Reader snapshot(snap, fast_read());
     const std::optional<sy::Entry> held = snapshot.read_entry(task.id);
     if (!held) throw Error("node " + std::to_string(task.id) + " is not in the sweep's snapshot " + snap);
-    const planner::PlanResult r = plan_from_neighbours(ctx.sc, ctx.models, grid, snapshot, task.id, sources.at(task.id));
-    std::optional<sy::Entry> better = planner::improved_entry(*held, r.entry, ctx.sc.planner.global_search.minima_tolerance);
+    const planner::PlanResult r =
+        plan_from_neighbours(ctx.sc, ctx.models, grid, snapshot, task.id, sources.at(task.id));
+    std::optional<sy::Entry> better =
+        planner::improved_entry(*held, r.entry, ctx.sc.planner.global_search.minima_tolerance);
     if (!better) return std::string("kept");
     better->host = ctx.opt.host;
     return write_entry_or_report(ctx.opt.db, ctx.meta, *better, "improved " + encode_summary(*better));

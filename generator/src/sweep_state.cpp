@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "tumblegrasp/core/error.hpp"
+#include "tumblegrasp/core/number_text.hpp"
 #include "tumblegrasp/generator/generate.hpp"
 
 namespace tumblegrasp::generator {
@@ -41,10 +42,9 @@ std::set<std::int64_t> split(const std::string& field, const std::string& text) 
 }  // namespace
 
 std::string encode_sweep_state(const SweepState& s) {
-  char worst[40];
-  std::snprintf(worst, sizeof worst, "%.17g", s.worst_gain);
-  return "sweep=" + std::to_string(s.sweep) + ";snapshot=" + s.snapshot_fingerprint + ";worst=" + worst +
-         ";frontier=" + join(s.frontier) + ";done=" + join(s.done) + ";moved=" + join(s.moved);
+  return "sweep=" + std::to_string(s.sweep) + ";snapshot=" + s.snapshot_fingerprint +
+         ";worst=" + number_text(s.worst_gain, kDigitsExact) + ";frontier=" + join(s.frontier) +
+         ";done=" + join(s.done) + ";moved=" + join(s.moved);
 }
 
 std::optional<SweepState> decode_sweep_state(const std::string& text) {
@@ -73,7 +73,9 @@ std::optional<SweepState> decode_sweep_state(const std::string& text) {
   return s;
 }
 
-bool moves_frontier(double gain, double tolerance) noexcept { return gain > tolerance; }
+bool moves_frontier(double gain, double tolerance) noexcept {
+  return gain > tolerance;
+}
 
 void count_sweep_node(RunStatus& st, synthesizer::EntryStatus kept_or_new, bool improved, bool worker_failed) {
   ++st.finished;

@@ -19,7 +19,9 @@ std::string write_entry_or_report(const std::string& db, const database::Metadat
   return summary;
 }
 
-bool is_write_failure(const std::string& output) { return output.rfind(kMarker, 0) == 0; }
+bool is_write_failure(const std::string& output) {
+  return output.rfind(kMarker, 0) == 0;
+}
 
 std::string write_failure_message(const std::string& output) {
   return is_write_failure(output) ? output.substr(kMarker.size()) : output;

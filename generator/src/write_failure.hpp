@@ -2,9 +2,9 @@
 // Failed writes of the generator's output database (ENOSPC, EFBIG, EROFS, EACCES, another
 // process's lock past the busy timeout, ...). A worker that cannot write its entry reports that
 // instead of dying with it, so the parent neither retries the node in a fresh process (it would
-// fail the same way) nor goes on: the running workers are stopped (their nodes stay unplanned); the run then ends with an Error(IO) that names the
-// file and the cause. Every entry committed before stays (each is its own transaction), and the
-// same command resumes once the cause is removed.
+// fail the same way) nor goes on: the running workers are stopped (their nodes stay unplanned); the run then ends with
+// an Error(IO) that names the file and the cause. Every entry committed before stays (each is its own transaction), and
+// the same command resumes once the cause is removed.
 
 #include <csignal>
 #include <cstdint>

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "tumblegrasp/core/error.hpp"
+#include "tumblegrasp/core/number_text.hpp"
 #include "tumblegrasp/planner/plan.hpp"
 
 namespace tumblegrasp::online {
@@ -25,9 +26,7 @@ double thread_cpu_s() {
 }
 
 std::string seconds(double s) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.3g s", s);
-  return b;
+  return number_text(s, 3) + " s";
 }
 
 void check_settings(const RefineSettings& s) {
@@ -35,11 +34,9 @@ void check_settings(const RefineSettings& s) {
     throw Error("refine: deadline_s = " + std::to_string(s.deadline_s) + ", expected a finite value > 0",
                 ErrorKind::Usage);
   if (s.hessian_refresh < 0)
-    throw Error("refine: hessian_refresh = " + std::to_string(s.hessian_refresh) + ", expected >= 0",
-                ErrorKind::Usage);
+    throw Error("refine: hessian_refresh = " + std::to_string(s.hessian_refresh) + ", expected >= 0", ErrorKind::Usage);
   if (s.max_iterations < 0)
-    throw Error("refine: max_iterations = " + std::to_string(s.max_iterations) + ", expected >= 0",
-                ErrorKind::Usage);
+    throw Error("refine: max_iterations = " + std::to_string(s.max_iterations) + ", expected >= 0", ErrorKind::Usage);
 }
 
 // The scenario the refinement plans with: every NLP solve within the deadline and the iteration
@@ -56,8 +53,7 @@ planner::Scenario refinement_scenario(const planner::Scenario& sc, const RefineS
 // refine() timed from `start` (the request).
 RefineReport refine_since(Clock::time_point start, const planner::Scenario& scenario,
                           const planner::ScenarioModels& models, const RefineSettings& settings,
-                          const synthesizer::Entry& looked_up, const Eigen::Vector3d& omega,
-                          synthesizer::Entry& out) {
+                          const synthesizer::Entry& looked_up, const Eigen::Vector3d& omega, synthesizer::Entry& out) {
   const double cpu0 = thread_cpu_s();
   RefineReport rep;
   rep.key = omega;
@@ -89,8 +85,7 @@ RefineReport refine_since(Clock::time_point start, const planner::Scenario& scen
     if (wall > settings.deadline_s)
       return finish(RefineOutcome::Fallback,
                     "deadline missed: " + seconds(wall) + " > " + seconds(settings.deadline_s));
-    if (!synthesizer::is_usable(r.entry.status))
-      return finish(RefineOutcome::Fallback, "unusable: " + r.failure);
+    if (!synthesizer::is_usable(r.entry.status)) return finish(RefineOutcome::Fallback, "unusable: " + r.failure);
     rep.cost_refined = r.entry.approach_stats.cost + r.entry.rigidization_stats.cost;
     out = std::move(r.entry);
     return finish(RefineOutcome::Refined, "");
@@ -124,7 +119,9 @@ Refiner::Refiner(const planner::Scenario& scenario, const planner::ScenarioModel
   check_settings(settings_);
 }
 
-Refiner::~Refiner() { join(); }
+Refiner::~Refiner() {
+  join();
+}
 
 void Refiner::join() {
   if (worker_.joinable()) worker_.join();
@@ -136,8 +133,8 @@ void Refiner::request(const synthesizer::Entry& looked_up, const Eigen::Vector3d
   if (!omega_estimate.allFinite())
     throw Error("Refiner::request: the tumble estimate must be finite", ErrorKind::Usage);
   if (!synthesizer::is_usable(looked_up.status))
-    throw Error("Refiner::request: the looked-up entry (grid index " + std::to_string(looked_up.grid_index) +
-                    ") is " + synthesizer::to_string(looked_up.status) + ": nothing to fall back to",
+    throw Error("Refiner::request: the looked-up entry (grid index " + std::to_string(looked_up.grid_index) + ") is " +
+                    synthesizer::to_string(looked_up.status) + ": nothing to fall back to",
                 ErrorKind::Usage);
   join();
   published_.store(nullptr, std::memory_order_release);

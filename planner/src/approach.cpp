@@ -11,14 +11,16 @@ ApproachProblem::ApproachProblem(const Scenario& scenario, const ScenarioModels&
     : NlpProblem(scenario, models, omega_T0) {}
 ApproachProblem::~ApproachProblem() = default;
 
-double ApproachProblem::duration() const { return impl_->T; }
+double ApproachProblem::duration() const {
+  return impl_->T;
+}
 
 Eigen::VectorXd ApproachProblem::fit_parameters(const Eigen::VectorXd& t, const Eigen::MatrixXd& q) const {
   const Impl& m = *impl_;
   if (q.rows() != m.n || q.cols() != t.size() || t.size() < m.nb)
-    throw Error("approach problem: fit_parameters needs n x K samples with K >= " + std::to_string(m.nb) +
-                    " (got " + std::to_string(q.rows()) + " x " + std::to_string(q.cols()) + ", " +
-                    std::to_string(t.size()) + " times)",
+    throw Error("approach problem: fit_parameters needs n x K samples with K >= " + std::to_string(m.nb) + " (got " +
+                    std::to_string(q.rows()) + " x " + std::to_string(q.cols()) + ", " + std::to_string(t.size()) +
+                    " times)",
                 ErrorKind::Usage);
   // q(t) is affine in x and each joint depends on its own parameters only.
   const auto K = t.size();
@@ -53,7 +55,9 @@ dynamics::SE3 ApproachProblem::pregrasp_pose(double t) const {
   return impl_->pregrasp(dynamics::propagate_target(impl_->models.target, s0, t));
 }
 
-ApproachTrajectory ApproachProblem::trajectory(const Eigen::VectorXd& x) const& { return ApproachTrajectory(*this, x); }
+ApproachTrajectory ApproachProblem::trajectory(const Eigen::VectorXd& x) const& {
+  return ApproachTrajectory(*this, x);
+}
 
 std::vector<ApproachSample> ApproachProblem::sample(const Eigen::VectorXd& x, const std::vector<double>& times) const {
   return trajectory(x).sample(times);
@@ -77,7 +81,9 @@ ApproachTrajectory::ApproachTrajectory(const ApproachProblem& problem, const Eig
   }
 }
 
-double ApproachTrajectory::duration() const { return problem_->duration(); }
+double ApproachTrajectory::duration() const {
+  return problem_->duration();
+}
 
 std::vector<ApproachSample> ApproachTrajectory::sample(const std::vector<double>& times) const {
   const ApproachProblem::Impl& m = *problem_->impl_;

@@ -78,9 +78,8 @@ void ApproachProblem::Impl::collision_rows(Work& work, const Eigen::Matrix3d& R,
   }
 }
 
-double ApproachProblem::Impl::cost_integral(detail::Evaluators& ev, const Eigen::MatrixXd& C,
-                                            bool derivatives, Eigen::VectorXd* grad,
-                                            Eigen::MatrixXd* residual_jacobian) const {
+double ApproachProblem::Impl::cost_integral(detail::Evaluators& ev, const Eigen::MatrixXd& C, bool derivatives,
+                                            Eigen::VectorXd* grad, Eigen::MatrixXd* residual_jacobian) const {
   Eigen::VectorXd q, qd, qdd;
   double cost = 0.0;
   for (size_t k = 0; k < gauss_t.size(); ++k) {
@@ -105,8 +104,7 @@ double ApproachProblem::Impl::cost_integral(detail::Evaluators& ev, const Eigen:
   return cost;
 }
 
-void ApproachProblem::Impl::start_rows(Work& work, const Eigen::MatrixXd& C,
-                                       const Eigen::VectorXd& x, bool derivatives,
+void ApproachProblem::Impl::start_rows(Work& work, const Eigen::MatrixXd& C, const Eigen::VectorXd& x, bool derivatives,
                                        Eigen::VectorXd& g) const {
   Eigen::VectorXd q, qd, qdd;
   const Basis b = joint_state(C, 0.0, q, qd, qdd);
@@ -141,9 +139,8 @@ void ApproachProblem::Impl::camera_rows(const detail::PointOutputs& out, int rc,
     }
 }
 
-void ApproachProblem::Impl::terminal_rows(const detail::PointOutputs& out, const Basis& b,
-                                          const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
-                                          bool derivatives, Eigen::VectorXd& g,
+void ApproachProblem::Impl::terminal_rows(const detail::PointOutputs& out, const Basis& b, const Eigen::VectorXd& q,
+                                          const Eigen::VectorXd& qd, bool derivatives, Eigen::VectorXd& g,
                                           Eigen::MatrixXd& jac_dense) const {
   g.segment(row_terminal, 12) = out.terminal;
   g.segment(row_lookahead, n) = q + lookahead * qd;
@@ -166,9 +163,8 @@ void ApproachProblem::Impl::add_point_rows(Eigen::MatrixXd& jac_dense, int row, 
   }
 }
 
-void ApproachProblem::Impl::camera_point_rows(Work& work, const Eigen::MatrixXd& C,
-                                              const Eigen::Matrix3d& R, const Eigen::MatrixXd* S,
-                                              int c, Eigen::VectorXd& g) const {
+void ApproachProblem::Impl::camera_point_rows(Work& work, const Eigen::MatrixXd& C, const Eigen::Matrix3d& R,
+                                              const Eigen::MatrixXd* S, int c, Eigen::VectorXd& g) const {
   const bool derivatives = S != nullptr;
   Eigen::MatrixXd& jac_dense = work.jac_dense;
   Eigen::VectorXd q, qd, qdd;
@@ -182,8 +178,8 @@ void ApproachProblem::Impl::camera_point_rows(Work& work, const Eigen::MatrixXd&
   const TargetState& tgt = target_at_cam[static_cast<size_t>(c)];
   detail::PointOutputs out;
   detail::PointJacobian J;
-  work.ev.point_outputs(R, c0, q, qd, qdd, tgt, scenario.planner.pitch_mid, pregrasp(tgt),
-                        derivatives ? &J : nullptr, out, via);
+  work.ev.point_outputs(R, c0, q, qd, qdd, tgt, scenario.planner.pitch_mid, pregrasp(tgt), derivatives ? &J : nullptr,
+                        out, via);
   if (via) {
     g.segment(r0, n) = qd;
     g.segment(r0 + n, n) = out.tau;
@@ -195,25 +191,20 @@ void ApproachProblem::Impl::camera_point_rows(Work& work, const Eigen::MatrixXd&
   const int groups = static_cast<int>(collision_groups.size());
   const int rcol = row_collision + v * groups;
   if (via && groups > 0)
-    collision_rows(work, R, q, tgt, terminal, derivatives, g.segment(rcol, groups), col_theta,
-                   col_q);
+    collision_rows(work, R, q, tgt, terminal, derivatives, g.segment(rcol, groups), col_theta, col_q);
   if (!derivatives) return;
   if (via && groups > 0)
-    add_point_rows(jac_dense, rcol, b, *S, col_theta, col_q, Eigen::MatrixXd::Zero(col_q.rows(), n),
-                   nullptr);
+    add_point_rows(jac_dense, rcol, b, *S, col_theta, col_q, Eigen::MatrixXd::Zero(col_q.rows(), n), nullptr);
   if (via) {
     chain_joint_rows(b, 1, 1.0, r0, jac_dense);
-    add_point_rows(jac_dense, r0 + n, b, *S, Eigen::MatrixXd::Zero(n, 3), J.tau_q, J.tau_qd,
-                   &J.tau_qdd);
+    add_point_rows(jac_dense, r0 + n, b, *S, Eigen::MatrixXd::Zero(n, 3), J.tau_q, J.tau_qd, &J.tau_qdd);
   }
   add_point_rows(jac_dense, rc, b, *S, J.via_theta, J.via_q, J.via_qd, nullptr);
-  if (terminal)
-    add_point_rows(jac_dense, row_terminal, b, *S, J.term_theta, J.term_q, J.term_qd, nullptr);
+  if (terminal) add_point_rows(jac_dense, row_terminal, b, *S, J.term_theta, J.term_q, J.term_qd, nullptr);
 }
 
-void ApproachProblem::Impl::evaluate(Work& work, const Eigen::VectorXd& x, bool derivatives,
-                                     double& cost, Eigen::VectorXd& g, Eigen::VectorXd* grad,
-                                     Eigen::VectorXd* jac_values,
+void ApproachProblem::Impl::evaluate(Work& work, const Eigen::VectorXd& x, bool derivatives, double& cost,
+                                     Eigen::VectorXd& g, Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
                                      Eigen::MatrixXd* residual_jacobian) const {
   const Eigen::MatrixXd C = control_points(x);
   std::vector<Eigen::Matrix3d> R_via;

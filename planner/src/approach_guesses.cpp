@@ -9,7 +9,6 @@ namespace {
 
 using detail::splitmix_uniform;
 
-
 // Damped least squares on the fixed-base Jacobian towards the pose P, clamped to [lo, hi] after every
 // step; returns the final pose error norm (position m + rotation rad).
 double clamped_ik(const dynamics::Model& model, dynamics::Data& d, const SE3& H_IB, int ee, const SE3& P,
@@ -28,8 +27,7 @@ double clamped_ik(const dynamics::Model& model, dynamics::Data& d, const SE3& H_
     dynamics::frame_jacobian(model, d, ee);
     const Eigen::MatrixXd J = d.J.rightCols(n);
     const double lambda = 0.05;
-    const Eigen::Matrix<double, 6, 6> A =
-        J * J.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
+    const Eigen::Matrix<double, 6, 6> A = J * J.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
     Eigen::VectorXd dq = J.transpose() * A.ldlt().solve(e);
     const double step = dq.cwiseAbs().maxCoeff();
     if (step > 0.2) dq *= 0.2 / step;
@@ -40,7 +38,9 @@ double clamped_ik(const dynamics::Model& model, dynamics::Data& d, const SE3& H_
 
 }  // namespace
 
-Eigen::VectorXd ApproachProblem::initial_guess() const { return initial_guesses(1).front(); }
+Eigen::VectorXd ApproachProblem::initial_guess() const {
+  return initial_guesses(1).front();
+}
 
 std::vector<Eigen::VectorXd> ApproachProblem::pregrasp_configurations(int count) const {
   const Impl& m = *impl_;
@@ -106,10 +106,10 @@ Eigen::VectorXd ApproachProblem::blend_to(const Eigen::VectorXd& q_end, const Ei
 
 Eigen::VectorXd ApproachProblem::follow_path(const std::vector<Eigen::VectorXd>& waypoints) const {
   const Impl& m = *impl_;
-  if (waypoints.empty() || std::any_of(waypoints.begin(), waypoints.end(), [&](const Eigen::VectorXd& w) {
-        return w.size() != m.n;
-      }))
-    throw Error("approach problem: follow_path needs waypoints of " + std::to_string(m.n) + " joints", ErrorKind::Usage);
+  if (waypoints.empty() ||
+      std::any_of(waypoints.begin(), waypoints.end(), [&](const Eigen::VectorXd& w) { return w.size() != m.n; }))
+    throw Error("approach problem: follow_path needs waypoints of " + std::to_string(m.n) + " joints",
+                ErrorKind::Usage);
   std::vector<double> s{0.0};
   for (size_t i = 1; i < waypoints.size(); ++i) s.push_back(s.back() + (waypoints[i] - waypoints[i - 1]).norm());
   const double L = s.back();

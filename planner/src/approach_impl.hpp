@@ -39,10 +39,10 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
   Eigen::Vector3d omega_T0;
   int nvar = 0, steps = 0, vias = 0, cams = 0, ncon = 0;
   double h = 0.0;
-  Eigen::Vector3d c0;               // system CoM in I (fixed before the grasp)
+  Eigen::Vector3d c0;                      // system CoM in I (fixed before the grasp)
   std::vector<TargetState> target_at_cam;  // at t_c = c T / cams, c = 1..cams (the vias are among them)
-  std::vector<double> gauss_t, gauss_w;     // cost quadrature
-  JointLimits limits;  // planner.limits
+  std::vector<double> gauss_t, gauss_w;    // cost quadrature
+  JointLimits limits;                      // planner.limits
   // Layout.
   int row_terminal = 0, row_via = 12, rows_per_via = 0, row_start = 0, row_ctrl = 0, row_camera = 0, row_lookahead = 0;
   std::array<double, 2> pixel_bound{0.0, 0.0};  // 1/s, the via-margin-tightened bounds of Eqs. 9-10
@@ -55,8 +55,7 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
   // the pairs allowed near the grasp).
   std::vector<std::vector<char>> collision_counted[2];
 
-  Impl(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& w0)
-      : scenario(sc), models(m), omega_T0(w0) {
+  Impl(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& w0) : scenario(sc), models(m), omega_T0(w0) {
     const PlannerSettings& ps = sc.planner;
     n = m.chaser.n_joints;
     nb = ps.approach.free_parameters;
@@ -70,8 +69,7 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
     if (!omega_T0.allFinite()) throw Error("approach problem: tumble key must be finite", ErrorKind::Usage);
     if (n != detail::kJoints) {
       throw Error("approach problem: model '" + m.chaser.name + "' has " + std::to_string(n) +
-                  " joints; the planner's derivative evaluators are sized for " +
-                  std::to_string(detail::kJoints));
+                  " joints; the planner's derivative evaluators are sized for " + std::to_string(detail::kJoints));
     }
     if (steps <= 0 || vias <= 0 || steps % vias != 0) {
       throw Error("approach problem: planner.approach.integration_steps (" + std::to_string(steps) +
@@ -79,8 +77,8 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
     }
     if (cams % vias != 0 || steps % cams != 0) {
       throw Error("approach problem: planner.approach.camera_points (" + std::to_string(cams) +
-                  ") must be a multiple of via_points (" + std::to_string(vias) +
-                  ") and divide integration_steps (" + std::to_string(steps) + ")");
+                  ") must be a multiple of via_points (" + std::to_string(vias) + ") and divide integration_steps (" +
+                  std::to_string(steps) + ")");
     }
 
     dynamics::Data d(m.chaser);
@@ -103,7 +101,8 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
       const collision::CollisionModel& cm = *m.collision;
       collision_groups = detail::present_groups(cm, [](const collision::CollisionPair&) { return true; });
       for (collision::PairGroup grp : collision_groups) {
-        collision_counted[0].push_back(detail::group_mask(cm, grp, [](const collision::CollisionPair&) { return true; }));
+        collision_counted[0].push_back(
+            detail::group_mask(cm, grp, [](const collision::CollisionPair&) { return true; }));
         collision_counted[1].push_back(
             detail::group_mask(cm, grp, [](const collision::CollisionPair& p) { return !p.near_grasp_allowed; }));
       }
@@ -153,17 +152,15 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
   // missing derivative outputs (NlpProblem::evaluate's checks).
   void check_evaluation(const Eigen::VectorXd& x, bool own_workspace, bool outputs_missing) const {
     if (x.size() != nvar) throw Error("approach problem: wrong number of variables");
-    if (!own_workspace)
-      throw Error("approach problem: the workspace was made from another problem",
-                  ErrorKind::Usage);
+    if (!own_workspace) throw Error("approach problem: the workspace was made from another problem", ErrorKind::Usage);
     if (outputs_missing) throw Error("approach problem: derivative outputs missing");
   }
 
   // The cost (Eq. 7, J^2 s): the Gauss-Legendre sum of w_k P_k^2, P = tau^T qd. With derivatives,
   // its gradient added into grad (nvar, zeroed) and, if residual_jacobian (num_cost_residuals() x
   // nvar, zeroed) is given, the rows sqrt(w_k) dP_k/dx.
-  double cost_integral(detail::Evaluators& ev, const Eigen::MatrixXd& C, bool derivatives,
-                       Eigen::VectorXd* grad, Eigen::MatrixXd* residual_jacobian) const;
+  double cost_integral(detail::Evaluators& ev, const Eigen::MatrixXd& C, bool derivatives, Eigen::VectorXd* grad,
+                       Eigen::MatrixXd* residual_jacobian) const;
   // The joint torques at t = 0 (q and qd are the start state; qdd(0) is free) and the free control
   // points themselves (the convex hull keeps q(t) inside their bounds): values into g, derivatives
   // into w.jac_dense.
@@ -171,26 +168,24 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
                   Eigen::VectorXd& g) const;
   // The four camera rows from rc (Eqs. 8-10): (phi_e - phi_mid)^2, depth (m), and the pixel bounds
   // as rel_v^2 - (k z)^2 (m^2/s^2). With J, its camera rows 2, 3 become those squares' derivatives.
-  void camera_rows(const detail::PointOutputs& out, int rc, Eigen::VectorXd& g,
-                   detail::PointJacobian* J) const;
+  void camera_rows(const detail::PointOutputs& out, int rc, Eigen::VectorXd& g, detail::PointJacobian* J) const;
   // The terminal rows at t_f1 (pose and twist errors to the pre-grasp frame) and the hand-over rows
   // q + qd / k; with derivatives, the hand-over rows' Jacobian (the terminal rows' comes from the
   // point Jacobian).
   void terminal_rows(const detail::PointOutputs& out, const Basis& b, const Eigen::VectorXd& q,
-                     const Eigen::VectorXd& qd, bool derivatives, Eigen::VectorXd& g,
-                     Eigen::MatrixXd& jac_dense) const;
+                     const Eigen::VectorXd& qd, bool derivatives, Eigen::VectorXd& g, Eigen::MatrixXd& jac_dense) const;
   // Adds the Jacobian rows from `row` of outputs whose local derivatives are d_theta (k x 3, base
   // attitude), d_q, d_qd (and d_qdd if given) (k x n), chained through the attitude sensitivity S
   // and the basis b.
   void add_point_rows(Eigen::MatrixXd& jac_dense, int row, const Basis& b, const Eigen::MatrixXd& S,
-                      const Eigen::MatrixXd& d_theta, const Eigen::MatrixXd& d_q,
-                      const Eigen::MatrixXd& d_qd, const Eigen::MatrixXd* d_qdd) const;
+                      const Eigen::MatrixXd& d_theta, const Eigen::MatrixXd& d_q, const Eigen::MatrixXd& d_qd,
+                      const Eigen::MatrixXd* d_qdd) const;
   // Every row of camera point c (0-based, t = (c + 1) T / cams) at base attitude R: the camera
   // rows; at a via point the joint rates, torques and collision rows; at t_f1 the terminal and
   // hand-over rows. With S (the attitude sensitivity, 3 x nvar) also their derivatives into
   // w.jac_dense.
-  void camera_point_rows(Work& w, const Eigen::MatrixXd& C, const Eigen::Matrix3d& R,
-                         const Eigen::MatrixXd* S, int c, Eigen::VectorXd& g) const;
+  void camera_point_rows(Work& w, const Eigen::MatrixXd& C, const Eigen::Matrix3d& R, const Eigen::MatrixXd* S, int c,
+                         Eigen::VectorXd& g) const;
 
   void evaluate(Work& w, const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
                 Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) const;
@@ -200,8 +195,7 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
 template <>
 struct NlpProblem<ApproachProblem>::Workspace::Data
     : detail::EvaluationScratch<Impl, detail::Evaluators, dynamics::FreeFloatingData> {
-  explicit Data(const Impl& m)
-      : EvaluationScratch(m, m.models.chaser, m.models.end_effector_frame) {}
+  explicit Data(const Impl& m) : EvaluationScratch(m, m.models.chaser, m.models.end_effector_frame) {}
 };
 
 }  // namespace tumblegrasp::planner

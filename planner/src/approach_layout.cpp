@@ -19,8 +19,7 @@ void ApproachProblem::Impl::build_layout() {
   const char* axes[3] = {"x", "y", "z"};
   for (const char* what : {"position", "orientation", "velocity", "angular_velocity"})
     for (int i = 0; i < 3; ++i)
-      add_row(std::string("terminal.") + what + "." + axes[i], synthesizer::FailureKind::Terminal,
-              -1, T);
+      add_row(std::string("terminal.") + what + "." + axes[i], synthesizer::FailureKind::Terminal, -1, T);
   for (int v = 0; v < vias; ++v) {
     const int r0 = row_via + v * rows_per_via;
     const std::string p = "via[" + std::to_string(v + 1) + "].";
@@ -72,8 +71,7 @@ void ApproachProblem::Impl::add_lookahead_rows() {
   // (k times the distance to it) does not bind at t_f1, so the joint rates stay continuous there.
   lookahead = 1.0 / TrackingOptions{}.limit_gain;
   for (int j = 0; j < n; ++j) {
-    add_row("terminal.lookahead[" + std::to_string(j) + "]", synthesizer::FailureKind::Lookahead, j,
-            T);
+    add_row("terminal.lookahead[" + std::to_string(j) + "]", synthesizer::FailureKind::Lookahead, j, T);
     g_lo[row_lookahead + j] = limits.q_lo[j];
     g_hi[row_lookahead + j] = limits.q_hi[j];
     linear[static_cast<size_t>(row_lookahead + j)] = true;

@@ -30,8 +30,8 @@ struct PointOutputs {
 };
 
 struct PointJacobian {
-  Eigen::MatrixXd tau_q, tau_qd, tau_qdd;    // n x n
-  Eigen::MatrixXd via_theta, via_q, via_qd;  // 4 x {3, n, n}: fov, depth, rel_vx, rel_vy
+  Eigen::MatrixXd tau_q, tau_qd, tau_qdd;       // n x n
+  Eigen::MatrixXd via_theta, via_q, via_qd;     // 4 x {3, n, n}: fov, depth, rel_vx, rel_vy
   Eigen::MatrixXd term_theta, term_q, term_qd;  // 12 x {3, n, n}
 };
 
@@ -79,8 +79,7 @@ Eigen::Matrix<S, 16, 1> pose_outputs(const dynamics::Matrix3<S>& R_b, const dyna
 /// Evaluators of the approach (zero momentum) on the chaser model.
 class Evaluators {
  public:
-  Evaluators(const dynamics::Model& model, int ee)
-      : model_(model), ee_(ee), d_(model_), frame_(model.n_joints) {}
+  Evaluators(const dynamics::Model& model, int ee) : model_(model), ee_(ee), d_(model_), frame_(model.n_joints) {}
 
   /// Base angular velocity in B at zero momentum.
   Eigen::Vector3d base_rate(const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
@@ -119,9 +118,8 @@ class Evaluators {
   }
 
   /// Mechanical power tau^T qd and its gradient (the cost integrand is its square).
-  void power_with_gradient(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
-                           double& P, Eigen::RowVectorXd& dq, Eigen::RowVectorXd& dqd,
-                           Eigen::RowVectorXd& dqdd) {
+  void power_with_gradient(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, double& P,
+                           Eigen::RowVectorXd& dq, Eigen::RowVectorXd& dqd, Eigen::RowVectorXd& dqdd) {
     dynamics::free_floating_kinematics(model_, d_, q);
     dynamics::free_floating_velocity(model_, d_, qd, kZero, true);
     dynamics::free_floating_torque(model_, d_, qdd, true);
@@ -134,10 +132,9 @@ class Evaluators {
 
   /// The outputs at one instant of the approach; with_torque = false skips the joint torques and
   /// their Jacobian (camera points between the via points need only the camera rows).
-  void point_outputs(const Eigen::Matrix3d& R_bar, const Eigen::Vector3d& c0,
-                     const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
-                     const Eigen::VectorXd& qdd, const dynamics::TargetState& tgt, double pitch_mid,
-                     const dynamics::SE3& pregrasp, PointJacobian* J, PointOutputs& out,
+  void point_outputs(const Eigen::Matrix3d& R_bar, const Eigen::Vector3d& c0, const Eigen::VectorXd& q,
+                     const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, const dynamics::TargetState& tgt,
+                     double pitch_mid, const dynamics::SE3& pregrasp, PointJacobian* J, PointOutputs& out,
                      bool with_torque = true) {
     const bool deriv = J != nullptr;
     dynamics::free_floating_kinematics(model_, d_, q);
@@ -174,8 +171,8 @@ class Evaluators {
     out.pixel_vx = o[14] / o[13];
     out.pixel_vy = o[15] / o[13];
     // The signed pitch for reports (the constraint only needs its square distance).
-    out.pitch = camera_view<double>(out.H_IE.R, out.H_IE.p, out.ee_twist.head<3>(), out.ee_twist.tail<3>(),
-                                    tgt.H_IT.R, tgt.H_IT.p, tgt.v_com)
+    out.pitch = camera_view<double>(out.H_IE.R, out.H_IE.p, out.ee_twist.head<3>(), out.ee_twist.tail<3>(), tgt.H_IT.R,
+                                    tgt.H_IT.p, tgt.v_com)
                     .pitch;
   }
 
@@ -183,9 +180,10 @@ class Evaluators {
   // The 16 pose outputs (pose_outputs) at the kinematics prepared in d_ and frame_, with their
   // Jacobians into J (term_*, via_*: by forward-mode AD over the 18 intermediates, chained with the
   // core's q and qd derivatives) and the poses and twist into out.
-  Eigen::Matrix<double, 16, 1> pose_outputs_with_jacobian(
-      const Eigen::Matrix3d& R_bar, const Eigen::Vector3d& c0, const dynamics::TargetState& tgt,
-      double pitch_mid, const dynamics::SE3& pregrasp, PointJacobian& J, PointOutputs& out) const {
+  Eigen::Matrix<double, 16, 1> pose_outputs_with_jacobian(const Eigen::Matrix3d& R_bar, const Eigen::Vector3d& c0,
+                                                          const dynamics::TargetState& tgt, double pitch_mid,
+                                                          const dynamics::SE3& pregrasp, PointJacobian& J,
+                                                          PointOutputs& out) const {
     const int n = model_.n_joints;
     const dynamics::SE3& H_BE = frame_.pose;
     const Eigen::Vector3d v_B = frame_.twist.head<3>(), w_B = frame_.twist.tail<3>();
@@ -208,8 +206,8 @@ class Evaluators {
     const M3 R_BE = (M3::Identity() + dynamics::skew<AD>(dphi)) * H_BE.R.cast<AD>();
     dynamics::SE3Tpl<AD> H_IB, H_IE;
     dynamics::Vector6<AD> tw;
-    const Eigen::Matrix<AD, 16, 1> oa = pose_outputs<AD>(R_b, dc, dp, R_BE, dv, dw, c0, tgt,
-                                                         pitch_mid, pregrasp, &H_IB, &H_IE, &tw);
+    const Eigen::Matrix<AD, 16, 1> oa =
+        pose_outputs<AD>(R_b, dc, dp, R_BE, dv, dw, c0, tgt, pitch_mid, pregrasp, &H_IB, &H_IE, &tw);
     // d(intermediates)/dq and /dqd from the core.
     Eigen::Matrix<double, 15, Eigen::Dynamic> Iq(15, n), Iqd(15, n);
     Iq.topRows<3>() = d_.com_q;
@@ -312,8 +310,7 @@ class MomentumEvaluators {
   /// d/dq, d/dqd, d/dqdd (n x n; the last is the generalized inertia M^ of Eq. 25).
   void torque_with_jacobian(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
                             const Eigen::VectorXd& qdd, const Momentum& h, Eigen::VectorXd& tau,
-                            Eigen::MatrixXd& dtheta, Eigen::MatrixXd& dq, Eigen::MatrixXd& dqd,
-                            Eigen::MatrixXd& dqdd) {
+                            Eigen::MatrixXd& dtheta, Eigen::MatrixXd& dq, Eigen::MatrixXd& dqd, Eigen::MatrixXd& dqdd) {
     dynamics::free_floating_kinematics(model_, d_, q);
     dynamics::free_floating_velocity(model_, d_, qd, body_momentum(R, h), true);
     dynamics::free_floating_torque(model_, d_, qdd, true);

@@ -65,7 +65,9 @@ PlanResult run_start(const Scenario& sc, const ScenarioModels& models, const Eig
                      const std::vector<SearchStart>& starts, int k, const StartControl* ctl, double& wall) {
   const int n_starts = static_cast<int>(starts.size());
   const SearchStart& st = starts[static_cast<size_t>(k)];
-  if (n_starts > 1) say(opt, "start " + std::to_string(k + 1) + " of " + std::to_string(n_starts) + " (" + sy::to_string(st.kind) + ")");
+  if (n_starts > 1)
+    say(opt,
+        "start " + std::to_string(k + 1) + " of " + std::to_string(n_starts) + " (" + sy::to_string(st.kind) + ")");
   const std::string prefix =
       opt.log_prefix.empty() || k == 0 ? opt.log_prefix : opt.log_prefix + "start" + std::to_string(k + 1) + ".";
   const bool warm = st.warm.approach_x.size() == approach.num_variables();
@@ -247,10 +249,12 @@ double closest_distance(const ApproachProblem& approach, const Eigen::VectorXd& 
 
 }  // namespace
 
-std::vector<SearchStart> search_starts(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0) {
+std::vector<SearchStart> search_starts(const Scenario& sc, const ScenarioModels& models,
+                                       const Eigen::Vector3d& omega_T0) {
   const GlobalSearchSettings& g = sc.planner.global_search;
   if (g.starts < 1)
-    throw Error("plan: planner.global_search.starts = " + std::to_string(g.starts) + ", expected >= 1", ErrorKind::Usage);
+    throw Error("plan: planner.global_search.starts = " + std::to_string(g.starts) + ", expected >= 1",
+                ErrorKind::Usage);
   ApproachProblem approach(sc, models, omega_T0);
   const std::vector<Eigen::VectorXd> ends = approach.pregrasp_configurations(g.starts);
   std::vector<SearchStart> out;

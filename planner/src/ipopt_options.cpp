@@ -48,13 +48,15 @@ std::string check_ipopt_option(const std::string& name, const std::string& value
     case Ipopt::OT_Number: {
       double v = 0.0;
       if (!parse_number(value, v)) return "a number for Ipopt's option '" + name + "', got '" + value + "'";
-      if (!opt->IsValidNumberSetting(v)) return "a value in the range of Ipopt's option '" + name + "', got '" + value + "'";
+      if (!opt->IsValidNumberSetting(v))
+        return "a value in the range of Ipopt's option '" + name + "', got '" + value + "'";
       return {};
     }
     case Ipopt::OT_Integer: {
       Ipopt::Index v = 0;
       if (!parse_integer(value, v)) return "an integer for Ipopt's option '" + name + "', got '" + value + "'";
-      if (!opt->IsValidIntegerSetting(v)) return "a value in the range of Ipopt's option '" + name + "', got '" + value + "'";
+      if (!opt->IsValidIntegerSetting(v))
+        return "a value in the range of Ipopt's option '" + name + "', got '" + value + "'";
       return {};
     }
     case Ipopt::OT_String: {
@@ -63,8 +65,7 @@ std::string check_ipopt_option(const std::string& name, const std::string& value
       for (const auto& e : opt->GetValidStrings()) valid += (valid.empty() ? "" : ", ") + e.value_;
       return "one of {" + valid + "} for Ipopt's option '" + name + "', got '" + value + "'";
     }
-    default:
-      return "an Ipopt option of a known type ('" + name + "' has none)";
+    default: return "an Ipopt option of a known type ('" + name + "' has none)";
   }
 }
 
@@ -82,8 +83,7 @@ bool set_ipopt_option(Ipopt::OptionsList& options, const std::string& name, cons
       parse_integer(value, v);
       return options.SetIntegerValue(name, v);
     }
-    default:
-      return options.SetStringValue(name, value);
+    default: return options.SetStringValue(name, value);
   }
 }
 

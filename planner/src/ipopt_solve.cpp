@@ -10,8 +10,7 @@
 
 namespace tumblegrasp::planner {
 
-double max_violation(const Eigen::VectorXd& g, const Eigen::VectorXd& lower,
-                     const Eigen::VectorXd& upper, int* where) {
+double max_violation(const Eigen::VectorXd& g, const Eigen::VectorXd& lower, const Eigen::VectorXd& upper, int* where) {
   double worst = 0.0;
   if (where) *where = -1;
   for (Eigen::Index i = 0; i < g.size(); ++i) {
@@ -105,10 +104,10 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   // Initialize("") so that a stray ./ipopt.opt is never read.
   Ipopt::ApplicationReturnStatus st = app->Initialize("");
   auto* raw = new detail::ProblemTNLP<Problem>(problem, x0, warm ? lambda0 : nullptr, s.max_wall_time, s.hessian,
-                                       warm ? s.warm_start_hessian_refresh : s.hessian_refresh);
+                                               warm ? s.warm_start_hessian_refresh : s.hessian_refresh);
   Ipopt::SmartPtr<Ipopt::TNLP> nlp = raw;
   if (st == Ipopt::Solve_Succeeded) st = app->OptimizeTNLP(nlp);
-  result.stats.ipopt_status = static_cast<int>(st);
+  result.stats.solver_status = static_cast<int>(st);
   result.stats.ipopt_status_name = status_name(st);
   result.stats.iterations = raw->iterations_;
   result.stats.wall_time_s = raw->elapsed();
@@ -122,7 +121,7 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   problem.evaluate(result.x, false, result.stats.cost, g, nullptr, nullptr);
   problem.constraint_bounds(lo, hi);
   int worst = -1;
-  result.stats.max_violation = max_violation(g, lo, hi, &worst);
+  result.stats.max_constraint_violation = max_violation(g, lo, hi, &worst);
   if (worst >= 0) {
     const auto w = static_cast<Eigen::Index>(worst);
     result.stats.worst_constraint = problem.constraint_names()[static_cast<size_t>(worst)];
@@ -151,7 +150,7 @@ Eigen::MatrixXd difference_hessian(RigidizationProblem& problem, const Eigen::Ve
   return H;
 }
 
-synthesizer::FailureRecord solve_failure(synthesizer::FailurePhase phase, const SolveStats& stats,
+synthesizer::FailureRecord solve_failure(synthesizer::FailurePhase phase, const IpoptStats& stats,
                                          const std::vector<ConstraintRow>& rows) {
   synthesizer::FailureRecord f;
   f.phase = phase;
@@ -172,10 +171,11 @@ synthesizer::FailureRecord solve_failure(synthesizer::FailurePhase phase, const 
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
                   const std::string& log_file, const Eigen::VectorXd* lambda0) {
   if (settings.hessian == HessianMode::Structured)
-    throw Error("planner.solver.hessian: 'structured' is the rigidization's (planner.rigidization.hessian); the "
-                "approach's constraints depend on the integrated attitude, whose second-order sensitivity it "
-                "leaves out",
-                ErrorKind::Usage);
+    throw Error(
+        "planner.solver.hessian: 'structured' is the rigidization's (planner.rigidization.hessian); the "
+        "approach's constraints depend on the integrated attitude, whose second-order sensitivity it "
+        "leaves out",
+        ErrorKind::Usage);
   return solve_impl(problem, x0, settings, log_file, lambda0);
 }
 

@@ -39,15 +39,16 @@ sy::JointSpline rigidization_spline(const sy::Entry& e) {
 }
 
 // Joint state of one phase at maneuver time t (clamped into the phase).
-void phase_joints(const sy::Entry& e, const sy::JointSpline& spline, Phase phase, double t, sy::ReferenceSample& scratch,
-                  Eigen::VectorXd& q, Eigen::VectorXd& qd) {
+void phase_joints(const sy::Entry& e, const sy::JointSpline& spline, Phase phase, double t,
+                  sy::ReferenceSample& scratch, Eigen::VectorXd& q, Eigen::VectorXd& qd) {
   if (phase == Phase::Rigidization) {
     spline.evaluate(std::clamp(t - e.phases.t_f2, 0.0, spline.duration()), &q, &qd, nullptr);
     return;
   }
   const sy::SampledReference& ref = phase == Phase::Approach ? e.approach : e.tracking;
   const sy::Result r = ref.evaluate(std::clamp(t, ref.t_begin(), ref.t_end()), scratch);
-  if (!sy::is_ok(r)) throw Error("entry " + std::to_string(e.grid_index) + ": reference evaluation failed", ErrorKind::Data);
+  if (!sy::is_ok(r))
+    throw Error("entry " + std::to_string(e.grid_index) + ": reference evaluation failed", ErrorKind::Data);
   q = scratch.q;
   qd = scratch.qd;
 }
@@ -111,9 +112,16 @@ struct FloatingSystem {
 class Replayer {
  public:
   Replayer(const Scenario& sc, const ScenarioModels& models, const sy::Entry& e, double max_step)
-      : models_(models), e_(e), max_step_(max_step), spline_(rigidization_spline(e)),
-        scratch_(sy::make_reference_sample(e.num_joints())), ts_(target_initial_state(sc, e.key)),
-        chaser_(models.chaser), att_(sc.H_IB0.R), q_(e.num_joints()), qd_(e.num_joints()) {
+      : models_(models),
+        e_(e),
+        max_step_(max_step),
+        spline_(rigidization_spline(e)),
+        scratch_(sy::make_reference_sample(e.num_joints())),
+        ts_(target_initial_state(sc, e.key)),
+        chaser_(models.chaser),
+        att_(sc.H_IB0.R),
+        q_(e.num_joints()),
+        qd_(e.num_joints()) {
     joints(Phase::Approach, 0.0);
     chaser_.set_center_of_mass(sc.H_IB0, q_);
   }
@@ -146,9 +154,9 @@ class Replayer {
       s.target_com_velocity = ts_.v_com;
       s.target_angular_velocity = ts_.H_IT.R * ts_.omega_T;
     }
-    s.camera = camera_view<double>(s.ee.R, s.ee.p, Eigen::Vector3d(s.ee_twist.head<3>()),
-                                   Eigen::Vector3d(s.ee_twist.tail<3>()), s.target.R, s.target.p,
-                                   s.target_com_velocity);
+    s.camera =
+        camera_view<double>(s.ee.R, s.ee.p, Eigen::Vector3d(s.ee_twist.head<3>()),
+                            Eigen::Vector3d(s.ee_twist.tail<3>()), s.target.R, s.target.p, s.target_com_velocity);
     s.grasp = s.target * models_.target.frames[static_cast<std::size_t>(models_.grasp_frame)].placement;
     return s;
   }
@@ -188,7 +196,8 @@ class Replayer {
     dynamics::SE3 H_IE;
     Vector6d ee_twist;
     chaser_.frame(models_.end_effector_frame, H_IE, ee_twist);
-    dynamics::TargetGrasp g = dynamics::grasp_target(models_.chaser, models_.end_effector_frame, H_IE, models_.target, ts_);
+    dynamics::TargetGrasp g =
+        dynamics::grasp_target(models_.chaser, models_.end_effector_frame, H_IE, models_.target, ts_);
     H_ET_ = g.H_ET;
     compound_model_ = std::make_unique<dynamics::Model>(std::move(g.compound));
     compound_ = std::make_unique<FloatingSystem>(*compound_model_);
@@ -255,7 +264,8 @@ ManeuverTrajectory::ManeuverTrajectory(const Scenario& sc, const ScenarioModels&
                                        double step, double max_step)
     : entry_(e), phases_(e.phases), t_end_(e.phases.t_f2 + e.phases.t_f3) {
   if (!(step > 0.0) || !std::isfinite(step))
-    throw Error("maneuver trajectory: step: expected a finite time > 0 in s, got " + std::to_string(step), ErrorKind::Usage);
+    throw Error("maneuver trajectory: step: expected a finite time > 0 in s, got " + std::to_string(step),
+                ErrorKind::Usage);
   check_entry(models, e);
   rigidization_.push_back(rigidization_spline(e));
   H_TG_ = models.target.frames[static_cast<std::size_t>(models.grasp_frame)].placement;
@@ -305,7 +315,9 @@ ManeuverSample ManeuverTrajectory::make_sample() const {
   return s;
 }
 
-sy::ReferenceSample ManeuverTrajectory::make_scratch() const { return sy::make_reference_sample(num_joints()); }
+sy::ReferenceSample ManeuverTrajectory::make_scratch() const {
+  return sy::make_reference_sample(num_joints());
+}
 
 bool ManeuverTrajectory::sample(double t, ManeuverSample& out, sy::ReferenceSample& scratch) const {
   if (!(t >= 0.0 && t <= t_end_)) return false;
@@ -348,8 +360,8 @@ bool ManeuverTrajectory::sample(double t, ManeuverSample& out, sy::ReferenceSamp
     const sy::SampledReference& ref = phase == Phase::Approach ? entry_.approach : entry_.tracking;
     const Eigen::Index m = ref.t.size();
     const double tr = std::clamp(t, ref.t(0), ref.t(m - 1));
-    const Eigen::Index j = std::clamp<Eigen::Index>(std::upper_bound(ref.t.data(), ref.t.data() + m, tr) - ref.t.data() - 1,
-                                                    0, m - 2);
+    const Eigen::Index j =
+        std::clamp<Eigen::Index>(std::upper_bound(ref.t.data(), ref.t.data() + m, tr) - ref.t.data() - 1, 0, m - 2);
     const double dtr = ref.t(j + 1) - ref.t(j);
     const Hermite hr((tr - ref.t(j)) / dtr);
     for (Eigen::Index i = 0; i < ref.q.rows(); ++i) {
@@ -358,9 +370,9 @@ bool ManeuverTrajectory::sample(double t, ManeuverSample& out, sy::ReferenceSamp
       out.qd(i) = (hr.d00 * p0 + hr.d10 * v0 + hr.d01 * p1 + hr.d11 * v1) / dtr;
     }
   }
-  out.camera = camera_view<double>(out.ee.R, out.ee.p, Eigen::Vector3d(out.ee_twist.head<3>()),
-                                   Eigen::Vector3d(out.ee_twist.tail<3>()), out.target.R, out.target.p,
-                                   out.target_com_velocity);
+  out.camera =
+      camera_view<double>(out.ee.R, out.ee.p, Eigen::Vector3d(out.ee_twist.head<3>()),
+                          Eigen::Vector3d(out.ee_twist.tail<3>()), out.target.R, out.target.p, out.target_com_velocity);
   return true;
 }
 

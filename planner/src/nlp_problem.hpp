@@ -102,17 +102,15 @@ int NlpProblem<Problem>::num_cost_residuals() const {
 }
 
 template <class Problem>
-void NlpProblem<Problem>::evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost,
-                                   Eigen::VectorXd& g, Eigen::VectorXd* grad,
-                                   Eigen::VectorXd* jac_values,
+void NlpProblem<Problem>::evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                                   Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
                                    Eigen::MatrixXd* residual_jacobian) {
   evaluate(*workspace_, x, derivatives, cost, g, grad, jac_values, residual_jacobian);
 }
 
 template <class Problem>
-void NlpProblem<Problem>::evaluate(Workspace& workspace, const Eigen::VectorXd& x, bool derivatives,
-                                   double& cost, Eigen::VectorXd& g, Eigen::VectorXd* grad,
-                                   Eigen::VectorXd* jac_values,
+void NlpProblem<Problem>::evaluate(Workspace& workspace, const Eigen::VectorXd& x, bool derivatives, double& cost,
+                                   Eigen::VectorXd& g, Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
                                    Eigen::MatrixXd* residual_jacobian) const {
   const Impl& m = *impl_;
   m.check_evaluation(x, workspace.data().owner == &m, derivatives && (!grad || !jac_values));
@@ -120,8 +118,7 @@ void NlpProblem<Problem>::evaluate(Workspace& workspace, const Eigen::VectorXd& 
     grad->resize(m.nvar);
     jac_values->resize(static_cast<Eigen::Index>(m.structure.rows.size()));
   }
-  m.evaluate(workspace.data(), x, derivatives, cost, g, grad, jac_values,
-             derivatives ? residual_jacobian : nullptr);
+  m.evaluate(workspace.data(), x, derivatives, cost, g, grad, jac_values, derivatives ? residual_jacobian : nullptr);
 }
 
 }  // namespace tumblegrasp::planner

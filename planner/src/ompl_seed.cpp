@@ -17,10 +17,10 @@
 #include <memory>
 
 #include "splitmix.hpp"
-#include "tumblegrasp/planner/camera.hpp"
+#include "tumblegrasp/collision/collision.hpp"
 #include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
-#include "tumblegrasp/collision/collision.hpp"
+#include "tumblegrasp/planner/camera.hpp"
 
 namespace tumblegrasp::planner::detail {
 

@@ -40,13 +40,13 @@ struct OmplSeedOptions {
 };
 
 struct OmplSeedResult {
-  bool solved = false;           ///< an exact path to the goal was found
-  std::string failure;           ///< why not (empty when solved)
-  std::vector<Eigen::VectorXd> raw_path;   ///< the planner's path, q_in first, goal last
-  std::vector<Eigen::VectorXd> path;       ///< after the deterministic shortcutting
-  double raw_length = 0.0, length = 0.0;   ///< joint-space arc length (rad, Euclidean)
-  int iterations = 0;            ///< termination-condition evaluations used
-  long validity_checks = 0;      ///< states checked for collision
+  bool solved = false;                    ///< an exact path to the goal was found
+  std::string failure;                    ///< why not (empty when solved)
+  std::vector<Eigen::VectorXd> raw_path;  ///< the planner's path, q_in first, goal last
+  std::vector<Eigen::VectorXd> path;      ///< after the deterministic shortcutting
+  double raw_length = 0.0, length = 0.0;  ///< joint-space arc length (rad, Euclidean)
+  int iterations = 0;                     ///< termination-condition evaluations used
+  long validity_checks = 0;               ///< states checked for collision
   double wall_time_s = 0.0;
 };
 

@@ -71,8 +71,7 @@ struct PhaseSpline {
   // Adds scale * d(q^(deriv)_j)/dx into row r0 + j of jac for every joint j: the Jacobian rows of
   // a joint-state constraint (q, qd or qdd of every joint, times scale).
   template <typename Matrix>
-  void chain_joint_rows(const Basis& b, int deriv, double scale, Eigen::Index r0,
-                        Matrix& jac) const {
+  void chain_joint_rows(const Basis& b, int deriv, double scale, Eigen::Index r0, Matrix& jac) const {
     for (int j = 0; j < n; ++j) {
       Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(n);
       e[j] = scale;

@@ -24,19 +24,19 @@ using FP = sy::FailurePhase;
 using detail::say;
 using detail::StartControl;
 
-sy::EntryStatus status_of(const SolveStats& s) {
-  if (s.ipopt_status == 0) return sy::EntryStatus::Optimal;
-  if (s.ipopt_status == 1) return sy::EntryStatus::Acceptable;
-  if (s.ipopt_status == 2) return sy::EntryStatus::Infeasible;  // Infeasible_Problem_Detected
+sy::EntryStatus status_of(const IpoptStats& s) {
+  if (s.solver_status == 0) return sy::EntryStatus::Optimal;
+  if (s.solver_status == 1) return sy::EntryStatus::Acceptable;
+  if (s.solver_status == 2) return sy::EntryStatus::Infeasible;  // Infeasible_Problem_Detected
   return sy::EntryStatus::SolverFailed;
 }
 
-sy::SolveStats entry_stats(const SolveStats& s) {
+sy::SolveStats entry_stats(const IpoptStats& s) {
   sy::SolveStats e;
-  e.solver_status = s.ipopt_status;
+  e.solver_status = s.solver_status;
   e.iterations = s.iterations;
   e.cost = s.cost;
-  e.max_constraint_violation = s.max_violation;
+  e.max_constraint_violation = s.max_constraint_violation;
   e.wall_time_s = s.wall_time_s;
   return e;
 }
@@ -66,8 +66,7 @@ sy::SampledReference approach_reference(const ApproachTrajectory& p, double step
     if (k > 0 && qw.dot(r.quaternion_ge_wxyz.col(k - 1)) < 0.0) qw = -qw;
     r.quaternion_ge_wxyz.col(k) = qw;
     // d/dt R_G^T d = R_G^T (v_E - v_G - w_G x d); dR_ge/dt = [R_G^T (w_E - w_G)]x R_ge.
-    r.twist_ge.col(k).head<3>() =
-        R_G.transpose() * (s.ee_twist.head<3>() - s.grasp_twist.head<3>() - w_G.cross(d));
+    r.twist_ge.col(k).head<3>() = R_G.transpose() * (s.ee_twist.head<3>() - s.grasp_twist.head<3>() - w_G.cross(d));
     r.twist_ge.col(k).tail<3>() = R_G.transpose() * (s.ee_twist.tail<3>() - w_G);
     r.q.col(k) = s.q;
     r.qd.col(k) = s.qd;
@@ -119,17 +118,19 @@ PruneRecord prune_reason(const StartControl& c, const Eigen::VectorXd& x, double
 }
 
 // The progress line of one NLP's solve: status, iterations, cost, worst violation, wall time.
-std::string solve_line(const char* phase, const SolveStats& s) {
+std::string solve_line(const char* phase, const IpoptStats& s) {
   std::ostringstream os;
   os << phase << ": " << s.ipopt_status_name << " after " << s.iterations << " iterations, cost " << s.cost
-     << ", max violation " << s.max_violation;
+     << ", max violation " << s.max_constraint_violation;
   if (!s.worst_constraint.empty()) os << " (" << s.worst_constraint << ")";
   os << ", " << s.wall_time_s << " s";
   return os.str();
 }
 
 // The Ipopt log file <prefix><name>, or "" (no log) for an empty prefix.
-std::string log_file(const std::string& prefix, const char* name) { return prefix.empty() ? "" : prefix + name; }
+std::string log_file(const std::string& prefix, const char* name) {
+  return prefix.empty() ? "" : prefix + name;
+}
 
 // A start's result before any phase ran: the entry's key, seed, phase times and Target.
 PlanResult new_result(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
@@ -164,7 +165,7 @@ void finish(PlanResult& res, sy::EntryStatus status, const std::string& why, con
 
 // True if the NLP of `phase` ended usable within kMaxViolation; otherwise finishes res with the
 // solver's failure (`rows`: the problem's constraint rows, naming the worst one) and returns false.
-bool solve_converged(PlanResult& res, const char* phase, FP fp, const SolveStats& st,
+bool solve_converged(PlanResult& res, const char* phase, FP fp, const IpoptStats& st,
                      const std::vector<ConstraintRow>& rows) {
   const sy::EntryStatus status = status_of(st);
   if (!sy::is_usable(status)) {
@@ -172,9 +173,10 @@ bool solve_converged(PlanResult& res, const char* phase, FP fp, const SolveStats
            solve_failure(fp, st, rows));
     return false;
   }
-  if (!(st.max_violation <= kMaxViolation)) {
+  if (!(st.max_constraint_violation <= kMaxViolation)) {
     finish(res, sy::EntryStatus::SolverFailed,
-           std::string(phase) + ": violation " + std::to_string(st.max_violation) + " at " + st.worst_constraint,
+           std::string(phase) + ": violation " + std::to_string(st.max_constraint_violation) + " at " +
+               st.worst_constraint,
            solve_failure(fp, st, rows));
     return false;
   }
@@ -202,12 +204,12 @@ bool approach_phase(PlanResult& res, ApproachProblem& approach, const Eigen::Vec
   PlannerSettings aps = ps;
   if (ctl && ctl->max_iter > 0) aps.max_iter = std::min(aps.max_iter, ctl->max_iter);
   res.approach = solve(approach, x0, aps, log_file(log_prefix, "approach.log"), lambda0);
-  const SolveStats& as = res.approach.stats;
+  const IpoptStats& as = res.approach.stats;
   say(opt, solve_line("approach", as));
   e.approach_stats = entry_stats(as);
   e.solver_iterations += as.iterations;
   e.cost = as.cost;
-  e.max_constraint_violation = as.max_violation;
+  e.max_constraint_violation = as.max_constraint_violation;
   if (!solve_converged(res, "approach", FP::Approach, as, approach.constraint_rows())) return false;
   if (ctl) {
     res.pruned = prune_reason(*ctl, res.approach.x, as.cost);
@@ -253,9 +255,8 @@ bool tracking_phase(PlanResult& res, const Scenario& sc, const ScenarioModels& m
   // wrist roll), and G's rotation during tracking would otherwise carry it past the URDF limit.
   TrackingOptions topt;
   topt.nominal_limits = true;
-  const Eigen::VectorXd q_preferred =
-      end.q.cwiseMax((models.chaser.q_min.array() + 2.0 * ps.position_margin).matrix())
-          .cwiseMin((models.chaser.q_max.array() - 2.0 * ps.position_margin).matrix());
+  const Eigen::VectorXd q_preferred = end.q.cwiseMax((models.chaser.q_min.array() + 2.0 * ps.position_margin).matrix())
+                                          .cwiseMin((models.chaser.q_max.array() - 2.0 * ps.position_margin).matrix());
   res.tracking = track(sc, models, omega_T0, ts, q_preferred, topt);
   const TrackingResult& tr = res.tracking;
   {
@@ -268,7 +269,8 @@ bool tracking_phase(PlanResult& res, const Scenario& sc, const ScenarioModels& m
   e.solver_iterations += tr.iterations;
   e.max_constraint_violation = std::max(e.max_constraint_violation, tr.max_violation);
   if (tr.status != TrackingStatus::Ok) {
-    const bool infeasible = tr.status == TrackingStatus::CollisionViolated || tr.status == TrackingStatus::LimitViolated;
+    const bool infeasible =
+        tr.status == TrackingStatus::CollisionViolated || tr.status == TrackingStatus::LimitViolated;
     finish(res, infeasible ? sy::EntryStatus::Infeasible : sy::EntryStatus::SolverFailed, tracking_failure_words(tr),
            tracking_failure(tr));
     return false;
@@ -290,12 +292,12 @@ bool rigidization_phase(PlanResult& res, const Scenario& sc, const ScenarioModel
       warm_rigid && warm->rigidization_lambda.size() == rigid.num_constraints() ? &warm->rigidization_lambda : nullptr;
   res.rigidization = solve(rigid, warm_rigid ? warm->rigidization_x : rigid.initial_guess(), ps.for_rigidization(),
                            log_file(log_prefix, "rigidization.log"), rlambda0);
-  const SolveStats& rsx = res.rigidization.stats;
+  const IpoptStats& rsx = res.rigidization.stats;
   say(opt, solve_line("rigidization", rsx));
   e.rigidization_stats = entry_stats(rsx);
   e.solver_iterations += rsx.iterations;
   e.cost += rsx.cost;
-  e.max_constraint_violation = std::max(e.max_constraint_violation, rsx.max_violation);
+  e.max_constraint_violation = std::max(e.max_constraint_violation, rsx.max_constraint_violation);
   if (!solve_converged(res, "rigidization", FP::Rigidization, rsx, rigid.constraint_rows())) return false;
   res.rigidization_recheck =
       detail::recheck_rigidization(rigid, res.rigidization.x, models, ps.rigidization.via_points, 10);

@@ -27,11 +27,11 @@ Recheck recheck_rigidization(const RigidizationProblem& p, const Eigen::VectorXd
 /// What the global search tells one start (plan_from): a cap on its approach's iterations, and when
 /// to stop once the approach has converged (it repeats an earlier start's, or cannot win).
 struct StartControl {
-  int max_iter = 0;                                   // 0: the scenario's planner.solver.max_iter
-  double cost_bound = INFINITY;                       // the best usable entry's cost so far
+  int max_iter = 0;                                        // 0: the scenario's planner.solver.max_iter
+  double cost_bound = INFINITY;                            // the best usable entry's cost so far
   std::vector<std::pair<int, Eigen::VectorXd>> converged;  // (start number, approach x) so far
-  double duplicate_tolerance = 0.0;                   // rad, max norm (global_search.duplicate_tolerance)
-  bool prune = false;                                 // global_search.prune
+  double duplicate_tolerance = 0.0;                        // rad, max norm (global_search.duplicate_tolerance)
+  bool prune = false;                                      // global_search.prune
 
   // The number of the earlier start whose converged approach x repeats, or -1.
   int repeated_start(const Eigen::VectorXd& x) const {

@@ -70,11 +70,11 @@ bool difference_hessian_impl(Problem& p, const Eigen::VectorXd& x, double obj_fa
 // HessianMode::Structured: the rigidization has one; the approach's constraints depend on the
 // integrated attitude (terminal pose, camera), whose second-order sensitivity it would leave out.
 inline bool structured_hessian_of(ApproachProblem&, const Eigen::VectorXd&, double, const Eigen::VectorXd&,
-                           Eigen::MatrixXd&) {
+                                  Eigen::MatrixXd&) {
   return false;
 }
 inline bool structured_hessian_of(RigidizationProblem& p, const Eigen::VectorXd& x, double obj_factor,
-                           const Eigen::VectorXd& lambda, Eigen::MatrixXd& H) {
+                                  const Eigen::VectorXd& lambda, Eigen::MatrixXd& H) {
   try {
     return p.structured_hessian(x, obj_factor, lambda, H);
   } catch (const std::exception&) {
@@ -109,8 +109,8 @@ class ProblemTNLP : public Ipopt::TNLP {
     return true;
   }
 
-  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
-                       Ipopt::Number* g_l, Ipopt::Number* g_u) override {
+  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m, Ipopt::Number* g_l,
+                       Ipopt::Number* g_u) override {
     for (Ipopt::Index i = 0; i < n; ++i) {
       x_l[i] = -2e19;
       x_u[i] = 2e19;
@@ -155,8 +155,8 @@ class ProblemTNLP : public Ipopt::TNLP {
     for (Ipopt::Index i = 0; i < m; ++i) g[i] = g_[i];
     return g_.allFinite();
   }
-  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Index nele,
-                  Ipopt::Index* iRow, Ipopt::Index* jCol, Ipopt::Number* values) override {
+  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Index nele, Ipopt::Index* iRow,
+                  Ipopt::Index* jCol, Ipopt::Number* values) override {
     if (!values) {
       const auto& s = p_.jacobian_structure();
       for (Ipopt::Index k = 0; k < nele; ++k) {
@@ -202,10 +202,9 @@ class ProblemTNLP : public Ipopt::TNLP {
     return true;
   }
 
-  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number, Ipopt::Number,
-                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
-                             Ipopt::Number, Ipopt::Index, const Ipopt::IpoptData*,
-                             Ipopt::IpoptCalculatedQuantities*) override {
+  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Index,
+                             const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
     iterations_ = iter;
     return elapsed() < max_wall_;
   }
@@ -217,9 +216,7 @@ class ProblemTNLP : public Ipopt::TNLP {
     lambda_final_ = Eigen::Map<const Eigen::VectorXd>(lambda, m);
   }
 
-  double elapsed() const {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  }
+  double elapsed() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
 
   Eigen::VectorXd x_final_, lambda_final_;
   int iterations_ = 0, f_evals_ = 0, d_evals_ = 0, hessian_evals_ = 0;
@@ -238,8 +235,9 @@ class ProblemTNLP : public Ipopt::TNLP {
     if (B_.rows() != n) B_.setZero(n, n);
     if (prev_x_.size() == n) {
       const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
-      sr1_update(B_, x - prev_x_,
-                 lagrangian_gradient_of(zero, jac_, 0.0, lambda) - lagrangian_gradient_of(zero, prev_jac_, 0.0, lambda));
+      sr1_update(
+          B_, x - prev_x_,
+          lagrangian_gradient_of(zero, jac_, 0.0, lambda) - lagrangian_gradient_of(zero, prev_jac_, 0.0, lambda));
     }
     prev_x_ = x;
     prev_jac_ = jac_;

@@ -22,7 +22,9 @@ namespace {
 using FK = sy::FailureKind;
 using FP = sy::FailurePhase;
 
-const char* phase_word(FP p) { return p == FP::RigidizationRecheck ? "rigidization" : "approach"; }
+const char* phase_word(FP p) {
+  return p == FP::RigidizationRecheck ? "rigidization" : "approach";
+}
 
 // Records the largest excess of `value` over [lo, hi] in `r`: in words (`worst`) and as a record
 // (`what` is the re-checked quantity's name; `name` overrides it in the words, e.g. for collisions).
@@ -101,8 +103,8 @@ std::vector<double> dense_times(double T, int intervals) {
   return t;
 }
 
-Recheck recheck_rigidization(const RigidizationProblem& p, const Eigen::VectorXd& x, const ScenarioModels& models, int vias,
-                             int density) {
+Recheck recheck_rigidization(const RigidizationProblem& p, const Eigen::VectorXd& x, const ScenarioModels& models,
+                             int vias, int density) {
   Recheck r;
   const dynamics::Model& chaser = models.chaser;
   CollisionRecheck collisions(models);
@@ -132,7 +134,8 @@ Recheck recheck_approach(const ApproachTrajectory& p, const dynamics::Model& cha
     if (collisions) collisions->check_at(r, chaser, a.q, a.H_IB, a.H_IT, false, FP::ApproachRecheck, a.t);
     if (a.t > 0.0) {  // Eqs. 8-10 hold at the camera points t_c = c t_f1 / m, c >= 1
       const FP ph = FP::ApproachRecheck;
-      check(r, a.pitch, s.pitch_mid - s.pitch_delta, s.pitch_mid + s.pitch_delta, ph, a.t, FK::FovPitch, -1, "fov_pitch");
+      check(r, a.pitch, s.pitch_mid - s.pitch_delta, s.pitch_mid + s.pitch_delta, ph, a.t, FK::FovPitch, -1,
+            "fov_pitch");
       check(r, a.depth, kMinDepth, INFINITY, ph, a.t, FK::Depth, -1, "depth");
       check(r, a.pixel_vx, -s.pixel_velocity_max_x, s.pixel_velocity_max_x, ph, a.t, FK::PixelVelocityX, -1,
             "pixel_velocity_x");

@@ -16,8 +16,7 @@ std::string detail::num(double v) {
 
 using detail::num;
 
-NlpProblem<RigidizationProblem>::Workspace::Data::Data(const Impl& m)
-    : EvaluationScratch(m, m.compound) {}
+NlpProblem<RigidizationProblem>::Workspace::Data::Data(const Impl& m) : EvaluationScratch(m, m.compound) {}
 
 template class NlpProblem<RigidizationProblem>;
 
@@ -50,28 +49,25 @@ Eigen::Matrix<double, 6, 1> RigidizationProblem::total_momentum() const {
 
 void RigidizationProblem::Impl::check_x(const Eigen::VectorXd& x) const {
   if (x.size() != nvar)
-    throw Error("rigidization problem: x has " + std::to_string(x.size()) + " entries, expected " +
-                    std::to_string(nvar),
-                ErrorKind::Usage);
+    throw Error(
+        "rigidization problem: x has " + std::to_string(x.size()) + " entries, expected " + std::to_string(nvar),
+        ErrorKind::Usage);
 }
 
 void RigidizationProblem::Impl::check_evaluation(const Eigen::VectorXd& x, bool own_workspace,
                                                  bool outputs_missing) const {
   check_x(x);
   if (!own_workspace)
-    throw Error("rigidization problem: the workspace was made from another problem",
-                ErrorKind::Usage);
-  if (outputs_missing)
-    throw Error("rigidization problem: derivative outputs missing", ErrorKind::Usage);
+    throw Error("rigidization problem: the workspace was made from another problem", ErrorKind::Usage);
+  if (outputs_missing) throw Error("rigidization problem: derivative outputs missing", ErrorKind::Usage);
 }
 
-bool RigidizationProblem::structured_hessian(const Eigen::VectorXd& x, double obj_factor,
-                                             const Eigen::VectorXd& lambda, Eigen::MatrixXd& H) {
+bool RigidizationProblem::structured_hessian(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                                             Eigen::MatrixXd& H) {
   if (x.size() != impl_->nvar || lambda.size() != impl_->ncon)
-    throw Error("rigidization problem: structured_hessian needs x of " +
-                    std::to_string(impl_->nvar) + " and lambda of " + std::to_string(impl_->ncon) +
-                    " entries, got " + std::to_string(x.size()) + " and " +
-                    std::to_string(lambda.size()),
+    throw Error("rigidization problem: structured_hessian needs x of " + std::to_string(impl_->nvar) +
+                    " and lambda of " + std::to_string(impl_->ncon) + " entries, got " + std::to_string(x.size()) +
+                    " and " + std::to_string(lambda.size()),
                 ErrorKind::Usage);
   impl_->structured_hessian(workspace_->data(), x, obj_factor, lambda, H);
   return H.allFinite();
@@ -107,8 +103,8 @@ Eigen::VectorXd RigidizationProblem::initial_guess() const {
   return x;
 }
 
-std::vector<RigidizationSample> RigidizationProblem::sample(
-    const Eigen::VectorXd& x, const std::vector<double>& times) const {
+std::vector<RigidizationSample> RigidizationProblem::sample(const Eigen::VectorXd& x,
+                                                            const std::vector<double>& times) const {
   const Impl& m = *impl_;
   const Eigen::MatrixXd C = control_points(x);
   detail::MomentumEvaluators ev(m.compound);  // this call's scratch
@@ -119,8 +115,7 @@ std::vector<RigidizationSample> RigidizationProblem::sample(
   out.reserve(times.size());
   for (double t : times) {
     if (!(t >= -1e-12 && t <= m.T + 1e-12))
-      throw Error("rigidization problem: sample time " + num(t) + " s is outside the phase [0, " +
-                      num(m.T) + "] s",
+      throw Error("rigidization problem: sample time " + num(t) + " s is outside the phase [0, " + num(m.T) + "] s",
                   ErrorKind::Usage);
     t = std::clamp(t, 0.0, m.T);
     RigidizationSample smp;

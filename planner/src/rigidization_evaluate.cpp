@@ -9,8 +9,7 @@
 
 namespace tumblegrasp::planner {
 
-Eigen::MatrixXd RigidizationProblem::Impl::rate_derivative(const detail::RateJacobian& J,
-                                                           const Basis& b,
+Eigen::MatrixXd RigidizationProblem::Impl::rate_derivative(const detail::RateJacobian& J, const Basis& b,
                                                            const Eigen::MatrixXd& S) const {
   Eigen::MatrixXd dw = J.theta * S;
   for (int a = 0; a < 3; ++a) {
@@ -20,8 +19,8 @@ Eigen::MatrixXd RigidizationProblem::Impl::rate_derivative(const detail::RateJac
   return dw;
 }
 
-void RigidizationProblem::Impl::integrate(const Eigen::MatrixXd& C, bool derivatives,
-                                          Trajectory& tr, detail::MomentumEvaluators& e) const {
+void RigidizationProblem::Impl::integrate(const Eigen::MatrixXd& C, bool derivatives, Trajectory& tr,
+                                          detail::MomentumEvaluators& e) const {
   Eigen::Matrix3d R = start.H_IB.R;
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(3, nvar);
   tr.R.assign(1, R);
@@ -53,8 +52,8 @@ void RigidizationProblem::Impl::integrate(const Eigen::MatrixXd& C, bool derivat
   }
 }
 
-void RigidizationProblem::Impl::attitude_at(const Trajectory& tr, double t, bool derivatives,
-                                            Eigen::Matrix3d& R, Eigen::MatrixXd* S) const {
+void RigidizationProblem::Impl::attitude_at(const Trajectory& tr, double t, bool derivatives, Eigen::Matrix3d& R,
+                                            Eigen::MatrixXd* S) const {
   int k = static_cast<int>(std::floor(t / h));
   k = std::clamp(k, 0, steps - 1);
   const double tau = t - k * h;
@@ -64,9 +63,8 @@ void RigidizationProblem::Impl::attitude_at(const Trajectory& tr, double t, bool
   so3::advance(R, derivatives ? S : nullptr, tau, tr.w[kk], derivatives ? &tr.dw[kk] : nullptr);
 }
 
-void RigidizationProblem::Impl::collision_rows(Work& ws, int v, const Basis& b,
-                                               const Eigen::VectorXd& q, const Eigen::Matrix3d& R,
-                                               bool derivatives, Eigen::VectorXd& g) const {
+void RigidizationProblem::Impl::collision_rows(Work& ws, int v, const Basis& b, const Eigen::VectorXd& q,
+                                               const Eigen::Matrix3d& R, bool derivatives, Eigen::VectorXd& g) const {
   Eigen::VectorXd s;
   Eigen::MatrixXd s_q;
   group_minima(ws, q, R, s, derivatives ? &s_q : nullptr);
@@ -78,9 +76,8 @@ void RigidizationProblem::Impl::collision_rows(Work& ws, int v, const Basis& b,
   }
 }
 
-void RigidizationProblem::Impl::group_minima(Work& ws, const Eigen::VectorXd& q,
-                                             const Eigen::Matrix3d& R, Eigen::VectorXd& s,
-                                             Eigen::MatrixXd* s_q) const {
+void RigidizationProblem::Impl::group_minima(Work& ws, const Eigen::VectorXd& q, const Eigen::Matrix3d& R,
+                                             Eigen::VectorXd& s, Eigen::MatrixXd* s_q) const {
   const collision::CollisionModel& cm = *models.collision;
   dynamics::forward_kinematics(models.chaser, *ws.collision_kin, SE3::Identity(), q);
   const SE3 H_IB(R, Eigen::Vector3d::Zero());
@@ -91,18 +88,16 @@ void RigidizationProblem::Impl::group_minima(Work& ws, const Eigen::VectorXd& q,
   Eigen::VectorXd w;
   for (int k = 0; k < G; ++k) {
     s[k] = collision::group_soft_minimum(cm, *ws.collision_data, *ws.collision_kin, H_IB, target,
-                                         collision_counted[static_cast<size_t>(k)],
-                                         detail::kCollisionSharpness, s_q != nullptr,
-                                         s_q != nullptr ? &w : nullptr);
+                                         collision_counted[static_cast<size_t>(k)], detail::kCollisionSharpness,
+                                         s_q != nullptr, s_q != nullptr ? &w : nullptr);
     if (s_q != nullptr) s_q->row(k) = w.transpose() * ws.collision_data->d_q;
   }
 }
 
-void RigidizationProblem::Impl::torque_rows(detail::MomentumEvaluators& ev, const Basis& b,
-                                            const Eigen::Matrix3d& R, const Eigen::MatrixXd& S,
-                                            const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
-                                            const Eigen::VectorXd& qdd, int r0, Eigen::VectorXd& g,
-                                            Eigen::MatrixXd* jac) const {
+void RigidizationProblem::Impl::torque_rows(detail::MomentumEvaluators& ev, const Basis& b, const Eigen::Matrix3d& R,
+                                            const Eigen::MatrixXd& S, const Eigen::VectorXd& q,
+                                            const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, int r0,
+                                            Eigen::VectorXd& g, Eigen::MatrixXd* jac) const {
   Eigen::VectorXd tau;
   Eigen::MatrixXd Tth, Tq, Tqd, Tqdd;
   ev.torque_with_jacobian(R, q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
@@ -116,11 +111,10 @@ void RigidizationProblem::Impl::torque_rows(detail::MomentumEvaluators& ev, cons
   }
 }
 
-double RigidizationProblem::Impl::power_term(detail::MomentumEvaluators& ev, size_t k,
-                                             const Basis& b, const Eigen::Matrix3d& R,
-                                             const Eigen::MatrixXd& S, const Eigen::VectorXd& q,
-                                             const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
-                                             Eigen::VectorXd& grad,
+double RigidizationProblem::Impl::power_term(detail::MomentumEvaluators& ev, size_t k, const Basis& b,
+                                             const Eigen::Matrix3d& R, const Eigen::MatrixXd& S,
+                                             const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                             const Eigen::VectorXd& qdd, Eigen::VectorXd& grad,
                                              Eigen::MatrixXd* residual_jacobian) const {
   Eigen::VectorXd tau;
   Eigen::MatrixXd Tth, Tq, Tqd, Tqdd;
@@ -143,9 +137,8 @@ double RigidizationProblem::Impl::power_term(detail::MomentumEvaluators& ev, siz
   return gauss_w[k] * P * P;
 }
 
-double RigidizationProblem::Impl::cost_integral(detail::MomentumEvaluators& ev,
-                                                const Eigen::MatrixXd& C, const Trajectory& tr,
-                                                bool derivatives, Eigen::VectorXd* grad,
+double RigidizationProblem::Impl::cost_integral(detail::MomentumEvaluators& ev, const Eigen::MatrixXd& C,
+                                                const Trajectory& tr, bool derivatives, Eigen::VectorXd* grad,
                                                 Eigen::MatrixXd* residual_jacobian) const {
   Eigen::VectorXd q, qd, qdd;
   Eigen::MatrixXd S;
@@ -168,8 +161,8 @@ double RigidizationProblem::Impl::cost_integral(detail::MomentumEvaluators& ev,
   return cost;
 }
 
-void RigidizationProblem::Impl::via_rows(Work& ws, const Eigen::MatrixXd& C, const Trajectory& tr,
-                                         int v, bool derivatives, Eigen::VectorXd& g) const {
+void RigidizationProblem::Impl::via_rows(Work& ws, const Eigen::MatrixXd& C, const Trajectory& tr, int v,
+                                         bool derivatives, Eigen::VectorXd& g) const {
   Eigen::VectorXd q, qd, qdd;
   const Basis b = joint_state(C, via_time(v), q, qd, qdd);
   const size_t node = static_cast<size_t>((v + 1) * (steps / vias));
@@ -190,8 +183,7 @@ void RigidizationProblem::Impl::via_rows(Work& ws, const Eigen::MatrixXd& C, con
 }
 
 void RigidizationProblem::Impl::start_rows(Work& ws, const Eigen::MatrixXd& C, const Trajectory& tr,
-                                           const Eigen::VectorXd& x, bool derivatives,
-                                           Eigen::VectorXd& g) const {
+                                           const Eigen::VectorXd& x, bool derivatives, Eigen::VectorXd& g) const {
   Eigen::VectorXd q, qd, qdd;
   const Basis b = joint_state(C, 0.0, q, qd, qdd);
   if (!derivatives)
@@ -201,9 +193,8 @@ void RigidizationProblem::Impl::start_rows(Work& ws, const Eigen::MatrixXd& C, c
   control_point_values(row_ctrl, x, g, derivatives ? &ws.jac_dense : nullptr);
 }
 
-void RigidizationProblem::Impl::evaluate(Work& ws, const Eigen::VectorXd& x, bool derivatives,
-                                         double& cost, Eigen::VectorXd& g, Eigen::VectorXd* grad,
-                                         Eigen::VectorXd* jac_values,
+void RigidizationProblem::Impl::evaluate(Work& ws, const Eigen::VectorXd& x, bool derivatives, double& cost,
+                                         Eigen::VectorXd& g, Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
                                          Eigen::MatrixXd* residual_jacobian) const {
   const Eigen::MatrixXd C = control_points(x);
   Trajectory tr;

@@ -9,16 +9,15 @@
 
 namespace tumblegrasp::planner {
 
-void RigidizationProblem::Impl::state_jacobian(const Basis& b, const Eigen::MatrixXd& S,
-                                               Eigen::MatrixXd& G) const {
+void RigidizationProblem::Impl::state_jacobian(const Basis& b, const Eigen::MatrixXd& S, Eigen::MatrixXd& G) const {
   G.setZero(3 + 3 * n, nvar);
   G.topRows<3>() = S;
   for (int d = 0; d < 3; ++d) chain_joint_rows(b, d, 1.0, 3 + d * n, G);
 }
 
-double RigidizationProblem::Impl::local_gradient(
-    Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
-    const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, Eigen::VectorXd& gz) const {
+double RigidizationProblem::Impl::local_gradient(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
+                                                 const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
+                                                 const Eigen::VectorXd* lam, Eigen::VectorXd& gz) const {
   Eigen::VectorXd tau;
   Eigen::MatrixXd Tth, Tq, Tqd, Tqdd;
   ws.ev.torque_with_jacobian(R, q, qd, qdd, momentum, tau, Tth, Tq, Tqd, Tqdd);
@@ -32,9 +31,9 @@ double RigidizationProblem::Impl::local_gradient(
   return c.dot(tau);
 }
 
-Eigen::MatrixXd RigidizationProblem::Impl::local_hessian(
-    Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
-    const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, const Eigen::VectorXd& g0) const {
+Eigen::MatrixXd RigidizationProblem::Impl::local_hessian(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
+                                                         const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
+                                                         const Eigen::VectorXd* lam, const Eigen::VectorXd& g0) const {
   const int m = 3 + 3 * n, moved = 3 + 2 * n;
   Eigen::MatrixXd Hz = Eigen::MatrixXd::Zero(m, m);
   Eigen::VectorXd qp = q, qdp = qd, gi;
@@ -63,9 +62,8 @@ Eigen::MatrixXd RigidizationProblem::Impl::local_hessian(
   return 0.5 * (Hz + Ht);
 }
 
-void RigidizationProblem::Impl::structured_hessian(Work& ws, const Eigen::VectorXd& x,
-                                                   double obj_factor, const Eigen::VectorXd& lambda,
-                                                   Eigen::MatrixXd& H) const {
+void RigidizationProblem::Impl::structured_hessian(Work& ws, const Eigen::VectorXd& x, double obj_factor,
+                                                   const Eigen::VectorXd& lambda, Eigen::MatrixXd& H) const {
   const Eigen::MatrixXd C = control_points(x);
   Trajectory tr;
   integrate(C, true, tr, ws.ev);
@@ -94,8 +92,7 @@ void RigidizationProblem::Impl::structured_hessian(Work& ws, const Eigen::Vector
     const int v = p - 1;
     const Eigen::VectorXd lam = lambda.segment(p == 0 ? row_start : v * rows_per_via + n, n);
     bool collision_active = false;
-    for (int k = 0; p > 0 && k < G_groups; ++k)
-      collision_active |= lambda[row_collision + v * G_groups + k] != 0.0;
+    for (int k = 0; p > 0 && k < G_groups; ++k) collision_active |= lambda[row_collision + v * G_groups + k] != 0.0;
     const bool torque_active = !lam.isZero(0.0);
     if (!torque_active && !collision_active) continue;
     const Basis b = joint_state(C, p == 0 ? 0.0 : via_time(v), q, qd, qdd);
@@ -118,8 +115,7 @@ void RigidizationProblem::Impl::structured_hessian(Work& ws, const Eigen::Vector
       const double step = 1e-6 * std::max(1.0, std::abs(q[j]));
       qp[j] = q[j] + step;
       group_minima(ws, qp, tr.R[node], sp, &gp);
-      for (int k = 0; k < G_groups; ++k)
-        Hq[static_cast<size_t>(k)].col(j) = (gp.row(k) - g0.row(k)).transpose() / step;
+      for (int k = 0; k < G_groups; ++k) Hq[static_cast<size_t>(k)].col(j) = (gp.row(k) - g0.row(k)).transpose() / step;
       qp[j] = q[j];
     }
     const auto Gq = G.middleRows(3, n);

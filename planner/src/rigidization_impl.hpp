@@ -90,9 +90,7 @@ struct NlpProblem<RigidizationProblem>::Impl : detail::PhaseSpline, detail::RowL
 
   double via_time(int v) const { return (v + 1) * T / vias; }
 
-  Eigen::MatrixXd control_points(const Eigen::VectorXd& x) const {
-    return spline_points(x, start.q, start.qd);
-  }
+  Eigen::MatrixXd control_points(const Eigen::VectorXd& x) const { return spline_points(x, start.q, start.qd); }
 
   int num_cost_residuals() const { return static_cast<int>(gauss_t.size()) * (1 + n); }
   // Throws Error (ErrorKind::Usage) unless x has nvar entries.
@@ -102,27 +100,24 @@ struct NlpProblem<RigidizationProblem>::Impl : detail::PhaseSpline, detail::RowL
   void check_evaluation(const Eigen::VectorXd& x, bool own_workspace, bool outputs_missing) const;
 
   // d w / dx for the prepared joint state at attitude sensitivity S.
-  Eigen::MatrixXd rate_derivative(const detail::RateJacobian& J, const Basis& b,
-                                  const Eigen::MatrixXd& S) const;
+  Eigen::MatrixXd rate_derivative(const detail::RateJacobian& J, const Basis& b, const Eigen::MatrixXd& S) const;
 
   // The base attitude over the phase with the evaluators `e` (the problem's own or a caller's
   // scratch).
-  void integrate(const Eigen::MatrixXd& C, bool derivatives, Trajectory& tr,
-                 detail::MomentumEvaluators& e) const;
+  void integrate(const Eigen::MatrixXd& C, bool derivatives, Trajectory& tr, detail::MomentumEvaluators& e) const;
 
   // Attitude (and sensitivity) at phase time t: node k plus a partial step at the step's rate.
-  void attitude_at(const Trajectory& tr, double t, bool derivatives, Eigen::Matrix3d& R,
-                   Eigen::MatrixXd* S) const;
+  void attitude_at(const Trajectory& tr, double t, bool derivatives, Eigen::Matrix3d& R, Eigen::MatrixXd* S) const;
 
   // The collision rows of via point v at joint state q (basis b) and base attitude R: the
   // distances depend on q alone (the base pose moves every shape rigidly), so R only places them.
-  void collision_rows(Work& ws, int v, const Basis& b, const Eigen::VectorXd& q,
-                      const Eigen::Matrix3d& R, bool derivatives, Eigen::VectorXd& g) const;
+  void collision_rows(Work& ws, int v, const Basis& b, const Eigen::VectorXd& q, const Eigen::Matrix3d& R,
+                      bool derivatives, Eigen::VectorXd& g) const;
 
   // The soft minimum of every pair group at joints q and base attitude R and, with s_q given, its
   // q-gradient (row k for group k): one forward kinematics serves all groups.
-  void group_minima(Work& ws, const Eigen::VectorXd& q, const Eigen::Matrix3d& R,
-                    Eigen::VectorXd& s, Eigen::MatrixXd* s_q) const;
+  void group_minima(Work& ws, const Eigen::VectorXd& q, const Eigen::Matrix3d& R, Eigen::VectorXd& s,
+                    Eigen::MatrixXd* s_q) const;
 
   // ---- The structured Hessian (HessianMode::Structured) ----
   // At one instant the cost integrand and the torque rows are functions of the local state
@@ -135,40 +130,36 @@ struct NlpProblem<RigidizationProblem>::Impl : detail::PhaseSpline, detail::RowL
   void state_jacobian(const Basis& b, const Eigen::MatrixXd& S, Eigen::MatrixXd& G) const;
 
   // Gradient over z of f = tau^T qd (the power; lam null) or of f = lam^T tau, at attitude R.
-  double local_gradient(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
-                        const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
-                        const Eigen::VectorXd* lam, Eigen::VectorXd& gz) const;
+  double local_gradient(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                        const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, Eigen::VectorXd& gz) const;
 
   // d2f/dz2 by forward differences of local_gradient in dtheta, q and qd; the torques are linear in
   // qdd, so the qdd block is zero and the qdd columns follow by symmetry.
-  Eigen::MatrixXd local_hessian(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
-                                const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
-                                const Eigen::VectorXd* lam, const Eigen::VectorXd& g0) const;
+  Eigen::MatrixXd local_hessian(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam,
+                                const Eigen::VectorXd& g0) const;
 
-  void structured_hessian(Work& ws, const Eigen::VectorXd& x, double obj_factor,
-                          const Eigen::VectorXd& lambda, Eigen::MatrixXd& H) const;
+  void structured_hessian(Work& ws, const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                          Eigen::MatrixXd& H) const;
 
   // The n torque rows from r0 at the joint state (q, qd, qdd) with basis b, attitude R and its
   // sensitivity S: values into g, derivatives into jac.
-  void torque_rows(detail::MomentumEvaluators& ev, const Basis& b, const Eigen::Matrix3d& R,
-                   const Eigen::MatrixXd& S, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
-                   const Eigen::VectorXd& qdd, int r0, Eigen::VectorXd& g,
-                   Eigen::MatrixXd* jac) const;
+  void torque_rows(detail::MomentumEvaluators& ev, const Basis& b, const Eigen::Matrix3d& R, const Eigen::MatrixXd& S,
+                   const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, int r0,
+                   Eigen::VectorXd& g, Eigen::MatrixXd* jac) const;
 
   // The cost (W^2 s): the Gauss-Legendre sum of w_k (P_k^2 + a |qdd_k|^2), a the acceleration
   // weight. With derivatives, its gradient added into grad (nvar, zeroed) and, if
   // residual_jacobian (num_cost_residuals() x nvar, zeroed) is given, the residuals' rows.
-  double cost_integral(detail::MomentumEvaluators& ev, const Eigen::MatrixXd& C,
-                       const Trajectory& tr, bool derivatives, Eigen::VectorXd* grad,
-                       Eigen::MatrixXd* residual_jacobian) const;
+  double cost_integral(detail::MomentumEvaluators& ev, const Eigen::MatrixXd& C, const Trajectory& tr, bool derivatives,
+                       Eigen::VectorXd* grad, Eigen::MatrixXd* residual_jacobian) const;
   // w_k P_k^2 at quadrature node k (joint state q, qd, qdd with basis b, attitude R with
   // sensitivity S), adding 2 w_k P_k dP/dx + 2 w_k a qdd^T dqdd/dx into grad and, with
   // residual_jacobian, its rows k (sqrt(w_k) dP/dx) and nq + k n + j (sqrt(w_k a) dqdd_j/dx, nq the
   // node count).
-  double power_term(detail::MomentumEvaluators& ev, size_t k, const Basis& b,
-                    const Eigen::Matrix3d& R, const Eigen::MatrixXd& S, const Eigen::VectorXd& q,
-                    const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd, Eigen::VectorXd& grad,
-                    Eigen::MatrixXd* residual_jacobian) const;
+  double power_term(detail::MomentumEvaluators& ev, size_t k, const Basis& b, const Eigen::Matrix3d& R,
+                    const Eigen::MatrixXd& S, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                    const Eigen::VectorXd& qdd, Eigen::VectorXd& grad, Eigen::MatrixXd* residual_jacobian) const;
   // The rows of via point v (0-based): qd, tau, q at the early via points, the collision rows;
   // values into g and, with derivatives, into ws.jac_dense.
   void via_rows(Work& ws, const Eigen::MatrixXd& C, const Trajectory& tr, int v, bool derivatives,
@@ -176,12 +167,11 @@ struct NlpProblem<RigidizationProblem>::Impl : detail::PhaseSpline, detail::RowL
   // The torques at t = 0 (q, qd are the grasp state; qdd(0) is free) and the free control points
   // themselves (the convex hull keeps q(t) inside their bounds); values into g, derivatives into
   // ws.jac_dense.
-  void start_rows(Work& ws, const Eigen::MatrixXd& C, const Trajectory& tr,
-                  const Eigen::VectorXd& x, bool derivatives, Eigen::VectorXd& g) const;
+  void start_rows(Work& ws, const Eigen::MatrixXd& C, const Trajectory& tr, const Eigen::VectorXd& x, bool derivatives,
+                  Eigen::VectorXd& g) const;
   // Cost and constraints (NlpProblem::evaluate, outputs sized by it).
-  void evaluate(Work& ws, const Eigen::VectorXd& x, bool derivatives, double& cost,
-                Eigen::VectorXd& g, Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
-                Eigen::MatrixXd* residual_jacobian) const;
+  void evaluate(Work& ws, const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) const;
 };
 
 }  // namespace tumblegrasp::planner

@@ -16,8 +16,8 @@ namespace {
 void require_finite(const Eigen::Ref<const Eigen::MatrixXd>& v, const std::string& field) {
   for (Eigen::Index i = 0; i < v.size(); ++i)
     if (!std::isfinite(v.data()[i]))
-      throw Error("rigidization problem: " + field + " has a non-finite value (" +
-                      num(v.data()[i]) + " at entry " + std::to_string(i) + ")",
+      throw Error("rigidization problem: " + field + " has a non-finite value (" + num(v.data()[i]) + " at entry " +
+                      std::to_string(i) + ")",
                   ErrorKind::Usage);
 }
 
@@ -25,24 +25,21 @@ void require_rotation(const Eigen::Matrix3d& R, const std::string& field) {
   require_finite(R, field);
   const double err = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (err > 1e-6 || R.determinant() < 0.0)
-    throw Error("rigidization problem: " + field +
-                    " must be a rotation matrix (orthonormal, det +1); R^T R - 1 is " + num(err) +
-                    " off, det " + num(R.determinant()),
+    throw Error("rigidization problem: " + field + " must be a rotation matrix (orthonormal, det +1); R^T R - 1 is " +
+                    num(err) + " off, det " + num(R.determinant()),
                 ErrorKind::Usage);
 }
 
 }  // namespace
 
-RigidizationProblem::Impl::Impl(const Scenario& sc, const ScenarioModels& m,
-                                const RigidizationStart& st)
+RigidizationProblem::Impl::Impl(const Scenario& sc, const ScenarioModels& m, const RigidizationStart& st)
     : scenario(sc), models(m), start(st) {
   const PlannerSettings& ps = sc.planner;
   const dynamics::Model& chaser = m.chaser;
   n = chaser.n_joints;
   if (n != detail::kJoints) {
     throw Error("rigidization problem: model '" + chaser.name + "' has " + std::to_string(n) +
-                " joints; the planner's derivative evaluators are sized for " +
-                std::to_string(detail::kJoints));
+                " joints; the planner's derivative evaluators are sized for " + std::to_string(detail::kJoints));
   }
   nb = ps.rigidization.free_parameters;
   steps = ps.rigidization.integration_steps;
@@ -50,12 +47,10 @@ RigidizationProblem::Impl::Impl(const Scenario& sc, const ScenarioModels& m,
   accel_weight = ps.rigidization.acceleration_weight;
   T = sc.t_rigidization;
   if (nb < 1)
-    throw Error("rigidization problem: planner.rigidization.free_parameters must be >= 1, got " +
-                std::to_string(nb));
+    throw Error("rigidization problem: planner.rigidization.free_parameters must be >= 1, got " + std::to_string(nb));
   if (steps <= 0 || vias <= 0 || steps % vias != 0) {
-    throw Error("rigidization problem: planner.rigidization.integration_steps (" +
-                std::to_string(steps) + ") must be a positive multiple of via_points (" +
-                std::to_string(vias) + ")");
+    throw Error("rigidization problem: planner.rigidization.integration_steps (" + std::to_string(steps) +
+                ") must be a positive multiple of via_points (" + std::to_string(vias) + ")");
   }
   if (!(T > 0.0) || !std::isfinite(T))
     throw Error("rigidization problem: phases.rigidization_s must be > 0, got " + num(T));
@@ -70,8 +65,8 @@ RigidizationProblem::Impl::Impl(const Scenario& sc, const ScenarioModels& m,
   dynamics::Data d(chaser);
   dynamics::forward_kinematics(chaser, d, start.H_IB, start.q);
   // Momentum: the chaser's is zero before the grasp, so the compound carries the Target's.
-  dynamics::TargetGrasp grasp = dynamics::grasp_target(
-      chaser, ee, d.frame_pose[static_cast<size_t>(ee)], m.target, start.target);
+  dynamics::TargetGrasp grasp =
+      dynamics::grasp_target(chaser, ee, d.frame_pose[static_cast<size_t>(ee)], m.target, start.target);
   compound = std::move(grasp.compound);
   H_ET = grasp.H_ET;
   momentum.P = grasp.P;
@@ -93,12 +88,10 @@ RigidizationProblem::Impl::Impl(const Scenario& sc, const ScenarioModels& m,
     const int tb = target_body;
     auto keep = [&cm, tb](const collision::CollisionPair& p) {
       const collision::Shape& b = cm.shapes()[static_cast<size_t>(p.b)];
-      return !p.near_grasp_allowed &&
-             !(b.on_target && cm.shapes()[static_cast<size_t>(p.a)].geometry.body == tb);
+      return !p.near_grasp_allowed && !(b.on_target && cm.shapes()[static_cast<size_t>(p.a)].geometry.body == tb);
     };
     collision_groups = detail::present_groups(cm, keep);
-    for (collision::PairGroup grp : collision_groups)
-      collision_counted.push_back(detail::group_mask(cm, grp, keep));
+    for (collision::PairGroup grp : collision_groups) collision_counted.push_back(detail::group_mask(cm, grp, keep));
   }
   build_layout();
 }
@@ -106,16 +99,14 @@ RigidizationProblem::Impl::Impl(const Scenario& sc, const ScenarioModels& m,
 void RigidizationProblem::Impl::validate_start() const {
   const dynamics::Model& chaser = models.chaser;
   if (!std::isfinite(start.t))
-    throw Error("rigidization problem: start.t must be finite, got " + num(start.t),
-                ErrorKind::Usage);
+    throw Error("rigidization problem: start.t must be finite, got " + num(start.t), ErrorKind::Usage);
   require_rotation(start.H_IB.R, "start.H_IB.R");
   require_finite(start.H_IB.p, "start.H_IB.p");
   for (const auto* v : {&start.q, &start.qd}) {
     const char* field = (v == &start.q) ? "start.q" : "start.qd";
     if (v->size() != n)
-      throw Error("rigidization problem: " + std::string(field) + " has " +
-                      std::to_string(v->size()) + " entries, expected " + std::to_string(n) +
-                      " (one per joint of '" + chaser.name + "')",
+      throw Error("rigidization problem: " + std::string(field) + " has " + std::to_string(v->size()) +
+                      " entries, expected " + std::to_string(n) + " (one per joint of '" + chaser.name + "')",
                   ErrorKind::Usage);
     require_finite(*v, field);
   }
@@ -127,13 +118,12 @@ void RigidizationProblem::Impl::validate_start() const {
     const std::string joint = "'" + chaser.joint_names[static_cast<size_t>(j)] + "'";
     if (start.q[j] < chaser.q_min[j] || start.q[j] > chaser.q_max[j])
       throw Error("rigidization problem: start.q[" + std::to_string(j) + "] = " + num(start.q[j]) +
-                      " rad is outside the position limits [" + num(chaser.q_min[j]) + ", " +
-                      num(chaser.q_max[j]) + "] of joint " + joint,
+                      " rad is outside the position limits [" + num(chaser.q_min[j]) + ", " + num(chaser.q_max[j]) +
+                      "] of joint " + joint,
                   ErrorKind::Usage);
     if (std::abs(start.qd[j]) > chaser.qd_max[j])
-      throw Error("rigidization problem: start.qd[" + std::to_string(j) +
-                      "] = " + num(start.qd[j]) + " rad/s exceeds the velocity limit " +
-                      num(chaser.qd_max[j]) + " of joint " + joint,
+      throw Error("rigidization problem: start.qd[" + std::to_string(j) + "] = " + num(start.qd[j]) +
+                      " rad/s exceeds the velocity limit " + num(chaser.qd_max[j]) + " of joint " + joint,
                   ErrorKind::Usage);
   }
 }
@@ -147,15 +137,13 @@ void RigidizationProblem::Impl::build_layout() {
   // its limit moving towards it), where the convex hull guarantees nothing: q is held at the via
   // points of the spans c_1 is active on, the first two.
   early_vias = 0;
-  while (early_vias < vias && via_time(early_vias) < 2.0 * T / basis.num_spans() - 1e-12)
-    ++early_vias;
+  while (early_vias < vias && via_time(early_vias) < 2.0 * T / basis.num_spans() - 1e-12) ++early_vias;
   row_collision = row_early + early_vias * n;
   const int G = static_cast<int>(collision_groups.size());
   ncon = row_collision + vias * G;
   reset_rows(ncon);
   for (int v = 0; v < vias; ++v)
-    add_joint_rows(v * rows_per_via, "via[" + std::to_string(v + 1) + "].", start.t + via_time(v),
-                   limits);
+    add_joint_rows(v * rows_per_via, "via[" + std::to_string(v + 1) + "].", start.t + via_time(v), limits);
   add_torque_rows(row_start, "start.", start.t, limits);
   std::vector<double> t_ctrl;
   for (int l = 0; l < nb; ++l) t_ctrl.push_back(start.t + T * basis.greville_fraction(l + 2));
@@ -171,8 +159,7 @@ void RigidizationProblem::Impl::build_layout() {
     }
   std::vector<double> t_via;
   for (int v = 0; v < vias; ++v) t_via.push_back(start.t + via_time(v));
-  add_collision_rows(row_collision, t_via, collision_groups,
-                     std::numeric_limits<double>::infinity());
+  add_collision_rows(row_collision, t_via, collision_groups, std::numeric_limits<double>::infinity());
   build_structure();
 }
 

@@ -74,13 +74,12 @@ struct RowLayout {
   // The collision rows from r0: per via point v (at maneuver time t_via[v]) and pair group k, row
   // r0 + v G + k (G groups), "via[v+1].collision.<group>": the group's soft minimum of signed
   // distance - margin within [0, upper] (m; upper the solver's infinity).
-  void add_collision_rows(int r0, const std::vector<double>& t_via,
-                          const std::vector<collision::PairGroup>& groups, double upper) {
+  void add_collision_rows(int r0, const std::vector<double>& t_via, const std::vector<collision::PairGroup>& groups,
+                          double upper) {
     const auto G = static_cast<int>(groups.size());
     for (int v = 0; v < static_cast<int>(t_via.size()); ++v)
       for (int k = 0; k < G; ++k) {
-        add_row("via[" + std::to_string(v + 1) + "].collision." +
-                    collision::group_name(groups[static_cast<size_t>(k)]),
+        add_row("via[" + std::to_string(v + 1) + "].collision." + collision::group_name(groups[static_cast<size_t>(k)]),
                 synthesizer::FailureKind::Collision, -1, t_via[static_cast<size_t>(v)]);
         g_lo[r0 + v * G + k] = 0.0;
         g_hi[r0 + v * G + k] = upper;
@@ -96,8 +95,7 @@ struct RowLayout {
 
   // The control-point rows' values from r0 (the parameters x themselves) into g and, with jac (the
   // dense ncon x nvar Jacobian), their unit derivatives.
-  static void control_point_values(int r0, const Eigen::VectorXd& x, Eigen::VectorXd& g,
-                                   Eigen::MatrixXd* jac) {
+  static void control_point_values(int r0, const Eigen::VectorXd& x, Eigen::VectorXd& g, Eigen::MatrixXd* jac) {
     g.segment(r0, x.size()) = x;
     if (jac)
       for (Eigen::Index i = 0; i < x.size(); ++i) (*jac)(r0 + i, i) = 1.0;

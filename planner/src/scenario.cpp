@@ -6,10 +6,10 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <memory>
-#include <regex>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 #include <valijson/adapters/nlohmann_json_adapter.hpp>
 #include <valijson/schema.hpp>
@@ -53,8 +53,7 @@ const valijson::Schema& scenario_schema() {
 nlohmann::json yaml_to_json(const YAML::Node& node, const std::string& source) {
   switch (node.Type()) {
     case YAML::NodeType::Null:
-    case YAML::NodeType::Undefined:
-      return nullptr;
+    case YAML::NodeType::Undefined: return nullptr;
     case YAML::NodeType::Sequence: {
       nlohmann::json a = nlohmann::json::array();
       for (const auto& item : node) a.push_back(yaml_to_json(item, source));
@@ -100,8 +99,7 @@ std::string field_path(const std::vector<std::string>& context) {
   for (const auto& c : context) {
     if (c == "<root>") continue;
     std::string part = c;
-    if (part.size() >= 2 && part.front() == '[' && part.back() == ']')
-      part = part.substr(1, part.size() - 2);
+    if (part.size() >= 2 && part.front() == '[' && part.back() == ']') part = part.substr(1, part.size() - 2);
     const bool index = !part.empty() && std::all_of(part.begin(), part.end(), ::isdigit);
     if (index)
       path += "[" + part + "]";
@@ -127,8 +125,7 @@ Scenario parse_scenario_fields(const std::string& text, const std::string& sourc
 
 }  // namespace
 
-Scenario parse_scenario(const std::string& text, const std::string& source,
-                        const FileResolver& resolve) {
+Scenario parse_scenario(const std::string& text, const std::string& source, const FileResolver& resolve) {
   try {
     return parse_scenario_fields(text, source, resolve);
   } catch (const YAML::Exception& e) {
@@ -146,13 +143,14 @@ void check_utf8(const std::string& text, const std::string& source) {
   const std::string_view head(text.data(), *bad);
   const std::size_t line = static_cast<std::size_t>(std::count(head.begin(), head.end(), '\n')) + 1;
   const std::string_view row = head.substr(head.rfind('\n') == std::string_view::npos ? 0 : head.rfind('\n') + 1);
-  const std::size_t column = static_cast<std::size_t>(std::count_if(row.begin(), row.end(), [](char c) {
-                               return (static_cast<unsigned char>(c) & 0xC0) != 0x80;
-                             })) + 1;  // characters, not bytes
+  const std::size_t column =
+      static_cast<std::size_t>(std::count_if(row.begin(), row.end(),
+                                             [](char c) { return (static_cast<unsigned char>(c) & 0xC0) != 0x80; })) +
+      1;  // characters, not bytes
   char byte[8];
   std::snprintf(byte, sizeof byte, "0x%02X", static_cast<unsigned char>(text[*bad]));
-  throw Error(source + ":" + std::to_string(line) + ":" + std::to_string(column) +
-              ": not UTF-8 text (byte " + byte + " starts no valid UTF-8 sequence)");
+  throw Error(source + ":" + std::to_string(line) + ":" + std::to_string(column) + ": not UTF-8 text (byte " + byte +
+              " starts no valid UTF-8 sequence)");
 }
 
 // The YAML document of `text`; Error naming line and column if it is not valid YAML.
@@ -160,8 +158,8 @@ YAML::Node load_yaml(const std::string& text, const std::string& source) {
   try {
     return YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    throw Error(source + ":" + std::to_string(e.mark.line + 1) + ":" +
-                std::to_string(e.mark.column + 1) + ": not valid YAML: " + e.msg);
+    throw Error(source + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
+                ": not valid YAML: " + e.msg);
   }
 }
 
@@ -178,8 +176,7 @@ void check_schema(const YAML::Node& root, const std::string& source) {
   }
 }
 
-Scenario parse_scenario_fields(const std::string& text, const std::string& source,
-                               const FileResolver& resolve) {
+Scenario parse_scenario_fields(const std::string& text, const std::string& source, const FileResolver& resolve) {
   check_utf8(text, source);
   YAML::Node root = load_yaml(text, source);
   check_schema(root, source);
@@ -209,11 +206,9 @@ Scenario load_scenario_file(const std::string& path) {
 }
 
 Scenario default_scenario() {
-  return parse_scenario(embedded_text("default_scenario.yaml"), kEmbeddedSource,
-                        [](const std::string& rel) {
-                          return std::make_pair(embedded_text(rel),
-                                                std::string(kEmbeddedSource) + "/" + rel);
-                        });
+  return parse_scenario(embedded_text("default_scenario.yaml"), kEmbeddedSource, [](const std::string& rel) {
+    return std::make_pair(embedded_text(rel), std::string(kEmbeddedSource) + "/" + rel);
+  });
 }
 
 Scenario scenario_from_bundle(const std::string& text, const std::string& source,
@@ -221,8 +216,7 @@ Scenario scenario_from_bundle(const std::string& text, const std::string& source
   return parse_scenario(text, source, [&](const std::string& rel) {
     const auto it = files.find(rel);
     if (it == files.end())
-      throw Error(source + ": the stored scenario bundle has no model file '" + rel + "'",
-                  ErrorKind::Data);
+      throw Error(source + ": the stored scenario bundle has no model file '" + rel + "'", ErrorKind::Data);
     return std::make_pair(it->second, source + "/" + rel);
   });
 }
@@ -276,16 +270,15 @@ ScenarioModels load_models(const Scenario& s) {
     throw frame_error("target.grasp_frame", e);
   }
   if (s.q_init.size() != m.chaser.n_joints) {
-    throw Error(s.source + ": field 'initial_state.q_deg': expected " +
-                std::to_string(m.chaser.n_joints) + " values (one per joint of '" + m.chaser.name +
-                "'), got " + std::to_string(s.q_init.size()));
+    throw Error(s.source + ": field 'initial_state.q_deg': expected " + std::to_string(m.chaser.n_joints) +
+                " values (one per joint of '" + m.chaser.name + "'), got " + std::to_string(s.q_init.size()));
   }
   for (int j = 0; j < m.chaser.n_joints; ++j) {
     if (s.q_init[j] < m.chaser.q_min[j] || s.q_init[j] > m.chaser.q_max[j]) {
       std::ostringstream msg;
       msg << s.source << ": field 'initial_state.q_deg[" << j << "]': " << s.q_init[j] * 180.0 / M_PI
-          << " deg is outside joint '" << m.chaser.joint_names[j] << "' limits ["
-          << m.chaser.q_min[j] * 180.0 / M_PI << ", " << m.chaser.q_max[j] * 180.0 / M_PI << "] deg";
+          << " deg is outside joint '" << m.chaser.joint_names[j] << "' limits [" << m.chaser.q_min[j] * 180.0 / M_PI
+          << ", " << m.chaser.q_max[j] * 180.0 / M_PI << "] deg";
       throw Error(msg.str());
     }
   }

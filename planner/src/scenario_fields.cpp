@@ -34,8 +34,7 @@ Eigen::VectorXd read_vector(const YAML::Node& node) {
 dynamics::SE3 read_pose(const YAML::Node& node, const std::string& source, const std::string& field) {
   const Eigen::Vector3d p = read_vector(node["position"]);
   const Eigen::Vector4d q = read_vector(node["quaternion_wxyz"]);
-  if (!p.allFinite() || !q.allFinite())
-    throw Error(source + ": field '" + field + "': expected finite numbers");
+  if (!p.allFinite() || !q.allFinite()) throw Error(source + ": field '" + field + "': expected finite numbers");
   if (std::abs(q.norm() - 1.0) > 1e-6) {
     std::ostringstream s;
     s << source << ": field '" << field << ".quaternion_wxyz': expected a unit quaternion [w, x, y, z], got norm "
@@ -143,8 +142,7 @@ void read_solver(const YAML::Node& so, PlannerSettings& ps) {
   if (so["print_level"]) ps.print_level = so["print_level"].as<int>();
   if (so["hessian"]) ps.hessian = hessian_mode(so["hessian"].as<std::string>());
   if (so["hessian_refresh"]) ps.hessian_refresh = so["hessian_refresh"].as<int>();
-  if (so["warm_start_hessian_refresh"])
-    ps.warm_start_hessian_refresh = so["warm_start_hessian_refresh"].as<int>();
+  if (so["warm_start_hessian_refresh"]) ps.warm_start_hessian_refresh = so["warm_start_hessian_refresh"].as<int>();
 }
 
 // Ipopt options by name (optional mapping `io` at `field`), checked against Ipopt's registered options.
@@ -162,8 +160,7 @@ void read_ipopt_options(const YAML::Node& io, const std::string& field, const st
 // The solver's Ipopt options, then the rigidization's own Hessian mode and Ipopt options.
 void read_ipopt_settings(const YAML::Node& pl, const std::string& source, PlannerSettings& ps) {
   read_ipopt_options(pl["solver"]["ipopt_options"], "planner.solver.ipopt_options", source, ps.ipopt_options);
-  if (const YAML::Node rh = pl["rigidization"]["hessian"])
-    ps.rigidization_hessian = hessian_mode(rh.as<std::string>());
+  if (const YAML::Node rh = pl["rigidization"]["hessian"]) ps.rigidization_hessian = hessian_mode(rh.as<std::string>());
   read_ipopt_options(pl["rigidization"]["ipopt_options"], "planner.rigidization.ipopt_options", source,
                      ps.rigidization_ipopt_options);
 }
@@ -189,16 +186,16 @@ void check_planner(const PlannerSettings& ps, double t_tracking, const std::stri
     throw Error(source + ": field 'planner.global_search.min_starts': " + std::to_string(g.min_starts) +
                 " exceeds planner.global_search.starts (" + std::to_string(g.starts) + ")");
   }
-  for (const auto& [name, st] : {std::pair<const char*, PhaseSettings>{"approach", ps.approach},
-                                 {"rigidization", ps.rigidization}}) {
+  for (const auto& [name, st] :
+       {std::pair<const char*, PhaseSettings>{"approach", ps.approach}, {"rigidization", ps.rigidization}}) {
     if (st.integration_steps % st.via_points != 0) {
-      throw Error(source + ": field 'planner." + name + ".integration_steps': " +
-                  std::to_string(st.integration_steps) + " must be a multiple of via_points (" +
-                  std::to_string(st.via_points) + "), so every via point is an integration node");
+      throw Error(source + ": field 'planner." + name + ".integration_steps': " + std::to_string(st.integration_steps) +
+                  " must be a multiple of via_points (" + std::to_string(st.via_points) +
+                  "), so every via point is an integration node");
     }
   }
-  if (const PhaseSettings& a = ps.approach; a.camera_points != 0 &&
-      (a.camera_points % a.via_points != 0 || a.integration_steps % a.camera_points != 0)) {
+  if (const PhaseSettings& a = ps.approach;
+      a.camera_points != 0 && (a.camera_points % a.via_points != 0 || a.integration_steps % a.camera_points != 0)) {
     throw Error(source + ": field 'planner.approach.camera_points': " + std::to_string(a.camera_points) +
                 " must be a multiple of via_points (" + std::to_string(a.via_points) +
                 ") and divide integration_steps (" + std::to_string(a.integration_steps) +
@@ -253,8 +250,8 @@ void read_collision(const YAML::Node& c, const std::string& source, collision::C
 // The chaser's and Target's model files, fetched with `resolve` into s.files and s.file_sources;
 // a resolver's Error is re-thrown naming the field.
 void resolve_model_files(Scenario& s, const std::string& source, const FileResolver& resolve) {
-  for (const auto& [field, path] : {std::pair<std::string, std::string>{"chaser.urdf", s.chaser_urdf},
-                                    {"target.urdf", s.target_urdf}}) {
+  for (const auto& [field, path] :
+       {std::pair<std::string, std::string>{"chaser.urdf", s.chaser_urdf}, {"target.urdf", s.target_urdf}}) {
     if (s.files.count(path)) continue;
     try {
       auto [file_text, where] = resolve(path);

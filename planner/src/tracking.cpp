@@ -97,7 +97,6 @@ using detail::Tracker;
 // large against the rounding of maneuver times (~4e-15 s at 20 s).
 constexpr double kDoubledNodeGap = 1e-6;
 
-
 std::string num(double v) {
   std::ostringstream s;
   s.precision(17);
@@ -109,14 +108,14 @@ void require(bool ok, const std::string& message) {
   if (!ok) throw Error("track: " + message, ErrorKind::Usage);
 }
 
-void validate(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& omega_T0,
-              const TrackingStart& start, const Eigen::VectorXd& q_pref, const TrackingOptions& o) {
+void validate(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& omega_T0, const TrackingStart& start,
+              const Eigen::VectorXd& q_pref, const TrackingOptions& o) {
   const int n = m.chaser.n_joints;
   const PlannerSettings& ps = sc.planner;
   require(n >= 1, "model '" + m.chaser.name + "' has no joints");
   require(m.end_effector_frame >= 0 && m.end_effector_frame < static_cast<int>(m.chaser.frames.size()),
-          "models.end_effector_frame " + std::to_string(m.end_effector_frame) + " is not a frame of '" +
-              m.chaser.name + "'");
+          "models.end_effector_frame " + std::to_string(m.end_effector_frame) + " is not a frame of '" + m.chaser.name +
+              "'");
   require(m.grasp_frame >= 0 && m.grasp_frame < static_cast<int>(m.target.frames.size()),
           "models.grasp_frame " + std::to_string(m.grasp_frame) + " is not a frame of the Target");
   require(omega_T0.allFinite(), "omega_T0 (tumble key, rad/s) must be finite");
@@ -131,28 +130,28 @@ void validate(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d
   require(start.H_IB.R.allFinite() && start.H_IB.p.allFinite(), "start.H_IB: contains NaN or inf");
   const double orth = (start.H_IB.R.transpose() * start.H_IB.R - Eigen::Matrix3d::Identity()).norm();
   require(orth <= 1e-9 && start.H_IB.R.determinant() > 0.0,
-          "start.H_IB.R: is not a rotation (|R^T R - 1| = " + num(orth) + ", det = " +
-              num(start.H_IB.R.determinant()) + "), expected |R^T R - 1| <= 1e-9 and det > 0");
+          "start.H_IB.R: is not a rotation (|R^T R - 1| = " + num(orth) + ", det = " + num(start.H_IB.R.determinant()) +
+              "), expected |R^T R - 1| <= 1e-9 and det > 0");
   require(std::isfinite(sc.t_approach) && sc.t_approach >= 0.0,
           "scenario t_approach (t_f1) = " + num(sc.t_approach) + " s, expected finite and >= 0");
   require(std::isfinite(sc.t_tracking) && sc.t_tracking > 0.0,
           "scenario t_tracking = " + num(sc.t_tracking) + " s, expected > 0");
   require(std::isfinite(ps.tracking_step) && ps.tracking_step > 0.0,
           "planner.tracking_step = " + num(ps.tracking_step) + " s, expected > 0");
-  require(sc.t_tracking / ps.tracking_step <= 1e6,
-          "planner.tracking_step = " + num(ps.tracking_step) + " s gives more than 1e6 steps over " +
-              num(sc.t_tracking) + " s");
+  require(sc.t_tracking / ps.tracking_step <= 1e6, "planner.tracking_step = " + num(ps.tracking_step) +
+                                                       " s gives more than 1e6 steps over " + num(sc.t_tracking) +
+                                                       " s");
   require(std::isfinite(ps.homing_duration) && ps.homing_duration > 0.0 && ps.homing_duration <= sc.t_tracking,
-          "planner.homing_duration = " + num(ps.homing_duration) + " s, expected in (0, t_tracking = " +
-              num(sc.t_tracking) + "]");
+          "planner.homing_duration = " + num(ps.homing_duration) +
+              " s, expected in (0, t_tracking = " + num(sc.t_tracking) + "]");
   require(std::isfinite(ps.pregrasp_standoff) && ps.pregrasp_standoff >= 0.0,
           "planner.pregrasp_standoff = " + num(ps.pregrasp_standoff) + " m, expected finite and >= 0");
   require(std::isfinite(ps.position_margin) && ps.position_margin >= 0.0,
           "planner.position_margin = " + num(ps.position_margin) + " rad, expected >= 0");
   require(std::isfinite(ps.velocity_fraction) && ps.velocity_fraction > 0.0,
           "planner.velocity_fraction = " + num(ps.velocity_fraction) + ", expected > 0");
-  require(std::isfinite(o.task_gain) && o.task_gain >= 0.0, "options.task_gain = " + num(o.task_gain) +
-                                                                " 1/s, expected finite and >= 0");
+  require(std::isfinite(o.task_gain) && o.task_gain >= 0.0,
+          "options.task_gain = " + num(o.task_gain) + " 1/s, expected finite and >= 0");
   require(std::isfinite(o.nullspace_gain) && o.nullspace_gain >= 0.0,
           "options.nullspace_gain = " + num(o.nullspace_gain) + " 1/s, expected finite and >= 0");
   require(std::isfinite(o.singular_threshold) && o.singular_threshold >= 0.0,
@@ -240,7 +239,7 @@ class Recorder {
   // samples up to homing_last are the homing piece (differentiated apart from the dwell piece).
   void finish(bool failed, int homing_last, Tracker& tr) {
     const int K = size();
-    res_.status = failed ? TrackingStatus::NumericalFailure
+    res_.status = failed                                         ? TrackingStatus::NumericalFailure
                   : res_.first_violation.kind != LimitKind::None ? TrackingStatus::LimitViolated
                   : collided_                                    ? TrackingStatus::CollisionViolated
                                                                  : TrackingStatus::Ok;
@@ -461,8 +460,7 @@ bool run_piece(StepState& s, const Piece& pc, const Eigen::VectorXd& qd_start, c
 }  // namespace
 
 TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& omega_T0,
-                     const TrackingStart& start, const Eigen::VectorXd& q_preferred,
-                     const TrackingOptions& options) {
+                     const TrackingStart& start, const Eigen::VectorXd& q_preferred, const TrackingOptions& options) {
   validate(sc, m, omega_T0, start, q_preferred, options);
   const dynamics::Model& model = m.chaser;
   const PlannerSettings& ps = sc.planner;
@@ -476,7 +474,8 @@ TrackingResult track(const Scenario& sc, const ScenarioModels& m, const Eigen::V
 
   StepState s;
   s.t = t1;
-  s.tgt = dynamics::propagate_target(m.target, target_initial_state(sc, omega_T0), t1);  // as ApproachProblem::pregrasp_pose(t_f1)
+  s.tgt = dynamics::propagate_target(m.target, target_initial_state(sc, omega_T0),
+                                     t1);  // as ApproachProblem::pregrasp_pose(t_f1)
   s.R = start.H_IB.R;
   s.q = start.q;
   Tracker tr(sc, m, options, q_preferred, start.qd, c0, planner_bounds);

@@ -26,8 +26,12 @@ using Mat6 = Eigen::Matrix<double, 6, 6>;
 // The homing profile sigma(u) = 10 u^3 - 15 u^4 + 6 u^5 on u in [0, 1] and its derivative: rest to
 // rest with zero acceleration at both ends, so the relative motion is C2 across t_f1 and the end of
 // homing.
-inline double homing_profile(double u) { return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u); }
-inline double homing_profile_rate(double u) { return 30.0 * u * u * (1.0 - u) * (1.0 - u); }
+inline double homing_profile(double u) {
+  return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+}
+inline double homing_profile_rate(double u) {
+  return 30.0 * u * u * (1.0 - u) * (1.0 - u);
+}
 
 // Duration (s) over which the null-space reference passes from the approach's final joint rates to
 // the posture term: short against the 1 s posture time constant, so the self-motion that the posture
@@ -42,7 +46,7 @@ using JointBounds = JointLimits;
 // Everything the law computes at one (t, R_IB, q).
 struct Point {
   Eigen::VectorXd qd;
-  Eigen::Vector3d w_B;   // base angular velocity in B
+  Eigen::Vector3d w_B;  // base angular velocity in B
   SE3 H_IB, H_IE, H_IG;
   Vec6 base_twist, ee_twist, grasp_twist;  // in I
   Eigen::Vector3d r_cmd;                   // commanded ^g r^{ge}
@@ -52,10 +56,17 @@ struct Point {
 class Tracker {
  public:
   // `saturation`: the bounds the law keeps (see saturate()).
-  Tracker(const Scenario& sc, const ScenarioModels& m, const TrackingOptions& o,
-          const Eigen::VectorXd& q_pref, const Eigen::VectorXd& qd_start, const Eigen::Vector3d& c0,
-          const JointBounds& saturation)
-      : sc_(sc), m_(m), o_(o), core_(m.chaser), frame_(m.chaser.n_joints), n_(m.chaser.n_joints), q_pref_(q_pref), qd_start_(qd_start), c0_(c0),
+  Tracker(const Scenario& sc, const ScenarioModels& m, const TrackingOptions& o, const Eigen::VectorXd& q_pref,
+          const Eigen::VectorXd& qd_start, const Eigen::Vector3d& c0, const JointBounds& saturation)
+      : sc_(sc),
+        m_(m),
+        o_(o),
+        core_(m.chaser),
+        frame_(m.chaser.n_joints),
+        n_(m.chaser.n_joints),
+        q_pref_(q_pref),
+        qd_start_(qd_start),
+        c0_(c0),
         b_(saturation) {
     Y_.resize(n_, 6);
     zero_ = Eigen::VectorXd::Zero(n_);
@@ -65,8 +76,8 @@ class Tracker {
   }
 
   // The law of the homing piece (homing = true) or of the dwell piece after it.
-  bool eval(double t, const TargetState& tgt, bool homing, const Eigen::Matrix3d& R,
-            const Eigen::VectorXd& q, Point& out) {
+  bool eval(double t, const TargetState& tgt, bool homing, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
+            Point& out) {
     const dynamics::Model& model = m_.chaser;
     const int ee = m_.end_effector_frame;
     // The dynamics' core in B (the base at the identity: the physics is invariant under a rigid

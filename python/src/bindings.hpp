@@ -71,7 +71,7 @@ struct DatabaseHandle {
   sy::Table table;
   ScenarioPtr scenario;
   std::vector<std::shared_ptr<TrajectorySlot>> slots;  // one per table entry
-  sy::Selection selection;                              // lookup's scratch (used under the GIL)
+  sy::Selection selection;                             // lookup's scratch (used under the GIL)
 };
 
 // ---- conversions -----------------------------------------------------------------------------

@@ -11,9 +11,8 @@ namespace {
 
 std::shared_ptr<DatabaseHandle> open_database(const std::string& path) {
   const database::Reader reader(path);
-  auto h = std::make_shared<DatabaseHandle>(DatabaseHandle{path, reader.metadata(), reader.progress(),
-                                                           reader.content_fingerprint(), reader.load_table(), nullptr,
-                                                           {}, {}});
+  auto h = std::make_shared<DatabaseHandle>(DatabaseHandle{
+      path, reader.metadata(), reader.progress(), reader.content_fingerprint(), reader.load_table(), nullptr, {}, {}});
   h->scenario = stored_scenario(h->metadata, path);
   for (std::size_t i = 0; i < h->table.size(); ++i) h->slots.push_back(std::make_shared<TrajectorySlot>());
   h->selection = h->table.make_selection();
@@ -34,8 +33,8 @@ EntryHandle lookup(const std::shared_ptr<DatabaseHandle>& db, py::handle key_obj
   const std::vector<double> key = read_vector(key_obj, static_cast<long>(db->table.key_size()), "lookup: key");
   for (std::size_t i = 0; i < key.size(); ++i)
     if (!std::isfinite(key[i]))
-      throw Error("lookup: key[" + std::to_string(i) + "] is " + std::to_string(key[i]) +
-                      "; expected finite values (" + db->metadata.grid.key_spec.units[i] + ")",
+      throw Error("lookup: key[" + std::to_string(i) + "] is " + std::to_string(key[i]) + "; expected finite values (" +
+                      db->metadata.grid.key_spec.units[i] + ")",
                   ErrorKind::Usage);
   sy::Selection& sel = db->selection;
   const sy::Result r = db->table.select(key.data(), sel);
@@ -82,7 +81,8 @@ py::dict info(const DatabaseHandle& db) {
 py::dict coverage(const DatabaseHandle& db) {
   const database::Progress& p = db.progress;
   auto part = [](const std::vector<std::int64_t>& v) {
-    return py::dict(py::arg("count") = v.size(), py::arg("indices") = v, py::arg("ranges") = database::format_ranges(v));
+    return py::dict(py::arg("count") = v.size(), py::arg("indices") = v,
+                    py::arg("ranges") = database::format_ranges(v));
   };
   py::dict d;
   d["grid_size"] = p.grid_size;
@@ -110,8 +110,9 @@ void bind_database(py::module_& m) {
       .def("coverage", &coverage,
            "Progress against the grid (as `tumblegrasp db coverage`): usable, failed, missing and out-of-range grid "
            "indices, each with count, indices and compact ranges.")
-      .def_property_readonly("scenario", [](const D& d) { return std::const_pointer_cast<ScenarioHandle>(d.scenario); },
-                             "The stored scenario, rebuilt.")
+      .def_property_readonly(
+          "scenario", [](const D& d) { return std::const_pointer_cast<ScenarioHandle>(d.scenario); },
+          "The stored scenario, rebuilt.")
       .def("__len__", [](const D& d) { return d.table.size(); })
       .def(
           "entries",

@@ -27,7 +27,8 @@ py::list starts_list(const std::vector<planner::StartRecord>& starts) {
     out.append(py::dict(py::arg("kind") = sy::to_string(s.kind), py::arg("source") = s.source,
                         py::arg("status") = sy::to_string(s.status), py::arg("cost") = s.cost,
                         py::arg("iterations") = s.iterations, py::arg("wall_time_s") = s.wall_time_s,
-                        py::arg("failure") = s.failure, py::arg("failure_record") = failure_record_dict(s.failure_record)));
+                        py::arg("failure") = s.failure,
+                        py::arg("failure_record") = failure_record_dict(s.failure_record)));
   return out;
 }
 
@@ -39,9 +40,11 @@ struct Columns {
   Columns(std::size_t rows, bool scalar, std::vector<std::pair<const char*, std::size_t>> s) : spec(std::move(s)) {
     for (const auto& [name, width] : spec) {
       (void)name;
-      if (width == 0) arrays.push_back(scalar ? py::array_t<double>(std::vector<py::ssize_t>{})
-                                              : py::array_t<double>(std::vector<py::ssize_t>{static_cast<py::ssize_t>(rows)}));
-      else arrays.push_back(new_array(rows, width, scalar));
+      if (width == 0)
+        arrays.push_back(scalar ? py::array_t<double>(std::vector<py::ssize_t>{})
+                                : py::array_t<double>(std::vector<py::ssize_t>{static_cast<py::ssize_t>(rows)}));
+      else
+        arrays.push_back(new_array(rows, width, scalar));
       data.push_back(arrays.back().mutable_data());
     }
   }
@@ -64,7 +67,8 @@ void put_pose(double* p, double* q, const dynamics::SE3& H) {
 void check_time(double t, double t0, double t1, std::size_t i, bool scalar, const char* what) {
   if (!(t >= t0 && t <= t1))
     throw py::value_error(std::string(what) + ": t" + (scalar ? std::string() : "[" + std::to_string(i) + "]") + " = " +
-                          std::to_string(t) + " s is outside [" + std::to_string(t0) + ", " + std::to_string(t1) + "] s");
+                          std::to_string(t) + " s is outside [" + std::to_string(t0) + ", " + std::to_string(t1) +
+                          "] s");
 }
 
 // Entry.sample(t): the replay (planner::ManeuverTrajectory) at every time, one C++ loop.
@@ -78,11 +82,26 @@ py::dict sample(const EntryHandle& e, py::handle t_obj) {
   }
   const std::size_t n = times.size(), nj = static_cast<std::size_t>(traj->num_joints());
   for (std::size_t i = 0; i < n; ++i) check_time(times[i], 0.0, traj->t_end(), i, scalar, "sample");
-  Columns c(n, scalar, {{"t", 0}, {"phase", 0}, {"q", nj}, {"qd", nj}, {"base_position", 3},
-                        {"base_quaternion_wxyz", 4}, {"base_twist", 6}, {"ee_position", 3}, {"ee_quaternion_wxyz", 4},
-                        {"ee_twist", 6}, {"target_position", 3}, {"target_quaternion_wxyz", 4}, {"target_twist", 6},
-                        {"grasp_position", 3}, {"grasp_quaternion_wxyz", 4}, {"camera_pitch", 0}, {"camera_depth", 0},
-                        {"camera_pixel_vx", 0}, {"camera_pixel_vy", 0}});
+  Columns c(n, scalar,
+            {{"t", 0},
+             {"phase", 0},
+             {"q", nj},
+             {"qd", nj},
+             {"base_position", 3},
+             {"base_quaternion_wxyz", 4},
+             {"base_twist", 6},
+             {"ee_position", 3},
+             {"ee_quaternion_wxyz", 4},
+             {"ee_twist", 6},
+             {"target_position", 3},
+             {"target_quaternion_wxyz", 4},
+             {"target_twist", 6},
+             {"grasp_position", 3},
+             {"grasp_quaternion_wxyz", 4},
+             {"camera_pitch", 0},
+             {"camera_depth", 0},
+             {"camera_pixel_vx", 0},
+             {"camera_pixel_vy", 0}});
   planner::ManeuverSample s = traj->make_sample();
   sy::ReferenceSample scratch = traj->make_scratch();
   for (std::size_t i = 0; i < n; ++i) {
@@ -112,15 +131,18 @@ py::dict reference(const EntryHandle& e, py::handle t_obj) {
   bool scalar = false;
   const std::vector<double> times = read_times(t_obj, scalar, "reference: t");
   if (!sy::is_usable(e.entry->status))
-    throw Error("entry " + std::to_string(e.entry->grid_index) + " is not usable; it has no references", ErrorKind::Data);
+    throw Error("entry " + std::to_string(e.entry->grid_index) + " is not usable; it has no references",
+                ErrorKind::Data);
   const std::size_t n = times.size(), nj = static_cast<std::size_t>(e.entry->num_joints());
   for (std::size_t i = 0; i < n; ++i) check_time(times[i], 0.0, e.entry->phases.t_f2, i, scalar, "reference");
-  Columns c(n, scalar, {{"t", 0}, {"position_ge", 3}, {"quaternion_ge_wxyz", 4}, {"twist_ge", 6}, {"q", nj}, {"qd", nj}});
+  Columns c(n, scalar,
+            {{"t", 0}, {"position_ge", 3}, {"quaternion_ge_wxyz", 4}, {"twist_ge", 6}, {"q", nj}, {"qd", nj}});
   sy::ReferenceSample rs = sy::make_reference_sample(static_cast<int>(nj));
   for (std::size_t i = 0; i < n; ++i) {
     if (!sy::is_ok(e.entry->reference(times[i], rs)))
-      throw Error("entry " + std::to_string(e.entry->grid_index) + ": reference evaluation failed at t = " +
-                      std::to_string(times[i]), ErrorKind::Data);
+      throw Error("entry " + std::to_string(e.entry->grid_index) +
+                      ": reference evaluation failed at t = " + std::to_string(times[i]),
+                  ErrorKind::Data);
     *c.row(0, i) = times[i];
     std::copy(rs.position_ge.data(), rs.position_ge.data() + 3, c.row(1, i));
     std::copy(rs.quaternion_ge_wxyz.data(), rs.quaternion_ge_wxyz.data() + 4, c.row(2, i));
@@ -168,7 +190,8 @@ std::shared_ptr<RigidizationHandle> synthesize(const EntryHandle& e, const py::o
     h->input.qd0m = h->plan.qd_start;
   } else {
     // Any length: the synthesizer's validate() names a wrong size.
-    const std::vector<double> q = read_vector(q0m, -1, "synthesize: q0m"), qd = read_vector(qd0m, -1, "synthesize: qd0m");
+    const std::vector<double> q = read_vector(q0m, -1, "synthesize: q0m"),
+                              qd = read_vector(qd0m, -1, "synthesize: qd0m");
     h->input.q0m = Eigen::Map<const Eigen::VectorXd>(q.data(), static_cast<Eigen::Index>(q.size()));
     h->input.qd0m = Eigen::Map<const Eigen::VectorXd>(qd.data(), static_cast<Eigen::Index>(qd.size()));
   }
@@ -188,8 +211,8 @@ py::dict rigidization_evaluate(const RigidizationHandle& h, py::handle t_obj) {
     const sy::Result r = h.synth->evaluate(times[i], js);
     if (r == sy::Result::ErrorOutOfRange || r == sy::Result::ErrorInvalidInput)
       throw py::value_error("evaluate: t" + (scalar ? std::string() : "[" + std::to_string(i) + "]") + " = " +
-                            std::to_string(times[i]) + " s: " + sy::to_string(r) + " (the phase starts at t_ri = " +
-                            std::to_string(h.synth->start_time()) + " s)");
+                            std::to_string(times[i]) + " s: " + sy::to_string(r) +
+                            " (the phase starts at t_ri = " + std::to_string(h.synth->start_time()) + " s)");
     if (!sy::is_ok(r) && r != sy::Result::ErrorLimitViolation)
       throw Error(std::string("evaluate: ") + sy::to_string(r), ErrorKind::Data);
     *c.row(0, i) = times[i];
@@ -218,13 +241,18 @@ void bind_rigidization(py::module_& m) {
   py::class_<R, std::shared_ptr<R>>(m, "Rigidization",
                                     "The rigidization trajectory of Eq. 16 (synthesizer::RigidizationSynthesizer) "
                                     "started from a measured joint state, with its exact limit check.")
-      .def_property_readonly("result", [](const R& h) { return sy::to_string(h.started); },
-                             "start()'s result: 'Ok' or 'ErrorLimitViolation' (see limit_check).")
+      .def_property_readonly(
+          "result", [](const R& h) { return sy::to_string(h.started); },
+          "start()'s result: 'Ok' or 'ErrorLimitViolation' (see limit_check).")
       .def_property_readonly("ok", [](const R& h) { return h.started == sy::Result::Ok; })
-      .def_property_readonly("t_ri", [](const R& h) { return h.synth->start_time(); }, "Start time (s).")
-      .def_property_readonly("t_end", [](const R& h) { return h.synth->end_time(); }, "t_ri + t_f3 (s).")
-      .def_property_readonly("q0m", [](const R& h) { return Eigen::VectorXd(h.input.q0m); }, "rad")
-      .def_property_readonly("qd0m", [](const R& h) { return Eigen::VectorXd(h.input.qd0m); }, "rad/s")
+      .def_property_readonly(
+          "t_ri", [](const R& h) { return h.synth->start_time(); }, "Start time (s).")
+      .def_property_readonly(
+          "t_end", [](const R& h) { return h.synth->end_time(); }, "t_ri + t_f3 (s).")
+      .def_property_readonly(
+          "q0m", [](const R& h) { return Eigen::VectorXd(h.input.q0m); }, "rad")
+      .def_property_readonly(
+          "qd0m", [](const R& h) { return Eigen::VectorXd(h.input.qd0m); }, "rad/s")
       .def_property_readonly(
           "control_points",
           [](const R& h) { return Eigen::MatrixXd(h.synth->control_points().leftCols(h.synth->num_spans() + 3)); },
@@ -238,59 +266,20 @@ void bind_rigidization(py::module_& m) {
            "t < t_ri or NaN.");
 }
 
-}  // namespace
-
-void bind_entry(py::module_& m) {
-  bind_rigidization(m);
+// Entry's lookup properties and methods: how it was found, its references, replay and Eq. 16.
+void def_entry_methods(py::class_<EntryHandle>& c) {
   using E = EntryHandle;
-  py::class_<E>(m, "Entry",
-                "One planned maneuver of a database (or of plan_one): its status and quality record, its phase "
-                "times, its references, and the replay of the motion through the dynamics.")
-      .def_property_readonly("grid_index", [](const E& e) { return e.entry->grid_index; })
-      .def_property_readonly("key", [](const E& e) { return Eigen::VectorXd(e.entry->key); }, "Tumble-state key (SI).")
-      .def_property_readonly("status", [](const E& e) { return sy::to_string(e.entry->status); })
-      .def_property_readonly("usable", [](const E& e) { return sy::is_usable(e.entry->status); })
-      .def_property_readonly("cost", [](const E& e) { return e.entry->cost; }, "Approach + rigidization cost.")
-      .def_property_readonly("max_constraint_violation", [](const E& e) { return e.entry->max_constraint_violation; })
-      .def_property_readonly("solver_iterations", [](const E& e) { return e.entry->solver_iterations; })
-      .def_property_readonly("seed", [](const E& e) { return e.entry->seed; })
-      .def_property_readonly("wall_time_s", [](const E& e) { return e.entry->wall_time_s; })
-      .def_property_readonly("failure", [](const E& e) { return e.entry->failure; }, "Why it is not usable ('' if usable).")
-      .def_property_readonly("failure_record", [](const E& e) { return failure_record_dict(e.entry->failure_record); })
-      .def_property_readonly("phases",
-                             [](const E& e) {
-                               const auto& p = e.entry->phases;
-                               return py::dict(py::arg("t_f1") = p.t_f1, py::arg("t_f2") = p.t_f2, py::arg("t_f3") = p.t_f3);
-                             },
-                             "t_f1 end of approach, t_f2 end of tracking (s from the start), t_f3 rigidization duration (s).")
-      .def_property_readonly("duration", [](const E& e) { return e.entry->phases.t_f2 + e.entry->phases.t_f3; },
-                             "t_f2 + t_f3 (s).")
-      .def_property_readonly("stats",
-                             [](const E& e) {
-                               return py::dict(py::arg("approach") = stats_dict(e.entry->approach_stats),
-                                               py::arg("tracking") = stats_dict(e.entry->tracking_stats),
-                                               py::arg("rigidization") = stats_dict(e.entry->rigidization_stats));
-                             })
-      .def_property_readonly("multistart", [](const E& e) { return multistart_dict(e.entry->multistart); })
-      .def_property_readonly("target", [](const E& e) {
-        return py::dict(py::arg("mass") = e.entry->target.mass,
-                        py::arg("principal_inertia") = Eigen::Vector3d(e.entry->target.principal_inertia));
-      })
-      .def_property_readonly("rigidization_plan",
-                             [](const E& e) {
-                               const auto& p = e.entry->rigidization;
-                               return py::dict(py::arg("duration") = p.duration, py::arg("q_start") = Eigen::VectorXd(p.q_start),
-                                               py::arg("qd_start") = Eigen::VectorXd(p.qd_start),
-                                               py::arg("parameters") = Eigen::MatrixXd(p.parameters));
-                             },
-                             "The planned spline: duration t_f3 (s), q_start (rad), qd_start (rad/s), parameters (n_joints x N_B, rad).")
-      .def_property_readonly("lookup_result", [](const E& e) { return e.lookup_result; },
-                             "'Ok' or 'OutsideCoverage' for an entry from Database.lookup, '' otherwise.")
-      .def_property_readonly("distance", [](const E& e) { return e.distance; },
-                             "Key distance of the lookup (scaled metric; NaN if not from a lookup).")
-      .def_property_readonly("coverage", [](const E& e) { return e.coverage; }, "'inside' / 'outside' / ''.")
-      .def_property_readonly("starts", [](const E& e) { return starts_list(e.starts); },
-                             "plan_one's record of every start (kind, status, cost, iterations, ...); [] otherwise.")
+  c.def_property_readonly(
+       "lookup_result", [](const E& e) { return e.lookup_result; },
+       "'Ok' or 'OutsideCoverage' for an entry from Database.lookup, '' otherwise.")
+      .def_property_readonly(
+          "distance", [](const E& e) { return e.distance; },
+          "Key distance of the lookup (scaled metric; NaN if not from a lookup).")
+      .def_property_readonly(
+          "coverage", [](const E& e) { return e.coverage; }, "'inside' / 'outside' / ''.")
+      .def_property_readonly(
+          "starts", [](const E& e) { return starts_list(e.starts); },
+          "plan_one's record of every start (kind, status, cost, iterations, ...); [] otherwise.")
       .def("sample", &sample, py::arg("t"),
            "The maneuver at maneuver time(s) t in [0, t_f2 + t_f3] s: a dict of arrays, leading axis the times (none "
            "for a scalar t): t, phase (0 approach, 1 tracking, 2 rigidization), q (rad), qd (rad/s), and for the base "
@@ -308,9 +297,65 @@ void bind_entry(py::module_& m) {
            "default t_f2), checked against the stored chaser's URDF limits; without q0m/qd0m the planned start "
            "state. Raises tumblegrasp.Error for wrong sizes or NaN (the C++ validate()'s message).")
       .def("__repr__", [](const E& e) {
-        return "<tumblegrasp.Entry grid_index=" + std::to_string(e.entry->grid_index) + " status=" +
-               sy::to_string(e.entry->status) + ">";
+        return "<tumblegrasp.Entry grid_index=" + std::to_string(e.entry->grid_index) +
+               " status=" + sy::to_string(e.entry->status) + ">";
       });
+}
+
+}  // namespace
+
+void bind_entry(py::module_& m) {
+  bind_rigidization(m);
+  using E = EntryHandle;
+  py::class_<E> cls(m, "Entry",
+                    "One planned maneuver of a database (or of plan_one): its status and quality record, its phase "
+                    "times, its references, and the replay of the motion through the dynamics.");
+  cls.def_property_readonly("grid_index", [](const E& e) { return e.entry->grid_index; })
+      .def_property_readonly(
+          "key", [](const E& e) { return Eigen::VectorXd(e.entry->key); }, "Tumble-state key (SI).")
+      .def_property_readonly("status", [](const E& e) { return sy::to_string(e.entry->status); })
+      .def_property_readonly("usable", [](const E& e) { return sy::is_usable(e.entry->status); })
+      .def_property_readonly(
+          "cost", [](const E& e) { return e.entry->cost; }, "Approach + rigidization cost.")
+      .def_property_readonly("max_constraint_violation", [](const E& e) { return e.entry->max_constraint_violation; })
+      .def_property_readonly("solver_iterations", [](const E& e) { return e.entry->solver_iterations; })
+      .def_property_readonly("seed", [](const E& e) { return e.entry->seed; })
+      .def_property_readonly("wall_time_s", [](const E& e) { return e.entry->wall_time_s; })
+      .def_property_readonly(
+          "failure", [](const E& e) { return e.entry->failure; }, "Why it is not usable ('' if usable).")
+      .def_property_readonly("failure_record", [](const E& e) { return failure_record_dict(e.entry->failure_record); })
+      .def_property_readonly(
+          "phases",
+          [](const E& e) {
+            const auto& p = e.entry->phases;
+            return py::dict(py::arg("t_f1") = p.t_f1, py::arg("t_f2") = p.t_f2, py::arg("t_f3") = p.t_f3);
+          },
+          "t_f1 end of approach, t_f2 end of tracking (s from the start), t_f3 rigidization duration (s).")
+      .def_property_readonly(
+          "duration", [](const E& e) { return e.entry->phases.t_f2 + e.entry->phases.t_f3; }, "t_f2 + t_f3 (s).")
+      .def_property_readonly("stats",
+                             [](const E& e) {
+                               return py::dict(py::arg("approach") = stats_dict(e.entry->approach_stats),
+                                               py::arg("tracking") = stats_dict(e.entry->tracking_stats),
+                                               py::arg("rigidization") = stats_dict(e.entry->rigidization_stats));
+                             })
+      .def_property_readonly("multistart", [](const E& e) { return multistart_dict(e.entry->multistart); })
+      .def_property_readonly("target",
+                             [](const E& e) {
+                               return py::dict(
+                                   py::arg("mass") = e.entry->target.mass,
+                                   py::arg("principal_inertia") = Eigen::Vector3d(e.entry->target.principal_inertia));
+                             })
+      .def_property_readonly(
+          "rigidization_plan",
+          [](const E& e) {
+            const auto& p = e.entry->rigidization;
+            return py::dict(py::arg("duration") = p.duration, py::arg("q_start") = Eigen::VectorXd(p.q_start),
+                            py::arg("qd_start") = Eigen::VectorXd(p.qd_start),
+                            py::arg("parameters") = Eigen::MatrixXd(p.parameters));
+          },
+          "The planned spline: duration t_f3 (s), q_start (rad), qd_start (rad/s), parameters (n_joints x N_B, rad).");
+  def_entry_methods(cls);
 }
 
 }  // namespace tumblegrasp::python

@@ -56,7 +56,8 @@ py::array_t<double> body_poses(const ScenarioHandle& s, const py::array_t<double
   const bool single = q.ndim() == 1;
   const py::ssize_t n = single ? 1 : q.shape(0);
   auto check = [&](const py::array_t<double, py::array::forcecast>& a, py::ssize_t cols, const char* what) {
-    const bool ok = single ? (a.ndim() == 1 && a.shape(0) == cols) : (a.ndim() == 2 && a.shape(0) == n && a.shape(1) == cols);
+    const bool ok =
+        single ? (a.ndim() == 1 && a.shape(0) == cols) : (a.ndim() == 2 && a.shape(0) == n && a.shape(1) == cols);
     if (!ok)
       throw py::value_error(std::string("body_poses: ") + what + ": expected shape " +
                             (single ? "(" : "(" + std::to_string(n) + ", ") + std::to_string(cols) + ")");
@@ -88,55 +89,18 @@ py::array_t<double> body_poses(const ScenarioHandle& s, const py::array_t<double
 
 py::list grid_list(const planner::Scenario& sc) {
   py::list out;
-  for (const planner::GridAxis& a : sc.grid) out.append(py::dict(py::arg("lower") = a.lower, py::arg("upper") = a.upper,
-                                                                 py::arg("count") = a.count));
+  for (const planner::GridAxis& a : sc.grid)
+    out.append(py::dict(py::arg("lower") = a.lower, py::arg("upper") = a.upper, py::arg("count") = a.count));
   return out;
 }
 
-}  // namespace
-
-void bind_scenario(py::module_& m) {
+// Scenario's frames, placements and the geometry and pose queries.
+void def_scenario_frames(py::class_<ScenarioHandle, std::shared_ptr<ScenarioHandle>>& c) {
   using S = ScenarioHandle;
-  py::class_<S, std::shared_ptr<S>>(m, "Scenario",
-                                    "A scenario (YAML/JSON file) with its chaser and Target models loaded and "
-                                    "cross-checked. Units SI; angles in rad.")
-      .def_static(
-          "load", [](const std::string& path) { return std::const_pointer_cast<S>(load_scenario(path)); },
-          py::arg("path"), "Reads and validates a scenario file; raises tumblegrasp.Error naming the file and field.")
-      .def_static(
-          "default",
-          [] {
-            auto h = std::make_shared<S>();
-            h->scenario = planner::default_scenario();
-            h->models = planner::load_models(h->scenario);
-            return h;
-          },
-          "The bundled default scenario (compiled in).")
-      .def_property_readonly("name", [](const S& s) { return s.scenario.name; })
-      .def_property_readonly("source", [](const S& s) { return s.scenario.source; }, "Where it was read from.")
-      .def_property_readonly("text", [](const S& s) { return s.scenario.text; }, "The full scenario text.")
-      .def_property_readonly("signature", [](const S& s) { return planner::scenario_signature(s.scenario); },
-                             "The signature databases store and compare.")
-      .def_property_readonly("joint_names", [](const S& s) { return s.models.chaser.joint_names; })
-      .def_property_readonly("body_names", [](const S& s) { return s.models.chaser.body_names; },
-                             "Chaser bodies; body 0 is the base (bus) B.")
-      .def_property_readonly("q_init", [](const S& s) { return Eigen::VectorXd(s.scenario.q_init); }, "q_1in (rad).")
-      .def_property_readonly("q_min", [](const S& s) { return Eigen::VectorXd(s.models.chaser.q_min); }, "URDF (rad).")
-      .def_property_readonly("q_max", [](const S& s) { return Eigen::VectorXd(s.models.chaser.q_max); }, "URDF (rad).")
-      .def_property_readonly("qd_max", [](const S& s) { return Eigen::VectorXd(s.models.chaser.qd_max); }, "URDF (rad/s).")
-      .def_property_readonly("tau_max", [](const S& s) { return Eigen::VectorXd(s.models.chaser.tau_max); }, "URDF (N m).")
-      .def_property_readonly("phases",
-                             [](const S& s) {
-                               const auto& c = s.scenario;
-                               return py::dict(py::arg("t_f1") = c.t_approach, py::arg("t_f2") = c.t_approach + c.t_tracking,
-                                               py::arg("t_f3") = c.t_rigidization);
-                             },
-                             "Phase times (s): t_f1 end of approach, t_f2 end of tracking, t_f3 rigidization duration.")
-      .def_property_readonly("max_tumble_rate", [](const S& s) { return s.scenario.max_tumble_rate; }, "rad/s.")
-      .def_property_readonly("grid", [](const S& s) { return grid_list(s.scenario); },
-                             "Grid axes omega_x, omega_y, omega_z (rad/s): lower, upper, count; empty without a grid.")
-      .def_property_readonly("initial_base_pose", [](const S& s) { return pose_dict(s.scenario.H_IB0); }, "H_IB at t = 0.")
-      .def_property_readonly("initial_target_pose", [](const S& s) { return pose_dict(s.scenario.H_IT0); }, "H_IT at t = 0.")
+  c.def_property_readonly(
+       "initial_base_pose", [](const S& s) { return pose_dict(s.scenario.H_IB0); }, "H_IB at t = 0.")
+      .def_property_readonly(
+          "initial_target_pose", [](const S& s) { return pose_dict(s.scenario.H_IT0); }, "H_IT at t = 0.")
       .def_property_readonly("end_effector_frame", [](const S& s) { return s.scenario.end_effector_frame; })
       .def_property_readonly("grasp_frame", [](const S& s) { return s.scenario.grasp_frame; })
       .def_property_readonly(
@@ -150,16 +114,76 @@ void bind_scenario(py::module_& m) {
           "E in its body's frame: position, quaternion_wxyz, body index.")
       .def_property_readonly(
           "grasp_placement",
-          [](const S& s) { return pose_dict(s.models.target.frames[static_cast<std::size_t>(s.models.grasp_frame)].placement); },
+          [](const S& s) {
+            return pose_dict(s.models.target.frames[static_cast<std::size_t>(s.models.grasp_frame)].placement);
+          },
           "H_TG: the grasp frame G in T.")
       .def("geometry", &geometry_list,
            "The URDFs' collision shapes: list of dicts with name, link, on_target, body (chaser body index; 0 = T for "
            "the Target), type ('box': size = full side lengths; 'cylinder': radius, length along z; 'sphere': radius), "
            "and the shape's placement in its body (position m, quaternion_wxyz).")
-      .def("body_poses", &body_poses, py::arg("q"), py::arg("base_position"), py::arg("base_quaternion_wxyz"),
-           "Chaser body poses H_I(body) as 4x4 matrices for joints q (rad) and base pose: arrays (n, n_joints), (n, 3), "
-           "(n, 4) give (n, n_bodies, 4, 4); 1-D arrays give (n_bodies, 4, 4). Raises ValueError for wrong shapes, "
-           "non-finite values or a quaternion that is not unit.");
+      .def(
+          "body_poses", &body_poses, py::arg("q"), py::arg("base_position"), py::arg("base_quaternion_wxyz"),
+          "Chaser body poses H_I(body) as 4x4 matrices for joints q (rad) and base pose: arrays (n, n_joints), (n, 3), "
+          "(n, 4) give (n, n_bodies, 4, 4); 1-D arrays give (n_bodies, 4, 4). Raises ValueError for wrong shapes, "
+          "non-finite values or a quaternion that is not unit.");
+}
+
+}  // namespace
+
+void bind_scenario(py::module_& m) {
+  using S = ScenarioHandle;
+  py::class_<S, std::shared_ptr<S>> cls(m, "Scenario",
+                                        "A scenario (YAML/JSON file) with its chaser and Target models loaded and "
+                                        "cross-checked. Units SI; angles in rad.");
+  cls.def_static(
+         "load", [](const std::string& path) { return std::const_pointer_cast<S>(load_scenario(path)); },
+         py::arg("path"), "Reads and validates a scenario file; raises tumblegrasp.Error naming the file and field.")
+      .def_static(
+          "default",
+          [] {
+            auto h = std::make_shared<S>();
+            h->scenario = planner::default_scenario();
+            h->models = planner::load_models(h->scenario);
+            return h;
+          },
+          "The bundled default scenario (compiled in).")
+      .def_property_readonly("name", [](const S& s) { return s.scenario.name; })
+      .def_property_readonly(
+          "source", [](const S& s) { return s.scenario.source; }, "Where it was read from.")
+      .def_property_readonly(
+          "text", [](const S& s) { return s.scenario.text; }, "The full scenario text.")
+      .def_property_readonly(
+          "signature", [](const S& s) { return planner::scenario_signature(s.scenario); },
+          "The signature databases store and compare.")
+      .def_property_readonly("joint_names", [](const S& s) { return s.models.chaser.joint_names; })
+      .def_property_readonly(
+          "body_names", [](const S& s) { return s.models.chaser.body_names; },
+          "Chaser bodies; body 0 is the base (bus) B.")
+      .def_property_readonly(
+          "q_init", [](const S& s) { return Eigen::VectorXd(s.scenario.q_init); }, "q_1in (rad).")
+      .def_property_readonly(
+          "q_min", [](const S& s) { return Eigen::VectorXd(s.models.chaser.q_min); }, "URDF (rad).")
+      .def_property_readonly(
+          "q_max", [](const S& s) { return Eigen::VectorXd(s.models.chaser.q_max); }, "URDF (rad).")
+      .def_property_readonly(
+          "qd_max", [](const S& s) { return Eigen::VectorXd(s.models.chaser.qd_max); }, "URDF (rad/s).")
+      .def_property_readonly(
+          "tau_max", [](const S& s) { return Eigen::VectorXd(s.models.chaser.tau_max); }, "URDF (N m).")
+      .def_property_readonly(
+          "phases",
+          [](const S& s) {
+            const auto& c = s.scenario;
+            return py::dict(py::arg("t_f1") = c.t_approach, py::arg("t_f2") = c.t_approach + c.t_tracking,
+                            py::arg("t_f3") = c.t_rigidization);
+          },
+          "Phase times (s): t_f1 end of approach, t_f2 end of tracking, t_f3 rigidization duration.")
+      .def_property_readonly(
+          "max_tumble_rate", [](const S& s) { return s.scenario.max_tumble_rate; }, "rad/s.")
+      .def_property_readonly(
+          "grid", [](const S& s) { return grid_list(s.scenario); },
+          "Grid axes omega_x, omega_y, omega_z (rad/s): lower, upper, count; empty without a grid.");
+  def_scenario_frames(cls);
 }
 
 }  // namespace tumblegrasp::python

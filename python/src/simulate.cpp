@@ -96,16 +96,30 @@ py::dict outcome_dict(const simulation::RunOutcome& o) {
 // The record's rows as arrays (leading axis the rows), names as record.csv's groups.
 py::dict record_arrays(const std::vector<simulation::RecordRow>& rows) {
   const std::size_t n = rows.size(), nj = rows.empty() ? 0 : static_cast<std::size_t>(rows[0].q.size());
-  std::vector<std::pair<const char*, std::size_t>> spec{
-      {"t", 1}, {"phase", 1}, {"q", nj}, {"q_ref", nj}, {"qd", nj}, {"tau", nj}, {"ee_position", 3},
-      {"ee_quaternion_wxyz", 4}, {"grasp_position", 3}, {"grasp_quaternion_wxyz", 4}, {"grasp_estimate_position", 3},
-      {"grasp_estimate_quaternion_wxyz", 4}, {"omega_true", 3}, {"omega_estimate", 3}, {"vision_position_error", 1},
-      {"ekf_position_error", 1}, {"chi2", 1}, {"ee_error_position", 1}, {"ee_error_angle", 1}};
+  std::vector<std::pair<const char*, std::size_t>> spec{{"t", 1},
+                                                        {"phase", 1},
+                                                        {"q", nj},
+                                                        {"q_ref", nj},
+                                                        {"qd", nj},
+                                                        {"tau", nj},
+                                                        {"ee_position", 3},
+                                                        {"ee_quaternion_wxyz", 4},
+                                                        {"grasp_position", 3},
+                                                        {"grasp_quaternion_wxyz", 4},
+                                                        {"grasp_estimate_position", 3},
+                                                        {"grasp_estimate_quaternion_wxyz", 4},
+                                                        {"omega_true", 3},
+                                                        {"omega_estimate", 3},
+                                                        {"vision_position_error", 1},
+                                                        {"ekf_position_error", 1},
+                                                        {"chi2", 1},
+                                                        {"ee_error_position", 1},
+                                                        {"ee_error_angle", 1}};
   py::dict d;
   for (std::size_t c = 0; c < spec.size(); ++c) {
     const std::size_t w = spec[c].second;
-    py::array_t<double> a = w == 1 ? py::array_t<double>(std::vector<py::ssize_t>{static_cast<py::ssize_t>(n)})
-                                   : new_array(n, w, false);
+    py::array_t<double> a =
+        w == 1 ? py::array_t<double>(std::vector<py::ssize_t>{static_cast<py::ssize_t>(n)}) : new_array(n, w, false);
     double* o = a.mutable_data();
     for (const simulation::RecordRow& r : rows) {
       auto vec = [&](const auto& v) { o = std::copy(v.data(), v.data() + v.size(), o); };
@@ -175,16 +189,25 @@ simulation::ModelErrorBounds read_bounds(const py::object& obj) {
   for (const auto& [k, v] : py::cast<py::dict>(obj)) {
     const std::string key = py::cast<std::string>(k);
     const double x = py::cast<double>(v);
-    if (key == "target_mass") b.target_mass = x;
-    else if (key == "target_inertia") b.target_inertia = x;
-    else if (key == "bus_mass") b.bus_mass = x;
-    else if (key == "bus_inertia") b.bus_inertia = x;
-    else if (key == "key_spread_rad_s") b.key_spread_rad_s = x;
-    else if (key == "target_com_offset_m") b.target_com_offset_m = x;
-    else if (key == "bus_com_offset_m") b.bus_com_offset_m = x;
+    if (key == "target_mass")
+      b.target_mass = x;
+    else if (key == "target_inertia")
+      b.target_inertia = x;
+    else if (key == "bus_mass")
+      b.bus_mass = x;
+    else if (key == "bus_inertia")
+      b.bus_inertia = x;
+    else if (key == "key_spread_rad_s")
+      b.key_spread_rad_s = x;
+    else if (key == "target_com_offset_m")
+      b.target_com_offset_m = x;
+    else if (key == "bus_com_offset_m")
+      b.bus_com_offset_m = x;
     else
-      throw Error("bounds: unknown field '" + key + "' (known: target_mass, target_inertia, bus_mass, bus_inertia, "
-                  "key_spread_rad_s, target_com_offset_m, bus_com_offset_m)", ErrorKind::Config);
+      throw Error("bounds: unknown field '" + key +
+                      "' (known: target_mass, target_inertia, bus_mass, bus_inertia, "
+                      "key_spread_rad_s, target_com_offset_m, bus_com_offset_m)",
+                  ErrorKind::Config);
   }
   simulation::validate(b);
   return b;
@@ -193,7 +216,8 @@ simulation::ModelErrorBounds read_bounds(const py::object& obj) {
 py::dict monte_carlo(const std::shared_ptr<DatabaseHandle>& db, int runs, std::uint64_t seed, bool noise,
                      double outliers, const py::object& bounds_obj, const py::object& out) {
   const simulation::ModelErrorBounds bounds = read_bounds(bounds_obj);
-  const simulation::ClosedLoopConfig cfg = loop_config(noise, outliers, seed);  // the CLI seeds the camera with --seed too
+  const simulation::ClosedLoopConfig cfg =
+      loop_config(noise, outliers, seed);  // the CLI seeds the camera with --seed too
   const simulation::Scene scene = make_scene(*db->scenario, Eigen::Vector3d::Zero());
   const std::string out_dir = out.is_none() ? std::string() : py::str(out).cast<std::string>();
   simulation::MonteCarloSummary mc;
@@ -238,7 +262,8 @@ void bind_simulate(py::module_& m) {
       py::arg("scenario"), py::arg("key"), py::arg("global_search") = true, py::arg("warm_start") = py::none(),
       "Plans one tumble state (key: the Target's body rate at t = 0 in T, rad/s) as `tumblegrasp plan-one` does: "
       "with global_search (default) the generator's global search (every start of planner.global_search, the "
-      "cheapest usable kept, as `plan-one`), otherwise the first usable of planner.starts (`plan-one --first-usable`). warm_start: an "
+      "cheapest usable kept, as `plan-one`), otherwise the first usable of planner.starts (`plan-one --first-usable`). "
+      "warm_start: an "
       "Entry whose solution is tried first. Returns the Entry with its status (never raises for a solver "
       "outcome) and `starts`. Deterministic. Releases the GIL; takes seconds to minutes.");
   m.def("simulate", &simulate, py::arg("database"), py::arg("key"), py::arg("noise") = true, py::arg("outliers") = 0.02,
@@ -254,7 +279,8 @@ void bind_simulate(py::module_& m) {
         py::arg("outliers") = 0.02, py::arg("bounds") = py::none(), py::arg("out") = py::none(),
         "The seeded Monte Carlo (`tumblegrasp simulate --random N --seed S`): `bounds` a dict of "
         "simulation::ModelErrorBounds fields (target_mass, target_inertia, bus_mass, bus_inertia: relative; "
-        "key_spread_rad_s; target_com_offset_m, bus_com_offset_m). Returns runs, successes, success_rate, the 95% "
+        "key_spread_rad_s; target_com_offset_m, bus_com_offset_m). Returns runs, successes, "
+        "success_rate, the 95% "
         "Wilson interval ci_low/ci_high, failures (reason -> count) and details (one dict per run). With `out`, "
         "also writes out/monte_carlo.json. Releases the GIL.");
 }

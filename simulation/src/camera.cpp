@@ -33,8 +33,10 @@ void Camera::draw_errors(double sp, double sa, Eigen::Vector3d& dp, Eigen::Vecto
   if (ud_(rng_) < cfg_.outlier_probability) {
     Eigen::Vector3d dir(nd_(rng_), nd_(rng_), nd_(rng_));
     dir.normalize();
-    if (frame_index_ % 2) dp += cfg_.outlier_position_m * dir;
-    else da += cfg_.outlier_angle_deg * kDeg * dir;
+    if (frame_index_ % 2)
+      dp += cfg_.outlier_position_m * dir;
+    else
+      da += cfg_.outlier_angle_deg * kDeg * dir;
   }
 }
 
@@ -77,8 +79,9 @@ bool Camera::deliver(double t, control::TargetEkf& ekf, RunLog& log) {
     if (r == control::Result::RejectedOutlier)
       log.event(t, "outlier_rejected", "d2 " + fmt(info.mahalanobis2));
     else if (r == control::Result::Reinitialized)
-      log.event(t, "ekf_reinitialized", "after " + std::to_string(reinitialize_after_) +
-                                            " rejected frames in a row (d2 " + fmt(info.mahalanobis2) + ")");
+      log.event(t, "ekf_reinitialized",
+                "after " + std::to_string(reinitialize_after_) + " rejected frames in a row (d2 " +
+                    fmt(info.mahalanobis2) + ")");
   }
   return new_sample;
 }

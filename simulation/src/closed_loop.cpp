@@ -33,8 +33,10 @@ void check_inputs(const Scene& scene, const ClosedLoopConfig& cfg) {
   const int n = scene.chaser.n_joints;
   if (scene.q0.size() != n)
     throw Error("Scene.q0: expected " + std::to_string(n) + " joint positions, got " + std::to_string(scene.q0.size()));
-  if (!(cfg.control_rate_hz > 0) || !(cfg.camera.rate_hz > 0) || !(cfg.camera.latency_s >= 0) || !(cfg.observation_s > 0))
-    throw Error("ClosedLoopConfig: control_rate_hz, camera.rate_hz and observation_s must be > 0, camera.latency_s >= 0");
+  if (!(cfg.control_rate_hz > 0) || !(cfg.camera.rate_hz > 0) || !(cfg.camera.latency_s >= 0) ||
+      !(cfg.observation_s > 0))
+    throw Error(
+        "ClosedLoopConfig: control_rate_hz, camera.rate_hz and observation_s must be > 0, camera.latency_s >= 0");
   if (cfg.refine.run && !(cfg.refine.lead_s > 0 && cfg.refine.lead_s < cfg.observation_s))
     throw Error("ClosedLoopConfig: refine.lead_s = " + std::to_string(cfg.refine.lead_s) +
                 ", expected > 0 and < observation_s = " + std::to_string(cfg.observation_s));
@@ -119,7 +121,8 @@ class ClosedLoop {
     out.final_joint_rate = plant_.qd().cwiseAbs().maxCoeff();
     const double t_end = plant_.time() + t0_;
     if (out.failure.empty()) {
-      if (!phases_.grasped()) log_.fail(t_end, "not_grasped", "the run ended before the grasp");
+      if (!phases_.grasped())
+        log_.fail(t_end, "not_grasped", "the run ended before the grasp");
       else if (out.final_joint_rate > cfg_.rest_joint_rate)
         log_.fail(t_end, "not_at_rest", "max |qd| " + fmt(out.final_joint_rate) + " rad/s at the end");
     }

@@ -25,20 +25,25 @@ void wilson_interval(int k, int n, double& low, double& high) {
 }
 
 void validate(const ModelErrorBounds& b) {
-  const std::pair<const char*, double> rel[] = {{"target_mass", b.target_mass}, {"target_inertia", b.target_inertia},
-                                                {"bus_mass", b.bus_mass}, {"bus_inertia", b.bus_inertia}};
+  const std::pair<const char*, double> rel[] = {{"target_mass", b.target_mass},
+                                                {"target_inertia", b.target_inertia},
+                                                {"bus_mass", b.bus_mass},
+                                                {"bus_inertia", b.bus_inertia}};
   for (const auto& [name, v] : rel)
     if (!(v >= 0.0 && v < 1.0))
-      throw Error(std::string("ModelErrorBounds.") + name + ": expected a relative bound in [0, 1), got " + std::to_string(v),
-                  ErrorKind::Config);
+      throw Error(
+          std::string("ModelErrorBounds.") + name + ": expected a relative bound in [0, 1), got " + std::to_string(v),
+          ErrorKind::Config);
   for (const auto& [name, v] : {std::pair<const char*, double>{"target_com_offset_m", b.target_com_offset_m},
                                 {"bus_com_offset_m", b.bus_com_offset_m}})
     if (!(v >= 0.0 && v < 1.0))
-      throw Error(std::string("ModelErrorBounds.") + name + ": expected an offset bound in [0, 1) m, got " + std::to_string(v),
-                  ErrorKind::Config);
+      throw Error(
+          std::string("ModelErrorBounds.") + name + ": expected an offset bound in [0, 1) m, got " + std::to_string(v),
+          ErrorKind::Config);
   if (!(b.key_spread_rad_s >= 0.0) || !std::isfinite(b.key_spread_rad_s))
-    throw Error("ModelErrorBounds.key_spread_rad_s: expected a finite value >= 0, got " + std::to_string(b.key_spread_rad_s),
-                ErrorKind::Config);
+    throw Error(
+        "ModelErrorBounds.key_spread_rad_s: expected a finite value >= 0, got " + std::to_string(b.key_spread_rad_s),
+        ErrorKind::Config);
 }
 
 namespace {
@@ -73,9 +78,9 @@ void key_box(const synthesizer::Table& table, const ModelErrorBounds& b, Eigen::
 // The key is uniform in the box and within the database's tumble-rate limit (|key| <= max_norm):
 // a key beyond it is drawn again from a stream of its own, so that the runs whose first key lies
 // within the limit draw everything else as they did before the limit was applied.
-void draw_run(const Scene& nominal, const ClosedLoopConfig& config, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
-              double max_norm, std::uint64_t seed, int i, const ModelErrorBounds& b, MonteCarloRun& r, Scene& sc,
-              ClosedLoopConfig& cfg) {
+void draw_run(const Scene& nominal, const ClosedLoopConfig& config, const Eigen::Vector3d& lo,
+              const Eigen::Vector3d& hi, double max_norm, std::uint64_t seed, int i, const ModelErrorBounds& b,
+              MonteCarloRun& r, Scene& sc, ClosedLoopConfig& cfg) {
   r.index = i;
   const auto s0 = static_cast<std::uint32_t>(seed), s1 = static_cast<std::uint32_t>(seed >> 32);
   std::seed_seq seq{s0, s1, static_cast<std::uint32_t>(i)};
@@ -98,7 +103,8 @@ void draw_run(const Scene& nominal, const ClosedLoopConfig& config, const Eigen:
   sc = nominal;
   sc.target0.omega_T = r.key;
   const double fm = 1.0 + b.target_mass * u(rng);
-  const Eigen::Vector3d fi(1.0 + b.target_inertia * u(rng), 1.0 + b.target_inertia * u(rng), 1.0 + b.target_inertia * u(rng));
+  const Eigen::Vector3d fi(1.0 + b.target_inertia * u(rng), 1.0 + b.target_inertia * u(rng),
+                           1.0 + b.target_inertia * u(rng));
   const double fbm = 1.0 + b.bus_mass * u(rng), fbi = 1.0 + b.bus_inertia * u(rng);
   sc.target.mass *= fm;
   sc.target.principal_inertia = sc.target.principal_inertia.cwiseProduct(fi);
@@ -156,9 +162,12 @@ MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table
       r.outcome.failure = std::string("error: ") + e.what();
       r.outcome.failure_detail = r.outcome.failure;
     }
-    if (r.outcome.success) ++s.successes;
-    else ++s.failures[r.outcome.failure];
-    std::fprintf(stderr, "run %d/%d: %s\n", i + 1, runs, r.outcome.success ? "success" : r.outcome.failure_detail.c_str());
+    if (r.outcome.success)
+      ++s.successes;
+    else
+      ++s.failures[r.outcome.failure];
+    std::fprintf(stderr, "run %d/%d: %s\n", i + 1, runs,
+                 r.outcome.success ? "success" : r.outcome.failure_detail.c_str());
     s.details.push_back(std::move(r));
   }
   s.success_rate = double(s.successes) / runs;
@@ -188,30 +197,30 @@ using detail::Json;
 Json run_json(const MonteCarloRun& r) {
   const RunOutcome& o = r.outcome;
   Json j = {{"index", r.index},
-          {"seed", r.seed},
-          {"key_rad_s", detail::list_json(r.key)},
-          {"factors", detail::list_json(r.factors)},
-          {"target_com_offset_m", detail::list_json(r.target_com_offset)},
-          {"bus_com_offset_m", detail::list_json(r.bus_com_offset)},
-          {"success", o.success},
-          {"failure", o.failure},
-          {"failure_detail", o.failure_detail},
-          {"joint_limit_breach", detail::breach_json(o.limit_breach)},
-          {"joint_limit_margins", detail::margins_json(o)},
-          {"grasp_position_error_m", o.grasp_position_error},
-          {"grasp_angle_error_rad", o.grasp_angle_error},
-          {"key_distance", o.key_distance},
-          {"key_selected_rad_s", o.key_selected.size() == 3 ? detail::list_json(o.key_selected) : Json::array()},
-          {"final_joint_rate_rad_s", o.final_joint_rate},
-          {"ekf_reinitializations", o.ekf_reinitializations}};
+            {"seed", r.seed},
+            {"key_rad_s", detail::list_json(r.key)},
+            {"factors", detail::list_json(r.factors)},
+            {"target_com_offset_m", detail::list_json(r.target_com_offset)},
+            {"bus_com_offset_m", detail::list_json(r.bus_com_offset)},
+            {"success", o.success},
+            {"failure", o.failure},
+            {"failure_detail", o.failure_detail},
+            {"joint_limit_breach", detail::breach_json(o.limit_breach)},
+            {"joint_limit_margins", detail::margins_json(o)},
+            {"grasp_position_error_m", o.grasp_position_error},
+            {"grasp_angle_error_rad", o.grasp_angle_error},
+            {"key_distance", o.key_distance},
+            {"key_selected_rad_s", o.key_selected.size() == 3 ? detail::list_json(o.key_selected) : Json::array()},
+            {"final_joint_rate_rad_s", o.final_joint_rate},
+            {"ekf_reinitializations", o.ekf_reinitializations}};
   if (!o.refine.empty()) j["refine"] = o.refine;  // runs with ClosedLoopConfig::refine
   return j;
 }
 
-
 }  // namespace
 
-void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& b, std::uint64_t seed, const std::string& path) {
+void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& b, std::uint64_t seed,
+                       const std::string& path) {
   std::ofstream j(path);
   if (!j) throw Error(path + ": cannot open for writing", ErrorKind::IO);
   Json doc = {{"runs", s.runs},

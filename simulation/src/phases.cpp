@@ -113,8 +113,8 @@ void ManeuverPhases::feed_forward(double t) {
   imp_in_.qdd_ff = (ref_b_.qd - ref_a_.qd) / std::max(tb - ta, 1e-9);
 }
 
-bool ManeuverPhases::approach_step(double t, const StepTruth& truth, bool new_sample, const control::TargetEstimate& est,
-                                   const Plant& plant, RunLog& log) {
+bool ManeuverPhases::approach_step(double t, const StepTruth& truth, bool new_sample,
+                                   const control::TargetEstimate& est, const Plant& plant, RunLog& log) {
   phase_ = t < entry_->phases.t_f1 ? 1 : 2;
   if (entry_->reference(t, sv_in_.reference) != synthesizer::Result::Ok) {
     log.fail(t, "reference", "entry reference not available at t");
@@ -161,9 +161,10 @@ bool ManeuverPhases::grasp_check(double t, const StepTruth& truth, RunLog& log) 
   out.grasp_angle_error = angle_of(H_EG.R);
   out.grasp_relative_speed = (truth.tw_G.head<3>() - truth.tw_E.head<3>()).norm();
   out.grasp_relative_rate = (truth.tw_G.tail<3>() - truth.tw_E.tail<3>()).norm();
-  log.event(t, "grasp_check", "position " + fmt(out.grasp_position_error) + " m, angle " +
-                                  fmt(out.grasp_angle_error / kDeg) + " deg, speed " + fmt(out.grasp_relative_speed) +
-                                  " m/s, rate " + fmt(out.grasp_relative_rate / kDeg) + " deg/s");
+  log.event(t, "grasp_check",
+            "position " + fmt(out.grasp_position_error) + " m, angle " + fmt(out.grasp_angle_error / kDeg) +
+                " deg, speed " + fmt(out.grasp_relative_speed) + " m/s, rate " + fmt(out.grasp_relative_rate / kDeg) +
+                " deg/s");
   const GraspCriteria& g = cfg_.grasp;
   if (out.grasp_position_error > g.position_m) {
     log.fail(t, "grasp_position", fmt(out.grasp_position_error) + " m");

@@ -50,7 +50,7 @@ class ManeuverPhases {
   int phase() const noexcept { return phase_; }  ///< as RecordRow::phase, of the last step
   bool grasped() const noexcept { return grasped_; }
   const Eigen::VectorXd& tau() const noexcept { return tau_; }  ///< torques of the last step (N m)
-  bool saturated() const noexcept { return saturated_; }  ///< the last step's torques were clipped
+  bool saturated() const noexcept { return saturated_; }        ///< the last step's torques were clipped
   /// The last step's joint reference (rad): the entry's in phases 1-2, Eq. 16's in phase 3, else
   /// `q_plant`.
   const Eigen::VectorXd& q_ref(const Eigen::VectorXd& q_plant) const noexcept;

@@ -11,15 +11,19 @@ dynamics::SE3 pose(const Eigen::Vector3d& p, const Eigen::Vector4d& wxyz) {
   const Eigen::Quaterniond q(wxyz[0], wxyz[1], wxyz[2], wxyz[3]);
   return dynamics::SE3(q.normalized().toRotationMatrix(), p);
 }
-Eigen::Vector4d wxyz(const Eigen::Quaterniond& q) { return {q.w(), q.x(), q.y(), q.z()}; }
+Eigen::Vector4d wxyz(const Eigen::Quaterniond& q) {
+  return {q.w(), q.x(), q.y(), q.z()};
+}
 // d/dt of a unit quaternion [w x y z] for an angular velocity w_a expressed in the frame the
 // quaternion maps into (left: 1/2 [0; w] (x) q) or in its own body frame (right: 1/2 q (x) [0; w]).
 Eigen::Vector4d quat_rate_left(const Eigen::Vector4d& q, const Eigen::Vector3d& w) {
-  const Eigen::Quaterniond r = Eigen::Quaterniond(0.0, w.x(), w.y(), w.z()) * Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+  const Eigen::Quaterniond r =
+      Eigen::Quaterniond(0.0, w.x(), w.y(), w.z()) * Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
   return 0.5 * wxyz(r);
 }
 Eigen::Vector4d quat_rate_right(const Eigen::Vector4d& q, const Eigen::Vector3d& w) {
-  const Eigen::Quaterniond r = Eigen::Quaterniond(q[0], q[1], q[2], q[3]) * Eigen::Quaterniond(0.0, w.x(), w.y(), w.z());
+  const Eigen::Quaterniond r =
+      Eigen::Quaterniond(q[0], q[1], q[2], q[3]) * Eigen::Quaterniond(0.0, w.x(), w.y(), w.z());
   return 0.5 * wxyz(r);
 }
 }  // namespace
@@ -168,7 +172,9 @@ void Plant::grasp() {
   kinematics(x_);
 }
 
-dynamics::SE3 Plant::base_pose() const { return pose(p_b_, quat_b_); }
+dynamics::SE3 Plant::base_pose() const {
+  return pose(p_b_, quat_b_);
+}
 
 void Plant::ee_motion(dynamics::SE3& H_IE, Vector6d& twist_I) {
   dynamics::Data& d = data();

@@ -13,8 +13,14 @@ namespace detail {
 
 Json breach_json(const JointLimitBreach& b) {
   if (b.joint == 0) return nullptr;
-  return {{"joint", b.joint}, {"phase", b.phase},   {"t", b.t},         {"q_rad", b.q},
-          {"limit_rad", b.limit}, {"excess_rad", b.excess}, {"q_ref_rad", b.q_ref}, {"ref_margin_rad", b.ref_margin}};
+  return {{"joint", b.joint},
+          {"phase", b.phase},
+          {"t", b.t},
+          {"q_rad", b.q},
+          {"limit_rad", b.limit},
+          {"excess_rad", b.excess},
+          {"q_ref_rad", b.q_ref},
+          {"ref_margin_rad", b.ref_margin}};
 }
 
 Json margins_json(const RunOutcome& o) {
@@ -44,7 +50,8 @@ void write_csv(const RunRecord& rec, const std::string& dir) {
   f << "t,phase";
   for (const char* name : {"q", "q_ref", "qd", "tau"})
     for (int i = 0; i < n; ++i) f << "," << name << i + 1;
-  f << ",ee_x,ee_y,ee_z,g_x,g_y,g_z,g_est_x,g_est_y,g_est_z,omega_x,omega_y,omega_z,omega_est_x,omega_est_y,omega_est_z,"
+  f << ",ee_x,ee_y,ee_z,g_x,g_y,g_z,g_est_x,g_est_y,g_est_z,omega_x,omega_y,omega_z,omega_est_x,omega_est_y,omega_est_"
+       "z,"
        "vision_position_error,ekf_position_error,chi2,ee_error_position,ee_error_angle,"
        "ee_qw,ee_qx,ee_qy,ee_qz,g_qw,g_qx,g_qy,g_qz,g_est_qw,g_est_qx,g_est_qy,g_est_qz\n";
   for (const RecordRow& r : rec.rows) {
@@ -66,10 +73,14 @@ void write_csv(const RunRecord& rec, const std::string& dir) {
 
 // The configuration figures summary.json states.
 Json config_json(const ClosedLoopConfig& cfg) {
-  return {{"control_rate_hz", cfg.control_rate_hz},         {"camera_rate_hz", cfg.camera.rate_hz},
-          {"camera_latency_s", cfg.camera.latency_s},       {"camera_noise", cfg.camera.noise},
-          {"outlier_probability", cfg.camera.outlier_probability}, {"capture_position_m", cfg.grasp.position_m},
-          {"capture_angle_deg", cfg.grasp.angle_deg},       {"observation_s", cfg.observation_s}};
+  return {{"control_rate_hz", cfg.control_rate_hz},
+          {"camera_rate_hz", cfg.camera.rate_hz},
+          {"camera_latency_s", cfg.camera.latency_s},
+          {"camera_noise", cfg.camera.noise},
+          {"outlier_probability", cfg.camera.outlier_probability},
+          {"capture_position_m", cfg.grasp.position_m},
+          {"capture_angle_deg", cfg.grasp.angle_deg},
+          {"observation_s", cfg.observation_s}};
 }
 
 // summary.json: the outcome (angles in deg), the configuration figures and the events.
@@ -107,9 +118,13 @@ Json summary_json(const RunRecord& rec, const ClosedLoopConfig& cfg) {
 
 }  // namespace
 
-std::string limit_breach_json(const JointLimitBreach& b) { return detail::inline_text(detail::breach_json(b)); }
+std::string limit_breach_json(const JointLimitBreach& b) {
+  return detail::inline_text(detail::breach_json(b));
+}
 
-std::string limit_margins_json(const RunOutcome& o) { return detail::inline_text(detail::margins_json(o)); }
+std::string limit_margins_json(const RunOutcome& o) {
+  return detail::inline_text(detail::margins_json(o));
+}
 
 void write_record(const RunRecord& rec, const ClosedLoopConfig& cfg, const std::string& dir) {
   std::filesystem::create_directories(dir);

@@ -10,22 +10,21 @@ namespace tumblegrasp::simulation::detail {
 
 /// What one row is made of at step t (see RecordRow for units and frames).
 struct RowSources {
-  const ManeuverPhases& phases;   ///< phase, joint reference, torques, tracking errors
-  const StepTruth& truth;         ///< true E and G
-  const Eigen::VectorXd& q;       ///< the plant's joint positions (rad)
-  Eigen::VectorXd qd;             ///< and rates (rad/s)
-  Eigen::Vector3d omega_true;     ///< the plant's Target body rate (rad/s, in T)
+  const ManeuverPhases& phases;        ///< phase, joint reference, torques, tracking errors
+  const StepTruth& truth;              ///< true E and G
+  const Eigen::VectorXd& q;            ///< the plant's joint positions (rad)
+  Eigen::VectorXd qd;                  ///< and rates (rad/s)
+  Eigen::Vector3d omega_true;          ///< the plant's Target body rate (rad/s, in T)
   const control::TargetEstimate& est;  ///< the EKF's estimate (default-constructed before it starts)
-  bool ekf_ready;                 ///< the EKF has an estimate
-  const dynamics::SE3& H_TG;      ///< G in T of the controller's Target model
-  double vision_error, chi2;      ///< of the latest delivered frame (m, d^2)
+  bool ekf_ready;                      ///< the EKF has an estimate
+  const dynamics::SE3& H_TG;           ///< G in T of the controller's Target model
+  double vision_error, chi2;           ///< of the latest delivered frame (m, d^2)
 };
 
 /// Appends rows to the record every 1 / rate_hz s of maneuver time from t0.
 class Recorder {
  public:
-  Recorder(double t0, double rate_hz, std::vector<RecordRow>& rows)
-      : next_(t0), every_(1.0 / rate_hz), rows_(rows) {}
+  Recorder(double t0, double rate_hz, std::vector<RecordRow>& rows) : next_(t0), every_(1.0 / rate_hz), rows_(rows) {}
   /// Whether a row is due at t (maneuver time, s); schedules the next one when it is.
   bool due(double t) {
     if (!(t >= next_ - 1e-9)) return false;

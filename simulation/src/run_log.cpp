@@ -2,12 +2,12 @@
 
 #include <cstdio>
 
+#include "tumblegrasp/core/number_text.hpp"
+
 namespace tumblegrasp::simulation::detail {
 
 std::string fmt(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.9g", v);
-  return b;
+  return number_text(v, kDigitsRecord);
 }
 
 void RunLog::event(double t, const std::string& kind, const std::string& detail) {

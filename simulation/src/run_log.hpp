@@ -12,11 +12,13 @@ namespace tumblegrasp::simulation::detail {
 
 constexpr double kDeg = M_PI / 180.0;
 
-/// `v` as "%.9g" (the figures of events, failure details and the record).
+/// `v` as number_text(v, kDigitsRecord), "%.9g" (the figures of events, failure details and the record).
 std::string fmt(double v);
 
 /// Rotation angle of R (rad, in [0, pi]).
-inline double angle_of(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle(); }
+inline double angle_of(const Eigen::Matrix3d& R) {
+  return Eigen::AngleAxisd(R).angle();
+}
 
 /// The events and the failure of one run, written into its RunRecord; remembers when the
 /// controllers first clipped their torques, for the failure detail.

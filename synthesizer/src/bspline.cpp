@@ -60,8 +60,7 @@ Eigen::Matrix4d compute_span_matrix(int k, int m) {
 }  // namespace
 
 CubicBSplineBasis::CubicBSplineBasis(int num_spans) : num_spans_(num_spans) {
-  if (num_spans < 1)
-    throw Error("CubicBSplineBasis: num_spans must be >= 1, got " + std::to_string(num_spans));
+  if (num_spans < 1) throw Error("CubicBSplineBasis: num_spans must be >= 1, got " + std::to_string(num_spans));
   span_matrices_.reserve(static_cast<std::size_t>(num_spans));
   for (int k = 0; k < num_spans; ++k) span_matrices_.push_back(compute_span_matrix(k, num_spans));
 }
@@ -129,8 +128,8 @@ void JointSpline::evaluate(double t, Eigen::VectorXd* q, Eigen::VectorXd* qd, Ei
 int num_spans_for(int num_parameters, EndCondition end) {
   const int m = (end == EndCondition::Rest) ? num_parameters : num_parameters - 1;
   if (m < 1)
-    throw Error("num_spans_for: " + std::to_string(num_parameters) + " free parameters give no span (need >= " +
-                std::string(end == EndCondition::Rest ? "1" : "2") + ")");
+    throw Error("num_spans_for: " + std::to_string(num_parameters) +
+                " free parameters give no span (need >= " + std::string(end == EndCondition::Rest ? "1" : "2") + ")");
   return m;
 }
 

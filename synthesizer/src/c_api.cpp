@@ -56,8 +56,12 @@ SampledReference to_reference(const tg_reference_desc& d, std::size_t nj) {
 }  // namespace
 
 namespace tumblegrasp::synthesizer {
-tg_table* make_c_table(Table&& table) { return new tg_table{std::move(table)}; }
-const Table& table_of(const tg_table* handle) noexcept { return handle->table; }
+tg_table* make_c_table(Table&& table) {
+  return new tg_table{std::move(table)};
+}
+const Table& table_of(const tg_table* handle) noexcept {
+  return handle->table;
+}
 }  // namespace tumblegrasp::synthesizer
 
 extern "C" {
@@ -121,7 +125,8 @@ int tg_table_create(size_t key_dim, size_t num_joints, const tg_entry_desc* entr
         e.rigidization.q_start = Eigen::Map<const Eigen::VectorXd>(d.q_start, nj);
         e.rigidization.qd_start = Eigen::Map<const Eigen::VectorXd>(d.qd_start, nj);
         e.rigidization.parameters =
-            Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(d.parameters, nj, nb);
+            Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(d.parameters, nj,
+                                                                                                     nb);
       }
       v.push_back(std::move(e));
     }
@@ -135,8 +140,8 @@ int tg_table_create(size_t key_dim, size_t num_joints, const tg_entry_desc* entr
     }
     Table table(std::move(spec), std::move(v), std::move(opts));
     if (table.num_usable() > 0 && table.num_joints() != static_cast<int>(num_joints))
-      throw tumblegrasp::Error("entries have " + std::to_string(table.num_joints()) + " joints, num_joints = " +
-                               std::to_string(num_joints));
+      throw tumblegrasp::Error("entries have " + std::to_string(table.num_joints()) +
+                               " joints, num_joints = " + std::to_string(num_joints));
     *out = make_c_table(std::move(table));
     return TG_OK;
   } catch (const std::bad_alloc&) {
@@ -148,11 +153,21 @@ int tg_table_create(size_t key_dim, size_t num_joints, const tg_entry_desc* entr
   }
 }
 
-void tg_table_destroy(tg_table* table) { delete table; }
-size_t tg_table_size(const tg_table* t) { return t ? t->table.size() : 0; }
-size_t tg_table_key_dim(const tg_table* t) { return t ? t->table.key_size() : 0; }
-size_t tg_table_num_joints(const tg_table* t) { return t ? static_cast<size_t>(t->table.num_joints()) : 0; }
-int tg_table_is_grid(const tg_table* t) { return t && t->table.is_regular_grid() ? 1 : 0; }
+void tg_table_destroy(tg_table* table) {
+  delete table;
+}
+size_t tg_table_size(const tg_table* t) {
+  return t ? t->table.size() : 0;
+}
+size_t tg_table_key_dim(const tg_table* t) {
+  return t ? t->table.key_size() : 0;
+}
+size_t tg_table_num_joints(const tg_table* t) {
+  return t ? static_cast<size_t>(t->table.num_joints()) : 0;
+}
+int tg_table_is_grid(const tg_table* t) {
+  return t && t->table.is_regular_grid() ? 1 : 0;
+}
 
 int tg_selection_create(const tg_table* table, tg_selection** out) {
   if (!table || !out) return TG_ERROR_INVALID_INPUT;
@@ -165,7 +180,9 @@ int tg_selection_create(const tg_table* table, tg_selection** out) {
   }
 }
 
-void tg_selection_destroy(tg_selection* s) { delete s; }
+void tg_selection_destroy(tg_selection* s) {
+  delete s;
+}
 
 int tg_table_select(const tg_table* table, const double* key, tg_selection* s) {
   if (!table || !s || s->owner != table) return TG_ERROR_INVALID_INPUT;
@@ -187,8 +204,8 @@ int tg_selection_get_info(const tg_selection* s, tg_selection_info* out) {
   return TG_OK;
 }
 
-int tg_selection_reference(tg_selection* s, double t, double* position_ge, double* quaternion_ge_wxyz,
-                           double* twist_ge, double* q, double* qd) {
+int tg_selection_reference(tg_selection* s, double t, double* position_ge, double* quaternion_ge_wxyz, double* twist_ge,
+                           double* q, double* qd) {
   if (!s || !s->selection.entry) return TG_ERROR_INVALID_INPUT;
   const Result r = s->selection.entry->reference(t, s->sample);
   if (!is_ok(r)) return static_cast<int>(r);
@@ -229,10 +246,12 @@ int tg_synthesizer_create(size_t num_joints, size_t max_parameters, const double
   }
 }
 
-void tg_synthesizer_destroy(tg_synthesizer* s) { delete s; }
+void tg_synthesizer_destroy(tg_synthesizer* s) {
+  delete s;
+}
 
-int tg_synthesizer_start(tg_synthesizer* s, const tg_selection* sel, const double* q0m, const double* qd0m,
-                         double t_ri, tg_limit_violation* violation) {
+int tg_synthesizer_start(tg_synthesizer* s, const tg_selection* sel, const double* q0m, const double* qd0m, double t_ri,
+                         tg_limit_violation* violation) {
   if (!s || !sel || !sel->selection.entry) return TG_ERROR_INVALID_INPUT;
   const Result r = s->synth.start(sel->selection.plan(), q0m, qd0m, t_ri);
   if (violation) {

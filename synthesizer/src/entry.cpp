@@ -5,6 +5,8 @@
 #include <iterator>
 #include <string>
 
+#include "tumblegrasp/core/number_text.hpp"
+
 namespace tumblegrasp::synthesizer {
 
 const char* to_string(EntryStatus s) noexcept {
@@ -32,12 +34,12 @@ const char* to_string(StartKind k) noexcept {
 
 namespace {
 
-constexpr const char* kPhaseNames[] = {"none", "approach", "tracking", "rigidization", "approach_recheck",
-                                       "rigidization_recheck", "worker"};
-constexpr const char* kKindNames[] = {"none",   "solver_status",    "joint_position",   "joint_velocity",
-                                      "joint_torque", "fov_pitch", "depth",            "pixel_velocity_x",
-                                      "pixel_velocity_y", "collision", "terminal", "lookahead",
-                                      "numerical", "process", "exception"};
+constexpr const char* kPhaseNames[] = {
+    "none", "approach", "tracking", "rigidization", "approach_recheck", "rigidization_recheck", "worker"};
+constexpr const char* kKindNames[] = {
+    "none",      "solver_status", "joint_position",   "joint_velocity",   "joint_torque",
+    "fov_pitch", "depth",         "pixel_velocity_x", "pixel_velocity_y", "collision",
+    "terminal",  "lookahead",     "numerical",        "process",          "exception"};
 
 template <typename E, std::size_t N>
 bool lookup(std::string_view name, const char* const (&names)[N], E& out) noexcept {
@@ -49,12 +51,12 @@ bool lookup(std::string_view name, const char* const (&names)[N], E& out) noexce
   return false;
 }
 
-bool same(double a, double b) noexcept { return (std::isnan(a) && std::isnan(b)) || a == b; }
+bool same(double a, double b) noexcept {
+  return (std::isnan(a) && std::isnan(b)) || a == b;
+}
 
 std::string short_num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
+  return number_text(v, kDigitsShort);
 }
 
 }  // namespace
@@ -69,8 +71,12 @@ const char* to_string(FailureKind k) noexcept {
   return i < std::size(kKindNames) ? kKindNames[i] : "unknown";
 }
 
-bool from_string(std::string_view name, FailurePhase& out) noexcept { return lookup(name, kPhaseNames, out); }
-bool from_string(std::string_view name, FailureKind& out) noexcept { return lookup(name, kKindNames, out); }
+bool from_string(std::string_view name, FailurePhase& out) noexcept {
+  return lookup(name, kPhaseNames, out);
+}
+bool from_string(std::string_view name, FailureKind& out) noexcept {
+  return lookup(name, kKindNames, out);
+}
 
 bool FailureRecord::operator==(const FailureRecord& o) const noexcept {
   return phase == o.phase && kind == o.kind && index == o.index && same(t, o.t) && same(value, o.value) &&
@@ -96,9 +102,7 @@ Result Entry::reference(double t, ReferenceSample& out) const noexcept {
 
 namespace {
 std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+  return number_text(v, kDigitsExact);
 }
 }  // namespace
 
@@ -113,10 +117,10 @@ std::vector<std::string> find_problems(const Entry& e, std::size_t key_size) {
   if (!is_usable(e.status)) return out;
 
   const PhaseTimes& p = e.phases;
-  if (!(std::isfinite(p.t_f1) && std::isfinite(p.t_f2) && std::isfinite(p.t_f3) && p.t_f1 > 0.0 &&
-        p.t_f2 > p.t_f1 && p.t_f3 > 0.0))
-    out.push_back("phases: expected 0 < t_f1 < t_f2 and t_f3 > 0, got t_f1 = " + num(p.t_f1) + ", t_f2 = " +
-                  num(p.t_f2) + ", t_f3 = " + num(p.t_f3));
+  if (!(std::isfinite(p.t_f1) && std::isfinite(p.t_f2) && std::isfinite(p.t_f3) && p.t_f1 > 0.0 && p.t_f2 > p.t_f1 &&
+        p.t_f3 > 0.0))
+    out.push_back("phases: expected 0 < t_f1 < t_f2 and t_f3 > 0, got t_f1 = " + num(p.t_f1) +
+                  ", t_f2 = " + num(p.t_f2) + ", t_f3 = " + num(p.t_f3));
 
   const RigidizationPlan& r = e.rigidization;
   const int nj = r.num_joints();

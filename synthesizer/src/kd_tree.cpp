@@ -20,7 +20,8 @@ void KdTree::build(const double* points, std::size_t n, std::size_t dim) {
   // Reorder the coordinates into tree order for locality during search.
   std::vector<double> ordered(n * dim);
   for (std::size_t i = 0; i < n; ++i)
-    std::copy_n(points + static_cast<std::size_t>(index_[i]) * dim, dim, ordered.begin() + static_cast<std::ptrdiff_t>(i * dim));
+    std::copy_n(points + static_cast<std::size_t>(index_[i]) * dim, dim,
+                ordered.begin() + static_cast<std::ptrdiff_t>(i * dim));
   points_ = std::move(ordered);
 }
 
@@ -49,8 +50,9 @@ std::uint32_t KdTree::build_node(std::uint32_t begin, std::uint32_t end) {
   }
   const std::uint32_t mid = begin + (end - begin) / 2;
   auto coord = [&](std::uint32_t i) { return points_[i * dim_ + best_dim]; };
-  std::nth_element(index_.begin() + begin, index_.begin() + mid, index_.begin() + end,
-                   [&](std::uint32_t a, std::uint32_t b) { return coord(a) < coord(b) || (coord(a) == coord(b) && a < b); });
+  std::nth_element(
+      index_.begin() + begin, index_.begin() + mid, index_.begin() + end,
+      [&](std::uint32_t a, std::uint32_t b) { return coord(a) < coord(b) || (coord(a) == coord(b) && a < b); });
   const double split = coord(index_[mid]);
   const std::uint32_t left = build_node(begin, mid);
   const std::uint32_t right = build_node(mid, end);

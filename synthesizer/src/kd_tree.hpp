@@ -28,7 +28,7 @@ class KdTree {
 
  private:
   struct Node {
-    double split = 0.0;       // left: coordinate <= split, right: coordinate >= split
+    double split = 0.0;  // left: coordinate <= split, right: coordinate >= split
     std::uint32_t dim = 0;
     std::uint32_t left = 0, right = 0;  // child node indices (inner nodes)
     std::uint32_t begin = 0, end = 0;   // point range in tree order (leaves)
@@ -48,10 +48,9 @@ class KdTree {
   static constexpr std::size_t max_dim = 16;  // build() rejects more (the Table key has at most 16)
 
  private:
-
   std::size_t dim_ = 0;
-  std::vector<double> points_;       // tree order, row-major
-  std::vector<std::uint32_t> index_; // tree order -> original index
+  std::vector<double> points_;        // tree order, row-major
+  std::vector<std::uint32_t> index_;  // tree order -> original index
   std::vector<Node> nodes_;
 };
 

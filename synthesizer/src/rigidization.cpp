@@ -216,8 +216,7 @@ void RigidizationSynthesizer::run_limit_check() noexcept {
   check_ = LimitCheck{};
   const double tol = limits_.tolerance;
   const double ih = 1.0 / h_, ih2 = ih * ih;
-  auto scan = [&](LimitKind kind, int j, int k, const double* cand, int n, auto&& value, auto&& excess,
-                  auto&& bound) {
+  auto scan = [&](LimitKind kind, int j, int k, const double* cand, int n, auto&& value, auto&& excess, auto&& bound) {
     LimitViolation& rec = per_[static_cast<std::size_t>(j) * 3 + static_cast<std::size_t>(kind)];
     scan_span(kind, j, k, cand, n, value, excess, bound, t_ri_, h_, tol, rec, check_.num_violations);
   };
@@ -239,9 +238,13 @@ void RigidizationSynthesizer::run_limit_check() noexcept {
       if (nr == 2 && roots[1] < roots[0]) std::swap(roots[0], roots[1]);
       for (int r = 0; r < nr; ++r) cand[n++] = roots[r];
       cand[n++] = 1.0;
-      scan(LimitKind::Position, j, k, cand, n, pos,
-           [&](double u) { const double v = pos(u); return std::max(v - qmax, qmin - v) - tol; },
-           [&](double v) { return v > qmax ? qmax : qmin; });
+      scan(
+          LimitKind::Position, j, k, cand, n, pos,
+          [&](double u) {
+            const double v = pos(u);
+            return std::max(v - qmax, qmin - v) - tol;
+          },
+          [&](double v) { return v > qmax ? qmax : qmin; });
 
       n = 0;
       cand[n++] = 0.0;
@@ -250,15 +253,17 @@ void RigidizationSynthesizer::run_limit_check() noexcept {
         if (u > 0.0 && u < 1.0) cand[n++] = u;
       }
       cand[n++] = 1.0;
-      scan(LimitKind::Velocity, j, k, cand, n, vel, [&](double u) { return std::abs(vel(u)) - vmax - tol; },
-           [&](double v) { return std::copysign(vmax, v); });
+      scan(
+          LimitKind::Velocity, j, k, cand, n, vel, [&](double u) { return std::abs(vel(u)) - vmax - tol; },
+          [&](double v) { return std::copysign(vmax, v); });
 
       if (check_acceleration_) {
         const double amax = limits_.qdd_max(j);
         cand[0] = 0.0;
         cand[1] = 1.0;
-        scan(LimitKind::Acceleration, j, k, cand, 2, acc, [&](double u) { return std::abs(acc(u)) - amax - tol; },
-             [&](double v) { return std::copysign(amax, v); });
+        scan(
+            LimitKind::Acceleration, j, k, cand, 2, acc, [&](double u) { return std::abs(acc(u)) - amax - tol; },
+            [&](double v) { return std::copysign(amax, v); });
       }
     }
   }

@@ -50,11 +50,11 @@ Result SampledReference::evaluate(double time, ReferenceSample& out) const noexc
 
   const Eigen::Quaterniond q0(quaternion_ge_wxyz(0, k), quaternion_ge_wxyz(1, k), quaternion_ge_wxyz(2, k),
                               quaternion_ge_wxyz(3, k));
-  const Eigen::Quaterniond q1(quaternion_ge_wxyz(0, k + 1), quaternion_ge_wxyz(1, k + 1),
-                              quaternion_ge_wxyz(2, k + 1), quaternion_ge_wxyz(3, k + 1));
+  const Eigen::Quaterniond q1(quaternion_ge_wxyz(0, k + 1), quaternion_ge_wxyz(1, k + 1), quaternion_ge_wxyz(2, k + 1),
+                              quaternion_ge_wxyz(3, k + 1));
   const Eigen::Vector3d w0 = twist_ge.block<3, 1>(3, k);
   const Eigen::Vector3d w1 = twist_ge.block<3, 1>(3, k + 1);
-  const Eigen::Vector3d phi1 = so3::log(q1 * q0.conjugate());   // R_k+1 R_k^T, spatial (in G)
+  const Eigen::Vector3d phi1 = so3::log(q1 * q0.conjugate());  // R_k+1 R_k^T, spatial (in G)
   const Eigen::Vector3d phid1 = so3::left_jacobian_inverse(phi1) * w1;
   const Eigen::Vector3d phi = h10 * dt * w0 + h01 * phi1 + h11 * dt * phid1;
   const Eigen::Vector3d phid = (d10 * dt * w0 + d01 * phi1 + d11 * dt * phid1) / dt;
@@ -97,14 +97,15 @@ void append_problems(const SampledReference& ref, int num_joints, const char* na
   for (Eigen::Index k = 0; k < n; ++k) {
     const double norm = ref.quaternion_ge_wxyz.col(k).norm();
     if (!(std::abs(norm - 1.0) <= 1e-9)) {
-      problems.push_back(p + ".quaternion_ge_wxyz: sample " + std::to_string(k) + " has norm " +
-                         std::to_string(norm) + ", expected 1 (within 1e-9)");
+      problems.push_back(p + ".quaternion_ge_wxyz: sample " + std::to_string(k) + " has norm " + std::to_string(norm) +
+                         ", expected 1 (within 1e-9)");
       break;
     }
   }
   for (Eigen::Index k = 0; k + 1 < n; ++k) {
     const auto& a = ref.quaternion_ge_wxyz;
-    const Eigen::Quaterniond q0(a(0, k), a(1, k), a(2, k), a(3, k)), q1(a(0, k + 1), a(1, k + 1), a(2, k + 1), a(3, k + 1));
+    const Eigen::Quaterniond q0(a(0, k), a(1, k), a(2, k), a(3, k)),
+        q1(a(0, k + 1), a(1, k + 1), a(2, k + 1), a(3, k + 1));
     const double angle = q0.angularDistance(q1);
     if (!(angle < 0.5 * std::numbers::pi)) {
       problems.push_back(p + ".quaternion_ge_wxyz: rotation of " + std::to_string(angle) + " rad between samples " +

@@ -22,7 +22,8 @@ std::string where(std::size_t i, const Entry& e) {
 // all ones) and returns 1 / key_scale per dimension. Throws Error naming the bad field.
 std::vector<double> checked_inverse_scale(const KeySpec& key_spec, std::size_t dim, TableOptions& options) {
   if (dim < 1 || dim > max_key_dim)
-    throw Error("Table: key_spec has " + std::to_string(dim) + " dimensions, expected 1.." + std::to_string(max_key_dim));
+    throw Error("Table: key_spec has " + std::to_string(dim) + " dimensions, expected 1.." +
+                std::to_string(max_key_dim));
   if (key_spec.units.size() != dim)
     throw Error("Table: key_spec.units has " + std::to_string(key_spec.units.size()) + " entries, expected " +
                 std::to_string(dim) + " (one per name)");
@@ -34,7 +35,8 @@ std::vector<double> checked_inverse_scale(const KeySpec& key_spec, std::size_t d
   for (std::size_t d = 0; d < dim; ++d) {
     const double s = options.key_scale[d];
     if (!(std::isfinite(s) && s > 0.0))
-      throw Error("Table: options.key_scale[" + std::to_string(d) + "] = " + std::to_string(s) + ", expected finite > 0");
+      throw Error("Table: options.key_scale[" + std::to_string(d) + "] = " + std::to_string(s) +
+                  ", expected finite > 0");
     inv_scale[d] = 1.0 / s;
   }
   if (options.blend == BlendMode::Multilinear && dim > max_blend_dim)
@@ -150,7 +152,8 @@ Table::Table(KeySpec key_spec, std::vector<Entry> entries, TableOptions options)
       for (std::size_t p = 1; p < problems.size(); ++p) msg += "; " + problems[p];
       throw Error(msg);
     }
-    for (std::size_t d = 0; d < dim_; ++d) scaled_keys_[i * dim_ + d] = e.key(static_cast<Eigen::Index>(d)) * inv_scale_[d];
+    for (std::size_t d = 0; d < dim_; ++d)
+      scaled_keys_[i * dim_ + d] = e.key(static_cast<Eigen::Index>(d)) * inv_scale_[d];
     if (is_usable(e.status)) {
       if (usable_.empty()) {
         num_joints_ = e.num_joints();

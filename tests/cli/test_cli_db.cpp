@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
+#include "../common/json_fields.hpp"
 #include "../database/test_support.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/dynamics/payload.hpp"
@@ -20,6 +21,8 @@ namespace tumblegrasp::database::testing {
 namespace {
 
 using nlohmann::json;
+using test::pose;
+using test::vecx;
 
 struct CliRun {
   int code = -1;
@@ -45,17 +48,6 @@ void sql(const std::string& path, const std::string& statement) {
   sqlite3_close(db);
 }
 
-Eigen::Vector3d vec3(const json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
-dynamics::SE3 pose(const json& j) {
-  const auto& q = j["quaternion_wxyz"];
-  return dynamics::se3_from_position_quaternion_wxyz(
-      vec3(j["position"]), Eigen::Vector4d(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>()));
-}
-Eigen::VectorXd vecx(const json& j) {
-  Eigen::VectorXd v(static_cast<Eigen::Index>(j.size()));
-  for (std::size_t i = 0; i < j.size(); ++i) v[static_cast<Eigen::Index>(i)] = j[i].get<double>();
-  return v;
-}
 // Angular velocity (in I) from two orientations dt apart (rotation vector of R1 R0^T over dt).
 Eigen::Vector3d angular_rate(const Eigen::Matrix3d& R0, const Eigen::Matrix3d& R1, double dt) {
   const Eigen::AngleAxisd aa(R1 * R0.transpose());
@@ -131,12 +123,15 @@ TEST_F(Cli, BadFilesGiveSpecificErrorsAndSysexitsCodes) {
     write_bytes(p, b);
     return p;
   };
-  const std::string truncated = file("truncated.tgdb", std::vector<char>(bytes.begin(), bytes.begin() + bytes.size() / 2));
+  const std::string truncated =
+      file("truncated.tgdb", std::vector<char>(bytes.begin(), bytes.begin() + bytes.size() / 2));
   std::vector<char> flipped = bytes;
   const double mass = models_.target.mass;
   char pattern[8];
   std::memcpy(pattern, &mass, 8);
-  flipped[static_cast<std::size_t>(std::search(flipped.begin(), flipped.end(), pattern, pattern + 8) - flipped.begin()) + 2] ^= 4;
+  flipped[static_cast<std::size_t>(std::search(flipped.begin(), flipped.end(), pattern, pattern + 8) -
+                                   flipped.begin()) +
+          2] ^= 4;
   const std::string flip = file("flipped.tgdb", flipped);
   const std::string foreign = file("foreign.tgdb", bytes);
   sql(foreign, "PRAGMA application_id = 1");
@@ -148,7 +143,8 @@ TEST_F(Cli, BadFilesGiveSpecificErrorsAndSysexitsCodes) {
            {"bit-flipped", "lookup --db " + flip + " --key 0,0,0 --json", "checksum", 65},
            {"wrong application", "db validate " + foreign, "not a tumblegrasp database (application_id 0x00000001", 65},
            {"future version", "db info " + future, "schema version 7 is newer", 65},
-           {"other scenario", "lookup --db " + other + " --key 0,0,0 --scenario " + scenario_file(), "made for another scenario", 65},
+           {"other scenario", "lookup --db " + other + " --key 0,0,0 --scenario " + scenario_file(),
+            "made for another scenario", 65},
            {"missing", "db info " + dir_.file("missing.tgdb"), "no such file", 66},
            {"usage", "lookup --db " + db_ + " --key 0,0", "expected 3 comma-separated values", 64},
            {"usage (q0 without qd0)", "lookup --db " + db_ + " --key 0,0,0 --q0 0,0,0,0,0,0,0", "go together", 64},
@@ -336,7 +332,8 @@ TEST_F(Cli, ExportJsonPosesObeyTheDynamics) {
     EXPECT_LT(((T * H_TG).p - pose(s[k]["grasp_pose"]).p).norm(), 1e-9);
     // Momentum with the base twist from central differences of the exported base poses: zero
     // before the grasp (phases never straddled: skip samples next to a boundary).
-    if (std::abs(t - e.phases.t_f1) < 2 / rate || std::abs(t - e.phases.t_f2) < 2 / rate || t >= e.phases.t_f2) continue;
+    if (std::abs(t - e.phases.t_f1) < 2 / rate || std::abs(t - e.phases.t_f2) < 2 / rate || t >= e.phases.t_f2)
+      continue;
     const dynamics::SE3 Bm = pose(s[k - 1]["base_pose"]), Bp = pose(s[k + 1]["base_pose"]);
     Eigen::VectorXd nu(13);
     nu << (Bp.p - Bm.p) * rate / 2, angular_rate(Bm.R, Bp.R, 2 / rate), qd;
@@ -371,7 +368,8 @@ TEST_F(Cli, ExportJsonPosesObeyTheDynamics) {
     nu << (Bp.p - Bm.p) * rate / 2, angular_rate(Bm.R, Bp.R, 2 / rate), qd;
     dynamics::momentum(compound, cdata, nu);
     // [p; L about B's origin]: with zero linear momentum L is the same about every point.
-    worst_compound = std::max(worst_compound, (cdata.momentum.tail<3>() - L_target).norm() + cdata.momentum.head<3>().norm());
+    worst_compound =
+        std::max(worst_compound, (cdata.momentum.tail<3>() - L_target).norm() + cdata.momentum.head<3>().norm());
   }
   std::printf("post-grasp momentum residual %.3g of Target momentum %.3g\n", worst_compound, L_target.norm());
   EXPECT_GT(L_target.norm(), 0.1);
@@ -380,7 +378,8 @@ TEST_F(Cli, ExportJsonPosesObeyTheDynamics) {
   // Limits of the stored scenario (URDF, and as the planner imposes them).
   const json& lim = j["limits"];
   const planner::PlannerSettings& ps = scenario_.planner;
-  for (const char* f : {"q_min", "q_max", "q_min_urdf", "q_max_urdf", "qd_max", "qd_max_urdf"}) ASSERT_EQ(lim[f].size(), 7u) << f;
+  for (const char* f : {"q_min", "q_max", "q_min_urdf", "q_max_urdf", "qd_max", "qd_max_urdf"})
+    ASSERT_EQ(lim[f].size(), 7u) << f;
   for (int i = 0; i < 7; ++i) {
     EXPECT_EQ(lim["q_min_urdf"][i], chaser.q_min(i));
     EXPECT_NEAR(lim["q_min"][i].get<double>(), chaser.q_min(i) + ps.position_margin, 1e-15);
@@ -412,7 +411,8 @@ TEST_F(Cli, ExportJsonPosesObeyTheDynamics) {
     EXPECT_NEAR(c["depth"].get<double>(), r_E.z(), 1e-9) << k;
     const double t = s[k]["t"].get<double>();
     if (t > e.phases.t_f2) {
-      after_grasp = std::max({after_grasp, std::abs(c["pixel_vx"].get<double>()), std::abs(c["pixel_vy"].get<double>())});
+      after_grasp =
+          std::max({after_grasp, std::abs(c["pixel_vx"].get<double>()), std::abs(c["pixel_vy"].get<double>())});
     }
     if (k == 0 || k + 1 == s.size() || near_boundary(t)) continue;
     const dynamics::SE3 Em = pose(s[k - 1]["ee_pose"]), Ep = pose(s[k + 1]["ee_pose"]);
@@ -505,7 +505,8 @@ TEST_F(Cli, LookupGivesReferencesAndTheRigidizationTrajectory) {
     for (Eigen::Index i = 0; i < v.size(); ++i) o << (i ? "," : "") << v[i];
     return o.str();
   };
-  const CliRun synth = run("lookup --db " + db_ + " --key 0,0,0 --q0 " + csv(q0) + " --qd0 " + csv(qd0) + " --t 18.5 --json", dir_);
+  const CliRun synth =
+      run("lookup --db " + db_ + " --key 0,0,0 --q0 " + csv(q0) + " --qd0 " + csv(qd0) + " --t 18.5 --json", dir_);
   ASSERT_EQ(synth.code, 0) << synth.err;
   const json js = json::parse(synth.out);
   EXPECT_EQ(js["rigidization"]["source"], "synthesized");
@@ -519,7 +520,8 @@ TEST_F(Cli, LookupGivesReferencesAndTheRigidizationTrajectory) {
   Eigen::VectorXd q_bad = e.rigidization.q_start;
   q_bad[0] = limits_models.chaser.q_max[0] + 0.05;
   const CliRun violated = run("lookup --db " + db_ + " --key 0,0,0 --q0 " + csv(q_bad) + " --qd0 " +
-                                  csv(e.rigidization.qd_start) + " --rate 50 --json", dir_);
+                                  csv(e.rigidization.qd_start) + " --rate 50 --json",
+                              dir_);
   EXPECT_EQ(violated.code, 65) << violated.err;
   EXPECT_NE(violated.err.find("limit of joint 0"), std::string::npos) << violated.err;
   const json jv = json::parse(violated.out);
@@ -542,7 +544,8 @@ TEST_F(Cli, PlanOneBadInputGivesSysexitsCodesAndWritesNothing) {
   EXPECT_EQ(r.code, 64) << r.err;
   // Non-finite keys: refused by the parser, for plan-one, lookup and simulate alike.
   for (const std::string& cmd : {"plan-one --key nan,0,0 --db " + out, "plan-one --key 0,inf,0 --db " + out,
-                                "lookup --db " + db_ + " --key 0,0,-inf", "simulate --db " + db_ + " --key nan,0,0 --out " + dir_.file("sim")}) {
+                                 "lookup --db " + db_ + " --key 0,0,-inf",
+                                 "simulate --db " + db_ + " --key nan,0,0 --out " + dir_.file("sim")}) {
     r = run(cmd, dir_);
     EXPECT_EQ(r.code, 64) << cmd << ": " << r.err;
     EXPECT_NE(r.err.find("is not a finite number"), std::string::npos) << cmd << ": " << r.err;
@@ -611,8 +614,9 @@ TEST_F(Cli, FailureRecordsArePrintedAndVersion3FilesRead) {
   // its record; version 3 rows had none).
   const std::string v3 = dir_.file("v3.tgdb");
   std::filesystem::copy_file(db_, v3);
-  sql(v3, "DELETE FROM entry WHERE grid_index = 4; ALTER TABLE entry DROP COLUMN failure_record; "
-          "PRAGMA user_version = 3;");
+  sql(v3,
+      "DELETE FROM entry WHERE grid_index = 4; ALTER TABLE entry DROP COLUMN failure_record; "
+      "PRAGMA user_version = 3;");
   const CliRun info = run("db info --json " + v3, dir_);
   ASSERT_EQ(info.code, 0) << info.err;
   EXPECT_EQ(json::parse(info.out)["schema_version"], 3);
@@ -635,8 +639,8 @@ TEST_F(Cli, FailureRecordsArePrintedAndVersion3FilesRead) {
   scenario_file();  // the model files next to it
   std::ofstream(dir_.file("failing.yaml")) << text;
   const std::string planned = dir_.file("failing.tgdb");
-  const CliRun p = run("plan-one --scenario " + dir_.file("failing.yaml") + " --key 0,0,0 --db " + planned + " --json",
-                       dir_);
+  const CliRun p =
+      run("plan-one --scenario " + dir_.file("failing.yaml") + " --key 0,0,0 --db " + planned + " --json", dir_);
   ASSERT_EQ(p.code, 70) << p.err;
   const json jp = json::parse(p.out);
   const json& f = jp["failure_record"];

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "../common/cli_run.hpp"
+#include "../common/json_fields.hpp"
 #include "../database/test_support.hpp"
 #include "tumblegrasp/database/database.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
@@ -29,7 +30,10 @@ namespace {
 
 using nlohmann::json;
 using test::CliRun;
+using test::load_json;
+using test::pose;
 using test::run_cli;
+using test::vecx;
 
 // The wrist's coarse cylinders of links 5 and 7 overlap at the ready pose; the gripper closes on the
 // ring (docs/collision.md).
@@ -37,7 +41,9 @@ constexpr const char* kSection =
     "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n";
 constexpr const char* kGroups[3] = {"target", "bus", "self"};
 
-std::string slurp(const std::string& path) { return test::slurp(path); }
+std::string slurp(const std::string& path) {
+  return test::slurp(path);
+}
 
 // tests/cli/data/tiny_grid.yaml with its model paths made absolute (it is written to a temporary
 // directory) and `extra` appended.
@@ -48,23 +54,6 @@ std::string tiny_scenario(const TempDir& dir, const std::string& name, const std
   const std::string path = dir.file(name);
   std::ofstream(path) << text << extra;
   return path;
-}
-
-json load_json(const std::string& path) {
-  std::ifstream in(path);
-  return json::parse(in);
-}
-
-Eigen::Vector3d vec3(const json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
-dynamics::SE3 pose(const json& j) {
-  const auto& q = j["quaternion_wxyz"];
-  return dynamics::se3_from_position_quaternion_wxyz(
-      vec3(j["position"]), Eigen::Vector4d(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>()));
-}
-Eigen::VectorXd vecx(const json& j) {
-  Eigen::VectorXd v(static_cast<Eigen::Index>(j.size()));
-  for (std::size_t i = 0; i < j.size(); ++i) v[static_cast<Eigen::Index>(i)] = j[i].get<double>();
-  return v;
 }
 
 // A PNG with the figure's size from its IHDR chunk; {0, 0} if it is not one.
@@ -95,8 +84,9 @@ class PlannedDistances : public ::testing::Test {
   void SetUp() override {
     scenario_ = tiny_scenario(dir_, "tiny_collision.yaml", kSection);
     db_ = dir_.file("planned.tgdb");
-    const CliRun r = run_cli("plan-one --first-usable --scenario " + scenario_ + " --key 0.026179938779914945,0,0 --db " + db_, dir_,
-                             "plan");
+    const CliRun r =
+        run_cli("plan-one --first-usable --scenario " + scenario_ + " --key 0.026179938779914945,0,0 --db " + db_, dir_,
+                "plan");
     ASSERT_EQ(r.code, 0) << r.err;
   }
   TempDir dir_;
@@ -220,8 +210,8 @@ TEST_F(PlannedDistances, ExportKeepsHalfTheMarginsAndAgreesWithARecomputation) {
     }();
     ASSERT_GE(id, 0);
     EXPECT_EQ(pd[static_cast<std::size_t>(id)]["min_distance"].get<double>(), m);
-    std::printf("closest %s pair: %s, %.4f m at t = %.2f s (%s)\n", kGroups[g], x["pair"].get<std::string>().c_str(),
-                m, x["t"].get<double>(), x["phase"].get<std::string>().c_str());
+    std::printf("closest %s pair: %s, %.4f m at t = %.2f s (%s)\n", kGroups[g], x["pair"].get<std::string>().c_str(), m,
+                x["t"].get<double>(), x["phase"].get<std::string>().c_str());
   }
 
   // After the grasp the Target is rigid in E: the gripper's distance to the body stays put.
@@ -239,7 +229,8 @@ TEST_F(PlannedDistances, ExportKeepsHalfTheMarginsAndAgreesWithARecomputation) {
 
   // --every-pair: every pair's distance at every sample, null where it does not count.
   const std::string every = dir_.file("every.json");
-  ASSERT_EQ(run_cli("db export " + db_ + " -o " + every + " --format json --rate 20 --every-pair", dir_, "every").code, 0);
+  ASSERT_EQ(run_cli("db export " + db_ + " -o " + every + " --format json --rate 20 --every-pair", dir_, "every").code,
+            0);
   const json je = load_json(every)["entries"][0];
   ASSERT_EQ(je["samples"].size(), samples.size());
   double worst_every = 0.0;
@@ -366,9 +357,10 @@ TEST_F(UncheckedDatabase, WithoutACollisionSectionTheExportIsAsBefore) {
 }
 
 TEST_F(UncheckedDatabase, ScenarioOptionReportsItsCollisionSection) {
-  const std::string sc = tiny_scenario(dir_, "wider.yaml",
-                                       "collision: {margin_target_m: 0.08, allowed_pairs: [[iiwa_link_5, iiwa_link_7]], "
-                                       "allowed_near_grasp: [[gripper, adapter_ring]]}\n");
+  const std::string sc =
+      tiny_scenario(dir_, "wider.yaml",
+                    "collision: {margin_target_m: 0.08, allowed_pairs: [[iiwa_link_5, iiwa_link_7]], "
+                    "allowed_near_grasp: [[gripper, adapter_ring]]}\n");
   const std::string out = dir_.file("checked.json");
   const CliRun r = run_cli("db export " + db_ + " -o " + out + " --format json --scenario " + sc, dir_);
   ASSERT_EQ(r.code, 0) << r.err;
@@ -395,7 +387,8 @@ TEST_F(UncheckedDatabase, ScenarioOptionReportsItsCollisionSection) {
   ASSERT_EQ(run_plot("--db " + db_ + " --index 26 --scenario " + sc + " --out " + png, dir_, err), 0) << err;
   EXPECT_EQ(png_size(png), std::make_pair(1500u, 1600u));
   const std::string none = dir_.file("none.png");
-  EXPECT_EQ(run_plot("--db " + db_ + " --index 26 --scenario " + dir_.file("missing.yaml") + " --out " + none, dir_, err), 2);
+  EXPECT_EQ(
+      run_plot("--db " + db_ + " --index 26 --scenario " + dir_.file("missing.yaml") + " --out " + none, dir_, err), 2);
   EXPECT_NE(err.find("missing.yaml: cannot open"), std::string::npos) << err;
   EXPECT_EQ(err.find("Traceback"), std::string::npos) << err;
   EXPECT_FALSE(std::filesystem::exists(none));
@@ -404,7 +397,8 @@ TEST_F(UncheckedDatabase, ScenarioOptionReportsItsCollisionSection) {
 TEST_F(UncheckedDatabase, BadScenarioOptionNamesTheFile) {
   const std::string invalid = dir_.file("invalid.yaml");
   std::ofstream(invalid) << "name: [\n";
-  const std::string bad_pair = tiny_scenario(dir_, "bad_pair.yaml", "collision: {allowed_pairs: [[iiwa_link_5, nope]]}\n");
+  const std::string bad_pair =
+      tiny_scenario(dir_, "bad_pair.yaml", "collision: {allowed_pairs: [[iiwa_link_5, nope]]}\n");
   const std::string negative = tiny_scenario(dir_, "negative.yaml", "collision: {margin_bus_m: -0.01}\n");
   const std::string none = tiny_scenario(dir_, "none.yaml", "");
   const std::string off = tiny_scenario(dir_, "off.yaml", "collision: {enabled: false}\n");

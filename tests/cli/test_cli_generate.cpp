@@ -11,16 +11,16 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <algorithm>
-#include <cstdio>
 #include <map>
-#include <sstream>
-#include <set>
 #include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
 #include <thread>
 
 #include "../common/cli_run.hpp"
@@ -39,30 +39,10 @@ const std::string kTiny = std::string(TUMBLEGRASP_TEST_DATA_DIR) + "/tiny_grid.y
 
 using test::CliRun;
 using test::slurp;
+using test::wait_code;
 
 CliRun run(const std::string& args, const test::TempDir& dir, const std::string& name, const std::string& env = "") {
   return test::run_cli(args, dir, name, env);
-}
-
-// Starts the binary in the background (fork + exec, so its PID is ours to signal).
-pid_t start(const std::vector<std::string>& args, const std::string& out, const std::string& err) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    std::freopen(out.c_str(), "w", stdout);
-    std::freopen(err.c_str(), "w", stderr);
-    std::vector<char*> argv{const_cast<char*>(kCli.c_str())};
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(kCli.c_str(), argv.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-
-int wait_code(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
 std::int64_t stored_count(const std::string& db) {
@@ -112,7 +92,8 @@ const std::vector<std::int64_t> kInRange{1, 3, 4, 5, 7};
 // finished; {0, 0} when none is.
 std::pair<int, std::size_t> sweep_progress(const std::string& db) {
   try {
-    const auto text = database::Reader(db, {.expected_signature = std::nullopt, .quick_check = false}).run_state("sweep.state");
+    const auto text =
+        database::Reader(db, {.expected_signature = std::nullopt, .quick_check = false}).run_state("sweep.state");
     if (!text || text->empty()) return {0, 0};
     const int k = std::atoi(text->c_str() + text->find("sweep=") + 6);
     const auto d = text->find(";done=") + 6;
@@ -126,7 +107,8 @@ std::pair<int, std::size_t> sweep_progress(const std::string& db) {
 // Runs generate into `db` with one worker and SIGKILLs it once a sweep has finished a node; returns
 // the sweep it was killed in (0 if the run ended first).
 int kill_during_sweep(const std::string& db, const test::TempDir& dir) {
-  const pid_t pid = start({"generate", "--scenario", kTiny, "--db", db, "--jobs", "1"}, dir.file("b1.out"), dir.file("b1.err"));
+  const pid_t pid = test::start_cli({"generate", "--scenario", kTiny, "--db", db, "--jobs", "1"}, dir.file("b1.out"),
+                                    dir.file("b1.err"));
   int killed_in = 0;
   while (::waitpid(pid, nullptr, WNOHANG) == 0) {
     const auto [k, done] = sweep_progress(db);
@@ -137,7 +119,9 @@ int kill_during_sweep(const std::string& db, const test::TempDir& dir) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  if (killed_in) { EXPECT_EQ(wait_code(pid), 128 + SIGKILL); }
+  if (killed_in) {
+    EXPECT_EQ(wait_code(pid), 128 + SIGKILL);
+  }
   return killed_in;
 }
 
@@ -200,7 +184,8 @@ TEST(CliGenerate, FillsTheGridIdenticallyAcrossJobCountsAndNoNodeImprovesFromANe
     ASSERT_TRUE(ea.count(i)) << "node " << i;
     const sy::Entry& e = ea.at(i);
     EXPECT_EQ(e.failure.empty(), sy::is_usable(e.status)) << "node " << i << ": " << e.failure;
-    EXPECT_EQ(e.failure_record.empty(), sy::is_usable(e.status)) << "node " << i << ": " << sy::describe(e.failure_record);
+    EXPECT_EQ(e.failure_record.empty(), sy::is_usable(e.status))
+        << "node " << i << ": " << sy::describe(e.failure_record);
     if (sy::is_usable(e.status)) {
       EXPECT_GE(e.multistart.starts, 2);
       EXPECT_NE(e.multistart.best_kind, sy::StartKind::None);
@@ -276,8 +261,8 @@ TEST(CliGenerate, ShardsMergedThenSweptEqualAnUnshardedRun) {
 TEST(CliGenerate, SigkillOfTheParentLeavesNoWorkerAndARerunCompletesWithoutReplanning) {
   const test::TempDir dir("tumblegrasp-generate-kill");
   const std::string k = dir.file("k.db");
-  const pid_t pid = start({"generate", "--scenario", kTiny, "--db", k, "--jobs", "2", "--no-sweep"}, dir.file("k.out"),
-                          dir.file("k.err"));
+  const pid_t pid = test::start_cli({"generate", "--scenario", kTiny, "--db", k, "--jobs", "2", "--no-sweep"},
+                                    dir.file("k.out"), dir.file("k.err"));
   ASSERT_TRUE(wait_for_entries(k, 1, 300)) << slurp(dir.file("k.err"));
   ::kill(pid, SIGKILL);
   EXPECT_EQ(wait_code(pid), 128 + SIGKILL);
@@ -306,8 +291,8 @@ TEST(CliGenerate, AWorkerKilledByASignalCostsOnlyItsNodeWhichIsRetried) {
   const test::TempDir dir("tumblegrasp-generate-abort");
   // Node 4 (the rest state) aborts once: the retry in a fresh process plans it.
   const std::string once = dir.file("aborted-once");
-  const CliRun r = run("generate --scenario " + kTiny + " --db " + dir.file("a.db") + " --jobs 2 --no-sweep --json", dir,
-                       "once", "TUMBLEGRASP_TEST_ABORT_NODE=4 TUMBLEGRASP_TEST_ABORT_ONCE=" + once);
+  const CliRun r = run("generate --scenario " + kTiny + " --db " + dir.file("a.db") + " --jobs 2 --no-sweep --json",
+                       dir, "once", "TUMBLEGRASP_TEST_ABORT_NODE=4 TUMBLEGRASP_TEST_ABORT_ONCE=" + once);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(std::filesystem::exists(once));
   EXPECT_NE(r.err.find("node 4: worker killed by signal 6"), std::string::npos) << r.err;
@@ -317,8 +302,8 @@ TEST(CliGenerate, AWorkerKilledByASignalCostsOnlyItsNodeWhichIsRetried) {
   EXPECT_TRUE(sy::is_usable(e1.at(4).status)) << e1.at(4).failure;
 
   // It aborts every time: recorded SolverFailed with the reason; the other nodes are planned.
-  const CliRun r2 = run("generate --scenario " + kTiny + " --db " + dir.file("b.db") + " --jobs 2 --no-sweep --json", dir,
-                        "always", "TUMBLEGRASP_TEST_ABORT_NODE=4");
+  const CliRun r2 = run("generate --scenario " + kTiny + " --db " + dir.file("b.db") + " --jobs 2 --no-sweep --json",
+                        dir, "always", "TUMBLEGRASP_TEST_ABORT_NODE=4");
   ASSERT_EQ(r2.code, 0) << r2.err;
   const auto e2 = entries(dir.file("b.db"));
   ASSERT_EQ(e2.size(), 5u);
@@ -339,23 +324,24 @@ TEST(CliGenerate, AWorkerKilledByASignalCostsOnlyItsNodeWhichIsRetried) {
 
 TEST(CliGenerate, AWorkerOverItsTimeLimitIsKilledAndRecorded) {
   const test::TempDir dir("tumblegrasp-generate-hang");
-  const CliRun r = run("generate --scenario " + kTiny + " --db " + dir.file("h.db") +
-                           " --jobs 2 --no-sweep --node-time-limit 60 --json",
-                       dir, "hang", "TUMBLEGRASP_TEST_HANG_NODE=1");
+  const CliRun r = run(
+      "generate --scenario " + kTiny + " --db " + dir.file("h.db") + " --jobs 2 --no-sweep --node-time-limit 60 --json",
+      dir, "hang", "TUMBLEGRASP_TEST_HANG_NODE=1");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto e = entries(dir.file("h.db"));
   ASSERT_EQ(e.size(), 5u);
   EXPECT_EQ(e.at(1).status, sy::EntryStatus::SolverFailed);
   EXPECT_NE(e.at(1).failure.find("exceeded the time limit of 60 s"), std::string::npos) << e.at(1).failure;
-  EXPECT_EQ(sy::describe(e.at(1).failure_record).rfind("worker process (", 0), 0u) << sy::describe(e.at(1).failure_record);
+  EXPECT_EQ(sy::describe(e.at(1).failure_record).rfind("worker process (", 0), 0u)
+      << sy::describe(e.at(1).failure_record);
   EXPECT_TRUE(sy::is_usable(e.at(4).status));
 }
 
 TEST(CliGenerate, SigtermLeavesAValidDatabaseAndExit143AndARerunCompletes) {
   const test::TempDir dir("tumblegrasp-generate-term");
   const std::string t = dir.file("t.db");
-  const pid_t pid = start({"generate", "--scenario", kTiny, "--db", t, "--jobs", "1", "--no-sweep"}, dir.file("t.out"),
-                          dir.file("t.err"));
+  const pid_t pid = test::start_cli({"generate", "--scenario", kTiny, "--db", t, "--jobs", "1", "--no-sweep"},
+                                    dir.file("t.out"), dir.file("t.err"));
   ASSERT_TRUE(wait_for_entries(t, 1, 300)) << slurp(dir.file("t.err"));
   ::kill(pid, SIGTERM);
   EXPECT_EQ(wait_code(pid), 143) << slurp(dir.file("t.err"));
@@ -379,8 +365,7 @@ TEST(CliGenerate, SigtermLeavesAValidDatabaseAndExit143AndARerunCompletes) {
 TEST(CliGenerate, RetryFailedReplansAFailedNodeOnlyWithTheFlag) {
   const test::TempDir dir("tumblegrasp-generate-retry");
   const std::string db = dir.file("r.db");
-  const std::string base =
-      "generate --scenario " + kTiny + " --db " + db + " --jobs 1 --no-sweep --max-nodes 1 --json";
+  const std::string base = "generate --scenario " + kTiny + " --db " + db + " --jobs 1 --no-sweep --max-nodes 1 --json";
   const CliRun f = run(base, dir, "fail", "TUMBLEGRASP_TEST_ABORT_NODE=4");
   ASSERT_EQ(f.code, 0) << f.err;
   const auto failed = entries(db);
@@ -395,8 +380,7 @@ TEST(CliGenerate, RetryFailedReplansAFailedNodeOnlyWithTheFlag) {
   EXPECT_EQ(json::parse(keep.out)["planned"], 1) << keep.err;
   const auto kept = entries(db);
   ASSERT_EQ(kept.size(), 2u);
-  EXPECT_EQ(kept.at(4).status, sy::EntryStatus::SolverFailed)
-      << "node 4 was planned again without --retry-failed";
+  EXPECT_EQ(kept.at(4).status, sy::EntryStatus::SolverFailed) << "node 4 was planned again without --retry-failed";
   EXPECT_EQ(kept.at(4).failure, failed.at(4).failure);
 
   // With the flag: node 4 is planned again and now usable; the other stored node is skipped.
@@ -445,16 +429,19 @@ TEST(CliGenerate, BadInputIsRefusedNamingTheFieldAndLosesNothing) {
   expect_error("generate --scenario " + count0 + " --db " + db, 78, "grid.omega_x_deg_s.count", "count0");
   expect_error("generate --scenario " + inverted + " --db " + db, 78, "grid.omega_x_deg_s", "inverted");
   for (const char* shard : {"2/2", "a/b", "1", "-1/2", "0/0"})
-    expect_error("generate --scenario " + kTiny + " --db " + db + " --shard " + std::string(shard), 64, "--shard", "shard");
+    expect_error("generate --scenario " + kTiny + " --db " + db + " --shard " + std::string(shard), 64, "--shard",
+                 "shard");
   EXPECT_FALSE(std::filesystem::exists(db)) << "no database is created for bad arguments";
   // A database of another scenario: refused before anything is planned, the file unchanged.
-  ASSERT_EQ(run("generate --scenario " + kTiny + " --db " + db + " --jobs 2 --max-nodes 1 --quiet", dir, "one").code, 0);
+  ASSERT_EQ(run("generate --scenario " + kTiny + " --db " + db + " --jobs 2 --max-nodes 1 --quiet", dir, "one").code,
+            0);
   const std::string before = slurp(db);
   expect_error("generate --scenario " + other + " --db " + db, 65, "another scenario", "other");
   EXPECT_EQ(slurp(db), before);
   EXPECT_EQ(entries(db).size(), 1u);
   // An output that cannot be written.
-  expect_error("generate --scenario " + kTiny + " --db " + dir.file("no/such/dir/x.db"), 74, "no/such/dir", "unwritable");
+  expect_error("generate --scenario " + kTiny + " --db " + dir.file("no/such/dir/x.db"), 74, "no/such/dir",
+               "unwritable");
 }
 
 }  // namespace

@@ -6,8 +6,8 @@
 // read-only mount) is refused before anything is planned. The scenario is the tiny test grid cut to
 // its omega_x row (3 nodes), so the planning cases stay short.
 #include <gtest/gtest.h>
-#include <signal.h>
 #include <sched.h>
+#include <signal.h>
 #include <sys/mount.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -29,10 +29,9 @@ namespace {
 using nlohmann::json;
 using test::CliRun;
 using test::slurp;
+using test::wait_code;
 using Clock = std::chrono::steady_clock;
 namespace sy = synthesizer;
-
-const std::string kCli = TUMBLEGRASP_CLI_PATH;
 
 CliRun run(const std::string& args, const test::TempDir& dir, const std::string& name, const std::string& env = "") {
   return test::run_cli(args, dir, name, env);
@@ -40,7 +39,8 @@ CliRun run(const std::string& args, const test::TempDir& dir, const std::string&
 
 // The command under a file-size limit with SIGXFSZ ignored: a write past it fails with EFBIG.
 CliRun run_limited(const std::string& args, std::size_t bytes, const test::TempDir& dir, const std::string& name) {
-  return run(args, dir, name, "sh -c 'trap \"\" XFSZ; exec prlimit --fsize=" + std::to_string(bytes) + " \"$0\" \"$@\"'");
+  return run(args, dir, name,
+             "sh -c 'trap \"\" XFSZ; exec prlimit --fsize=" + std::to_string(bytes) + " \"$0\" \"$@\"'");
 }
 
 // The tiny grid's omega_x row: nodes (-1.5, 0, 0), (0, 0, 0), (1.5, 0, 0) deg/s, all in range.
@@ -57,26 +57,9 @@ std::string row_scenario(const test::TempDir& dir) {
   return path;
 }
 
-pid_t start(const std::vector<std::string>& args, const std::string& out, const std::string& err) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    if (!std::freopen(out.c_str(), "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) ::_exit(126);
-    std::vector<char*> argv{const_cast<char*>(kCli.c_str())};
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(kCli.c_str(), argv.data());
-    ::_exit(127);
-  }
-  return pid;
+std::size_t entry_count(const std::string& db) {
+  return database::Reader(db).read_entries().size();
 }
-
-int wait_code(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-std::size_t entry_count(const std::string& db) { return database::Reader(db).read_entries().size(); }
 
 // A tmpfs mounted on a directory of the test, in a mount namespace of the test's own (unshare), so
 // that the mount goes with the process even when ctest's timeout kills it; unmounted at the end of
@@ -97,7 +80,8 @@ class Tmpfs {
   bool mounted() const noexcept { return mounted_; }
   bool remount(const std::string& options) {
     const bool ro = options == "ro";
-    return ::mount("tmpfs", dir_.c_str(), "tmpfs", MS_REMOUNT | (ro ? MS_RDONLY : 0), ro ? nullptr : options.c_str()) == 0;
+    return ::mount("tmpfs", dir_.c_str(), "tmpfs", MS_REMOUNT | (ro ? MS_RDONLY : 0), ro ? nullptr : options.c_str()) ==
+           0;
   }
 
  private:
@@ -108,15 +92,16 @@ class Tmpfs {
 TEST(GenerateFaults, OneWriterPerDatabaseReadersStillWorkAndNoStaleLockAfterSigkill) {
   const test::TempDir dir("tumblegrasp-faults-lock");
   const std::string sc = row_scenario(dir), db = dir.file("l.db");
-  const pid_t pid = start({"generate", "--scenario", sc, "--db", db, "--jobs", "1", "--no-sweep"}, dir.file("first.out"),
-                          dir.file("first.err"));
+  const pid_t pid = test::start_cli({"generate", "--scenario", sc, "--db", db, "--jobs", "1", "--no-sweep"},
+                                    dir.file("first.out"), dir.file("first.err"));
   // The holder records itself in the lock file once it holds the lock.
   const std::string holder = "pid " + std::to_string(pid);
   const auto deadline = Clock::now() + std::chrono::seconds(60);
   while (slurp(db + ".lock").find(holder) == std::string::npos && Clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_NE(slurp(db + ".lock").find(holder), std::string::npos) << slurp(dir.file("first.err"));
-  while (!std::filesystem::exists(db) && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  while (!std::filesystem::exists(db) && Clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
 
   // A second writer exits at once with its own code, naming the holder.
   const auto t0 = Clock::now();
@@ -138,7 +123,8 @@ TEST(GenerateFaults, OneWriterPerDatabaseReadersStillWorkAndNoStaleLockAfterSigk
   ::kill(pid, SIGKILL);
   EXPECT_EQ(wait_code(pid), 128 + SIGKILL);
   EXPECT_TRUE(std::filesystem::exists(db + ".lock"));
-  const CliRun after = run("generate --scenario " + sc + " --db " + db + " --max-nodes 0 --no-sweep --json", dir, "after");
+  const CliRun after =
+      run("generate --scenario " + sc + " --db " + db + " --max-nodes 0 --no-sweep --json", dir, "after");
   EXPECT_EQ(after.code, 0) << after.err;
 }
 
@@ -157,7 +143,8 @@ TEST(GenerateFaults, AFullDiskEndsGenerateKeepingCommittedEntriesAndAResumeCompl
   EXPECT_EQ(full.code, 74) << full.err;
   EXPECT_NE(full.err.find(db + ": writing entry grid_index"), std::string::npos) << full.err;
   EXPECT_NE(full.err.find(cause), std::string::npos) << full.err;
-  EXPECT_EQ(full.err.find("retrying in a fresh process"), std::string::npos) << "a failed write was retried: " << full.err;
+  EXPECT_EQ(full.err.find("retrying in a fresh process"), std::string::npos)
+      << "a failed write was retried: " << full.err;
   EXPECT_NE(full.err.find("rerun the same command to resume"), std::string::npos) << full.err;
   EXPECT_EQ(run("db validate " + db, dir, "validate").code, 0);
   const std::size_t kept = entry_count(db);
@@ -166,7 +153,9 @@ TEST(GenerateFaults, AFullDiskEndsGenerateKeepingCommittedEntriesAndAResumeCompl
   const auto before = database::Reader(db).read_entries();
 
   // Space returns: the same command resumes and completes; the committed entries are untouched.
-  if (fs.mounted()) { ASSERT_TRUE(fs.remount("size=64m")); }
+  if (fs.mounted()) {
+    ASSERT_TRUE(fs.remount("size=64m"));
+  }
   const CliRun resume = run("generate --scenario " + sc + " --db " + db + " --jobs 2 --no-sweep --json", dir, "resume");
   ASSERT_EQ(resume.code, 0) << resume.err;
   EXPECT_EQ(json::parse(resume.out)["planned"].get<std::size_t>() + kept, 3u);
@@ -175,7 +164,9 @@ TEST(GenerateFaults, AFullDiskEndsGenerateKeepingCommittedEntriesAndAResumeCompl
   ASSERT_EQ(after.size(), 3u);
   for (const sy::Entry& e : before)
     for (const sy::Entry& a : after)
-      if (a.grid_index == e.grid_index) { EXPECT_EQ(a.wall_time_s, e.wall_time_s) << "node " << e.grid_index << " re-planned"; }
+      if (a.grid_index == e.grid_index) {
+        EXPECT_EQ(a.wall_time_s, e.wall_time_s) << "node " << e.grid_index << " re-planned";
+      }
   if (!fs.mounted()) return;
 
   // db merge and db export onto a full file system: the file and the cause named.
@@ -189,7 +180,9 @@ TEST(GenerateFaults, AFullDiskEndsGenerateKeepingCommittedEntriesAndAResumeCompl
   EXPECT_EQ(m.code, 74) << m.err;
   EXPECT_NE(m.err.find(merged), std::string::npos) << m.err;
   EXPECT_NE(m.err.find("full"), std::string::npos) << m.err;
-  if (std::filesystem::exists(merged)) { EXPECT_EQ(run("db validate " + merged, dir, "validate-merged").code, 0); }
+  if (std::filesystem::exists(merged)) {
+    EXPECT_EQ(run("db validate " + merged, dir, "validate-merged").code, 0);
+  }
   const std::string x = dir.file("fs/x.db");
   const CliRun e = run("db export " + copy + " -o " + x, dir, "export-full");
   EXPECT_EQ(e.code, 74) << e.err;
@@ -211,14 +204,17 @@ TEST(GenerateFaults, AFileSizeLimitFailsMergeAndExportNamingTheFileAndTheCauseAn
   EXPECT_EQ(m.code, 74) << m.err;
   EXPECT_NE(m.err.find(out), std::string::npos) << m.err;
   EXPECT_NE(m.err.find("File too large"), std::string::npos) << m.err;
-  if (std::filesystem::exists(out)) { EXPECT_EQ(run("db validate " + out, dir, "validate-merged").code, 0); }
+  if (std::filesystem::exists(out)) {
+    EXPECT_EQ(run("db validate " + out, dir, "validate-merged").code, 0);
+  }
   const CliRun m2 = run("db merge -o " + out + " " + db, dir, "merge2");
   EXPECT_EQ(m2.code, 0) << m2.err;
   EXPECT_EQ(entry_count(out), 1u);
 
   for (const std::string& format : std::vector<std::string>{"sqlite", "json", "csv"}) {
     const std::string x = dir.file("export." + format);
-    const CliRun e = run_limited("db export " + db + " -o " + x + " --format " + format, limit, dir, "export-" + format);
+    const CliRun e =
+        run_limited("db export " + db + " -o " + x + " --format " + format, limit, dir, "export-" + format);
     EXPECT_EQ(e.code, 74) << format << ": " << e.err;
     EXPECT_NE(e.err.find(x), std::string::npos) << format << ": " << e.err;
     EXPECT_NE(e.err.find(format == "sqlite" ? "disk" : "File too large"), std::string::npos) << format << ": " << e.err;
@@ -233,7 +229,8 @@ TEST(GenerateFaults, AFileSizeLimitFailsMergeAndExportNamingTheFileAndTheCauseAn
 TEST(GenerateFaults, AReadOnlyTargetIsRefusedBeforeAnythingIsPlanned) {
   const test::TempDir dir("tumblegrasp-faults-ro");
   const std::string sc = row_scenario(dir), db = dir.file("r.db");
-  ASSERT_EQ(run("generate --scenario " + sc + " --db " + db + " --max-nodes 0 --no-sweep --quiet", dir, "create").code, 0);
+  ASSERT_EQ(run("generate --scenario " + sc + " --db " + db + " --max-nodes 0 --no-sweep --quiet", dir, "create").code,
+            0);
   auto expect_refused = [&](const std::string& args, const std::string& needle, const std::string& name) {
     const auto t0 = Clock::now();
     const CliRun r = run(args, dir, name);

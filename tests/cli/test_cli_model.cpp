@@ -41,7 +41,8 @@ CliResult run(const std::string& args) {
 Eigen::MatrixXd matrix(const json& j) {
   Eigen::MatrixXd m(static_cast<Eigen::Index>(j.size()), static_cast<Eigen::Index>(j.at(0).size()));
   for (size_t r = 0; r < j.size(); ++r)
-    for (size_t c = 0; c < j[r].size(); ++c) m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = j[r][c].get<double>();
+    for (size_t c = 0; c < j[r].size(); ++c)
+      m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = j[r][c].get<double>();
   return m;
 }
 Eigen::VectorXd vector(const json& j) {
@@ -53,7 +54,7 @@ Eigen::VectorXd vector(const json& j) {
 TEST(CliModel, JsonFieldsAreConsistentAndMatchTheLibrary) {
   const std::string scenario = std::string(TUMBLEGRASP_SOURCE_DIR) + "/models/default_scenario.yaml";
   const CliResult r = run("model --scenario " + scenario +
-                    " --q 0.1,0.5,-0.2,-1.0,0.3,0.8,-0.4 --qd 0.1,-0.2,0.05,0.3,-0.1,0.2,0.15 --json");
+                          " --q 0.1,0.5,-0.2,-1.0,0.3,0.8,-0.4 --qd 0.1,-0.2,0.05,0.3,-0.1,0.2,0.15 --json");
   ASSERT_EQ(r.code, 0) << r.err;
   const json j = json::parse(r.out);
   const Eigen::MatrixXd M = matrix(j.at("mass_matrix"));
@@ -75,8 +76,9 @@ TEST(CliModel, JsonFieldsAreConsistentAndMatchTheLibrary) {
   EXPECT_LT((M.topRows(6) * nu).norm(), 1e-10 * (M.topRows(6).norm() * nu.norm()));
   EXPECT_LT((Jg * qd - vector(j.at("ee_twist"))).norm(), 1e-12);
   // M_hat is the Schur complement of M_b in M.
-  const Eigen::MatrixXd schur = M.bottomRightCorner(7, 7) -
-                                M.topRightCorner(6, 7).transpose() * M.topLeftCorner(6, 6).inverse() * M.topRightCorner(6, 7);
+  const Eigen::MatrixXd schur = M.bottomRightCorner(7, 7) - M.topRightCorner(6, 7).transpose() *
+                                                                M.topLeftCorner(6, 6).inverse() *
+                                                                M.topRightCorner(6, 7);
   EXPECT_LT((schur - Mhat).norm(), 1e-9 * Mhat.norm());
   EXPECT_NEAR(0.5 * nu.dot(M * nu), j.at("kinetic_energy").get<double>(), 1e-12);
 

@@ -50,10 +50,11 @@ TEST(CliPlan, PlanOneInTwoProcessesIsIdenticalRechecksAndLooksUp) {
   const std::string scenario = " --scenario " + dir.file("scenario.yaml");
   // Both processes at once (each is single-threaded): the same key, the same scenario.
   const std::string cli = TUMBLEGRASP_CLI_PATH;
-  const std::string both = "(" + cli + " plan-one --first-usable" + scenario + " --key 0,0,0 --db " + a + " >" + dir.file("a.out") + " 2>" +
-                           dir.file("a.err") + "; echo $? >" + dir.file("a.rc") + ") & (" + cli +
-                           " plan-one --first-usable" + scenario + " --key 0,0,0 --db " + b + " >" + dir.file("b.out") + " 2>" + dir.file("b.err") +
-                           "; echo $? >" + dir.file("b.rc") + ") & wait";
+  const std::string both = "(" + cli + " plan-one --first-usable" + scenario + " --key 0,0,0 --db " + a + " >" +
+                           dir.file("a.out") + " 2>" + dir.file("a.err") + "; echo $? >" + dir.file("a.rc") + ") & (" +
+                           cli + " plan-one --first-usable" + scenario + " --key 0,0,0 --db " + b + " >" +
+                           dir.file("b.out") + " 2>" + dir.file("b.err") + "; echo $? >" + dir.file("b.rc") +
+                           ") & wait";
   ASSERT_EQ(std::system(("sh -c '" + both + "'").c_str()), 0);
   ASSERT_EQ(slurp(dir.file("a.rc")), "0\n") << slurp(dir.file("a.err"));
   ASSERT_EQ(slurp(dir.file("b.rc")), "0\n") << slurp(dir.file("b.err"));
@@ -94,8 +95,7 @@ const std::string kTiny = std::string(TUMBLEGRASP_TEST_DATA_DIR) + "/tiny_grid.y
 class TinyRest : public ::testing::Test {
  protected:
   void SetUp() override {
-    const CliRun r = run("plan-one --first-usable --scenario " + kTiny + " --key 0,0,0 --db " + db_,
-                         dir_, "rest");
+    const CliRun r = run("plan-one --first-usable --scenario " + kTiny + " --key 0,0,0 --db " + db_, dir_, "rest");
     ASSERT_EQ(r.code, 0) << r.err;
   }
   test::TempDir dir_{"tumblegrasp-cli-tiny-rest"};
@@ -113,14 +113,11 @@ TEST_F(TinyRest, PlanOneWarmStartIsTheFirstStartAndBadSourcesAreRefused) {
     const std::string out = dir_.file("warm" + std::to_string(n++) + ".db");
     const CliRun w = run(plan + " --db " + out + " --warm-start " + spec, dir_, "warm");
     ASSERT_EQ(w.code, 0) << spec << ": " << w.err;
-    EXPECT_NE(w.err.find("warm start from entry 0 (key [0 0 0] rad/s) of " + spec),
-              std::string::npos)
-        << w.err;
+    EXPECT_NE(w.err.find("warm start from entry 0 (key [0 0 0] rad/s) of " + spec), std::string::npos) << w.err;
     const json j = json::parse(w.out);
     ASSERT_FALSE(j["starts"].empty()) << w.out;
     EXPECT_EQ(j["starts"][0]["kind"].get<std::string>(), "warm_start") << spec << ": " << w.out;
-    EXPECT_EQ(j["multistart"]["best_kind"].get<std::string>(), "warm_start")
-        << spec << ": " << w.out;
+    EXPECT_EQ(j["multistart"]["best_kind"].get<std::string>(), "warm_start") << spec << ": " << w.out;
     const auto stored = database::Reader(out).read_entry(0);
     ASSERT_TRUE(stored);
     EXPECT_EQ(std::string(sy::to_string(stored->multistart.best_kind)), "warm_start") << spec;
@@ -137,12 +134,10 @@ TEST_F(TinyRest, PlanOneWarmStartIsTheFirstStartAndBadSourcesAreRefused) {
     database::Writer(failed, rest.metadata()).write(e);
   }
   auto expect_refused = [&](const std::string& spec, int code, const std::string& needle) {
-    const CliRun r =
-        run(plan + " --db " + dir_.file("refused.db") + " --warm-start " + spec, dir_, "refused");
+    const CliRun r = run(plan + " --db " + dir_.file("refused.db") + " --warm-start " + spec, dir_, "refused");
     EXPECT_EQ(r.code, code) << spec << ": " << r.err;
     EXPECT_NE(r.err.find(needle), std::string::npos) << spec << ": " << r.err;
-    EXPECT_EQ(r.err.find("plan-one: start 1"), std::string::npos) << spec << ": planned anyway\n"
-                                                                  << r.err;
+    EXPECT_EQ(r.err.find("plan-one: start 1"), std::string::npos) << spec << ": planned anyway\n" << r.err;
   };
   expect_refused(db_ + ":5", 65, "--warm-start: " + db_ + " has no entry at grid index 5");
   expect_refused(failed, 65, "--warm-start: " + failed + " holds no usable entry");
@@ -152,11 +147,9 @@ TEST_F(TinyRest, PlanOneWarmStartIsTheFirstStartAndBadSourcesAreRefused) {
 
 // One simulate run of `args` on `db` into DIR/name, a run and not a refusal (exit 0 or 1); its
 // summary.json, whose camera counts must be the ones printed.
-json simulate(const test::TempDir& dir, const std::string& db, const std::string& name,
-              const std::string& args) {
+json simulate(const test::TempDir& dir, const std::string& db, const std::string& name, const std::string& args) {
   const CliRun r = run("simulate --db " + db + " --out " + dir.file(name) + " " + args, dir, name);
-  EXPECT_TRUE(r.code == 0 || r.code == 1) << args << ": a run ends 0 or 1, got " << r.code << "\n"
-                                          << r.err;
+  EXPECT_TRUE(r.code == 0 || r.code == 1) << args << ": a run ends 0 or 1, got " << r.code << "\n" << r.err;
   std::ostringstream camera;  // the counts simulate prints are the recorded ones
   const json s = json::parse(slurp(dir.file(name + "/summary.json")));
   camera << "camera: " << s["camera_frames"] << " frames, " << s["ekf_applied"] << " applied, "
@@ -173,11 +166,9 @@ json simulate(const test::TempDir& dir, const std::string& db, const std::string
 TEST_F(TinyRest, SimulateOutliersReachTheCameraAndOutOfRangeValuesAreUsageErrors) {
   for (const char* p : {"-0.1", "1.5", "nan", "inf"}) {
     const CliRun r =
-        run("simulate --db " + db_ + " --key 0,0,0 --out " + dir_.file("bad") + " --outliers " + p,
-            dir_, "bad");
+        run("simulate --db " + db_ + " --key 0,0,0 --out " + dir_.file("bad") + " --outliers " + p, dir_, "bad");
     EXPECT_EQ(r.code, 64) << p << ": " << r.err;
-    EXPECT_NE(r.err.find("--outliers: expected a probability in [0, 1]"), std::string::npos)
-        << p << ": " << r.err;
+    EXPECT_NE(r.err.find("--outliers: expected a probability in [0, 1]"), std::string::npos) << p << ": " << r.err;
   }
   EXPECT_FALSE(std::filesystem::exists(dir_.file("bad"))) << "a usage error records nothing";
 
@@ -189,8 +180,7 @@ TEST_F(TinyRest, SimulateOutliersReachTheCameraAndOutOfRangeValuesAreUsageErrors
   const long d_app = dirty["ekf_applied"], d_rej = dirty["ekf_rejected_outliers"];
   EXPECT_EQ(clean["camera_frames"], dirty["camera_frames"]);
   EXPECT_EQ(c_app + c_rej, d_app + d_rej) << "the same frames reach the filter";
-  EXPECT_GE(static_cast<double>(d_rej), 0.3 * static_cast<double>(d_app + d_rej) / 2)
-      << "P = 0.3 is not applied";
+  EXPECT_GE(static_cast<double>(d_rej), 0.3 * static_cast<double>(d_app + d_rej) / 2) << "P = 0.3 is not applied";
   EXPECT_LT(4 * c_rej, d_rej) << "P = 0 rejects as many as P = 0.3";
   EXPECT_LT(d_app, c_app);
 
@@ -205,11 +195,9 @@ TEST_F(TinyRest, SimulateOutliersReachTheCameraAndOutOfRangeValuesAreUsageErrors
 // nearest entry (grid index 0), the lookup recorded as OutsideCoverage.
 TEST_F(TinyRest, SimulateAllowOutsideRunsAnUncoveredKeyThatIsOtherwiseRefused) {
   const std::string key = " --key 0.005,0,0";
-  const CliRun refused =
-      run("simulate --db " + db_ + " --out " + dir_.file("refused") + key, dir_, "refused");
+  const CliRun refused = run("simulate --db " + db_ + " --out " + dir_.file("refused") + key, dir_, "refused");
   EXPECT_EQ(refused.code, 64) << refused.err;
-  const std::string why =
-      "refused: OutsideCoverage for key 0.005,0,0 (use --allow-outside to run anyway)";
+  const std::string why = "refused: OutsideCoverage for key 0.005,0,0 (use --allow-outside to run anyway)";
   EXPECT_NE(refused.err.find(why), std::string::npos) << refused.err;
   const json r = json::parse(slurp(dir_.file("refused/summary.json")));
   EXPECT_EQ(r["failure"], why);
@@ -222,9 +210,8 @@ TEST_F(TinyRest, SimulateAllowOutsideRunsAnUncoveredKeyThatIsOtherwiseRefused) {
   EXPECT_EQ(s["key_selected_rad_s"], json::array({0.0, 0.0, 0.0}));
   bool outside_lookup = false;
   for (const json& e : s["events"])
-    outside_lookup =
-        outside_lookup || (e["kind"] == "lookup" && e["detail"].get<std::string>().rfind(
-                                                        "OutsideCoverage, grid index 0", 0) == 0);
+    outside_lookup = outside_lookup || (e["kind"] == "lookup" &&
+                                        e["detail"].get<std::string>().rfind("OutsideCoverage, grid index 0", 0) == 0);
   EXPECT_TRUE(outside_lookup) << s["events"].dump();
   EXPECT_NE(slurp(dir_.file("allowed.out")).find("selected grid index 0"), std::string::npos);
 }

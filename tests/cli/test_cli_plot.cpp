@@ -97,7 +97,8 @@ TEST_F(PlotEntry, WritesAPngByIndexAndByKey) {
                                std::filesystem::copy_options::overwrite_existing);
 
   const std::string by_key = dir_.file("sub/by_key.png");  // the output directory is created
-  const ScriptRun k = plot("--db " + db_ + " --key " + key_text(meta_.grid.key(kUsable)) + " --rate 10 --out " + by_key);
+  const ScriptRun k =
+      plot("--db " + db_ + " --key " + key_text(meta_.grid.key(kUsable)) + " --rate 10 --out " + by_key);
   ASSERT_EQ(k.code, 0) << k.err;
   expect_png(by_key);
   EXPECT_NE(k.err.find("entry 26"), std::string::npos) << k.err;

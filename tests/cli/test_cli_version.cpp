@@ -25,8 +25,7 @@ struct CliResult {
 CliResult run(const std::string& args) {
   static const tumblegrasp::test::TempDir dir("tumblegrasp-cli-version");  // removed at exit
   const std::string base = dir.file("run");
-  const std::string cmd =
-      std::string(TUMBLEGRASP_CLI_PATH) + " " + args + " >" + base + ".out 2>" + base + ".err";
+  const std::string cmd = std::string(TUMBLEGRASP_CLI_PATH) + " " + args + " >" + base + ".out 2>" + base + ".err";
   const int status = std::system(cmd.c_str());
   CliResult r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
@@ -50,8 +49,7 @@ TEST(CliVersion, PrintsVersionRevisionAndSchema) {
   const std::vector<std::string> l = lines(r.out);
   ASSERT_EQ(l.size(), 3u) << r.out;
   EXPECT_EQ(l[0], std::string("tumblegrasp ") + TUMBLEGRASP_PROJECT_VERSION);
-  EXPECT_TRUE(std::regex_match(l[1], std::regex("git revision ([0-9a-f]{12}(-dirty)?|unknown)")))
-      << l[1];
+  EXPECT_TRUE(std::regex_match(l[1], std::regex("git revision ([0-9a-f]{12}(-dirty)?|unknown)"))) << l[1];
   EXPECT_EQ(l[2], "database schema " + std::to_string(database::kSchemaVersion) + " (reads " +
                       std::to_string(database::kOldestSchemaVersion) + " to " +
                       std::to_string(database::kSchemaVersion) + ")");

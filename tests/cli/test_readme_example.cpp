@@ -59,10 +59,9 @@ TEST(ReadmeExample, TheCppBlockIsPartOfExample01Lookup) {
       if (n == piece.size()) found = i;
       longest = std::max(longest, n);
     }
-    ASSERT_LT(found, example.size())
-        << "README.md line not in examples/01_lookup.cpp where the lines "
-           "before it are (in order): \""
-        << piece[longest] << "\"";
+    ASSERT_LT(found, example.size()) << "README.md line not in examples/01_lookup.cpp where the lines "
+                                        "before it are (in order): \""
+                                     << piece[longest] << "\"";
     at = found + piece.size();
   }
   EXPECT_GE(total, 10u) << "the README's example should show the lookup and Eq. 16";

@@ -1,4 +1,4 @@
 tumblegrasp_add_test(test_collision
-  SOURCES collision_test.cpp
+  SOURCES test_collision.cpp
   LIBS tumblegrasp::collision
   LABELS collision)

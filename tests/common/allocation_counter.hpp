@@ -73,16 +73,40 @@ inline constexpr bool kCountsAllocations = true;
 }  // namespace tumblegrasp::test
 
 #ifndef TUMBLEGRASP_TEST_ASAN
-void* operator new(std::size_t n) { return tumblegrasp::test::counted_alloc(n); }
-void* operator new[](std::size_t n) { return tumblegrasp::test::counted_alloc(n); }
-void* operator new(std::size_t n, std::align_val_t a) { return tumblegrasp::test::counted_alloc_aligned(n, a); }
-void* operator new[](std::size_t n, std::align_val_t a) { return tumblegrasp::test::counted_alloc_aligned(n, a); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void* operator new(std::size_t n) {
+  return tumblegrasp::test::counted_alloc(n);
+}
+void* operator new[](std::size_t n) {
+  return tumblegrasp::test::counted_alloc(n);
+}
+void* operator new(std::size_t n, std::align_val_t a) {
+  return tumblegrasp::test::counted_alloc_aligned(n, a);
+}
+void* operator new[](std::size_t n, std::align_val_t a) {
+  return tumblegrasp::test::counted_alloc_aligned(n, a);
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
+  std::free(p);
+}
 #endif  // TUMBLEGRASP_TEST_ASAN

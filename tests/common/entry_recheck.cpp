@@ -337,7 +337,8 @@ EntryRecheck recheck_entry(const planner::Scenario& sc, const planner::ScenarioM
       }
       ++r.samples;
     }
-    if (approach && std::abs(t_hi - t_f1) > 1e-9) throw std::runtime_error("recheck: the approach does not end at t_f1");
+    if (approach && std::abs(t_hi - t_f1) > 1e-9)
+      throw std::runtime_error("recheck: the approach does not end at t_f1");
   }
   if (std::abs(e.tracking.t[e.tracking.num_samples() - 1] - t_f2) > 1e-9)
     throw std::runtime_error("recheck: the tracking does not end at t_f2");
@@ -345,7 +346,8 @@ EntryRecheck recheck_entry(const planner::Scenario& sc, const planner::ScenarioM
   // --- rigidization: the compound (Target attached at the actual E-relative pose at t_f2) keeps
   // the Target's momentum; its CoM moves with constant velocity.
   const sy::RigidizationPlan& plan = e.rigidization;
-  r.rigidization_start_error = std::max((plan.q_start - q_f2).cwiseAbs().maxCoeff(), (plan.qd_start - qd_f2).cwiseAbs().maxCoeff());
+  r.rigidization_start_error =
+      std::max((plan.q_start - q_f2).cwiseAbs().maxCoeff(), (plan.qd_start - qd_f2).cwiseAbs().maxCoeff());
   const dyn::TargetState tgt_f2 = target_at(t_f2);
   const dyn::SE3 H_ET = H_IE_f2.inverse() * tgt_f2.H_IT;
   const dyn::Model compound = dyn::attach_payload(chaser, ee, models.target.body(), H_ET);
@@ -398,8 +400,8 @@ EntryRecheck recheck_entry(const planner::Scenario& sc, const planner::ScenarioM
               1e-12 * models.target.mass, false);
   for (int k = 0; k < 3; ++k) {
     const double I = models.target.principal_inertia[k];
-    check.check("consistency", "target_inertia[" + std::to_string(k) + "]", 0.0,
-                e.target.principal_inertia[k] - I, -1e-12 * I, 1e-12 * I, false);
+    check.check("consistency", "target_inertia[" + std::to_string(k) + "]", 0.0, e.target.principal_inertia[k] - I,
+                -1e-12 * I, 1e-12 * I, false);
   }
   if (o.check_poses) {
     check.check("terminal", "pregrasp_position", t_f1, r.pregrasp_position_error, 0.0, o.position_tolerance, false);
@@ -411,7 +413,8 @@ EntryRecheck recheck_entry(const planner::Scenario& sc, const planner::ScenarioM
     check.check("consistency", "stored_H_GE_angle", 0.0, r.reference_angle_error, 0.0, o.reference_angle_tolerance,
                 false);
     check.check("consistency", "rigidization_start", t_f2, r.rigidization_start_error, 0.0, 1e-9, false);
-    check.check("consistency", "rigidization_end_speed", t_f2 + plan.duration, r.rigidization_end_speed, 0.0, 1e-9, false);
+    check.check("consistency", "rigidization_end_speed", t_f2 + plan.duration, r.rigidization_end_speed, 0.0, 1e-9,
+                false);
   }
   return r;
 }

@@ -24,12 +24,12 @@ struct RecheckOptions {
   /// `points_per_stored_interval` points of each interval between stored samples.
   int via_density = 10;
   int points_per_stored_interval = 4;
-  double limit_tolerance = 1e-6;       ///< allowed excess over a bound (its own units)
-  double position_tolerance = 1e-3;    ///< m, E at the pre-grasp pose at t_f1 (the NLP's terminal constraint)
+  double limit_tolerance = 1e-6;               ///< allowed excess over a bound (its own units)
+  double position_tolerance = 1e-3;            ///< m, E at the pre-grasp pose at t_f1 (the NLP's terminal constraint)
   double angle_tolerance = 1.745329251994e-3;  ///< rad (0.1 deg), the same
   /// E at G at t_f2, the end of the (unoptimized) tracking law: a capture envelope of 2 cm / 1 deg,
-  /// not the NLP's 1 mm. Measured (the former test_plan_keys, now test_plan_acceptance): <= 0.05 mm for rest and 8 keys, 1.2 mm at
-  /// 2 deg/s about (1,-2,0.5), 15.4 mm / 0.19 deg at 2 deg/s about y.
+  /// not the NLP's 1 mm. Measured (the former test_plan_keys, now test_plan_acceptance): <= 0.05 mm for rest and 8
+  /// keys, 1.2 mm at 2 deg/s about (1,-2,0.5), 15.4 mm / 0.19 deg at 2 deg/s about y.
   double grasp_position_tolerance = 0.02;
   double grasp_angle_tolerance = 1.745329251994e-2;
   /// Stored H_GE against the motion its joint trajectory produces (m, rad): only the integration
@@ -38,9 +38,9 @@ struct RecheckOptions {
   /// 5e-4 m / 1e-3 rad at that key.
   double reference_position_tolerance = 2e-4;
   double reference_angle_tolerance = 2e-4;
-  double max_step = 1e-3;              ///< s, RK4 step of the base attitude
-  bool check_camera = true;            ///< Eqs. 8-10 during the approach (t > 0)
-  bool check_poses = true;             ///< terminal poses and stored H_GE against the dynamics
+  double max_step = 1e-3;    ///< s, RK4 step of the base attitude
+  bool check_camera = true;  ///< Eqs. 8-10 during the approach (t > 0)
+  bool check_poses = true;   ///< terminal poses and stored H_GE against the dynamics
 };
 
 /// One value against its bound: excess = how far outside [lo, hi] (<= 0: inside, by that margin).
@@ -53,14 +53,14 @@ struct RecheckFinding {
 };
 
 struct EntryRecheck {
-  int samples = 0;                          ///< instants checked (all phases)
-  double min_sample_spacing = 0.0;          ///< s, the finest spacing used (for the density check)
-  std::vector<RecheckFinding> violations;   ///< every finding with excess > tolerance (first 200)
-  int violation_count = 0;                  ///< all of them
-  RecheckFinding worst;                     ///< largest excess over all checks (may be a margin)
+  int samples = 0;                         ///< instants checked (all phases)
+  double min_sample_spacing = 0.0;         ///< s, the finest spacing used (for the density check)
+  std::vector<RecheckFinding> violations;  ///< every finding with excess > tolerance (first 200)
+  int violation_count = 0;                 ///< all of them
+  RecheckFinding worst;                    ///< largest excess over all checks (may be a margin)
   // Terminal and consistency errors (m, rad).
-  double pregrasp_position_error = 0.0, pregrasp_angle_error = 0.0;  ///< E vs pre-grasp pose at t_f1
-  double grasp_position_error = 0.0, grasp_angle_error = 0.0;        ///< E vs G at t_f2
+  double pregrasp_position_error = 0.0, pregrasp_angle_error = 0.0;    ///< E vs pre-grasp pose at t_f1
+  double grasp_position_error = 0.0, grasp_angle_error = 0.0;          ///< E vs G at t_f2
   double reference_position_error = 0.0, reference_angle_error = 0.0;  ///< stored H_GE vs dynamics, max
   double rigidization_start_error = 0.0;  ///< |rigidization (q, qd) start - tracking end| (rad, rad/s)
   double rigidization_end_speed = 0.0;    ///< |qd| at the end of rigidization (rad/s)
@@ -87,7 +87,6 @@ void write_single_entry_database(const std::string& path, const planner::Scenari
 
 /// Reads `grid_index` back from the database file `path` (database::Reader, full checks), rebuilds
 /// the scenario from the bundle the file stores, and re-checks the entry. Throws if it is missing.
-EntryRecheck recheck_stored_entry(const std::string& path, std::int64_t grid_index,
-                                  const RecheckOptions& options = {});
+EntryRecheck recheck_stored_entry(const std::string& path, std::int64_t grid_index, const RecheckOptions& options = {});
 
 }  // namespace tumblegrasp::test

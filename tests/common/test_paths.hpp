@@ -11,8 +11,12 @@ namespace tumblegrasp::test_paths {
 const char* source_dir();  ///< the project's source root (absolute, no trailing slash)
 const char* binary_dir();  ///< the build tree's root (absolute, no trailing slash)
 /// source_dir() + "/" + relative
-inline std::string source(const char* relative) { return std::string(source_dir()) + "/" + relative; }
+inline std::string source(const char* relative) {
+  return std::string(source_dir()) + "/" + relative;
+}
 /// binary_dir() + "/" + relative
-inline std::string binary(const char* relative) { return std::string(binary_dir()) + "/" + relative; }
+inline std::string binary(const char* relative) {
+  return std::string(binary_dir()) + "/" + relative;
+}
 
 }  // namespace tumblegrasp::test_paths

@@ -24,13 +24,15 @@ TEST(FreeFloating, InverseDynamicsInvertsForwardDynamics) {
   dynamics::Data d2(m);
   for (int trial = 0; trial < 20; ++trial) {
     MeasuredState s = make_measured_state(n);
-    s.H_IB = dynamics::SE3(Eigen::AngleAxisd(nd(rng), Eigen::Vector3d(nd(rng), nd(rng), nd(rng)).normalized()).toRotationMatrix(),
-                           Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
+    s.H_IB = dynamics::SE3(
+        Eigen::AngleAxisd(nd(rng), Eigen::Vector3d(nd(rng), nd(rng), nd(rng)).normalized()).toRotationMatrix(),
+        Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
     for (int j = 0; j < n; ++j) {
       s.q[j] = 0.8 * nd(rng);
       s.qd[j] = 0.3 * nd(rng);
     }
-    if (trial % 2) for (int k = 0; k < 6; ++k) s.momentum[k] = 5.0 * nd(rng);
+    if (trial % 2)
+      for (int k = 0; k < 6; ++k) s.momentum[k] = 5.0 * nd(rng);
     Eigen::VectorXd tau(n);
     for (int j = 0; j < n; ++j) tau[j] = 2.0 * nd(rng);
     // Forward: the base velocity from the momentum, then M^-1 (tau - C nu).
@@ -43,13 +45,13 @@ TEST(FreeFloating, InverseDynamicsInvertsForwardDynamics) {
     const Eigen::VectorXd qdd = d2.ddq.tail(n);
     const Eigen::VectorXd tau_back = t.M_hat() * qdd + t.h;
     EXPECT_LT((tau_back - tau).norm(), 1e-9 * (1.0 + tau.norm())) << "trial " << trial << "\n"
-        << tau.transpose() << "\n" << tau_back.transpose();
+                                                                  << tau.transpose() << "\n"
+                                                                  << tau_back.transpose();
     // The momentum of nu is the one given (Eq. 32).
     dynamics::momentum(m, d2, nu);
     EXPECT_LT((d2.momentum - s.momentum).norm(), 1e-9 * (1.0 + s.momentum.norm()));
   }
 }
-
 
 // The terms from the evaluation core (in B, rotated into I) against the per-algorithm path they
 // replaced (forward_kinematics, crba, generalized_jacobian, base_twist_from_momentum and
@@ -71,9 +73,9 @@ TEST(FreeFloating, CoreTermsMatchThePerAlgorithmPath) {
   };
   for (int trial = 0; trial < 10; ++trial) {
     MeasuredState s = make_measured_state(n);
-    s.H_IB = dynamics::SE3(Eigen::AngleAxisd(1.0 + nd(rng), Eigen::Vector3d(nd(rng), nd(rng), nd(rng)).normalized())
-                               .toRotationMatrix(),
-                           Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
+    s.H_IB = dynamics::SE3(
+        Eigen::AngleAxisd(1.0 + nd(rng), Eigen::Vector3d(nd(rng), nd(rng), nd(rng)).normalized()).toRotationMatrix(),
+        Eigen::Vector3d(nd(rng), nd(rng), nd(rng)));
     for (int j = 0; j < n; ++j) {
       s.q[j] = 0.8 * nd(rng);
       s.qd[j] = 0.3 * nd(rng);
@@ -101,7 +103,9 @@ TEST(FreeFloating, CoreTermsMatchThePerAlgorithmPath) {
     EXPECT_LT(rel(t.J_g, d.J_g), 1e-10) << "trial " << trial << "\n" << t.J_g << "\n" << d.J_g;
     EXPECT_LT(rel(t.H_IF.p, H.p), 1e-10) << "trial " << trial;
     EXPECT_LT(rel(t.H_IF.R, H.R), 1e-10) << "trial " << trial;
-    EXPECT_LT(rel(t.twist, twist), 1e-10) << "trial " << trial << "\n" << t.twist.transpose() << "\n" << twist.transpose();
+    EXPECT_LT(rel(t.twist, twist), 1e-10) << "trial " << trial << "\n"
+                                          << t.twist.transpose() << "\n"
+                                          << twist.transpose();
   }
   std::printf("core terms against the per-algorithm path: largest relative difference %.1e\n", worst);
 }

@@ -22,7 +22,8 @@ constexpr double kDeg = M_PI / 180.0;
 TEST(PoseError, IsTheRotationVectorForSmallAnglesInI) {
   const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   const Eigen::Vector3d phi(1e-4, -2e-4, 3e-4);
-  const dynamics::SE3 H1(Eigen::AngleAxisd(phi.norm(), phi.normalized()).toRotationMatrix() * R, Eigen::Vector3d(1, 2, 3));
+  const dynamics::SE3 H1(Eigen::AngleAxisd(phi.norm(), phi.normalized()).toRotationMatrix() * R,
+                         Eigen::Vector3d(1, 2, 3));
   const dynamics::SE3 H2(R, Eigen::Vector3d(0.5, 2, 3));
   const Vector6d e = pose_error(H1, H2);
   EXPECT_NEAR(e[0], 0.5, 1e-15);
@@ -140,13 +141,13 @@ TEST(VisualServoImpedance, TracksATumblingGraspFrame) {
 // carries the joint over the limit; with the default repulsion it stays inside, and E stays where
 // the task wants it.
 struct LimitRun {
-  double max_over = -1e9;  // max of (q_k - limit) over the run, signed towards the limit (rad); > 0: crossed
+  double max_over = -1e9;           // max of (q_k - limit) over the run, signed towards the limit (rad); > 0: crossed
   double max_p = 0.0, max_a = 0.0;  // max pose error of E over the run (m, rad)
   bool saturated = false;
 };
 
-LimitRun run_limit_case(const CartesianImpedanceConfig& base, int joint, double limit_offset, const Eigen::VectorXd& dq_ref,
-                        const dynamics::SE3& dH, int steps) {
+LimitRun run_limit_case(const CartesianImpedanceConfig& base, int joint, double limit_offset,
+                        const Eigen::VectorXd& dq_ref, const dynamics::SE3& dH, int steps) {
   dynamics::SE3 H_IE;
   simulation::Plant p = far_target_plant(H_IE);
   const double dir = limit_offset > 0 ? 1.0 : -1.0;
@@ -201,9 +202,10 @@ TEST(CartesianImpedance, NullSpaceRepulsionKeepsAJointOffItsLimitWithoutDisturbi
   on.limit_damping = CartesianImpedanceConfig{}.limit_damping;
   const LimitRun a = run_limit_case(off, joint, dir * 5 * kDeg, dq, hold, 8000);
   const LimitRun b = run_limit_case(on, joint, dir * 5 * kDeg, dq, hold, 8000);
-  std::printf("joint %d, limit 5 deg away, posture reference 30 deg beyond it: without repulsion %.3f deg past the limit, "
-              "E within %.2e m, %.2e rad; with it %.3f deg inside, E within %.2e m, %.2e rad\n",
-              joint + 1, a.max_over / kDeg, a.max_p, a.max_a, -b.max_over / kDeg, b.max_p, b.max_a);
+  std::printf(
+      "joint %d, limit 5 deg away, posture reference 30 deg beyond it: without repulsion %.3f deg past the limit, "
+      "E within %.2e m, %.2e rad; with it %.3f deg inside, E within %.2e m, %.2e rad\n",
+      joint + 1, a.max_over / kDeg, a.max_p, a.max_a, -b.max_over / kDeg, b.max_p, b.max_a);
   EXPECT_GT(a.max_over, 1.0 * kDeg) << "the case must cross the limit without the repulsion";
   EXPECT_LT(b.max_over, -0.5 * kDeg) << "the repulsion keeps the joint inside";
   EXPECT_FALSE(b.saturated);
@@ -223,7 +225,7 @@ TEST(CartesianImpedance, LimitPriorityHoldsAJointTheTaskDrivesIntoItsLimit) {
   const dynamics::SE3 move(Eigen::Matrix3d::Identity(), Eigen::Vector3d(-0.03, 0.0, -0.03));
   const Eigen::VectorXd no_dq = Eigen::VectorXd::Zero(7);
   const CartesianImpedanceConfig off = limits_off();
-  const LimitRun probe_up = run_limit_case(off, joint, 10.0, no_dq, move, 3000);    // far limits: the motion
+  const LimitRun probe_up = run_limit_case(off, joint, 10.0, no_dq, move, 3000);  // far limits: the motion
   const LimitRun probe_down = run_limit_case(off, joint, -10.0, no_dq, move, 3000);
   // max_over = dir (q - limit); with the limit 10 rad away this is the largest excursion minus 10.
   const double up = probe_up.max_over + 10.0, down = probe_down.max_over + 10.0;
@@ -234,9 +236,10 @@ TEST(CartesianImpedance, LimitPriorityHoldsAJointTheTaskDrivesIntoItsLimit) {
   on.limit_priority_distance = CartesianImpedanceConfig{}.limit_priority_distance;
   const LimitRun a = run_limit_case(off, joint, dir * 1.5 * kDeg, no_dq, move, 3000);
   const LimitRun b = run_limit_case(on, joint, dir * 1.5 * kDeg, no_dq, move, 3000);
-  std::printf("elbow travel %.2f deg for the move; limit 1.5 deg away: without priority %.3f deg past it, with it %.3f deg "
-              "inside, E off its set point by up to %.1f mm, %.2f deg\n",
-              travel / kDeg, a.max_over / kDeg, -b.max_over / kDeg, b.max_p * 1e3, b.max_a / kDeg);
+  std::printf(
+      "elbow travel %.2f deg for the move; limit 1.5 deg away: without priority %.3f deg past it, with it %.3f deg "
+      "inside, E off its set point by up to %.1f mm, %.2f deg\n",
+      travel / kDeg, a.max_over / kDeg, -b.max_over / kDeg, b.max_p * 1e3, b.max_a / kDeg);
   EXPECT_GT(a.max_over, 1.0 * kDeg);
   EXPECT_LT(b.max_over, -0.25 * kDeg) << "held near limit_hold_distance (0.5 deg) inside";
 }

@@ -5,7 +5,6 @@
 
 #include <cstdio>
 #include <iostream>
-#include <iostream>
 
 #include "test_support.hpp"
 #include "tumblegrasp/control/joint_pd_plus.hpp"
@@ -100,8 +99,10 @@ TEST(JointPdPlus, FollowsTheEq16ReferenceFromTheMeasuredStateAndEndsAtRest) {
   for (int k = 0; k < 2; ++k) {
     simulation::Plant p = grasped_plant(qd0);
     r[k] = run(p, Eigen::VectorXd::Zero(7), Eigen::VectorXd::Zero(7), 1.0, nullptr, steps[k]);
-    std::printf("exact start, h = %.1e s: max |q_r - q| %.3e rad, final |q - q_final| %.3e rad, final |qd| %.3e rad/s, max |tau| %.1f N m\n",
-                steps[k], r[k].max_error, r[k].final_error, r[k].final_qd, r[k].max_tau);
+    std::printf(
+        "exact start, h = %.1e s: max |q_r - q| %.3e rad, final |q - q_final| %.3e rad, final |qd| %.3e rad/s, max "
+        "|tau| %.1f N m\n",
+        steps[k], r[k].max_error, r[k].final_error, r[k].final_qd, r[k].max_tau);
     EXPECT_FALSE(r[k].saturated);
   }
   // With exact models the only error is the zero-order hold of the torque over a control period:
@@ -119,8 +120,10 @@ TEST(JointPdPlus, InitialErrorDecays) {
   // no torque saturates: K_p = 16 M_hat reaches 6000 N m/rad).
   double e1 = 0.0;
   const RunResult r = run(p, Eigen::VectorXd::Constant(7, 0.002), Eigen::VectorXd::Constant(7, 0.002), 3.0, &e1);
-  std::printf("perturbed start: max |e| %.3e rad, |e| at 1 s %.3e, final |q - q_final| %.3e rad, final |qd| %.3e rad/s, saturated %d\n",
-              r.max_error, e1, r.final_error, r.final_qd, int(r.saturated));
+  std::printf(
+      "perturbed start: max |e| %.3e rad, |e| at 1 s %.3e, final |q - q_final| %.3e rad, final |qd| %.3e rad/s, "
+      "saturated %d\n",
+      r.max_error, e1, r.final_error, r.final_qd, int(r.saturated));
   EXPECT_FALSE(r.saturated);
   // Critically damped at w = 4 rad/s: e(1 s) = (e0 + (ed0 + w e0) 1 s) exp(-4) = 0.0002 rad.
   EXPECT_LT(e1, 0.2 * 0.002) << "decays within the first second";

@@ -13,9 +13,9 @@
 #include <gtest/gtest.h>
 
 #include "test_support.hpp"
+#include "tumblegrasp/control/impedance.hpp"
 #include "tumblegrasp/control/joint_pd_plus.hpp"
 #include "tumblegrasp/control/target_ekf.hpp"
-#include "tumblegrasp/control/impedance.hpp"
 
 namespace tumblegrasp::control {
 namespace {
@@ -25,8 +25,16 @@ using tumblegrasp::test::allocations_in;
 
 TEST(ControlRealtime, CounterCountsAndEigenAssertionIsArmed) {
   if (!tumblegrasp::test::kCountsAllocations) GTEST_SKIP() << "AddressSanitizer build: allocations are not counted";
-  EXPECT_GT(allocations_in([] { volatile int* p = new int(3); delete p; }), 0);
-  EXPECT_DEATH(allocations_in([] { Eigen::MatrixXd m(4, 4); m.setZero(); }), "");
+  EXPECT_GT(allocations_in([] {
+              volatile int* p = new int(3);
+              delete p;
+            }),
+            0);
+  EXPECT_DEATH(allocations_in([] {
+                 Eigen::MatrixXd m(4, 4);
+                 m.setZero();
+               }),
+               "");
 }
 
 TEST(ControlRealtime, JointPdPlusUpdateAllocatesNothing) {
@@ -97,7 +105,8 @@ TEST(ControlRealtime, TargetEkfCallsAllocateNothing) {
       r_restart = ekf.update(outlier);
     }
     r_from = ekf.initialize_from(m);
-    (void)target_pose_from_camera(dynamics::SE3::Identity(), dynamics::SE3::Identity(), Matrix6d::Identity(), H_TG, 1.0, m);
+    (void)target_pose_from_camera(dynamics::SE3::Identity(), dynamics::SE3::Identity(), Matrix6d::Identity(), H_TG, 1.0,
+                                  m);
   });
   EXPECT_EQ(n, 0);
   EXPECT_EQ(r_init, Result::Ok);

@@ -8,7 +8,9 @@
 
 namespace tumblegrasp::control::testing {
 
-inline std::string source_path(const std::string& rel) { return std::string(TUMBLEGRASP_SOURCE_DIR) + "/" + rel; }
+inline std::string source_path(const std::string& rel) {
+  return std::string(TUMBLEGRASP_SOURCE_DIR) + "/" + rel;
+}
 
 inline const dynamics::Model& chaser() {
   static const dynamics::Model m = dynamics::load_urdf_file(source_path("models/chaser.urdf"));
@@ -18,7 +20,9 @@ inline const dynamics::TargetModel& target() {
   static const dynamics::TargetModel t = dynamics::load_target_urdf(source_path("models/target.urdf"));
   return t;
 }
-inline int ee_frame() { return chaser().frame_id("camera"); }
+inline int ee_frame() {
+  return chaser().frame_id("camera");
+}
 
 /// A configuration inside the limits, away from singularities.
 inline Eigen::VectorXd grasp_configuration() {

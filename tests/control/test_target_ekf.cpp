@@ -97,9 +97,9 @@ TargetPoseMeasurement measure(const dynamics::TargetState& t, double time, doubl
     for (int i = 0; i < 3; ++i) da[i] = sa * nd(*rng);
   }
   m.position = t.H_IT.p + dp;
-  const Eigen::Quaterniond q = Eigen::Quaterniond(t.H_IT.R) *
-                               (da.norm() > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(da.norm(), da.normalized()))
-                                              : Eigen::Quaterniond::Identity());
+  const Eigen::Quaterniond q =
+      Eigen::Quaterniond(t.H_IT.R) * (da.norm() > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(da.norm(), da.normalized()))
+                                                    : Eigen::Quaterniond::Identity());
   m.quaternion_wxyz << q.w(), q.x(), q.y(), q.z();
   m.covariance.setZero();
   m.covariance.diagonal() << Eigen::Vector3d::Constant(sp * sp), Eigen::Vector3d::Constant(sa * sa);
@@ -202,8 +202,10 @@ TEST(TargetEkf, RejectsInjectedOutliers) {
         if (k % 2) {
           m.position += 0.10 * Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
         } else {
-          const Eigen::Quaterniond q(m.quaternion_wxyz[0], m.quaternion_wxyz[1], m.quaternion_wxyz[2], m.quaternion_wxyz[3]);
-          const Eigen::Quaterniond qo = q * Eigen::Quaterniond(Eigen::AngleAxisd(10 * kDeg, Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()));
+          const Eigen::Quaterniond q(m.quaternion_wxyz[0], m.quaternion_wxyz[1], m.quaternion_wxyz[2],
+                                     m.quaternion_wxyz[3]);
+          const Eigen::Quaterniond qo = q * Eigen::Quaterniond(Eigen::AngleAxisd(
+                                                10 * kDeg, Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()));
           m.quaternion_wxyz << qo.w(), qo.x(), qo.y(), qo.z();
         }
       }
@@ -394,9 +396,10 @@ TEST(TargetEkf, RestartsAfterLosingTheTrack) {
     }
     ekf.estimate(e);
     const Vector12d x = error_of(e, truth.back());
-    std::printf("reinitialize_after %d: %ld restarts (first at frame %d), %ld rejected of %zu, final position error "
-                "%.4f m, NEES %.1f\n", after, restarts, first_restart, rejected, truth.size() - 1, x.segment<3>(3).norm(),
-                nees(e, truth.back()));
+    std::printf(
+        "reinitialize_after %d: %ld restarts (first at frame %d), %ld rejected of %zu, final position error "
+        "%.4f m, NEES %.1f\n",
+        after, restarts, first_restart, rejected, truth.size() - 1, x.segment<3>(3).norm(), nees(e, truth.back()));
     EXPECT_EQ(ekf.reinitializations(), restarts);
     if (after == 0) {
       EXPECT_EQ(restarts, 0);
@@ -416,14 +419,17 @@ TEST(TargetEkf, RestartsAfterLosingTheTrack) {
 // The covariance mapping of target_pose_from_camera against sampling: perturb H_EG by draws from
 // covariance_E and compare the sample covariance of the resulting [dr; a] with the mapped one.
 TEST(TargetEkf, CameraMeasurementCovarianceMatchesSampling) {
-  const dynamics::SE3 H_IE(Eigen::AngleAxisd(0.4, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix(), Eigen::Vector3d(1.2, 0.1, 0.5));
-  const dynamics::SE3 H_EG(Eigen::AngleAxisd(0.2, Eigen::Vector3d(1, 0, 0)).toRotationMatrix(), Eigen::Vector3d(0.01, 0.02, 0.3));
+  const dynamics::SE3 H_IE(Eigen::AngleAxisd(0.4, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix(),
+                           Eigen::Vector3d(1.2, 0.1, 0.5));
+  const dynamics::SE3 H_EG(Eigen::AngleAxisd(0.2, Eigen::Vector3d(1, 0, 0)).toRotationMatrix(),
+                           Eigen::Vector3d(0.01, 0.02, 0.3));
   const dynamics::SE3 H_TG = target().frames[target().frame_id("grasp")].placement;
   Matrix6d cov = Matrix6d::Zero();
   cov.diagonal() << 1e-6, 2e-6, 4e-6, std::pow(0.3 * kDeg, 2), std::pow(0.2 * kDeg, 2), std::pow(0.5 * kDeg, 2);
   TargetPoseMeasurement nominal;
   ASSERT_EQ(target_pose_from_camera(H_IE, H_EG, cov, H_TG, 1.0, nominal), Result::Ok);
-  const Eigen::Quaterniond qn(nominal.quaternion_wxyz[0], nominal.quaternion_wxyz[1], nominal.quaternion_wxyz[2], nominal.quaternion_wxyz[3]);
+  const Eigen::Quaterniond qn(nominal.quaternion_wxyz[0], nominal.quaternion_wxyz[1], nominal.quaternion_wxyz[2],
+                              nominal.quaternion_wxyz[3]);
   std::mt19937 rng(9);
   std::normal_distribution<double> nd(0.0, 1.0);
   const Matrix6d L = cov.llt().matrixL();
@@ -434,7 +440,8 @@ TEST(TargetEkf, CameraMeasurementCovarianceMatchesSampling) {
     for (int j = 0; j < 6; ++j) z[j] = nd(rng);
     const Vector6d d = L * z;
     const Eigen::Vector3d th = d.tail<3>();
-    const dynamics::SE3 H_EG_p(Eigen::AngleAxisd(th.norm(), th.normalized()).toRotationMatrix() * H_EG.R, H_EG.p + d.head<3>());
+    const dynamics::SE3 H_EG_p(Eigen::AngleAxisd(th.norm(), th.normalized()).toRotationMatrix() * H_EG.R,
+                               H_EG.p + d.head<3>());
     TargetPoseMeasurement m;
     ASSERT_EQ(target_pose_from_camera(H_IE, H_EG_p, cov, H_TG, 1.0, m), Result::Ok);
     Vector6d y;

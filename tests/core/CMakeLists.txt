@@ -1,4 +1,4 @@
 tumblegrasp_add_test(test_core
-  SOURCES so3_test.cpp
+  SOURCES test_so3.cpp
   LIBS tumblegrasp::core Eigen3::Eigen
   LABELS core)

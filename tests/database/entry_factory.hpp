@@ -43,7 +43,8 @@ inline Metadata test_metadata(const std::string& signature = "fnv1a64:0123456789
 
 inline Eigen::Vector4d rotation_quaternion(const Eigen::Vector3d& phi) {
   const double a = phi.norm();
-  const Eigen::Quaterniond q = a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, phi / a)) : Eigen::Quaterniond::Identity();
+  const Eigen::Quaterniond q =
+      a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, phi / a)) : Eigen::Quaterniond::Identity();
   return {q.w(), q.x(), q.y(), q.z()};
 }
 

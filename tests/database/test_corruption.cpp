@@ -101,8 +101,9 @@ TEST_F(Corruption, OlderVersionFilesAreRefusedWithAMessage) {
 }
 
 TEST_F(Corruption, OtherScenarioIsBadData) {
-  expect_error([&] { Reader r(good_, {.expected_signature = "fnv1a64:1111111111111111"}); }, ErrorKind::Data,
-               "made for another scenario: stored signature fnv1a64:0123456789abcdef, expected fnv1a64:1111111111111111");
+  expect_error(
+      [&] { Reader r(good_, {.expected_signature = "fnv1a64:1111111111111111"}); }, ErrorKind::Data,
+      "made for another scenario: stored signature fnv1a64:0123456789abcdef, expected fnv1a64:1111111111111111");
 }
 
 TEST_F(Corruption, AFlippedBitInAnEntryIsCaughtByItsChecksum) {

@@ -38,7 +38,9 @@ sy::FailureRecord odd_record() {
   r.value = -0.0;
   r.bound = -std::numeric_limits<double>::infinity();
   r.solver_status = "";
-  r.constraint = "tau[6] \"quoted\" \\ back\nslash kn\xc3\xb6" "del \x01";
+  r.constraint =
+      "tau[6] \"quoted\" \\ back\nslash kn\xc3\xb6"
+      "del \x01";
   return r;
 }
 
@@ -213,8 +215,8 @@ TEST_F(FailureRecordDb, CorruptRecordTextIsAClearErrorNamingTheRowAndColumn) {
   // Damaged text whose row checksum was recomputed (a checksum mismatch is caught first otherwise).
   detail::EncodedEntry row = detail::encode(failed);
   row.failure_record = "{\"phase\":\"approach\",\"kind\":\"joint_veloc";
-  sql(path, "UPDATE entry SET failure_record = '" + row.failure_record + "', checksum = " +
-                std::to_string(row.compute_checksum()) + " WHERE grid_index = 3");
+  sql(path, "UPDATE entry SET failure_record = '" + row.failure_record +
+                "', checksum = " + std::to_string(row.compute_checksum()) + " WHERE grid_index = 3");
   expect_error([&] { Reader(path).read_entries(); }, ErrorKind::Data,
                path + ": entry grid_index 3: failure_record: not a valid record at offset");
   const ValidationReport v = validate(path);
@@ -296,8 +298,7 @@ TEST_F(Version3, IsReadAsIsAndMigratedByTheFirstWriterWithItsRowsValid) {
   EXPECT_EQ(r.metadata().schema_version, 4);
   const auto read = r.read_entries();
   ASSERT_EQ(read.size(), written_.size());
-  for (std::size_t i = 0; i < read.size(); ++i)
-    EXPECT_TRUE(bit_identical(read[i], i == 1 ? fresh : written_[i])) << i;
+  for (std::size_t i = 0; i < read.size(); ++i) EXPECT_TRUE(bit_identical(read[i], i == 1 ? fresh : written_[i])) << i;
   // Merging the migrated file into the merge of its version-3 self: only entry 1 changed.
   const MergeReport m2 = merge(dir_.file("merged.tgdb"), {path_});
   EXPECT_EQ(m2.identical, static_cast<std::int64_t>(written_.size()) - 1);

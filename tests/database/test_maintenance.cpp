@@ -26,7 +26,8 @@ std::string dump_entries(const std::string& path) {
   while (sqlite3_step(s) == SQLITE_ROW) {
     for (int c = 0; c < sqlite3_column_count(s); ++c) {
       const auto* p = static_cast<const char*>(sqlite3_column_blob(s, c));
-      out += std::to_string(sqlite3_column_type(s, c)) + ":" + std::string(p ? p : "", sqlite3_column_bytes(s, c)) + "|";
+      out +=
+          std::to_string(sqlite3_column_type(s, c)) + ":" + std::string(p ? p : "", sqlite3_column_bytes(s, c)) + "|";
     }
     out += "\n";
   }

@@ -54,7 +54,9 @@ TEST(RoundTrip, WriteThenReadIsBitIdentical) {
   odd.approach_stats.cost = std::numeric_limits<double>::quiet_NaN();
   odd.seed = 0xfedcba9876543210ull;
   odd.wall_time_s = -0.0;
-  odd.host = "kn\xc3\xb6" "del-7";  // UTF-8 survives the TEXT column
+  odd.host =
+      "kn\xc3\xb6"
+      "del-7";  // UTF-8 survives the TEXT column
   {
     Writer w(path, meta);
     w.write(odd);
@@ -146,8 +148,7 @@ TEST(Writer, RefusesAnotherScenarioOrGrid) {
   { Writer w(path, test_metadata()); }
   expect_error([&] { Writer w(path, test_metadata("fnv1a64:ffffffffffffffff")); }, ErrorKind::Data,
                "made for another scenario");
-  expect_error([&] { Writer w(path, test_metadata("fnv1a64:0123456789abcdef", 5)); }, ErrorKind::Data,
-               "another grid");
+  expect_error([&] { Writer w(path, test_metadata("fnv1a64:0123456789abcdef", 5)); }, ErrorKind::Data, "another grid");
   Metadata bad = test_metadata();
   bad.scenario.signature.clear();
   expect_error([&] { Writer w(dir.file("b.tgdb"), bad); }, ErrorKind::Usage, "signature is empty");

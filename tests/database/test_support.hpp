@@ -1,8 +1,8 @@
 #pragma once
 // Helpers of the database tests: temporary directories, bitwise entry comparison, file surgery.
 
-#include "entry_factory.hpp"
 #include "../common/temp_dir.hpp"
+#include "entry_factory.hpp"
 
 #include <gtest/gtest.h>
 #include <sqlite3.h>
@@ -32,7 +32,9 @@ template <typename M>
   return ::testing::AssertionSuccess();
 }
 
-inline bool same_double(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+inline bool same_double(double a, double b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
 
 /// Every field of two entries, doubles compared by their bits.
 inline ::testing::AssertionResult bit_identical(const sy::Entry& a, const sy::Entry& b) {
@@ -42,10 +44,12 @@ inline ::testing::AssertionResult bit_identical(const sy::Entry& a, const sy::En
   if (a.seed != b.seed) return AssertionFailure() << "seed";
   if (a.solver_iterations != b.solver_iterations) return AssertionFailure() << "solver_iterations";
   if (a.host != b.host) return AssertionFailure() << "host";
-  const double da[] = {a.cost, a.max_constraint_violation, a.wall_time_s, a.target.mass, a.phases.t_f1, a.phases.t_f2,
-                       a.phases.t_f3, a.rigidization.duration};
-  const double db[] = {b.cost, b.max_constraint_violation, b.wall_time_s, b.target.mass, b.phases.t_f1, b.phases.t_f2,
-                       b.phases.t_f3, b.rigidization.duration};
+  const double da[] = {
+      a.cost,        a.max_constraint_violation, a.wall_time_s, a.target.mass, a.phases.t_f1, a.phases.t_f2,
+      a.phases.t_f3, a.rigidization.duration};
+  const double db[] = {
+      b.cost,        b.max_constraint_violation, b.wall_time_s, b.target.mass, b.phases.t_f1, b.phases.t_f2,
+      b.phases.t_f3, b.rigidization.duration};
   for (int i = 0; i < 8; ++i)
     if (!same_double(da[i], db[i])) return AssertionFailure() << "scalar field " << i;
   const sy::SolveStats* sa[] = {&a.approach_stats, &a.tracking_stats, &a.rigidization_stats};
@@ -65,23 +69,21 @@ inline ::testing::AssertionResult bit_identical(const sy::Entry& a, const sy::En
         fa.constraint != fb.constraint)
       return AssertionFailure() << "failure_record: " << sy::describe(fa) << " vs " << sy::describe(fb);
   }
-  for (auto r : {same_bits(a.key, b.key, "key"),
-                 same_bits(a.target.principal_inertia, b.target.principal_inertia, "inertia"),
-                 same_bits(a.approach.t, b.approach.t, "approach.t"),
-                 same_bits(a.approach.position_ge, b.approach.position_ge, "approach.position_ge"),
-                 same_bits(a.approach.quaternion_ge_wxyz, b.approach.quaternion_ge_wxyz, "approach.quaternion"),
-                 same_bits(a.approach.twist_ge, b.approach.twist_ge, "approach.twist"),
-                 same_bits(a.approach.q, b.approach.q, "approach.q"),
-                 same_bits(a.approach.qd, b.approach.qd, "approach.qd"),
-                 same_bits(a.tracking.t, b.tracking.t, "tracking.t"),
-                 same_bits(a.tracking.position_ge, b.tracking.position_ge, "tracking.position_ge"),
-                 same_bits(a.tracking.quaternion_ge_wxyz, b.tracking.quaternion_ge_wxyz, "tracking.quaternion"),
-                 same_bits(a.tracking.twist_ge, b.tracking.twist_ge, "tracking.twist"),
-                 same_bits(a.tracking.q, b.tracking.q, "tracking.q"),
-                 same_bits(a.tracking.qd, b.tracking.qd, "tracking.qd"),
-                 same_bits(a.rigidization.q_start, b.rigidization.q_start, "rigidization.q_start"),
-                 same_bits(a.rigidization.qd_start, b.rigidization.qd_start, "rigidization.qd_start"),
-                 same_bits(a.rigidization.parameters, b.rigidization.parameters, "rigidization.parameters")})
+  for (auto r :
+       {same_bits(a.key, b.key, "key"), same_bits(a.target.principal_inertia, b.target.principal_inertia, "inertia"),
+        same_bits(a.approach.t, b.approach.t, "approach.t"),
+        same_bits(a.approach.position_ge, b.approach.position_ge, "approach.position_ge"),
+        same_bits(a.approach.quaternion_ge_wxyz, b.approach.quaternion_ge_wxyz, "approach.quaternion"),
+        same_bits(a.approach.twist_ge, b.approach.twist_ge, "approach.twist"),
+        same_bits(a.approach.q, b.approach.q, "approach.q"), same_bits(a.approach.qd, b.approach.qd, "approach.qd"),
+        same_bits(a.tracking.t, b.tracking.t, "tracking.t"),
+        same_bits(a.tracking.position_ge, b.tracking.position_ge, "tracking.position_ge"),
+        same_bits(a.tracking.quaternion_ge_wxyz, b.tracking.quaternion_ge_wxyz, "tracking.quaternion"),
+        same_bits(a.tracking.twist_ge, b.tracking.twist_ge, "tracking.twist"),
+        same_bits(a.tracking.q, b.tracking.q, "tracking.q"), same_bits(a.tracking.qd, b.tracking.qd, "tracking.qd"),
+        same_bits(a.rigidization.q_start, b.rigidization.q_start, "rigidization.q_start"),
+        same_bits(a.rigidization.qd_start, b.rigidization.qd_start, "rigidization.qd_start"),
+        same_bits(a.rigidization.parameters, b.rigidization.parameters, "rigidization.parameters")})
     if (!r) return r;
   return ::testing::AssertionSuccess();
 }

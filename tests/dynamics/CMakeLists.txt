@@ -1,14 +1,14 @@
 find_package(SUNDIALS REQUIRED)
 
 tumblegrasp_add_test(test_dynamics
-  SOURCES algorithms_test.cpp free_floating_test.cpp free_floating_core_test.cpp target_test.cpp payload_test.cpp urdf_test.cpp
+  SOURCES test_algorithms.cpp test_free_floating.cpp test_free_floating_core.cpp test_target.cpp test_payload.cpp test_urdf.cpp
   LIBS tumblegrasp::dynamics SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared
   LABELS dynamics)
 
 # The no-allocation proof compiles the dynamics sources itself, without NDEBUG and with
 # EIGEN_RUNTIME_NO_MALLOC, so Eigen's allocation assertions are live in every translation unit.
 find_package(urdfdom REQUIRED)
-add_executable(test_dynamics_no_allocation no_allocation_test.cpp ${TUMBLEGRASP_DYNAMICS_SOURCES})
+add_executable(test_dynamics_no_allocation test_no_allocation.cpp ${TUMBLEGRASP_DYNAMICS_SOURCES})
 target_include_directories(test_dynamics_no_allocation PRIVATE ${PROJECT_SOURCE_DIR}/dynamics/include)
 target_link_libraries(test_dynamics_no_allocation PRIVATE Eigen3::Eigen tumblegrasp::core
   urdfdom::urdfdom_model SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared GTest::gtest GTest::gtest_main)

@@ -19,8 +19,12 @@ using dynamics::Data;
 using dynamics::Model;
 using dynamics::SE3;
 
-inline std::string source_path(const std::string& rel) { return std::string(TUMBLEGRASP_SOURCE_DIR) + "/" + rel; }
-inline std::string data_path(const std::string& rel) { return std::string(TUMBLEGRASP_TEST_DATA_DIR) + "/" + rel; }
+inline std::string source_path(const std::string& rel) {
+  return std::string(TUMBLEGRASP_SOURCE_DIR) + "/" + rel;
+}
+inline std::string data_path(const std::string& rel) {
+  return std::string(TUMBLEGRASP_TEST_DATA_DIR) + "/" + rel;
+}
 
 inline const Model& default_chaser() {
   static const Model m = dynamics::load_urdf_file(source_path("models/chaser.urdf"));
@@ -63,8 +67,8 @@ using Rhs = std::function<void(double, const Eigen::VectorXd&, Eigen::VectorXd&)
 
 /// Integrates y' = f(t, y) from t0 to t1 with CVODE (Adams-Moulton, fixed-point iteration: the
 /// problems here are not stiff) at the given tolerances.
-inline Eigen::VectorXd integrate_cvode(const Rhs& f, const Eigen::VectorXd& y0, double t0, double t1,
-                                       double rtol, double atol) {
+inline Eigen::VectorXd integrate_cvode(const Rhs& f, const Eigen::VectorXd& y0, double t0, double t1, double rtol,
+                                       double atol) {
   struct UserData {
     const Rhs* f;
     Eigen::VectorXd y, dy;
@@ -132,9 +136,8 @@ inline Eigen::Vector4d quaternion_rate_world(const Eigen::VectorXd& y, const Eig
 
 /// d/dt of the base state [p_b; quat_b wxyz] (7) when the joints are at (q, qd) and the total
 /// momentum is zero: the base twist of Eq. 32 with L = 0.
-inline void zero_momentum_base_rate(const Model& model, Data& data, const Eigen::VectorXd& y,
-                                    const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
-                                    Eigen::VectorXd& dy) {
+inline void zero_momentum_base_rate(const Model& model, Data& data, const Eigen::VectorXd& y, const Eigen::VectorXd& q,
+                                    const Eigen::VectorXd& qd, Eigen::VectorXd& dy) {
   dynamics::forward_kinematics(model, data, base_pose_from_state(y), q);
   dynamics::crba(model, data);
   Eigen::Matrix<double, 6, 1> tw;

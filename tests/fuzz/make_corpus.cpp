@@ -26,7 +26,8 @@ void fill(const std::string& path, std::uint64_t seed) {
 bool compact(const std::string& path) {
   sqlite3* db = nullptr;
   if (sqlite3_open(path.c_str(), &db) != SQLITE_OK) return false;
-  const int rc = sqlite3_exec(db, "PRAGMA journal_mode=DELETE; PRAGMA page_size=512; VACUUM;", nullptr, nullptr, nullptr);
+  const int rc =
+      sqlite3_exec(db, "PRAGMA journal_mode=DELETE; PRAGMA page_size=512; VACUUM;", nullptr, nullptr, nullptr);
   sqlite3_close(db);
   return rc == SQLITE_OK;
 }

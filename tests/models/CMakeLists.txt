@@ -1,2 +1,2 @@
-tumblegrasp_add_test(test_models SOURCES default_models_test.cpp LIBS tumblegrasp::planner tumblegrasp::dynamics
+tumblegrasp_add_test(test_models SOURCES test_default_models.cpp LIBS tumblegrasp::planner tumblegrasp::dynamics
   LABELS models)

@@ -21,9 +21,7 @@ struct World {
   planner::Scenario sc = planner::default_scenario();
   planner::ScenarioModels models = planner::load_models(sc);
   synthesizer::Entry rest;  ///< the looked-up entry: the rest key, as a one-node database holds it
-  World() {
-    rest = planner::plan_entry(sc, models, Eigen::Vector3d::Zero(), 0).entry;
-  }
+  World() { rest = planner::plan_entry(sc, models, Eigen::Vector3d::Zero(), 0).entry; }
 };
 
 World& setup() {
@@ -52,9 +50,8 @@ TEST(Refine, ANearbyEstimateGivesAnEntryThatPassesTheOutsideRecheck) {
   EXPECT_GT(r.wall_time_s, 0.0);
   EXPECT_TRUE(std::isfinite(r.cost_refined));
   const test::EntryRecheck rc = test::recheck_entry(s.sc, s.models, out);
-  EXPECT_EQ(rc.violation_count, 0) << rc.worst.phase << " " << rc.worst.what << " at t=" << rc.worst.t
-                                   << ": " << rc.worst.value << " outside [" << rc.worst.lo << ", "
-                                   << rc.worst.hi << "]";
+  EXPECT_EQ(rc.violation_count, 0) << rc.worst.phase << " " << rc.worst.what << " at t=" << rc.worst.t << ": "
+                                   << rc.worst.value << " outside [" << rc.worst.lo << ", " << rc.worst.hi << "]";
 }
 
 TEST(Refine, ADeadlineMissFallsBackAndLeavesTheOutputAlone) {
@@ -100,10 +97,17 @@ TEST(Refine, BadSettingsAndEstimatesAreRefused) {
 
 TEST(Refiner, TheCounterSeesThisThreadsAllocationsOnly) {
   if (!test::kCountsAllocations) GTEST_SKIP() << "AddressSanitizer build: allocations are not counted";
-  EXPECT_GT(test::allocations_in_this_thread([] { volatile int* p = new int(3); delete p; }), 0);
+  EXPECT_GT(test::allocations_in_this_thread([] {
+              volatile int* p = new int(3);
+              delete p;
+            }),
+            0);
   std::thread other;
   EXPECT_EQ(test::allocations_in_this_thread([&] {
-              other = std::thread([] { volatile int* p = new int(4); delete p; });
+              other = std::thread([] {
+                volatile int* p = new int(4);
+                delete p;
+              });
               other.join();
             }),
             1);  // std::thread's own state, allocated here; the other thread's int is not counted

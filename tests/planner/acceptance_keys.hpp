@@ -20,8 +20,12 @@ struct AcceptanceKey {
     return deg_per_s == 0.0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(axis.normalized() * (deg_per_s * M_PI / 180.0));
   }
 };
-inline std::string acceptance_key_name(const testing::TestParamInfo<AcceptanceKey>& i) { return i.param.name; }
-inline void PrintTo(const AcceptanceKey& c, std::ostream* os) { *os << c.name; }
+inline std::string acceptance_key_name(const testing::TestParamInfo<AcceptanceKey>& i) {
+  return i.param.name;
+}
+inline void PrintTo(const AcceptanceKey& c, std::ostream* os) {
+  *os << c.name;
+}
 
 inline auto acceptance_keys() {
   const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();

@@ -5,10 +5,10 @@
 // state at the end of a perfect tracking phase.
 #include <Eigen/Dense>
 
+#include "fixture.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
-#include "fixture.hpp"
 
 namespace tumblegrasp::planner::test {
 

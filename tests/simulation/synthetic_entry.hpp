@@ -16,7 +16,9 @@
 
 namespace tumblegrasp::simulation::testing {
 
-inline std::string source_path(const std::string& rel) { return std::string(TUMBLEGRASP_SOURCE_DIR) + "/" + rel; }
+inline std::string source_path(const std::string& rel) {
+  return std::string(TUMBLEGRASP_SOURCE_DIR) + "/" + rel;
+}
 
 inline const dynamics::Model& chaser() {
   static const dynamics::Model m = dynamics::load_urdf_file(source_path("models/chaser.urdf"));

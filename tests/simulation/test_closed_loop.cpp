@@ -31,12 +31,13 @@ synthesizer::Table table_of(const synthesizer::Entry& e) {
 }
 
 void print(const char* what, const RunOutcome& o) {
-  std::printf("%s: %s%s; key error %.2e rad/s; grasp %.3e m, %.4f deg, %.2e m/s, %.3f deg/s; tracking max %.3e m, %.4f deg; "
-              "final |qd| %.2e rad/s; frames %ld, applied %ld, outliers %ld, dropped %ld; max |tau|/tau_max %.3f\n",
-              what, o.success ? "success" : "FAILED ", o.failure.c_str(), (o.key_estimate - o.key_true).norm(),
-              o.grasp_position_error, o.grasp_angle_error / kDeg, o.grasp_relative_speed, o.grasp_relative_rate / kDeg,
-              o.max_tracking_position_error, o.max_tracking_angle_error / kDeg, o.final_joint_rate, o.frames, o.applied,
-              o.rejected_outliers, o.dropped, o.max_torque_ratio);
+  std::printf(
+      "%s: %s%s; key error %.2e rad/s; grasp %.3e m, %.4f deg, %.2e m/s, %.3f deg/s; tracking max %.3e m, %.4f deg; "
+      "final |qd| %.2e rad/s; frames %ld, applied %ld, outliers %ld, dropped %ld; max |tau|/tau_max %.3f\n",
+      what, o.success ? "success" : "FAILED ", o.failure.c_str(), (o.key_estimate - o.key_true).norm(),
+      o.grasp_position_error, o.grasp_angle_error / kDeg, o.grasp_relative_speed, o.grasp_relative_rate / kDeg,
+      o.max_tracking_position_error, o.max_tracking_angle_error / kDeg, o.final_joint_rate, o.frames, o.applied,
+      o.rejected_outliers, o.dropped, o.max_torque_ratio);
 }
 
 TEST(ClosedLoop, ExactModelsNoNoiseFollowTheEntryToTheGraspAndEndAtRest) {
@@ -261,8 +262,10 @@ TEST(MonteCarlo, KeysStayWithinTheTumbleRateLimit) {
     EXPECT_EQ(z.target_com_offset, a.target_com_offset);
     EXPECT_EQ(cz.camera.seed, ca.camera.seed);
     EXPECT_EQ(sz.target0.omega_T, z.key);
-    if (a.key.norm() > limited.max_key_norm) ++beyond;
-    else EXPECT_EQ(z.key, a.key) << "run " << i;
+    if (a.key.norm() > limited.max_key_norm)
+      ++beyond;
+    else
+      EXPECT_EQ(z.key, a.key) << "run " << i;
   }
   EXPECT_GT(beyond, 50) << "the limit cuts the box: about half the first keys lie beyond it";
   synthesizer::TableOptions tiny;

@@ -14,7 +14,9 @@ namespace {
 
 using dynamics::SE3;
 
-std::string source_path(const std::string& rel) { return std::string(TUMBLEGRASP_SOURCE_DIR) + "/" + rel; }
+std::string source_path(const std::string& rel) {
+  return std::string(TUMBLEGRASP_SOURCE_DIR) + "/" + rel;
+}
 
 const dynamics::Model& chaser() {
   static const dynamics::Model m = dynamics::load_urdf_file(source_path("models/chaser.urdf"));
@@ -161,8 +163,8 @@ TEST(Plant, GraspAttachesAtTheActualPoseAndKeepsMomentum) {
   EXPECT_TRUE(p.grasped());
   EXPECT_EQ(p.model().n_joints, chaser().n_joints);
   EXPECT_NEAR(p.model().total_mass(), chaser().total_mass() + tm.mass, 1e-9);
-  EXPECT_LT((p.total_momentum() - L_before).norm(), 1e-9) << "before " << L_before.transpose()
-                                                          << "\nafter  " << p.total_momentum().transpose();
+  EXPECT_LT((p.total_momentum() - L_before).norm(), 1e-9)
+      << "before " << L_before.transpose() << "\nafter  " << p.total_momentum().transpose();
   const dynamics::TargetState after = p.target_state();
   EXPECT_LT((after.H_IT.p - before.H_IT.p).norm(), 1e-12);
   EXPECT_LT(rotation_angle(after.H_IT.R, before.H_IT.R), 1e-12);

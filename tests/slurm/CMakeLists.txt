@@ -5,10 +5,10 @@
 # 3.27; older ones ignore the property and the script's own watchdog sends it at 1400 s), which the
 # script traps to stop its daemons by PID and remove its files.
 add_test(NAME slurm_submit_resubmit
-         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh $<TARGET_FILE:tumblegrasp> ${PROJECT_SOURCE_DIR})
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_slurm.sh $<TARGET_FILE:tumblegrasp> ${PROJECT_SOURCE_DIR})
 set_tests_properties(slurm_submit_resubmit PROPERTIES LABELS "slurm;slow" TIMEOUT 1500 SKIP_RETURN_CODE 77
                      TIMEOUT_SIGNAL_NAME SIGTERM TIMEOUT_SIGNAL_GRACE_PERIOD 30)
 
 add_test(NAME nightly_regeneration
-         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/nightly_test.sh $<TARGET_FILE:tumblegrasp> ${PROJECT_SOURCE_DIR})
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_nightly.sh $<TARGET_FILE:tumblegrasp> ${PROJECT_SOURCE_DIR})
 set_tests_properties(nightly_regeneration PROPERTIES LABELS "scripts;slow" TIMEOUT 1500)

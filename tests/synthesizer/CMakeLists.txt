@@ -17,7 +17,7 @@ target_compile_definitions(test_synthesizer_realtime PRIVATE EIGEN_RUNTIME_NO_MA
 target_compile_options(test_synthesizer_realtime PRIVATE -UNDEBUG)
 
 # The C ABI from a program compiled as C.
-add_executable(test_synthesizer_c_api c_api_test.c)
+add_executable(test_synthesizer_c_api test_c_api.c)
 set_target_properties(test_synthesizer_c_api PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)
 target_link_libraries(test_synthesizer_c_api PRIVATE tumblegrasp::synthesizer m)
 target_compile_options(test_synthesizer_c_api PRIVATE -Wall -Wextra -Wpedantic)

@@ -4,9 +4,9 @@
 // first confirms that the sanitizer is active (an allocation in a nonblocking scope must abort).
 #include "test_support.hpp"
 
+#include <sanitizer/rtsan_interface.h>
 #include <cstdio>
 #include <cstring>
-#include <sanitizer/rtsan_interface.h>
 
 using namespace tumblegrasp::synthesizer;
 using namespace tumblegrasp::synthesizer::testing;

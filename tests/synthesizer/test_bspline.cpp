@@ -78,7 +78,8 @@ TEST(BSpline, DerivativesMatchFiniteDifferences) {
     for (int s = 1; s < 100; ++s) {
       const double t = T * (s + 0.37) / 100.5;  // avoid knots, where qddd jumps
       for (int der = 1; der <= 3; ++der) {
-        const double fd = (eval_scalar(basis, c, t + eps, T, der - 1) - eval_scalar(basis, c, t - eps, T, der - 1)) / (2 * eps);
+        const double fd =
+            (eval_scalar(basis, c, t + eps, T, der - 1) - eval_scalar(basis, c, t - eps, T, der - 1)) / (2 * eps);
         const double an = eval_scalar(basis, c, t, T, der);
         ASSERT_NEAR(an, fd, 1e-6 * (1.0 + std::abs(an))) << "m=" << m << " t=" << t << " derivative " << der;
       }

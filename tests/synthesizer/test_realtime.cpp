@@ -39,8 +39,16 @@ std::vector<Entry> grid_entries(int n, bool holes) {
 TEST(RealTime, HarnessDetectsAllocations) {
   if (!tumblegrasp::test::kCountsAllocations) GTEST_SKIP() << "AddressSanitizer build: allocations are not counted";
   // The counter and Eigen's assertion both work, so a zero below means something.
-  EXPECT_EQ(allocations_in([] { volatile auto* p = new int(3); delete p; }), 1);
-  EXPECT_DEATH(allocations_in([] { Eigen::VectorXd v(100); v.setZero(); }), "is_malloc_allowed");
+  EXPECT_EQ(allocations_in([] {
+              volatile auto* p = new int(3);
+              delete p;
+            }),
+            1);
+  EXPECT_DEATH(allocations_in([] {
+                 Eigen::VectorXd v(100);
+                 v.setZero();
+               }),
+               "is_malloc_allowed");
 }
 
 TEST(RealTime, SelectStartEvaluateDoNotAllocate) {

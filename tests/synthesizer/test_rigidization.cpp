@@ -10,9 +10,9 @@
 #include <cmath>
 #include <functional>
 #include <limits>
-#include <utility>
 #include <random>
 #include <sstream>
+#include <utility>
 
 using namespace tumblegrasp::synthesizer;
 using namespace tumblegrasp::synthesizer::testing;

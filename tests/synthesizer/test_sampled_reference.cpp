@@ -14,7 +14,9 @@ using tumblegrasp::synthesizer::testing::analytic_reference;
 
 namespace {
 
-Eigen::Quaterniond quat(const Eigen::Vector4d& wxyz) { return {wxyz(0), wxyz(1), wxyz(2), wxyz(3)}; }
+Eigen::Quaterniond quat(const Eigen::Vector4d& wxyz) {
+  return {wxyz(0), wxyz(1), wxyz(2), wxyz(3)};
+}
 
 // Spatial angular velocity from two nearby orientations: dR R^T / dt.
 Eigen::Vector3d fd_omega(const Eigen::Vector4d& a, const Eigen::Vector4d& b, double dt) {

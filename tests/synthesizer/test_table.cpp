@@ -7,8 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <utility>
 #include <random>
+#include <utility>
 
 using namespace tumblegrasp::synthesizer;
 using namespace tumblegrasp::synthesizer::testing;
@@ -224,7 +224,8 @@ TEST(Table, ConstructionErrorsNameEntryAndField) {
     Table t(KeySpec{}, std::move(e2));
     ADD_FAILURE() << "accepted a plan duration different from t_f3";
   } catch (const tumblegrasp::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("rigidization.duration: 4 s, expected t_f3 = 5 s"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("rigidization.duration: 4 s, expected t_f3 = 5 s"), std::string::npos)
+        << e.what();
   }
   auto e3 = entries_at(grid_keys(2, 1, 1, 0.0, 0.1));
   e3[0].key = Eigen::Vector2d(0, 0);

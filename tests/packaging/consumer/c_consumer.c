@@ -7,12 +7,12 @@
 
 #include <tumblegrasp/synthesizer/tumblegrasp_c.h>
 
-#define CHECK(cond)                                         \
-  do {                                                      \
-    if (!(cond)) {                                          \
-      fprintf(stderr, "c_consumer: failed: %s\n", #cond);   \
-      return 1;                                             \
-    }                                                       \
+#define CHECK(cond)                                       \
+  do {                                                    \
+    if (!(cond)) {                                        \
+      fprintf(stderr, "c_consumer: failed: %s\n", #cond); \
+      return 1;                                           \
+    }                                                     \
   } while (0)
 
 int main(void) {

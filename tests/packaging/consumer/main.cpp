@@ -14,7 +14,7 @@ int main() {
   dynamics::forward_kinematics(m.chaser, data, sc.H_IB0, sc.q_init);
   dynamics::crba(m.chaser, data);
   dynamics::generalized_jacobian(m.chaser, data, m.end_effector_frame);
-  std::cout << "M " << data.M.rows() << "x" << data.M.cols() << ", J_g " << data.J_g.rows() << "x"
-            << data.J_g.cols() << "\n";
+  std::cout << "M " << data.M.rows() << "x" << data.M.cols() << ", J_g " << data.J_g.rows() << "x" << data.J_g.cols()
+            << "\n";
   return (data.M.rows() == 13 && data.J_g.cols() == 7) ? 0 : 1;
 }

@@ -46,16 +46,16 @@ enum class DistanceSolver { Libccd, Independent };
 
 /// The scenario's `collision` section (schemas/scenario.schema.json).
 struct CollisionSettings {
-  bool enabled = true;         ///< false: no pair is checked
-  double margin_target = 0.05; ///< m, chaser vs Target
-  double margin_bus = 0.05;    ///< m, arm vs the chaser's bus
-  double margin_self = 0.02;   ///< m, arm link vs arm link
+  bool enabled = true;          ///< false: no pair is checked
+  double margin_target = 0.05;  ///< m, chaser vs Target
+  double margin_bus = 0.05;     ///< m, arm vs the chaser's bus
+  double margin_self = 0.02;    ///< m, arm link vs arm link
   /// Pairs (shape or link names, chaser first or Target first) never checked.
   std::vector<std::pair<std::string, std::string>> allowed;
   /// Pairs checked in the approach but not from the homing-in on (tracking, grasp, rigidization).
   std::vector<std::pair<std::string, std::string>> allowed_near_grasp;
   DistanceSolver solver = DistanceSolver::Independent;  ///< not a scenario field: tests compare both
-  double distance_tolerance = 1e-12;  ///< m, FCL's GJK termination tolerance (not a scenario field)
+  double distance_tolerance = 1e-12;                    ///< m, FCL's GJK termination tolerance (not a scenario field)
 };
 
 enum class PairGroup { Target, Bus, Self };
@@ -65,18 +65,18 @@ const char* group_name(PairGroup group);
 
 /// One collision shape (a copy of its URDF element with its name).
 struct Shape {
-  std::string name;             ///< see the file comment
-  bool on_target = false;       ///< a Target shape (body 0 of the Target = frame T)
+  std::string name;        ///< see the file comment
+  bool on_target = false;  ///< a Target shape (body 0 of the Target = frame T)
   dynamics::CollisionGeometry geometry;
 };
 
 /// One checked pair: shape `a` is always a chaser shape; `b` is a chaser or a Target shape.
 struct CollisionPair {
-  int a = 0, b = 0;             ///< indices in CollisionModel::shapes()
+  int a = 0, b = 0;  ///< indices in CollisionModel::shapes()
   PairGroup group = PairGroup::Self;
-  double margin = 0.0;          ///< m, the NLP's bound on the distance
+  double margin = 0.0;              ///< m, the NLP's bound on the distance
   bool near_grasp_allowed = false;  ///< not checked from the homing-in on
-  std::string name;             ///< "a/b", e.g. "gripper/solar_panel"
+  std::string name;                 ///< "a/b", e.g. "gripper/solar_panel"
 };
 
 /// The constant description: shapes, pairs and the FCL geometry built once.
@@ -87,9 +87,8 @@ class CollisionModel {
   /// "scenario.yaml: field 'collision.allowed_pairs[0]'". Throws `Error` for a mesh (naming its
   /// URDF file, link and element), a negative or non-finite margin, an allowed pair naming a shape
   /// or link that does not exist, or a non-positive size.
-  CollisionModel(const dynamics::Model& chaser, const dynamics::TargetModel& target,
-                 const CollisionSettings& settings, const std::string& source,
-                 const std::string& section = "collision");
+  CollisionModel(const dynamics::Model& chaser, const dynamics::TargetModel& target, const CollisionSettings& settings,
+                 const std::string& source, const std::string& section = "collision");
   ~CollisionModel();
   CollisionModel(CollisionModel&&) noexcept;
   CollisionModel& operator=(CollisionModel&&) noexcept;
@@ -114,7 +113,7 @@ class CollisionModel {
 
 /// Result of one pair, all in I.
 struct PairDistance {
-  double distance = 0.0;        ///< signed distance (m)
+  double distance = 0.0;                              ///< signed distance (m)
   Eigen::Vector3d point_a = Eigen::Vector3d::Zero();  ///< witness point on shape a (m, in I)
   Eigen::Vector3d point_b = Eigen::Vector3d::Zero();  ///< witness point on shape b (m, in I)
   /// Unit normal in I: the distance grows when b moves along it relative to a
@@ -192,7 +191,7 @@ double group_soft_minimum(const CollisionModel& model, CollisionData& data, cons
 
 /// Signed distance between two shapes of `model` at given poses in I of their bodies; the
 /// building block of compute_distances (no gradients).
-PairDistance shape_distance(const CollisionModel& model, int shape_a, const dynamics::SE3& H_I_body_a,
-                            int shape_b, const dynamics::SE3& H_I_body_b);
+PairDistance shape_distance(const CollisionModel& model, int shape_a, const dynamics::SE3& H_I_body_a, int shape_b,
+                            const dynamics::SE3& H_I_body_b);
 
 }  // namespace tumblegrasp::collision

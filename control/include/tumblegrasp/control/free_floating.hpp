@@ -23,11 +23,11 @@ using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
 /// The measured state every controller reads. Sized with make_measured_state().
 struct MeasuredState {
-  dynamics::SE3 H_IB;                          ///< base pose in I (star tracker + navigation)
-  Eigen::VectorXd q;                           ///< joint positions (rad), n
-  Eigen::VectorXd qd;                          ///< joint velocities (rad/s), n
-  Vector6d momentum = Vector6d::Zero();        ///< total momentum [p; L about B's origin] in I
-                                               ///< (dynamics::momentum's convention); zero before the grasp
+  dynamics::SE3 H_IB;                    ///< base pose in I (star tracker + navigation)
+  Eigen::VectorXd q;                     ///< joint positions (rad), n
+  Eigen::VectorXd qd;                    ///< joint velocities (rad/s), n
+  Vector6d momentum = Vector6d::Zero();  ///< total momentum [p; L about B's origin] in I
+                                         ///< (dynamics::momentum's convention); zero before the grasp
 };
 MeasuredState make_measured_state(int num_joints);
 
@@ -36,15 +36,15 @@ MeasuredState make_measured_state(int num_joints);
 struct FreeFloatingTerms {
   explicit FreeFloatingTerms(const dynamics::Model& model);
 
-  dynamics::FreeFloatingData core;  ///< the evaluation core (in B, base at the identity)
-  dynamics::FrameMotion frame;      ///< the frame's motion in B (frame.twist_qd = J_g in B)
-  Eigen::VectorXd nu;               ///< [v_b; w_b; qd] (6+n): v_b of B's origin and w_b in I (Eq. 32)
-  Eigen::VectorXd h;                ///< h_tilde (n, N m)
-  dynamics::Matrix6X<double> J_g;   ///< generalized Jacobian of the frame (6 x n, Eq. 26): its twist in I
-                                    ///< per unit joint rate at zero momentum
-  dynamics::SE3 H_IF;               ///< the frame's pose in I
+  dynamics::FreeFloatingData core;    ///< the evaluation core (in B, base at the identity)
+  dynamics::FrameMotion frame;        ///< the frame's motion in B (frame.twist_qd = J_g in B)
+  Eigen::VectorXd nu;                 ///< [v_b; w_b; qd] (6+n): v_b of B's origin and w_b in I (Eq. 32)
+  Eigen::VectorXd h;                  ///< h_tilde (n, N m)
+  dynamics::Matrix6X<double> J_g;     ///< generalized Jacobian of the frame (6 x n, Eq. 26): its twist in I
+                                      ///< per unit joint rate at zero momentum
+  dynamics::SE3 H_IF;                 ///< the frame's pose in I
   Vector6d twist = Vector6d::Zero();  ///< the frame's twist [v of its origin; w] in I at the measured momentum
-  Eigen::VectorXd zero;             ///< n zeros: the qdd of h_tilde
+  Eigen::VectorXd zero;               ///< n zeros: the qdd of h_tilde
 
   /// Generalized inertia M_m - M_bm^T M_b^-1 M_bm (n x n, Eq. 25).
   const Eigen::MatrixXd& M_hat() const noexcept { return core.M_hat; }

@@ -70,19 +70,19 @@ struct VisualServoConfig {
 };
 
 struct VisualServoInput {
-  double dt = 1e-3;                                 ///< control period (s), > 0
-  dynamics::SE3 H_IG;                               ///< estimated grasp frame in I
-  Vector6d twist_G = Vector6d::Zero();              ///< its twist [v; w] in I (m/s, rad/s)
-  synthesizer::ReferenceSample reference;           ///< the entry's H_ge,ref, xdot_ge,ref at t
-  dynamics::SE3 H_IE;                               ///< measured EE pose (for the reset)
-  bool new_sample = false;                          ///< a camera sample was applied since the last call
+  double dt = 1e-3;                        ///< control period (s), > 0
+  dynamics::SE3 H_IG;                      ///< estimated grasp frame in I
+  Vector6d twist_G = Vector6d::Zero();     ///< its twist [v; w] in I (m/s, rad/s)
+  synthesizer::ReferenceSample reference;  ///< the entry's H_ge,ref, xdot_ge,ref at t
+  dynamics::SE3 H_IE;                      ///< measured EE pose (for the reset)
+  bool new_sample = false;                 ///< a camera sample was applied since the last call
 };
 
 struct VisualServoOutput {
-  dynamics::SE3 H_desired;                      ///< H_e,des in I
+  dynamics::SE3 H_desired;                        ///< H_e,des in I
   Vector6d twist_feedforward = Vector6d::Zero();  ///< v_ff, in I
-  dynamics::SE3 H_virtual;                      ///< H_ev after this step: the impedance's set point
-  Vector6d twist_virtual = Vector6d::Zero();    ///< xdot_ev, in I
+  dynamics::SE3 H_virtual;                        ///< H_ev after this step: the impedance's set point
+  Vector6d twist_virtual = Vector6d::Zero();      ///< xdot_ev, in I
 };
 
 class VisualServo {
@@ -109,9 +109,10 @@ struct CartesianImpedanceConfig {
   double nullspace_stiffness = 5.0;  ///< K_PN (N m/rad), >= 0
   double nullspace_damping = 0.5;    ///< K_DN (N m s/rad), >= 0
   /// Joint-limit repulsion in the null space (Gamma_lim above); limit_stiffness = 0 switches it off.
-  double limit_activation = 10.0 * 3.14159265358979323846 / 180.0;  ///< a (rad), > 0: distance from a limit where it starts
-  double limit_stiffness = 50.0;  ///< k_L (N m/rad), >= 0: the torque at the limit is k_L a
-  double limit_damping = 5.0;     ///< d_L (N m s/rad), >= 0, on the velocity toward the limit, scaled by s
+  double limit_activation =
+      10.0 * 3.14159265358979323846 / 180.0;  ///< a (rad), > 0: distance from a limit where it starts
+  double limit_stiffness = 50.0;              ///< k_L (N m/rad), >= 0: the torque at the limit is k_L a
+  double limit_damping = 5.0;                 ///< d_L (N m s/rad), >= 0, on the velocity toward the limit, scaled by s
   /// Limit priority (header): starts limit_priority_distance (rad) from a limit, full at
   /// limit_hold_distance (rad, < limit_priority_distance), where it holds the joint with a
   /// critically damped a_i of bandwidth limit_priority_bandwidth (rad/s, > 0).
@@ -127,16 +128,16 @@ struct CartesianImpedanceConfig {
   /// unclipped spring would snap E back when the joint leaves the limit.
   double max_position_error = 0.03;
   double max_angle_error = 3.0 * 3.14159265358979323846 / 180.0;
-  Eigen::VectorXd q_min, q_max;   ///< limits (rad); empty = the model's q_min, q_max
-  Eigen::VectorXd tau_max;           ///< per joint (N m); empty = the model's tau_max
+  Eigen::VectorXd q_min, q_max;  ///< limits (rad); empty = the model's q_min, q_max
+  Eigen::VectorXd tau_max;       ///< per joint (N m); empty = the model's tau_max
 };
 
 struct CartesianImpedanceInput {
-  MeasuredState state;                       ///< measured base pose, joints, momentum
-  dynamics::SE3 H_desired;                   ///< set point (the servo's H_ev), in I
-  Vector6d twist_desired = Vector6d::Zero(); ///< its twist (the servo's xdot_ev), in I
-  Eigen::VectorXd q_ref, qd_ref;             ///< joint reference of the entry (null space), rad, rad/s
-  Eigen::VectorXd qdd_ff;                    ///< joint acceleration feed-forward (rad/s^2)
+  MeasuredState state;                        ///< measured base pose, joints, momentum
+  dynamics::SE3 H_desired;                    ///< set point (the servo's H_ev), in I
+  Vector6d twist_desired = Vector6d::Zero();  ///< its twist (the servo's xdot_ev), in I
+  Eigen::VectorXd q_ref, qd_ref;              ///< joint reference of the entry (null space), rad, rad/s
+  Eigen::VectorXd qdd_ff;                     ///< joint acceleration feed-forward (rad/s^2)
 };
 CartesianImpedanceInput make_impedance_input(int num_joints);
 
@@ -146,8 +147,8 @@ struct CartesianImpedanceOutput {
   Vector6d ee_twist = Vector6d::Zero();    ///< measured xdot_e (m/s, rad/s), in I
   dynamics::SE3 H_IE;                      ///< measured EE pose
   bool saturated = false;
-  int limits_active = 0;                   ///< joints inside the limit repulsion's activation distance
-  int limits_held = 0;                     ///< joints inside limit_priority_distance (the task yields there)
+  int limits_active = 0;  ///< joints inside the limit repulsion's activation distance
+  int limits_held = 0;    ///< joints inside limit_priority_distance (the task yields there)
 };
 
 class CartesianImpedance {

@@ -43,8 +43,8 @@ struct JointPdPlusConfig {
   GainShaping shaping = GainShaping::Continuous;
   double bandwidth = 4.0;      ///< w (rad/s), > 0
   double damping_ratio = 1.0;  ///< zeta, > 0
-  Eigen::VectorXd kp;  ///< diagonal stiffness (N m/rad), > 0, for GainShaping::Diagonal
-  Eigen::VectorXd kd;  ///< diagonal damping (N m s/rad), > 0, for GainShaping::Diagonal
+  Eigen::VectorXd kp;          ///< diagonal stiffness (N m/rad), > 0, for GainShaping::Diagonal
+  Eigen::VectorXd kd;          ///< diagonal damping (N m s/rad), > 0, for GainShaping::Diagonal
   /// Torque saturation per joint (N m); empty = the model's tau_max. The output is clipped to it
   /// and `saturated` reports it.
   Eigen::VectorXd tau_max;
@@ -59,9 +59,9 @@ struct JointReference {
 JointReference make_joint_reference(int num_joints);
 
 struct JointPdPlusOutput {
-  Eigen::VectorXd tau;        ///< joint torques (N m), n
-  Eigen::VectorXd error;      ///< q_r - q (rad), n
-  bool saturated = false;     ///< some torque was clipped to tau_max
+  Eigen::VectorXd tau;     ///< joint torques (N m), n
+  Eigen::VectorXd error;   ///< q_r - q (rad), n
+  bool saturated = false;  ///< some torque was clipped to tau_max
 };
 
 class JointPdPlus {

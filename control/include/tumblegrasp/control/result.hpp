@@ -1,8 +1,12 @@
 #pragma once
 /// \file
-/// Status codes of the controllers' real-time calls (ruckig-like): zero is success, positive values
-/// are warnings whose outputs are valid, negative values are errors (outputs not written unless the
-/// call's comment says so).
+/// Status codes of the controllers' real-time calls, in the project's convention
+/// (tumblegrasp/core/status.hpp: zero is success, positive values are warnings whose outputs are
+/// valid, negative values are errors; an error's outputs are not written unless the call's comment
+/// says so). `is_ok(r)` and `is_error(r)` test them.
+
+#include "tumblegrasp/core/status.hpp"
+
 namespace tumblegrasp::control {
 
 enum class Result : int {
@@ -36,6 +40,7 @@ constexpr const char* to_string(Result r) noexcept {
   return "Unknown";
 }
 
-constexpr bool is_error(Result r) noexcept { return static_cast<int>(r) < 0; }
+using tumblegrasp::is_error;
+using tumblegrasp::is_ok;
 
 }  // namespace tumblegrasp::control

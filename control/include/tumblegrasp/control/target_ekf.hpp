@@ -62,32 +62,32 @@ struct TargetEkfConfig {
   int reinitialize_after = 10;
   /// Standard deviations of the state initialize_from() and a restart start with: the pose's are
   /// added in quadrature to the measurement's, the rates' are the whole uncertainty.
-  double initial_angle_sigma = 0.01;     ///< rad
-  double initial_position_sigma = 0.01;  ///< m
+  double initial_angle_sigma = 0.01;                                  ///< rad
+  double initial_position_sigma = 0.01;                               ///< m
   double initial_omega_sigma = 3.0 * 3.14159265358979323846 / 180.0;  ///< rad/s
-  double initial_velocity_sigma = 0.01;  ///< m/s
+  double initial_velocity_sigma = 0.01;                               ///< m/s
 };
 
 /// A pose of T in I with its capture time and covariance.
 struct TargetPoseMeasurement {
-  double t_capture = 0.0;                                    ///< s (control clock)
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();        ///< T's CoM in I (m)
+  double t_capture = 0.0;                                         ///< s (control clock)
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();             ///< T's CoM in I (m)
   Eigen::Vector4d quaternion_wxyz = Eigen::Vector4d(1, 0, 0, 0);  ///< R_IT
   Matrix6d covariance = Matrix6d::Identity();  ///< of [dr (I, m); dtheta (T, rad)], positive definite
 };
 
 /// The filter's estimate at time t.
 struct TargetEstimate {
-  double t = 0.0;                                            ///< s
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();        ///< T's CoM in I (m)
+  double t = 0.0;                                                 ///< s
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();             ///< T's CoM in I (m)
   Eigen::Vector4d quaternion_wxyz = Eigen::Vector4d(1, 0, 0, 0);  ///< R_IT
-  Eigen::Vector3d omega_T = Eigen::Vector3d::Zero();         ///< body rate, in T (rad/s)
-  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();        ///< CoM velocity in I (m/s)
+  Eigen::Vector3d omega_T = Eigen::Vector3d::Zero();              ///< body rate, in T (rad/s)
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();             ///< CoM velocity in I (m/s)
   Matrix12d covariance = Matrix12d::Identity();  ///< of [a (T, rad); dr (m); domega (T, rad/s); dv (m/s)]
 };
 
 struct EkfUpdateInfo {
-  double mahalanobis2 = 0.0;  ///< d^2 of the innovation
+  double mahalanobis2 = 0.0;               ///< d^2 of the innovation
   Vector6d innovation = Vector6d::Zero();  ///< [r_meas - r_hat (m); a (rad)] at the capture time
 };
 

@@ -95,7 +95,9 @@ inline Eigen::Matrix3d right_jacobian_inverse(const Eigen::Vector3d& phi) noexce
 }
 
 /// Left Jacobian J_l(phi) = J_r(-phi).
-inline Eigen::Matrix3d left_jacobian(const Eigen::Vector3d& phi) noexcept { return right_jacobian(-phi); }
+inline Eigen::Matrix3d left_jacobian(const Eigen::Vector3d& phi) noexcept {
+  return right_jacobian(-phi);
+}
 
 /// Inverse of the left Jacobian.
 inline Eigen::Matrix3d left_jacobian_inverse(const Eigen::Vector3d& phi) noexcept {

@@ -82,8 +82,7 @@ bool rkmk4_step(Eigen::Matrix3d& R, Vector& y, double h, const Eigen::Vector3d& 
     const Eigen::Vector3d th = c * k[s - 1];
     ws.y_stage = y + c * ws.v[s - 1];
     Eigen::Vector3d w;
-    if (!field(s, static_cast<const Eigen::Matrix3d&>(R * exp(th)), static_cast<const Vector&>(ws.y_stage), w,
-               ws.v[s]))
+    if (!field(s, static_cast<const Eigen::Matrix3d&>(R * exp(th)), static_cast<const Vector&>(ws.y_stage), w, ws.v[s]))
       return false;
     k[s] = right_jacobian_inverse(th) * w;
   }

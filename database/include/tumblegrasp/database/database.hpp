@@ -138,20 +138,19 @@ struct MergeRejection {
 };
 
 struct MergeReport {
-  std::int64_t added = 0;      ///< grid indices new to the output
-  std::int64_t identical = 0;  ///< entries already present with identical content (idempotence)
-  std::vector<MergeConflict> conflicts;    ///< different entries for one index (the better is kept)
-  std::vector<MergeRejection> rejected;    ///< invalid rows not merged
-  std::vector<std::string> warnings;       ///< e.g. shards made by different code versions
+  std::int64_t added = 0;                ///< grid indices new to the output
+  std::int64_t identical = 0;            ///< entries already present with identical content (idempotence)
+  std::vector<MergeConflict> conflicts;  ///< different entries for one index (the better is kept)
+  std::vector<MergeRejection> rejected;  ///< invalid rows not merged
+  std::vector<std::string> warnings;     ///< e.g. shards made by different code versions
 };
 
 /// Merges `shards` into `output` (created with the first shard's metadata if it does not exist),
 /// one shard per BEGIN IMMEDIATE transaction. Every shard is opened as a Reader (quick_check,
 /// identity, version); a shard of another scenario signature or grid is refused with Error(Data)
-/// before any of its rows are written (a version-3 shard is read and its rows written as version 4). Invalid rows are not merged and are
-/// reported. Idempotent: merging a shard again changes nothing.
-MergeReport merge(const std::string& output, const std::vector<std::string>& shards,
-                  WriterOptions options = {});
+/// before any of its rows are written (a version-3 shard is read and its rows written as version 4). Invalid rows are
+/// not merged and are reported. Idempotent: merging a shard again changes nothing.
+MergeReport merge(const std::string& output, const std::vector<std::string>& shards, WriterOptions options = {});
 
 /// Writes a self-contained copy of `source` to `destination` with VACUUM INTO (no WAL or journal
 /// files, rollback journal mode, so it opens read-only on the robot), then re-opens it with full
@@ -175,8 +174,8 @@ ValidationReport validate(const std::string& path, const std::optional<std::stri
 struct EntryDiff {
   std::int64_t grid_index = -1;
   std::optional<synthesizer::EntryStatus> status_a, status_b;  ///< empty when absent
-  double cost_a = 0.0, cost_b = 0.0;            ///< NaN when absent or not computed
-  double violation_a = 0.0, violation_b = 0.0;  ///< NaN when absent or not computed
+  double cost_a = 0.0, cost_b = 0.0;                           ///< NaN when absent or not computed
+  double violation_a = 0.0, violation_b = 0.0;                 ///< NaN when absent or not computed
 };
 
 /// Run statistics of one grid index present in both databases (wall times in s, host).

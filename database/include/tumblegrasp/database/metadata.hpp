@@ -34,10 +34,10 @@ const std::string& schema_sql();
 /// Node i of dimension d is lower[d] + i (upper[d] - lower[d]) / (counts[d] - 1) (lower[d] if
 /// counts[d] = 1). Grid indices are row-major: the last dimension varies fastest.
 struct GridSpec {
-  synthesizer::KeySpec key_spec;      ///< names and units of the dimensions (SI)
-  std::vector<double> lower;          ///< first node per dimension (key units)
-  std::vector<double> upper;          ///< last node per dimension (key units), >= lower
-  std::vector<std::int64_t> counts;   ///< nodes per dimension, >= 1
+  synthesizer::KeySpec key_spec;     ///< names and units of the dimensions (SI)
+  std::vector<double> lower;         ///< first node per dimension (key units)
+  std::vector<double> upper;         ///< last node per dimension (key units), >= lower
+  std::vector<std::int64_t> counts;  ///< nodes per dimension, >= 1
   /// Nodes whose key norm exceeds this (relative tolerance 1e-9) are out of range: not planned,
   /// reported as such by progress() and refused by the Table's lookup (the tumble-rate limit,
   /// rad/s). Infinity: no limit.
@@ -63,8 +63,8 @@ struct GridSpec {
 
 /// A scenario as stored: everything needed to rebuild it without the source tree.
 struct ScenarioBundle {
-  std::string text;    ///< full scenario file text
-  std::string source;  ///< where it was read from when planning (informational)
+  std::string text;                          ///< full scenario file text
+  std::string source;                        ///< where it was read from when planning (informational)
   std::map<std::string, std::string> files;  ///< model files: path as written -> text
   /// Signature computed by the caller (planner::scenario_signature); the database compares it,
   /// it does not compute it (the database component does not depend on the planner).
@@ -78,8 +78,8 @@ struct Metadata {
   std::string code_version;  ///< empty when writing = code_version() of this build
   /// Library and tool versions (name -> version). The writer adds sqlite, eigen and compiler.
   std::map<std::string, std::string> dependencies;
-  std::uint64_t global_seed = 0;  ///< seed from which every entry's seed is derived
-  std::string created_utc;        ///< ISO 8601 UTC; set when the file is created
+  std::uint64_t global_seed = 0;        ///< seed from which every entry's seed is derived
+  std::string created_utc;              ///< ISO 8601 UTC; set when the file is created
   int schema_version = kSchemaVersion;  ///< set by the reader from PRAGMA user_version
 };
 
@@ -89,9 +89,9 @@ const std::string& code_version();
 /// Resume information of a database against its grid.
 struct Progress {
   std::int64_t grid_size = 0;
-  std::vector<std::int64_t> done;     ///< grid indices with a usable entry (Optimal, Acceptable)
-  std::vector<std::int64_t> failed;   ///< entries that were planned but are not usable (Infeasible, SolverFailed)
-  std::vector<std::int64_t> missing;  ///< in-range grid indices without an entry, or with status NotSolved
+  std::vector<std::int64_t> done;          ///< grid indices with a usable entry (Optimal, Acceptable)
+  std::vector<std::int64_t> failed;        ///< entries that were planned but are not usable (Infeasible, SolverFailed)
+  std::vector<std::int64_t> missing;       ///< in-range grid indices without an entry, or with status NotSolved
   std::vector<std::int64_t> out_of_range;  ///< nodes beyond GridSpec::max_key_norm without an entry
 };
 

@@ -1,7 +1,7 @@
 #pragma once
 /// \file
 /// Free-floating kinematics and dynamics, zero gravity. Free functions `f(const Model&, Data&, ...)`
-/// that write into Data and allocate nothing (see tests/dynamics/no_allocation_test.cpp).
+/// that write into Data and allocate nothing (see tests/dynamics/test_no_allocation.cpp).
 ///
 /// Call order: `forward_kinematics` first (it fixes the configuration), then any of the others.
 /// `generalized_jacobian` and `base_twist_from_momentum` also need `crba`.
@@ -25,8 +25,7 @@ using ConstVectorRef = const std::type_identity_t<Eigen::Ref<const VectorX<S>>>&
 /// Poses of all bodies and frames, the joints' spatial axes, and the bodies' spatial inertias, for
 /// the base pose `H_IB` and joint positions `q` (n, rad or m).
 template <typename S>
-void forward_kinematics(const ModelTpl<S>& model, DataTpl<S>& data, const SE3Tpl<S>& H_IB,
-                        ConstVectorRef<S> q) {
+void forward_kinematics(const ModelTpl<S>& model, DataTpl<S>& data, const SE3Tpl<S>& H_IB, ConstVectorRef<S> q) {
   assert(q.size() == model.n_joints);
   data.H_base = H_IB;
   data.body_pose[0] = H_IB;
@@ -53,8 +52,7 @@ void forward_kinematics(const ModelTpl<S>& model, DataTpl<S>& data, const SE3Tpl
   for (int i = 0; i < model.n_bodies; ++i) {
     const auto& b = model.bodies[i];
     const auto& H = data.body_pose[i];
-    data.inertia[i] = SpatialInertiaTpl<S>::from_com(b.mass, H.act(b.com),
-                                                     H.R * b.inertia * H.R.transpose());
+    data.inertia[i] = SpatialInertiaTpl<S>::from_com(b.mass, H.act(b.com), H.R * b.inertia * H.R.transpose());
   }
   for (size_t k = 0; k < model.frames.size(); ++k)
     data.frame_pose[k] = data.body_pose[model.frames[k].body] * model.frames[k].placement;
@@ -84,8 +82,7 @@ inline Vector6<S> base_motion(const Vector3<S>& p_b, const Eigen::MatrixBase<D>&
 template <typename S>
 void crba(const ModelTpl<S>& model, DataTpl<S>& data) {
   for (int i = 0; i < model.n_bodies; ++i) data.composite[i] = data.inertia[i];
-  for (int i = model.n_bodies - 1; i >= 1; --i)
-    data.composite[model.parent[i]] += data.composite[i];
+  for (int i = model.n_bodies - 1; i >= 1; --i) data.composite[model.parent[i]] += data.composite[i];
 
   const Vector3<S>& p_b = data.H_base.p;
   for (int k = 0; k < 6; ++k) {
@@ -111,8 +108,7 @@ void crba(const ModelTpl<S>& model, DataTpl<S>& data) {
 
 /// Spatial velocities of all bodies for the generalized velocity `nu` into `data.velocity`.
 template <typename S>
-void body_velocities(const ModelTpl<S>& model, DataTpl<S>& data,
-                     ConstVectorRef<S> nu) {
+void body_velocities(const ModelTpl<S>& model, DataTpl<S>& data, ConstVectorRef<S> nu) {
   assert(nu.size() == model.nv());
   data.velocity[0] = detail::base_motion<S>(data.H_base.p, nu.template head<6>());
   for (int i = 1; i < model.n_bodies; ++i)
@@ -124,8 +120,7 @@ void body_velocities(const ModelTpl<S>& model, DataTpl<S>& data,
 /// `nudot` (both 6+n; base part [dv_b/dt; dw_b/dt] in I). `tau`'s base part is the wrench that
 /// would have to act on B ([f; moment about B's origin] in I); it is zero for free-floating motion.
 template <typename S>
-void rnea(const ModelTpl<S>& model, DataTpl<S>& data, ConstVectorRef<S> nu,
-          ConstVectorRef<S> nudot) {
+void rnea(const ModelTpl<S>& model, DataTpl<S>& data, ConstVectorRef<S> nu, ConstVectorRef<S> nudot) {
   assert(nudot.size() == model.nv());
   body_velocities(model, data, nu);
   const Vector3<S>& p_b = data.H_base.p;
@@ -137,8 +132,8 @@ void rnea(const ModelTpl<S>& model, DataTpl<S>& data, ConstVectorRef<S> nu,
   for (int i = 1; i < model.n_bodies; ++i) {
     const int j = i - 1;
     const auto Sj = data.joint_motion.col(j);
-    data.acceleration[i] = data.acceleration[model.parent[i]] + Sj * nudot[6 + j] +
-                           cross_motion<S>(data.velocity[i], Sj) * nu[6 + j];
+    data.acceleration[i] =
+        data.acceleration[model.parent[i]] + Sj * nudot[6 + j] + cross_motion<S>(data.velocity[i], Sj) * nu[6 + j];
   }
   for (int i = 0; i < model.n_bodies; ++i) {
     const Vector6<S> h = data.inertia[i] * data.velocity[i];
@@ -153,8 +148,7 @@ void rnea(const ModelTpl<S>& model, DataTpl<S>& data, ConstVectorRef<S> nu,
 
 /// Coriolis and centrifugal terms C(q, nu) nu (zero gravity) into `data.nle` (6+n).
 template <typename S>
-void nonlinear_effects(const ModelTpl<S>& model, DataTpl<S>& data,
-                       ConstVectorRef<S> nu) {
+void nonlinear_effects(const ModelTpl<S>& model, DataTpl<S>& data, ConstVectorRef<S> nu) {
   data.ddq.setZero();  // used as the zero acceleration; overwritten by forward_dynamics
   rnea(model, data, nu, data.ddq);
   data.nle = data.tau;
@@ -164,9 +158,7 @@ void nonlinear_effects(const ModelTpl<S>& model, DataTpl<S>& data,
 /// forces `tau` (6+n; base part is an external wrench on B, zero for free floating).
 /// Runs crba and nonlinear_effects; needs `forward_kinematics`.
 template <typename S>
-void forward_dynamics(const ModelTpl<S>& model, DataTpl<S>& data,
-                      ConstVectorRef<S> nu,
-                      ConstVectorRef<S> tau) {
+void forward_dynamics(const ModelTpl<S>& model, DataTpl<S>& data, ConstVectorRef<S> nu, ConstVectorRef<S> tau) {
   crba(model, data);
   nonlinear_effects(model, data, nu);
   data.ddq = tau - data.nle;
@@ -202,8 +194,7 @@ template <typename S>
 S kinetic_energy(const ModelTpl<S>& model, DataTpl<S>& data, ConstVectorRef<S> nu) {
   body_velocities(model, data, nu);
   S T(0);
-  for (int i = 0; i < model.n_bodies; ++i)
-    T += S(0.5) * data.velocity[i].dot(data.inertia[i] * data.velocity[i]);
+  for (int i = 0; i < model.n_bodies; ++i) T += S(0.5) * data.velocity[i].dot(data.inertia[i] * data.velocity[i]);
   return T;
 }
 

@@ -16,10 +16,10 @@ struct DataTpl {
   using SpatialInertia = SpatialInertiaTpl<S>;
 
   // --- forward_kinematics
-  SE3 H_base;                         ///< H_IB used by the last forward_kinematics call
-  std::vector<SE3> body_pose;         ///< H_I(body i), per body
-  std::vector<SE3> frame_pose;        ///< H_I(frame k), per frame
-  Matrix6X<S> joint_motion;           ///< 6 x n: joint j's spatial axis S_j in I (about O)
+  SE3 H_base;                           ///< H_IB used by the last forward_kinematics call
+  std::vector<SE3> body_pose;           ///< H_I(body i), per body
+  std::vector<SE3> frame_pose;          ///< H_I(frame k), per frame
+  Matrix6X<S> joint_motion;             ///< 6 x n: joint j's spatial axis S_j in I (about O)
   std::vector<SpatialInertia> inertia;  ///< per body, spatial inertia in I about O
 
   // --- crba
@@ -42,14 +42,14 @@ struct DataTpl {
   S mass = S(0);                             ///< total mass (kg)
 
   // --- frame_jacobian / generalized_jacobian
-  Matrix6X<S> J;        ///< 6 x (6+n) frame Jacobian: [v_frame_origin; w] in I per unit nu
+  Matrix6X<S> J;                  ///< 6 x (6+n) frame Jacobian: [v_frame_origin; w] in I per unit nu
   Eigen::LLT<Matrix6<S>> Mb_llt;  ///< factor of M_b
   Matrix6X<S> Mb_inv_Mbm;         ///< 6 x n: M_b^-1 M_bm
   MatrixX<S> M_hat;               ///< n x n generalized inertia M_m - M_bm^T M_b^-1 M_bm (Eq. 25)
   Matrix6X<S> J_g;                ///< 6 x n generalized Jacobian (zero momentum), EE twist in I
   Eigen::LLT<MatrixX<S>> M_hat_llt;
-  Matrix6<S> Lambda;              ///< 6x6 operational-space inertia (J_g M_hat^-1 J_g^T)^-1 (Eq. 26)
-  Matrix6X<S> M_hat_inv_JgT_T;    ///< scratch: (M_hat^-1 J_g^T)^T, 6 x n
+  Matrix6<S> Lambda;                             ///< 6x6 operational-space inertia (J_g M_hat^-1 J_g^T)^-1 (Eq. 26)
+  Matrix6X<S> M_hat_inv_JgT_T;                   ///< scratch: (M_hat^-1 J_g^T)^T, 6 x n
   Eigen::Matrix<S, Eigen::Dynamic, 6> J_g_pinv;  ///< n x 6 dynamically consistent pseudo-inverse
 
   explicit DataTpl(const ModelTpl<S>& model)

@@ -39,28 +39,28 @@ struct FreeFloatingData {
   bool derivatives = false;  ///< whether the last velocity/torque stages computed derivatives
 
   // --- kinematics
-  Eigen::LLT<Matrix6<double>> Mb_llt;  ///< factor of M_b (6x6 locked inertia about B's origin)
-  Eigen::Vector3d com;                 ///< system CoM c_B (m, in B)
+  Eigen::LLT<Matrix6<double>> Mb_llt;              ///< factor of M_b (6x6 locked inertia about B's origin)
+  Eigen::Vector3d com;                             ///< system CoM c_B (m, in B)
   Eigen::Matrix<double, 3, Eigen::Dynamic> com_q;  ///< dc_B/dq (3 x n)
-  double mass = 0.0;                   ///< total mass (kg)
+  double mass = 0.0;                               ///< total mass (kg)
 
   // --- velocity
-  Vector6<double> h;          ///< total momentum used [p; L_b] (about B's origin, in B)
-  Vector6<double> base_twist; ///< V_0 = [v_b; w_b] in B
-  std::vector<Vector6<double>> V;     ///< spatial velocity per body
-  std::vector<Vector6<double>> hb;    ///< spatial momentum per body I_i V_i
-  std::vector<Vector6<double>> H;     ///< subtree momentum sums
-  Matrix6X<double> V0_q, V0_qd;       ///< dV_0/dq, dV_0/dqd (6 x n)
-  Matrix6<double> V0_h;               ///< dV_0/dh = M_b^-1
-  std::vector<Vector6<double>> psi;   ///< per joint: V_parent x S_j (dS_j/dt)
+  Vector6<double> h;                 ///< total momentum used [p; L_b] (about B's origin, in B)
+  Vector6<double> base_twist;        ///< V_0 = [v_b; w_b] in B
+  std::vector<Vector6<double>> V;    ///< spatial velocity per body
+  std::vector<Vector6<double>> hb;   ///< spatial momentum per body I_i V_i
+  std::vector<Vector6<double>> H;    ///< subtree momentum sums
+  Matrix6X<double> V0_q, V0_qd;      ///< dV_0/dq, dV_0/dqd (6 x n)
+  Matrix6<double> V0_h;              ///< dV_0/dh = M_b^-1
+  std::vector<Vector6<double>> psi;  ///< per joint: V_parent x S_j (dS_j/dt)
 
   // --- torque
-  Vector6<double> base_acceleration;  ///< spatial acceleration A_0 of the base (in B, about its origin)
-  std::vector<Vector6<double>> A;     ///< spatial acceleration per body
-  std::vector<Vector6<double>> F;     ///< subtree force sums
-  Eigen::VectorXd tau;                ///< joint torques (n, N m)
-  Eigen::MatrixXd M_hat;              ///< generalized inertia M_m - M_bm^T M_b^-1 M_bm (n x n) = dtau/dqdd
-  Eigen::MatrixXd tau_q, tau_qd;      ///< dtau/dq, dtau/dqd (n x n)
+  Vector6<double> base_acceleration;               ///< spatial acceleration A_0 of the base (in B, about its origin)
+  std::vector<Vector6<double>> A;                  ///< spatial acceleration per body
+  std::vector<Vector6<double>> F;                  ///< subtree force sums
+  Eigen::VectorXd tau;                             ///< joint torques (n, N m)
+  Eigen::MatrixXd M_hat;                           ///< generalized inertia M_m - M_bm^T M_b^-1 M_bm (n x n) = dtau/dqdd
+  Eigen::MatrixXd tau_q, tau_qd;                   ///< dtau/dq, dtau/dqd (n x n)
   Eigen::Matrix<double, Eigen::Dynamic, 6> tau_h;  ///< dtau/dh (n x 6)
 
   // scratch of the derivative passes
@@ -69,10 +69,10 @@ struct FreeFloatingData {
   Matrix6X<double> Fq0, Fqd0;            ///< scratch: dF_0/dq, dF_0/dqd at fixed A_0 (base wrench)
   Matrix6X<double> A0_q, A0_qd, A0_qdd;  ///< dA_0/dq, dA_0/dqd, dA_0/dqdd
   Matrix6<double> A0_h;
-  Matrix6X<double> Mbm;                  ///< M_bm (6 x n) copy for fixed-size access
-  Eigen::MatrixXd partial_q, partial_qd; ///< dtau/dq, dtau/dqd at fixed V_0, A_0
-  Eigen::VectorXd qd;                    ///< the joint rates of the velocity stage
-  std::vector<char> ancestor;            ///< [a * n_bodies + c]: body a is c or an ancestor of c
+  Matrix6X<double> Mbm;                   ///< M_bm (6 x n) copy for fixed-size access
+  Eigen::MatrixXd partial_q, partial_qd;  ///< dtau/dq, dtau/dqd at fixed V_0, A_0
+  Eigen::VectorXd qd;                     ///< the joint rates of the velocity stage
+  std::vector<char> ancestor;             ///< [a * n_bodies + c]: body a is c or an ancestor of c
 };
 
 /// Stage 1 at joint positions q (n, rad).
@@ -87,12 +87,12 @@ void free_floating_torque(const Model& model, FreeFloatingData& d, ConstVectorRe
 
 /// Motion of one frame in B after stage 2 (the base at the identity).
 struct FrameMotion {
-  SE3 pose;                       ///< H_BF
-  Vector6<double> twist;          ///< [v of F's origin; w] in B
-  Matrix6X<double> pose_q;        ///< [dp/dq; dtheta/dq] (6 x n): position and world-side rotation
-                                  ///< perturbation (R' = Exp(dtheta) R) per unit q, in B
+  SE3 pose;                            ///< H_BF
+  Vector6<double> twist;               ///< [v of F's origin; w] in B
+  Matrix6X<double> pose_q;             ///< [dp/dq; dtheta/dq] (6 x n): position and world-side rotation
+                                       ///< perturbation (R' = Exp(dtheta) R) per unit q, in B
   Matrix6X<double> twist_q, twist_qd;  ///< d twist / dq, d twist / dqd (6 x n); twist_qd = J_g at h = 0
-  Matrix6<double> twist_h;        ///< d twist / dh
+  Matrix6<double> twist_h;             ///< d twist / dh
   explicit FrameMotion(int n = 0) : pose_q(6, n), twist_q(6, n), twist_qd(6, n) {}
 };
 

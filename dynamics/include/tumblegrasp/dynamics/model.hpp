@@ -29,8 +29,8 @@ enum class JointType { Revolute, Prismatic };
 template <typename S>
 struct FrameTpl {
   std::string name;
-  int body = 0;          ///< index of the body it is fixed to
-  SE3Tpl<S> placement;   ///< pose of the frame in the body frame
+  int body = 0;         ///< index of the body it is fixed to
+  SE3Tpl<S> placement;  ///< pose of the frame in the body frame
 };
 
 /// Shape of a URDF `<collision>` element.
@@ -39,12 +39,12 @@ enum class GeometryType { Box, Cylinder, Sphere, Mesh };
 /// One URDF `<collision>` element, kept as data (the dynamics never use it; the collision
 /// component builds its distance queries from it).
 struct CollisionGeometry {
-  std::string source;      ///< the file (or text source) it was read from, for error messages
-  std::string link;        ///< URDF link that carries it
-  std::string parent_link; ///< URDF parent link of `link` ("" for the root): adjacency
-  std::string name;        ///< the element's `name` attribute; "" if none
-  int index = 0;           ///< position among the link's `<collision>` elements
-  int body = 0;            ///< body the link is fixed to
+  std::string source;        ///< the file (or text source) it was read from, for error messages
+  std::string link;          ///< URDF link that carries it
+  std::string parent_link;   ///< URDF parent link of `link` ("" for the root): adjacency
+  std::string name;          ///< the element's `name` attribute; "" if none
+  int index = 0;             ///< position among the link's `<collision>` elements
+  int body = 0;              ///< body the link is fixed to
   SE3Tpl<double> placement;  ///< pose of the geometry in the body frame
   GeometryType type = GeometryType::Box;
   /// Box: full side lengths x, y, z (m). Cylinder (axis z): radius, length, 0. Sphere: radius, 0, 0.
@@ -55,9 +55,9 @@ struct CollisionGeometry {
 /// Inertial parameters of one rigid body in its own frame.
 template <typename S>
 struct BodyInertiaTpl {
-  S mass = S(0);                           ///< kg
-  Vector3<S> com = Vector3<S>::Zero();     ///< centre of mass in the body frame (m)
-  Matrix3<S> inertia = Matrix3<S>::Zero(); ///< rotational inertia about the CoM, body axes (kg m^2)
+  S mass = S(0);                            ///< kg
+  Vector3<S> com = Vector3<S>::Zero();      ///< centre of mass in the body frame (m)
+  Matrix3<S> inertia = Matrix3<S>::Zero();  ///< rotational inertia about the CoM, body axes (kg m^2)
 
   template <typename T>
   BodyInertiaTpl<T> cast() const {
@@ -89,8 +89,8 @@ BodyInertiaTpl<S> transform(const SE3Tpl<S>& H_ac, const BodyInertiaTpl<S>& body
 template <typename S>
 struct ModelTpl {
   std::string name;
-  int n_joints = 0;   ///< n: number of 1-DOF joints (7 for the chaser arm)
-  int n_bodies = 1;   ///< 1 + n (body 0 is the base)
+  int n_joints = 0;  ///< n: number of 1-DOF joints (7 for the chaser arm)
+  int n_bodies = 1;  ///< 1 + n (body 0 is the base)
 
   // Per body i (index 0 = base). For i >= 1, parent[i] < i (topological order).
   std::vector<int> parent;
@@ -120,8 +120,7 @@ struct ModelTpl {
       if (frames[k].name == frame_name) return static_cast<int>(k);
     std::string known;
     for (const auto& f : frames) known += (known.empty() ? "" : ", ") + f.name;
-    throw Error("model '" + name + "': no frame named '" + std::string(frame_name) +
-                "' (frames: " + known + ")");
+    throw Error("model '" + name + "': no frame named '" + std::string(frame_name) + "' (frames: " + known + ")");
   }
 
   /// Index of the joint called `joint_name`, -1 if none.

@@ -24,11 +24,11 @@ Model attach_payload(const Model& model, int frame_id, const BodyInertia& payloa
 /// compound of the rigidization, of the entry replay and of the plant after the grasp). The one
 /// place that builds it.
 struct TargetGrasp {
-  Model compound;        ///< the chaser with T merged into the body of E; frames "target/T" (T's
-                         ///< origin) and the Target's own frames with the prefix "target/"
-  SE3 H_ET;              ///< pose of T in E (rigid from now on)
-  Eigen::Vector3d P;     ///< the Target's linear momentum m v_com (in I)
-  Eigen::Vector3d L_O;   ///< the Target's angular momentum about I's origin (in I)
+  Model compound;       ///< the chaser with T merged into the body of E; frames "target/T" (T's
+                        ///< origin) and the Target's own frames with the prefix "target/"
+  SE3 H_ET;             ///< pose of T in E (rigid from now on)
+  Eigen::Vector3d P;    ///< the Target's linear momentum m v_com (in I)
+  Eigen::Vector3d L_O;  ///< the Target's angular momentum about I's origin (in I)
 };
 
 /// The grasp of `target` in `state` by frame `ee_frame` of `chaser` at pose H_IE. The chaser's

@@ -80,10 +80,8 @@ struct SE3Tpl {
 using SE3 = SE3Tpl<double>;
 
 /// Pose from a position and a Hamilton quaternion given as `[w, x, y, z]` (normalized here).
-inline SE3 se3_from_position_quaternion_wxyz(const Eigen::Vector3d& position,
-                                             const Eigen::Vector4d& quaternion_wxyz) {
-  Eigen::Quaterniond q(quaternion_wxyz[0], quaternion_wxyz[1], quaternion_wxyz[2],
-                       quaternion_wxyz[3]);
+inline SE3 se3_from_position_quaternion_wxyz(const Eigen::Vector3d& position, const Eigen::Vector4d& quaternion_wxyz) {
+  Eigen::Quaterniond q(quaternion_wxyz[0], quaternion_wxyz[1], quaternion_wxyz[2], quaternion_wxyz[3]);
   q.normalize();
   return SE3(q.toRotationMatrix(), position);
 }

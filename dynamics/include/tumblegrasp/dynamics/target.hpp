@@ -15,7 +15,7 @@ namespace tumblegrasp::dynamics {
 
 struct TargetModel {
   std::string name;
-  double mass = 0.0;                                        ///< kg
+  double mass = 0.0;                                            ///< kg
   Eigen::Vector3d principal_inertia = Eigen::Vector3d::Zero();  ///< Ix, Iy, Iz about the CoM (kg m^2)
   std::vector<Frame> frames;  ///< frames fixed in T (body index 0), placements H_T(frame)
   /// The URDF's `<collision>` elements, placements in T (body 0).
@@ -37,9 +37,9 @@ TargetModel load_target_urdf(const std::string& path);
 
 /// State of the Target at one instant.
 struct TargetState {
-  SE3 H_IT;                                               ///< pose of T in I
-  Eigen::Vector3d omega_T = Eigen::Vector3d::Zero();      ///< angular velocity in T (rad/s)
-  Eigen::Vector3d v_com = Eigen::Vector3d::Zero();        ///< CoM velocity in I (m/s)
+  SE3 H_IT;                                           ///< pose of T in I
+  Eigen::Vector3d omega_T = Eigen::Vector3d::Zero();  ///< angular velocity in T (rad/s)
+  Eigen::Vector3d v_com = Eigen::Vector3d::Zero();    ///< CoM velocity in I (m/s)
 };
 
 /// Euler's equations for a torque-free body: d(omega_T)/dt = I^-1 (-(omega_T x I omega_T)).
@@ -55,12 +55,11 @@ Eigen::Vector3d scaled_euler_rhs(const Eigen::Vector3d& p, const Eigen::Vector3d
 /// Propagates the Target from `initial` by `t` seconds (t >= 0): classical RK4 on (attitude
 /// quaternion, omega_T) with steps of at most `max_step` s, translation in closed form (constant
 /// CoM velocity; orbital relative motion is neglected over the < 30 s maneuver, paper Ass. 1).
-TargetState propagate_target(const TargetModel& target, const TargetState& initial, double t,
-                             double max_step = 2e-3);
+TargetState propagate_target(const TargetModel& target, const TargetState& initial, double t, double max_step = 2e-3);
 
 /// Pose of frame `frame_id` in I and its twist [v of its origin; w], both in I, for a state.
-void target_frame_motion(const TargetModel& target, const TargetState& state, int frame_id,
-                         SE3& H_I_frame, Eigen::Matrix<double, 6, 1>& twist_I);
+void target_frame_motion(const TargetModel& target, const TargetState& state, int frame_id, SE3& H_I_frame,
+                         Eigen::Matrix<double, 6, 1>& twist_I);
 
 /// Angular momentum of the Target about its CoM, in I (kg m^2/s).
 Eigen::Vector3d target_angular_momentum(const TargetModel& target, const TargetState& state);

@@ -47,11 +47,11 @@ namespace tumblegrasp::generator {
 
 /// Live state of a run, for a progress display.
 struct RunStatus {
-  std::string phase;           ///< "pass" or "sweep 2"
-  std::int64_t total = 0;      ///< nodes this phase has to plan
-  std::int64_t finished = 0;   ///< of them, ended (usable or not)
+  std::string phase;          ///< "pass" or "sweep 2"
+  std::int64_t total = 0;     ///< nodes this phase has to plan
+  std::int64_t finished = 0;  ///< of them, ended (usable or not)
   std::int64_t usable = 0, failed = 0;
-  std::int64_t improved = 0;   ///< sweeps: of the finished, entries replaced by a better one
+  std::int64_t improved = 0;  ///< sweeps: of the finished, entries replaced by a better one
   int running = 0;
   std::int64_t skipped = 0;       ///< nodes already usable in the database (or failed, without --retry-failed)
   std::int64_t out_of_range = 0;  ///< grid nodes beyond the tumble-rate limit
@@ -61,17 +61,17 @@ struct RunStatus {
 };
 
 struct GenerateOptions {
-  std::string db;                   ///< output database, created if missing
-  int jobs = 0;                     ///< worker processes; 0: the number of cores
-  Shard shard;                      ///< plan only this shard's nodes
-  bool retry_failed = false;        ///< plan again nodes stored Infeasible or SolverFailed
-  std::int64_t max_nodes = -1;      ///< plan at most this many nodes in this run (-1: all)
-  double node_time_limit_s = 0.0;   ///< 0: (2 S + 1) planner.solver.max_wall_time_s
-  bool sweep = true;                ///< run the neighbour sweep after a complete pass (never for shards)
+  std::string db;                  ///< output database, created if missing
+  int jobs = 0;                    ///< worker processes; 0: the number of cores
+  Shard shard;                     ///< plan only this shard's nodes
+  bool retry_failed = false;       ///< plan again nodes stored Infeasible or SolverFailed
+  std::int64_t max_nodes = -1;     ///< plan at most this many nodes in this run (-1: all)
+  double node_time_limit_s = 0.0;  ///< 0: (2 S + 1) planner.solver.max_wall_time_s
+  bool sweep = true;               ///< run the neighbour sweep after a complete pass (never for shards)
   /// Only a sweep re-solve that improves a node's cost by more than this (relative) puts its
   /// neighbours on the next sweep's frontier (moves_frontier, sweep_state.hpp); >= 0.
   double sweep_frontier_tolerance = 1e-6;
-  std::string host;                 ///< recorded in each entry (run statistic)
+  std::string host;                                  ///< recorded in each entry (run statistic)
   const volatile std::sig_atomic_t* stop = nullptr;  ///< see the file comment; may be null
   std::function<void(const std::string&)> log;       ///< one line per event; may be empty
   std::function<void(const RunStatus&)> status;      ///< live status, several times a second; may be empty
@@ -93,19 +93,19 @@ struct NodeRecord {
 
 struct GenerateReport {
   std::int64_t grid_size = 0, in_range = 0, out_of_range = 0;
-  std::int64_t in_shard = 0;          ///< in-range nodes of this shard
-  std::int64_t skipped = 0;           ///< already in the database and not re-planned
-  std::int64_t abandoned = 0;         ///< killed by a stop, left unplanned
-  std::int64_t not_started = 0;       ///< left for a later run (stop, --max-nodes)
-  std::vector<NodeRecord> nodes;      ///< the first pass's nodes of this run, in completion order
-  int sweeps = 0;                     ///< sweeps run (or resumed) in this run
-  int first_sweep = 0;                ///< the number of this run's first sweep (> 1: an interrupted sweep resumed), 0 if none ran
-  bool sweep_converged = false;       ///< the sweep converged (now or in an earlier run)
-  std::int64_t sweep_improved = 0;    ///< entries the sweeps replaced
-  std::string sweep_note;             ///< why no sweep ran, if none did
-  bool stopped = false;               ///< ended by the stop flag
-  bool complete = false;              ///< every in-range node of the shard has an entry
-  database::Progress progress;        ///< the database at the end
+  std::int64_t in_shard = 0;      ///< in-range nodes of this shard
+  std::int64_t skipped = 0;       ///< already in the database and not re-planned
+  std::int64_t abandoned = 0;     ///< killed by a stop, left unplanned
+  std::int64_t not_started = 0;   ///< left for a later run (stop, --max-nodes)
+  std::vector<NodeRecord> nodes;  ///< the first pass's nodes of this run, in completion order
+  int sweeps = 0;                 ///< sweeps run (or resumed) in this run
+  int first_sweep = 0;  ///< the number of this run's first sweep (> 1: an interrupted sweep resumed), 0 if none ran
+  bool sweep_converged = false;     ///< the sweep converged (now or in an earlier run)
+  std::int64_t sweep_improved = 0;  ///< entries the sweeps replaced
+  std::string sweep_note;           ///< why no sweep ran, if none did
+  bool stopped = false;             ///< ended by the stop flag
+  bool complete = false;            ///< every in-range node of the shard has an entry
+  database::Progress progress;      ///< the database at the end
   double wall_time_s = 0.0;
 };
 
@@ -121,12 +121,13 @@ struct NeighbourCheck {
   std::int64_t grid_index = -1;
   synthesizer::EntryStatus stored_status = synthesizer::EntryStatus::NotSolved;
   double stored_cost = 0.0;
-  std::int32_t neighbours = 0;          ///< usable neighbours tried
-  bool reachable = false;               ///< some neighbour's solution gave a usable entry
-  double best_cost = 0.0;               ///< the cheapest of them (if reachable)
-  std::int64_t best_from = -1;          ///< from which neighbour
-  double relative_improvement = 0.0;    ///< (stored - best) / |stored|, > 0 if a neighbour does better; inf if the stored entry is not usable
-  std::string error;                    ///< the worker's failure, if it failed
+  std::int32_t neighbours = 0;  ///< usable neighbours tried
+  bool reachable = false;       ///< some neighbour's solution gave a usable entry
+  double best_cost = 0.0;       ///< the cheapest of them (if reachable)
+  std::int64_t best_from = -1;  ///< from which neighbour
+  double relative_improvement =
+      0.0;  ///< (stored - best) / |stored|, > 0 if a neighbour does better; inf if the stored entry is not usable
+  std::string error;  ///< the worker's failure, if it failed
 };
 
 struct NeighbourOptions {

@@ -67,7 +67,7 @@ struct PoolCallbacks {
 };
 
 struct PoolSummary {
-  bool stopped = false;                 ///< the stop flag ended the run early
+  bool stopped = false;                   ///< the stop flag ended the run early
   std::vector<std::int64_t> not_started;  ///< tasks left in the queue when it stopped
 };
 

@@ -22,12 +22,12 @@ struct RunStatus;
 inline constexpr const char* kSweepStateKey = "sweep.state";
 
 struct SweepState {
-  int sweep = 1;                      ///< the sweep in progress, 1-based
-  std::string snapshot_fingerprint;   ///< content fingerprint of the sweep's snapshot
-  double worst_gain = 0.0;            ///< the largest relative improvement of this sweep so far
-  std::set<std::int64_t> frontier;    ///< nodes whose solutions this sweep offers their neighbours
-  std::set<std::int64_t> done;        ///< nodes this sweep has finished (kept or improved)
-  std::set<std::int64_t> moved;       ///< of them, improved beyond the frontier tolerance: the next frontier
+  int sweep = 1;                     ///< the sweep in progress, 1-based
+  std::string snapshot_fingerprint;  ///< content fingerprint of the sweep's snapshot
+  double worst_gain = 0.0;           ///< the largest relative improvement of this sweep so far
+  std::set<std::int64_t> frontier;   ///< nodes whose solutions this sweep offers their neighbours
+  std::set<std::int64_t> done;       ///< nodes this sweep has finished (kept or improved)
+  std::set<std::int64_t> moved;      ///< of them, improved beyond the frontier tolerance: the next frontier
 
   bool operator==(const SweepState&) const = default;
 };

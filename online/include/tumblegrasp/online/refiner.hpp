@@ -57,10 +57,10 @@ struct RefineReport {
   /// Fallback: why, e.g. "deadline missed: 2.31 s > 2 s", "unusable: approach: Infeasible ...",
   /// "error: <message>"; empty when refined.
   std::string reason;
-  double wall_time_s = 0.0;        ///< request to end (s)
-  double cpu_time_s = 0.0;         ///< CPU time of the refining thread (s)
+  double wall_time_s = 0.0;                                           ///< request to end (s)
+  double cpu_time_s = 0.0;                                            ///< CPU time of the refining thread (s)
   std::int32_t approach_iterations = 0, rigidization_iterations = 0;  ///< of the refined entry's solves
-  std::int32_t starts = 0;         ///< starts tried (the warm start first)
+  std::int32_t starts = 0;                                            ///< starts tried (the warm start first)
   Eigen::Vector3d key = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());  ///< rad/s
   double cost_looked_up = std::numeric_limits<double>::quiet_NaN();  ///< the looked-up entry's (W^2 s)
   double cost_refined = std::numeric_limits<double>::quiet_NaN();    ///< the refined entry's (NaN unless refined)

@@ -58,9 +58,9 @@ struct ApproachSample {
   Eigen::VectorXd q, qd, qdd, tau;
   dynamics::SE3 H_IB, H_IE, H_IG, H_IT;
   Eigen::Matrix<double, 6, 1> ee_twist, grasp_twist;  ///< [v; w] in I
-  double pitch = 0.0;            ///< phi_e (rad)
-  double depth = 0.0;            ///< z of T's CoM in E (m)
-  double pixel_vx = 0.0, pixel_vy = 0.0;  ///< 1/s
+  double pitch = 0.0;                                 ///< phi_e (rad)
+  double depth = 0.0;                                 ///< z of T's CoM in E (m)
+  double pixel_vx = 0.0, pixel_vy = 0.0;              ///< 1/s
 };
 
 class ApproachProblem;
@@ -82,15 +82,14 @@ class ApproachTrajectory {
   ApproachTrajectory(const ApproachProblem& problem, const Eigen::VectorXd& x);
   const ApproachProblem* problem_;
   Eigen::VectorXd x_;
-  Eigen::MatrixXd C_;                     // control points
+  Eigen::MatrixXd C_;                    // control points
   std::vector<Eigen::Matrix3d> R_node_;  // base attitude at t = k h, k = 0..steps
 };
 
 class ApproachProblem : public NlpProblem<ApproachProblem> {
  public:
   /// \param omega_T0 the Target's body angular velocity at t = 0 (rad/s, in T): the tumble key.
-  ApproachProblem(const Scenario& scenario, const ScenarioModels& models,
-                  const Eigen::Vector3d& omega_T0);
+  ApproachProblem(const Scenario& scenario, const ScenarioModels& models, const Eigen::Vector3d& omega_T0);
   ~ApproachProblem();
 
   // The NLP interface (NlpProblem): the constraint rows are listed above; linear rows touch only

@@ -42,8 +42,8 @@ const char* to_string(ManeuverPhase p);
 struct ManeuverSample {
   double t = 0.0;  ///< maneuver time (s)
   ManeuverPhase phase = ManeuverPhase::Approach;
-  Eigen::VectorXd q, qd;                  ///< rad, rad/s (n_joints)
-  dynamics::SE3 base, ee, target, grasp;  ///< H_IB, H_IE, H_IT, H_IG
+  Eigen::VectorXd q, qd;                                                         ///< rad, rad/s (n_joints)
+  dynamics::SE3 base, ee, target, grasp;                                         ///< H_IB, H_IE, H_IT, H_IG
   Eigen::Matrix<double, 6, 1> base_twist = Eigen::Matrix<double, 6, 1>::Zero();  ///< [v_B; w_B] in I (m/s, rad/s)
   Eigen::Matrix<double, 6, 1> ee_twist = Eigen::Matrix<double, 6, 1>::Zero();    ///< [v_E; w_E] in I (m/s, rad/s)
   Eigen::Vector3d target_com_velocity = Eigen::Vector3d::Zero();                 ///< T's CoM velocity in I (m/s)
@@ -55,8 +55,7 @@ struct ManeuverSample {
 /// Throws Error(Data) if the entry is not usable, its key is not the default 3-D body rate or its
 /// joint count is not the chaser's, Error(Usage) for rate_hz <= 0 or not finite.
 std::vector<ManeuverSample> replay_maneuver(const Scenario& scenario, const ScenarioModels& models,
-                                            const synthesizer::Entry& entry, double rate_hz,
-                                            double max_step = 2e-3);
+                                            const synthesizer::Entry& entry, double rate_hz, double max_step = 2e-3);
 
 /// The replay of one entry kept for sampling at any time: the constructor replays the maneuver
 /// once on a grid of `step` seconds per phase (each phase's grid includes both of its ends, so

@@ -82,13 +82,11 @@ class NlpProblem {
   /// of the cost's least-squares residuals r (num_cost_residuals() x num_variables(),
   /// cost = |r|^2), for a Gauss-Newton Hessian. Throws Error for an x of the wrong size or missing
   /// derivative outputs.
-  void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
-                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
-                Eigen::MatrixXd* residual_jacobian = nullptr);
+  void evaluate(const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g, Eigen::VectorXd* grad,
+                Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian = nullptr);
   /// evaluate() in the caller's workspace (made from this problem; Error for another's).
-  void evaluate(Workspace& workspace, const Eigen::VectorXd& x, bool derivatives, double& cost,
-                Eigen::VectorXd& g, Eigen::VectorXd* grad, Eigen::VectorXd* jac_values,
-                Eigen::MatrixXd* residual_jacobian = nullptr) const;
+  void evaluate(Workspace& workspace, const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
+                Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian = nullptr) const;
   /// Rows of the cost's least-squares form (the problem's header lists them).
   int num_cost_residuals() const;
 

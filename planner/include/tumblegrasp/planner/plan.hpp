@@ -15,9 +15,9 @@
 ///
 /// Starts: with planner.starts = N > 1 the three phases run from ApproachProblem::initial_guesses(N)
 /// in order until one start gives a usable entry (a fallback for one key, plan-one: the first usable
-/// start wins, not the cheapest; plan_global below is the grid generator's global search). The entry's multistart record says how many were tried and which
-/// one was stored; its solver_iterations and wall time cover all of them. Without a usable start the
-/// first start's record is kept and `failure` lists every start's reason.
+/// start wins, not the cheapest; plan_global below is the grid generator's global search). The entry's multistart
+/// record says how many were tried and which one was stored; its solver_iterations and wall time cover all of them.
+/// Without a usable start the first start's record is kept and `failure` lists every start's reason.
 ///
 /// Re-check: the approach and rigidization trajectories are evaluated again at 10x the via-point
 /// density (plus the end points) and every limit must hold there within kRecheckTolerance: the
@@ -124,7 +124,7 @@ struct StartRecord {
 
 struct PlanResult {
   synthesizer::Entry entry;
-  std::vector<StartRecord> starts;  ///< every start run, in order
+  std::vector<StartRecord> starts;     ///< every start run, in order
   SolveResult approach, rigidization;  ///< full solver records (x empty if the phase was not run)
   TrackingResult tracking;
   Recheck approach_recheck, rigidization_recheck;
@@ -174,7 +174,8 @@ std::vector<SearchStart> search_starts(const Scenario& scenario, const ScenarioM
 /// with every start's reason in `failure`. Throws Error(Usage) for an empty start list or a
 /// non-finite key.
 PlanResult plan_global(const Scenario& scenario, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
-                       std::int64_t grid_index, const std::vector<SearchStart>& starts, const PlanOptions& options = {});
+                       std::int64_t grid_index, const std::vector<SearchStart>& starts,
+                       const PlanOptions& options = {});
 
 /// The entry to store when a further search (e.g. from the neighbours' solutions) produced
 /// `candidate` for a node that holds `stored`: nullopt unless the candidate is better (usable beats
@@ -189,7 +190,8 @@ std::optional<synthesizer::Entry> improved_entry(const synthesizer::Entry& store
 /// samples; no multipliers (entries do not store them). The rigidization starts from its own initial
 /// guess (it depends on this plan's grasp state, not the neighbour's).
 /// Throws Error if the entry has no trajectory or its joint count differs from the chaser's.
-WarmStart warm_start_from_entry(const Scenario& scenario, const ScenarioModels& models, const synthesizer::Entry& entry);
+WarmStart warm_start_from_entry(const Scenario& scenario, const ScenarioModels& models,
+                                const synthesizer::Entry& entry);
 
 /// The warm start a plan's own solves give (parameters and multipliers of both NLPs).
 WarmStart warm_start_from_result(const PlanResult& result);

@@ -30,10 +30,10 @@
 /// synthesizer::EndCondition::Rest (c_0, c_1 from the start state; the last parameter is the final
 /// configuration, reached with zero velocity).
 /// Cost (Eq. 11 with Gamma_3 as Eq. 7): integral of (tau^T qd)^2 (W^2 s), Gauss-Legendre with
-/// planner.rigidization.cost_points_per_span points per knot span, plus planner.rigidization.acceleration_weight times the integral of |qdd|^2 as a
-/// tie-breaker: the energy cost alone is minimal for every constant-power profile that absorbs the
-/// same kinetic energy (Cauchy-Schwarz), a flat valley in which Ipopt creeps until max_iter.
-/// Constraints (Eq. 15), per via point i = 1..k (t_i = i t_f3 / k, k = planner.rigidization.via_points):
+/// planner.rigidization.cost_points_per_span points per knot span, plus planner.rigidization.acceleration_weight times
+/// the integral of |qdd|^2 as a tie-breaker: the energy cost alone is minimal for every constant-power profile that
+/// absorbs the same kinetic energy (Cauchy-Schwarz), a flat valley in which Ipopt creeps until max_iter. Constraints
+/// (Eq. 15), per via point i = 1..k (t_i = i t_f3 / k, k = planner.rigidization.via_points):
 ///   qd (n, rad/s, linear), tau (n, N m), within the planner limits (velocity and torque fractions
 ///   of the URDF limits); then tau at t = 0 (n: the grasp state fixes q and qd there, not qdd);
 ///   then every free parameter x[j N_B + l] within joint j's position limits less the margin (n N_B,
@@ -63,17 +63,17 @@ namespace tumblegrasp::planner {
 
 /// The chaser and the Target at the moment of the grasp (the end of tracking, maneuver time t_f2).
 struct RigidizationStart {
-  double t = 0;                   ///< maneuver time of the grasp (s); carried only, the phase runs on [0, t_f3]
-  dynamics::SE3 H_IB;             ///< chaser base pose in I
-  Eigen::VectorXd q, qd;          ///< joint positions (rad) and rates (rad/s), n each
-  dynamics::TargetState target;   ///< the Target's pose, body rate (in T) and CoM velocity (in I)
+  double t = 0;                  ///< maneuver time of the grasp (s); carried only, the phase runs on [0, t_f3]
+  dynamics::SE3 H_IB;            ///< chaser base pose in I
+  Eigen::VectorXd q, qd;         ///< joint positions (rad) and rates (rad/s), n each
+  dynamics::TargetState target;  ///< the Target's pose, body rate (in T) and CoM velocity (in I)
 };
 
 /// One instant of a rigidization trajectory (phase time t in [0, t_f3]).
 struct RigidizationSample {
-  double t = 0.0;                       ///< s from the grasp
-  Eigen::VectorXd q, qd, qdd, tau;      ///< rad, rad/s, rad/s^2, N m (compound inverse dynamics)
-  dynamics::SE3 H_IB, H_IE, H_IT;       ///< base, end-effector and Target poses in I
+  double t = 0.0;                          ///< s from the grasp
+  Eigen::VectorXd q, qd, qdd, tau;         ///< rad, rad/s, rad/s^2, N m (compound inverse dynamics)
+  dynamics::SE3 H_IB, H_IE, H_IT;          ///< base, end-effector and Target poses in I
   Eigen::Matrix<double, 6, 1> base_twist;  ///< [v_b; w_b] in I: B origin's velocity, base angular velocity
 };
 
@@ -98,8 +98,8 @@ class RigidizationProblem : public NlpProblem<RigidizationProblem> {
   /// basis and the attitude sensitivity; the collision rows' d2/dq2 likewise. Left out: the
   /// attitude's own second-order sensitivity to x, times d(power)/d(attitude). False if a value is
   /// not finite; throws Error for wrong sizes.
-  bool structured_hessian(const Eigen::VectorXd& x, double obj_factor,
-                          const Eigen::VectorXd& lambda, Eigen::MatrixXd& H);
+  bool structured_hessian(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                          Eigen::MatrixXd& H);
 
   /// Deterministic initial guess: each joint decelerates uniformly from its start rate to rest over
   /// the phase (q_start + qd_start t_f3 / 2 (1 - (1 - u)^2), u = t / t_f3), sampled at the control

@@ -54,7 +54,7 @@ enum class HessianMode {
 
 /// The global search per grid node (schema section `planner.global_search`; see global_search.hpp).
 struct GlobalSearchSettings {
-  int starts = 16;                ///< S, the most starts: IK branches first, then perturbations of them
+  int starts = 16;  ///< S, the most starts: IK branches first, then perturbations of them
   /// The fewest starts before the stopping rule may end the search (plan_global); = starts runs
   /// every start.
   int min_starts = 6;
@@ -65,10 +65,10 @@ struct GlobalSearchSettings {
   /// A start's approach iteration cap after the first converged one: this many times the most
   /// iterations a converged approach took (at least 30, at most planner.solver.max_iter); 0: none.
   double iteration_factor = 3.0;
-  double perturbation = 0.15;     ///< rad, scale of the perturbations (ApproachProblem::perturbed_guess)
-  double minima_tolerance = 1e-4; ///< relative: usable costs closer than this are one local minimum
-  int max_sweeps = 3;             ///< neighbour-consistency sweeps after the pass
-  double sweep_tolerance = 1e-3;  ///< relative: a sweep converges when no node improves by more
+  double perturbation = 0.15;      ///< rad, scale of the perturbations (ApproachProblem::perturbed_guess)
+  double minima_tolerance = 1e-4;  ///< relative: usable costs closer than this are one local minimum
+  int max_sweeps = 3;              ///< neighbour-consistency sweeps after the pass
+  double sweep_tolerance = 1e-3;   ///< relative: a sweep converges when no node improves by more
 };
 
 /// Everything the planner needs beyond the models (schema section `planner`).
@@ -79,16 +79,16 @@ struct PlannerSettings {
   /// that another branch of the IK avoids.
   int starts = 1;
   PhaseSettings approach, rigidization;
-  double pregrasp_standoff = 0.10;   ///< m, behind G along -z_G at t_f1
-  double homing_duration = 2.0;      ///< s, constant-velocity homing at the start of tracking
-  double tracking_step = 0.01;       ///< s, inverse differential kinematics step
-  double position_margin = 0.0;      ///< rad, kept from each joint position limit
-  double velocity_fraction = 1.0;    ///< of each URDF velocity limit
-  double torque_fraction = 1.0;      ///< of each URDF effort limit
-  double pitch_mid = 0.0;            ///< rad, phi_e_mid (Eq. 8)
-  double pitch_delta = 0.0;          ///< rad, phi_e_delta (Eq. 8)
-  double pixel_velocity_max_x = 0.0; ///< 1/s (Eq. 9)
-  double pixel_velocity_max_y = 0.0; ///< 1/s (Eq. 10)
+  double pregrasp_standoff = 0.10;    ///< m, behind G along -z_G at t_f1
+  double homing_duration = 2.0;       ///< s, constant-velocity homing at the start of tracking
+  double tracking_step = 0.01;        ///< s, inverse differential kinematics step
+  double position_margin = 0.0;       ///< rad, kept from each joint position limit
+  double velocity_fraction = 1.0;     ///< of each URDF velocity limit
+  double torque_fraction = 1.0;       ///< of each URDF effort limit
+  double pitch_mid = 0.0;             ///< rad, phi_e_mid (Eq. 8)
+  double pitch_delta = 0.0;           ///< rad, phi_e_delta (Eq. 8)
+  double pixel_velocity_max_x = 0.0;  ///< 1/s (Eq. 9)
+  double pixel_velocity_max_y = 0.0;  ///< 1/s (Eq. 10)
   /// Fraction of pitch_delta and of the pixel-velocity bounds the NLP keeps free at its via points,
   /// so that the nominal bounds also hold between them (the joint limits have position_margin and
   /// the velocity/torque fractions for the same purpose).
@@ -99,7 +99,7 @@ struct PlannerSettings {
   int acceptable_iter = 15;          ///< Ipopt's acceptable_iter
   double warm_start_mu_init = 1e-4;  ///< barrier parameter of a warm start from a neighbour's multipliers
   int max_iter = 300;
-  double max_wall_time = 120.0;      ///< s, enforced through Ipopt's intermediate callback
+  double max_wall_time = 120.0;  ///< s, enforced through Ipopt's intermediate callback
   int print_level = 0;
   HessianMode hessian = HessianMode::Difference;
   /// `difference` only: the differenced Hessian is recomputed every this many Ipopt iterations and
@@ -160,15 +160,15 @@ struct Scenario {
   std::string target_urdf;         ///< as written in the file
   std::string grasp_frame;         ///< frame G
 
-  dynamics::SE3 H_IB0;                 ///< base pose at t = 0
-  Eigen::VectorXd q_init;              ///< q_1in (rad)
-  dynamics::SE3 H_IT0;                 ///< target pose at t = 0
+  dynamics::SE3 H_IB0;                                        ///< base pose at t = 0
+  Eigen::VectorXd q_init;                                     ///< q_1in (rad)
+  dynamics::SE3 H_IT0;                                        ///< target pose at t = 0
   Eigen::Vector3d target_velocity = Eigen::Vector3d::Zero();  ///< target CoM velocity in I (m/s)
 
-  double t_approach = 0.0;      ///< t_f1 (s)
-  double t_tracking = 0.0;      ///< t_f2 - t_f1 (s)
-  double t_rigidization = 0.0;  ///< t_f3 (s)
-  double max_tumble_rate = 0.0; ///< rad/s
+  double t_approach = 0.0;       ///< t_f1 (s)
+  double t_tracking = 0.0;       ///< t_f2 - t_f1 (s)
+  double t_rigidization = 0.0;   ///< t_f3 (s)
+  double max_tumble_rate = 0.0;  ///< rad/s
   /// The planning grid of the Target's body rate at t = 0 (omega_x, omega_y, omega_z in T); empty
   /// if the scenario has no `grid` section (plan-one needs none, generate does).
   std::vector<GridAxis> grid;
@@ -185,7 +185,7 @@ struct ScenarioModels {
   dynamics::Model chaser;
   int end_effector_frame = -1;  ///< index in chaser.frames
   dynamics::TargetModel target;
-  int grasp_frame = -1;         ///< index in target.frames
+  int grasp_frame = -1;  ///< index in target.frames
   /// Shapes and checked pairs (Scenario::collision); null when collision checking is off.
   std::shared_ptr<const collision::CollisionModel> collision;
 };
@@ -199,8 +199,7 @@ using FileResolver = std::function<std::pair<std::string, std::string>(const std
 Scenario load_scenario_file(const std::string& path);
 
 /// Validates scenario text; `source` names it in errors, `resolve` reads the model files it names.
-Scenario parse_scenario(const std::string& text, const std::string& source,
-                        const FileResolver& resolve);
+Scenario parse_scenario(const std::string& text, const std::string& source, const FileResolver& resolve);
 
 /// Rebuilds a scenario from a stored bundle (its text and model files, e.g. from a database).
 Scenario scenario_from_bundle(const std::string& text, const std::string& source,

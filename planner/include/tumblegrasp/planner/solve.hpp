@@ -10,31 +10,37 @@
 
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
+#include "tumblegrasp/synthesizer/entry.hpp"
 
 namespace tumblegrasp::planner {
 
-/// Statistics of one solve. `ipopt_status` is Ipopt's ApplicationReturnStatus, kept in full.
-struct SolveStats {
-  int ipopt_status = -199;            ///< Ipopt::ApplicationReturnStatus (0 = Solve_Succeeded)
-  std::string ipopt_status_name;      ///< e.g. "Solve_Succeeded", "Infeasible_Problem_Detected"
-  int iterations = 0;
-  double cost = 0.0;                  ///< objective at the returned point
-  double max_violation = 0.0;         ///< max bound violation of the constraints at the returned point
-  std::string worst_constraint;       ///< name of the constraint with that violation
-  int worst_row = -1;                 ///< its row (constraint_names(), constraint_rows()), -1 if none violated
+/// One Ipopt solve: what an entry stores of it (synthesizer::SolveStats: `solver_status` is
+/// Ipopt's ApplicationReturnStatus kept in full, -199 before a solve; iterations; cost, the objective
+/// at the returned point; max_constraint_violation, the largest bound violation of the constraints
+/// there; wall_time_s) and the diagnostics the planner judges and explains it by.
+struct IpoptStats : synthesizer::SolveStats {
+  IpoptStats() noexcept {
+    solver_status = -199;
+    cost = 0.0;
+    max_constraint_violation = 0.0;
+    wall_time_s = 0.0;
+  }
+  std::string ipopt_status_name;  ///< e.g. "Solve_Succeeded", "Infeasible_Problem_Detected"
+  std::string worst_constraint;   ///< name of the constraint with the largest violation
+  int worst_row = -1;             ///< its row (constraint_names(), constraint_rows()), -1 if none violated
   double worst_value = std::numeric_limits<double>::quiet_NaN();  ///< g there (the row's units)
   double worst_bound = std::numeric_limits<double>::quiet_NaN();  ///< the bound it exceeds
-  double wall_time_s = 0.0;
-  int function_evaluations = 0;       ///< eval_f / eval_g calls that recomputed
-  int derivative_evaluations = 0;     ///< eval_grad_f / eval_jac_g calls that recomputed
-  int hessian_evaluations = 0;        ///< eval_h calls (differenced: num_variables + 1 derivative evaluations each)
-  bool succeeded() const { return ipopt_status == 0 || ipopt_status == 1; }
+  int function_evaluations = 0;                                   ///< eval_f / eval_g calls that recomputed
+  int derivative_evaluations = 0;                                 ///< eval_grad_f / eval_jac_g calls that recomputed
+  int hessian_evaluations = 0;  ///< eval_h calls (differenced: num_variables + 1 derivative evaluations each)
+  /// Solve_Succeeded or Solved_To_Acceptable_Level.
+  bool succeeded() const { return solver_status == 0 || solver_status == 1; }
 };
 
 struct SolveResult {
   Eigen::VectorXd x;       ///< the returned point (the last iterate if the solve failed)
   Eigen::VectorXd lambda;  ///< the constraints' multipliers there (for warm starts)
-  SolveStats stats;
+  IpoptStats stats;
 };
 
 /// Solves the approach NLP from `x0` with the scenario's solver settings (MUMPS, exact first
@@ -65,11 +71,11 @@ Eigen::MatrixXd difference_hessian(RigidizationProblem& problem, const Eigen::Ve
 /// status name when `stats` is not Solve_Succeeded / Solved_To_Acceptable_Level, otherwise (a
 /// converged point violating a row by more than kMaxViolation) the worst row's kind; index and t
 /// from `rows[stats.worst_row]`, value and bound from the stats, `constraint` the row's name.
-synthesizer::FailureRecord solve_failure(synthesizer::FailurePhase phase, const SolveStats& stats,
+synthesizer::FailureRecord solve_failure(synthesizer::FailurePhase phase, const IpoptStats& stats,
                                          const std::vector<ConstraintRow>& rows);
 
 /// Largest bound violation of g against [lower, upper], and the index where it occurs (-1 if none).
-double max_violation(const Eigen::VectorXd& g, const Eigen::VectorXd& lower,
-                     const Eigen::VectorXd& upper, int* where = nullptr);
+double max_violation(const Eigen::VectorXd& g, const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
+                     int* where = nullptr);
 
 }  // namespace tumblegrasp::planner

@@ -106,7 +106,7 @@ struct TrackingOptions {
   /// = 0.1) no RK4 stage carries it past the bound; the bound binds only within qd_max / 10 of it
   /// (0.12-0.21 rad with 0.9 of the iiwa's velocity limits).
   bool saturate_limits = true;
-  double limit_gain = 10.0;          ///< 1/s
+  double limit_gain = 10.0;  ///< 1/s
   /// Which joint limits the status checks: false = the planner's (URDF with planner.position_margin
   /// and velocity_fraction applied), true = the URDF's nominal limits (what plan_entry holds the
   /// unoptimized tracking law to, as its re-checks do).
@@ -141,21 +141,21 @@ struct LimitViolation {
 /// holds). Pairs allowed near the grasp (gripper and ring) are not checked in this phase: it is the
 /// homing-in.
 struct CollisionClearance {
-  std::string pair;        ///< "a/b" (collision::CollisionPair::name); empty without collision model
-  std::string group;       ///< "target", "bus" or "self"
-  double time = 0.0;       ///< s, maneuver time
-  double distance = 0.0;   ///< m, signed distance there
-  double bound = 0.0;      ///< m, half the pair's margin
-  int pair_index = -1;     ///< the pair's index in collision::CollisionModel::pairs(), -1 if none
+  std::string pair;       ///< "a/b" (collision::CollisionPair::name); empty without collision model
+  std::string group;      ///< "target", "bus" or "self"
+  double time = 0.0;      ///< s, maneuver time
+  double distance = 0.0;  ///< m, signed distance there
+  double bound = 0.0;     ///< m, half the pair's margin
+  int pair_index = -1;    ///< the pair's index in collision::CollisionModel::pairs(), -1 if none
 };
 
 /// State at t_f2 for the rigidization phase.
 struct TrackingFinalState {
-  double t = 0.0;                                              ///< t_f2 (s)
-  dynamics::SE3 H_IB;                                          ///< base pose in I
-  Eigen::VectorXd q, qd;                                       ///< joint state (rad, rad/s)
+  double t = 0.0;                                                                ///< t_f2 (s)
+  dynamics::SE3 H_IB;                                                            ///< base pose in I
+  Eigen::VectorXd q, qd;                                                         ///< joint state (rad, rad/s)
   Eigen::Matrix<double, 6, 1> base_twist = Eigen::Matrix<double, 6, 1>::Zero();  ///< [v_b; w_b] in I
-  dynamics::TargetState target;                                ///< Target at t_f2
+  dynamics::TargetState target;                                                  ///< Target at t_f2
 };
 
 /// Result of track(). Samples are the integration nodes t_f1 = t_0 < ... < t_{K-1} = t_f2 plus one
@@ -168,12 +168,12 @@ struct TrackingResult {
   LimitViolation first_violation;
   double max_violation = 0.0;  ///< largest excess over a bound (rad or rad/s; 0 when Ok)
 
-  Eigen::VectorXd times;                   ///< s, maneuver time, K
-  Eigen::MatrixXd q, qd;                   ///< n x K (rad, rad/s)
+  Eigen::VectorXd times;                        ///< s, maneuver time, K
+  Eigen::MatrixXd q, qd;                        ///< n x K (rad, rad/s)
   std::vector<dynamics::SE3> H_IB, H_IE, H_IG;  ///< per sample, poses in I
-  synthesizer::Matrix6Xd base_twist;       ///< [v_b (of B's origin); w_b], in I, 6 x K
-  synthesizer::Matrix6Xd ee_twist;         ///< [v_E; w_E] in I (= J_g qd), 6 x K
-  synthesizer::Matrix6Xd grasp_twist;      ///< [v_G; w_G] in I, 6 x K
+  synthesizer::Matrix6Xd base_twist;            ///< [v_b (of B's origin); w_b], in I, 6 x K
+  synthesizer::Matrix6Xd ee_twist;              ///< [v_E; w_E] in I (= J_g qd), 6 x K
+  synthesizer::Matrix6Xd grasp_twist;           ///< [v_G; w_G] in I, 6 x K
 
   /// The relative reference H_ge(t), xdot_ge(t) executed by the arm (from the integrated state, in
   /// the conventions of sampled_reference.hpp), with q, qd: what the synthesizer serves on
@@ -185,13 +185,13 @@ struct TrackingResult {
   double max_position_error = 0.0;     ///< m, over all samples
   double max_orientation_error = 0.0;  ///< rad, over all samples
 
-  double min_singular_value = 0.0;     ///< smallest sigma_min of J_g met (at the samples)
-  double start_velocity_step = 0.0;    ///< max_j |qd_j(t_f1) - start.qd_j| (rad/s)
+  double min_singular_value = 0.0;   ///< smallest sigma_min of J_g met (at the samples)
+  double start_velocity_step = 0.0;  ///< max_j |qd_j(t_f1) - start.qd_j| (rad/s)
   /// Joint torques of the executed motion (free-floating inverse dynamics, zero momentum, qdd by
   /// finite differences of qd within each smooth piece), n x K (N m); informational: the tracking
   /// phase is kinematic and torque limits are not part of status.
   Eigen::MatrixXd tau;
-  double max_torque_fraction = 0.0;    ///< max_j |tau_j| / tau_max_j (URDF effort limit)
+  double max_torque_fraction = 0.0;  ///< max_j |tau_j| / tau_max_j (URDF effort limit)
 
   TrackingFinalState final_state;
   /// Collision checks at every node (only with a collision model): the first violation, if any
@@ -207,9 +207,9 @@ struct TrackingResult {
 /// numerical failure are reported in the result's status. With a collision model, every node's
 /// signed distances are checked (CollisionClearance): the law has no repulsive term; an entry whose
 /// homing-in comes too close is Infeasible, naming the pair. Deterministic: same input, same bits.
-TrackingResult track(const Scenario& scenario, const ScenarioModels& models,
-                     const Eigen::Vector3d& omega_T0, const TrackingStart& start,
-                     const Eigen::VectorXd& q_preferred, const TrackingOptions& options = {});
+TrackingResult track(const Scenario& scenario, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
+                     const TrackingStart& start, const Eigen::VectorXd& q_preferred,
+                     const TrackingOptions& options = {});
 
 /// The entry's tracking-phase record: solver_status 0, iterations = integration steps, cost NaN,
 /// max_constraint_violation = max_violation.

@@ -26,25 +26,25 @@ namespace tumblegrasp::simulation {
 
 /// The physical situation at maneuver time 0 (what a scenario describes).
 struct Scene {
-  dynamics::Model chaser;          ///< the plant's chaser
+  dynamics::Model chaser;  ///< the plant's chaser
   std::string ee_frame = "camera";
-  dynamics::TargetModel target;    ///< the plant's Target
+  dynamics::TargetModel target;  ///< the plant's Target
   std::string grasp_frame = "grasp";
-  dynamics::SE3 H_IB0;             ///< base pose at t = 0
-  Eigen::VectorXd q0;              ///< joint positions at t = 0 (rad), at rest
-  dynamics::TargetState target0;   ///< the Target at t = 0 (omega_T = the true tumble state)
+  dynamics::SE3 H_IB0;            ///< base pose at t = 0
+  Eigen::VectorXd q0;             ///< joint positions at t = 0 (rad), at rest
+  dynamics::TargetState target0;  ///< the Target at t = 0 (omega_T = the true tumble state)
 };
 
 /// The camera on E measuring H_EG (paper Sec. II-D, Fig. 8).
 struct CameraConfig {
-  double rate_hz = 20.0;            ///< frames per second (10-25 Hz)
-  double latency_s = 0.07;          ///< capture to delivery (50-100 ms)
-  bool noise = true;                ///< false: exact poses (the stated covariance still applies)
+  double rate_hz = 20.0;    ///< frames per second (10-25 Hz)
+  double latency_s = 0.07;  ///< capture to delivery (50-100 ms)
+  bool noise = true;        ///< false: exact poses (the stated covariance still applies)
   /// Noise standard deviations at long range; they grow as sigma (1 + (near_range_m / range)^2).
   double position_sigma_m = 2e-3;
   double angle_sigma_deg = 0.3;
   double near_range_m = 0.1;
-  double dropout_range_m = 0.03;    ///< no measurement when |r_EG| is below this (occlusion, Fig. 8)
+  double dropout_range_m = 0.03;     ///< no measurement when |r_EG| is below this (occlusion, Fig. 8)
   double outlier_probability = 0.0;  ///< per frame
   double outlier_position_m = 0.10;  ///< outlier size (position or angle, alternating)
   double outlier_angle_deg = 10.0;
@@ -55,10 +55,10 @@ struct CameraConfig {
 
 /// Capture envelope checked at gripper closing (t_f2).
 struct GraspCriteria {
-  double position_m = 0.02;           ///< |r_EG|
-  double angle_deg = 5.0;             ///< rotation angle of R_EG
-  double relative_speed_m_s = 0.02;   ///< |v_G - v_E|
-  double relative_rate_deg_s = 2.0;   ///< |w_G - w_E|
+  double position_m = 0.02;          ///< |r_EG|
+  double angle_deg = 5.0;            ///< rotation angle of R_EG
+  double relative_speed_m_s = 0.02;  ///< |v_G - v_E|
+  double relative_rate_deg_s = 2.0;  ///< |w_G - w_E|
 };
 
 /// Online refinement of the looked-up entry (optional; the CLI builds `run` on online::refine, so
@@ -76,17 +76,17 @@ struct Refinement {
 
 struct ClosedLoopConfig {
   double control_rate_hz = 1000.0;
-  double observation_s = 10.0;        ///< EKF observation before the approach
+  double observation_s = 10.0;  ///< EKF observation before the approach
   /// Simulated time after the end of rigidization before "at rest" is judged: the PD+ law's own
   /// settling (critically damped at JointPdPlusConfig::bandwidth w = 4 rad/s: a joint-rate
   /// transient w^2 e0 t e^(-w t) from a tracking error e0 at the reference's end drops below
   /// 1e-3 rad/s for e0 up to 1e-2 rad within 2 s).
   double settle_s = 2.0;
-  double record_rate_hz = 100.0;      ///< rows of the time-series record
-  double rest_joint_rate = 1e-3;      ///< "at rest": max |qd| (rad/s) at the end
+  double record_rate_hz = 100.0;  ///< rows of the time-series record
+  double rest_joint_rate = 1e-3;  ///< "at rest": max |qd| (rad/s) at the end
   CameraConfig camera;
   GraspCriteria grasp;
-  control::TargetEkfConfig ekf;       ///< principal_inertia: the controller's Target model
+  control::TargetEkfConfig ekf;  ///< principal_inertia: the controller's Target model
   control::VisualServoConfig servo;
   control::CartesianImpedanceConfig impedance;
   control::JointPdPlusConfig pd;
@@ -117,13 +117,13 @@ struct Event {
 
 /// The first step at which a joint of the plant left its URDF limits (failure `joint_limit`).
 struct JointLimitBreach {
-  int joint = 0;          ///< 1-based; 0 = no breach
-  int phase = 0;          ///< as RecordRow::phase: 1 approach (servo), 2 tracking, 3 rigidization (PD+)
-  double t = 0.0;         ///< maneuver time (s)
-  double q = 0.0;         ///< the plant's joint position (rad)
-  double limit = 0.0;     ///< the URDF limit it crossed (rad)
-  double excess = 0.0;    ///< |q - limit| (rad), > 0
-  double q_ref = 0.0;     ///< the phase's joint reference at t (rad): the entry's q_ref or Eq. 16's q_r
+  int joint = 0;            ///< 1-based; 0 = no breach
+  int phase = 0;            ///< as RecordRow::phase: 1 approach (servo), 2 tracking, 3 rigidization (PD+)
+  double t = 0.0;           ///< maneuver time (s)
+  double q = 0.0;           ///< the plant's joint position (rad)
+  double limit = 0.0;       ///< the URDF limit it crossed (rad)
+  double excess = 0.0;      ///< |q - limit| (rad), > 0
+  double q_ref = 0.0;       ///< the phase's joint reference at t (rad): the entry's q_ref or Eq. 16's q_r
   double ref_margin = 0.0;  ///< distance of q_ref from that limit (rad; negative: the reference is beyond it)
 };
 
@@ -136,11 +136,12 @@ struct JointLimitMargin {
 
 struct RunOutcome {
   bool success = false;
-  std::string failure;  ///< empty on success: "lookup", "grasp_position", "grasp_angle", ..., "joint_limit", "not_at_rest"
+  std::string
+      failure;  ///< empty on success: "lookup", "grasp_position", "grasp_angle", ..., "joint_limit", "not_at_rest"
   /// The failure event's text for people (the reason, the figures, and the torque-clipping note);
   /// empty on success. The structured fields below carry the same figures as data.
   std::string failure_detail;
-  JointLimitBreach limit_breach;   ///< set when failure == "joint_limit"
+  JointLimitBreach limit_breach;  ///< set when failure == "joint_limit"
   /// Closest approach to the URDF limits per phase (index 0 approach, 1 tracking, 2 rigidization).
   JointLimitMargin limit_margin[3];
   Eigen::Vector3d key_estimate = Eigen::Vector3d::Zero();  ///< EKF's omega_T at t = 0 (rad/s)
@@ -150,11 +151,11 @@ struct RunOutcome {
   /// With ClosedLoopConfig::refine: "refined" (the refined entry was flown) or "fallback: <why>"
   /// (the lookup at t = 0 was); empty without refinement.
   std::string refine;
-  double grasp_position_error = 0.0, grasp_angle_error = 0.0;  ///< m, rad at t_f2
-  double grasp_relative_speed = 0.0, grasp_relative_rate = 0.0;  ///< m/s, rad/s
+  double grasp_position_error = 0.0, grasp_angle_error = 0.0;                ///< m, rad at t_f2
+  double grasp_relative_speed = 0.0, grasp_relative_rate = 0.0;              ///< m/s, rad/s
   double max_tracking_position_error = 0.0, max_tracking_angle_error = 0.0;  ///< last 1 s of tracking
-  double final_joint_rate = 0.0;  ///< max |qd| at the end (rad/s)
-  double max_torque_ratio = 0.0;  ///< max |tau_i| / tau_max_i over the run
+  double final_joint_rate = 0.0;                                             ///< max |qd| at the end (rad/s)
+  double max_torque_ratio = 0.0;                                             ///< max |tau_i| / tau_max_i over the run
   /// Control steps in which a controller clipped its torques to the effort limits (the first is an
   /// event "torque_saturation"; a failing run names it in its failure detail).
   long torque_saturated_steps = 0;

@@ -32,7 +32,7 @@ struct ModelErrorBounds {
 struct MonteCarloRun {
   int index = 0;
   std::uint64_t seed = 0;
-  Eigen::Vector3d key = Eigen::Vector3d::Zero();  ///< true tumble state (rad/s)
+  Eigen::Vector3d key = Eigen::Vector3d::Zero();      ///< true tumble state (rad/s)
   Eigen::Vector4d factors = Eigen::Vector4d::Ones();  ///< target mass, target inertia (mean), bus mass, bus inertia
   Eigen::Vector3d target_com_offset = Eigen::Vector3d::Zero();  ///< m, in T
   Eigen::Vector3d bus_com_offset = Eigen::Vector3d::Zero();     ///< m, in B
@@ -42,7 +42,7 @@ struct MonteCarloRun {
 struct MonteCarloSummary {
   int runs = 0, successes = 0;
   double success_rate = 0.0;
-  double ci_low = 0.0, ci_high = 0.0;  ///< Wilson score interval at 95%
+  double ci_low = 0.0, ci_high = 0.0;   ///< Wilson score interval at 95%
   std::map<std::string, int> failures;  ///< failure reason -> count
   std::vector<MonteCarloRun> details;
 };
@@ -77,6 +77,7 @@ RunRecord replay_monte_carlo_run(const Scene& nominal, const synthesizer::Table&
                                  MonteCarloRun* run = nullptr);
 
 /// Writes `path` (JSON): rate, interval, failure counts, and one object per run.
-void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& bounds, std::uint64_t seed, const std::string& path);
+void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& bounds, std::uint64_t seed,
+                       const std::string& path);
 
 }  // namespace tumblegrasp::simulation

@@ -56,10 +56,10 @@ class Plant {
   int ee_frame() const noexcept { return ee_frame_; }
   const dynamics::TargetModel& target_model() const noexcept { return target_; }
 
-  dynamics::SE3 base_pose() const;                     ///< H_IB
-  const Eigen::VectorXd& q() const noexcept { return q_; }              ///< rad
-  const Eigen::VectorXd& nu() const noexcept { return nu_; }            ///< [v_b; w_b; qd] in I
-  Eigen::VectorXd qd() const { return nu_.tail(nu_.size() - 6); }       ///< rad/s
+  dynamics::SE3 base_pose() const;                                 ///< H_IB
+  const Eigen::VectorXd& q() const noexcept { return q_; }         ///< rad
+  const Eigen::VectorXd& nu() const noexcept { return nu_; }       ///< [v_b; w_b; qd] in I
+  Eigen::VectorXd qd() const { return nu_.tail(nu_.size() - 6); }  ///< rad/s
   /// H_IE, the end-effector pose, and its twist [v; w] in I.
   void ee_motion(dynamics::SE3& H_IE, Vector6d& twist_I);
   /// The Target's state (before the grasp its own, after it that of the compound's frame T).

@@ -33,7 +33,9 @@ enum class EntryStatus : std::int32_t {
 };
 
 /// Optimal and Acceptable entries are usable; the Table never returns any other as usable.
-constexpr bool is_usable(EntryStatus s) noexcept { return s == EntryStatus::Optimal || s == EntryStatus::Acceptable; }
+constexpr bool is_usable(EntryStatus s) noexcept {
+  return s == EntryStatus::Optimal || s == EntryStatus::Acceptable;
+}
 const char* to_string(EntryStatus s) noexcept;
 
 /// Names of the key dimensions. Keys are SI (DESIGN.md); the default is the Target body angular
@@ -55,7 +57,7 @@ struct PhaseTimes {
 struct SolveStats {
   std::int32_t solver_status = 0;  ///< raw solver code (Ipopt ApplicationReturnStatus), never collapsed
   std::int32_t iterations = 0;     ///< solver iterations
-  double cost = std::numeric_limits<double>::quiet_NaN();  ///< objective value (W^2 s for Eq. 7)
+  double cost = std::numeric_limits<double>::quiet_NaN();                      ///< objective value (W^2 s for Eq. 7)
   double max_constraint_violation = std::numeric_limits<double>::quiet_NaN();  ///< SI units of each constraint
   /// s; a run statistic, not solution content: stored apart and outside the content checksum
   double wall_time_s = std::numeric_limits<double>::quiet_NaN();
@@ -101,20 +103,20 @@ bool from_string(std::string_view name, FailurePhase& out) noexcept;
 /// pixel_velocity_x/y, terminal.*, terminal.lookahead[j], collision). Stored by name: never rename.
 enum class FailureKind : std::int32_t {
   None = 0,
-  SolverStatus = 1,     ///< the NLP ended with a status that is not usable (FailureRecord::solver_status)
-  JointPosition = 2,    ///< q_j outside its limits (rad)
-  JointVelocity = 3,    ///< qd_j outside its limits (rad/s)
-  JointTorque = 4,      ///< tau_j outside its limits (N m)
-  FovPitch = 5,         ///< the camera pitch band, Eq. 8 (NLP row: rad^2; re-check: rad)
-  Depth = 6,            ///< the Target's depth in the camera (m)
-  PixelVelocityX = 7,   ///< Eq. 9 (NLP row: m^2/s^2; re-check: 1/s)
-  PixelVelocityY = 8,   ///< Eq. 10 (as x)
-  Collision = 9,        ///< a signed distance below its margin (m)
-  Terminal = 10,        ///< the approach's terminal pose/twist rows (m, rad, m/s, rad/s)
-  Lookahead = 11,       ///< the hand-over row q(t_f1) + qd(t_f1) / k within the joint limits (rad)
-  Numerical = 12,       ///< NaN or inf in an integration
-  Process = 13,         ///< the worker process died or exceeded its time limit
-  Exception = 14,       ///< planning threw (an input the planner refused for this node)
+  SolverStatus = 1,    ///< the NLP ended with a status that is not usable (FailureRecord::solver_status)
+  JointPosition = 2,   ///< q_j outside its limits (rad)
+  JointVelocity = 3,   ///< qd_j outside its limits (rad/s)
+  JointTorque = 4,     ///< tau_j outside its limits (N m)
+  FovPitch = 5,        ///< the camera pitch band, Eq. 8 (NLP row: rad^2; re-check: rad)
+  Depth = 6,           ///< the Target's depth in the camera (m)
+  PixelVelocityX = 7,  ///< Eq. 9 (NLP row: m^2/s^2; re-check: 1/s)
+  PixelVelocityY = 8,  ///< Eq. 10 (as x)
+  Collision = 9,       ///< a signed distance below its margin (m)
+  Terminal = 10,       ///< the approach's terminal pose/twist rows (m, rad, m/s, rad/s)
+  Lookahead = 11,      ///< the hand-over row q(t_f1) + qd(t_f1) / k within the joint limits (rad)
+  Numerical = 12,      ///< NaN or inf in an integration
+  Process = 13,        ///< the worker process died or exceeded its time limit
+  Exception = 14,      ///< planning threw (an input the planner refused for this node)
 };
 const char* to_string(FailureKind k) noexcept;
 /// The kind named `name` (to_string's spelling); false if there is none.
@@ -184,7 +186,7 @@ struct Entry {
   std::int64_t grid_index = -1;  ///< index in the planning grid (database primary key), -1 if none
   Eigen::VectorXd key;           ///< tumble-state key, KeySpec dimensions (SI)
   EntryStatus status = EntryStatus::NotSolved;
-  std::uint64_t seed = 0;        ///< seed of the random choices that produced the entry
+  std::uint64_t seed = 0;  ///< seed of the random choices that produced the entry
 
   // Totals over the phases (the per-phase records follow).
   double cost = std::numeric_limits<double>::quiet_NaN();                      ///< approach + rigidization cost
@@ -206,8 +208,8 @@ struct Entry {
   TargetModel target;
 
   PhaseTimes phases;
-  SampledReference approach;   ///< references on [0, t_f1]
-  SampledReference tracking;   ///< references on [t_f1, t_f2]
+  SampledReference approach;  ///< references on [0, t_f1]
+  SampledReference tracking;  ///< references on [t_f1, t_f2]
   RigidizationPlan rigidization;
 
   int num_joints() const noexcept { return rigidization.num_joints(); }

@@ -1,8 +1,11 @@
 #pragma once
 /// \file
-/// Status codes of every real-time call of the synthesizer (select, start, evaluate, reference).
-/// Zero is success, positive values are warnings whose outputs are valid, negative values are errors.
-/// The numeric values are part of the C ABI (tumblegrasp_c.h repeats them) and never change.
+/// Status codes of every real-time call of the synthesizer (select, start, evaluate, reference), in
+/// the project's convention (tumblegrasp/core/status.hpp): zero is success, positive values are
+/// warnings whose outputs are valid, negative values are errors; `is_ok(r)` and `is_error(r)` test
+/// them. The numeric values are part of the C ABI (tumblegrasp_c.h repeats them) and never change.
+
+#include "tumblegrasp/core/status.hpp"
 
 namespace tumblegrasp::synthesizer {
 
@@ -48,7 +51,7 @@ constexpr const char* to_string(Result r) noexcept {
   return "Unknown";
 }
 
-/// True for Ok and the warnings (outputs valid), false for errors.
-constexpr bool is_ok(Result r) noexcept { return static_cast<int>(r) >= 0; }
+using tumblegrasp::is_error;
+using tumblegrasp::is_ok;
 
 }  // namespace tumblegrasp::synthesizer

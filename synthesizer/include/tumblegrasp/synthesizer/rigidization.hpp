@@ -115,7 +115,7 @@ class RigidizationSynthesizer {
   /// limit holds.
   const std::vector<LimitViolation>& violations() const noexcept { return per_; }
   bool started() const noexcept { return started_; }
-  double start_time() const noexcept { return t_ri_; }   ///< t_ri (s)
+  double start_time() const noexcept { return t_ri_; }            ///< t_ri (s)
   double end_time() const noexcept { return t_ri_ + duration_; }  ///< t_ri + t_f3 (s)
   int num_spans() const noexcept { return spans_; }
   /// Control points of the current trajectory, n_joints x (N_B + 3) used columns (rad).

@@ -35,8 +35,8 @@ using Matrix6Xd = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 
 /// One interpolated reference sample; caller-owned, sized once with make_reference_sample().
 struct ReferenceSample {
-  Eigen::Vector3d position_ge = Eigen::Vector3d::Zero();                       ///< m, in G
-  Eigen::Vector4d quaternion_ge_wxyz = Eigen::Vector4d(1.0, 0.0, 0.0, 0.0);     ///< unit, [w x y z]
+  Eigen::Vector3d position_ge = Eigen::Vector3d::Zero();                     ///< m, in G
+  Eigen::Vector4d quaternion_ge_wxyz = Eigen::Vector4d(1.0, 0.0, 0.0, 0.0);  ///< unit, [w x y z]
   Vector6d twist_ge = Vector6d::Zero();  ///< [^g v^{ge} (m/s); ^g w^{ge} (rad/s)], in G
   Eigen::VectorXd q;                     ///< joint positions (rad), n_joints
   Eigen::VectorXd qd;                    ///< joint velocities (rad/s), n_joints
@@ -47,12 +47,12 @@ ReferenceSample make_reference_sample(int num_joints);
 
 /// Samples of one phase. Columns are samples; all members have the same number of columns n >= 2.
 struct SampledReference {
-  Eigen::VectorXd t;                   ///< sample times (s), strictly increasing, n
-  Eigen::Matrix3Xd position_ge;        ///< ^g r^{ge} (m), 3 x n
-  Eigen::Matrix4Xd quaternion_ge_wxyz; ///< unit quaternions [w x y z], 4 x n
-  Matrix6Xd twist_ge;                  ///< [^g v^{ge}; ^g w^{ge}] (m/s; rad/s), 6 x n
-  Eigen::MatrixXd q;                   ///< joint positions (rad), n_joints x n
-  Eigen::MatrixXd qd;                  ///< joint velocities (rad/s), n_joints x n
+  Eigen::VectorXd t;                    ///< sample times (s), strictly increasing, n
+  Eigen::Matrix3Xd position_ge;         ///< ^g r^{ge} (m), 3 x n
+  Eigen::Matrix4Xd quaternion_ge_wxyz;  ///< unit quaternions [w x y z], 4 x n
+  Matrix6Xd twist_ge;                   ///< [^g v^{ge}; ^g w^{ge}] (m/s; rad/s), 6 x n
+  Eigen::MatrixXd q;                    ///< joint positions (rad), n_joints x n
+  Eigen::MatrixXd qd;                   ///< joint velocities (rad/s), n_joints x n
 
   Eigen::Index num_samples() const noexcept { return t.size(); }
   int num_joints() const noexcept { return static_cast<int>(q.rows()); }
@@ -71,7 +71,6 @@ struct SampledReference {
 /// consecutive quaternions must have a positive dot product so the interpolated quaternion is
 /// continuous as a 4-vector). Each message
 /// starts with `name`. Empty when the reference is valid. Not real-time.
-void append_problems(const SampledReference& ref, int num_joints, const char* name,
-                     std::vector<std::string>& problems);
+void append_problems(const SampledReference& ref, int num_joints, const char* name, std::vector<std::string>& problems);
 
 }  // namespace tumblegrasp::synthesizer

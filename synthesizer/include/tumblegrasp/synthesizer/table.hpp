@@ -83,9 +83,9 @@ struct Selection {
   std::size_t index = npos;      ///< its index in Table::entries()
   double distance = std::numeric_limits<double>::quiet_NaN();  ///< scaled key distance to `entry`
   Coverage coverage = Coverage::Outside;
-  bool blended = false;          ///< plan() is a blend of `blend_sources` grid neighbours
+  bool blended = false;  ///< plan() is a blend of `blend_sources` grid neighbours
   int blend_sources = 0;
-  RigidizationPlan blend_plan;   ///< storage for the blended plan (sized by make_selection)
+  RigidizationPlan blend_plan;  ///< storage for the blended plan (sized by make_selection)
 
   /// The rigidization plan to hand to RigidizationSynthesizer::start(). Valid while the Table lives
   /// and this Selection is not modified. Requires a successful select (entry != nullptr).
@@ -139,8 +139,8 @@ class Table {
   std::size_t dim_ = 0;
   int num_joints_ = 0;
   std::vector<double> inv_scale_;
-  std::vector<double> scaled_keys_;   // size() x dim, row-major
-  std::vector<std::size_t> usable_;   // usable entry indices (kd-tree point i = usable_[i])
+  std::vector<double> scaled_keys_;  // size() x dim, row-major
+  std::vector<std::size_t> usable_;  // usable entry indices (kd-tree point i = usable_[i])
   std::unique_ptr<detail::KdTree> tree_;
   bool grid_ = false;
   GridInfo grid_info_;

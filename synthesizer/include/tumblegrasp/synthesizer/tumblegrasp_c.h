@@ -27,14 +27,19 @@ enum tg_status {
   TG_ERROR_CAPACITY = -3,
   TG_ERROR_OUT_OF_RANGE = -4,
   TG_ERROR_NO_USABLE_ENTRY = -5,
-  TG_ERROR_LIMIT_VIOLATION = -6, /* trajectory built and evaluable, but leaves the joint limits */
+  TG_ERROR_LIMIT_VIOLATION = -6,     /* trajectory built and evaluable, but leaves the joint limits */
   TG_ERROR_BEYOND_TUMBLE_LIMIT = -7, /* select: key norm above the database's tumble-rate limit */
   TG_ERROR_OUT_OF_MEMORY = -100
 };
 
 /* Entry status values (tumblegrasp::synthesizer::EntryStatus). */
-enum tg_entry_status { TG_ENTRY_OPTIMAL = 0, TG_ENTRY_ACCEPTABLE = 1, TG_ENTRY_INFEASIBLE = 2,
-                       TG_ENTRY_SOLVER_FAILED = 3, TG_ENTRY_NOT_SOLVED = 4 };
+enum tg_entry_status {
+  TG_ENTRY_OPTIMAL = 0,
+  TG_ENTRY_ACCEPTABLE = 1,
+  TG_ENTRY_INFEASIBLE = 2,
+  TG_ENTRY_SOLVER_FAILED = 3,
+  TG_ENTRY_NOT_SOLVED = 4
+};
 
 typedef struct tg_table tg_table;
 typedef struct tg_selection tg_selection;
@@ -61,9 +66,9 @@ typedef struct tg_entry_desc {
   int32_t solver_iterations;
   double t_f1, t_f2, t_f3; /* s: end of approach, end of tracking (from maneuver start), rigidization duration */
   tg_reference_desc approach, tracking;
-  size_t num_parameters;   /* N_B */
-  const double* q_start;   /* num_joints, rad: planned state at the start of rigidization */
-  const double* qd_start;  /* num_joints, rad/s */
+  size_t num_parameters;    /* N_B */
+  const double* q_start;    /* num_joints, rad: planned state at the start of rigidization */
+  const double* qd_start;   /* num_joints, rad/s */
   const double* parameters; /* num_joints * num_parameters, joint-major, rad */
 } tg_entry_desc;
 

@@ -161,7 +161,8 @@ TEST(GlobalSearch, PrunesAStartThatRepeatsAnEarlierOne) {
   EXPECT_EQ(pruned.entry.cost, alone.entry.cost);
   EXPECT_EQ(pruned.entry.multistart.best_start, 0);
   EXPECT_EQ(pruned.entry.multistart.feasible_starts, 1);
-  EXPECT_LT(pruned.starts[1].iterations, pruned.starts[0].iterations) << "the duplicate skipped tracking and rigidization";
+  EXPECT_LT(pruned.starts[1].iterations, pruned.starts[0].iterations)
+      << "the duplicate skipped tracking and rigidization";
   sc.planner.global_search.prune = false;
   const PlanResult full = plan_global(sc, models, key, 4, twice);
   EXPECT_TRUE(full.starts[1].pruned.empty());

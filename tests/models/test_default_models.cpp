@@ -24,8 +24,8 @@ TEST(DefaultModels, GraspPointReachableForEveryTumbleAxis) {
   // The arm's reach: shoulder to E with the arm stretched (q = 0 puts every link on one line).
   Data straight(m.chaser);
   forward_kinematics(m.chaser, straight, sc.H_IB0, Eigen::VectorXd::Zero(m.chaser.n_joints));
-  const double reach = (straight.frame_pose[static_cast<size_t>(m.end_effector_frame)].p -
-                        straight.body_pose[shoulder_body].p).norm();
+  const double reach =
+      (straight.frame_pose[static_cast<size_t>(m.end_effector_frame)].p - straight.body_pose[shoulder_body].p).norm();
   const double t_end = sc.t_approach + sc.t_tracking;
   const int n_axes = 500;
   double d_min = 1e9, d_max = 0.0;
@@ -52,8 +52,8 @@ TEST(DefaultModels, GraspPointReachableForEveryTumbleAxis) {
           ASSERT_GE(d, 0.45) << "rate " << rate << " axis " << s.omega_T.transpose() << " t " << t;
           // Necessary, not sufficient: near -y of T at 2 deg/s G comes within 0.025 m of the
           // stretched reach (models/README.md, "Reachability").
-          ASSERT_LE(d, reach) << "rate " << rate << " axis " << s.omega_T.transpose() << " t " << t
-                              << " (reach " << reach << " m)";
+          ASSERT_LE(d, reach) << "rate " << rate << " axis " << s.omega_T.transpose() << " t " << t << " (reach "
+                              << reach << " m)";
         }
       }
     }

@@ -12,12 +12,12 @@
 #include <thread>
 #include <vector>
 
+#include "fixture.hpp"
+#include "rigidization_fixture.hpp"
 #include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
-#include "fixture.hpp"
-#include "rigidization_fixture.hpp"
 
 namespace tumblegrasp::planner {
 namespace {
@@ -165,7 +165,8 @@ TEST(Workspace, AnApproachIntegratedOnceSamplesAsSampleDoesInAnyOrder) {
     const double tk = k * h, dt = 1e-7;
     const std::vector<ApproachSample> near = path.sample({tk - dt, tk, tk + dt});
     for (int side : {0, 2}) {
-      const double angle = Eigen::AngleAxisd(near[1].H_IB.R.transpose() * near[static_cast<size_t>(side)].H_IB.R).angle();
+      const double angle =
+          Eigen::AngleAxisd(near[1].H_IB.R.transpose() * near[static_cast<size_t>(side)].H_IB.R).angle();
       EXPECT_LT(angle, 1e-6) << "node " << k << " side " << side;  // |w_B| < 10 rad/s
     }
   }

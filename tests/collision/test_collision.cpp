@@ -26,7 +26,9 @@ using dynamics::GeometryType;
 using dynamics::SE3;
 using Eigen::Vector3d;
 
-std::string source_path(const std::string& rel) { return std::string(TUMBLEGRASP_SOURCE_DIR) + "/" + rel; }
+std::string source_path(const std::string& rel) {
+  return std::string(TUMBLEGRASP_SOURCE_DIR) + "/" + rel;
+}
 
 const dynamics::Model& chaser() {
   static const dynamics::Model m = dynamics::load_urdf_file(source_path("models/chaser.urdf"));
@@ -172,8 +174,7 @@ struct ErrorStats {
 
 // Compares FCL with a closed form over random placements of shape b relative to shape a.
 template <typename Oracle>
-ErrorStats compare(const CollisionModel& m, int a, int b, std::mt19937& rng, int count, double spread,
-                   Oracle oracle) {
+ErrorStats compare(const CollisionModel& m, int a, int b, std::mt19937& rng, int count, double spread, Oracle oracle) {
   ErrorStats st;
   for (int i = 0; i < count; ++i) {
     const SE3 Ha = random_pose(rng, 0.3), Hb = random_pose(rng, spread);
@@ -188,7 +189,9 @@ ErrorStats compare(const CollisionModel& m, int a, int b, std::mt19937& rng, int
   return st;
 }
 
-const char* solver_name(DistanceSolver s) { return s == DistanceSolver::Libccd ? "GST_LIBCCD" : "GST_INDEP"; }
+const char* solver_name(DistanceSolver s) {
+  return s == DistanceSolver::Libccd ? "GST_LIBCCD" : "GST_INDEP";
+}
 
 // ---------------------------------------------------------------- tests
 
@@ -207,11 +210,11 @@ TEST(CollisionModelTest, LoadsTheUrdfShapesAndBuildsThePairs) {
   for (const auto& p : m.pairs()) target_pairs += p.group == collision::PairGroup::Target;
   EXPECT_EQ(target_pairs, 30);
   EXPECT_GE(m.pair_id("gripper", "solar_panel"), 0);
-  EXPECT_GE(m.pair_id("bus", "iiwa_link_1"), 0);       // link_1's URDF parent is link_0
-  EXPECT_EQ(m.pair_id("bus", "iiwa_link_0"), -1);      // the same body
+  EXPECT_GE(m.pair_id("bus", "iiwa_link_1"), 0);           // link_1's URDF parent is link_0
+  EXPECT_EQ(m.pair_id("bus", "iiwa_link_0"), -1);          // the same body
   EXPECT_EQ(m.pair_id("iiwa_link_0", "iiwa_link_1"), -1);  // adjacent
   EXPECT_EQ(m.pair_id("iiwa_link_3", "iiwa_link_4"), -1);  // adjacent
-  EXPECT_EQ(m.pair_id("gripper", "iiwa_link_7"), -1);  // the same body
+  EXPECT_EQ(m.pair_id("gripper", "iiwa_link_7"), -1);      // the same body
   ASSERT_GE(m.pair_id("iiwa_link_3", "iiwa_link_5"), 0);
   EXPECT_EQ(m.pairs()[m.pair_id("iiwa_link_3", "iiwa_link_5")].group, collision::PairGroup::Self);
   EXPECT_EQ(m.pairs()[m.pair_id("iiwa_link_3", "iiwa_link_5")].margin, 0.02);
@@ -288,10 +291,11 @@ TEST(CollisionDistanceTest, AgreesWithClosedForms) {
     const ErrorStats sc = compare(m, 1, 4, r3, 400, 1.0, [&](const SE3& Ha, const SE3& Hb) {
       return point_cylinder(Hb.inverse().act(Ha.p), 0.3, 0.06) - 0.15;
     });
-    std::printf("%s: sphere-box %d cases max |err| %.2e m (witness %.2e); box-box %d cases %.2e (%.2e); "
-                "sphere-cylinder %d cases %.2e (%.2e)\n",
-                solver_name(solver), sb.cases, sb.max_error, sb.max_witness_error, bb.cases, bb.max_error,
-                bb.max_witness_error, sc.cases, sc.max_error, sc.max_witness_error);
+    std::printf(
+        "%s: sphere-box %d cases max |err| %.2e m (witness %.2e); box-box %d cases %.2e (%.2e); "
+        "sphere-cylinder %d cases %.2e (%.2e)\n",
+        solver_name(solver), sb.cases, sb.max_error, sb.max_witness_error, bb.cases, bb.max_error, bb.max_witness_error,
+        sc.cases, sc.max_error, sc.max_witness_error);
     if (solver == CollisionSettings{}.solver) {
       EXPECT_LT(sb.max_error, 1e-9);
       EXPECT_LT(bb.max_error, 1e-9);
@@ -350,15 +354,16 @@ TEST(CollisionDistanceTest, CylinderCasesAgreeWithClosedForms) {
       // (l/2) cos(alpha) + r sin(alpha) below the centre.
       const double alpha = 0.1 + 1.3 * u(rng);
       const double drop = 0.25 * std::cos(alpha) + 0.1 * std::sin(alpha);
-      const SE3 Ht(so3::exp(Vector3d(0, alpha, 0)), Vector3d(0.1 * (u(rng) - 0.5), 0.1 * (u(rng) - 0.5), 0.15 + drop + gap));
+      const SE3 Ht(so3::exp(Vector3d(0, alpha, 0)),
+                   Vector3d(0.1 * (u(rng) - 0.5), 0.1 * (u(rng) - 0.5), 0.15 + drop + gap));
       const double rim = collision::shape_distance(m, 2, Hw * Ht, 3, Hw).distance;
       // Parallel cylinders side by side (0.1 and the Target's 0.3) and coaxial end to end.
       const SE3 Hp(Eigen::Matrix3d::Identity(), Vector3d(0.4 + gap, 0.0, 0.0));
       const double parallel = collision::shape_distance(m, 2, Hw * Hp, 4, Hw).distance;
       const SE3 He(Eigen::Matrix3d::Identity(), Vector3d(0.0, 0.0, 0.25 + 0.03 + gap));
       const double ends = collision::shape_distance(m, 2, Hw * He, 4, Hw).distance;
-      worst = std::max({worst, std::abs(side - gap), std::abs(rim - gap), std::abs(parallel - gap),
-                        std::abs(ends - gap)});
+      worst =
+          std::max({worst, std::abs(side - gap), std::abs(rim - gap), std::abs(parallel - gap), std::abs(ends - gap)});
     }
     std::printf("%s: cylinder cases (side, tilted rim, parallel, end to end; 800) max |err| %.2e m\n",
                 solver_name(solver), worst);
@@ -420,7 +425,8 @@ TEST(CollisionGradientTest, MatchesCentralDifferences) {
     H_IT.p += H_IB.act(Vector3d(1.9, 0.0, 0.6));
     dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), q);
     collision::compute_distances(m, cd, fk, H_IB, H_IT, true);
-    const Eigen::MatrixXd fd = central_differences(m, q, H_IB, collision::TargetPlacement{H_IT, -1, SE3::Identity()}, h);
+    const Eigen::MatrixXd fd =
+        central_differences(m, q, H_IB, collision::TargetPlacement{H_IT, -1, SE3::Identity()}, h);
     for (size_t k = 0; k < m.pairs().size(); ++k) {
       const auto K = static_cast<Eigen::Index>(k);
       if (cd.pairs[k].distance < 1e-3) {
@@ -437,14 +443,14 @@ TEST(CollisionGradientTest, MatchesCentralDifferences) {
         worst_where = "trial " + std::to_string(trial) + " pair " + m.pairs()[k].name +
                       " d = " + std::to_string(cd.pairs[k].distance);
       }
-      EXPECT_LT(err, 1e-6) << "trial " << trial << " pair " << m.pairs()[k].name << " d = "
-                           << cd.pairs[k].distance << "\n analytic " << g << "\n central  " << fd.row(K)
-                           << "\n points " << cd.pairs[k].point_a.transpose() << " / " << cd.pairs[k].point_b.transpose()
-                           << " normal " << cd.pairs[k].normal.transpose();
+      EXPECT_LT(err, 1e-6) << "trial " << trial << " pair " << m.pairs()[k].name << " d = " << cd.pairs[k].distance
+                           << "\n analytic " << g << "\n central  " << fd.row(K) << "\n points "
+                           << cd.pairs[k].point_a.transpose() << " / " << cd.pairs[k].point_b.transpose() << " normal "
+                           << cd.pairs[k].normal.transpose();
     }
   }
-  std::printf("gradients: %d pair instants checked (%d skipped, d < 1 mm), worst relative error %.2e (%s)\n",
-              checked, skipped, worst, worst_where.c_str());
+  std::printf("gradients: %d pair instants checked (%d skipped, d < 1 mm), worst relative error %.2e (%s)\n", checked,
+              skipped, worst, worst_where.c_str());
 }
 
 // After the grasp the Target rides on the last arm body: compute_distances_attached gives the same
@@ -473,7 +479,8 @@ TEST(CollisionGradientTest, AttachedTargetMatchesCentralDifferences) {
     for (size_t k = 0; k < m.pairs().size(); ++k)
       worst_value = std::max(worst_value, std::abs(cd.pairs[k].distance - ref.pairs[k].distance));
     worst_base = std::max(worst_base, cd.d_base.cwiseAbs().maxCoeff());
-    const Eigen::MatrixXd fd = central_differences(m, q, H_IB, collision::TargetPlacement{SE3::Identity(), body, H_bT}, h);
+    const Eigen::MatrixXd fd =
+        central_differences(m, q, H_IB, collision::TargetPlacement{SE3::Identity(), body, H_bT}, h);
     for (size_t k = 0; k < m.pairs().size(); ++k) {
       const auto K = static_cast<Eigen::Index>(k);
       if (cd.pairs[k].distance < 1e-3) continue;  // touching or overlapping: not unique
@@ -486,14 +493,16 @@ TEST(CollisionGradientTest, AttachedTargetMatchesCentralDifferences) {
                            << "\n central  " << fd.row(K);
     }
   }
-  std::printf("attached Target: %d pair instants, worst gradient error %.2e, distances %.1e m from the free "
-              "computation, largest base sensitivity %.1e\n",
-              checked, worst, worst_value, worst_base);
+  std::printf(
+      "attached Target: %d pair instants, worst gradient error %.2e, distances %.1e m from the free "
+      "computation, largest base sensitivity %.1e\n",
+      checked, worst, worst_value, worst_base);
   EXPECT_GT(checked, 100);
   EXPECT_LE(worst_value, 1e-12);
   EXPECT_EQ(worst_base, 0.0);
-  EXPECT_THROW(collision::compute_distances_attached(m, cd, fk, SE3::Identity(), chaser().n_bodies, SE3::Identity(), false),
-               Error);
+  EXPECT_THROW(
+      collision::compute_distances_attached(m, cd, fk, SE3::Identity(), chaser().n_bodies, SE3::Identity(), false),
+      Error);
 }
 
 // The soft minimum: below the true minimum by at most log(count) / k, and its weights are its
@@ -559,7 +568,8 @@ TEST(SoftMinimumTest, PrunedGroupAgreesWithEveryPairComputed) {
       place = {SE3::Identity(), chaser().n_bodies - 1, SE3(Eigen::Matrix3d::Identity(), Vector3d(0, 0, 0.7))};
     dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), q);
     collision::compute_distances(m, all, fk, H_IB, place, true);
-    for (collision::PairGroup g : {collision::PairGroup::Target, collision::PairGroup::Bus, collision::PairGroup::Self}) {
+    for (collision::PairGroup g :
+         {collision::PairGroup::Target, collision::PairGroup::Bus, collision::PairGroup::Self}) {
       std::vector<char> mask(m.pairs().size(), 0);
       for (size_t i = 0; i < mask.size(); ++i) mask[i] = m.pairs()[i].group == g;
       Eigen::VectorXd w_all, w_pruned;
@@ -573,13 +583,15 @@ TEST(SoftMinimumTest, PrunedGroupAgreesWithEveryPairComputed) {
       const Eigen::RowVectorXd g_all = w_all.transpose() * all.d_q;
       Eigen::RowVectorXd g_pruned = Eigen::RowVectorXd::Zero(n);
       for (size_t i = 0; i < mask.size(); ++i)
-        if (pruned.computed[i]) g_pruned += w_pruned[static_cast<Eigen::Index>(i)] * pruned.d_q.row(static_cast<Eigen::Index>(i));
+        if (pruned.computed[i])
+          g_pruned += w_pruned[static_cast<Eigen::Index>(i)] * pruned.d_q.row(static_cast<Eigen::Index>(i));
       worst_grad = std::max(worst_grad, (g_all - g_pruned).cwiseAbs().maxCoeff());
     }
   }
-  std::printf("pruned soft minimum: %d of %d counted pairs computed (%.0f%%); value %.1e m, weights %.1e, "
-              "gradient %.1e m/rad from every pair computed\n",
-              computed, counted, 100.0 * computed / counted, worst_value, worst_weight, worst_grad);
+  std::printf(
+      "pruned soft minimum: %d of %d counted pairs computed (%.0f%%); value %.1e m, weights %.1e, "
+      "gradient %.1e m/rad from every pair computed\n",
+      computed, counted, 100.0 * computed / counted, worst_value, worst_weight, worst_grad);
   EXPECT_LE(worst_value, 1e-15);
   EXPECT_LE(worst_weight, 1e-15);
   EXPECT_LE(worst_grad, 1e-14);

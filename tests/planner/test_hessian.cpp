@@ -67,7 +67,6 @@ TEST(DifferenceHessian, RigidizationMatchesCentralDifferencesOfTheGradient) {
   expect_matches_central_differences(p, p.initial_guess(), 4);
 }
 
-
 // HessianMode::Structured: the rigidization's Hessian from the local second derivatives, chained
 // through the spline basis and the attitude sensitivity, against the differenced one. What it
 // leaves out (the attitude's second-order sensitivity) is small for a tumbling Target of this

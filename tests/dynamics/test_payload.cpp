@@ -30,10 +30,10 @@ TEST(Payload, AttachEqualsUrdfWithPayloadLink) {
   std::ostringstream extra;
   extra.precision(17);
   extra << "<link name=\"payload\"><inertial><origin xyz=\"" << payload.com.transpose()
-        << "\" rpy=\"0 0 0\"/><mass value=\"" << payload.mass << "\"/><inertia ixx=\""
-        << payload.inertia(0, 0) << "\" ixy=\"" << payload.inertia(0, 1) << "\" ixz=\""
-        << payload.inertia(0, 2) << "\" iyy=\"" << payload.inertia(1, 1) << "\" iyz=\""
-        << payload.inertia(1, 2) << "\" izz=\"" << payload.inertia(2, 2) << "\"/></inertial></link>\n"
+        << "\" rpy=\"0 0 0\"/><mass value=\"" << payload.mass << "\"/><inertia ixx=\"" << payload.inertia(0, 0)
+        << "\" ixy=\"" << payload.inertia(0, 1) << "\" ixz=\"" << payload.inertia(0, 2) << "\" iyy=\""
+        << payload.inertia(1, 1) << "\" iyz=\"" << payload.inertia(1, 2) << "\" izz=\"" << payload.inertia(2, 2)
+        << "\"/></inertial></link>\n"
         << "<joint name=\"camera_to_payload\" type=\"fixed\"><parent link=\"camera\"/><child "
            "link=\"payload\"/><origin xyz=\""
         << xyz.transpose() << "\" rpy=\"" << r << " " << p << " " << y << "\"/></joint>\n";
@@ -44,12 +44,12 @@ TEST(Payload, AttachEqualsUrdfWithPayloadLink) {
   const Model with_link = load_urdf_string(combined, "chaser+payload");
 
   const Model& chaser = default_chaser();
-  const Eigen::Matrix3d R = (Eigen::AngleAxisd(y, Eigen::Vector3d::UnitZ()) *
-                             Eigen::AngleAxisd(p, Eigen::Vector3d::UnitY()) *
-                             Eigen::AngleAxisd(r, Eigen::Vector3d::UnitX()))
-                                .toRotationMatrix();
-  const Model attached = attach_payload(chaser, chaser.frame_id("camera"), payload, SE3(R, xyz),
-                                        {{"payload", 0, SE3::Identity()}});
+  const Eigen::Matrix3d R =
+      (Eigen::AngleAxisd(y, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(p, Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(r, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
+  const Model attached =
+      attach_payload(chaser, chaser.frame_id("camera"), payload, SE3(R, xyz), {{"payload", 0, SE3::Identity()}});
   ASSERT_EQ(attached.n_joints, with_link.n_joints);
   EXPECT_NEAR(attached.total_mass(), chaser.total_mass() + payload.mass, 1e-9);
 

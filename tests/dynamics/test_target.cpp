@@ -41,8 +41,8 @@ TEST(Target, AxisymmetricBodyMatchesClosedForm) {
   const double I1 = 10.0, I3 = 4.0;
   const TargetModel t = box_target({I1, I1, I3});
   TargetState s0;
-  s0.H_IT = SE3(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix(),
-                Eigen::Vector3d(1, 0, 0));
+  s0.H_IT =
+      SE3(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix(), Eigen::Vector3d(1, 0, 0));
   s0.omega_T = {0.3, -0.2, 0.5};
   const Eigen::Vector3d L_I = target_angular_momentum(t, s0);
   const double lambda = (I3 - I1) / I1 * s0.omega_T.z();
@@ -50,13 +50,13 @@ TEST(Target, AxisymmetricBodyMatchesClosedForm) {
     const TargetState s = propagate_target(t, s0, time);
     // omega_x + i omega_y rotates at rate lambda; omega_z is constant.
     const double c = std::cos(lambda * time), sn = std::sin(lambda * time);
-    const Eigen::Vector3d w_ref(c * s0.omega_T.x() - sn * s0.omega_T.y(),
-                                sn * s0.omega_T.x() + c * s0.omega_T.y(), s0.omega_T.z());
+    const Eigen::Vector3d w_ref(c * s0.omega_T.x() - sn * s0.omega_T.y(), sn * s0.omega_T.x() + c * s0.omega_T.y(),
+                                s0.omega_T.z());
     EXPECT_LT((s.omega_T - w_ref).norm(), 1e-10) << "t = " << time;
     // R(t) = Rot(L_hat, |L| t / I1) R0 Rot(z, -lambda t).
-    const Eigen::Matrix3d R_ref =
-        Eigen::AngleAxisd(L_I.norm() * time / I1, L_I.normalized()).toRotationMatrix() * s0.H_IT.R *
-        Eigen::AngleAxisd(-lambda * time, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Matrix3d R_ref = Eigen::AngleAxisd(L_I.norm() * time / I1, L_I.normalized()).toRotationMatrix() *
+                                  s0.H_IT.R *
+                                  Eigen::AngleAxisd(-lambda * time, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     EXPECT_LT(log3(R_ref.transpose() * s.H_IT.R).norm(), 1e-10) << "t = " << time;
   }
 }

@@ -11,12 +11,12 @@
 #define NS 2
 
 static int failures = 0;
-#define CHECK(cond)                                                   \
-  do {                                                                \
-    if (!(cond)) {                                                    \
+#define CHECK(cond)                                                            \
+  do {                                                                         \
+    if (!(cond)) {                                                             \
       fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond); \
-      ++failures;                                                     \
-    }                                                                 \
+      ++failures;                                                              \
+    }                                                                          \
   } while (0)
 
 int main(void) {
@@ -180,7 +180,9 @@ int main(void) {
   tg_synthesizer_destroy(syn);
   tg_selection_destroy(sel);
   tg_table_destroy(table);
-  if (failures) fprintf(stderr, "%d check(s) failed\n", failures);
-  else printf("c_api_test: all checks passed\n");
+  if (failures)
+    fprintf(stderr, "%d check(s) failed\n", failures);
+  else
+    printf("c_api_test: all checks passed\n");
   return failures ? 1 : 0;
 }

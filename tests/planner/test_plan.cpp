@@ -71,7 +71,7 @@ void resimulate(const ScenarioModels& m, const Scenario& sc, const synthesizer::
   ee = d.frame_pose[static_cast<size_t>(m.end_effector_frame)];
 }
 
-// At rest (the tumbling keys: acceptance_test.cpp).
+// At rest (the tumbling keys: test_acceptance.cpp).
 TEST(Plan, AtRestIsUsableReproducibleAndReplays) {
   const auto& f = fixture();
   const Eigen::Vector3d key = Eigen::Vector3d::Zero();
@@ -101,8 +101,8 @@ TEST(Plan, AtRestIsUsableReproducibleAndReplays) {
   EXPECT_LE((base.p - end.H_IB.p).norm(), 1e-3);
   EXPECT_LE((ee.p - end.H_IE.p).norm(), 1e-3);
   EXPECT_LE(Eigen::AngleAxisd(ee.R.transpose() * end.H_IE.R).angle(), 0.1 * M_PI / 180.0);
-  std::cout << "re-simulation at t_f1: base " << (base.p - end.H_IB.p).norm() << " m, EE "
-            << (ee.p - end.H_IE.p).norm() << " m\n";
+  std::cout << "re-simulation at t_f1: base " << (base.p - end.H_IB.p).norm() << " m, EE " << (ee.p - end.H_IE.p).norm()
+            << " m\n";
 
   // Determinism: the same scenario and seed give a bit-identical entry.
   const PlanResult again = plan_entry(f.sc, f.models, key, 0);
@@ -111,7 +111,8 @@ TEST(Plan, AtRestIsUsableReproducibleAndReplays) {
   EXPECT_EQ(a.cost, e.cost);
   EXPECT_TRUE(a.approach.t == e.approach.t && a.approach.q == e.approach.q && a.approach.qd == e.approach.qd &&
               a.approach.position_ge == e.approach.position_ge &&
-              a.approach.quaternion_ge_wxyz == e.approach.quaternion_ge_wxyz && a.approach.twist_ge == e.approach.twist_ge);
+              a.approach.quaternion_ge_wxyz == e.approach.quaternion_ge_wxyz &&
+              a.approach.twist_ge == e.approach.twist_ge);
   EXPECT_TRUE(a.tracking.q == e.tracking.q && a.tracking.qd == e.tracking.qd &&
               a.tracking.position_ge == e.tracking.position_ge);
   EXPECT_TRUE(a.rigidization.parameters == e.rigidization.parameters &&
@@ -130,7 +131,7 @@ TEST(Plan, ContradictoryLimitsGiveAnUnusableEntry) {
   EXPECT_FALSE(synthesizer::is_usable(r.entry.status));
   EXPECT_FALSE(r.failure.empty());
   EXPECT_TRUE(r.entry.approach.empty());
-  EXPECT_NE(r.approach.stats.ipopt_status, 0);
+  EXPECT_NE(r.approach.stats.solver_status, 0);
   // The structured record: the approach's solver status, with the worst row at the point returned.
   const synthesizer::FailureRecord& fr = r.entry.failure_record;
   EXPECT_TRUE(fr == r.failure_record);
@@ -147,7 +148,8 @@ TEST(Plan, ContradictoryLimitsGiveAnUnusableEntry) {
   const ConstraintRow& row = ap.constraint_rows()[static_cast<std::size_t>(r.approach.stats.worst_row)];
   EXPECT_EQ(fr.index, row.index);
   EXPECT_EQ(fr.t, row.t);
-  EXPECT_NEAR(std::abs(fr.value - fr.bound), r.approach.stats.max_violation, 1e-12 * (1 + std::abs(fr.value)));
+  EXPECT_NEAR(std::abs(fr.value - fr.bound), r.approach.stats.max_constraint_violation,
+              1e-12 * (1 + std::abs(fr.value)));
   ASSERT_EQ(r.starts.size(), 1u);
   EXPECT_TRUE(r.starts[0].failure_record == fr);
   std::cout << "contradictory limits: " << synthesizer::describe(fr) << "\n";
@@ -157,7 +159,7 @@ TEST(Plan, ContradictoryLimitsGiveAnUnusableEntry) {
 TEST(Plan, UnreachableTargetGivesAnInfeasibleEntry) {
   const auto& f = fixture();
   Scenario sc = f.sc;
-  sc.H_IT0.p.x() += 1.5;  // G 2.1 m from the shoulder: the arm (with the gripper) reaches 1.05 m
+  sc.H_IT0.p.x() += 1.5;     // G 2.1 m from the shoulder: the arm (with the gripper) reaches 1.05 m
   sc.planner.max_iter = 40;  // Ipopt does not prove infeasibility here; it stops with the pose error left
   sc.planner.starts = 2;     // both fail: the entry keeps the first start's record and lists both reasons
   const PlanResult r = plan_entry(sc, f.models, Eigen::Vector3d::Zero(), 0);
@@ -166,17 +168,17 @@ TEST(Plan, UnreachableTargetGivesAnInfeasibleEntry) {
   EXPECT_EQ(r.entry.multistart.best_start, -1);
   EXPECT_NE(r.failure.find("start 1: approach"), std::string::npos) << r.failure;
   EXPECT_NE(r.failure.find("start 2: approach"), std::string::npos) << r.failure;
-  std::cout << "unreachable: " << synthesizer::to_string(r.entry.status) << " after "
-            << r.approach.stats.iterations << " iterations, " << r.failure << "\n";
+  std::cout << "unreachable: " << synthesizer::to_string(r.entry.status) << " after " << r.approach.stats.iterations
+            << " iterations, " << r.failure << "\n";
   EXPECT_FALSE(synthesizer::is_usable(r.entry.status));
   EXPECT_TRUE(r.entry.status == synthesizer::EntryStatus::Infeasible ||
               r.entry.status == synthesizer::EntryStatus::SolverFailed)
       << synthesizer::to_string(r.entry.status);
   EXPECT_NE(r.failure.find("approach"), std::string::npos) << r.failure;
-  EXPECT_NE(r.approach.stats.ipopt_status, 0);
+  EXPECT_NE(r.approach.stats.solver_status, 0);
   EXPECT_TRUE(r.entry.approach.empty());
   EXPECT_EQ(r.entry.rigidization.num_parameters(), 0);
-  EXPECT_GT(r.approach.stats.max_violation, 0.1);  // the terminal pose stays far from the pre-grasp
+  EXPECT_GT(r.approach.stats.max_constraint_violation, 0.1);  // the terminal pose stays far from the pre-grasp
   // The entry keeps the first start's record: the approach, its worst row a terminal one.
   const synthesizer::FailureRecord& fr = r.entry.failure_record;
   ASSERT_EQ(r.starts.size(), 2u);
@@ -186,7 +188,7 @@ TEST(Plan, UnreachableTargetGivesAnInfeasibleEntry) {
   EXPECT_EQ(fr.solver_status, r.approach.stats.ipopt_status_name);
   EXPECT_EQ(fr.constraint.rfind("terminal.", 0), 0u) << fr.constraint;
   EXPECT_DOUBLE_EQ(fr.t, sc.t_approach);
-  EXPECT_NEAR(std::abs(fr.value - fr.bound), r.approach.stats.max_violation, 1e-9);
+  EXPECT_NEAR(std::abs(fr.value - fr.bound), r.approach.stats.max_constraint_violation, 1e-9);
   std::cout << "unreachable: " << synthesizer::describe(fr) << "\n";
 }
 

@@ -13,7 +13,9 @@ namespace tumblegrasp::so3 {
 namespace {
 
 // Angle of R_a^T R_b.
-double distance(const Eigen::Matrix3d& Ra, const Eigen::Matrix3d& Rb) { return log(Eigen::Matrix3d(Ra.transpose() * Rb)).norm(); }
+double distance(const Eigen::Matrix3d& Ra, const Eigen::Matrix3d& Rb) {
+  return log(Eigen::Matrix3d(Ra.transpose() * Rb)).norm();
+}
 
 TEST(So3, LogInvertsExpAndTheRightJacobianIsTheDerivativeOfExp) {
   const Eigen::Vector3d phis[] = {{0.3, -1.1, 0.7}, {1e-6, 2e-6, -1e-6}, {0.0, 0.0, 3.0}};
@@ -26,9 +28,9 @@ TEST(So3, LogInvertsExpAndTheRightJacobianIsTheDerivativeOfExp) {
     const double e = 1e-6;
     for (int i = 0; i < 3; ++i) {
       const Eigen::Vector3d d = e * Eigen::Vector3d::Unit(i);
-      const Eigen::Vector3d col =
-          (log(Eigen::Matrix3d(exp(phi).transpose() * exp(phi + d))) - log(Eigen::Matrix3d(exp(phi).transpose() * exp(phi - d)))) /
-          (2 * e);
+      const Eigen::Vector3d col = (log(Eigen::Matrix3d(exp(phi).transpose() * exp(phi + d))) -
+                                   log(Eigen::Matrix3d(exp(phi).transpose() * exp(phi - d)))) /
+                                  (2 * e);
       EXPECT_LT((col - Jr.col(i)).norm(), 1e-8) << "column " << i;
     }
     EXPECT_LT((left_jacobian(phi) - Jr.transpose()).norm(), 1e-14);
@@ -72,8 +74,9 @@ double midpoint_error(int steps, const Eigen::Matrix3d& R_ref) {
   const double h = kT / steps;
   for (int i = 0; i < steps; ++i) {
     const double t_mid = (i + 0.5) * h;
-    midpoint_step(R, nullptr, h, true,
-                  [&](const Eigen::Matrix3d& Rs, const Eigen::MatrixXd*, Eigen::MatrixXd*) { return test_rate(t_mid, Rs); });
+    midpoint_step(R, nullptr, h, true, [&](const Eigen::Matrix3d& Rs, const Eigen::MatrixXd*, Eigen::MatrixXd*) {
+      return test_rate(t_mid, Rs);
+    });
   }
   return distance(R, R_ref);
 }
@@ -85,7 +88,8 @@ double rkmk4_error(int steps, const Eigen::Matrix3d& R_ref) {
   const double h = kT / steps;
   for (int i = 0; i < steps; ++i) {
     const double t0 = i * h;
-    auto field = [&](int stage, const Eigen::Matrix3d& Rs, const Eigen::VectorXd&, Eigen::Vector3d& w, Eigen::VectorXd&) {
+    auto field = [&](int stage, const Eigen::Matrix3d& Rs, const Eigen::VectorXd&, Eigen::Vector3d& w,
+                     Eigen::VectorXd&) {
       w = test_rate(t0 + kRkmk4Nodes[stage] * h, Rs);
       return true;
     };
@@ -108,10 +112,11 @@ TEST(So3Integrate, MidpointWithAnAttitudeFreeRateIsOneExponentialOfTheRate) {
   Eigen::Matrix3d R = kR0;
   int calls = 0;
   const Eigen::Vector3d w0(0.1, 0.2, -0.3);
-  const Eigen::Vector3d w = midpoint_step(R, nullptr, 0.5, false, [&](const Eigen::Matrix3d&, const Eigen::MatrixXd*, Eigen::MatrixXd*) {
-    ++calls;
-    return w0;
-  });
+  const Eigen::Vector3d w =
+      midpoint_step(R, nullptr, 0.5, false, [&](const Eigen::Matrix3d&, const Eigen::MatrixXd*, Eigen::MatrixXd*) {
+        ++calls;
+        return w0;
+      });
   EXPECT_EQ(calls, 1);
   EXPECT_EQ(w, w0);
   EXPECT_LT((R - kR0 * exp(0.5 * w0)).norm(), 1e-15);
@@ -119,7 +124,8 @@ TEST(So3Integrate, MidpointWithAnAttitudeFreeRateIsOneExponentialOfTheRate) {
 
 // The rate of a parameter x (2): w = R^T a(x) + b(x), a = (x0, 1, x1), b = (x0 x1, 0, x0^2). For a right
 // perturbation R Exp(dtheta), d(R^T a)/dtheta = hat(R^T a).
-Eigen::Vector3d param_rate(const Eigen::Vector2d& x, const Eigen::Matrix3d& R, const Eigen::MatrixXd* S, Eigen::MatrixXd* dw) {
+Eigen::Vector3d param_rate(const Eigen::Vector2d& x, const Eigen::Matrix3d& R, const Eigen::MatrixXd* S,
+                           Eigen::MatrixXd* dw) {
   const Eigen::Vector3d a(x[0], 1.0, x[1]);
   const Eigen::Vector3d u = R.transpose() * a;
   if (dw != nullptr) {
@@ -152,7 +158,9 @@ TEST(So3Integrate, MidpointSensitivityMatchesCentralDifferences) {
     const Eigen::Vector3d fd = (log(Eigen::Matrix3d(R.transpose() * integrate_param(x + d, 15, nullptr))) -
                                 log(Eigen::Matrix3d(R.transpose() * integrate_param(x - d, 15, nullptr)))) /
                                (2 * e);
-    EXPECT_LT((fd - S.col(j)).norm(), 1e-8 * std::max(1.0, fd.norm())) << "parameter " << j << "\n" << fd << "\n" << S.col(j);
+    EXPECT_LT((fd - S.col(j)).norm(), 1e-8 * std::max(1.0, fd.norm())) << "parameter " << j << "\n"
+                                                                       << fd << "\n"
+                                                                       << S.col(j);
   }
 }
 
@@ -173,7 +181,8 @@ TEST(So3Integrate, Rkmk4CarriesTheVectorPartAndAFailedStageChangesNothing) {
 
   const Eigen::Matrix3d R_before = R;
   const Eigen::VectorXd y_before = y;
-  auto failing = [&](int stage, const Eigen::Matrix3d& Rs, const Eigen::VectorXd& ys, Eigen::Vector3d& w, Eigen::VectorXd& v) {
+  auto failing = [&](int stage, const Eigen::Matrix3d& Rs, const Eigen::VectorXd& ys, Eigen::Vector3d& w,
+                     Eigen::VectorXd& v) {
     field(stage, Rs, ys, w, v);
     return stage < 3;
   };

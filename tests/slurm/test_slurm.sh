@@ -1,6 +1,6 @@
 #!/bin/bash
 # End-to-end test of scripts/slurm/ on a real single-node Slurm started in a temporary directory.
-#   tests/slurm/slurm_test.sh path/to/tumblegrasp SOURCE_DIR
+#   tests/slurm/test_slurm.sh path/to/tumblegrasp SOURCE_DIR
 # Starts munged (own key, socket, pid, log and seed files), slurmctld -D and slurmd -D with a
 # generated slurm.conf (free ports, state/spool/log/pid files in the temporary directory), then:
 #  1. a local unsharded `generate` of tests/cli/data/tiny_grid.yaml (the reference),

@@ -115,10 +115,14 @@ Eigen::MatrixXd fd_jacobian(const dynamics::Model& m, FreeFloatingData& d, const
   for (int c = 0; c < 3 * n + 6; ++c) {
     auto shifted = [&](double e) {
       Point x = p;
-      if (c < n) x.q[c] += e;
-      else if (c < 2 * n) x.qd[c - n] += e;
-      else if (c < 3 * n) x.qdd[c - 2 * n] += e;
-      else x.h[c - 3 * n] += e;
+      if (c < n)
+        x.q[c] += e;
+      else if (c < 2 * n)
+        x.qd[c - n] += e;
+      else if (c < 3 * n)
+        x.qdd[c - 2 * n] += e;
+      else
+        x.h[c - 3 * n] += e;
       return core_values(m, d, x, frame);
     };
     const double e = 1e-3;
@@ -167,7 +171,8 @@ void expect_close(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, double tol
   for (Eigen::Index r = 0; r < a.rows(); ++r)
     for (Eigen::Index c = 0; c < a.cols(); ++c)
       ASSERT_LE(std::abs(a(r, c) - b(r, c)), tol * scale)
-          << what << " (" << r << ", " << c << "): " << a(r, c) << " vs " << b(r, c) << "\n" << p.describe();
+          << what << " (" << r << ", " << c << "): " << a(r, c) << " vs " << b(r, c) << "\n"
+          << p.describe();
 }
 
 class Core : public ::testing::TestWithParam<bool> {};

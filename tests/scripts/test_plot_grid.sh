@@ -1,6 +1,6 @@
 #!/bin/bash
 # Test of scripts/plot_grid.py on synthetic databases (only the tables and columns the script reads,
-# plus a few it must ignore). Usage: tests/scripts/plot_grid_test.sh path/to/scripts/plot_grid.py
+# plus a few it must ignore). Usage: tests/scripts/test_plot_grid.sh path/to/scripts/plot_grid.py
 set -euo pipefail
 
 script=${1:?usage: $0 path/to/plot_grid.py}

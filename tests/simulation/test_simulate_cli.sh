@@ -1,6 +1,6 @@
 #!/bin/sh
 # End-to-end check of `tumblegrasp simulate` on a planned database (label slow: plan-one takes
-# minutes). Usage: simulate_cli_test.sh TUMBLEGRASP WORKDIR
+# minutes). Usage: test_simulate_cli.sh TUMBLEGRASP WORKDIR
 # 1. plan the Target at rest; 2. exact models, no noise, key on the node: the grasp is within
 # 1 mm / 0.1 deg of G and the compound ends at rest; 3. a key outside the database's coverage is
 # refused with exit 64 and the refusal is recorded; 4. so is an error file with a negative variance;

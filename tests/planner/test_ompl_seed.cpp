@@ -2,6 +2,7 @@
 // obstacle scenario's straight blend that needs one.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -12,7 +13,6 @@
 #include <random>
 #include <regex>
 #include <sstream>
-#include <unistd.h>
 
 #include "../common/temp_dir.hpp"
 #include "ompl_seed.hpp"
@@ -104,14 +104,15 @@ TEST(OmplSeed, PathIsValidShortenedAndBitIdenticalInOneProcess) {
   detail::OmplSeedResult r;
   const std::string first = plan_first_branch(&r);
   ASSERT_TRUE(r.solved) << r.failure;
-  std::printf("RRTConnect: %d iterations, %ld validity checks, %.2f s; %zu waypoints (%.3f rad) shortened to %zu (%.3f rad)\n",
-              r.iterations, r.validity_checks, r.wall_time_s, r.raw_path.size(), r.raw_length, r.path.size(), r.length);
+  std::printf(
+      "RRTConnect: %d iterations, %ld validity checks, %.2f s; %zu waypoints (%.3f rad) shortened to %zu (%.3f rad)\n",
+      r.iterations, r.validity_checks, r.wall_time_s, r.raw_path.size(), r.raw_length, r.path.size(), r.length);
   EXPECT_LE(r.length, r.raw_length + 1e-12);
   EXPECT_EQ(r.path.front(), o.sc.q_init);
   EXPECT_EQ(r.path.back(), r.raw_path.back());
   // Every waypoint keeps half of every pair's margin against the frozen Target and the initial bus.
-  const dynamics::TargetState tf1 = dynamics::propagate_target(
-      o.models.target, target_initial_state(o.sc, Eigen::Vector3d::Zero()), o.sc.t_approach);
+  const dynamics::TargetState tf1 =
+      dynamics::propagate_target(o.models.target, target_initial_state(o.sc, Eigen::Vector3d::Zero()), o.sc.t_approach);
   for (const auto& q : r.path) {
     std::string which;
     EXPECT_GE(detail::clearance(o.models, q, o.sc.H_IB0, tf1.H_IT, 0.5, &which), 0.0) << which;
@@ -135,8 +136,7 @@ TEST(OmplSeed, PathIsValidShortenedAndBitIdenticalInOneProcess) {
 TEST(OmplSeed, TwoProcessesGiveBitIdenticalPaths) {
   const test::TempDir dir("tumblegrasp-ompl-seed");  // the test's own directory, not a fixed /tmp name
   const std::string file = dir.file("ompl_seed_hash.txt");
-  const std::string cmd = "TUMBLEGRASP_OMPL_HASH_OUT='" + file +
-                          "' /proc/" + std::to_string(::getpid()) +
+  const std::string cmd = "TUMBLEGRASP_OMPL_HASH_OUT='" + file + "' /proc/" + std::to_string(::getpid()) +
                           "/exe --gtest_filter=OmplSeed.WriteHashForParentProcess > /dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   std::ifstream in(file);
@@ -158,7 +158,9 @@ TEST(OmplSeed, DISABLED_ComparePlanners) {
   const auto ends = a.pregrasp_configurations(o.sc.planner.global_search.starts);
   const dynamics::TargetState tf1 =
       dynamics::propagate_target(o.models.target, target_initial_state(o.sc, key), o.sc.t_approach);
-  std::printf("| planner | branch | solved | mean time (s) | max time (s) | mean validity checks | mean length raw -> shortened (rad) | seed spline closest distance, mean (m) |\n|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| planner | branch | solved | mean time (s) | max time (s) | mean validity checks | mean length raw -> "
+      "shortened (rad) | seed spline closest distance, mean (m) |\n|---|---|---|---|---|---|---|---|\n");
   for (auto alg : {detail::OmplAlgorithm::RRTConnect, detail::OmplAlgorithm::BiTRRT, detail::OmplAlgorithm::LazyPRM})
     for (size_t b = 0; b < 1; ++b) {
       if (detail::clearance(o.models, ends[b], o.sc.H_IB0, tf1.H_IT, 0.5) < 0.0) continue;
@@ -181,8 +183,8 @@ TEST(OmplSeed, DISABLED_ComparePlanners) {
         dmin += min_distance(a, a.follow_path(r.path), o.models, where);
       }
       const double k = std::max(solved, 1);
-      std::printf("| %s | %zu | %d/%d | %.2f | %.2f | %.0f | %.2f -> %.2f | %.3f |\n", detail::to_string(alg), b, solved,
-                  kSeeds, t / kSeeds, tmax, checks / kSeeds, raw / k, len / k, dmin / k);
+      std::printf("| %s | %zu | %d/%d | %.2f | %.2f | %.0f | %.2f -> %.2f | %.3f |\n", detail::to_string(alg), b,
+                  solved, kSeeds, t / kSeeds, tmax, checks / kSeeds, raw / k, len / k, dmin / k);
       std::fflush(stdout);
     }
 }
@@ -236,8 +238,10 @@ TEST(OmplSeed, DISABLED_ExploreObstaclePlacements) {
         std::string where;
         const double d = min_distance(a, x, m, where);
         if (d > -0.02) continue;
-        std::printf("%s\n  yaw %.1f deg, tilt %.1f %.1f deg: branch %zu of %zu, blend camera in bounds, min distance %.3f (%s)\n",
-                    line, yaw * 180 / M_PI, tilt_x * 180 / M_PI, tilt_y * 180 / M_PI, b, ends.size(), d, where.c_str());
+        std::printf(
+            "%s\n  yaw %.1f deg, tilt %.1f %.1f deg: branch %zu of %zu, blend camera in bounds, min distance %.3f "
+            "(%s)\n",
+            line, yaw * 180 / M_PI, tilt_x * 180 / M_PI, tilt_y * 180 / M_PI, b, ends.size(), d, where.c_str());
         std::fflush(stdout);
       }
     } catch (const std::exception& e) {
@@ -275,7 +279,8 @@ TEST(OmplSeed, DISABLED_ExploreObstacleNlp) {
       dp = Eigen::Vector3d(0.1 * (trial % 5 - 2), 0.1 * (trial / 5 % 5 - 2), 0.1 * (trial / 25 - 2));
     }
     const Eigen::Quaterniond q = (Eigen::Quaterniond(Eigen::AngleAxisd(alpha, xE)) * q0 *
-                                  Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()))).normalized();
+                                  Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())))
+                                     .normalized();
     // Rotated about the camera, then moved.
     const Eigen::Vector3d p = cam + Eigen::AngleAxisd(alpha, xE) * (Eigen::Vector3d(2.0, 0.0, 0.8) - cam) + dp;
     char line[400];
@@ -318,7 +323,7 @@ TEST(OmplSeed, DISABLED_ExploreObstacleNlp) {
       const SolveResult r = solve(ap, ap.initial_guess(), plain.planner);
       std::string where;
       const double dmin = r.x.size() ? min_distance(a, r.x, m, where) : NAN;
-      if (!(dmin < 0.0) || r.stats.ipopt_status > 1) continue;
+      if (!(dmin < 0.0) || r.stats.solver_status > 1) continue;
       std::printf("%s\n  alpha %.1f yaw %.1f deg: proxy %.3f, plain approach %s (%d it), closest %.3f (%s)\n", line,
                   alpha * 180 / M_PI, yaw * 180 / M_PI, proxy, r.stats.ipopt_status_name.c_str(), r.stats.iterations,
                   dmin, where.c_str());

@@ -7,11 +7,11 @@
 #include <iostream>
 #include <random>
 
+#include "fixture.hpp"
+#include "rigidization_fixture.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
 #include "tumblegrasp/synthesizer/bspline.hpp"
-#include "fixture.hpp"
-#include "rigidization_fixture.hpp"
 
 namespace tumblegrasp::planner {
 namespace {
@@ -67,8 +67,8 @@ TEST(Rigidization, DerivativesMatchFiniteDifferences) {
         at(2 * h, fp2, gp2);
         at(-2 * h, fm2, gm2);
         const double dfd = (8 * (fp1 - fm1) - (fp2 - fm2)) / (12 * h);
-        worst_f = std::max(worst_f, std::abs(dfd - grad[i]) /
-                                        (std::abs(grad[i]) + 1e-3 * grad.cwiseAbs().maxCoeff() + 1e-300));
+        worst_f = std::max(worst_f,
+                           std::abs(dfd - grad[i]) / (std::abs(grad[i]) + 1e-3 * grad.cwiseAbs().maxCoeff() + 1e-300));
         Jfd.col(i) = (8 * (gp1 - gm1) - (gp2 - gm2)) / (12 * h);
       }
       for (int r = 0; r < p.num_constraints(); ++r)
@@ -84,8 +84,9 @@ TEST(Rigidization, DerivativesMatchFiniteDifferences) {
       Eigen::MatrixXd mask = Eigen::MatrixXd::Zero(p.num_constraints(), p.num_variables());
       for (size_t k = 0; k < str.rows.size(); ++k) mask(str.rows[k], str.cols[k]) = 1.0;
       EXPECT_LT((Jfd.array() * (1.0 - mask.array())).abs().maxCoeff(), 1e-9) << "derivative outside the structure";
-      std::cout << "omega_T " << st.target.omega_T.transpose() / kDeg << " deg/s: cost " << f << ", worst gradient error "
-                << worst_f << ", worst Jacobian error " << worst_g << " (" << where << ")\n";
+      std::cout << "omega_T " << st.target.omega_T.transpose() / kDeg << " deg/s: cost " << f
+                << ", worst gradient error " << worst_f << ", worst Jacobian error " << worst_g << " (" << where
+                << ")\n";
       ASSERT_GT(grad.norm(), 1e-12) << "the cost gradient vanished: nothing would be checked";
       EXPECT_LT(worst_f, 1e-6) << "omega_T = " << st.target.omega_T.transpose();
       EXPECT_LT(worst_g, 1e-6) << "omega_T = " << st.target.omega_T.transpose() << " worst at " << where;
@@ -112,7 +113,8 @@ Eigen::Matrix<double, 6, 1> sample_momentum(const RigidizationProblem& p, const 
 TEST(Rigidization, CollisionRowDerivativesMatchFiniteDifferences) {
   Fixture& s = fixture();
   const Scenario sc = scenario_from_bundle(
-      s.sc.text + "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n",
+      s.sc.text +
+          "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n",
       "collision_scenario.yaml", s.sc.files);
   const ScenarioModels models = load_models(sc);
   ASSERT_NE(models.collision, nullptr);
@@ -165,8 +167,10 @@ TEST(Rigidization, CollisionRowDerivativesMatchFiniteDifferences) {
       }
     }
   }
-  std::printf("rigidization collision rows: worst absolute difference %.2e m/rad; worst relative error beyond "
-              "1e-8 of noise %.2e %s\n", worst_abs, worst, where.c_str());
+  std::printf(
+      "rigidization collision rows: worst absolute difference %.2e m/rad; worst relative error beyond "
+      "1e-8 of noise %.2e %s\n",
+      worst_abs, worst, where.c_str());
   EXPECT_GT(worst_abs, 0.0);
   EXPECT_LT(worst, 1e-6) << where;
 }
@@ -179,8 +183,7 @@ TEST(Rigidization, CompoundKeepsTheTargetsMomentum) {
   // The Target's momentum, computed from its own model.
   const double m_T = s.models.target.mass;
   const Eigen::Vector3d P = m_T * st.target.v_com;
-  const Eigen::Vector3d L =
-      dynamics::target_angular_momentum(s.models.target, st.target) + st.target.H_IT.p.cross(P);
+  const Eigen::Vector3d L = dynamics::target_angular_momentum(s.models.target, st.target) + st.target.H_IT.p.cross(P);
   Eigen::Matrix<double, 6, 1> h0;
   h0 << P, L;
   ASSERT_LT((p.total_momentum() - h0).norm(), 1e-12 * h0.norm());
@@ -219,7 +222,8 @@ TEST(Rigidization, CompoundKeepsTheTargetsMomentum) {
 
 TEST(Rigidization, BaseTwistContinuousThroughTheGrasp) {
   Fixture& s = fixture();
-  for (const Eigen::Vector3d& v : std::vector<Eigen::Vector3d>{Eigen::Vector3d::Zero(), Eigen::Vector3d(0.01, -0.02, 0.005)}) {
+  for (const Eigen::Vector3d& v :
+       std::vector<Eigen::Vector3d>{Eigen::Vector3d::Zero(), Eigen::Vector3d(0.01, -0.02, 0.005)}) {
     const RigidizationStart st = grasp_start(s, Eigen::Vector3d(0.3 * kDeg, -0.6 * kDeg, 0.8 * kDeg), v);
     RigidizationProblem p(s.sc, s.models, st);
     const RigidizationSample s0 = p.sample(p.initial_guess(), {0.0})[0];

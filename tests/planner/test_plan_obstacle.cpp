@@ -12,8 +12,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <string>
 #include <map>
+#include <string>
 
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
@@ -85,7 +85,8 @@ TEST(PlanObstacle, PenetratesWithoutCollisionChecksAndKeepsTheMarginWithThem) {
   ASSERT_TRUE(sy::is_usable(r0.entry.status)) << r0.failure;
   {
     ApproachProblem p(plain, plain_models, key);
-    const double worst = report("without collision checks", closest_per_pair(p, r0.approach.x, plain_models, cm, dense), cm, 0.0);
+    const double worst =
+        report("without collision checks", closest_per_pair(p, r0.approach.x, plain_models, cm, dense), cm, 0.0);
     std::printf("without collision checks: deepest penetration %.4f m\n", worst);
     EXPECT_LT(worst, 0.0);
   }
@@ -117,7 +118,8 @@ TEST(PlanObstacle, PenetratesWithoutCollisionChecksAndKeepsTheMarginWithThem) {
   EXPECT_LE(r1.approach_recheck.max_violation, kRecheckTolerance) << r1.approach_recheck.worst;
   {
     ApproachProblem p(sc, models, key);
-    const double worst = report("with collision checks", closest_per_pair(p, r1.approach.x, models, cm, dense), cm, 0.5);
+    const double worst =
+        report("with collision checks", closest_per_pair(p, r1.approach.x, models, cm, dense), cm, 0.5);
     std::printf("with collision checks: smallest distance - half margin %.4f m\n", worst);
     EXPECT_GE(worst, 0.0);
   }
@@ -143,7 +145,8 @@ TEST(PlanObstacle, PenetratesWithoutCollisionChecksAndKeepsTheMarginWithThem) {
   EXPECT_EQ(a.multistart.best_kind, e.multistart.best_kind);
   EXPECT_TRUE(a.approach.t == e.approach.t && a.approach.q == e.approach.q && a.approach.qd == e.approach.qd &&
               a.approach.position_ge == e.approach.position_ge &&
-              a.approach.quaternion_ge_wxyz == e.approach.quaternion_ge_wxyz && a.approach.twist_ge == e.approach.twist_ge);
+              a.approach.quaternion_ge_wxyz == e.approach.quaternion_ge_wxyz &&
+              a.approach.twist_ge == e.approach.twist_ge);
   EXPECT_TRUE(a.tracking.q == e.tracking.q && a.tracking.qd == e.tracking.qd);
   EXPECT_TRUE(a.rigidization.parameters == e.rigidization.parameters);
 }

@@ -12,7 +12,7 @@ namespace {
 TEST(Utf8, WellFormedTextPasses) {
   EXPECT_FALSE(first_invalid_utf8(""));
   EXPECT_FALSE(first_invalid_utf8("name: plain ascii\n"));
-  EXPECT_FALSE(first_invalid_utf8("\xC2\xB0 \xE2\x82\xAC \xF0\x9F\x9B\xB0"));  // U+00B0, U+20AC, U+1F6F0
+  EXPECT_FALSE(first_invalid_utf8("\xC2\xB0 \xE2\x82\xAC \xF0\x9F\x9B\xB0"));      // U+00B0, U+20AC, U+1F6F0
   EXPECT_FALSE(first_invalid_utf8("\xED\x9F\xBF \xEE\x80\x80 \xF4\x8F\xBF\xBF"));  // U+D7FF, U+E000, U+10FFFF
 }
 

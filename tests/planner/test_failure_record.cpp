@@ -1,7 +1,7 @@
 // Structured failure records (synthesizer::FailureRecord) as the planner makes them, without
 // solving an NLP: the constraint rows' kinds, joints and times against their names, the record of a
 // solve outcome, of a tracking phase that leaves a limit or comes too close, and of a re-check
-// held to a joint limit the trajectory cannot keep. (plan_test.cpp, label "slow", checks the
+// held to a joint limit the trajectory cannot keep. (test_plan.cpp, label "slow", checks the
 // records of whole plans.)
 #include <gtest/gtest.h>
 
@@ -30,15 +30,15 @@ constexpr double kDeg = M_PI / 180.0;
 
 // Every row's kind, joint and time agree with its name: "via[v].qd[j]" is joint_velocity of joint j
 // at the v-th of `vias` via points (t0 + v T / vias), "start.tau[j]" joint_torque at t0,
-// "ctrl[l].q[j]" joint_position at the free control point's time in (t0, t0 + T], "camera[c].depth" depth at t0 + c T / cams,
-// "terminal.*" terminal (lookahead for terminal.lookahead[j]) at t0 + T.
+// "ctrl[l].q[j]" joint_position at the free control point's time in (t0, t0 + T], "camera[c].depth" depth at t0 + c T /
+// cams, "terminal.*" terminal (lookahead for terminal.lookahead[j]) at t0 + T.
 void expect_rows_match_names(const std::vector<std::string>& names, const std::vector<ConstraintRow>& rows, double t0,
                              double T, int vias, int cams) {
   ASSERT_EQ(names.size(), rows.size());
   const std::regex via(R"(via\[(\d+)\]\.(q|qd|tau)\[(\d+)\])"), via_col(R"(via\[(\d+)\]\.collision\.\w+)"),
       cam(R"(camera\[(\d+)\]\.(fov_pitch|depth|pixel_velocity_x|pixel_velocity_y))"),
-      look(R"(terminal\.lookahead\[(\d+)\])"), term(R"(terminal\.\w+\.[xyz])"),
-      start(R"(start\.tau\[(\d+)\])"), ctrl(R"(ctrl\[(\d+)\]\.q\[(\d+)\])");
+      look(R"(terminal\.lookahead\[(\d+)\])"), term(R"(terminal\.\w+\.[xyz])"), start(R"(start\.tau\[(\d+)\])"),
+      ctrl(R"(ctrl\[(\d+)\]\.q\[(\d+)\])");
   int checked = 0;
   for (std::size_t r = 0; r < names.size(); ++r) {
     std::smatch m;
@@ -105,8 +105,8 @@ TEST(FailureRecord, OfASolveNamesTheStatusOrTheViolatedRow) {
   const std::vector<std::string>& names = a.constraint_names();
   const auto row = static_cast<int>(std::find(names.begin(), names.end(), "via[3].qd[2]") - names.begin());
   ASSERT_LT(row, a.num_constraints());
-  SolveStats s;
-  s.ipopt_status = -1;
+  IpoptStats s;
+  s.solver_status = -1;
   s.ipopt_status_name = "Maximum_Iterations_Exceeded";
   s.worst_row = row;
   s.worst_constraint = names[static_cast<std::size_t>(row)];
@@ -122,11 +122,11 @@ TEST(FailureRecord, OfASolveNamesTheStatusOrTheViolatedRow) {
   EXPECT_EQ(fr.bound, 1.4);
   EXPECT_EQ(fr.constraint, "via[3].qd[2]");
   // Converged, but the row is violated beyond kMaxViolation: the row's kind.
-  s.ipopt_status = 0;
+  s.solver_status = 0;
   s.ipopt_status_name = "Solve_Succeeded";
   EXPECT_EQ(solve_failure(sy::FailurePhase::Approach, s, a.constraint_rows()).kind, FK::JointVelocity);
   // No violated row: the status alone.
-  s.ipopt_status = -2;
+  s.solver_status = -2;
   s.worst_row = -1;
   s.worst_constraint.clear();
   const sy::FailureRecord bare = solve_failure(sy::FailurePhase::Rigidization, s, a.constraint_rows());
@@ -165,8 +165,9 @@ TEST(FailureRecord, OfATrackingPhaseThatLeavesAVelocityLimitOrComesTooClose) {
   std::printf("tracking: %s\n", sy::describe(fr).c_str());
 
   // A self-collision margin no pose keeps: the first node, the pair named by index and name.
-  const std::string section = "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: "
-                              "[[gripper, adapter_ring]], margin_self_m: 4.0}\n";
+  const std::string section =
+      "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: "
+      "[[gripper, adapter_ring]], margin_self_m: 4.0}\n";
   const Scenario tight = scenario_from_bundle(f.sc.text + section, "tight_scenario.yaml", f.sc.files);
   const ScenarioModels tm = load_models(tight);
   const TrackingResult c = track(tight, tm, key, start, end.q);

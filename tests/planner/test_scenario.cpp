@@ -13,7 +13,9 @@
 namespace tumblegrasp::planner {
 namespace {
 
-std::string source_path(const std::string& rel) { return std::string(TUMBLEGRASP_SOURCE_DIR) + "/" + rel; }
+std::string source_path(const std::string& rel) {
+  return std::string(TUMBLEGRASP_SOURCE_DIR) + "/" + rel;
+}
 
 std::string read(const std::string& path) {
   std::ifstream in(path);
@@ -91,7 +93,9 @@ TEST_F(ScenarioTest, MalformedYamlNamesLineAndColumn) {
 
 TEST_F(ScenarioTest, TextThatIsNotUtf8NamesLineAndColumn) {
   // A malformed sequence in a string the schema bounds by length (valijson reads past a table on it).
-  expect_error(replace(text, "grasp_frame: grasp", "grasp_frame: gr\xF8\x80\x80\x80\x80" "asp"),
+  expect_error(replace(text, "grasp_frame: grasp",
+                       "grasp_frame: gr\xF8\x80\x80\x80\x80"
+                       "asp"),
                {"test_scenario.yaml:", "not UTF-8 text (byte 0xF8"});
   expect_error("name: \xC2\xB0\nchaser: \xC0\xAF\n", {"test_scenario.yaml:2:9:", "byte 0xC0"});
 }
@@ -147,8 +151,11 @@ TEST_F(ScenarioTest, IpoptOptionsAreCheckedWhenTheScenarioLoads) {
   expect_error(with("      tol: [1, 2]\n"), {"test_scenario.yaml", "ipopt_options"});
   expect_error(replace(text, at, at + "\n    hessian_refresh: 0"), {"planner.solver.hessian_refresh"});
   EXPECT_EQ(parse_in_models(replace(text, at, at + "\n    hessian_refresh: 3")).planner.hessian_refresh, 3);
-  expect_error(replace(text, at, at + "\n    warm_start_hessian_refresh: 0"), {"planner.solver.warm_start_hessian_refresh"});
-  EXPECT_EQ(parse_in_models(replace(text, at, at + "\n    warm_start_hessian_refresh: 1")).planner.warm_start_hessian_refresh, 1);
+  expect_error(replace(text, at, at + "\n    warm_start_hessian_refresh: 0"),
+               {"planner.solver.warm_start_hessian_refresh"});
+  EXPECT_EQ(
+      parse_in_models(replace(text, at, at + "\n    warm_start_hessian_refresh: 1")).planner.warm_start_hessian_refresh,
+      1);
 }
 
 // planner.rigidization.hessian and .ipopt_options: the rigidization's own solver settings, over
@@ -199,9 +206,10 @@ TEST_F(ScenarioTest, CollisionSectionIsOptional) {
   const Scenario plain = parse_in_models(text);
   EXPECT_FALSE(plain.collision.enabled);
   EXPECT_EQ(load_models(plain).collision, nullptr);
-  const Scenario s = parse_in_models(text + "collision:\n  margin_self_m: 0.03\n"
-                                            "  allowed_pairs: [[iiwa_link_3, iiwa_link_5]]\n"
-                                            "  allowed_near_grasp: [[gripper, adapter_ring], [iiwa_link_7, adapter_ring]]\n");
+  const Scenario s = parse_in_models(text +
+                                     "collision:\n  margin_self_m: 0.03\n"
+                                     "  allowed_pairs: [[iiwa_link_3, iiwa_link_5]]\n"
+                                     "  allowed_near_grasp: [[gripper, adapter_ring], [iiwa_link_7, adapter_ring]]\n");
   EXPECT_TRUE(s.collision.enabled);
   EXPECT_EQ(s.collision.margin_target, 0.05);
   EXPECT_EQ(s.collision.margin_bus, 0.05);
@@ -243,11 +251,13 @@ TEST_F(ScenarioTest, DefaultPlacementKeepsTheMargins) {
     const dynamics::SE3 H_TE = H_TG * dynamics::SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, -standoff));
     const dynamics::SE3 H_T_body = H_TE * m.chaser.frames[static_cast<size_t>(e)].placement.inverse();
     for (size_t i = 0; i < cm.shapes().size(); ++i) {
-      if (cm.shapes()[i].on_target || cm.shapes()[i].geometry.body != m.chaser.frames[static_cast<size_t>(e)].body) continue;
+      if (cm.shapes()[i].on_target || cm.shapes()[i].geometry.body != m.chaser.frames[static_cast<size_t>(e)].body)
+        continue;
       for (size_t j = 0; j < cm.shapes().size(); ++j) {
         if (!cm.shapes()[j].on_target) continue;
-        const double d = collision::shape_distance(cm, static_cast<int>(i), H_T_body, static_cast<int>(j),
-                                                   dynamics::SE3::Identity()).distance;
+        const double d =
+            collision::shape_distance(cm, static_cast<int>(i), H_T_body, static_cast<int>(j), dynamics::SE3::Identity())
+                .distance;
         std::printf("%s: %s/%s %.4f m\n", standoff > 0.0 ? "pre-grasp" : "grasp", cm.shapes()[i].name.c_str(),
                     cm.shapes()[j].name.c_str(), d);
         // The approach ends at the pre-grasp pose: only the ring may be nearer than the margin there.

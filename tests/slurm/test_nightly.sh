@@ -1,6 +1,6 @@
 #!/bin/bash
 # Test of scripts/nightly.sh on the tiny grid (tests/cli/data/tiny_grid.yaml), run locally:
-#   tests/slurm/nightly_test.sh path/to/tumblegrasp SOURCE_DIR
+#   tests/slurm/test_nightly.sh path/to/tumblegrasp SOURCE_DIR
 #  1. no published database: the run publishes it (report decision "publish", one version kept);
 #  2. unchanged scenario, a fresh dated regeneration: the report says no change, the published file
 #     is untouched and no version is added;

@@ -70,10 +70,10 @@ TEST(SweepState, OnlyAnImprovementAboveTheToleranceMovesTheFrontier) {
 
 TEST(SweepState, TheSweepStatusCountsUsableAndImprovedNodes) {
   RunStatus st;
-  count_sweep_node(st, sy::EntryStatus::Optimal, false, false);         // kept, usable
-  count_sweep_node(st, sy::EntryStatus::Optimal, true, false);          // improved
+  count_sweep_node(st, sy::EntryStatus::Optimal, false, false);     // kept, usable
+  count_sweep_node(st, sy::EntryStatus::Optimal, true, false);      // improved
   count_sweep_node(st, sy::EntryStatus::Infeasible, false, false);  // kept, not usable
-  count_sweep_node(st, sy::EntryStatus::Optimal, false, true);          // the worker failed: entry kept
+  count_sweep_node(st, sy::EntryStatus::Optimal, false, true);      // the worker failed: entry kept
   EXPECT_EQ(st.finished, 4);
   EXPECT_EQ(st.usable, 2);
   EXPECT_EQ(st.improved, 1);

@@ -10,10 +10,10 @@
 #include <cstring>
 #include <limits>
 
+#include "fixture.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/tracking.hpp"
-#include "fixture.hpp"
 
 namespace tumblegrasp::planner {
 namespace {
@@ -76,8 +76,7 @@ Case rest_start(const Scenario& sc, const ScenarioModels& models, const Eigen::V
   for (int it = 0; it < 2000; ++it) {
     const Vec6 e = pose_error(models, d, sc.H_IB0, q, P);
     const Eigen::MatrixXd J = jacobian();
-    const Eigen::MatrixXd Jp =
-        J.transpose() * (J * J.transpose() + 1e-4 * Eigen::MatrixXd::Identity(6, 6)).inverse();
+    const Eigen::MatrixXd Jp = J.transpose() * (J * J.transpose() + 1e-4 * Eigen::MatrixXd::Identity(6, 6)).inverse();
     const Eigen::VectorXd z = -(q - mid).cwiseQuotient(range.cwiseProduct(range));
     Eigen::VectorXd dq = Jp * e + 0.5 * (Eigen::MatrixXd::Identity(n, n) - Jp * J) * z;
     const double step = dq.cwiseAbs().maxCoeff();
@@ -154,11 +153,11 @@ TEST(Tracking, FollowsRelativeReference) {
     }
     EXPECT_LE(worst_p, 1e-3) << "key " << key.transpose();
     EXPECT_LE(worst_o, 0.1 * kDeg) << "key " << key.transpose();
-    std::printf("key (%.1f, %.1f, %.1f) deg/s: %d steps, max error after 0.5 s %.3g m / %.3g rad, overall %.3g m / "
-                "%.3g rad, min sigma(J_g) %.3f, start velocity step %.3f rad/s, max |tau|/tau_max %.3g, %.1f ms\n",
-                key.x() / kDeg, key.y() / kDeg, key.z() / kDeg, r.iterations, worst_p, worst_o,
-                r.max_position_error, r.max_orientation_error, r.min_singular_value, r.start_velocity_step,
-                r.max_torque_fraction, ms);
+    std::printf(
+        "key (%.1f, %.1f, %.1f) deg/s: %d steps, max error after 0.5 s %.3g m / %.3g rad, overall %.3g m / "
+        "%.3g rad, min sigma(J_g) %.3f, start velocity step %.3f rad/s, max |tau|/tau_max %.3g, %.1f ms\n",
+        key.x() / kDeg, key.y() / kDeg, key.z() / kDeg, r.iterations, worst_p, worst_o, r.max_position_error,
+        r.max_orientation_error, r.min_singular_value, r.start_velocity_step, r.max_torque_fraction, ms);
     // The first sample is the pre-grasp pose.
     EXPECT_LT((r.reference.position_ge.col(0) - Eigen::Vector3d(0, 0, -f.sc.planner.pregrasp_standoff)).norm(), 1e-8);
     EXPECT_TRUE(r.tau.allFinite());
@@ -200,9 +199,10 @@ TEST(Tracking, StartsFromAnApproachState) {
   double worst = 0.0;
   for (Eigen::Index i = 0; i < r.times.size(); ++i)
     if (r.times(i) >= f.sc.t_approach + 0.5) worst = std::max(worst, r.position_error(i));
-  std::printf("from the approach guess: error at t_f1 %.3g m / %.3g rad, after 0.5 s <= %.3g m; status %s, "
-              "start velocity step %.3f rad/s\n",
-              r.position_error(0), r.orientation_error(0), worst, to_string(r.status), r.start_velocity_step);
+  std::printf(
+      "from the approach guess: error at t_f1 %.3g m / %.3g rad, after 0.5 s <= %.3g m; status %s, "
+      "start velocity step %.3f rad/s\n",
+      r.position_error(0), r.orientation_error(0), worst, to_string(r.status), r.start_velocity_step);
   EXPECT_LE(worst, 1e-3);
 }
 
@@ -303,9 +303,10 @@ TEST(Tracking, MomentumStaysZero) {
     dynamics::momentum(model, d, nu);
     worst_L_fd = std::max(worst_L_fd, d.momentum.norm());
   }
-  std::printf("momentum: |L| <= %.3g (arm-only scale %.3g), with the differenced base twist %.3g, |CoM drift| "
-              "<= %.3g m, base twist vs finite differences <= %.3g\n",
-              worst_L, scale, worst_L_fd, worst_com, worst_fd);
+  std::printf(
+      "momentum: |L| <= %.3g (arm-only scale %.3g), with the differenced base twist %.3g, |CoM drift| "
+      "<= %.3g m, base twist vs finite differences <= %.3g\n",
+      worst_L, scale, worst_L_fd, worst_com, worst_fd);
   ASSERT_GT(scale, 0.1);  // kg m/s: there is arm motion whose momentum the base must cancel
   EXPECT_LE(worst_L, 1e-9 * scale);
   EXPECT_LE(worst_com, 1e-12);
@@ -336,7 +337,8 @@ TEST(Tracking, TorquesDoTheWorkOfTheKineticEnergy) {
   for (auto [a, b] : {std::pair<Eigen::Index, Eigen::Index>{0, split}, {split + 1, r.times.size() - 1}}) {
     double work = 0.0;
     for (Eigen::Index i = a; i < b; ++i)
-      work += 0.5 * (r.times(i + 1) - r.times(i)) * (r.tau.col(i).dot(r.qd.col(i)) + r.tau.col(i + 1).dot(r.qd.col(i + 1)));
+      work +=
+          0.5 * (r.times(i + 1) - r.times(i)) * (r.tau.col(i).dot(r.qd.col(i)) + r.tau.col(i + 1).dot(r.qd.col(i + 1)));
     const double dE = energy(b) - energy(a);
     std::printf("piece [%.2f, %.2f] s: work %.6g J, kinetic energy change %.6g J\n", r.times(a), r.times(b), work, dE);
     // O(h^2) of the 3-point qdd and the trapezoid: 1.3e-3 relative on the quintic homing at h = 10 ms.
@@ -393,7 +395,8 @@ TEST(Tracking, ReferenceIsValidAndInterpolatesConsistently) {
   for (Eigen::Index i = 0; i < ref.num_samples(); ++i) {
     if (ref.t(i) > ts + 1e-12) break;
     const double u = (ref.t(i) - f.sc.t_approach) / T_h;
-    worst_profile = std::max(worst_profile, std::abs(ref.twist_ge(2, i) - s_h * 30.0 * u * u * (1 - u) * (1 - u) / T_h));
+    worst_profile =
+        std::max(worst_profile, std::abs(ref.twist_ge(2, i) - s_h * 30.0 * u * u * (1 - u) * (1 - u) / T_h));
   }
   EXPECT_LE(worst_profile, 1e-6);
   EXPECT_NEAR(ref.twist_ge.col(0).norm(), 0.0, 1e-6);
@@ -476,7 +479,8 @@ TEST(Tracking, RespectsLimitsAndReportsViolations) {
   const TrackingResult rf = track(sc, f.models, key, c.start, c.q_pref, planner_check);
   EXPECT_EQ(rf.status, TrackingStatus::LimitViolated);
   const TrackingResult rn = track(sc, f.models, key, c.start, c.q_pref, nominal);
-  EXPECT_EQ(rn.status, TrackingStatus::Ok) << to_string(rn.first_violation.kind) << " " << rn.first_violation.joint_name;
+  EXPECT_EQ(rn.status, TrackingStatus::Ok)
+      << to_string(rn.first_violation.kind) << " " << rn.first_violation.joint_name;
   EXPECT_EQ(rn.max_violation, 0.0);
   EXPECT_TRUE(rn.q == rf.q) << "nominal_limits changed the joint trajectory";
 }
@@ -502,8 +506,10 @@ TEST(Tracking, SaturationKeepsTheLimitsAndTheTask) {
   ScenarioModels models = f.models;
   const double margin = f.sc.planner.position_margin;
   const double bound = q_start + (up ? 0.5 : -0.5) * excursion;
-  if (up) models.chaser.q_max[j] = bound + margin;
-  else models.chaser.q_min[j] = bound - margin;
+  if (up)
+    models.chaser.q_max[j] = bound + margin;
+  else
+    models.chaser.q_min[j] = bound - margin;
   const TrackingResult r1 = track(f.sc, models, key, c.start, c.q_pref, free_law);
   EXPECT_EQ(r1.status, TrackingStatus::LimitViolated);
   EXPECT_EQ(r1.first_violation.kind, LimitKind::Position);
@@ -512,7 +518,8 @@ TEST(Tracking, SaturationKeepsTheLimitsAndTheTask) {
   EXPECT_EQ(r2.status, TrackingStatus::Ok) << to_string(r2.first_violation.kind) << " limit of "
                                            << r2.first_violation.joint_name << " at t = " << r2.first_violation.time;
   double closest = 1e9;
-  for (Eigen::Index i = 0; i < r2.times.size(); ++i) closest = std::min(closest, up ? bound - r2.q(j, i) : r2.q(j, i) - bound);
+  for (Eigen::Index i = 0; i < r2.times.size(); ++i)
+    closest = std::min(closest, up ? bound - r2.q(j, i) : r2.q(j, i) - bound);
   EXPECT_GE(closest, 0.0);
   EXPECT_LT(closest, 1e-3) << "the saturated joint should ride its bound";
   // The task holds as without saturation (the error left by the start decays within 0.5 s).
@@ -523,9 +530,10 @@ TEST(Tracking, SaturationKeepsTheLimitsAndTheTask) {
       worst_free = std::max(worst_free, r0.position_error[i]);
     }
   EXPECT_LT(worst, 1e-6);
-  std::printf("joint 1 bound halfway through its unsaturated excursion of %.4f rad: saturated it stays %.2e rad "
-              "inside; task error %.2e m (unsaturated %.2e m)\n",
-              excursion, closest, worst, worst_free);
+  std::printf(
+      "joint 1 bound halfway through its unsaturated excursion of %.4f rad: saturated it stays %.2e rad "
+      "inside; task error %.2e m (unsaturated %.2e m)\n",
+      excursion, closest, worst, worst_free);
 }
 
 // The RKMK4 integration converges at 4th order: halving the step divides the change of the final

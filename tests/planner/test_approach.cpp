@@ -9,11 +9,11 @@
 #include <tuple>
 #include <vector>
 
+#include "fixture.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/camera.hpp"
 #include "tumblegrasp/planner/solve.hpp"
-#include "fixture.hpp"
 
 namespace tumblegrasp::planner {
 namespace {
@@ -108,8 +108,8 @@ TEST(Approach, DerivativesMatchFiniteDifferences) {
         at(-2 * h, fm2, gm2);
         const double dfd = (8 * (fp1 - fm1) - (fp2 - fm2)) / (12 * h);
         // Relative to the entry or to 1e-3 of the largest entry: a gradient of zero cannot pass.
-        worst_f = std::max(worst_f, std::abs(dfd - grad[i]) /
-                                        (std::abs(grad[i]) + 1e-3 * grad.cwiseAbs().maxCoeff() + 1e-300));
+        worst_f = std::max(worst_f,
+                           std::abs(dfd - grad[i]) / (std::abs(grad[i]) + 1e-3 * grad.cwiseAbs().maxCoeff() + 1e-300));
         const Eigen::VectorXd dg = (8 * (gp1 - gm1) - (gp2 - gm2)) / (12 * h);
         for (int r = 0; r < p.num_constraints(); ++r) {
           const double scale = std::abs(J(r, i)) + 1e-3 * J.row(r).cwiseAbs().maxCoeff() + 1e-12;
@@ -163,10 +163,11 @@ TEST(Approach, PixelVelocityRowsAreTheBoundWithoutTheDepthPole) {
       EXPECT_NEAR(g[rd], a.depth, 1e-12);
       if (a.depth < kMinDepth) ++behind;
       if (a.depth <= 0.0) continue;
-      for (const auto& [row, pix, k] : {std::tuple<int, double, double>{rd + 1, a.pixel_vx, kx},
-                                        {rd + 2, a.pixel_vy, ky}}) {
+      for (const auto& [row, pix, k] :
+           {std::tuple<int, double, double>{rd + 1, a.pixel_vx, kx}, {rd + 2, a.pixel_vy, ky}}) {
         const double v = pix * a.depth;
-        EXPECT_NEAR(g[row], v * v - k * k * a.depth * a.depth, 1e-12 * (1.0 + v * v)) << names[static_cast<size_t>(row)];
+        EXPECT_NEAR(g[row], v * v - k * k * a.depth * a.depth, 1e-12 * (1.0 + v * v))
+            << names[static_cast<size_t>(row)];
         if (std::abs(std::abs(pix) - k) < 1e-9) continue;  // on the bound: either side is rounding
         EXPECT_EQ(g[row] <= 0.0, std::abs(pix) <= k) << names[static_cast<size_t>(row)] << " trial " << trial;
         ++compared;
@@ -183,7 +184,10 @@ TEST(Approach, PixelVelocityRowsAreTheBoundWithoutTheDepthPole) {
 // The collision rows (scenario with a `collision` section) against central differences.
 TEST(Approach, CollisionRowDerivativesMatchFiniteDifferences) {
   Fixture& s = fixture();
-  const Scenario sc = scenario_from_bundle(s.sc.text + "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n", "collision_scenario.yaml", s.sc.files);
+  const Scenario sc = scenario_from_bundle(
+      s.sc.text +
+          "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n",
+      "collision_scenario.yaml", s.sc.files);
   const ScenarioModels models = load_models(sc);
   ASSERT_NE(models.collision, nullptr);
   const double deg = M_PI / 180.0;
@@ -239,4 +243,3 @@ TEST(Approach, CollisionRowDerivativesMatchFiniteDifferences) {
 
 }  // namespace
 }  // namespace tumblegrasp::planner
-

@@ -7,11 +7,11 @@
 
 #include "tumblegrasp/dynamics/algorithms.hpp"
 
+#include "fixture.hpp"
+#include "independent_cost.hpp"
+#include "rigidization_fixture.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
 #include "tumblegrasp/planner/solve.hpp"
-#include "fixture.hpp"
-#include "rigidization_fixture.hpp"
-#include "independent_cost.hpp"
 
 namespace tumblegrasp::planner {
 namespace {
@@ -36,7 +36,7 @@ TEST(RigidizationSolve, OneDegreePerSecondGrasp) {
   const SolveResult r = solve(p, x0, settings);
   std::cout << "status " << r.stats.ipopt_status_name << " iters " << r.stats.iterations << " cost " << r.stats.cost
             << " (start " << f0 << ", start violation " << max_violation(g0, lo, hi) << ") viol "
-            << r.stats.max_violation << " (" << r.stats.worst_constraint << ") wall " << r.stats.wall_time_s
+            << r.stats.max_constraint_violation << " (" << r.stats.worst_constraint << ") wall " << r.stats.wall_time_s
             << " s, f evals " << r.stats.function_evaluations << " d evals " << r.stats.derivative_evaluations << "\n";
   // The joints must absorb the kinetic energy of the relative motion, dE = E(t_f3) - E(0) = integral of
   // tau^T qd, so by Cauchy-Schwarz the cost is at least dE^2 / t_f3 for the returned final
@@ -57,15 +57,16 @@ TEST(RigidizationSolve, OneDegreePerSecondGrasp) {
               << r.stats.cost / bound << "\n";
     EXPECT_GE(r.stats.cost, bound * (1 - 1e-6));
   }
-  EXPECT_LE(r.stats.max_violation, 1e-6) << r.stats.worst_constraint << " (" << r.stats.ipopt_status_name << ")";
+  EXPECT_LE(r.stats.max_constraint_violation, 1e-6)
+      << r.stats.worst_constraint << " (" << r.stats.ipopt_status_name << ")";
   EXPECT_LT(r.stats.cost, f0);
-  EXPECT_TRUE(r.stats.succeeded()) << r.stats.ipopt_status_name << " (the acceleration tie-breaker should make it converge)";
+  EXPECT_TRUE(r.stats.succeeded()) << r.stats.ipopt_status_name
+                                   << " (the acceleration tie-breaker should make it converge)";
   // The reported cost against an independent computation: torques from the compound's dynamics
   // (CRBA + RNEA at the sampled base motion, not the NLP's evaluator), the integral of
   // (tau^T qd)^2 + acceleration_weight |qdd|^2 by Simpson's rule on 2000 intervals.
   {
-    const test::IndependentCost ic =
-        test::rigidization_cost(p, r.x, s.sc.planner.rigidization.acceleration_weight);
+    const test::IndependentCost ic = test::rigidization_cost(p, r.x, s.sc.planner.rigidization.acceleration_weight);
     const double cost = ic.cost, tau_diff = ic.torque_difference;
     std::cout << "independent cost " << cost << " (reported " << r.stats.cost << "), torque difference " << tau_diff
               << " N m\n";
@@ -76,7 +77,7 @@ TEST(RigidizationSolve, OneDegreePerSecondGrasp) {
   double f;
   Eigen::VectorXd g;
   p.evaluate(r.x, false, f, g, nullptr, nullptr);
-  EXPECT_EQ(max_violation(g, lo, hi), r.stats.max_violation);
+  EXPECT_EQ(max_violation(g, lo, hi), r.stats.max_constraint_violation);
   // The solution, re-sampled densely, stays within the joint limits between via points too and
   // ends at rest.
   std::vector<double> times;

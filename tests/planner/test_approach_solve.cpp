@@ -5,10 +5,10 @@
 #include <cmath>
 #include <iostream>
 
-#include "tumblegrasp/planner/approach.hpp"
-#include "tumblegrasp/planner/solve.hpp"
 #include "fixture.hpp"
 #include "independent_cost.hpp"
+#include "tumblegrasp/planner/approach.hpp"
+#include "tumblegrasp/planner/solve.hpp"
 
 namespace tumblegrasp::planner {
 namespace {
@@ -38,10 +38,11 @@ TEST(ApproachSolve, DefaultScenarioAtRest) {
   const SolveResult r = solve(p, x0, settings);
   std::cout << "status " << r.stats.ipopt_status_name << " iters " << r.stats.iterations << " cost " << r.stats.cost
             << " (start " << f0 << ", start violation " << max_violation(g0, lo, hi) << ") viol "
-            << r.stats.max_violation << " (" << r.stats.worst_constraint << ") wall " << r.stats.wall_time_s
+            << r.stats.max_constraint_violation << " (" << r.stats.worst_constraint << ") wall " << r.stats.wall_time_s
             << " s, f evals " << r.stats.function_evaluations << " d evals " << r.stats.derivative_evaluations << "\n";
   EXPECT_TRUE(r.stats.succeeded()) << r.stats.ipopt_status_name;
-  EXPECT_LE(r.stats.max_violation, 1e-6) << r.stats.worst_constraint << " (" << r.stats.ipopt_status_name << ")";
+  EXPECT_LE(r.stats.max_constraint_violation, 1e-6)
+      << r.stats.worst_constraint << " (" << r.stats.ipopt_status_name << ")";
   EXPECT_GT(r.stats.hessian_evaluations, 0);
   EXPECT_LT(r.stats.cost, f0);
   // The reported cost against an independent computation: the integral of (tau^T qd)^2 with
@@ -62,13 +63,12 @@ TEST(ApproachSolve, DefaultScenarioAtRest) {
   double f;
   Eigen::VectorXd g;
   p.evaluate(r.x, false, f, g, nullptr, nullptr);
-  EXPECT_EQ(max_violation(g, lo, hi), r.stats.max_violation);
+  EXPECT_EQ(max_violation(g, lo, hi), r.stats.max_constraint_violation);
   const SolveResult again = solve(p, x0, settings);
-  EXPECT_EQ(again.stats.ipopt_status, r.stats.ipopt_status);
+  EXPECT_EQ(again.stats.solver_status, r.stats.solver_status);
   EXPECT_EQ(again.stats.iterations, r.stats.iterations);
   EXPECT_TRUE(again.x == r.x) << "same input, different result";
 }
 
 }  // namespace
 }  // namespace tumblegrasp::planner
-

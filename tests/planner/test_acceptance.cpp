@@ -75,7 +75,7 @@ TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
     EXPECT_NEAR(ia.cost + ir.cost, r.entry.cost, 1e-5 * r.entry.cost) << c.name;
     EXPECT_LT(std::max(ia.torque_difference, ir.torque_difference), 1e-9) << c.name;
   }
-  EXPECT_EQ(r.approach.stats.ipopt_status, 0) << r.approach.stats.ipopt_status_name;
+  EXPECT_EQ(r.approach.stats.solver_status, 0) << r.approach.stats.ipopt_status_name;
   EXPECT_TRUE(r.rigidization.stats.succeeded()) << r.rigidization.stats.ipopt_status_name;
 
   // The outside re-check of the entry as stored (tests/common/entry_recheck.hpp) instead of the
@@ -115,8 +115,9 @@ TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
     if (dt < 1e-3) continue;
     acc = std::max(acc, ((tr.qd.col(i + 1) - tr.qd.col(i)) / dt).cwiseAbs().maxCoeff());
   }
-  std::printf("%s: joint-rate jump at t_f1 %.3g rad/s, at the end of homing %.3g rad/s, max |qdd| in tracking %.3g rad/s^2\n",
-              c.name, jump_f1, jump_h, acc);
+  std::printf(
+      "%s: joint-rate jump at t_f1 %.3g rad/s, at the end of homing %.3g rad/s, max |qdd| in tracking %.3g rad/s^2\n",
+      c.name, jump_f1, jump_h, acc);
   EXPECT_LE(jump_f1, 1e-6);
   EXPECT_LE(jump_h, 1e-6);
   EXPECT_LE(acc, kMaxTrackingAcceleration);
