@@ -119,6 +119,9 @@ void read_errors(const std::string& path, simulation::ModelErrorBounds& b, simul
     else if (k == "key_spread_deg_s") {
       nonneg(b.key_spread_rad_s);
       b.key_spread_rad_s *= M_PI / 180.0;
+    } else if (k == "key_ball_deg_s") {
+      nonneg(b.key_ball_rad_s);
+      b.key_ball_rad_s *= M_PI / 180.0;
     } else if (k == "target_com_offset_m")
       nonneg(b.target_com_offset_m);
     else if (k == "bus_com_offset_m")
@@ -140,12 +143,13 @@ void read_errors(const std::string& path, simulation::ModelErrorBounds& b, simul
         throw Error(path + ": outlier_probability: expected [0, 1], got " + std::to_string(x), ErrorKind::Config);
       cam.outlier_probability = x;
     } else {
-      throw Error(path + ": unknown field '" + k +
-                      "' (known: target_mass, target_inertia, bus_mass, bus_inertia, "
-                      "key_spread_deg_s, target_com_offset_m, bus_com_offset_m, camera_position_sigma_m, "
-                      "camera_angle_sigma_deg, camera_position_variance_m2, "
-                      "camera_angle_variance_deg2, outlier_probability)",
-                  ErrorKind::Config);
+      throw Error(
+          path + ": unknown field '" + k +
+              "' (known: target_mass, target_inertia, bus_mass, bus_inertia, "
+              "key_spread_deg_s, key_ball_deg_s, target_com_offset_m, bus_com_offset_m, camera_position_sigma_m, "
+              "camera_angle_sigma_deg, camera_position_variance_m2, "
+              "camera_angle_variance_deg2, outlier_probability)",
+          ErrorKind::Config);
     }
   }
   try {
@@ -278,9 +282,12 @@ int monte_carlo(const Options& o, const simulation::Scene& scene, const synthesi
             << 100 * bounds.target_inertia << "%, bus mass +-" << 100 * bounds.bus_mass << "%, bus inertia +-"
             << 100 * bounds.bus_inertia << "%, Target and bus CoM +-" << 1000 * bounds.target_com_offset_m << " / "
             << 1000 * bounds.bus_com_offset_m << " mm per axis; keys uniform in the\n"
-            << "  database's key box (+-" << bounds.key_spread_rad_s * 180.0 / M_PI
-            << " deg/s on single-node axes); camera noise and " << cfg.camera.outlier_probability
-            << " outliers per frame\n";
+            << (bounds.key_ball_rad_s > 0.0
+                    ? "  ball of " + number_text(bounds.key_ball_rad_s * 180.0 / M_PI, kDigitsShort) +
+                          " deg/s about rest (within the database's tumble-rate limit)"
+                    : "  database's key box (+-" + number_text(bounds.key_spread_rad_s * 180.0 / M_PI, kDigitsShort) +
+                          " deg/s on single-node axes)")
+            << "; camera noise and " << cfg.camera.outlier_probability << " outliers per frame\n";
   for (const auto& [reason, count] : mc.failures) std::cout << "  failure " << reason << ": " << count << "\n";
   if (o.refine) {
     const auto refined = std::count_if(mc.details.begin(), mc.details.end(), [](const simulation::MonteCarloRun& r) {

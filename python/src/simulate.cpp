@@ -199,6 +199,8 @@ simulation::ModelErrorBounds read_bounds(const py::object& obj) {
       b.bus_inertia = x;
     else if (key == "key_spread_rad_s")
       b.key_spread_rad_s = x;
+    else if (key == "key_ball_rad_s")
+      b.key_ball_rad_s = x;
     else if (key == "target_com_offset_m")
       b.target_com_offset_m = x;
     else if (key == "bus_com_offset_m")
@@ -206,7 +208,7 @@ simulation::ModelErrorBounds read_bounds(const py::object& obj) {
     else
       throw Error("bounds: unknown field '" + key +
                       "' (known: target_mass, target_inertia, bus_mass, bus_inertia, "
-                      "key_spread_rad_s, target_com_offset_m, bus_com_offset_m)",
+                      "key_spread_rad_s, key_ball_rad_s, target_com_offset_m, bus_com_offset_m)",
                   ErrorKind::Config);
   }
   simulation::validate(b);
@@ -279,7 +281,7 @@ void bind_simulate(py::module_& m) {
         py::arg("outliers") = 0.02, py::arg("bounds") = py::none(), py::arg("out") = py::none(),
         "The seeded Monte Carlo (`tumblegrasp simulate --random N --seed S`): `bounds` a dict of "
         "simulation::ModelErrorBounds fields (target_mass, target_inertia, bus_mass, bus_inertia: relative; "
-        "key_spread_rad_s; target_com_offset_m, bus_com_offset_m). Returns runs, successes, "
+        "key_spread_rad_s, key_ball_rad_s; target_com_offset_m, bus_com_offset_m). Returns runs, successes, "
         "success_rate, the 95% "
         "Wilson interval ci_low/ci_high, failures (reason -> count) and details (one dict per run). With `out`, "
         "also writes out/monte_carlo.json. Releases the GIL.");

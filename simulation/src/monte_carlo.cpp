@@ -1,5 +1,6 @@
 #include "tumblegrasp/simulation/monte_carlo.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -40,18 +41,24 @@ void validate(const ModelErrorBounds& b) {
       throw Error(
           std::string("ModelErrorBounds.") + name + ": expected an offset bound in [0, 1) m, got " + std::to_string(v),
           ErrorKind::Config);
-  if (!(b.key_spread_rad_s >= 0.0) || !std::isfinite(b.key_spread_rad_s))
-    throw Error(
-        "ModelErrorBounds.key_spread_rad_s: expected a finite value >= 0, got " + std::to_string(b.key_spread_rad_s),
-        ErrorKind::Config);
+  for (const auto& [name, v] :
+       {std::pair<const char*, double>{"key_spread_rad_s", b.key_spread_rad_s}, {"key_ball_rad_s", b.key_ball_rad_s}})
+    if (!(v >= 0.0) || !std::isfinite(v))
+      throw Error(std::string("ModelErrorBounds.") + name + ": expected a finite value >= 0, got " + std::to_string(v),
+                  ErrorKind::Config);
 }
 
 namespace {
 
-// The box the keys are drawn in: the grid's, or the usable entries' for a scattered table; a
-// dimension of zero width gets +- key_spread around it.
+// The box the keys are drawn in: the cube around the key ball if there is one, else the grid's, or
+// the usable entries' for a scattered table; a dimension of zero width gets +- key_spread around it.
 void key_box(const synthesizer::Table& table, const ModelErrorBounds& b, Eigen::Vector3d& lo, Eigen::Vector3d& hi) {
   if (table.key_size() != 3) throw Error("Monte Carlo: the table's key must be the 3-D body rate", ErrorKind::Data);
+  if (b.key_ball_rad_s > 0.0) {
+    lo.setConstant(-b.key_ball_rad_s);
+    hi.setConstant(b.key_ball_rad_s);
+    return;
+  }
   if (table.is_regular_grid()) {
     for (int d = 0; d < 3; ++d) {
       lo[d] = table.grid().lower[d];
@@ -71,6 +78,12 @@ void key_box(const synthesizer::Table& table, const ModelErrorBounds& b, Eigen::
       lo[d] -= b.key_spread_rad_s;
       hi[d] += b.key_spread_rad_s;
     }
+}
+
+// The largest key norm drawn: the tumble-rate limit, or the key ball's radius if that is smaller.
+double key_norm_bound(const synthesizer::Table& table, const ModelErrorBounds& b) {
+  const double limit = table.options().max_key_norm;
+  return b.key_ball_rad_s > 0.0 ? std::min(limit, b.key_ball_rad_s) : limit;
 }
 
 // Run i of the Monte Carlo seeded `seed`: its draws (in `r`), the plant's scene and the loop's
@@ -138,7 +151,7 @@ void draw_monte_carlo_run(const Scene& nominal, const synthesizer::Table& table,
   validate(b);
   Eigen::Vector3d lo, hi;
   key_box(table, b, lo, hi);
-  draw_run(nominal, config, lo, hi, table.options().max_key_norm, seed, index, b, run, plant, run_config);
+  draw_run(nominal, config, lo, hi, key_norm_bound(table, b), seed, index, b, run, plant, run_config);
 }
 
 MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table& table, const ClosedLoopConfig& config,
@@ -154,7 +167,7 @@ MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table
     MonteCarloRun r;
     Scene sc;
     ClosedLoopConfig cfg;
-    draw_run(nominal, config, lo, hi, table.options().max_key_norm, seed, i, b, r, sc, cfg);
+    draw_run(nominal, config, lo, hi, key_norm_bound(table, b), seed, i, b, r, sc, cfg);
     try {
       r.outcome = run_closed_loop(sc, table, cfg).outcome;
     } catch (const Error& e) {
@@ -234,6 +247,7 @@ void write_monte_carlo(const MonteCarloSummary& s, const ModelErrorBounds& b, st
                 {"bus_mass", b.bus_mass},
                 {"bus_inertia", b.bus_inertia},
                 {"key_spread_rad_s", b.key_spread_rad_s},
+                {"key_ball_rad_s", b.key_ball_rad_s},
                 {"target_com_offset_m", b.target_com_offset_m},
                 {"bus_com_offset_m", b.bus_com_offset_m}}},
               {"failures", Json::object()},

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 
 #include "../common/temp_dir.hpp"
 #include "synthetic_entry.hpp"
@@ -275,6 +276,46 @@ TEST(MonteCarlo, KeysStayWithinTheTumbleRateLimit) {
   Scene s;
   ClosedLoopConfig cc;
   EXPECT_THROW(draw_monte_carlo_run(c.scene, tiny_table, ClosedLoopConfig{}, 5, 0, b, r, s, cc), Error);
+}
+
+// With a key ball the keys are uniform in it, whatever the table's box, and within the tumble-rate
+// limit when that is smaller; a negative or non-finite ball is refused naming the field.
+TEST(MonteCarlo, KeysInTheBallAreUniformInItAndWithinTheLimit) {
+  const SyntheticCase& c = synthetic();
+  ModelErrorBounds b;
+  b.key_ball_rad_s = 2.0 * kDeg;
+  const synthesizer::Table open_table = table_of(c.entry);
+  synthesizer::TableOptions limited;
+  limited.max_key_norm = 1.0 * kDeg;
+  const synthesizer::Table limited_table(synthesizer::KeySpec{}, std::vector<synthesizer::Entry>{c.entry}, limited);
+  const int n = 2000;
+  int inner = 0, positive_x = 0, far_from_entry = 0;
+  for (int i = 0; i < n; ++i) {
+    MonteCarloRun a, z;
+    Scene sa, sz;
+    ClosedLoopConfig ca, cz;
+    draw_monte_carlo_run(c.scene, open_table, ClosedLoopConfig{}, 7, i, b, a, sa, ca);
+    ASSERT_LE(a.key.norm(), b.key_ball_rad_s) << "run " << i;
+    if (a.key.norm() <= 0.5 * b.key_ball_rad_s) ++inner;
+    if (a.key.x() > 0.0) ++positive_x;
+    if ((a.key - c.entry.key).norm() > 1.0 * kDeg) ++far_from_entry;
+    draw_monte_carlo_run(c.scene, limited_table, ClosedLoopConfig{}, 7, i, b, z, sz, cz);
+    ASSERT_LE(z.key.norm(), limited.max_key_norm) << "run " << i;
+  }
+  // Uniform in the ball: 1/8 of the keys within half its radius (binomial sd 0.0074), half at x > 0.
+  EXPECT_NEAR(double(inner) / n, 0.125, 0.03);
+  EXPECT_NEAR(double(positive_x) / n, 0.5, 0.04);
+  EXPECT_GT(far_from_entry, n / 2) << "the ball, not the one entry's +-key_spread box";
+  for (double bad : {-1e-3, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    ModelErrorBounds w;
+    w.key_ball_rad_s = bad;
+    try {
+      validate(w);
+      ADD_FAILURE() << "accepted key_ball_rad_s = " << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("key_ball_rad_s"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(MonteCarlo, WilsonInterval) {

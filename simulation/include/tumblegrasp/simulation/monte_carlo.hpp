@@ -22,6 +22,10 @@ struct ModelErrorBounds {
   /// (Table's max_key_norm: the mission's domain; a key beyond it is drawn again); a dimension with
   /// a single node (or a scattered table's box of zero width) is drawn within +- this around it (rad/s).
   double key_spread_rad_s = 0.5 * 3.14159265358979323846 / 180.0;
+  /// When > 0 (rad/s), keys are drawn uniformly in the ball of this radius about rest instead of
+  /// the box (and within the tumble-rate limit, so the ball's radius is at most the limit's):
+  /// the same true tumble states for databases of any grid, e.g. the 2 deg/s mission domain.
+  double key_ball_rad_s = 0.0;
   /// CoM offsets (m), uniform in +- this per axis: the plant's Target CoM sits this far from the
   /// frame T the planner and the controllers take for it (its frames, G among them, keep their
   /// initial poses in I), and the plant's bus CoM this far from the nominal one (in B).
@@ -48,7 +52,7 @@ struct MonteCarloSummary {
 };
 
 /// Throws Error(Config) naming the field if a relative bound is outside [0, 1) or the key spread
-/// is negative or not finite.
+/// or the key ball is negative or not finite.
 void validate(const ModelErrorBounds& bounds);
 
 /// Wilson score interval for k successes in n trials at z = 1.96.
