@@ -70,12 +70,15 @@ RefineReport refine_since(Clock::time_point start, const planner::Scenario& scen
     const planner::WarmStart warm = planner::warm_start_from_entry(sc, models, looked_up);
     planner::PlanOptions opt;
     opt.warm_start = &warm;
+    opt.deadline =
+        start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(settings.deadline_s));
     planner::PlanResult r;
     if (settings.cold_start_after_warm) {
       r = planner::plan_entry(sc, models, omega, looked_up.grid_index, opt);
     } else {
       const std::vector<planner::SearchStart> starts{{synthesizer::StartKind::WarmStart, warm, -1}};
-      r = planner::plan_global(sc, models, omega, looked_up.grid_index, starts, {});
+      opt.warm_start = nullptr;  // the one start is the warm one
+      r = planner::plan_global(sc, models, omega, looked_up.grid_index, starts, opt);
     }
     rep.starts = static_cast<std::int32_t>(r.starts.size());
     rep.approach_iterations = r.entry.approach_stats.iterations;

@@ -183,6 +183,7 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
   s.ctl.prune = g.prune;
   s.ctl.duplicate_tolerance = g.duplicate_tolerance;
   for (int k = 0; k < n_starts; ++k) {
+    if (k > 0 && opt.deadline && std::chrono::steady_clock::now() >= *opt.deadline) break;
     double wall = 0.0;
     PlanResult r =
         run_start(sc, models, omega_T0, grid_index, opt, approach, starts, k, first_usable ? nullptr : &s.ctl, wall);

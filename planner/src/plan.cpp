@@ -193,6 +193,15 @@ bool recheck_passed(PlanResult& res, const char* phase, const Recheck& r) {
   return false;
 }
 
+// `ps` with its wall-time limit cut to the time left before opt.deadline, if there is one.
+PlannerSettings within_deadline(PlannerSettings ps, const PlanOptions& opt) {
+  if (opt.deadline) {
+    const double left = std::chrono::duration<double>(*opt.deadline - std::chrono::steady_clock::now()).count();
+    ps.max_wall_time = std::min(ps.max_wall_time, std::max(0.0, left));
+  }
+  return ps;
+}
+
 // The approach NLP from x0 (iterations capped by ctl, multipliers from warm if they fit), its
 // statistics in the entry. False (res finished: failed, or pruned by ctl) unless it may go on.
 bool approach_phase(PlanResult& res, ApproachProblem& approach, const Eigen::VectorXd& x0, const PlanOptions& opt,
@@ -201,7 +210,7 @@ bool approach_phase(PlanResult& res, ApproachProblem& approach, const Eigen::Vec
   sy::Entry& e = res.entry;
   const Eigen::VectorXd* lambda0 =
       warm && warm->approach_lambda.size() == approach.num_constraints() ? &warm->approach_lambda : nullptr;
-  PlannerSettings aps = ps;
+  PlannerSettings aps = within_deadline(ps, opt);
   if (ctl && ctl->max_iter > 0) aps.max_iter = std::min(aps.max_iter, ctl->max_iter);
   res.approach = solve(approach, x0, aps, log_file(log_prefix, "approach.log"), lambda0);
   const IpoptStats& as = res.approach.stats;
@@ -290,8 +299,9 @@ bool rigidization_phase(PlanResult& res, const Scenario& sc, const ScenarioModel
   const bool warm_rigid = warm && warm->rigidization_x.size() == rigid.num_variables();
   const Eigen::VectorXd* rlambda0 =
       warm_rigid && warm->rigidization_lambda.size() == rigid.num_constraints() ? &warm->rigidization_lambda : nullptr;
-  res.rigidization = solve(rigid, warm_rigid ? warm->rigidization_x : rigid.initial_guess(), ps.for_rigidization(),
-                           log_file(log_prefix, "rigidization.log"), rlambda0);
+  res.rigidization =
+      solve(rigid, warm_rigid ? warm->rigidization_x : rigid.initial_guess(),
+            within_deadline(ps.for_rigidization(), opt), log_file(log_prefix, "rigidization.log"), rlambda0);
   const IpoptStats& rsx = res.rigidization.stats;
   say(opt, solve_line("rigidization", rsx));
   e.rigidization_stats = entry_stats(rsx);

@@ -62,7 +62,7 @@ TEST(Refine, ADeadlineMissFallsBackAndLeavesTheOutputAlone) {
   settings.deadline_s = 1e-4;  // no NLP solve ends this fast
   const RefineReport r = refine(s.sc, s.models, settings, s.rest, kEstimate, out);
   EXPECT_EQ(r.outcome, RefineOutcome::Fallback);
-  // Each solve stops at the deadline (Ipopt's wall-time limit); the reason is the deadline.
+  // The planner stops at the deadline (PlanOptions::deadline); the reason is the deadline.
   EXPECT_EQ(r.reason.rfind("deadline missed: ", 0), 0u) << r.reason;
   EXPECT_GT(r.wall_time_s, settings.deadline_s);
   EXPECT_EQ(out.grid_index, 77);

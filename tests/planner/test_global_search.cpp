@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <set>
 
@@ -168,6 +169,32 @@ TEST(GlobalSearch, PrunesAStartThatRepeatsAnEarlierOne) {
   EXPECT_TRUE(full.starts[1].pruned.empty());
   EXPECT_TRUE(sy::is_usable(full.starts[1].status));
   EXPECT_EQ(full.entry.cost, alone.entry.cost);
+}
+
+// A deadline already past: the first start's approach stops at its first iteration, so it is not
+// usable, and no later start begins; a deadline far ahead changes nothing.
+TEST(GlobalSearch, BeginsNoStartAfterTheDeadlineAndStopsTheSolveAtIt) {
+  Scenario sc = load_scenario_file(kTiny);
+  sc.planner.global_search.starts = 3;
+  sc.planner.global_search.min_starts = 3;
+  sc.planner.seed = node_seed(sc.planner.seed, 4);
+  const ScenarioModels models = load_models(sc);
+  const Eigen::Vector3d key(0.0, 0.0, 0.0);
+  const std::vector<SearchStart> starts = search_starts(sc, models, key);
+  ASSERT_EQ(starts.size(), 3u);
+  PlanOptions past;
+  past.deadline = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+  const PlanResult cut = plan_global(sc, models, key, 4, starts, past);
+  ASSERT_EQ(cut.starts.size(), 1u) << "no start begins after the deadline";
+  EXPECT_FALSE(sy::is_usable(cut.entry.status));
+  EXPECT_LE(cut.starts[0].iterations, 1) << "the approach stops at its first iteration";
+  PlanOptions ahead;
+  ahead.deadline = std::chrono::steady_clock::now() + std::chrono::hours(1);
+  const PlanResult with = plan_global(sc, models, key, 4, {starts[0]}, ahead);
+  const PlanResult without = plan_global(sc, models, key, 4, {starts[0]});
+  ASSERT_TRUE(sy::is_usable(with.entry.status)) << with.failure;
+  EXPECT_EQ(with.entry.cost, without.entry.cost);
+  EXPECT_EQ(with.entry.solver_iterations, without.entry.solver_iterations);
 }
 
 }  // namespace

@@ -28,7 +28,9 @@ namespace tumblegrasp::online {
 
 struct RefineSettings {
   /// Wall time (s) from the request to a refined entry; a refinement that ends later is a
-  /// fallback ("deadline missed"). Each NLP solve is also limited to it (Ipopt's wall-time limit).
+  /// fallback ("deadline missed"). The planner stops at it (planner::PlanOptions::deadline: no
+  /// solve runs past it, checked between Ipopt iterations, and no start begins after it), so a
+  /// refinement ends within about one solver iteration of it.
   double deadline_s = 2.0;
   /// Iteration cap of each NLP solve (Ipopt max_iter; 0: the scenario's planner.solver.max_iter).
   /// A deterministic bound where the deadline is not (a Monte Carlo run on a loaded machine).

@@ -27,6 +27,7 @@
 /// what lets them hold in between.
 
 #include <Eigen/Core>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -73,6 +74,11 @@ struct PlanOptions {
   double approach_sample_step = 0.1;
   /// If set, the first start: the three phases run from it before the deterministic starts.
   const WarmStart* warm_start = nullptr;
+  /// If set, no NLP solve runs past it: each solve's wall-time limit is the smaller of the
+  /// scenario's (planner.solver.max_wall_time_s) and the time left, checked between Ipopt
+  /// iterations, and no start of a search begins after it. A solve cut by it ends unconverged, so
+  /// its start is not usable.
+  std::optional<std::chrono::steady_clock::time_point> deadline;
 };
 
 /// Result of re-checking a phase at a finer density than its via points.
