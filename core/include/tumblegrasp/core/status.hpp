@@ -9,8 +9,11 @@
 namespace tumblegrasp {
 
 /// A status enumeration: a scoped enum over int whose codes follow the convention above.
+/// (Not formatted: clang-format 14 breaks a concept's conjunction apart.)
+// clang-format off
 template <class R>
 concept StatusCode = std::is_enum_v<R> && std::is_same_v<std::underlying_type_t<R>, int>;
+// clang-format on
 
 /// True for success and the warnings (outputs valid), false for errors.
 template <StatusCode R>
