@@ -108,25 +108,13 @@ void read_errors(const std::string& path, simulation::ModelErrorBounds& b, simul
         throw Error(path + ": " + k + ": expected a finite value >= 0, got " + std::to_string(x), ErrorKind::Config);
       dst = x;
     };
-    if (k == "target_mass")
-      b.target_mass = x;
-    else if (k == "target_inertia")
-      b.target_inertia = x;
-    else if (k == "bus_mass")
-      b.bus_mass = x;
-    else if (k == "bus_inertia")
-      b.bus_inertia = x;
-    else if (k == "key_spread_deg_s") {
-      nonneg(b.key_spread_rad_s);
-      b.key_spread_rad_s *= M_PI / 180.0;
-    } else if (k == "key_ball_deg_s") {
-      nonneg(b.key_ball_rad_s);
-      b.key_ball_rad_s *= M_PI / 180.0;
-    } else if (k == "target_com_offset_m")
-      nonneg(b.target_com_offset_m);
-    else if (k == "bus_com_offset_m")
-      nonneg(b.bus_com_offset_m);
-    else if (k == "camera_position_sigma_m")
+    if (k == "key_spread_deg_s" || k == "key_ball_deg_s") {  // the library's *_rad_s fields, in deg/s here
+      double deg_s = 0;
+      nonneg(deg_s);
+      simulation::set_bound(b, k.substr(0, k.size() - 6) + "_rad_s", deg_s * M_PI / 180.0);
+    } else if (k.find("_rad_s") == std::string::npos && simulation::set_bound(b, k, x)) {
+      // a relative bound or a CoM offset, checked by validate() below
+    } else if (k == "camera_position_sigma_m")
       nonneg(cam.position_sigma_m);
     else if (k == "camera_angle_sigma_deg")
       nonneg(cam.angle_sigma_deg);

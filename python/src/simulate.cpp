@@ -188,28 +188,8 @@ simulation::ModelErrorBounds read_bounds(const py::object& obj) {
   if (obj.is_none()) return b;
   for (const auto& [k, v] : py::cast<py::dict>(obj)) {
     const std::string key = py::cast<std::string>(k);
-    const double x = py::cast<double>(v);
-    if (key == "target_mass")
-      b.target_mass = x;
-    else if (key == "target_inertia")
-      b.target_inertia = x;
-    else if (key == "bus_mass")
-      b.bus_mass = x;
-    else if (key == "bus_inertia")
-      b.bus_inertia = x;
-    else if (key == "key_spread_rad_s")
-      b.key_spread_rad_s = x;
-    else if (key == "key_ball_rad_s")
-      b.key_ball_rad_s = x;
-    else if (key == "target_com_offset_m")
-      b.target_com_offset_m = x;
-    else if (key == "bus_com_offset_m")
-      b.bus_com_offset_m = x;
-    else
-      throw Error("bounds: unknown field '" + key +
-                      "' (known: target_mass, target_inertia, bus_mass, bus_inertia, "
-                      "key_spread_rad_s, key_ball_rad_s, target_com_offset_m, bus_com_offset_m)",
-                  ErrorKind::Config);
+    if (!simulation::set_bound(b, key, py::cast<double>(v)))
+      throw Error("bounds: unknown field '" + key + "' (known: " + simulation::bound_names() + ")", ErrorKind::Config);
   }
   simulation::validate(b);
   return b;

@@ -50,6 +50,39 @@ void validate(const ModelErrorBounds& b) {
 
 namespace {
 
+struct BoundField {
+  const char* name;
+  double ModelErrorBounds::*field;
+};
+constexpr BoundField kBoundFields[] = {
+    {"target_mass", &ModelErrorBounds::target_mass},
+    {"target_inertia", &ModelErrorBounds::target_inertia},
+    {"bus_mass", &ModelErrorBounds::bus_mass},
+    {"bus_inertia", &ModelErrorBounds::bus_inertia},
+    {"key_spread_rad_s", &ModelErrorBounds::key_spread_rad_s},
+    {"key_ball_rad_s", &ModelErrorBounds::key_ball_rad_s},
+    {"target_com_offset_m", &ModelErrorBounds::target_com_offset_m},
+    {"bus_com_offset_m", &ModelErrorBounds::bus_com_offset_m},
+};
+
+}  // namespace
+
+const char* bound_names() noexcept {
+  return "target_mass, target_inertia, bus_mass, bus_inertia, key_spread_rad_s, key_ball_rad_s, "
+         "target_com_offset_m, bus_com_offset_m";
+}
+
+bool set_bound(ModelErrorBounds& b, std::string_view name, double value) noexcept {
+  for (const BoundField& f : kBoundFields)
+    if (name == f.name) {
+      b.*f.field = value;
+      return true;
+    }
+  return false;
+}
+
+namespace {
+
 // The box the keys are drawn in: the cube around the key ball if there is one, else the grid's, or
 // the usable entries' for a scattered table; a dimension of zero width gets +- key_spread around it.
 void key_box(const synthesizer::Table& table, const ModelErrorBounds& b, Eigen::Vector3d& lo, Eigen::Vector3d& hi) {

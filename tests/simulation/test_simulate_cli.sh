@@ -3,7 +3,8 @@
 # minutes). Usage: test_simulate_cli.sh TUMBLEGRASP WORKDIR
 # 1. plan the Target at rest; 2. exact models, no noise, key on the node: the grasp is within
 # 1 mm / 0.1 deg of G and the compound ends at rest; 3. a key outside the database's coverage is
-# refused with exit 64 and the refusal is recorded; 4. so is an error file with a negative variance;
+# refused with exit 64 and the refusal is recorded; 4. so is an error file with a negative variance,
+# a bound out of range or a field of another unit, each named;
 # 5. a controller file with an unknown field is refused; 6. --run I replays run I of a Monte Carlo
 # with the same outcome and writes its record; an index outside --random N is refused; 7. the
 # grid-spacing study runs and bins every run.
@@ -40,6 +41,15 @@ grep -q '"failure": "refused: OutsideCoverage' "$dir/refused/summary.json"
 echo '{"camera_position_variance_m2": -1e-6}' > "$dir/bad_errors.json"
 expect_exit 78 "a negative variance" "$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/bad_errors" --errors "$dir/bad_errors.json"
 grep -q 'refused: .*camera_position_variance_m2' "$dir/bad_errors/summary.json"
+# ... and so are a model-error bound out of range, a negative key ball and the library's rad/s names,
+# each named (the file's fields are in deg/s).
+for bad in '{"target_com_offset_m": -0.01}|target_com_offset_m' '{"key_ball_deg_s": -1}|key_ball_deg_s' \
+           '{"key_spread_rad_s": 0.01}|unknown field .key_spread_rad_s' '{"bus_mass": 1.5}|bus_mass'; do
+  echo "${bad%|*}" > "$dir/bad_bound.json"
+  expect_exit 78 "the error file ${bad%|*}" "$tg" simulate --db "$dir/rest.db" --random 1 --out "$dir/bad_bound" \
+    --errors "$dir/bad_bound.json" 2> "$dir/bad_bound.err"
+  grep -q "${bad#*|}" "$dir/bad_bound.err" || { echo "no '${bad#*|}' in: $(cat "$dir/bad_bound.err")"; exit 1; }
+done
 # 5. a controller file with an unknown field is refused (exit 78).
 echo '{"limit_stifness": 50}' > "$dir/bad_controller.json"
 expect_exit 78 "an unknown controller field" "$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/bad_controller" --controller "$dir/bad_controller.json"

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "tumblegrasp/simulation/closed_loop.hpp"
@@ -54,6 +55,14 @@ struct MonteCarloSummary {
 /// Throws Error(Config) naming the field if a relative bound is outside [0, 1) or the key spread
 /// or the key ball is negative or not finite.
 void validate(const ModelErrorBounds& bounds);
+
+/// The names of ModelErrorBounds' fields in their order, comma-separated ("target_mass, ...,
+/// bus_com_offset_m"), for messages.
+const char* bound_names() noexcept;
+
+/// Sets the field of `b` named `name` (one of bound_names()) to `value`; false, and `b` unchanged,
+/// for any other name. The value is not checked: validate() does that.
+bool set_bound(ModelErrorBounds& b, std::string_view name, double value) noexcept;
 
 /// Wilson score interval for k successes in n trials at z = 1.96.
 void wilson_interval(int k, int n, double& low, double& high);
