@@ -2,11 +2,12 @@
 # Grid spacing with and without online refinement: how coarse a grid refinement allows.
 # For each spacing s (deg/s), a copy of models/fine_grid.yaml (4 starts, 8 deg joint margins, no
 # collision section) whose grid is 3-D with nodes s apart over the 2 deg/s tumble-rate ball is
-# generated (`generate` resumes, so a rerun plans only what is missing), then graded by the Monte
+# generated (`generate` resumes; a database with no node missing is not touched again), then graded by the Monte
 # Carlo with true tumble states uniform in the 2 deg/s ball (`--errors {"key_ball_deg_s": 2}`;
 # plant model errors +-10%, CoM offsets, camera noise and 2% outliers), once with plain lookup and
 # once with `--refine --refine-lead LEAD`. Prints one table row per spacing and mode: runs, grasps,
 # the 95% Wilson interval, the failures by kind, and for refinement how many runs flew a refined entry.
+# A rerun with more SEEDS runs only the Monte Carlos it has no result of, then tabulates them all.
 # Usage: scripts/refine_spacing_study.sh OUTDIR [N runs per seed] [spacings in deg/s...]
 # Environment: TG (default build/test/cli/tumblegrasp), SEEDS (default "1"), JOBS (generate's
 # workers, default 2), LEAD (--refine-lead, default 4).
@@ -40,14 +41,20 @@ open(path, "w").write(text)
 PY
   db="$out/spacing_$s.db"
   echo "== spacing $s deg/s: $sc -> $db" >&2
-  /usr/bin/time -f "generate: %e s wall, %U s user" "$tg" generate --scenario "$sc" --db "$db" --jobs "$jobs" \
-    > "$out/generate_$s.log" 2>&1 || true
+  # a database without missing nodes (db coverage exit 0) is graded as it is: no pass, no sweep
+  if ! "$tg" db coverage "$db" > /dev/null 2>&1; then
+    /usr/bin/time -f "generate: %e s wall, %U s user" "$tg" generate --scenario "$sc" --db "$db" --jobs "$jobs" \
+      > "$out/generate_$s.log" 2>&1 || true
+  fi
   tail -n 3 "$out/generate_$s.log" >&2
   for seed in $seeds; do
-    "$tg" simulate --db "$db" --random "$n" --seed "$seed" --errors "$out/ball.json" \
-      --out "$out/plain_${s}_seed_$seed" > "$out/plain_${s}_seed_$seed.log" 2>&1 || true
-    "$tg" simulate --db "$db" --random "$n" --seed "$seed" --errors "$out/ball.json" --refine --refine-lead "$lead" \
-      --out "$out/refine_${s}_seed_$seed" > "$out/refine_${s}_seed_$seed.log" 2>&1 || true
+    # a Monte Carlo whose monte_carlo.json exists is not run again (delete its directory to redo it)
+    [[ -f "$out/plain_${s}_seed_$seed/monte_carlo.json" ]] ||
+      "$tg" simulate --db "$db" --random "$n" --seed "$seed" --errors "$out/ball.json" \
+        --out "$out/plain_${s}_seed_$seed" > "$out/plain_${s}_seed_$seed.log" 2>&1 || true
+    [[ -f "$out/refine_${s}_seed_$seed/monte_carlo.json" ]] ||
+      "$tg" simulate --db "$db" --random "$n" --seed "$seed" --errors "$out/ball.json" --refine \
+        --refine-lead "$lead" --out "$out/refine_${s}_seed_$seed" > "$out/refine_${s}_seed_$seed.log" 2>&1 || true
   done
 done
 /usr/bin/python3 - "$out" "$seeds" $spacings <<'PY'
