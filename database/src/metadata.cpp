@@ -182,11 +182,6 @@ std::uint64_t metadata_checksum(const Metadata& m) {
   return h.value();
 }
 
-// Shortest text that reads back to the same double ("inf" for infinity).
-std::string num17(double v) {
-  return number_text(v, kDigitsExact);
-}
-
 std::string hex(std::uint64_t v) {
   char buf[24];
   std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
@@ -262,7 +257,7 @@ void write_metadata(Connection& db, const Metadata& m) {
                                                         {"code_version", m.code_version},
                                                         {"created_utc", m.created_utc},
                                                         {"global_seed", std::to_string(m.global_seed)},
-                                                        {"grid.max_key_norm", num17(m.grid.max_key_norm)},
+                                                        {"grid.max_key_norm", num(m.grid.max_key_norm)},
                                                         {"checksum", hex(metadata_checksum(m))}};
     for (const auto& [k, v] : rows) {
       s.bind(1, std::string_view(k));

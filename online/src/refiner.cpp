@@ -39,11 +39,10 @@ void check_settings(const RefineSettings& s) {
     throw Error("refine: max_iterations = " + std::to_string(s.max_iterations) + ", expected >= 0", ErrorKind::Usage);
 }
 
-// The scenario the refinement plans with: every NLP solve within the deadline and the iteration
-// cap, one deterministic start behind the warm start.
+// The scenario the refinement plans with: the iteration cap, the Hessian refresh and one
+// deterministic start behind the warm start (the deadline is PlanOptions::deadline).
 planner::Scenario refinement_scenario(const planner::Scenario& sc, const RefineSettings& s) {
   planner::Scenario r = sc;
-  r.planner.max_wall_time = std::min(r.planner.max_wall_time, s.deadline_s);
   if (s.max_iterations > 0) r.planner.max_iter = s.max_iterations;
   if (s.hessian_refresh > 0) r.planner.hessian_refresh = s.hessian_refresh;
   r.planner.starts = 1;

@@ -68,8 +68,12 @@ constexpr BoundField kBoundFields[] = {
 }  // namespace
 
 const char* bound_names() noexcept {
-  return "target_mass, target_inertia, bus_mass, bus_inertia, key_spread_rad_s, key_ball_rad_s, "
-         "target_com_offset_m, bus_com_offset_m";
+  static const std::string names = [] {
+    std::string s;
+    for (const BoundField& f : kBoundFields) s += (s.empty() ? "" : ", ") + std::string(f.name);
+    return s;
+  }();
+  return names.c_str();
 }
 
 bool set_bound(ModelErrorBounds& b, std::string_view name, double value) noexcept {

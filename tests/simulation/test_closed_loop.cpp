@@ -6,10 +6,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <sstream>
+#include <string>
 
 #include "../common/temp_dir.hpp"
 #include "synthetic_entry.hpp"
@@ -240,6 +243,8 @@ TEST(ClosedLoop, NoUsableEntryNearTheKeyFailsTheLookup) {
 namespace tumblegrasp::simulation {
 namespace {
 
+const ModelErrorBounds kDefaultBounds{};
+
 // Keys are drawn in the box and within the database's tumble-rate limit; a run whose first key
 // lies within it draws exactly what it drew without the limit.
 TEST(MonteCarlo, KeysStayWithinTheTumbleRateLimit) {
@@ -316,6 +321,22 @@ TEST(MonteCarlo, KeysInTheBallAreUniformInItAndWithinTheLimit) {
       EXPECT_NE(std::string(e.what()).find("key_ball_rad_s"), std::string::npos) << e.what();
     }
   }
+}
+
+// Every name bound_names() lists sets its own field, and no other name sets any.
+TEST(MonteCarlo, EveryListedBoundNameSetsItsField) {
+  std::stringstream names(bound_names());
+  int count = 0;
+  for (std::string name; std::getline(names >> std::ws, name, ',');) {
+    ModelErrorBounds b;
+    ASSERT_TRUE(set_bound(b, name, 0.5)) << name;
+    EXPECT_NE(std::memcmp(&b, &kDefaultBounds, sizeof b), 0) << name << " changed nothing";
+    ++count;
+  }
+  EXPECT_EQ(count, 8);
+  ModelErrorBounds b;
+  EXPECT_FALSE(set_bound(b, "key_spread_deg_s", 0.5));
+  EXPECT_EQ(std::memcmp(&b, &kDefaultBounds, sizeof b), 0);
 }
 
 TEST(MonteCarlo, WilsonInterval) {
