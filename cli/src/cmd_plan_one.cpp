@@ -7,6 +7,7 @@
 // 74 I/O, 78 bad configuration).
 #include <unistd.h>
 
+#include <algorithm>
 #include <iostream>
 #include <optional>
 
@@ -63,6 +64,10 @@ database::Metadata one_node_metadata(const planner::Scenario& sc, const std::vec
   meta.grid.lower = k;
   meta.grid.upper = k;
   meta.grid.counts = {1, 1, 1};
+  // The scenario's tumble-rate limit, as a generated grid has it (lookups beyond it are refused),
+  // widened to the planned key when that lies beyond it (run() warns).
+  if (sc.max_tumble_rate > 0.0)
+    meta.grid.max_key_norm = std::max(sc.max_tumble_rate, Eigen::Vector3d(k[0], k[1], k[2]).norm());
   meta.global_seed = sc.planner.seed;
   return meta;
 }
@@ -136,7 +141,14 @@ int run(const Options& o) {
   if (key.norm() > sc.max_tumble_rate * (1.0 + 1e-12))
     std::cerr << "plan-one: warning: |key| = " << key.norm() << " rad/s exceeds the scenario's max_tumble_rate "
               << sc.max_tumble_rate << " rad/s\n";
-  // Open (or create) the database before planning, so a wrong file fails in milliseconds.
+  // The warm start's source is read first, so a wrong one leaves --db untouched; then the database
+  // is opened (or created) before planning, so a wrong file fails in milliseconds.
+  std::optional<sy::Entry> from;
+  planner::WarmStart warm;
+  if (!o.warm_start.empty()) {
+    from = warm_start_entry(o.warm_start, key);
+    warm = planner::warm_start_from_entry(sc, models, *from);
+  }
   database::Writer writer(o.db, one_node_metadata(sc, k));
 
   std::cerr << "plan-one: scenario '" << sc.name << "' (" << sc.source << "), key [" << k[0] << ", " << k[1] << ", "
@@ -144,12 +156,9 @@ int run(const Options& o) {
   planner::PlanOptions po;
   po.progress = [](const std::string& line) { std::cerr << "plan-one: " << line << "\n"; };
   po.log_prefix = o.ipopt_log;
-  planner::WarmStart warm;
-  if (!o.warm_start.empty()) {
-    const sy::Entry from = warm_start_entry(o.warm_start, key);
-    warm = planner::warm_start_from_entry(sc, models, from);
+  if (from) {
     po.warm_start = &warm;
-    std::cerr << "plan-one: warm start from entry " << from.grid_index << " (key [" << from.key.transpose()
+    std::cerr << "plan-one: warm start from entry " << from->grid_index << " (key [" << from->key.transpose()
               << "] rad/s) of " << o.warm_start << "\n";
   }
   // The generator's global search for this key, unless --first-usable asks for the quick mode.

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -105,7 +106,8 @@ class TinyRest : public ::testing::Test {
 // --warm-start DB[:INDEX]: the stored rest solution is the first start of the plan of a key next to
 // it, by index and as the usable entry nearest the key, and it is the start kept (said in the log,
 // in --json and in the stored entry). A source without the entry asked for, without a usable entry,
-// or missing is refused with its exit code, naming the file and what is wrong.
+// or missing is refused with its exit code, naming the file and what is wrong, before --db is
+// created.
 TEST_F(TinyRest, PlanOneWarmStartIsTheFirstStartAndBadSourcesAreRefused) {
   const std::string plan = "plan-one --first-usable --scenario " + kTiny + " --key 0.01,0,0 --json";
   int n = 0;
@@ -121,6 +123,9 @@ TEST_F(TinyRest, PlanOneWarmStartIsTheFirstStartAndBadSourcesAreRefused) {
     const auto stored = database::Reader(out).read_entry(0);
     ASSERT_TRUE(stored);
     EXPECT_EQ(std::string(sy::to_string(stored->multistart.best_kind)), "warm_start") << spec;
+    // The one-node grid keeps the scenario's tumble-rate limit (tiny_grid.yaml: 2 deg/s), as a
+    // generated grid does.
+    EXPECT_NEAR(database::Reader(out).metadata().grid.max_key_norm, 2.0 * M_PI / 180.0, 1e-15) << spec;
   }
 
   // A file whose only entry is unusable: by index and by "nearest usable".
@@ -138,6 +143,7 @@ TEST_F(TinyRest, PlanOneWarmStartIsTheFirstStartAndBadSourcesAreRefused) {
     EXPECT_EQ(r.code, code) << spec << ": " << r.err;
     EXPECT_NE(r.err.find(needle), std::string::npos) << spec << ": " << r.err;
     EXPECT_EQ(r.err.find("plan-one: start 1"), std::string::npos) << spec << ": planned anyway\n" << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir_.file("refused.db"))) << spec << ": --db created before the refusal";
   };
   expect_refused(db_ + ":5", 65, "--warm-start: " + db_ + " has no entry at grid index 5");
   expect_refused(failed, 65, "--warm-start: " + failed + " holds no usable entry");

@@ -187,11 +187,14 @@ def test_bad_keys_and_shapes(rest_db):
         db.lookup(np.zeros((3, 1)))
     with pytest.raises(TypeError, match="item 0 is not a number"):
         db.lookup(["a", 0, 0])
-    # Far from the only node (plan-one's one-node database has no tumble-rate limit): the nearest
-    # entry with OutsideCoverage, as the CLI says (exit 0, a warning).
-    far = db.lookup([0.1, 0.0, 0.0])
-    cli = cli_json("lookup", "--db", rest_db, "--key", "0.1,0,0", "--json")
+    # Far from the only node but within the tumble-rate limit plan-one's one-node database keeps
+    # (2 deg/s): the nearest entry with OutsideCoverage, as the CLI says (exit 0, a warning).
+    far = db.lookup([0.02, 0.0, 0.0])
+    cli = cli_json("lookup", "--db", rest_db, "--key", "0.02,0,0", "--json")
     assert far.lookup_result == cli["result"] == "OutsideCoverage" and far.distance == cli["distance"]
+    # Beyond the limit: refused, naming the limit.
+    with pytest.raises(tg.Error, match=r"exceeds the tumble-rate limit the database was planned for \(0.034907 rad/s\)"):
+        db.lookup([0.1, 0.0, 0.0])
     e = db.lookup([0, 0, 0])
     with pytest.raises(ValueError, match=r"sample: t\[1\] = 99.0+ s is outside \[0.0+, 23.50+\] s"):
         e.sample([0.0, 99.0])

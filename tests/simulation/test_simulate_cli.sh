@@ -2,8 +2,9 @@
 # End-to-end check of `tumblegrasp simulate` on a planned database (label slow: plan-one takes
 # minutes). Usage: test_simulate_cli.sh TUMBLEGRASP WORKDIR
 # 1. plan the Target at rest; 2. exact models, no noise, key on the node: the grasp is within
-# 1 mm / 0.1 deg of G and the compound ends at rest; 3. a key outside the database's coverage is
-# refused with exit 64 and the refusal is recorded; 4. so is an error file with a negative variance,
+# 1 mm / 0.1 deg of G and the compound ends at rest; 3. a key outside the database's coverage, or
+# beyond its tumble-rate limit, is refused with exit 64 and the refusal is recorded; 4. so is an
+# error file with a negative variance,
 # a bound out of range or a field of another unit, each named;
 # 5. a controller file with an unknown field is refused; 6. --run I replays run I of a Monte Carlo
 # with the same outcome and writes its record; an index outside --random N is refused; 7. the
@@ -35,8 +36,11 @@ assert s["grasp_angle_error_deg"] < 0.1, s["grasp_angle_error_deg"]
 assert s["final_joint_rate_rad_s"] < 1e-3, s["final_joint_rate_rad_s"]
 print("exact run:", s["grasp_position_error_m"], "m,", s["grasp_angle_error_deg"], "deg at the grasp")
 PY
-expect_exit 64 "an uncovered key" "$tg" simulate --db "$dir/rest.db" --key 0.1,0,0 --out "$dir/refused" --no-noise
+expect_exit 64 "an uncovered key" "$tg" simulate --db "$dir/rest.db" --key 0.02,0,0 --out "$dir/refused" --no-noise
 grep -q '"failure": "refused: OutsideCoverage' "$dir/refused/summary.json"
+# ... and a key beyond the tumble-rate limit that plan-one's one-node database keeps (2 deg/s).
+expect_exit 64 "a key beyond the limit" "$tg" simulate --db "$dir/rest.db" --key 0.1,0,0 --out "$dir/beyond" --no-noise
+grep -q '"failure": "refused: ErrorBeyondTumbleLimit' "$dir/beyond/summary.json"
 # 4. an error file with a negative variance is refused (exit 78) and the refusal recorded.
 echo '{"camera_position_variance_m2": -1e-6}' > "$dir/bad_errors.json"
 expect_exit 78 "a negative variance" "$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/bad_errors" --errors "$dir/bad_errors.json"
