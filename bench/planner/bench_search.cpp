@@ -5,7 +5,9 @@
 //  - starts run, approach NLPs converged, of those pruned (stopped after the approach: a duplicate
 //    or no better than the best so far), failing the approach re-check, tracking failures (of the
 //    approaches that passed), rigidization NLPs converged and failing their re-check, usable starts,
-//    the stored cost and the node's wall time;
+//    the stored cost and the node's wall time; stalled: approaches the stall rule stopped
+//    (planner.global_search.stall_iterations), counted among the approaches that did not converge;
+//    solver_iterations: the solver iterations of all starts;
 //  - recheck_pass: converged NLP solves (approach, not pruned, and rigidization) that pass their 10x re-check,
 //    over all converged solves; tracking_fail_rate: tracking failures over the converged approaches
 //    that went on to tracking (not pruned, re-check passed).
@@ -17,6 +19,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <string>
 
 #include "evaluation.hpp"
 #include "tumblegrasp/planner/plan.hpp"
@@ -47,11 +50,14 @@ const auto& kKeys = bench::kAcceptanceKeys;
 struct Tally {
   double starts = 0, approach_converged = 0, approach_recheck_fail = 0, tracking_fail = 0;
   double rigid_converged = 0, rigid_recheck_fail = 0, usable = 0, pruned = 0, seconds = 0;
+  double stalled = 0, iterations = 0;
 
   void add(const PlanResult& r) {
     using FP = sy::FailurePhase;
     for (const StartRecord& s : r.starts) {
       ++starts;
+      iterations += s.iterations;
+      if (s.failure.find("(stalled)") != std::string::npos) ++stalled;
       const bool usable_start = sy::is_usable(s.status);
       const FP p = usable_start ? FP::None : s.failure_record.phase;
       if (p == FP::Approach) continue;
@@ -84,6 +90,8 @@ struct Tally {
     usable += o.usable;
     pruned += o.pruned;
     seconds += o.seconds;
+    stalled += o.stalled;
+    iterations += o.iterations;
   }
   void report(benchmark::State& state) const {
     state.counters["starts"] = starts;
@@ -94,6 +102,8 @@ struct Tally {
     state.counters["rigid_recheck_fail"] = rigid_recheck_fail;
     state.counters["usable"] = usable;
     state.counters["pruned"] = pruned;
+    state.counters["stalled"] = stalled;
+    state.counters["solver_iterations"] = iterations;
     const double converged = approach_converged - pruned + rigid_converged;  // pruned: not re-checked
     state.counters["recheck_pass"] =
         converged > 0 ? (converged - approach_recheck_fail - rigid_recheck_fail) / converged : NAN;
@@ -126,7 +136,11 @@ void BM_GlobalSearch(benchmark::State& state) {
 BENCHMARK(BM_GlobalSearch)->DenseRange(0, 10)->Iterations(1)->Unit(benchmark::kSecond);
 
 void BM_Total(benchmark::State& state) {
-  for (auto _ : state) benchmark::DoNotOptimize(g_total.starts);
+  // A copy: DoNotOptimize may clobber the value it is given (BM_Total's starts read garbage).
+  for (auto _ : state) {
+    double starts = g_total.starts;
+    benchmark::DoNotOptimize(starts);
+  }
   g_total.report(state);
   state.SetLabel("all keys");
 }

@@ -182,6 +182,7 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
   SearchState s;
   s.ctl.prune = g.prune;
   s.ctl.duplicate_tolerance = g.duplicate_tolerance;
+  s.ctl.stall_iterations = g.stall_iterations;
   for (int k = 0; k < n_starts; ++k) {
     if (k > 0 && opt.deadline && std::chrono::steady_clock::now() >= *opt.deadline) break;
     double wall = 0.0;

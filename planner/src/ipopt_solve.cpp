@@ -50,9 +50,21 @@ const char* status_name(Ipopt::ApplicationReturnStatus s) {
   return "Unknown_Status";
 }
 
+// A warm start with the neighbour's multipliers: Ipopt's warm-start point with small pushes off the
+// bounds and a small barrier parameter, so the iterate starts where the neighbour ended.
+void set_warm_start_options(Ipopt::OptionsList& o, const PlannerSettings& s) {
+  o.SetStringValue("warm_start_init_point", "yes");
+  o.SetNumericValue("warm_start_bound_push", 1e-6);
+  o.SetNumericValue("warm_start_bound_frac", 1e-6);
+  o.SetNumericValue("warm_start_slack_bound_push", 1e-6);
+  o.SetNumericValue("warm_start_slack_bound_frac", 1e-6);
+  o.SetNumericValue("warm_start_mult_bound_push", 1e-6);
+  o.SetNumericValue("mu_init", s.warm_start_mu_init);
+}
+
 template <typename Problem>
 SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const PlannerSettings& s,
-                       const std::string& log_file, const Eigen::VectorXd* lambda0) {
+                       const std::string& log_file, const Eigen::VectorXd* lambda0, const SolveWatch* watch) {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   auto& o = *app->Options();
   o.SetIntegerValue("print_level", s.print_level);
@@ -70,18 +82,8 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
     o.SetNumericValue("acceptable_tol", s.acceptable_tol);
     o.SetIntegerValue("acceptable_iter", s.acceptable_iter);
   }
-  // A warm start with the neighbour's multipliers: Ipopt's warm-start point with small pushes off
-  // the bounds and a small barrier parameter, so the iterate starts where the neighbour ended.
   const bool warm = lambda0 && lambda0->size() == problem.num_constraints();
-  if (warm) {
-    o.SetStringValue("warm_start_init_point", "yes");
-    o.SetNumericValue("warm_start_bound_push", 1e-6);
-    o.SetNumericValue("warm_start_bound_frac", 1e-6);
-    o.SetNumericValue("warm_start_slack_bound_push", 1e-6);
-    o.SetNumericValue("warm_start_slack_bound_frac", 1e-6);
-    o.SetNumericValue("warm_start_mult_bound_push", 1e-6);
-    o.SetNumericValue("mu_init", s.warm_start_mu_init);
-  }
+  if (warm) set_warm_start_options(o, s);
   // The energy cost spans orders of magnitude across tumble states (1e-7 to 1 W^2 s); scale it to
   // about 1 at the start so Ipopt's tolerances mean the same for every state. Costs below
   // kCostFloor (1 mW held for 1 s) are not scaled up further: near rest the cost is quartic in the
@@ -104,11 +106,13 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
   // Initialize("") so that a stray ./ipopt.opt is never read.
   Ipopt::ApplicationReturnStatus st = app->Initialize("");
   auto* raw = new detail::ProblemTNLP<Problem>(problem, x0, warm ? lambda0 : nullptr, s.max_wall_time, s.hessian,
-                                               warm ? s.warm_start_hessian_refresh : s.hessian_refresh);
+                                               warm ? s.warm_start_hessian_refresh : s.hessian_refresh, watch);
   Ipopt::SmartPtr<Ipopt::TNLP> nlp = raw;
   if (st == Ipopt::Solve_Succeeded) st = app->OptimizeTNLP(nlp);
   result.stats.solver_status = static_cast<int>(st);
   result.stats.ipopt_status_name = status_name(st);
+  result.stats.stalled = raw->stalled_;
+  if (raw->stalled_) result.stats.ipopt_status_name += " (stalled)";
   result.stats.iterations = raw->iterations_;
   result.stats.wall_time_s = raw->elapsed();
   result.stats.function_evaluations = raw->f_evals_;
@@ -169,19 +173,19 @@ synthesizer::FailureRecord solve_failure(synthesizer::FailurePhase phase, const 
 }
 
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
-                  const std::string& log_file, const Eigen::VectorXd* lambda0) {
+                  const std::string& log_file, const Eigen::VectorXd* lambda0, const SolveWatch* watch) {
   if (settings.hessian == HessianMode::Structured)
     throw Error(
         "planner.solver.hessian: 'structured' is the rigidization's (planner.rigidization.hessian); the "
         "approach's constraints depend on the integrated attitude, whose second-order sensitivity it "
         "leaves out",
         ErrorKind::Usage);
-  return solve_impl(problem, x0, settings, log_file, lambda0);
+  return solve_impl(problem, x0, settings, log_file, lambda0, watch);
 }
 
 SolveResult solve(RigidizationProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
                   const std::string& log_file, const Eigen::VectorXd* lambda0) {
-  return solve_impl(problem, x0, settings, log_file, lambda0);
+  return solve_impl(problem, x0, settings, log_file, lambda0, nullptr);
 }
 
 }  // namespace tumblegrasp::planner

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <exception>
 
+#include "stall_rule.hpp"
 #include "tumblegrasp/planner/solve.hpp"
 
 namespace tumblegrasp::planner::detail {
@@ -87,10 +88,11 @@ template <typename Problem>
 class ProblemTNLP : public Ipopt::TNLP {
  public:
   ProblemTNLP(Problem& p, const Eigen::VectorXd& x0, const Eigen::VectorXd* lambda0, double max_wall_time,
-              HessianMode mode, int hessian_refresh)
+              HessianMode mode, int hessian_refresh, const SolveWatch* watch = nullptr)
       : p_(p),
         x0_(x0),
         max_wall_(max_wall_time),
+        stall_(watch ? watch->stall_iterations : 0),
         start_(std::chrono::steady_clock::now()),
         mode_(mode),
         refresh_(std::max(1, hessian_refresh)) {
@@ -202,10 +204,14 @@ class ProblemTNLP : public Ipopt::TNLP {
     return true;
   }
 
-  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number, Ipopt::Number, Ipopt::Number,
-                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Index,
-                             const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number, Ipopt::Number inf_pr,
+                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Index, const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
     iterations_ = iter;
+    if (stall_.stalled(inf_pr)) {
+      stalled_ = true;
+      return false;
+    }
     return elapsed() < max_wall_;
   }
 
@@ -219,6 +225,7 @@ class ProblemTNLP : public Ipopt::TNLP {
   double elapsed() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
 
   Eigen::VectorXd x_final_, lambda_final_;
+  bool stalled_ = false;  // stopped by the stall rule
   int iterations_ = 0, f_evals_ = 0, d_evals_ = 0, hessian_evals_ = 0;
   bool hessian_ = false;
 
@@ -309,6 +316,7 @@ class ProblemTNLP : public Ipopt::TNLP {
   Problem& p_;
   Eigen::VectorXd x0_, lambda0_, g_lo_, g_hi_;
   double max_wall_;
+  StallRule stall_;
   std::chrono::steady_clock::time_point start_;
   HessianMode mode_;
   int refresh_ = 1, since_refresh_ = 0;

@@ -103,6 +103,7 @@ void read_global_search(const YAML::Node& gs, GlobalSearchSettings& g) {
   if (gs["prune"]) g.prune = gs["prune"].as<bool>();
   if (gs["duplicate_tolerance"]) g.duplicate_tolerance = gs["duplicate_tolerance"].as<double>();
   if (gs["iteration_factor"]) g.iteration_factor = gs["iteration_factor"].as<double>();
+  if (gs["stall_iterations"]) g.stall_iterations = gs["stall_iterations"].as<int>();
   if (gs["perturbation_deg"]) g.perturbation = gs["perturbation_deg"].as<double>() * deg;
   if (gs["minima_tolerance"]) g.minima_tolerance = gs["minima_tolerance"].as<double>();
   if (gs["max_sweeps"]) g.max_sweeps = gs["max_sweeps"].as<int>();

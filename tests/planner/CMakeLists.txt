@@ -1,6 +1,6 @@
-tumblegrasp_add_test(test_planner SOURCES test_scenario.cpp test_approach.cpp test_tracking.cpp test_rigidization.cpp test_hessian.cpp test_workspace.cpp test_utf8.cpp LIBS tumblegrasp::planner
+tumblegrasp_add_test(test_planner SOURCES test_scenario.cpp test_approach.cpp test_tracking.cpp test_rigidization.cpp test_hessian.cpp test_workspace.cpp test_utf8.cpp test_stall_rule.cpp LIBS tumblegrasp::planner
   LABELS planner)
-# test_utf8.cpp: a private header of the scenario loader (planner/src/utf8.hpp).
+# test_utf8.cpp, test_stall_rule.cpp: private headers of the planner (planner/src/utf8.hpp, stall_rule.hpp).
 target_include_directories(test_planner PRIVATE ${PROJECT_SOURCE_DIR}/planner/src)
 tumblegrasp_add_test(test_planner_solve SOURCES test_approach_solve.cpp test_rigidization_solve.cpp LIBS tumblegrasp::planner
   LABELS planner slow)

@@ -187,6 +187,19 @@ TEST_F(ScenarioTest, RigidizationHessianAndOptionsApplyToTheRigidizationOnly) {
                {"test_scenario.yaml", "planner.solver.hessian"});
 }
 
+// planner.global_search.stall_iterations: read when given, 50 when absent, refused below 0.
+TEST_F(ScenarioTest, StallIterationsAreReadWithTheirDefault) {
+  EXPECT_EQ(parse_in_models(text).planner.global_search.stall_iterations, 50);
+  const std::string s = "    starts: 16 ";
+  ASSERT_NE(text.find(s), std::string::npos);
+  EXPECT_EQ(parse_in_models(replace(text, s, "    stall_iterations: 20\n" + s)).planner.global_search.stall_iterations,
+            20);
+  EXPECT_EQ(parse_in_models(replace(text, s, "    stall_iterations: 0\n" + s)).planner.global_search.stall_iterations,
+            0);
+  expect_error(replace(text, s, "    stall_iterations: -1\n" + s),
+               {"test_scenario.yaml", "planner.global_search.stall_iterations"});
+}
+
 TEST_F(ScenarioTest, JointCountAndLimitsAreChecked) {
   const Scenario s = parse_in_models(text);
   std::string q_line;

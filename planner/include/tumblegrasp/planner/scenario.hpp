@@ -65,6 +65,12 @@ struct GlobalSearchSettings {
   /// A start's approach iteration cap after the first converged one: this many times the most
   /// iterations a converged approach took (at least 30, at most planner.solver.max_iter); 0: none.
   double iteration_factor = 3.0;
+  /// A start's approach is stopped (User_Requested_Stop, IpoptStats::stalled) once its primal
+  /// infeasibility has stayed above kStallInfeasibility for this many iterations without falling
+  /// below half of its best value before them: a start stuck far from feasibility, with growing
+  /// regularization and tiny steps, that would otherwise run to the iteration cap; 0: never.
+  int stall_iterations = 50;
+  static constexpr double kStallInfeasibility = 1e-2;  ///< the stall rule's floor (unscaled, g's units)
   double perturbation = 0.15;      ///< rad, scale of the perturbations (ApproachProblem::perturbed_guess)
   double minima_tolerance = 1e-4;  ///< relative: usable costs closer than this are one local minimum
   int max_sweeps = 3;              ///< neighbour-consistency sweeps after the pass

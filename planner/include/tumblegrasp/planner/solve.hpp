@@ -33,8 +33,17 @@ struct IpoptStats : synthesizer::SolveStats {
   int function_evaluations = 0;                                   ///< eval_f / eval_g calls that recomputed
   int derivative_evaluations = 0;                                 ///< eval_grad_f / eval_jac_g calls that recomputed
   int hessian_evaluations = 0;  ///< eval_h calls (differenced: num_variables + 1 derivative evaluations each)
+  /// Stopped by SolveWatch's stall rule; ipopt_status_name then ends in " (stalled)" and
+  /// solver_status is User_Requested_Stop.
+  bool stalled = false;
   /// Solve_Succeeded or Solved_To_Acceptable_Level.
   bool succeeded() const { return solver_status == 0 || solver_status == 1; }
+};
+
+/// What stops a solve besides its iteration and wall-time limits: the global search's rules for its
+/// approaches (GlobalSearchSettings), checked once per Ipopt iteration.
+struct SolveWatch {
+  int stall_iterations = 0;  ///< the stall rule's window (GlobalSearchSettings::stall_iterations; 0: off)
 };
 
 struct SolveResult {
@@ -50,8 +59,10 @@ struct SolveResult {
 /// `lambda0`, if given (num_constraints() entries, e.g. a neighbouring solve's multipliers), starts
 /// Ipopt from that dual point too (warm_start_init_point, mu_init = settings.warm_start_mu_init).
 /// Throws Error for HessianMode::Structured (the rigidization's only).
+/// `watch`, if given, may stop the solve early (IpoptStats::stalled).
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
-                  const std::string& log_file = "", const Eigen::VectorXd* lambda0 = nullptr);
+                  const std::string& log_file = "", const Eigen::VectorXd* lambda0 = nullptr,
+                  const SolveWatch* watch = nullptr);
 
 /// Solves the rigidization NLP from `x0` with `settings` as given (plan_entry passes
 /// PlannerSettings::for_rigidization(): planner.rigidization.hessian and .ipopt_options over the
