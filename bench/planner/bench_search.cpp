@@ -136,7 +136,8 @@ void BM_GlobalSearch(benchmark::State& state) {
 BENCHMARK(BM_GlobalSearch)->DenseRange(0, 10)->Iterations(1)->Unit(benchmark::kSecond);
 
 void BM_Total(benchmark::State& state) {
-  // A copy: DoNotOptimize may clobber the value it is given (BM_Total's starts read garbage).
+  // A copy: given g_total.starts itself, Debian's Google Benchmark 1.7 DoNotOptimize left a
+  // pointer-like bit pattern in it (BM_Total reported 6.95e-310 starts).
   for (auto _ : state) {
     double starts = g_total.starts;
     benchmark::DoNotOptimize(starts);

@@ -15,22 +15,28 @@ class StallRule {
   // window W: the iterations a stall must last (<= 0: the rule never fires).
   explicit StallRule(int window) : window_(std::max(0, window)) {}
 
-  // Records one iteration's primal infeasibility; true once the last W iterations' values all stayed
-  // above GlobalSearchSettings::kStallInfeasibility and above half of the best value before them.
+  // Records one iteration's primal infeasibility (as Ipopt's intermediate callback reports it, from
+  // iteration 0); true once the last W iterations' values all stayed above
+  // GlobalSearchSettings::kStallInfeasibility and above half of the best value before them, and the
+  // current value is not below half of the value W iterations ago. The start point (iteration 0) is
+  // not a reference: a solve that climbs away from a nearly feasible start point and then falls
+  // steadily is not stalled.
   bool stalled(double inf_pr) {
-    if (window_ == 0) return false;
+    if (window_ == 0 || calls_++ == 0) return false;
     inf_pr_.push_back(inf_pr);
     const auto k = static_cast<int>(inf_pr_.size());
     if (k <= window_) return false;
     const auto split = inf_pr_.begin() + (k - window_);
     const double before = *std::min_element(inf_pr_.begin(), split);
     const double recent = *std::min_element(split, inf_pr_.end());
-    return recent > GlobalSearchSettings::kStallInfeasibility && recent > 0.5 * before;
+    const double then = *(split - 1), now = inf_pr_.back();
+    return recent > GlobalSearchSettings::kStallInfeasibility && recent > 0.5 * before && now >= 0.5 * then;
   }
 
  private:
   int window_;
-  std::vector<double> inf_pr_;  // per iteration, from iteration 0
+  int calls_ = 0;
+  std::vector<double> inf_pr_;  // per iteration, from iteration 1
 };
 
 }  // namespace tumblegrasp::planner::detail

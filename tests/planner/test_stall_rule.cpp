@@ -1,6 +1,7 @@
 // The global search's stall rule (planner/src/stall_rule.hpp) on made-up infeasibility trails: a
 // converging trail never fires, a plateau above the floor fires after exactly the window, a plateau
-// below the floor or a trail that halves within every window does not, and a window of 0 is off.
+// below the floor, a trail that halves within every window or falls steadily after a climb does
+// not, and a window of 0 is off.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -42,6 +43,18 @@ TEST(StallRule, APlateauAboveTheFloorFiresAfterTheWindow) {
 TEST(StallRule, ATrailThatHalvesInEveryWindowDoesNotFire) {
   // Slow but steady: a factor 2 every 40 iterations, from 1 to below the floor.
   EXPECT_EQ(first_fire(50, 400, [](int k) { return std::pow(0.5, k / 40.0); }), -1);
+}
+
+TEST(StallRule, ASteadyFallAfterAClimbFromANearlyFeasibleStartDoesNotFire) {
+  // 0.02 at the start point, a climb to 5 within 10 iterations, then a fall by a factor 2 every 8
+  // iterations to below the floor: no value of the fall reaches half the start point's before
+  // iteration 60, but the start point is not the solve's progress.
+  const auto trail = [](int k) { return k == 0 ? 0.02 : k <= 10 ? 0.5 * k : 5.0 * std::pow(0.5, (k - 10) / 8.0); };
+  EXPECT_EQ(first_fire(50, 400, trail), -1);
+  // A solve that falls by half every 30 iterations after such a climb is stalled once a window of
+  // 50 holds no value below half of the best before it (here the best of the climb, 0.5).
+  const auto slow = [](int k) { return k == 0 ? 0.02 : k <= 10 ? 0.5 * k : 5.0 * std::pow(0.5, (k - 10) / 30.0); };
+  EXPECT_EQ(first_fire(50, 400, slow), 51);
 }
 
 TEST(StallRule, WindowZeroIsOff) {

@@ -170,6 +170,8 @@ std::vector<SearchStart> search_starts(const Scenario& scenario, const ScenarioM
 ///    costs at least the best usable entry so far stops there (it cannot win: costs are >= 0);
 ///  - iteration_factor: after the first converged approach, later approaches are capped at that
 ///    many times the most iterations a converged approach took;
+///  - stall_iterations: an approach stuck far from feasibility for that many iterations is stopped
+///    (GlobalSearchSettings::stall_iterations);
 ///  - min_starts < starts: after min_starts starts the search stops once the Bayesian estimate of
 ///    the number of approach minima (Boender and Rinnooy Kan: w (n - 1) / (n - w - 2) after n
 ///    converged approaches that found w distinct ones, n >= w + 3) is below w + 0.5.

@@ -66,11 +66,16 @@ struct GlobalSearchSettings {
   /// iterations a converged approach took (at least 30, at most planner.solver.max_iter); 0: none.
   double iteration_factor = 3.0;
   /// A start's approach is stopped (User_Requested_Stop, IpoptStats::stalled) once its primal
-  /// infeasibility has stayed above kStallInfeasibility for this many iterations without falling
-  /// below half of its best value before them: a start stuck far from feasibility, with growing
-  /// regularization and tiny steps, that would otherwise run to the iteration cap; 0: never.
+  /// infeasibility (Ipopt's own measure, as its intermediate callback reports it: the scaled rows
+  /// and slacks) has stayed above kStallInfeasibility for this many iterations without falling
+  /// below half of its best value before them (from iteration 1: the start point is not the
+  /// solve's progress), and is not below half of its value this many iterations ago: a start stuck
+  /// far from feasibility, with growing regularization and tiny steps, that would otherwise run to
+  /// the iteration cap; 0: never. Applies to plan_global's
+  /// approaches (generate, plan-one --global, the neighbour sweep, refine without the cold start
+  /// behind its warm one); plan_entry's starts and the rigidization are not watched.
   int stall_iterations = 50;
-  static constexpr double kStallInfeasibility = 1e-2;  ///< the stall rule's floor (unscaled, g's units)
+  static constexpr double kStallInfeasibility = 1e-2;  ///< the stall rule's floor (Ipopt's measure)
   double perturbation = 0.15;      ///< rad, scale of the perturbations (ApproachProblem::perturbed_guess)
   double minima_tolerance = 1e-4;  ///< relative: usable costs closer than this are one local minimum
   int max_sweeps = 3;              ///< neighbour-consistency sweeps after the pass

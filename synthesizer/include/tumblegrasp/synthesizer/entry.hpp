@@ -144,8 +144,9 @@ struct FailureRecord {
   double t = std::numeric_limits<double>::quiet_NaN();
   double value = std::numeric_limits<double>::quiet_NaN();
   double bound = std::numeric_limits<double>::quiet_NaN();
-  /// Ipopt ApplicationReturnStatus name of the phase's solve ("Maximum_Iterations_Exceeded"), for
-  /// the NLP phases; empty otherwise.
+  /// Ipopt ApplicationReturnStatus name of the phase's solve ("Maximum_Iterations_Exceeded"; a
+  /// solve the global search stopped reads "User_Requested_Stop (stalled)"), for the NLP phases;
+  /// empty otherwise.
   std::string solver_status;
   /// What exactly: the NLP row ("via[3].qd[2]"), the re-check's quantity ("qd[3]"), the joint's URDF
   /// name (tracking), the collision pair "a/b", or the worker's reason. May be empty.
