@@ -2,12 +2,17 @@
 // rest key's (plan_entry, as `plan-one --first-usable` stores it), the estimates are 24 seeded
 // tumble states drawn uniformly within 1 deg/s per axis of rest (the flight-database issue's
 // setup). One row per way of refining, each key planned once:
-//  - warm: refine() (the entry's warm start: parameters fitted to its samples, no multipliers;
-//    the scenario's first deterministic start behind it);
+//  - warm: refine() with a differenced approach Hessian at every iteration (the entry's warm
+//    start: parameters fitted to its samples, no multipliers; the scenario's first deterministic
+//    start behind it);
 //  - warm_dual: the same from the rest plan's own solution and multipliers (what storing the
 //    multipliers in the database would give);
-//  - warm_refresh2, 4, 8: refine() with a differenced approach Hessian every 2, 4 or 8 iterations
-//    (SR1 updates in between);
+//  - warm_refresh2, 4, 8: the same with a differenced approach Hessian every 2, 4 (refine()'s
+//    default) or 8 iterations (SR1 updates in between);
+//  - warm_monotone: warm_refresh4 with Ipopt's monotone barrier update from mu 1e-5, slacks pushed
+//    1e-6 off their bounds and their multipliers mu / slack (the adaptive update and the default
+//    pushes are for a start far from the solution); as planner.solver.ipopt_options these apply
+//    to the rigidization and to the cold start behind the warm one too;
 //  - cold: plan_entry from the deterministic first start alone.
 // Counters: the fraction usable, median and 95th percentile of the wall and of the refining
 // thread's CPU time (one core), the approach and rigidization iterations' and solve times' medians. A row's time is
@@ -62,8 +67,9 @@ double quantile(std::vector<double> v, double q) {
   return v[static_cast<size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1];
 }
 
-enum Way { kWarm = 0, kWarmRefresh2, kWarmRefresh4, kWarmRefresh8, kWarmDual, kCold, kWays };
-const char* const kLabels[kWays] = {"warm", "warm_refresh2", "warm_refresh4", "warm_refresh8", "warm_dual", "cold"};
+enum Way { kWarm = 0, kWarmRefresh2, kWarmRefresh4, kWarmRefresh8, kWarmMonotone, kWarmDual, kCold, kWays };
+const char* const kLabels[kWays] = {"warm",          "warm_refresh2", "warm_refresh4", "warm_refresh8",
+                                    "warm_monotone", "warm_dual",     "cold"};
 
 void BM_Refine(benchmark::State& state) {
   World& w = world();
@@ -71,10 +77,20 @@ void BM_Refine(benchmark::State& state) {
   state.SetLabel(kLabels[way]);
   online::RefineSettings settings;
   settings.deadline_s = 60.0;
+  if (way == kWarm) settings.hessian_refresh = 1;  // a differenced Hessian at every iteration
   if (way == kWarmRefresh2) settings.hessian_refresh = 2;
-  if (way == kWarmRefresh4) settings.hessian_refresh = 4;
+  if (way == kWarmRefresh4 || way == kWarmMonotone) settings.hessian_refresh = 4;
   if (way == kWarmRefresh8) settings.hessian_refresh = 8;
-  const bool refine = way <= kWarmRefresh8;
+  const bool refine = way <= kWarmMonotone;
+  planner::Scenario sc = w.sc;
+  if (way == kWarmMonotone) {
+    auto& o = sc.planner.ipopt_options;
+    o["mu_strategy"] = "monotone";
+    o["mu_init"] = "1e-5";
+    o["slack_bound_push"] = "1e-6";
+    o["slack_bound_frac"] = "1e-6";
+    o["bound_mult_init_method"] = "mu-based";
+  }
   planner::Scenario one = w.sc;
   one.planner.starts = 1;
   const planner::WarmStart dual = planner::warm_start_from_result(w.rest);
@@ -87,7 +103,7 @@ void BM_Refine(benchmark::State& state) {
       bool ok = false;
       if (refine) {
         sy::Entry out;
-        const online::RefineReport r = online::refine(w.sc, w.models, settings, w.rest.entry, key, out);
+        const online::RefineReport r = online::refine(sc, w.models, settings, w.rest.entry, key, out);
         ok = r.outcome == online::RefineOutcome::Refined;
         it_a.push_back(r.approach_iterations);
         it_r.push_back(r.rigidization_iterations);
