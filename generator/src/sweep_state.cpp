@@ -16,7 +16,10 @@ namespace {
 
 std::string join(const std::set<std::int64_t>& s) {
   std::string out;
-  for (std::int64_t i : s) out += (out.empty() ? "" : ",") + std::to_string(i);
+  for (std::int64_t i : s) {
+    if (!out.empty()) out += ',';
+    out += std::to_string(i);
+  }
   return out;
 }
 
