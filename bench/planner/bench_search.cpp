@@ -57,7 +57,7 @@ struct Tally {
     for (const StartRecord& s : r.starts) {
       ++starts;
       iterations += s.iterations;
-      if (s.failure.find("(stalled)") != std::string::npos) ++stalled;
+      if (s.stalled) ++stalled;
       const bool usable_start = sy::is_usable(s.status);
       const FP p = usable_start ? FP::None : s.failure_record.phase;
       if (p == FP::Approach) continue;

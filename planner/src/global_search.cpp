@@ -112,7 +112,7 @@ bool count_start(SearchState& s, PlanResult r, const SearchStart& st, int k, int
   s.iterations += r.entry.solver_iterations;
   const bool usable = sy::is_usable(r.entry.status);
   s.records.push_back({st.kind, st.source, r.entry.status, r.entry.cost, r.entry.solver_iterations, wall, r.failure,
-                       r.failure_record, r.pruned});
+                       r.failure_record, r.pruned, r.approach.stats.stalled});
   if (!first_usable) note_converged(s, r, k, g);
   if (usable)
     s.usable_costs.push_back(r.entry.cost);
@@ -182,7 +182,7 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
   SearchState s;
   s.ctl.prune = g.prune;
   s.ctl.duplicate_tolerance = g.duplicate_tolerance;
-  s.ctl.stall_iterations = g.stall_iterations;
+  s.ctl.watch.stall_iterations = g.stall_iterations;
   for (int k = 0; k < n_starts; ++k) {
     if (k > 0 && opt.deadline && std::chrono::steady_clock::now() >= *opt.deadline) break;
     double wall = 0.0;

@@ -212,9 +212,8 @@ bool approach_phase(PlanResult& res, ApproachProblem& approach, const Eigen::Vec
       warm && warm->approach_lambda.size() == approach.num_constraints() ? &warm->approach_lambda : nullptr;
   PlannerSettings aps = within_deadline(ps, opt);
   if (ctl && ctl->max_iter > 0) aps.max_iter = std::min(aps.max_iter, ctl->max_iter);
-  SolveWatch watch;  // the global search's stall rule (none for plan_entry's starts)
-  if (ctl) watch.stall_iterations = ctl->stall_iterations;
-  res.approach = solve(approach, x0, aps, log_file(log_prefix, "approach.log"), lambda0, &watch);
+  // The global search's stall rule (none for plan_entry's starts).
+  res.approach = solve(approach, x0, aps, log_file(log_prefix, "approach.log"), lambda0, ctl ? &ctl->watch : nullptr);
   const IpoptStats& as = res.approach.stats;
   say(opt, solve_line("approach", as));
   e.approach_stats = entry_stats(as);

@@ -12,6 +12,7 @@
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/plan.hpp"
 #include "tumblegrasp/planner/rigidization.hpp"
+#include "tumblegrasp/planner/solve.hpp"
 
 namespace tumblegrasp::planner::detail {
 
@@ -32,7 +33,7 @@ struct StartControl {
   std::vector<std::pair<int, Eigen::VectorXd>> converged;  // (start number, approach x) so far
   double duplicate_tolerance = 0.0;                        // rad, max norm (global_search.duplicate_tolerance)
   bool prune = false;                                      // global_search.prune
-  int stall_iterations = 0;                                // global_search.stall_iterations
+  SolveWatch watch;                                        // the stall rule (global_search.stall_iterations)
 
   // The number of the earlier start whose converged approach x repeats, or -1.
   int repeated_start(const Eigen::VectorXd& x) const {

@@ -4,6 +4,7 @@
 // be tested on its own.
 
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "tumblegrasp/planner/scenario.hpp"
@@ -27,16 +28,17 @@ class StallRule {
     const auto k = static_cast<int>(inf_pr_.size());
     if (k <= window_) return false;
     const auto split = inf_pr_.begin() + (k - window_);
-    const double before = *std::min_element(inf_pr_.begin(), split);
+    before_ = std::min(before_, *(split - 1));  // the value that just left the window
     const double recent = *std::min_element(split, inf_pr_.end());
     const double then = *(split - 1), now = inf_pr_.back();
-    return recent > GlobalSearchSettings::kStallInfeasibility && recent > 0.5 * before && now >= 0.5 * then;
+    return recent > GlobalSearchSettings::kStallInfeasibility && recent > 0.5 * before_ && now >= 0.5 * then;
   }
 
  private:
   int window_;
   int calls_ = 0;
   std::vector<double> inf_pr_;  // per iteration, from iteration 1
+  double before_ = INFINITY;    // the least value before the window
 };
 
 }  // namespace tumblegrasp::planner::detail

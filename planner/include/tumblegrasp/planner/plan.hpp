@@ -126,6 +126,8 @@ struct StartRecord {
   /// Why the global search stopped this start after its approach converged (status NotSolved);
   /// empty if it ran to its end.
   PruneRecord pruned;
+  /// The stall rule stopped its approach (IpoptStats::stalled; GlobalSearchSettings::stall_iterations).
+  bool stalled = false;
 };
 
 struct PlanResult {
