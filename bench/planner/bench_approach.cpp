@@ -3,12 +3,14 @@
 // The ratio of the two is the gradient-to-function cost ratio (finite differences would cost
 // 1 + n_var = 43 function evaluations). The same with the scenario's collision section enabled
 // (15 x 3 soft-minimum rows over 66 pairs), and the signed distances alone at one via point, give
-// the distance evaluations' share of an NLP evaluation.
+// the distance evaluations' share of an NLP evaluation; the differenced Hessian without and with
+// the rows, what one Ipopt iteration spends most of its time on.
 #include <benchmark/benchmark.h>
 
 #include "evaluation.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
+#include "tumblegrasp/planner/solve.hpp"
 
 namespace {
 
@@ -60,6 +62,25 @@ void BM_ApproachWithCollisionFunctionAndDerivatives(benchmark::State& state) {
   bench::evaluate_derivatives(state, f.problem_c, f.x);
 }
 BENCHMARK(BM_ApproachWithCollisionFunctionAndDerivatives)->Unit(benchmark::kMicrosecond);
+
+// The differenced Hessian of the Lagrangian, as Ipopt asks for it at every iteration (1 + n_var
+// derivative evaluations), with unit multipliers on every row; with the collision rows, their pairs
+// frozen at x for the n_var steps (solve.hpp, difference_hessian).
+void difference_hessian_of(benchmark::State& state, ApproachProblem& p, const Eigen::VectorXd& x) {
+  const Eigen::VectorXd lambda = Eigen::VectorXd::Ones(p.num_constraints());
+  for (auto _ : state) benchmark::DoNotOptimize(difference_hessian(p, x, 1.0, lambda));
+}
+void BM_ApproachDifferenceHessian(benchmark::State& state) {
+  auto& f = fixture();
+  difference_hessian_of(state, f.problem, f.x);
+}
+BENCHMARK(BM_ApproachDifferenceHessian)->Unit(benchmark::kMillisecond);
+
+void BM_ApproachWithCollisionDifferenceHessian(benchmark::State& state) {
+  auto& f = fixture();
+  difference_hessian_of(state, f.problem_c, f.x);
+}
+BENCHMARK(BM_ApproachWithCollisionDifferenceHessian)->Unit(benchmark::kMillisecond);
 
 // The signed distances of every checked pair at the initial guess's state at t = 7 s (arg 1: with
 // gradients), as one collision row group evaluation per via point needs them.

@@ -1,5 +1,7 @@
 #include "tumblegrasp/collision/collision.hpp"
 
+#include "pair_distance.hpp"
+
 #include <fcl/geometry/shape/box.h>
 #include <fcl/geometry/shape/cylinder.h>
 #include <fcl/geometry/shape/sphere.h>
@@ -35,9 +37,6 @@ struct CollisionModel::Impl {
 namespace {
 
 constexpr int kRefineSteps = 50;  // alternating projections after GJK (shape_distance)
-// group_soft_minimum leaves out the pairs whose weight in the soft minimum is below exp(-40) = 4e-18
-// relative to the closest pair's: below double precision in the value and its derivatives.
-constexpr double kPruneWeights = 40.0;
 
 std::string describe(const dynamics::CollisionGeometry& g) {
   std::string s = g.source + ": link '" + g.link + "' <collision> " + std::to_string(g.index);
@@ -242,6 +241,36 @@ int CollisionModel::pair_id(const std::string& a, const std::string& b) const {
   return -1;
 }
 
+namespace detail {
+
+// The closest pair of two separated shapes (placed at Ha, Hb in I) by alternating exact projections
+// from the points pa on a and pb on b: each step can only shorten |p_b - p_a|, and from a pair near
+// the closest one they converge to it, whose direction is the gradient's normal.
+PairDistance refine_witnesses(const dynamics::CollisionGeometry& ga, const dynamics::SE3& Ha,
+                              const dynamics::CollisionGeometry& gb, const dynamics::SE3& Hb, Eigen::Vector3d pa,
+                              Eigen::Vector3d pb) {
+  double d = (pb - pa).norm();
+  for (int it = 0; it < kRefineSteps; ++it) {
+    const Eigen::Vector3d na = closest_point(ga, Ha, pb);
+    const Eigen::Vector3d nb = closest_point(gb, Hb, na);
+    const double dn = (nb - na).norm();
+    if (!(dn <= d) || !(dn > 0.0)) break;
+    const bool converged = d - dn < 1e-15 * (1.0 + d) && (na - pa).norm() < 1e-13;
+    pa = na;
+    pb = nb;
+    d = dn;
+    if (converged) break;
+  }
+  PairDistance out;
+  out.point_a = pa;
+  out.point_b = pb;
+  out.distance = d;
+  out.normal = (pb - pa) / d;
+  return out;
+}
+
+}  // namespace detail
+
 PairDistance shape_distance(const CollisionModel& model, int shape_a, const dynamics::SE3& H_I_body_a, int shape_b,
                             const dynamics::SE3& H_I_body_b) {
   const auto& impl = model.impl();
@@ -255,29 +284,9 @@ PairDistance shape_distance(const CollisionModel& model, int shape_a, const dyna
   out.point_a = result.nearest_points[0];
   out.point_b = result.nearest_points[1];
   if (out.distance > 0.0) {
-    // GJK's witness points on curved shapes are good to about 1e-5 m only (the distance to 1e-12):
-    // alternating exact projections from them converge to the closest pair, whose direction is the
-    // gradient's normal. Each step can only shorten |p_b - p_a|.
-    const auto& ga = model.shapes()[shape_a].geometry;
-    const auto& gb = model.shapes()[shape_b].geometry;
-    Eigen::Vector3d pa = out.point_a, pb = out.point_b;
-    double d = (pb - pa).norm();
-    for (int it = 0; it < kRefineSteps; ++it) {
-      const Eigen::Vector3d na = closest_point(ga, Ha, pb);
-      const Eigen::Vector3d nb = closest_point(gb, Hb, na);
-      const double dn = (nb - na).norm();
-      if (!(dn <= d) || !(dn > 0.0)) break;
-      const bool converged = d - dn < 1e-15 * (1.0 + d) && (na - pa).norm() < 1e-13;
-      pa = na;
-      pb = nb;
-      d = dn;
-      if (converged) break;
-    }
-    out.point_a = pa;
-    out.point_b = pb;
-    out.distance = d;
-    out.normal = (pb - pa) / d;
-    return out;
+    // GJK's witness points on curved shapes are good to about 1e-5 m only (the distance to 1e-12).
+    return detail::refine_witnesses(model.shapes()[shape_a].geometry, Ha, model.shapes()[shape_b].geometry, Hb,
+                                    out.point_a, out.point_b);
   }
   // Overlapping: the deepest contact of fcl::collide gives the depth, the normal (from a to b) and
   // one point, used as the witness of both shapes. FCL 0.7's own signed-distance path does the same
@@ -310,15 +319,7 @@ CollisionData::CollisionData(const CollisionModel& model)
       d_q(Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(model.pairs().size()), model.n_joints())),
       d_base(Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(static_cast<Eigen::Index>(model.pairs().size()), 6)) {}
 
-namespace {
-
-// Where the Target is: free at H_IT (moving with time only) or, with attached_body >= 0, fixed to
-// that chaser body at H_body_T.
-struct Placement {
-  dynamics::SE3 H_IT;
-  int attached_body = -1;
-  dynamics::SE3 H_body_T;
-};
+namespace detail {
 
 Placement place(const dynamics::Data& fk, const dynamics::SE3& H_IB, const TargetPlacement& target) {
   Placement p;
@@ -346,18 +347,16 @@ std::pair<dynamics::SE3, dynamics::SE3> body_poses(const CollisionModel& model, 
           b.on_target ? pl.H_IT : H_IB * fk.body_pose[static_cast<size_t>(b.geometry.body)]};
 }
 
-// Pair k's distance and, with gradients, its rows of d_q and d_base.
-void pair_distance(const CollisionModel& model, CollisionData& data, size_t k, const dynamics::Data& fk,
-                   const dynamics::SE3& H_IB, const Placement& pl, bool gradients) {
+// Pair k's rows of d_q and d_base from its witness points and normal in data.pairs[k], the
+// points held fixed in their bodies.
+void pair_gradients(const CollisionModel& model, CollisionData& data, size_t k, const dynamics::Data& fk,
+                    const dynamics::SE3& H_IB, const Placement& pl) {
   const auto& impl = model.impl();
   const int n = impl.n;
   const CollisionPair& pair = model.pairs()[k];
   const Shape& a = model.shapes()[static_cast<size_t>(pair.a)];
   const Shape& b = model.shapes()[static_cast<size_t>(pair.b)];
-  const auto [H_Ia, H_Ib] = body_poses(model, k, fk, H_IB, pl);
-  PairDistance& r = data.pairs[k];
-  r = shape_distance(model, pair.a, H_Ia, pair.b, H_Ib);
-  if (!gradients) return;
+  const PairDistance& r = data.pairs[k];
   // Velocity in B of a point p (in B) of chaser body `body` per unit qd_j.
   auto point_jacobian_row = [&](int body, const Eigen::Vector3d& p_B, const Eigen::Vector3d& n_B, double sign,
                                 Eigen::Ref<Eigen::RowVectorXd, 0, Eigen::InnerStride<>> row) {
@@ -386,6 +385,15 @@ void pair_distance(const CollisionModel& model, CollisionData& data, size_t k, c
   }
 }
 
+// Pair k's distance and, with gradients, its rows of d_q and d_base.
+void pair_distance(const CollisionModel& model, CollisionData& data, size_t k, const dynamics::Data& fk,
+                   const dynamics::SE3& H_IB, const Placement& pl, bool gradients) {
+  const CollisionPair& pair = model.pairs()[k];
+  const auto [H_Ia, H_Ib] = body_poses(model, k, fk, H_IB, pl);
+  data.pairs[k] = shape_distance(model, pair.a, H_Ia, pair.b, H_Ib);
+  if (gradients) pair_gradients(model, data, k, fk, H_IB, pl);
+}
+
 // A lower bound of pair k's signed distance: the distance from the centre of the shape with the
 // smaller bounding sphere to the other shape (exact closed form), less that sphere's radius. Where
 // that is not positive the shapes may overlap, and a penetration depth has no such bound: -inf.
@@ -401,7 +409,7 @@ double pair_lower_bound(const CollisionModel& model, size_t k, const dynamics::S
   return bound > 0.0 ? bound : -INFINITY;
 }
 
-}  // namespace
+}  // namespace detail
 
 void compute_distances(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
                        const dynamics::SE3& H_IB, const dynamics::SE3& H_IT, bool gradients) {
@@ -410,8 +418,8 @@ void compute_distances(const CollisionModel& model, CollisionData& data, const d
 
 void compute_distances(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
                        const dynamics::SE3& H_IB, const TargetPlacement& target, bool gradients) {
-  const Placement pl = place(fk, H_IB, target);
-  for (size_t k = 0; k < model.pairs().size(); ++k) pair_distance(model, data, k, fk, H_IB, pl, gradients);
+  const detail::Placement pl = detail::place(fk, H_IB, target);
+  for (size_t k = 0; k < model.pairs().size(); ++k) detail::pair_distance(model, data, k, fk, H_IB, pl, gradients);
 }
 
 void compute_distances_attached(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
@@ -422,59 +430,6 @@ void compute_distances_attached(const CollisionModel& model, CollisionData& data
                 ErrorKind::Usage);
   compute_distances(model, data, fk, H_IB, TargetPlacement{dynamics::SE3::Identity(), target_body, H_body_T},
                     gradients);
-}
-
-double group_soft_minimum(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
-                          const dynamics::SE3& H_IB, const TargetPlacement& target, const std::vector<char>& counted,
-                          double sharpness, bool gradients, Eigen::VectorXd* weights, GroupStats* stats) {
-  const Placement pl = place(fk, H_IB, target);
-  const size_t np = model.pairs().size();
-  // Pairs in ascending order of their lower bound's excess over the margin.
-  std::vector<std::pair<double, size_t>>& order = data.order;
-  order.clear();
-  for (size_t k = 0; k < np && k < counted.size(); ++k) {
-    if (!counted[k]) continue;
-    const auto [H_Ia, H_Ib] = body_poses(model, k, fk, H_IB, pl);
-    order.emplace_back(pair_lower_bound(model, k, H_Ia, H_Ib) - model.pairs()[k].margin, k);
-  }
-  std::sort(order.begin(), order.end());
-  // Exact distances until the next lower bound exceeds the least excess so far by kPruneWeights /
-  // sharpness: every pair after it has weight below exp(-kPruneWeights) relative to the minimum's.
-  std::vector<char>& computed = data.computed;
-  computed.assign(np, 0);
-  double e_min = INFINITY;
-  int exact = 0;
-  for (const auto& [bound, k] : order) {
-    if (bound > e_min + kPruneWeights / sharpness) break;
-    pair_distance(model, data, k, fk, H_IB, pl, gradients);
-    computed[k] = 1;
-    ++exact;
-    e_min = std::min(e_min, data.pairs[k].distance - model.pairs()[k].margin);
-  }
-  if (stats) {
-    stats->counted = static_cast<int>(order.size());
-    stats->computed = exact;
-  }
-  return soft_minimum(model, data, computed, sharpness, weights);
-}
-
-double soft_minimum(const CollisionModel& model, const CollisionData& data, const std::vector<char>& counted,
-                    double sharpness, Eigen::VectorXd* weights) {
-  const size_t np = model.pairs().size();
-  if (weights) weights->setZero(static_cast<Eigen::Index>(np));
-  double e_min = INFINITY;
-  for (size_t i = 0; i < np && i < counted.size(); ++i)
-    if (counted[i]) e_min = std::min(e_min, data.pairs[i].distance - model.pairs()[i].margin);
-  if (!std::isfinite(e_min)) return e_min;
-  double sum = 0.0;
-  for (size_t i = 0; i < np && i < counted.size(); ++i) {
-    if (!counted[i]) continue;
-    const double w = std::exp(-sharpness * (data.pairs[i].distance - model.pairs()[i].margin - e_min));
-    sum += w;
-    if (weights) (*weights)[static_cast<Eigen::Index>(i)] = w;
-  }
-  if (weights) *weights /= sum;
-  return e_min - std::log(sum) / sharpness;
 }
 
 }  // namespace tumblegrasp::collision

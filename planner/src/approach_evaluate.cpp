@@ -38,7 +38,7 @@ void ApproachProblem::Impl::integrate_base(Work& work, const Eigen::MatrixXd& C,
   }
 }
 
-void ApproachProblem::Impl::collision_rows(Work& work, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
+void ApproachProblem::Impl::collision_rows(Work& work, int via, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
                                            const TargetState& tgt, bool terminal, bool derivatives,
                                            Eigen::Ref<Eigen::VectorXd> rows, Eigen::MatrixXd& d_theta,
                                            Eigen::MatrixXd& d_q) const {
@@ -59,9 +59,21 @@ void ApproachProblem::Impl::collision_rows(Work& work, const Eigen::Matrix3d& R,
     // At t_f1 the terminal constraints fix the gripper at the pre-grasp pose, whose clearance to
     // G's ring is set by the geometry (4.45 cm with the default standoff): the pairs allowed
     // near the grasp are not held to their margin there (collision_counted[1]).
-    const double s = collision::group_soft_minimum(cm, *collision_data, kin.data, H_IB, target,
-                                                   collision_counted[terminal ? 1 : 0][static_cast<size_t>(gi)],
-                                                   kCollisionSharpness, derivatives, derivatives ? &w : nullptr);
+    const auto& counted = collision_counted[terminal ? 1 : 0][static_cast<size_t>(gi)];
+    const detail::CollisionReuse reuse = derivatives ? work.collision_reuse : detail::CollisionReuse::Exact;
+    const auto slot = static_cast<size_t>(via * G + gi);
+    if (reuse != detail::CollisionReuse::Exact && work.frozen_groups.size() <= slot)
+      work.frozen_groups.resize(static_cast<size_t>(vias * G));
+    double s;
+    if (reuse == detail::CollisionReuse::Replay) {
+      s = collision::frozen_group_soft_minimum(cm, *collision_data, work.frozen_groups[slot], kin.data, H_IB, target,
+                                               kCollisionSharpness, derivatives, derivatives ? &w : nullptr);
+    } else {
+      s = collision::group_soft_minimum(cm, *collision_data, kin.data, H_IB, target, counted, kCollisionSharpness,
+                                        derivatives, derivatives ? &w : nullptr);
+      if (reuse == detail::CollisionReuse::Record)
+        collision::freeze_group(cm, *collision_data, kin.data, H_IB, target, work.frozen_groups[slot]);
+    }
     if (!std::isfinite(s)) {  // every pair of the group is allowed here
       rows[gi] = 1.0;
       if (derivatives) w.setZero();
@@ -191,7 +203,7 @@ void ApproachProblem::Impl::camera_point_rows(Work& work, const Eigen::MatrixXd&
   const int groups = static_cast<int>(collision_groups.size());
   const int rcol = row_collision + v * groups;
   if (via && groups > 0)
-    collision_rows(work, R, q, tgt, terminal, derivatives, g.segment(rcol, groups), col_theta, col_q);
+    collision_rows(work, v, R, q, tgt, terminal, derivatives, g.segment(rcol, groups), col_theta, col_q);
   if (!derivatives) return;
   if (via && groups > 0)
     add_point_rows(jac_dense, rcol, b, *S, col_theta, col_q, Eigen::MatrixXd::Zero(col_q.rows(), n), nullptr);

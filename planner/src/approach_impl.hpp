@@ -134,8 +134,9 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
   // pair is checked; most are far from their bound); s >= 0 implies every pair keeps its margin, at
   // a cost of at most log(pairs) / k when pairs tie (3.5 mm for two). With derivatives, ds/dtheta
   // (body-side base attitude perturbation) and ds/dq, the base position following the CoM condition
-  // p_b = c0 - R c_B(q).
-  void collision_rows(Work& w, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const TargetState& tgt,
+  // p_b = c0 - R c_B(q). `via`: the via point's index, where w.collision_reuse keeps its frozen
+  // pairs (detail::CollisionReuse; derivative evaluations only).
+  void collision_rows(Work& w, int via, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const TargetState& tgt,
                       bool terminal, bool derivatives, Eigen::Ref<Eigen::VectorXd> rows, Eigen::MatrixXd& d_theta,
                       Eigen::MatrixXd& d_q) const;
 

@@ -141,7 +141,8 @@ SolveResult solve_impl(Problem& problem, const Eigen::VectorXd& x0, const Planne
 Eigen::MatrixXd difference_hessian(ApproachProblem& problem, const Eigen::VectorXd& x, double obj_factor,
                                    const Eigen::VectorXd& lambda) {
   Eigen::MatrixXd H;
-  if (!detail::difference_hessian_impl(problem, x, obj_factor, lambda, H))
+  ApproachProblem::Workspace ws(problem);
+  if (!detail::difference_hessian_impl(problem, ws, x, obj_factor, lambda, H))
     throw Error("difference_hessian: the approach evaluation failed or was not finite", ErrorKind::Data);
   return H;
 }
@@ -149,7 +150,8 @@ Eigen::MatrixXd difference_hessian(ApproachProblem& problem, const Eigen::Vector
 Eigen::MatrixXd difference_hessian(RigidizationProblem& problem, const Eigen::VectorXd& x, double obj_factor,
                                    const Eigen::VectorXd& lambda) {
   Eigen::MatrixXd H;
-  if (!detail::difference_hessian_impl(problem, x, obj_factor, lambda, H))
+  RigidizationProblem::Workspace ws(problem);
+  if (!detail::difference_hessian_impl(problem, ws, x, obj_factor, lambda, H))
     throw Error("difference_hessian: the rigidization evaluation failed or was not finite", ErrorKind::Data);
   return H;
 }

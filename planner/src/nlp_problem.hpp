@@ -10,6 +10,7 @@
 // fills the outputs sized here. Workspace::Data is constructible from the Impl and has `owner`.
 
 #include <memory>
+#include <vector>
 
 #include "tumblegrasp/collision/collision.hpp"
 #include "tumblegrasp/planner/nlp.hpp"
@@ -17,6 +18,13 @@
 namespace tumblegrasp::planner {
 
 namespace detail {
+
+// How the approach's collision rows compute their distances (EvaluationScratch::collision_reuse):
+// Exact runs the pruned soft minimum with GJK; Record does the same and freezes the pairs it
+// computed per via point and group (collision::freeze_group); Replay evaluates those frozen pairs
+// only (collision::frozen_group_soft_minimum). The differenced Hessian records at x and replays at
+// its 42 steps of 1e-6 around x (problem_tnlp.hpp).
+enum class CollisionReuse { Exact, Record, Replay };
 
 // The scratch of one evaluating thread that both problems' Workspace::Data hold: the evaluators
 // (constructed from `evaluator_args`), the dense ncon x nvar constraint Jacobian, and, when the
@@ -29,6 +37,8 @@ struct EvaluationScratch {
   Eigen::MatrixXd jac_dense;  // ncon x nvar
   std::unique_ptr<Kinematics> collision_kin;
   std::unique_ptr<collision::CollisionData> collision_data;
+  CollisionReuse collision_reuse = CollisionReuse::Exact;
+  std::vector<collision::FrozenGroup> frozen_groups;  // via point v, group g at v * groups + g
 
   template <class... Args>
   explicit EvaluationScratch(const Impl& m, const Args&... evaluator_args)

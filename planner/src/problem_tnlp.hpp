@@ -9,7 +9,10 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <memory>
 
+#include "approach_impl.hpp"
+#include "rigidization_impl.hpp"
 #include "stall_rule.hpp"
 #include "tumblegrasp/planner/solve.hpp"
 
@@ -30,15 +33,15 @@ inline void sr1_update(Eigen::MatrixXd& B, const Eigen::VectorXd& s, const Eigen
   if (s.norm() > 0.0 && std::abs(rs) > 1e-8 * r.norm() * s.norm()) B.noalias() += (r * r.transpose()) / rs;
 }
 
-// Gradient of the Lagrangian obj_factor f + lambda^T g at x from one exact derivative evaluation;
-// false if the evaluation fails or is not finite.
+// Gradient of the Lagrangian obj_factor f + lambda^T g at x from one exact derivative evaluation in
+// workspace ws; false if the evaluation fails or is not finite.
 template <typename Problem>
-bool lagrangian_gradient(Problem& p, const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
-                         Eigen::VectorXd& out) {
+bool lagrangian_gradient(Problem& p, typename Problem::Workspace& ws, const Eigen::VectorXd& x, double obj_factor,
+                         const Eigen::VectorXd& lambda, Eigen::VectorXd& out) {
   double f;
   Eigen::VectorXd g, grad, jac;
   try {
-    p.evaluate(x, true, f, g, &grad, &jac);
+    p.evaluate(ws, x, true, f, g, &grad, &jac);
   } catch (const std::exception&) {
     return false;
   }
@@ -47,19 +50,34 @@ bool lagrangian_gradient(Problem& p, const Eigen::VectorXd& x, double obj_factor
   return out.allFinite();
 }
 
-// The `difference` Hessian: forward differences of the exact Lagrangian gradient, symmetrized.
+// Sets a workspace's collision reuse (CollisionReuse) for its lifetime, then back to Exact.
+template <typename Workspace>
+struct CollisionReuseScope {
+  Workspace& ws;
+  explicit CollisionReuseScope(Workspace& w) : ws(w) {}
+  void set(CollisionReuse mode) { ws.data().collision_reuse = mode; }
+  ~CollisionReuseScope() { set(CollisionReuse::Exact); }
+};
+
+// The `difference` Hessian: forward differences of the exact Lagrangian gradient, symmetrized,
+// evaluated in workspace ws. The collision rows' pairs are frozen at x and replayed at the steps
+// (CollisionReuse; no GJK in the 42 differences): the distances' first derivatives are exact at
+// every step, their change along the shapes' surfaces is left out of the curvature.
 template <typename Problem>
-bool difference_hessian_impl(Problem& p, const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
-                             Eigen::MatrixXd& H) {
+bool difference_hessian_impl(Problem& p, typename Problem::Workspace& ws, const Eigen::VectorXd& x, double obj_factor,
+                             const Eigen::VectorXd& lambda, Eigen::MatrixXd& H) {
   const auto n = x.size();
   Eigen::VectorXd g0, gp;
-  if (!lagrangian_gradient(p, x, obj_factor, lambda, g0)) return false;
+  CollisionReuseScope reuse(ws);
+  reuse.set(CollisionReuse::Record);
+  if (!lagrangian_gradient(p, ws, x, obj_factor, lambda, g0)) return false;
+  reuse.set(CollisionReuse::Replay);
   H.resize(n, n);
   Eigen::VectorXd xp = x;
   for (Eigen::Index i = 0; i < n; ++i) {
     const double h = 1e-6 * std::max(1.0, std::abs(x[i]));
     xp[i] = x[i] + h;
-    if (!lagrangian_gradient(p, xp, obj_factor, lambda, gp)) return false;
+    if (!lagrangian_gradient(p, ws, xp, obj_factor, lambda, gp)) return false;
     H.col(i) = (gp - g0) / h;
     xp[i] = x[i];
   }
@@ -193,9 +211,10 @@ class ProblemTNLP : public Ipopt::TNLP {
     if (mode_ == HessianMode::GaussNewton) return gauss_newton_hessian(xv, obj_factor, lam, values);
     if (mode_ != HessianMode::Structured && refresh_ > 1) return lagged_difference_hessian(xv, obj_factor, lam, values);
     Eigen::MatrixXd H;
-    const bool ok = mode_ == HessianMode::Structured
-                        ? structured_hessian_of(p_, Eigen::VectorXd(xv), obj_factor, Eigen::VectorXd(lam), H)
-                        : difference_hessian_impl(p_, Eigen::VectorXd(xv), obj_factor, Eigen::VectorXd(lam), H);
+    const bool ok =
+        mode_ == HessianMode::Structured
+            ? structured_hessian_of(p_, Eigen::VectorXd(xv), obj_factor, Eigen::VectorXd(lam), H)
+            : difference_hessian_impl(p_, workspace(), Eigen::VectorXd(xv), obj_factor, Eigen::VectorXd(lam), H);
     if (!ok) return false;
     Ipopt::Index k = 0;
     for (Ipopt::Index i = 0; i < n; ++i)
@@ -275,7 +294,8 @@ class ProblemTNLP : public Ipopt::TNLP {
     if (!update(static_cast<Ipopt::Index>(n), x.data(), true)) return false;
     const bool refresh = B_.rows() != n || since_refresh_ >= refresh_ || obj_factor != lag_obj_factor_;
     if (refresh) {
-      if (!difference_hessian_impl(p_, Eigen::VectorXd(x), obj_factor, Eigen::VectorXd(lambda), B_)) return false;
+      if (!difference_hessian_impl(p_, workspace(), Eigen::VectorXd(x), obj_factor, Eigen::VectorXd(lambda), B_))
+        return false;
       since_refresh_ = 0;
       lag_obj_factor_ = obj_factor;
       ++hessian_evals_;
@@ -313,7 +333,14 @@ class ProblemTNLP : public Ipopt::TNLP {
     return true;
   }
 
+  // The differenced Hessian's workspace (its collision reuse is its own), made at its first use.
+  typename Problem::Workspace& workspace() {
+    if (!hessian_ws_) hessian_ws_ = std::make_unique<typename Problem::Workspace>(p_);
+    return *hessian_ws_;
+  }
+
   Problem& p_;
+  std::unique_ptr<typename Problem::Workspace> hessian_ws_;
   Eigen::VectorXd x0_, lambda0_, g_lo_, g_hi_;
   double max_wall_;
   StallRule stall_;

@@ -77,7 +77,8 @@ void RigidizationProblem::Impl::collision_rows(Work& ws, int v, const Basis& b, 
 }
 
 void RigidizationProblem::Impl::group_minima(Work& ws, const Eigen::VectorXd& q, const Eigen::Matrix3d& R,
-                                             Eigen::VectorXd& s, Eigen::MatrixXd* s_q) const {
+                                             Eigen::VectorXd& s, Eigen::MatrixXd* s_q, detail::CollisionReuse reuse,
+                                             std::vector<collision::FrozenGroup>* frozen) const {
   const collision::CollisionModel& cm = *models.collision;
   dynamics::forward_kinematics(models.chaser, *ws.collision_kin, SE3::Identity(), q);
   const SE3 H_IB(R, Eigen::Vector3d::Zero());
@@ -86,10 +87,21 @@ void RigidizationProblem::Impl::group_minima(Work& ws, const Eigen::VectorXd& q,
   s.resize(G);
   if (s_q != nullptr) s_q->resize(G, n);
   Eigen::VectorXd w;
+  if (frozen == nullptr) reuse = detail::CollisionReuse::Exact;
+  if (reuse == detail::CollisionReuse::Record) frozen->resize(static_cast<size_t>(G));
   for (int k = 0; k < G; ++k) {
-    s[k] = collision::group_soft_minimum(cm, *ws.collision_data, *ws.collision_kin, H_IB, target,
-                                         collision_counted[static_cast<size_t>(k)], detail::kCollisionSharpness,
-                                         s_q != nullptr, s_q != nullptr ? &w : nullptr);
+    const auto gk = static_cast<size_t>(k);
+    if (reuse == detail::CollisionReuse::Replay) {
+      s[k] = collision::frozen_group_soft_minimum(cm, *ws.collision_data, (*frozen)[gk], *ws.collision_kin, H_IB,
+                                                  target, detail::kCollisionSharpness, s_q != nullptr,
+                                                  s_q != nullptr ? &w : nullptr);
+    } else {
+      s[k] =
+          collision::group_soft_minimum(cm, *ws.collision_data, *ws.collision_kin, H_IB, target, collision_counted[gk],
+                                        detail::kCollisionSharpness, s_q != nullptr, s_q != nullptr ? &w : nullptr);
+      if (reuse == detail::CollisionReuse::Record)
+        collision::freeze_group(cm, *ws.collision_data, *ws.collision_kin, H_IB, target, (*frozen)[gk]);
+    }
     if (s_q != nullptr) s_q->row(k) = w.transpose() * ws.collision_data->d_q;
   }
 }

@@ -105,16 +105,18 @@ void RigidizationProblem::Impl::structured_hessian(Work& ws, const Eigen::Vector
     }
     if (!collision_active) continue;
     // The collision rows' curvature: their distances depend on q alone, so d2s/dq2 by forward
-    // differences of the groups' q-gradients (one forward kinematics per perturbed q for all).
+    // differences of the groups' q-gradients (one forward kinematics per perturbed q for all), the
+    // pairs computed at q frozen for the steps (collision::FrozenGroup: refined, no GJK).
     Eigen::VectorXd s0, sp;
     Eigen::MatrixXd g0, gp;
-    group_minima(ws, q, tr.R[node], s0, &g0);
+    std::vector<collision::FrozenGroup> frozen;  // the pairs at q, replayed at the steps (no GJK)
+    group_minima(ws, q, tr.R[node], s0, &g0, detail::CollisionReuse::Record, &frozen);
     std::vector<Eigen::MatrixXd> Hq(static_cast<size_t>(G_groups), Eigen::MatrixXd(n, n));
     Eigen::VectorXd qp = q;
     for (int j = 0; j < n; ++j) {
       const double step = 1e-6 * std::max(1.0, std::abs(q[j]));
       qp[j] = q[j] + step;
-      group_minima(ws, qp, tr.R[node], sp, &gp);
+      group_minima(ws, qp, tr.R[node], sp, &gp, detail::CollisionReuse::Replay, &frozen);
       for (int k = 0; k < G_groups; ++k) Hq[static_cast<size_t>(k)].col(j) = (gp.row(k) - g0.row(k)).transpose() / step;
       qp[j] = q[j];
     }

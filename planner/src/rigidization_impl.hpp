@@ -115,9 +115,12 @@ struct NlpProblem<RigidizationProblem>::Impl : detail::PhaseSpline, detail::RowL
                       bool derivatives, Eigen::VectorXd& g) const;
 
   // The soft minimum of every pair group at joints q and base attitude R and, with s_q given, its
-  // q-gradient (row k for group k): one forward kinematics serves all groups.
+  // q-gradient (row k for group k): one forward kinematics serves all groups. With `frozen` (one per
+  // group), Record also freezes each group's pairs into it and Replay evaluates those
+  // (detail::CollisionReuse; the structured Hessian's steps).
   void group_minima(Work& ws, const Eigen::VectorXd& q, const Eigen::Matrix3d& R, Eigen::VectorXd& s,
-                    Eigen::MatrixXd* s_q) const;
+                    Eigen::MatrixXd* s_q, detail::CollisionReuse reuse = detail::CollisionReuse::Exact,
+                    std::vector<collision::FrozenGroup>* frozen = nullptr) const;
 
   // ---- The structured Hessian (HessianMode::Structured) ----
   // At one instant the cost integrand and the torque rows are functions of the local state

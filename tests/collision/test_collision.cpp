@@ -598,4 +598,61 @@ TEST(SoftMinimumTest, PrunedGroupAgreesWithEveryPairComputed) {
   EXPECT_LT(computed, counted);  // the pruning does something
 }
 
+// freeze_group + frozen_group_soft_minimum (the differenced Hessian's steps): the same value,
+// weights and gradient as group_soft_minimum at the state frozen and after a joint step of 1e-4 rad
+// (every joint, random signs; the differenced Hessian's steps are 1e-6), which moves the soft
+// minimum by far more than that, to the refinement's tolerance (about 1e-9 m: the exact path stops
+// its projections there, the frozen one goes on from its points). Separated states only: an
+// overlapping pair's frozen distance is first-order (the header).
+TEST(FrozenGroupTest, ExactWhereFrozenAndToFirstOrderNearby) {
+  const CollisionModel m(chaser(), target(), CollisionSettings{}, "test");
+  CollisionData exact(m), frozen(m);
+  dynamics::Data fk(chaser());
+  std::mt19937 rng(11);
+  const int n = chaser().n_joints;
+  const double k = 200.0;
+  double worst_at = 0.0, worst_near = 0.0, largest_move = 0.0;  // m, m/rad
+  for (int trial = 0; trial < 40; ++trial) {
+    Eigen::VectorXd q(n), dq(n);
+    for (int j = 0; j < n; ++j) {
+      q[j] = std::uniform_real_distribution<double>(0.9 * chaser().q_min[j], 0.9 * chaser().q_max[j])(rng);
+      dq[j] = std::bernoulli_distribution(0.5)(rng) ? 1e-4 : -1e-4;
+    }
+    const SE3 H_IB = random_pose(rng, 0.1);
+    SE3 H_IT = random_pose(rng, 0.3);
+    H_IT.p += H_IB.act(Vector3d(1.7 + 0.05 * trial, 0.0, 0.5));
+    collision::TargetPlacement place{H_IT, -1, SE3::Identity()};
+    if (trial % 2 == 1)
+      place = {SE3::Identity(), chaser().n_bodies - 1, SE3(Eigen::Matrix3d::Identity(), Vector3d(0, 0, 0.7))};
+    for (collision::PairGroup g :
+         {collision::PairGroup::Target, collision::PairGroup::Bus, collision::PairGroup::Self}) {
+      std::vector<char> mask(m.pairs().size(), 0);
+      for (size_t i = 0; i < mask.size(); ++i) mask[i] = m.pairs()[i].group == g;
+      dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), q);
+      Eigen::VectorXd w_exact, w_frozen;
+      const double s0 = collision::group_soft_minimum(m, exact, fk, H_IB, place, mask, k, true, &w_exact);
+      if (s0 < 0.01) continue;  // overlapping or touching: no first-order model to compare
+      collision::FrozenGroup fz;
+      collision::freeze_group(m, exact, fk, H_IB, place, fz);
+      const double s1 = collision::frozen_group_soft_minimum(m, frozen, fz, fk, H_IB, place, k, true, &w_frozen);
+      worst_at = std::max({worst_at, std::abs(s1 - s0), (w_exact - w_frozen).cwiseAbs().maxCoeff()});
+      const Eigen::RowVectorXd g_exact = w_exact.transpose() * exact.d_q, g_frozen = w_frozen.transpose() * frozen.d_q;
+      worst_at = std::max(worst_at, (g_exact - g_frozen).cwiseAbs().maxCoeff());
+      dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), q + dq);
+      const double t0 = collision::group_soft_minimum(m, exact, fk, H_IB, place, mask, k, true, &w_exact);
+      const double t1 = collision::frozen_group_soft_minimum(m, frozen, fz, fk, H_IB, place, k, true, &w_frozen);
+      const Eigen::RowVectorXd h_exact = w_exact.transpose() * exact.d_q, h_frozen = w_frozen.transpose() * frozen.d_q;
+      worst_near = std::max({worst_near, std::abs(t1 - t0), (h_exact - h_frozen).cwiseAbs().maxCoeff()});
+      largest_move = std::max(largest_move, std::abs(t0 - s0));
+    }
+  }
+  std::printf(
+      "frozen pairs against GJK: at the frozen state %.1e, after a 1e-4 rad step %.1e (m, m/rad; the step "
+      "moves them up to %.1e m)\n",
+      worst_at, worst_near, largest_move);
+  EXPECT_LE(worst_at, 1e-8);
+  EXPECT_LE(worst_near, 1e-8);
+  EXPECT_GT(largest_move, 1e3 * worst_near);
+}
+
 }  // namespace

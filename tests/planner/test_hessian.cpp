@@ -9,6 +9,7 @@
 
 #include "fixture.hpp"
 #include "rigidization_fixture.hpp"
+#include "tumblegrasp/planner/scenario.hpp"
 #include "tumblegrasp/planner/solve.hpp"
 
 namespace tumblegrasp::planner {
@@ -67,6 +68,52 @@ TEST(DifferenceHessian, RigidizationMatchesCentralDifferencesOfTheGradient) {
   expect_matches_central_differences(p, p.initial_guess(), 4);
 }
 
+// The approach's collision rows are differenced with their pairs frozen at x (solve.hpp): their
+// curvature alone (multipliers on the collision rows only, no cost) against 4th-order central
+// differences of the exact gradient (GJK at every point), at the initial guesses of two tumble
+// states. The closest points are refined to about 1e-9 m, which over the 1e-6 steps leaves about 1%
+// of the largest entry (the curvature itself is whole: holding the normals fixed instead missed 70-86%).
+TEST(DifferenceHessian, ApproachCollisionCurvatureWithFrozenPairsIsNearTheExactOne) {
+  const auto& f = test::fixture();
+  const Scenario sc = scenario_from_bundle(
+      f.sc.text +
+          "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n",
+      "collision_scenario.yaml", f.sc.files);
+  const ScenarioModels models = load_models(sc);
+  ASSERT_NE(models.collision, nullptr);
+  for (const Eigen::Vector3d& w : {Eigen::Vector3d(0.014, -0.019, 0.021), Eigen::Vector3d(0.0, 0.0349, 0.0)}) {
+    ApproachProblem p(sc, models, w);
+    Eigen::VectorXd lambda = Eigen::VectorXd::Zero(p.num_constraints());
+    int rows = 0;
+    for (int r = 0; r < p.num_constraints(); ++r)
+      if (p.constraint_names()[static_cast<size_t>(r)].find(".collision.") != std::string::npos) {
+        lambda[r] = -1.0;  // an active lower bound's multiplier
+        ++rows;
+      }
+    ASSERT_EQ(rows, 3 * sc.planner.approach.via_points);
+    const Eigen::VectorXd x = p.initial_guess();
+    const Eigen::MatrixXd H = difference_hessian(p, x, 0.0, lambda);
+    const auto n = x.size();
+    Eigen::MatrixXd C(n, n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      auto at = [&](double e) {
+        Eigen::VectorXd xe = x;
+        xe[i] += e;
+        return lagrangian_gradient(p, xe, 0.0, lambda);
+      };
+      const double e = 1e-4;
+      C.col(i) = (8.0 * (at(e) - at(-e)) - (at(2 * e) - at(-2 * e))) / (12.0 * e);
+    }
+    const Eigen::MatrixXd Cs = 0.5 * (C + C.transpose());
+    const double scale = Cs.cwiseAbs().maxCoeff();
+    const double err = (H - Cs).cwiseAbs().maxCoeff() / scale;
+    std::cout << "collision curvature, w = " << w.transpose() << ": largest entry " << scale
+              << " m/rad^2, frozen pairs off by " << err << " of it\n";
+    EXPECT_GT(scale, 1e-3);
+    EXPECT_LT(err, 0.03);
+  }
+}
+
 // HessianMode::Structured: the rigidization's Hessian from the local second derivatives, chained
 // through the spline basis and the attitude sensitivity, against the differenced one. What it
 // leaves out (the attitude's second-order sensitivity) is small for a tumbling Target of this
@@ -98,6 +145,33 @@ TEST(StructuredHessian, RigidizationMatchesTheDifferencedHessian) {
     const double err0 = structured_vs_differenced(p, x, Eigen::VectorXd::Zero(p.num_constraints()), 1e3);
     std::cout << "  zero multipliers: " << err0 << "\n";
     EXPECT_LT(err0, 2e-4);
+  }
+}
+
+// With the collision rows, whose curvature the structured Hessian differences with the pairs frozen
+// at each via point (the differenced one runs GJK at every step): multipliers on the collision rows
+// only, at the initial guesses of two tumble states.
+TEST(StructuredHessian, RigidizationCollisionCurvatureMatchesTheDifferencedHessian) {
+  const auto& f = test::fixture();
+  const Scenario sc = scenario_from_bundle(
+      f.sc.text +
+          "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n",
+      "collision_scenario.yaml", f.sc.files);
+  const ScenarioModels models = load_models(sc);
+  ASSERT_NE(models.collision, nullptr);
+  for (const Eigen::Vector3d& w : {Eigen::Vector3d(0.01, 0.015, -0.02), Eigen::Vector3d(0.0, 0.0349, 0.0)}) {
+    RigidizationProblem p(sc, models, test::grasp_start(f, w));  // the start does not depend on the section
+    Eigen::VectorXd lambda = Eigen::VectorXd::Zero(p.num_constraints());
+    int rows = 0;
+    for (int r = 0; r < p.num_constraints(); ++r)
+      if (p.constraint_names()[static_cast<size_t>(r)].find(".collision.") != std::string::npos) {
+        lambda[r] = -1.0;
+        ++rows;
+      }
+    ASSERT_GT(rows, 0);
+    const double err = structured_vs_differenced(p, p.initial_guess(), lambda, 0.0);
+    std::cout << "structured vs differenced collision curvature, w = " << w.transpose() << ": " << err << "\n";
+    EXPECT_LT(err, 0.03);
   }
 }
 

@@ -189,6 +189,38 @@ double group_soft_minimum(const CollisionModel& model, CollisionData& data, cons
                           const dynamics::SE3& H_IB, const TargetPlacement& target, const std::vector<char>& counted,
                           double sharpness, bool gradients, Eigen::VectorXd* weights, GroupStats* stats = nullptr);
 
+/// The pairs one group_soft_minimum call computed, frozen for evaluations at nearby states (the
+/// steps of a differenced Hessian): each pair's witness points, fixed in their bodies. At another
+/// state a separated pair's closest points are found by the exact alternating projections that
+/// refine GJK's (docs/collision.md), started from the frozen ones, without GJK; an overlapping pair
+/// keeps its normal in I and its distance is normal . (p_b - p_a) + offset, exact where frozen.
+struct FrozenGroup {
+  struct Pair {
+    std::size_t pair = 0;                               ///< index in CollisionModel::pairs()
+    Eigen::Vector3d local_a = Eigen::Vector3d::Zero();  ///< witness on a, in its body's frame (m)
+    Eigen::Vector3d local_b = Eigen::Vector3d::Zero();  ///< witness on b, in its body's (or T's) frame (m)
+    Eigen::Vector3d normal = Eigen::Vector3d::UnitX();  ///< in I
+    double offset = 0.0;                                ///< m
+    bool separated = true;                              ///< distance > 0 where frozen
+  };
+  std::vector<Pair> pairs;
+};
+
+/// Freezes the pairs that the last group_soft_minimum on `data` computed (`data.computed`), at the
+/// state it was called with (the same fk, H_IB and target).
+void freeze_group(const CollisionModel& model, const CollisionData& data, const dynamics::Data& fk,
+                  const dynamics::SE3& H_IB, const TargetPlacement& target, FrozenGroup& out);
+
+/// group_soft_minimum over the frozen pairs only, at another state (FrozenGroup: the separated
+/// pairs' closest points refined from the frozen ones, no GJK), with `gradients` their d_q and
+/// d_base rows as compute_distances makes them. At the state it was frozen at and near it, value,
+/// weights and gradients are group_soft_minimum's over the same pairs to the refinement's
+/// tolerance; an overlapping pair's agree to first order in the displacement.
+/// `data.computed` marks the frozen pairs.
+double frozen_group_soft_minimum(const CollisionModel& model, CollisionData& data, const FrozenGroup& frozen,
+                                 const dynamics::Data& fk, const dynamics::SE3& H_IB, const TargetPlacement& target,
+                                 double sharpness, bool gradients, Eigen::VectorXd* weights);
+
 /// Signed distance between two shapes of `model` at given poses in I of their bodies; the
 /// building block of compute_distances (no gradients).
 PairDistance shape_distance(const CollisionModel& model, int shape_a, const dynamics::SE3& H_I_body_a, int shape_b,
