@@ -82,8 +82,8 @@ planner:
     hessian: difference        # L-BFGS ("limited-memory") stalls on the dual residual here; see README
 # Collision avoidance (docs/collision.md) is off in the bundled default: this file has no `collision` section. With
 # one, the signed distances of the checked pairs become rows of both NLPs, every tracking node is checked and the 10x
-# re-checks cover them; the rows cost about 1.2x the rest of an approach evaluation with derivatives and 3.5x without
-# (README "Collision avoidance": bench_approach), and the generator's time grows with it. The section for this
+# re-checks cover them, and the generator's time per node grows with them (what they cost an approach evaluation
+# and a node's global search: docs/collision.md, "Cost, and the pruned soft minimum"). The section for this
 # geometry (scripts/plan_keys.sh OUT --collision appends it to a copy of this file):
 #   collision:
 #     margin_target_m: 0.05        # chaser vs Target shapes
