@@ -61,8 +61,8 @@ struct CollisionReuseScope {
 
 // The `difference` Hessian: forward differences of the exact Lagrangian gradient, symmetrized,
 // evaluated in workspace ws. The collision rows' pairs are frozen at x and replayed at the steps
-// (CollisionReuse; no GJK in the 42 differences): the distances' first derivatives are exact at
-// every step, their change along the shapes' surfaces is left out of the curvature.
+// (CollisionReuse; no GJK in the 42 differences): each separated pair's closest points are re-found
+// from the frozen ones by exact projections, so the curvature is whole to their 1e-9 m tolerance.
 template <typename Problem>
 bool difference_hessian_impl(Problem& p, typename Problem::Workspace& ws, const Eigen::VectorXd& x, double obj_factor,
                              const Eigen::VectorXd& lambda, Eigen::MatrixXd& H) {

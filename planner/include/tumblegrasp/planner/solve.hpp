@@ -73,9 +73,8 @@ SolveResult solve(RigidizationProblem& problem, const Eigen::VectorXd& x0, const
 /// The Hessian of the Lagrangian obj_factor f(x) + lambda^T g(x) as the `difference` mode gives it to
 /// Ipopt: forward differences (step 1e-6 max(1, |x_i|)) of the exact gradient, symmetrized
 /// (num_variables() square). The approach's collision rows are differenced with the pairs they
-/// computed at x frozen (collision::FrozenGroup: witness points fixed in their bodies, normals in
-/// I), so their curvature leaves out the witness points' motion along the surfaces. Throws Error if
-/// an evaluation fails.
+/// computed at x frozen (collision::FrozenGroup: at each step no GJK, each separated pair's closest
+/// points re-found from the frozen ones). Throws Error if an evaluation fails.
 Eigen::MatrixXd difference_hessian(ApproachProblem& problem, const Eigen::VectorXd& x, double obj_factor,
                                    const Eigen::VectorXd& lambda);
 Eigen::MatrixXd difference_hessian(RigidizationProblem& problem, const Eigen::VectorXd& x, double obj_factor,
