@@ -62,8 +62,10 @@ void ApproachProblem::Impl::collision_rows(Work& work, int via, const Eigen::Mat
     const auto& counted = collision_counted[terminal ? 1 : 0][static_cast<size_t>(gi)];
     const detail::CollisionReuse reuse = derivatives ? work.collision_reuse : detail::CollisionReuse::Exact;
     const auto slot = static_cast<size_t>(via * G + gi);
-    if (reuse != detail::CollisionReuse::Exact && work.frozen_groups.size() <= slot)
+    if (reuse == detail::CollisionReuse::Record && work.frozen_groups.size() <= slot)
       work.frozen_groups.resize(static_cast<size_t>(vias * G));
+    if (reuse == detail::CollisionReuse::Replay && work.frozen_groups.size() <= slot)
+      throw Error("approach problem: collision rows replayed before they were recorded", ErrorKind::Usage);
     double s;
     if (reuse == detail::CollisionReuse::Replay) {
       s = collision::frozen_group_soft_minimum(cm, *collision_data, work.frozen_groups[slot], kin.data, H_IB, target,

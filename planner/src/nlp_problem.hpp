@@ -22,8 +22,9 @@ namespace detail {
 // How the approach's collision rows compute their distances (EvaluationScratch::collision_reuse):
 // Exact runs the pruned soft minimum with GJK; Record does the same and freezes the pairs it
 // computed per via point and group (collision::freeze_group); Replay evaluates those frozen pairs
-// only (collision::frozen_group_soft_minimum). The differenced Hessian records at x and replays at
-// its 42 steps of 1e-6 around x (problem_tnlp.hpp).
+// only (collision::frozen_group_soft_minimum); a Replay before any Record is an Error. The
+// differenced Hessian records at x and replays at its num_variables() steps of 1e-6 around x
+// (problem_tnlp.hpp).
 enum class CollisionReuse { Exact, Record, Replay };
 
 // The scratch of one evaluating thread that both problems' Workspace::Data hold: the evaluators

@@ -60,9 +60,11 @@ struct CollisionReuseScope {
 };
 
 // The `difference` Hessian: forward differences of the exact Lagrangian gradient, symmetrized,
-// evaluated in workspace ws. The collision rows' pairs are frozen at x and replayed at the steps
-// (CollisionReuse; no GJK in the 42 differences): each separated pair's closest points are re-found
-// from the frozen ones by exact projections, so the curvature is whole to their 1e-9 m tolerance.
+// evaluated in workspace ws. The approach's collision rows freeze their pairs at x and replay them
+// at the num_variables() steps (CollisionReuse; no GJK in the differences): each separated pair's
+// closest points are re-found from the frozen ones by exact projections, so the curvature is whole
+// down to their rounding floor (about 1e-9 m, FrozenGroupTest). The rigidization's rows ignore the
+// mode (its structured Hessian freezes its own).
 template <typename Problem>
 bool difference_hessian_impl(Problem& p, typename Problem::Workspace& ws, const Eigen::VectorXd& x, double obj_factor,
                              const Eigen::VectorXd& lambda, Eigen::MatrixXd& H) {

@@ -89,6 +89,8 @@ void RigidizationProblem::Impl::group_minima(Work& ws, const Eigen::VectorXd& q,
   Eigen::VectorXd w;
   if (frozen == nullptr) reuse = detail::CollisionReuse::Exact;
   if (reuse == detail::CollisionReuse::Record) frozen->resize(static_cast<size_t>(G));
+  if (reuse == detail::CollisionReuse::Replay && frozen->size() != static_cast<size_t>(G))
+    throw Error("rigidization problem: collision rows replayed before they were recorded", ErrorKind::Usage);
   for (int k = 0; k < G; ++k) {
     const auto gk = static_cast<size_t>(k);
     if (reuse == detail::CollisionReuse::Replay) {

@@ -598,12 +598,20 @@ TEST(SoftMinimumTest, PrunedGroupAgreesWithEveryPairComputed) {
   EXPECT_LT(computed, counted);  // the pruning does something
 }
 
+// The largest difference of two soft minima's gradients in q and in the base pose (w^T d_q, w^T d_base).
+double gradient_gap(const Eigen::VectorXd& wa, const CollisionData& a, const Eigen::VectorXd& wb,
+                    const CollisionData& b) {
+  const Eigen::RowVectorXd dq = wa.transpose() * a.d_q - wb.transpose() * b.d_q;
+  const Eigen::Matrix<double, 1, 6> db = wa.transpose() * a.d_base - wb.transpose() * b.d_base;
+  return std::max(dq.cwiseAbs().maxCoeff(), db.cwiseAbs().maxCoeff());
+}
+
 // freeze_group + frozen_group_soft_minimum (the differenced Hessian's steps): the same value,
-// weights and gradient as group_soft_minimum at the state frozen and after a joint step of 1e-4 rad
-// (every joint, random signs; the differenced Hessian's steps are 1e-6), which moves the soft
-// minimum by far more than that, to the refinement's tolerance (about 1e-9 m: the exact path stops
-// its projections there, the frozen one goes on from its points). Separated states only: an
-// overlapping pair's frozen distance is first-order (the header).
+// weights and gradients (in q and in the base pose) as group_soft_minimum at the state frozen and
+// after a joint step of 1e-4 rad (every joint, random signs; the differenced Hessian's steps are
+// 1e-6), which moves the soft minimum by far more than that, to the refinement's rounding floor
+// (about 1e-9 m: the exact path stops its projections there, the frozen one goes on from its
+// points). Separated states only: an overlapping pair's frozen distance is first-order (the header).
 TEST(FrozenGroupTest, ExactWhereFrozenAndToFirstOrderNearby) {
   const CollisionModel m(chaser(), target(), CollisionSettings{}, "test");
   CollisionData exact(m), frozen(m);
@@ -636,13 +644,11 @@ TEST(FrozenGroupTest, ExactWhereFrozenAndToFirstOrderNearby) {
       collision::freeze_group(m, exact, fk, H_IB, place, fz);
       const double s1 = collision::frozen_group_soft_minimum(m, frozen, fz, fk, H_IB, place, k, true, &w_frozen);
       worst_at = std::max({worst_at, std::abs(s1 - s0), (w_exact - w_frozen).cwiseAbs().maxCoeff()});
-      const Eigen::RowVectorXd g_exact = w_exact.transpose() * exact.d_q, g_frozen = w_frozen.transpose() * frozen.d_q;
-      worst_at = std::max(worst_at, (g_exact - g_frozen).cwiseAbs().maxCoeff());
+      worst_at = std::max(worst_at, gradient_gap(w_exact, exact, w_frozen, frozen));
       dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), q + dq);
       const double t0 = collision::group_soft_minimum(m, exact, fk, H_IB, place, mask, k, true, &w_exact);
       const double t1 = collision::frozen_group_soft_minimum(m, frozen, fz, fk, H_IB, place, k, true, &w_frozen);
-      const Eigen::RowVectorXd h_exact = w_exact.transpose() * exact.d_q, h_frozen = w_frozen.transpose() * frozen.d_q;
-      worst_near = std::max({worst_near, std::abs(t1 - t0), (h_exact - h_frozen).cwiseAbs().maxCoeff()});
+      worst_near = std::max({worst_near, std::abs(t1 - t0), gradient_gap(w_exact, exact, w_frozen, frozen)});
       largest_move = std::max(largest_move, std::abs(t0 - s0));
     }
   }

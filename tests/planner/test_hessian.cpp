@@ -71,8 +71,8 @@ TEST(DifferenceHessian, RigidizationMatchesCentralDifferencesOfTheGradient) {
 // The approach's collision rows are differenced with their pairs frozen at x (solve.hpp): their
 // curvature alone (multipliers on the collision rows only, no cost) against 4th-order central
 // differences of the exact gradient (GJK at every point), at the initial guesses of two tumble
-// states. The closest points are refined to about 1e-9 m, which over the 1e-6 steps leaves about 1%
-// of the largest entry (the curvature itself is whole: holding the normals fixed instead missed 70-86%).
+// states. The closest points are refined down to a rounding floor of about 1e-9 m, which over the
+// 1e-6 steps leaves about 1% of the largest entry.
 TEST(DifferenceHessian, ApproachCollisionCurvatureWithFrozenPairsIsNearTheExactOne) {
   const auto& f = test::fixture();
   const Scenario sc = scenario_from_bundle(
