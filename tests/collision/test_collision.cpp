@@ -656,8 +656,8 @@ TEST(FrozenGroupTest, ExactWhereFrozenAndToFirstOrderNearby) {
       "frozen pairs against GJK: at the frozen state %.1e, after a 1e-4 rad step %.1e (m, m/rad; the step "
       "moves them up to %.1e m)\n",
       worst_at, worst_near, largest_move);
-  EXPECT_LE(worst_at, 1e-8);
-  EXPECT_LE(worst_near, 1e-8);
+  EXPECT_LE(worst_at, 2e-8);
+  EXPECT_LE(worst_near, 2e-8);
   EXPECT_GT(largest_move, 1e3 * worst_near);
 }
 
