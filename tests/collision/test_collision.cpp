@@ -544,6 +544,32 @@ TEST(SoftMinimumTest, BoundsTheMinimumAndItsWeightsAreItsDerivatives) {
   EXPECT_TRUE(std::isinf(collision::soft_minimum(m, cd, std::vector<char>(m.pairs().size(), 0), k, &w)));
 }
 
+// A random state for the soft-minimum tests: joints within 90% of their limits, the base near I,
+// the Target placed by the trial number from overlapping the arm to clear of it, and on odd trials
+// attached to the chaser's last body instead.
+struct RandomState {
+  Eigen::VectorXd q;
+  SE3 H_IB;
+  collision::TargetPlacement place;
+};
+// With `step`, also a joint step of +-1e-4 rad per joint, drawn after each joint's position.
+RandomState random_state(std::mt19937& rng, int trial, Eigen::VectorXd* step = nullptr) {
+  RandomState r;
+  r.q.resize(chaser().n_joints);
+  if (step) step->resize(chaser().n_joints);
+  for (int j = 0; j < chaser().n_joints; ++j) {
+    r.q[j] = std::uniform_real_distribution<double>(0.9 * chaser().q_min[j], 0.9 * chaser().q_max[j])(rng);
+    if (step) (*step)[j] = std::bernoulli_distribution(0.5)(rng) ? 1e-4 : -1e-4;
+  }
+  r.H_IB = random_pose(rng, 0.1);
+  SE3 H_IT = random_pose(rng, 0.3);
+  H_IT.p += r.H_IB.act(Vector3d(1.7 + 0.05 * trial, 0.0, 0.5));
+  r.place = {H_IT, -1, SE3::Identity()};
+  if (trial % 2 == 1)
+    r.place = {SE3::Identity(), chaser().n_bodies - 1, SE3(Eigen::Matrix3d::Identity(), Vector3d(0, 0, 0.7))};
+  return r;
+}
+
 // group_soft_minimum computes only the pairs that can matter: its value, weights and the weighted
 // pairs' gradients agree with every pair computed + soft_minimum, free and attached Target, apart
 // and overlapping.
@@ -557,15 +583,7 @@ TEST(SoftMinimumTest, PrunedGroupAgreesWithEveryPairComputed) {
   double worst_value = 0.0, worst_weight = 0.0, worst_grad = 0.0;
   int counted = 0, computed = 0;
   for (int trial = 0; trial < 40; ++trial) {
-    Eigen::VectorXd q(n);
-    for (int j = 0; j < n; ++j)
-      q[j] = std::uniform_real_distribution<double>(0.9 * chaser().q_min[j], 0.9 * chaser().q_max[j])(rng);
-    const SE3 H_IB = random_pose(rng, 0.1);
-    SE3 H_IT = random_pose(rng, 0.3);
-    H_IT.p += H_IB.act(Vector3d(1.7 + 0.05 * trial, 0.0, 0.5));  // from overlapping the arm to clear of it
-    collision::TargetPlacement place{H_IT, -1, SE3::Identity()};
-    if (trial % 2 == 1)
-      place = {SE3::Identity(), chaser().n_bodies - 1, SE3(Eigen::Matrix3d::Identity(), Vector3d(0, 0, 0.7))};
+    const auto [q, H_IB, place] = random_state(rng, trial);
     dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), q);
     collision::compute_distances(m, all, fk, H_IB, place, true);
     for (collision::PairGroup g :
@@ -617,21 +635,11 @@ TEST(FrozenGroupTest, ExactWhereFrozenAndToFirstOrderNearby) {
   CollisionData exact(m), frozen(m);
   dynamics::Data fk(chaser());
   std::mt19937 rng(11);
-  const int n = chaser().n_joints;
   const double k = 200.0;
   double worst_at = 0.0, worst_near = 0.0, largest_move = 0.0;  // m, m/rad
   for (int trial = 0; trial < 40; ++trial) {
-    Eigen::VectorXd q(n), dq(n);
-    for (int j = 0; j < n; ++j) {
-      q[j] = std::uniform_real_distribution<double>(0.9 * chaser().q_min[j], 0.9 * chaser().q_max[j])(rng);
-      dq[j] = std::bernoulli_distribution(0.5)(rng) ? 1e-4 : -1e-4;
-    }
-    const SE3 H_IB = random_pose(rng, 0.1);
-    SE3 H_IT = random_pose(rng, 0.3);
-    H_IT.p += H_IB.act(Vector3d(1.7 + 0.05 * trial, 0.0, 0.5));
-    collision::TargetPlacement place{H_IT, -1, SE3::Identity()};
-    if (trial % 2 == 1)
-      place = {SE3::Identity(), chaser().n_bodies - 1, SE3(Eigen::Matrix3d::Identity(), Vector3d(0, 0, 0.7))};
+    Eigen::VectorXd dq;
+    const auto [q, H_IB, place] = random_state(rng, trial, &dq);
     for (collision::PairGroup g :
          {collision::PairGroup::Target, collision::PairGroup::Bus, collision::PairGroup::Self}) {
       std::vector<char> mask(m.pairs().size(), 0);

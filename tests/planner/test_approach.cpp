@@ -183,12 +183,7 @@ TEST(Approach, PixelVelocityRowsAreTheBoundWithoutTheDepthPole) {
 
 // The collision rows (scenario with a `collision` section) against central differences.
 TEST(Approach, CollisionRowDerivativesMatchFiniteDifferences) {
-  Fixture& s = fixture();
-  const Scenario sc = scenario_from_bundle(
-      s.sc.text +
-          "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n",
-      "collision_scenario.yaml", s.sc.files);
-  const ScenarioModels models = load_models(sc);
+  const auto& [sc, models] = test::collision_fixture();
   ASSERT_NE(models.collision, nullptr);
   const double deg = M_PI / 180.0;
   ApproachProblem p(sc, models, Eigen::Vector3d(0.8 * deg, -1.1 * deg, 1.2 * deg));

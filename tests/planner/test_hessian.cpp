@@ -68,28 +68,32 @@ TEST(DifferenceHessian, RigidizationMatchesCentralDifferencesOfTheGradient) {
   expect_matches_central_differences(p, p.initial_guess(), 4);
 }
 
+// Multipliers -1 (an active lower bound's) on a problem's collision rows, 0 on the others; `rows`
+// gets their number.
+template <typename Problem>
+Eigen::VectorXd collision_multipliers(const Problem& p, int& rows) {
+  Eigen::VectorXd lambda = Eigen::VectorXd::Zero(p.num_constraints());
+  rows = 0;
+  for (int r = 0; r < p.num_constraints(); ++r)
+    if (p.constraint_names()[static_cast<size_t>(r)].find(".collision.") != std::string::npos) {
+      lambda[r] = -1.0;
+      ++rows;
+    }
+  return lambda;
+}
+
 // The approach's collision rows are differenced with their pairs frozen at x (solve.hpp): their
 // curvature alone (multipliers on the collision rows only, no cost) against 4th-order central
 // differences of the exact gradient (GJK at every point), at the initial guesses of two tumble
 // states. The closest points are refined down to a rounding floor of about 1e-9 m, which over the
 // 1e-6 steps leaves about 1% of the largest entry.
 TEST(DifferenceHessian, ApproachCollisionCurvatureWithFrozenPairsIsNearTheExactOne) {
-  const auto& f = test::fixture();
-  const Scenario sc = scenario_from_bundle(
-      f.sc.text +
-          "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n",
-      "collision_scenario.yaml", f.sc.files);
-  const ScenarioModels models = load_models(sc);
+  const auto& [sc, models] = test::collision_fixture();
   ASSERT_NE(models.collision, nullptr);
   for (const Eigen::Vector3d& w : {Eigen::Vector3d(0.014, -0.019, 0.021), Eigen::Vector3d(0.0, 0.0349, 0.0)}) {
     ApproachProblem p(sc, models, w);
-    Eigen::VectorXd lambda = Eigen::VectorXd::Zero(p.num_constraints());
     int rows = 0;
-    for (int r = 0; r < p.num_constraints(); ++r)
-      if (p.constraint_names()[static_cast<size_t>(r)].find(".collision.") != std::string::npos) {
-        lambda[r] = -1.0;  // an active lower bound's multiplier
-        ++rows;
-      }
+    const Eigen::VectorXd lambda = collision_multipliers(p, rows);
     ASSERT_EQ(rows, 3 * sc.planner.approach.via_points);
     const Eigen::VectorXd x = p.initial_guess();
     const Eigen::MatrixXd H = difference_hessian(p, x, 0.0, lambda);
@@ -153,21 +157,12 @@ TEST(StructuredHessian, RigidizationMatchesTheDifferencedHessian) {
 // only, at the initial guesses of two tumble states.
 TEST(StructuredHessian, RigidizationCollisionCurvatureMatchesTheDifferencedHessian) {
   const auto& f = test::fixture();
-  const Scenario sc = scenario_from_bundle(
-      f.sc.text +
-          "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n",
-      "collision_scenario.yaml", f.sc.files);
-  const ScenarioModels models = load_models(sc);
+  const auto& [sc, models] = test::collision_fixture();
   ASSERT_NE(models.collision, nullptr);
   for (const Eigen::Vector3d& w : {Eigen::Vector3d(0.01, 0.015, -0.02), Eigen::Vector3d(0.0, 0.0349, 0.0)}) {
     RigidizationProblem p(sc, models, test::grasp_start(f, w));  // the start does not depend on the section
-    Eigen::VectorXd lambda = Eigen::VectorXd::Zero(p.num_constraints());
     int rows = 0;
-    for (int r = 0; r < p.num_constraints(); ++r)
-      if (p.constraint_names()[static_cast<size_t>(r)].find(".collision.") != std::string::npos) {
-        lambda[r] = -1.0;
-        ++rows;
-      }
+    const Eigen::VectorXd lambda = collision_multipliers(p, rows);
     ASSERT_GT(rows, 0);
     const double err = structured_vs_differenced(p, p.initial_guess(), lambda, 0.0);
     std::cout << "structured vs differenced collision curvature, w = " << w.transpose() << ": " << err << "\n";

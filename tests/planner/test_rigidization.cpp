@@ -112,11 +112,7 @@ Eigen::Matrix<double, 6, 1> sample_momentum(const RigidizationProblem& p, const 
 // grasp; the rows against central differences, and the pairs the rows leave out named.
 TEST(Rigidization, CollisionRowDerivativesMatchFiniteDifferences) {
   Fixture& s = fixture();
-  const Scenario sc = scenario_from_bundle(
-      s.sc.text +
-          "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n",
-      "collision_scenario.yaml", s.sc.files);
-  const ScenarioModels models = load_models(sc);
+  const auto& [sc, models] = test::collision_fixture();
   ASSERT_NE(models.collision, nullptr);
   RigidizationProblem p(sc, models, grasp_start(s, Eigen::Vector3d(0.5, -0.8, 1.0) * kDeg));
   std::vector<int> rows;

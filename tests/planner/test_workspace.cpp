@@ -95,11 +95,7 @@ TEST(Workspace, RigidizationEvaluationsInOwnWorkspacesEqualTheProblemsOwn) {
 // The same with the collision section on: the collision queries' scratch is per workspace too.
 TEST(Workspace, EvaluationsWithCollisionRowsInOwnWorkspacesEqualTheProblemsOwn) {
   Fixture& s = fixture();
-  const Scenario sc = scenario_from_bundle(
-      s.sc.text +
-          "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]}\n",
-      "collision_scenario.yaml", s.sc.files);
-  const ScenarioModels models = load_models(sc);
+  const auto& [sc, models] = test::collision_fixture();
   ASSERT_NE(models.collision, nullptr);
   ApproachProblem a(sc, models, Eigen::Vector3d(0.8, -1.1, 1.2) * kDeg);
   expect_threads_match_own(a, points_near(a.initial_guess(), 9));
