@@ -59,7 +59,7 @@ planner:
     via_points: 10
     integration_steps: 100
     acceleration_weight: 1.0e-2  # tie-breaker: + 1e-2 * integral of |qdd|^2 (README: planner)
-    hessian: structured         # local second derivatives chained: 9.6 ms per iteration, 36 ms differenced
+    hessian: structured         # local second derivatives chained (docs/planner.md, "Hessian options of the rigidization")
     ipopt_options: {mu_oracle: probing}  # fewer dearer minima than the default oracle (README: "Hessian options of the rigidization")
   pregrasp_standoff_m: 0.10    # pre-grasp pose 0.10 m behind G along -z_G, closed by homing-in
   homing_duration_s: 2.0       # homing-in at constant speed 0.05 m/s, then 1.5 s for the gripper to close
@@ -79,7 +79,7 @@ planner:
     max_iter: 400
     max_wall_time_s: 300
     print_level: 0
-    hessian: difference        # L-BFGS ("limited-memory") stalls on the dual residual here; see README
+    hessian: structured        # exact local second derivatives chained (docs/planner.md, "Hessian options")
 # Collision avoidance (docs/collision.md) is off in the bundled default: this file has no `collision` section. With
 # one, the signed distances of the checked pairs become rows of both NLPs, every tracking node is checked and the 10x
 # re-checks cover them, and the generator's time per node grows with them (what they cost an approach evaluation

@@ -20,7 +20,7 @@ add_custom_command(OUTPUT ${embed_out}
 
 tumblegrasp_add_component(planner
   SOURCES src/scenario.cpp src/approach.cpp src/approach_layout.cpp src/approach_evaluate.cpp src/approach_guesses.cpp
-          src/rigidization.cpp src/rigidization_layout.cpp src/rigidization_evaluate.cpp
+          src/approach_hessian.cpp src/rigidization.cpp src/rigidization_layout.cpp src/rigidization_evaluate.cpp
           src/rigidization_hessian.cpp src/ipopt_solve.cpp src/tracking.cpp src/plan.cpp src/plan_one.cpp src/maneuver.cpp
           src/ompl_seed.cpp
           src/scenario_fields.cpp src/ipopt_options.cpp src/recheck.cpp src/global_search.cpp
@@ -33,7 +33,7 @@ target_include_directories(tumblegrasp_planner SYSTEM PRIVATE ${OMPL_INCLUDE_DIR
 # bench_approach: derivatives 6.6 ms at -O3, 4.6 ms at -O2 even with assertions on), so Release builds
 # compile it at -O2 (the later -O flag wins).
 set_source_files_properties(src/approach.cpp src/approach_layout.cpp src/approach_evaluate.cpp src/approach_guesses.cpp
-  PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
+  src/approach_hessian.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
 set_source_files_properties(src/rigidization.cpp src/rigidization_layout.cpp src/rigidization_evaluate.cpp
   src/rigidization_hessian.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release>:-O2>")
 # valijson's json_pointer.hpp (std::string::replace with 1-char literals), inlined at -O3, trips

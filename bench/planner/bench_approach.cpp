@@ -4,7 +4,8 @@
 // 1 + n_var = 43 function evaluations). The same with the scenario's collision section enabled
 // (15 x 3 soft-minimum rows over 66 pairs), and the signed distances alone at one via point, give
 // the distance evaluations' share of an NLP evaluation; the differenced Hessian without and with
-// the rows, what one Ipopt iteration spends most of its time on.
+// the rows, what one Ipopt iteration spends most of its time on, and the structured Hessian that
+// replaces it.
 #include <benchmark/benchmark.h>
 
 #include "evaluation.hpp"
@@ -81,6 +82,28 @@ void BM_ApproachWithCollisionDifferenceHessian(benchmark::State& state) {
   difference_hessian_of(state, f.problem_c, f.x);
 }
 BENCHMARK(BM_ApproachWithCollisionDifferenceHessian)->Unit(benchmark::kMillisecond);
+
+// The structured Hessian (ApproachProblem::structured_hessian, planner.solver.hessian: structured)
+// at the same point and multipliers, and its largest difference from the differenced one relative
+// to the largest entry of the latter (counter rel_diff).
+void structured_hessian_of(benchmark::State& state, ApproachProblem& p, const Eigen::VectorXd& x) {
+  const Eigen::VectorXd lambda = Eigen::VectorXd::Ones(p.num_constraints());
+  Eigen::MatrixXd H;
+  for (auto _ : state) benchmark::DoNotOptimize(p.structured_hessian(x, 1.0, lambda, H));
+  const Eigen::MatrixXd D = difference_hessian(p, x, 1.0, lambda);
+  state.counters["rel_diff"] = (H - D).cwiseAbs().maxCoeff() / D.cwiseAbs().maxCoeff();
+}
+void BM_ApproachStructuredHessian(benchmark::State& state) {
+  auto& f = fixture();
+  structured_hessian_of(state, f.problem, f.x);
+}
+BENCHMARK(BM_ApproachStructuredHessian)->Unit(benchmark::kMillisecond);
+
+void BM_ApproachWithCollisionStructuredHessian(benchmark::State& state) {
+  auto& f = fixture();
+  structured_hessian_of(state, f.problem_c, f.x);
+}
+BENCHMARK(BM_ApproachWithCollisionStructuredHessian)->Unit(benchmark::kMillisecond);
 
 // The signed distances of every checked pair at the initial guess's state at t = 7 s (arg 1: with
 // gradients), as one collision row group evaluation per via point needs them.

@@ -46,6 +46,17 @@ Eigen::VectorXd ApproachProblem::fit_parameters(const Eigen::VectorXd& t, const 
   return x;
 }
 
+bool ApproachProblem::structured_hessian(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                                         Eigen::MatrixXd& H) {
+  if (x.size() != impl_->nvar || lambda.size() != impl_->ncon)
+    throw Error("approach problem: structured_hessian needs x of " + std::to_string(impl_->nvar) + " and lambda of " +
+                    std::to_string(impl_->ncon) + " entries, got " + std::to_string(x.size()) + " and " +
+                    std::to_string(lambda.size()),
+                ErrorKind::Usage);
+  impl_->structured_hessian(workspace_->data(), x, obj_factor, lambda, H);
+  return H.allFinite();
+}
+
 Eigen::MatrixXd ApproachProblem::control_points(const Eigen::VectorXd& x) const {
   return impl_->control_points(x);
 }

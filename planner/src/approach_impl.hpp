@@ -190,6 +190,28 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
 
   void evaluate(Work& w, const Eigen::VectorXd& x, bool derivatives, double& cost, Eigen::VectorXd& g,
                 Eigen::VectorXd* grad, Eigen::VectorXd* jac_values, Eigen::MatrixXd* residual_jacobian) const;
+
+  // ---- The structured Hessian (HessianMode::Structured, approach_hessian.cpp) ----
+  // Every row and the cost integrand are functions of one instant's local state z = (dtheta, q,
+  // qd, qdd) (right-trivialized base attitude, joint state), and z depends on x through the spline
+  // basis (linear) and the attitude sensitivity S. H = sum G^T (d2f/dz2) G over the instants (G =
+  // dz/dx, d2f/dz2 by forward differences of the analytic local gradients) + the attitude's own
+  // curvature, sum_c mu_c^T d2theta_c/dx2 (mu_c: the rows' attitude gradient at camera point c).
+  void structured_hessian(Work& w, const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                          Eigen::MatrixXd& H) const;
+  // obj_factor times the cost's Hessian (w_k P_k^2 at the quadrature nodes), added into H.
+  void cost_hessian(Work& w, const Eigen::MatrixXd& C, double obj_factor, Eigen::MatrixXd& H) const;
+  // The via points' lambda^T tau curvature, added into H.
+  void via_torque_hessian(Work& w, const Eigen::MatrixXd& C, const Eigen::VectorXd& lambda, Eigen::MatrixXd& H) const;
+  // Camera point c's camera, terminal and collision rows, lambda-weighted, chained through its
+  // basis and the sensitivity S into H; returns their attitude gradient mu_c.
+  Eigen::Vector3d camera_point_hessian(Work& w, const Eigen::MatrixXd& C, const Eigen::Matrix3d& R,
+                                       const Eigen::MatrixXd& S, int c, const Eigen::VectorXd& lambda,
+                                       Eigen::MatrixXd& H) const;
+  // sum_c mu_c^T d2theta_c/dx2 at the control points C (an adjoint sweep of the attitude
+  // integration), added into H.
+  void attitude_curvature(Work& w, const Eigen::MatrixXd& C, const std::vector<Eigen::Vector3d>& mu,
+                          Eigen::MatrixXd& H) const;
 };
 
 // The scratch of one evaluating thread (ApproachProblem::Workspace).

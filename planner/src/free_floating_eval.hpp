@@ -163,6 +163,19 @@ class Evaluators {
         J->tau_qdd = d_.M_hat;
       }
     }
+    store(o, tgt, out);
+  }
+
+  /// point_outputs with J at another base attitude R_bar, for the joint state of the last
+  /// point_outputs call with J (its kinematics are reused; J's torque blocks are left as they are).
+  void point_outputs_at_attitude(const Eigen::Matrix3d& R_bar, const Eigen::Vector3d& c0,
+                                 const dynamics::TargetState& tgt, double pitch_mid, const dynamics::SE3& pregrasp,
+                                 PointJacobian& J, PointOutputs& out) const {
+    store(pose_outputs_with_jacobian(R_bar, c0, tgt, pitch_mid, pregrasp, J, out), tgt, out);
+  }
+
+ private:
+  static void store(const Eigen::Matrix<double, 16, 1>& o, const dynamics::TargetState& tgt, PointOutputs& out) {
     out.terminal = o.head<12>();
     out.fov = o[12];
     out.depth = o[13];
@@ -176,7 +189,6 @@ class Evaluators {
                     .pitch;
   }
 
- private:
   // The 16 pose outputs (pose_outputs) at the kinematics prepared in d_ and frame_, with their
   // Jacobians into J (term_*, via_*: by forward-mode AD over the 18 intermediates, chained with the
   // core's q and qd derivatives) and the poses and twist into out.

@@ -176,12 +176,6 @@ synthesizer::FailureRecord solve_failure(synthesizer::FailurePhase phase, const 
 
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
                   const std::string& log_file, const Eigen::VectorXd* lambda0, const SolveWatch* watch) {
-  if (settings.hessian == HessianMode::Structured)
-    throw Error(
-        "planner.solver.hessian: 'structured' is the rigidization's (planner.rigidization.hessian); the "
-        "approach's constraints depend on the integrated attitude, whose second-order sensitivity it "
-        "leaves out",
-        ErrorKind::Usage);
   return solve_impl(problem, x0, settings, log_file, lambda0, watch);
 }
 

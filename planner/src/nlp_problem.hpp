@@ -51,6 +51,15 @@ struct EvaluationScratch {
   }
 };
 
+// Sets a workspace's collision reuse (CollisionReuse) for its lifetime, then back to Exact.
+template <typename Data>
+struct CollisionReuseScope {
+  Data& data;  // a Problem::Workspace's scratch (Workspace::data())
+  explicit CollisionReuseScope(Data& d) : data(d) {}
+  void set(CollisionReuse mode) { data.collision_reuse = mode; }
+  ~CollisionReuseScope() { set(CollisionReuse::Exact); }
+};
+
 }  // namespace detail
 
 template <class Problem>

@@ -79,6 +79,15 @@ struct PhaseSpline {
     }
   }
 
+  // d(theta, q, qd, qdd)/dx (3 + 3n rows, n nb columns) at an instant with basis b and attitude
+  // sensitivity S (3 x n nb; the right-trivialized base attitude): S, then q, qd and qdd of every
+  // joint through the basis.
+  void state_jacobian(const Basis& b, const Eigen::MatrixXd& S, Eigen::MatrixXd& G) const {
+    G.setZero(3 + 3 * n, n * nb);
+    G.topRows<3>() = S;
+    for (int d = 0; d < 3; ++d) chain_joint_rows(b, d, 1.0, 3 + d * n, G);
+  }
+
   // m-point Gauss-Legendre nodes and weights on every knot span of [0, T] (exact for polynomials
   // of degree 2m - 1 per span; the cost integrands are analytic on each span and only C0 across
   // knots, so the rule never straddles one). Throws on m outside [1, 64].

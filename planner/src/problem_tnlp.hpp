@@ -50,15 +50,6 @@ bool lagrangian_gradient(Problem& p, typename Problem::Workspace& ws, const Eige
   return out.allFinite();
 }
 
-// Sets a workspace's collision reuse (CollisionReuse) for its lifetime, then back to Exact.
-template <typename Workspace>
-struct CollisionReuseScope {
-  Workspace& ws;
-  explicit CollisionReuseScope(Workspace& w) : ws(w) {}
-  void set(CollisionReuse mode) { ws.data().collision_reuse = mode; }
-  ~CollisionReuseScope() { set(CollisionReuse::Exact); }
-};
-
 // The `difference` Hessian: forward differences of the exact Lagrangian gradient, symmetrized,
 // evaluated in workspace ws. The approach's collision rows freeze their pairs at x and replay them
 // at the num_variables() steps (CollisionReuse; no GJK in the differences): each separated pair's
@@ -70,7 +61,7 @@ bool difference_hessian_impl(Problem& p, typename Problem::Workspace& ws, const 
                              const Eigen::VectorXd& lambda, Eigen::MatrixXd& H) {
   const auto n = x.size();
   Eigen::VectorXd g0, gp;
-  CollisionReuseScope reuse(ws);
+  CollisionReuseScope reuse(ws.data());
   reuse.set(CollisionReuse::Record);
   if (!lagrangian_gradient(p, ws, x, obj_factor, lambda, g0)) return false;
   reuse.set(CollisionReuse::Replay);
@@ -88,14 +79,11 @@ bool difference_hessian_impl(Problem& p, typename Problem::Workspace& ws, const 
   return true;
 }
 
-// HessianMode::Structured: the rigidization has one; the approach's constraints depend on the
-// integrated attitude (terminal pose, camera), whose second-order sensitivity it would leave out.
-inline bool structured_hessian_of(ApproachProblem&, const Eigen::VectorXd&, double, const Eigen::VectorXd&,
-                                  Eigen::MatrixXd&) {
-  return false;
-}
-inline bool structured_hessian_of(RigidizationProblem& p, const Eigen::VectorXd& x, double obj_factor,
-                                  const Eigen::VectorXd& lambda, Eigen::MatrixXd& H) {
+// HessianMode::Structured: the problem's own (ApproachProblem / RigidizationProblem::structured_hessian);
+// false if it throws or is not finite.
+template <typename Problem>
+bool structured_hessian_of(Problem& p, const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                           Eigen::MatrixXd& H) {
   try {
     return p.structured_hessian(x, obj_factor, lambda, H);
   } catch (const std::exception&) {

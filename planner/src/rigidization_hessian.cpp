@@ -9,12 +9,6 @@
 
 namespace tumblegrasp::planner {
 
-void RigidizationProblem::Impl::state_jacobian(const Basis& b, const Eigen::MatrixXd& S, Eigen::MatrixXd& G) const {
-  G.setZero(3 + 3 * n, nvar);
-  G.topRows<3>() = S;
-  for (int d = 0; d < 3; ++d) chain_joint_rows(b, d, 1.0, 3 + d * n, G);
-}
-
 double RigidizationProblem::Impl::local_gradient(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
                                                  const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
                                                  const Eigen::VectorXd* lam, Eigen::VectorXd& gz) const {

@@ -129,8 +129,7 @@ struct NlpProblem<RigidizationProblem>::Impl : detail::PhaseSpline, detail::RowL
   // exact local second derivatives, d2f/dz2, through G = dz/dx; what it leaves out is the
   // attitude's own second-order sensitivity, (df/dtheta) d2theta/dx2.
 
-  // Jacobian of z with respect to x at an instant with basis b and attitude sensitivity S.
-  void state_jacobian(const Basis& b, const Eigen::MatrixXd& S, Eigen::MatrixXd& G) const;
+  // G = dz/dx: PhaseSpline::state_jacobian.
 
   // Gradient over z of f = tau^T qd (the power; lam null) or of f = lam^T tau, at attitude R.
   double local_gradient(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,

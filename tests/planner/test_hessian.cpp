@@ -82,12 +82,10 @@ Eigen::VectorXd collision_multipliers(const Problem& p, int& rows) {
   return lambda;
 }
 
-// The approach's collision rows are differenced with their pairs frozen at x (solve.hpp): their
-// curvature alone (multipliers on the collision rows only, no cost) against 4th-order central
-// differences of the exact gradient (GJK at every point), at the initial guesses of two tumble
-// states. The closest points are refined down to a rounding floor of about 1e-9 m, which over the
-// 1e-6 steps leaves about 1% of the largest entry.
-TEST(DifferenceHessian, ApproachCollisionCurvatureWithFrozenPairsIsNearTheExactOne) {
+// Calls check(problem, w, multipliers) for the approach with the collision section at two tumble
+// states w, the multipliers -1 on the collision rows (3 per via point) and 0 elsewhere.
+template <typename Check>
+void for_approach_collision_cases(Check&& check) {
   const auto& [sc, models] = test::collision_fixture();
   ASSERT_NE(models.collision, nullptr);
   for (const Eigen::Vector3d& w : {Eigen::Vector3d(0.014, -0.019, 0.021), Eigen::Vector3d(0.0, 0.0349, 0.0)}) {
@@ -95,6 +93,17 @@ TEST(DifferenceHessian, ApproachCollisionCurvatureWithFrozenPairsIsNearTheExactO
     int rows = 0;
     const Eigen::VectorXd lambda = collision_multipliers(p, rows);
     ASSERT_EQ(rows, 3 * sc.planner.approach.via_points);
+    check(p, w, lambda);
+  }
+}
+
+// The approach's collision rows are differenced with their pairs frozen at x (solve.hpp): their
+// curvature alone (multipliers on the collision rows only, no cost) against 4th-order central
+// differences of the exact gradient (GJK at every point), at the initial guesses of two tumble
+// states. The closest points are refined down to a rounding floor of about 1e-9 m, which over the
+// 1e-6 steps leaves about 1% of the largest entry.
+TEST(DifferenceHessian, ApproachCollisionCurvatureWithFrozenPairsIsNearTheExactOne) {
+  for_approach_collision_cases([](ApproachProblem& p, const Eigen::Vector3d& w, const Eigen::VectorXd& lambda) {
     const Eigen::VectorXd x = p.initial_guess();
     const Eigen::MatrixXd H = difference_hessian(p, x, 0.0, lambda);
     const auto n = x.size();
@@ -115,7 +124,7 @@ TEST(DifferenceHessian, ApproachCollisionCurvatureWithFrozenPairsIsNearTheExactO
               << " m/rad^2, frozen pairs off by " << err << " of it\n";
     EXPECT_GT(scale, 1e-3);
     EXPECT_LT(err, 0.03);
-  }
+  });
 }
 
 // HessianMode::Structured: the rigidization's Hessian from the local second derivatives, chained
@@ -123,8 +132,8 @@ TEST(DifferenceHessian, ApproachCollisionCurvatureWithFrozenPairsIsNearTheExactO
 // leaves out (the attitude's second-order sensitivity) is small for a tumbling Target of this
 // size: within 2e-4 of the Hessian's largest entry (7.7e-5 and 9.8e-5 measured); with zero
 // multipliers on the torque rows their curvature vanishes from both.
-double structured_vs_differenced(RigidizationProblem& p, const Eigen::VectorXd& x, const Eigen::VectorXd& lambda,
-                                 double sigma) {
+template <typename Problem>
+double structured_vs_differenced(Problem& p, const Eigen::VectorXd& x, const Eigen::VectorXd& lambda, double sigma) {
   Eigen::MatrixXd Hs;
   EXPECT_TRUE(p.structured_hessian(x, sigma, lambda, Hs));
   EXPECT_EQ((Hs - Hs.transpose()).cwiseAbs().maxCoeff(), 0.0);
@@ -170,28 +179,82 @@ TEST(StructuredHessian, RigidizationCollisionCurvatureMatchesTheDifferencedHessi
   }
 }
 
-// The approach's terminal and camera rows depend on the integrated attitude, whose second-order
-// sensitivity the structured form leaves out: a solve asking for it is refused, naming the field.
-TEST(StructuredHessian, IsRefusedForTheApproach) {
+// The approach's structured Hessian is exact up to its forward differences (the attitude's
+// curvature included): against the differenced one within 1e-5 of the largest entry, with seeded
+// random multipliers on every row, on the rows that depend on the attitude (camera, terminal) only,
+// and with the cost alone, at the initial guesses of two tumble states.
+Eigen::VectorXd random_multipliers(int rows, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  Eigen::VectorXd lambda(rows);
+  for (Eigen::Index i = 0; i < lambda.size(); ++i) lambda[i] = 0.01 * nd(rng);
+  return lambda;
+}
+
+TEST(StructuredHessian, ApproachMatchesTheDifferencedHessian) {
   const auto& f = test::fixture();
-  ApproachProblem p(f.sc, f.models, Eigen::Vector3d(0.0, 0.0, 0.01));
-  PlannerSettings s = f.sc.planner;
-  s.hessian = HessianMode::Structured;
-  try {
-    solve(p, p.initial_guess(), s);
-    FAIL() << "solve accepted HessianMode::Structured for the approach";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("planner.solver.hessian"), std::string::npos) << e.what();
+  for (const Eigen::Vector3d& w : {Eigen::Vector3d(0.01, -0.02, 0.015), Eigen::Vector3d(0.0, 0.0349, 0.0)}) {
+    ApproachProblem p(f.sc, f.models, w);
+    const Eigen::VectorXd x = p.initial_guess();
+    const Eigen::VectorXd lambda = random_multipliers(p.num_constraints(), 7);
+    Eigen::VectorXd attitude_rows = Eigen::VectorXd::Zero(p.num_constraints());
+    for (int r = 0; r < p.num_constraints(); ++r) {
+      const std::string& name = p.constraint_names()[static_cast<size_t>(r)];
+      if (name.rfind("camera[", 0) == 0 || name.rfind("terminal", 0) == 0) attitude_rows[r] = lambda[r];
+    }
+    ASSERT_GT(attitude_rows.cwiseAbs().sum(), 0.0);
+    const double err = structured_vs_differenced(p, x, lambda, 1e3);
+    const double err_att = structured_vs_differenced(p, x, attitude_rows, 0.0);
+    const double err0 = structured_vs_differenced(p, x, Eigen::VectorXd::Zero(p.num_constraints()), 1e3);
+    std::cout << "approach structured vs differenced, w = " << w.transpose() << ": " << err
+              << "; camera and terminal rows only " << err_att << "; cost only " << err0 << "\n";
+    EXPECT_LT(err, 1e-5);
+    EXPECT_LT(err_att, 1e-5);
+    EXPECT_LT(err0, 1e-5);
   }
 }
 
-TEST(StructuredHessian, RejectsWrongSizes) {
+// With the collision rows (both Hessians difference them with the pairs frozen, the structured one
+// per via point): multipliers on the collision rows only.
+TEST(StructuredHessian, ApproachCollisionCurvatureMatchesTheDifferencedHessian) {
+  for_approach_collision_cases([](ApproachProblem& p, const Eigen::Vector3d& w, const Eigen::VectorXd& lambda) {
+    const double err = structured_vs_differenced(p, p.initial_guess(), lambda, 0.0);
+    std::cout << "approach structured vs differenced collision curvature, w = " << w.transpose() << ": " << err << "\n";
+    EXPECT_LT(err, 0.03);
+  });
+}
+
+// A solve with the structured Hessian ends where the differenced one does.
+TEST(StructuredHessian, ApproachSolveEndsAtTheDifferencedSolvesCost) {
   const auto& f = test::fixture();
-  RigidizationProblem p(f.sc, f.models, test::grasp_start(f, Eigen::Vector3d(0.01, 0.0, 0.0)));
+  ApproachProblem p(f.sc, f.models, Eigen::Vector3d(0.0, 0.0, 0.0175));
+  PlannerSettings s = f.sc.planner;
+  s.hessian = HessianMode::Difference;
+  const SolveResult d = solve(p, p.initial_guess(), s);
+  s.hessian = HessianMode::Structured;
+  const SolveResult r = solve(p, p.initial_guess(), s);
+  ASSERT_TRUE(d.stats.succeeded()) << d.stats.ipopt_status_name;
+  ASSERT_TRUE(r.stats.succeeded()) << r.stats.ipopt_status_name;
+  std::cout << "approach iterations: differenced " << d.stats.iterations << ", structured " << r.stats.iterations
+            << "; costs " << d.stats.cost << ", " << r.stats.cost << "\n";
+  EXPECT_NEAR(r.stats.cost, d.stats.cost, 1e-6 * d.stats.cost);
+  EXPECT_LE((r.x - d.x).cwiseAbs().maxCoeff(), 1e-4);
+}
+
+template <typename Problem>
+void expect_size_errors(Problem& p) {
   Eigen::MatrixXd H;
   EXPECT_THROW(p.structured_hessian(p.initial_guess(), 1.0, Eigen::VectorXd::Zero(3), H), Error);
   EXPECT_THROW(p.structured_hessian(Eigen::VectorXd::Zero(2), 1.0, Eigen::VectorXd::Zero(p.num_constraints()), H),
                Error);
+}
+
+TEST(StructuredHessian, RejectsWrongSizes) {
+  const auto& f = test::fixture();
+  RigidizationProblem r(f.sc, f.models, test::grasp_start(f, Eigen::Vector3d(0.01, 0.0, 0.0)));
+  expect_size_errors(r);
+  ApproachProblem a(f.sc, f.models, Eigen::Vector3d(0.01, 0.0, 0.0));
+  expect_size_errors(a);
 }
 
 }  // namespace

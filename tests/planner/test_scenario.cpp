@@ -136,7 +136,7 @@ TEST_F(ScenarioTest, SemanticErrorsNameTheField) {
 // planner.solver.ipopt_options: checked against Ipopt's registered options when the scenario
 // loads (name, type, range, valid strings), kept as given otherwise.
 TEST_F(ScenarioTest, IpoptOptionsAreCheckedWhenTheScenarioLoads) {
-  const std::string at = "    hessian: difference";
+  const std::string at = "    print_level: 0\n    hessian: structured";
   auto with = [&](const std::string& lines) { return replace(text, at, at + "\n    ipopt_options:\n" + lines); };
   const Scenario ok = parse_in_models(with("      mu_oracle: probing\n      max_soc: 2\n      bound_push: 1.0e-3\n"));
   EXPECT_EQ(ok.planner.ipopt_options.at("mu_oracle"), "probing");
@@ -164,8 +164,12 @@ TEST_F(ScenarioTest, RigidizationHessianAndOptionsApplyToTheRigidizationOnly) {
   const Scenario s = parse_in_models(text);
   ASSERT_TRUE(s.planner.rigidization_hessian.has_value());
   EXPECT_EQ(*s.planner.rigidization_hessian, HessianMode::Structured);
-  EXPECT_EQ(s.planner.hessian, HessianMode::Difference);
+  EXPECT_EQ(s.planner.hessian, HessianMode::Structured);
   EXPECT_EQ(s.planner.ipopt_options.count("mu_oracle"), 0u);
+  const std::string solver_h = "    print_level: 0\n    hessian: structured";
+  const Scenario differenced = parse_in_models(replace(text, solver_h, "    print_level: 0\n    hessian: difference"));
+  EXPECT_EQ(differenced.planner.hessian, HessianMode::Difference);
+  EXPECT_EQ(differenced.planner.for_rigidization().hessian, HessianMode::Structured);
   const PlannerSettings r = s.planner.for_rigidization();
   EXPECT_EQ(r.hessian, HessianMode::Structured);
   EXPECT_EQ(r.ipopt_options.at("mu_oracle"), "probing");
@@ -174,7 +178,7 @@ TEST_F(ScenarioTest, RigidizationHessianAndOptionsApplyToTheRigidizationOnly) {
   const std::string h = "    hessian: structured", o = "    ipopt_options: {mu_oracle: probing}";
   const Scenario without = parse_in_models(replace(replace(text, h, "   "), o, "   "));
   EXPECT_FALSE(without.planner.rigidization_hessian.has_value());
-  EXPECT_EQ(without.planner.for_rigidization().hessian, HessianMode::Difference);
+  EXPECT_EQ(without.planner.for_rigidization().hessian, HessianMode::Structured);  // the solver's
   EXPECT_EQ(without.planner.for_rigidization().ipopt_options.count("mu_oracle"), 0u);
   EXPECT_EQ(parse_in_models(replace(text, h, "    hessian: limited-memory")).planner.for_rigidization().hessian,
             HessianMode::LimitedMemory);
@@ -182,8 +186,7 @@ TEST_F(ScenarioTest, RigidizationHessianAndOptionsApplyToTheRigidizationOnly) {
   expect_error(replace(text, h, "    hessian: exact"), {"test_scenario.yaml", "planner.rigidization.hessian"});
   expect_error(replace(text, o, "    ipopt_options: {mu_oracle: sometimes}"),
                {"test_scenario.yaml", "planner.rigidization.ipopt_options.mu_oracle", "got 'sometimes'"});
-  // `structured` is the rigidization's: the approach's planner.solver.hessian has no such value.
-  expect_error(replace(text, "    hessian: difference", "    hessian: structured"),
+  expect_error(replace(text, solver_h, "    print_level: 0\n    hessian: exact"),
                {"test_scenario.yaml", "planner.solver.hessian"});
 }
 

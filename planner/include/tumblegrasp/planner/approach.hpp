@@ -96,6 +96,16 @@ class ApproachProblem : public NlpProblem<ApproachProblem> {
   // the basis functions active at their via point. num_cost_residuals: r_k = sqrt(w_k) P(t_k) at
   // the quadrature nodes (cost Eq. 7, J^2 s).
 
+  /// Hessian of the Lagrangian obj_factor * cost + lambda^T g (dense, num_variables() square) for
+  /// HessianMode::Structured: at every quadrature node, via point and camera point the exact second
+  /// derivatives of the cost integrand and of the lambda-weighted rows in the local state (base
+  /// attitude, q, qd, qdd; forward differences of their analytic gradients, the collision pairs
+  /// frozen as in the differenced Hessian), chained through the spline basis and the attitude
+  /// sensitivity, plus the attitude's second-order sensitivity times the rows' attitude gradients
+  /// (differences of the sensitivity). False if a value is not finite; throws Error for wrong sizes.
+  bool structured_hessian(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
+                          Eigen::MatrixXd& H);
+
   /// Deterministic initial guess: damped least-squares IK of the pre-grasp pose at t_f1 (base held
   /// at its initial pose, joints clamped to their limits) from q_in and from 24 pseudo-random starts
   /// drawn from planner.seed, keeping the converged solution nearest q_in; then a smooth

@@ -46,9 +46,10 @@ enum class HessianMode {
   /// Gauss-Newton for the least-squares cost (2 J_r^T J_r) plus a symmetric-rank-one estimate of
   /// the constraints' curvature: no evaluation beyond the first derivatives Ipopt asks for.
   GaussNewton,
-  /// Rigidization only (RigidizationProblem::structured_hessian): the exact second derivatives of
-  /// each instant's power and torques in its local state, chained through the spline basis and the
-  /// attitude sensitivity; only the attitude's second-order sensitivity is left out.
+  /// The problem's own (ApproachProblem / RigidizationProblem::structured_hessian): the exact second
+  /// derivatives of each instant's cost integrand and rows in its local state, chained through the
+  /// spline basis and the attitude sensitivity. The approach's adds the attitude's second-order
+  /// sensitivity (exact up to forward differences); the rigidization's leaves it out.
   Structured,
 };
 
@@ -112,7 +113,7 @@ struct PlannerSettings {
   int max_iter = 300;
   double max_wall_time = 120.0;  ///< s, enforced through Ipopt's intermediate callback
   int print_level = 0;
-  HessianMode hessian = HessianMode::Difference;
+  HessianMode hessian = HessianMode::Difference;  ///< the bundled scenario chooses Structured
   /// `difference` only: the differenced Hessian is recomputed every this many Ipopt iterations and
   /// updated in between by symmetric-rank-one steps from the change of the exact Lagrangian
   /// gradient (no extra evaluations). 1 = a differenced Hessian at every iteration.
