@@ -2,17 +2,18 @@
 // rest key's (plan_entry, as `plan-one --first-usable` stores it), the estimates are 24 seeded
 // tumble states drawn uniformly within 1 deg/s per axis of rest (the flight-database issue's
 // setup). One row per way of refining, each key planned once:
-//  - warm: refine() with a differenced approach Hessian at every iteration (the entry's warm
-//    start: parameters fitted to its samples, no multipliers; the scenario's first deterministic
-//    start behind it);
-//  - warm_dual: the same from the rest plan's own solution and multipliers (what storing the
+//  - warm: refine() with the scenario's approach Hessian (the bundled one: structured, at every
+//    iteration; the entry's warm start: parameters fitted to its samples, no multipliers; the
+//    scenario's first deterministic start behind it);
+//  - warm_difference, warm_difference_refresh4: the same with the differenced approach Hessian
+//    at every iteration, and every 4 iterations with SR1 updates in between (refine()'s
+//    hessian_refresh default, which only the differenced Hessian uses);
+//  - warm_monotone: warm with Ipopt's monotone barrier update from mu 1e-5, slacks pushed 1e-6 off
+//    their bounds and their multipliers mu / slack (the adaptive update and the default pushes are
+//    for a start far from the solution); as planner.solver.ipopt_options these apply to the
+//    rigidization and to the cold start behind the warm one too;
+//  - warm_dual: plan_entry from the rest plan's own solution and multipliers (what storing the
 //    multipliers in the database would give);
-//  - warm_refresh2, 4, 8: the same with a differenced approach Hessian every 2, 4 (refine()'s
-//    default) or 8 iterations (SR1 updates in between);
-//  - warm_monotone: warm_refresh4 with Ipopt's monotone barrier update from mu 1e-5, slacks pushed
-//    1e-6 off their bounds and their multipliers mu / slack (the adaptive update and the default
-//    pushes are for a start far from the solution); as planner.solver.ipopt_options these apply
-//    to the rigidization and to the cold start behind the warm one too;
 //  - cold: plan_entry from the deterministic first start alone.
 // Counters: the fraction usable, median and 95th percentile of the wall and of the refining
 // thread's CPU time (one core), the approach and rigidization iterations' and solve times' medians. A row's time is
@@ -67,9 +68,9 @@ double quantile(std::vector<double> v, double q) {
   return v[static_cast<size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1];
 }
 
-enum Way { kWarm = 0, kWarmRefresh2, kWarmRefresh4, kWarmRefresh8, kWarmMonotone, kWarmDual, kCold, kWays };
-const char* const kLabels[kWays] = {"warm",          "warm_refresh2", "warm_refresh4", "warm_refresh8",
-                                    "warm_monotone", "warm_dual",     "cold"};
+enum Way { kWarm = 0, kWarmDifference, kWarmDifferenceRefresh4, kWarmMonotone, kWarmDual, kCold, kWays };
+const char* const kLabels[kWays] = {"warm",          "warm_difference", "warm_difference_refresh4",
+                                    "warm_monotone", "warm_dual",       "cold"};
 
 void BM_Refine(benchmark::State& state) {
   World& w = world();
@@ -77,12 +78,12 @@ void BM_Refine(benchmark::State& state) {
   state.SetLabel(kLabels[way]);
   online::RefineSettings settings;
   settings.deadline_s = 60.0;
-  if (way == kWarm) settings.hessian_refresh = 1;  // a differenced Hessian at every iteration
-  if (way == kWarmRefresh2) settings.hessian_refresh = 2;
-  if (way == kWarmRefresh4 || way == kWarmMonotone) settings.hessian_refresh = 4;
-  if (way == kWarmRefresh8) settings.hessian_refresh = 8;
   const bool refine = way <= kWarmMonotone;
   planner::Scenario sc = w.sc;
+  if (way == kWarmDifference || way == kWarmDifferenceRefresh4) {
+    sc.planner.hessian = planner::HessianMode::Difference;
+    settings.hessian_refresh = way == kWarmDifference ? 1 : 4;
+  }
   if (way == kWarmMonotone) {
     auto& o = sc.planner.ipopt_options;
     o["mu_strategy"] = "monotone";
