@@ -60,7 +60,7 @@ planner:
     via_points: 10
     integration_steps: 100
     acceleration_weight: 1.0e-2  # tie-breaker: + 1e-2 * integral of |qdd|^2 (README: planner)
-    hessian: structured         # local second derivatives chained: 9.6 ms per iteration, 36 ms differenced
+    hessian: structured         # local second derivatives chained (docs/planner.md, "Hessian options of the rigidization")
     ipopt_options: {mu_oracle: probing}  # fewer dearer minima than the default oracle (README: "Hessian options of the rigidization")
   pregrasp_standoff_m: 0.10    # pre-grasp pose 0.10 m behind G along -z_G, closed by homing-in
   homing_duration_s: 2.0       # homing-in at constant speed 0.05 m/s, then 1.5 s for the gripper to close

@@ -1,6 +1,7 @@
 // The approach NLP's structured Hessian (HessianMode::Structured): the exact second derivatives of
 // every instant's local functions in its local state, chained through the spline basis and the
 // attitude sensitivity, plus the attitude's own curvature from an adjoint sweep of its integration.
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -79,7 +80,8 @@ double joint_state_hessian(detail::Evaluators& ev, int n, const Eigen::VectorXd&
 // The columns of d2f/dw2 over w = (dtheta, q) (3 + n) of a local function at (R, q) from its
 // gradient g0 there (over w and possibly more coordinates: its rows) and grad(R', q', same_q, g)
 // at perturbed points: forward differences, the attitude perturbed on the right (R Exp(step e_i))
-// with same_q true. Symmetrizing the result also removes the antisymmetric part that the
+// with same_q true, first: until the q columns, grad's last call was at (R, q) itself, whose
+// kinematics the attitude columns may reuse. Symmetrizing the result also removes the antisymmetric part that the
 // right-trivialized attitude coordinates leave in the mixed differences.
 template <class Gradient>
 Eigen::MatrixXd pose_columns(int n, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& g0,

@@ -220,7 +220,7 @@ TEST(StructuredHessian, ApproachCollisionCurvatureMatchesTheDifferencedHessian) 
   for_approach_collision_cases([](ApproachProblem& p, const Eigen::Vector3d& w, const Eigen::VectorXd& lambda) {
     const double err = structured_vs_differenced(p, p.initial_guess(), lambda, 0.0);
     std::cout << "approach structured vs differenced collision curvature, w = " << w.transpose() << ": " << err << "\n";
-    EXPECT_LT(err, 0.03);
+    EXPECT_LT(err, 0.02);
   });
 }
 

@@ -179,6 +179,9 @@ TEST_F(ScenarioTest, RigidizationHessianAndOptionsApplyToTheRigidizationOnly) {
   const Scenario without = parse_in_models(replace(replace(text, h, "   "), o, "   "));
   EXPECT_FALSE(without.planner.rigidization_hessian.has_value());
   EXPECT_EQ(without.planner.for_rigidization().hessian, HessianMode::Structured);  // the solver's
+  const Scenario without_differenced = parse_in_models(
+      replace(replace(replace(text, h, "   "), o, "   "), solver_h, "    print_level: 0\n    hessian: difference"));
+  EXPECT_EQ(without_differenced.planner.for_rigidization().hessian, HessianMode::Difference);
   EXPECT_EQ(without.planner.for_rigidization().ipopt_options.count("mu_oracle"), 0u);
   EXPECT_EQ(parse_in_models(replace(text, h, "    hessian: limited-memory")).planner.for_rigidization().hessian,
             HessianMode::LimitedMemory);

@@ -102,7 +102,7 @@ class ApproachProblem : public NlpProblem<ApproachProblem> {
   /// attitude, q, qd, qdd; forward differences of their analytic gradients, the collision pairs
   /// frozen as in the differenced Hessian), chained through the spline basis and the attitude
   /// sensitivity, plus the attitude's second-order sensitivity times the rows' attitude gradients
-  /// (differences of the sensitivity). False if a value is not finite; throws Error for wrong sizes.
+  /// (an adjoint sweep of the attitude integration). False if a value is not finite; throws Error for wrong sizes.
   bool structured_hessian(const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
                           Eigen::MatrixXd& H);
 

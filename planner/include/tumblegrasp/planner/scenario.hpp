@@ -113,7 +113,7 @@ struct PlannerSettings {
   int max_iter = 300;
   double max_wall_time = 120.0;  ///< s, enforced through Ipopt's intermediate callback
   int print_level = 0;
-  HessianMode hessian = HessianMode::Difference;  ///< the bundled scenario chooses Structured
+  HessianMode hessian = HessianMode::Difference;  ///< the bundled default scenario chooses Structured
   /// `difference` only: the differenced Hessian is recomputed every this many Ipopt iterations and
   /// updated in between by symmetric-rank-one steps from the change of the exact Lagrangian
   /// gradient (no extra evaluations). 1 = a differenced Hessian at every iteration.

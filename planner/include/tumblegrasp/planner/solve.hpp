@@ -53,12 +53,12 @@ struct SolveResult {
 };
 
 /// Solves the approach NLP from `x0` with the scenario's solver settings (MUMPS, exact first
-/// derivatives, the Hessian of the Lagrangian by forward differences of them or by L-BFGS as
-/// `settings.hessian` says, the wall-time limit enforced between iterations). `log_file`, if not
+/// derivatives, the Hessian of the Lagrangian structured (ApproachProblem::structured_hessian), by
+/// forward differences of them, Gauss-Newton + SR1 or L-BFGS as `settings.hessian` says, the
+/// wall-time limit enforced between iterations). `log_file`, if not
 /// empty, receives Ipopt's iteration log.
 /// `lambda0`, if given (num_constraints() entries, e.g. a neighbouring solve's multipliers), starts
 /// Ipopt from that dual point too (warm_start_init_point, mu_init = settings.warm_start_mu_init).
-/// Throws Error for HessianMode::Structured (the rigidization's only).
 /// `watch`, if given, may stop the solve early (IpoptStats::stalled).
 SolveResult solve(ApproachProblem& problem, const Eigen::VectorXd& x0, const PlannerSettings& settings,
                   const std::string& log_file = "", const Eigen::VectorXd* lambda0 = nullptr,
