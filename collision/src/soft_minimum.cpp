@@ -1,5 +1,6 @@
 // The soft minimum over a pair group (collision.hpp): every counted pair, the pruned group of the
-// pairs that can matter, and the frozen group that the NLPs' differenced Hessians replay.
+// pairs that can matter, and the frozen group that the NLPs' differenced Hessians replay; and the
+// pairs that can come within a threshold of their margins.
 #include <algorithm>
 #include <cmath>
 
@@ -40,6 +41,27 @@ double group_soft_minimum(const CollisionModel& model, CollisionData& data, cons
     stats->computed = exact;
   }
   return soft_minimum(model, data, computed, sharpness, weights);
+}
+
+double distances_below(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
+                       const dynamics::SE3& H_IB, const TargetPlacement& target, double fraction, double threshold,
+                       const std::vector<char>& counted) {
+  const detail::Placement pl = detail::place(fk, H_IB, target);
+  const size_t np = model.pairs().size();
+  data.computed.assign(np, 0);
+  double least = INFINITY;
+  for (size_t k = 0; k < np; ++k) {
+    if (!counted.empty() && (k >= counted.size() || !counted[k])) continue;
+    const double allowance = fraction * model.pairs()[k].margin;
+    const auto [H_Ia, H_Ib] = detail::body_poses(model, k, fk, H_IB, pl);
+    if (detail::pair_lower_bound(model, k, H_Ia, H_Ib) - allowance >= threshold) continue;
+    data.pairs[k] = shape_distance(model, model.pairs()[k].a, H_Ia, model.pairs()[k].b, H_Ib);
+    data.computed[k] = 1;
+    const double e = data.pairs[k].distance - allowance;
+    if (std::isnan(e)) return e;  // a state nothing can be said of
+    least = std::min(least, e);
+  }
+  return least;
 }
 
 void freeze_group(const CollisionModel& model, const CollisionData& data, const dynamics::Data& fk,

@@ -239,9 +239,10 @@ double closest_distance(const ApproachProblem& approach, const Eigen::VectorXd& 
   double closest = INFINITY;
   for (const ApproachSample& s : approach.sample(x, detail::dense_times(approach.duration(), intervals))) {
     dynamics::forward_kinematics(models.chaser, fk, dynamics::SE3::Identity(), s.q);
-    collision::compute_distances(cm, cd, fk, s.H_IB, s.H_IT, false);
+    // Only the pairs that can come closer than the closest so far are computed.
+    collision::distances_below(cm, cd, fk, s.H_IB, {s.H_IT, -1, dynamics::SE3::Identity()}, 0.0, closest);
     for (size_t k = 0; k < cm.pairs().size(); ++k)
-      if (cd.pairs[k].distance < closest) {
+      if (cd.computed[k] && cd.pairs[k].distance < closest) {
         closest = cd.pairs[k].distance;
         where = cm.pairs()[k].name + " at t=" + std::to_string(s.t) + " s";
       }

@@ -77,6 +77,14 @@ class Clearance {
     }
     return worst;
   }
+  // True when every pair keeps its margin fraction at q: operator() >= 0, with GJK only for the
+  // pairs whose bound does not already show it (collision::distances_below).
+  bool keeps_margins(const Eigen::VectorXd& q) {
+    ++checks;
+    dynamics::forward_kinematics(models_.chaser, fk_, dynamics::SE3::Identity(), q);
+    const collision::TargetPlacement target{H_IT_, -1, dynamics::SE3::Identity()};
+    return collision::distances_below(*models_.collision, data_, fk_, H_IB_, target, fraction_, 0.0) >= 0.0;
+  }
   long checks = 0;
 
  private:
@@ -94,7 +102,7 @@ class Validity : public ob::StateValidityChecker {
   bool isValid(const ob::State* s) const override {
     const double* v = s->as<ob::RealVectorStateSpace::StateType>()->values;
     for (Eigen::Index j = 0; j < q_.size(); ++j) q_[j] = v[j];
-    if (!si_->satisfiesBounds(s) || !(c_(q_) >= 0.0)) return false;
+    if (!si_->satisfiesBounds(s) || !c_.keeps_margins(q_)) return false;
     return !view_ || in_view(c_.view(), *view_);
   }
   static bool in_view(const CameraView<double>& c, const PlannerSettings& ps) {

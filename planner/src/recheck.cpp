@@ -67,17 +67,21 @@ void check_joints(Recheck& r, const dynamics::Model& m, const Eigen::VectorXd& q
 class CollisionRecheck {
  public:
   explicit CollisionRecheck(const ScenarioModels& m) : model_(m.collision.get()), fk_(m.chaser) {
-    if (model_) data_.emplace(*model_);
+    if (!model_) return;
+    data_.emplace(*model_);
+    for (const collision::CollisionPair& p : model_->pairs()) not_near_grasp_.push_back(p.near_grasp_allowed ? 0 : 1);
   }
 
   void check_at(Recheck& r, const dynamics::Model& chaser, const Eigen::VectorXd& q, const dynamics::SE3& H_IB,
                 const dynamics::SE3& H_IT, bool near_grasp, FP phase, double t) {
     if (!model_) return;
     dynamics::forward_kinematics(chaser, fk_, dynamics::SE3::Identity(), q);
-    collision::compute_distances(*model_, *data_, fk_, H_IB, H_IT, false);
+    // Only the pairs that can come below half their margin are computed.
+    const collision::TargetPlacement target{H_IT, -1, dynamics::SE3::Identity()};
+    collision::distances_below(*model_, *data_, fk_, H_IB, target, 0.5, 0.0, near_grasp ? not_near_grasp_ : all_);
     for (size_t k = 0; k < model_->pairs().size(); ++k) {
       const collision::CollisionPair& p = model_->pairs()[k];
-      if (near_grasp && p.near_grasp_allowed) continue;
+      if (!data_->computed[k]) continue;
       const double d = data_->pairs[k].distance, bound = 0.5 * p.margin;
       if (d >= bound) continue;
       std::ostringstream what;
@@ -91,6 +95,7 @@ class CollisionRecheck {
   const collision::CollisionModel* model_;
   dynamics::Data fk_;
   std::optional<collision::CollisionData> data_;
+  std::vector<char> all_, not_near_grasp_;  // the pairs checked before and from the homing-in on
 };
 
 }  // namespace

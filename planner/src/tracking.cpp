@@ -198,6 +198,7 @@ class Recorder {
     if (cm_) {
       cdata_.emplace(*cm_);
       cfk_.emplace(model_);
+      for (const collision::CollisionPair& p : cm_->pairs()) checked_.push_back(p.near_grasp_allowed ? 0 : 1);
     }
   }
 
@@ -302,10 +303,12 @@ class Recorder {
   void check_collisions(double t, const Eigen::VectorXd& q, const dynamics::SE3& H_IB, const TargetState& st) {
     if (!cm_) return;
     dynamics::forward_kinematics(model_, *cfk_, dynamics::SE3::Identity(), q);
-    collision::compute_distances(*cm_, *cdata_, *cfk_, H_IB, st.H_IT, false);
+    // Only the pairs that can come closer than the least clearance so far (or collide) are computed.
+    const collision::TargetPlacement target{st.H_IT, -1, dynamics::SE3::Identity()};
+    collision::distances_below(*cm_, *cdata_, *cfk_, H_IB, target, 0.5, std::max(least_clearance_, 0.0), checked_);
     for (size_t k = 0; k < cm_->pairs().size(); ++k) {
       const collision::CollisionPair& pr = cm_->pairs()[k];
-      if (pr.near_grasp_allowed) continue;
+      if (!cdata_->computed[k]) continue;
       const double d = cdata_->pairs[k].distance, bound = 0.5 * pr.margin;
       const CollisionClearance c{pr.name, collision::group_name(pr.group), t, d, bound, static_cast<int>(k)};
       if (d - bound < least_clearance_) {
@@ -348,6 +351,7 @@ class Recorder {
   TrackingResult& res_;
   std::optional<collision::CollisionData> cdata_;
   std::optional<dynamics::Data> cfk_;
+  std::vector<char> checked_;  // the pairs checked (not allowed near the grasp)
   bool collided_ = false;
   double least_clearance_ = std::numeric_limits<double>::infinity();
   std::vector<double> times_;

@@ -616,6 +616,53 @@ TEST(SoftMinimumTest, PrunedGroupAgreesWithEveryPairComputed) {
   EXPECT_LT(computed, counted);  // the pruning does something
 }
 
+// distances_below computes every pair that can come within its threshold exactly, as
+// compute_distances does, leaves out only pairs that truly stay beyond it, and returns their least
+// excess; on random states, free and attached Target, apart and overlapping, at the thresholds the
+// validity checks (0) and the running minima (a distance) use, with and without a mask.
+TEST(DistancesBelowTest, ExactForEveryPairThatCanComeWithinTheThreshold) {
+  const CollisionModel m(chaser(), target(), CollisionSettings{}, "test");
+  CollisionData all(m), some(m);
+  dynamics::Data fk(chaser());
+  std::mt19937 rng(11);
+  int pairs = 0, computed = 0, below = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const auto [q, H_IB, place] = random_state(rng, trial);
+    dynamics::forward_kinematics(chaser(), fk, SE3::Identity(), q);
+    collision::compute_distances(m, all, fk, H_IB, place, false);
+    std::vector<char> mask(m.pairs().size(), 1);
+    if (trial % 2) mask[static_cast<size_t>(trial) % mask.size()] = 0;
+    for (double fraction : {0.0, 0.5}) {
+      for (double threshold : {0.0, 0.05, double(INFINITY)}) {
+        const double least = collision::distances_below(m, some, fk, H_IB, place, fraction, threshold,
+                                                        trial % 4 == 1 ? std::vector<char>{} : mask);
+        double expected = INFINITY;
+        for (size_t k = 0; k < m.pairs().size(); ++k) {
+          const bool counted = trial % 4 == 1 || mask[k];
+          const double e = all.pairs[k].distance - fraction * m.pairs()[k].margin;
+          ++pairs;
+          if (!counted) {
+            EXPECT_FALSE(some.computed[k]) << m.pairs()[k].name;
+            continue;
+          }
+          if (e < threshold) {
+            ++below;
+            EXPECT_TRUE(some.computed[k]) << m.pairs()[k].name << " excess " << e << " below " << threshold;
+          }
+          if (!some.computed[k]) continue;
+          ++computed;
+          EXPECT_EQ(some.pairs[k].distance, all.pairs[k].distance) << m.pairs()[k].name;
+          expected = std::min(expected, e);
+        }
+        EXPECT_EQ(least, expected) << "trial " << trial << " threshold " << threshold;
+      }
+    }
+  }
+  std::printf("distances_below: %d of %d pairs computed, %d of them within the threshold\n", computed, pairs, below);
+  EXPECT_LT(computed, pairs);  // the bound leaves pairs out
+  EXPECT_GT(below, 0);
+}
+
 // The largest difference of two soft minima's gradients in q and in the base pose (w^T d_q, w^T d_base).
 double gradient_gap(const Eigen::VectorXd& wa, const CollisionData& a, const Eigen::VectorXd& wb,
                     const CollisionData& b) {

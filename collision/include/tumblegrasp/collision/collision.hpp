@@ -164,6 +164,18 @@ void compute_distances_attached(const CollisionModel& model, CollisionData& data
                                 const dynamics::SE3& H_IB, int target_body, const dynamics::SE3& H_body_T,
                                 bool gradients);
 
+/// The pairs that can come within `fraction` of their margin plus `threshold`: every pair with
+/// `counted[k]` != 0 (every pair if `counted` is empty) whose lower bound of distance - fraction *
+/// margin (the bound of group_soft_minimum) is below `threshold` gets its exact distance, as
+/// compute_distances makes it without gradients; `data.computed` marks them, the others keep older
+/// values and have distance - fraction * margin >= threshold. Returns the least distance -
+/// fraction * margin over the computed pairs (+inf when none is; NaN at the first NaN distance). A validity check
+/// (threshold 0) or a running minimum (threshold: the minimum so far) thus gets the exact answer without the distant
+/// pairs' GJK calls.
+double distances_below(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
+                       const dynamics::SE3& H_IB, const TargetPlacement& target, double fraction, double threshold,
+                       const std::vector<char>& counted = {});
+
 /// Soft minimum over the pairs with `counted[i]` != 0 of e_i = distance_i - margin_i:
 /// s = e_min - log(sum_i exp(-k (e_i - e_min))) / k with k = `sharpness` (1/m). s <= min_i e_i, so
 /// s >= 0 implies every counted pair keeps its margin; s is smooth where the distances are, and at
