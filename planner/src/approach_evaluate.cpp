@@ -5,8 +5,8 @@
 namespace tumblegrasp::planner {
 
 void ApproachProblem::Impl::integrate_base(Work& work, const Eigen::MatrixXd& C, bool derivatives,
-                                           std::vector<Eigen::Matrix3d>& R_via,
-                                           std::vector<Eigen::MatrixXd>& S_via) const {
+                                           std::vector<Eigen::Matrix3d>& R_via, std::vector<Eigen::MatrixXd>& S_via,
+                                           std::vector<BaseStep>* base_steps) const {
   detail::Evaluators& ev = work.ev;
   Eigen::Matrix3d R = scenario.H_IB0.R;
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(3, nvar);
@@ -14,6 +14,7 @@ void ApproachProblem::Impl::integrate_base(Work& work, const Eigen::MatrixXd& C,
   Eigen::VectorXd q, qd, qdd;
   R_via.clear();
   S_via.clear();
+  if (base_steps) base_steps->assign(static_cast<size_t>(steps), BaseStep{});
   const int per_via = steps / cams;
   for (int s = 0; s < steps; ++s) {
     const Basis b = joint_state(C, (s + 0.5) * h, q, qd, qdd);
@@ -27,6 +28,13 @@ void ApproachProblem::Impl::integrate_base(Work& work, const Eigen::MatrixXd& C,
       for (int a = 0; a < 3; ++a) {
         chain(b, 0, Aq.row(a), dw_dx->row(a));
         chain(b, 1, Aqd.row(a), dw_dx->row(a));
+      }
+      if (base_steps) {
+        BaseStep& st = (*base_steps)[static_cast<size_t>(s)];
+        st.w = w;
+        st.Aq = Aq;
+        st.Aqd = Aqd;
+        st.dw = *dw_dx;
       }
       return w;
     };

@@ -108,32 +108,30 @@ Eigen::MatrixXd pose_columns(int n, const Eigen::Matrix3d& R, const Eigen::Vecto
 void ApproachProblem::Impl::cost_hessian(Work& work, const Eigen::MatrixXd& C, double obj_factor,
                                          Eigen::MatrixXd& H) const {
   Eigen::VectorXd q, qd, qdd, gz;
-  Eigen::MatrixXd G, Hz;
+  Eigen::MatrixXd Hz;
+  Eigen::RowVectorXd dP(nvar);
   for (size_t k = 0; k < gauss_t.size(); ++k) {
     const Basis b = joint_state(C, gauss_t[k], q, qd, qdd);
     const double P = joint_state_hessian(work.ev, n, q, qd, qdd, nullptr, gz, Hz);
-    state_jacobian(b, Eigen::MatrixXd::Zero(3, nvar), G);
-    const auto Gz = G.bottomRows(3 * n);
     // w_k P^2: 2 w_k (dP^T dP + P d2P).
-    const Eigen::RowVectorXd dP = gz.transpose() * Gz;
+    dP.setZero();
+    add_joint_state_row(b, 3, gz, dP);
     const double c = 2.0 * obj_factor * gauss_w[k];
     H.noalias() += c * (dP.transpose() * dP);
-    H.noalias() += (c * P) * (Gz.transpose() * (Hz * Gz));
+    add_joint_state_curvature(b, 3, Hz, c * P, H);
   }
 }
 
 void ApproachProblem::Impl::via_torque_hessian(Work& work, const Eigen::MatrixXd& C, const Eigen::VectorXd& lambda,
                                                Eigen::MatrixXd& H) const {
   Eigen::VectorXd q, qd, qdd, gz;
-  Eigen::MatrixXd G, Hz;
+  Eigen::MatrixXd Hz;
   for (int v = 0; v < vias; ++v) {
     const Eigen::VectorXd lam = lambda.segment(row_via + v * rows_per_via + n, n);
     if (lam.isZero(0.0)) continue;
     const Basis b = joint_state(C, (v + 1) * T / vias, q, qd, qdd);
     joint_state_hessian(work.ev, n, q, qd, qdd, &lam, gz, Hz);
-    state_jacobian(b, Eigen::MatrixXd::Zero(3, nvar), G);
-    const auto Gz = G.bottomRows(3 * n);
-    H.noalias() += Gz.transpose() * (Hz * Gz);
+    add_joint_state_curvature(b, 3, Hz, 1.0, H);
   }
 }
 
@@ -202,14 +200,12 @@ Eigen::Vector3d ApproachProblem::Impl::camera_point_hessian(Work& work, const Ei
   }
   const Eigen::MatrixXd Ht = Hw.transpose();
   Hw = 0.5 * (Hw + Ht);
-  Eigen::MatrixXd G;
-  state_jacobian(b, S, G);
-  const auto Gw = G.topRows(3 + 2 * n);
-  H.noalias() += Gw.transpose() * (Hw * Gw);
+  add_state_curvature(b, S, 2, Hw, 1.0, H);  // Gw^T Hw Gw, Gw = [S; dq/dx; dqd/dx]
   return mu;
 }
 
 void ApproachProblem::Impl::attitude_curvature(Work& work, const Eigen::MatrixXd& C,
+                                               const std::vector<BaseStep>& base_steps,
                                                const std::vector<Eigen::Vector3d>& mu, Eigen::MatrixXd& H) const {
   // psi(x) = sum_c mu_c . theta_c(x) with mu fixed; its Hessian is sym(d/dx sum_c S_c^T mu_c) (the
   // right-trivialized chart's transport between x and x + dx is antisymmetric and drops out). The
@@ -221,39 +217,24 @@ void ApproachProblem::Impl::attitude_curvature(Work& work, const Eigen::MatrixXd
   // (central differences of its closed form) and the adjoint's own derivative A_s = da_s/dx, swept
   // backwards: A_s = E_s (A_{s+1} - [a_{s+1}]x J_r(phi_s) h dw_s).
   const int per_cam = steps / cams;
-  std::vector<Eigen::MatrixXd> dw(static_cast<size_t>(steps));
-  std::vector<Eigen::Vector3d> phi(static_cast<size_t>(steps));
-  std::vector<Basis> bases(static_cast<size_t>(steps));
-  std::vector<Eigen::VectorXd> qs(static_cast<size_t>(steps)), qds(static_cast<size_t>(steps));
-  Eigen::VectorXd qdd;
+  Eigen::VectorXd q, qd, qdd;
   Eigen::Matrix<double, 3, Eigen::Dynamic> Aq(3, n), Aqd(3, n);
-  for (int s = 0; s < steps; ++s) {
-    const auto i = static_cast<size_t>(s);
-    bases[i] = joint_state(C, (s + 0.5) * h, qs[i], qds[i], qdd);
-    Eigen::Vector3d w;
-    work.ev.base_rate_with_jacobian(qs[i], qds[i], w, Aq, Aqd);
-    phi[i] = h * w;
-    dw[i].setZero(3, nvar);
-    for (int a = 0; a < 3; ++a) {
-      chain(bases[i], 0, Aq.row(a), dw[i].row(a));
-      chain(bases[i], 1, Aqd.row(a), dw[i].row(a));
-    }
-  }
-  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(nvar, nvar), A = Eigen::MatrixXd::Zero(3, nvar), G;
+  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(nvar, nvar), A = Eigen::MatrixXd::Zero(3, nvar);
   Eigen::Vector3d a = Eigen::Vector3d::Zero();
   for (int s = steps - 1; s >= 0; --s) {
     const auto i = static_cast<size_t>(s);
+    const BaseStep& st = base_steps[i];
+    const Basis b = joint_state(C, (s + 0.5) * h, q, qd, qdd);
+    const Eigen::Vector3d phi = h * st.w;
+    const Eigen::MatrixXd& dw = st.dw;
     if ((s + 1) % per_cam == 0) a += mu[static_cast<size_t>((s + 1) / per_cam - 1)];
-    const Eigen::Matrix3d Jr = so3::right_jacobian(phi[i]);
+    const Eigen::Matrix3d Jr = so3::right_jacobian(phi);
     const Eigen::Vector3d v = h * Jr.transpose() * a;
     // (i) d2(v . w)/dz2 over z = (q, qd): the q columns differenced, the qd block zero.
-    const Eigen::VectorXd& q = qs[i];
-    const Eigen::VectorXd& qd = qds[i];
     Eigen::MatrixXd Hz = Eigen::MatrixXd::Zero(2 * n, 2 * n);
     Eigen::VectorXd g0(2 * n), gj(2 * n), qp = q;
     Eigen::Vector3d w;
-    work.ev.base_rate_with_jacobian(q, qd, w, Aq, Aqd);
-    g0 << Aq.transpose() * v, Aqd.transpose() * v;
+    g0 << st.Aq.transpose() * v, st.Aqd.transpose() * v;
     for (int j = 0; j < n; ++j) {
       const double step = step_for(q[j]);
       qp[j] = q[j] + step;
@@ -264,23 +245,20 @@ void ApproachProblem::Impl::attitude_curvature(Work& work, const Eigen::MatrixXd
     }
     Hz.topRightCorner(n, n) = Hz.bottomLeftCorner(n, n).transpose();
     Hz.bottomRightCorner(n, n).setZero();
-    state_jacobian(bases[i], Eigen::MatrixXd::Zero(3, nvar), G);
-    const auto Gz = G.middleRows(3, 2 * n);
-    D.noalias() += Gz.transpose() * (0.5 * (Hz + Eigen::MatrixXd(Hz.transpose())) * Gz);
+    add_joint_state_curvature(b, 2, Eigen::MatrixXd(0.5 * (Hz + Eigen::MatrixXd(Hz.transpose()))), 1.0, D);
     // (ii) d(J_r(phi)^T a)/dphi times dphi/dx = h dw.
     Eigen::Matrix3d DJ;
     for (int k = 0; k < 3; ++k) {
       const double e = 1e-5;
       const Eigen::Vector3d dk = e * Eigen::Vector3d::Unit(k);
       DJ.col(k) =
-          (so3::right_jacobian(phi[i] + dk).transpose() * a - so3::right_jacobian(phi[i] - dk).transpose() * a) /
-          (2.0 * e);
+          (so3::right_jacobian(phi + dk).transpose() * a - so3::right_jacobian(phi - dk).transpose() * a) / (2.0 * e);
     }
-    D.noalias() += (h * h) * (dw[i].transpose() * (DJ * dw[i]));
+    D.noalias() += (h * h) * (dw.transpose() * (DJ * dw));
     // (iii) the adjoint's derivative.
-    D.noalias() += h * (dw[i].transpose() * (Jr.transpose() * A));
-    const Eigen::Matrix3d E = so3::exp(phi[i]);
-    A = E * (A - h * (so3::hat(a) * Jr) * dw[i]);
+    D.noalias() += h * (dw.transpose() * (Jr.transpose() * A));
+    const Eigen::Matrix3d E = so3::exp(phi);
+    A = E * (A - h * (so3::hat(a) * Jr) * dw);
     a = E * a;
   }
   const Eigen::MatrixXd Dt = D.transpose();
@@ -292,7 +270,8 @@ void ApproachProblem::Impl::structured_hessian(Work& work, const Eigen::VectorXd
   const Eigen::MatrixXd C = control_points(x);
   std::vector<Eigen::Matrix3d> R_cam;
   std::vector<Eigen::MatrixXd> S_cam;
-  integrate_base(work, C, true, R_cam, S_cam);
+  std::vector<BaseStep> base_steps;
+  integrate_base(work, C, true, R_cam, S_cam, &base_steps);
   H.setZero(nvar, nvar);
   cost_hessian(work, C, obj_factor, H);
   via_torque_hessian(work, C, lambda, H);
@@ -303,7 +282,7 @@ void ApproachProblem::Impl::structured_hessian(Work& work, const Eigen::VectorXd
     const auto i = static_cast<size_t>(c);
     mu[i] = camera_point_hessian(work, C, R_cam[i], S_cam[i], c, lambda, H);
   }
-  attitude_curvature(work, C, mu, H);
+  attitude_curvature(work, C, base_steps, mu, H);
   const Eigen::MatrixXd Ht = H.transpose();
   H = 0.5 * (H + Ht);
 }

@@ -125,9 +125,16 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
     return spline_points(x, scenario.q_init, Eigen::VectorXd::Zero(n));
   }
 
-  // Integrates the base attitude over [0, T]; stores R and the sensitivity S at every camera node.
+  // One midpoint step of the attitude integration (zero momentum): the body rate w at the step's
+  // midpoint, its Jacobians in q and qd there (3 x n) and dw/dx (3 x nvar).
+  struct BaseStep {
+    Eigen::Vector3d w;
+    Eigen::MatrixXd Aq, Aqd, dw;
+  };
+  // Integrates the base attitude over [0, T]; stores R and the sensitivity S at every camera node,
+  // and with derivatives and `base_steps` every step's rate and its derivatives.
   void integrate_base(Work& w, const Eigen::MatrixXd& C, bool derivatives, std::vector<Eigen::Matrix3d>& R_via,
-                      std::vector<Eigen::MatrixXd>& S_via) const;
+                      std::vector<Eigen::MatrixXd>& S_via, std::vector<BaseStep>* base_steps = nullptr) const;
 
   // Per pair group: the soft minimum (collision::group_soft_minimum, k = kCollisionSharpness) of
   // distance - margin over the group's pairs. One smooth row per group keeps the NLP small (every
@@ -209,9 +216,9 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
                                        const Eigen::MatrixXd& S, int c, const Eigen::VectorXd& lambda,
                                        Eigen::MatrixXd& H) const;
   // sum_c mu_c^T d2theta_c/dx2 at the control points C (an adjoint sweep of the attitude
-  // integration), added into H.
-  void attitude_curvature(Work& w, const Eigen::MatrixXd& C, const std::vector<Eigen::Vector3d>& mu,
-                          Eigen::MatrixXd& H) const;
+  // integration, over the steps integrate_base recorded), added into H.
+  void attitude_curvature(Work& w, const Eigen::MatrixXd& C, const std::vector<BaseStep>& base_steps,
+                          const std::vector<Eigen::Vector3d>& mu, Eigen::MatrixXd& H) const;
 };
 
 // The scratch of one evaluating thread (ApproachProblem::Workspace).

@@ -88,6 +88,70 @@ struct PhaseSpline {
     for (int d = 0; d < 3; ++d) chain_joint_rows(b, d, 1.0, 3 + d * n, G);
   }
 
+  // The free parameters that basis b's instant depends on, and per parameter its weights in q, qd
+  // and qdd: d(q^(d)_j)/dx[j * nb + p[u]] = a[u][d] for every joint j (the fixed control points
+  // drop out, parameters met twice add up).
+  struct ActiveParams {
+    int count = 0;
+    int p[4] = {0, 0, 0, 0};
+    double a[4][3] = {};
+  };
+  ActiveParams active_params(const Basis& b) const {
+    ActiveParams r;
+    for (int i = 0; i < 4; ++i) {
+      const int p = param_of(b.first + i);
+      if (p < 0) continue;
+      int u = 0;
+      while (u < r.count && r.p[u] != p) ++u;
+      if (u == r.count) r.p[r.count++] = p;
+      for (int d = 0; d < 3; ++d) r.a[u][d] += b.w[d][i];
+    }
+    return r;
+  }
+
+  // H += scale * G^T Hz G for the joint-state coordinates z = (q, qd, ...) of basis b, the first
+  // `orders` derivative orders (Hz: orders n square, in that order), G = dz/dx: the same as
+  // state_jacobian's rows chained densely, block by block over the active parameters.
+  template <typename Matrix>
+  void add_joint_state_curvature(const Basis& b, int orders, const Matrix& Hz, double scale, Eigen::MatrixXd& H) const {
+    const ActiveParams ap = active_params(b);
+    Eigen::MatrixXd blk(n, n);
+    for (int u = 0; u < ap.count; ++u)
+      for (int v = 0; v < ap.count; ++v) {
+        blk.setZero();
+        for (int d = 0; d < orders; ++d)
+          for (int e = 0; e < orders; ++e) {
+            const double c = scale * ap.a[u][d] * ap.a[v][e];
+            if (c != 0.0) blk.noalias() += c * Hz.block(d * n, e * n, n, n);
+          }
+        for (int k = 0; k < n; ++k)
+          for (int j = 0; j < n; ++j) H(j * nb + ap.p[u], k * nb + ap.p[v]) += blk(j, k);
+      }
+  }
+
+  // H += scale * G^T Hw G for the local state w = (dtheta, q, qd, ...) (3 + orders n; Hw
+  // symmetric) of an instant with basis b and attitude sensitivity S (3 x n nb), G = dw/dx
+  // (state_jacobian's first rows): the attitude block densely, the joint-state block over the
+  // active parameters, the cross terms as S^T (Htz dz/dx) and its transpose.
+  template <typename Matrix>
+  void add_state_curvature(const Basis& b, const Eigen::MatrixXd& S, int orders, const Matrix& Hw, double scale,
+                           Eigen::MatrixXd& H) const {
+    Eigen::MatrixXd M = Eigen::MatrixXd::Zero(3, n * nb);
+    for (int a = 0; a < 3; ++a) add_joint_state_row(b, orders, Hw.row(a).segment(3, orders * n).transpose(), M.row(a));
+    const Eigen::MatrixXd X = scale * (S.transpose() * M);
+    const Eigen::Matrix3d Htt = scale * Hw.template topLeftCorner<3, 3>();
+    H.noalias() += S.transpose() * (Htt * S);
+    H += X + X.transpose();
+    add_joint_state_curvature(b, orders, Hw.bottomRightCorner(orders * n, orders * n), scale, H);
+  }
+
+  // out += gz^T G for the joint-state coordinates of basis b (the first `orders` derivative
+  // orders, gz: orders n), G = dz/dx.
+  template <typename Vector, typename Row>
+  void add_joint_state_row(const Basis& b, int orders, const Vector& gz, Row&& out) const {
+    for (int d = 0; d < orders; ++d) chain(b, d, gz.segment(d * n, n).transpose(), out);
+  }
+
   // m-point Gauss-Legendre nodes and weights on every knot span of [0, T] (exact for polynomials
   // of degree 2m - 1 per span; the cost integrands are analytic on each span and only C0 across
   // knots, so the rule never straddles one). Throws on m outside [1, 64].

@@ -131,15 +131,18 @@ struct NlpProblem<RigidizationProblem>::Impl : detail::PhaseSpline, detail::RowL
 
   // G = dz/dx: PhaseSpline::state_jacobian.
 
-  // Gradient over z of f = tau^T qd (the power; lam null) or of f = lam^T tau, at attitude R.
+  // Gradient over z of f = tau^T qd (the power; lam null) or of f = lam^T tau, at attitude R; with
+  // M and Tqd also dtau/dqdd (M_hat) and dtau/dqd there.
   double local_gradient(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
-                        const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, Eigen::VectorXd& gz) const;
+                        const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, Eigen::VectorXd& gz,
+                        Eigen::MatrixXd* M = nullptr, Eigen::MatrixXd* Tqd = nullptr) const;
 
-  // d2f/dz2 by forward differences of local_gradient in dtheta, q and qd; the torques are linear in
-  // qdd, so the qdd block is zero and the qdd columns follow by symmetry.
+  // d2f/dz2: the dtheta and q columns by forward differences of local_gradient, the qd-qd block in
+  // closed form from M_hat's derivatives (which the q columns give), the rest by symmetry; the
+  // torques are linear in qdd, so the qdd block is zero. The gradient into g0, f into *f if given.
   Eigen::MatrixXd local_hessian(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
-                                const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam,
-                                const Eigen::VectorXd& g0) const;
+                                const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, Eigen::VectorXd& g0,
+                                double* f = nullptr) const;
 
   void structured_hessian(Work& ws, const Eigen::VectorXd& x, double obj_factor, const Eigen::VectorXd& lambda,
                           Eigen::MatrixXd& H) const;
