@@ -104,6 +104,10 @@ std::vector<ApproachSample> ApproachTrajectory::sample(const std::vector<double>
   auto rate = [&](const Eigen::Matrix3d&, const Eigen::MatrixXd*, Eigen::MatrixXd*) { return ev.base_rate(q, qd); };
   std::vector<ApproachSample> out;
   out.reserve(times.size());
+  // The Target from the previous sample on when the times ascend (from s0 otherwise): one
+  // propagation over the phase instead of one from 0 per sample.
+  TargetState tgt = s0;
+  double t_tgt = 0.0;
   for (double t : times) {
     if (!(t >= -1e-9 && t <= m.T + 1e-9))
       throw Error("approach problem: sample time " + std::to_string(t) + " s is outside the phase [0, " +
@@ -121,7 +125,12 @@ std::vector<ApproachSample> ApproachTrajectory::sample(const std::vector<double>
     ApproachSample smp;
     smp.t = t;
     m.joint_state(C_, t, smp.q, smp.qd, smp.qdd);
-    const TargetState tgt = dynamics::propagate_target(m.models.target, s0, t);
+    if (t < t_tgt) {
+      tgt = s0;
+      t_tgt = 0.0;
+    }
+    tgt = dynamics::propagate_target(m.models.target, tgt, t - t_tgt);
+    t_tgt = t;
     detail::PointOutputs po;
     ev.point_outputs(R, m.c0, smp.q, smp.qd, smp.qdd, tgt, m.scenario.planner.pitch_mid, m.pregrasp(tgt), nullptr, po);
     smp.tau = po.tau;
