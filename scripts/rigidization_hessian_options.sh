@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# The README's "Hessian options of the rigidization" table: plans the acceptance set
-# (scripts/plan_keys.sh) once per choice of planner.rigidization.hessian and
-# planner.rigidization.ipopt_options, each on a copy of the bundled default scenario that differs in
-# those two lines only, and prints per option the rigidizations converged, their iterations and
+# The README's "Hessian options of the rigidization" table: plans the acceptance set (the first
+# usable start: scripts/plan_keys.sh --first-usable) once per choice of
+# planner.rigidization.hessian and planner.rigidization.ipopt_options, each on a copy of the
+# bundled default scenario that differs in those two lines only, and prints per option the rigidizations converged, their iterations and
 # times (median, worst), the time per iteration and the entry cost against the first option's.
 # Usage: scripts/rigidization_hessian_options.sh [OUT_DIR (default out/rigid-hessian)]
 # Environment: TG (default build/release/cli/tumblegrasp), JOBS (default 1: timings without a
@@ -31,10 +31,13 @@ mkdir -p "$OUT_DIR/scenario"
 cp models/chaser.urdf models/target.urdf "$OUT_DIR/scenario/"
 for n in $names; do
   [ -n "${HESSIAN[$n]:-}" ] || { echo "rigidization_hessian_options.sh: unknown option name '$n'" >&2; exit 2; }
-  sed -e "s/^    hessian: structured.*/    hessian: ${HESSIAN[$n]}/" \
-      -e "s/^    ipopt_options: {mu_oracle: probing}.*/    ipopt_options: ${OPTS[$n]}/" "$src" >"$OUT_DIR/scenario/$n.yaml"
+  # Within planner.rigidization only: the approach's planner.solver has a hessian line too.
+  sed -e "/^  rigidization:/,/^  [a-z_]*:/ s/^    hessian: structured.*/    hessian: ${HESSIAN[$n]}/" \
+      -e "/^  rigidization:/,/^  [a-z_]*:/ s/^    ipopt_options: {mu_oracle: probing}.*/    ipopt_options: ${OPTS[$n]}/" \
+      "$src" >"$OUT_DIR/scenario/$n.yaml"
   echo "== $n: planner.rigidization.hessian ${HESSIAN[$n]}, ipopt_options ${OPTS[$n]}" >&2
-  TG=$TG JOBS=$JOBS scripts/plan_keys.sh "$OUT_DIR/$n" --scenario "$OUT_DIR/scenario/$n.yaml" >"$OUT_DIR/$n.txt"
+  TG=$TG JOBS=$JOBS scripts/plan_keys.sh "$OUT_DIR/$n" --first-usable --scenario "$OUT_DIR/scenario/$n.yaml" \
+    >"$OUT_DIR/$n.txt"
 done
 
 /usr/bin/python3 - "$OUT_DIR" $names <<'EOF'
