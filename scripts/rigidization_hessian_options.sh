@@ -2,8 +2,9 @@
 # The README's "Hessian options of the rigidization" table: plans the acceptance set (the first
 # usable start: scripts/plan_keys.sh --first-usable) once per choice of
 # planner.rigidization.hessian and planner.rigidization.ipopt_options, each on a copy of the
-# bundled default scenario that differs in those two lines only, and prints per option the rigidizations converged, their iterations and
-# times (median, worst), the time per iteration and the entry cost against the first option's.
+# bundled default scenario that differs in those two lines only, and prints per option the
+# rigidizations converged, their iterations and times (median, worst), the time per iteration and
+# the entry cost against the first option's.
 # Usage: scripts/rigidization_hessian_options.sh [OUT_DIR (default out/rigid-hessian)]
 # Environment: TG (default build/release/cli/tumblegrasp), JOBS (default 1: timings without a
 # neighbour on the other core), OPTIONS (a subset of the names below).
@@ -14,8 +15,14 @@ TG=${TG:-build/release/cli/tumblegrasp}
 JOBS=${JOBS:-1}
 [ -x "$TG" ] || { echo "rigidization_hessian_options.sh: $TG not found; build it (scripts/demo.sh) or set TG" >&2; exit 2; }
 src=models/default_scenario.yaml
-grep -q '^    hessian: structured' "$src" && grep -q '^    ipopt_options: {mu_oracle: probing}' "$src" ||
-  { echo "rigidization_hessian_options.sh: $src has no 'hessian: structured' / 'ipopt_options: {mu_oracle: probing}' lines in planner.rigidization" >&2; exit 2; }
+section='/^  rigidization:/,/^  [a-z_]*:/'  # planner.rigidization's lines (sed address range)
+rigid_lines() { sed -n "${section}p" "$1"; }
+if ! rigid_lines "$src" | grep -q '^    hessian: structured' ||
+  ! rigid_lines "$src" | grep -q '^    ipopt_options: {mu_oracle: probing}'; then
+  echo "rigidization_hessian_options.sh: $src has no 'hessian: structured' /" \
+    "'ipopt_options: {mu_oracle: probing}' lines in planner.rigidization" >&2
+  exit 2
+fi
 
 # name -> the two replacement lines (hessian, ipopt_options); the first is the reference.
 declare -A HESSIAN OPTS
@@ -32,9 +39,11 @@ cp models/chaser.urdf models/target.urdf "$OUT_DIR/scenario/"
 for n in $names; do
   [ -n "${HESSIAN[$n]:-}" ] || { echo "rigidization_hessian_options.sh: unknown option name '$n'" >&2; exit 2; }
   # Within planner.rigidization only: the approach's planner.solver has a hessian line too.
-  sed -e "/^  rigidization:/,/^  [a-z_]*:/ s/^    hessian: structured.*/    hessian: ${HESSIAN[$n]}/" \
-      -e "/^  rigidization:/,/^  [a-z_]*:/ s/^    ipopt_options: {mu_oracle: probing}.*/    ipopt_options: ${OPTS[$n]}/" \
+  sed -e "${section} s/^    hessian: structured.*/    hessian: ${HESSIAN[$n]}/" \
+      -e "${section} s/^    ipopt_options: {mu_oracle: probing}.*/    ipopt_options: ${OPTS[$n]}/" \
       "$src" >"$OUT_DIR/scenario/$n.yaml"
+  rigid_lines "$OUT_DIR/scenario/$n.yaml" | grep -qx "    hessian: ${HESSIAN[$n]}" ||
+    { echo "rigidization_hessian_options.sh: planner.rigidization.hessian not set in $n.yaml" >&2; exit 2; }
   echo "== $n: planner.rigidization.hessian ${HESSIAN[$n]}, ipopt_options ${OPTS[$n]}" >&2
   TG=$TG JOBS=$JOBS scripts/plan_keys.sh "$OUT_DIR/$n" --first-usable --scenario "$OUT_DIR/scenario/$n.yaml" \
     >"$OUT_DIR/$n.txt"

@@ -50,6 +50,7 @@ double distances_below(const CollisionModel& model, CollisionData& data, const d
   const size_t np = model.pairs().size();
   data.computed.assign(np, 0);
   double least = INFINITY;
+  bool nan = false;
   for (size_t k = 0; k < np; ++k) {
     if (!counted.empty() && (k >= counted.size() || !counted[k])) continue;
     const double allowance = fraction * model.pairs()[k].margin;
@@ -58,10 +59,10 @@ double distances_below(const CollisionModel& model, CollisionData& data, const d
     data.pairs[k] = shape_distance(model, model.pairs()[k].a, H_Ia, model.pairs()[k].b, H_Ib);
     data.computed[k] = 1;
     const double e = data.pairs[k].distance - allowance;
-    if (std::isnan(e)) return e;  // a state nothing can be said of
-    least = std::min(least, e);
+    nan |= std::isnan(e);
+    if (e < least) least = e;
   }
-  return least;
+  return nan ? NAN : least;  // a NaN distance: a state nothing can be said of
 }
 
 void freeze_group(const CollisionModel& model, const CollisionData& data, const dynamics::Data& fk,

@@ -55,19 +55,16 @@ double joint_state_hessian(detail::Evaluators& ev, int n, const Eigen::VectorXd&
   // The q columns' transposes fill the q rows of the other columns.
   Hz.topRightCorner(n, 2 * n) = Hz.bottomLeftCorner(2 * n, n).transpose();
   auto qdqd = Hz.block(n, n, n, n);
-  for (int a = 0; a < n; ++a)
-    for (int b = 0; b < n; ++b) {
-      const auto& Ma = Mk[static_cast<size_t>(a)];
-      const auto& Mb = Mk[static_cast<size_t>(b)];
-      double v = 0.0;
-      if (lam) {
-        for (int i = 0; i < n; ++i) v += (*lam)[i] * (Mb(i, a) + Ma(i, b) - Mk[static_cast<size_t>(i)](a, b));
-      } else {
-        v = Ma.row(b).dot(qd) + Mb.row(a).dot(qd);
+  if (lam) {
+    qdqd = detail::christoffel_contraction(Mk, *lam);
+  } else {
+    for (int a = 0; a < n; ++a)
+      for (int b = 0; b < n; ++b) {
+        double v = Mk[static_cast<size_t>(a)].row(b).dot(qd) + Mk[static_cast<size_t>(b)].row(a).dot(qd);
         for (int k = 0; k < n; ++k) v += qd[k] * Mk[static_cast<size_t>(k)](a, b);
+        qdqd(a, b) = v;
       }
-      qdqd(a, b) = v;
-    }
+  }
   if (!lam) {
     Hz.block(n, 2 * n, n, n) = M0;
     Hz.block(2 * n, n, n, n) = M0.transpose();

@@ -8,6 +8,7 @@
 // intermediate values only (a few hundred flops), then chained with the core's Jacobians.
 
 #include <unsupported/Eigen/AutoDiff>
+#include <vector>
 
 #include "tumblegrasp/core/so3.hpp"
 #include "tumblegrasp/dynamics/free_floating.hpp"
@@ -15,6 +16,23 @@
 #include "tumblegrasp/planner/camera.hpp"
 
 namespace tumblegrasp::planner::detail {
+
+/// d2(c . tau)/dqd_a dqd_b = sum_i c_i ((M_b)_ia + (M_a)_ib - (M_i)_ab) (n square), M_k = dM/dq_k
+/// of the joint-space inertia whose Christoffel symbols make the torques' part quadratic in qd
+/// (twice Gamma_i,ab). Both structured Hessians use it.
+inline Eigen::MatrixXd christoffel_contraction(const std::vector<Eigen::MatrixXd>& Mk, const Eigen::VectorXd& c) {
+  const auto n = static_cast<int>(c.size());
+  Eigen::MatrixXd out(n, n);
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b) {
+      const auto& Ma = Mk[static_cast<size_t>(a)];
+      const auto& Mb = Mk[static_cast<size_t>(b)];
+      double v = 0.0;
+      for (int i = 0; i < n; ++i) v += c[i] * (Mb(i, a) + Ma(i, b) - Mk[static_cast<size_t>(i)](a, b));
+      out(a, b) = v;
+    }
+  return out;
+}
 
 /// Joint count the fixed-size output Jacobians are laid out for (the 7-joint arm).
 constexpr int kJoints = 7;

@@ -70,7 +70,7 @@ class Clearance {
     double worst = INFINITY;
     for (size_t k = 0; k < cm.pairs().size(); ++k) {
       const double e = data_.pairs[k].distance - fraction_ * cm.pairs()[k].margin;
-      if (e < worst) {
+      if (std::isnan(e) || e < worst) {  // a NaN distance stays the worst, as keeps_margins has it
         worst = e;
         if (which) *which = cm.pairs()[k].name;
       }

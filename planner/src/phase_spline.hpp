@@ -79,15 +79,6 @@ struct PhaseSpline {
     }
   }
 
-  // d(theta, q, qd, qdd)/dx (3 + 3n rows, n nb columns) at an instant with basis b and attitude
-  // sensitivity S (3 x n nb; the right-trivialized base attitude): S, then q, qd and qdd of every
-  // joint through the basis.
-  void state_jacobian(const Basis& b, const Eigen::MatrixXd& S, Eigen::MatrixXd& G) const {
-    G.setZero(3 + 3 * n, n * nb);
-    G.topRows<3>() = S;
-    for (int d = 0; d < 3; ++d) chain_joint_rows(b, d, 1.0, 3 + d * n, G);
-  }
-
   // The free parameters that basis b's instant depends on, and per parameter its weights in q, qd
   // and qdd: d(q^(d)_j)/dx[j * nb + p[u]] = a[u][d] for every joint j (the fixed control points
   // drop out, parameters met twice add up).
@@ -110,8 +101,8 @@ struct PhaseSpline {
   }
 
   // H += scale * G^T Hz G for the joint-state coordinates z = (q, qd, ...) of basis b, the first
-  // `orders` derivative orders (Hz: orders n square, in that order), G = dz/dx: the same as
-  // state_jacobian's rows chained densely, block by block over the active parameters.
+  // `orders` derivative orders (Hz: orders n square, in that order), G = dz/dx, block by block
+  // over the active parameters.
   template <typename Matrix>
   void add_joint_state_curvature(const Basis& b, int orders, const Matrix& Hz, double scale, Eigen::MatrixXd& H) const {
     const ActiveParams ap = active_params(b);
@@ -131,7 +122,7 @@ struct PhaseSpline {
 
   // H += scale * G^T Hw G for the local state w = (dtheta, q, qd, ...) (3 + orders n; Hw
   // symmetric) of an instant with basis b and attitude sensitivity S (3 x n nb), G = dw/dx
-  // (state_jacobian's first rows): the attitude block densely, the joint-state block over the
+  // (S, then q, qd, ... of every joint through the basis): the attitude block densely, the joint-state block over the
   // active parameters, the cross terms as S^T (Htz dz/dx) and its transpose.
   template <typename Matrix>
   void add_state_curvature(const Basis& b, const Eigen::MatrixXd& S, int orders, const Matrix& Hw, double scale,

@@ -95,7 +95,8 @@ class CollisionRecheck {
   const collision::CollisionModel* model_;
   dynamics::Data fk_;
   std::optional<collision::CollisionData> data_;
-  std::vector<char> all_, not_near_grasp_;  // the pairs checked before and from the homing-in on
+  // The pairs checked before (empty: every pair) and from the homing-in on.
+  std::vector<char> all_, not_near_grasp_;
 };
 
 }  // namespace

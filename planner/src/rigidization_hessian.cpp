@@ -62,14 +62,7 @@ Eigen::MatrixXd RigidizationProblem::Impl::local_hessian(Work& ws, const Eigen::
   // Tqd + Tqd^T (c = qd), and M_hat in its qd-qdd block (tau is linear in qdd).
   const Eigen::VectorXd& c = lam ? *lam : qd;
   auto qdqd = Hz.block(3 + n, 3 + n, n, n);
-  for (int a = 0; a < n; ++a)
-    for (int b = 0; b < n; ++b) {
-      double v = 0.0;
-      for (int i = 0; i < n; ++i)
-        v += c[i] *
-             (Mk[static_cast<size_t>(b)](i, a) + Mk[static_cast<size_t>(a)](i, b) - Mk[static_cast<size_t>(i)](a, b));
-      qdqd(a, b) = v;
-    }
+  qdqd = detail::christoffel_contraction(Mk, c);
   if (!lam) {
     qdqd += Tqd + Tqd.transpose();
     Hz.block(3 + n, 3 + 2 * n, n, n) = M0;

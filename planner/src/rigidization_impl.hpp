@@ -129,7 +129,7 @@ struct NlpProblem<RigidizationProblem>::Impl : detail::PhaseSpline, detail::RowL
   // exact local second derivatives, d2f/dz2, through G = dz/dx; what it leaves out is the
   // attitude's own second-order sensitivity, (df/dtheta) d2theta/dx2.
 
-  // G = dz/dx: PhaseSpline::state_jacobian.
+  // G = dz/dx, chained block by block over the active control points (PhaseSpline::add_state_curvature).
 
   // Gradient over z of f = tau^T qd (the power; lam null) or of f = lam^T tau, at attitude R; with
   // M and Tqd also dtau/dqdd (M_hat) and dtau/dqd there.
@@ -138,8 +138,9 @@ struct NlpProblem<RigidizationProblem>::Impl : detail::PhaseSpline, detail::RowL
                         Eigen::MatrixXd* M = nullptr, Eigen::MatrixXd* Tqd = nullptr) const;
 
   // d2f/dz2: the dtheta and q columns by forward differences of local_gradient, the qd-qd block in
-  // closed form from M_hat's derivatives (which the q columns give), the rest by symmetry; the
-  // torques are linear in qdd, so the qdd block is zero. The gradient into g0, f into *f if given.
+  // closed form from M_hat's derivatives (which the q columns give), the power's qd-qdd block
+  // M_hat, the rest by symmetry; the torques are linear in qdd, so the qdd block is zero. The gradient into g0, f into
+  // *f if given.
   Eigen::MatrixXd local_hessian(Work& ws, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
                                 const Eigen::VectorXd& qdd, const Eigen::VectorXd* lam, Eigen::VectorXd& g0,
                                 double* f = nullptr) const;

@@ -2,6 +2,7 @@
 // (label "slow") a solve of the default scenario re-checked independently.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -179,6 +180,35 @@ TEST(Approach, PixelVelocityRowsAreTheBoundWithoutTheDepthPole) {
   EXPECT_GT(behind, 0);
   EXPECT_GT(outside, 0);
   EXPECT_GT(compared - outside, 0);
+}
+
+// sample() propagates the Target from sample to sample while the times ascend: an ascending batch,
+// the same times in reverse (each from t = 0) and each time alone agree to the propagation's
+// rounding, at 2 deg/s about (1,1,1) over the whole phase.
+TEST(Approach, SamplesAgreeInAnyOrderAndAlone) {
+  Fixture& s = fixture();
+  const double w = 2.0 * M_PI / 180.0 / std::sqrt(3.0);
+  ApproachProblem p(s.sc, s.models, Eigen::Vector3d(w, w, w));
+  const Eigen::VectorXd x = p.initial_guess();
+  std::vector<double> times;
+  for (int i = 0; i <= 150; ++i) times.push_back(p.duration() * i / 150.0);
+  std::vector<double> reversed(times.rbegin(), times.rend());
+  const std::vector<ApproachSample> up = p.sample(x, times), down = p.sample(x, reversed);
+  double worst = 0.0;
+  for (size_t i = 0; i < times.size(); ++i) {
+    const ApproachSample& a = up[i];
+    const ApproachSample& b = down[times.size() - 1 - i];
+    ASSERT_EQ(a.t, b.t);
+    const ApproachSample alone = p.sample(x, {times[i]}).front();
+    for (const ApproachSample* o : {&b, &alone}) {
+      worst = std::max(worst, (a.H_IT.R - o->H_IT.R).cwiseAbs().maxCoeff());
+      worst = std::max(worst, (a.H_IT.p - o->H_IT.p).cwiseAbs().maxCoeff());
+      worst = std::max(worst, (a.H_IG.p - o->H_IG.p).cwiseAbs().maxCoeff());
+      worst = std::max(worst, std::abs(a.depth - o->depth));
+    }
+  }
+  std::printf("ascending batch vs reversed and alone: largest difference %.1e\n", worst);
+  EXPECT_LT(worst, 1e-12);
 }
 
 // The collision rows (scenario with a `collision` section) against central differences.

@@ -125,7 +125,8 @@ struct PairDistance {
 struct CollisionData {
   explicit CollisionData(const CollisionModel& model);
   std::vector<PairDistance> pairs;
-  /// group_soft_minimum: which pairs it computed (the others keep older values), and its scratch.
+  /// Which pairs the last group_soft_minimum, frozen_group_soft_minimum or distances_below computed
+  /// (the others keep older values), and group_soft_minimum's scratch.
   std::vector<char> computed;
   std::vector<std::pair<double, std::size_t>> order;
   /// d distance / dq (pairs x n, m/rad).
@@ -165,13 +166,13 @@ void compute_distances_attached(const CollisionModel& model, CollisionData& data
                                 bool gradients);
 
 /// The pairs that can come within `fraction` of their margin plus `threshold`: every pair with
-/// `counted[k]` != 0 (every pair if `counted` is empty) whose lower bound of distance - fraction *
-/// margin (the bound of group_soft_minimum) is below `threshold` gets its exact distance, as
-/// compute_distances makes it without gradients; `data.computed` marks them, the others keep older
-/// values and have distance - fraction * margin >= threshold. Returns the least distance -
-/// fraction * margin over the computed pairs (+inf when none is; NaN at the first NaN distance). A validity check
-/// (threshold 0) or a running minimum (threshold: the minimum so far) thus gets the exact answer without the distant
-/// pairs' GJK calls.
+/// `counted[k]` != 0 (every pair if `counted` is empty, unlike soft_minimum's mask) whose lower
+/// bound of distance - fraction * margin (the bound of group_soft_minimum) is below `threshold`
+/// gets its exact distance, as compute_distances makes it without gradients; `data.computed` marks
+/// them, the others keep older values and have distance - fraction * margin >= threshold. Returns
+/// the least distance - fraction * margin over the computed pairs (+inf when none is, NaN when a
+/// computed distance is NaN). A validity check (threshold 0) or a running minimum (threshold: the
+/// minimum so far) thus gets the exact answer without the distant pairs' GJK calls.
 double distances_below(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
                        const dynamics::SE3& H_IB, const TargetPlacement& target, double fraction, double threshold,
                        const std::vector<char>& counted = {});

@@ -72,7 +72,9 @@ class ApproachProblem;
 /// own scratch, so one trajectory may be sampled from several threads.
 class ApproachTrajectory {
  public:
-  /// The whole state at the given times in [0, t_f1] (any order); throws Error for a time outside.
+  /// The whole state at the given times in [0, t_f1] (any order; the Target is propagated from the
+  /// previous time while they ascend, so a state agrees with the same time sampled alone to the
+  /// propagation's rounding); throws Error for a time outside.
   std::vector<ApproachSample> sample(const std::vector<double>& times) const;
   const Eigen::VectorXd& parameters() const { return x_; }
   double duration() const;

@@ -93,8 +93,9 @@ class RigidizationProblem : public NlpProblem<RigidizationProblem> {
 
   /// Hessian of the Lagrangian obj_factor * cost + lambda^T g (dense, num_variables() square) for
   /// HessianMode::Structured: at every quadrature node and via point the exact second derivatives
-  /// of the power and of lambda^T tau in the local state (base attitude, q, qd, qdd; forward
-  /// differences of their analytic gradients, the qdd block exact zero), chained through the spline
+  /// of the power and of lambda^T tau in the local state (base attitude, q, qd, qdd; the attitude
+  /// and q columns by forward differences of their analytic gradients, the qd-qd block in closed
+  /// form from M_hat's Christoffel symbols, the qdd block exact zero), chained through the spline
   /// basis and the attitude sensitivity; the collision rows' d2/dq2 likewise. Left out: the
   /// attitude's own second-order sensitivity to x, times d(power)/d(attitude). False if a value is
   /// not finite; throws Error for wrong sizes.
