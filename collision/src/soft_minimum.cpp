@@ -65,6 +65,13 @@ double distances_below(const CollisionModel& model, CollisionData& data, const d
   return nan ? NAN : least;  // a NaN distance: a state nothing can be said of
 }
 
+double distances_below(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
+                       const dynamics::SE3& H_IB, const dynamics::SE3& H_IT, double fraction, double threshold,
+                       const std::vector<char>& counted) {
+  return distances_below(model, data, fk, H_IB, TargetPlacement{H_IT, -1, dynamics::SE3::Identity()}, fraction,
+                         threshold, counted);
+}
+
 void freeze_group(const CollisionModel& model, const CollisionData& data, const dynamics::Data& fk,
                   const dynamics::SE3& H_IB, const TargetPlacement& target, FrozenGroup& out) {
   const detail::Placement pl = detail::place(fk, H_IB, target);

@@ -31,6 +31,9 @@ void ApproachProblem::Impl::integrate_base(Work& work, const Eigen::MatrixXd& C,
       }
       if (base_steps) {
         BaseStep& st = (*base_steps)[static_cast<size_t>(s)];
+        st.b = b;
+        st.q = q;
+        st.qd = qd;
         st.w = w;
         st.Aq = Aq;
         st.Aqd = Aqd;

@@ -201,8 +201,7 @@ Eigen::Vector3d ApproachProblem::Impl::camera_point_hessian(Work& work, const Ei
   return mu;
 }
 
-void ApproachProblem::Impl::attitude_curvature(Work& work, const Eigen::MatrixXd& C,
-                                               const std::vector<BaseStep>& base_steps,
+void ApproachProblem::Impl::attitude_curvature(Work& work, const std::vector<BaseStep>& base_steps,
                                                const std::vector<Eigen::Vector3d>& mu, Eigen::MatrixXd& H) const {
   // psi(x) = sum_c mu_c . theta_c(x) with mu fixed; its Hessian is sym(d/dx sum_c S_c^T mu_c) (the
   // right-trivialized chart's transport between x and x + dx is antisymmetric and drops out). The
@@ -214,14 +213,14 @@ void ApproachProblem::Impl::attitude_curvature(Work& work, const Eigen::MatrixXd
   // (central differences of its closed form) and the adjoint's own derivative A_s = da_s/dx, swept
   // backwards: A_s = E_s (A_{s+1} - [a_{s+1}]x J_r(phi_s) h dw_s).
   const int per_cam = steps / cams;
-  Eigen::VectorXd q, qd, qdd;
   Eigen::Matrix<double, 3, Eigen::Dynamic> Aq(3, n), Aqd(3, n);
   Eigen::MatrixXd D = Eigen::MatrixXd::Zero(nvar, nvar), A = Eigen::MatrixXd::Zero(3, nvar);
   Eigen::Vector3d a = Eigen::Vector3d::Zero();
   for (int s = steps - 1; s >= 0; --s) {
     const auto i = static_cast<size_t>(s);
     const BaseStep& st = base_steps[i];
-    const Basis b = joint_state(C, (s + 0.5) * h, q, qd, qdd);
+    const Basis& b = st.b;
+    const Eigen::VectorXd &q = st.q, &qd = st.qd;
     const Eigen::Vector3d phi = h * st.w;
     const Eigen::MatrixXd& dw = st.dw;
     if ((s + 1) % per_cam == 0) a += mu[static_cast<size_t>((s + 1) / per_cam - 1)];
@@ -279,7 +278,7 @@ void ApproachProblem::Impl::structured_hessian(Work& work, const Eigen::VectorXd
     const auto i = static_cast<size_t>(c);
     mu[i] = camera_point_hessian(work, C, R_cam[i], S_cam[i], c, lambda, H);
   }
-  attitude_curvature(work, C, base_steps, mu, H);
+  attitude_curvature(work, base_steps, mu, H);
   const Eigen::MatrixXd Ht = H.transpose();
   H = 0.5 * (H + Ht);
 }

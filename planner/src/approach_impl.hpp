@@ -125,9 +125,11 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
     return spline_points(x, scenario.q_init, Eigen::VectorXd::Zero(n));
   }
 
-  // One midpoint step of the attitude integration (zero momentum): the body rate w at the step's
-  // midpoint, its Jacobians in q and qd there (3 x n) and dw/dx (3 x nvar).
+  // One midpoint step of the attitude integration (zero momentum): the basis and joint state at the
+  // step's midpoint, the body rate w there, its Jacobians in q and qd (3 x n) and dw/dx (3 x nvar).
   struct BaseStep {
+    Basis b;
+    Eigen::VectorXd q, qd;
     Eigen::Vector3d w;
     Eigen::MatrixXd Aq, Aqd, dw;
   };
@@ -215,10 +217,10 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
   Eigen::Vector3d camera_point_hessian(Work& w, const Eigen::MatrixXd& C, const Eigen::Matrix3d& R,
                                        const Eigen::MatrixXd& S, int c, const Eigen::VectorXd& lambda,
                                        Eigen::MatrixXd& H) const;
-  // sum_c mu_c^T d2theta_c/dx2 at the control points C (an adjoint sweep of the attitude
-  // integration, over the steps integrate_base recorded), added into H.
-  void attitude_curvature(Work& w, const Eigen::MatrixXd& C, const std::vector<BaseStep>& base_steps,
-                          const std::vector<Eigen::Vector3d>& mu, Eigen::MatrixXd& H) const;
+  // sum_c mu_c^T d2theta_c/dx2 (an adjoint sweep of the attitude integration over the steps
+  // integrate_base recorded at the control points), added into H.
+  void attitude_curvature(Work& w, const std::vector<BaseStep>& base_steps, const std::vector<Eigen::Vector3d>& mu,
+                          Eigen::MatrixXd& H) const;
 };
 
 // The scratch of one evaluating thread (ApproachProblem::Workspace).

@@ -240,7 +240,7 @@ double closest_distance(const ApproachProblem& approach, const Eigen::VectorXd& 
   for (const ApproachSample& s : approach.sample(x, detail::dense_times(approach.duration(), intervals))) {
     dynamics::forward_kinematics(models.chaser, fk, dynamics::SE3::Identity(), s.q);
     // Only the pairs that can come closer than the closest so far are computed.
-    collision::distances_below(cm, cd, fk, s.H_IB, {s.H_IT, -1, dynamics::SE3::Identity()}, 0.0, closest);
+    collision::distances_below(cm, cd, fk, s.H_IB, s.H_IT, 0.0, closest);
     for (size_t k = 0; k < cm.pairs().size(); ++k)
       if (cd.computed[k] && cd.pairs[k].distance < closest) {
         closest = cd.pairs[k].distance;

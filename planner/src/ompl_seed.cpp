@@ -82,8 +82,7 @@ class Clearance {
   bool keeps_margins(const Eigen::VectorXd& q) {
     ++checks;
     dynamics::forward_kinematics(models_.chaser, fk_, dynamics::SE3::Identity(), q);
-    const collision::TargetPlacement target{H_IT_, -1, dynamics::SE3::Identity()};
-    return collision::distances_below(*models_.collision, data_, fk_, H_IB_, target, fraction_, 0.0) >= 0.0;
+    return collision::distances_below(*models_.collision, data_, fk_, H_IB_, H_IT_, fraction_, 0.0) >= 0.0;
   }
   long checks = 0;
 

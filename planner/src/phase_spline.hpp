@@ -121,9 +121,10 @@ struct PhaseSpline {
   }
 
   // H += scale * G^T Hw G for the local state w = (dtheta, q, qd, ...) (3 + orders n; Hw
-  // symmetric) of an instant with basis b and attitude sensitivity S (3 x n nb), G = dw/dx
-  // (S, then q, qd, ... of every joint through the basis): the attitude block densely, the joint-state block over the
-  // active parameters, the cross terms as S^T (Htz dz/dx) and its transpose.
+  // symmetric) of an instant with basis b and attitude sensitivity S (3 x n nb), G = dw/dx (S,
+  // then q, qd, ... of every joint through the basis): the attitude block densely, the
+  // joint-state block over the active parameters, the cross terms as S^T (Htz dz/dx) and its
+  // transpose.
   template <typename Matrix>
   void add_state_curvature(const Basis& b, const Eigen::MatrixXd& S, int orders, const Matrix& Hw, double scale,
                            Eigen::MatrixXd& H) const {

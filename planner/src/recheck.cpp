@@ -77,8 +77,7 @@ class CollisionRecheck {
     if (!model_) return;
     dynamics::forward_kinematics(chaser, fk_, dynamics::SE3::Identity(), q);
     // Only the pairs that can come below half their margin are computed.
-    const collision::TargetPlacement target{H_IT, -1, dynamics::SE3::Identity()};
-    collision::distances_below(*model_, *data_, fk_, H_IB, target, 0.5, 0.0, near_grasp ? not_near_grasp_ : all_);
+    collision::distances_below(*model_, *data_, fk_, H_IB, H_IT, 0.5, 0.0, near_grasp ? not_near_grasp_ : all_);
     for (size_t k = 0; k < model_->pairs().size(); ++k) {
       const collision::CollisionPair& p = model_->pairs()[k];
       if (!data_->computed[k]) continue;

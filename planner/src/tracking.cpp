@@ -304,8 +304,7 @@ class Recorder {
     if (!cm_) return;
     dynamics::forward_kinematics(model_, *cfk_, dynamics::SE3::Identity(), q);
     // Only the pairs that can come closer than the least clearance so far (or collide) are computed.
-    const collision::TargetPlacement target{st.H_IT, -1, dynamics::SE3::Identity()};
-    collision::distances_below(*cm_, *cdata_, *cfk_, H_IB, target, 0.5, std::max(least_clearance_, 0.0), checked_);
+    collision::distances_below(*cm_, *cdata_, *cfk_, H_IB, st.H_IT, 0.5, std::max(least_clearance_, 0.0), checked_);
     for (size_t k = 0; k < cm_->pairs().size(); ++k) {
       const collision::CollisionPair& pr = cm_->pairs()[k];
       if (!cdata_->computed[k]) continue;

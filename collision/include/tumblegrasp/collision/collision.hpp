@@ -177,6 +177,11 @@ double distances_below(const CollisionModel& model, CollisionData& data, const d
                        const dynamics::SE3& H_IB, const TargetPlacement& target, double fraction, double threshold,
                        const std::vector<char>& counted = {});
 
+/// distances_below for the Target free at `H_IT`.
+double distances_below(const CollisionModel& model, CollisionData& data, const dynamics::Data& fk,
+                       const dynamics::SE3& H_IB, const dynamics::SE3& H_IT, double fraction, double threshold,
+                       const std::vector<char>& counted = {});
+
 /// Soft minimum over the pairs with `counted[i]` != 0 of e_i = distance_i - margin_i:
 /// s = e_min - log(sum_i exp(-k (e_i - e_min))) / k with k = `sharpness` (1/m). s <= min_i e_i, so
 /// s >= 0 implies every counted pair keeps its margin; s is smooth where the distances are, and at
