@@ -83,13 +83,16 @@ void read_controller(const std::string& path, simulation::ClosedLoopConfig& cfg)
       im.max_position_error = x;
     else if (k == "max_angle_error_deg")
       im.max_angle_error = x * M_PI / 180.0;
+    else if (k == "limit_tolerance")
+      cfg.limit_tolerance = x;
     else
       throw Error(
           path + ": unknown field '" + k +
               "' (known: nullspace_stiffness, nullspace_damping, "
               "limit_activation_deg, limit_stiffness, limit_damping, limit_priority_distance_deg, "
               "limit_hold_distance_deg, "
-              "limit_priority_bandwidth, limit_priority_lookahead_s, max_position_error_m, max_angle_error_deg)",
+              "limit_priority_bandwidth, limit_priority_lookahead_s, max_position_error_m, max_angle_error_deg, "
+              "limit_tolerance)",
           ErrorKind::Config);
   }
 }

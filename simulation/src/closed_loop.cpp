@@ -40,6 +40,9 @@ void check_inputs(const Scene& scene, const ClosedLoopConfig& cfg) {
   if (cfg.refine.run && !(cfg.refine.lead_s > 0 && cfg.refine.lead_s < cfg.observation_s))
     throw Error("ClosedLoopConfig: refine.lead_s = " + std::to_string(cfg.refine.lead_s) +
                 ", expected > 0 and < observation_s = " + std::to_string(cfg.observation_s));
+  if (!(cfg.limit_tolerance >= 0.0) || !std::isfinite(cfg.limit_tolerance))
+    throw Error("ClosedLoopConfig: limit_tolerance = " + std::to_string(cfg.limit_tolerance) +
+                ", expected a finite value >= 0");
 }
 
 // The controllers' models: the config's where it gives them, else the plant's. Throws Error when

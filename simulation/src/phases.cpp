@@ -1,6 +1,7 @@
 #include "phases.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include <Eigen/Geometry>
 
@@ -53,7 +54,7 @@ bool ManeuverPhases::refine(double t, bool ekf_ready, const control::TargetEstim
   if (!ekf_ready) {
     note = "fallback: no camera frame reached the EKF before the refinement";
   } else {
-    const Eigen::Vector3d estimate = est.omega_T;
+    const Eigen::Vector3d estimate = key_for(t, est.omega_T, "refine", log);
     const synthesizer::Result r = table_.select(estimate, sel_);
     if (synthesizer::Result::Ok != r && synthesizer::Result::OutsideCoverage != r) {
       note = std::string("fallback: lookup ") + synthesizer::to_string(r) + " for the estimated key";
@@ -73,6 +74,15 @@ bool ManeuverPhases::refine(double t, bool ekf_ready, const control::TargetEstim
   return true;
 }
 
+Eigen::Vector3d ManeuverPhases::key_for(double t, const Eigen::Vector3d& omega, const char* kind, RunLog& log) const {
+  const double limit = table_.options().max_key_norm, norm = omega.norm();
+  if (!(norm > limit) || !(norm <= limit * (1.0 + cfg_.limit_tolerance))) return omega;
+  log.event(t, kind,
+            "estimate " + fmt(norm * 180.0 / M_PI) + " deg/s beyond the tumble-rate limit " +
+                fmt(limit * 180.0 / M_PI) + " deg/s: looked up scaled onto the limit");
+  return omega * (limit / norm);
+}
+
 bool ManeuverPhases::lookup(double t, bool ekf_ready, const control::TargetEstimate& est, const dynamics::SE3& H_IE,
                             RunLog& log) {
   RunOutcome& out = log.outcome();
@@ -88,7 +98,7 @@ bool ManeuverPhases::lookup(double t, bool ekf_ready, const control::TargetEstim
     out.key_distance = (out.key_estimate - Eigen::Vector3d(entry_->key)).norm();
     what = "refined entry for the estimate at t = -" + fmt(cfg_.refine.lead_s) + " s";
   } else {
-    const synthesizer::Result r = table_.select(out.key_estimate, sel_);
+    const synthesizer::Result r = table_.select(key_for(t, out.key_estimate, "lookup", log), sel_);
     if (synthesizer::Result::Ok != r && synthesizer::Result::OutsideCoverage != r) {
       log.fail(t, "lookup", std::string(synthesizer::to_string(r)) + " for the estimated key");
       return false;

@@ -63,6 +63,9 @@ class ManeuverPhases {
   // With cfg.refine: at t = -lead_s the lookup for the EKF's estimate then, refined by
   // cfg.refine.run; the refined entry, if any, is flown from t = 0. False after a failure.
   bool refine(double t, bool ekf_ready, const control::TargetEstimate& est, RunLog& log);
+  // The key to look up for the EKF's estimate `omega`: `omega` itself, or scaled onto the table's
+  // tumble-rate limit when it lies beyond it by at most cfg.limit_tolerance (logged as event `kind`).
+  Eigen::Vector3d key_for(double t, const Eigen::Vector3d& omega, const char* kind, RunLog& log) const;
   // The lookup at t = 0 from the EKF's tumble estimate (or the refined entry); false after a failure.
   bool lookup(double t, bool ekf_ready, const control::TargetEstimate& est, const dynamics::SE3& H_IE, RunLog& log);
   // Phases 1-2: servo + impedance torques; false after a failure.

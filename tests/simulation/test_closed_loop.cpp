@@ -235,6 +235,37 @@ TEST(ClosedLoop, NoUsableEntryNearTheKeyFailsTheLookup) {
   EXPECT_TRUE(named);
 }
 
+// An estimate just beyond the table's tumble-rate limit (here the true rate itself lies 2% beyond
+// it) is looked up scaled onto the limit, and the event says so; 11% beyond, or with no tolerance,
+// the lookup fails naming the limit; a negative tolerance is refused.
+TEST(ClosedLoop, AnEstimateJustBeyondTheTumbleRateLimitIsLookedUpOnIt) {
+  const SyntheticCase& c = synthetic();
+  const auto run = [&](double limit_fraction, double tolerance) {
+    synthesizer::TableOptions o;
+    o.max_key_norm = limit_fraction * c.entry.key.norm();
+    const synthesizer::Table table(synthesizer::KeySpec{}, std::vector<synthesizer::Entry>{c.entry}, o);
+    ClosedLoopConfig cfg;
+    cfg.camera.noise = false;
+    cfg.limit_tolerance = tolerance;
+    return run_closed_loop(c.scene, table, cfg);
+  };
+  const auto event_with = [](const RunRecord& rec, const std::string& piece) {
+    for (const Event& e : rec.events)
+      if (e.detail.find(piece) != std::string::npos) return true;
+    return false;
+  };
+  const RunRecord near = run(0.98, 0.05);
+  EXPECT_TRUE(near.outcome.success) << near.outcome.failure;
+  EXPECT_TRUE(event_with(near, "beyond the tumble-rate limit"));
+  EXPECT_EQ(near.outcome.key_selected, c.entry.key);
+  for (const RunRecord& rec : {run(0.90, 0.05), run(0.98, 0.0)}) {
+    EXPECT_EQ(rec.outcome.failure, "lookup");
+    EXPECT_TRUE(event_with(rec, "ErrorBeyondTumbleLimit"));
+    EXPECT_FALSE(event_with(rec, "scaled onto the limit"));
+  }
+  EXPECT_THROW(run(0.98, -0.01), Error);
+}
+
 }  // namespace
 }  // namespace tumblegrasp::simulation
 

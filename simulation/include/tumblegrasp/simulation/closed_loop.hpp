@@ -84,6 +84,12 @@ struct ClosedLoopConfig {
   double settle_s = 2.0;
   double record_rate_hz = 100.0;  ///< rows of the time-series record
   double rest_joint_rate = 1e-3;  ///< "at rest": max |qd| (rad/s) at the end
+  /// An estimated tumble rate beyond the table's tumble-rate limit (TableOptions::max_key_norm) by at
+  /// most this fraction of it is looked up scaled onto the limit: the Target does not tumble faster
+  /// than the limit the database was planned for, so the excess is the estimate's error (event
+  /// `lookup` or `refine` says so). Farther beyond, the lookup fails (`ErrorBeyondTumbleLimit`).
+  /// >= 0; 0 refuses every estimate beyond the limit.
+  double limit_tolerance = 0.05;
   CameraConfig camera;
   GraspCriteria grasp;
   control::TargetEkfConfig ekf;  ///< principal_inertia: the controller's Target model
