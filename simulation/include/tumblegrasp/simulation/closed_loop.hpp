@@ -153,6 +153,8 @@ struct RunOutcome {
   Eigen::Vector3d key_estimate = Eigen::Vector3d::Zero();  ///< EKF's omega_T at t = 0 (rad/s)
   Eigen::Vector3d key_true = Eigen::Vector3d::Zero();
   Eigen::VectorXd key_selected;
+  /// Distance of key_selected from the key looked up: key_estimate, or key_estimate scaled onto the
+  /// tumble-rate limit (ClosedLoopConfig::limit_tolerance); from key_estimate for a refined entry.
   double key_distance = 0.0;
   /// With ClosedLoopConfig::refine: "refined" (the refined entry was flown) or "fallback: <why>"
   /// (the lookup at t = 0 was); empty without refinement.
