@@ -197,37 +197,6 @@ PlanResult run_starts(const Scenario& sc, const ScenarioModels& models, const Ei
   return finish_search(s, starts, g.minima_tolerance, t_start, opt);
 }
 
-}  // namespace
-
-PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
-                      std::int64_t grid_index, const PlanOptions& opt) {
-  if (!omega_T0.allFinite()) throw Error("plan: tumble key must be finite", ErrorKind::Usage);
-  if (sc.planner.starts < 1)
-    throw Error("plan: planner.starts = " + std::to_string(sc.planner.starts) + ", expected >= 1", ErrorKind::Usage);
-  ApproachProblem approach(sc, models, omega_T0);
-  std::vector<SearchStart> starts;
-  // A warm start goes first; the deterministic starts remain as fallbacks.
-  if (opt.warm_start && opt.warm_start->approach_x.size() == approach.num_variables())
-    starts.push_back({sy::StartKind::WarmStart, *opt.warm_start, -1});
-  std::int64_t branch = 0;
-  for (Eigen::VectorXd& x : approach.initial_guesses(sc.planner.starts)) {
-    SearchStart st{sy::StartKind::IkBranch, {}, branch++};
-    st.warm.approach_x = std::move(x);
-    starts.push_back(std::move(st));
-  }
-  // Starts in order until one gives a usable entry; without one, the first start's record stands,
-  // its failure extended by the others'.
-  return run_starts(sc, models, omega_T0, grid_index, opt, approach, starts, true);
-}
-
-std::uint64_t node_seed(std::uint64_t global_seed, std::int64_t grid_index) {
-  // splitmix64 of the global seed advanced by (index + 1) golden-ratio steps: distinct, well-mixed
-  // seeds for neighbouring indices.
-  return detail::splitmix_mix(global_seed + detail::kGolden * (static_cast<std::uint64_t>(grid_index) + 1));
-}
-
-namespace {
-
 // Smallest signed distance over every pair of the collision model (allowed_near_grasp ones included)
 // along the approach x at the re-check's density, against the moving Target and base as sample()
 // gives them; the pair and time in `where`.
@@ -250,23 +219,17 @@ double closest_distance(const ApproachProblem& approach, const Eigen::VectorXd& 
   return closest;
 }
 
-}  // namespace
-
-std::vector<SearchStart> search_starts(const Scenario& sc, const ScenarioModels& models,
-                                       const Eigen::Vector3d& omega_T0) {
-  const GlobalSearchSettings& g = sc.planner.global_search;
-  if (g.starts < 1)
-    throw Error("plan: planner.global_search.starts = " + std::to_string(g.starts) + ", expected >= 1",
-                ErrorKind::Usage);
-  ApproachProblem approach(sc, models, omega_T0);
-  const std::vector<Eigen::VectorXd> ends = approach.pregrasp_configurations(g.starts);
+// One start per end point (IK branch b of the pre-grasp pose): the blend to it, or where that blend
+// penetrates a shape (signed distance < 0 at the re-check's density), an OMPL path to the same
+// branch; a blend that only comes closer than the margin stays, the NLP's collision rows push it
+// out. If OMPL finds no path the blend stays.
+std::vector<SearchStart> branch_starts(const Scenario& sc, const ScenarioModels& models,
+                                       const Eigen::Vector3d& omega_T0, const ApproachProblem& approach,
+                                       const std::vector<Eigen::VectorXd>& ends) {
   std::vector<SearchStart> out;
   for (std::size_t b = 0; b < ends.size(); ++b) {
     SearchStart st{sy::StartKind::IkBranch, {}, static_cast<std::int64_t>(b)};
     st.warm.approach_x = approach.blend_to(ends[b]);
-    // A blend that penetrates a shape (signed distance < 0 at the re-check's density) is replaced
-    // by an OMPL path to the same branch; one that only comes closer than the margin stays, the
-    // NLP's collision rows push it out. If OMPL finds no path the blend stays.
     std::string where;
     if (models.collision &&
         closest_distance(approach, st.warm.approach_x, models, sc.planner.approach.via_points * 10, where) < 0.0) {
@@ -280,6 +243,50 @@ std::vector<SearchStart> search_starts(const Scenario& sc, const ScenarioModels&
     }
     out.push_back(std::move(st));
   }
+  return out;
+}
+
+}  // namespace
+
+std::vector<SearchStart> quick_starts(const Scenario& sc, const ScenarioModels& models,
+                                      const Eigen::Vector3d& omega_T0) {
+  if (sc.planner.starts < 1)
+    throw Error("plan: planner.starts = " + std::to_string(sc.planner.starts) + ", expected >= 1", ErrorKind::Usage);
+  const ApproachProblem approach(sc, models, omega_T0);
+  return branch_starts(sc, models, omega_T0, approach, approach.pregrasp_configurations(sc.planner.starts));
+}
+
+PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
+                      std::int64_t grid_index, const PlanOptions& opt) {
+  if (!omega_T0.allFinite()) throw Error("plan: tumble key must be finite", ErrorKind::Usage);
+  if (sc.planner.starts < 1)
+    throw Error("plan: planner.starts = " + std::to_string(sc.planner.starts) + ", expected >= 1", ErrorKind::Usage);
+  ApproachProblem approach(sc, models, omega_T0);
+  std::vector<SearchStart> starts;
+  // A warm start goes first; the deterministic starts remain as fallbacks.
+  if (opt.warm_start && opt.warm_start->approach_x.size() == approach.num_variables())
+    starts.push_back({sy::StartKind::WarmStart, *opt.warm_start, -1});
+  for (SearchStart& st : quick_starts(sc, models, omega_T0)) starts.push_back(std::move(st));
+  // Starts in order until one gives a usable entry; without one, the first start's record stands,
+  // its failure extended by the others'.
+  return run_starts(sc, models, omega_T0, grid_index, opt, approach, starts, true);
+}
+
+std::uint64_t node_seed(std::uint64_t global_seed, std::int64_t grid_index) {
+  // splitmix64 of the global seed advanced by (index + 1) golden-ratio steps: distinct, well-mixed
+  // seeds for neighbouring indices.
+  return detail::splitmix_mix(global_seed + detail::kGolden * (static_cast<std::uint64_t>(grid_index) + 1));
+}
+
+std::vector<SearchStart> search_starts(const Scenario& sc, const ScenarioModels& models,
+                                       const Eigen::Vector3d& omega_T0) {
+  const GlobalSearchSettings& g = sc.planner.global_search;
+  if (g.starts < 1)
+    throw Error("plan: planner.global_search.starts = " + std::to_string(g.starts) + ", expected >= 1",
+                ErrorKind::Usage);
+  ApproachProblem approach(sc, models, omega_T0);
+  const std::vector<Eigen::VectorXd> ends = approach.pregrasp_configurations(g.starts);
+  std::vector<SearchStart> out = branch_starts(sc, models, omega_T0, approach, ends);
   // Perturbations of the branches in turn, from the node's seed (a stream apart from the IK's).
   std::uint64_t rng = sc.planner.seed ^ 0xD1B54A32D192ED03ULL;
   for (std::size_t k = 0; static_cast<int>(out.size()) < g.starts; ++k) {

@@ -16,6 +16,7 @@
 
 #include "../common/temp_dir.hpp"
 #include "ompl_seed.hpp"
+#include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/plan.hpp"
@@ -146,6 +147,31 @@ TEST(OmplSeed, TwoProcessesGiveBitIdenticalPaths) {
   // Both "unsolved" would be equal too: the path must exist for the comparison to prove anything.
   ASSERT_EQ(here.rfind("unsolved", 0), std::string::npos) << here;
   EXPECT_EQ(child, here);
+}
+
+// plan_entry's quick starts are the global search's IK-branch starts, OMPL replacements included:
+// on the obstacle scenario, whose blends run through the Target, the same kinds and bit-identical
+// guesses for the first planner.starts branches, and at least one planned path among them.
+TEST(OmplSeed, QuickStartsAreTheSearchsBranchStarts) {
+  const Obstacle& o = obstacle();
+  const Eigen::Vector3d key = Eigen::Vector3d::Zero();
+  const std::vector<SearchStart> quick = quick_starts(o.sc, o.models, key);
+  const std::vector<SearchStart> search = search_starts(o.sc, o.models, key);
+  ASSERT_GE(quick.size(), 1u);
+  ASSERT_LE(static_cast<int>(quick.size()), o.sc.planner.starts);
+  ASSERT_LE(quick.size(), search.size());
+  int planned = 0;
+  for (std::size_t k = 0; k < quick.size(); ++k) {
+    EXPECT_EQ(quick[k].kind, search[k].kind) << "start " << k + 1;
+    EXPECT_NE(quick[k].kind, synthesizer::StartKind::Perturbation) << "start " << k + 1;
+    EXPECT_EQ(quick[k].source, search[k].source) << "start " << k + 1;
+    EXPECT_TRUE(quick[k].warm.approach_x == search[k].warm.approach_x) << "start " << k + 1;
+    planned += quick[k].kind == synthesizer::StartKind::PlannedPath ? 1 : 0;
+  }
+  EXPECT_GE(planned, 1) << "no blend of the obstacle scenario's quick starts was replaced";
+  Scenario none = o.sc;
+  none.planner.starts = 0;
+  EXPECT_THROW(quick_starts(none, o.models, key), Error);
 }
 
 // The planner comparison of docs/collision.md (run by hand:

@@ -13,10 +13,13 @@
 ///    evaluation error) or a converged point whose violation exceeds kMaxViolation.
 /// Later phases are not run after a failed one; an unusable entry carries no trajectory.
 ///
-/// Starts: with planner.starts = N > 1 the three phases run from ApproachProblem::initial_guesses(N)
-/// in order until one start gives a usable entry (a fallback for one key, plan-one: the first usable
-/// start wins, not the cheapest; plan_global below is the grid generator's global search). The entry's multistart
-/// record says how many were tried and which one was stored; its solver_iterations and wall time cover all of them.
+/// Starts: with planner.starts = N > 1 the three phases run from quick_starts (the first N IK
+/// branches of the global search's start list, search_starts: ApproachProblem::initial_guesses(N),
+/// each blend that penetrates a collision shape replaced by an OMPL path) in order until one start
+/// gives a usable entry (a fallback for one key, plan-one --first-usable: the first usable start wins, not
+/// the cheapest; plan_global below is the grid generator's global search). The entry's multistart
+/// record says how many were tried and which one was stored; its solver_iterations and wall time
+/// cover all of them.
 /// Without a usable start the first start's record is kept and `failure` lists every start's reason.
 ///
 /// Re-check: the approach and rigidization trajectories are evaluated again at 10x the via-point
@@ -165,6 +168,13 @@ std::uint64_t node_seed(std::uint64_t global_seed, std::int64_t grid_index);
 /// blend stays. Deterministic (bit-identical in any process).
 std::vector<SearchStart> search_starts(const Scenario& scenario, const ScenarioModels& models,
                                        const Eigen::Vector3d& omega_T0);
+
+/// plan_entry's deterministic starts for one key: the first planner.starts IK branches of the
+/// pre-grasp pose as search_starts makes them (the same OMPL replacement of a blend that penetrates
+/// a shape, the same seeds), without the perturbations; fewer if the IK has fewer branches.
+/// Deterministic. Throws Error(Usage) for planner.starts < 1.
+std::vector<SearchStart> quick_starts(const Scenario& scenario, const ScenarioModels& models,
+                                      const Eigen::Vector3d& omega_T0);
 
 /// The global search: the starts run in order (approach, tracking, rigidization and the re-checks)
 /// and the cheapest usable entry is kept (ties: the earlier start). With planner.global_search:

@@ -86,7 +86,8 @@ struct GlobalSearchSettings {
 /// Everything the planner needs beyond the models (schema section `planner`).
 struct PlannerSettings {
   std::uint64_t seed = 1;
-  /// Initial guesses tried per tumble state (ApproachProblem::initial_guesses order) until one gives
+  /// Initial guesses tried per tumble state (ApproachProblem::initial_guesses order, an OMPL path
+  /// where a blend penetrates a collision shape: plan_entry) until one gives
   /// a usable entry: the lowest-cost approach can end where the tracking law meets a joint limit
   /// that another branch of the IK avoids.
   int starts = 1;
