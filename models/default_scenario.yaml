@@ -1,4 +1,5 @@
-# tumblegrasp default scenario. Sources and derivations of every number: README.md next to this file.
+# tumblegrasp default scenario, the flight configuration: collision avoidance on and 8 deg kept from every joint
+# limit. Sources and derivations of every number: README.md next to this file.
 # Units: SI; angles in degrees only where a field name says so (_deg, _deg_s); quaternions [w, x, y, z].
 schema_version: 1            # format version of this file
 name: default
@@ -23,7 +24,8 @@ initial_state:
   # approaches along +x of I tilted 5 deg down, from the chaser side; the adapter ring faces the chaser.
   # G is then at (1.7778, 0, 0.2782) m in I, 0.695 m from the arm's shoulder (iiwa_joint_2 origin, at
   # (1.1405, 0, 0) m in I). Placement chosen so that every tumble state of the planner's acceptance set
-  # (rest, 1 and 2 deg/s about x, y, z, (1,1,1), (1,-2,0.5)) plans (README.md, "Reachability").
+  # (rest, 1 and 2 deg/s about x, y, z, (1,1,1), (1,-2,0.5)) plans with 2 deg kept from the joint limits; with
+  # the 8 deg below, 2 deg/s about y does not from the quick starts (README.md, "Reachability").
   target_pose: {position: [2.0, 0.0, 0.8], quaternion_wxyz: [0.8870108331782217, 0.0, 0.4617486132350339, 0.0]}
   target_velocity: [0.0, 0.0, 0.0]   # CoM velocity of T in I, m/s: co-orbiting at rest relative to the chaser (paper I-B)
 # Phase durations (paper, Section IV and Fig. 5: phase transitions at t = 15 s and 18.5 s): approach 15 s,
@@ -59,12 +61,16 @@ planner:
     via_points: 10
     integration_steps: 100
     acceleration_weight: 1.0e-2  # tie-breaker: + 1e-2 * integral of |qdd|^2 (README: planner)
+    cost_points_per_span: 12   # Gauss-Legendre points per knot span: at 8 the optimum of 2 deg/s about (1,-2,0.5)
+                               # sat 3e-5 under its integral (docs/planner.md, "Cost quadrature")
     hessian: structured         # local second derivatives chained (docs/planner.md, "Hessian options of the rigidization")
     ipopt_options: {mu_oracle: probing}  # fewer dearer minima than the default oracle (README: "Hessian options of the rigidization")
   pregrasp_standoff_m: 0.10    # pre-grasp pose 0.10 m behind G along -z_G, closed by homing-in
   homing_duration_s: 2.0       # homing-in at constant speed 0.05 m/s, then 1.5 s for the gripper to close
   limits:
-    position_margin_deg: 2.0   # kept from every joint position limit
+    position_margin_deg: 8.0   # kept from every joint position limit: room for the closed loop off the nodes, where
+                               # G drifts toward the edge of the reach and the elbow must bend further than planned
+                               # (docs/control.md, "Monte Carlo")
     velocity_fraction: 0.9     # of the URDF velocity limits
     torque_fraction: 0.9       # of the URDF effort limits
   camera:
@@ -80,14 +86,13 @@ planner:
     max_wall_time_s: 300
     print_level: 0
     hessian: structured        # exact local second derivatives chained (docs/planner.md, "Hessian options")
-# Collision avoidance (docs/collision.md) is off in the bundled default: this file has no `collision` section. With
-# one, the signed distances of the checked pairs become rows of both NLPs, every tracking node is checked and the 10x
-# re-checks cover them, and the generator's time per node grows with them (what they cost an approach evaluation
-# and a node's global search: docs/collision.md, "Cost, and the pruned soft minimum"). The section for this
-# geometry (scripts/plan_keys.sh OUT --collision appends it to a copy of this file):
-#   collision:
-#     margin_target_m: 0.05        # chaser vs Target shapes
-#     margin_bus_m: 0.05           # arm vs the bus and the arm's mounting link
-#     margin_self_m: 0.02          # arm link vs arm link
-#     allowed_pairs: [[iiwa_link_5, iiwa_link_7]]    # the coarse wrist cylinders overlap by 2.3 mm at the ready pose
-#     allowed_near_grasp: [[gripper, adapter_ring]]  # the gripper closes on the ring: checked in the approach only
+# Collision avoidance (docs/collision.md): the signed distances of the checked pairs are rows of both NLPs, every
+# tracking node is checked and the 10x re-checks cover them (what the rows cost a node's global search:
+# docs/collision.md, "The global search with the rows"). This section is the file's last, so that
+# `sed '/^collision:/,$d'` gives the scenario without it.
+collision:
+  margin_target_m: 0.05        # chaser vs Target shapes
+  margin_bus_m: 0.05           # arm vs the bus and the arm's mounting link
+  margin_self_m: 0.02          # arm link vs arm link
+  allowed_pairs: [[iiwa_link_5, iiwa_link_7]]    # the coarse wrist cylinders overlap by 2.3 mm at the ready pose
+  allowed_near_grasp: [[gripper, adapter_ring]]  # the gripper closes on the ring: checked in the approach only

@@ -1,5 +1,6 @@
 # tumblegrasp small-grid scenario: the default scenario (default_scenario.yaml, whose README.md gives the sources
-# of every number) with a 3 x 3 x 1 grid and 4 starts per node, small enough for the demo and the tests.
+# of every number) with a 3 x 3 x 1 grid and 4 starts per node, without its collision section and with 2 deg kept
+# from the joint limits instead of 8: small and fast enough for the tests.
 # Units: SI; angles in degrees only where a field name says so (_deg, _deg_s); quaternions [w, x, y, z].
 schema_version: 1            # format version of this file
 name: small_grid

@@ -7,9 +7,9 @@
 # For the global search a second table gives per key the starts run, usable starts, distinct
 # minima, the winning start's kind and the stored cost relative to the first start's
 # (docs/planner.md, "Global search").
-# With --collision the bundled default scenario is copied to OUT_DIR/scenario/ with the collision
-# section its comments give (models/default_scenario.yaml, end) appended, and planned instead.
-# Usage: scripts/plan_keys.sh [OUT_DIR (default out/keys)] [--collision] [extra plan-one options, e.g. --scenario F --first-usable]
+# With --no-collision the bundled default scenario is copied to OUT_DIR/scenario/ without its collision
+# section (models/default_scenario.yaml's last) and planned instead: the rows-free NLPs.
+# Usage: scripts/plan_keys.sh [OUT_DIR (default out/keys)] [--no-collision] [extra plan-one options, e.g. --scenario F --first-usable]
 # Environment: TG (default build/release/cli/tumblegrasp), JOBS (default 2), KEYS (a space-separated
 # subset of the names below).
 set -euo pipefail
@@ -50,14 +50,13 @@ run_one() {
 export -f run_one
 EXTRA=""
 for arg in "$@"; do
-  if [ "$arg" = --collision ]; then
+  if [ "$arg" = --no-collision ]; then
     mkdir -p "$OUT_DIR/scenario"
     cp models/chaser.urdf models/target.urdf "$OUT_DIR/scenario/"
-    { cat models/default_scenario.yaml; sed -n 's/^#   //p' models/default_scenario.yaml; } \
-      >"$OUT_DIR/scenario/collision_scenario.yaml"
-    grep -q '^collision:' "$OUT_DIR/scenario/collision_scenario.yaml" ||
-      { echo "plan_keys.sh: models/default_scenario.yaml's comments give no '#   collision:' section" >&2; exit 2; }
-    EXTRA="$EXTRA --scenario $OUT_DIR/scenario/collision_scenario.yaml"
+    grep -q '^collision:' models/default_scenario.yaml ||
+      { echo "plan_keys.sh: models/default_scenario.yaml has no 'collision:' section to leave out" >&2; exit 2; }
+    sed '/^collision:/,$d' models/default_scenario.yaml >"$OUT_DIR/scenario/rows_free_scenario.yaml"
+    EXTRA="$EXTRA --scenario $OUT_DIR/scenario/rows_free_scenario.yaml"
   else
     EXTRA="$EXTRA $arg"
   fi

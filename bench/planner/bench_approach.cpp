@@ -1,7 +1,7 @@
 // Cost of one evaluation of the approach NLP (cost + constraints) and of one evaluation with exact
-// derivatives (cost gradient + constraint Jacobian), default scenario, at the initial guess.
-// The ratio of the two is the gradient-to-function cost ratio (finite differences would cost
-// 1 + n_var = 43 function evaluations). The same with the scenario's collision section enabled
+// derivatives (cost gradient + constraint Jacobian), default scenario without its collision
+// section, at the initial guess. The ratio of the two is the gradient-to-function cost ratio
+// (finite differences would cost 1 + n_var = 43 function evaluations). The same with the section
 // (15 x 3 soft-minimum rows over 66 pairs), and the signed distances alone at one via point, give
 // the distance evaluations' share of an NLP evaluation; the differenced Hessian without and with
 // the rows, what one Ipopt iteration spends most of its time on, and the structured Hessian that
@@ -17,20 +17,18 @@ namespace {
 
 using namespace tumblegrasp::planner;
 
-// The collision section models/default_scenario.yaml's comments give.
-Scenario with_collision(Scenario sc) {
-  sc.collision.enabled = true;
-  sc.collision.allowed = {{"iiwa_link_5", "iiwa_link_7"}};
-  sc.collision.allowed_near_grasp = {{"gripper", "adapter_ring"}};
+// The default scenario without its collision section (the rows-free rows of the comparison).
+Scenario without_collision(Scenario sc) {
+  sc.collision.enabled = false;
   return sc;
 }
 
 struct Fixture {
-  Scenario sc = default_scenario();
+  Scenario sc = without_collision(default_scenario());
   ScenarioModels models = load_models(sc);
   ApproachProblem problem{sc, models, Eigen::Vector3d(0.02, -0.01, 0.015)};
   Eigen::VectorXd x = problem.initial_guess();
-  Scenario sc_c = with_collision(default_scenario());
+  Scenario sc_c = default_scenario();
   ScenarioModels models_c = load_models(sc_c);
   ApproachProblem problem_c{sc_c, models_c, Eigen::Vector3d(0.02, -0.01, 0.015)};
 };

@@ -12,7 +12,7 @@
 //    over all converged solves; tracking_fail_rate: tracking failures over the converged approaches
 //    that went on to tracking (not pruned, re-check passed).
 // The scenario is the bundled default unless TG_BENCH_SCENARIO names a scenario file (e.g. the copy
-// with the collision section that `scripts/plan_keys.sh OUT --collision` writes).
+// without the collision section that `scripts/plan_keys.sh OUT --no-collision` writes).
 //   build/release/bench/planner/bench_search --benchmark_counters_tabular=true
 #include <benchmark/benchmark.h>
 

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../common/json_fields.hpp"
+#include "../common/rows_free_scenario.hpp"
 #include "../database/test_support.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/dynamics/payload.hpp"
@@ -57,7 +58,7 @@ Eigen::Vector3d angular_rate(const Eigen::Matrix3d& R0, const Eigen::Matrix3d& R
 class Cli : public ::testing::Test {
  protected:
   void SetUp() override {
-    scenario_ = planner::default_scenario();
+    scenario_ = tumblegrasp::test::rows_free_default_scenario();  // synthetic entries: no collision distances
     models_ = planner::load_models(scenario_);
     meta_ = test_metadata(planner::scenario_signature(scenario_));
     meta_.scenario.text = scenario_.text;

@@ -20,6 +20,7 @@
 
 #include "../common/cli_run.hpp"
 #include "../common/json_fields.hpp"
+#include "../common/rows_free_scenario.hpp"
 #include "../database/test_support.hpp"
 #include "tumblegrasp/database/database.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
@@ -300,11 +301,11 @@ TEST_F(PlannedDistances, PlotEntryDrawsTheDistancePanel) {
                                std::filesystem::copy_options::overwrite_existing);
 }
 
-// A database for the default scenario (no collision section) with one synthetic usable entry.
+// A database for the default scenario without its collision section with one synthetic usable entry.
 class UncheckedDatabase : public ::testing::Test {
  protected:
   void SetUp() override {
-    const planner::Scenario scenario = planner::default_scenario();
+    const planner::Scenario scenario = tumblegrasp::test::rows_free_default_scenario();
     const planner::ScenarioModels models = planner::load_models(scenario);
     ASSERT_EQ(models.collision, nullptr);
     Metadata meta = test_metadata(planner::scenario_signature(scenario));

@@ -9,7 +9,6 @@ tumblegrasp_add_test(test_entry_recheck SOURCES test_entry_recheck.cpp LIBS tumb
   LABELS planner)
 tumblegrasp_add_test(test_plan SOURCES test_plan.cpp LIBS tumblegrasp::planner tumblegrasp_test_recheck
   LABELS planner slow)
-tumblegrasp_add_test(test_plan_collision SOURCES test_plan_collision.cpp LIBS tumblegrasp::planner LABELS planner slow)
 tumblegrasp_add_test(test_plan_acceptance SOURCES test_acceptance.cpp LIBS tumblegrasp::planner tumblegrasp_test_recheck
   LABELS planner slow)
 tumblegrasp_add_test(test_global_search SOURCES test_global_search.cpp LIBS tumblegrasp::planner LABELS planner slow)

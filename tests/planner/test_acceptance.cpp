@@ -1,44 +1,79 @@
 // The planner-speed issue's acceptance set against what the planner stored before it (label "slow"):
-// every key of the set (rest, 1 and 2 deg/s about x, y, z, (1,1,1), (1,-2,0.5)) plans Optimal, its
-// entry's cost is within 1e-6 relative of, or lower than, the cost recorded from the earlier code
+// every key of the set (rest, 1 and 2 deg/s about x, y, z, (1,1,1), (1,-2,0.5)) plans Optimal on the
+// default scenario (collision rows on), except a key the data file records unusable with its reason
+// (then every start whose approach converged must fail with that reason); its entry's cost is
+// within 1e-6 relative of, or lower than, the cost recorded from the earlier code
 // (tests/planner/data/acceptance_costs.txt, which says how it was made) and within 1e-5 of the
-// integrals computed apart from the NLPs (independent_cost.hpp), and the joint motion is
-// smooth through the tracking phase: joint rates continuous across t_f1 and across the end of
-// homing, joint accelerations bounded; the stored entry passes the outside re-check
-// (tests/common/entry_recheck.hpp) and its multi-start record names the start stored.
+// integrals computed apart from the NLPs (independent_cost.hpp), and the joint motion is smooth
+// through the tracking phase: joint rates continuous across t_f1 and across the end of homing, joint
+// accelerations bounded; the stored entry passes the outside re-check
+// (tests/common/entry_recheck.hpp), every checked pair keeps half its margin over the approach at
+// 10x the via points (an independent pass over every pair) and through tracking, and its
+// multi-start record names the start stored.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "../common/entry_recheck.hpp"
 #include "../common/temp_dir.hpp"
 #include "acceptance_keys.hpp"
 #include "fixture.hpp"
 #include "independent_cost.hpp"
+#include "tumblegrasp/dynamics/algorithms.hpp"
+#include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/plan.hpp"
 
 namespace tumblegrasp::planner {
 namespace {
 
-// name -> (cost before, the largest ratio allowed: 1 + 1e-6 unless the file states a measured exception).
-std::map<std::string, std::pair<double, double>> recorded_costs() {
+// One line of tests/planner/data/acceptance_costs.txt: the cost recorded and the largest ratio
+// allowed (1 + 1e-6 unless the file states a measured exception), or, for a key recorded as
+// "unusable WHAT", the words every start's failure must contain.
+struct Recorded {
+  double cost = NAN;
+  double allowed = 1.0 + 1e-6;
+  std::string unusable;  // empty: the key must plan
+};
+
+std::map<std::string, Recorded> recorded_costs() {
   std::ifstream in(std::string(TUMBLEGRASP_SOURCE_DIR) + "/tests/planner/data/acceptance_costs.txt");
   EXPECT_TRUE(in.good()) << "tests/planner/data/acceptance_costs.txt missing";
-  std::map<std::string, std::pair<double, double>> costs;
+  std::map<std::string, Recorded> costs;
   std::string line;
   while (std::getline(in, line)) {
     if (line.empty() || line[0] == '#') continue;
     std::istringstream s(line);
-    std::string name;
-    double cost = NAN, allowed = 1.0 + 1e-6;
-    s >> name >> cost;
-    if (!(s >> allowed)) allowed = 1.0 + 1e-6;
-    costs[name] = {cost, allowed};
+    std::string name, second;
+    s >> name >> second;
+    Recorded r;
+    if (second == "unusable") {
+      std::getline(s >> std::ws, r.unusable);
+    } else {
+      r.cost = std::stod(second);
+      if (!(s >> r.allowed)) r.allowed = 1.0 + 1e-6;
+    }
+    costs[name] = r;
   }
   return costs;
+}
+
+// The failures of every start in plan_entry's "start K: ..." list ("; "-separated).
+std::vector<std::string> start_failures(const std::string& failure) {
+  std::vector<std::string> out;
+  std::size_t at = 0;
+  while (at < failure.size()) {
+    std::size_t next = failure.find("; start ", at);
+    out.push_back(failure.substr(at, next == std::string::npos ? std::string::npos : next - at));
+    if (next == std::string::npos) break;
+    at = next + 2;
+  }
+  return out;
 }
 
 // Bound on |qdd| through tracking (rad/s^2). The homing hand-over stays near 1 rad/s^2; the largest
@@ -47,17 +82,68 @@ std::map<std::string, std::pair<double, double>> recorded_costs() {
 // (10 1/s times its distance to a limit): the rates stay continuous, their slope does not.
 constexpr double kMaxTrackingAcceleration = 25.0;
 
+// The closest approach per group over the approach at 10x the via points, every pair (no soft
+// minimum), against half its margin; printed per group.
+void expect_approach_keeps_half_the_margins(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& key,
+                                            const Eigen::VectorXd& x, const char* name) {
+  ASSERT_NE(m.collision, nullptr) << "the default scenario has no collision section";
+  ApproachProblem approach(sc, m, key);
+  const int dense = sc.planner.approach.via_points * 10;
+  std::vector<double> times;
+  for (int i = 0; i <= dense; ++i) times.push_back(approach.duration() * i / dense);
+  const collision::CollisionModel& cm = *m.collision;
+  collision::CollisionData cd(cm);
+  dynamics::Data fk(m.chaser);
+  double closest[3] = {INFINITY, INFINITY, INFINITY};
+  std::string which[3];
+  for (const ApproachSample& s : approach.sample(x, times)) {
+    dynamics::forward_kinematics(m.chaser, fk, dynamics::SE3::Identity(), s.q);
+    collision::compute_distances(cm, cd, fk, s.H_IB, s.H_IT, false);
+    for (size_t k = 0; k < cm.pairs().size(); ++k) {
+      const int grp = static_cast<int>(cm.pairs()[k].group);
+      const double excess = cd.pairs[k].distance - 0.5 * cm.pairs()[k].margin;
+      EXPECT_GE(excess, 0.0) << name << ": " << cm.pairs()[k].name << " at t = " << s.t;
+      if (excess < closest[grp]) {
+        closest[grp] = excess;
+        which[grp] = cm.pairs()[k].name + " at t = " + std::to_string(s.t) + " s";
+      }
+    }
+  }
+  for (int grp = 0; grp < 3; ++grp)
+    std::printf("%s: approach, closest %s pair: distance - half margin %.4f m (%s)\n", name,
+                collision::group_name(static_cast<collision::PairGroup>(grp)), closest[grp], which[grp].c_str());
+}
+
 class Acceptance : public testing::TestWithParam<test::AcceptanceKey> {};
 
 TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
   const auto& f = test::fixture();
   const test::AcceptanceKey& c = GetParam();
-  static const std::map<std::string, std::pair<double, double>> before = recorded_costs();
+  static const std::map<std::string, Recorded> before = recorded_costs();
   ASSERT_TRUE(before.count(c.name)) << c.name << " not in acceptance_costs.txt";
   const Eigen::Vector3d key = c.key();
   const PlanResult r = plan_entry(f.sc, f.models, key, 0);
+  const Recorded& rec = before.at(c.name);
+  if (!rec.unusable.empty()) {
+    // A key the file records as unusable from these starts, with the reason: every start whose
+    // approach converged must still fail with it (a change that plans the key fails here, and the
+    // file is re-recorded), and at least one start must get that far.
+    EXPECT_FALSE(synthesizer::is_usable(r.entry.status)) << c.name << " now plans: re-record it";
+    const std::vector<std::string> fails = start_failures(r.failure);
+    EXPECT_EQ(static_cast<int>(fails.size()), f.sc.planner.starts) << r.failure;
+    int converged = 0;
+    for (const std::string& why : fails) {
+      std::printf("%s: %s\n", c.name, why.c_str());
+      if (why.find(": approach: ") != std::string::npos) continue;  // the approach NLP did not converge
+      ++converged;
+      EXPECT_NE(why.find(rec.unusable), std::string::npos)
+          << c.name << ": '" << why << "' lacks '" << rec.unusable << "'";
+    }
+    EXPECT_GE(converged, 1) << r.failure;
+    return;
+  }
   ASSERT_EQ(r.entry.status, synthesizer::EntryStatus::Optimal) << r.failure;
-  const auto [old_cost, allowed] = before.at(c.name);
+  const double old_cost = rec.cost, allowed = rec.allowed;
   std::printf("%s: cost %.9g (before %.9g, ratio %.6f), approach %d it %.2f s, rigidization %d it %.2f s, start %d\n",
               c.name, r.entry.cost, old_cost, r.entry.cost / old_cost, r.approach.stats.iterations,
               r.approach.stats.wall_time_s, r.rigidization.stats.iterations, r.rigidization.stats.wall_time_s,
@@ -87,8 +173,12 @@ TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
   const auto check = tumblegrasp::test::recheck_stored_entry(dir.file("entry.db"), 0);
   EXPECT_TRUE(check.ok()) << c.name << ": " << check.summary();
   std::printf("%s: outside re-check: %s\n", c.name, check.summary().c_str());
-  // The multi-start record names the start stored (2 deg/s about (1,-2,0.5) needs the second: the
-  // first approach ends where tracking drives joint 3 past its velocity limit).
+  expect_approach_keeps_half_the_margins(f.sc, f.models, key, r.approach.x, c.name);
+  EXPECT_GE(r.tracking.closest_pair.distance, r.tracking.closest_pair.bound) << r.tracking.closest_pair.pair;
+  std::printf("%s: tracking, closest pair %s %.4f m at t = %.2f s\n", c.name, r.tracking.closest_pair.pair.c_str(),
+              r.tracking.closest_pair.distance, r.tracking.closest_pair.time);
+  // The multi-start record names the start stored (2 deg/s about (1,-2,0.5) needs the fourth: the
+  // earlier approaches end where tracking drives a joint past its velocity limit).
   const synthesizer::MultiStartStats& ms = r.entry.multistart;
   EXPECT_EQ(ms.feasible_starts, 1);
   EXPECT_GE(ms.best_start, 0);

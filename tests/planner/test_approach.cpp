@@ -21,6 +21,7 @@ namespace {
 
 using test::Fixture;
 using test::fixture;
+using test::mechanics_fixture;
 
 // Trial 0 is x0 itself, later trials x0 with N(0, 0.05^2) added to every parameter.
 Eigen::VectorXd trial_point(const Eigen::VectorXd& x0, int trial, std::mt19937& rng) {
@@ -34,7 +35,7 @@ Eigen::VectorXd trial_point(const Eigen::VectorXd& x0, int trial, std::mt19937& 
 // The starts: the first is the deterministic initial guess, the others end at distinct IK solutions
 // of the pre-grasp pose.
 TEST(Approach, InitialGuessesAreDistinctIkSolutions) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   const Eigen::Vector3d key(0.0, 2.0 * M_PI / 180.0, 0.0);
   ApproachProblem p(s.sc, s.models, key);
   const std::vector<Eigen::VectorXd> g = p.initial_guesses(4);
@@ -59,7 +60,7 @@ TEST(Approach, InitialGuessesAreDistinctIkSolutions) {
 }
 
 TEST(Approach, DerivativesMatchFiniteDifferences) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   const double deg = M_PI / 180.0;
   std::mt19937 rng(4);
   const std::vector<Eigen::Vector3d> keys = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(2 * deg, 0, 0),
@@ -133,7 +134,7 @@ TEST(Approach, DerivativesMatchFiniteDifferences) {
 // the initial guess at 2 deg/s about z does), and with z >= kMinDepth the same condition as
 // |v / z| <= k, checked against the pixel velocities the samples report.
 TEST(Approach, PixelVelocityRowsAreTheBoundWithoutTheDepthPole) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   const double deg = M_PI / 180.0;
   ApproachProblem p(s.sc, s.models, Eigen::Vector3d(0, 0, 2 * deg));
   const auto& names = p.constraint_names();
@@ -186,7 +187,7 @@ TEST(Approach, PixelVelocityRowsAreTheBoundWithoutTheDepthPole) {
 // the same times in reverse (each from t = 0) and each time alone agree to the propagation's
 // rounding, at 2 deg/s about (1,1,1) over the whole phase.
 TEST(Approach, SamplesAgreeInAnyOrderAndAlone) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   const double w = 2.0 * M_PI / 180.0 / std::sqrt(3.0);
   ApproachProblem p(s.sc, s.models, Eigen::Vector3d(w, w, w));
   const Eigen::VectorXd x = p.initial_guess();
@@ -213,7 +214,7 @@ TEST(Approach, SamplesAgreeInAnyOrderAndAlone) {
 
 // The collision rows (scenario with a `collision` section) against central differences.
 TEST(Approach, CollisionRowDerivativesMatchFiniteDifferences) {
-  const auto& [sc, models] = test::collision_fixture();
+  const auto& [sc, models] = test::fixture();
   ASSERT_NE(models.collision, nullptr);
   const double deg = M_PI / 180.0;
   ApproachProblem p(sc, models, Eigen::Vector3d(0.8 * deg, -1.1 * deg, 1.2 * deg));

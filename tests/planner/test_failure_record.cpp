@@ -24,7 +24,7 @@ namespace {
 namespace sy = synthesizer;
 using FK = sy::FailureKind;
 using test::Fixture;
-using test::fixture;
+using test::mechanics_fixture;
 
 constexpr double kDeg = M_PI / 180.0;
 
@@ -85,7 +85,7 @@ void expect_rows_match_names(const std::vector<std::string>& names, const std::v
 }
 
 TEST(FailureRecord, ConstraintRowsNameTheirKindJointAndTime) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const PlannerSettings& ps = f.sc.planner;
   const ApproachProblem a(f.sc, f.models, Eigen::Vector3d(0, 1 * kDeg, 0));
   const int cams = ps.approach.camera_points > 0 ? ps.approach.camera_points : ps.approach.via_points;
@@ -100,7 +100,7 @@ TEST(FailureRecord, ConstraintRowsNameTheirKindJointAndTime) {
 }
 
 TEST(FailureRecord, OfASolveNamesTheStatusOrTheViolatedRow) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const ApproachProblem a(f.sc, f.models, Eigen::Vector3d::Zero());
   const std::vector<std::string>& names = a.constraint_names();
   const auto row = static_cast<int>(std::find(names.begin(), names.end(), "via[3].qd[2]") - names.begin());
@@ -136,7 +136,7 @@ TEST(FailureRecord, OfASolveNamesTheStatusOrTheViolatedRow) {
 }
 
 TEST(FailureRecord, OfATrackingPhaseThatLeavesAVelocityLimitOrComesTooClose) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   // Rest start at the pre-grasp pose (the approach's initial guess ends there).
   const Eigen::Vector3d key(1 * kDeg, 0, 0);
   ApproachProblem a(f.sc, f.models, key);
@@ -187,7 +187,7 @@ TEST(FailureRecord, OfATrackingPhaseThatLeavesAVelocityLimitOrComesTooClose) {
 // other limit and the camera bounds out of reach): the record names joint 4 at the time of its
 // largest q, with that q and the bound -100 rad.
 TEST(FailureRecord, OfAReCheckNamesTheJointTimeValueAndBound) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   Scenario sc = f.sc;
   PlannerSettings& ps = sc.planner;
   ps.pitch_delta = 1e3;

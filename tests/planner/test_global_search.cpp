@@ -11,6 +11,7 @@
 #include <cmath>
 #include <set>
 
+#include "fixture.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/plan.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
@@ -37,8 +38,9 @@ TEST(NodeSeed, DiffersPerNodeAndPerGlobalSeedAndIsStable) {
   EXPECT_EQ(node_seed(1, 7), z ^ (z >> 31));
 }
 
+// Without collision rows (with them a blend that collides is replaced by a planned path: OmplSeed.*).
 TEST(SearchStarts, BranchesFirstThenSeededPerturbationsDeterministic) {
-  Scenario sc = default_scenario();
+  Scenario sc = test::mechanics_fixture().sc;
   sc.planner.global_search.starts = 8;
   const ScenarioModels models = load_models(sc);
   const Eigen::Vector3d key(0.0, 0.0, 0.01);

@@ -57,13 +57,13 @@ void expect_matches_central_differences(Problem& p, const Eigen::VectorXd& x, un
 }
 
 TEST(DifferenceHessian, ApproachMatchesCentralDifferencesOfTheGradient) {
-  const auto& f = test::fixture();
+  const auto& f = test::mechanics_fixture();
   ApproachProblem p(f.sc, f.models, Eigen::Vector3d(0.01, -0.02, 0.015));
   expect_matches_central_differences(p, p.initial_guess(), 3);
 }
 
 TEST(DifferenceHessian, RigidizationMatchesCentralDifferencesOfTheGradient) {
-  const auto& f = test::fixture();
+  const auto& f = test::mechanics_fixture();
   RigidizationProblem p(f.sc, f.models, test::grasp_start(f, Eigen::Vector3d(0.01, 0.015, -0.02)));
   expect_matches_central_differences(p, p.initial_guess(), 4);
 }
@@ -86,7 +86,7 @@ Eigen::VectorXd collision_multipliers(const Problem& p, int& rows) {
 // states w, the multipliers -1 on the collision rows (3 per via point) and 0 elsewhere.
 template <typename Check>
 void for_approach_collision_cases(Check&& check) {
-  const auto& [sc, models] = test::collision_fixture();
+  const auto& [sc, models] = test::fixture();
   ASSERT_NE(models.collision, nullptr);
   for (const Eigen::Vector3d& w : {Eigen::Vector3d(0.014, -0.019, 0.021), Eigen::Vector3d(0.0, 0.0349, 0.0)}) {
     ApproachProblem p(sc, models, w);
@@ -144,7 +144,7 @@ double structured_vs_differenced(Problem& p, const Eigen::VectorXd& x, const Eig
 }
 
 TEST(StructuredHessian, RigidizationMatchesTheDifferencedHessian) {
-  const auto& f = test::fixture();
+  const auto& f = test::mechanics_fixture();
   for (const Eigen::Vector3d& w : {Eigen::Vector3d(0.01, 0.015, -0.02), Eigen::Vector3d(0.0, 0.0349, 0.0)}) {
     RigidizationProblem p(f.sc, f.models, test::grasp_start(f, w));
     std::mt19937 rng(5);
@@ -166,7 +166,7 @@ TEST(StructuredHessian, RigidizationMatchesTheDifferencedHessian) {
 // only, at the initial guesses of two tumble states.
 TEST(StructuredHessian, RigidizationCollisionCurvatureMatchesTheDifferencedHessian) {
   const auto& f = test::fixture();
-  const auto& [sc, models] = test::collision_fixture();
+  const auto& [sc, models] = f;
   ASSERT_NE(models.collision, nullptr);
   for (const Eigen::Vector3d& w : {Eigen::Vector3d(0.01, 0.015, -0.02), Eigen::Vector3d(0.0, 0.0349, 0.0)}) {
     RigidizationProblem p(sc, models, test::grasp_start(f, w));  // the start does not depend on the section
@@ -192,7 +192,7 @@ Eigen::VectorXd random_multipliers(int rows, unsigned seed) {
 }
 
 TEST(StructuredHessian, ApproachMatchesTheDifferencedHessian) {
-  const auto& f = test::fixture();
+  const auto& f = test::mechanics_fixture();
   for (const Eigen::Vector3d& w : {Eigen::Vector3d(0.01, -0.02, 0.015), Eigen::Vector3d(0.0, 0.0349, 0.0)}) {
     ApproachProblem p(f.sc, f.models, w);
     const Eigen::VectorXd x = p.initial_guess();
@@ -226,7 +226,7 @@ TEST(StructuredHessian, ApproachCollisionCurvatureMatchesTheDifferencedHessian) 
 
 // A solve with the structured Hessian ends where the differenced one does.
 TEST(StructuredHessian, ApproachSolveEndsAtTheDifferencedSolvesCost) {
-  const auto& f = test::fixture();
+  const auto& f = test::mechanics_fixture();
   ApproachProblem p(f.sc, f.models, Eigen::Vector3d(0.0, 0.0, 0.0175));
   PlannerSettings s = f.sc.planner;
   s.hessian = HessianMode::Difference;
@@ -250,7 +250,7 @@ void expect_size_errors(Problem& p) {
 }
 
 TEST(StructuredHessian, RejectsWrongSizes) {
-  const auto& f = test::fixture();
+  const auto& f = test::mechanics_fixture();
   RigidizationProblem r(f.sc, f.models, test::grasp_start(f, Eigen::Vector3d(0.01, 0.0, 0.0)));
   expect_size_errors(r);
   ApproachProblem a(f.sc, f.models, Eigen::Vector3d(0.01, 0.0, 0.0));

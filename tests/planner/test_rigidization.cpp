@@ -19,11 +19,12 @@ namespace {
 using test::Fixture;
 using test::fixture;
 using test::grasp_start;
+using test::mechanics_fixture;
 
 constexpr double kDeg = M_PI / 180.0;
 
 TEST(Rigidization, DerivativesMatchFiniteDifferences) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   std::mt19937 rng(11);
   // A 1 deg/s tumble at rest in I, and a faster oblique one whose CoM drifts (non-zero linear
   // momentum exercises every term of the momentum in B).
@@ -112,7 +113,7 @@ Eigen::Matrix<double, 6, 1> sample_momentum(const RigidizationProblem& p, const 
 // grasp; the rows against central differences, and the pairs the rows leave out named.
 TEST(Rigidization, CollisionRowDerivativesMatchFiniteDifferences) {
   Fixture& s = fixture();
-  const auto& [sc, models] = test::collision_fixture();
+  const auto& [sc, models] = s;
   ASSERT_NE(models.collision, nullptr);
   RigidizationProblem p(sc, models, grasp_start(s, Eigen::Vector3d(0.5, -0.8, 1.0) * kDeg));
   std::vector<int> rows;
@@ -172,7 +173,7 @@ TEST(Rigidization, CollisionRowDerivativesMatchFiniteDifferences) {
 }
 
 TEST(Rigidization, CompoundKeepsTheTargetsMomentum) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   const RigidizationStart st =
       grasp_start(s, Eigen::Vector3d(0.7 * kDeg, 0.5 * kDeg, -1.0 * kDeg), Eigen::Vector3d(0.02, 0.01, -0.01));
   RigidizationProblem p(s.sc, s.models, st);
@@ -217,7 +218,7 @@ TEST(Rigidization, CompoundKeepsTheTargetsMomentum) {
 }
 
 TEST(Rigidization, BaseTwistContinuousThroughTheGrasp) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   for (const Eigen::Vector3d& v :
        std::vector<Eigen::Vector3d>{Eigen::Vector3d::Zero(), Eigen::Vector3d(0.01, -0.02, 0.005)}) {
     const RigidizationStart st = grasp_start(s, Eigen::Vector3d(0.3 * kDeg, -0.6 * kDeg, 0.8 * kDeg), v);
@@ -247,7 +248,7 @@ TEST(Rigidization, BaseTwistContinuousThroughTheGrasp) {
 // work of the joint torques, integral of tau^T qd, equals the change of the compound's kinetic
 // energy (summed over the bodies); at the grasp that energy is the chaser's plus the Target's.
 TEST(Rigidization, JointWorkEqualsEnergyChange) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   const RigidizationStart st =
       grasp_start(s, Eigen::Vector3d(0.9 * kDeg, -1.0 * kDeg, 0.6 * kDeg), Eigen::Vector3d(0.01, 0.0, -0.02));
   std::mt19937 rng(8);
@@ -309,7 +310,7 @@ TEST(Rigidization, JointWorkEqualsEnergyChange) {
 }
 
 TEST(Rigidization, AttitudeIntegrationConverges) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   const RigidizationStart st = grasp_start(s, Eigen::Vector3d(1.4 * kDeg, 0.0, 1.4 * kDeg));
   RigidizationProblem p(s.sc, s.models, st);
   Scenario fine_sc = s.sc;
@@ -329,7 +330,7 @@ TEST(Rigidization, AttitudeIntegrationConverges) {
 }
 
 TEST(Rigidization, PlanStartsAtTheGraspStateEndsAtRestAndIsDifferentiable) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   const RigidizationStart st = grasp_start(s, Eigen::Vector3d(0, 1 * kDeg, 0));
   RigidizationProblem p(s.sc, s.models, st);
   const Eigen::VectorXd x = p.initial_guess();
@@ -382,7 +383,7 @@ void expect_error(const Fixture& s, const RigidizationStart& st, const std::stri
 }
 
 TEST(Rigidization, RefusesBadStartStates) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   const RigidizationStart good = grasp_start(s, Eigen::Vector3d(0, 0, 1 * kDeg));
   {
     RigidizationStart st = good;

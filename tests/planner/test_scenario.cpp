@@ -58,7 +58,24 @@ void expect_error(const std::string& text, const std::vector<std::string>& piece
 class ScenarioTest : public ::testing::Test {
  protected:
   std::string text = read(source_path("models/default_scenario.yaml"));
+  // The default without its collision section (the file's last), for the tests that write their own.
+  std::string rows_free = text.substr(0, text.find("\ncollision:") + 1);
 };
+
+// The default scenario is the flight configuration: collision rows on (the section is the file's last,
+// so that `sed '/^collision:/,$d'` gives the scenario without it) and 8 deg kept from the joint limits.
+TEST_F(ScenarioTest, DefaultIsTheFlightConfiguration) {
+  const Scenario s = default_scenario();
+  EXPECT_TRUE(s.collision.enabled);
+  EXPECT_NE(load_models(s).collision, nullptr);
+  EXPECT_NEAR(s.planner.position_margin, 8.0 * M_PI / 180.0, 1e-15);
+  const std::size_t section = text.find("\ncollision:");
+  ASSERT_NE(section, std::string::npos);
+  for (std::size_t at = text.find('\n', section + 1); at != std::string::npos && at + 1 < text.size();
+       at = text.find('\n', at + 1))
+    EXPECT_EQ(text[at + 1], ' ') << "a top-level line after the collision section: " << text.substr(at + 1, 20);
+  EXPECT_FALSE(parse_in_models(rows_free).collision.enabled);
+}
 
 TEST_F(ScenarioTest, DefaultFileAndEmbeddedDefaultAgree) {
   const Scenario file = load_scenario_file(source_path("models/default_scenario.yaml"));
@@ -222,10 +239,10 @@ TEST_F(ScenarioTest, JointCountAndLimitsAreChecked) {
 }
 
 TEST_F(ScenarioTest, CollisionSectionIsOptional) {
-  const Scenario plain = parse_in_models(text);
+  const Scenario plain = parse_in_models(rows_free);
   EXPECT_FALSE(plain.collision.enabled);
   EXPECT_EQ(load_models(plain).collision, nullptr);
-  const Scenario s = parse_in_models(text +
+  const Scenario s = parse_in_models(rows_free +
                                      "collision:\n  margin_self_m: 0.03\n"
                                      "  allowed_pairs: [[iiwa_link_3, iiwa_link_5]]\n"
                                      "  allowed_near_grasp: [[gripper, adapter_ring], [iiwa_link_7, adapter_ring]]\n");
@@ -240,7 +257,7 @@ TEST_F(ScenarioTest, CollisionSectionIsOptional) {
   EXPECT_EQ(m.collision->pair_id("iiwa_link_3", "iiwa_link_5"), -1);
   ASSERT_GE(m.collision->pair_id("gripper", "adapter_ring"), 0);
   EXPECT_TRUE(m.collision->pairs()[m.collision->pair_id("gripper", "adapter_ring")].near_grasp_allowed);
-  EXPECT_FALSE(parse_in_models(text + "collision: {enabled: false}\n").collision.enabled);
+  EXPECT_FALSE(parse_in_models(rows_free + "collision: {enabled: false}\n").collision.enabled);
 }
 
 // The default placement with the default margins: the ready pose at t = 0, and the pre-grasp
@@ -249,7 +266,7 @@ TEST_F(ScenarioTest, CollisionSectionIsOptional) {
 TEST_F(ScenarioTest, DefaultPlacementKeepsTheMargins) {
   // The wrist's coarse cylinders of links 5 and 7 overlap by 2.3 mm at the ready pose (joint 6 at
   // -96 deg): the pair is allowed, as MoveIt's setup assistant would find it.
-  const Scenario s = parse_in_models(text + "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]]}\n");
+  const Scenario s = parse_in_models(rows_free + "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]]}\n");
   const ScenarioModels m = load_models(s);
   const collision::CollisionModel& cm = *m.collision;
   collision::CollisionData cd(cm);
@@ -289,10 +306,12 @@ TEST_F(ScenarioTest, DefaultPlacementKeepsTheMargins) {
 }
 
 TEST_F(ScenarioTest, CollisionErrorsNameTheField) {
-  expect_error(text + "collision: {margin_bus_m: -0.05}\n", {"test_scenario.yaml", "collision.margin_bus_m", "-0.05"});
-  expect_error(text + "collision: {margin_typo_m: 0.05}\n", {"test_scenario.yaml", "collision"});
-  expect_error(text + "collision: {allowed_pairs: [[gripper]]}\n", {"test_scenario.yaml", "collision.allowed_pairs"});
-  expect_error(text + "collision: {allowed_pairs: [[gripper, iiwa_link_9]]}\n",
+  expect_error(rows_free + "collision: {margin_bus_m: -0.05}\n",
+               {"test_scenario.yaml", "collision.margin_bus_m", "-0.05"});
+  expect_error(rows_free + "collision: {margin_typo_m: 0.05}\n", {"test_scenario.yaml", "collision"});
+  expect_error(rows_free + "collision: {allowed_pairs: [[gripper]]}\n",
+               {"test_scenario.yaml", "collision.allowed_pairs"});
+  expect_error(rows_free + "collision: {allowed_pairs: [[gripper, iiwa_link_9]]}\n",
                {"test_scenario.yaml", "collision.allowed_pairs[0]", "'iiwa_link_9'"}, true);
 }
 

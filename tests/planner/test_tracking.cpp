@@ -19,7 +19,7 @@ namespace tumblegrasp::planner {
 namespace {
 
 using test::Fixture;
-using test::fixture;
+using test::mechanics_fixture;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 
 constexpr double kDeg = M_PI / 180.0;
@@ -129,7 +129,7 @@ Eigen::Vector3d commanded(const Scenario& sc, double t) {
 }
 
 TEST(Tracking, FollowsRelativeReference) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   for (const Eigen::Vector3d& key : keys()) {
     const Case c = rest_start(f.sc, f.models, key);
     const auto t0 = std::chrono::steady_clock::now();
@@ -165,7 +165,7 @@ TEST(Tracking, FollowsRelativeReference) {
 }
 
 TEST(Tracking, FeedbackClosesAStartError) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const Eigen::Vector3d key(2 * kDeg, 0, 0);
   Case c = rest_start(f.sc, f.models, key);
   c.start.q[1] += 0.01;
@@ -183,7 +183,7 @@ TEST(Tracking, FeedbackClosesAStartError) {
 // t_f1: base moved and turned, joints moving, zero momentum): the Target and grasp frame agree with
 // the approach's bit for bit, and the feedback closes the guess's terminal error.
 TEST(Tracking, StartsFromAnApproachState) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const Eigen::Vector3d key(1 * kDeg, 0, 0);
   ApproachProblem p(f.sc, f.models, key);
   const Eigen::VectorXd x = p.initial_guess();
@@ -209,7 +209,7 @@ TEST(Tracking, StartsFromAnApproachState) {
 // Damping engages where asked (here everywhere, by a threshold above every singular value): the
 // result stays finite, tracks less exactly, and is still close.
 TEST(Tracking, DampedPseudoInverseStaysBounded) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const Eigen::Vector3d key(2 * kDeg, 0, 0);
   const Case c = rest_start(f.sc, f.models, key);
   TrackingOptions o;
@@ -225,7 +225,7 @@ TEST(Tracking, DampedPseudoInverseStaysBounded) {
 }
 
 TEST(Tracking, EndsOnGraspFrameWithItsTwist) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const dynamics::Model& model = f.models.chaser;
   for (const Eigen::Vector3d& key : keys()) {
     const Case c = rest_start(f.sc, f.models, key);
@@ -261,7 +261,7 @@ TEST(Tracking, EndsOnGraspFrameWithItsTwist) {
 }
 
 TEST(Tracking, MomentumStaysZero) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const dynamics::Model& model = f.models.chaser;
   const Eigen::Vector3d key(2 * kDeg, 0, 0);
   const Case c = rest_start(f.sc, f.models, key);
@@ -319,7 +319,7 @@ TEST(Tracking, MomentumStaysZero) {
 // The reported joint torques are consistent with the energy: within each smooth piece the work of
 // the joint torques equals the change of the system's kinetic energy (no other force does work).
 TEST(Tracking, TorquesDoTheWorkOfTheKineticEnergy) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const dynamics::Model& model = f.models.chaser;
   const Eigen::Vector3d key(2 * kDeg, 0, 0);
   const Case c = rest_start(f.sc, f.models, key);
@@ -347,7 +347,7 @@ TEST(Tracking, TorquesDoTheWorkOfTheKineticEnergy) {
 }
 
 TEST(Tracking, ReferenceIsValidAndInterpolatesConsistently) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const int n = f.models.chaser.n_joints;
   const Eigen::Vector3d key(2 * kDeg, 0, 0);
   const Case c = rest_start(f.sc, f.models, key);
@@ -419,7 +419,7 @@ TEST(Tracking, ReferenceIsValidAndInterpolatesConsistently) {
 }
 
 TEST(Tracking, RespectsLimitsAndReportsViolations) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const dynamics::Model& model = f.models.chaser;
   const PlannerSettings& ps = f.sc.planner;
   for (const Eigen::Vector3d& key : keys()) {
@@ -490,7 +490,7 @@ TEST(Tracking, RespectsLimitsAndReportsViolations) {
 // joint 1 riding its bound. (Joint 1, the shoulder yaw, can be replaced by the elbow's self-motion;
 // a joint the task needs, such as the wrist roll near a straight wrist, cannot.)
 TEST(Tracking, SaturationKeepsTheLimitsAndTheTask) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const Eigen::Vector3d key(2 * kDeg, 0, 0);
   const Case c = rest_start(f.sc, f.models, key);
   TrackingOptions free_law;
@@ -539,7 +539,7 @@ TEST(Tracking, SaturationKeepsTheLimitsAndTheTask) {
 // The RKMK4 integration converges at 4th order: halving the step divides the change of the final
 // state by about 16.
 TEST(Tracking, IntegratorIsFourthOrder) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const Eigen::Vector3d key(2 * kDeg, 0, 0);
   const Case c = rest_start(f.sc, f.models, key);
   Scenario sc = f.sc;
@@ -556,7 +556,7 @@ TEST(Tracking, IntegratorIsFourthOrder) {
 }
 
 TEST(Tracking, RejectsBadInput) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const Eigen::Vector3d key(1 * kDeg, 0, 0);
   const Case c = rest_start(f.sc, f.models, key);
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -613,7 +613,7 @@ TEST(Tracking, RejectsBadInput) {
 }
 
 TEST(Tracking, Deterministic) {
-  Fixture& f = fixture();
+  Fixture& f = mechanics_fixture();
   const Eigen::Vector3d key(0.8 * kDeg, -1.1 * kDeg, 1.2 * kDeg);
   const Case c = rest_start(f.sc, f.models, key);
   const TrackingResult a = track(f.sc, f.models, key, c.start, c.q_pref);
@@ -646,7 +646,7 @@ TEST(Tracking, Deterministic) {
 // default geometry keeps them (the closest pair is reported), and a margin no pose can keep makes
 // the phase CollisionViolated at its first node, naming the pair.
 TEST(Tracking, ChecksTheCollisionPairsAtEveryNode) {
-  const Fixture& f = fixture();
+  const Fixture& f = mechanics_fixture();
   const std::string section =
       "collision: {allowed_pairs: [[iiwa_link_5, iiwa_link_7]], allowed_near_grasp: [[gripper, adapter_ring]]";
   const Scenario sc = scenario_from_bundle(f.sc.text + section + "}\n", "collision_scenario.yaml", f.sc.files);

@@ -24,6 +24,7 @@ namespace {
 
 using test::Fixture;
 using test::fixture;
+using test::mechanics_fixture;
 
 constexpr double kDeg = M_PI / 180.0;
 
@@ -81,13 +82,13 @@ std::vector<Eigen::VectorXd> points_near(const Eigen::VectorXd& x0, unsigned see
 }
 
 TEST(Workspace, ApproachEvaluationsInOwnWorkspacesEqualTheProblemsOwn) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   ApproachProblem p(s.sc, s.models, Eigen::Vector3d(0.0, 0.0, 2.0 * M_PI / 180.0));
   expect_threads_match_own(p, points_near(p.initial_guess(), 3));
 }
 
 TEST(Workspace, RigidizationEvaluationsInOwnWorkspacesEqualTheProblemsOwn) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   RigidizationProblem p(s.sc, s.models, grasp_start(s, Eigen::Vector3d(0.0, 1.0 * kDeg, 0.5 * kDeg)));
   expect_threads_match_own(p, points_near(p.initial_guess(), 5));
 }
@@ -95,7 +96,7 @@ TEST(Workspace, RigidizationEvaluationsInOwnWorkspacesEqualTheProblemsOwn) {
 // The same with the collision section on: the collision queries' scratch is per workspace too.
 TEST(Workspace, EvaluationsWithCollisionRowsInOwnWorkspacesEqualTheProblemsOwn) {
   Fixture& s = fixture();
-  const auto& [sc, models] = test::collision_fixture();
+  const auto& [sc, models] = s;
   ASSERT_NE(models.collision, nullptr);
   ApproachProblem a(sc, models, Eigen::Vector3d(0.8, -1.1, 1.2) * kDeg);
   expect_threads_match_own(a, points_near(a.initial_guess(), 9));
@@ -105,7 +106,7 @@ TEST(Workspace, EvaluationsWithCollisionRowsInOwnWorkspacesEqualTheProblemsOwn) 
 }
 
 TEST(Workspace, AWorkspaceOfAnotherProblemIsRefused) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   const ApproachProblem a(s.sc, s.models, Eigen::Vector3d::Zero());
   const ApproachProblem b(s.sc, s.models, Eigen::Vector3d(0.0, 0.0, kDeg));
   ApproachProblem::Workspace wa(a);
@@ -125,7 +126,7 @@ TEST(Workspace, AWorkspaceOfAnotherProblemIsRefused) {
 }
 
 TEST(Workspace, AnApproachIntegratedOnceSamplesAsSampleDoesInAnyOrder) {
-  Fixture& s = fixture();
+  Fixture& s = mechanics_fixture();
   const ApproachProblem p(s.sc, s.models, Eigen::Vector3d(1.0, -0.5, 0.8) * (M_PI / 180.0));
   const Eigen::VectorXd x = points_near(p.initial_guess(), 7).back();
   const ApproachTrajectory path = p.trajectory(x);
