@@ -6,7 +6,7 @@
 # beyond its tumble-rate limit, is refused with exit 64 and the refusal is recorded; 4. so is an
 # error file with a negative variance,
 # a bound out of range or a field of another unit, each named;
-# 5. a controller file with an unknown field is refused; 6. --run I replays run I of a Monte Carlo
+# 5. a controller file with an unknown field or a bad value is refused, a valid one flies; 6. --run I replays run I of a Monte Carlo
 # with the same outcome and writes its record; an index outside --random N is refused; 7. the
 # grid-spacing study runs and bins every run.
 set -eu
@@ -54,9 +54,19 @@ for bad in '{"target_com_offset_m": -0.01}|target_com_offset_m' '{"key_ball_deg_
     --errors "$dir/bad_bound.json" 2> "$dir/bad_bound.err"
   grep -q "${bad#*|}" "$dir/bad_bound.err" || { echo "no '${bad#*|}' in: $(cat "$dir/bad_bound.err")"; exit 1; }
 done
-# 5. a controller file with an unknown field is refused (exit 78).
-echo '{"limit_stifness": 50}' > "$dir/bad_controller.json"
-expect_exit 78 "an unknown controller field" "$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/bad_controller" --controller "$dir/bad_controller.json"
+# 5. a controller file with an unknown field, a negative or a non-numeric value is refused (exit 78),
+# the message naming the file and the field; a valid one is read and the run flies with it.
+for bad in '{"limit_stifness": 50}|unknown field .limit_stifness' '{"limit_tolerance": -0.1}|limit_tolerance: expected a finite value' \
+           '{"nullspace_damping": "high"}|nullspace_damping: expected a number'; do
+  echo "${bad%|*}" > "$dir/bad_controller.json"
+  expect_exit 78 "the controller file ${bad%|*}" "$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/bad_controller" \
+    --controller "$dir/bad_controller.json" 2> "$dir/bad_controller.err"
+  for want in "${bad#*|}" bad_controller.json; do
+    grep -q "$want" "$dir/bad_controller.err" || { echo "no '$want' in: $(cat "$dir/bad_controller.err")"; exit 1; }
+  done
+done
+echo '{"limit_tolerance": 0.1, "nullspace_stiffness": 5}' > "$dir/controller.json"
+"$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/controller" --no-noise --controller "$dir/controller.json"
 # 6. --run I replays run I of --random N --seed S alone, with its record.
 # Their exit codes are checked against their results: 0 when every run grasps, 1 when some run
 # fails (a crash, a usage error or any other code fails the test).
