@@ -266,6 +266,48 @@ TEST(ClosedLoop, AnEstimateJustBeyondTheTumbleRateLimitIsLookedUpOnIt) {
   EXPECT_THROW(run(0.98, -0.01), Error);
 }
 
+// The refinement's lookup scales the same way: the refiner is handed the estimate on the limit (not
+// beyond it) and the refine event says so; without the tolerance it falls back on the lookup's
+// refusal and is not called.
+TEST(ClosedLoop, TheRefinementPlansAnEstimateJustBeyondTheLimitOnIt) {
+  const SyntheticCase& c = synthetic();
+  synthesizer::TableOptions o;
+  o.max_key_norm = 0.98 * c.entry.key.norm();
+  const synthesizer::Table table(synthesizer::KeySpec{}, std::vector<synthesizer::Entry>{c.entry}, o);
+  const auto run = [&](double tolerance, int& calls, double& seen_norm) {
+    ClosedLoopConfig cfg;
+    cfg.camera.noise = false;
+    cfg.limit_tolerance = tolerance;
+    cfg.refine.lead_s = 3.0;
+    cfg.refine.run = [&](const synthesizer::Entry& looked_up, const Eigen::Vector3d& estimate, synthesizer::Entry& out,
+                         std::string& note) {
+      ++calls;
+      seen_norm = estimate.norm();
+      out = looked_up;
+      out.key = estimate;
+      note = "test refinement";
+      return true;
+    };
+    return run_closed_loop(c.scene, table, cfg);
+  };
+  const auto event = [](const RunRecord& r, const std::string& kind, const std::string& piece) {
+    return std::any_of(r.events.begin(), r.events.end(),
+                       [&](const Event& e) { return e.kind == kind && e.detail.find(piece) != std::string::npos; });
+  };
+  int calls = 0;
+  double seen = NAN;
+  const RunRecord scaled = run(0.05, calls, seen);
+  EXPECT_EQ(calls, 1);
+  EXPECT_LE(seen, o.max_key_norm * (1.0 + 1e-12));
+  EXPECT_GE(seen, o.max_key_norm * (1.0 - 1e-12));
+  EXPECT_TRUE(event(scaled, "refine", "scaled onto the limit"));
+  EXPECT_EQ(scaled.outcome.refine, "refined");
+  int refused_calls = 0;
+  const RunRecord refused = run(0.0, refused_calls, seen);
+  EXPECT_EQ(refused_calls, 0);
+  EXPECT_EQ(refused.outcome.refine.rfind("fallback: lookup ErrorBeyondTumbleLimit", 0), 0u) << refused.outcome.refine;
+}
+
 }  // namespace
 }  // namespace tumblegrasp::simulation
 
