@@ -246,27 +246,30 @@ std::vector<SearchStart> branch_starts(const Scenario& sc, const ScenarioModels&
   return out;
 }
 
+// quick_starts for the problem `approach` of the same key.
+std::vector<SearchStart> quick_starts_of(const Scenario& sc, const ScenarioModels& models,
+                                         const Eigen::Vector3d& omega_T0, const ApproachProblem& approach) {
+  if (sc.planner.starts < 1)
+    throw Error("plan: planner.starts = " + std::to_string(sc.planner.starts) + ", expected >= 1", ErrorKind::Usage);
+  return branch_starts(sc, models, omega_T0, approach, approach.pregrasp_configurations(sc.planner.starts));
+}
+
 }  // namespace
 
 std::vector<SearchStart> quick_starts(const Scenario& sc, const ScenarioModels& models,
                                       const Eigen::Vector3d& omega_T0) {
-  if (sc.planner.starts < 1)
-    throw Error("plan: planner.starts = " + std::to_string(sc.planner.starts) + ", expected >= 1", ErrorKind::Usage);
-  const ApproachProblem approach(sc, models, omega_T0);
-  return branch_starts(sc, models, omega_T0, approach, approach.pregrasp_configurations(sc.planner.starts));
+  return quick_starts_of(sc, models, omega_T0, ApproachProblem(sc, models, omega_T0));
 }
 
 PlanResult plan_entry(const Scenario& sc, const ScenarioModels& models, const Eigen::Vector3d& omega_T0,
                       std::int64_t grid_index, const PlanOptions& opt) {
   if (!omega_T0.allFinite()) throw Error("plan: tumble key must be finite", ErrorKind::Usage);
-  if (sc.planner.starts < 1)
-    throw Error("plan: planner.starts = " + std::to_string(sc.planner.starts) + ", expected >= 1", ErrorKind::Usage);
   ApproachProblem approach(sc, models, omega_T0);
   std::vector<SearchStart> starts;
   // A warm start goes first; the deterministic starts remain as fallbacks.
   if (opt.warm_start && opt.warm_start->approach_x.size() == approach.num_variables())
     starts.push_back({sy::StartKind::WarmStart, *opt.warm_start, -1});
-  for (SearchStart& st : quick_starts(sc, models, omega_T0)) starts.push_back(std::move(st));
+  for (SearchStart& st : quick_starts_of(sc, models, omega_T0, approach)) starts.push_back(std::move(st));
   // Starts in order until one gives a usable entry; without one, the first start's record stands,
   // its failure extended by the others'.
   return run_starts(sc, models, omega_T0, grid_index, opt, approach, starts, true);

@@ -76,8 +76,10 @@ bool ManeuverPhases::refine(double t, bool ekf_ready, const control::TargetEstim
 
 Eigen::Vector3d ManeuverPhases::key_for(double t, const Eigen::Vector3d& omega, const char* kind, RunLog& log) const {
   const double limit = table_.options().max_key_norm, norm = omega.norm();
-  // The table itself serves a norm up to limit * (1 + 1e-9) (synthesizer::Table::select).
-  if (!(norm > limit * (1.0 + 1e-9)) || !(norm <= limit * (1.0 + cfg_.limit_tolerance))) return omega;
+  // A norm the table itself serves (within its slack) is looked up as it is.
+  if (!(norm > limit * (1.0 + synthesizer::TableOptions::kMaxKeyNormSlack)) ||
+      !(norm <= limit * (1.0 + cfg_.limit_tolerance)))
+    return omega;
   log.event(t, kind,
             "estimate " + fmt(norm * 180.0 / M_PI) + " deg/s beyond the tumble-rate limit " +
                 fmt(limit * 180.0 / M_PI) + " deg/s: looked up scaled onto the limit");

@@ -80,7 +80,8 @@ Json config_json(const ClosedLoopConfig& cfg) {
           {"outlier_probability", cfg.camera.outlier_probability},
           {"capture_position_m", cfg.grasp.position_m},
           {"capture_angle_deg", cfg.grasp.angle_deg},
-          {"observation_s", cfg.observation_s}};
+          {"observation_s", cfg.observation_s},
+          {"limit_tolerance", cfg.limit_tolerance}};
 }
 
 // summary.json: the outcome (angles in deg), the configuration figures and the events.

@@ -333,7 +333,8 @@ Result Table::select(const double* key, Selection& out) const noexcept {
     sq[d] = key[d] * inv_scale_[d];
     norm2 += key[d] * key[d];
   }
-  if (std::sqrt(norm2) > options_.max_key_norm * (1.0 + 1e-9)) return Result::ErrorBeyondTumbleLimit;
+  if (std::sqrt(norm2) > options_.max_key_norm * (1.0 + TableOptions::kMaxKeyNormSlack))
+    return Result::ErrorBeyondTumbleLimit;
   if (usable_.empty()) return Result::ErrorNoUsableEntry;
 
   std::size_t e = Selection::npos;

@@ -23,9 +23,9 @@
 #include "../common/entry_recheck.hpp"
 #include "../common/temp_dir.hpp"
 #include "acceptance_keys.hpp"
+#include "approach_clearance.hpp"
 #include "fixture.hpp"
 #include "independent_cost.hpp"
-#include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/plan.hpp"
 
@@ -63,19 +63,6 @@ std::map<std::string, Recorded> recorded_costs() {
   return costs;
 }
 
-// The failures of every start in plan_entry's "start K: ..." list ("; "-separated).
-std::vector<std::string> start_failures(const std::string& failure) {
-  std::vector<std::string> out;
-  std::size_t at = 0;
-  while (at < failure.size()) {
-    std::size_t next = failure.find("; start ", at);
-    out.push_back(failure.substr(at, next == std::string::npos ? std::string::npos : next - at));
-    if (next == std::string::npos) break;
-    at = next + 2;
-  }
-  return out;
-}
-
 // Bound on |qdd| through tracking (rad/s^2). The homing hand-over stays near 1 rad/s^2; the largest
 // accelerations (13.5 rad/s^2 at 2 deg/s about y, 19.7 at 2 deg/s about (1,-2,0.5), in the dwell
 // before the grasp) are where the saturation in the null space switches a joint onto its rate bound
@@ -87,26 +74,18 @@ constexpr double kMaxTrackingAcceleration = 25.0;
 void expect_approach_keeps_half_the_margins(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& key,
                                             const Eigen::VectorXd& x, const char* name) {
   ASSERT_NE(m.collision, nullptr) << "the default scenario has no collision section";
-  ApproachProblem approach(sc, m, key);
-  const int dense = sc.planner.approach.via_points * 10;
-  std::vector<double> times;
-  for (int i = 0; i <= dense; ++i) times.push_back(approach.duration() * i / dense);
   const collision::CollisionModel& cm = *m.collision;
-  collision::CollisionData cd(cm);
-  dynamics::Data fk(m.chaser);
+  const std::vector<test::PairClearance> pairs =
+      test::closest_per_pair(ApproachProblem(sc, m, key), x, m.chaser, cm, sc.planner.approach.via_points * 10);
   double closest[3] = {INFINITY, INFINITY, INFINITY};
   std::string which[3];
-  for (const ApproachSample& s : approach.sample(x, times)) {
-    dynamics::forward_kinematics(m.chaser, fk, dynamics::SE3::Identity(), s.q);
-    collision::compute_distances(cm, cd, fk, s.H_IB, s.H_IT, false);
-    for (size_t k = 0; k < cm.pairs().size(); ++k) {
-      const int grp = static_cast<int>(cm.pairs()[k].group);
-      const double excess = cd.pairs[k].distance - 0.5 * cm.pairs()[k].margin;
-      EXPECT_GE(excess, 0.0) << name << ": " << cm.pairs()[k].name << " at t = " << s.t;
-      if (excess < closest[grp]) {
-        closest[grp] = excess;
-        which[grp] = cm.pairs()[k].name + " at t = " + std::to_string(s.t) + " s";
-      }
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const int grp = static_cast<int>(cm.pairs()[k].group);
+    const double excess = pairs[k].distance - 0.5 * cm.pairs()[k].margin;
+    EXPECT_GE(excess, 0.0) << name << ": " << cm.pairs()[k].name << " at t = " << pairs[k].t;
+    if (excess < closest[grp]) {
+      closest[grp] = excess;
+      which[grp] = cm.pairs()[k].name + " at t = " + std::to_string(pairs[k].t) + " s";
     }
   }
   for (int grp = 0; grp < 3; ++grp)
@@ -129,15 +108,14 @@ TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
     // approach converged must still fail with it (a change that plans the key fails here, and the
     // file is re-recorded), and at least one start must get that far.
     EXPECT_FALSE(synthesizer::is_usable(r.entry.status)) << c.name << " now plans: re-record it";
-    const std::vector<std::string> fails = start_failures(r.failure);
-    EXPECT_EQ(static_cast<int>(fails.size()), f.sc.planner.starts) << r.failure;
+    EXPECT_EQ(static_cast<int>(r.starts.size()), f.sc.planner.starts) << r.failure;
     int converged = 0;
-    for (const std::string& why : fails) {
-      std::printf("%s: %s\n", c.name, why.c_str());
-      if (why.find(": approach: ") != std::string::npos) continue;  // the approach NLP did not converge
+    for (const StartRecord& st : r.starts) {
+      std::printf("%s: start (%s): %s\n", c.name, synthesizer::to_string(st.kind), st.failure.c_str());
+      if (st.failure_record.phase == synthesizer::FailurePhase::Approach) continue;  // its NLP did not converge
       ++converged;
-      EXPECT_NE(why.find(rec.unusable), std::string::npos)
-          << c.name << ": '" << why << "' lacks '" << rec.unusable << "'";
+      EXPECT_NE(st.failure.find(rec.unusable), std::string::npos)
+          << c.name << ": '" << st.failure << "' lacks '" << rec.unusable << "'";
     }
     EXPECT_GE(converged, 1) << r.failure;
     return;

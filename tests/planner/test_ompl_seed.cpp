@@ -151,12 +151,15 @@ TEST(OmplSeed, TwoProcessesGiveBitIdenticalPaths) {
 
 // plan_entry's quick starts are the global search's IK-branch starts, OMPL replacements included:
 // on the obstacle scenario, whose blends run through the Target, the same kinds and bit-identical
-// guesses for the first planner.starts branches, and at least one planned path among them.
+// guesses as the first branches of a search of twice as many starts, no perturbation, and at least
+// one planned path among them.
 TEST(OmplSeed, QuickStartsAreTheSearchsBranchStarts) {
   const Obstacle& o = obstacle();
   const Eigen::Vector3d key = Eigen::Vector3d::Zero();
   const std::vector<SearchStart> quick = quick_starts(o.sc, o.models, key);
-  const std::vector<SearchStart> search = search_starts(o.sc, o.models, key);
+  Scenario wide = o.sc;  // a search of more starts than planner.starts: its first branches are the same
+  wide.planner.global_search.starts = 2 * o.sc.planner.starts;
+  const std::vector<SearchStart> search = search_starts(wide, o.models, key);
   ASSERT_GE(quick.size(), 1u);
   ASSERT_LE(static_cast<int>(quick.size()), o.sc.planner.starts);
   ASSERT_LE(quick.size(), search.size());

@@ -12,9 +12,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <map>
 #include <string>
+#include <vector>
 
+#include "approach_clearance.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/plan.hpp"
@@ -26,32 +27,14 @@ namespace sy = synthesizer;
 
 const std::string kObstacle = std::string(TUMBLEGRASP_SOURCE_DIR) + "/models/obstacle_scenario.yaml";
 
-// Per pair of `cm`: the smallest signed distance over the approach x at 10x the via points.
-std::map<int, double> closest_per_pair(ApproachProblem& p, const Eigen::VectorXd& x, const ScenarioModels& m,
-                                       const collision::CollisionModel& cm, int intervals) {
-  collision::CollisionData cd(cm);
-  dynamics::Data fk(m.chaser);
-  std::vector<double> times;
-  for (int i = 0; i <= intervals; ++i) times.push_back(p.duration() * i / intervals);
-  std::map<int, double> out;
-  for (const ApproachSample& s : p.sample(x, times)) {
-    dynamics::forward_kinematics(m.chaser, fk, dynamics::SE3::Identity(), s.q);
-    collision::compute_distances(cm, cd, fk, s.H_IB, s.H_IT, false);
-    for (size_t k = 0; k < cm.pairs().size(); ++k) {
-      auto [it, fresh] = out.emplace(static_cast<int>(k), cd.pairs[k].distance);
-      if (!fresh) it->second = std::min(it->second, cd.pairs[k].distance);
-    }
-  }
-  return out;
-}
-
 // Prints the pairs closer than twice their margin; returns min over pairs of distance - fraction * margin.
-double report(const char* what, const std::map<int, double>& closest, const collision::CollisionModel& cm,
+double report(const char* what, const std::vector<test::PairClearance>& closest, const collision::CollisionModel& cm,
               double fraction) {
   double worst = INFINITY;
   std::printf("%s: smallest signed distance per pair over the approach (pairs within twice their margin)\n", what);
-  for (const auto& [k, d] : closest) {
-    const collision::CollisionPair& p = cm.pairs()[static_cast<size_t>(k)];
+  for (std::size_t k = 0; k < closest.size(); ++k) {
+    const double d = closest[k].distance;
+    const collision::CollisionPair& p = cm.pairs()[k];
     worst = std::min(worst, d - fraction * p.margin);
     if (d < 2.0 * p.margin) std::printf("  %-28s %+.4f m (margin %.3f m)\n", p.name.c_str(), d, p.margin);
   }
@@ -85,8 +68,8 @@ TEST(PlanObstacle, PenetratesWithoutCollisionChecksAndKeepsTheMarginWithThem) {
   ASSERT_TRUE(sy::is_usable(r0.entry.status)) << r0.failure;
   {
     ApproachProblem p(plain, plain_models, key);
-    const double worst =
-        report("without collision checks", closest_per_pair(p, r0.approach.x, plain_models, cm, dense), cm, 0.0);
+    const double worst = report("without collision checks",
+                                test::closest_per_pair(p, r0.approach.x, plain_models.chaser, cm, dense), cm, 0.0);
     std::printf("without collision checks: deepest penetration %.4f m\n", worst);
     EXPECT_LT(worst, 0.0);
   }
@@ -119,7 +102,7 @@ TEST(PlanObstacle, PenetratesWithoutCollisionChecksAndKeepsTheMarginWithThem) {
   {
     ApproachProblem p(sc, models, key);
     const double worst =
-        report("with collision checks", closest_per_pair(p, r1.approach.x, models, cm, dense), cm, 0.5);
+        report("with collision checks", test::closest_per_pair(p, r1.approach.x, models.chaser, cm, dense), cm, 0.5);
     std::printf("with collision checks: smallest distance - half margin %.4f m\n", worst);
     EXPECT_GE(worst, 0.0);
   }

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "../common/rows_free_scenario.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/scenario.hpp"
 
@@ -59,7 +60,7 @@ class ScenarioTest : public ::testing::Test {
  protected:
   std::string text = read(source_path("models/default_scenario.yaml"));
   // The default without its collision section (the file's last), for the tests that write their own.
-  std::string rows_free = text.substr(0, text.find("\ncollision:") + 1);
+  std::string rows_free = tumblegrasp::test::without_collision(text);
 };
 
 // The default scenario is the flight configuration: collision rows on (the section is the file's last,

@@ -235,33 +235,39 @@ TEST(ClosedLoop, NoUsableEntryNearTheKeyFailsTheLookup) {
   EXPECT_TRUE(named);
 }
 
+// The synthetic entry alone in a table whose tumble-rate limit is `limit_fraction` of its key's rate.
+synthesizer::Table table_limited_to(const SyntheticCase& c, double limit_fraction) {
+  synthesizer::TableOptions o;
+  o.max_key_norm = limit_fraction * c.entry.key.norm();
+  return synthesizer::Table(synthesizer::KeySpec{}, std::vector<synthesizer::Entry>{c.entry}, o);
+}
+
+// Whether an event of `kind` (any kind if empty) says `piece`.
+bool has_event(const RunRecord& r, const std::string& piece, const std::string& kind = "") {
+  return std::any_of(r.events.begin(), r.events.end(), [&](const Event& e) {
+    return (kind.empty() || e.kind == kind) && e.detail.find(piece) != std::string::npos;
+  });
+}
+
 // An estimate just beyond the table's tumble-rate limit (here the true rate itself lies 2% beyond
 // it) is looked up scaled onto the limit, and the event says so; 11% beyond, or with no tolerance,
 // the lookup fails naming the limit; a negative tolerance is refused.
 TEST(ClosedLoop, AnEstimateJustBeyondTheTumbleRateLimitIsLookedUpOnIt) {
   const SyntheticCase& c = synthetic();
   const auto run = [&](double limit_fraction, double tolerance) {
-    synthesizer::TableOptions o;
-    o.max_key_norm = limit_fraction * c.entry.key.norm();
-    const synthesizer::Table table(synthesizer::KeySpec{}, std::vector<synthesizer::Entry>{c.entry}, o);
     ClosedLoopConfig cfg;
     cfg.camera.noise = false;
     cfg.limit_tolerance = tolerance;
-    return run_closed_loop(c.scene, table, cfg);
-  };
-  const auto event_with = [](const RunRecord& rec, const std::string& piece) {
-    for (const Event& e : rec.events)
-      if (e.detail.find(piece) != std::string::npos) return true;
-    return false;
+    return run_closed_loop(c.scene, table_limited_to(c, limit_fraction), cfg);
   };
   const RunRecord near = run(0.98, 0.05);
   EXPECT_TRUE(near.outcome.success) << near.outcome.failure;
-  EXPECT_TRUE(event_with(near, "beyond the tumble-rate limit"));
+  EXPECT_TRUE(has_event(near, "beyond the tumble-rate limit", "lookup"));
   EXPECT_EQ(near.outcome.key_selected, c.entry.key);
   for (const RunRecord& rec : {run(0.90, 0.05), run(0.98, 0.0)}) {
     EXPECT_EQ(rec.outcome.failure, "lookup");
-    EXPECT_TRUE(event_with(rec, "ErrorBeyondTumbleLimit"));
-    EXPECT_FALSE(event_with(rec, "scaled onto the limit"));
+    EXPECT_TRUE(has_event(rec, "ErrorBeyondTumbleLimit"));
+    EXPECT_FALSE(has_event(rec, "scaled onto the limit"));
   }
   EXPECT_THROW(run(0.98, -0.01), Error);
 }
@@ -271,9 +277,8 @@ TEST(ClosedLoop, AnEstimateJustBeyondTheTumbleRateLimitIsLookedUpOnIt) {
 // refusal and is not called.
 TEST(ClosedLoop, TheRefinementPlansAnEstimateJustBeyondTheLimitOnIt) {
   const SyntheticCase& c = synthetic();
-  synthesizer::TableOptions o;
-  o.max_key_norm = 0.98 * c.entry.key.norm();
-  const synthesizer::Table table(synthesizer::KeySpec{}, std::vector<synthesizer::Entry>{c.entry}, o);
+  const synthesizer::Table table = table_limited_to(c, 0.98);
+  const double limit = table.options().max_key_norm;
   const auto run = [&](double tolerance, int& calls, double& seen_norm) {
     ClosedLoopConfig cfg;
     cfg.camera.noise = false;
@@ -290,17 +295,13 @@ TEST(ClosedLoop, TheRefinementPlansAnEstimateJustBeyondTheLimitOnIt) {
     };
     return run_closed_loop(c.scene, table, cfg);
   };
-  const auto event = [](const RunRecord& r, const std::string& kind, const std::string& piece) {
-    return std::any_of(r.events.begin(), r.events.end(),
-                       [&](const Event& e) { return e.kind == kind && e.detail.find(piece) != std::string::npos; });
-  };
   int calls = 0;
   double seen = NAN;
   const RunRecord scaled = run(0.05, calls, seen);
   EXPECT_EQ(calls, 1);
-  EXPECT_LE(seen, o.max_key_norm * (1.0 + 1e-12));
-  EXPECT_GE(seen, o.max_key_norm * (1.0 - 1e-12));
-  EXPECT_TRUE(event(scaled, "refine", "scaled onto the limit"));
+  EXPECT_LE(seen, limit * (1.0 + 1e-12));
+  EXPECT_GE(seen, limit * (1.0 - 1e-12));
+  EXPECT_TRUE(has_event(scaled, "scaled onto the limit", "refine"));
   EXPECT_EQ(scaled.outcome.refine, "refined");
   int refused_calls = 0;
   const RunRecord refused = run(0.0, refused_calls, seen);

@@ -67,6 +67,12 @@ for bad in '{"limit_stifness": 50}|unknown field .limit_stifness' '{"limit_toler
 done
 echo '{"limit_tolerance": 0.1, "nullspace_stiffness": 5}' > "$dir/controller.json"
 "$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/controller" --no-noise --controller "$dir/controller.json"
+/usr/bin/python3 - "$dir/controller/summary.json" "$dir/exact/summary.json" <<'PY'
+import json, sys
+with_file, without = (json.load(open(f))["config"] for f in sys.argv[1:])
+assert with_file["limit_tolerance"] == 0.1, with_file
+assert without["limit_tolerance"] == 0.05, without
+PY
 # 6. --run I replays run I of --random N --seed S alone, with its record.
 # Their exit codes are checked against their results: 0 when every run grasps, 1 when some run
 # fails (a crash, a usage error or any other code fails the test).

@@ -61,10 +61,12 @@ struct TableOptions {
   double coverage_radius = std::numeric_limits<double>::quiet_NaN();
   /// Queries farther than this (scaled metric) from every usable entry give ErrorOutOfRange.
   double max_distance = std::numeric_limits<double>::infinity();
-  /// Queries whose key norm (key units, unscaled) exceeds this by more than 1e-9 relative give
-  /// ErrorBeyondTumbleLimit: the database's tumble-rate limit (database::load_table sets it from
-  /// the grid). Infinity: no limit.
+  /// Queries whose key norm (key units, unscaled) exceeds this by more than kMaxKeyNormSlack
+  /// relative give ErrorBeyondTumbleLimit: the database's tumble-rate limit (database::load_table
+  /// sets it from the grid). Infinity: no limit.
   double max_key_norm = std::numeric_limits<double>::infinity();
+  /// The relative slack of max_key_norm: a key on the limit up to rounding is served.
+  static constexpr double kMaxKeyNormSlack = 1e-9;
 };
 
 enum class Coverage { Inside, Outside };
