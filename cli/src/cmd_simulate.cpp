@@ -57,6 +57,11 @@ void read_controller(const std::string& path, simulation::ClosedLoopConfig& cfg)
   const nlohmann::json j = read_json_object(path, "controller");
   control::CartesianImpedanceConfig& im = cfg.impedance;
   for (const auto& [k, v] : j.items()) {
+    if (k == "rigidization_clamp") {
+      if (!v.is_boolean()) throw Error(path + ": " + k + ": expected true or false", ErrorKind::Config);
+      cfg.rigidization_clamp = v.get<bool>();
+      continue;
+    }
     if (!v.is_number()) throw Error(path + ": " + k + ": expected a number", ErrorKind::Config);
     const double x = v.get<double>();
     if (!(x >= 0.0) || !std::isfinite(x))
@@ -85,6 +90,8 @@ void read_controller(const std::string& path, simulation::ClosedLoopConfig& cfg)
       im.max_angle_error = x * M_PI / 180.0;
     else if (k == "limit_tolerance")
       cfg.limit_tolerance = x;
+    else if (k == "rigidization_clamp_margin_deg")
+      cfg.rigidization_clamp_margin = x * M_PI / 180.0;
     else
       throw Error(
           path + ": unknown field '" + k +
@@ -92,7 +99,7 @@ void read_controller(const std::string& path, simulation::ClosedLoopConfig& cfg)
               "limit_activation_deg, limit_stiffness, limit_damping, limit_priority_distance_deg, "
               "limit_hold_distance_deg, "
               "limit_priority_bandwidth, limit_priority_lookahead_s, max_position_error_m, max_angle_error_deg, "
-              "limit_tolerance)",
+              "limit_tolerance, rigidization_clamp, rigidization_clamp_margin_deg)",
           ErrorKind::Config);
   }
 }

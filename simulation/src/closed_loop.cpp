@@ -43,6 +43,9 @@ void check_inputs(const Scene& scene, const ClosedLoopConfig& cfg) {
   if (!(cfg.limit_tolerance >= 0.0) || !std::isfinite(cfg.limit_tolerance))
     throw Error("ClosedLoopConfig: limit_tolerance = " + std::to_string(cfg.limit_tolerance) +
                 ", expected a finite value >= 0");
+  if (!(cfg.rigidization_clamp_margin >= 0.0) || !std::isfinite(cfg.rigidization_clamp_margin))
+    throw Error("ClosedLoopConfig: rigidization_clamp_margin = " + std::to_string(cfg.rigidization_clamp_margin) +
+                " rad, expected a finite value >= 0");
 }
 
 // The controllers' models: the config's where it gives them, else the plant's. Throws Error when

@@ -233,10 +233,16 @@ bool ManeuverPhases::start_rigidization(double t, const control::TargetEstimate&
   rc.limits.q_min = models_.chaser.q_min;
   rc.limits.q_max = models_.chaser.q_max;
   rc.limits.qd_max = models_.chaser.qd_max;
+  rc.clamp_to_limits = cfg_.rigidization_clamp;
+  rc.clamp_margin = cfg_.rigidization_clamp_margin;
   syn_ = std::make_unique<synthesizer::RigidizationSynthesizer>(rc);
   rig_ref_ = syn_->make_output();
   const synthesizer::Result sr = syn_->start(sel_.plan(), plant.q().data(), plant.qd().data(), t);
-  log.event(t, "rigidization_start", synthesizer::to_string(sr));
+  log.event(t, "rigidization_start",
+            std::string(synthesizer::to_string(sr)) +
+                (syn_->num_clamped() > 0
+                     ? ", " + std::to_string(syn_->num_clamped()) + " control points clamped into the joint limits"
+                     : std::string()));
   if (static_cast<int>(sr) < 0 && sr != synthesizer::Result::ErrorLimitViolation) {
     log.fail(t, "rigidization", std::string("Eq. 16 start: ") + synthesizer::to_string(sr));
     return false;

@@ -1,4 +1,5 @@
 // The files of one run (write_record): record.csv and summary.json.
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -81,7 +82,9 @@ Json config_json(const ClosedLoopConfig& cfg) {
           {"capture_position_m", cfg.grasp.position_m},
           {"capture_angle_deg", cfg.grasp.angle_deg},
           {"observation_s", cfg.observation_s},
-          {"limit_tolerance", cfg.limit_tolerance}};
+          {"limit_tolerance", cfg.limit_tolerance},
+          {"rigidization_clamp", cfg.rigidization_clamp},
+          {"rigidization_clamp_margin_deg", cfg.rigidization_clamp_margin * 180.0 / M_PI}};
 }
 
 // summary.json: the outcome (angles in deg), the configuration figures and the events.

@@ -66,6 +66,17 @@ RigidizationSynthesizer::RigidizationSynthesizer(const RigidizationConfig& confi
   }
   if (!(limits_.tolerance >= 0.0))
     throw Error("RigidizationConfig.limits.tolerance: must be >= 0, got " + std::to_string(limits_.tolerance));
+  clamp_ = config.clamp_to_limits;
+  clamp_margin_ = config.clamp_margin;
+  if (clamp_) {
+    if (!(clamp_margin_ >= 0.0) || !std::isfinite(clamp_margin_))
+      throw Error("RigidizationConfig.clamp_margin: must be finite and >= 0 rad, got " + std::to_string(clamp_margin_));
+    for (int j = 0; j < nj_; ++j)
+      if (!(2.0 * clamp_margin_ < limits_.q_max(j) - limits_.q_min(j)))
+        throw Error("RigidizationConfig.clamp_margin: " + std::to_string(clamp_margin_) + " rad leaves joint " +
+                    std::to_string(j) + " no room (range " + std::to_string(limits_.q_max(j) - limits_.q_min(j)) +
+                    " rad), expected less than half the range");
+  }
   check_acceleration_ = limits_.qdd_max.size() != 0;
   basis_offset_.assign(static_cast<std::size_t>(max_nb_) + 1, 0);
   for (int m = 1; m <= max_nb_; ++m) {
@@ -125,6 +136,7 @@ Result RigidizationSynthesizer::start(const RigidizationPlan& plan, const double
   started_ = false;
   state_ = Result::ErrorNotStarted;
   check_ = LimitCheck{};
+  clamped_ = 0;
   const int nb = plan.num_parameters();
   if (q0m == nullptr || qd0m == nullptr || plan.num_joints() != nj_ || plan.q_start.size() != nj_ ||
       plan.qd_start.size() != nj_ || nb < 1)
@@ -146,8 +158,9 @@ Result RigidizationSynthesizer::start(const RigidizationPlan& plan, const double
     for (int i = 1; i <= nb; ++i)
       control_points_(j, i + 1) = plan.parameters(j, i - 1) + delta * static_cast<double>(nb - i) / nb;
     control_points_(j, nb + 2) = plan.parameters(j, nb - 1);
-    q_final_(j) = plan.parameters(j, nb - 1);
   }
+  clamped_ = clamp_ ? clamp_control_points(nb) : 0;
+  for (int j = 0; j < nj_; ++j) q_final_(j) = control_points_(j, nb + 2);
   const int offset = basis_offset_[static_cast<std::size_t>(nb)];
   for (int k = 0; k < nb; ++k) {
     const Eigen::Matrix4d& S = span_matrices_[static_cast<std::size_t>(offset + k)];
@@ -168,6 +181,23 @@ Result RigidizationSynthesizer::start(const RigidizationPlan& plan, const double
   run_limit_check();
   state_ = check_.num_violations > 0 ? Result::ErrorLimitViolation : Result::Ok;
   return state_;
+}
+
+int RigidizationSynthesizer::clamp_control_points(int nb) noexcept {
+  int clamped = 0;
+  for (int j = 0; j < nj_; ++j) {
+    const double c0 = control_points_(j, 0);
+    const double lo = std::min(c0, limits_.q_min(j) + clamp_margin_);
+    const double hi = std::max(c0, limits_.q_max(j) - clamp_margin_);
+    for (int i = 1; i <= nb + 2; ++i) {
+      double& c = control_points_(j, i);
+      if (c < lo || c > hi) {
+        c = std::clamp(c, lo, hi);
+        ++clamped;
+      }
+    }
+  }
+  return clamped;
 }
 
 namespace {

@@ -321,6 +321,36 @@ const ModelErrorBounds kDefaultBounds{};
 
 // Keys are drawn in the box and within the database's tumble-rate limit; a run whose first key
 // lies within it draws exactly what it drew without the limit.
+// Rigidization near a limit (docs/control.md): joint 4's planned rigidization reaches its final
+// configuration early, 0.002 rad below the upper limit, and the grasp is 0.01 rad beyond the plan's
+// start. Eq. 16 as derived shifts the plan across the limit and the PD+ follows it there; the
+// closed loop's default clamp keeps the reference inside and the run grasps and ends at rest.
+TEST(ClosedLoop, TheRigidizationReferenceIsClampedIntoTheJointLimits) {
+  SyntheticCase c = synthetic();
+  synthesizer::RigidizationPlan& rp = c.entry.rigidization;
+  const double q_final = rp.q_start[3] + 0.05;
+  for (int i = 1; i < rp.parameters.cols(); ++i) rp.parameters(3, i) = q_final;
+  c.scene.chaser.q_max[3] = q_final + 0.002;
+  rp.q_start[3] -= 0.01;
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  ClosedLoopConfig eq16 = cfg;
+  eq16.rigidization_clamp = false;
+  const RunRecord plain = run_closed_loop(c.scene, table, eq16);
+  print("Eq. 16 as derived", plain.outcome);
+  EXPECT_EQ(plain.outcome.failure, "joint_limit");
+  EXPECT_EQ(plain.outcome.limit_breach.joint, 4);
+  EXPECT_EQ(plain.outcome.limit_breach.phase, 3);
+  const RunRecord clamped = run_closed_loop(c.scene, table, cfg);
+  print("clamped", clamped.outcome);
+  EXPECT_TRUE(clamped.outcome.success) << clamped.outcome.failure_detail;
+  EXPECT_TRUE(has_event(clamped, "control points clamped into the joint limits", "rigidization_start"));
+  EXPECT_GT(clamped.outcome.limit_margin[2].margin, 0.5 * cfg.rigidization_clamp_margin);
+  cfg.rigidization_clamp_margin = -1e-3;
+  EXPECT_THROW(run_closed_loop(c.scene, table, cfg), Error);
+}
+
 TEST(MonteCarlo, KeysStayWithinTheTumbleRateLimit) {
   const SyntheticCase& c = synthetic();
   ModelErrorBounds b;

@@ -57,7 +57,8 @@ done
 # 5. a controller file with an unknown field, a negative or a non-numeric value is refused (exit 78),
 # the message naming the file and the field; a valid one is read and the run flies with it.
 for bad in '{"limit_stifness": 50}|unknown field .limit_stifness' '{"limit_tolerance": -0.1}|limit_tolerance: expected a finite value' \
-           '{"nullspace_damping": "high"}|nullspace_damping: expected a number'; do
+           '{"nullspace_damping": "high"}|nullspace_damping: expected a number' \
+           '{"rigidization_clamp": 1}|rigidization_clamp: expected true or false'; do
   echo "${bad%|*}" > "$dir/bad_controller.json"
   expect_exit 78 "the controller file ${bad%|*}" "$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/bad_controller" \
     --controller "$dir/bad_controller.json" 2> "$dir/bad_controller.err"
@@ -65,13 +66,16 @@ for bad in '{"limit_stifness": 50}|unknown field .limit_stifness' '{"limit_toler
     grep -q "$want" "$dir/bad_controller.err" || { echo "no '$want' in: $(cat "$dir/bad_controller.err")"; exit 1; }
   done
 done
-echo '{"limit_tolerance": 0.1, "nullspace_stiffness": 5}' > "$dir/controller.json"
+echo '{"limit_tolerance": 0.1, "nullspace_stiffness": 5, "rigidization_clamp": false, "rigidization_clamp_margin_deg": 1}' \
+  > "$dir/controller.json"
 "$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/controller" --no-noise --controller "$dir/controller.json"
 /usr/bin/python3 - "$dir/controller/summary.json" "$dir/exact/summary.json" <<'PY'
 import json, sys
 with_file, without = (json.load(open(f))["config"] for f in sys.argv[1:])
 assert with_file["limit_tolerance"] == 0.1, with_file
 assert without["limit_tolerance"] == 0.05, without
+assert with_file["rigidization_clamp"] is False and without["rigidization_clamp"] is True, (with_file, without)
+assert with_file["rigidization_clamp_margin_deg"] == 1 and abs(without["rigidization_clamp_margin_deg"] - 0.5) < 1e-12
 PY
 # 6. --run I replays run I of --random N --seed S alone, with its record.
 # Their exit codes are checked against their results: 0 when every run grasps, 1 when some run

@@ -70,12 +70,18 @@ TEST(RealTime, SelectStartEvaluateDoNotAllocate) {
   cfg.limits = wide_limits(7);
   cfg.limits.qdd_max = Eigen::VectorXd::Constant(7, 1e-3);  // forces the violation path too
   RigidizationSynthesizer synth(cfg);
+  RigidizationConfig clamp_cfg = cfg;  // the clamp into narrow limits: every start clamps
+  clamp_cfg.limits.q_min.setConstant(-0.01);
+  clamp_cfg.limits.q_max.setConstant(0.01);
+  clamp_cfg.clamp_to_limits = true;
+  clamp_cfg.clamp_margin = 0.001;
+  RigidizationSynthesizer clamping(clamp_cfg);
   Selection s1 = grid.make_selection(), s2 = holes.make_selection(), s3 = scattered.make_selection();
   RigidizationInput in = synth.make_input();
   JointState out = synth.make_output();
   ReferenceSample ref = make_reference_sample(7);
 
-  int blended = 0, violations = 0, outside = 0;
+  int blended = 0, violations = 0, outside = 0, clamped = 0;
   const long n = allocations_in([&] {
     for (int i = 0; i < 2000; ++i) {
       const Eigen::Vector3d key(U(rng), U(rng), U(rng));
@@ -94,6 +100,9 @@ TEST(RealTime, SelectStartEvaluateDoNotAllocate) {
         if (synth.start(s.plan(), in) == Result::ErrorLimitViolation) ++violations;
         synth.evaluate(18.5 + 0.0025 * (i % 2000), out);
         synth.evaluate(30.0, out.q.data(), nullptr, out.qdd.data());
+        clamping.start(s.plan(), in);
+        clamped += clamping.num_clamped();
+        clamping.evaluate(18.6, out);
       }
       const double nan_key[3] = {NAN, 0.0, 0.0};
       grid.select(nan_key, s1);
@@ -103,6 +112,7 @@ TEST(RealTime, SelectStartEvaluateDoNotAllocate) {
   EXPECT_GT(blended, 100) << "the blending path was exercised";
   EXPECT_GT(violations, 0) << "the violation-report path was exercised";
   EXPECT_GT(outside, 0) << "the outside-coverage path was exercised";
+  EXPECT_GT(clamped, 0) << "the clamp into the limits was exercised";
 }
 
 TEST(RealTime, CAbiHotCallsDoNotAllocate) {

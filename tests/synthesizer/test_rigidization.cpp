@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -410,4 +411,131 @@ TEST(Rigidization, PositionDeviationDecaysMonotonicallyWithoutOvershoot) {
       }
     }
   }
+}
+
+namespace {
+RigidizationSynthesizer make_clamping(int nj, const JointLimits& lim, double margin) {
+  RigidizationConfig c;
+  c.num_joints = nj;
+  c.limits = lim;
+  c.clamp_to_limits = true;
+  c.clamp_margin = margin;
+  return RigidizationSynthesizer(c);
+}
+}  // namespace
+
+// clamp_to_limits (beyond the paper): for random grasp states that push Eq. 16 beyond a position
+// limit, the clamped reference stays inside the limits everywhere (dense samples and the exact
+// check), still starts at q0m, ends at rest, and leaves the joints that needed no clamp exactly as
+// Eq. 16 builds them.
+TEST(Rigidization, ClampKeepsTheReferenceInsideThePositionLimits) {
+  const int nj = 7, nb = 6;
+  const double T = 3.0, margin = 0.01;
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  JointLimits lim = wide_limits(nj);
+  lim.q_min.setConstant(-0.6);
+  lim.q_max.setConstant(0.6);
+  RigidizationSynthesizer plain = make_synth(nj, 16, lim), clamping = make_clamping(nj, lim, margin);
+  JointState x = clamping.make_output(), y = plain.make_output();
+  int plain_violations = 0;
+  for (int trial = 0; trial < 500; ++trial) {
+    const RigidizationPlan plan = random_plan(rng, nj, nb, T);
+    Eigen::VectorXd q0m(nj), qd0m(nj);
+    for (int j = 0; j < nj; ++j) {
+      q0m(j) = std::clamp(plan.q_start(j) + 0.4 * U(rng), -0.6, 0.6);  // a grasp anywhere inside the limits
+      qd0m(j) = plan.qd_start(j) + 0.3 * U(rng);
+    }
+    const std::string what = describe(q0m, qd0m, plan);
+    if (plain.start(plan, q0m.data(), qd0m.data(), 0.0) == Result::ErrorLimitViolation &&
+        plain.limit_check().first.kind == LimitKind::Position)
+      ++plain_violations;
+    const Result r = clamping.start(plan, q0m.data(), qd0m.data(), 0.0);
+    ASSERT_TRUE(r == Result::Ok || r == Result::ErrorLimitViolation) << what;
+    for (const LimitViolation& v : clamping.violations())
+      ASSERT_FALSE(v.joint >= 0 && v.kind == LimitKind::Position) << "position limit left, " << what;
+    for (int s = 0; s <= 3000; ++s) {
+      clamping.evaluate(T * s / 3000.0, x);
+      for (int j = 0; j < nj; ++j)
+        ASSERT_TRUE(x.q(j) >= -0.6 - 1e-12 && x.q(j) <= 0.6 + 1e-12) << "joint " << j << " at s " << s << ", " << what;
+    }
+    clamping.evaluate(0.0, x);
+    EXPECT_LE((x.q - q0m).cwiseAbs().maxCoeff(), 1e-12) << what;
+    clamping.evaluate(T, x);
+    EXPECT_LE(x.qd.cwiseAbs().maxCoeff(), 1e-12) << what;
+    plain.evaluate(0.5 * T, y);
+    clamping.evaluate(0.5 * T, x);
+    for (int j = 0; j < nj; ++j) {
+      const auto c = clamping.control_points().row(j).head(nb + 3);
+      const double lo = std::min(q0m(j), -0.6 + margin), hi = std::max(q0m(j), 0.6 - margin);
+      if (c.minCoeff() > lo && c.maxCoeff() < hi) {
+        EXPECT_EQ(x.q(j), y.q(j)) << "joint " << j << " unclamped, " << what;
+      }
+    }
+  }
+  EXPECT_GT(plain_violations, 100) << "the draws must push Eq. 16 beyond the limits often, or the test proves nothing";
+}
+
+// Inside wide limits the clamp changes nothing: the same control points as Eq. 16, bit for bit.
+TEST(Rigidization, ClampLeavesAReferenceWellInsideTheLimitsUntouched) {
+  const int nj = 7;
+  std::mt19937_64 rng(22);
+  RigidizationSynthesizer plain = make_synth(nj), clamping = make_clamping(nj, wide_limits(nj), 0.01);
+  for (int trial = 0; trial < 100; ++trial) {
+    const RigidizationPlan plan = random_plan(rng, nj, 1 + trial % 10, 4.0);
+    Eigen::VectorXd q0m = plan.q_start.array() + 0.05, qd0m = plan.qd_start.array() - 0.02;
+    ASSERT_EQ(plain.start(plan, q0m.data(), qd0m.data(), 1.0), clamping.start(plan, q0m.data(), qd0m.data(), 1.0));
+    EXPECT_EQ(clamping.num_clamped(), 0);
+    EXPECT_EQ(plain.control_points(), clamping.control_points());
+  }
+}
+
+// The joint 7 situation of the closed loop at 2 deg/s (docs/control.md, "Rigidization near a
+// limit"): grasped 2.4 deg below the upper limit, moving toward it, with a plan whose own
+// rigidization rises further. Eq. 16 leaves the limit; the clamped reference brakes inside it.
+TEST(Rigidization, ClampBrakesAJointGraspedNearItsLimit) {
+  const int nj = 1, nb = 6;
+  RigidizationPlan plan;
+  plan.duration = 3.0;
+  plan.q_start = Eigen::VectorXd::Constant(1, 2.73);
+  plan.qd_start = Eigen::VectorXd::Constant(1, 0.25);
+  plan.parameters.resize(1, nb);
+  plan.parameters << 2.85, 2.90, 2.91, 2.91, 2.90, 2.90;
+  JointLimits lim;
+  lim.q_min = Eigen::VectorXd::Constant(1, -3.054326);
+  lim.q_max = Eigen::VectorXd::Constant(1, 3.054326);
+  lim.qd_max = Eigen::VectorXd::Constant(1, 2.3);
+  const double q0m = 3.012, qd0m = 0.249, margin = 0.5 * M_PI / 180.0;
+  RigidizationSynthesizer plain = make_synth(nj, 16, lim), clamping = make_clamping(nj, lim, margin);
+  ASSERT_EQ(plain.start(plan, &q0m, &qd0m, 18.5), Result::ErrorLimitViolation);
+  EXPECT_EQ(plain.limit_check().first.kind, LimitKind::Position);
+  ASSERT_EQ(clamping.start(plan, &q0m, &qd0m, 18.5), Result::Ok);
+  EXPECT_GT(clamping.num_clamped(), 0);
+  EXPECT_LE(clamping.control_points().row(0).head(nb + 3).maxCoeff(), 3.054326 - margin + 1e-15);
+  double q = 0.0, qd = 0.0;
+  clamping.evaluate(18.5, &q, &qd, nullptr);
+  EXPECT_DOUBLE_EQ(q, q0m);
+  EXPECT_GT(qd, 0.0) << "the clamped c_1 still leaves toward the limit, only slower";
+  EXPECT_LT(qd, qd0m);
+  clamping.evaluate(21.6, &q, &qd, nullptr);
+  EXPECT_DOUBLE_EQ(q, 2.90);
+}
+
+TEST(Rigidization, ClampMarginIsChecked) {
+  RigidizationConfig c;
+  c.num_joints = 2;
+  c.limits = wide_limits(2);
+  c.clamp_to_limits = true;
+  for (const double bad : {-0.1, std::nan(""), 1e9}) {
+    c.clamp_margin = bad;
+    try {
+      RigidizationSynthesizer s(c);
+      ADD_FAILURE() << "accepted clamp_margin " << bad;
+    } catch (const tumblegrasp::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("RigidizationConfig.clamp_margin"), std::string::npos) << e.what();
+    }
+  }
+  c.clamp_to_limits = false;
+  c.clamp_margin = -0.1;
+  EXPECT_NO_THROW(RigidizationSynthesizer{c}) << "the margin is not read while the clamp is off";
 }

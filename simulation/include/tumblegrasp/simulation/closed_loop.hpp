@@ -90,6 +90,12 @@ struct ClosedLoopConfig {
   /// `lookup` or `refine` says so). Farther beyond, the lookup fails (`ErrorBeyondTumbleLimit`).
   /// >= 0; 0 refuses every estimate beyond the limit.
   double limit_tolerance = 0.05;
+  /// The Eq. 16 reference of the rigidization is kept inside the joint position limits, this far
+  /// from them where the measured grasp state allows (synthesizer::RigidizationConfig::
+  /// clamp_to_limits and clamp_margin; rad, >= 0, docs/control.md "Rigidization near a limit").
+  /// False: Eq. 16 as derived, which leaves a limit when the grasp comes close to it.
+  bool rigidization_clamp = true;
+  double rigidization_clamp_margin = 0.5 * 3.14159265358979323846 / 180.0;
   CameraConfig camera;
   GraspCriteria grasp;
   control::TargetEkfConfig ekf;  ///< principal_inertia: the controller's Target model

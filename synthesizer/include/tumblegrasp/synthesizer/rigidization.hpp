@@ -16,6 +16,8 @@
 /// over the whole phase, exactly: each span is a cubic, so the extrema are at span ends and at
 /// the real roots of a quadratic (position) or a linear function (velocity). No sampling grid is
 /// involved, so no excursion between samples can be missed.
+/// With RigidizationConfig::clamp_to_limits the control points after c_0 are first clamped into the
+/// position limits less a margin (beyond the paper; the config's comment).
 
 #include "tumblegrasp/synthesizer/entry.hpp"
 #include "tumblegrasp/synthesizer/result.hpp"
@@ -40,6 +42,14 @@ struct RigidizationConfig {
   int num_joints = 7;
   int max_parameters = 16;  ///< capacity: largest N_B any plan may have
   JointLimits limits;
+  /// Beyond the paper: keep the modified trajectory inside the position limits (docs/synthesizer.md,
+  /// "Keeping Eq. 16 inside the limits"). When true, start() clamps every control point after c_0
+  /// into [min(q0m, q_min + clamp_margin), max(q0m, q_max - clamp_margin)] per joint, so by the
+  /// convex-hull property the reference cannot leave [q_min, q_max] (c_0 = q0m inside them). A
+  /// clamped c_1 gives up the C1 start (the reference's initial velocity is no longer qd0m). False:
+  /// Eq. 16 as derived, whatever the limits.
+  bool clamp_to_limits = false;
+  double clamp_margin = 0.0;  ///< rad, >= 0, less than half of every joint's range
 };
 
 /// Caller-owned input of start(); create with RigidizationSynthesizer::make_input().
@@ -111,6 +121,8 @@ class RigidizationSynthesizer {
   Result evaluate(double t, double* q, double* qd, double* qdd) const noexcept;
 
   const LimitCheck& limit_check() const noexcept { return check_; }
+  /// Control points the last start() clamped into the limits (RigidizationConfig::clamp_to_limits).
+  int num_clamped() const noexcept { return clamped_; }
   /// Every (joint, kind) record of the last check, index 3 * joint + kind; joint == -1 where the
   /// limit holds.
   const std::vector<LimitViolation>& violations() const noexcept { return per_; }
@@ -123,10 +135,13 @@ class RigidizationSynthesizer {
 
  private:
   void run_limit_check() noexcept;
+  int clamp_control_points(int nb) noexcept;  // clamp_to_limits: the clamped count
 
   int nj_;
   int max_nb_;
   JointLimits limits_;
+  bool clamp_ = false;
+  double clamp_margin_ = 0.0;
   bool check_acceleration_;
   std::vector<Eigen::Matrix4d> span_matrices_;  // all bases 1..max_nb_, concatenated
   std::vector<int> basis_offset_;               // first span matrix of the basis with N_B spans
@@ -136,6 +151,7 @@ class RigidizationSynthesizer {
   bool started_ = false;
   Result state_ = Result::ErrorNotStarted;
   int spans_ = 0;
+  int clamped_ = 0;
   double t_ri_ = 0.0, duration_ = 0.0, h_ = 0.0;
   LimitCheck check_;
   std::vector<LimitViolation> per_;  // nj x 3 records of the last check
