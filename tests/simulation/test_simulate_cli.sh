@@ -101,6 +101,24 @@ assert abs(one["grasp_position_error_m"] - mc["grasp_position_error_m"]) <= 1e-1
     (one["grasp_position_error_m"], mc["grasp_position_error_m"])
 print("replayed run 1:", one["grasp_position_error_m"], "m at the grasp, as in the Monte Carlo")
 PY
+# The Monte Carlo report pools records and counts every run once in each of its tables.
+report=$(dirname "$0")/../../scripts/mc_report.py
+/usr/bin/python3 "$report" "$dir/mc/monte_carlo.json" "$dir/mc/monte_carlo.json" > "$dir/mc_report.md"
+/usr/bin/python3 - "$dir/mc/monte_carlo.json" "$dir/mc_report.md" <<'PY'
+import json, sys
+runs = json.load(open(sys.argv[1]))["details"]
+ok = sum(d["success"] for d in runs)
+text = open(sys.argv[2]).read()
+assert text.startswith(f"{2 * ok} of {2 * len(runs)} runs grasped"), text
+tables = [t for t in text.split("\n\n") if t.startswith("| ")]
+assert len(tables) == 3, text
+for t in tables:
+    counted = sum(int(line.split("|")[2]) for line in t.splitlines()[2:])
+    assert counted == 2 * len(runs), (counted, t)
+PY
+echo '{"details": [{"success": true}]}' > "$dir/bad_mc.json"
+if /usr/bin/python3 "$report" "$dir/bad_mc.json" 2> "$dir/bad_mc.err"; then echo "mc_report.py accepted a run without a key"; exit 1; fi
+grep -q "bad_mc.json: details\[0\] has no 'key_rad_s'" "$dir/bad_mc.err" || { cat "$dir/bad_mc.err"; exit 1; }
 expect_exit 64 "--run outside --random N" "$tg" simulate --db "$dir/rest.db" --random 2 --run 2 --out "$dir/run2"
 expect_exit 64 "--run without --random" "$tg" simulate --db "$dir/rest.db" --run 0 --out "$dir/run0"
 # 7. the grid-spacing study bins the runs of every spread and seed by their key distance.
