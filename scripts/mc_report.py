@@ -6,6 +6,9 @@ tumble state from the node that was flown, and by the closest approach of a join
 tracking (docs/control.md, "Rigidization near a limit"). Several files are pooled (e.g. two seeds).
 
 Usage: scripts/mc_report.py MONTE_CARLO.json [MORE.json ...]
+       scripts/mc_report.py --compare BEFORE.json AFTER.json
+The second form lists, for two records of the same draws (the same seed and run count, e.g. two
+controller settings), the runs that fail in only one of them.
 """
 import json
 import math
@@ -74,13 +77,17 @@ def node_distance_deg_s(r):
 def binned(runs, value, bins, unit, title):
     print(f"| {title} | runs | grasped and at rest | failures |")
     print("|---|---|---|---|")
-    rest = [r for r in runs if value(r) is None]
+    def known(r):
+        v = value(r)
+        return v is not None and math.isfinite(v)
+
+    rest = [r for r in runs if not known(r)]
     for lo, hi in bins:
-        sel = [r for r in runs if value(r) is not None and lo <= value(r) < hi]
+        sel = [r for r in runs if known(r) and lo <= value(r) < hi]
         if sel:
             row(label(lo, hi, unit), sel)
     if rest:
-        row("not reached", rest)
+        row("not reached or not finite", rest)
     print()
 
 
@@ -91,10 +98,32 @@ def row(name, sel):
     print(f"| {name} | {len(sel)} | {ok} | {text} |")
 
 
+def compare(before_path, after_path):
+    before, after = load([before_path]), load([after_path])
+    if len(before) != len(after) or any(a.get("key_rad_s") != b.get("key_rad_s") for a, b in zip(before, after)):
+        sys.exit(f"mc_report.py: {before_path} and {after_path} do not hold the same draws (seed and run count)")
+
+    def failing(runs):
+        return {r.get("index", i): r.get("failure", "") for i, r in enumerate(runs) if not r["success"]}
+
+    b, a = failing(before), failing(after)
+    print(f"{len(b)} runs fail in {before_path}, {len(a)} in {after_path}")
+    for name, only in (("only in " + before_path, {i: b[i] for i in b if i not in a}),
+                       ("only in " + after_path, {i: a[i] for i in a if i not in b})):
+        text = ", ".join(f"{i} ({k})" for i, k in sorted(only.items()))
+        print(f"fail {name}: {len(only)}" + (f": {text}" if text else ""))
+    return 0
+
+
 def main(argv):
     if len(argv) < 2 or argv[1] in ("-h", "--help"):
-        print(__doc__.strip())
+        print(__doc__.strip(), file=sys.stdout if len(argv) >= 2 else sys.stderr)
         return 0 if len(argv) >= 2 else 64
+    if argv[1] == "--compare":
+        if len(argv) != 4:
+            print("mc_report.py: --compare takes two monte_carlo.json files", file=sys.stderr)
+            return 64
+        return compare(argv[2], argv[3])
     runs = load(argv[1:])
     n = len(runs)
     ok = sum(1 for r in runs if r["success"])

@@ -330,6 +330,11 @@ int run(const Options& o) {
   simulation::ModelErrorBounds bounds;
   simulation::ClosedLoopConfig cfg = loop_config(o, bounds);
   if (o.refine) add_refinement(o, stored, cfg);
+  try {
+    simulation::validate(scene, cfg);
+  } catch (const Error& e) {  // before any run; only the controller file sets what the CLI does not check
+    throw Error((o.controller.empty() ? std::string() : o.controller + ": ") + e.what(), ErrorKind::Config);
+  }
   if (o.replay >= 0 && o.random == 0)
     throw Error("--run I: replays run I of a Monte Carlo, give it with --random N", ErrorKind::Usage);
   if (o.replay >= o.random && o.random > 0)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "camera.hpp"
 #include "limit_monitor.hpp"
@@ -24,12 +25,7 @@ dynamics::TargetState propagate_target_backwards(const dynamics::TargetModel& ta
   return r;
 }
 
-namespace {
-
-using namespace detail;
-
-// Throws Error when the scene's q0 has not n values or the config's rates and times are out of range.
-void check_inputs(const Scene& scene, const ClosedLoopConfig& cfg) {
+void validate(const Scene& scene, const ClosedLoopConfig& cfg) {
   const int n = scene.chaser.n_joints;
   if (scene.q0.size() != n)
     throw Error("Scene.q0: expected " + std::to_string(n) + " joint positions, got " + std::to_string(scene.q0.size()));
@@ -43,10 +39,20 @@ void check_inputs(const Scene& scene, const ClosedLoopConfig& cfg) {
   if (!(cfg.limit_tolerance >= 0.0) || !std::isfinite(cfg.limit_tolerance))
     throw Error("ClosedLoopConfig: limit_tolerance = " + std::to_string(cfg.limit_tolerance) +
                 ", expected a finite value >= 0");
-  if (!(cfg.rigidization_clamp_margin >= 0.0) || !std::isfinite(cfg.rigidization_clamp_margin))
-    throw Error("ClosedLoopConfig: rigidization_clamp_margin = " + std::to_string(cfg.rigidization_clamp_margin) +
-                " rad, expected a finite value >= 0");
+  if (cfg.rigidization_clamp) {  // the synthesizer's own check would only throw at the grasp
+    const dynamics::Model& c = cfg.controller_chaser.n_joints > 0 ? cfg.controller_chaser : scene.chaser;
+    double half_range = std::numeric_limits<double>::infinity();
+    for (int j = 0; j < c.n_joints; ++j) half_range = std::min(half_range, 0.5 * (c.q_max[j] - c.q_min[j]));
+    if (!(cfg.rigidization_clamp_margin >= 0.0) || !(cfg.rigidization_clamp_margin <= half_range))
+      throw Error("ClosedLoopConfig: rigidization_clamp_margin = " + std::to_string(cfg.rigidization_clamp_margin) +
+                  " rad, expected >= 0 and at most half of the smallest joint range of the controller's chaser (" +
+                  std::to_string(half_range) + " rad)");
+  }
 }
+
+namespace {
+
+using namespace detail;
 
 // The controllers' models: the config's where it gives them, else the plant's. Throws Error when
 // the controller's chaser has another joint count or a frame is missing.
@@ -155,7 +161,7 @@ class ClosedLoop {
 RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, const ClosedLoopConfig& cfg) {
   const int ee = scene.chaser.frame_id(scene.ee_frame);
   const int gid = scene.target.frame_id(scene.grasp_frame);
-  check_inputs(scene, cfg);
+  validate(scene, cfg);
   const ControllerModels models = controller_models(scene, cfg);
   RunRecord rec;
   ClosedLoop loop(scene, table, cfg, ee, gid, models, rec);

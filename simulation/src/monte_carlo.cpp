@@ -196,6 +196,7 @@ MonteCarloSummary run_monte_carlo(const Scene& nominal, const synthesizer::Table
   if (runs < 1)
     throw Error("run_monte_carlo: runs: expected at least 1 run, got " + std::to_string(runs), ErrorKind::Usage);
   validate(b);
+  validate(nominal, config);  // a bad configuration fails here, not as an error in every run
   Eigen::Vector3d lo, hi;
   key_box(table, b, lo, hi);
   MonteCarloSummary s;

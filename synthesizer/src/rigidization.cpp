@@ -72,10 +72,10 @@ RigidizationSynthesizer::RigidizationSynthesizer(const RigidizationConfig& confi
     if (!(clamp_margin_ >= 0.0) || !std::isfinite(clamp_margin_))
       throw Error("RigidizationConfig.clamp_margin: must be finite and >= 0 rad, got " + std::to_string(clamp_margin_));
     for (int j = 0; j < nj_; ++j)
-      if (!(2.0 * clamp_margin_ < limits_.q_max(j) - limits_.q_min(j)))
-        throw Error("RigidizationConfig.clamp_margin: " + std::to_string(clamp_margin_) + " rad leaves joint " +
-                    std::to_string(j) + " no room (range " + std::to_string(limits_.q_max(j) - limits_.q_min(j)) +
-                    " rad), expected less than half the range");
+      if (!(2.0 * clamp_margin_ <= limits_.q_max(j) - limits_.q_min(j)))
+        throw Error("RigidizationConfig.clamp_margin: " + std::to_string(clamp_margin_) +
+                    " rad is more than half of joint " + std::to_string(j) + "'s range (" +
+                    std::to_string(limits_.q_max(j) - limits_.q_min(j)) + " rad), expected at most half");
   }
   check_acceleration_ = limits_.qdd_max.size() != 0;
   basis_offset_.assign(static_cast<std::size_t>(max_nb_) + 1, 0);

@@ -315,12 +315,6 @@ TEST(ClosedLoop, TheRefinementPlansAnEstimateJustBeyondTheLimitOnIt) {
 #include "tumblegrasp/simulation/monte_carlo.hpp"
 
 namespace tumblegrasp::simulation {
-namespace {
-
-const ModelErrorBounds kDefaultBounds{};
-
-// Keys are drawn in the box and within the database's tumble-rate limit; a run whose first key
-// lies within it draws exactly what it drew without the limit.
 // Rigidization near a limit (docs/control.md): joint 4's planned rigidization reaches its final
 // configuration early, 0.002 rad below the upper limit, and the grasp is 0.01 rad beyond the plan's
 // start. Eq. 16 as derived shifts the plan across the limit and the PD+ follows it there; the
@@ -347,10 +341,25 @@ TEST(ClosedLoop, TheRigidizationReferenceIsClampedIntoTheJointLimits) {
   EXPECT_TRUE(clamped.outcome.success) << clamped.outcome.failure_detail;
   EXPECT_TRUE(has_event(clamped, "control points clamped into the joint limits", "rigidization_start"));
   EXPECT_GT(clamped.outcome.limit_margin[2].margin, 0.5 * cfg.rigidization_clamp_margin);
-  cfg.rigidization_clamp_margin = -1e-3;
-  EXPECT_THROW(run_closed_loop(c.scene, table, cfg), Error);
+  for (const double bad : {-1e-3, 1.6}) {  // negative; more than half of a joint's range
+    cfg.rigidization_clamp_margin = bad;
+    try {
+      run_closed_loop(c.scene, table, cfg);
+      ADD_FAILURE() << "accepted rigidization_clamp_margin " << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("rigidization_clamp_margin"), std::string::npos) << e.what();
+    }
+  }
+  cfg.rigidization_clamp = false;
+  EXPECT_NO_THROW(run_closed_loop(c.scene, table, cfg)) << "the margin is not read while the clamp is off";
 }
 
+namespace {
+
+const ModelErrorBounds kDefaultBounds{};
+
+// Keys are drawn in the box and within the database's tumble-rate limit; a run whose first key
+// lies within it draws exactly what it drew without the limit.
 TEST(MonteCarlo, KeysStayWithinTheTumbleRateLimit) {
   const SyntheticCase& c = synthetic();
   ModelErrorBounds b;

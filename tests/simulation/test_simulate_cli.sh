@@ -58,7 +58,8 @@ done
 # the message naming the file and the field; a valid one is read and the run flies with it.
 for bad in '{"limit_stifness": 50}|unknown field .limit_stifness' '{"limit_tolerance": -0.1}|limit_tolerance: expected a finite value' \
            '{"nullspace_damping": "high"}|nullspace_damping: expected a number' \
-           '{"rigidization_clamp": 1}|rigidization_clamp: expected true or false'; do
+           '{"rigidization_clamp": 1}|rigidization_clamp: expected true or false' \
+           '{"rigidization_clamp_margin_deg": 130}|rigidization_clamp_margin = '; do
   echo "${bad%|*}" > "$dir/bad_controller.json"
   expect_exit 78 "the controller file ${bad%|*}" "$tg" simulate --db "$dir/rest.db" --key 0,0,0 --out "$dir/bad_controller" \
     --controller "$dir/bad_controller.json" 2> "$dir/bad_controller.err"

@@ -490,9 +490,9 @@ TEST(Rigidization, ClampLeavesAReferenceWellInsideTheLimitsUntouched) {
   }
 }
 
-// The joint 7 situation of the closed loop at 2 deg/s (docs/control.md, "Rigidization near a
-// limit"): grasped 2.4 deg below the upper limit, moving toward it, with a plan whose own
-// rigidization rises further. Eq. 16 leaves the limit; the clamped reference brakes inside it.
+// A wrist joint grasped 2.4 deg below its upper limit at 0.25 rad/s toward it, with a plan whose own
+// rigidization rises further (the kind of grasp of docs/control.md, "Rigidization near a limit";
+// these inputs are the test's own). Eq. 16 leaves the limit; the clamped reference brakes inside it.
 TEST(Rigidization, ClampBrakesAJointGraspedNearItsLimit) {
   const int nj = 1, nb = 6;
   RigidizationPlan plan;
@@ -521,12 +521,38 @@ TEST(Rigidization, ClampBrakesAJointGraspedNearItsLimit) {
   EXPECT_DOUBLE_EQ(q, 2.90);
 }
 
+// A plan that itself ends within the margin of a limit: the final point is clamped too, and the
+// phase ends at rest there, at T and after it alike.
+TEST(Rigidization, ClampedFinalConfigurationIsWhereThePhaseEnds) {
+  const int nb = 5;
+  RigidizationPlan plan;
+  plan.duration = 2.0;
+  plan.q_start = Eigen::VectorXd::Constant(1, 0.5);
+  plan.qd_start = Eigen::VectorXd::Zero(1);
+  plan.parameters.resize(1, nb);
+  plan.parameters << 0.6, 0.7, 0.8, 0.9, 0.995;
+  JointLimits lim;
+  lim.q_min = Eigen::VectorXd::Constant(1, -1.0);
+  lim.q_max = Eigen::VectorXd::Constant(1, 1.0);
+  lim.qd_max = Eigen::VectorXd::Constant(1, 2.0);
+  const double margin = 0.02, q0m = 0.5, qd0m = 0.0;
+  RigidizationSynthesizer clamping = make_clamping(1, lim, margin);
+  ASSERT_EQ(clamping.start(plan, &q0m, &qd0m, 0.0), Result::Ok);
+  double q = 0.0, qd = 1.0, qdd = 1.0;
+  EXPECT_EQ(clamping.evaluate(2.0, &q, &qd, &qdd), Result::Ok);
+  EXPECT_NEAR(q, 1.0 - margin, 1e-15);
+  EXPECT_NEAR(qd, 0.0, 1e-14);
+  EXPECT_EQ(clamping.evaluate(2.5, &q, &qd, &qdd), Result::Finished);
+  EXPECT_EQ(q, 1.0 - margin) << "held at the clamped final configuration, not the plan's";
+  EXPECT_EQ(qd, 0.0);
+}
+
 TEST(Rigidization, ClampMarginIsChecked) {
   RigidizationConfig c;
   c.num_joints = 2;
   c.limits = wide_limits(2);
   c.clamp_to_limits = true;
-  for (const double bad : {-0.1, std::nan(""), 1e9}) {
+  for (const double bad : {-0.1, std::nan(""), 1e9, std::numeric_limits<double>::infinity(), 2.9 + 1e-12}) {
     c.clamp_margin = bad;
     try {
       RigidizationSynthesizer s(c);
@@ -535,6 +561,8 @@ TEST(Rigidization, ClampMarginIsChecked) {
       EXPECT_NE(std::string(e.what()).find("RigidizationConfig.clamp_margin"), std::string::npos) << e.what();
     }
   }
+  c.clamp_margin = 2.9;  // half of the +-2.9 rad range: the band is one point, still well defined
+  EXPECT_NO_THROW(RigidizationSynthesizer{c});
   c.clamp_to_limits = false;
   c.clamp_margin = -0.1;
   EXPECT_NO_THROW(RigidizationSynthesizer{c}) << "the margin is not read while the clamp is off";

@@ -93,7 +93,8 @@ struct ClosedLoopConfig {
   /// The Eq. 16 reference of the rigidization is kept inside the joint position limits, this far
   /// from them where the measured grasp state allows (synthesizer::RigidizationConfig::
   /// clamp_to_limits and clamp_margin; rad, >= 0, docs/control.md "Rigidization near a limit").
-  /// False: Eq. 16 as derived, which leaves a limit when the grasp comes close to it.
+  /// False: Eq. 16 as derived, which can leave a limit when the grasp comes close to it. The margin
+  /// is checked (validate()) only while the clamp is on.
   bool rigidization_clamp = true;
   double rigidization_clamp_margin = 0.5 * 3.14159265358979323846 / 180.0;
   CameraConfig camera;
@@ -182,6 +183,11 @@ struct RunRecord {
   std::vector<Event> events;
   RunOutcome outcome;
 };
+
+/// Throws Error naming the field when `config` cannot run on `scene`: q0's size, rates and times out
+/// of range, a negative lookup tolerance, a rigidization clamp margin beyond half of a joint's range.
+/// run_closed_loop() and run_monte_carlo() call it first.
+void validate(const Scene& scene, const ClosedLoopConfig& config);
 
 /// Runs one maneuver. Throws Error if the scene's frames do not exist or sizes disagree.
 RunRecord run_closed_loop(const Scene& scene, const synthesizer::Table& table, const ClosedLoopConfig& config);

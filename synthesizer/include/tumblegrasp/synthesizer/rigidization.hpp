@@ -45,11 +45,11 @@ struct RigidizationConfig {
   /// Beyond the paper: keep the modified trajectory inside the position limits (docs/synthesizer.md,
   /// "Keeping Eq. 16 inside the limits"). When true, start() clamps every control point after c_0
   /// into [min(q0m, q_min + clamp_margin), max(q0m, q_max - clamp_margin)] per joint, so by the
-  /// convex-hull property the reference cannot leave [q_min, q_max] (c_0 = q0m inside them). A
-  /// clamped c_1 gives up the C1 start (the reference's initial velocity is no longer qd0m). False:
-  /// Eq. 16 as derived, whatever the limits.
+  /// convex-hull property the reference stays inside [q_min, q_max] if q0m is, and never goes
+  /// farther out than q0m if it is not. A clamped c_1 gives up the C1 start (the reference's
+  /// initial velocity is no longer qd0m). False: Eq. 16 as derived, whatever the limits.
   bool clamp_to_limits = false;
-  double clamp_margin = 0.0;  ///< rad, >= 0, less than half of every joint's range
+  double clamp_margin = 0.0;  ///< rad, >= 0, at most half of every joint's range (checked when clamping)
 };
 
 /// Caller-owned input of start(); create with RigidizationSynthesizer::make_input().
