@@ -175,7 +175,8 @@ void print_outcome(const simulation::RunOutcome& oc, std::int64_t grid_index, co
             << " deg/s\n"
             << "  tracking (E against G composed with the reference): max " << oc.max_tracking_position_error * 1e3
             << " mm, " << oc.max_tracking_angle_error * deg << " deg\n"
-            << "  end: max |qd| " << oc.final_joint_rate << " rad/s; max |tau|/tau_max " << oc.max_torque_ratio << "\n"
+            << "  end: max |qd| " << oc.final_joint_rate << " rad/s; max |tau|/tau_max " << oc.max_torque_ratio
+            << "; max |qd|/qd_max " << oc.max_joint_rate_ratio << "\n"
             << "  camera: " << oc.frames << " frames, " << oc.applied << " applied, " << oc.rejected_outliers
             << " rejected as outliers, " << oc.dropped << " dropped near contact"
             << (oc.ekf_reinitializations ? ", EKF restarted " + std::to_string(oc.ekf_reinitializations) + " times"

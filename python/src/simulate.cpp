@@ -82,6 +82,7 @@ py::dict outcome_dict(const simulation::RunOutcome& o) {
   d["max_tracking_angle_error_rad"] = o.max_tracking_angle_error;
   d["final_joint_rate_rad_s"] = o.final_joint_rate;
   d["max_torque_ratio"] = o.max_torque_ratio;
+  d["max_joint_rate_ratio"] = o.max_joint_rate_ratio;
   d["torque_saturated_steps"] = o.torque_saturated_steps;
   d["frames"] = o.frames;
   d["applied"] = o.applied;

@@ -117,6 +117,7 @@ class ClosedLoop {
     monitor_.torques(t, phases_.tau(), phases_.saturated(), phases_.grasped() ? "PD+" : "impedance", log_);
     // Joint limits of the plant's arm hold throughout (the post-grasp check of issue 14 too).
     if (!monitor_.joints(t, phases_.phase(), plant_.q(), phases_.q_ref(plant_.q()), log_)) return false;
+    if (!monitor_.rates(t, phases_.phase(), plant_.qd(), log_)) return false;
     if (recorder_.due(t))
       recorder_.append(t, {phases_, truth, plant_.q(), plant_.qd(), plant_.target_state().omega_T, est_,
                            ekf_.initialized(), models_.H_TG, camera_.last_vision_error(), camera_.last_chi2()});

@@ -5,6 +5,13 @@
 
 namespace tumblegrasp::simulation::detail {
 
+namespace {
+const char* phase_name(int phase) {
+  static const char* const names[] = {"observation", "approach", "tracking", "rigidization"};
+  return phase >= 0 && phase < 4 ? names[phase] : "unknown phase";
+}
+}  // namespace
+
 void LimitMonitor::torques(double t, const Eigen::VectorXd& tau, bool saturated, const char* controller, RunLog& log) {
   RunOutcome& out = log.outcome();
   for (int i = 0; i < chaser_.n_joints; ++i)
@@ -31,6 +38,25 @@ bool LimitMonitor::joints(double t, int phase, const Eigen::VectorXd& q, const E
   return false;
 }
 
+bool LimitMonitor::rates(double t, int phase, const Eigen::VectorXd& qd, RunLog& log) {
+  RunOutcome& out = log.outcome();
+  int over = -1;
+  double worst = 0.0;
+  for (int i = 0; i < chaser_.n_joints; ++i) {
+    const double r = std::abs(qd[i]) / chaser_.qd_max[i];
+    out.max_joint_rate_ratio = std::max(out.max_joint_rate_ratio, r);
+    if (r > 1.0 + 1e-9 && r > worst) {
+      worst = r;
+      over = i;
+    }
+  }
+  if (over < 0) return true;
+  log.fail(t, "joint_rate",
+           "joint " + std::to_string(over + 1) + " at " + fmt(qd[over]) + " rad/s in " + phase_name(phase) +
+               ", beyond its velocity limit " + fmt(chaser_.qd_max[over]) + " rad/s");
+  return false;
+}
+
 void LimitMonitor::breach(double t, int phase, int over, const Eigen::VectorXd& q, const Eigen::VectorXd& q_ref,
                           RunLog& log) {
   // Which joint, in which phase, how far past the limit and how far the phase's reference was
@@ -46,9 +72,8 @@ void LimitMonitor::breach(double t, int phase, int over, const Eigen::VectorXd& 
   b.excess = std::abs(qi - b.limit);
   b.q_ref = q_ref[over];
   b.ref_margin = upper ? b.limit - b.q_ref : b.q_ref - b.limit;
-  static const char* const phase_name[] = {"observation", "approach", "tracking", "rigidization"};
   log.fail(t, "joint_limit",
-           "joint " + std::to_string(over + 1) + " at " + fmt(qi) + " rad in " + phase_name[phase] + ", " +
+           "joint " + std::to_string(over + 1) + " at " + fmt(qi) + " rad in " + phase_name(phase) + ", " +
                fmt(b.excess * 180.0 / M_PI) + " deg beyond its " + (upper ? "upper" : "lower") + " limit " +
                fmt(b.limit) + " rad; reference " + fmt(b.q_ref) + " rad (" + fmt(b.ref_margin * 180.0 / M_PI) +
                " deg inside the limit), the plant " + fmt((qi - b.q_ref) * 180.0 / M_PI) + " deg from it");

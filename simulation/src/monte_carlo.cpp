@@ -263,6 +263,7 @@ Json run_json(const MonteCarloRun& r) {
             {"key_distance", o.key_distance},
             {"key_selected_rad_s", o.key_selected.size() == 3 ? detail::list_json(o.key_selected) : Json::array()},
             {"final_joint_rate_rad_s", o.final_joint_rate},
+            {"max_joint_rate_ratio", o.max_joint_rate_ratio},
             {"ekf_reinitializations", o.ekf_reinitializations}};
   if (!o.refine.empty()) j["refine"] = o.refine;  // runs with ClosedLoopConfig::refine
   return j;

@@ -107,6 +107,7 @@ Json summary_json(const RunRecord& rec, const ClosedLoopConfig& cfg) {
             {"max_tracking_angle_error_deg", o.max_tracking_angle_error / kDeg},
             {"final_joint_rate_rad_s", o.final_joint_rate},
             {"max_torque_ratio", o.max_torque_ratio},
+            {"max_joint_rate_ratio", o.max_joint_rate_ratio},
             {"torque_saturated_steps", o.torque_saturated_steps},
             {"camera_frames", o.frames},
             {"ekf_applied", o.applied},

@@ -194,6 +194,28 @@ TEST(ClosedLoop, AJointLeavingItsLimitFailsWithTheJoint) {
   EXPECT_NEAR(rec.outcome.limit_margin[b.phase - 1].margin, -b.excess, 1e-15);
 }
 
+// The plant's URDF velocity limits hold throughout: a run whose joints move faster than the
+// plant's (tightened) limits fails `joint_rate` at the first such step, naming the joint.
+TEST(ClosedLoop, AJointFasterThanItsVelocityLimitFailsWithTheJoint) {
+  SyntheticCase c = synthetic();
+  const synthesizer::Table table = table_of(c.entry);
+  ClosedLoopConfig cfg;
+  cfg.camera.noise = false;
+  cfg.controller_chaser = c.scene.chaser;  // the controllers keep the URDF's limits
+  const RunRecord nominal = run_closed_loop(c.scene, table, cfg);
+  ASSERT_TRUE(nominal.outcome.success) << nominal.outcome.failure;
+  const double r = nominal.outcome.max_joint_rate_ratio;
+  ASSERT_GT(r, 0.0);
+  ASSERT_LE(r, 1.0);
+  c.scene.chaser.qd_max *= 0.5 * r;
+  const RunRecord rec = run_closed_loop(c.scene, table, cfg);
+  EXPECT_EQ(rec.outcome.failure, "joint_rate");
+  EXPECT_NE(rec.outcome.failure_detail.find("beyond its velocity limit"), std::string::npos)
+      << rec.outcome.failure_detail;
+  EXPECT_GT(rec.outcome.max_joint_rate_ratio, 1.0);
+  EXPECT_LT(rec.outcome.max_joint_rate_ratio, 1.01) << "caught at the first step beyond the limit";
+}
+
 TEST(ClosedLoop, TorquesClippedToTheEffortLimitsAreCountedAndNamedInTheFailure) {
   SyntheticCase c = synthetic();
   const synthesizer::Table table = table_of(c.entry);

@@ -149,8 +149,8 @@ struct JointLimitMargin {
 
 struct RunOutcome {
   bool success = false;
-  std::string
-      failure;  ///< empty on success: "lookup", "grasp_position", "grasp_angle", ..., "joint_limit", "not_at_rest"
+  std::string failure;  ///< empty on success: "lookup", "grasp_position", "grasp_angle", ..., "joint_limit",
+                        ///< "joint_rate", "not_at_rest"
   /// The failure event's text for people (the reason, the figures, and the torque-clipping note);
   /// empty on success. The structured fields below carry the same figures as data.
   std::string failure_detail;
@@ -171,6 +171,9 @@ struct RunOutcome {
   double max_tracking_position_error = 0.0, max_tracking_angle_error = 0.0;  ///< last 1 s of tracking
   double final_joint_rate = 0.0;                                             ///< max |qd| at the end (rad/s)
   double max_torque_ratio = 0.0;                                             ///< max |tau_i| / tau_max_i over the run
+  /// max |qd_i| / qd_max_i (the URDF velocity limits) over the run; beyond 1 the run fails
+  /// (`joint_rate`: a real arm's drives stop there).
+  double max_joint_rate_ratio = 0.0;
   /// Control steps in which a controller clipped its torques to the effort limits (the first is an
   /// event "torque_saturation"; a failing run names it in its failure detail).
   long torque_saturated_steps = 0;
