@@ -107,7 +107,7 @@ struct CartesianImpedanceConfig {
   Vector6d stiffness = (Vector6d() << 500, 500, 500, 100, 100, 100).finished();
   Vector6d damping = (Vector6d() << 60, 60, 60, 3, 3, 3).finished();
   double nullspace_stiffness = 5.0;  ///< K_PN (N m/rad), >= 0
-  double nullspace_damping = 0.5;    ///< K_DN (N m s/rad), >= 0
+  double nullspace_damping = 5.0;    ///< K_DN (N m s/rad), >= 0 (docs/control.md, "Self-motion damping")
   /// Joint-limit repulsion in the null space (Gamma_lim above); limit_stiffness = 0 switches it off.
   double limit_activation =
       10.0 * 3.14159265358979323846 / 180.0;  ///< a (rad), > 0: distance from a limit where it starts
