@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 #include "camera.hpp"
 #include "limit_monitor.hpp"
@@ -39,14 +38,14 @@ void validate(const Scene& scene, const ClosedLoopConfig& cfg) {
   if (!(cfg.limit_tolerance >= 0.0) || !std::isfinite(cfg.limit_tolerance))
     throw Error("ClosedLoopConfig: limit_tolerance = " + std::to_string(cfg.limit_tolerance) +
                 ", expected a finite value >= 0");
-  if (cfg.rigidization_clamp) {  // the synthesizer's own check would only throw at the grasp
+  if (cfg.rigidization_clamp) {  // the synthesizer's own checks, now rather than at the grasp
     const dynamics::Model& c = cfg.controller_chaser.n_joints > 0 ? cfg.controller_chaser : scene.chaser;
-    double half_range = std::numeric_limits<double>::infinity();
-    for (int j = 0; j < c.n_joints; ++j) half_range = std::min(half_range, 0.5 * (c.q_max[j] - c.q_min[j]));
-    if (!(cfg.rigidization_clamp_margin >= 0.0) || !(cfg.rigidization_clamp_margin <= half_range))
+    try {
+      const synthesizer::RigidizationSynthesizer check(detail::rigidization_config(c, cfg));
+    } catch (const Error& e) {
       throw Error("ClosedLoopConfig: rigidization_clamp_margin = " + std::to_string(cfg.rigidization_clamp_margin) +
-                  " rad, expected >= 0 and at most half of the smallest joint range of the controller's chaser (" +
-                  std::to_string(half_range) + " rad)");
+                  " rad for the controller's chaser: " + e.what());
+    }
   }
 }
 

@@ -7,6 +7,17 @@
 
 namespace tumblegrasp::simulation::detail {
 
+synthesizer::RigidizationConfig rigidization_config(const dynamics::Model& chaser, const ClosedLoopConfig& cfg) {
+  synthesizer::RigidizationConfig rc;
+  rc.num_joints = chaser.n_joints;
+  rc.limits.q_min = chaser.q_min;
+  rc.limits.q_max = chaser.q_max;
+  rc.limits.qd_max = chaser.qd_max;
+  rc.clamp_to_limits = cfg.rigidization_clamp;
+  rc.clamp_margin = cfg.rigidization_clamp_margin;
+  return rc;
+}
+
 ManeuverPhases::ManeuverPhases(const Scene& scene, const synthesizer::Table& table, const ClosedLoopConfig& cfg,
                                const ControllerModels& models, double h)
     : scene_(scene),
@@ -228,14 +239,7 @@ bool ManeuverPhases::start_rigidization(double t, const control::TargetEstimate&
   L_O_ = g.L_O;
   pd_ = std::make_unique<control::JointPdPlus>(g.compound, models_.ee, cfg_.pd);
   pd_out_ = pd_->make_output();
-  synthesizer::RigidizationConfig rc;
-  rc.num_joints = n_;
-  rc.limits.q_min = models_.chaser.q_min;
-  rc.limits.q_max = models_.chaser.q_max;
-  rc.limits.qd_max = models_.chaser.qd_max;
-  rc.clamp_to_limits = cfg_.rigidization_clamp;
-  rc.clamp_margin = cfg_.rigidization_clamp_margin;
-  syn_ = std::make_unique<synthesizer::RigidizationSynthesizer>(rc);
+  syn_ = std::make_unique<synthesizer::RigidizationSynthesizer>(rigidization_config(models_.chaser, cfg_));
   rig_ref_ = syn_->make_output();
   const synthesizer::Result sr = syn_->start(sel_.plan(), plant.q().data(), plant.qd().data(), t);
   log.event(t, "rigidization_start",

@@ -29,6 +29,10 @@ struct ControllerModels {
   dynamics::SE3 H_TG;
 };
 
+/// The Eq. 16 synthesizer's configuration for the controllers' `chaser`: its URDF limits and the
+/// clamp of `cfg` (rigidization_clamp, rigidization_clamp_margin).
+synthesizer::RigidizationConfig rigidization_config(const dynamics::Model& chaser, const ClosedLoopConfig& cfg);
+
 /// The phase state machine of one run: at t = 0 the lookup keyed by the EKF's estimate; in
 /// [0, t_f1) approach (phase 1) and [t_f1, t_f2) tracking (phase 2) with the visual servo and the
 /// Cartesian impedance; at t_f2 the grasp check against the truth, the grasp and the start of the
