@@ -51,6 +51,9 @@ planner:
     sweep_tolerance: 1.0e-3    # a sweep converges when no node improves by more than this (relative)
   approach:
     free_parameters: 6         # N_B per joint (paper, Section IV)
+    tracking_rows: repair      # a start whose tracking meets a joint's rate limit is solved again with the tracking
+                               # law's rates predicted from t_f1 as rows (docs/planner.md, "Tracking rows")
+    tracking_prediction_step_s: 0.05  # the prediction's step: at 0.1 s two repaired approaches still failed tracking
     via_points: 15             # k: inequality constraints hold every t_f1 / 15 = 1 s
     integration_steps: 45      # base-attitude integration, 1/3 s steps (a multiple of via_points): the EE
                                # position at t_f1 differs by 25 um from a 1500-step reference

@@ -21,7 +21,7 @@ add_custom_command(OUTPUT ${embed_out}
 tumblegrasp_add_component(planner
   SOURCES src/scenario.cpp src/approach.cpp src/approach_layout.cpp src/approach_evaluate.cpp src/approach_guesses.cpp
           src/approach_hessian.cpp src/rigidization.cpp src/rigidization_layout.cpp src/rigidization_evaluate.cpp
-          src/rigidization_hessian.cpp src/ipopt_solve.cpp src/tracking.cpp src/plan.cpp src/plan_one.cpp src/maneuver.cpp
+          src/rigidization_hessian.cpp src/ipopt_solve.cpp src/tracking.cpp src/tracking_predictor.cpp src/plan.cpp src/plan_one.cpp src/maneuver.cpp
           src/ompl_seed.cpp
           src/scenario_fields.cpp src/ipopt_options.cpp src/recheck.cpp src/global_search.cpp
           ${embed_out}

@@ -7,7 +7,9 @@
 //    approaches that passed), rigidization NLPs converged and failing their re-check, usable starts,
 //    the stored cost and the node's wall time; stalled: approaches the stall rule stopped
 //    (planner.global_search.stall_iterations), counted among the approaches that did not converge;
-//    solver_iterations: the solver iterations of all starts;
+//    solver_iterations: the solver iterations of all starts; repaired: starts whose tracking met a
+//    rate limit and whose approach was solved again with the tracking rows (counted by the
+//    repair's outcome: usable, pruned, or a tracking failure if the repair failed);
 //  - recheck_pass: converged NLP solves (approach, not pruned, and rigidization) that pass their 10x re-check,
 //    over all converged solves; tracking_fail_rate: tracking failures over the converged approaches
 //    that went on to tracking (not pruned, re-check passed).
@@ -50,7 +52,7 @@ const auto& kKeys = bench::kAcceptanceKeys;
 struct Tally {
   double starts = 0, approach_converged = 0, approach_recheck_fail = 0, tracking_fail = 0;
   double rigid_converged = 0, rigid_recheck_fail = 0, usable = 0, pruned = 0, seconds = 0;
-  double stalled = 0, iterations = 0;
+  double stalled = 0, iterations = 0, repaired = 0;
 
   void add(const PlanResult& r) {
     using FP = sy::FailurePhase;
@@ -58,6 +60,7 @@ struct Tally {
       ++starts;
       iterations += s.iterations;
       if (s.stalled) ++stalled;
+      if (s.tracking_repaired) ++repaired;
       const bool usable_start = sy::is_usable(s.status);
       const FP p = usable_start ? FP::None : s.failure_record.phase;
       if (p == FP::Approach) continue;
@@ -92,6 +95,7 @@ struct Tally {
     seconds += o.seconds;
     stalled += o.stalled;
     iterations += o.iterations;
+    repaired += o.repaired;
   }
   void report(benchmark::State& state) const {
     state.counters["starts"] = starts;
@@ -103,6 +107,7 @@ struct Tally {
     state.counters["usable"] = usable;
     state.counters["pruned"] = pruned;
     state.counters["stalled"] = stalled;
+    state.counters["repaired"] = repaired;
     state.counters["solver_iterations"] = iterations;
     const double converged = approach_converged - pruned + rigid_converged;  // pruned: not re-checked
     state.counters["recheck_pass"] =

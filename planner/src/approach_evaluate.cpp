@@ -2,6 +2,8 @@
 // the constraints with exact first derivatives.
 #include "approach_impl.hpp"
 
+#include <limits>
+
 namespace tumblegrasp::planner {
 
 void ApproachProblem::Impl::integrate_base(Work& work, const Eigen::MatrixXd& C, bool derivatives,
@@ -175,6 +177,64 @@ void ApproachProblem::Impl::terminal_rows(const detail::PointOutputs& out, const
   }
 }
 
+bool ApproachProblem::Impl::tracking_values(Work& work, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
+                                            const Eigen::VectorXd& qd, Eigen::Ref<Eigen::VectorXd> rows) const {
+  if (!work.tracking)
+    work.tracking = std::make_unique<detail::TrackingPredictor>(scenario, models, target_at_cam.back(), c0,
+                                                                scenario.planner.approach.tracking_prediction_step);
+  Eigen::MatrixXd& r = work.tracking_qd;
+  if (!work.tracking->run(R, q, qd, r)) {
+    rows.setConstant(std::numeric_limits<double>::quiet_NaN());
+    return false;
+  }
+  for (int j = 0; j < n; ++j) {
+    // Soft maximum of +-qd_j / qd_max_j over the nodes: above the largest |qd_j| / qd_max_j by at
+    // most log(2 nodes) / kRateSharpness.
+    r.row(j) /= nominal_rate[j];
+    const double top = r.row(j).cwiseAbs().maxCoeff();
+    const double sum = (kRateSharpness * (r.row(j).array() - top)).exp().sum() +
+                       (kRateSharpness * (-r.row(j).array() - top)).exp().sum();
+    rows[j] = top + std::log(sum) / kRateSharpness;
+  }
+  return true;
+}
+
+void ApproachProblem::Impl::tracking_rows(Work& work, const Basis& b, const Eigen::Matrix3d& R,
+                                          const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::MatrixXd* S,
+                                          Eigen::VectorXd& g) const {
+  if (tracking_count == 0) return;
+  auto rows = g.segment(row_tracking, n);
+  const bool ok = tracking_values(work, R, q, qd, rows);
+  if (S == nullptr || !ok) return;
+  const double f = scenario.planner.approach.tracking_rate_fraction;
+  if (rows.maxCoeff() < kTrackingGate * f) return;  // far from binding (header)
+  // Central differences in the end state: the attitude (right perturbation, as S), q and qd. (Forward
+  // differences, good to 2.5e-5 of a row's largest entry, left the repair's approach at Ipopt's
+  // acceptable level instead of its tolerance.)
+  constexpr double kStep = 1e-5;
+  Eigen::MatrixXd d_theta(n, 3), d_q(n, n), d_qd(n, n);
+  Eigen::VectorXd yp(n), ym(n), qx = q, qdx = qd;
+  for (int a = 0; a < 3; ++a) {
+    tracking_values(work, R * so3::exp(kStep * Eigen::Vector3d::Unit(a)), q, qd, yp);
+    tracking_values(work, R * so3::exp(-kStep * Eigen::Vector3d::Unit(a)), q, qd, ym);
+    d_theta.col(a) = (yp - ym) / (2.0 * kStep);
+  }
+  // Column j of d_out: the rows' central difference in entry j of v (qx or qdx, the others as given).
+  auto joint_column = [&](Eigen::VectorXd& v, const Eigen::VectorXd& v0, int j, Eigen::MatrixXd& d_out) {
+    v[j] = v0[j] + kStep;
+    tracking_values(work, R, qx, qdx, yp);
+    v[j] = v0[j] - kStep;
+    tracking_values(work, R, qx, qdx, ym);
+    v[j] = v0[j];
+    d_out.col(j) = (yp - ym) / (2.0 * kStep);
+  };
+  for (int j = 0; j < n; ++j) {
+    joint_column(qx, q, j, d_q);
+    joint_column(qdx, qd, j, d_qd);
+  }
+  add_point_rows(work.jac_dense, row_tracking, b, *S, d_theta, d_q, d_qd, nullptr);
+}
+
 void ApproachProblem::Impl::add_point_rows(Eigen::MatrixXd& jac_dense, int row, const Basis& b,
                                            const Eigen::MatrixXd& S, const Eigen::MatrixXd& d_theta,
                                            const Eigen::MatrixXd& d_q, const Eigen::MatrixXd& d_qd,
@@ -211,7 +271,10 @@ void ApproachProblem::Impl::camera_point_rows(Work& work, const Eigen::MatrixXd&
   }
   camera_rows(out, rc, g, derivatives ? &J : nullptr);
   const bool terminal = (c == cams - 1);
-  if (terminal) terminal_rows(out, b, q, qd, derivatives, g, jac_dense);
+  if (terminal) {
+    terminal_rows(out, b, q, qd, derivatives, g, jac_dense);
+    tracking_rows(work, b, R, q, qd, S, g);
+  }
   Eigen::MatrixXd col_theta, col_q;
   const int groups = static_cast<int>(collision_groups.size());
   const int rcol = row_collision + v * groups;

@@ -20,6 +20,7 @@
 #include "phase_spline.hpp"
 #include "row_layout.hpp"
 #include "splitmix.hpp"
+#include "tracking_law.hpp"
 #include "tumblegrasp/core/so3_integrate.hpp"
 #include "tumblegrasp/planner/tracking.hpp"
 #include "tumblegrasp/synthesizer/bspline.hpp"
@@ -54,6 +55,16 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
   // Per group, the pairs its row counts: [0] at the via points before t_f1, [1] at t_f1 (without
   // the pairs allowed near the grasp).
   std::vector<std::vector<char>> collision_counted[2];
+  // Tracking rows (PhaseSettings::tracking_rate_fraction > 0): one per joint from row_tracking, the
+  // soft maximum (sharpness kRateSharpness) over the predicted tracking nodes of |qd_j| / qd_max_j,
+  // qd_max the URDF's velocity limits (rad/s).
+  int row_tracking = 0, tracking_count = 0;
+  Eigen::VectorXd nominal_rate;
+  static constexpr double kRateSharpness = 200.0;
+  // Their derivatives (central differences of the prediction in the end state) are computed only
+  // while some row is above this fraction of its bound; below it they are far from binding and
+  // their Jacobian rows are left zero (docs/planner.md, "Tracking rows").
+  static constexpr double kTrackingGate = 0.6;
 
   Impl(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& w0) : scenario(sc), models(m), omega_T0(w0) {
     const PlannerSettings& ps = sc.planner;
@@ -118,6 +129,8 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
   void add_camera_layout_rows(int c);
   // The hand-over rows q(t_f1) + qd(t_f1) / k within the position limits (linear); sets lookahead.
   void add_lookahead_rows();
+  // The tracking rows (tracking_count of them, from row_tracking): names, bounds f^2.
+  void add_tracking_rows();
   // The nonzeros of the constraint Jacobian from the rows' linearity and kinds.
   void build_structure();
 
@@ -184,6 +197,14 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
   // point Jacobian).
   void terminal_rows(const detail::PointOutputs& out, const Basis& b, const Eigen::VectorXd& q,
                      const Eigen::VectorXd& qd, bool derivatives, Eigen::VectorXd& g, Eigen::MatrixXd& jac_dense) const;
+  // The tracking rows' values at the end state (R, q, qd) into g from row_tracking (false if the
+  // prediction failed: the rows are NaN).
+  bool tracking_values(Work& w, const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                       Eigen::Ref<Eigen::VectorXd> rows) const;
+  // The tracking rows and, with S (the attitude sensitivity at t_f1) and past the gate, their
+  // derivatives chained through the basis b into w.jac_dense.
+  void tracking_rows(Work& w, const Basis& b, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
+                     const Eigen::VectorXd& qd, const Eigen::MatrixXd* S, Eigen::VectorXd& g) const;
   // Adds the Jacobian rows from `row` of outputs whose local derivatives are d_theta (k x 3, base
   // attitude), d_q, d_qd (and d_qdd if given) (k x n), chained through the attitude sensitivity S
   // and the basis b.
@@ -228,6 +249,8 @@ template <>
 struct NlpProblem<ApproachProblem>::Workspace::Data
     : detail::EvaluationScratch<Impl, detail::Evaluators, dynamics::FreeFloatingData> {
   explicit Data(const Impl& m) : EvaluationScratch(m, m.models.chaser, m.models.end_effector_frame) {}
+  std::unique_ptr<detail::TrackingPredictor> tracking;  // made at the first tracking rows' evaluation
+  Eigen::MatrixXd tracking_qd;                          // its rates, n x nodes
 };
 
 }  // namespace tumblegrasp::planner

@@ -14,7 +14,9 @@ void ApproachProblem::Impl::build_layout() {
   row_camera = row_ctrl + n * nb;
   row_lookahead = row_camera + 4 * cams;
   row_collision = row_lookahead + n;
-  ncon = row_collision + vias * static_cast<int>(collision_groups.size());
+  row_tracking = row_collision + vias * static_cast<int>(collision_groups.size());
+  tracking_count = scenario.planner.approach.tracking_rows == TrackingRows::Always ? n : 0;
+  ncon = row_tracking + tracking_count;
   reset_rows(ncon);
   const char* axes[3] = {"x", "y", "z"};
   for (const char* what : {"position", "orientation", "velocity", "angular_velocity"})
@@ -35,7 +37,32 @@ void ApproachProblem::Impl::build_layout() {
   std::vector<double> t_via;
   for (int v = 0; v < vias; ++v) t_via.push_back((v + 1) * T / vias);
   add_collision_rows(row_collision, t_via, collision_groups, kIpoptInfinity);
+  add_tracking_rows();
   build_structure();
+}
+
+void ApproachProblem::Impl::add_tracking_rows() {
+  if (tracking_count == 0) return;
+  const PhaseSettings& ap = scenario.planner.approach;
+  const double f = ap.tracking_rate_fraction;
+  if (!(f > 0.0 && f <= 1.0))
+    throw Error(
+        "approach problem: planner.approach.tracking_rate_fraction = " + std::to_string(f) + ", expected in (0, 1]",
+        ErrorKind::Usage);
+  if (!(std::isfinite(ap.tracking_prediction_step) && ap.tracking_prediction_step > 0.0))
+    throw Error("approach problem: planner.approach.tracking_prediction_step_s = " +
+                    std::to_string(ap.tracking_prediction_step) + ", expected > 0",
+                ErrorKind::Usage);
+  nominal_rate = joint_limits(models.chaser, 0.0, 1.0, 1.0).qd_max;
+  for (int j = 0; j < n; ++j) {
+    if (!(nominal_rate[j] > 0.0))
+      throw Error("approach problem: tracking rows need a positive velocity limit for joint " +
+                      models.chaser.joint_names[static_cast<size_t>(j)] + " of '" + models.chaser.name + "'",
+                  ErrorKind::Usage);
+    add_row("tracking.qd[" + std::to_string(j) + "]", synthesizer::FailureKind::JointVelocity, j, T);
+    g_lo[row_tracking + j] = -kIpoptInfinity;
+    g_hi[row_tracking + j] = f;
+  }
 }
 
 void ApproachProblem::Impl::add_camera_layout_rows(int c) {

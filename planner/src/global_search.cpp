@@ -112,7 +112,7 @@ bool count_start(SearchState& s, PlanResult r, const SearchStart& st, int k, int
   s.iterations += r.entry.solver_iterations;
   const bool usable = sy::is_usable(r.entry.status);
   s.records.push_back({st.kind, st.source, r.entry.status, r.entry.cost, r.entry.solver_iterations, wall, r.failure,
-                       r.failure_record, r.pruned, r.approach.stats.stalled});
+                       r.failure_record, r.pruned, r.approach.stats.stalled, r.tracking_repaired});
   if (!first_usable) note_converged(s, r, k, g);
   if (usable)
     s.usable_costs.push_back(r.entry.cost);

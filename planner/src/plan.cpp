@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "plan_detail.hpp"
+#include "tracking_law.hpp"
 #include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
@@ -260,13 +261,10 @@ bool tracking_phase(PlanResult& res, const Scenario& sc, const ScenarioModels& m
   // Tracking is held to the nominal joint limits, like the re-checks: the planner's position margin
   // and velocity fraction are room the NLPs keep at their via points; the tracking law is not
   // optimized and may use that room (the wrist roll follows G's rotation).
-  // Redundancy is resolved towards the approach's final configuration, pulled inside the planner's
-  // position margin: the approach may end with a joint on its margin-tightened bound (often the
-  // wrist roll), and G's rotation during tracking would otherwise carry it past the URDF limit.
+  // Redundancy is resolved towards the approach's final configuration (detail::preferred_posture).
   TrackingOptions topt;
   topt.nominal_limits = true;
-  const Eigen::VectorXd q_preferred = end.q.cwiseMax((models.chaser.q_min.array() + 2.0 * ps.position_margin).matrix())
-                                          .cwiseMin((models.chaser.q_max.array() - 2.0 * ps.position_margin).matrix());
+  const Eigen::VectorXd q_preferred = detail::preferred_posture(models.chaser, ps, end.q);
   res.tracking = track(sc, models, omega_T0, ts, q_preferred, topt);
   const TrackingResult& tr = res.tracking;
   {
@@ -317,6 +315,55 @@ bool rigidization_phase(PlanResult& res, const Scenario& sc, const ScenarioModel
   return true;
 }
 
+// The tracking repair (docs/planner.md, "Tracking rows"): a tracking failure is repaired only if
+// the law kept E within kRepairTaskError (m) of its commanded motion, so that the rates, not a lost
+// task, broke the limit (a lost task leaves the approach far from any whose tracking keeps the
+// rates, and its repair ran to the iteration cap), and the repair's approach gets at most
+// kRepairIterations iterations (the repairs that succeeded at 2 deg/s about y took 25-97).
+constexpr double kRepairTaskError = 5e-3;
+constexpr int kRepairIterations = 100;
+
+// A tracking failure that the tracking rows address: the law drove a joint past its velocity
+// limit first while it kept the task, and the scenario repairs such starts
+// (planner.approach.tracking_rows: repair).
+bool repairable(const PlanResult& res, const Scenario& sc) {
+  return sc.planner.approach.tracking_rows == TrackingRows::Repair &&
+         res.tracking.status == TrackingStatus::LimitViolated &&
+         res.tracking.first_violation.kind == LimitKind::Velocity &&
+         res.tracking.max_position_error <= kRepairTaskError;
+}
+
+// The approach again with the tracking rows, from the converged approach of `res` (its parameters,
+// and its multipliers with zeros for the new rows), then its re-check and tracking. True if tracking
+// now keeps every limit (out is then the start's result up to the rigidization) or the global
+// search pruned the new approach (out says why); false if the repair failed (out.failure says how).
+bool repair_tracking(const PlanResult& res, PlanResult& out, const Scenario& sc, const ScenarioModels& models,
+                     const Eigen::Vector3d& omega_T0, std::int64_t grid_index, const PlanOptions& opt,
+                     const std::string& log_prefix, const StartControl* ctl) {
+  Scenario rsc = sc;
+  rsc.planner.approach.tracking_rows = TrackingRows::Always;
+  rsc.planner.max_iter = std::min(rsc.planner.max_iter, kRepairIterations);
+  ApproachProblem approach(rsc, models, omega_T0);
+  WarmStart warm;
+  warm.approach_lambda = Eigen::VectorXd::Zero(approach.num_constraints());
+  if (res.approach.lambda.size() <= warm.approach_lambda.size())
+    warm.approach_lambda.head(res.approach.lambda.size()) = res.approach.lambda;
+  say(opt, "tracking repair: the approach again with the tracking rows");
+  out = new_result(sc, models, omega_T0, grid_index);
+  out.tracking_repaired = true;
+  const bool ok = [&] {
+    if (!approach_phase(out, approach, res.approach.x, opt, rsc.planner, log_file(log_prefix, "repair_"), &warm, ctl))
+      return !out.pruned.empty();
+    const ApproachTrajectory path = approach.trajectory(out.approach.x);
+    out.approach_recheck = recheck_approach(path, models.chaser, sc.planner, 10, &models);
+    if (!recheck_passed(out, "approach", out.approach_recheck)) return false;
+    out.entry.approach = approach_reference(path, opt.approach_sample_step);
+    return tracking_phase(out, sc, models, omega_T0, path.sample({path.duration()}).front(), opt);
+  }();
+  out.entry.solver_iterations += res.entry.solver_iterations;
+  return ok;
+}
+
 }  // namespace
 
 namespace detail {
@@ -332,7 +379,18 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
   res.approach_recheck = recheck_approach(path, models.chaser, sc.planner, 10, &models);
   if (!recheck_passed(res, "approach", res.approach_recheck)) return res;
   res.entry.approach = approach_reference(path, opt.approach_sample_step);
-  if (!tracking_phase(res, sc, models, omega_T0, path.sample({path.duration()}).front(), opt)) return res;
+  if (!tracking_phase(res, sc, models, omega_T0, path.sample({path.duration()}).front(), opt)) {
+    if (!repairable(res, sc)) return res;
+    PlanResult repaired;
+    if (!repair_tracking(res, repaired, sc, models, omega_T0, grid_index, opt, log_prefix, ctl)) {
+      res.failure += "; tracking repair: " + repaired.failure;
+      res.entry.solver_iterations = repaired.entry.solver_iterations;
+      res.tracking_repaired = true;
+      return res;
+    }
+    res = std::move(repaired);
+    if (!res.pruned.empty()) return res;
+  }
   if (!rigidization_phase(res, sc, models, opt, log_prefix, warm)) return res;
   sy::EntryStatus status = status_of(res.approach.stats);
   if (status == sy::EntryStatus::Optimal) status = status_of(res.rigidization.stats);

@@ -117,6 +117,19 @@ PhaseSettings read_phase(const YAML::Node& n) {
   if (n["acceleration_weight"]) p.acceleration_weight = n["acceleration_weight"].as<double>();
   if (n["camera_points"]) p.camera_points = n["camera_points"].as<int>();
   if (n["cost_points_per_span"]) p.cost_points_per_span = n["cost_points_per_span"].as<int>();
+  if (n["tracking_rows"]) {
+    const auto mode = n["tracking_rows"].as<std::string>();
+    if (mode == "none")
+      p.tracking_rows = TrackingRows::None;
+    else if (mode == "repair")
+      p.tracking_rows = TrackingRows::Repair;
+    else if (mode == "always")
+      p.tracking_rows = TrackingRows::Always;
+    else
+      throw Error("planner.approach.tracking_rows: '" + mode + "', expected none, repair or always", ErrorKind::Usage);
+  }
+  if (n["tracking_rate_fraction"]) p.tracking_rate_fraction = n["tracking_rate_fraction"].as<double>();
+  if (n["tracking_prediction_step_s"]) p.tracking_prediction_step = n["tracking_prediction_step_s"].as<double>();
   return p;
 }
 

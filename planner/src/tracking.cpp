@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "tracking_law.hpp"
+#include "tracking_steps.hpp"
 #include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/core/so3_integrate.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
@@ -90,12 +91,14 @@ synthesizer::FailureRecord tracking_failure(const TrackingResult& r) {
 namespace {
 
 using detail::JointBounds;
+using detail::kDoubledNodeGap;
+using detail::node_time;
+using detail::Piece;
 using detail::Point;
+using detail::step_plan;
+using detail::step_to;
+using detail::StepState;
 using detail::Tracker;
-
-// Separates the two samples of the doubled node at the end of homing (s). Small against any step,
-// large against the rounding of maneuver times (~4e-15 s at 20 s).
-constexpr double kDoubledNodeGap = 1e-6;
 
 std::string num(double v) {
   std::ostringstream s;
@@ -362,76 +365,12 @@ class Recorder {
   std::vector<Vec6> rel_tw_;
 };
 
-// One piece of the step plan: the homing piece or the dwell piece after it, [t_begin, t_end] (s)
-// in `steps` equal steps, after the kDoubledNodeGap step when `lead_step`.
-struct Piece {
-  bool homing;
-  double t_begin, t_end;
-  int steps;
-  bool lead_step;  // first step is the kDoubledNodeGap step
-};
-
-// The step plan from t1 to t2 (s): the homing piece [t1, t1 + homing_duration] in N1 equal steps;
-// the dwell piece (if any time is left) starts with the tiny step to the doubled node, then N2
-// equal steps to t2. Steps are at most planner.tracking_step long.
-std::vector<Piece> step_plan(const PlannerSettings& ps, double t1, double t2) {
-  const double Th = ps.homing_duration;
-  const double ts = t1 + Th;
-  std::vector<Piece> pieces;
-  pieces.push_back({true, t1, ts, std::max(1, static_cast<int>(std::ceil(Th / ps.tracking_step - 1e-9))), false});
-  const double dwell = t2 - ts - kDoubledNodeGap;
-  if (dwell > 0.0)
-    pieces.push_back({false, ts, t2, std::max(1, static_cast<int>(std::ceil(dwell / ps.tracking_step - 1e-9))), true});
-  return pieces;
-}
-
 // The chaser's CoM in I at the start state (m); it stays there (zero linear momentum).
 Eigen::Vector3d start_com(const dynamics::Model& model, const TrackingStart& start) {
   dynamics::Data d(model);
   dynamics::forward_kinematics(model, d, start.H_IB, start.q);
   dynamics::center_of_mass(model, d);
   return d.com;
-}
-
-// The integration's state at a node: time (s), Target, base attitude R_IB, joints, the node's
-// sample p1 (the first stage of the next step), and the index of the last homing sample.
-struct StepState {
-  double t;
-  TargetState tgt;
-  Eigen::Matrix3d R;
-  Eigen::VectorXd q;
-  Point p1, p_stage;
-  so3::Rkmk4Workspace<Eigen::VectorXd> ws;
-  int homing_last = -1;
-};
-
-// Time of node k + 1 of piece pc (`total` steps, the regular ones h_main s long), counted from the
-// piece's start so the times do not accumulate rounding; the last is exact.
-double node_time(const Piece& pc, int k, int total, double h_main) {
-  if (k == total - 1) return pc.t_end;
-  if (pc.lead_step) return pc.t_begin + kDoubledNodeGap + k * h_main;
-  return pc.t_begin + (k + 1) * h_main;
-}
-
-// One RKMK4 step on SO(3) x R^n (the joints) from s.t to t_next, the law of piece pc evaluated at
-// each stage (the Target propagated by `target`) and again at the new node into s.p1; false if the
-// law or the step fails.
-bool step_to(StepState& s, const Piece& pc, double t_next, const dynamics::TargetModel& target, Tracker& tr) {
-  const double h = t_next - s.t;
-  const TargetState tgt_mid = dynamics::propagate_target(target, s.tgt, 0.5 * h);
-  const TargetState tgt_next = dynamics::propagate_target(target, tgt_mid, 0.5 * h);
-  auto law = [&](int stage, const Eigen::Matrix3d& Rs, const Eigen::VectorXd& qs, Eigen::Vector3d& w,
-                 Eigen::VectorXd& qd) {
-    if (!tr.eval(s.t + so3::kRkmk4Nodes[stage] * h, stage == 3 ? tgt_next : tgt_mid, pc.homing, Rs, qs, s.p_stage))
-      return false;
-    w = s.p_stage.w_B;
-    qd = s.p_stage.qd;
-    return true;
-  };
-  if (!so3::rkmk4_step(s.R, s.q, h, s.p1.w_B, s.p1.qd, law, s.ws)) return false;
-  s.t = t_next;
-  s.tgt = tgt_next;
-  return true;
 }
 
 // Integrates piece pc from s, recording every node (the homing piece's start too, and the velocity

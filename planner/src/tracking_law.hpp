@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <vector>
 
 #include "tumblegrasp/core/so3.hpp"
@@ -75,6 +76,24 @@ class Tracker {
     hi_.resize(n_);
   }
 
+  // A new start of the same phase: the null-space reference's posture and the joint rates handed
+  // over at t_f1 (the approach's tracking rows predict from many starts with one Tracker).
+  void restart(const Eigen::VectorXd& q_pref, const Eigen::VectorXd& qd_start) {
+    q_pref_ = q_pref;
+    qd_start_ = qd_start;
+    offset_ = false;
+  }
+  // Commands the relative motion displaced by E's pose error to it at t_f1 (p: the law's point
+  // there), held fixed in G, so that the feedback acts on what the saturation and the damping leave
+  // of the motion and not on that initial error (the tracking rows' prediction from the approach's
+  // iterates; at a converged approach the error is the NLP's tolerance).
+  void hold_initial_offset(const Point& p) {
+    const Eigen::Matrix3d& R_IG = p.H_IG.R;
+    offset_p_ = R_IG.transpose() * (p.H_IE.p - p.H_IG.p) - p.r_cmd;
+    offset_R_ = R_IG.transpose() * p.H_IE.R;
+    offset_ = true;
+  }
+
   // The law of the homing piece (homing = true) or of the dwell piece after it.
   bool eval(double t, const TargetState& tgt, bool homing, const Eigen::Matrix3d& R, const Eigen::VectorXd& q,
             Point& out) {
@@ -103,13 +122,14 @@ class Tracker {
     out.r_cmd = r_d;
     const Eigen::Matrix3d& R_IG = out.H_IG.R;
     const Eigen::Vector3d v_G = out.grasp_twist.head<3>(), w_G = out.grasp_twist.tail<3>();
-    const Eigen::Vector3d r_I = R_IG * r_d;
+    const Eigen::Vector3d r_I = R_IG * (offset_ ? Eigen::Vector3d(r_d + offset_p_) : r_d);
     const Eigen::Vector3d p_des = out.H_IG.p + r_I;
     Vec6 u;
     u.head<3>() = v_G + w_G.cross(r_I) + R_IG * v_d;
     u.tail<3>() = w_G;
     u.head<3>() += o_.task_gain * (p_des - out.H_IE.p);
-    u.tail<3>() += o_.task_gain * so3::log(R_IG * out.H_IE.R.transpose());
+    const Eigen::Matrix3d R_des = offset_ ? Eigen::Matrix3d(R_IG * offset_R_) : R_IG;
+    u.tail<3>() += o_.task_gain * so3::log(R_des * out.H_IE.R.transpose());
     Vec6 u_B;
     u_B.head<3>() = R.transpose() * u.head<3>();
     u_B.tail<3>() = R.transpose() * u.tail<3>();
@@ -229,6 +249,45 @@ class Tracker {
   Eigen::VectorXd z_, zero_;
   const JointBounds& b_;     // saturation bounds
   Eigen::VectorXd lo_, hi_;  // rate bounds at the current q
+  bool offset_ = false;      // hold_initial_offset()
+  Eigen::Vector3d offset_p_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d offset_R_ = Eigen::Matrix3d::Identity();
+};
+
+// The posture the law's null-space reference pulls toward: the approach's final configuration
+// pulled inside twice the planner's position margin. The approach may end with a joint on its
+// margin-tightened bound (often the wrist roll), and G's rotation during tracking would otherwise
+// carry it past the URDF limit.
+inline Eigen::VectorXd preferred_posture(const dynamics::Model& model, const PlannerSettings& ps,
+                                         const Eigen::VectorXd& q_end) {
+  return q_end.cwiseMax((model.q_min.array() + 2.0 * ps.position_margin).matrix())
+      .cwiseMin((model.q_max.array() - 2.0 * ps.position_margin).matrix());
+}
+
+// A coarse run of the tracking law (the default gains, the saturation on at the planner's bounds,
+// as track() steps it; the initial pose error held, Tracker::hold_initial_offset) for the approach
+// NLP's tracking rows: from one approach end state it returns the law's joint
+// rates at the nodes of the tracking phase stepped with RKMK4 steps of at most `step` s (track()
+// takes planner.tracking_step). It records nothing else, checks no limit and no collision, and
+// allocates only in its constructor and on the first run.
+class TrackingPredictor {
+ public:
+  // tgt: the Target at t_f1; c0: the system's CoM in I (m), fixed before the grasp; step (s) > 0.
+  TrackingPredictor(const Scenario& sc, const ScenarioModels& m, const TargetState& tgt, const Eigen::Vector3d& c0,
+                    double step);
+  ~TrackingPredictor();
+  TrackingPredictor(const TrackingPredictor&) = delete;
+  TrackingPredictor& operator=(const TrackingPredictor&) = delete;
+
+  // The rates at every node from t_f1 to the end of tracking (n x nodes(), rad/s) from base
+  // attitude R (R_IB at t_f1), q and qd (the approach's final joint state). False if the law fails
+  // (a non-finite rate); qd_out is then partly filled.
+  bool run(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, const Eigen::VectorXd& qd, Eigen::MatrixXd& qd_out);
+  int nodes() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> s_;
 };
 
 }  // namespace tumblegrasp::planner::detail

@@ -38,7 +38,9 @@ namespace {
 struct Recorded {
   double cost = NAN;
   double allowed = 1.0 + 1e-6;
-  std::string unusable;  // empty: the key must plan
+  std::string unusable;     // empty: the key must plan
+  bool acceptable = false;  // "acceptable": an entry status Acceptable is allowed (else Optimal)
+  double max_qdd = NAN;     // "max_qdd=A": the bound on |qdd| in tracking (rad/s^2) for this key
 };
 
 std::map<std::string, Recorded> recorded_costs() {
@@ -56,7 +58,15 @@ std::map<std::string, Recorded> recorded_costs() {
       std::getline(s >> std::ws, r.unusable);
     } else {
       r.cost = std::stod(second);
-      if (!(s >> r.allowed)) r.allowed = 1.0 + 1e-6;
+      std::string word;
+      while (s >> word) {
+        if (word == "acceptable")
+          r.acceptable = true;
+        else if (word.rfind("max_qdd=", 0) == 0)
+          r.max_qdd = std::stod(word.substr(8));
+        else
+          r.allowed = std::stod(word);
+      }
     }
     costs[name] = r;
   }
@@ -120,7 +130,10 @@ TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
     EXPECT_GE(converged, 1) << r.failure;
     return;
   }
-  ASSERT_EQ(r.entry.status, synthesizer::EntryStatus::Optimal) << r.failure;
+  if (rec.acceptable)
+    ASSERT_TRUE(synthesizer::is_usable(r.entry.status)) << r.failure;
+  else
+    ASSERT_EQ(r.entry.status, synthesizer::EntryStatus::Optimal) << r.failure;
   const double old_cost = rec.cost, allowed = rec.allowed;
   std::printf("%s: cost %.9g (before %.9g, ratio %.6f), approach %d it %.2f s, rigidization %d it %.2f s, start %d\n",
               c.name, r.entry.cost, old_cost, r.entry.cost / old_cost, r.approach.stats.iterations,
@@ -188,7 +201,7 @@ TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
       c.name, jump_f1, jump_h, acc);
   EXPECT_LE(jump_f1, 1e-6);
   EXPECT_LE(jump_h, 1e-6);
-  EXPECT_LE(acc, kMaxTrackingAcceleration);
+  EXPECT_LE(acc, std::isnan(rec.max_qdd) ? kMaxTrackingAcceleration : rec.max_qdd);
 }
 
 INSTANTIATE_TEST_SUITE_P(DefaultScenario, Acceptance, test::acceptance_keys(), test::acceptance_key_name);

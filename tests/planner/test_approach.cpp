@@ -1,5 +1,6 @@
-// The approach NLP: exact derivatives against central finite differences at random points, and
-// (label "slow") a solve of the default scenario re-checked independently.
+// The approach NLP: exact derivatives against central finite differences at random points, the
+// tracking rows against the tracking law they predict, and (label "slow") a solve of the default
+// scenario re-checked independently.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "fixture.hpp"
+#include "tracking_law.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/camera.hpp"
@@ -30,6 +32,18 @@ Eigen::VectorXd trial_point(const Eigen::VectorXd& x0, int trial, std::mt19937& 
   if (trial > 0)
     for (Eigen::Index i = 0; i < x.size(); ++i) x[i] += nd(rng);
   return x;
+}
+
+// Fourth-order central differences of every row of p along x_i, step h.
+Eigen::VectorXd row_differences(ApproachProblem& p, const Eigen::VectorXd& x, int i, double h) {
+  auto at = [&](double step) {
+    Eigen::VectorXd xs = x, gs;
+    xs[i] += step;
+    double fs;
+    p.evaluate(xs, false, fs, gs, nullptr, nullptr);
+    return gs;
+  };
+  return (8 * (at(h) - at(-h)) - (at(2 * h) - at(-2 * h))) / (12 * h);
 }
 
 // The starts: the first is the deterministic initial guess, the others end at distinct IK solutions
@@ -238,15 +252,8 @@ TEST(Approach, CollisionRowDerivativesMatchFiniteDifferences) {
     Eigen::MatrixXd J = Eigen::MatrixXd::Zero(p.num_constraints(), p.num_variables());
     for (size_t k = 0; k < st.rows.size(); ++k) J(st.rows[k], st.cols[k]) = jac[static_cast<Eigen::Index>(k)];
     for (int i = 0; i < p.num_variables(); ++i) {
-      const double h = 1e-4;  // 1e-5 to 1e-3 give the same worst error: it is not the differences
-      auto at = [&](double step) {
-        Eigen::VectorXd xs = x, gs;
-        xs[i] += step;
-        double fs;
-        p.evaluate(xs, false, fs, gs, nullptr, nullptr);
-        return gs;
-      };
-      const Eigen::VectorXd dg = (8 * (at(h) - at(-h)) - (at(2 * h) - at(-2 * h))) / (12 * h);
+      // 1e-5 to 1e-3 give the same worst error: it is not the differences
+      const Eigen::VectorXd dg = row_differences(p, x, i, 1e-4);
       for (int r : rows) {
         // Relative to the row's largest entry (or 1e-3 m/rad: a group dominated by a pair whose
         // distance does not change, iiwa_link_6/gripper with coaxial end caps, has a near-zero row).
@@ -265,6 +272,93 @@ TEST(Approach, CollisionRowDerivativesMatchFiniteDifferences) {
   }
   std::printf("collision rows: worst relative error %.2e at %s\n", worst, where.c_str());
   EXPECT_LT(worst, 1e-6) << where;
+}
+
+// The tracking rows (planner.approach.tracking_rows: always): one per joint after every other row,
+// named and bounded as the layout says; each is the soft maximum of |qd_j| / qd_max_j over the
+// tracking law's rates predicted from the approach's end state, which this test predicts again from
+// the sample at t_f1; and their central-differenced Jacobian agrees with central differences of the
+// whole evaluation. The fraction is set low so that the rows are past the derivative gate.
+TEST(Approach, TrackingRowsAreThePredictedRatesWithTheirDerivatives) {
+  const auto& [sc0, models] = test::fixture();
+  Scenario sc = sc0;
+  sc.planner.approach.tracking_rows = TrackingRows::Always;
+  sc.planner.approach.tracking_rate_fraction = 0.05;
+  const double deg = M_PI / 180.0;
+  const Eigen::Vector3d key(0.8 * deg, -1.1 * deg, 1.2 * deg);
+  ApproachProblem without(sc0, models, key), p(sc, models, key);
+  const int n = models.chaser.n_joints;
+  ASSERT_EQ(p.num_constraints(), without.num_constraints() + n);
+  const int r0 = without.num_constraints();
+  Eigen::VectorXd lower, upper;
+  p.constraint_bounds(lower, upper);
+  for (int j = 0; j < n; ++j) {
+    EXPECT_EQ(p.constraint_names()[static_cast<size_t>(r0 + j)], "tracking.qd[" + std::to_string(j) + "]");
+    EXPECT_EQ(upper[r0 + j], 0.05);
+    EXPECT_FALSE(p.linear_rows()[static_cast<size_t>(r0 + j)]);
+  }
+  const Eigen::VectorXd qd_max = joint_limits(models.chaser, 0.0, 1.0, 1.0).qd_max;
+  std::mt19937 rng(7);
+  const Eigen::VectorXd x0 = p.initial_guess();
+  double worst = 0.0;
+  std::string where;
+  for (int trial = 0; trial < 2; ++trial) {
+    const Eigen::VectorXd x = trial_point(x0, trial, rng);
+    double f;
+    Eigen::VectorXd g, grad, jac, g_without;
+    Eigen::VectorXd g_values;
+    p.evaluate(x, false, f, g_values, nullptr, nullptr);
+    without.evaluate(x, false, f, g_without, nullptr, nullptr);
+    EXPECT_EQ((g_values.head(r0) - g_without).cwiseAbs().maxCoeff(), 0.0) << "the other rows changed";
+    p.evaluate(x, true, f, g, &grad, &jac);
+    EXPECT_EQ((g - g_values).cwiseAbs().maxCoeff() > 1e-12, false) << "values differ with derivatives";
+    // The prediction again, from the approach's own sample at t_f1.
+    const ApproachSample a = p.sample(x, {sc.t_approach})[0];
+    dynamics::Data d(models.chaser);
+    dynamics::forward_kinematics(models.chaser, d, a.H_IB, a.q);
+    dynamics::center_of_mass(models.chaser, d);
+    dynamics::TargetState s0;
+    s0.H_IT = sc.H_IT0;
+    s0.omega_T = key;
+    s0.v_com = sc.target_velocity;
+    detail::TrackingPredictor pred(sc, models, dynamics::propagate_target(models.target, s0, sc.t_approach), d.com,
+                                   sc.planner.approach.tracking_prediction_step);
+    Eigen::MatrixXd qd;
+    ASSERT_TRUE(pred.run(a.H_IB.R, a.q, a.qd, qd));
+    const double slack = std::log(2.0 * static_cast<double>(qd.cols())) / 200.0;  // the soft maximum's
+    for (int j = 0; j < n; ++j) {
+      const double top = qd.row(j).cwiseAbs().maxCoeff() / qd_max[j];
+      EXPECT_GE(g[r0 + j], top - 1e-9) << "joint " << j;
+      EXPECT_LE(g[r0 + j], top + slack + 1e-9) << "joint " << j;
+    }
+    std::printf("trial %d: tracking rows %s\n", trial,
+                [&] {
+                  std::string s;
+                  for (int j = 0; j < n; ++j) s += std::to_string(g[r0 + j]) + " ";
+                  return s;
+                }()
+                    .c_str());
+    ASSERT_GT(g.segment(r0, n).maxCoeff(), 0.6 * 0.05) << "below the derivative gate: nothing would be checked";
+    const auto& st = p.jacobian_structure();
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(p.num_constraints(), p.num_variables());
+    for (size_t k = 0; k < st.rows.size(); ++k) J(st.rows[k], st.cols[k]) = jac[static_cast<Eigen::Index>(k)];
+    for (int i = 0; i < p.num_variables(); ++i) {
+      const Eigen::VectorXd dg = row_differences(p, x, i, 1e-4);
+      for (int j = 0; j < n; ++j) {
+        const int r = r0 + j;
+        // Relative to the row's largest entry: the Jacobian is central differences (1e-5) of the
+        // prediction, good to about its third derivative times the step squared.
+        const double scale = J.row(r).cwiseAbs().maxCoeff() + 1e-6;
+        const double e = std::abs(dg[r] - J(r, i)) / scale;
+        if (e > worst) {
+          worst = e;
+          where = p.constraint_names()[static_cast<size_t>(r)] + " / x[" + std::to_string(i) + "]";
+        }
+      }
+    }
+  }
+  std::printf("tracking rows: worst relative error %.2e at %s\n", worst, where.c_str());
+  EXPECT_LT(worst, 1e-4) << where;
 }
 
 }  // namespace

@@ -64,12 +64,16 @@ class ScenarioTest : public ::testing::Test {
 };
 
 // The default scenario is the flight configuration: collision rows on (the section is the file's last,
-// so that `sed '/^collision:/,$d'` gives the scenario without it) and 8 deg kept from the joint limits.
+// so that `sed '/^collision:/,$d'` gives the scenario without it), 8 deg kept from the joint limits
+// and the tracking repair.
 TEST_F(ScenarioTest, DefaultIsTheFlightConfiguration) {
   const Scenario s = default_scenario();
   EXPECT_TRUE(s.collision.enabled);
   EXPECT_NE(load_models(s).collision, nullptr);
   EXPECT_NEAR(s.planner.position_margin, 8.0 * M_PI / 180.0, 1e-15);
+  // Starts whose tracking meets a joint's rate limit are repaired with the tracking rows.
+  EXPECT_EQ(s.planner.approach.tracking_rows, TrackingRows::Repair);
+  EXPECT_EQ(s.planner.approach.tracking_prediction_step, 0.05);
   const std::size_t section = text.find("\ncollision:");
   ASSERT_NE(section, std::string::npos);
   for (std::size_t at = text.find('\n', section + 1); at != std::string::npos && at + 1 < text.size();
@@ -222,6 +226,42 @@ TEST_F(ScenarioTest, StallIterationsAreReadWithTheirDefault) {
             0);
   expect_error(replace(text, s, "    stall_iterations: -1\n" + s),
                {"test_scenario.yaml", "planner.global_search.stall_iterations"});
+}
+
+// planner.approach.tracking_rows (none, repair, always), its bound and its prediction step: read
+// where given, the defaults otherwise, and a bad value named with its field.
+TEST_F(ScenarioTest, TrackingRowsAreReadAndChecked) {
+  // The default's own tracking lines out, then the lines under test in.
+  std::string bare = rows_free;
+  const std::size_t from = bare.find("    tracking_rows:"), step = bare.find("    tracking_prediction_step_s:");
+  ASSERT_NE(from, std::string::npos);
+  ASSERT_NE(step, std::string::npos);
+  bare.erase(from, bare.find('\n', step) + 1 - from);
+  const std::string at = "  approach:\n";
+  ASSERT_NE(bare.find(at), std::string::npos);
+  auto with = [&](const std::string& lines) { return replace(bare, at, at + lines); };
+  const PhaseSettings plain = parse_in_models(with("")).planner.approach;
+  const PhaseSettings defaults;
+  EXPECT_EQ(defaults.tracking_rows, TrackingRows::None);
+  EXPECT_EQ(plain.tracking_rate_fraction, defaults.tracking_rate_fraction);
+  EXPECT_EQ(plain.tracking_prediction_step, defaults.tracking_prediction_step);
+  const std::string no_rows = with("    tracking_rows: none\n");
+  EXPECT_EQ(parse_in_models(no_rows).planner.approach.tracking_rows, TrackingRows::None);
+  EXPECT_EQ(parse_in_models(with("    tracking_rows: repair\n")).planner.approach.tracking_rows, TrackingRows::Repair);
+  const PhaseSettings a = parse_in_models(with("    tracking_rows: always\n    tracking_rate_fraction: 0.9\n"
+                                               "    tracking_prediction_step_s: 0.05\n"))
+                              .planner.approach;
+  EXPECT_EQ(a.tracking_rows, TrackingRows::Always);
+  EXPECT_EQ(a.tracking_rate_fraction, 0.9);
+  EXPECT_EQ(a.tracking_prediction_step, 0.05);
+  expect_error(with("    tracking_rows: sometimes\n"), {"test_scenario.yaml", "planner.approach.tracking_rows"});
+  expect_error(with("    tracking_rate_fraction: 0\n"),
+               {"test_scenario.yaml", "planner.approach.tracking_rate_fraction"});
+  expect_error(with("    tracking_rate_fraction: 1.5\n"), {"planner.approach.tracking_rate_fraction"});
+  expect_error(with("    tracking_prediction_step_s: 0\n"), {"planner.approach.tracking_prediction_step_s"});
+  // The rigidization has no tracking rows.
+  expect_error(replace(rows_free, "  rigidization:\n", "  rigidization:\n    tracking_rows: always\n"),
+               {"planner.rigidization"});
 }
 
 TEST_F(ScenarioTest, JointCountAndLimitsAreChecked) {

@@ -11,6 +11,7 @@
 #include <limits>
 
 #include "fixture.hpp"
+#include "tracking_law.hpp"
 #include "tumblegrasp/dynamics/algorithms.hpp"
 #include "tumblegrasp/planner/approach.hpp"
 #include "tumblegrasp/planner/tracking.hpp"
@@ -204,6 +205,59 @@ TEST(Tracking, StartsFromAnApproachState) {
       "start velocity step %.3f rad/s\n",
       r.position_error(0), r.orientation_error(0), worst, to_string(r.status), r.start_velocity_step);
   EXPECT_LE(worst, 1e-3);
+}
+
+// The approach's tracking rows predict tracking with detail::TrackingPredictor. At track()'s own
+// step, from a start on the pre-grasp pose (where holding the initial pose error changes nothing),
+// it gives track()'s joint rates at every node; at the rows' coarser step it stays close to them,
+// which is the accuracy the rows' margin (tracking_rate_fraction < 1) has to cover.
+TEST(Tracking, ThePredictorOfTheTrackingRowsIsTheLaw) {
+  Fixture& f = mechanics_fixture();
+  const dynamics::Model& model = f.models.chaser;
+  for (const Eigen::Vector3d& key : keys()) {
+    const Case c = rest_start(f.sc, f.models, key);
+    const Eigen::VectorXd q_pref = detail::preferred_posture(model, f.sc.planner, c.start.q);
+    TrackingOptions o;
+    o.nominal_limits = true;  // as plan_entry tracks; the saturation keeps the planner's bounds either way
+    const TrackingResult r = track(f.sc, f.models, key, c.start, q_pref, o);
+    ASSERT_EQ(r.status, TrackingStatus::Ok);
+    dynamics::Data d(model);
+    dynamics::forward_kinematics(model, d, c.start.H_IB, c.start.q);
+    dynamics::center_of_mass(model, d);
+    const dynamics::TargetState tgt = target_at(f.sc, f.models, key, f.sc.t_approach);
+    detail::TrackingPredictor fine(f.sc, f.models, tgt, d.com, f.sc.planner.tracking_step);
+    Eigen::MatrixXd qd;
+    ASSERT_TRUE(fine.run(c.start.H_IB.R, c.start.q, c.start.qd, qd));
+    ASSERT_EQ(qd.cols(), r.qd.cols());
+    ASSERT_EQ(fine.nodes(), r.qd.cols());
+    EXPECT_LE((qd - r.qd).cwiseAbs().maxCoeff(), 1e-9) << "key " << key.transpose();
+    // The same predictor again (restart): the same rates.
+    Eigen::MatrixXd again;
+    ASSERT_TRUE(fine.run(c.start.H_IB.R, c.start.q, c.start.qd, again));
+    EXPECT_EQ((again - qd).cwiseAbs().maxCoeff(), 0.0);
+    // The coarse step: every node of its plan is a node of track()'s (the steps divide the phases).
+    const double step = 0.1;
+    detail::TrackingPredictor coarse(f.sc, f.models, tgt, d.com, step);
+    Eigen::MatrixXd qc;
+    ASSERT_TRUE(coarse.run(c.start.H_IB.R, c.start.q, c.start.qd, qc));
+    double worst = 0.0, top = 0.0;
+    const int per = static_cast<int>(std::lround(step / f.sc.planner.tracking_step));
+    const int homing = static_cast<int>(std::lround(f.sc.planner.homing_duration / step));
+    for (Eigen::Index k = 0; k < qc.cols(); ++k) {
+      // Homing nodes 0..homing at k * per; the doubled node and the dwell's nodes after it.
+      const Eigen::Index i = k <= homing ? k * per : homing * per + 1 + (k - homing - 1) * per;
+      ASSERT_LT(i, r.qd.cols());
+      ASSERT_NEAR(r.times(i), f.sc.t_approach + (k <= homing ? k * step : homing * step + (k - homing - 1) * step),
+                  2e-6);
+      worst = std::max(worst, (qc.col(k) - r.qd.col(i)).cwiseQuotient(model.qd_max).cwiseAbs().maxCoeff());
+      top = std::max(top, r.qd.col(i).cwiseQuotient(model.qd_max).cwiseAbs().maxCoeff());
+    }
+    std::printf(
+        "key (%.1f, %.1f, %.1f) deg/s: predictor at %.2f s steps within %.2e of track()'s rates "
+        "(fractions of the velocity limits; the largest rate is %.3f of its limit)\n",
+        key.x() / kDeg, key.y() / kDeg, key.z() / kDeg, step, worst, top);
+    EXPECT_LT(worst, 0.01);
+  }
 }
 
 // Damping engages where asked (here everywhere, by a threshold above every singular value): the

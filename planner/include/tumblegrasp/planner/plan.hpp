@@ -131,6 +131,10 @@ struct StartRecord {
   PruneRecord pruned;
   /// The stall rule stopped its approach (IpoptStats::stalled; GlobalSearchSettings::stall_iterations).
   bool stalled = false;
+  /// Tracking met a joint's rate limit and the approach was solved again with the tracking rows
+  /// (planner.approach.tracking_rows: repair); the result is the repaired one's, or the first
+  /// failure's with the repair's appended if the repair failed.
+  bool tracking_repaired = false;
 };
 
 struct PlanResult {
@@ -139,8 +143,9 @@ struct PlanResult {
   SolveResult approach, rigidization;  ///< full solver records (x empty if the phase was not run)
   TrackingResult tracking;
   Recheck approach_recheck, rigidization_recheck;
-  std::string failure;  ///< why the entry is not usable (empty when it is)
-  PruneRecord pruned;   ///< why the global search stopped this start early (StartRecord::pruned)
+  std::string failure;             ///< why the entry is not usable (empty when it is)
+  PruneRecord pruned;              ///< why the global search stopped this start early (StartRecord::pruned)
+  bool tracking_repaired = false;  ///< StartRecord::tracking_repaired
   /// The same, structured (Entry::failure_record): the record of the start whose entry is kept.
   synthesizer::FailureRecord failure_record;
 };

@@ -18,6 +18,13 @@
 
 namespace tumblegrasp::planner {
 
+/// When the approach NLP holds the tracking law's predicted joint rates (PhaseSettings::tracking_rows).
+enum class TrackingRows {
+  None,    ///< never
+  Repair,  ///< in a second solve, from the converged approach, after tracking met a joint's rate limit
+  Always,  ///< in every approach solve (about 1.5x its time: a prediction in every evaluation)
+};
+
 /// Discretization of one NLP phase.
 struct PhaseSettings {
   int free_parameters = 6;      ///< N_B per joint
@@ -34,6 +41,13 @@ struct PhaseSettings {
   /// Gauss-Legendre points per knot span of the cost quadrature (1..64): the rule integrates the
   /// cost and its derivatives; too few let the optimizer place the power between the points.
   int cost_points_per_span = 8;
+  /// Approach only (docs/planner.md, "Tracking rows"): when the approach NLP has the tracking rows.
+  /// Each holds, for one joint j, the soft maximum over the tracking phase of |qd_j| / qd_max_j
+  /// within tracking_rate_fraction, qd_j the tracking law's rates predicted from the approach's end
+  /// state (t_f1), qd_max_j the URDF's velocity limit, which tracking is checked against.
+  TrackingRows tracking_rows = TrackingRows::None;
+  double tracking_rate_fraction = 0.95;  ///< in (0, 1]: room for the prediction's error
+  double tracking_prediction_step = 0.1;
 };
 
 /// How Ipopt obtains the Hessian of the Lagrangian.
