@@ -4,6 +4,7 @@
 // rigidization starts at t_ri = t_f2. Exit codes: 0 on Ok or OutsideCoverage (a warning on
 // stderr), 65 when no usable entry is near enough or the synthesized trajectory leaves the joint
 // limits (the JSON is still printed, with the violation), sysexits.h otherwise.
+#include <cmath>
 #include <iostream>
 
 #include "commands.hpp"
@@ -24,6 +25,7 @@ struct Options {
   std::string db, key, q0, qd0, scenario;
   double t = std::numeric_limits<double>::quiet_NaN();
   double rate = 100.0;
+  double clamp_margin_deg = std::numeric_limits<double>::quiet_NaN();  // NaN: no clamp
   bool json = false;
 };
 
@@ -104,6 +106,15 @@ sy::RigidizationConfig rigidization_config(const Options& o, const database::Met
   cfg.limits.q_min = models.chaser.q_min;
   cfg.limits.q_max = models.chaser.q_max;
   cfg.limits.qd_max = models.chaser.qd_max;
+  if (!std::isnan(o.clamp_margin_deg)) {
+    cfg.clamp_to_limits = true;
+    cfg.clamp_margin = o.clamp_margin_deg * M_PI / 180.0;
+    try {
+      (void)sy::RigidizationSynthesizer(cfg);  // the synthesizer's own margin check, named by the option
+    } catch (const Error& e) {
+      throw Error("--clamp-margin-deg " + std::to_string(o.clamp_margin_deg) + ": " + e.what(), ErrorKind::Usage);
+    }
+  }
   return cfg;
 }
 
@@ -127,16 +138,19 @@ sy::RigidizationInput rigidization_input(const Options& o, const sy::Rigidizatio
 json rigidization_json(const Options& o, sy::RigidizationSynthesizer& synth, const sy::RigidizationInput& in,
                        bool blended, sy::Result started, const std::vector<double>& times) {
   sy::JointState js = synth.make_output();
-  json rig = {{"source", o.q0.empty() ? "planned" : "synthesized"},
-              {"blended", blended},
-              {"t_ri", in.t_ri},
-              {"q0m", js::list(in.q0m)},
-              {"qd0m", js::list(in.qd0m)},
-              {"result", sy::to_string(started)},
-              {"t", json::array()},
-              {"q", json::array()},
-              {"qd", json::array()},
-              {"qdd", json::array()}};
+  json rig = {
+      {"source", o.q0.empty() ? "planned" : "synthesized"},
+      {"blended", blended},
+      {"t_ri", in.t_ri},
+      {"q0m", js::list(in.q0m)},
+      {"qd0m", js::list(in.qd0m)},
+      {"result", sy::to_string(started)},
+      {"clamp_margin", std::isnan(o.clamp_margin_deg) ? json(nullptr) : json(o.clamp_margin_deg * M_PI / 180.0)},
+      {"num_clamped", synth.num_clamped()},
+      {"t", json::array()},
+      {"q", json::array()},
+      {"qd", json::array()},
+      {"qdd", json::array()}};
   const sy::LimitCheck& lc = synth.limit_check();
   rig["limit_check"] = {{"violations", lc.num_violations}};
   if (lc.num_violations > 0)
@@ -252,6 +266,10 @@ Command add_lookup_command(CLI::App& parent) {
   auto* t = app->add_option("--t", opt->t, "evaluate at this maneuver time only (s)");
   auto* rate = app->add_option("--rate", opt->rate, "sampling rate in Hz over the whole maneuver (default 100)");
   t->excludes(rate);
+  app->add_option("--clamp-margin-deg", opt->clamp_margin_deg,
+                  "clamp the rigidization's control points into the joint limits less this margin (deg; default: "
+                  "Eq. 16 as derived, no clamp)")
+      ->check(CLI::NonNegativeNumber);
   app->add_option("--scenario", opt->scenario, "require the database to be planned for this scenario file");
   app->add_flag("--json", opt->json, "print one JSON object");
   return {app, [opt] { return run(*opt); }};

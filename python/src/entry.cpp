@@ -167,7 +167,7 @@ const char* limit_kind(sy::LimitKind k) {
 }
 
 std::shared_ptr<RigidizationHandle> synthesize(const EntryHandle& e, const py::object& q0m, const py::object& qd0m,
-                                               const py::object& t_ri) {
+                                               const py::object& t_ri, const py::object& clamp_margin) {
   if (!sy::is_usable(e.entry->status))
     throw Error("entry " + std::to_string(e.entry->grid_index) + " is not usable; it has no rigidization plan",
                 ErrorKind::Data);
@@ -183,6 +183,10 @@ std::shared_ptr<RigidizationHandle> synthesize(const EntryHandle& e, const py::o
   cfg.limits.q_min = chaser.q_min;
   cfg.limits.q_max = chaser.q_max;
   cfg.limits.qd_max = chaser.qd_max;
+  if (!clamp_margin.is_none()) {
+    cfg.clamp_to_limits = true;
+    cfg.clamp_margin = py::cast<double>(clamp_margin);
+  }
   h->synth = std::make_unique<sy::RigidizationSynthesizer>(cfg);
   h->input = h->synth->make_input();
   if (q0m.is_none()) {
@@ -254,6 +258,9 @@ void bind_rigidization(py::module_& m) {
       .def_property_readonly(
           "qd0m", [](const R& h) { return Eigen::VectorXd(h.input.qd0m); }, "rad/s")
       .def_property_readonly(
+          "num_clamped", [](const R& h) { return h.synth->num_clamped(); },
+          "Control points the clamp moved into the limits (0 without clamp_margin).")
+      .def_property_readonly(
           "control_points",
           [](const R& h) { return Eigen::MatrixXd(h.synth->control_points().leftCols(h.synth->num_spans() + 3)); },
           "n_joints x (N_B + 3) control points of the synthesized spline (rad).")
@@ -292,10 +299,12 @@ void def_entry_methods(py::class_<EntryHandle>& c) {
            "twist_ge ([v; w]) of E relative to G in G, q (rad), qd (rad/s); as `tumblegrasp lookup --json`'s "
            "references.")
       .def("synthesize", &synthesize, py::arg("q0m") = py::none(), py::arg("qd0m") = py::none(),
-           py::arg("t_ri") = py::none(),
+           py::arg("t_ri") = py::none(), py::arg("clamp_margin") = py::none(),
            "Eq. 16: the rigidization trajectory from the measured joint state q0m (rad), qd0m (rad/s) at t_ri (s; "
            "default t_f2), checked against the stored chaser's URDF limits; without q0m/qd0m the planned start "
-           "state. Raises tumblegrasp.Error for wrong sizes or NaN (the C++ validate()'s message).")
+           "state. clamp_margin (rad): clamp the control points into the limits less this margin "
+           "(RigidizationConfig::clamp_to_limits; None: Eq. 16 as derived). Raises tumblegrasp.Error for wrong "
+           "sizes, NaN or a bad margin (the C++ message).")
       .def("__repr__", [](const E& e) {
         return "<tumblegrasp.Entry grid_index=" + std::to_string(e.entry->grid_index) +
                " status=" + sy::to_string(e.entry->status) + ">";

@@ -221,6 +221,13 @@ int tg_selection_reference(tg_selection* s, double t, double* position_ge, doubl
 int tg_synthesizer_create(size_t num_joints, size_t max_parameters, const double* q_min, const double* q_max,
                           const double* qd_max, const double* qdd_max, tg_synthesizer** out, char* error,
                           size_t error_size) {
+  return tg_synthesizer_create_with(num_joints, max_parameters, q_min, q_max, qd_max, qdd_max, nullptr, out, error,
+                                    error_size);
+}
+
+int tg_synthesizer_create_with(size_t num_joints, size_t max_parameters, const double* q_min, const double* q_max,
+                               const double* qd_max, const double* qdd_max, const tg_synthesizer_options* options,
+                               tg_synthesizer** out, char* error, size_t error_size) {
   if (!out || !q_min || !q_max || !qd_max) {
     write_error(error, error_size, "tg_synthesizer_create: null output or limit array");
     return TG_ERROR_INVALID_INPUT;
@@ -235,6 +242,10 @@ int tg_synthesizer_create(size_t num_joints, size_t max_parameters, const double
     c.limits.q_max = Eigen::Map<const Eigen::VectorXd>(q_max, n);
     c.limits.qd_max = Eigen::Map<const Eigen::VectorXd>(qd_max, n);
     if (qdd_max) c.limits.qdd_max = Eigen::Map<const Eigen::VectorXd>(qdd_max, n);
+    if (options) {
+      c.clamp_to_limits = options->clamp_to_limits != 0;
+      c.clamp_margin = options->clamp_margin;
+    }
     *out = new tg_synthesizer{RigidizationSynthesizer(c)};
     return TG_OK;
   } catch (const std::bad_alloc&) {
@@ -265,6 +276,10 @@ int tg_synthesizer_start(tg_synthesizer* s, const tg_selection* sel, const doubl
     violation->limit = c.first.limit;
   }
   return static_cast<int>(r);
+}
+
+int tg_synthesizer_num_clamped(const tg_synthesizer* s) {
+  return s ? s->synth.num_clamped() : -1;
 }
 
 int tg_synthesizer_evaluate(const tg_synthesizer* s, double t, double* q, double* qd, double* qdd) {

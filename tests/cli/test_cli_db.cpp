@@ -528,6 +528,27 @@ TEST_F(Cli, LookupGivesReferencesAndTheRigidizationTrajectory) {
   const json jv = json::parse(violated.out);
   EXPECT_GE(jv["rigidization"]["limit_check"]["violations"].get<int>(), 1);
   EXPECT_EQ(jv["rigidization"]["limit_check"]["first"]["joint"].get<int>(), 0);
+  EXPECT_TRUE(jv["rigidization"]["clamp_margin"].is_null());
+  // A grasp 1 deg below joint 0's upper limit and moving towards it: Eq. 16 as derived leaves the
+  // limit; --clamp-margin-deg keeps the trajectory inside it (synthesizer.md, the clamp).
+  Eigen::VectorXd q_near = e.rigidization.q_start, qd_near = e.rigidization.qd_start;
+  q_near[0] = limits_models.chaser.q_max[0] - M_PI / 180.0;
+  qd_near[0] = 0.3;
+  const std::string near =
+      "lookup --db " + db_ + " --key 0,0,0 --q0 " + csv(q_near) + " --qd0 " + csv(qd_near) + " --rate 200 --json";
+  const CliRun unclamped = run(near, dir_);
+  EXPECT_EQ(unclamped.code, 65) << unclamped.err;
+  const CliRun clamped = run(near + " --clamp-margin-deg 0.5", dir_);
+  ASSERT_EQ(clamped.code, 0) << clamped.err;
+  const json jc = json::parse(clamped.out);
+  EXPECT_EQ(jc["rigidization"]["result"], "Ok");
+  EXPECT_GT(jc["rigidization"]["num_clamped"].get<int>(), 0);
+  EXPECT_NEAR(jc["rigidization"]["clamp_margin"].get<double>(), 0.5 * M_PI / 180.0, 1e-15);
+  for (const auto& q : jc["rigidization"]["q"]) EXPECT_LE(q[0].get<double>(), limits_models.chaser.q_max[0]);
+  // A margin wider than half a joint's range is refused, naming the option.
+  const CliRun wide = run(near + " --clamp-margin-deg 200", dir_);
+  EXPECT_EQ(wide.code, 64) << wide.err;
+  EXPECT_NE(wide.err.find("--clamp-margin-deg"), std::string::npos) << wide.err;
   // Far outside the grid: nearest entry with a warning.
   const CliRun outside = run("lookup --db " + db_ + " --key 0.5,0,0", dir_);
   EXPECT_EQ(outside.code, 0);

@@ -106,6 +106,40 @@ def test_synthesis_from_a_measured_state_matches_cli(rest_db):
     np.testing.assert_allclose(start["qd"], qd0, atol=1e-12)
 
 
+def test_clamped_synthesis_matches_cli_and_keeps_the_limits(rest_db):
+    db = tg.Database(str(rest_db))
+    e = db.lookup([0, 0, 0])
+    plan = e.rigidization_plan
+    q0 = np.array(plan["q_start"], dtype=float)
+    qd0 = np.array(plan["qd_start"], dtype=float)
+    unclamped = e.synthesize(q0, qd0)
+    assert unclamped.num_clamped == 0
+    limit = unclamped.limit_check()
+    assert limit["violations"] == 0  # the planned start keeps the limits: the state below is the test
+    cli_plain = cli_json("lookup", "--db", rest_db, "--key", "0,0,0", "--json", "--rate", "50")
+    assert cli_plain["rigidization"]["clamp_margin"] is None and cli_plain["rigidization"]["num_clamped"] == 0
+    q_hi = 2.967060  # iiwa joint 1's upper limit (models/chaser.urdf), rad
+    q0[0] = q_hi - np.radians(1.0)  # a grasp 1 deg below joint 1's upper limit, moving towards it
+    qd0[0] = 0.3
+    args = ("--q0", ",".join(repr(float(v)) for v in q0), "--qd0", ",".join(repr(float(v)) for v in qd0))
+    plain = e.synthesize(q0, qd0)
+    assert plain.result == "ErrorLimitViolation" and plain.limit_check()["first"]["joint"] == 0
+    margin = np.radians(0.5)
+    clamped = e.synthesize(q0, qd0, clamp_margin=margin)
+    assert clamped.result == "Ok" and clamped.num_clamped > 0
+    ev = clamped.evaluate(np.linspace(clamped.t_ri, clamped.t_end, 2001))
+    assert np.all(ev["q"][:, 0] <= q_hi)
+    cli = cli_json("lookup", "--db", rest_db, "--key", "0,0,0", "--json", *args, "--clamp-margin-deg", "0.5")
+    rig = cli["rigidization"]
+    assert rig["result"] == "Ok" and rig["num_clamped"] == clamped.num_clamped
+    assert rig["clamp_margin"] == pytest.approx(margin, rel=1e-15)
+    got = clamped.evaluate(np.array(rig["t"]))
+    for name in ("q", "qd", "qdd"):
+        np.testing.assert_array_equal(got[name], np.array(rig[name]), err_msg=name)
+    with pytest.raises(tg.Error, match="clamp_margin"):
+        e.synthesize(q0, qd0, clamp_margin=-1.0)
+
+
 def test_sample_matches_the_cli_export(rest_db, export_json):
     e = tg.Database(str(rest_db)).entry(0)
     samples = export_json["entries"][0]["samples"]

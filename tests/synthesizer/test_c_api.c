@@ -163,6 +163,43 @@ int main(void) {
   CHECK(tg_synthesizer_evaluate(syn, 20.0, out_q, out_qd, out_qdd) == TG_OK);
   for (j = 0; j < NJ; ++j) CHECK(isfinite(out_q[j]) && isfinite(out_qd[j]) && isfinite(out_qdd[j]));
 
+  /* The clamp (tg_synthesizer_create_with): a grasp near joint 1's upper limit and moving towards it
+     leaves the limit with Eq. 16 as derived; clamped, the reference stays inside at every sample. */
+  {
+    tg_synthesizer* plain = NULL;
+    tg_synthesizer* clamped = NULL;
+    tg_synthesizer* bad = NULL;
+    tg_synthesizer_options opt;
+    double t;
+    int inside = 1;
+    opt.clamp_to_limits = 1;
+    opt.clamp_margin = 0.01;
+    CHECK(tg_synthesizer_create_with(NJ, 8, q_min, q_max, qd_max, NULL, NULL, &plain, err, sizeof err) == TG_OK);
+    CHECK(tg_synthesizer_create_with(NJ, 8, q_min, q_max, qd_max, NULL, &opt, &clamped, err, sizeof err) == TG_OK);
+    q0m[0] = 2.85;
+    qd0m[0] = 0.5;
+    CHECK(tg_synthesizer_start(plain, sel, q0m, qd0m, 18.5, &v) == TG_ERROR_LIMIT_VIOLATION);
+    CHECK(v.joint == 0 && v.kind == 0);
+    CHECK(tg_synthesizer_num_clamped(plain) == 0);
+    CHECK(tg_synthesizer_start(clamped, sel, q0m, qd0m, 18.5, &v) == TG_OK);
+    CHECK(v.num_violations == 0);
+    CHECK(tg_synthesizer_num_clamped(clamped) > 0);
+    for (t = 18.5; t <= 23.5; t += 0.005) {
+      CHECK(tg_synthesizer_evaluate(clamped, t, out_q, out_qd, NULL) == TG_OK);
+      for (j = 0; j < NJ; ++j) inside = inside && out_q[j] <= q_max[j] && out_q[j] >= q_min[j];
+    }
+    CHECK(inside);
+    CHECK(tg_synthesizer_num_clamped(NULL) == -1);
+    q0m[0] = q_start[0] + 0.02;
+    qd0m[0] = 0.01;
+    opt.clamp_margin = 3.0; /* more than half of the 5.8 rad range */
+    CHECK(tg_synthesizer_create_with(NJ, 8, q_min, q_max, qd_max, NULL, &opt, &bad, err, sizeof err) ==
+          TG_ERROR_INVALID_INPUT);
+    CHECK(bad == NULL && strstr(err, "clamp_margin") != NULL);
+    tg_synthesizer_destroy(plain);
+    tg_synthesizer_destroy(clamped);
+  }
+
   /* Construction errors come back as codes with a message, never as exceptions. */
   entries[2].parameters = NULL;
   {

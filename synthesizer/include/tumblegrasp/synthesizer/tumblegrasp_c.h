@@ -129,10 +129,26 @@ int tg_selection_reference(tg_selection* selection, double t, double* position_g
                            double* twist_ge, double* q, double* qd);
 
 /* Synthesizer with fixed capacity. q_min, q_max (rad), qd_max (rad/s): num_joints values each;
- * qdd_max (rad/s^2) may be null (not checked). */
+ * qdd_max (rad/s^2) may be null (not checked). Eq. 16 as derived (no clamp). */
 int tg_synthesizer_create(size_t num_joints, size_t max_parameters, const double* q_min, const double* q_max,
                           const double* qd_max, const double* qdd_max, tg_synthesizer** out, char* error,
                           size_t error_size);
+
+/* Options of tg_synthesizer_create_with beyond the limits. */
+typedef struct tg_synthesizer_options {
+  /* Nonzero: every control point after c_0 is clamped, per joint, into
+   * [min(q0m, q_min + clamp_margin), max(q0m, q_max - clamp_margin)], so the reference stays inside
+   * the position limits (RigidizationConfig::clamp_to_limits). */
+  int clamp_to_limits;
+  double clamp_margin; /* rad, finite, >= 0, at most half of every joint's range */
+} tg_synthesizer_options;
+
+/* tg_synthesizer_create with options (null: as tg_synthesizer_create). */
+int tg_synthesizer_create_with(size_t num_joints, size_t max_parameters, const double* q_min, const double* q_max,
+                               const double* qd_max, const double* qdd_max, const tg_synthesizer_options* options,
+                               tg_synthesizer** out, char* error, size_t error_size);
+/* Real-time. The control points the last start clamped (0 without the clamp); -1 for a null synthesizer. */
+int tg_synthesizer_num_clamped(const tg_synthesizer* synthesizer);
 void tg_synthesizer_destroy(tg_synthesizer* synthesizer);
 /* Real-time. Eq. 16 from the selected plan and the measured state at t_ri (s). violation may be null. */
 int tg_synthesizer_start(tg_synthesizer* synthesizer, const tg_selection* selection, const double* q0m,
