@@ -1,6 +1,7 @@
 // The approach NLP's evaluation: the base-attitude integration with its sensitivity, the cost and
 // the constraints with exact first derivatives.
 #include "approach_impl.hpp"
+#include "tracking_steps.hpp"
 
 #include <limits>
 
@@ -189,12 +190,12 @@ bool ApproachProblem::Impl::tracking_values(Work& work, const Eigen::Matrix3d& R
   }
   for (int j = 0; j < n; ++j) {
     // Soft maximum of +-qd_j / qd_max_j over the nodes: above the largest |qd_j| / qd_max_j by at
-    // most log(2 nodes) / kRateSharpness.
+    // most log(2 nodes) / kTrackingRowSharpness.
     r.row(j) /= nominal_rate[j];
     const double top = r.row(j).cwiseAbs().maxCoeff();
-    const double sum = (kRateSharpness * (r.row(j).array() - top)).exp().sum() +
-                       (kRateSharpness * (-r.row(j).array() - top)).exp().sum();
-    rows[j] = top + std::log(sum) / kRateSharpness;
+    const double sum = (detail::kTrackingRowSharpness * (r.row(j).array() - top)).exp().sum() +
+                       (detail::kTrackingRowSharpness * (-r.row(j).array() - top)).exp().sum();
+    rows[j] = top + std::log(sum) / detail::kTrackingRowSharpness;
   }
   return true;
 }
@@ -208,9 +209,9 @@ void ApproachProblem::Impl::tracking_rows(Work& work, const Basis& b, const Eige
   if (S == nullptr || !ok) return;
   const double f = scenario.planner.approach.tracking_rate_fraction;
   if (rows.maxCoeff() < kTrackingGate * f) return;  // far from binding (header)
-  // Central differences in the end state: the attitude (right perturbation, as S), q and qd. (Forward
-  // differences, good to 2.5e-5 of a row's largest entry, left the repair's approach at Ipopt's
-  // acceptable level instead of its tolerance.)
+  // Central differences in the end state: the attitude (right perturbation, as S), q and qd (forward
+  // differences left the repair's approach at Ipopt's acceptable level: docs/planner.md). A failed
+  // prediction makes its columns NaN, which the solver refuses as an evaluation error.
   constexpr double kStep = 1e-5;
   Eigen::MatrixXd d_theta(n, 3), d_q(n, n), d_qd(n, n);
   Eigen::VectorXd yp(n), ym(n), qx = q, qdx = qd;

@@ -55,15 +55,15 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
   // Per group, the pairs its row counts: [0] at the via points before t_f1, [1] at t_f1 (without
   // the pairs allowed near the grasp).
   std::vector<std::vector<char>> collision_counted[2];
-  // Tracking rows (PhaseSettings::tracking_rate_fraction > 0): one per joint from row_tracking, the
-  // soft maximum (sharpness kRateSharpness) over the predicted tracking nodes of |qd_j| / qd_max_j,
-  // qd_max the URDF's velocity limits (rad/s).
+  // Tracking rows (PhaseSettings::tracking_rows == Always): one per joint from row_tracking, the
+  // soft maximum (sharpness detail::kTrackingRowSharpness) over the predicted tracking nodes of
+  // |qd_j| / qd_max_j, qd_max the URDF's velocity limits (rad/s).
   int row_tracking = 0, tracking_count = 0;
   Eigen::VectorXd nominal_rate;
-  static constexpr double kRateSharpness = 200.0;
   // Their derivatives (central differences of the prediction in the end state) are computed only
   // while some row is above this fraction of its bound; below it they are far from binding and
-  // their Jacobian rows are left zero (docs/planner.md, "Tracking rows").
+  // their Jacobian rows are left zero (docs/planner.md, "Tracking rows"). The structured Hessian
+  // leaves their curvature out.
   static constexpr double kTrackingGate = 0.6;
 
   Impl(const Scenario& sc, const ScenarioModels& m, const Eigen::Vector3d& w0) : scenario(sc), models(m), omega_T0(w0) {
@@ -129,7 +129,7 @@ struct NlpProblem<ApproachProblem>::Impl : detail::PhaseSpline, detail::RowLayou
   void add_camera_layout_rows(int c);
   // The hand-over rows q(t_f1) + qd(t_f1) / k within the position limits (linear); sets lookahead.
   void add_lookahead_rows();
-  // The tracking rows (tracking_count of them, from row_tracking): names, bounds f^2.
+  // The tracking rows (tracking_count of them, from row_tracking): names, bounds f.
   void add_tracking_rows();
   // The nonzeros of the constraint Jacobian from the rows' linearity and kinds.
   void build_structure();

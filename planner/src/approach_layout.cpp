@@ -1,5 +1,6 @@
 // The approach NLP's constraint layout: rows, bounds, names, kinds and the Jacobian structure.
 #include "approach_impl.hpp"
+#include "tracking_steps.hpp"
 
 namespace tumblegrasp::planner {
 
@@ -15,6 +16,9 @@ void ApproachProblem::Impl::build_layout() {
   row_lookahead = row_camera + 4 * cams;
   row_collision = row_lookahead + n;
   row_tracking = row_collision + vias * static_cast<int>(collision_groups.size());
+  // Checked for `repair` too, so that a scenario built in code fails here and not in a search's repair.
+  if (const std::string why = detail::tracking_rows_problem(scenario.planner, scenario.t_tracking); !why.empty())
+    throw Error("approach problem: " + why, ErrorKind::Usage);
   tracking_count = scenario.planner.approach.tracking_rows == TrackingRows::Always ? n : 0;
   ncon = row_tracking + tracking_count;
   reset_rows(ncon);
@@ -43,16 +47,7 @@ void ApproachProblem::Impl::build_layout() {
 
 void ApproachProblem::Impl::add_tracking_rows() {
   if (tracking_count == 0) return;
-  const PhaseSettings& ap = scenario.planner.approach;
-  const double f = ap.tracking_rate_fraction;
-  if (!(f > 0.0 && f <= 1.0))
-    throw Error(
-        "approach problem: planner.approach.tracking_rate_fraction = " + std::to_string(f) + ", expected in (0, 1]",
-        ErrorKind::Usage);
-  if (!(std::isfinite(ap.tracking_prediction_step) && ap.tracking_prediction_step > 0.0))
-    throw Error("approach problem: planner.approach.tracking_prediction_step_s = " +
-                    std::to_string(ap.tracking_prediction_step) + ", expected > 0",
-                ErrorKind::Usage);
+  const double f = scenario.planner.approach.tracking_rate_fraction;
   nominal_rate = joint_limits(models.chaser, 0.0, 1.0, 1.0).qd_max;
   for (int j = 0; j < n; ++j) {
     if (!(nominal_rate[j] > 0.0))

@@ -81,11 +81,16 @@ PlanResult run_start(const Scenario& sc, const ScenarioModels& models, const Eig
 // Counts start k's converged approach (r's approach did not fail; the global search only) for the
 // next starts: a distinct minimum unless it repeats an earlier one, and the iteration cap from the
 // most iterations a converged approach took.
+// A repaired start counts by its first approach (the search's NLP, without the tracking rows), and
+// its repaired approach is kept too, so that a later start ending at either is a duplicate.
 void note_converged(SearchState& s, const PlanResult& r, int k, const GlobalSearchSettings& g) {
   if (r.failure_record.phase == sy::FailurePhase::Approach) return;
-  if (s.ctl.repeated_start(r.approach.x) < 0) ++s.distinct_minima;
-  s.ctl.converged.emplace_back(k + 1, r.approach.x);
-  s.most_iterations = std::max(s.most_iterations, r.approach.stats.iterations);
+  const bool repaired = r.first_approach_x.size() > 0;
+  const Eigen::VectorXd& x = repaired ? r.first_approach_x : r.approach.x;
+  if (s.ctl.repeated_start(x) < 0) ++s.distinct_minima;
+  s.ctl.converged.emplace_back(k + 1, x);
+  if (repaired) s.ctl.converged.emplace_back(k + 1, r.approach.x);
+  s.most_iterations = std::max(s.most_iterations, repaired ? r.first_approach_iterations : r.approach.stats.iterations);
   if (g.iteration_factor > 0.0)
     s.ctl.max_iter = std::max(30, static_cast<int>(std::ceil(g.iteration_factor * s.most_iterations)));
 }

@@ -319,7 +319,7 @@ bool rigidization_phase(PlanResult& res, const Scenario& sc, const ScenarioModel
 // the law kept E within kRepairTaskError (m) of its commanded motion, so that the rates, not a lost
 // task, broke the limit (a lost task leaves the approach far from any whose tracking keeps the
 // rates, and its repair ran to the iteration cap), and the repair's approach gets at most
-// kRepairIterations iterations (the repairs that succeeded at 2 deg/s about y took 25-97).
+// kRepairIterations iterations (docs/planner.md, "Tracking rows", has what the repairs took).
 constexpr double kRepairTaskError = 5e-3;
 constexpr int kRepairIterations = 100;
 
@@ -388,6 +388,8 @@ PlanResult plan_from(const Scenario& sc, const ScenarioModels& models, const Eig
       res.tracking_repaired = true;
       return res;
     }
+    repaired.first_approach_x = res.approach.x;
+    repaired.first_approach_iterations = res.approach.stats.iterations;
     res = std::move(repaired);
     if (!res.pruned.empty()) return res;
   }

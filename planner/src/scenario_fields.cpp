@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "ipopt_options.hpp"
+#include "tracking_steps.hpp"
 #include "tumblegrasp/core/error.hpp"
 #include "tumblegrasp/dynamics/spatial.hpp"
 
@@ -208,6 +209,8 @@ void check_planner(const PlannerSettings& ps, double t_tracking, const std::stri
                   "), so every via point is an integration node");
     }
   }
+  if (const std::string why = detail::tracking_rows_problem(ps, t_tracking); !why.empty())
+    throw Error(source + ": " + why);
   if (const PhaseSettings& a = ps.approach;
       a.camera_points != 0 && (a.camera_points % a.via_points != 0 || a.integration_steps % a.camera_points != 0)) {
     throw Error(source + ": field 'planner.approach.camera_points': " + std::to_string(a.camera_points) +

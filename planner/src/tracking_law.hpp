@@ -268,8 +268,8 @@ inline Eigen::VectorXd preferred_posture(const dynamics::Model& model, const Pla
 // as track() steps it; the initial pose error held, Tracker::hold_initial_offset) for the approach
 // NLP's tracking rows: from one approach end state it returns the law's joint
 // rates at the nodes of the tracking phase stepped with RKMK4 steps of at most `step` s (track()
-// takes planner.tracking_step). It records nothing else, checks no limit and no collision, and
-// allocates only in its constructor and on the first run.
+// takes planner.tracking_step). It records nothing else and checks no limit and no collision. Not
+// real-time: the posture of each run and the saturation of a joint allocate.
 class TrackingPredictor {
  public:
   // tgt: the Target at t_f1; c0: the system's CoM in I (m), fixed before the grasp; step (s) > 0.

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "tracking_law.hpp"
@@ -77,6 +78,43 @@ inline bool step_to(StepState& s, const Piece& pc, double t_next, const dynamics
   s.t = t_next;
   s.tgt = tgt_next;
   return true;
+}
+
+// The sharpness of the tracking rows' soft maximum (ApproachProblem, tracking.qd[j]): it lies above
+// the largest |qd_j| / qd_max_j by at most log(2 nodes) / kTrackingRowSharpness.
+inline constexpr double kTrackingRowSharpness = 200.0;
+
+// The nodes of the tracking phase (t_tracking s) stepped with steps of at most `step` s: the
+// homing piece's steps + 1, the dwell piece's + 1.
+inline int tracking_nodes(const PlannerSettings& ps, double t_tracking, double step) {
+  PlannerSettings coarse = ps;
+  coarse.tracking_step = step;
+  int nodes = 0;
+  for (const Piece& pc : step_plan(coarse, 0.0, t_tracking))
+    nodes += pc.steps + (pc.lead_step ? 1 : 0) + (pc.homing ? 1 : 0);
+  return nodes;
+}
+
+// Empty if the tracking rows' settings (PhaseSettings::tracking_rows and the fields after it) can
+// hold; else why not, naming the scenario fields. The rows' bound must exceed the planner's velocity
+// fraction plus the soft maximum's slack: a joint that the tracking law's saturation holds on its
+// planner bound would otherwise break its row.
+inline std::string tracking_rows_problem(const PlannerSettings& ps, double t_tracking) {
+  const PhaseSettings& a = ps.approach;
+  if (a.tracking_rows == TrackingRows::None) return "";
+  const double f = a.tracking_rate_fraction, step = a.tracking_prediction_step;
+  if (!(f > 0.0 && f <= 1.0))
+    return "field 'planner.approach.tracking_rate_fraction': " + std::to_string(f) + ", expected in (0, 1]";
+  if (!(std::isfinite(step) && step > 0.0 && step <= t_tracking))
+    return "field 'planner.approach.tracking_prediction_step_s': " + std::to_string(step) +
+           " s, expected in (0, phases.tracking_s = " + std::to_string(t_tracking) + "]";
+  const double slack = std::log(2.0 * tracking_nodes(ps, t_tracking, step)) / kTrackingRowSharpness;
+  if (!(f > ps.velocity_fraction + slack))
+    return "field 'planner.approach.tracking_rate_fraction': " + std::to_string(f) +
+           " must exceed planner.limits.velocity_fraction (" + std::to_string(ps.velocity_fraction) +
+           ") plus the rows' soft-maximum slack (" + std::to_string(slack) +
+           "), or the joints the tracking law holds on their bound break their rows";
+  return "";
 }
 
 }  // namespace tumblegrasp::planner::detail

@@ -41,6 +41,7 @@ struct Recorded {
   std::string unusable;     // empty: the key must plan
   bool acceptable = false;  // "acceptable": an entry status Acceptable is allowed (else Optimal)
   double max_qdd = NAN;     // "max_qdd=A": the bound on |qdd| in tracking (rad/s^2) for this key
+  bool repaired = false;    // "repaired": the entry's start was repaired (PlanResult::tracking_repaired)
 };
 
 std::map<std::string, Recorded> recorded_costs() {
@@ -62,6 +63,8 @@ std::map<std::string, Recorded> recorded_costs() {
       while (s >> word) {
         if (word == "acceptable")
           r.acceptable = true;
+        else if (word == "repaired")
+          r.repaired = true;
         else if (word.rfind("max_qdd=", 0) == 0)
           r.max_qdd = std::stod(word.substr(8));
         else
@@ -134,6 +137,7 @@ TEST_P(Acceptance, PlansOptimalNoDearerThanBeforeAndSmoothThroughTracking) {
     ASSERT_TRUE(synthesizer::is_usable(r.entry.status)) << r.failure;
   else
     ASSERT_EQ(r.entry.status, synthesizer::EntryStatus::Optimal) << r.failure;
+  EXPECT_EQ(r.tracking_repaired, rec.repaired) << c.name << ": the tracking repair ran or did not, unlike the record";
   const double old_cost = rec.cost, allowed = rec.allowed;
   std::printf("%s: cost %.9g (before %.9g, ratio %.6f), approach %d it %.2f s, rigidization %d it %.2f s, start %d\n",
               c.name, r.entry.cost, old_cost, r.entry.cost / old_cost, r.approach.stats.iterations,

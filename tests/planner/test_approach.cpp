@@ -278,12 +278,14 @@ TEST(Approach, CollisionRowDerivativesMatchFiniteDifferences) {
 // named and bounded as the layout says; each is the soft maximum of |qd_j| / qd_max_j over the
 // tracking law's rates predicted from the approach's end state, which this test predicts again from
 // the sample at t_f1; and their central-differenced Jacobian agrees with central differences of the
-// whole evaluation. The fraction is set low so that the rows are past the derivative gate.
+// whole evaluation. The fraction is set low (and the planner's velocity fraction under it) so that
+// the rows are past the derivative gate.
 TEST(Approach, TrackingRowsAreThePredictedRatesWithTheirDerivatives) {
   const auto& [sc0, models] = test::fixture();
   Scenario sc = sc0;
   sc.planner.approach.tracking_rows = TrackingRows::Always;
   sc.planner.approach.tracking_rate_fraction = 0.05;
+  sc.planner.velocity_fraction = 0.02;  // the bound must exceed it plus the soft maximum's slack
   const double deg = M_PI / 180.0;
   const Eigen::Vector3d key(0.8 * deg, -1.1 * deg, 1.2 * deg);
   ApproachProblem without(sc0, models, key), p(sc, models, key);

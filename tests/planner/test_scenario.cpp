@@ -248,17 +248,22 @@ TEST_F(ScenarioTest, TrackingRowsAreReadAndChecked) {
   const std::string no_rows = with("    tracking_rows: none\n");
   EXPECT_EQ(parse_in_models(no_rows).planner.approach.tracking_rows, TrackingRows::None);
   EXPECT_EQ(parse_in_models(with("    tracking_rows: repair\n")).planner.approach.tracking_rows, TrackingRows::Repair);
-  const PhaseSettings a = parse_in_models(with("    tracking_rows: always\n    tracking_rate_fraction: 0.9\n"
+  const PhaseSettings a = parse_in_models(with("    tracking_rows: always\n    tracking_rate_fraction: 0.96\n"
                                                "    tracking_prediction_step_s: 0.05\n"))
                               .planner.approach;
   EXPECT_EQ(a.tracking_rows, TrackingRows::Always);
-  EXPECT_EQ(a.tracking_rate_fraction, 0.9);
+  EXPECT_EQ(a.tracking_rate_fraction, 0.96);
   EXPECT_EQ(a.tracking_prediction_step, 0.05);
   expect_error(with("    tracking_rows: sometimes\n"), {"test_scenario.yaml", "planner.approach.tracking_rows"});
   expect_error(with("    tracking_rate_fraction: 0\n"),
                {"test_scenario.yaml", "planner.approach.tracking_rate_fraction"});
   expect_error(with("    tracking_rate_fraction: 1.5\n"), {"planner.approach.tracking_rate_fraction"});
   expect_error(with("    tracking_prediction_step_s: 0\n"), {"planner.approach.tracking_prediction_step_s"});
+  // The bound must exceed the planner's velocity fraction (0.9) plus the soft maximum's slack, for
+  // repair and always alike.
+  expect_error(with("    tracking_rows: repair\n    tracking_rate_fraction: 0.91\n"),
+               {"test_scenario.yaml", "planner.approach.tracking_rate_fraction", "planner.limits.velocity_fraction"});
+  EXPECT_NO_THROW(parse_in_models(with("    tracking_rate_fraction: 0.91\n")));  // no rows: not checked
   // The rigidization has no tracking rows.
   expect_error(replace(rows_free, "  rigidization:\n", "  rigidization:\n    tracking_rows: always\n"),
                {"planner.rigidization"});

@@ -37,7 +37,12 @@
 ///             from binding at t_f1 and the joint rates continuous there;
 ///   collision (only if the scenario checks pairs), per via point i = 1..k and pair group present
 ///             (target, bus, self, in that order): a soft minimum over the group's pairs of signed
-///             distance - margin (m, >= 0; see approach.cpp's collision_rows for the aggregate).
+///             distance - margin (m, >= 0; see approach.cpp's collision_rows for the aggregate);
+///   tracking (n, only with planner.approach.tracking_rows: always): per joint the soft maximum of
+///             |qd_j| / qd_max_j over the tracking law's rates predicted from the state at t_f1,
+///             within tracking_rate_fraction (docs/planner.md, "Tracking rows"). Their Jacobian is
+///             central differences of the prediction, not analytic, and zero while every row is
+///             below 0.6 of its bound; the structured Hessian leaves their curvature out.
 
 #include <Eigen/Core>
 #include <cstdint>

@@ -132,8 +132,9 @@ struct StartRecord {
   /// The stall rule stopped its approach (IpoptStats::stalled; GlobalSearchSettings::stall_iterations).
   bool stalled = false;
   /// Tracking met a joint's rate limit and the approach was solved again with the tracking rows
-  /// (planner.approach.tracking_rows: repair); the result is the repaired one's, or the first
-  /// failure's with the repair's appended if the repair failed.
+  /// (planner.approach.tracking_rows: repair); the result is the repaired one's (pruned if it could
+  /// not win), or the first failure's with the repair's appended if the repair failed (`stalled` is
+  /// the first approach's either way).
   bool tracking_repaired = false;
 };
 
@@ -146,6 +147,11 @@ struct PlanResult {
   std::string failure;             ///< why the entry is not usable (empty when it is)
   PruneRecord pruned;              ///< why the global search stopped this start early (StartRecord::pruned)
   bool tracking_repaired = false;  ///< StartRecord::tracking_repaired
+  /// After a repair that tracked within the limits (or that the search pruned): the first
+  /// approach's parameters and iterations, which the global search counts as the start's minimum
+  /// (`approach` is the repair's solve). Empty / 0 otherwise.
+  Eigen::VectorXd first_approach_x;
+  int first_approach_iterations = 0;
   /// The same, structured (Entry::failure_record): the record of the start whose entry is kept.
   synthesizer::FailureRecord failure_record;
 };

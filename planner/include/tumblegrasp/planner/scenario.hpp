@@ -22,7 +22,7 @@ namespace tumblegrasp::planner {
 enum class TrackingRows {
   None,    ///< never
   Repair,  ///< in a second solve, from the converged approach, after tracking met a joint's rate limit
-  Always,  ///< in every approach solve (about 1.5x its time: a prediction in every evaluation)
+  Always,  ///< in every approach solve (a prediction in every evaluation: docs/planner.md has the cost)
 };
 
 /// Discretization of one NLP phase.
@@ -46,8 +46,8 @@ struct PhaseSettings {
   /// within tracking_rate_fraction, qd_j the tracking law's rates predicted from the approach's end
   /// state (t_f1), qd_max_j the URDF's velocity limit, which tracking is checked against.
   TrackingRows tracking_rows = TrackingRows::None;
-  double tracking_rate_fraction = 0.95;  ///< in (0, 1]: room for the prediction's error
-  double tracking_prediction_step = 0.1;
+  double tracking_rate_fraction = 0.95;   ///< in (0, 1]: room for the prediction's error
+  double tracking_prediction_step = 0.1;  ///< s, > 0: the prediction's RKMK4 step (tracking itself: tracking_step)
 };
 
 /// How Ipopt obtains the Hessian of the Lagrangian.
