@@ -173,6 +173,37 @@ TEST(GlobalSearch, PrunesAStartThatRepeatsAnEarlierOne) {
   EXPECT_EQ(full.entry.cost, alone.entry.cost);
 }
 
+// The tracking repair in the search (planner.approach.tracking_rows: repair, the default scenario):
+// 2 deg/s about y's twelfth start at plan-one's seed converges where tracking breaks joint 3's rate
+// limit while keeping the task; repaired, it is usable. Twice in one search, the second start's
+// first approach repeats the first's, so it is pruned as a duplicate before its tracking and its
+// repair: the search keeps a repaired start's first approach for the duplicate test.
+TEST(GlobalSearch, RepairsATrackingRateFailureAndPrunesItsDuplicateBeforeTheRepair) {
+  Scenario sc = test::fixture().sc;
+  ASSERT_EQ(sc.planner.approach.tracking_rows, TrackingRows::Repair);
+  sc.planner.seed = node_seed(sc.planner.seed, 0);  // as plan-one's search
+  const ScenarioModels& models = test::fixture().models;
+  const Eigen::Vector3d key(0.0, 2.0 * M_PI / 180.0, 0.0);
+  const std::vector<SearchStart> starts = search_starts(sc, models, key);
+  ASSERT_GE(starts.size(), 12u);
+  const SearchStart& s = starts[11];
+  const PlanResult alone = plan_global(sc, models, key, 0, {s});
+  ASSERT_EQ(alone.starts.size(), 1u);
+  EXPECT_TRUE(alone.starts[0].tracking_repaired);
+  ASSERT_TRUE(sy::is_usable(alone.entry.status)) << alone.failure;
+  EXPECT_EQ(alone.tracking.status, TrackingStatus::Ok);
+  EXPECT_GT(alone.first_approach_x.size(), 0);
+  EXPECT_GT((alone.first_approach_x - alone.approach.x).lpNorm<Eigen::Infinity>(),
+            sc.planner.global_search.duplicate_tolerance)
+      << "the repair moved the approach";
+  const PlanResult twice = plan_global(sc, models, key, 0, {s, s});
+  ASSERT_EQ(twice.starts.size(), 2u);
+  EXPECT_TRUE(twice.starts[0].tracking_repaired);
+  EXPECT_EQ(to_string(twice.starts[1].pruned), "duplicate of start 1");
+  EXPECT_FALSE(twice.starts[1].tracking_repaired);
+  EXPECT_EQ(twice.entry.cost, alone.entry.cost);
+}
+
 // A deadline already past: the first start's approach stops at its first iteration, so it is not
 // usable, and no later start begins; a deadline far ahead changes nothing.
 TEST(GlobalSearch, BeginsNoStartAfterTheDeadlineAndStopsTheSolveAtIt) {
