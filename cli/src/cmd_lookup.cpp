@@ -109,13 +109,18 @@ sy::RigidizationConfig rigidization_config(const Options& o, const database::Met
   if (!std::isnan(o.clamp_margin_deg)) {
     cfg.clamp_to_limits = true;
     cfg.clamp_margin = o.clamp_margin_deg * M_PI / 180.0;
-    try {
-      (void)sy::RigidizationSynthesizer(cfg);  // the synthesizer's own margin check, named by the option
-    } catch (const Error& e) {
-      throw Error("--clamp-margin-deg " + std::to_string(o.clamp_margin_deg) + ": " + e.what(), ErrorKind::Usage);
-    }
   }
   return cfg;
+}
+
+// The synthesizer of `cfg`; its own check of the clamp margin is reported as --clamp-margin-deg's.
+sy::RigidizationSynthesizer make_synthesizer(const Options& o, const sy::RigidizationConfig& cfg) {
+  try {
+    return sy::RigidizationSynthesizer(cfg);
+  } catch (const Error& e) {
+    if (!cfg.clamp_to_limits) throw;
+    throw Error("--clamp-margin-deg " + std::to_string(o.clamp_margin_deg) + ": " + e.what(), ErrorKind::Usage);
+  }
 }
 
 // The Eq. 16 start from --q0/--qd0 (measured) or the plan's own start, at t_ri = t_f2.
@@ -229,7 +234,7 @@ int run(const Options& o) {
   const std::vector<double> ref_times = series_times(o, 0.0, e.phases.t_f2);
   out["references"] = references_json(o, e, ref_times);
 
-  sy::RigidizationSynthesizer synth(rigidization_config(o, meta, nj, sel));
+  sy::RigidizationSynthesizer synth = make_synthesizer(o, rigidization_config(o, meta, nj, sel));
   const sy::RigidizationInput in = rigidization_input(o, synth, sel, nj);
   synth.validate(sel.plan(), in);
   const sy::Result started = synth.start(sel.plan(), in);

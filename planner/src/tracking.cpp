@@ -91,7 +91,6 @@ synthesizer::FailureRecord tracking_failure(const TrackingResult& r) {
 namespace {
 
 using detail::JointBounds;
-using detail::kDoubledNodeGap;
 using detail::node_time;
 using detail::Piece;
 using detail::Point;
@@ -377,8 +376,8 @@ Eigen::Vector3d start_com(const dynamics::Model& model, const TrackingStart& sta
 // step from qd_start there); false if the law or a step fails. Counts the steps in res.iterations.
 bool run_piece(StepState& s, const Piece& pc, const Eigen::VectorXd& qd_start, const dynamics::TargetModel& target,
                Tracker& tr, Recorder& rec, TrackingResult& res) {
-  const double h_main = (pc.t_end - pc.t_begin - (pc.lead_step ? kDoubledNodeGap : 0.0)) / pc.steps;
-  const int total = pc.steps + (pc.lead_step ? 1 : 0);
+  const double h_main = detail::regular_step(pc);
+  const int total = detail::piece_nodes(pc);
   // The first stage of a piece's first step: the law changes between pieces, so the last node's
   // sample of the previous piece cannot be reused.
   if (!tr.eval(s.t, s.tgt, pc.homing, s.R, s.q, s.p1)) return false;

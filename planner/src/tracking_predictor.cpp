@@ -25,7 +25,7 @@ struct TrackingPredictor::State {
     PlannerSettings coarse = sc.planner;
     coarse.tracking_step = step;
     pieces = step_plan(coarse, sc.t_approach, sc.t_approach + sc.t_tracking);
-    for (const Piece& pc : pieces) nodes += pc.steps + (pc.lead_step ? 1 : 0) + (pc.homing ? 1 : 0);
+    nodes = tracking_nodes(sc.planner, sc.t_approach, sc.t_approach + sc.t_tracking, step);
   }
   const Scenario& sc;
   const ScenarioModels& m;
@@ -60,8 +60,8 @@ bool TrackingPredictor::run(const Eigen::Matrix3d& R, const Eigen::VectorXd& q, 
   qd_out.resize(q.size(), s.nodes);
   int col = 0;
   for (const Piece& pc : s.pieces) {
-    const double h_main = (pc.t_end - pc.t_begin - (pc.lead_step ? kDoubledNodeGap : 0.0)) / pc.steps;
-    const int total = pc.steps + (pc.lead_step ? 1 : 0);
+    const double h_main = regular_step(pc);
+    const int total = piece_nodes(pc);
     if (!s.tr.eval(st.t, st.tgt, pc.homing, st.R, st.q, st.p1)) return false;
     if (pc.homing) {
       s.tr.hold_initial_offset(st.p1);

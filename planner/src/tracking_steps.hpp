@@ -25,6 +25,15 @@ struct Piece {
   bool lead_step;  // first step is the kDoubledNodeGap step
 };
 
+// Piece pc's regular step (s) and its node count after its start (the kDoubledNodeGap node
+// included when lead_step).
+inline double regular_step(const Piece& pc) {
+  return (pc.t_end - pc.t_begin - (pc.lead_step ? kDoubledNodeGap : 0.0)) / pc.steps;
+}
+inline int piece_nodes(const Piece& pc) {
+  return pc.steps + (pc.lead_step ? 1 : 0);
+}
+
 // The step plan from t1 to t2 (s): the homing piece [t1, t1 + homing_duration] in N1 equal steps;
 // the dwell piece (if any time is left) starts with the tiny step to the doubled node, then N2
 // equal steps to t2. Steps are at most planner.tracking_step long.
@@ -84,14 +93,13 @@ inline bool step_to(StepState& s, const Piece& pc, double t_next, const dynamics
 // the largest |qd_j| / qd_max_j by at most log(2 nodes) / kTrackingRowSharpness.
 inline constexpr double kTrackingRowSharpness = 200.0;
 
-// The nodes of the tracking phase (t_tracking s) stepped with steps of at most `step` s: the
-// homing piece's steps + 1, the dwell piece's + 1.
-inline int tracking_nodes(const PlannerSettings& ps, double t_tracking, double step) {
+// The nodes of the tracking phase [t1, t2] (s) stepped with steps of at most `step` s: the homing
+// piece's steps + 1, the dwell piece's + 1.
+inline int tracking_nodes(const PlannerSettings& ps, double t1, double t2, double step) {
   PlannerSettings coarse = ps;
   coarse.tracking_step = step;
   int nodes = 0;
-  for (const Piece& pc : step_plan(coarse, 0.0, t_tracking))
-    nodes += pc.steps + (pc.lead_step ? 1 : 0) + (pc.homing ? 1 : 0);
+  for (const Piece& pc : step_plan(coarse, t1, t2)) nodes += piece_nodes(pc) + (pc.homing ? 1 : 0);
   return nodes;
 }
 
@@ -108,7 +116,7 @@ inline std::string tracking_rows_problem(const PlannerSettings& ps, double t_tra
   if (!(std::isfinite(step) && step > 0.0 && step <= t_tracking))
     return "field 'planner.approach.tracking_prediction_step_s': " + std::to_string(step) +
            " s, expected in (0, phases.tracking_s = " + std::to_string(t_tracking) + "]";
-  const double slack = std::log(2.0 * tracking_nodes(ps, t_tracking, step)) / kTrackingRowSharpness;
+  const double slack = std::log(2.0 * tracking_nodes(ps, 0.0, t_tracking, step)) / kTrackingRowSharpness;
   if (!(f > ps.velocity_fraction + slack))
     return "field 'planner.approach.tracking_rate_fraction': " + std::to_string(f) +
            " must exceed planner.limits.velocity_fraction (" + std::to_string(ps.velocity_fraction) +

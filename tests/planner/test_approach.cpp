@@ -34,6 +34,14 @@ Eigen::VectorXd trial_point(const Eigen::VectorXd& x0, int trial, std::mt19937& 
   return x;
 }
 
+// The constraint Jacobian as a dense matrix from its values in jacobian_structure() order.
+Eigen::MatrixXd dense_jacobian(ApproachProblem& p, const Eigen::VectorXd& jac) {
+  const auto& st = p.jacobian_structure();
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(p.num_constraints(), p.num_variables());
+  for (size_t k = 0; k < st.rows.size(); ++k) J(st.rows[k], st.cols[k]) = jac[static_cast<Eigen::Index>(k)];
+  return J;
+}
+
 // Fourth-order central differences of every row of p along x_i, step h.
 Eigen::VectorXd row_differences(ApproachProblem& p, const Eigen::VectorXd& x, int i, double h) {
   auto at = [&](double step) {
@@ -102,9 +110,7 @@ TEST(Approach, DerivativesMatchFiniteDifferences) {
         for (int r : depth_rows) deep = deep && g[r] >= kMinDepth;
         if (deep) break;
       }
-      const auto& st = p.jacobian_structure();
-      Eigen::MatrixXd J = Eigen::MatrixXd::Zero(p.num_constraints(), p.num_variables());
-      for (size_t k = 0; k < st.rows.size(); ++k) J(st.rows[k], st.cols[k]) = jac[static_cast<Eigen::Index>(k)];
+      const Eigen::MatrixXd J = dense_jacobian(p, jac);
       double worst_f = 0.0, worst_g = 0.0;
       std::string where;
       for (int i = 0; i < p.num_variables(); ++i) {
@@ -248,9 +254,7 @@ TEST(Approach, CollisionRowDerivativesMatchFiniteDifferences) {
     double lowest = INFINITY;
     for (int r : rows) lowest = std::min(lowest, g[r]);
     std::printf("trial %d: lowest collision row %.4f m\n", trial, lowest);
-    const auto& st = p.jacobian_structure();
-    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(p.num_constraints(), p.num_variables());
-    for (size_t k = 0; k < st.rows.size(); ++k) J(st.rows[k], st.cols[k]) = jac[static_cast<Eigen::Index>(k)];
+    const Eigen::MatrixXd J = dense_jacobian(p, jac);
     for (int i = 0; i < p.num_variables(); ++i) {
       // 1e-5 to 1e-3 give the same worst error: it is not the differences
       const Eigen::VectorXd dg = row_differences(p, x, i, 1e-4);
@@ -341,9 +345,7 @@ TEST(Approach, TrackingRowsAreThePredictedRatesWithTheirDerivatives) {
                 }()
                     .c_str());
     ASSERT_GT(g.segment(r0, n).maxCoeff(), 0.6 * 0.05) << "below the derivative gate: nothing would be checked";
-    const auto& st = p.jacobian_structure();
-    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(p.num_constraints(), p.num_variables());
-    for (size_t k = 0; k < st.rows.size(); ++k) J(st.rows[k], st.cols[k]) = jac[static_cast<Eigen::Index>(k)];
+    const Eigen::MatrixXd J = dense_jacobian(p, jac);
     for (int i = 0; i < p.num_variables(); ++i) {
       const Eigen::VectorXd dg = row_differences(p, x, i, 1e-4);
       for (int j = 0; j < n; ++j) {
